@@ -54,6 +54,7 @@ from slipctl.ros.rover_params import (
     steering_limit_spec,
 )
 from slipctl.ros.timeouts import input_timeout_spec
+from slipctl.ros.warmup import ready_kernels
 
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_joint_angle",
           "max_joint_rate", "max_stamp_lead")
@@ -84,6 +85,7 @@ class InverseKinematicsNode(Node):
         self._geom = geometry_from(self._p)
         self._limits = limits_from(self._p)
         self._log = ProblemLog(self)
+        ready_kernels(self)                 # not at the first message
         self._rockers = tuple(self._p["rocker_joints"])
         self._joints = JointHistory()
         self._odom: deque[OdomSample] = deque(maxlen=ODOM_HISTORY)

@@ -43,6 +43,7 @@ from slipctl.ros.rover_params import (
     shearing_radius_spec,
 )
 from slipctl.ros.timeouts import input_timeout_spec
+from slipctl.ros.warmup import ready_kernels
 
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_wheel_speed",
           "max_joint_angle", "max_joint_rate", "max_stamp_lead")
@@ -83,6 +84,7 @@ class SlipEstimatorNode(Node):
         self._estimator = self._make_estimator()
         self._stamps = SampleClock(float(p["input_timeout"]))
         self._log = ProblemLog(self)
+        ready_kernels(self)                 # not at the first message
         self._joints = JointHistory(horizon=max(0.5, 4.0 * float(p["input_timeout"])))
         self._pending: deque[OdomSample] = deque(maxlen=MAX_PENDING)
         self._pub_slip = self.create_publisher(Float64MultiArray, "~/slip", 10)

@@ -1,0 +1,69 @@
+"""The controller's compiled kernels made ready before the first message arrives.
+
+numba compiles a kernel at its first call for each set of argument types (or loads
+it from its on-disk cache, ``__pycache__``).  On a fresh install that first call
+takes seconds, and without a warm-up it would fall on the first /odom message of a
+real rover: the wheel commands would stall behind a compiler.  :func:`warm_up` runs
+the nodes' own paths once, with the argument types they use at run time (odometry
+read off serialized bytes, so a read-only attitude matrix, joint values as tuples),
+at node construction, once per process.
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import time
+from typing import Any
+
+import numpy as np
+from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
+
+from slipctl.core.inverse_kinematics import command_targets
+from slipctl.core.kinematics import contact_normals
+from slipctl.core.plausibility import InputLimits
+from slipctl.core.rover import load_rover
+from slipctl.core.slip_estimation import SlipEstimator, SlipEstimatorParams
+from slipctl.ros.convert import odom_sample
+
+
+@functools.cache
+def warm_up() -> float:
+    """Run the slip estimator's and inverse kinematics' maths once; the seconds it
+    took [s] (the first call of a process only: later calls return the same figure)."""
+    t0 = time.monotonic()
+    rover = load_rover()
+    geom = rover.geometry
+    msg = Odometry()
+    msg.pose.pose.orientation.w = 1.0
+    msg.twist.twist.linear.x = 0.1
+    for raw in (serialize_message(msg), msg):        # raw subscriptions, message objects
+        odom = odom_sample(raw, InputLimits())
+        q, q_dot = (0.0, 0.0), (0.0, 0.0)
+        normals = contact_normals(geom, odom.R, q)
+        for rates, beta in itertools.product((None, q_dot), (None, np.zeros(4))):
+            command_targets(geom, odom.R, q, 0.1, 0.0, w_body=odom.w_body, q_dot=rates,
+                            normals=normals, beta=beta, delta_fallback=np.zeros(4),
+                            steering_limit=0.5)
+        est = SlipEstimator(geom, SlipEstimatorParams(r_s=rover.wheel.r_s))
+        for dt in (0.0, 0.01):                        # the initialising and a filter step
+            est.update(R=odom.R, v_body=odom.v_body, omega_body=odom.w_body, q=q,
+                       delta=(0.0,) * 4, omega_wheels=(1.0,) * 4, dt=dt, q_dot=q_dot)
+            est.update(R=odom.R, v_body=odom.v_body, omega_body=odom.w_body, q=q,
+                       delta=(0.0,) * 4, omega_wheels=(1.0,) * 4, dt=dt, q_dot=None)
+    return time.monotonic() - t0
+
+
+#: A warm-up longer than this [s] is logged: the kernels were compiled, not loaded.
+SLOW_WARM_UP = 0.5
+
+
+def ready_kernels(node: Any) -> None:
+    """:func:`warm_up` from a node's constructor; says so in the node's log when it
+    compiled (a first start after an install or a change of the maths)."""
+    first = warm_up.cache_info().currsize == 0
+    took = warm_up()
+    if first and took > SLOW_WARM_UP:
+        node.get_logger().info(f"compiled the kinematics kernels in {took:.1f} s (numba; "
+                               "cached for the next start)")
