@@ -36,6 +36,39 @@ STAGES = (("odom -> /cmd_vel_compensated (compensator)", "odom", "compensated"),
           ("-> wheel command (mux)", "targets", "command"))
 
 
+def echo_node(seconds: float) -> None:
+    """The stand-in for the controller in the floor pass: answers each /odom at once
+    with a zero wheel command tagged with its stamp (no controller work: what is left
+    is the two cross-process deliveries and their thread wake-ups)."""
+    from slipctl.ros.convert import encode_command, odometry_values
+
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx)
+    node = Node("bench_echo", context=ctx)
+    pub = node.create_publisher(Float64MultiArray, "/wheel_velocity_controller/commands",
+                                10)
+    msg = Float64MultiArray()
+
+    def on_odom(data: bytes) -> None:
+        got = odometry_values(data)
+        if got is not None:
+            pub.publish(encode_command([0.0] * 4, got[0], out=msg))
+
+    node.create_subscription(Odometry, "/odom", on_odom, 10, raw=True)
+    ex = make_executor("events", context=ctx)
+    ex.add_node(node)
+    end = time.monotonic() + seconds
+    try:
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.1)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+
+
 def measure(executor_kind: str, seconds: float, domain: int,
             stages: bool = True) -> dict[str, np.ndarray]:
     """Per-stamp latencies [s]: ``total`` (odom published to wheel command received) and,
@@ -52,7 +85,9 @@ def measure(executor_kind: str, seconds: float, domain: int,
 
     env = {**os.environ, "SLIPCTL_EXECUTOR": executor_kind, "ROS_DOMAIN_ID": str(domain),
            "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    proc = subprocess.Popen([sys.executable, "-m", "slipctl.nodes.controller"], env=env,
+    target = (["-m", "benchmarks.bench_controller", "--echo-node", str(seconds + 30.0)]
+              if executor_kind == "echo" else ["-m", "slipctl.nodes.controller"])
+    proc = subprocess.Popen([sys.executable, *target], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     ctx = rclpy.context.Context()
@@ -123,7 +158,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--write", action="store_true", help="update docs/BENCHMARKS.md")
     parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--echo-node", type=float, metavar="S", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.echo_node is not None:
+        echo_node(args.echo_node)
+        return
     rows, stages = [], []
     for kind in ("events", "single"):
         with claim_domain() as claim:
@@ -140,6 +179,11 @@ def main() -> None:
             v = lat[stage]
             stages.append(f"| {name} | {stage} | {np.percentile(v, 50):.2f} ms | "
                           f"{np.percentile(v, 99):.2f} ms |")
+    with claim_domain() as claim:
+        t = measure("echo", args.seconds, domain=claim.domain, stages=False)["total"] * 1e3
+    floor = float(np.percentile(t, 50))
+    rows.append(f"| none: an echo answers /odom at once (the floor) | {t.size} | "
+                f"{floor:.2f} ms | {np.percentile(t, 99):.2f} ms | {t.max():.2f} ms |")
     text = "\n".join([
         f"Measured by `python -m benchmarks.bench_controller` on {machine()}: the four "
         "controller nodes in one `controller` process; the script, another process, plays "
@@ -158,6 +202,11 @@ def main() -> None:
         "| controller executor | stage | p50 | p99 |",
         "|---|---|---|---|",
         *stages,
+        "",
+        f"The floor row replaces the controller process by an echo that answers each /odom "
+        f"with a wheel command at once: the two cross-process deliveries alone take "
+        f"{floor:.2f} ms at p50 here, so a 1 ms p50 leaves {1.0 - floor:.2f} ms for the "
+        "three in-process hops and the four nodes' callbacks.",
     ])
     print(text)
     if args.write:

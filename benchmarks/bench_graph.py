@@ -149,6 +149,48 @@ def world_alone(periods: int) -> float:
         return periods * 0.01 / (time.perf_counter() - t0)
 
 
+def delivery_cost(n: int = 3000) -> float:
+    """Wall time [us] of one publish to one raw subscription of the same process plus
+    the EventsExecutor's take and dispatch of it to an empty callback (a 4-value
+    Float64MultiArray, as most of the graph's messages): the least a delivery of the
+    graph costs.  Best of 5 rounds of ``n``."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from std_msgs.msg import Float64MultiArray
+
+    from slipctl.ros.entry import make_executor
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = Node("bench_delivery", context=ctx)
+    ex = make_executor("events", context=ctx)
+    ex.add_node(node)
+    got = [0]
+    try:
+        pub = node.create_publisher(Float64MultiArray, "/bench_graph/delivery", 10)
+        node.create_subscription(Float64MultiArray, "/bench_graph/delivery",
+                                 lambda _b: got.__setitem__(0, got[0] + 1), 10, raw=True)
+        end = time.monotonic() + 2.0
+        while pub.get_subscription_count() == 0 and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+        msg = Float64MultiArray(data=[0.0, 1.0, 2.0, 3.0])
+        best = float("inf")
+        for _ in range(5):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                pub.publish(msg)
+                ex.spin_once(timeout_sec=0.0)
+            best = min(best, (time.perf_counter() - t0) / n)
+        if got[0] != 5 * n:
+            raise RuntimeError(f"delivery benchmark: {got[0]} of {5 * n} messages arrived")
+        return best * 1e6
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+
+
 def graph_run(periods: int) -> dict[str, Any]:
     """One instrumented closed-loop run of ``periods`` control periods."""
     import sim_bridge.world as world_mod
@@ -181,8 +223,7 @@ def breakdown(run: dict[str, Any]) -> list[tuple[str, float]]:
     """(item, us per period) rows from an instrumented run."""
     res, t = run["result"], run["t"]
     per = 1e6 / max(res.periods, 1)
-    node_rows = {k: v for k, v in t.items()
-                 if k not in ("spin_once", "spin_callbacks", "publish", "world_step", "loop")}
+    node_rows = {k: v for k, v in t.items() if k not in _NOT_CALLBACKS}
     rows = [
         ("world step (pybullet + terramechanics + per-step loop)", t.get("world_step", 0.0)),
         ("sim message construction + publishes", t.get("publish", 0.0)),
@@ -201,6 +242,7 @@ def breakdown(run: dict[str, Any]) -> list[tuple[str, float]]:
 def run(periods: int, runs: int) -> str:
     alone = max(world_alone(periods) for _ in range(2))
     graphs = [graph_run(periods) for _ in range(runs)]
+    delivery = delivery_cost()
     best = max(graphs, key=lambda g: g["result"].real_time_factor)
     res = best["result"]
     rtf = res.real_time_factor
@@ -235,7 +277,22 @@ def run(periods: int, runs: int) -> str:
     lines.append("")
     lines.append("Items are timed inside the bridge's stepping loop only; the rest of a "
                  "period is the loop's own Python and idle waits for DDS delivery.")
+    dispatches = sum(v for k, v in best["n"].items() if k not in _NOT_CALLBACKS) / res.periods
+    floor = world_per + dispatches * delivery
+    lines += [
+        "",
+        f"The floor of this graph here: {dispatches:.1f} callbacks a period (each topic "
+        f"once per subscriber), and one publish-and-deliver to an empty raw callback "
+        f"costs {delivery:.1f} us (measured in the same benchmark run), so the world "
+        f"alone plus the deliveries take {world_per:.0f} + {dispatches:.1f} x "
+        f"{delivery:.1f} = {floor:.0f} us a period before any node does its work: at "
+        f"most {1e4 / floor:.1f}x real time (5x is a 2000 us period).",
+    ]
     return "\n".join(lines)
+
+
+#: Keys of the timings that are not node callbacks.
+_NOT_CALLBACKS = ("spin_once", "spin_callbacks", "publish", "world_step", "loop")
 
 
 def main() -> None:
