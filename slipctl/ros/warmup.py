@@ -14,10 +14,10 @@ from __future__ import annotations
 import functools
 import itertools
 import time
-from typing import Any
 
 import numpy as np
 from nav_msgs.msg import Odometry
+from rclpy.node import Node
 from rclpy.serialization import serialize_message
 
 from slipctl.core.inverse_kinematics import command_targets
@@ -59,7 +59,7 @@ def warm_up() -> float:
 SLOW_WARM_UP = 0.5
 
 
-def ready_kernels(node: Any) -> None:
+def ready_kernels(node: Node) -> None:
     """:func:`warm_up` from a node's constructor; says so in the node's log when it
     compiled (a first start after an install or a change of the maths)."""
     first = warm_up.cache_info().currsize == 0
