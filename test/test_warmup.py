@@ -17,7 +17,6 @@ ROOT = Path(__file__).resolve().parents[1]
 # run the four controller nodes against the stand-in driver for 3 s, list again.
 SCRIPT = """
 import json, sys
-import numba
 from numba.core.registry import CPUDispatcher
 from slipctl.ros.warmup import warm_up
 

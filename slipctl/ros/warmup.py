@@ -47,11 +47,10 @@ def warm_up() -> float:
                             normals=normals, beta=beta, delta_fallback=np.zeros(4),
                             steering_limit=0.5)
         est = SlipEstimator(geom, SlipEstimatorParams(r_s=rover.wheel.r_s))
-        for dt in (0.0, 0.01):                        # the initialising and a filter step
+        # the initialising and a filter step [s], with and without rocker rates
+        for dt, rates in itertools.product((0.0, 0.01), (q_dot, None)):
             est.update(R=odom.R, v_body=odom.v_body, omega_body=odom.w_body, q=q,
-                       delta=(0.0,) * 4, omega_wheels=(1.0,) * 4, dt=dt, q_dot=q_dot)
-            est.update(R=odom.R, v_body=odom.v_body, omega_body=odom.w_body, q=q,
-                       delta=(0.0,) * 4, omega_wheels=(1.0,) * 4, dt=dt, q_dot=None)
+                       delta=(0.0,) * 4, omega_wheels=(1.0,) * 4, dt=dt, q_dot=rates)
     return time.monotonic() - t0
 
 
