@@ -36,7 +36,7 @@ def messages(n_seconds: float, noisy: bool, seed: int = 1) -> list[tuple[str, st
     """(topic, type, data, log_ns) of the synthetic topic set over n_seconds of sim time."""
     from rclpy.serialization import serialize_message
 
-    from slipctl.bag.synthetic import SynthRun, schedule, topic_set
+    from test.support.synthetic import SynthRun, schedule, topic_set
 
     rng = np.random.default_rng(seed)
     run = SynthRun()
@@ -66,8 +66,8 @@ def bench_writers(tmp: Path, msgs: list[tuple[str, str, bytes, int]]) -> dict[st
     """Messages/s of our writer and of the raw mcap Writer on the same messages."""
     from mcap.writer import CompressionType, Writer
 
-    from slipctl.bag import msgdefs
-    from slipctl.bag.writer import BagWriter, QosProfile
+    from slipctl.bag.container.writer import BagWriter, QosProfile
+    from slipctl.bag.decoding import msgdefs
 
     types = dict.fromkeys((t, ty) for t, ty, _, _ in msgs)
     best_ours = best_raw = 0.0
@@ -98,14 +98,14 @@ def bench_writers(tmp: Path, msgs: list[tuple[str, str, bytes, int]]) -> dict[st
             "mean_bytes": float(np.mean([len(m[2]) for m in msgs]))}
 
 
-PUB = ("import sys; from slipctl.bag.synthetic import publish; "
+PUB = ("import sys; from test.support.synthetic import publish; "
        "publish(duration=3.0, clock_hz=1000.0*float(sys.argv[1]), "
        "control_hz=100.0*float(sys.argv[1]), depth=10)")
 
 
 def bench_recorder(tmp: Path, factors: list[float]) -> list[dict[str, float]]:
     """Recorded vs published counts with the topic set at k x its rates."""
-    from slipctl.bag.reader import BagReader
+    from slipctl.bag.container.reader import BagReader
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 50),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
@@ -137,7 +137,7 @@ def bench_recorder(tmp: Path, factors: list[float]) -> list[dict[str, float]]:
 
 def big_bag(path: Path, size_mb: float) -> tuple[int, float]:
     """Write ~size_mb MB of noisy synthetic run; returns (messages, sim seconds)."""
-    from slipctl.bag.writer import BagWriter, QosProfile
+    from slipctl.bag.container.writer import BagWriter, QosProfile
 
     block = messages(10.0, noisy=True)
     types = dict.fromkeys((t, ty) for t, ty, _, _ in block)

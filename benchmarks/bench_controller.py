@@ -27,7 +27,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from benchmarks.common import machine, write_section
-from slipctl.core.rover import load_rover
+from slipctl.core.rover.preset import load_rover
 from slipctl.domains import claim_domain
 from slipctl.ros.entry import make_executor
 

@@ -1,6 +1,6 @@
 """The Foxglove bridge's cost on the lockstep loop it watches.
 
-Closed-loop runs of the experiment runner (:func:`slipctl.experiments.runner.
+Closed-loop runs of the experiment runner (:func:`slipctl.experiments.engine.runner.
 run_closed_loop`: sim bridge in lockstep, the M3 controller graph, path follower and
 recorder in one process), alternately without and with the Foxglove bridge attached:
 ``python -m slipctl.foxglove.bridge`` as its own process (what ``slipctl view`` is) on
@@ -37,8 +37,8 @@ from typing import Any
 from benchmarks.common import machine, write_section
 from sim_bridge import node as sim_node
 from slipctl.domains import claim_domain
-from slipctl.experiments.runner import run_closed_loop
-from slipctl.experiments.spec import RunSpec
+from slipctl.experiments.engine.runner import run_closed_loop
+from slipctl.experiments.engine.spec import RunSpec
 
 TERRAIN = "bumped_unsymmetrical"
 #: What the layout of docs/foxglove-layout.json shows: the 3-D scene and the plots.

@@ -61,7 +61,7 @@ def _instrument(timed: _Timed) -> Callable[[], None]:
 
     from sim_bridge.node import SimBridgeNode
     from sim_bridge.world import SimWorld
-    from slipctl.experiments import runner
+    from slipctl.experiments.engine import runner
 
     node_cls = rclpy.node.Node
     orig_sub, orig_timer = node_cls.create_subscription, node_cls.create_timer
@@ -194,7 +194,7 @@ def delivery_cost(n: int = 3000) -> float:
 def graph_run(periods: int) -> dict[str, Any]:
     """One instrumented closed-loop run of ``periods`` control periods."""
     import sim_bridge.world as world_mod
-    from slipctl.experiments.runner import RunSpec, run_closed_loop
+    from slipctl.experiments.engine.runner import RunSpec, run_closed_loop
 
     timed = _Timed()
     undo = _instrument(timed)

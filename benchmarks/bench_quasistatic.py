@@ -14,11 +14,11 @@ import sys
 import time
 
 from benchmarks.common import best_time, machine, write_section
-from slipctl.core.planar_rover import PlanarPose, planar_rover_from_preset
-from slipctl.core.quasistatic import QuasiStaticModel
-from slipctl.core.quasistatic_opt import equal_slip, optimal_slips
-from slipctl.core.rover import load_rover
-from slipctl.experiments.fig7_quasistatic import run_fig7
+from slipctl.core.quasistatic.model import QuasiStaticModel
+from slipctl.core.quasistatic.optimal import equal_slip, optimal_slips
+from slipctl.core.quasistatic.planar import PlanarPose, planar_rover_from_preset
+from slipctl.core.rover.preset import load_rover
+from slipctl.experiments.studies.fig7_quasistatic import run_fig7
 
 GOAL_S = 10.0
 

@@ -7,7 +7,7 @@ domain:
 
 * batch: the pre-dask runner of slipctl.experiments.batch (up to N ``Popen``
   processes polled by the caller), kept here as the baseline;
-* dask: :func:`slipctl.experiments.engine.run_specs` on a LocalCluster of N
+* dask: :func:`slipctl.experiments.engine.cluster.run_specs` on a LocalCluster of N
   single-threaded workers (cluster start-up included).
 
 Prints simulated seconds per wall second and runs per hour for each.
@@ -26,9 +26,9 @@ from collections.abc import Sequence
 
 from benchmarks.common import machine, write_section
 from slipctl.domains import DomainClaim, claim_domain
-from slipctl.experiments.engine import EngineOptions, run_specs
-from slipctl.experiments.result import RunResult
-from slipctl.experiments.spec import RunSpec
+from slipctl.experiments.engine.cluster import EngineOptions, run_specs
+from slipctl.experiments.engine.result import RunResult
+from slipctl.experiments.engine.spec import RunSpec
 
 
 def batch_runner(specs: Sequence[RunSpec], jobs: int) -> list[RunResult]:

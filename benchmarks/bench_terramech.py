@@ -12,9 +12,9 @@ import time
 import numpy as np
 
 from benchmarks.common import best_time, machine, write_section
-from slipctl.core.params import soil_preset, wheel_preset
-from slipctl.core.terramechanics import WheelSoilModel
-from slipctl.core.terramechanics_ref import ReferenceModel
+from slipctl.core.rover.params import soil_preset, wheel_preset
+from slipctl.core.terramechanics.wheel import WheelSoilModel
+from test.support.terramechanics_ref import ReferenceModel
 
 BATCH = 100_000
 N_REF = 150

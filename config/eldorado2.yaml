@@ -11,7 +11,7 @@
 rover:
   name: ElDoradoII
   wheel: ElDoradoII                         # key of config/wheels.yaml (r = 92 mm, 30 lugs of 10 mm: paper)
-  soil: lunar_regolith_sim_ishigami2007_fig7cal  # key of config/soils.yaml (assumption: the paper does not name the simulation soil; Ishigami's simulant is the Tohoku lab's, its c3 calibrated to Fig. 7, see slipctl/experiments/calibrate.py)
+  soil: lunar_regolith_sim_ishigami2007_fig7cal  # key of config/soils.yaml (assumption: the paper does not name the simulation soil; Ishigami's simulant is the Tohoku lab's, its c3 calibrated to Fig. 7, see slipctl/experiments/studies/calibrate.py)
   geometry:
     l: 0.25        # m, half wheelbase: rocker pivot to steering axis along x (Eq. 15 D3). assumption
     d: 0.22        # m, half track: body centre to rocker pivot along y (Eq. 15 D1). assumption

@@ -1,6 +1,6 @@
 # Parameters of the closed-loop experiment graph (`slipctl experiment ...`): loaded on top of
 # config/sim_bridge.yaml and config/controller.yaml; what a run is (terrain, seed, method,
-# v_d, path length) and its overrides come after it (slipctl/experiments/graph_params.py).
+# v_d, path length) and its overrides come after it (slipctl/experiments/engine/graph_params.py).
 # Same form as a ROS params file. Units SI.
 sim_bridge:
   ros__parameters:

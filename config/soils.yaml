@@ -198,7 +198,7 @@ soils:
     c3: 0.61              # CALIBRATED (see notes)
     source: >-
       lunar_regolith_sim_ishigami2007 (same source and status) with c3 calibrated by
-      slipctl.experiments.calibrate.calibrate_c3: the quasi-static El-Dorado II (preset
+      slipctl.experiments.studies.calibrate.calibrate_c3: the quasi-static El-Dorado II (preset
       mass and geometry) at equal slip on a 9 deg slope slips s = 0.295, the paper's Fig. 7
       simulation value. Result 0.610 (test/test_calibrate.py re-derives it).
     status: "calibrated: c3 fitted to one published number (Fig. 7 equal slip)"

@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 
 from sim_bridge.contact import ContactParams
 from sim_bridge.terrain import Heightfield
-from slipctl.core.params import ParameterError, _check
-from slipctl.core.rover import RoverParams
+from slipctl.core.rover.params import ParameterError, _check
+from slipctl.core.rover.preset import RoverParams
 
 CONTACT_MODES = ("terramechanics", "rigid")
 

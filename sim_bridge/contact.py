@@ -1,7 +1,7 @@
 """Wheel-soil contact by terramechanics: geometry, wheel-frame kinematics, forces.
 
 Pure computation (numpy + numba, the wheel-soil model of
-:mod:`slipctl.core.terramechanics`); no pybullet, no rclpy.  The simulator
+:mod:`slipctl.core.terramechanics.wheel`); no pybullet, no rclpy.  The simulator
 calls :meth:`WheelContact.compute` once per physics step with the four wheel
 poses and velocities and applies the returned world-frame forces and torques
 at the wheel centres.
@@ -60,9 +60,9 @@ from numba import njit
 from numpy.typing import NDArray
 
 from sim_bridge.terrain import Heightfield, _lookup
-from slipctl.core.params import _check
-from slipctl.core.rotations import quat_matrix_into
-from slipctl.core.terramechanics import BETA_MAX, SLIP_LIMIT, THETA1_MAX, WheelSoilModel
+from slipctl.core.kinematics.rotations import quat_matrix_into
+from slipctl.core.rover.params import _check
+from slipctl.core.terramechanics.wheel import BETA_MAX, SLIP_LIMIT, THETA1_MAX, WheelSoilModel
 
 FloatArray = NDArray[np.float64]
 

@@ -29,7 +29,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 from sim_bridge.state import SimState
-from slipctl.core.rotations import rotation_from_quaternion
+from slipctl.core.kinematics.rotations import rotation_from_quaternion
 
 FloatArray = NDArray[np.float64]
 

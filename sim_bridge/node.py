@@ -56,14 +56,14 @@ from sim_bridge.publishers import StatePublishers
 from sim_bridge.state import SimState
 from sim_bridge.urdf import link_name
 from sim_bridge.world import SimWorld
+from slipctl.core.control.modes import command_vector
 from slipctl.core.errors import DomainError
-from slipctl.core.modes import command_vector
-from slipctl.core.params import ParameterError
-from slipctl.core.rover import load_rover
+from slipctl.core.rover.params import ParameterError
+from slipctl.core.rover.preset import load_rover
 from slipctl.ros.convert import WATCHDOG, decode_command
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog
-from slipctl.ros.params import NodeParameterError, ParamSpec, declare_parameters
+from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
 from slipctl.ros.rover_params import joint_specs
 
 WHEEL_TOPIC = "/wheel_velocity_controller/commands"

@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import gaussian_filter
 
 from sim_bridge.terrain_family import apply_params, parse_terrain
-from slipctl.core.params import ParameterError, _check
+from slipctl.core.rover.params import ParameterError, _check
 from slipctl.paths import config_dir
 
 FloatArray = NDArray[np.float64]

@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from slipctl.core.rover import RoverParams, load_rover
+from slipctl.core.rover.preset import RoverParams, load_rover
 
 #: Rocker bar cross-section [m] (x-length is 2*l). assumption
 ROCKER_SECTION = (0.04, 0.03)

@@ -50,11 +50,11 @@ from sim_bridge.contact import BETA, OMEGA, SINK, WheelContact
 from sim_bridge.state import SimState, WheelTruth
 from sim_bridge.terrain import load_terrain
 from sim_bridge.urdf import rover_urdf
-from slipctl.core.modes import command_vector
-from slipctl.core.params import ParameterError
-from slipctl.core.rotations import rotation_from_quaternion
-from slipctl.core.rover import load_rover
-from slipctl.core.terramechanics import WheelSoilModel
+from slipctl.core.control.modes import command_vector
+from slipctl.core.kinematics.rotations import rotation_from_quaternion
+from slipctl.core.rover.params import ParameterError
+from slipctl.core.rover.preset import load_rover
+from slipctl.core.terramechanics.wheel import WheelSoilModel
 
 FloatArray = NDArray[np.float64]
 
@@ -194,7 +194,7 @@ class SimWorld:
         """Wheel angular velocity targets [rad/s], wheels 1-4 (preset joint order).
 
         Clipped to +-omega_max; the motors hold them within the torque limit t_max.
-        Raises :class:`~slipctl.core.modes.CommandError` for a wrong length or a non-finite
+        Raises :class:`~slipctl.core.control.modes.CommandError` for a wrong length or a non-finite
         value (nothing changes).
         """
         v = command_vector(omega, 4, "wheel velocity targets", self.rover.omega_max).tolist()
@@ -206,7 +206,7 @@ class SimWorld:
     def set_steering_targets(self, delta: ArrayLike) -> None:
         """Steering angle targets [rad], wheels 1-4; clipped to +-steering_limit.
 
-        Raises :class:`~slipctl.core.modes.CommandError` for a wrong length or a non-finite
+        Raises :class:`~slipctl.core.control.modes.CommandError` for a wrong length or a non-finite
         value (nothing changes).
         """
         v = command_vector(delta, 4, "steering targets", self.rover.steering_limit).tolist()

@@ -28,10 +28,9 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("cli", ("slipctl.cli", "slipctl.__main__")),
 ]
 #: Modules that must import neither rclpy (nor message packages) nor pybullet.
-PURE = ("slipctl.core", "slipctl.paths", "slipctl.bag.reader", "slipctl.bag.decode",
-        "slipctl.bag.inspect", "slipctl.bag.metrics", "slipctl.bag.writer",
-        "sim_bridge.terrain", "sim_bridge.contact", "sim_bridge.state", "sim_bridge.config",
-        "sim_bridge.urdf")
+PURE = ("slipctl.core", "slipctl.paths", "slipctl.bag.container", "slipctl.bag.decoding",
+        "slipctl.bag.analysis", "sim_bridge.terrain", "sim_bridge.contact", "sim_bridge.state",
+        "sim_bridge.config", "sim_bridge.urdf")
 #: Modules that must not import pybullet (they run beside a real rover, or build
 #: messages from simulator records only).
 NO_PYBULLET = ("slipctl.ros", "slipctl.nodes", "slipctl.bag", "slipctl.foxglove",
@@ -121,4 +120,4 @@ def test_the_checker_sees_an_upward_import(tmp_path: Path) -> None:
     f = tmp_path / "m.py"
     f.write_text("def f():\n    from slipctl.nodes.controller import main\n")
     assert "slipctl.nodes.controller" in imports(f)
-    assert layer_of("slipctl.nodes.controller") > layer_of("slipctl.core.pid")  # type: ignore[operator]
+    assert layer_of("slipctl.nodes.controller") > layer_of("slipctl.core.control.pid")  # type: ignore[operator]

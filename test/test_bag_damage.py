@@ -15,10 +15,10 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from slipctl.bag.reader import BagReader
-from slipctl.bag.synthetic import SynthRun, topic_set, write_bag
-from slipctl.bag.writer import BagWriter, QosProfile
+from slipctl.bag.container.reader import BagReader
+from slipctl.bag.container.writer import BagWriter, QosProfile
 from slipctl.cli.main import main
+from test.support.synthetic import SynthRun, topic_set, write_bag
 
 TOPICS = topic_set(clock_hz=100.0, estimator=True)
 
@@ -231,7 +231,7 @@ def test_player_refuses_a_damaged_bag_unless_allowed(
     from rclpy.parameter import Parameter
 
     from slipctl.nodes.player import Player
-    from slipctl.ros.params import NodeParameterError
+    from slipctl.ros.paramspec import NodeParameterError
 
     q, k, n, lost = damaged
     ctx = Context()

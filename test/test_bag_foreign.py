@@ -143,7 +143,7 @@ def test_split_joint_states_with_other_names_give_the_closed_form_work(
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
-    from slipctl.bag.writer import BagWriter
+    from slipctl.bag.container.writer import BagWriter
 
     names = (("left_wheel", 0.5, 2.0), ("right_wheel", 0.7, 3.0))  # joint, omega, tau
     bag = tmp_path / "split.mcap"

@@ -7,12 +7,12 @@ from pathlib import Path
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
-from slipctl.bag import msgdefs
-from slipctl.bag.decode import DecodeError, decoder_for
-from slipctl.bag.reader import BagReader
-from slipctl.bag.synthetic import SynthRun, topic_set, write_bag
-from slipctl.bag.writer import BagWriter, QosProfile, qos_yaml
+from slipctl.bag.container.reader import BagReader
+from slipctl.bag.container.writer import BagWriter, QosProfile, qos_yaml
+from slipctl.bag.decoding import msgdefs
+from slipctl.bag.decoding.decode import DecodeError, decoder_for
 from slipctl.ros.msgtypes import message_class
+from test.support.synthetic import SynthRun, topic_set, write_bag
 from test.test_bag_helpers import plain
 
 SEP = "=" * 80

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from slipctl.bag import metrics
-from slipctl.bag.reader import BagReader
-from slipctl.bag.synthetic import SynthRun, topic_set, write_bag
+from slipctl.bag.analysis import metrics
+from slipctl.bag.container.reader import BagReader
 from slipctl.cli.main import main
+from test.support.synthetic import SynthRun, topic_set, write_bag
 
 
 def test_crossing_time_interpolates_and_refuses_uncovered_ranges() -> None:
@@ -48,7 +48,7 @@ def synth(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_summary_matches_closed_form(synth: Path) -> None:
-    from slipctl.bag.inspect import summary
+    from slipctl.bag.analysis.inspect import summary
 
     run = SynthRun()
     with BagReader(synth) as r:
@@ -131,7 +131,7 @@ GOLDEN = {
 
 @pytest.mark.parametrize("method", sorted(GOLDEN))
 def test_our_sample_bags_give_the_same_table3_figures(method: str) -> None:
-    from slipctl.bag.inspect import summary
+    from slipctl.bag.analysis.inspect import summary
     from slipctl.paths import share_candidates
 
     bag = share_candidates()[0] / "bags" / "samples" / f"bumped_{method}_short.mcap"

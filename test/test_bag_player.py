@@ -12,8 +12,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
 from slipctl.bag.playback import Timing, parse_remaps
-from slipctl.bag.synthetic import topic_set, write_bag
-from slipctl.ros.params import NodeParameterError
+from slipctl.ros.paramspec import NodeParameterError
+from test.support.synthetic import topic_set, write_bag
 
 
 @pytest.fixture(scope="module")

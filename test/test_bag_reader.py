@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from slipctl.bag.reader import BagError, BagReader
-from slipctl.bag.synthetic import topic_set, write_bag
+from slipctl.bag.container.reader import BagError, BagReader
 from slipctl.cli.main import main
+from test.support.synthetic import topic_set, write_bag
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +58,7 @@ def test_truncated_bag_recovers_every_complete_chunk(
 def _messages_in_chunk(reader: BagReader, offset: int) -> int:
     import struct
 
-    from slipctl.bag.records import Buf, decompress, records
+    from slipctl.bag.container.records import Buf, decompress, records
 
     with reader.path.open("rb") as f:
         f.seek(offset)

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import pytest
 
-from slipctl.bag.reader import BagReader
+from slipctl.bag.container.reader import BagReader
 from test.test_bag_format import assert_three_readers_agree
 
-PUBLISH = ("import sys; from slipctl.bag.synthetic import publish; "
+PUBLISH = ("import sys; from test.support.synthetic import publish; "
            "publish(duration=float(sys.argv[1]), clock_hz=float(sys.argv[2]), "
            "wait_topics=sys.argv[3].split(',') if sys.argv[3] else None)")
 
@@ -114,7 +114,7 @@ def test_recorder_help_and_bad_parameter() -> None:
 def test_qos_adaptation_rule(offers: list[str], reliable: bool, transient: bool) -> None:
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-    from slipctl.bag.writer import QosProfile
+    from slipctl.bag.container.writer import QosProfile
     from slipctl.nodes.recorder import adapt_qos
 
     q = adapt_qos([QosProfile(reliability=o) for o in offers], 100)

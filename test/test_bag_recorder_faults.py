@@ -16,13 +16,13 @@ import rclpy
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 
-from slipctl.bag.reader import BagReader
-from slipctl.bag.synthetic import write_bag
-from slipctl.bag.writer import _Sink
-from slipctl.ros.params import NodeParameterError
+from slipctl.bag.container.reader import BagReader
+from slipctl.bag.container.writer import _Sink
+from slipctl.ros.paramspec import NodeParameterError
 from test.rosutil import ros_context, spin_until
+from test.support.synthetic import write_bag
 
-PUBLISH = ("import sys; from slipctl.bag.synthetic import publish; "
+PUBLISH = ("import sys; from test.support.synthetic import publish; "
            "publish(duration=float(sys.argv[1]), clock_hz=200.0, timeout=20.0)")
 
 

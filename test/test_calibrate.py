@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from slipctl.core.rover import load_rover
-from slipctl.experiments.calibrate import (
+from slipctl.core.rover.preset import load_rover
+from slipctl.experiments.studies.calibrate import (
     PAPER_EQUAL_SLIP_9DEG,
     calibrate_c3,
     equal_slip_on_slope,

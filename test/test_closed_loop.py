@@ -11,10 +11,10 @@ import pytest
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
-from slipctl.bag.reader import BagReader
-from slipctl.experiments.engine import EngineOptions, run_specs
-from slipctl.experiments.result import RunResult
-from slipctl.experiments.spec import RunSpec
+from slipctl.bag.container.reader import BagReader
+from slipctl.experiments.engine.cluster import EngineOptions, run_specs
+from slipctl.experiments.engine.result import RunResult
+from slipctl.experiments.engine.spec import RunSpec
 from slipctl.nodes.player import Player
 from slipctl.nodes.slip_estimator import SlipEstimatorNode
 from slipctl.ros.entry import make_executor

@@ -20,8 +20,8 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
-from slipctl.core.modes import TargetSet
-from slipctl.core.rover import load_rover
+from slipctl.core.control.modes import TargetSet
+from slipctl.core.rover.preset import load_rover
 from slipctl.nodes.inverse_kinematics import InverseKinematicsNode
 from slipctl.nodes.slip_estimator import SlipEstimatorNode
 from slipctl.nodes.velocity_compensator import VelocityCompensatorNode

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from slipctl.core.description import (
+from slipctl.core.offline.description import (
     DescriptionError,
     RoverDescription,
     WheelDescription,
@@ -15,8 +15,8 @@ from slipctl.core.description import (
     load_description_file,
     preset_description,
 )
-from slipctl.core.rover import load_rover
-from slipctl.core.urdf_wheels import description_from_urdf
+from slipctl.core.offline.urdf_wheels import description_from_urdf
+from slipctl.core.rover.preset import load_rover
 from test import foreign
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from slipctl.cli.main import build_parser
-from slipctl.experiments.outputs import Outputs
+from slipctl.experiments.engine.outputs import Outputs
 
 COMMANDS = ("fig2", "run", "table3", "fig7", "fig12", "noise", "compare", "sweep",
             "severity")

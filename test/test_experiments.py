@@ -7,9 +7,9 @@ import json
 import pytest
 
 from slipctl.cli.main import main
-from slipctl.experiments.result import RunMetrics, RunResult
-from slipctl.experiments.spec import RunSpec, RunSpecError
-from slipctl.experiments.table3 import aggregate, findings, format_table
+from slipctl.experiments.engine.result import RunMetrics, RunResult
+from slipctl.experiments.engine.spec import RunSpec, RunSpecError
+from slipctl.experiments.studies.table3 import aggregate, findings, format_table
 
 
 def test_run_command_json(capfd: pytest.CaptureFixture[str], tmp_path: object) -> None:

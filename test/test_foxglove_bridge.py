@@ -17,8 +17,8 @@ from std_msgs.msg import String
 from websockets.typing import Subprotocol
 
 from sim_bridge.node import SimBridgeNode
-from slipctl.bag import msgdefs
-from slipctl.experiments.runner import RatioCommander
+from slipctl.bag.decoding import msgdefs
+from slipctl.experiments.engine.runner import RatioCommander
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove import tfmsg
 from slipctl.foxglove.bridge import FoxgloveBridge

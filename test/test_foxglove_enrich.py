@@ -19,13 +19,13 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from sim_bridge.terrain import load_terrain
-from slipctl.bag.reader import BagReader
+from slipctl.bag.container.reader import BagReader
 from slipctl.cli.main import main as cli
-from slipctl.core import kinematics as kin
-from slipctl.core.rotations import rotation_from_quaternion
-from slipctl.core.rover import load_rover
-from slipctl.experiments.runner import run_closed_loop
-from slipctl.experiments.spec import RunSpec
+from slipctl.core.kinematics import tree as kin
+from slipctl.core.kinematics.rotations import rotation_from_quaternion
+from slipctl.core.rover.preset import load_rover
+from slipctl.experiments.engine.runner import run_closed_loop
+from slipctl.experiments.engine.spec import RunSpec
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove.enrich import EnrichError, enrich
 from slipctl.foxglove.frames import by_child, compose

@@ -11,14 +11,14 @@ from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.typesys import Stores, get_typestore
 
-from slipctl.bag import msgdefs
-from slipctl.core import kinematics as kin
-from slipctl.core.rotations import (
+from slipctl.bag.decoding import msgdefs
+from slipctl.core.kinematics import tree as kin
+from slipctl.core.kinematics.rotations import (
     quaternion_from_rotation,
     rotation_from_quaternion,
     rotation_from_rpy,
 )
-from slipctl.core.rover import load_rover
+from slipctl.core.rover.preset import load_rover
 from slipctl.foxglove import tfmsg
 from slipctl.foxglove.frames import FrameError, RoverFrames, by_child, compose, odom_tf
 

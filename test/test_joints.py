@@ -1,4 +1,4 @@
-"""Joint states merged by name with per-joint stamps (slipctl.core.joints)."""
+"""Joint states merged by name with per-joint stamps (slipctl.core.inputs.joints)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from slipctl.core.joints import JointHistory, JointStateError
+from slipctl.core.inputs.joints import JointHistory, JointStateError
 
 NAN = math.nan
 

@@ -5,8 +5,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from slipctl.core.inverse_kinematics import body_command_twist, inverse_kinematics
-from slipctl.core.kinematics import (
+from slipctl.core.kinematics.inverse import body_command_twist, inverse_kinematics
+from slipctl.core.kinematics.rotations import (
+    KinematicsError,
+    angular_velocity_from_rpy_rates,
+    body_twist_to_odom,
+    rot_x,
+    rot_y,
+    rotation_from_quaternion,
+    rotation_from_rpy,
+    rpy_from_rotation,
+)
+from slipctl.core.kinematics.tree import (
     NormalMethod,
     azimuth,
     estimate_contact_normals,
@@ -18,17 +28,7 @@ from slipctl.core.kinematics import (
     wheel_terrain_frame,
     wheel_terrain_velocities,
 )
-from slipctl.core.rotations import (
-    KinematicsError,
-    angular_velocity_from_rpy_rates,
-    body_twist_to_odom,
-    rot_x,
-    rot_y,
-    rotation_from_quaternion,
-    rotation_from_rpy,
-    rpy_from_rotation,
-)
-from slipctl.core.rover import RoverGeometry, load_rover
+from slipctl.core.rover.preset import RoverGeometry, load_rover
 from test.geom import on_plane
 
 GEOM = RoverGeometry(l=0.25, d=0.22, h=0.20)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from slipctl.core.modes import (
+from slipctl.core.control.modes import (
     Mode,
     NonFiniteGuard,
     RateLimiter,
@@ -17,8 +17,8 @@ from slipctl.core.modes import (
     watchdog_stop,
     wheel_speeds,
 )
-from slipctl.core.params import ParameterError
-from slipctl.core.slip import slip_ratio
+from slipctl.core.rover.params import ParameterError
+from slipctl.core.terramechanics.slip import slip_ratio
 
 R_S = 0.1
 V_ID = np.array([0.10, 0.12, 0.08, 0.09])

@@ -1,4 +1,4 @@
-"""Validated ROS parameters (slipctl.ros.params) on a real rclpy node."""
+"""Validated ROS parameters (slipctl.ros.paramspec) on a real rclpy node."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from slipctl.ros.entry import make_executor
-from slipctl.ros.params import NodeParameterError, ParamSpec, declare_parameters
+from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
 
 SPECS = [
     ParamSpec("gain", 10.0, "proportional gain [-]", lo=0.0, hi=100.0),
@@ -91,7 +91,7 @@ def test_initial_choice_is_normalised(context: Context) -> None:
 def test_spec_from_a_bounded_field_and_plain_numbers(context: Context) -> None:
     import numpy as np
 
-    from slipctl.core.pid import PidParams
+    from slipctl.core.control.pid import PidParams
 
     spec = ParamSpec.from_field(PidParams, "tau_d", "derivative_filter")
     assert spec.default == PidParams().tau_d and "[s]" in spec.description

@@ -14,8 +14,8 @@ import pytest
 
 from sim_bridge.config import SimConfig
 from sim_bridge.world import SimWorld
-from slipctl.core.kinematics import NormalMethod, estimate_contact_normals, wheel_centres
-from slipctl.core.rotations import rotation_from_quaternion
+from slipctl.core.kinematics.rotations import rotation_from_quaternion
+from slipctl.core.kinematics.tree import NormalMethod, estimate_contact_normals, wheel_centres
 
 
 def normal_errors(terrain: str, seconds: float = 8.0, omega: float = 2.0) -> np.ndarray:

@@ -7,16 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from slipctl.core.description import RoverDescription, WheelDescription
-from slipctl.core.offline_slip import (
-    OfflineSlipError,
-    SlipSettings,
-    WheelSpeedScale,
-    estimate_clock_offset,
-    estimate_slip,
-    wheel_travel,
-)
-from slipctl.core.trajectory import (
+from slipctl.core.offline.description import RoverDescription, WheelDescription
+from slipctl.core.offline.trajectory import (
     GlitchFilter,
     TrajectoryError,
     find_glitches,
@@ -24,6 +16,14 @@ from slipctl.core.trajectory import (
     motion_from_poses,
     motion_from_twists,
     path_length,
+)
+from slipctl.core.offline.wheel_slip import (
+    OfflineSlipError,
+    SlipSettings,
+    WheelSpeedScale,
+    estimate_clock_offset,
+    estimate_slip,
+    wheel_travel,
 )
 from test import foreign
 

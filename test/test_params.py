@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from slipctl.core.params import (
+from slipctl.core.rover.params import (
     ParameterError,
     SoilParams,
     WheelParams,

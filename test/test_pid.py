@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from slipctl.core.params import ParameterError
-from slipctl.core.pid import PidParams, VelocityCompensator
+from slipctl.core.control.pid import PidParams, VelocityCompensator
+from slipctl.core.rover.params import ParameterError
 
 
 def _closed_loop(pid: VelocityCompensator, v_d: np.ndarray, slip: float, dt: float = 0.01,

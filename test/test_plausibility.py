@@ -1,4 +1,4 @@
-"""Plausibility bounds (slipctl.core.plausibility)."""
+"""Plausibility bounds (slipctl.core.inputs.plausibility)."""
 
 from __future__ import annotations
 
@@ -6,14 +6,14 @@ import math
 
 import pytest
 
-from slipctl.core.params import ParameterError
-from slipctl.core.plausibility import (
+from slipctl.core.inputs.plausibility import (
     ImplausibleInputError,
     InputLimits,
     PositionGate,
     check_components,
     check_stamp,
 )
+from slipctl.core.rover.params import ParameterError
 
 
 def test_limits_are_validated_with_their_bounds() -> None:

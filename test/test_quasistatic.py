@@ -8,17 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from slipctl.core.params import ParameterError, soil_preset
-from slipctl.core.planar_rover import (
-    PlanarJoint,
-    PlanarPose,
-    PlanarRover,
-    multiwheel_rover,
-    planar_rover_from_preset,
-    slip_dof,
-)
-from slipctl.core.quasistatic import QuasiStaticModel
-from slipctl.core.quasistatic_opt import (
+from slipctl.core.quasistatic.model import QuasiStaticModel
+from slipctl.core.quasistatic.optimal import (
     LOAD_MARGIN,
     equal_slip,
     front_rear_ratio,
@@ -26,7 +17,16 @@ from slipctl.core.quasistatic_opt import (
     paper_ratio_set,
     ratio_sweep,
 )
-from slipctl.core.rover import load_rover
+from slipctl.core.quasistatic.planar import (
+    PlanarJoint,
+    PlanarPose,
+    PlanarRover,
+    multiwheel_rover,
+    planar_rover_from_preset,
+    slip_dof,
+)
+from slipctl.core.rover.params import ParameterError, soil_preset
+from slipctl.core.rover.preset import load_rover
 
 SLOPE = math.radians(9.0)
 
@@ -35,7 +35,7 @@ SLOPE = math.radians(9.0)
 def rover() -> PlanarRover:
     # The tests' regimes (where the optimum is interior, which T_max binds, which
     # wheel lifts first) were derived on the uncalibrated Ishigami soil; pin it so a
-    # recalibration of the preset (slipctl/experiments/calibrate.py) cannot move them.
+    # recalibration of the preset (slipctl/experiments/studies/calibrate.py) cannot move them.
     preset = load_rover()
     return planar_rover_from_preset(
         dataclasses.replace(preset, soil=soil_preset("lunar_regolith_sim_ishigami2007")))

@@ -10,9 +10,9 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray
 
+from slipctl.core.control.modes import TargetSet
 from slipctl.core.errors import DomainError
-from slipctl.core.modes import TargetSet
-from slipctl.core.plausibility import ImplausibleInputError, InputLimits
+from slipctl.core.inputs.plausibility import ImplausibleInputError, InputLimits
 from slipctl.ros.convert import (
     WATCHDOG,
     MessageError,

@@ -6,11 +6,15 @@ from pathlib import Path
 
 import pytest
 
-from slipctl.experiments.result import RunMetrics, RunResult
-from slipctl.experiments.severity import analyse, conditions, crossing, levels, paper_points
-from slipctl.experiments.severity_report import p_law_speed, plot_severity, severity_markdown
-from slipctl.experiments.spec import RunSpec
-from slipctl.experiments.sweep import Sweep
+from slipctl.experiments.engine.result import RunMetrics, RunResult
+from slipctl.experiments.engine.spec import RunSpec
+from slipctl.experiments.engine.sweep import Sweep
+from slipctl.experiments.studies.severity import analyse, conditions, crossing, levels, paper_points
+from slipctl.experiments.studies.severity_report import (
+    p_law_speed,
+    plot_severity,
+    severity_markdown,
+)
 
 L = 2.5            # the x0 = 1.5-4 m window [m]
 V_D = 0.2

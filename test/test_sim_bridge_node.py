@@ -33,9 +33,9 @@ from sim_bridge.config import SimConfig
 from sim_bridge.messages import OdomNoise, sim_stamp
 from sim_bridge.node import STEER_TOPIC, WHEEL_TOPIC, SimBridgeNode
 from sim_bridge.world import SimWorld
-from slipctl.core.rover import load_rover
+from slipctl.core.rover.preset import load_rover
 from slipctl.ros.entry import make_executor
-from slipctl.ros.params import NodeParameterError
+from slipctl.ros.paramspec import NodeParameterError
 from test.rosutil import Collector, ros_context, spin_until
 
 ROVER = load_rover()

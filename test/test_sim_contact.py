@@ -14,11 +14,11 @@ import pytest
 
 from sim_bridge.contact import ContactParams, WheelContact
 from sim_bridge.terrain import Grid, flat, slope
-from slipctl.core.params import ParameterError
-from slipctl.core.rotations import rotation_from_quaternion
-from slipctl.core.rover import load_rover
-from slipctl.core.slip import slip_ratio
-from slipctl.core.terramechanics import WheelSoilModel
+from slipctl.core.kinematics.rotations import rotation_from_quaternion
+from slipctl.core.rover.params import ParameterError
+from slipctl.core.rover.preset import load_rover
+from slipctl.core.terramechanics.slip import slip_ratio
+from slipctl.core.terramechanics.wheel import WheelSoilModel
 
 ROVER = load_rover()
 MODEL = WheelSoilModel(ROVER.wheel, ROVER.soil)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from slipctl.core.slip import (
+from slipctl.core.terramechanics.slip import (
     driving_power,
     slip_ratio,
     tractive_efficiency,

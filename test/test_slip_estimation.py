@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from slipctl.core.inverse_kinematics import body_command_twist, inverse_kinematics
-from slipctl.core.kinematics import NormalMethod
-from slipctl.core.params import ParameterError
-from slipctl.core.rotations import rotation_from_rpy
-from slipctl.core.rover import RoverGeometry
-from slipctl.core.slip_estimation import SlipEstimator, SlipEstimatorParams
+from slipctl.core.control.slip_estimation import SlipEstimator, SlipEstimatorParams
+from slipctl.core.kinematics.inverse import body_command_twist, inverse_kinematics
+from slipctl.core.kinematics.rotations import rotation_from_rpy
+from slipctl.core.kinematics.tree import NormalMethod
+from slipctl.core.rover.params import ParameterError
+from slipctl.core.rover.preset import RoverGeometry
 from test.geom import on_plane
 
 GEOM = RoverGeometry(l=0.25, d=0.22, h=0.20)

@@ -8,18 +8,18 @@ from pathlib import Path
 
 import pytest
 
-from slipctl.experiments.graph_params import (
+from slipctl.experiments.engine.graph_params import (
     ParamsFileError,
     graph_parameters,
     merge,
     node_overrides,
     read_params_file,
 )
-from slipctl.experiments.progress import Progress
-from slipctl.experiments.result import RunMetrics, RunResult
-from slipctl.experiments.spec import RunSpec, RunSpecError
-from slipctl.experiments.sweep import SweepError, load_sweep, sweep_from_mapping
-from slipctl.experiments.table import ResultTable
+from slipctl.experiments.engine.progress import Progress
+from slipctl.experiments.engine.result import RunMetrics, RunResult
+from slipctl.experiments.engine.spec import RunSpec, RunSpecError
+from slipctl.experiments.engine.sweep import SweepError, load_sweep, sweep_from_mapping
+from slipctl.experiments.engine.table import ResultTable
 from slipctl.paths import config_dir
 
 BUMPY = "bumped_unsymmetrical"
@@ -196,9 +196,9 @@ def test_plain_progress_lines_have_an_eta() -> None:
 def test_soil_config_swaps_the_rovers_soil_for_one_run() -> None:
     import os
 
-    from slipctl.core.params import ParameterError
-    from slipctl.core.rover import load_rover
-    from slipctl.experiments.soil import soil_config
+    from slipctl.core.rover.params import ParameterError
+    from slipctl.core.rover.preset import load_rover
+    from slipctl.experiments.engine.soil import soil_config
 
     before = load_rover().soil
     with soil_config("dry_sand_ding2015") as folder:
@@ -216,7 +216,7 @@ def test_soil_config_swaps_the_rovers_soil_for_one_run() -> None:
 def test_an_override_naming_no_parameter_is_refused() -> None:
     import os
 
-    from slipctl.experiments.runner import RunError, run_closed_loop
+    from slipctl.experiments.engine.runner import RunError, run_closed_loop
 
     spec = RunSpec(terrain="flat", method="M1", overrides={"velocity_compensator.kdd": 1.0},
                    domain_id=int(os.environ["ROS_DOMAIN_ID"]))
@@ -232,7 +232,7 @@ def test_a_run_leaves_the_process_logger_levels_as_they_were() -> None:
 
     from rclpy.logging import get_logger_level
 
-    from slipctl.experiments.runner import GRAPH_NODES, RunError, run_closed_loop
+    from slipctl.experiments.engine.runner import GRAPH_NODES, RunError, run_closed_loop
 
     before = {n: get_logger_level(n) for n in GRAPH_NODES}
     with pytest.raises(RunError):

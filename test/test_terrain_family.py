@@ -10,7 +10,7 @@ from rclpy.parameter import Parameter
 
 from sim_bridge.terrain import load_terrain
 from sim_bridge.terrain_family import parse_terrain, terrain_text
-from slipctl.core.params import ParameterError
+from slipctl.core.rover.params import ParameterError
 from test.rosutil import ros_context
 
 BUMPY = "bumped_unsymmetrical"
@@ -92,7 +92,7 @@ def test_bad_terrain_strings_are_refused(text: str, message: str) -> None:
 
 def test_sim_bridge_takes_the_same_string() -> None:
     from sim_bridge.node import SimBridgeNode
-    from slipctl.ros.params import NodeParameterError
+    from slipctl.ros.paramspec import NodeParameterError
 
     with ros_context() as ctx:
         bridge = SimBridgeNode(context=ctx, parameter_overrides=[

@@ -7,14 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from slipctl.core.params import SoilParams, WheelParams, soil_preset, wheel_preset
-from slipctl.core.terramechanics import (
+from slipctl.core.rover.params import SoilParams, WheelParams, soil_preset, wheel_preset
+from slipctl.core.terramechanics.wheel import (
     LoadError,
     SlipRangeError,
     WheelSoilModel,
     simplified_resistance_torque,
 )
-from slipctl.core.terramechanics_ref import ReferenceModel
+from test.support.terramechanics_ref import ReferenceModel
 
 WHEEL = WheelParams(r=0.092, b=0.11, h=0.010, n_lugs=30, lambda_s=0.5, name="test")
 # A cohesive soil with slip-sinkage and rebound, so every term of the model is live.

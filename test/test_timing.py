@@ -1,10 +1,10 @@
-"""Steps between sample stamps (slipctl.core.timing.SampleClock)."""
+"""Steps between sample stamps (slipctl.core.inputs.timing.SampleClock)."""
 
 from __future__ import annotations
 
 import pytest
 
-from slipctl.core.timing import SampleClock, StepKind
+from slipctl.core.inputs.timing import SampleClock, StepKind
 
 
 def test_kinds() -> None:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import yaml
 
-from slipctl.bag.writer import QosProfile
+from slipctl.bag.container.writer import QosProfile
 from slipctl.core.errors import DomainError
 
 

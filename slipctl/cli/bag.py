@@ -16,6 +16,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from slipctl.bag.analysis.signals import BagInputs, Run
 from slipctl.bag.cliargs import (
     damage_argument,
     input_arguments,
@@ -23,8 +24,7 @@ from slipctl.bag.cliargs import (
     record_arguments,
     slip_arguments,
 )
-from slipctl.bag.reader import BagReader
-from slipctl.bag.signals import BagInputs, Run
+from slipctl.bag.container.reader import BagReader
 from slipctl.cli.common import print_json
 
 
@@ -147,9 +147,9 @@ def _finish(readers: list[BagReader], args: argparse.Namespace,
 
 
 def _inputs(args: argparse.Namespace, reader: BagReader) -> BagInputs:
-    from slipctl.bag.describe import description_for_bag
-    from slipctl.core.offline_slip import WheelSpeedScale
-    from slipctl.core.trajectory import GlitchFilter
+    from slipctl.bag.analysis.describe import description_for_bag
+    from slipctl.core.offline.trajectory import GlitchFilter
+    from slipctl.core.offline.wheel_slip import WheelSpeedScale
 
     desc = description_for_bag(reader, args.description, args.wheel_radius,
                                args.shearing_radius)
@@ -173,9 +173,9 @@ def _out_file(out: str, stem: str) -> Path:
 
 def _with_estimated_slip(run: Run) -> None:
     """Give a run without a slip topic the offline estimate, where one can be made."""
-    from slipctl.bag.slip import estimate_run, slip_series
+    from slipctl.bag.analysis.wheel_slip import estimate_run, slip_series
     from slipctl.core.errors import DomainError
-    from slipctl.core.offline_slip import SlipSettings
+    from slipctl.core.offline.wheel_slip import SlipSettings
 
     if run.slip is not None or run.velocity is None or run.motion is None:
         return
@@ -189,7 +189,7 @@ def _with_estimated_slip(run: Run) -> None:
 
 # ------------------------------------------------------------------ commands
 def _info(args: argparse.Namespace) -> int:
-    from slipctl.bag.inspect import format_info, info
+    from slipctl.bag.analysis.inspect import format_info, info
 
     with BagReader(args.bag) as r:
         if not args.quick:
@@ -206,7 +206,7 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _echo(args: argparse.Namespace) -> int:
-    from slipctl.bag.inspect import echo
+    from slipctl.bag.analysis.inspect import echo
 
     if args.limit is not None and args.limit < 0:
         print(f"slipctl bag: error: --limit {args.limit} must be >= 0", file=sys.stderr)
@@ -221,7 +221,7 @@ def _echo(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from slipctl.bag.inspect import export_csv
+    from slipctl.bag.analysis.inspect import export_csv
 
     with BagReader(args.bag) as r:
         res = export_csv(r, args.csv, args.topics)
@@ -235,7 +235,7 @@ def _export(args: argparse.Namespace) -> int:
 
 
 def _summary(args: argparse.Namespace) -> int:
-    from slipctl.bag.inspect import format_summary, summary
+    from slipctl.bag.analysis.inspect import format_summary, summary
 
     with BagReader(args.bag) as r:
         d = summary(r, args.x_from, args.x_to, _inputs(args, r))
@@ -244,8 +244,8 @@ def _summary(args: argparse.Namespace) -> int:
 
 
 def _slip(args: argparse.Namespace) -> int:
-    from slipctl.bag.slip import format_slip, plot_slip, slip_report
-    from slipctl.core.offline_slip import SlipSettings
+    from slipctl.bag.analysis.wheel_slip import format_slip, plot_slip, slip_report
+    from slipctl.core.offline.wheel_slip import SlipSettings
 
     settings = SlipSettings(window=args.window, v_min=args.v_min,
                             min_turn_radius=args.min_turn_radius, max_gap=args.max_gap,
@@ -268,8 +268,8 @@ def _slip(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
-    from slipctl.bag.plot import plot_run
-    from slipctl.bag.signals import load_run
+    from slipctl.bag.analysis.plot import plot_run
+    from slipctl.bag.analysis.signals import load_run
 
     with BagReader(args.bag) as r:
         run = load_run(r, _inputs(args, r))
@@ -283,8 +283,8 @@ def _plot(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from slipctl.bag.plot import plot_compare
-    from slipctl.bag.signals import load_run
+    from slipctl.bag.analysis.plot import plot_compare
+    from slipctl.bag.analysis.signals import load_run
 
     runs = []
     readers = []

@@ -2,7 +2,7 @@
 
 Every command writes to its folder under ``out/`` (report, plots, the runs table);
 ``--write-docs`` also regenerates its sections of docs/. Batches run on the dask
-engine (:mod:`slipctl.experiments.engine`).
+engine (:mod:`slipctl.experiments.engine.cluster`).
 """
 
 from __future__ import annotations
@@ -153,7 +153,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     add_batch_options(cmp_, "out/compare")
     cmp_.set_defaults(func=run_compare_cmd)
 
-    from slipctl.cli.sweep import register_sweeps
+    from slipctl.cli.sweep_cmd import register_sweeps
 
     register_sweeps(esub)
 
@@ -169,8 +169,8 @@ def _csv(text: str) -> list[str]:
 
 def run_fig2_cmd(args: argparse.Namespace) -> int:
     """``experiment fig2``."""
-    from slipctl.experiments.fig2 import plot_curves, report, run_fig2
-    from slipctl.experiments.outputs import Outputs
+    from slipctl.experiments.engine.outputs import Outputs
+    from slipctl.experiments.studies.fig2 import plot_curves, report, run_fig2
 
     curves = run_fig2(soil=args.soil, load=args.load)
     out = Outputs(Path(args.out), Path(args.docs_dir) if args.write_docs else None)
@@ -194,10 +194,10 @@ def run_one_cmd(args: argparse.Namespace) -> int:
 
 def _run_one(args: argparse.Namespace) -> int:
     from slipctl.core.errors import DomainError
-    from slipctl.experiments.result import RunResult
-    from slipctl.experiments.runner import RunError, run_closed_loop, stderr_progress
-    from slipctl.experiments.spec import RunSpec
-    from slipctl.experiments.task import bind_to_parent
+    from slipctl.experiments.engine.result import RunResult
+    from slipctl.experiments.engine.runner import RunError, run_closed_loop, stderr_progress
+    from slipctl.experiments.engine.spec import RunSpec
+    from slipctl.experiments.engine.task import bind_to_parent
 
     if args.spec_json:
         bind_to_parent()
@@ -231,7 +231,7 @@ def _run_one(args: argparse.Namespace) -> int:
 
 def run_table3_cmd(args: argparse.Namespace) -> int:
     """``experiment table3``."""
-    from slipctl.experiments.reports import table3
+    from slipctl.experiments.studies.reports import table3
 
     seeds = [args.seed + i for i in range(args.seeds)] if args.seeds else [args.seed]
     rep = table3(seeds=seeds, methods=[m.upper() for m in _csv(args.methods)],
@@ -252,7 +252,7 @@ def run_table3_cmd(args: argparse.Namespace) -> int:
 
 def run_fig7_cmd(args: argparse.Namespace) -> int:
     """``experiment fig7``."""
-    from slipctl.experiments.fig7_dynamic import fig7, fig7_markdown
+    from slipctl.experiments.studies.fig7 import fig7, fig7_markdown
 
     ratios = list(parse_range(args.ratios)) if args.ratios else None
     rep = fig7(bag_dir=Path(args.bags), outputs=outputs_from(args), engine=engine_from(args),
@@ -266,7 +266,7 @@ def run_fig7_cmd(args: argparse.Namespace) -> int:
 
 def run_fig12_cmd(args: argparse.Namespace) -> int:
     """``experiment fig12``."""
-    from slipctl.experiments.reports import table3
+    from slipctl.experiments.studies.reports import table3
 
     rep = table3(seeds=[args.seed], methods=["M1", "M2", "M3"],
                  terrains=["bumped_unsymmetrical", "random_rough"], v_d=args.v_d,
@@ -284,7 +284,7 @@ def run_fig12_cmd(args: argparse.Namespace) -> int:
 
 def run_noise_cmd(args: argparse.Namespace) -> int:
     """``experiment noise``."""
-    from slipctl.experiments.noise import noise_markdown, noise_study
+    from slipctl.experiments.studies.noise import noise_markdown, noise_study
 
     levels = [float(v) for v in parse_range(args.levels)]
     if any(v < 0.0 for v in levels):
@@ -300,7 +300,7 @@ def run_noise_cmd(args: argparse.Namespace) -> int:
 
 def run_compare_cmd(args: argparse.Namespace) -> int:
     """``experiment compare``: the README's main job."""
-    from slipctl.experiments.compare import compare
+    from slipctl.experiments.studies.compare import compare
 
     rep = compare(terrain=args.terrain, methods=[m.upper() for m in _csv(args.methods)],
                   v_d=args.v_d, bag_dir=Path(args.bags), outputs=outputs_from(args),

@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from slipctl.experiments.engine import EngineOptions
-from slipctl.experiments.outputs import Outputs
-from slipctl.experiments.progress import Progress
+from slipctl.experiments.engine.cluster import EngineOptions
+from slipctl.experiments.engine.outputs import Outputs
+from slipctl.experiments.engine.progress import Progress
 
 
 def positive_int(text: str) -> int:

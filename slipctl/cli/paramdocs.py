@@ -13,7 +13,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from slipctl.ros.params import ParamSpec, plain
+from slipctl.ros.paramspec import ParamSpec, plain
 
 #: Node name -> module whose ``param_specs()`` lists its parameters.
 NODES = {

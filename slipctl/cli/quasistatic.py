@@ -70,7 +70,7 @@ def _check_slope(deg: float) -> float:
 
 def run_sweep(args: argparse.Namespace) -> int:
     """``quasistatic sweep``."""
-    from slipctl.experiments.fig7_quasistatic import (
+    from slipctl.experiments.studies.fig7_quasistatic import (
         fig7_json,
         format_fig7,
         multiwheel_rows,
@@ -111,9 +111,9 @@ def run_sweep(args: argparse.Namespace) -> int:
 
 def run_solve(args: argparse.Namespace) -> int:
     """``quasistatic solve``."""
-    from slipctl.core.planar_rover import PlanarPose, planar_rover_from_preset
-    from slipctl.core.quasistatic import QuasiStaticModel
-    from slipctl.core.rover import load_rover
+    from slipctl.core.quasistatic.model import QuasiStaticModel
+    from slipctl.core.quasistatic.planar import PlanarPose, planar_rover_from_preset
+    from slipctl.core.rover.preset import load_rover
 
     slope = _check_slope(args.slope_deg)
     model = QuasiStaticModel(planar_rover_from_preset(load_rover()))
@@ -151,7 +151,7 @@ def run_dof(args: argparse.Namespace) -> int:
     """``quasistatic dof``."""
     from dataclasses import asdict
 
-    from slipctl.core.planar_rover import slip_dof
+    from slipctl.core.quasistatic.planar import slip_dof
 
     d = slip_dof(args.n_s)
     if args.json:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 
 from slipctl.cli.common import parse_range, positive_float, print_json
-from slipctl.core.params import soil_preset, wheel_preset, wheel_symbols
-from slipctl.core.performance import TractionCurve, traction_curve
-from slipctl.core.terramechanics import WheelSoilModel
+from slipctl.core.rover.params import soil_preset, wheel_preset, wheel_symbols
+from slipctl.core.terramechanics.performance import TractionCurve, traction_curve
+from slipctl.core.terramechanics.wheel import WheelSoilModel
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -85,7 +85,7 @@ def run_curve(args: argparse.Namespace) -> int:
     else:
         print(format_curve(curve, model))
     if args.plot:
-        from slipctl.experiments.fig2 import plot_curves
+        from slipctl.experiments.studies.fig2 import plot_curves
 
         plot_curves({model.wheel.name: curve}, args.plot,
                     title=f"{model.soil.name}, W = {args.load:g} N")

@@ -78,7 +78,7 @@ def _view(args: argparse.Namespace) -> int:
 
 def _enrich(args: argparse.Namespace) -> int:
     from sim_bridge.terrain import load_terrain
-    from slipctl.core.rover import load_rover
+    from slipctl.core.rover.preset import load_rover
     from slipctl.foxglove.enrich import enrich
 
     rover = load_rover(Path(args.rover) if args.rover else None)

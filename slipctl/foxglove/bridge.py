@@ -33,10 +33,10 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 from sim_bridge.terrain import Heightfield, load_terrain, terrain_names
-from slipctl.bag import msgdefs
-from slipctl.bag.decode import DecodeError, decoder_for
-from slipctl.core.params import ParameterError
-from slipctl.core.rover import load_rover
+from slipctl.bag.decoding import msgdefs
+from slipctl.bag.decoding.decode import DecodeError, decoder_for
+from slipctl.core.rover.params import ParameterError
+from slipctl.core.rover.preset import load_rover
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove.frames import FrameError
 from slipctl.foxglove.scene import SceneError
@@ -45,7 +45,7 @@ from slipctl.foxglove.tfmsg import TFCodecError
 from slipctl.nodes.recorder import adapt_qos, offered
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.msgtypes import message_class
-from slipctl.ros.params import NodeParameterError, ParamSpec, declare_parameters
+from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
 
 SIM_NODE = "sim_bridge"
 _CLOCK = struct.Struct("<iI")

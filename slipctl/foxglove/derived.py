@@ -29,9 +29,9 @@ import numpy as np
 
 from sim_bridge.terrain import Heightfield
 from sim_bridge.urdf import rover_urdf
-from slipctl.bag.decode import stamp_ns as decoded_stamp_ns
-from slipctl.core.rotations import KinematicsError, rotation_from_quaternion
-from slipctl.core.rover import RoverParams
+from slipctl.bag.decoding.decode import stamp_ns as decoded_stamp_ns
+from slipctl.core.kinematics.rotations import KinematicsError, rotation_from_quaternion
+from slipctl.core.rover.preset import RoverParams
 from slipctl.foxglove import markers, tfmsg
 from slipctl.foxglove.frames import FrameError, RoverFrames, odom_tf, terrain_tf
 from slipctl.foxglove.scene import SceneError, contact_arrows
@@ -61,14 +61,14 @@ INPUTS = {
 
 def definition(type_name: str) -> str:
     """Complete ros2msg definition of a derived channel's type."""
-    from slipctl.bag import msgdefs
+    from slipctl.bag.decoding import msgdefs
 
     return tfmsg.definition() if type_name == tfmsg.TYPE_NAME else \
         msgdefs.full_definition(type_name)
 
 
 def stamp_ns(msg: Mapping[str, Any]) -> int:
-    """``header.stamp`` of a decoded message [ns] (:func:`slipctl.bag.decode.stamp_ns`)."""
+    """``header.stamp`` of a decoded message [ns] (:func:`slipctl.bag.decoding.decode.stamp_ns`)."""
     ns = decoded_stamp_ns(dict(msg))
     if ns is None:
         raise KeyError("message has no header.stamp")

@@ -29,11 +29,11 @@ from typing import Any
 import yaml
 
 from sim_bridge.terrain import Heightfield
-from slipctl.bag.decode import DecodeError
-from slipctl.bag.reader import BagError, BagReader, ChannelInfo
-from slipctl.bag.writer import INFINITE, BagWriter, QosProfile
+from slipctl.bag.container.reader import BagError, BagReader, ChannelInfo
+from slipctl.bag.container.writer import INFINITE, BagWriter, QosProfile
+from slipctl.bag.decoding.decode import DecodeError
 from slipctl.core.errors import DomainError
-from slipctl.core.rover import RoverParams
+from slipctl.core.rover.preset import RoverParams
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove.frames import FrameError
 from slipctl.foxglove.scene import SceneError

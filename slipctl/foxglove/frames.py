@@ -8,7 +8,7 @@ Frames (REP 105, the URDF of ``sim_bridge/urdf.py``)::
     steering_i -> wheel_i                   wheel joints (spin about y)
     odom -> terrain                         static: the terrain grid origin (x0, y0, 0)
 
-The joint transforms come from :func:`slipctl.core.kinematics.joint_transforms`, the
+The joint transforms come from :func:`slipctl.core.kinematics.tree.joint_transforms`, the
 same kinematics the controller uses; child link names are the joint names without
 ``_joint`` (:func:`sim_bridge.urdf.link_name`).  Joint names and geometry come
 from the rover preset, so a bag recorded on a real El-Dorado II gets the same tree.
@@ -24,9 +24,13 @@ import numpy as np
 
 from sim_bridge.urdf import link_name
 from slipctl.core.errors import DomainError
-from slipctl.core.kinematics import WHEEL_ROCKER, joint_transforms
-from slipctl.core.rotations import KinematicsError, quaternion_from_rotation, unit_quaternion
-from slipctl.core.rover import RoverGeometry, RoverParams
+from slipctl.core.kinematics.rotations import (
+    KinematicsError,
+    quaternion_from_rotation,
+    unit_quaternion,
+)
+from slipctl.core.kinematics.tree import WHEEL_ROCKER, joint_transforms
+from slipctl.core.rover.preset import RoverGeometry, RoverParams
 from slipctl.foxglove.tfmsg import Transform
 
 ODOM_FRAME = "odom"
@@ -57,7 +61,7 @@ class RoverFrames:
 
     @classmethod
     def from_rover(cls, rover: RoverParams) -> RoverFrames:
-        """The tree of a rover preset (:func:`slipctl.core.rover.load_rover`)."""
+        """The tree of a rover preset (:func:`slipctl.core.rover.preset.load_rover`)."""
         return cls(rover.geometry, tuple(rover.rocker_joints),  # type: ignore[arg-type]
                    tuple(rover.steering_joints),  # type: ignore[arg-type]
                    tuple(rover.wheel_joints))  # type: ignore[arg-type]
@@ -155,7 +159,7 @@ def compose(chain: Sequence[Transform]) -> tuple[np.ndarray, np.ndarray]:
 
     The transforms must be consecutive (each child is the next one's parent).
     """
-    from slipctl.core.rotations import rotation_from_quaternion
+    from slipctl.core.kinematics.rotations import rotation_from_quaternion
 
     p, R = np.zeros(3), np.eye(3)
     for i, t in enumerate(chain):

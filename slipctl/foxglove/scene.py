@@ -21,14 +21,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from sim_bridge.terrain import Heightfield
 from slipctl.core.errors import DomainError
-from slipctl.core.kinematics import (
+from slipctl.core.kinematics.tree import (
     azimuth,
     estimate_contact_normals,
     wheel_centres,
     wheel_forward_axes,
     wheel_terrain_frame,
 )
-from slipctl.core.rover import RoverGeometry
+from slipctl.core.rover.preset import RoverGeometry
 
 FloatArray = NDArray[np.float64]
 

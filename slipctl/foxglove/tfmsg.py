@@ -5,7 +5,7 @@ module writes what the real package produces, byte for byte:
 
 * the ``.msg`` text (``geometry_msgs/TransformStamped[] transforms``) and the complete
   ``ros2msg`` definition rosbag2 stores (the root text, then the dependencies, built
-  by :mod:`slipctl.bag.msgdefs` from the installed geometry_msgs / std_msgs files);
+  by :mod:`slipctl.bag.decoding.msgdefs` from the installed geometry_msgs / std_msgs files);
 * the REP 2011 type hash (``RIHS01_...``), computed from the installed type
   description of ``geometry_msgs/msg/TransformStamped`` by the algorithm of
   rosidl_generator_type_description (JSON with ``", "`` / ``": "`` separators, default
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
-from slipctl.bag import msgdefs
+from slipctl.bag.decoding import msgdefs
 from slipctl.core.errors import DomainError
 
 TYPE_NAME = "tf2_msgs/msg/TFMessage"
@@ -70,7 +70,7 @@ class Transform:
 def definition() -> str:
     """The complete ``ros2msg`` definition of tf2_msgs/msg/TFMessage, as rosbag2 writes it.
 
-    Raises :class:`slipctl.bag.msgdefs.MessageDefinitionError` when geometry_msgs is
+    Raises :class:`slipctl.bag.decoding.msgdefs.MessageDefinitionError` when geometry_msgs is
     not installed.
     """
     return (MSG_TEXT + f"\n{msgdefs.SEPARATOR}\nMSG: geometry_msgs/TransformStamped\n"

@@ -5,7 +5,7 @@ stamped with the odometry sample the compensator stepped on) it computes every
 wheel's desired linear velocity v_i [m/s] and steering angle delta_di [rad] for v_c
 and for v_d (``/cmd_vel``), from the attitude and body rates of that odometry
 sample (``/odom``) and the rocker angles (``/joint_states``, merged by name), with
-the contact normals of :func:`slipctl.core.kinematics.contact_normals`.  It
+the contact normals of :func:`slipctl.core.kinematics.tree.contact_normals`.  It
 publishes ``~/wheel_targets`` (:func:`slipctl.ros.convert.encode_targets`), also
 when it cannot compute them (then marked not ok, so the mux answers with a stop
 and names what was missing).  Fail-safe rules: docs/safety.md.
@@ -23,13 +23,13 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from slipctl.core.control.modes import TargetSet
 from slipctl.core.errors import DomainError
-from slipctl.core.inverse_kinematics import command_targets
-from slipctl.core.joints import JointHistory
-from slipctl.core.kinematics import contact_normals
-from slipctl.core.modes import TargetSet
-from slipctl.core.plausibility import check_components, check_stamp
-from slipctl.core.rover import load_rover
+from slipctl.core.inputs.joints import JointHistory
+from slipctl.core.inputs.plausibility import check_components, check_stamp
+from slipctl.core.kinematics.inverse import command_targets
+from slipctl.core.kinematics.tree import contact_normals
+from slipctl.core.rover.preset import load_rover
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import (
@@ -44,7 +44,7 @@ from slipctl.ros.convert import (
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import Freshness
 from slipctl.ros.logs import ProblemLog, ros_seconds
-from slipctl.ros.params import ParamSpec, declare_parameters
+from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import (
     geometry_from,
     geometry_specs,
@@ -77,7 +77,7 @@ def param_specs() -> list[ParamSpec]:
 
 
 class InverseKinematicsNode(Node):
-    """Thin shell over :func:`slipctl.core.kinematics.command_targets`."""
+    """Thin shell over :func:`slipctl.core.kinematics.tree.command_targets`."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("inverse_kinematics", **kwargs)

@@ -6,7 +6,7 @@ odometry pose along its heading, at ``speed`` with heading correction; publishes
 ``/cmd_vel`` (geometry_msgs/Twist) once per odometry message and ``~/done``
 (std_msgs/Bool, latched) when the end is reached.  Odometry poses are checked
 against the plausibility bounds and a position that jumps further than the rover
-can move is refused until it persists (:class:`slipctl.core.plausibility.PositionGate`),
+can move is refused until it persists (:class:`slipctl.core.inputs.plausibility.PositionGate`),
 so one bad sample cannot end or divert the mission.  Fail-safe rules: docs/safety.md.
 """
 
@@ -21,15 +21,15 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import Bool
 
+from slipctl.core.control.path_follow import PathFollower, PathFollowerParams, straight_line
 from slipctl.core.errors import DomainError
-from slipctl.core.path_follow import PathFollower, PathFollowerParams, straight_line
-from slipctl.core.plausibility import PositionGate, check_stamp
-from slipctl.core.rotations import rpy_from_rotation
+from slipctl.core.inputs.plausibility import PositionGate, check_stamp
+from slipctl.core.kinematics.rotations import rpy_from_rotation
 from slipctl.ros import topics
 from slipctl.ros.convert import make_twist, odom_sample
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
-from slipctl.ros.params import NodeParameterError, ParamSpec, declare_parameters
+from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from
 
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_position_jump",
@@ -50,7 +50,7 @@ def param_specs() -> list[ParamSpec]:
 
 
 class PathFollowerNode(Node):
-    """Thin shell over :class:`slipctl.core.path_follow.PathFollower`."""
+    """Thin shell over :class:`slipctl.core.control.path_follow.PathFollower`."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("path_follower", **kwargs)

@@ -26,12 +26,12 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from slipctl.bag.cliargs import play_arguments
+from slipctl.bag.container.reader import BagReader
 from slipctl.bag.playback import Timing, offered_qos, parse_remaps, replay_qos
-from slipctl.bag.reader import BagReader
 from slipctl.core.errors import DomainError
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.msgtypes import message_class
-from slipctl.ros.params import NodeParameterError, ParamSpec, declare_parameters
+from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
 
 PARAMS = (
     ParamSpec("bag", "", "bag to play (.mcap file or bag directory)", read_only=True),

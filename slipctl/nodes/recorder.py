@@ -6,7 +6,7 @@ periodically, so topics appearing later are recorded from then on.  The
 subscription QoS adapts to the publishers' offers as rosbag2 does: reliable
 only if every publisher offers reliable, transient-local only if every one
 does.  SIGINT/SIGTERM close the bag cleanly (summary written); after SIGKILL
-:class:`slipctl.bag.reader.BagReader` recovers every finished chunk (see
+:class:`slipctl.bag.container.reader.BagReader` recovers every finished chunk (see
 docs/bags.md for the bound on what is lost).  An existing bag at the output is
 refused unless ``overwrite`` is set.  A write that fails (a full disk) is logged
 as one ERROR, recording stops (messages arriving later are dropped, the file is
@@ -37,10 +37,10 @@ from rclpy.qos import (
 )
 
 from slipctl.bag.cliargs import record_arguments
-from slipctl.bag.writer import INFINITE, BagWriter, QosProfile, WriterError
+from slipctl.bag.container.writer import INFINITE, BagWriter, QosProfile, WriterError
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.msgtypes import message_class
-from slipctl.ros.params import NodeParameterError, ParamSpec, declare_parameters
+from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
 
 #: The writer thread wakes this often [s], or when this many messages are queued.
 WAKE_PERIOD = 0.03

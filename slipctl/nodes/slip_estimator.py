@@ -5,7 +5,7 @@ Subscribes ``/odom`` (body attitude and twist, as visual odometry gives it) and
 with per-joint stamps: a driver may split them over several messages).  Once per
 odometry sample it takes the joint samples nearest that stamp (within
 ``sync_tolerance``; odometry may be stamped tens of milliseconds behind the
-encoders) and runs :class:`slipctl.core.slip_estimation.SlipEstimator`, publishing
+encoders) and runs :class:`slipctl.core.control.slip_estimation.SlipEstimator`, publishing
 ``~/slip`` and ``~/slip_angle`` (std_msgs/Float64MultiArray, wheel-joint order).
 Pairing by stamp, never by arrival, makes the estimate independent of the order in
 which the streams arrive (live or replayed from a bag).  Fail-safe rules:
@@ -22,18 +22,18 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from slipctl.core.control.slip_estimation import SlipEstimator, SlipEstimatorParams
 from slipctl.core.errors import DomainError
-from slipctl.core.joints import JointHistory
-from slipctl.core.plausibility import check_components, check_stamp
-from slipctl.core.rover import load_rover
-from slipctl.core.slip_estimation import SlipEstimator, SlipEstimatorParams
-from slipctl.core.timing import SampleClock, StepKind
+from slipctl.core.inputs.joints import JointHistory
+from slipctl.core.inputs.plausibility import check_components, check_stamp
+from slipctl.core.inputs.timing import SampleClock, StepKind
+from slipctl.core.rover.preset import load_rover
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import OdomSample, float_array, joint_arrays, odom_sample
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
-from slipctl.ros.params import ParamSpec, declare_parameters
+from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import (
     geometry_from,
     geometry_specs,

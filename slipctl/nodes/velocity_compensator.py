@@ -6,7 +6,7 @@
 rate passed through).  It runs once per odometry message (``trigger: odom``) or
 once per new ``/cmd_vel`` (``trigger: cmd_vel``, a strict chain for lockstep runs).
 ``enabled: false`` is the passthrough of method M2.  The PID advances by the time
-between odometry stamps (:class:`slipctl.core.timing.SampleClock`): a stamp that
+between odometry stamps (:class:`slipctl.core.inputs.timing.SampleClock`): a stamp that
 goes back or a pause longer than ``input_timeout`` restarts it.  Fail-safe rules:
 docs/safety.md.
 """
@@ -19,16 +19,16 @@ from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
+from slipctl.core.control.pid import PidParams, VelocityCompensator
 from slipctl.core.errors import DomainError
-from slipctl.core.pid import PidParams, VelocityCompensator
-from slipctl.core.plausibility import check_stamp
-from slipctl.core.timing import SampleClock, StepKind
+from slipctl.core.inputs.plausibility import check_stamp
+from slipctl.core.inputs.timing import SampleClock, StepKind
 from slipctl.ros import topics
 from slipctl.ros.convert import OdomSample, make_twist_stamped, odom_sample, twist_values
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import Freshness
 from slipctl.ros.logs import ProblemLog, ros_seconds
-from slipctl.ros.params import ParamSpec, declare_parameters
+from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from
 from slipctl.ros.timeouts import input_timeout_spec
 

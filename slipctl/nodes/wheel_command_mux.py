@@ -1,7 +1,7 @@
 """``wheel_command_mux``: the command law in force (M1, M2, M3, Eq. 12) to the driver.
 
 Once per ``/inverse_kinematics/wheel_targets`` it applies the law of the method in
-force (parameter ``method``, switchable at run time; :func:`slipctl.core.modes.command`
+force (parameter ``method``, switchable at run time; :func:`slipctl.core.control.modes.command`
 picks the wheel speeds and the steering row), the speed, acceleration and steering
 limits, and publishes ``/steering_position_controller/commands`` then
 ``/wheel_velocity_controller/commands``.  Every targets message is answered, with
@@ -32,8 +32,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
-from slipctl.core.errors import DomainError
-from slipctl.core.modes import (
+from slipctl.core.control.modes import (
     CLOCK_JITTER,
     Mode,
     NonFiniteGuard,
@@ -43,14 +42,15 @@ from slipctl.core.modes import (
     command,
     command_vector,
 )
-from slipctl.core.rover import load_rover
-from slipctl.core.timing import SampleClock
+from slipctl.core.errors import DomainError
+from slipctl.core.inputs.timing import SampleClock
+from slipctl.core.rover.preset import load_rover
 from slipctl.ros import topics
 from slipctl.ros.convert import WATCHDOG, decode_targets, encode_command, vector
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import ClockLiveliness, Freshness
 from slipctl.ros.logs import ProblemLog, ros_seconds
-from slipctl.ros.params import ParamSpec, declare_parameters
+from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import shearing_radius_spec, steering_limit_spec
 from slipctl.ros.timeouts import input_timeout_spec
 
@@ -77,7 +77,7 @@ def param_specs() -> list[ParamSpec]:
 
 
 class WheelCommandMuxNode(Node):
-    """Thin shell over :mod:`slipctl.core.modes`."""
+    """Thin shell over :mod:`slipctl.core.control.modes`."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("wheel_command_mux", **kwargs)

@@ -119,7 +119,7 @@ class JointStateReader:
     def read(self, data: Buffer) -> tuple[tuple[str, ...], tuple[float, ...],
                                           tuple[float, ...], tuple[float, ...], int] | None:
         """``(names, position, velocity, effort, stamp [ns])``; each array empty or as
-        long as the message made it (:class:`slipctl.core.joints.JointHistory`
+        long as the message made it (:class:`slipctl.core.inputs.joints.JointHistory`
         checks the lengths)."""
         if not little_endian_cdr(data):
             return None

@@ -1,8 +1,8 @@
 """Message <-> value conversions, one per message kind (no maths beyond unpacking).
 
-Every reader checks shape, finiteness and plausibility (:mod:`slipctl.core.plausibility`)
+Every reader checks shape, finiteness and plausibility (:mod:`slipctl.core.inputs.plausibility`)
 and raises a :class:`~slipctl.core.errors.DomainError` (:class:`MessageError` or
-:class:`~slipctl.core.plausibility.ImplausibleInputError`) naming the bad content, so no
+:class:`~slipctl.core.inputs.plausibility.ImplausibleInputError`) naming the bad content, so no
 malformed or absurd message reaches the core; nodes catch it, log it (throttled)
 and drop the message.  The writers build the standard messages the nodes publish,
 including the two encodings of our own: the inverse kinematics' wheel targets
@@ -27,10 +27,14 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from slipctl.core.control.modes import TargetSet
 from slipctl.core.errors import DomainError
-from slipctl.core.modes import TargetSet
-from slipctl.core.plausibility import InputLimits, check_components
-from slipctl.core.rotations import QUATERNION_NORM_TOLERANCE, quat_matrix_into, unit_quaternion
+from slipctl.core.inputs.plausibility import InputLimits, check_components
+from slipctl.core.kinematics.rotations import (
+    QUATERNION_NORM_TOLERANCE,
+    quat_matrix_into,
+    unit_quaternion,
+)
 from slipctl.ros import cdr
 from slipctl.ros.cdr import MessageError
 
@@ -231,7 +235,7 @@ def joint_arrays(msg: JointState | bytes, reader: cdr.JointStateReader | None = 
                             Sequence[float], float]:
     """``(names, position, velocity, effort, stamp [s])`` of a JointState (or its
     serialized bytes, read by ``reader``), for
-    :meth:`slipctl.core.joints.JointHistory.update` (which checks them)."""
+    :meth:`slipctl.core.inputs.joints.JointHistory.update` (which checks them)."""
     if isinstance(msg, bytes | memoryview):
         raw = (reader or cdr.JointStateReader()).read(msg)
         if raw is None:

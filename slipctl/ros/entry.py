@@ -14,8 +14,8 @@ from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-from slipctl.core.params import ParameterError
-from slipctl.ros.params import NodeParameterError
+from slipctl.core.rover.params import ParameterError
+from slipctl.ros.paramspec import NodeParameterError
 from slipctl.ros.sim_clock import share_sim_clock
 
 

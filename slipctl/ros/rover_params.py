@@ -12,9 +12,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from slipctl.core.plausibility import InputLimits
-from slipctl.core.rover import RoverGeometry, RoverParams
-from slipctl.ros.params import ParamSpec
+from slipctl.core.inputs.plausibility import InputLimits
+from slipctl.core.rover.preset import RoverGeometry, RoverParams
+from slipctl.ros.paramspec import ParamSpec
 
 #: Parameter name of each joint group, and what it lists.
 JOINT_GROUPS = {

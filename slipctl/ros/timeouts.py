@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from slipctl.ros.params import ParamSpec
+from slipctl.ros.paramspec import ParamSpec
 
 #: Default input timeout [s]: 25 periods of a 100 Hz driver, 5 of 20 Hz odometry.
 INPUT_TIMEOUT = 0.25

@@ -20,11 +20,11 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
 
-from slipctl.core.inverse_kinematics import command_targets
-from slipctl.core.kinematics import contact_normals
-from slipctl.core.plausibility import InputLimits
-from slipctl.core.rover import load_rover
-from slipctl.core.slip_estimation import SlipEstimator, SlipEstimatorParams
+from slipctl.core.control.slip_estimation import SlipEstimator, SlipEstimatorParams
+from slipctl.core.inputs.plausibility import InputLimits
+from slipctl.core.kinematics.inverse import command_targets
+from slipctl.core.kinematics.tree import contact_normals
+from slipctl.core.rover.preset import load_rover
 from slipctl.ros.convert import odom_sample
 
 

@@ -36,7 +36,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 
-from slipctl.core.rover import load_rover
+from slipctl.core.rover.preset import load_rover
 from slipctl.nodes.controller import CONTROLLER_NODES
 from slipctl.ros import topics
 from slipctl.ros.convert import command_tag, time_from_ns

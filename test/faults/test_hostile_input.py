@@ -16,12 +16,12 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
-from slipctl.core.modes import TargetSet
+from slipctl.core.control.modes import TargetSet
 from slipctl.nodes.slip_estimator import SlipEstimatorNode
 from slipctl.nodes.wheel_command_mux import WheelCommandMuxNode
 from slipctl.ros import topics
 from slipctl.ros.convert import encode_targets, time_from_ns
-from slipctl.ros.params import NodeParameterError
+from slipctl.ros.paramspec import NodeParameterError
 from test.faults.rig import ROVER, Controller, assert_commands_safe, controller
 from test.rosutil import Collector, make_executor, ros_context, spin_for, spin_until
 

@@ -19,8 +19,8 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
 from sim_bridge.node import SimBridgeNode
-from slipctl.experiments.runner import run_closed_loop
-from slipctl.experiments.spec import RunSpec
+from slipctl.experiments.engine.runner import run_closed_loop
+from slipctl.experiments.engine.spec import RunSpec
 from slipctl.nodes.controller import CONTROLLER_NODES
 from slipctl.nodes.path_follower import PathFollowerNode
 from slipctl.ros import topics

@@ -18,7 +18,7 @@ from std_msgs.msg import Float64MultiArray
 from test.faults.rig import KP, ROVER, Controller, assert_commands_safe, controller
 from test.rosutil import Collector, ros_context
 
-#: P-only M3 residual for slip s (core/pid.py): v/v_d = (1-s)(1+kp)/(1+kp(1-s)).
+#: P-only M3 residual for slip s (core/control/pid.py): v/v_d = (1-s)(1+kp)/(1+kp(1-s)).
 SLIP = 0.1
 RESIDUAL = (1 - SLIP) * (1 + KP) / (1 + KP * (1 - SLIP))
 

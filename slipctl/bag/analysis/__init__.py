@@ -1,0 +1,1 @@
+"""Analyses of recorded runs: signals, the paper's metrics, per-wheel slip, inspection and plots."""

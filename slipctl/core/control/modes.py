@@ -1,0 +1,333 @@
+"""Wheel command laws (M1, M2, M3, Eq. 12 slip feed-forward) and their safety limits.
+
+* M1: every wheel ``omega = v_d / r_s``.
+* M2: "equal slip ratio", ``omega_i = v_i / r_s`` with ``v_i`` from the IK fed with v_d.
+* M3: the same, the IK fed with the compensated ``v_c`` (Fig. 8).
+* SLIP_FF: Eq. 12, ``omega_i = v_i / [r_s (1 - s_i)]`` with the estimated slips
+  clipped to a safe range (for skid, s < 0, the consistent inverse of Eq. 3,
+  ``omega_i = v_i (1 + s_i) / r_s``, is used; see
+  :func:`slipctl.core.terramechanics.slip.travel_ratio`).
+
+:func:`command` is the one place that turns a mode, the inverse kinematics' targets
+and the estimated slips into wheel speeds *and* steering angles.  Then
+:class:`RateLimiter` (speed and acceleration limits), :func:`command_vector` (the
+one validation and clip of a command vector, used by the mux and the simulated
+driver), :class:`NonFiniteGuard` and the pure watchdog :func:`stale_inputs` /
+:func:`watchdog_stop`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from slipctl.core.errors import DomainError
+from slipctl.core.rover.params import ParameterError, _check, bounded, check_bounds
+from slipctl.core.terramechanics.slip import wheel_speed_for
+
+FloatArray = NDArray[np.float64]
+
+
+class Mode(Enum):
+    """The wheel command law in force."""
+
+    M1 = "M1"
+    M2 = "M2"
+    M3 = "M3"
+    SLIP_FF = "SLIP_FF"
+
+    @classmethod
+    def parse(cls, text: str) -> Mode:
+        """Mode from ``"M1"``, ``"M2"``, ``"M3"`` or ``"SLIP_FF"`` (case-insensitive).
+
+        Raises ValueError naming the value and the allowed set.
+        """
+        key = str(text).strip().upper()
+        try:
+            return cls(key)
+        except ValueError:
+            raise ParameterError(f"unknown wheel command mode {text!r}; allowed: "
+                             f"{', '.join(m.value for m in cls)}") from None
+
+
+@dataclass(frozen=True)
+class SlipLimits:
+    """Range the estimated slip s [-] is clipped to before Eq. 12.
+
+    ``-1 < s_min <= 0 <= s_max < 1``; ``s_max = 0.6`` caps the feed-forward gain
+    ``1/(1 - s)`` at 2.5.
+    """
+
+    s_min: float = bounded(-0.5, "Eq. 12 law: estimated slips clipped below [-]", lo=-1.0,
+                           lo_open=True, hi=0.0)
+    s_max: float = bounded(0.6, "Eq. 12 law: estimated slips clipped above [-]", lo=0.0,
+                           hi=1.0, hi_open=True)
+
+    def __post_init__(self) -> None:
+        check_bounds(self, "slip_limits")
+
+
+def m1_wheel_speeds(v_d: float, r_s: float, n: int = 4) -> FloatArray:
+    """M1: the same angular velocity ``v_d / r_s`` [rad/s] for all ``n`` wheels.
+
+    ``v_d`` desired body speed [m/s], ``r_s`` shearing radius [m].
+    """
+    return np.full(n, float(v_d) / float(r_s))
+
+
+def ik_wheel_speeds(v_i: ArrayLike, r_s: float) -> FloatArray:
+    """M2 / M3: ``omega_i = v_i / r_s`` [rad/s] from IK wheel velocities v_i [m/s]."""
+    return np.asarray(np.asarray(v_i, dtype=float) / float(r_s), dtype=float)
+
+
+def slip_ff_wheel_speeds(v_i: ArrayLike, slips: ArrayLike, r_s: float,
+                         limits: SlipLimits | None = None) -> FloatArray:
+    """Eq. 12: ``omega_i = v_i / [r_s (1 - s_i)]`` [rad/s], slips s_i [-] clipped.
+
+    Non-finite slips count as 0 (no feed-forward for that wheel).
+    """
+    lim = limits or SlipLimits()
+    s = np.asarray(slips, dtype=float)
+    s = np.clip(np.where(np.isfinite(s), s, 0.0), lim.s_min, lim.s_max)
+    return np.asarray(wheel_speed_for(np.asarray(v_i, dtype=float), s, float(r_s)), dtype=float)
+
+
+def wheel_speeds(mode: Mode, *, r_s: float, v_d: float, v_i_d: ArrayLike,
+                 v_i_c: ArrayLike | None = None, slips: ArrayLike | None = None,
+                 limits: SlipLimits | None = None) -> FloatArray:
+    """Wheel angular velocities [rad/s] (4,) of the law ``mode``.
+
+    Parameters
+    ----------
+    mode : Mode
+        The law.
+    r_s : float
+        Shearing radius [m].
+    v_d : float
+        Desired body speed [m/s] (M1).
+    v_i_d : array_like (4,)
+        IK wheel velocities [m/s] for v_d (M2, SLIP_FF).
+    v_i_c : array_like (4,), optional
+        IK wheel velocities [m/s] for the compensated v_c (M3; required there).
+    slips : array_like (4,), optional
+        Estimated slip ratios [-] (SLIP_FF; required there).
+    limits : SlipLimits, optional
+        Slip clipping for SLIP_FF.
+    """
+    if mode is Mode.M1:
+        return m1_wheel_speeds(v_d, r_s, len(np.atleast_1d(v_i_d)))
+    if mode is Mode.M2:
+        return ik_wheel_speeds(v_i_d, r_s)
+    if mode is Mode.M3:
+        if v_i_c is None:
+            raise ValueError("mode M3 needs the IK wheel velocities for v_c (v_i_c)")
+        return ik_wheel_speeds(v_i_c, r_s)
+    if slips is None:
+        raise ValueError("mode SLIP_FF needs the estimated slip ratios (slips)")
+    return slip_ff_wheel_speeds(v_i_d, slips, r_s, limits)
+
+
+@dataclass(frozen=True)
+class TargetSet:
+    """The inverse kinematics' output for one control period (Eq. 18), wheels 1-4.
+
+    Attributes
+    ----------
+    v_nominal, v_compensated : ndarray (4,)
+        Wheel linear velocities [m/s] for v_d (M2, SLIP_FF) and for v_c (M3).
+    delta_nominal, delta_compensated : ndarray (4,)
+        Steering angles [rad] for v_d and for v_c.
+    v_d : float
+        The desired body speed [m/s] the nominal row was computed for (M1).
+    """
+
+    v_nominal: FloatArray
+    v_compensated: FloatArray
+    delta_nominal: FloatArray
+    delta_compensated: FloatArray
+    v_d: float
+
+
+def command(mode: Mode, targets: TargetSet, *, r_s: float, slips: ArrayLike | None = None,
+            limits: SlipLimits | None = None) -> tuple[FloatArray, FloatArray]:
+    """Wheel angular velocities [rad/s] (4,) and steering angles [rad] (4,) of law ``mode``.
+
+    M3 takes the compensated row of ``targets`` (wheel speeds and steering), every
+    other law the nominal one; ``r_s`` is the shearing radius [m], ``slips`` the
+    estimated slip ratios [-] (SLIP_FF).
+    """
+    compensated = mode is Mode.M3
+    omega = wheel_speeds(mode, r_s=r_s, v_d=targets.v_d, v_i_d=targets.v_nominal,
+                         v_i_c=targets.v_compensated, slips=slips, limits=limits)
+    delta = targets.delta_compensated if compensated else targets.delta_nominal
+    return omega, np.asarray(delta, dtype=float)
+
+
+class CommandError(DomainError):
+    """A command vector has the wrong length or a non-finite entry."""
+
+
+def command_vector(values: ArrayLike, n: int, what: str,
+                   limit: float | None = None) -> FloatArray:
+    """``values`` as ``n`` finite floats, clipped to ``+-limit`` when given.
+
+    The one validation of a command vector (wheel speeds [rad/s], steering angles
+    [rad]): raises :class:`CommandError` naming ``what`` and the content for a wrong
+    length or a non-finite entry.
+    """
+    try:
+        a = np.asarray(values, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise CommandError(f"{what}: not numbers: {values!r}") from None
+    if a.shape != (n,):
+        raise CommandError(f"{what}: expected {n} values, got {a.size}: "
+                           f"{[float(v) for v in a[:8]]!r}")
+    # ndarray methods and ufuncs: np.all / np.clip cost microseconds of wrapping each
+    if not np.isfinite(a).all():
+        raise CommandError(f"{what}: non-finite values {[float(v) for v in a]!r}")
+    if limit is not None:
+        a = np.minimum(np.maximum(a, -limit), limit)
+    return a
+
+
+# --------------------------------------------------------------------------- limits and guards
+
+
+@dataclass(frozen=True)
+class RateLimits:
+    """Wheel command limits: ``|omega| <= omega_max`` [rad/s], ``|d omega/dt| <= alpha_max``
+    [rad/s^2]."""
+
+    omega_max: float = bounded(3.0, "wheel speed limit [rad/s]", lo=0.0, lo_open=True,
+                               hi=100.0)
+    alpha_max: float = bounded(10.0, "wheel acceleration limit [rad/s^2]", lo=0.0,
+                               lo_open=True, hi=1.0e4)
+
+    def __post_init__(self) -> None:
+        check_bounds(self, "rate_limits")
+
+
+class RateLimiter:
+    """Speed and acceleration limiter for a vector of wheel commands.
+
+    :meth:`update` moves the output towards the (speed-clipped) target by at most
+    ``alpha_max * dt`` per wheel.  Starts from zeros (soft start); an e-stop that must
+    not ramp calls :meth:`reset` with zeros.
+    """
+
+    def __init__(self, limits: RateLimits | None = None, n: int = 4) -> None:
+        self.limits = limits or RateLimits()
+        self.n = n
+        self.reset()
+
+    def reset(self, value: ArrayLike | None = None) -> None:
+        """Set the output to ``value`` [rad/s] (default zeros), clipped to omega_max."""
+        v = np.zeros(self.n) if value is None else np.asarray(value, dtype=float).reshape(self.n)
+        self._out = np.clip(v, -self.limits.omega_max, self.limits.omega_max)
+
+    @property
+    def output(self) -> FloatArray:
+        """The last output [rad/s] (copy)."""
+        return self._out.copy()
+
+    def update(self, target: ArrayLike, dt: float) -> FloatArray:
+        """Limited command [rad/s] after ``dt`` [s] towards ``target`` [rad/s].
+
+        Non-finite or non-positive ``dt`` holds the output; non-finite target entries
+        are treated as "hold that wheel" (guard upstream with :class:`NonFiniteGuard`).
+        """
+        if not (math.isfinite(dt) and dt > 0.0):
+            return self.output
+        lim = self.limits
+        t = np.asarray(target, dtype=float).reshape(self.n)
+        t = np.where(np.isfinite(t), t, self._out)
+        t = np.minimum(np.maximum(t, -lim.omega_max), lim.omega_max)
+        step = lim.alpha_max * dt
+        self._out = self._out + np.minimum(np.maximum(t - self._out, -step), step)
+        return self.output
+
+
+@dataclass(frozen=True)
+class GuardResult:
+    """Output of :class:`NonFiniteGuard`: the command to use and whether the input was good."""
+
+    command: FloatArray
+    ok: bool
+
+
+class NonFiniteGuard:
+    """Replace a command containing NaN/inf (or of the wrong length) by a safe one.
+
+    ``fallback="hold"`` returns the last good command, ``"zero"`` returns zeros.
+    """
+
+    def __init__(self, n: int = 4, fallback: str = "hold") -> None:
+        if fallback not in ("hold", "zero"):
+            raise ParameterError(f"guard fallback {fallback!r} not in ('hold', 'zero')")
+        self.n = n
+        self.fallback = fallback
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the last good command (the next fallback is zeros)."""
+        self._last = np.zeros(self.n)
+
+    def update(self, command: ArrayLike) -> GuardResult:
+        """Check ``command`` (n,); returns it if all finite, else the fallback (ok=False)."""
+        try:
+            c = np.asarray(command, dtype=float).reshape(self.n)
+        except (TypeError, ValueError):
+            c = None
+        if c is not None and bool(np.isfinite(c).all()):
+            self._last = c.copy()
+            return GuardResult(c.copy(), True)
+        safe = self._last.copy() if self.fallback == "hold" else np.zeros(self.n)
+        return GuardResult(safe, False)
+
+
+def all_finite(*values: ArrayLike) -> bool:
+    """True when every element of every argument is a finite number."""
+    try:
+        return all(bool(np.all(np.isfinite(np.asarray(v, dtype=float)))) for v in values)
+    except (TypeError, ValueError):
+        return False
+
+
+#: Negative input ages [s] down to this are clock jitter, not a clock step back.
+CLOCK_JITTER = 1e-3
+
+
+def stale_inputs(ages: Mapping[str, float | None],
+                 timeout: float | Mapping[str, float]) -> tuple[str, ...]:
+    """Names of the inputs older than their timeout [s] (or never received / non-finite age).
+
+    ``ages`` maps an input name to the age [s] of its latest message (``None`` = never
+    received).  ``timeout`` [s] is one value for all or a mapping per name (a name
+    missing from it is an error).  A negative age beyond ``CLOCK_JITTER`` means the
+    clock stepped back (a looping bag, a simulator reset): the message's freshness is
+    unknown, so it counts as stale until a new one arrives.
+    """
+    bad = []
+    for name, age in ages.items():
+        if isinstance(timeout, Mapping):
+            if name not in timeout:
+                raise ParameterError(f"no watchdog timeout for input {name!r}; "
+                                     f"have: {', '.join(timeout)}")
+            lim = timeout[name]
+        else:
+            lim = timeout
+        _check(f"watchdog timeout[{name}]", lim, 0.0, None, lo_open=True)
+        if age is None or not math.isfinite(age) or age > lim or age < -CLOCK_JITTER:
+            bad.append(name)
+    return tuple(bad)
+
+
+def watchdog_stop(ages: Mapping[str, float | None],
+                  timeout: float | Mapping[str, float]) -> bool:
+    """True when the wheels must stop: any input stale (see :func:`stale_inputs`)."""
+    return bool(stale_inputs(ages, timeout))

@@ -1,0 +1,216 @@
+"""Per-wheel slip ratio and slip angle from body twist, encoders and rocker joints.
+
+Pipeline per update (all wheels at once):
+
+1. Body twist from ``nav_msgs/Odometry`` (in base_link, the child frame) -> odom.
+2. Wheel-centre velocities through the kinematic tree (Eq. 14-15) with rocker rates.
+3. Projection into each steered wheel's terrain frame (Eq. 16-17), contact normals
+   estimated from attitude + rocker angles (:class:`~slipctl.core.kinematics.tree.NormalMethod`).
+4. First-order low-pass (time constant ``tau`` [s], exact discretisation
+   ``a = 1 - exp(-dt/tau)``) on the longitudinal and lateral velocities and on the
+   circumferential speeds ``r_s * omega``.
+5. Slip ratio by Eq. 3 (:func:`slipctl.core.terramechanics.slip.slip_ratio`) and slip angle
+   ``beta = arctan(v_lat / v_lon)`` from the filtered values.  Below the standstill
+   speed (both ``|v|`` and ``|r_s omega|`` under ``v_min``) the wheel reports 0 (or
+   holds its last value) and is flagged not valid.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from numpy.typing import ArrayLike, NDArray
+
+from slipctl.core.kinematics.rotations import body_twist_to_odom
+from slipctl.core.kinematics.tree import (
+    NormalMethod,
+    contact_normals,
+    estimate_contact_normals,
+    wheel_centres,
+    wheel_terrain_velocities,
+)
+from slipctl.core.rover.params import _check, bounded, check_bounds
+from slipctl.core.rover.preset import RoverGeometry
+from slipctl.core.terramechanics.slip import STANDSTILL_SPEED, slip_ratio_scalar
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SlipEstimatorParams:
+    """Slip estimator settings.
+
+    Attributes
+    ----------
+    r_s : float
+        Shearing radius [m] (``WheelParams.r_s``).
+    tau : float
+        Low-pass time constant [s] on velocities (0 = no filter).
+    v_min : float
+        Standstill speed [m/s]: below it on both ``|v_lon|`` and ``|r_s omega|`` the
+        slip is not computed.
+    hold_at_standstill : bool
+        True: keep the last valid slip / slip angle at standstill; False: report 0.
+    normal_method : NormalMethod
+        Contact-normal estimate.
+    """
+
+    r_s: float
+    tau: float = bounded(0.1, "first-order low-pass on the wheel-frame velocities [s] "
+                         "(0 = off)", lo=0.0, hi=10.0)
+    v_min: float = bounded(0.01, "below this wheel/body speed [m/s] the slip is reported "
+                           "as 0 (standstill)", lo=0.0, lo_open=True, hi=1.0)
+    hold_at_standstill: bool = False
+    normal_method: NormalMethod = NormalMethod.TRIANGLE
+
+    def __post_init__(self) -> None:
+        _check("slip_estimator.r_s", self.r_s, 0.0, None, lo_open=True)
+        check_bounds(self, "slip_estimator")
+
+
+@dataclass(frozen=True)
+class SlipEstimate:
+    """One estimator output, arrays in wheel order 1-4.
+
+    Attributes
+    ----------
+    slip : ndarray (4,)
+        Slip ratio [-] in [-1, 1] (Eq. 3).
+    slip_angle : ndarray (4,)
+        Slip angle beta [rad], velocity direction minus wheel heading in the
+        terrain plane, positive when the wheel centre drifts to the wheel's left.
+    v_lon, v_lat : ndarray (4,)
+        Filtered wheel-centre velocity along / across the wheel heading [m/s].
+    surface_speed : ndarray (4,)
+        Filtered ``r_s * omega`` [m/s].
+    valid : ndarray (4,) of bool
+        False at standstill (slip not computed this update).
+    updated : bool
+        False when the inputs were rejected (non-finite, bad dt): previous output.
+    """
+
+    slip: FloatArray
+    slip_angle: FloatArray
+    v_lon: FloatArray
+    v_lat: FloatArray
+    surface_speed: FloatArray
+    valid: NDArray[np.bool_]
+    updated: bool
+
+
+class SlipEstimator:
+    """Stateful filtered slip estimator; one :meth:`update` per measurement."""
+
+    def __init__(self, geom: RoverGeometry, params: SlipEstimatorParams) -> None:
+        self.geom = geom
+        self.params = params
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the filter state and the held values."""
+        self._x: FloatArray | None = None          # (3, 4): v_lon, v_lat, r_s*omega
+        z = np.zeros(4)
+        self._last = SlipEstimate(z, z.copy(), z.copy(), z.copy(), z.copy(),
+                                  np.zeros(4, dtype=bool), False)
+
+    @property
+    def last(self) -> SlipEstimate:
+        """The most recent output."""
+        return self._last
+
+    def update(self, *, R: ArrayLike, v_body: ArrayLike, omega_body: ArrayLike,
+               q: ArrayLike, delta: ArrayLike, omega_wheels: ArrayLike, dt: float,
+               q_dot: ArrayLike | None = None) -> SlipEstimate:
+        """Fold one measurement in and return the estimate.
+
+        Parameters
+        ----------
+        R : array_like (3, 3)
+            Body attitude base_link -> odom (IMU / odometry orientation).
+        v_body, omega_body : array_like (3,)
+            Body twist in base_link [m/s], [rad/s] (``Odometry.twist``).
+        q : (q_left, q_right)
+            Rocker angles [rad].
+        delta : array_like (4,)
+            Measured steering angles [rad].
+        omega_wheels : array_like (4,)
+            Encoder wheel angular velocities [rad/s].
+        dt : float
+            Time since the previous update [s]; the first update initialises the
+            filter and ignores ``dt``.
+        q_dot : (2,), optional
+            Rocker rates [rad/s] (``None`` = 0).
+        """
+        p = self.params
+        try:
+            m = np.ascontiguousarray(R, dtype=float).reshape(3, 3)
+            flat = np.concatenate([m.ravel(), np.asarray(v_body, dtype=float).reshape(3),
+                                   np.asarray(omega_body, dtype=float).reshape(3),
+                                   np.asarray(q, dtype=float).reshape(2),
+                                   np.asarray(delta, dtype=float).reshape(4),
+                                   np.asarray(omega_wheels, dtype=float).reshape(4),
+                                   np.zeros(2) if q_dot is None
+                                   else np.asarray(q_dot, dtype=float).reshape(2)])
+        except (TypeError, ValueError):
+            return self._stale()
+        if not np.isfinite(flat).all():
+            return self._stale()
+        if self._x is not None and not (math.isfinite(dt) and dt > 0.0):
+            return self._stale()
+        vb, wb, qa, dl, om, qd = (flat[9:12], flat[12:15], flat[15:17], flat[17:21],
+                                  flat[21:25], flat[25:27])
+        v0, w0 = body_twist_to_odom(m, vb, wb)
+        normals = (contact_normals(self.geom, m, qa) if p.normal_method is NormalMethod.TRIANGLE
+                   else estimate_contact_normals(wheel_centres(self.geom, np.zeros(3), m, qa),
+                                                 m, p.normal_method))
+        wtv = wheel_terrain_velocities(self.geom, m, qa, dl, v0, w0, qd, normals)
+        first = self._x is None or p.tau == 0.0
+        if self._x is None:
+            self._x = np.empty((3, 4))
+        a = 1.0 if first else 1.0 - math.exp(-dt / p.tau)
+        s, beta = np.empty(4), np.empty(4)
+        valid = np.empty(4, dtype=np.bool_)
+        _filter_and_slip(self._x, wtv, om, a, p.r_s, p.v_min, p.hold_at_standstill,
+                         self._last.slip, self._last.slip_angle, s, beta, valid)
+        v_lon, v_lat, u = self._x
+        self._last = SlipEstimate(s, beta, v_lon.copy(), v_lat.copy(), u.copy(), valid, True)
+        return self._last
+
+    def _stale(self) -> SlipEstimate:
+        e = self._last
+        return SlipEstimate(e.slip, e.slip_angle, e.v_lon, e.v_lat, e.surface_speed,
+                            e.valid, False)
+
+
+@njit(cache=True, nogil=True)
+def _filter_and_slip(x: np.ndarray, wtv: np.ndarray, omega: np.ndarray, a: float, r_s: float,
+                     v_min: float, hold: bool, last_s: np.ndarray, last_b: np.ndarray,
+                     s_out: np.ndarray, b_out: np.ndarray, valid_out: np.ndarray) -> None:
+    """Steps 4-5 of the module docstring for the four wheels, in place.
+
+    ``x`` (3, 4): filtered v_lon, v_lat [m/s] and r_s*omega [m/s], moved by the
+    fraction ``a`` towards the new values (``a = 1``: initialise); then the slip ratio
+    (Eq. 3), the slip angle and the standstill rule into ``s_out``, ``b_out``,
+    ``valid_out``.
+    """
+    for i in range(4):
+        raw = (wtv[i, 0], wtv[i, 1], r_s * omega[i])
+        for k in range(3):
+            if a < 1.0:
+                x[k, i] += a * (raw[k] - x[k, i])
+            else:
+                x[k, i] = raw[k]
+        v_lon, v_lat, u = x[0, i], x[1, i], x[2, i]
+        valid = abs(v_lon) >= v_min or abs(u) >= v_min
+        valid_out[i] = valid
+        if not valid:
+            s_out[i] = last_s[i] if hold else 0.0
+            b_out[i] = last_b[i] if hold else 0.0
+            continue
+        s_out[i] = slip_ratio_scalar(v_lon, u / r_s, r_s, STANDSTILL_SPEED)
+        sgn = -1.0 if v_lon < 0.0 else 1.0
+        b_out[i] = (math.atan2(v_lat * sgn, abs(v_lon))
+                    if math.hypot(v_lon, v_lat) >= v_min else 0.0)

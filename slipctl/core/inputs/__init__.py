@@ -1,0 +1,1 @@
+"""What the controller does to its inputs before the laws: plausibility bounds, joint-state merging, stamp steps."""

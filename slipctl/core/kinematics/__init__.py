@@ -1,0 +1,1 @@
+"""Rotations, the rover's kinematic tree and wheel-terrain frames, inverse kinematics (Eq. 14-18)."""

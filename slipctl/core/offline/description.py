@@ -1,0 +1,272 @@
+"""A rover's description: its wheels as the bag tools and the nodes need them.
+
+:class:`RoverDescription` names the wheel joints (the names in
+``sensor_msgs/JointState``), gives the wheel radius and the shearing radius
+[m] (Eq. 3 uses ``r_s * omega``; ``r_s = r + lambda_s * h`` for a lugged wheel,
+``r`` for a smooth one), each wheel centre in the base frame at zero joint
+angles [m] (REP 103: x forward, y left, z up), and the steering joint of each
+wheel where it has one.  It is frozen and validated on construction.
+
+Sources, one loader each:
+
+* a rover preset in ``config/`` (:func:`preset_description`; El-Dorado II,
+  ``config/eldorado2.yaml``, is the default) through :mod:`slipctl.core.rover.preset`;
+* a YAML file the user writes (:func:`description_from_mapping`,
+  :func:`load_description_file`), documented in docs/bags.md::
+
+      rover_description:
+        name: my_rover
+        base_frame: base_link        # optional
+        wheel_radius: 0.11           # [m]
+        shearing_radius: 0.115       # [m], optional (default: wheel_radius)
+        wheels:
+          - joint: front_left_wheel_joint
+            position: [0.25, 0.20, -0.05]    # [m], wheel centre in base_frame
+            steering_joint: front_left_steering_joint   # optional
+          - ...
+
+* a URDF text (a file, or ``/robot_description`` in a bag):
+  :func:`slipctl.core.offline.urdf_wheels.description_from_urdf`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from slipctl.core.errors import DomainError
+from slipctl.core.rover.preset import RoverParams, load_rover
+from slipctl.paths import config_dir
+
+FloatArray = NDArray[np.float64]
+
+#: The preset used when nothing else is given.
+DEFAULT_PRESET = "eldorado2"
+
+
+class DescriptionError(DomainError):
+    """A rover description is malformed or inconsistent; the message names the field."""
+
+
+@dataclass(frozen=True)
+class WheelDescription:
+    """One wheel: its joint, its centre in the base frame [m], its steering joint."""
+
+    joint: str
+    position: tuple[float, float, float]
+    steering_joint: str | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.joint, str) or not self.joint:
+            raise DescriptionError(f"wheel joint name {self.joint!r} must be a non-empty "
+                                   "string")
+        if len(self.position) != 3 or not all(
+                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                for v in self.position):
+            raise DescriptionError(f"wheel {self.joint}: position {self.position!r} must be "
+                                   "three finite numbers [m]")
+        if self.steering_joint is not None and (
+                not isinstance(self.steering_joint, str) or not self.steering_joint):
+            raise DescriptionError(f"wheel {self.joint}: steering joint "
+                                   f"{self.steering_joint!r} must be a non-empty string")
+
+
+@dataclass(frozen=True)
+class RoverDescription:
+    """The wheels of a rover (see the module docstring).
+
+    Attributes
+    ----------
+    name : rover name, for reports.
+    wheels : the wheels, in the order every per-wheel array uses.
+    wheel_radius : rim radius r [m].
+    shearing_radius : shearing radius r_s [m] (Eq. 3).
+    base_frame : the frame of the positions (the child frame of the odometry).
+    source : where the description came from (preset, file, bag topic).
+    """
+
+    name: str
+    wheels: tuple[WheelDescription, ...]
+    wheel_radius: float
+    shearing_radius: float
+    base_frame: str = "base_link"
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.wheels:
+            raise DescriptionError(f"rover {self.name!r}: no wheels")
+        for name, value in (("wheel_radius", self.wheel_radius),
+                            ("shearing_radius", self.shearing_radius)):
+            if (isinstance(value, bool) or not isinstance(value, int | float)
+                    or not math.isfinite(value) or not 0.0 < value < 10.0):
+                raise DescriptionError(f"rover {self.name!r}: {name} = {value!r} must be in "
+                                       "(0, 10) m")
+        joints = [w.joint for w in self.wheels]
+        steering = [w.steering_joint for w in self.wheels if w.steering_joint is not None]
+        for label, names in (("wheel", joints), ("steering", steering)):
+            dup = sorted({n for n in names if names.count(n) > 1})
+            if dup:
+                raise DescriptionError(f"rover {self.name!r}: duplicate {label} joint names "
+                                       + ", ".join(dup))
+        both = sorted(set(joints) & set(steering))
+        if both:
+            raise DescriptionError(f"rover {self.name!r}: joints both wheel and steering: "
+                                   + ", ".join(both))
+        pos = self.positions
+        for i in range(len(pos)):
+            for j in range(i):
+                if float(np.linalg.norm(pos[i] - pos[j])) < 1e-3:
+                    raise DescriptionError(
+                        f"rover {self.name!r}: wheels {joints[j]} and {joints[i]} are at the "
+                        f"same position {tuple(float(v) for v in pos[i])} m")
+
+    @property
+    def wheel_joints(self) -> tuple[str, ...]:
+        """Wheel joint names, in wheel order."""
+        return tuple(w.joint for w in self.wheels)
+
+    @property
+    def steering_joints(self) -> tuple[str | None, ...]:
+        """Steering joint of each wheel (None: not steered), in wheel order."""
+        return tuple(w.steering_joint for w in self.wheels)
+
+    @property
+    def positions(self) -> FloatArray:
+        """Wheel centres in the base frame, (k, 3) [m]."""
+        return np.array([w.position for w in self.wheels], dtype=float)
+
+    @property
+    def half_track(self) -> float:
+        """Largest lateral wheel offset ``max |y_i|`` [m]."""
+        return float(np.max(np.abs(self.positions[:, 1])))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The mapping :func:`description_from_mapping` reads (plus ``source``)."""
+        return {"name": self.name, "base_frame": self.base_frame,
+                "wheel_radius": self.wheel_radius, "shearing_radius": self.shearing_radius,
+                "wheels": [{"joint": w.joint, "position": list(w.position),
+                            **({"steering_joint": w.steering_joint} if w.steering_joint
+                               else {})} for w in self.wheels],
+                "source": self.source}
+
+    def with_radii(self, wheel_radius: float | None = None,
+                   shearing_radius: float | None = None) -> RoverDescription:
+        """A copy with the radii [m] replaced where given (r_s follows r unless given)."""
+        r = self.wheel_radius if wheel_radius is None else wheel_radius
+        if shearing_radius is not None:
+            rs = shearing_radius
+        elif wheel_radius is not None:
+            rs = wheel_radius
+        else:
+            rs = self.shearing_radius
+        return RoverDescription(self.name, self.wheels, r, rs, self.base_frame, self.source)
+
+
+def description_from_rover(rover: RoverParams, source: str = "") -> RoverDescription:
+    """The description of a rover preset (wheel centres at zero rocker angles)."""
+    offsets = rover.geometry.wheel_offsets()
+    wheels = tuple(WheelDescription(j, (float(p[0]), float(p[1]), float(p[2])), s)
+                   for j, p, s in zip(rover.wheel_joints, offsets, rover.steering_joints,
+                                      strict=True))
+    return RoverDescription(rover.name, wheels, rover.wheel.r, rover.wheel.r_s,
+                            source=source or f"preset {rover.name}")
+
+
+def preset_description(name: str = DEFAULT_PRESET, config: Path | None = None
+                       ) -> RoverDescription:
+    """The description of ``config/<name>.yaml`` (a rover preset with a ``rover:`` key)."""
+    base = config or config_dir()
+    path = base / f"{name}.yaml"
+    if not path.is_file():
+        have = sorted(p.stem for p in base.glob("*.yaml") if _is_rover_preset(p))
+        raise DescriptionError(f"no rover preset {name!r} in {base} (presets: "
+                               + (", ".join(have) or "none") + ")")
+    return description_from_rover(load_rover(path), source=f"preset {name} ({path})")
+
+
+def _is_rover_preset(path: Path) -> bool:
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError):
+        return False
+    return isinstance(doc, dict) and isinstance(doc.get("rover"), dict)
+
+
+def _number(data: Mapping[str, Any], key: str, where: str) -> float:
+    v = data.get(key)
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise DescriptionError(f"{where}: '{key}' = {v!r} must be a number [m]")
+    return float(v)
+
+
+def description_from_mapping(data: Mapping[str, Any], source: str = "") -> RoverDescription:
+    """A description from the documented YAML mapping (see the module docstring).
+
+    Raises DescriptionError naming the missing or bad field.
+    """
+    where = source or "rover_description"
+    if not isinstance(data, Mapping):
+        raise DescriptionError(f"{where}: expected a mapping, got {type(data).__name__}")
+    unknown = sorted(set(data) - {"name", "base_frame", "wheel_radius", "shearing_radius",
+                                  "wheels", "source"})
+    if unknown:
+        raise DescriptionError(f"{where}: unknown keys " + ", ".join(unknown))
+    r = _number(data, "wheel_radius", where)
+    rs = _number(data, "shearing_radius", where) if "shearing_radius" in data else r
+    wheels_in = data.get("wheels")
+    if not isinstance(wheels_in, Sequence) or isinstance(wheels_in, str) or not wheels_in:
+        raise DescriptionError(f"{where}: 'wheels' must be a non-empty list of "
+                               "{joint, position[, steering_joint]}")
+    wheels = []
+    for i, w in enumerate(wheels_in):
+        if not isinstance(w, Mapping) or "joint" not in w or "position" not in w:
+            raise DescriptionError(f"{where}: wheels[{i}] = {w!r} needs 'joint' and "
+                                   "'position'")
+        extra = sorted(set(w) - {"joint", "position", "steering_joint"})
+        if extra:
+            raise DescriptionError(f"{where}: wheels[{i}]: unknown keys " + ", ".join(extra))
+        pos = w["position"]
+        if not isinstance(pos, Sequence) or isinstance(pos, str) or len(pos) != 3:
+            raise DescriptionError(f"{where}: wheels[{i}].position = {pos!r} must be [x, y, z]"
+                                   " [m]")
+        wheels.append(WheelDescription(str(w["joint"]), tuple(pos),
+                                       w.get("steering_joint")))
+    return RoverDescription(str(data.get("name", "rover")), tuple(wheels), r, rs,
+                            str(data.get("base_frame", "base_link")),
+                            source or str(data.get("source") or where))
+
+
+def load_description_file(path: str | Path, wheel_joints: Sequence[str] | None = None
+                          ) -> RoverDescription:
+    """A description from a file: a URDF (``.urdf``/``.xml``), the documented YAML
+    (``rover_description:``), or a rover preset YAML (``rover:``).
+
+    ``wheel_joints`` picks the wheels of a URDF (default: every continuous joint
+    whose child link has a cylinder).  Raises DescriptionError.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise DescriptionError(f"rover description {p}: {exc.strerror or exc}") from None
+    if p.suffix.lower() in (".urdf", ".xml") or text.lstrip().startswith("<"):
+        from slipctl.core.offline.urdf_wheels import description_from_urdf
+
+        return description_from_urdf(text, wheel_joints=wheel_joints, source=f"URDF {p}")
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise DescriptionError(f"rover description {p}: not valid YAML ({exc})") from None
+    if isinstance(doc, dict) and "rover_description" in doc:
+        return description_from_mapping(doc["rover_description"], source=str(p))
+    if isinstance(doc, dict) and isinstance(doc.get("rover"), dict):
+        return description_from_rover(load_rover(p), source=f"preset file {p}")
+    raise DescriptionError(f"rover description {p}: expected a 'rover_description:' mapping "
+                           "(see docs/bags.md), a rover preset ('rover:') or a URDF")

@@ -1,0 +1,1 @@
+"""The rover model: validated parameter dataclasses, presets and the El-Dorado II preset."""

@@ -1,0 +1,303 @@
+"""Model parameters: frozen, validated dataclasses and their YAML presets.
+
+Every field is in SI units (m, N, Pa, rad) except where the name says otherwise
+(``phi_deg`` in the YAML files).  A dataclass refuses a bad value on construction
+with a :class:`ParameterError` that names the field and the value.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from slipctl.core.errors import DomainError
+from slipctl.paths import config_dir
+
+
+class ParameterError(DomainError):
+    """A model parameter is missing, non-finite or outside its allowed range."""
+
+
+def _check(name: str, value: float, lo: float | None = None, hi: float | None = None,
+           lo_open: bool = False, hi_open: bool = False) -> None:
+    """Raise :class:`ParameterError` unless ``lo (<|<=) value (<|<=) hi``."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ParameterError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ParameterError(f"{name} must be finite, got {float(value)!r}")
+    bad_lo = lo is not None and (value <= lo if lo_open else value < lo)
+    bad_hi = hi is not None and (value >= hi if hi_open else value > hi)
+    if bad_lo or bad_hi:
+        raise ParameterError(f"{name} = {float(value)!r} is outside "
+                             f"{_interval(lo, hi, lo_open, hi_open)}")
+
+
+def _interval(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
+    left = "(" if lo_open else "["
+    right = ")" if hi_open else "]"
+    lo_s = "-inf" if lo is None else f"{lo:g}"
+    hi_s = "inf" if hi is None else f"{hi:g}"
+    return f"{left}{lo_s}, {hi_s}{right}"
+
+
+@dataclass(frozen=True)
+class Bound:
+    """The allowed interval and the description (with its unit) of a numeric field.
+
+    Declared once on a dataclass field with :func:`bounded`; the dataclass checks it
+    on construction (:func:`check_bounds`) and a ROS parameter built from the field
+    (``slipctl.ros.paramspec.ParamSpec.from_field``) shows and enforces the same range.
+    """
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    doc: str = ""
+
+    def check(self, name: str, value: float) -> None:
+        """Raise :class:`ParameterError` naming ``name`` unless ``value`` is inside."""
+        _check(name, value, self.lo, self.hi, self.lo_open, self.hi_open)
+
+    def text(self) -> str:
+        """The interval as text, e.g. ``(0, 10]``."""
+        return _interval(self.lo, self.hi, self.lo_open, self.hi_open)
+
+
+def bounded(default: float, doc: str, *, lo: float | None = None, hi: float | None = None,
+            lo_open: bool = False, hi_open: bool = False) -> Any:
+    """A dataclass field with a default, a :class:`Bound` and a description ``doc``."""
+    return field(default=default,
+                 metadata={"bound": Bound(lo, hi, lo_open, hi_open, doc)})
+
+
+def field_bound(cls: type, name: str) -> Bound:
+    """The :class:`Bound` declared on field ``name`` of dataclass ``cls``."""
+    for f in fields(cls):
+        if f.name == name and "bound" in f.metadata:
+            bound: Bound = f.metadata["bound"]
+            return bound
+    raise KeyError(f"{cls.__name__} has no bounded field {name!r}")
+
+
+def field_default(cls: type, name: str) -> Any:
+    """The default of field ``name`` of dataclass ``cls``."""
+    for f in fields(cls):
+        if f.name == name:
+            return f.default
+    raise KeyError(f"{cls.__name__} has no field {name!r}")
+
+
+def check_bounds(obj: Any, prefix: str) -> None:
+    """Check every :func:`bounded` field of dataclass instance ``obj``.
+
+    Raises :class:`ParameterError` naming ``prefix.field``, the value and the interval.
+    """
+    for f in fields(obj):
+        bound = f.metadata.get("bound")
+        if bound is not None:
+            bound.check(f"{prefix}.{f.name}", getattr(obj, f.name))
+
+
+@dataclass(frozen=True)
+class WheelParams:
+    """A rigid lugged wheel.
+
+    Attributes
+    ----------
+    r : float
+        Rim radius [m].
+    b : float
+        Width [m].
+    h : float
+        Lug height [m] (0 for a smooth wheel).
+    n_lugs : int
+        Number of lugs [-].
+    lambda_s : float
+        Lug-effect coefficient [-], 0 <= lambda_s <= 1: the soil shears at the
+        radius ``r_s = r + lambda_s * h`` (Ding et al. 2009, ref. [18]).
+    name : str
+        Preset name, for reports.
+    """
+
+    r: float
+    b: float
+    h: float = 0.0
+    n_lugs: int = 0
+    lambda_s: float = 0.0
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        _check("wheel.r", self.r, 0.0, None, lo_open=True)
+        _check("wheel.b", self.b, 0.0, None, lo_open=True)
+        _check("wheel.h", self.h, 0.0, self.r)
+        _check("wheel.n_lugs", self.n_lugs, 0, None)
+        if int(self.n_lugs) != self.n_lugs:
+            raise ParameterError(f"wheel.n_lugs must be a whole number, got {self.n_lugs!r}")
+        _check("wheel.lambda_s", self.lambda_s, 0.0, 1.0)
+
+    @property
+    def r_s(self) -> float:
+        """Shearing radius ``r + lambda_s * h`` [m]."""
+        return self.r + self.lambda_s * self.h
+
+
+@dataclass(frozen=True)
+class SoilParams:
+    """Wong-Reece soil with Ding's slip-sinkage and stress-distribution laws.
+
+    Attributes
+    ----------
+    k_c : float
+        Cohesive modulus of deformation [N/m^(n+1)] (may be negative in fits;
+        ``k_c / b + k_phi`` must stay positive).
+    k_phi : float
+        Frictional modulus of deformation [N/m^(n+2)].
+    n0, n1 : float
+        Sinkage exponent ``n = n0 + n1 * |s|`` [-].
+    c : float
+        Cohesion [Pa].
+    phi : float
+        Internal friction angle [rad], 0 < phi < pi/2.
+    K : float
+        Shear deformation modulus [m] (Janosi-Hanamoto).
+    c1, c2 : float
+        Maximum-stress angle ``theta_m = (c1 + c2 * s) * theta1`` [-].
+    c3 : float
+        Leaving angle ``theta2 = -c3 * theta1`` [-], 0 <= c3 <= 1 (0: no rebound).
+    K_y : float
+        Lateral shear deformation modulus [m] (Ishigami 2007); defaults to ``K``.
+    name : str
+        Preset name, for reports.
+    """
+
+    k_c: float
+    k_phi: float
+    n0: float
+    n1: float
+    c: float
+    phi: float
+    K: float
+    c1: float
+    c2: float
+    c3: float = 0.0
+    K_y: float | None = None
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        _check("soil.k_c", self.k_c)
+        _check("soil.k_phi", self.k_phi, 0.0, None)
+        _check("soil.n0", self.n0, 0.0, 3.0, lo_open=True)
+        _check("soil.n1", self.n1, 0.0, 3.0)
+        _check("soil.c", self.c, 0.0, None)
+        _check("soil.phi", self.phi, 0.0, math.pi / 2, lo_open=True, hi_open=True)
+        _check("soil.K", self.K, 0.0, None, lo_open=True)
+        _check("soil.c1", self.c1, 0.0, 1.0, lo_open=True)
+        _check("soil.c2", self.c2, -1.0, 1.0)
+        _check("soil.c3", self.c3, 0.0, 1.0)
+        if self.K_y is not None:
+            _check("soil.K_y", self.K_y, 0.0, None, lo_open=True)
+
+    @property
+    def lateral_K(self) -> float:
+        """Lateral shear deformation modulus [m]."""
+        return self.K if self.K_y is None else self.K_y
+
+    def symbols(self) -> dict[str, float]:
+        """The parameters under their symbol names, SI (``phi`` in rad)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)
+                if f.name != "name" and getattr(self, f.name) is not None}
+
+
+def wheel_symbols(wheel: WheelParams) -> dict[str, float]:
+    """The wheel parameters under their symbol names, SI, plus ``r_s`` [m]."""
+    out: dict[str, float] = {f.name: getattr(wheel, f.name) for f in fields(wheel)
+                             if f.name != "name"}
+    out["r_s"] = wheel.r_s
+    return out
+
+
+_WHEEL_KEYS = {"r", "b", "h", "n_lugs", "lambda_s"}
+_SOIL_KEYS = {"k_c", "k_phi", "n0", "n1", "c", "phi", "phi_deg", "K", "c1", "c2", "c3", "K_y"}
+
+
+#: Parsed preset files by (path, modification time, size): a preset is read by every
+#: node that starts (seven in one experiment run) and parsing it costs ~50 ms.
+_YAML_CACHE: dict[tuple[str, int, int], dict[str, Any]] = {}
+
+
+def load_yaml_mapping(path: Path) -> dict[str, Any]:
+    """The mapping a YAML preset file holds (parsed once while the file is unchanged;
+    callers must not modify it).  Raises ParameterError naming the file."""
+    try:
+        st = path.stat()
+        key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+        if key in _YAML_CACHE:
+            return _YAML_CACHE[key]
+        data = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ParameterError(f"cannot read preset file {path}: {exc}") from exc
+    if not isinstance(data, dict):
+        raise ParameterError(f"preset file {path} does not hold a mapping")
+    _YAML_CACHE[key] = data
+    return data
+
+
+def soil_from_mapping(name: str, entry: Mapping[str, Any]) -> SoilParams:
+    """Build a :class:`SoilParams` from a preset entry (``phi_deg`` or ``phi`` [rad])."""
+    kw = {k: v for k, v in entry.items() if k in _SOIL_KEYS}
+    if "phi_deg" in kw:
+        deg = kw.pop("phi_deg")
+        _check(f"soil {name}: phi_deg", deg, 0.0, 90.0, lo_open=True, hi_open=True)
+        kw["phi"] = math.radians(deg)
+    missing = {"k_c", "k_phi", "n0", "n1", "c", "phi", "K", "c1", "c2"} - kw.keys()
+    if missing:
+        raise ParameterError(f"soil preset {name!r} lacks {sorted(missing)}")
+    return SoilParams(name=name, **kw)
+
+
+def wheel_from_mapping(name: str, entry: Mapping[str, Any]) -> WheelParams:
+    """Build a :class:`WheelParams` from a preset entry."""
+    kw = {k: v for k, v in entry.items() if k in _WHEEL_KEYS}
+    missing = {"r", "b"} - kw.keys()
+    if missing:
+        raise ParameterError(f"wheel preset {name!r} lacks {sorted(missing)}")
+    return WheelParams(name=name, **kw)
+
+
+def load_soils(path: Path | None = None) -> dict[str, SoilParams]:
+    """All soil presets of ``config/soils.yaml`` (or ``path``), by name."""
+    data = load_yaml_mapping(path or config_dir() / "soils.yaml")
+    return {k: soil_from_mapping(k, v) for k, v in (data.get("soils") or {}).items()}
+
+
+def load_wheels(path: Path | None = None) -> dict[str, WheelParams]:
+    """All wheel presets of ``config/wheels.yaml`` (or ``path``), by name."""
+    data = load_yaml_mapping(path or config_dir() / "wheels.yaml")
+    return {k: wheel_from_mapping(k, v) for k, v in (data.get("wheels") or {}).items()}
+
+
+def _pick(kind: str, presets: Mapping[str, Any], name: str) -> Any:
+    if name in presets:
+        return presets[name]
+    lowered = {k.lower(): k for k in presets}
+    if name.lower() in lowered:
+        return presets[lowered[name.lower()]]
+    raise ParameterError(f"unknown {kind} {name!r}; known: {', '.join(sorted(presets))}")
+
+
+def soil_preset(name: str, path: Path | None = None) -> SoilParams:
+    """One soil preset by name (case-insensitive)."""
+    result: SoilParams = _pick("soil", load_soils(path), name)
+    return result
+
+
+def wheel_preset(name: str, path: Path | None = None) -> WheelParams:
+    """One wheel preset by name (case-insensitive)."""
+    result: WheelParams = _pick("wheel", load_wheels(path), name)
+    return result

@@ -1,0 +1,1 @@
+"""Test-only helpers shared by tests and benchmarks (not installed)."""
