@@ -1,1 +1,3 @@
-"""The MCAP container: records, walking, reading (tolerant of damage) and rosbag2-compatible writing."""
+"""The MCAP container: records, walking, reading (tolerant of damage) and rosbag2-compatible
+writing.
+"""

@@ -1,1 +1,3 @@
-"""What the controller does to its inputs before the laws: plausibility bounds, joint-state merging, stamp steps."""
+"""What the controller does to its inputs before the laws: plausibility bounds, joint-state
+merging, stamp steps.
+"""

@@ -1,1 +1,3 @@
-"""Rotations, the rover's kinematic tree and wheel-terrain frames, inverse kinematics (Eq. 14-18)."""
+"""Rotations, the rover's kinematic tree and wheel-terrain frames, inverse kinematics (Eq.
+14-18).
+"""

@@ -1,1 +1,3 @@
-"""The quasi-static planar rover (Sec. III, Eq. 7-13): geometry, equilibrium, the energy-optimal and equal slip."""
+"""The quasi-static planar rover (Sec. III, Eq. 7-13): geometry, equilibrium, the energy-
+optimal and equal slip.
+"""

@@ -1,1 +1,3 @@
-"""The paper's studies, one module per figure or table, and the studies beyond it (severity, noise)."""
+"""The paper's studies, one module per figure or table, and the studies beyond it (severity,
+noise).
+"""
