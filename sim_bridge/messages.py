@@ -29,6 +29,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 from sim_bridge.state import SimState
+from slipctl.core import stamps
 from slipctl.core.kinematics.rotations import rotation_from_quaternion
 
 FloatArray = NDArray[np.float64]
@@ -42,13 +43,13 @@ _ZERO_COV.setflags(write=False)
 
 def sim_stamp_ns(t: float) -> int:
     """Simulation time ``t`` [s] in whole nanoseconds (rounded), as stamps carry it."""
-    return round(t * 1e9)
+    return stamps.ns_from_seconds(t)
 
 
 def sim_stamp(t: float) -> Time:
     """builtin_interfaces/Time of simulation time ``t`` [s] (rounded to 1 ns)."""
-    ns = sim_stamp_ns(t)
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    sec, nanosec = stamps.from_ns(sim_stamp_ns(t))
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def _doubles(values: FloatArray | Sequence[float]) -> array.array[float]:

@@ -35,6 +35,7 @@ from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from sim_bridge.terrain import Heightfield, load_terrain, terrain_names
 from slipctl.bag.decoding import msgdefs
 from slipctl.bag.decoding.decode import DecodeError, decoder_for
+from slipctl.core import stamps
 from slipctl.core.rover.params import ParameterError
 from slipctl.core.rover.preset import load_rover
 from slipctl.foxglove import derived as dv
@@ -304,7 +305,7 @@ class FoxgloveBridge(Node):
         if len(data) < 12:
             return
         sec, nsec = _CLOCK.unpack_from(data, 4)
-        self._clock_ns = sec * 1_000_000_000 + nsec
+        self._clock_ns = stamps.to_ns(sec, nsec)
         wall = time.monotonic()
         if wall - self._last_time_broadcast >= 0.02:
             self._last_time_broadcast = wall

@@ -31,6 +31,7 @@ from functools import lru_cache
 from typing import Any
 
 from slipctl.bag.decoding import msgdefs
+from slipctl.core import stamps
 from slipctl.core.errors import DomainError
 
 TYPE_NAME = "tf2_msgs/msg/TFMessage"
@@ -142,7 +143,7 @@ def encode(transforms: Sequence[Transform]) -> bytes:
         if len(values) != 7 or not all(math.isfinite(v) for v in values):
             raise TFCodecError(f"transform {t.parent} -> {t.child}: values {values} are "
                                "not 7 finite numbers")
-        sec, nsec = divmod(int(t.stamp_ns), 1_000_000_000)
+        sec, nsec = stamps.from_ns(t.stamp_ns)
         if not 0 <= sec < 2 ** 31:
             raise TFCodecError(f"transform {t.parent} -> {t.child}: stamp {t.stamp_ns} ns "
                                "is outside [0, 2^31) s")
@@ -194,6 +195,6 @@ def decode(data: bytes) -> list[Transform]:
         parent, child = string(), string()
         align(8)
         v = _DOUBLES.unpack(take(56))
-        out.append(Transform(parent, child, sec * 1_000_000_000 + nsec,
+        out.append(Transform(parent, child, stamps.to_ns(sec, nsec),
                              (v[0], v[1], v[2]), (v[3], v[4], v[5], v[6])))
     return out

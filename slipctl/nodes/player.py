@@ -28,6 +28,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from slipctl.bag.cliargs import play_arguments
 from slipctl.bag.container.reader import BagReader
 from slipctl.bag.playback import Timing, offered_qos, parse_remaps, replay_qos
+from slipctl.core import stamps
 from slipctl.core.errors import DomainError
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.msgtypes import message_class
@@ -137,7 +138,7 @@ class Player(Node):
                     if not self._sleep_until(timing.due(next_clock)):
                         return
                     c = Clock()
-                    c.clock.sec, c.clock.nanosec = divmod(int(next_clock), 1_000_000_000)
+                    c.clock.sec, c.clock.nanosec = stamps.from_ns(int(next_clock))
                     self.clock_pub.publish(c)
                     next_clock += clock_period
             if not self._sleep_until(timing.due(m.log_time)):

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import struct
 
+from slipctl.core import stamps
 from slipctl.core.errors import DomainError
 
 _U32 = struct.Struct("<I").unpack_from
@@ -82,7 +83,7 @@ def _doubles(data: Buffer, off: int) -> tuple[tuple[float, ...], int]:
 
 def _stamp(data: Buffer) -> int:
     sec, nsec = _STAMP(data, 4)
-    return sec * 1_000_000_000 + nsec
+    return stamps.to_ns(sec, nsec)
 
 
 def _guard(what: str, data: Buffer, exc: Exception) -> MessageError:

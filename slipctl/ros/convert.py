@@ -27,6 +27,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from slipctl.core import stamps
 from slipctl.core.control.modes import TargetSet
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.plausibility import InputLimits, check_components
@@ -46,18 +47,19 @@ FloatArray = NDArray[np.float64]
 
 def stamp_ns(stamp: Time) -> int:
     """A builtin_interfaces/Time (a header stamp) in integer nanoseconds."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+    return stamps.to_ns(stamp.sec, stamp.nanosec)
 
 
 def stamp_seconds(stamp: Time) -> float:
     """A builtin_interfaces/Time (a header stamp) in seconds [s]: ``stamp_ns * 1e-9``,
     the one conversion, so stamps of different messages compare exactly."""
-    return (int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)) * 1e-9
+    return stamps.seconds(stamps.to_ns(stamp.sec, stamp.nanosec))
 
 
 def time_from_ns(ns: int) -> Time:
     """builtin_interfaces/Time of ``ns`` nanoseconds (>= 0)."""
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    sec, nanosec = stamps.from_ns(ns)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 # ----------------------------------------------------------------------- odometry
@@ -202,7 +204,7 @@ def make_twist_stamped(v: float, yaw_rate: float, stamp_ns_: int,
     message to refill)."""
     msg = out or TwistStamped()
     st = msg.header.stamp
-    st.sec, st.nanosec = divmod(int(stamp_ns_), 1_000_000_000)
+    st.sec, st.nanosec = stamps.from_ns(stamp_ns_)
     if msg.header.frame_id != frame_id:
         msg.header.frame_id = frame_id
     msg.twist.linear.x = float(v)
@@ -337,8 +339,8 @@ def encode_targets(targets: TargetSet | None, stamp_ns_: int,
                                    targets.delta_nominal, targets.delta_compensated)
                 for v in r]
         tail = [float(targets.v_d), 1.0]
-    msg.data = rows + tail + [float(stamp_ns_ // 1_000_000_000),
-                              float(stamp_ns_ % 1_000_000_000)]
+    sec, nanosec = stamps.from_ns(stamp_ns_)
+    msg.data = rows + tail + [float(sec), float(nanosec)]
     return msg
 
 
@@ -350,7 +352,7 @@ def decode_targets(msg: Float64MultiArray | bytes) -> TargetsMessage:
     if not (0.0 <= sec < 2.0 ** 31 and 0.0 <= nsec < 1e9 and sec.is_integer()
             and nsec.is_integer()):
         raise MessageError(f"wheel targets: stamp ({sec!r} s, {nsec!r} ns) is not a time")
-    stamp = int(sec) * 1_000_000_000 + int(nsec)
+    stamp = stamps.to_ns(int(sec), int(nsec))
     if d[17] != 1.0:
         return TargetsMessage(None, False, stamp)
     t = TargetSet(v_nominal=d[0:4], v_compensated=d[4:8], delta_nominal=d[8:12],
@@ -375,8 +377,11 @@ def encode_command(values: Sequence[float] | np.ndarray, tag: int | None = None,
     stop sent by a watchdog, None for no tag.  The tag rides in the layout's label,
     which ros2_control's forward controllers ignore.  ``out``: a message to refill.
     """
-    label = ("wheel" if tag is None else _WATCHDOG if tag == WATCHDOG else
-             f"{_ANSWER}{tag // 1_000_000_000}.{tag % 1_000_000_000:09d}")
+    if tag is None or tag == WATCHDOG:
+        label = "wheel" if tag is None else _WATCHDOG
+    else:
+        sec, nanosec = stamps.from_ns(tag)
+        label = f"{_ANSWER}{sec}.{nanosec:09d}"
     return float_array(values, label, out)
 
 
@@ -400,5 +405,5 @@ def label_tag(label: str) -> int | None:
     if label.startswith(_ANSWER):
         sec, _, nsec = label[len(_ANSWER):].partition(".")
         if sec.isdigit() and nsec.isdigit():
-            return int(sec) * 1_000_000_000 + int(nsec)
+            return stamps.to_ns(int(sec), int(nsec))
     return None

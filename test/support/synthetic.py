@@ -15,6 +15,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
+from slipctl.core import stamps
+
 WHEELS = ("wheel_1_joint", "wheel_2_joint", "wheel_3_joint", "wheel_4_joint")
 STEERING = ("steering_1_joint", "steering_2_joint", "steering_3_joint", "steering_4_joint")
 JOINTS = (*WHEELS, *STEERING, "rocker_left_joint", "rocker_right_joint")
@@ -78,8 +80,8 @@ class SynthRun:
         from sensor_msgs.msg import Imu, JointState
         from std_msgs.msg import Float64, Float64MultiArray
 
-        sec = int(t // 1)
-        stamp = Time(sec=sec, nanosec=round((t - sec) * 1e9) % 1_000_000_000)
+        sec, nanosec = stamps.from_seconds(t)
+        stamp = Time(sec=sec, nanosec=nanosec)
         if topic == "/clock":
             return Clock(clock=stamp)
         if topic == "/joint_states":

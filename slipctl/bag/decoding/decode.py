@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from slipctl.bag.decoding.msgdefs import SEPARATOR
+from slipctl.core import stamps
 from slipctl.core.errors import DomainError
 
 Decoded = dict[str, Any]
@@ -258,13 +259,11 @@ def stamp_ns(msg: Decoded) -> int | None:
     """``header.stamp`` of a decoded message [ns], or None if it has none."""
     h = msg.get("header")
     if isinstance(h, dict) and isinstance(h.get("stamp"), dict):
-        return int(h["stamp"]["sec"]) * 1_000_000_000 + int(h["stamp"]["nanosec"])
+        return stamps.to_ns(h["stamp"]["sec"], h["stamp"]["nanosec"])
     return None
 
 
 def stamp_seconds(msg: Decoded) -> float | None:
     """``header.stamp`` of a decoded message [s], or None if it has none."""
-    h = msg.get("header")
-    if isinstance(h, dict) and isinstance(h.get("stamp"), dict):
-        return float(h["stamp"]["sec"]) + 1e-9 * float(h["stamp"]["nanosec"])
-    return None
+    ns = stamp_ns(msg)
+    return None if ns is None else stamps.seconds(ns)

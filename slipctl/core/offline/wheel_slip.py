@@ -308,7 +308,7 @@ def estimate_slip(desc: RoverDescription, t_enc: FloatArray, omega: FloatArray,
     v, w = _interp_motion(motion, at)
     v_lon = wheel_travel(v, w, pos, steering)
     with np.errstate(invalid="ignore"):
-        s = slip_ratio(v_lon, omega_f, rs, eps=1e-6)
+        s = slip_ratio(v_lon, omega_f, rs)
     speed = np.hypot(v[:, 0], v[:, 1])
     r_min = desc.half_track if settings.min_turn_radius is None else settings.min_turn_radius
     wheel_slow = np.maximum(np.abs(v_lon), np.abs(surface)) < settings.v_min

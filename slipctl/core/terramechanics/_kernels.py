@@ -18,6 +18,8 @@ import math
 import numpy as np
 from numba import njit
 
+from slipctl.core.terramechanics.slip import travel_speed_scalar
+
 # indices into the parameter vector
 R, RS, B, KC, KPHI, N0, N1, C, TPHI, KX, KY, C1, C2, C3 = range(14)
 N_PARAMS = 14
@@ -34,7 +36,7 @@ def state_forces(t1: float, s: float, tb: float, p: np.ndarray, u: np.ndarray,
     r_s = p[RS]
     k = min(max(p[C1] + p[C2] * s, -p[C3]), 1.0)
     n = p[N0] + p[N1] * abs(s)
-    vw = r_s * (1.0 - s) if s >= 0.0 else r_s / (1.0 + s)
+    vw = travel_speed_scalar(r_s, s)
     tm = k * t1
     t2 = -p[C3] * t1
     k_sig = (p[KC] / p[B] + p[KPHI]) * r ** n

@@ -63,6 +63,13 @@ def slip_ratio(v: ArrayLike, omega: ArrayLike, r_s: ArrayLike,
     return np.asarray(_slip_ratio(v, omega, r_s, float(eps)), dtype=float)
 
 
+@njit(cache=True, nogil=True)
+def travel_speed_scalar(r_s: float, s: float) -> float:
+    """Travel speed per unit wheel rate, ``v / omega`` [m/rad], at slip s [-] (Eq. 3
+    inverted): ``r_s (1 - s)`` driving (s >= 0), ``r_s / (1 + s)`` skidding (s < 0)."""
+    return r_s * (1.0 - s) if s >= 0.0 else r_s / (1.0 + s)
+
+
 def travel_ratio(s: ArrayLike) -> FloatArray:
     """``v / (r_s * omega)`` implied by a slip ratio s [-] (Eq. 3 inverted) [-].
 

@@ -300,9 +300,11 @@ def results_markdown(res: Fig7Result, multi: list[MultiwheelRow] | None = None,
 def marginal_costs(rover: PlanarRover, st: EquilibriumState, h: float = 1e-5) -> list[float]:
     """Energy per metre [J/m] per newton of extra pull of one wheel, at its load and slip.
 
-    ``d(T/(r_s (1 - s))) / dF_DP`` along the slip at fixed load, for each planar
-    wheel's physical wheels (central differences in slip, step h).
+    ``d(T / (r_s * travel_ratio(s))) / dF_DP`` (Eq. 3 inverted, skid included) along the
+    slip at fixed load, for each planar wheel's physical wheels (central differences in
+    slip, step h).
     """
+    from slipctl.core.terramechanics.slip import travel_ratio
     from slipctl.core.terramechanics.wheel import WheelSoilModel
 
     m = WheelSoilModel(rover.wheel, rover.soil)
@@ -310,7 +312,7 @@ def marginal_costs(rover: PlanarRover, st: EquilibriumState, h: float = 1e-5) ->
     for W, s in zip(st.F_N / rover.wheels_per_axle, st.slips, strict=True):
         ss = np.array([s - h, s + h])
         w = m.solve_load(np.full(2, W), ss)
-        e = w.M_R / (rover.wheel.r_s * (1.0 - ss))
+        e = w.M_R / (rover.wheel.r_s * travel_ratio(ss))
         out.append(float((e[1] - e[0]) / (w.F_DP[1] - w.F_DP[0])))
     return out
 

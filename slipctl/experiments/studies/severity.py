@@ -227,6 +227,7 @@ def severity_study(*, sweep: Sweep, out: Path, docs: Path | None, engine: Engine
 def analyse(runs: Sequence[RunResult], wall_time: float = 0.0) -> SeverityReport:
     """Conditions, levels and the plain statements of the study's runs."""
     from slipctl.core.rover.preset import load_rover
+    from slipctl.core.terramechanics.slip import slip_ratio
     from slipctl.experiments.studies.severity_report import statements
 
     rover = load_rover()
@@ -234,7 +235,8 @@ def analyse(runs: Sequence[RunResult], wall_time: float = 0.0) -> SeverityReport
     v_d = probe.v_d
     pid = graph_parameters(replace(probe, method="M3"))["velocity_compensator"]
     gains = (float(pid["kp"]), float(pid.get("ki", 0.0)))
-    slip_limit = 1.0 - v_d / (rover.wheel.r_s * rover.omega_max)
+    # the slip at which M3 needs omega_max to hold v_d (Eq. 3)
+    slip_limit = float(slip_ratio(v_d, rover.omega_max, rover.wheel.r_s))
     conds = conditions(runs)
     lvls = levels(conds)
     return SeverityReport(runs=list(runs), conditions=conds, levels=lvls,
