@@ -12,9 +12,9 @@ from slipctl.core.offline.description import (
     RoverDescription,
     WheelDescription,
     description_from_mapping,
-    load_description_file,
     preset_description,
 )
+from slipctl.core.offline.description_file import load_description_file
 from slipctl.core.offline.urdf_wheels import description_from_urdf
 from slipctl.core.rover.preset import load_rover
 from test import foreign

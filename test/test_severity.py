@@ -9,12 +9,15 @@ import pytest
 from slipctl.experiments.engine.result import RunMetrics, RunResult
 from slipctl.experiments.engine.spec import RunSpec
 from slipctl.experiments.engine.sweep import Sweep
-from slipctl.experiments.studies.severity import analyse, conditions, crossing, levels, paper_points
-from slipctl.experiments.studies.severity_report import (
+from slipctl.experiments.studies.severity import (
+    analyse,
+    conditions,
+    crossing,
+    levels,
     p_law_speed,
-    plot_severity,
-    severity_markdown,
+    paper_points,
 )
+from slipctl.experiments.studies.severity_report import plot_severity, severity_markdown
 
 L = 2.5            # the x0 = 1.5-4 m window [m]
 V_D = 0.2

@@ -18,24 +18,12 @@ from typing import Any
 from slipctl.cli.common import UsageError, parse_range, positive_float, print_json
 from slipctl.cli.experiment_opts import (
     add_batch_options,
+    add_run_options,
     engine_from,
     outputs_from,
     positive_int,
     progress_from,
 )
-
-
-def parse_set(text: str) -> tuple[str, list[Any]]:
-    """``node.param=v1,v2`` -> ("node.param", [v1, v2]), values read as YAML scalars."""
-    import yaml
-
-    key, eq, values = text.partition("=")
-    if not eq or key.count(".") != 1:
-        raise argparse.ArgumentTypeError(f"{text!r} is not node_name.parameter=VALUE[,VALUE]")
-    try:
-        return key.strip(), [yaml.safe_load(v) for v in values.split(",")]
-    except yaml.YAMLError:
-        raise argparse.ArgumentTypeError(f"{text!r}: cannot read the values") from None
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -77,12 +65,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     run.add_argument("--ratio", type=positive_float, default=1.0,
                      help="RATIO method: omega_front / omega_rear")
     run.add_argument("--soil", help="soil preset of config/soils.yaml (default: the rover's)")
-    run.add_argument("--set", type=parse_set, action="append", default=[],
-                     metavar="NODE.PARAM=VALUE", help="a node parameter of the graph")
-    run.add_argument("--x-end", type=positive_float, default=4.1,
-                     help="stop when the body passes this x [m] (default 4.1)")
-    run.add_argument("--x-from", type=float, default=1.5, help="metric window start [m]")
-    run.add_argument("--x-to", type=float, default=4.0, help="metric window end [m]")
+    add_run_options(run, "NODE.PARAM=VALUE", "a node parameter of the graph")
     run.add_argument("--bag", help="bag file to write (default: bags/<label>.mcap)")
     run.add_argument("--spec-json", help=argparse.SUPPRESS)
     run.add_argument("--json", action="store_true", help="print JSON instead of text")

@@ -4,10 +4,36 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
+from slipctl.cli.common import positive_float
 from slipctl.experiments.engine.cluster import EngineOptions
 from slipctl.experiments.engine.outputs import Outputs
 from slipctl.experiments.engine.progress import Progress
+
+
+def parse_set(text: str) -> tuple[str, list[Any]]:
+    """``node.param=v1,v2`` -> ("node.param", [v1, v2]), values read as YAML scalars."""
+    import yaml
+
+    key, eq, values = text.partition("=")
+    if not eq or key.count(".") != 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not node_name.parameter=VALUE[,VALUE]")
+    try:
+        return key.strip(), [yaml.safe_load(v) for v in values.split(",")]
+    except yaml.YAMLError:
+        raise argparse.ArgumentTypeError(f"{text!r}: cannot read the values") from None
+
+
+def add_run_options(p: argparse.ArgumentParser, set_metavar: str, set_help: str) -> None:
+    """The options of what one closed-loop run is, shared by ``run`` and ``sweep``:
+    ``--set`` node parameters and the traverse window [m]."""
+    p.add_argument("--set", type=parse_set, action="append", default=[],
+                   metavar=set_metavar, help=set_help)
+    p.add_argument("--x-end", type=positive_float, default=4.1,
+                   help="a run ends when the body passes this x [m] (default 4.1)")
+    p.add_argument("--x-from", type=float, default=1.5, help="metric window start [m]")
+    p.add_argument("--x-to", type=float, default=4.0, help="metric window end [m]")
 
 
 def positive_int(text: str) -> int:

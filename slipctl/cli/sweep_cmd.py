@@ -8,7 +8,12 @@ from pathlib import Path
 from typing import Any
 
 from slipctl.cli.common import positive_float, print_json
-from slipctl.cli.experiment_opts import add_batch_options, engine_from, progress_from
+from slipctl.cli.experiment_opts import (
+    add_batch_options,
+    add_run_options,
+    engine_from,
+    progress_from,
+)
 
 
 def _csv(text: str) -> list[str]:
@@ -41,8 +46,6 @@ def _resume_options(p: argparse.ArgumentParser) -> None:
 
 def register_sweeps(esub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add ``sweep`` and ``severity`` to the experiment subcommands."""
-    from slipctl.cli.experiment import parse_set
-
     sw = esub.add_parser(
         "sweep", help="a grid of runs (terrain family parameters, soils, v_d, methods, "
                       "controller parameters, seeds) on a dask cluster",
@@ -62,12 +65,7 @@ def register_sweeps(esub: argparse._SubParsersAction[argparse.ArgumentParser]) -
     sw.add_argument("--v-d", type=_floats, default=[0.2], help="comma list of v_d [m/s]")
     sw.add_argument("--soil", default="", help="comma list of soil presets (default: the "
                                                "rover's)")
-    sw.add_argument("--set", type=parse_set, action="append", default=[],
-                    metavar="NODE.PARAM=V1[,V2]", help="a node parameter axis")
-    sw.add_argument("--x-end", type=positive_float, default=4.1,
-                    help="runs end when the body passes this x [m] (default 4.1)")
-    sw.add_argument("--x-from", type=float, default=1.5, help="metric window start [m]")
-    sw.add_argument("--x-to", type=float, default=4.0, help="metric window end [m]")
+    add_run_options(sw, "NODE.PARAM=V1[,V2]", "a node parameter axis")
     sw.add_argument("--name", help="sweep name (output folder out/sweeps/NAME)")
     sw.add_argument("--no-bags", action="store_true", help="keep no bags")
     _resume_options(sw)
@@ -148,7 +146,7 @@ def run_sweep_cmd(args: argparse.Namespace) -> int:
 def run_severity_cmd(args: argparse.Namespace) -> int:
     """``experiment severity``."""
     from slipctl.experiments.engine.sweep import load_sweep
-    from slipctl.experiments.studies.severity import severity_study
+    from slipctl.experiments.studies.severity_report import severity_study
     from slipctl.paths import config_dir
 
     spec = Path(args.spec) if args.spec else config_dir() / "sweeps" / "severity.yaml"

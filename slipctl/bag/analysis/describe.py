@@ -9,9 +9,9 @@ from slipctl.core.offline.description import (
     DEFAULT_PRESET,
     DescriptionError,
     RoverDescription,
-    load_description_file,
     preset_description,
 )
+from slipctl.core.offline.description_file import load_description_file
 from slipctl.paths import config_dir
 
 ROBOT_DESCRIPTION = "/robot_description"
@@ -36,7 +36,7 @@ def description_for_bag(reader: BagReader, spec: str | None,
     ``spec``: None (the bag's ``/robot_description`` if present, else the default
     preset), ``bag`` (the bag's ``/robot_description``, required), a preset name
     of config/ (``eldorado2``), or a file (URDF, or YAML as
-    :func:`slipctl.core.offline.description.load_description_file` reads).  The radii [m]
+    :func:`slipctl.core.offline.description_file.load_description_file` reads).  The radii [m]
     replace the description's where given.  Raises DescriptionError.
     """
     if spec is None or spec == "bag":

@@ -12,7 +12,8 @@ Sources, one loader each:
 * a rover preset in ``config/`` (:func:`preset_description`; El-Dorado II,
   ``config/eldorado2.yaml``, is the default) through :mod:`slipctl.core.rover.preset`;
 * a YAML file the user writes (:func:`description_from_mapping`,
-  :func:`load_description_file`), documented in docs/bags.md::
+  :func:`slipctl.core.offline.description_file.load_description_file`), documented in
+  docs/bags.md::
 
       rover_description:
         name: my_rover
@@ -241,32 +242,3 @@ def description_from_mapping(data: Mapping[str, Any], source: str = "") -> Rover
     return RoverDescription(str(data.get("name", "rover")), tuple(wheels), r, rs,
                             str(data.get("base_frame", "base_link")),
                             source or str(data.get("source") or where))
-
-
-def load_description_file(path: str | Path, wheel_joints: Sequence[str] | None = None
-                          ) -> RoverDescription:
-    """A description from a file: a URDF (``.urdf``/``.xml``), the documented YAML
-    (``rover_description:``), or a rover preset YAML (``rover:``).
-
-    ``wheel_joints`` picks the wheels of a URDF (default: every continuous joint
-    whose child link has a cylinder).  Raises DescriptionError.
-    """
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise DescriptionError(f"rover description {p}: {exc.strerror or exc}") from None
-    if p.suffix.lower() in (".urdf", ".xml") or text.lstrip().startswith("<"):
-        from slipctl.core.offline.urdf_wheels import description_from_urdf
-
-        return description_from_urdf(text, wheel_joints=wheel_joints, source=f"URDF {p}")
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise DescriptionError(f"rover description {p}: not valid YAML ({exc})") from None
-    if isinstance(doc, dict) and "rover_description" in doc:
-        return description_from_mapping(doc["rover_description"], source=str(p))
-    if isinstance(doc, dict) and isinstance(doc.get("rover"), dict):
-        return description_from_rover(load_rover(p), source=f"preset file {p}")
-    raise DescriptionError(f"rover description {p}: expected a 'rover_description:' mapping "
-                           "(see docs/bags.md), a rover preset ('rover:') or a URDF")

@@ -3,8 +3,9 @@
 Holding v_d, M3 traverses in about ``1 - s`` of M1's time, where ``s`` is M1's mean
 slip: M1 turns its wheels at v_d / r_s and so moves at v_d (1 - s).  The paper's
 M3/M1 times (0.72 bumped, 0.83 random) therefore place its terrains at slips of
-0.28 and 0.17.  :func:`severity_study` runs ``config/sweeps/severity.yaml``
-(terrain families of rising severity and grades, M1/M2/M3, seeds) and
+0.28 and 0.17.  :func:`slipctl.experiments.studies.severity_report.severity_study`
+runs ``config/sweeps/severity.yaml`` (terrain families of rising severity and grades,
+M1/M2/M3, seeds) and
 :func:`analyse` pairs each M2 and M3 run with the M1 run of the same terrain and
 seed: the ratios against M1's mean true slip, the runs at a wheel limit, and the
 plain statements of the report.
@@ -14,7 +15,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import time
 from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -24,14 +24,9 @@ from typing import Any
 import numpy as np
 
 from sim_bridge.terrain_family import parse_terrain
-from slipctl.experiments.engine.cluster import EngineOptions
 from slipctl.experiments.engine.graph_params import graph_parameters
-from slipctl.experiments.engine.outputs import Outputs
-from slipctl.experiments.engine.progress import Progress
 from slipctl.experiments.engine.result import RunResult
 from slipctl.experiments.engine.spec import RunSpec
-from slipctl.experiments.engine.sweep import Sweep, run_sweep
-from slipctl.experiments.engine.table import ResultTable
 from slipctl.experiments.studies.table3 import PAPER
 
 #: A run counts as "at a wheel limit" above this share of its window's periods.
@@ -201,34 +196,171 @@ class SeverityReport:
                 "plots": [str(p) for p in self.plots]}
 
 
-def severity_study(*, sweep: Sweep, out: Path, docs: Path | None, engine: EngineOptions,
-                   resume: bool = False, fresh: bool = False, run: bool = True,
-                   progress: Progress | None = None) -> SeverityReport:
-    """Run (or, with ``run`` False, read back) the study; write its report and plots."""
-    from slipctl.experiments.studies.severity_report import plot_severity, severity_markdown
+PAPER_NAMES = {"bumped_unsymmetrical": "bumped", "random_rough": "random"}
 
-    t0 = time.monotonic()
-    if run:
-        runs = run_sweep(sweep, out=out, engine=engine, resume=resume, fresh=fresh,
-                         progress=progress)
-    else:
-        keys = {s.key for s in sweep.runs}
-        runs = [r for r in ResultTable(out).results() if r.spec.key in keys]
-    rep = analyse(runs, wall_time=time.monotonic() - t0)
-    outputs = Outputs(out, docs)
-    plot = outputs.path("severity.png")
-    plot_severity(rep, plot)
-    rep.plots = [plot]
-    rep.markdown = severity_markdown(rep, sweep)
-    outputs.report("severity", "severity", rep.markdown, tuple(rep.plots))
-    return rep
+
+def _families(lvls: Sequence[Level]) -> dict[str, list[Level]]:
+    out: dict[str, list[Level]] = {}
+    for lv in lvls:
+        out.setdefault(lv.family, []).append(lv)
+    return out
+
+
+def _between(a: Level, b: Level, target: float) -> str:
+    """``grade_deg 9.3`` when one parameter varies between the levels, else both labels."""
+    keys = {k for k in (*a.severity, *b.severity)
+            if a.severity.get(k, 0.0) != b.severity.get(k, 0.0)}
+    if len(keys) == 1:
+        k = keys.pop()
+        f = (a.time_m3 - target) / (a.time_m3 - b.time_m3)
+        v = a.severity.get(k, 0.0) + f * (b.severity.get(k, 0.0) - a.severity.get(k, 0.0))
+        return f"{k} about {v:.3g}, between {a.label} and {b.label}"
+    return f"between {a.label} and {b.label}"
+
+
+def _where_paper(fams: dict[str, list[Level]]) -> list[str]:
+    out = []
+    for terrain, p in paper_points().items():
+        target = p["time_m3"]
+        name = PAPER_NAMES.get(terrain, terrain)
+        hits, misses = [], []
+        for fam, lvls in fams.items():
+            c = crossing(lvls, target)
+            if c is not None:
+                s, a, b = c
+                hits.append(f"{fam} at M1 slip {s:.2f} ({_between(a, b, target)})")
+            else:
+                best = min((lv for lv in lvls if not math.isnan(lv.time_m3)),
+                           key=lambda lv: lv.time_m3, default=None)
+                if best is not None:
+                    misses.append(f"{fam} (lowest {best.time_m3:.3f}, at {best.label})")
+        text = (f"The paper's {name} M3/M1 time {target:.2f} (so M1 slip "
+                f"{p['slip']:.2f} if M3 holds v_d) appears on " + "; on ".join(hits)
+                if hits else f"The paper's {name} M3/M1 time {target:.2f} appears on none "
+                             "of the families")
+        if misses:
+            text += "; it is not reached on " + ", ".join(misses)
+        out.append(text + ".")
+    return out
+
+
+def _closest(lvls: Sequence[Level]) -> list[str]:
+    """The level nearest each paper row in (M3/M1 time, M2/M1 energy)."""
+    out = []
+    usable = [lv for lv in lvls if not (math.isnan(lv.time_m3) or math.isnan(lv.work_m2))]
+    for terrain, p in paper_points().items():
+        if not usable:
+            break
+        best = min(usable, key=lambda lv: abs(lv.time_m3 - p["time_m3"])
+                   + abs(lv.work_m2 - p["work_m2"]))
+        out.append(f"Closest to the paper's {PAPER_NAMES.get(terrain, terrain)} row (M3/M1 "
+                   f"time {p['time_m3']:.3f}, M2/M1 energy {p['work_m2']:.3f}): {best.family} "
+                   f"{best.label}, {best.time_m3:.3f} and {best.work_m2:.3f} at M1 slip "
+                   f"{best.slip:.2f}.")
+    return out
+
+
+def _m2_energy(fams: dict[str, list[Level]]) -> list[str]:
+    out = []
+    paper = paper_points()["random_rough"]["work_m2"]
+    for fam in ("random_rough", "random_rough + grade"):
+        lvls = [lv for lv in fams.get(fam, []) if not math.isnan(lv.work_m2)]
+        if len(lvls) < 2:
+            continue
+        first, last = lvls[0], lvls[-1]
+        best = min(lvls, key=lambda lv: lv.work_m2)
+        grows = last.work_m2 < first.work_m2 - 0.005
+        out.append(
+            f"M2's energy against M1's on {fam}: {first.work_m2:.3f} at {first.label} "
+            f"(M1 slip {first.slip:.2f}) to {last.work_m2:.3f} at {last.label} (slip "
+            f"{last.slip:.2f}), lowest {best.work_m2:.3f} at {best.label}: the saving "
+            + ("grows with severity" if grows else "does not grow with severity")
+            + (f", but stays above the paper's {paper:.3f}" if best.work_m2 > paper + 0.005
+               else f", down to the paper's {paper:.3f} and below") + ".")
+    return out
+
+
+def p_law_speed(slip: float, kp: float) -> float:
+    """M3's steady speed over v_d [-] with a proportional PID (k_i = 0) at slip ``slip``.
+
+    The compensator commands v_c = v_d + k_p (v_d - v) and the slipping wheels give
+    v = v_c (1 - s), so v / v_d = 1 - s / (1 + k_p (1 - s)).
+    """
+    return 1.0 - slip / (1.0 + kp * (1.0 - slip))
+
+
+def _m3_holds(fams: dict[str, list[Level]], slip_limit: float, v_d: float,
+              omega_max: float, gains: tuple[float, float]) -> list[str]:
+    kp, ki = gains
+    out = [f"Holding v_d = {v_d:g} m/s at slip s needs omega = v_d / (r_s (1 - s)): with "
+           f"omega_max = {omega_max:g} rad/s M3 can hold v_d only up to s = "
+           f"{slip_limit:.3f}."]
+    if ki == 0.0:
+        out.append(f"With the paper's gains (k_p = {kp:g}, k_i = 0) M3 never quite holds "
+                   "v_d: the compensator commands v_d + k_p (v_d - v) and the slipping "
+                   "wheels give v = (1 - s) times that, so v / v_d = 1 - s / (1 + k_p (1 - s)),"
+                   f" {p_law_speed(0.08, kp):.3f} at s = 0.08 and {p_law_speed(0.3, kp):.3f} "
+                   "at s = 0.3.")
+    for fam, lvls in fams.items():
+        lost = next((lv for lv in lvls if not math.isnan(lv.speed_m3)
+                     and lv.speed_m3 < 1.0 - HOLD), None)
+        held = [lv for lv in lvls if lv is not lost and not math.isnan(lv.speed_m3)
+                and lv.speed_m3 >= 1.0 - HOLD and (lost is None or lv.slip < lost.slip)]
+        if lost is None:
+            finite = [lv for lv in lvls if not math.isnan(lv.speed_m3)]
+            if not finite:
+                continue
+            top = finite[-1]
+            out.append(f"On {fam} M3 holds v_d within {100 * HOLD:.0f} % at every severity "
+                       f"(up to {top.label}, M1 slip {top.slip:.2f}, M3 at "
+                       f"{top.speed_m3:.3f} v_d).")
+            continue
+        why = [x for x in lost.at_limit if x.startswith("M3")]
+        reason = (", its wheels at " + " and ".join(x.split(" ", 1)[1] for x in why)
+                  if why else ", no wheel at a limit: the proportional law alone predicts "
+                              f"{p_law_speed(lost.slip, kp):.3f} v_d there")
+        up_to = f" (it holds up to {held[-1].label}, slip {held[-1].slip:.2f})" if held else ""
+        out.append(f"On {fam} M3 stops holding v_d at {lost.label} (M1 slip "
+                   f"{lost.slip:.2f}): {lost.speed_m3:.3f} v_d{reason}{up_to}.")
+    return out
+
+
+def _one_minus_s(lvls: Sequence[Level]) -> list[str]:
+    held = [lv for lv in lvls if not math.isnan(lv.time_m3) and lv.speed_m3 >= 1.0 - HOLD]
+    if not held:
+        return []
+    err = [abs(lv.time_m3 - (1.0 - lv.slip)) for lv in held]
+    worst = max(held, key=lambda lv: abs(lv.time_m3 - (1.0 - lv.slip)))
+    return [f"Where M3 holds v_d (within {100 * HOLD:.0f} %), its time over M1's is 1 - s "
+            f"with s M1's mean slip: within {max(err):.3f} over {len(held)} severities "
+            f"(mean {sum(err) / len(err):.3f}; worst {worst.family} {worst.label}). So "
+            "M3/M1 time measures the slip of the terrain, and the paper's 0.72 and 0.83 say "
+            "its M1 slipped 0.28 and 0.17."]
+
+
+def _left_out(unfinished: Sequence[RunResult]) -> list[str]:
+    if not unfinished:
+        return []
+    return ["Left out (M1 did not reach the end, so there is no time to compare): "
+            + "; ".join(f"{r.spec.terrain} seed {r.spec.seed} ({r.status} at x = "
+                        f"{r.final_x or 0.0:.2f} m)" for r in unfinished) + "."]
+
+
+def statements(lvls: Sequence[Level], slip_limit: float, v_d: float, omega_max: float,
+               gains: tuple[float, float], unfinished: Sequence[RunResult] = ()
+               ) -> list[str]:
+    """The plain statements of the report, from the levels of the study.
+
+    ``gains``: the velocity compensator's (k_p, k_i) of the runs."""
+    fams = _families(lvls)
+    return [*_one_minus_s(lvls), *_where_paper(fams), *_closest(lvls), *_m2_energy(fams),
+            *_m3_holds(fams, slip_limit, v_d, omega_max, gains), *_left_out(unfinished)]
 
 
 def analyse(runs: Sequence[RunResult], wall_time: float = 0.0) -> SeverityReport:
     """Conditions, levels and the plain statements of the study's runs."""
     from slipctl.core.rover.preset import load_rover
     from slipctl.core.terramechanics.slip import slip_ratio
-    from slipctl.experiments.studies.severity_report import statements
 
     rover = load_rover()
     probe = runs[0].spec if runs else RunSpec(terrain="flat", method="M3")

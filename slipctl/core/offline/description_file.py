@@ -1,0 +1,46 @@
+"""A rover description from a file of any of its forms: a URDF, the documented YAML, a
+preset.  Kept apart from :mod:`slipctl.core.offline.description` (the records) and
+:mod:`slipctl.core.offline.urdf_wheels` (the URDF walk), which it joins."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import yaml
+
+from slipctl.core.offline.description import (
+    DescriptionError,
+    RoverDescription,
+    description_from_mapping,
+    description_from_rover,
+)
+from slipctl.core.offline.urdf_wheels import description_from_urdf
+from slipctl.core.rover.preset import load_rover
+
+
+def load_description_file(path: str | Path, wheel_joints: Sequence[str] | None = None
+                          ) -> RoverDescription:
+    """A description from a file: a URDF (``.urdf``/``.xml``), the documented YAML
+    (``rover_description:``), or a rover preset YAML (``rover:``).
+
+    ``wheel_joints`` picks the wheels of a URDF (default: every continuous joint
+    whose child link has a cylinder).  Raises DescriptionError.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise DescriptionError(f"rover description {p}: {exc.strerror or exc}") from None
+    if p.suffix.lower() in (".urdf", ".xml") or text.lstrip().startswith("<"):
+        return description_from_urdf(text, wheel_joints=wheel_joints, source=f"URDF {p}")
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise DescriptionError(f"rover description {p}: not valid YAML ({exc})") from None
+    if isinstance(doc, dict) and "rover_description" in doc:
+        return description_from_mapping(doc["rover_description"], source=str(p))
+    if isinstance(doc, dict) and isinstance(doc.get("rover"), dict):
+        return description_from_rover(load_rover(p), source=f"preset file {p}")
+    raise DescriptionError(f"rover description {p}: expected a 'rover_description:' mapping "
+                           "(see docs/bags.md), a rover preset ('rover:') or a URDF")
