@@ -39,10 +39,6 @@ class PackageNotFoundError(LookupError):
     """No ament index entry and no Python distribution of that name."""
 
 
-class ExecutableNotFoundError(LookupError):
-    """The package has no executable of that name."""
-
-
 @dataclass(frozen=True)
 class Executable:
     """How to start one executable: a file to exec, or a console-script entry point."""

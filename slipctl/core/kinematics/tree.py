@@ -34,12 +34,8 @@ from slipctl.core.rover.preset import RoverGeometry
 
 FloatArray = NDArray[np.float64]
 
-#: Index of the rocker (0 = left, 1 = right) carrying each wheel 1-4.
-WHEEL_ROCKER = (0, 0, 1, 1)
-#: The other wheel on the same rocker, per wheel 1-4 (0-based indices).
-ROCKER_MATE = (1, 0, 3, 2)
-#: The wheel at the same end (front/rear) on the other side, per wheel (0-based).
-CROSS_MATE = (3, 2, 1, 0)
+#: Index of the rocker (0 = left, 1 = right) carrying each wheel 1-4 (the kernels' table).
+WHEEL_ROCKER: tuple[int, ...] = tuple(int(r) for r in kk.ROCKER)
 
 _ZERO2 = np.zeros(2)
 _ZERO2.setflags(write=False)
