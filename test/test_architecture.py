@@ -8,6 +8,7 @@ all.  Modules stay small: none over 480 lines.
 from __future__ import annotations
 
 import ast
+from collections.abc import Iterable
 from pathlib import Path
 
 import pytest
@@ -52,8 +53,13 @@ def modules() -> dict[str, Path]:
     return out
 
 
-def imports(path: Path) -> set[str]:
-    """Every module ``path`` imports, anywhere in the file."""
+def imports(path: Path, known: Iterable[str] = ()) -> set[str]:
+    """Every module ``path`` imports, anywhere in the file (inside functions too).
+
+    ``from a.b import c`` counts as importing ``a.b`` and, when ``a.b.c`` is one of the
+    ``known`` modules, ``a.b.c`` too.
+    """
+    known = set(known)
     tree = ast.parse(path.read_text())
     out: set[str] = set()
     for node in ast.walk(tree):
@@ -61,6 +67,60 @@ def imports(path: Path) -> set[str]:
             out.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             out.add(node.module)
+            out.update(f"{node.module}.{a.name}" for a in node.names
+                       if f"{node.module}.{a.name}" in known)
+    return out
+
+
+def import_graph(mods: dict[str, Path]) -> dict[str, set[str]]:
+    """Module -> the project modules it imports (anywhere in its file)."""
+    return {name: {i for i in imports(path, mods) if i in mods and i != name}
+            for name, path in mods.items()}
+
+
+def circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The import circles of ``graph``: its strongly connected components of more than
+    one module (Tarjan's algorithm, iterative), each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    out: list[list[str]] = []
+    counter = 0
+    for root in sorted(graph):
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = counter
+        counter += 1
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            v, it = work[-1]
+            nxt = next(it, None)
+            if nxt is not None:
+                if nxt not in index:
+                    index[nxt] = low[nxt] = counter
+                    counter += 1
+                    stack.append(nxt)
+                    on_stack.add(nxt)
+                    work.append((nxt, iter(sorted(graph.get(nxt, ())))))
+                elif nxt in on_stack:
+                    low[v] = min(low[v], index[nxt])
+                continue
+            work.pop()
+            if work:
+                low[work[-1][0]] = min(low[work[-1][0]], low[v])
+            if low[v] == index[v]:
+                comp = []
+                while True:
+                    w = stack.pop()
+                    on_stack.discard(w)
+                    comp.append(w)
+                    if w == v:
+                        break
+                if len(comp) > 1:
+                    out.append(sorted(comp))
     return out
 
 
@@ -78,16 +138,22 @@ def under(module: str, prefixes: tuple[str, ...]) -> bool:
 MODULES = modules()
 
 
-@pytest.mark.parametrize("name", sorted(MODULES))
-def test_imports_follow_the_layer_order(name: str) -> None:
+def upward(name: str, path: Path) -> list[str]:
+    """The imports of module ``name`` (file ``path``) from a layer above its own."""
     mine = layer_of(name)
     assert mine is not None, f"{name} belongs to no layer of docs/architecture.md"
     bad = []
-    for imp in imports(MODULES[name]):
+    for imp in imports(path):
         theirs = layer_of(imp)
         if theirs is not None and theirs > mine:
             bad.append(f"{imp} ({LAYERS[theirs][0]})")
-    assert not bad, f"{name} ({LAYERS[mine][0]}) imports upwards: {bad}"
+    return bad
+
+
+@pytest.mark.parametrize("name", sorted(MODULES))
+def test_imports_follow_the_layer_order(name: str) -> None:
+    bad = upward(name, MODULES[name])
+    assert not bad, f"{name} ({LAYERS[layer_of(name) or 0][0]}) imports upwards: {bad}"
 
 
 @pytest.mark.parametrize("name", sorted(n for n in MODULES if under(n, PURE)))
@@ -115,9 +181,40 @@ def test_modules_stay_small(name: str) -> None:
     assert lines <= MAX_LINES, f"{name}: {lines} lines"
 
 
-def test_the_checker_sees_an_upward_import(tmp_path: Path) -> None:
-    # the checker itself: a core module importing a node is caught
-    f = tmp_path / "m.py"
-    f.write_text("def f():\n    from slipctl.nodes.controller import main\n")
-    assert "slipctl.nodes.controller" in imports(f)
-    assert layer_of("slipctl.nodes.controller") > layer_of("slipctl.core.control.pid")  # type: ignore[operator]
+def test_no_import_circles() -> None:
+    found = circles(import_graph(MODULES))
+    assert not found, f"import circles (imports inside functions count): {found}"
+
+
+def _plant(tmp_path: Path, files: dict[str, str]) -> dict[str, Path]:
+    mods = {}
+    for name, text in files.items():
+        f = tmp_path / (name.replace(".", "_") + ".py")
+        f.write_text(text)
+        mods[name] = f
+    return mods
+
+
+def test_the_checker_sees_a_planted_circle(tmp_path: Path) -> None:
+    # a -> b at module level, b -> c inside a function, c -> a by "from pkg import a":
+    # one circle of three, whatever the import's form
+    mods = _plant(tmp_path, {
+        "slipctl.core.a": "import slipctl.core.b\n",
+        "slipctl.core.b": "def f():\n    from slipctl.core.c import g\n",
+        "slipctl.core.c": "from slipctl.core import a\n",
+        "slipctl.core.d": "import slipctl.core.a\n",
+    })
+    assert circles(import_graph(mods)) == [["slipctl.core.a", "slipctl.core.b",
+                                            "slipctl.core.c"]]
+    mods["slipctl.core.c"].write_text("import numpy\n")   # broken: no circle left
+    assert circles(import_graph(mods)) == []
+
+
+def test_the_checker_sees_a_planted_upward_import(tmp_path: Path) -> None:
+    # a core module importing a node, from inside a function: caught by the layer test
+    mods = _plant(tmp_path, {"slipctl.core.pid2": "def f():\n"
+                             "    from slipctl.nodes.controller import main\n"})
+    assert upward("slipctl.core.pid2", mods["slipctl.core.pid2"]) == [
+        "slipctl.nodes.controller (nodes)"]
+    mods["slipctl.core.pid2"].write_text("from slipctl.core.errors import DomainError\n")
+    assert upward("slipctl.core.pid2", mods["slipctl.core.pid2"]) == []
