@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from sim_bridge.contact import ContactParams
+from sim_bridge.rover import SimRover
 from sim_bridge.terrain import Heightfield
 from slipctl.core.rover.params import ParameterError, _check
 from slipctl.core.rover.preset import RoverParams
@@ -22,7 +23,8 @@ class SimConfig:
     seed : overrides the random terrain's seed (None: the preset's); the only
         randomness of the world.
     heightfield : a ready terrain, used instead of ``terrain`` when given.
-    rover : the rover preset (None: :func:`load_rover`).
+    rover : the rover: a preset (None: :func:`load_rover`) or a
+        :class:`sim_bridge.rover.SimRover` for any rover.
     dt : physics step [s].
     contact : ``"terramechanics"`` or ``"rigid"`` (bare pybullet contact).
     contact_params : regularisation and damping of the terramechanics contact.
@@ -36,12 +38,13 @@ class SimConfig:
     solver_iterations : pybullet constraint-solver iterations [-].
     rigid_friction : wheel and body friction coefficient of rigid contact [-].
     differential_erp : position-error reduction of the rocker gear constraint [-].
+    held_torque : torque limit [N*m] of the motors holding the held joints at zero.
     """
 
     terrain: str = "flat"
     seed: int | None = None
     heightfield: Heightfield | None = None
-    rover: RoverParams | None = None
+    rover: RoverParams | SimRover | None = None
     dt: float = 1e-3
     contact: str = "terramechanics"
     contact_params: ContactParams = field(default_factory=ContactParams)
@@ -55,6 +58,7 @@ class SimConfig:
     solver_iterations: int = 50
     rigid_friction: float = 0.8
     differential_erp: float = 0.1
+    held_torque: float = 1000.0
 
     def __post_init__(self) -> None:
         _check("sim.dt", self.dt, 1e-5, 0.02)
@@ -69,3 +73,4 @@ class SimConfig:
         _check("sim.solver_iterations", self.solver_iterations, 1, 1000)
         _check("sim.rigid_friction", self.rigid_friction, 0.0, 10.0)
         _check("sim.differential_erp", self.differential_erp, 0.0, 1.0)
+        _check("sim.held_torque", self.held_torque, 0.0, None, lo_open=True)

@@ -229,9 +229,10 @@ class WheelContact:
     model: WheelSoilModel
     terrain: Heightfield
     params: ContactParams = field(default_factory=ContactParams)
+    n_wheels: int = N_WHEELS
 
     def __post_init__(self) -> None:
-        n = N_WHEELS
+        n = self.n_wheels
         self.theta1 = np.zeros(n)
         self.slip = np.zeros(n)
         self.tan_beta = np.zeros(n)

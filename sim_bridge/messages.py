@@ -214,21 +214,23 @@ def odometry(state: SimState, reading: OdomReading | None = None,
 
 def wheel_array(values: FloatArray | Sequence[float],
                 out: Float64MultiArray | None = None) -> Float64MultiArray:
-    """Float64MultiArray of one value per wheel (wheels 1-4), 1-D layout labelled wheel."""
+    """Float64MultiArray of one value per wheel (wheel order), 1-D layout labelled wheel."""
     msg = out or Float64MultiArray()
     if not msg.layout.dim:
-        msg.layout.dim = [MultiArrayDimension(label="wheel", size=4, stride=4)]
+        n = len(values)
+        msg.layout.dim = [MultiArrayDimension(label="wheel", size=n, stride=n)]
     msg.data = _doubles(values)
     return msg
 
 
 def contact_normals(state: SimState, out: Float64MultiArray | None = None
                     ) -> Float64MultiArray:
-    """The four terrain normals [-] in odom as a 4 x 3 Float64MultiArray, row-major
-    (rows wheels 1-4 labelled ``wheel``, columns ``x,y,z``)."""
+    """The wheels' terrain normals [-] in odom as an n x 3 Float64MultiArray, row-major
+    (rows the wheels labelled ``wheel``, columns ``x,y,z``)."""
     msg = out or Float64MultiArray()
     if not msg.layout.dim:
-        msg.layout.dim = [MultiArrayDimension(label="wheel", size=4, stride=12),
+        n = len(state.wheels.contact_normal)
+        msg.layout.dim = [MultiArrayDimension(label="wheel", size=n, stride=3 * n),
                           MultiArrayDimension(label="x,y,z", size=3, stride=3)]
     msg.data = _doubles(state.wheels.contact_normal)
     return msg
@@ -237,7 +239,7 @@ def contact_normals(state: SimState, out: Float64MultiArray | None = None
 def wheel_wrench(state: SimState, wheel: int, frame_id: str,
                  out: WrenchStamped | None = None,
                  stamp: Time | None = None) -> WrenchStamped:
-    """geometry_msgs/WrenchStamped of wheel ``wheel`` (0-3): the wheel-soil force [N]
+    """geometry_msgs/WrenchStamped of wheel ``wheel`` (0-based): the wheel-soil force [N]
     and torque [N*m] applied at the wheel centre, in the wheel-terrain frame
     (x forward, y lateral, z terrain normal), ``frame_id`` naming the wheel link."""
     msg = out or WrenchStamped()

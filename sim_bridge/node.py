@@ -171,10 +171,11 @@ class SimBridgeNode(Node):
         self._mode = p["mode"].lower()
 
         # command state
-        self._wheel_cmd = np.zeros(4)
-        self._steer_cmd = np.zeros(4)
-        self._applied = np.zeros(4)          # what the world holds (it starts at zero)
-        self._applied_steer = np.zeros(4)
+        n_w, n_s = self._world.n_wheels, self._world.n_steering
+        self._wheel_cmd = np.zeros(n_w)
+        self._steer_cmd = np.zeros(n_s)
+        self._applied = np.zeros(n_w)        # what the world holds (it starts at zero)
+        self._applied_steer = np.zeros(n_s)
         self._wheel_rx_time: float | None = None    # sim time of the last valid command
         self._wheel_count = 0
         self._rejected = 0
@@ -272,7 +273,7 @@ class SimBridgeNode(Node):
         if tag != WATCHDOG:
             self._answered = True             # refused or not, it answers the period
         try:
-            cmd = command_vector(values, 4, "wheel velocity command",
+            cmd = command_vector(values, self.world.n_wheels, "wheel velocity command",
                                  float(self.world.rover.omega_max))
         except DomainError as exc:
             # the safe command: the last valid one until it is input_timeout old, then 0
@@ -286,7 +287,8 @@ class SimBridgeNode(Node):
 
     def _on_steering(self, msg: Float64MultiArray | bytes) -> None:
         try:
-            self._steer_cmd = command_vector(decode_command(msg)[1], 4, "steering command",
+            self._steer_cmd = command_vector(decode_command(msg)[1], self.world.n_steering,
+                                             "steering command",
                                              float(self.world.rover.steering_limit))
         except DomainError as exc:
             self._rejected += 1
@@ -301,7 +303,7 @@ class SimBridgeNode(Node):
             omega = self._wheel_cmd
             self._stopped = False
         else:
-            omega = np.zeros(4)
+            omega = np.zeros(self.world.n_wheels)
             if not self._stopped:
                 age = world.time - rx if rx is not None else float("inf")
                 self.get_logger().warn(

@@ -41,8 +41,9 @@ class StatePublishers:
                        for name in TRUTH_ARRAYS}
         self._normals = node.create_publisher(Float64MultiArray, "/sim/contact_normals", 10)
         self._wheel_links = wheel_links
+        n = len(wheel_links)
         self._wrench = [node.create_publisher(WrenchStamped, f"/sim/wheel_wrench/wheel_{i}",
-                                              10) for i in range(1, 5)]
+                                              10) for i in range(1, n + 1)]
         self._work = node.create_publisher(Float64, "/sim/effective_work", 10)
         self._truth_all = [*self._truth.values(), self._normals, *self._wrench, self._work]
         self._imu_wanted = True
@@ -54,7 +55,7 @@ class StatePublishers:
         self._msg_clock = Clock()
         self._msg_truth = {name: Float64MultiArray() for name in TRUTH_ARRAYS}
         self._msg_normals = Float64MultiArray()
-        self._msg_wrench = [WrenchStamped() for _ in range(4)]
+        self._msg_wrench = [WrenchStamped() for _ in range(n)]
         self._msg_work = Float64()
         self._msg_joints = JointState()
         self._msg_imu = Imu()
@@ -89,9 +90,10 @@ class StatePublishers:
                 self._truth[name].publish(conv.wheel_array(values, self._msg_truth[name]))
         if wanted[3]:
             self._normals.publish(conv.contact_normals(state, self._msg_normals))
-        for k in range(4):
+        n = len(self._wrench)
+        for k in range(n):
             if wanted[4 + k]:
                 self._wrench[k].publish(conv.wheel_wrench(
                     state, k, self._wheel_links[k], self._msg_wrench[k], stamp))
-        if wanted[8]:
+        if wanted[4 + n]:
             self._work.publish(conv.effective_work(state, self._msg_work))

@@ -1,20 +1,21 @@
-"""The simulated El-Dorado II: a pybullet multibody on a heightfield, terramechanics contact.
+"""A simulated rover: a pybullet multibody on a heightfield, terramechanics contact.
 
 :class:`SimWorld` is a plain Python class (no rclpy) that the sim_bridge node
 wraps.  It owns one pybullet physics client in DIRECT mode (no GUI):
 
-* the rover from :func:`sim_bridge.urdf.rover_urdf` (preset ``config/eldorado2.yaml``),
-  joints found by name;
-* the **rocker differential**: a pybullet gear constraint (``JOINT_GEAR``) between the
-  two rocker links.  Bullet's gear row is ``qdot_A + ratio*qdot_B = 0``; with
+* the rover of a :class:`sim_bridge.rover.SimRover` (default: El-Dorado II from the
+  preset ``config/eldorado2.yaml``), any number of wheels, joints found by name;
+* the **differential** (El-Dorado II's rockers): a pybullet gear constraint
+  (``JOINT_GEAR``) between the two joined links.  Bullet's gear row is
+  ``qdot_A + ratio*qdot_B = 0``; with
   ``ratio = +1`` it holds ``q_left = -q_right`` (in the brief's "q_left = ratio*q_right"
   wording that is ratio -1), so the body pitch is the mean of the rocker pitches.
   A small position-error correction (``erp``) keeps ``q_left + q_right`` from drifting;
 * wheel motors: ``VELOCITY_CONTROL`` with the torque limit ``t_max``; the applied
   torque is read back each step (``numSubSteps = 0``: with sub-steps pybullet's motor
   limit and its reported torque disagree);
-* steering: ``POSITION_CONTROL`` with a torque limit; rockers passive (default motor
-  disabled);
+* steering: ``POSITION_CONTROL`` with a torque limit; passive joints free (default
+  motor disabled); held joints ``POSITION_CONTROL`` at zero;
 * the terrain as a ``GEOM_HEIGHTFIELD`` placed so that pybullet's surface is exactly
   :meth:`Heightfield.height` (pybullet centres a heightfield at the midpoint of its
   height range and of its x, y extent; the base is offset by those midpoints);
@@ -47,13 +48,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from sim_bridge.config import SimConfig
 from sim_bridge.contact import BETA, OMEGA, SINK, WheelContact
+from sim_bridge.rover import SimRover
 from sim_bridge.state import SimState, WheelTruth
 from sim_bridge.terrain import load_terrain
-from sim_bridge.urdf import rover_urdf
 from slipctl.core.control.modes import command_vector
 from slipctl.core.kinematics.rotations import rotation_from_quaternion
 from slipctl.core.rover.params import ParameterError
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.preset import RoverParams, load_rover
 from slipctl.core.terramechanics.wheel import WheelSoilModel
 
 FloatArray = NDArray[np.float64]
@@ -72,7 +73,7 @@ def _cross(a: ArrayLike, b: ArrayLike) -> FloatArray:
 
 
 class SimWorld:
-    """El-Dorado II in pybullet (DIRECT) with terramechanics wheel-soil contact.
+    """A rover in pybullet (DIRECT) with terramechanics wheel-soil contact at every wheel.
 
     Parameters
     ----------
@@ -85,10 +86,15 @@ class SimWorld:
 
     def __init__(self, config: SimConfig | None = None) -> None:
         self.config = cfg = config or SimConfig()
-        self.rover = rv = cfg.rover or load_rover()
+        given = cfg.rover or load_rover()
+        self.rover = rv = (SimRover.from_preset(given) if isinstance(given, RoverParams)
+                           else given)
+        self.n_wheels = rv.n_wheels
+        self.n_steering = len(rv.steering_joints)
         self.terrain = cfg.heightfield or load_terrain(cfg.terrain, cfg.seed)
         self.model = WheelSoilModel(rv.wheel, rv.soil)
-        self.contact = WheelContact(self.model, self.terrain, cfg.contact_params)
+        self.contact = WheelContact(self.model, self.terrain, cfg.contact_params,
+                                    n_wheels=rv.n_wheels)
         self._terra = cfg.contact == "terramechanics"
         self.dt = cfg.dt
         self._steps = 0
@@ -113,7 +119,7 @@ class SimWorld:
         self._ground = self._make_ground()
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "rover.urdf"
-            path.write_text(rover_urdf(rv))
+            path.write_text(rv.urdf)
             pos, quat = self._start_pose()
             self._body = pb.loadURDF(str(path), pos, quat,
                                      flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
@@ -122,31 +128,41 @@ class SimWorld:
                              for j in range(pb.getNumJoints(b, physicsClientId=c))}
         self._wheels = [self._index(n) for n in rv.wheel_joints]
         self._steer = [self._index(n) for n in rv.steering_joints]
-        self._rockers = [self._index(n) for n in rv.rocker_joints]
-        self.joint_names = (*rv.rocker_joints, *rv.steering_joints, *rv.wheel_joints)
-        self._all = self._rockers + self._steer + self._wheels
+        self._passive = [self._index(n) for n in rv.passive_joints]
+        self._held = [self._index(n) for n in rv.held_joints]
+        self.joint_names = rv.joint_names
+        self._all = self._passive + self._held + self._steer + self._wheels
         for link in range(-1, pb.getNumJoints(b, physicsClientId=c)):
             pb.changeDynamics(b, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
                               lateralFriction=cfg.rigid_friction, physicsClientId=c)
         pb.changeDynamics(self._ground, -1, lateralFriction=cfg.rigid_friction,
                           physicsClientId=c)
         self._com_local = np.array(pb.getDynamicsInfo(b, -1, physicsClientId=c)[3])
-        if rv.differential:
-            gear = pb.createConstraint(b, self._rockers[0], b, self._rockers[1],
+        if rv.differential is not None:
+            gear = pb.createConstraint(b, self._index(rv.differential[0]), b,
+                                       self._index(rv.differential[1]),
                                        jointType=pb.JOINT_GEAR, jointAxis=[0, 1, 0],
                                        parentFramePosition=[0, 0, 0],
                                        childFramePosition=[0, 0, 0], physicsClientId=c)
             pb.changeConstraint(gear, gearRatio=1.0, maxForce=1e4, erp=cfg.differential_erp,
                                 physicsClientId=c)
-        pb.setJointMotorControlArray(b, self._rockers, pb.VELOCITY_CONTROL,
-                                     targetVelocities=[0.0, 0.0], forces=[0.0, 0.0],
-                                     physicsClientId=c)
-        self.set_steering_targets(np.zeros(4))
-        self.set_wheel_velocity_targets(np.zeros(4))
+        n_p = len(self._passive)
+        if n_p:
+            pb.setJointMotorControlArray(b, self._passive, pb.VELOCITY_CONTROL,
+                                         targetVelocities=[0.0] * n_p, forces=[0.0] * n_p,
+                                         physicsClientId=c)
+        n_h = len(self._held)
+        if n_h:
+            pb.setJointMotorControlArray(b, self._held, pb.POSITION_CONTROL,
+                                         targetPositions=[0.0] * n_h,
+                                         forces=[cfg.held_torque] * n_h,
+                                         physicsClientId=c)
+        self.set_steering_targets(np.zeros(self.n_steering))
+        self.set_wheel_velocity_targets(np.zeros(self.n_wheels))
         if self._terra:
             for w in self._wheels:
                 pb.setCollisionFilterPair(b, self._ground, w, -1, 0, physicsClientId=c)
-        self._links = np.zeros((4, 13))
+        self._links = np.zeros((self.n_wheels, 13))
         self._v_prev = np.zeros(3)
         self._v_now = np.zeros(3)
 
@@ -174,13 +190,16 @@ class SimWorld:
         """base_link pose with the wheels at their static sinkage (rigid: touching)."""
         cfg, rv = self.config, self.rover
         cy, sy = math.cos(cfg.start_yaw), math.sin(cfg.start_yaw)
-        off = rv.geometry.wheel_offsets()
+        off = rv.wheel_offsets
         wx = cfg.start_x + cy * off[:, 0] - sy * off[:, 1]
         wy = cfg.start_y + sy * off[:, 0] + cy * off[:, 1]
         ground = float(np.max(self.terrain.height(wx, wy)))
-        sink = (float(self.model.solve_load(rv.weight(cfg.gravity) / 4.0, 0.0).sinkage)
+        sink = (float(self.model.solve_load(rv.weight(cfg.gravity) / rv.n_wheels,
+                                            0.0).sinkage)
                 if self._terra else 0.0)
-        z = ground + rv.wheel.r - sink + rv.geometry.h + cfg.start_clearance
+        # base_link above the lowest wheel centre (El-Dorado II: the rocker pivots, h)
+        h = -float(np.min(off[:, 2]))
+        z = ground + rv.wheel.r - sink + h + cfg.start_clearance
         half = 0.5 * cfg.start_yaw
         return [cfg.start_x, cfg.start_y, z], [0.0, 0.0, math.sin(half), math.cos(half)]
 
@@ -191,30 +210,34 @@ class SimWorld:
         return self._steps * self.dt
 
     def set_wheel_velocity_targets(self, omega: ArrayLike) -> None:
-        """Wheel angular velocity targets [rad/s], wheels 1-4 (preset joint order).
+        """Wheel angular velocity targets [rad/s], one per wheel (``wheel_joints`` order).
 
         Clipped to +-omega_max; the motors hold them within the torque limit t_max.
         Raises :class:`~slipctl.core.control.modes.CommandError` for a wrong length or a non-finite
         value (nothing changes).
         """
-        v = command_vector(omega, 4, "wheel velocity targets", self.rover.omega_max).tolist()
+        n = self.n_wheels
+        v = command_vector(omega, n, "wheel velocity targets", self.rover.omega_max).tolist()
         pb.setJointMotorControlArray(self._body, self._wheels, pb.VELOCITY_CONTROL,
-                                     targetVelocities=v, forces=[self.rover.t_max] * 4,
+                                     targetVelocities=v, forces=[self.rover.t_max] * n,
                                      physicsClientId=self._cid)
         self._omega_cmd = v
 
     def set_steering_targets(self, delta: ArrayLike) -> None:
-        """Steering angle targets [rad], wheels 1-4; clipped to +-steering_limit.
+        """Steering angle targets [rad], one per steered wheel (``steering_joints`` order);
+        clipped to +-steering_limit.  A rover without steering takes an empty vector.
 
         Raises :class:`~slipctl.core.control.modes.CommandError` for a wrong length or a non-finite
         value (nothing changes).
         """
-        v = command_vector(delta, 4, "steering targets", self.rover.steering_limit).tolist()
+        n = self.n_steering
+        v = command_vector(delta, n, "steering targets", self.rover.steering_limit).tolist()
         cfg = self.config
-        pb.setJointMotorControlArray(self._body, self._steer, pb.POSITION_CONTROL,
-                                     targetPositions=v, forces=[cfg.steering_torque] * 4,
-                                     positionGains=[cfg.steering_gain] * 4,
-                                     physicsClientId=self._cid)
+        if n:
+            pb.setJointMotorControlArray(self._body, self._steer, pb.POSITION_CONTROL,
+                                         targetPositions=v, forces=[cfg.steering_torque] * n,
+                                         positionGains=[cfg.steering_gain] * n,
+                                         physicsClientId=self._cid)
         self._delta_cmd = v
 
     # ------------------------------------------------------------------ stepping
@@ -224,6 +247,7 @@ class SimWorld:
             raise ValueError(f"n_steps must be a whole number >= 0, got {n_steps!r}")
         b, c, dt = self._body, self._cid, self.dt
         wheels, links = self._wheels, self._links
+        n_w = self.n_wheels
         contact = self.contact
         get_links, get_joints = pb.getLinkStates, pb.getJointStates
         force, torque = pb.applyExternalForce, pb.applyExternalTorque
@@ -241,7 +265,7 @@ class SimWorld:
                 f = contact.force.tolist()
                 t = contact.torque.tolist()
                 pos = links[:, :3].tolist()
-                for k in range(4):
+                for k in range(n_w):
                     force(b, wheels[k], f[k], pos[k], world, physicsClientId=c)
                     torque(b, wheels[k], t[k], world, physicsClientId=c)
             if i == n_steps - 1:
@@ -250,8 +274,10 @@ class SimWorld:
             pb.stepSimulation(physicsClientId=c)
             js = get_joints(b, wheels, physicsClientId=c)
             t_phys += clock() - t0
-            work += dt * (js[0][1] * js[0][3] + js[1][1] * js[1][3]
-                          + js[2][1] * js[2][3] + js[3][1] * js[3][3])
+            power = 0.0
+            for s in js:
+                power += s[1] * s[3]
+            work += dt * power
             self._steps += 1
         self._work = work
         self._t_physics += t_phys
