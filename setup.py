@@ -33,6 +33,8 @@ setup(
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml"))),
         ("share/" + PACKAGE + "/config/sweeps", sorted(glob("config/sweeps/*.yaml"))),
+        ("share/" + PACKAGE + "/config/rovers",
+         sorted(glob("config/rovers/*.yaml") + glob("config/rovers/*.urdf"))),
         ("share/" + PACKAGE + "/urdf", sorted(glob("sim_bridge/urdf/*.urdf"))),
     ],
     install_requires=["setuptools"],

@@ -21,6 +21,7 @@ _TOOLS = (
     "slipctl.cli.quasistatic",
     "slipctl.cli.bag",
     "slipctl.cli.view",
+    "slipctl.cli.rover",
 )
 
 

@@ -246,7 +246,8 @@ def description_from_mapping(data: Mapping[str, Any], source: str = "") -> Rover
 def load_description_file(path: str | Path, wheel_joints: Sequence[str] | None = None
                           ) -> RoverDescription:
     """A description from a file: a URDF (``.urdf``/``.xml``), the documented YAML
-    (``rover_description:``), or a rover preset YAML (``rover:``).
+    (``rover_description:``), a rover file (``rover:`` with ``urdf:``, docs/rovers.md)
+    or a rover preset YAML (``rover:``).
 
     ``wheel_joints`` picks the wheels of a URDF (default: every continuous joint
     whose child link has a cylinder).  Raises DescriptionError.
@@ -267,6 +268,10 @@ def load_description_file(path: str | Path, wheel_joints: Sequence[str] | None =
     if isinstance(doc, dict) and "rover_description" in doc:
         return description_from_mapping(doc["rover_description"], source=str(p))
     if isinstance(doc, dict) and isinstance(doc.get("rover"), dict):
+        if "urdf" in doc["rover"]:  # a rover file (docs/rovers.md)
+            from slipctl.core.rover.rover_file import load_rover_file
+
+            return load_rover_file(p).description()
         return description_from_rover(load_rover(p), source=f"preset file {p}")
     raise DescriptionError(f"rover description {p}: expected a 'rover_description:' mapping "
                            "(see docs/bags.md), a rover preset ('rover:') or a URDF")

@@ -1,0 +1,108 @@
+"""``slipctl rover``: rover files (docs/rovers.md): check one, write its ros2_control YAML."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from slipctl.cli.common import print_json
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``rover`` command and its subcommands."""
+    p = sub.add_parser(
+        "rover", help="rover files: any rover from its URDF (check, ros2-control)",
+        description="A rover file names a URDF, a wheel preset (config/wheels.yaml) and a "
+                    "soil (config/soils.yaml); see docs/rovers.md. The shipped ones are in "
+                    "config/rovers/.")
+    rsub = p.add_subparsers(dest="rover_command", metavar="SUBCOMMAND", required=True)
+    c = rsub.add_parser(
+        "check", help="print what was understood of a rover file",
+        description="Read a rover file and its URDF and print the wheels (radius, centre "
+                    "in the base frame at zero joints, steering joint, chain of joints to "
+                    "the body), the passive and held joints, the masses, the wheel and the "
+                    "soil. A broken or ambiguous model is refused with the element and the "
+                    "reason (exit status 2).",
+        epilog="example: slipctl rover check config/rovers/rocker_bogie6.yaml --json")
+    c.add_argument("file", type=Path, help="the rover file (YAML)")
+    c.add_argument("--json", action="store_true", help="print JSON instead of text")
+    c.set_defaults(func=run_check)
+    r = rsub.add_parser(
+        "ros2-control", help="write the ros2_control controllers YAML of a rover",
+        description="Write the controller_manager parameters (joint_state_broadcaster, a "
+                    "JointGroupVelocityController for the wheels, a "
+                    "JointGroupPositionController for the steering) whose topics are "
+                    "slipctl's driver interface (docs/interfaces.md), with the rover file's "
+                    "joint names. This is how a real rover is wired to the controller.",
+        epilog="example: slipctl rover ros2-control config/rovers/skid4.yaml -o "
+               "out/skid4_controllers.yaml")
+    r.add_argument("file", type=Path, help="the rover file (YAML)")
+    r.add_argument("-o", "--output", type=Path, default=None,
+                   help="write here (default: print to stdout)")
+    r.add_argument("--update-rate", type=int, default=100,
+                   help="controller_manager update rate [Hz] (default 100, the simulator's "
+                        "control rate)")
+    r.set_defaults(func=run_ros2_control)
+
+
+def _fmt(v: tuple[float, ...] | list[float]) -> str:
+    return "(" + ", ".join(f"{x:+.4f}" for x in v) + ")"
+
+
+def run_check(args: argparse.Namespace) -> int:
+    """``slipctl rover check``."""
+    from slipctl.core.rover.rover_file import load_rover_file
+
+    m = load_rover_file(args.file)
+    for text in m.warnings:
+        print(f"slipctl rover check: warning: {text}", file=sys.stderr)
+    if args.json:
+        print_json(m.to_dict())
+        return 0
+    wh = m.wheel
+    out = [f"rover {m.name}  ({m.path})", f"  URDF        {m.urdf_path}",
+           f"  base link   {m.base_link}",
+           f"  wheel       {wh.name}: r {wh.r:.4f} m (URDF), b {wh.b:g} m, {wh.n_lugs} lugs "
+           f"of {wh.h:g} m, lambda_s {wh.lambda_s:g}, r_s {wh.r_s:.4f} m",
+           f"  soil        {m.soil.name}",
+           f"  mass        {m.mass:.3f} kg",
+           f"  wheels      {len(m.roles.wheels)} (centres in {m.base_link} at zero joints [m])"]
+    for i, w in enumerate(m.roles.wheels):
+        lim = m.limits.get(w.joint, {})
+        vel = f", <= {lim['velocity']:g} rad/s" if lim.get("velocity") else ""
+        out.append(f"    {i + 1}. {w.joint}: r {w.radius:.4f} m at {_fmt(w.position)}{vel}")
+        if w.steering_joint:
+            s = m.limits.get(w.steering_joint, {})
+            rng = (f" [{s['lower']:g}, {s['upper']:g}] rad"
+                   if s.get("lower") is not None and s.get("upper") is not None else "")
+            out.append(f"       steering {w.steering_joint}{rng}")
+        else:
+            out.append("       steering none")
+        out.append(f"       chain    {' -> '.join([m.base_link, *w.chain])}")
+    out.append("  passive     " + (", ".join(m.roles.passive_joints) or "none"))
+    if m.differential:
+        out.append(f"  differential {m.differential[0]} + {m.differential[1]} "
+                   "(body pitch = their mean)")
+    out.append("  held at 0   " + (", ".join(m.roles.held_joints) or "none"))
+    out.append("  link masses [kg]")
+    for name, lm in m.link_masses.items():
+        out.append(f"    {name:<28} {lm.mass:9.4f}" + ("  (default)" if lm.defaulted else ""))
+    print("\n".join(out))
+    return 0
+
+
+def run_ros2_control(args: argparse.Namespace) -> int:
+    """``slipctl rover ros2-control``."""
+    from slipctl.core.rover.rover_file import load_rover_file
+    from slipctl.ros.ros2_control import controllers_yaml
+
+    m = load_rover_file(args.file)
+    text = controllers_yaml(m, args.update_rate)
+    if args.output is None:
+        sys.stdout.write(text)
+    else:
+        args.output.parent.mkdir(parents=True, exist_ok=True)
+        args.output.write_text(text)
+        print(f"wrote {args.output}", file=sys.stderr)
+    return 0
