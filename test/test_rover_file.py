@@ -320,3 +320,50 @@ def test_rover_file_errors(tmp_path: Path) -> None:
     f.write_text("rover:\n  urdf: m.urdf\n  wheel: ElDoradoII\n")
     with pytest.raises(RoverFileError, match="'soil' is missing"):
         load_rover_file(f)
+
+
+# --------------------------------------------------------------------- ros2_control
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
+def test_ros2_control_yaml_is_our_driver_interface(path: Path, tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    import yaml
+
+    from slipctl.ros.topics import JOINT_STATES, STEERING_COMMANDS, WHEEL_COMMANDS
+
+    out = tmp_path / "sub" / "controllers.yaml"
+    assert main(["rover", "ros2-control", str(path), "-o", str(out)]) == 0
+    doc = yaml.safe_load(out.read_text())
+    m = load_rover_file(path)
+    cm = doc["controller_manager"]["ros__parameters"]
+    types = {k: v["type"] for k, v in cm.items() if isinstance(v, dict)}
+    # a forward command controller NAME listens on /NAME/commands; the broadcaster
+    # publishes /joint_states (its default)
+    topics = {f"/{k}/commands": t for k, t in types.items()
+              if t != "joint_state_broadcaster/JointStateBroadcaster"}
+    assert types["joint_state_broadcaster"] == "joint_state_broadcaster/JointStateBroadcaster"
+    assert JOINT_STATES == "/joint_states"
+    assert topics[WHEEL_COMMANDS] == "velocity_controllers/JointGroupVelocityController"
+    wheel_ctrl = WHEEL_COMMANDS.split("/")[1]
+    assert doc[wheel_ctrl]["ros__parameters"]["joints"] == list(m.wheel_joints)
+    steer_ctrl = STEERING_COMMANDS.split("/")[1]
+    if m.steering_joints:
+        assert topics[STEERING_COMMANDS] == ("position_controllers/"
+                                             "JointGroupPositionController")
+        assert doc[steer_ctrl]["ros__parameters"]["joints"] == list(m.steering_joints)
+        assert set(topics) == {WHEEL_COMMANDS, STEERING_COMMANDS}
+    else:  # skid-steer: a forward controller with no joints would not start
+        assert set(topics) == {WHEEL_COMMANDS} and steer_ctrl not in doc
+    assert cm["update_rate"] == 100
+    assert main(["rover", "ros2-control", str(path)]) == 0
+    assert capsys.readouterr().out == out.read_text()
+
+
+def test_the_bag_tools_resolve_a_shipped_rover_by_name() -> None:
+    from slipctl.bag.analysis.describe import resolve_description
+
+    d = resolve_description("skid4")
+    assert d.wheel_joints == ("wheel_fl_joint", "wheel_rl_joint", "wheel_rr_joint",
+                              "wheel_fr_joint")
+    assert d.wheel_radius == pytest.approx(0.1651)
+    assert resolve_description("eldorado2").source.startswith("preset")

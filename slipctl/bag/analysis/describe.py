@@ -28,15 +28,29 @@ def robot_description_text(reader: BagReader) -> str | None:
     return text
 
 
+def resolve_description(spec: str) -> RoverDescription:
+    """A description from a name or a file: a preset of config/ (``eldorado2``), a
+    shipped rover file of config/rovers/ (``rocker_bogie6``), or a file (a rover file
+    of docs/rovers.md, a URDF, or the YAML that
+    :func:`slipctl.core.offline.description.load_description_file` reads)."""
+    if Path(spec).suffix or "/" in spec:
+        return load_description_file(spec)
+    if (config_dir() / f"{spec}.yaml").is_file():
+        return preset_description(spec)
+    shipped = config_dir() / "rovers" / f"{spec}.yaml"
+    if shipped.is_file():
+        return load_description_file(shipped)
+    return load_description_file(spec)
+
+
 def description_for_bag(reader: BagReader, spec: str | None,
                         wheel_radius: float | None = None,
                         shearing_radius: float | None = None) -> RoverDescription:
     """Resolve ``spec`` for a bag.
 
     ``spec``: None (the bag's ``/robot_description`` if present, else the default
-    preset), ``bag`` (the bag's ``/robot_description``, required), a preset name
-    of config/ (``eldorado2``), or a file (URDF, or YAML as
-    :func:`slipctl.core.offline.description.load_description_file` reads).  The radii [m]
+    preset), ``bag`` (the bag's ``/robot_description``, required), or what
+    :func:`resolve_description` takes.  The radii [m]
     replace the description's where given.  Raises DescriptionError.
     """
     if spec is None or spec == "bag":
@@ -50,10 +64,8 @@ def description_for_bag(reader: BagReader, spec: str | None,
                                    "in the bag")
         else:
             desc = preset_description(DEFAULT_PRESET)
-    elif Path(spec).suffix or "/" in spec or not (config_dir() / f"{spec}.yaml").is_file():
-        desc = load_description_file(spec)
     else:
-        desc = preset_description(spec)
+        desc = resolve_description(spec)
     if wheel_radius is not None or shearing_radius is not None:
         desc = desc.with_radii(wheel_radius, shearing_radius)
     return desc
