@@ -17,12 +17,14 @@ from slipctl.core.offline.description import (
 )
 from slipctl.core.offline.urdf_wheels import description_from_urdf
 from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.rover_file import load_rover_file
 
 
 def load_description_file(path: str | Path, wheel_joints: Sequence[str] | None = None
                           ) -> RoverDescription:
     """A description from a file: a URDF (``.urdf``/``.xml``), the documented YAML
-    (``rover_description:``), or a rover preset YAML (``rover:``).
+    (``rover_description:``), a rover file (``rover:`` with ``urdf:``, docs/rovers.md)
+    or a rover preset YAML (``rover:``).
 
     ``wheel_joints`` picks the wheels of a URDF (default: every continuous joint
     whose child link has a cylinder).  Raises DescriptionError.
@@ -41,6 +43,8 @@ def load_description_file(path: str | Path, wheel_joints: Sequence[str] | None =
     if isinstance(doc, dict) and "rover_description" in doc:
         return description_from_mapping(doc["rover_description"], source=str(p))
     if isinstance(doc, dict) and isinstance(doc.get("rover"), dict):
+        if "urdf" in doc["rover"]:  # a rover file (docs/rovers.md)
+            return load_rover_file(p).description()
         return description_from_rover(load_rover(p), source=f"preset file {p}")
     raise DescriptionError(f"rover description {p}: expected a 'rover_description:' mapping "
                            "(see docs/bags.md), a rover preset ('rover:') or a URDF")
