@@ -6,6 +6,7 @@ sim_bridge:
     use_sim_time: false           # must stay false: the bridge IS the clock (it publishes /clock)
 
     # --- world (read-only)
+    rover: ""                     # rover file (docs/rovers.md, config/rovers/); empty: El-Dorado II (config/eldorado2.yaml). Its joint names and command order are the rover file's
     terrain: flat                 # flat | slope_9 | slope_12 | bumped_unsymmetrical | random_rough (config/terrains.yaml), optionally NAME?key=value&... (family parameters)
     seed: -1                      # random terrain + odometry-noise seed; -1: the terrain preset's seed, noise seed 0
     contact: terramechanics       # terramechanics | rigid (bare pybullet contact, for comparisons)
@@ -15,8 +16,6 @@ sim_bridge:
     start_x: 0.0                  # m, start position of base_link in odom
     start_y: 0.0                  # m
     start_yaw: 0.0                # rad, start heading
-    wheel_joints: [wheel_1_joint, wheel_2_joint, wheel_3_joint, wheel_4_joint]          # command order; must be the rover's
-    steering_joints: [steering_1_joint, steering_2_joint, steering_3_joint, steering_4_joint]
 
     # --- odometry error, emulating visual odometry (changeable at run time)
     odom_noise_linear: 0.0        # m/s, std of the Gaussian noise per axis on the /odom linear velocity (position drifts by its integral)

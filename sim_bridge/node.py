@@ -53,6 +53,7 @@ from std_msgs.msg import Float64MultiArray
 from sim_bridge import messages as conv
 from sim_bridge.config import CONTACT_MODES, SimConfig
 from sim_bridge.publishers import StatePublishers
+from sim_bridge.rover import SimRover, rover_file_path, sim_rover_from_model
 from sim_bridge.state import SimState
 from sim_bridge.urdf import link_name
 from sim_bridge.world import SimWorld
@@ -60,11 +61,11 @@ from slipctl.core.control.modes import command_vector
 from slipctl.core.errors import DomainError
 from slipctl.core.rover.params import ParameterError
 from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.rover_file import load_rover_file
 from slipctl.ros.convert import WATCHDOG, decode_command
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
-from slipctl.ros.rover_params import joint_specs
 
 WHEEL_TOPIC = "/wheel_velocity_controller/commands"
 STEER_TOPIC = "/steering_position_controller/commands"
@@ -72,10 +73,43 @@ MODES = ("lockstep", "realtime")
 DRAIN_SPINS = 100       # callbacks taken at a lockstep deadline before it counts
 
 
-def param_specs() -> list[ParamSpec]:
-    """The bridge's ROS parameters (defaults from the rover and terrain presets)."""
-    rover = load_rover()
+#: The rover the bridge plays: a rover file, or El-Dorado II's preset.
+ROVER_SPEC = ParamSpec("rover", "", "rover file to simulate (docs/rovers.md; the shipped "
+                       "ones are in config/rovers/); empty: the El-Dorado II preset "
+                       "(config/eldorado2.yaml)", read_only=True)
+
+
+def sim_rover(path: str, t_max: float | None = None) -> SimRover:
+    """The rover of the ``rover`` parameter (``t_max`` [N*m] overrides the preset's
+    wheel torque limit); ParameterError naming the file and the reason."""
+    if not path:
+        rv = load_rover()
+        return SimRover.from_preset(rv if t_max is None
+                                    else dataclasses.replace(rv, t_max=t_max))
+    try:
+        sr = sim_rover_from_model(load_rover_file(rover_file_path(path)))
+    except DomainError as exc:
+        raise ParameterError(f"rover file {path}: {exc}") from exc
+    return sr if t_max is None else dataclasses.replace(sr, t_max=t_max)
+
+
+def _joint_spec(name: str, joints: tuple[str, ...], doc: str) -> ParamSpec:
+    return ParamSpec(name, list(joints), doc, min_len=len(joints), max_len=len(joints),
+                     read_only=True, unique=True)
+
+
+def param_specs(rover: SimRover | None = None) -> list[ParamSpec]:
+    """The bridge's ROS parameters (defaults from ``rover``, default El-Dorado II, and
+    the terrain presets)."""
+    rover = rover or sim_rover("")
+    joints = [_joint_spec("wheel_joints", rover.wheel_joints,
+                          "wheel joint names, command order; must be the rover's")]
+    if rover.steering_joints:
+        joints.append(_joint_spec("steering_joints", rover.steering_joints,
+                                  "steering joint names, command order; must be the "
+                                  "rover's"))
     return [
+        ROVER_SPEC,
         ParamSpec("terrain", "flat", "terrain preset of config/terrains.yaml, optionally "
                   "with family parameters: bumped_unsymmetrical?h_scale=2&grade_deg=5 "
                   "(sim_bridge/terrain_family.py)", read_only=True),
@@ -114,7 +148,7 @@ def param_specs() -> list[ParamSpec]:
         ParamSpec("publish_truth", True, "publish the sim-only truth topics under /sim/"),
         ParamSpec("duration", 0.0, "run() stops after this much simulated time [s]; "
                   "0: until shut down", lo=0.0, hi=1e7),
-        *joint_specs(rover, "wheel_joints", "steering_joints"),
+        *joints,
     ]
 
 
@@ -140,7 +174,15 @@ class SimBridgeNode(Node):
             raise NodeParameterError(
                 "sim_bridge: parameter 'use_sim_time' = True is not allowed: the bridge "
                 "publishes /clock and must run on wall time (use_sim_time false)")
-        self._p = declare_parameters(self, param_specs(), on_change=self._on_change)
+        path = declare_parameters(self, [ROVER_SPEC])["rover"]
+        try:
+            rover0 = sim_rover(path)
+        except ParameterError as exc:
+            raise NodeParameterError(f"sim_bridge: parameter 'rover' = {path!r}: {exc}"
+                                     ) from exc
+        rest = [s for s in param_specs(rover0) if s.name != ROVER_SPEC.name]
+        self._p = {"rover": path, **declare_parameters(self, rest,
+                                                       on_change=self._on_change)}
         self._log = ProblemLog(self)
         self.add_on_set_parameters_callback(self._refuse_sim_time)
         p = self._p
@@ -151,10 +193,10 @@ class SimBridgeNode(Node):
                 f"of control_rate = {p['control_rate']!r} Hz")
         self._n_steps = round(ratio)
         self._period = 1.0 / p["control_rate"]
-        rover = dataclasses.replace(load_rover(), t_max=float(p["t_max"]))
+        rover = sim_rover(path, t_max=float(p["t_max"]))
         for key, names in (("wheel_joints", rover.wheel_joints),
                            ("steering_joints", rover.steering_joints)):
-            if list(p[key]) != list(names):
+            if key in p and list(p[key]) != list(names):
                 raise NodeParameterError(
                     f"sim_bridge: parameter '{key}' = {list(p[key])!r} is not allowed: must "
                     f"be the simulated rover's joints {list(names)!r} (in that order)")

@@ -6,12 +6,17 @@ motors, terramechanics contact at each), the steering joints of the steered whee
 (position motors at zero: deployment or walking joints) and an optional
 differential (two passive joints geared to turn opposite, as El-Dorado II's and a
 rocker-bogie's rockers).  :meth:`SimRover.from_preset` gives El-Dorado II from its
-preset, exactly as the simulator always built it.
+preset, exactly as the simulator always built it; :func:`sim_rover_from_model` any
+rover of a rover file (docs/rovers.md).
 """
 
 from __future__ import annotations
 
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,6 +24,8 @@ from numpy.typing import NDArray
 from sim_bridge.urdf import rover_urdf
 from slipctl.core.rover.params import ParameterError, SoilParams, WheelParams, _check
 from slipctl.core.rover.preset import RoverParams
+from slipctl.core.rover.rover_file import LinkMass, RoverModel
+from slipctl.paths import config_dir
 
 FloatArray = NDArray[np.float64]
 
@@ -105,3 +112,79 @@ class SimRover:
                                  if rv.differential else None),
                    wheel=rv.wheel, soil=rv.soil, mass=rv.total_mass, wheel_offsets=off,
                    omega_max=rv.omega_max, t_max=rv.t_max, steering_limit=rv.steering_limit)
+
+
+def rover_file_path(spec: str) -> Path:
+    """The rover file ``spec`` names: a path, or the name of a shipped rover of
+    config/rovers/ (``rocker_bogie6``)."""
+    p = Path(spec)
+    shipped = config_dir() / "rovers" / f"{spec}.yaml"
+    if not p.exists() and p.suffix == "" and len(p.parts) == 1 and shipped.exists():
+        return shipped
+    return p
+
+
+def _limit(model: RoverModel, joints: tuple[str, ...], key: str, what: str) -> float:
+    """The tightest ``key`` limit over ``joints`` (steering: the smaller of |lower|,
+    upper); ParameterError naming the joint when one has none."""
+    values = []
+    for j in joints:
+        lim = model.limits.get(j, {})
+        if key == "angle":
+            lo, hi = lim.get("lower"), lim.get("upper")
+            v = None if lo is None or hi is None else min(abs(float(lo)), abs(float(hi)))
+        else:
+            raw = lim.get(key)
+            v = None if raw is None else abs(float(raw))
+        if v is None or not v > 0.0:
+            raise ParameterError(
+                f"rover {model.name}: joint {j} has no positive {what} limit (URDF <limit> "
+                f"or the rover file's limits: {{{j}: {{...}}}}): the simulator needs it")
+        values.append(v)
+    return min(values)
+
+
+def urdf_with_inertials(text: str, masses: Mapping[str, LinkMass]) -> str:
+    """The URDF ``text`` with every link of ``masses`` given that ``<inertial>`` (mass
+    [kg], centre of mass [m] and inertia [kg m^2] in the link frame): what pybullet
+    loads, so that defaulted and rescaled masses are the ones simulated."""
+    root = ET.fromstring(text)
+    for link in root.iter("link"):
+        m = masses.get(link.get("name", ""))
+        if m is None:
+            continue
+        for old in link.findall("inertial"):
+            link.remove(old)
+        inertial = ET.SubElement(link, "inertial")
+        ET.SubElement(inertial, "origin", xyz=" ".join(f"{v:.9g}" for v in m.com),
+                      rpy="0 0 0")
+        ET.SubElement(inertial, "mass", value=f"{m.mass:.9g}")
+        i = m.inertia
+        ET.SubElement(inertial, "inertia", ixx=f"{i[0][0]:.9g}", ixy=f"{i[0][1]:.9g}",
+                      ixz=f"{i[0][2]:.9g}", iyy=f"{i[1][1]:.9g}", iyz=f"{i[1][2]:.9g}",
+                      izz=f"{i[2][2]:.9g}")
+    return ET.tostring(root, encoding="unicode")
+
+
+def sim_rover_from_model(model: RoverModel) -> SimRover:
+    """The simulator's rover from a rover file's model (docs/rovers.md): its URDF with
+    the model's link masses, its joint roles, differential and limits.  Raises
+    ParameterError (naming the joint) where a limit the simulator needs is missing."""
+    try:
+        text = Path(model.urdf_path).read_text()
+    except OSError as exc:
+        raise ParameterError(f"rover {model.name}: URDF {model.urdf_path}: "
+                             f"{exc.strerror or exc}") from None
+    wheels, steering = model.wheel_joints, model.steering_joints
+    off = np.asarray(model.positions, dtype=float)
+    off.setflags(write=False)
+    return SimRover(
+        name=model.name, urdf=urdf_with_inertials(text, model.link_masses),
+        wheel_joints=wheels, steering_joints=steering,
+        passive_joints=tuple(model.roles.passive_joints),
+        held_joints=tuple(model.roles.held_joints), differential=model.differential,
+        wheel=model.wheel, soil=model.soil, mass=model.mass, wheel_offsets=off,
+        omega_max=_limit(model, wheels, "velocity", "velocity"),
+        t_max=_limit(model, wheels, "effort", "effort"),
+        steering_limit=(_limit(model, steering, "angle", "lower/upper angle")
+                        if steering else math.pi / 2))

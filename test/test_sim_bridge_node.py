@@ -479,7 +479,9 @@ def test_params_file_holds_every_parameter_at_its_default() -> None:
 
     path = ROOT / "config" / "sim_bridge.yaml"
     listed = yaml.safe_load(path.read_text())["sim_bridge"]["ros__parameters"]
-    specs = {s.name: s.default for s in param_specs()}
+    # the joint lists come from the rover (its file, or the preset): not in the file
+    specs = {s.name: s.default for s in param_specs()
+             if s.name not in ("wheel_joints", "steering_joints")}
     assert set(listed) == {*specs, "use_sim_time"}
     assert {k: listed[k] for k in specs} == specs
     c = Context()
