@@ -214,7 +214,7 @@ def _run_one(args: argparse.Namespace) -> int:
 
 def run_table3_cmd(args: argparse.Namespace) -> int:
     """``experiment table3``."""
-    from slipctl.experiments.studies.reports import table3
+    from slipctl.experiments.studies.table3 import table3
 
     seeds = [args.seed + i for i in range(args.seeds)] if args.seeds else [args.seed]
     rep = table3(seeds=seeds, methods=[m.upper() for m in _csv(args.methods)],
@@ -249,7 +249,7 @@ def run_fig7_cmd(args: argparse.Namespace) -> int:
 
 def run_fig12_cmd(args: argparse.Namespace) -> int:
     """``experiment fig12``."""
-    from slipctl.experiments.studies.reports import table3
+    from slipctl.experiments.studies.table3 import table3
 
     rep = table3(seeds=[args.seed], methods=["M1", "M2", "M3"],
                  terrains=["bumped_unsymmetrical", "random_rough"], v_d=args.v_d,

@@ -1,18 +1,28 @@
-"""Table 3 (and the runs behind Fig. 11-12): M1, M2, M3 and the Eq. 12 law on the
-bumped unsymmetrical and the random rough terrain, measured from the bags.
+"""Table 3 of the paper (``experiment table3``): M1, M2, M3 and the Eq. 12 law on the
+bumped unsymmetrical and the random rough terrain, measured from the bags: the runs,
+the table, the findings and the report (with the Fig. 11-12 plots of :mod:`fig12`).
 """
 
 from __future__ import annotations
 
 import math
+import os
+import platform
+import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from slipctl.experiments.engine.cluster import EngineOptions, run_specs
+from slipctl.experiments.engine.outputs import Outputs
+from slipctl.experiments.engine.progress import Progress
 from slipctl.experiments.engine.result import RunResult
 from slipctl.experiments.engine.spec import RunSpec
+from slipctl.experiments.engine.table import ResultTable
+from slipctl.experiments.studies.fig12 import fig12_plots
 
 TERRAINS = {"bumped": "bumped_unsymmetrical", "random": "random_rough"}
 METHODS = ("M1", "M2", "M3", "SLIP_FF")
@@ -163,4 +173,124 @@ def format_table(agg: Table) -> str:
             paper_t = f"{pm[1] / p1[1]:.3f}" if pm and p1 else "-"
             lines.append(f"| {terrain} | {m}/M1 | {w:.3f} | {paper_w} | {t:.3f} | "
                          f"{paper_t} |")
+    return "\n".join(lines)
+
+
+@dataclass
+class Table3Report:
+    """Table 3's runs and what they say."""
+
+    runs: list[RunResult]
+    wall_time: float                 # [s] of the whole batch
+    v_d: float                       # [m/s]
+    seeds: list[int | None]
+    jobs: int
+    findings: list[Finding]
+    table_markdown: str
+    plots: dict[str, Path] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain data for ``--json``."""
+        return {"runs": [r.to_row() for r in self.runs], "wall_time": self.wall_time,
+                "v_d": self.v_d, "seeds": self.seeds,
+                "findings": [{"statement": f.statement, "holds": f.holds,
+                              "numbers": f.numbers} for f in self.findings],
+                "plots": {k: str(v) for k, v in self.plots.items()}}
+
+
+def table3(*, seeds: Sequence[int | None], methods: Sequence[str], terrains: Sequence[str],
+           v_d: float, bag_dir: Path, outputs: Outputs, engine: EngineOptions,
+           progress: Progress | None = None, plots: bool = True,
+           sections: bool = True) -> Table3Report:
+    """Run Table 3, write its report (and plots) to ``outputs``; returns the report.
+
+    ``sections`` False (Fig. 11-12 alone): the plots only, no report or benchmark
+    sections."""
+    specs = table3_specs(seeds, bag_dir, v_d=v_d, methods=methods, terrains=terrains)
+    t0 = time.monotonic()
+    runs = run_specs(specs, options=engine, table=ResultTable(outputs.folder),
+                     progress=progress)
+    agg = aggregate(runs)
+    rep = Table3Report(runs=runs, wall_time=time.monotonic() - t0, v_d=v_d,
+                       seeds=list(seeds), jobs=engine.jobs, findings=findings(agg, v_d),
+                       table_markdown=format_table(agg))
+    if plots:
+        rep.plots = fig12_plots(runs, outputs.folder)
+    if not sections:
+        outputs.plots(tuple(rep.plots.values()))
+        return rep
+    outputs.report("table3", "table3", table3_markdown(rep), tuple(rep.plots.values()))
+    outputs.benchmark(f"experiments-{len(rep.seeds)}seed", experiments_benchmark(rep))
+    return rep
+
+
+def experiments_benchmark(rep: Table3Report) -> str:
+    """The generated "experiments-Nseed" section of docs/BENCHMARKS.md (Table 3 timing)."""
+    runs = rep.runs
+    sim = sum(r.sim_time for r in runs)
+    rtfs = [r.real_time_factor for r in runs if r.wall_time > 0]
+    n = len(rep.seeds)
+    return "\n".join([
+        f"## Table 3 through the full ROS graph, {n} random-terrain seed{'s' * (n > 1)}",
+        "",
+        f"`slipctl experiment table3 --jobs {rep.jobs} --write-docs` with seeds "
+        f"{rep.seeds}: {len(runs)} "
+        f"runs, {sim:.0f} s simulated in {rep.wall_time:.0f} s of wall time on "
+        f"{platform.machine()} with {os.cpu_count()} cores (goal: under 180 s for one seed).",
+        f"Real-time factor through the full graph (sim bridge at 1 kHz physics / 100 Hz "
+        f"control in lockstep, four controller nodes, path follower, recorder; one process "
+        f"and one EventsExecutor per run, {rep.jobs} runs at a time on the dask engine): "
+        f"{min(rtfs):.1f}x to {max(rtfs):.1f}x per run, {sim / rep.wall_time:.1f}x for "
+        "the batch." if rtfs else "No run finished.",
+    ])
+
+
+def table3_markdown(rep: Table3Report) -> str:
+    """The generated "table3" section of docs/results.md."""
+    runs = rep.runs
+    sim = sum(r.sim_time for r in runs)
+    lines = [
+        "## Table 3: energy and time, M1 / M2 / M3 / Eq. 12",
+        "",
+        f"Generated by `slipctl experiment table3 --write-docs` ({len(runs)} runs through "
+        "the full ROS "
+        f"graph: sim bridge in lockstep, controller nodes, path follower, recorder; "
+        f"v_d = {rep.v_d:g} m/s; random-terrain seeds {rep.seeds}; metrics from the "
+        f"bags alone, x0 from 1.5 m to 4 m). {sim:.0f} s simulated in "
+        f"{rep.wall_time:.0f} s of wall time.",
+        "",
+        rep.table_markdown,
+        "",
+        "What the paper concludes, and what our runs say:",
+        "",
+    ]
+    for f in rep.findings:
+        lines.append(f"- {'holds' if f.holds else '**does not hold**'}: {f.statement} "
+                     f"({f.numbers})")
+    for terrain, rows in sorted(aggregate(runs).items()):
+        if "M1" in rows and "M3" in rows:
+            s_m1 = 1.0 - rows["M1"]["mean_speed"].mean / rep.v_d
+            lines.append(
+                f"- {terrain}: M1 loses {100 * s_m1:.1f} % of v_d to slip, so holding v_d "
+                f"can shorten the traverse to {1.0 - s_m1:.3f} x M1's time at best (M3 "
+                f"reaches {rows['M3']['time'].mean / rows['M1']['time'].mean:.3f}); the "
+                "paper's M3/M1 time (0.72 bumped, 0.83 random) means its M1 lost 17-28 % of "
+                "its speed to slip, a much softer soil or rougher terrain than ours "
+                "(the severity study below places the paper's points).")
+    lines += [
+        "",
+        "Why the numbers differ from the paper's: the rover mass (40 kg) and terrain "
+        "layouts are assumptions and the soil is Ishigami's simulant with its rebound "
+        "coefficient calibrated to Fig. 7 (config/), so absolute energies are not "
+        "comparable; the ratios and the signs of the differences are what the "
+        "reproduction tests. The Eq. 12 law (SLIP_FF) feeds the estimated slips back "
+        "into the wheel speeds: the paper calls it not robust because the slips change "
+        "periodically on rough terrain; compare its time and slip spread with M2's.",
+    ]
+    if rep.plots:
+        lines += ["", *[f"![{k}]({v.name})" for k, v in rep.plots.items()]]
+    failed = [r for r in runs if not r.ok]
+    if failed:
+        lines += ["", "Runs that did not finish: " + "; ".join(
+            f"{r.spec.label} ({r.status} {r.error or ''})".rstrip() for r in failed)]
     return "\n".join(lines)
