@@ -367,3 +367,13 @@ def test_the_bag_tools_resolve_a_shipped_rover_by_name() -> None:
                               "wheel_fr_joint")
     assert d.wheel_radius == pytest.approx(0.1651)
     assert resolve_description("eldorado2").source.startswith("preset")
+
+
+def test_the_docs_table_is_the_commands(tmp_path: Path) -> None:
+    from slipctl.cli.rover import rovers_table
+
+    table = rovers_table(SHIPPED)
+    assert table in (config_dir().parent / "docs" / "rovers.md").read_text(), (
+        "run slipctl rover table --write-docs")
+    assert main(["rover", "table", "--write-docs", "--docs-dir", str(tmp_path)]) == 0
+    assert table in (tmp_path / "rovers.md").read_text()
