@@ -377,3 +377,26 @@ def test_the_docs_table_is_the_commands(tmp_path: Path) -> None:
         "run slipctl rover table --write-docs")
     assert main(["rover", "table", "--write-docs", "--docs-dir", str(tmp_path)]) == 0
     assert table in (tmp_path / "rovers.md").read_text()
+
+
+def test_a_bare_urdf_with_the_defaults(tmp_path: Path,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    from slipctl.core.rover.rover_file import DEFAULT_SOIL, DEFAULT_WHEEL, rover_from_urdf_text
+    from test import foreign
+
+    f = tmp_path / "scout.urdf"
+    f.write_text(foreign.urdf_text())
+    assert main(["rover", "check", str(f), "--json"]) == 0
+    out, err = capsys.readouterr()
+    d = json.loads(out)
+    # the bag tools' reading of the same URDF (test_description): base_link, not the root
+    np.testing.assert_allclose([w["position"] for w in d["wheels"]], foreign.POSITIONS,
+                               atol=1e-9)
+    assert d["wheel"]["preset"] == DEFAULT_WHEEL and d["soil"] == DEFAULT_SOIL
+    assert "no wheel given" in err and "without <inertial>" in err
+    m = rover_from_urdf_text(foreign.urdf_text(), {"wheel": "Wh11", "mass": 30.0})
+    assert m.wheel.name == "Wh11" and m.wheel.r == pytest.approx(foreign.RADIUS)
+    assert m.mass == pytest.approx(30.0) and m.path is None and m.urdf_path is None
+    assert m.warnings[0] == f"no soil given: preset {DEFAULT_SOIL} assumed"
+    with pytest.raises(RoverFileError, match="must not name a 'urdf'"):
+        rover_from_urdf_text(foreign.urdf_text(), {"urdf": "x.urdf"})

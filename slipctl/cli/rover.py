@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from slipctl.cli.common import print_json
+from slipctl.core.rover.rover_file import RoverModel
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -25,7 +26,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                     "soil. A broken or ambiguous model is refused with the element and the "
                     "reason (exit status 2).",
         epilog="example: slipctl rover check config/rovers/rocker_bogie6.yaml --json")
-    c.add_argument("file", type=Path, help="the rover file (YAML)")
+    c.add_argument("file", type=Path,
+                   help="the rover file (YAML), or a bare URDF (read with the defaults, "
+                        "wheel preset ElDoradoII and soil hit_lss1_ding2015)")
     c.add_argument("--json", action="store_true", help="print JSON instead of text")
     c.set_defaults(func=run_check)
     r = rsub.add_parser(
@@ -37,7 +40,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                     "joint names. This is how a real rover is wired to the controller.",
         epilog="example: slipctl rover ros2-control config/rovers/skid4.yaml -o "
                "out/skid4_controllers.yaml")
-    r.add_argument("file", type=Path, help="the rover file (YAML)")
+    r.add_argument("file", type=Path, help="the rover file (YAML), or a bare URDF")
     r.add_argument("-o", "--output", type=Path, default=None,
                    help="write here (default: print to stdout)")
     r.add_argument("--update-rate", type=int, default=100,
@@ -58,22 +61,34 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     t.set_defaults(func=run_table)
 
 
+def _load(path: Path) -> RoverModel:
+    """A rover file, or a bare URDF (``.urdf``, ``.xml``) with the defaults."""
+    from slipctl.core.rover.rover_file import RoverFileError, load_rover_file, rover_from_urdf_text
+
+    if path.suffix.lower() in (".urdf", ".xml"):
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise RoverFileError(f"URDF {path}: {exc.strerror or exc}") from None
+        return rover_from_urdf_text(text, source=f"URDF {path}")
+    return load_rover_file(path)
+
+
 def _fmt(v: tuple[float, ...] | list[float]) -> str:
     return "(" + ", ".join(f"{x:+.4f}" for x in v) + ")"
 
 
 def run_check(args: argparse.Namespace) -> int:
     """``slipctl rover check``."""
-    from slipctl.core.rover.rover_file import load_rover_file
-
-    m = load_rover_file(args.file)
+    m = _load(args.file)
     for text in m.warnings:
         print(f"slipctl rover check: warning: {text}", file=sys.stderr)
     if args.json:
         print_json(m.to_dict())
         return 0
     wh = m.wheel
-    out = [f"rover {m.name}  ({m.path})", f"  URDF        {m.urdf_path}",
+    out = [f"rover {m.name}  ({m.path or 'no rover file'})",
+           f"  URDF        {m.urdf_path or m.urdf.source}",
            f"  base link   {m.base_link}",
            f"  wheel       {wh.name}: r {wh.r:.4f} m (URDF), b {wh.b:g} m, {wh.n_lugs} lugs "
            f"of {wh.h:g} m, lambda_s {wh.lambda_s:g}, r_s {wh.r_s:.4f} m",
@@ -106,10 +121,9 @@ def run_check(args: argparse.Namespace) -> int:
 
 def run_ros2_control(args: argparse.Namespace) -> int:
     """``slipctl rover ros2-control``."""
-    from slipctl.core.rover.rover_file import load_rover_file
     from slipctl.ros.ros2_control import controllers_yaml
 
-    m = load_rover_file(args.file)
+    m = _load(args.file)
     text = controllers_yaml(m, args.update_rate)
     if args.output is None:
         sys.stdout.write(text)

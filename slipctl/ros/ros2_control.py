@@ -67,7 +67,7 @@ def controllers_yaml(rover: RoverModel, update_rate: int = 100) -> str:
     head = [
         f"# ros2_control controllers for {rover.name}, written by "
         "'slipctl rover ros2-control' from",
-        f"# {rover.path or rover.urdf_path}. Topics = slipctl's driver interface "
+        f"# {rover.path or rover.urdf.source}. Topics = slipctl's driver interface "
         "(docs/interfaces.md):",
         f"#   {JOINT_STATES} <- {JOINT_STATE_BROADCASTER}",
         f"#   {WHEEL_COMMANDS} -> {WHEEL_CONTROLLER} [rad/s]",

@@ -18,7 +18,9 @@ A YAML file, every path relative to it::
       differential: [rocker_l, rocker_r]     # body pitch = mean of the two (q_a = -q_b)
       limits: {fl_steer: {lower: -1.0, upper: 1.0}, fl_wheel: {velocity: 3.0, effort: 15}}
 
-:func:`load_rover_file` reads it into a :class:`RoverModel`: the parsed URDF
+:func:`load_rover_file` reads it (:func:`rover_from_urdf_text` a bare URDF text, such
+as a driver's ``/robot_description``, with the same keys as options) into a
+:class:`RoverModel`: the parsed URDF
 (:func:`slipctl.core.rover.urdf_model.parse_urdf`), the joint roles
 (:func:`slipctl.core.rover.roles.assign_roles`), the link masses, the wheel (radius
 from the URDF) and the soil.  :meth:`RoverModel.joint_table` is the general Eq. 14's
@@ -57,6 +59,9 @@ from slipctl.core.rover.params import (
 from slipctl.core.rover.roles import Roles, assign_roles
 from slipctl.core.rover.urdf_model import MAX_MASS, UrdfError, UrdfModel, parse_urdf
 
+#: The wheel and soil presets a bare URDF is read with (:func:`rover_from_urdf_text`).
+DEFAULT_WHEEL = "ElDoradoII"
+DEFAULT_SOIL = "hit_lss1_ding2015"
 #: Density of the default solid of a link without ``<inertial>`` [kg/m^3] (water).
 DEFAULT_DENSITY = 1000.0
 #: Mass of a link without ``<inertial>`` and without primitive geometry [kg].
@@ -92,7 +97,7 @@ class RoverModel:
     ----------
     name : rover name.
     path : the rover file (None when built from a URDF alone).
-    urdf_path : the URDF file.
+    urdf_path : the URDF file (None when read from a URDF text).
     urdf : the parsed URDF.
     roles : wheels (order of every per-wheel array), steering, passive, held joints.
     wheel : the wheel, its radius ``r`` [m] the URDF's (mean over the wheels).
@@ -106,7 +111,7 @@ class RoverModel:
 
     name: str
     path: Path | None
-    urdf_path: Path
+    urdf_path: Path | None
     urdf: UrdfModel
     roles: Roles
     wheel: WheelParams
@@ -170,13 +175,14 @@ class RoverModel:
             self.name, tuple(WheelDescription(w.joint, w.position, w.steering_joint)
                              for w in self.roles.wheels),
             self.wheel.r, self.wheel.r_s, self.base_link,
-            f"rover file {self.path}" if self.path else f"URDF {self.urdf_path}")
+            f"rover file {self.path}" if self.path else self.urdf.source)
 
     def to_dict(self) -> dict[str, Any]:
         """What ``slipctl rover check --json`` prints (SI units)."""
         return {
             "name": self.name, "file": str(self.path) if self.path else None,
-            "urdf": str(self.urdf_path), "base_link": self.base_link,
+            "urdf": str(self.urdf_path) if self.urdf_path else self.urdf.source,
+            "base_link": self.base_link,
             "wheels": [{"joint": w.joint, "link": w.link, "radius": w.radius,
                         "position": list(w.position), "steering_joint": w.steering_joint,
                         "chain": list(w.chain), "limits": self.limits.get(w.joint, {})}
@@ -330,6 +336,35 @@ def rover_from_mapping(data: Mapping[str, Any], base_dir: Path, where: str = "ro
     except OSError as exc:
         raise RoverFileError(f"{where}: urdf {urdf_path}: {exc.strerror or exc}") from None
     model = parse_urdf(text, source=f"URDF {urdf_path}")
+    return _build(model, data, where, path, urdf_path)
+
+
+def rover_from_urdf_text(text: str, options: Mapping[str, Any] | None = None,
+                         source: str = "/robot_description") -> RoverModel:
+    """A :class:`RoverModel` from a URDF text (a driver's ``/robot_description``) and the
+    rover file's keys other than ``urdf`` (``options``; all optional here: ``wheel``
+    defaults to :data:`DEFAULT_WHEEL`, ``soil`` to :data:`DEFAULT_SOIL`, with a warning)."""
+    opts = dict(options or {})
+    if "urdf" in opts:
+        raise RoverFileError(f"{source}: options must not name a 'urdf' (the text is given)")
+    notes = []
+    for key, default in (("wheel", DEFAULT_WHEEL), ("soil", DEFAULT_SOIL)):
+        if key not in opts:
+            opts[key] = default
+            notes.append(f"no {key} given: preset {default} assumed")
+    model = parse_urdf(text, source=source)
+    rover = _build(model, opts, source, None, None)
+    return RoverModel(rover.name, None, None, model, rover.roles, rover.wheel, rover.soil,
+                      rover.link_masses, rover.differential, rover.limits,
+                      (*notes, *rover.warnings))
+
+
+def _build(model: UrdfModel, data: Mapping[str, Any], where: str, path: Path | None,
+           urdf_path: Path | None) -> RoverModel:
+    unknown = sorted(set(data) - _KEYS)
+    if unknown:
+        raise RoverFileError(f"{where}: unknown keys {', '.join(map(str, unknown))} (known: "
+                             + ", ".join(sorted(_KEYS)) + ")")
     steering = data.get("steering_joints")
     if steering is not None and (not isinstance(steering, Mapping) or not all(
             isinstance(k, str) and (s is None or isinstance(s, str))
