@@ -66,6 +66,13 @@ def test_share_and_index_are_installed(workspace: Path) -> None:
     assert (prefix / "share" / "slipctl" / "package.xml").is_file()
     for name in ("soils.yaml", "wheels.yaml", "eldorado2.yaml"):
         assert (prefix / "share" / "slipctl" / "config" / name).is_file()
+    # the shipped rover files, each beside its URDF (their paths are relative)
+    rovers = prefix / "share" / "slipctl" / "config" / "rovers"
+    from slipctl.core.rover.rover_file import load_rover_file
+
+    for name in ("eldorado2", "rocker_bogie6", "skid4"):
+        urdf = load_rover_file(rovers / f"{name}.yaml").urdf_path
+        assert urdf is not None and urdf.parent == rovers.resolve()
 
 
 def test_ros2_run_finds_the_colcon_layout(workspace: Path) -> None:
