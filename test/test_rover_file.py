@@ -3,11 +3,15 @@ joint table against the URDF and the El-Dorado II kinematics, and every refusal.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from slipctl.cli.main import main
 from slipctl.core.kinematics.chain import PRISMATIC, JointTable
@@ -400,3 +404,31 @@ def test_a_bare_urdf_with_the_defaults(tmp_path: Path,
     assert m.warnings[0] == f"no soil given: preset {DEFAULT_SOIL} assumed"
     with pytest.raises(RoverFileError, match="must not name a 'urdf'"):
         rover_from_urdf_text(foreign.urdf_text(), {"urdf": "x.urdf"})
+
+
+_VALUE = re.compile(r'="([^"]*)"')
+
+
+@settings(max_examples=80, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_any_corrupted_attribute_is_read_or_refused_never_a_crash(data: st.DataObject) -> None:
+    """Every attribute value of a shipped URDF replaced by hostile text: the rover is
+    read or refused with a DomainError (what `slipctl` prints as one line), nothing else."""
+    from slipctl.core.errors import DomainError
+    from slipctl.core.rover.rover_file import rover_from_urdf_text
+
+    text = (ROVERS / data.draw(st.sampled_from(["rocker_bogie6.urdf", "skid4.urdf"]))
+            ).read_text()
+    spans = [m.span(1) for m in _VALUE.finditer(text)]
+    for _ in range(data.draw(st.integers(1, 3))):
+        a, b = data.draw(st.sampled_from(spans))
+        junk = data.draw(st.one_of(
+            st.sampled_from(["", "nan", "inf", "-1", "0", "1e308", "0 0 0", "1 2",
+                             "1 2 3 4", "a b c", "base_link", "floating", "wheel_fl_link"]),
+            st.floats(allow_nan=True, allow_infinity=True).map(repr),
+            st.text(max_size=8)))
+        text = text[:a] + junk.replace('"', "").replace("<", "").replace("&", "") + text[b:]
+        spans = [m.span(1) for m in _VALUE.finditer(text)]
+    with contextlib.suppress(DomainError):
+        rover_from_urdf_text(text).joint_table()
