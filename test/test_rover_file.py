@@ -230,6 +230,15 @@ def test_defaults_on_a_plain_urdf(tmp_path: Path, capsys: pytest.CaptureFixture[
     m = load_rover_file(write(tmp_path, plain_urdf(), "  mass: 20.02\n"))
     assert m.mass == pytest.approx(20.02)
     assert m.link_masses["base_link"].inertia[0][0] == pytest.approx(0.02)
+    # a suspension joint with an effort limit is held, and said so
+    f = write(tmp_path, plain_urdf().replace('<origin xyz="0 0.2 0"/><axis xyz="0 1 0"/>'
+                                             '<limit lower="-1" upper="1" effort="0"',
+                                             '<origin xyz="0 0.2 0"/><axis xyz="0 1 0"/>'
+                                             '<limit lower="-1" upper="1" effort="5"'))
+    m = load_rover_file(f)
+    assert m.roles.held_joints == ("mast_joint", "rocker_l_joint")
+    assert m.warnings[-1] == ("joints between the body and the wheels held at 0: "
+                              "rocker_l_joint (a suspension? name it in passive_joints)")
     # named roles override the defaults
     m = load_rover_file(write(tmp_path, plain_urdf(),
                               "  steering_joints: {wheel_fl_joint: null}\n"

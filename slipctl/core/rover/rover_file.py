@@ -391,6 +391,11 @@ def _build(model: UrdfModel, data: Mapping[str, Any], where: str, path: Path | N
             raise RoverFileError(f"{where}: 'differential' = {diff!r} must name two passive "
                                  "joints (passive: "
                                  + (", ".join(roles.passive_joints) or "none") + ")")
+    on_chains = {n for w in roles.wheels for n in w.chain}
+    held = [n for n in roles.held_joints if n in on_chains]
+    if held:
+        warnings.append(f"joints between the body and the wheels held at 0: {', '.join(held)}"
+                        " (a suspension? name it in passive_joints)")
     r = float(np.mean([w.radius for w in roles.wheels]))
     name = data.get("name", model.name)
     return RoverModel(str(name), path, urdf_path, model, roles,
