@@ -344,6 +344,9 @@ def rover_from_urdf_text(text: str, options: Mapping[str, Any] | None = None,
     """A :class:`RoverModel` from a URDF text (a driver's ``/robot_description``) and the
     rover file's keys other than ``urdf`` (``options``; all optional here: ``wheel``
     defaults to :data:`DEFAULT_WHEEL`, ``soil`` to :data:`DEFAULT_SOIL`, with a warning)."""
+    if options is not None and not isinstance(options, Mapping):
+        raise RoverFileError(f"{source}: options = {options!r} must be a mapping of the "
+                             "rover file's keys")
     opts = dict(options or {})
     if "urdf" in opts:
         raise RoverFileError(f"{source}: options must not name a 'urdf' (the text is given)")
