@@ -3,11 +3,15 @@ joint table against the URDF and the El-Dorado II kinematics, and every refusal.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from slipctl.cli.main import main
 from slipctl.core.kinematics.chain import PRISMATIC, JointTable
@@ -226,6 +230,15 @@ def test_defaults_on_a_plain_urdf(tmp_path: Path, capsys: pytest.CaptureFixture[
     m = load_rover_file(write(tmp_path, plain_urdf(), "  mass: 20.02\n"))
     assert m.mass == pytest.approx(20.02)
     assert m.link_masses["base_link"].inertia[0][0] == pytest.approx(0.02)
+    # a suspension joint with an effort limit is held, and said so
+    f = write(tmp_path, plain_urdf().replace('<origin xyz="0 0.2 0"/><axis xyz="0 1 0"/>'
+                                             '<limit lower="-1" upper="1" effort="0"',
+                                             '<origin xyz="0 0.2 0"/><axis xyz="0 1 0"/>'
+                                             '<limit lower="-1" upper="1" effort="5"'))
+    m = load_rover_file(f)
+    assert m.roles.held_joints == ("mast_joint", "rocker_l_joint")
+    assert m.warnings[-1] == ("joints between the body and the wheels held at 0: "
+                              "rocker_l_joint (a suspension? name it in passive_joints)")
     # named roles override the defaults
     m = load_rover_file(write(tmp_path, plain_urdf(),
                               "  steering_joints: {wheel_fl_joint: null}\n"
@@ -367,3 +380,64 @@ def test_the_bag_tools_resolve_a_shipped_rover_by_name() -> None:
                               "wheel_fr_joint")
     assert d.wheel_radius == pytest.approx(0.1651)
     assert resolve_description("eldorado2").source.startswith("preset")
+
+
+def test_the_docs_table_is_the_commands(tmp_path: Path) -> None:
+    from slipctl.cli.rover import rovers_table
+
+    table = rovers_table(SHIPPED)
+    assert table in (config_dir().parent / "docs" / "rovers.md").read_text(), (
+        "run slipctl rover table --write-docs")
+    assert main(["rover", "table", "--write-docs", "--docs-dir", str(tmp_path)]) == 0
+    assert table in (tmp_path / "rovers.md").read_text()
+
+
+def test_a_bare_urdf_with_the_defaults(tmp_path: Path,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    from slipctl.core.rover.rover_file import DEFAULT_SOIL, DEFAULT_WHEEL, rover_from_urdf_text
+    from test import foreign
+
+    f = tmp_path / "scout.urdf"
+    f.write_text(foreign.urdf_text())
+    assert main(["rover", "check", str(f), "--json"]) == 0
+    out, err = capsys.readouterr()
+    d = json.loads(out)
+    # the bag tools' reading of the same URDF (test_description): base_link, not the root
+    np.testing.assert_allclose([w["position"] for w in d["wheels"]], foreign.POSITIONS,
+                               atol=1e-9)
+    assert d["wheel"]["preset"] == DEFAULT_WHEEL and d["soil"] == DEFAULT_SOIL
+    assert "no wheel given" in err and "without <inertial>" in err
+    m = rover_from_urdf_text(foreign.urdf_text(), {"wheel": "Wh11", "mass": 30.0})
+    assert m.wheel.name == "Wh11" and m.wheel.r == pytest.approx(foreign.RADIUS)
+    assert m.mass == pytest.approx(30.0) and m.path is None and m.urdf_path is None
+    assert m.warnings[0] == f"no soil given: preset {DEFAULT_SOIL} assumed"
+    with pytest.raises(RoverFileError, match="must not name a 'urdf'"):
+        rover_from_urdf_text(foreign.urdf_text(), {"urdf": "x.urdf"})
+
+
+_VALUE = re.compile(r'="([^"]*)"')
+
+
+@settings(max_examples=80, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_any_corrupted_attribute_is_read_or_refused_never_a_crash(data: st.DataObject) -> None:
+    """Every attribute value of a shipped URDF replaced by hostile text: the rover is
+    read or refused with a DomainError (what `slipctl` prints as one line), nothing else."""
+    from slipctl.core.errors import DomainError
+    from slipctl.core.rover.rover_file import rover_from_urdf_text
+
+    text = (ROVERS / data.draw(st.sampled_from(["rocker_bogie6.urdf", "skid4.urdf"]))
+            ).read_text()
+    spans = [m.span(1) for m in _VALUE.finditer(text)]
+    for _ in range(data.draw(st.integers(1, 3))):
+        a, b = data.draw(st.sampled_from(spans))
+        junk = data.draw(st.one_of(
+            st.sampled_from(["", "nan", "inf", "-1", "0", "1e308", "0 0 0", "1 2",
+                             "1 2 3 4", "a b c", "base_link", "floating", "wheel_fl_link"]),
+            st.floats(allow_nan=True, allow_infinity=True).map(repr),
+            st.text(max_size=8)))
+        text = text[:a] + junk.replace('"', "").replace("<", "").replace("&", "") + text[b:]
+        spans = [m.span(1) for m in _VALUE.finditer(text)]
+    with contextlib.suppress(DomainError):
+        rover_from_urdf_text(text).joint_table()

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from slipctl.cli.common import print_json
+from slipctl.core.rover.rover_file import RoverModel
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -25,7 +26,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                     "soil. A broken or ambiguous model is refused with the element and the "
                     "reason (exit status 2).",
         epilog="example: slipctl rover check config/rovers/rocker_bogie6.yaml --json")
-    c.add_argument("file", type=Path, help="the rover file (YAML)")
+    c.add_argument("file", type=Path,
+                   help="the rover file (YAML), or a bare URDF (read with the defaults, "
+                        "wheel preset ElDoradoII and soil hit_lss1_ding2015)")
     c.add_argument("--json", action="store_true", help="print JSON instead of text")
     c.set_defaults(func=run_check)
     r = rsub.add_parser(
@@ -37,13 +40,38 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                     "joint names. This is how a real rover is wired to the controller.",
         epilog="example: slipctl rover ros2-control config/rovers/skid4.yaml -o "
                "out/skid4_controllers.yaml")
-    r.add_argument("file", type=Path, help="the rover file (YAML)")
+    r.add_argument("file", type=Path, help="the rover file (YAML), or a bare URDF")
     r.add_argument("-o", "--output", type=Path, default=None,
                    help="write here (default: print to stdout)")
     r.add_argument("--update-rate", type=int, default=100,
                    help="controller_manager update rate [Hz] (default 100, the simulator's "
                         "control rate)")
     r.set_defaults(func=run_ros2_control)
+    t = rsub.add_parser(
+        "table", help="the table of the shipped rovers (config/rovers/)",
+        description="A Markdown table of rover files (default: every file of "
+                    "config/rovers/): wheels, steered wheels, passive and held joints, mass, "
+                    "wheel radius, wheelbase and track, wheel and soil presets.",
+        epilog="example: slipctl rover table --write-docs")
+    t.add_argument("files", type=Path, nargs="*", help="rover files (default: the shipped)")
+    t.add_argument("--write-docs", action="store_true",
+                   help="also rewrite the 'rovers-table' section of DOCS/rovers.md")
+    t.add_argument("--docs-dir", type=Path, default=Path("docs"),
+                   help="where rovers.md is, with --write-docs (default docs)")
+    t.set_defaults(func=run_table)
+
+
+def _load(path: Path) -> RoverModel:
+    """A rover file, or a bare URDF (``.urdf``, ``.xml``) with the defaults."""
+    from slipctl.core.rover.rover_file import RoverFileError, load_rover_file, rover_from_urdf_text
+
+    if path.suffix.lower() in (".urdf", ".xml"):
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise RoverFileError(f"URDF {path}: {exc.strerror or exc}") from None
+        return rover_from_urdf_text(text, source=f"URDF {path}")
+    return load_rover_file(path)
 
 
 def _fmt(v: tuple[float, ...] | list[float]) -> str:
@@ -52,16 +80,15 @@ def _fmt(v: tuple[float, ...] | list[float]) -> str:
 
 def run_check(args: argparse.Namespace) -> int:
     """``slipctl rover check``."""
-    from slipctl.core.rover.rover_file import load_rover_file
-
-    m = load_rover_file(args.file)
+    m = _load(args.file)
     for text in m.warnings:
         print(f"slipctl rover check: warning: {text}", file=sys.stderr)
     if args.json:
         print_json(m.to_dict())
         return 0
     wh = m.wheel
-    out = [f"rover {m.name}  ({m.path})", f"  URDF        {m.urdf_path}",
+    out = [f"rover {m.name}  ({m.path or 'no rover file'})",
+           f"  URDF        {m.urdf_path or m.urdf.source}",
            f"  base link   {m.base_link}",
            f"  wheel       {wh.name}: r {wh.r:.4f} m (URDF), b {wh.b:g} m, {wh.n_lugs} lugs "
            f"of {wh.h:g} m, lambda_s {wh.lambda_s:g}, r_s {wh.r_s:.4f} m",
@@ -94,10 +121,9 @@ def run_check(args: argparse.Namespace) -> int:
 
 def run_ros2_control(args: argparse.Namespace) -> int:
     """``slipctl rover ros2-control``."""
-    from slipctl.core.rover.rover_file import load_rover_file
     from slipctl.ros.ros2_control import controllers_yaml
 
-    m = load_rover_file(args.file)
+    m = _load(args.file)
     text = controllers_yaml(m, args.update_rate)
     if args.output is None:
         sys.stdout.write(text)
@@ -105,4 +131,41 @@ def run_ros2_control(args: argparse.Namespace) -> int:
         args.output.parent.mkdir(parents=True, exist_ok=True)
         args.output.write_text(text)
         print(f"wrote {args.output}", file=sys.stderr)
+    return 0
+
+
+def rovers_table(files: list[Path]) -> str:
+    """The Markdown table of ``files`` (see ``slipctl rover table --help``)."""
+    from slipctl.core.rover.rover_file import load_rover_file
+
+    rows = ["| rover | file | wheels | steered | passive joints | held | mass [kg] | r [m] "
+            "| wheelbase x track [m] | wheel | soil |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for f in files:
+        m = load_rover_file(f)
+        p = m.positions
+        rows.append(
+            f"| {m.name} | `{f.parent.name}/{f.name}` | {len(m.wheel_joints)} "
+            f"| {len(m.steering_joints)} | {len(m.roles.passive_joints)}"
+            + (" (differential)" if m.differential else "")
+            + f" | {len(m.roles.held_joints)} | {m.mass:.1f} | {m.wheel.r:.4f} "
+            f"| {p[:, 0].max() - p[:, 0].min():.3f} x {p[:, 1].max() - p[:, 1].min():.3f} "
+            f"| {m.wheel.name} | {m.soil.name} |")
+    return "\n".join(rows) + "\n"
+
+
+def run_table(args: argparse.Namespace) -> int:
+    """``slipctl rover table``."""
+    from slipctl.docsgen import update_section
+    from slipctl.paths import config_dir
+
+    files = list(args.files) or sorted((config_dir() / "rovers").glob("*.yaml"))
+    text = rovers_table(files)
+    sys.stdout.write(text)
+    if args.write_docs:
+        target = args.docs_dir / "rovers.md"
+        update_section(target, "rovers-table",
+                       "Generated by `slipctl rover table --write-docs`.\n\n" + text,
+                       title="Rovers")
+        print(f"updated {target}", file=sys.stderr)
     return 0
