@@ -166,15 +166,21 @@ def urdf_with_inertials(text: str, masses: Mapping[str, LinkMass]) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def sim_rover_from_model(model: RoverModel) -> SimRover:
-    """The simulator's rover from a rover file's model (docs/rovers.md): its URDF with
-    the model's link masses, its joint roles, differential and limits.  Raises
-    ParameterError (naming the joint) where a limit the simulator needs is missing."""
-    try:
-        text = Path(model.urdf_path).read_text()
-    except OSError as exc:
-        raise ParameterError(f"rover {model.name}: URDF {model.urdf_path}: "
-                             f"{exc.strerror or exc}") from None
+def sim_rover_from_model(model: RoverModel, urdf_text: str | None = None) -> SimRover:
+    """The simulator's rover from a rover file's model (docs/rovers.md): its URDF (the
+    model's file, or ``urdf_text`` for a model read from a text) with the model's link
+    masses, its joint roles, differential and limits.  Raises ParameterError (naming
+    the joint) where a limit the simulator needs is missing."""
+    if urdf_text is not None:
+        text = urdf_text
+    elif model.urdf_path is None:
+        raise ParameterError(f"rover {model.name}: read from a URDF text: give the text")
+    else:
+        try:
+            text = Path(model.urdf_path).read_text()
+        except OSError as exc:
+            raise ParameterError(f"rover {model.name}: URDF {model.urdf_path}: "
+                                 f"{exc.strerror or exc}") from None
     wheels, steering = model.wheel_joints, model.steering_joints
     off = np.asarray(model.positions, dtype=float)
     off.setflags(write=False)

@@ -101,14 +101,18 @@ def test_the_bridge_node_plays_the_six_wheel_rover() -> None:
             if got and cmd.get_subscription_count():
                 break
         assert got and list(got[-1].name) == list(rover.joint_names)
-        rejected = bridge.counters["rejected"]
-        cmd.publish(encode_command([1.0] * 4))            # El-Dorado's length: refused
-        cmd.publish(encode_command([2.0] * 6))            # the rover's: taken
-        for _ in range(300):                  # bounded: 300 periods at 20x real time
+        for _ in range(300):                  # El-Dorado's length: refused (bounded wait)
+            cmd.publish(encode_command([1.0] * 4))
+            bridge.step_period(ex)
+            if bridge.counters["rejected"]:
+                break
+        assert bridge.counters["rejected"] >= 1
+        assert bridge.wheel_targets.tolist() == [0.0] * 6
+        for _ in range(300):                  # the rover's six: taken
+            cmd.publish(encode_command([2.0] * 6))
             bridge.step_period(ex)
             if bridge.wheel_targets.tolist() == [2.0] * 6:
                 break
-        assert bridge.counters["rejected"] == rejected + 1
         assert bridge.wheel_targets.tolist() == [2.0] * 6
         ex.shutdown()
         probe.destroy_node()
