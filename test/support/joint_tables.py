@@ -62,8 +62,8 @@ def table_from_urdf(text: str) -> JointTable:
         rot[k] = (np.eye(3) if parent[k] < 0 else rot[parent[k]]) @ origin[k, :3, :3]
     wheels, steering, radius = [], [], []
     for k, j in enumerate(order):
-        link = links[j.find("child").get("link")]  # type: ignore[union-attr]
-        cyl = link.find(".//cylinder")
+        child = links[j.find("child").get("link")]  # type: ignore[union-attr]
+        cyl = child.find(".//cylinder")
         if j.get("type") != "continuous" or cyl is None:
             continue
         wheels.append(k)

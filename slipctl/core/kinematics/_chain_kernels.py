@@ -200,6 +200,42 @@ def contact_velocities(wheels: np.ndarray, fwd: np.ndarray, jr: np.ndarray,
 
 
 @njit(cache=True, nogil=True)
+def finite(R: np.ndarray, q: np.ndarray, q_dot: np.ndarray, v: np.ndarray,
+           w: np.ndarray) -> bool:
+    """True when the attitude, joint values and rates and the two 3-vectors are finite."""
+    for x in (R.ravel(), q, q_dot, v, w):
+        for k in range(x.shape[0]):
+            if not math.isfinite(x[k]):
+                return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def measured(parent: np.ndarray, origin: np.ndarray, axis: np.ndarray, kind: np.ndarray,
+             wheels: np.ndarray, fwd: np.ndarray, mates: np.ndarray, R: np.ndarray,
+             q: np.ndarray, q_dot: np.ndarray, v_body: np.ndarray, w_body: np.ndarray,
+             normals: np.ndarray, own_normals: bool, out: np.ndarray) -> int:
+    """Measured body twist (base_link) and joint rates -> wheel-centre velocities in each
+    wheel's contact frame at the measured steering (w, 3) [m/s]; normals estimated into
+    ``normals`` when ``own_normals``.  Status 1: degenerate frame; 4: non-finite input."""
+    if not finite(R, q, q_dot, v_body, w_body):
+        return 4
+    n, w = parent.shape[0], wheels.shape[0]
+    jp, jr = np.empty((n, 3)), np.empty((n, 3, 3))
+    lp, lr = np.empty((n, 3)), np.empty((n, 3, 3))
+    forward(parent, origin, axis, kind, R, q, jp, jr, lp, lr)
+    if own_normals:
+        triangle_normals(wheels, mates, lp, R, normals)
+    v0, w0 = np.empty(3), np.empty(3)
+    for r in range(3):
+        v0[r] = R[r, 0] * v_body[0] + R[r, 1] * v_body[1] + R[r, 2] * v_body[2]
+        w0[r] = R[r, 0] * w_body[0] + R[r, 1] * w_body[1] + R[r, 2] * w_body[2]
+    vw = np.empty((w, 3))
+    centre_velocities(parent, axis, kind, wheels, jp, jr, lp, q_dot, v0, w0, vw)
+    return contact_velocities(wheels, fwd, jr, normals, vw, out)
+
+
+@njit(cache=True, nogil=True)
 def _steer_angle(ax: np.ndarray, k: np.ndarray, u0: float, u1: float) -> float:
     """Steering angle [rad] about the unit axis ``k`` turning the forward direction ``ax``
     (at zero steering) to the azimuth of ``(u0, u1)``, facing it (cos > 0)."""
@@ -242,7 +278,11 @@ def command(parent: np.ndarray, origin: np.ndarray, axis: np.ndarray, kind: np.n
     the roll and pitch parts; normals estimated into ``normals`` when ``own_normals``.
     Outputs per wheel: speed [m/s], steering angle [rad] (NaN: no steering joint),
     in-plane angle [rad], unsteered contact-frame velocity [m/s], moving flag.
-    Status bit 1: degenerate contact frame; bit 2: a normal fell back to the body z."""
+    Status bit 1: degenerate contact frame; bit 2: a normal fell back to the body z;
+    4: non-finite input."""
+    if not (finite(R, q, q_dot, w_body, w_body) and math.isfinite(v_c)
+            and math.isfinite(yaw_rate)):
+        return 4
     n, w = parent.shape[0], wheels.shape[0]
     jp, jr = np.empty((n, 3)), np.empty((n, 3, 3))
     lp, lr = np.empty((n, 3)), np.empty((n, 3, 3))

@@ -188,23 +188,37 @@ class ChainKinematics:
 
     # ------------------------------------------------------------------ input handling
 
-    def _load(self, R: ArrayLike, q: ArrayLike, q_dot: ArrayLike | None = None) -> None:
-        n = self.table.n_joints
+    def _load(self, R: ArrayLike, q: ArrayLike, q_dot: ArrayLike | None = None,
+              fk: bool = True, twist: bool = False) -> None:
+        """Copy the inputs into the work arrays (refusing wrong shapes) and, with ``fk``,
+        check them (and the twist work arrays, with ``twist``) for finiteness and run the
+        forward kinematics."""
         try:
-            self._R[...] = np.reshape(R, (3, 3))
-            self._q[...] = np.reshape(q, (n,))
+            self._R[...] = R
+            self._q[...] = q
             if q_dot is None:
                 self._qd[...] = 0.0
             else:
-                self._qd[...] = np.reshape(q_dot, (n,))
+                self._qd[...] = q_dot
         except (TypeError, ValueError) as exc:
-            raise KinematicsError(f"attitude (3, 3) and joint values ({n},) expected: "
-                                  f"{exc}") from None
-        if not (np.isfinite(self._R).all() and np.isfinite(self._q).all()
-                and np.isfinite(self._qd).all()):
-            raise KinematicsError("non-finite attitude, joint value or joint rate")
-        ck.forward(self._parent, self._origin, self._axis, self._kind, self._R, self._q,
-                   self._jp, self._jr, self._lp, self._lr)
+            raise KinematicsError(f"attitude (3, 3) and joint values "
+                                  f"({self.table.n_joints},) expected: {exc}") from None
+        if not twist:
+            self._v3[...] = 0.0
+            self._w3[...] = 0.0
+        if fk:
+            self._finite()
+            ck.forward(self._parent, self._origin, self._axis, self._kind, self._R,
+                       self._q, self._jp, self._jr, self._lp, self._lr)
+
+    def _finite(self) -> None:
+        if not ck.finite(self._R, self._q, self._qd, self._v3, self._w3):
+            raise KinematicsError(self._nonfinite())
+
+    def _nonfinite(self) -> str:
+        return (f"non-finite attitude {self._R.tolist()}, joint values {self._q.tolist()}, "
+                f"joint rates {self._qd.tolist()} or twist {self._v3.tolist()}, "
+                f"{self._w3.tolist()}")
 
     def _per_wheel(self, x: ArrayLike | None, default: float, what: str,
                    steered_only: bool) -> FloatArray:
@@ -232,6 +246,9 @@ class ChainKinematics:
             if normals == "body":
                 return np.tile(self._R[:, 2], (w, 1)), False
             if normals == "plane":
+                self._finite()
+                ck.forward(self._parent, self._origin, self._axis, self._kind, self._R,
+                           self._q, self._jp, self._jr, self._lp, self._lr)
                 return plane_normals(self._lp[self._wheels], self._R[:, 2]), False
             raise KinematicsError(f"unknown normal method {normals!r}; allowed: "
                                   f"{', '.join(NORMAL_METHODS)} or a ({w}, 3) array")
@@ -265,9 +282,12 @@ class ChainKinematics:
                           q_dot: ArrayLike | None = None) -> FloatArray:
         """Eq. 14: wheel-centre velocities in the world (w, 3) [m/s] for the body twist
         ``v0`` [m/s], ``w0`` [rad/s] (both in the world) and joint rates ``q_dot`` (n,)."""
-        self._load(R, q, q_dot)
-        self._v3[...] = np.reshape(v0, 3)
-        self._w3[...] = np.reshape(w0, 3)
+        try:
+            self._v3[...] = v0
+            self._w3[...] = w0
+        except (TypeError, ValueError) as exc:
+            raise KinematicsError(f"body twist: (3,) vectors expected: {exc}") from None
+        self._load(R, q, q_dot, twist=True)
         out = np.empty((self.table.n_wheels, 3))
         ck.centre_velocities(self._parent, self._axis, self._kind, self._wheels, self._jp,
                              self._jr, self._lp, self._qd, self._v3, self._w3, out)
@@ -295,20 +315,20 @@ class ChainKinematics:
         the wheel's heading (the ``v`` of the slip ratio, Eq. 3), 1 to its left (the slip
         angle is ``atan2(col1, col0)``), 2 along the normal.
         """
-        self._load(R, q, q_dot)
-        vb, wb = np.reshape(v_body, 3), np.reshape(w_body, 3)
-        self._v3[...] = self._R @ vb
-        self._w3[...] = self._R @ wb
-        if not (np.isfinite(self._v3).all() and np.isfinite(self._w3).all()):
-            raise KinematicsError("non-finite body twist")
-        w = self.table.n_wheels
+        self._load(R, q, q_dot, fk=False)
+        try:
+            self._v3[...] = v_body
+            self._w3[...] = w_body
+        except (TypeError, ValueError) as exc:
+            raise KinematicsError(f"body twist: (3,) vectors expected: {exc}") from None
         nrm, own = self._normals(normals)
-        if own:
-            ck.triangle_normals(self._wheels, self._mates, self._lp, self._R, nrm)
-        vw, out = np.empty((w, 3)), np.empty((w, 3))
-        ck.centre_velocities(self._parent, self._axis, self._kind, self._wheels, self._jp,
-                             self._jr, self._lp, self._qd, self._v3, self._w3, vw)
-        if ck.contact_velocities(self._wheels, self._fwd, self._jr, nrm, vw, out):
+        out = np.empty((self.table.n_wheels, 3))
+        status = ck.measured(self._parent, self._origin, self._axis, self._kind, self._wheels,
+                             self._fwd, self._mates, self._R, self._q, self._qd, self._v3,
+                             self._w3, nrm, own, out)
+        if status & 4:
+            raise KinematicsError(self._nonfinite())
+        if status:
             raise KinematicsError(f"degenerate contact normals {nrm.tolist()}")
         return out
 
@@ -343,12 +363,13 @@ class ChainKinematics:
         steering_limit : array_like (s,) or scalar, optional
             Clip each steered wheel's ``|delta|`` to this [rad].
         """
-        if not (np.isfinite(v) and np.isfinite(yaw_rate)):
-            raise KinematicsError(f"non-finite body command v = {v}, yaw_rate = {yaw_rate}")
-        self._load(R, q, q_dot)
-        self._w3[...] = 0.0 if w_body is None else np.reshape(w_body, 3)
-        if not np.isfinite(self._w3).all():
-            raise KinematicsError(f"non-finite body rate {self._w3.tolist()}")
+        self._load(R, q, q_dot, fk=False)
+        try:
+            self._w3[...] = 0.0 if w_body is None else w_body
+            vc, yr = float(v), float(yaw_rate)
+        except (TypeError, ValueError) as exc:
+            raise KinematicsError(f"body command: numbers and a (3,) rate expected: {exc}"
+                                  ) from None
         w = self.table.n_wheels
         nrm, own = self._normals(normals)
         b = self._zero_w if beta is None else self._per_wheel(beta, 0.0, "beta", False)
@@ -360,8 +381,11 @@ class ChainKinematics:
         vt, mv = np.empty((w, 3)), np.empty(w, dtype=np.bool_)
         status = ck.command(self._parent, self._origin, self._axis, self._kind, self._wheels,
                             self._steering, self._fwd, self._mates, self._R, self._q,
-                            self._qd, float(v), float(yaw_rate), self._w3, nrm, own, b, fb,
+                            self._qd, vc, yr, self._w3, nrm, own, b, fb,
                             lim, self.standstill_speed, vo, do, dp, vt, mv)
+        if status & 4:
+            raise KinematicsError(f"non-finite body command v = {v}, yaw_rate = {yaw_rate}, "
+                                  f"or {self._nonfinite()}")
         if status & 1:
             raise KinematicsError(f"degenerate contact normals {nrm.tolist()}")
         return ChainTargets(v=vo, delta=do[self.steered], delta_plane=dp, v_contact=vt,

@@ -1,0 +1,198 @@
+"""Eq. 14-18 per call: the El-Dorado II kernels of today, the general joint-table kernels
+(slipctl.core.kinematics.general) on 4 and 6 wheels, and Pinocchio on Eq. 14.
+
+Run: ``python -m benchmarks.bench_kinematics [--write]`` (``--write`` updates the
+"kinematics" section of docs/BENCHMARKS.md).  Pinocchio (PyPI ``pin``) is optional: it
+is not a dependency of slipctl; without it its rows read "not installed".
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from benchmarks.common import best_time, machine, write_section
+from slipctl.core.kinematics import _chain_kernels as ck
+from slipctl.core.kinematics.chain import JointTable
+from slipctl.core.kinematics.general import ChainKinematics
+from slipctl.core.kinematics.inverse import command_targets
+from slipctl.core.kinematics.rotations import body_twist_to_odom, rotation_from_rpy
+from slipctl.core.kinematics.tree import (
+    contact_normals,
+    wheel_centre_velocities,
+    wheel_terrain_velocities,
+)
+from slipctl.core.rover.preset import RoverGeometry
+from test.support.joint_tables import (
+    ELDORADO_URDF,
+    rocker_bogie_urdf,
+    table_from_urdf,
+)
+
+GEOM = RoverGeometry(l=0.25, d=0.22, h=0.20)
+NUMBER = 5000
+
+
+def _us(fn: Callable[[], object]) -> float:
+    fn()
+    return 1e6 * best_time(fn, repeat=5, number=NUMBER)
+
+
+class _Pinocchio:
+    """Eq. 14 through Pinocchio: a free-flyer model of the URDF, the wheel joint frames'
+    velocities (LOCAL_WORLD_ALIGNED) after ``forwardKinematics(q, v)``, or their
+    Jacobians after ``computeJointJacobians``."""
+
+    def __init__(self, urdf: str, table: JointTable) -> None:
+        import pinocchio as pin
+
+        self.pin = pin
+        self.model = pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())
+        self.data = self.model.createData()
+        self.frames = [self.model.getFrameId(table.names[j]) for j in table.wheels]
+        joints = [self.model.joints[self.model.getJointId(nm)] for nm in table.names]
+        self.idx_q = np.array([jm.idx_q for jm in joints])
+        #: continuous joints are (cos q, sin q) pairs in Pinocchio's configuration
+        self.unit = np.array([jm.nq == 2 for jm in joints])
+        self.idx_v = np.array([self.model.joints[self.model.getJointId(nm)].idx_v
+                               for nm in table.names])
+        self.version = pin.__version__
+
+    def state(self, R: np.ndarray, q: np.ndarray, vb: np.ndarray, wb: np.ndarray,
+              qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        pq = np.zeros(self.model.nq)
+        pq[3:7] = self.pin.Quaternion(R).coeffs()
+        pq[self.idx_q] = np.where(self.unit, np.cos(q), q)
+        pq[self.idx_q[self.unit] + 1] = np.sin(q[self.unit])
+        pv = np.zeros(self.model.nv)
+        pv[0:3], pv[3:6] = vb, wb                   # free-flyer twist in the body frame
+        pv[self.idx_v] = qd
+        return pq, pv
+
+    def velocities(self, pq: np.ndarray, pv: np.ndarray) -> np.ndarray:
+        pin, m, d = self.pin, self.model, self.data
+        pin.forwardKinematics(m, d, pq, pv)
+        ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        return np.array([pin.getFrameVelocity(m, d, f, ref).linear for f in self.frames])
+
+    def jacobians(self, pq: np.ndarray) -> list[np.ndarray]:
+        pin, m, d = self.pin, self.model, self.data
+        pin.computeJointJacobians(m, d, pq)
+        pin.updateFramePlacements(m, d)
+        ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        return [pin.getFrameJacobian(m, d, f, ref)[:3] for f in self.frames]
+
+
+def _rows(name: str, urdf: str, eldorado: bool) -> tuple[list[str], float]:
+    table = table_from_urdf(urdf)
+    kin = ChainKinematics(table)
+    rng = np.random.default_rng(0)
+    R = rotation_from_rpy(0.05, -0.08, 0.3)
+    q = rng.uniform(-0.2, 0.2, table.n_joints)
+    qd = rng.uniform(-0.5, 0.5, table.n_joints)
+    vb, wb = np.array([0.2, 0.01, -0.02]), np.array([0.05, -0.03, 0.3])
+    v0, w0 = body_twist_to_odom(R, vb, wb)
+    w = table.n_wheels
+    out: list[str] = []
+    gen_cmd = _us(lambda: kin.command(R, q, 0.2, 0.3, w_body=wb, q_dot=qd))
+    gen_slip = _us(lambda: kin.contact_velocities(R, q, vb, wb, qd))
+    gen_v = _us(lambda: kin.centre_velocities(R, q, v0, w0, qd))
+    gen_j = _us(lambda: kin.wheel_jacobians(R, q))
+    # the compiled part alone: forward kinematics + Eq. 14, arrays ready
+    jp, lp = np.empty((table.n_joints, 3)), np.empty((table.n_joints, 3))
+    jr, lr = np.empty((table.n_joints, 3, 3)), np.empty((table.n_joints, 3, 3))
+    vw = np.empty((w, 3))
+    par, org, ax, kd, wh = (kin._parent, kin._origin, kin._axis, kin._kind, kin._wheels)
+
+    def raw() -> None:
+        ck.forward(par, org, ax, kd, R, q, jp, jr, lp, lr)
+        ck.centre_velocities(par, ax, kd, wh, jp, jr, lp, qd, v0, w0, vw)
+
+    gen_raw = _us(raw)
+    if eldorado:
+        old_cmd = _us(lambda: command_targets(GEOM, R, q[:2], 0.2, 0.3, w_body=wb,
+                                              q_dot=qd[:2]))
+        old_slip = _us(lambda: wheel_terrain_velocities(
+            GEOM, R, q[:2], q[2:6], v0, w0, qd[:2], contact_normals(GEOM, R, q[:2])))
+        old_v = _us(lambda: wheel_centre_velocities(GEOM, R, q[:2], v0, w0, qd[:2]))
+    else:
+        old_cmd = old_slip = old_v = float("nan")
+    try:
+        pino: _Pinocchio | None = _Pinocchio(urdf, table)
+    except ImportError:
+        pino = None
+    if pino is not None:
+        pq, pv = pino.state(R, q, vb, wb, qd)
+        err = float(np.abs(pino.velocities(pq, pv) - kin.centre_velocities(R, q, v0, w0, qd)
+                           ).max())
+        pin_v = _us(lambda: pino.velocities(pq, pv))
+        pin_j = _us(lambda: pino.jacobians(pq))
+        pin_note = f"{pin_v:.1f} us"
+        pin_jnote = f"{pin_j:.1f} us"
+    else:
+        err, pin_note, pin_jnote = float("nan"), "not installed", "not installed"
+
+    def cell(x: float) -> str:
+        return "-" if np.isnan(x) else f"{x:.1f} us"
+
+    out.append(f"| {name}: Eq. 14-18, body command -> wheel speeds and steering angles | "
+               f"{cell(old_cmd)} | {gen_cmd:.1f} us | - |")
+    out.append(f"| {name}: contact-frame velocities of the slip estimator (normals + "
+               f"Eq. 14-17) | {cell(old_slip)} | {gen_slip:.1f} us | - |")
+    out.append(f"| {name}: Eq. 14, wheel-centre velocities | {cell(old_v)} | {gen_v:.1f} us "
+               f"({gen_raw:.2f} us compiled part) | {pin_note} |")
+    out.append(f"| {name}: Eq. 14 as {w} wheel Jacobians | - | {gen_j:.1f} us | {pin_jnote} |")
+    return out, err
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--write", action="store_true", help="update docs/BENCHMARKS.md")
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    ChainKinematics(table_from_urdf(ELDORADO_URDF.read_text())).command(
+        np.eye(3), np.zeros(10), 0.1, 0.0)
+    first = time.perf_counter() - t0
+    rows4, err4 = _rows("El-Dorado II, 4 wheels, 10 joints", ELDORADO_URDF.read_text(), True)
+    rows6, err6 = _rows("rocker-bogie, 6 wheels, 14 joints", rocker_bogie_urdf(), False)
+    try:
+        import pinocchio
+
+        pin_version = f"Pinocchio {pinocchio.__version__} (PyPI `pin`)"
+    except ImportError:
+        pin_version = "Pinocchio (not installed)"
+    load = os.getloadavg()[0]
+    lines = [
+        f"Measured by `python -m benchmarks.bench_kinematics` on {machine()} (1-minute load "
+        f"average {load:.1f} at the end: other work shared the cores, so compare rows of "
+        "this table, not with other sections); best of 5 "
+        f"runs of {NUMBER} calls, wall time per call through the public Python API "
+        "(validation, work arrays and result objects included), tilted body, random joint "
+        "values and rates. The El-Dorado II model is sim_bridge/urdf/eldorado2.urdf; the "
+        "rocker-bogie (four steered corners) is the test model of "
+        f"test/support/joint_tables.py. {pin_version}: a free-flyer model of the same "
+        "URDF; Eq. 14 is `forwardKinematics(q, v)` and `getFrameVelocity` "
+        "(LOCAL_WORLD_ALIGNED) of each wheel joint frame, the Jacobians "
+        "`computeJointJacobians`, `updateFramePlacements` and `getFrameJacobian` per wheel.",
+        "",
+        "| call | El-Dorado kernels of today | general joint-table kernels | Pinocchio |",
+        "|---|---|---|---|",
+        *rows4, *rows6,
+        "",
+        f"Pinocchio's wheel-centre velocities agree with the general kernels to "
+        f"{max(err4, err6):.1e} m/s. First call of the general kernels in a fresh process "
+        f"(numba's on-disk cache, or a compile after a change): {first:.2f} s.",
+    ]
+    text = "\n".join(lines)
+    print(text)
+    if args.write:
+        write_section("kinematics", "## Kinematics per call (Eq. 14-18, any rover)\n\n"
+                      + text)
+
+
+if __name__ == "__main__":
+    main()
