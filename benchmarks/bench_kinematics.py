@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from benchmarks.common import best_time, machine, write_section
+from benchmarks.common import machine, write_section
 from slipctl.core.kinematics import _chain_kernels as ck
 from slipctl.core.kinematics.chain import JointTable
 from slipctl.core.kinematics.general import ChainKinematics
@@ -37,9 +37,23 @@ GEOM = RoverGeometry(l=0.25, d=0.22, h=0.20)
 NUMBER = 5000
 
 
-def _us(fn: Callable[[], object]) -> float:
-    fn()
-    return 1e6 * best_time(fn, repeat=5, number=NUMBER)
+ROUNDS = 9
+
+
+def _interleaved(fns: dict[str, Callable[[], object]]) -> dict[str, float]:
+    """CPU time of the calling thread per call [us], the best of :data:`ROUNDS` rounds of
+    :data:`NUMBER` calls, the candidates taking turns within each round (so that a
+    load change on the shared machine hits all of them alike)."""
+    best = dict.fromkeys(fns, float("inf"))
+    for fn in fns.values():
+        fn()
+    for _ in range(ROUNDS):
+        for key, fn in fns.items():
+            t0 = time.thread_time()
+            for _ in range(NUMBER):
+                fn()
+            best[key] = min(best[key], (time.thread_time() - t0) / NUMBER * 1e6)
+    return best
 
 
 class _Pinocchio:
@@ -98,10 +112,12 @@ def _rows(name: str, urdf: str, eldorado: bool) -> tuple[list[str], float]:
     v0, w0 = body_twist_to_odom(R, vb, wb)
     w = table.n_wheels
     out: list[str] = []
-    gen_cmd = _us(lambda: kin.command(R, q, 0.2, 0.3, w_body=wb, q_dot=qd))
-    gen_slip = _us(lambda: kin.contact_velocities(R, q, vb, wb, qd))
-    gen_v = _us(lambda: kin.centre_velocities(R, q, v0, w0, qd))
-    gen_j = _us(lambda: kin.wheel_jacobians(R, q))
+    fns: dict[str, Callable[[], object]] = {
+        "gen_cmd": lambda: kin.command(R, q, 0.2, 0.3, w_body=wb, q_dot=qd),
+        "gen_slip": lambda: kin.contact_velocities(R, q, vb, wb, qd),
+        "gen_v": lambda: kin.centre_velocities(R, q, v0, w0, qd),
+        "gen_j": lambda: kin.wheel_jacobians(R, q),
+    }
     # the compiled part alone: forward kinematics + Eq. 14, arrays ready
     jp, lp = np.empty((table.n_joints, 3)), np.empty((table.n_joints, 3))
     jr, lr = np.empty((table.n_joints, 3, 3)), np.empty((table.n_joints, 3, 3))
@@ -112,29 +128,31 @@ def _rows(name: str, urdf: str, eldorado: bool) -> tuple[list[str], float]:
         ck.forward(par, org, ax, kd, R, q, jp, jr, lp, lr)
         ck.centre_velocities(par, ax, kd, wh, jp, jr, lp, qd, v0, w0, vw)
 
-    gen_raw = _us(raw)
+    fns["gen_raw"] = raw
     if eldorado:
-        old_cmd = _us(lambda: command_targets(GEOM, R, q[:2], 0.2, 0.3, w_body=wb,
-                                              q_dot=qd[:2]))
-        old_slip = _us(lambda: wheel_terrain_velocities(
-            GEOM, R, q[:2], q[2:6], v0, w0, qd[:2], contact_normals(GEOM, R, q[:2])))
-        old_v = _us(lambda: wheel_centre_velocities(GEOM, R, q[:2], v0, w0, qd[:2]))
-    else:
-        old_cmd = old_slip = old_v = float("nan")
+        fns["old_cmd"] = lambda: command_targets(GEOM, R, q[:2], 0.2, 0.3, w_body=wb,
+                                                 q_dot=qd[:2])
+        fns["old_slip"] = lambda: wheel_terrain_velocities(
+            GEOM, R, q[:2], q[2:6], v0, w0, qd[:2], contact_normals(GEOM, R, q[:2]))
+        fns["old_v"] = lambda: wheel_centre_velocities(GEOM, R, q[:2], v0, w0, qd[:2])
     try:
         pino: _Pinocchio | None = _Pinocchio(urdf, table)
     except ImportError:
         pino = None
+    err = float("nan")
     if pino is not None:
         pq, pv = pino.state(R, q, vb, wb, qd)
         err = float(np.abs(pino.velocities(pq, pv) - kin.centre_velocities(R, q, v0, w0, qd)
                            ).max())
-        pin_v = _us(lambda: pino.velocities(pq, pv))
-        pin_j = _us(lambda: pino.jacobians(pq))
-        pin_note = f"{pin_v:.1f} us"
-        pin_jnote = f"{pin_j:.1f} us"
-    else:
-        err, pin_note, pin_jnote = float("nan"), "not installed", "not installed"
+        fns["pin_v"] = lambda: pino.velocities(pq, pv)
+        fns["pin_j"] = lambda: pino.jacobians(pq)
+    t = _interleaved(fns)
+    gen_cmd, gen_slip, gen_v, gen_j, gen_raw = (t["gen_cmd"], t["gen_slip"], t["gen_v"],
+                                                t["gen_j"], t["gen_raw"])
+    old_cmd, old_slip, old_v = (t.get(k, float("nan")) for k in ("old_cmd", "old_slip",
+                                                                 "old_v"))
+    pin_note = f"{t['pin_v']:.1f} us" if pino is not None else "not installed"
+    pin_jnote = f"{t['pin_j']:.1f} us" if pino is not None else "not installed"
 
     def cell(x: float) -> str:
         return "-" if np.isnan(x) else f"{x:.1f} us"
@@ -169,8 +187,9 @@ def main() -> None:
     lines = [
         f"Measured by `python -m benchmarks.bench_kinematics` on {machine()} (1-minute load "
         f"average {load:.1f} at the end: other work shared the cores, so compare rows of "
-        "this table, not with other sections); best of 5 "
-        f"runs of {NUMBER} calls, wall time per call through the public Python API "
+        "this table, not with other sections); CPU time "
+        f"of the calling thread per call, best of {ROUNDS} rounds of {NUMBER} calls with the "
+        "candidates taking turns, through the public Python API "
         "(validation, work arrays and result objects included), tilted body, random joint "
         "values and rates. The El-Dorado II model is sim_bridge/urdf/eldorado2.urdf; the "
         "rocker-bogie (four steered corners) is the test model of "
@@ -185,7 +204,20 @@ def main() -> None:
         "",
         f"Pinocchio's wheel-centre velocities agree with the general kernels to "
         f"{max(err4, err6):.1e} m/s. First call of the general kernels in a fresh process "
-        f"(numba's on-disk cache, or a compile after a change): {first:.2f} s.",
+        f"(numba's start-up and on-disk cache, or a compile after a change): {first:.2f} s.",
+        "",
+        "Choice: the general joint-table kernels (numba, already a dependency), not "
+        "Pinocchio. On Eq. 14 alone they cost about what Pinocchio costs (the rows above), "
+        "and Eq. 14 is only a part of what the controller needs: the contact normals, the contact "
+        "frames (Eq. 16-17) and Eq. 18 would still run in our kernels after a Pinocchio "
+        "call, so a Pinocchio path costs its Eq. 14 row on top of ours. Pinocchio is also "
+        "about 380 MB of wheels, and its continuous joints are (cos q, sin q) pairs to be "
+        "mapped from every JointState. Its figures stay useful as a cross-check: the two "
+        "agree to rounding (above). The general code replaces the El-Dorado kernels at a "
+        "lower cost per call (one compiled call per control call), and going from 4 to 6 "
+        "wheels adds a few microseconds per call against a lockstep period of several "
+        "milliseconds (section 'The full graph in lockstep'): the kinematics cannot "
+        "decide the 6-wheel rover's real-time factor; its physics and messages do.",
     ]
     text = "\n".join(lines)
     print(text)
