@@ -25,13 +25,15 @@ from test.support.joint_tables import (
     rocker_bogie_urdf,
     skid_steer_urdf,
     table_from_urdf,
+    tilted_steering_urdf,
 )
 
 GEOM = RoverGeometry(l=0.25, d=0.22, h=0.20)      # the numbers of eldorado2.urdf
 ELDORADO = eldorado_table()
 BOGIE = table_from_urdf(rocker_bogie_urdf())
 SKID = table_from_urdf(skid_steer_urdf())
-ROVERS = {"eldorado": ELDORADO, "rocker_bogie": BOGIE, "skid_steer": SKID}
+TILTED = table_from_urdf(tilted_steering_urdf())
+ROVERS = {"eldorado": ELDORADO, "rocker_bogie": BOGIE, "skid_steer": SKID, "tilted": TILTED}
 
 
 def _expm_so3(w: np.ndarray) -> np.ndarray:
@@ -207,11 +209,12 @@ def test_eldorado_contact_velocities_equal_todays_kernels() -> None:
 # ------------------------------------------------------------------ Eq. 18 invariants
 
 
-@pytest.mark.parametrize("name", ["eldorado", "rocker_bogie"])
+@pytest.mark.parametrize("name", ["eldorado", "rocker_bogie", "tilted"])
 def test_steered_wheels_roll_without_side_slip(name: str) -> None:
     """Setting the steering joints to the computed angles: every steered wheel's centre
     then moves along its heading (lateral 0) at the computed speed.  The steering axes
-    of these rovers pass through the wheel centres, so steering does not move them."""
+    of these rovers pass through the wheel centres, so steering does not move them; on
+    "tilted" they lean 15 deg, so the angle is not the in-plane angle."""
     table = ROVERS[name]
     kin = ChainKinematics(table)
     rng = np.random.default_rng(7)
@@ -228,6 +231,8 @@ def test_steered_wheels_roll_without_side_slip(name: str) -> None:
         s = kin.steered
         np.testing.assert_allclose(cv[s, 1], 0.0, atol=1e-9)
         np.testing.assert_allclose(cv[s, 0], out.v[s], atol=1e-9)
+        if name == "tilted":          # a leaning axis needs more than the in-plane angle
+            assert np.abs(out.delta - out.delta_plane[s]).max() > 1e-3
 
 
 def test_skid_steer_turns_by_wheel_speeds() -> None:

@@ -148,3 +148,18 @@ def skid_steer_urdf() -> str:
                              f"wheel_{name}", (x, y, -0.08), (0, 0, 1),
                              (-np.pi / 2, 0, 0)))
     return _urdf("skid4", joints, links, links, 0.12)
+
+
+def tilted_steering_urdf(tilt: float = 0.26) -> str:
+    """4 wheels on a rigid body, each steered about an axis tilted by ``tilt`` [rad]
+    outwards (kingpin inclination) that passes through the wheel centre."""
+    joints, links, wheels = [], [], []
+    for name, x, y in (("fl", 0.3, 0.25), ("rl", -0.3, 0.25), ("rr", -0.3, -0.25),
+                       ("fr", 0.3, -0.25)):
+        st, wl = f"steer_{name}", f"wheel_{name}"
+        links += [st, wl]
+        wheels.append(wl)
+        joints.append(_joint(f"{st}_joint", "revolute", "base_link", st, (x, y, 0.0),
+                             (0, 0, 1), (np.sign(y) * tilt, 0, 0)))
+        joints.append(_joint(f"{wl}_joint", "continuous", st, wl, (0, 0, -0.15)))
+    return _urdf("tilted4", joints, links, wheels, 0.1)
