@@ -323,8 +323,18 @@ def test_bad_input_is_refused_with_a_message() -> None:
     R, q = np.eye(3), np.zeros(10)
     with pytest.raises(KinematicsError, match="joint values"):
         kin.command(R, np.zeros(3), 0.1, 0.0)
+    with pytest.raises(KinematicsError, match="joint values"):
+        kin.command(R, 0.0, 0.1, 0.0)                  # not broadcast to every joint
+    with pytest.raises(KinematicsError, match="attitude"):
+        kin.contact_velocities(np.ones(3), q, np.zeros(3), np.zeros(3))
+    with pytest.raises(KinematicsError, match="joint values"):
+        kin.centre_velocities(R, q, np.zeros(3), np.zeros(3), q_dot=np.zeros(9))
     with pytest.raises(KinematicsError, match="non-finite"):
         kin.command(R, np.full(10, np.nan), 0.1, 0.0)
+    with pytest.raises(KinematicsError, match="non-finite"):
+        kin.contact_velocities(R, q, [np.nan, 0, 0], np.zeros(3))
+    with pytest.raises(KinematicsError, match="non-finite"):
+        kin.forward(np.zeros(3), R, np.full(10, np.inf))
     with pytest.raises(KinematicsError, match="non-finite body command"):
         kin.command(R, q, float("inf"), 0.0)
     with pytest.raises(KinematicsError, match="beta: 3 values"):

@@ -193,14 +193,19 @@ class ChainKinematics:
         """Copy the inputs into the work arrays (refusing wrong shapes) and, with ``fk``,
         check them (and the twist work arrays, with ``twist``) for finiteness and run the
         forward kinematics."""
+        n = self.table.n_joints
         try:
+            # len() checks refuse what numpy would broadcast (a scalar, a row)
+            if len(R) != 3 or len(R[0]) != 3 or len(q) != n or (  # type: ignore[arg-type,index]
+                    q_dot is not None and len(q_dot) != n):  # type: ignore[arg-type]
+                raise ValueError("wrong lengths")
             self._R[...] = R
             self._q[...] = q
             if q_dot is None:
                 self._qd[...] = 0.0
             else:
                 self._qd[...] = q_dot
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, IndexError) as exc:
             raise KinematicsError(f"attitude (3, 3) and joint values "
                                   f"({self.table.n_joints},) expected: {exc}") from None
         if not twist:
