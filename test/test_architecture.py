@@ -218,3 +218,42 @@ def test_the_checker_sees_a_planted_upward_import(tmp_path: Path) -> None:
         "slipctl.nodes.controller (nodes)"]
     mods["slipctl.core.pid2"].write_text("from slipctl.core.errors import DomainError\n")
     assert upward("slipctl.core.pid2", mods["slipctl.core.pid2"]) == []
+
+
+def _layer_table() -> list[tuple[str, str]]:
+    """(package cell, what cell) of each row of docs/architecture.md's layer table."""
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    rows = []
+    for line in text[text.index("## Layers"):text.index("## The node graph")].splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 5 and cells[1].startswith("`"):
+            rows.append((cells[1], cells[2]))
+    return rows
+
+
+def test_the_layer_table_names_every_package_of_the_code() -> None:
+    named = {p.strip("` ") for cell, _ in _layer_table() for p in cell.split(",")}
+    packages = {n for n, p in MODULES.items()
+                if p.name == "__init__.py" and not n.endswith(".__init__")}
+    # a package is named by its own row or by the rows of its sub-packages
+    missing = sorted(p for p in packages
+                     if p not in named and not any(n.startswith(p + ".") for n in named))
+    assert not missing, f"packages the table of docs/architecture.md does not name: {missing}"
+
+
+def test_every_module_the_layer_table_names_exists() -> None:
+    # a row names its package, then its modules in backticks (a dotted name is taken
+    # relative to the row's package, or to its layer's top package)
+    import re
+
+    gone = []
+    for cell, what in _layer_table():
+        pkg = cell.split(",")[0].strip("` ")
+        top = ".".join(pkg.split(".")[:2]) if pkg.startswith("slipctl.") else pkg
+        for name in re.findall(r"`([a-z_][a-z0-9_.]*)`", what):
+            head = name.split(".")[0]
+            cands = [f"{pkg}.{name}", f"{top}.{name}", f"{pkg}.{head}", f"{top}.{head}",
+                     f"slipctl.{name}", name]
+            if not any(c in MODULES for c in cands):
+                gone.append(f"{pkg}: {name}")
+    assert not gone, f"docs/architecture.md names modules that do not exist: {gone}"
