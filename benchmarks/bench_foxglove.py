@@ -7,7 +7,9 @@ recorder in one process), alternately without and with the Foxglove bridge attac
 the run's ROS domain, with a WebSocket client in this process subscribed to the
 channels of docs/foxglove-layout.json (the 3-D scene and the plots), and, as the
 heaviest session there can be, to every channel offered (all graph topics raw plus
-the derived ones).
+the derived ones).  The ``control`` kind is the layout's session with
+``allow_control:=true`` (teleop offered, no client publishing): what the bridge costs
+the loop when it could be driven but nobody drives.
 
 Two real-time factors per run: the runner's own (simulated time over the whole run's
 wall time, set-up and 1 s of discovery included) and the stepping loop's (simulated
@@ -89,12 +91,13 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _start_bridge(domain: int, port: int, topics: tuple[str, ...]
+def _start_bridge(domain: int, port: int, topics: tuple[str, ...], control: bool = False
                   ) -> tuple[subprocess.Popen[str], subprocess.Popen[str]]:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     proc = subprocess.Popen(
         [*_off_the_run_core(), sys.executable, "-m", "slipctl.foxglove.bridge", "--ros-args",
-         "-p", f"port:={port}", "-p", f"terrain:={TERRAIN}", "--log-level", "warn"],
+         "-p", f"port:={port}", "-p", f"terrain:={TERRAIN}", "--log-level", "warn",
+         *(("-p", "allow_control:=true") if control else ())],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
     deadline = time.monotonic() + 30.0
     while time.monotonic() < deadline:
@@ -134,14 +137,15 @@ def _stop(proc: subprocess.Popen[str]) -> str:
     return out or ""
 
 
-def one_run(seconds: float, domain: int, clock: _StepClock, watch: tuple[str, ...] | None
-            ) -> dict[str, float]:
-    """One closed-loop run, with the bridge and a client watching ``watch`` (None: no
-    bridge); returns its RTFs (and what the client received)."""
+def one_run(seconds: float, domain: int, clock: _StepClock, watch: tuple[str, ...] | None,
+            control: bool = False) -> dict[str, float]:
+    """One closed-loop run, with the bridge (``control``: allow_control) and a client
+    watching ``watch`` (None: no bridge); returns its RTFs (and what the client
+    received)."""
     proc = client = None
     bridged = watch is not None
     if watch is not None:
-        proc, client = _start_bridge(domain, _free_port(), watch)
+        proc, client = _start_bridge(domain, _free_port(), watch, control)
         time.sleep(0.5)                     # the client connects
     clock.reset()
     bridge_cpu0 = _cpu_seconds(proc.pid) if proc is not None else 0.0
@@ -171,8 +175,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--write", action="store_true", help="update docs/BENCHMARKS.md")
     parser.add_argument("--triples", type=int, default=3,
-                        help="rounds of (no bridge, layout client, all-channels client) "
-                             "runs (default 3)")
+                        help="rounds of (no bridge, idle, layout, control, all-channels "
+                             "client) runs (default 3)")
     parser.add_argument("--seconds", type=float, default=6.0,
                         help="simulated seconds per run (default 6)")
     args = parser.parse_args()
@@ -182,14 +186,16 @@ def main() -> None:
     clock = _StepClock()
     load0 = os.getloadavg()[0]
     kinds: dict[str, tuple[str, ...] | None] = {"none": None, "idle": (),
-                                                "layout": LAYOUT, "all": ("*",)}
+                                                "layout": LAYOUT, "control": LAYOUT,
+                                                "all": ("*",)}
     res: dict[str, list[dict[str, float]]] = {k: [] for k in kinds}
     with claim_domain() as claim:
         for k in range(max(args.triples, 1)):
             n = len(kinds)
             order = list(kinds)[k % n:] + list(kinds)[:k % n]   # rotate the order
             for kind in order:
-                r = one_run(args.seconds, claim.domain, clock, kinds[kind])
+                r = one_run(args.seconds, claim.domain, clock, kinds[kind],
+                            control=kind == "control")
                 res[kind].append(r)
                 print(f"round {k + 1}, client watching {kind}: RTF run {r['rtf_run']:.2f}, "
                       f"loop {r['rtf_loop']:.2f}, run process CPU "
@@ -237,9 +243,11 @@ def main() -> None:
           f"{more_cpu(k):.1f} % | "
           f"{100 * med(k, 'bridge_cpu'):.0f} % of a core | "
           f"{med(k, 'received'):.0f} on {med(k, 'channels'):.0f} channels |"
-          for k in ("idle", "layout", "all")),
+          for k in ("idle", "layout", "control", "all")),
         "",
-        "`idle`: the bridge attached, a client connected but subscribed to nothing. The "
+        "`idle`: the bridge attached, a client connected but subscribed to nothing. "
+        "`control`: the layout's client with `allow_control:=true` (teleop offered, "
+        "nobody publishing). The "
         "client runs in a process of its own. Requirement: the layout's session slows the "
         "loop by less than 10 %. The machine (2 cores) is shared with other jobs (load "
         f"average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end), so the "

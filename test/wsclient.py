@@ -2,7 +2,9 @@
 
 Speaks the ``foxglove.sdk.v1`` subprotocol (JSON control messages, binary message
 data: opcode 1, uint32 subscription id, uint64 log time, payload; opcode 2: server
-time).  Runs its asyncio loop in a daemon thread so the test thread can spin ROS.
+time).  As a publishing client it advertises channels and sends binary client
+message data (opcode 1, uint32 client channel id, payload); it gets and sets
+parameters.  Runs its asyncio loop in a daemon thread so the test thread can spin ROS.
 """
 
 from __future__ import annotations
@@ -13,6 +15,8 @@ import re
 import struct
 import threading
 import time
+from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -30,6 +34,9 @@ class Received:
     channels: dict[str, dict[str, Any]] = field(default_factory=dict)   # topic -> channel
     messages: dict[str, list[tuple[int, bytes]]] = field(default_factory=dict)
     times: list[int] = field(default_factory=list)
+    statuses: list[dict[str, Any]] = field(default_factory=list)
+    answers: dict[str, dict[str, Any]] = field(default_factory=dict)   # request id -> doc
+    pushed: list[dict[str, Any]] = field(default_factory=list)          # parameterValues
 
 
 class FoxgloveTestClient:
@@ -44,6 +51,10 @@ class FoxgloveTestClient:
         self._stop = threading.Event()
         self.error: BaseException | None = None
         self.log: list[dict[str, Any]] = []
+        self._out: deque[str | bytes] = deque()
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._ws: Any = None
+        self._next_request = 0
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
 
@@ -51,6 +62,41 @@ class FoxgloveTestClient:
         """Subscribe to ``topics`` as soon as they are advertised (``"*"``: all)."""
         with self.lock:
             self._want.extend(topics)
+
+    def request(self, doc: dict[str, Any]) -> None:
+        """Send a JSON control message."""
+        self._send(json.dumps(doc))
+
+    def _send(self, msg: str | bytes) -> None:
+        """Send now from any thread (queued until the connection is open)."""
+        with self.lock:
+            loop, ws = self._loop, self._ws
+            if loop is None or ws is None:
+                self._out.append(msg)
+                return
+        asyncio.run_coroutine_threadsafe(ws.send(msg), loop)
+
+    def call(self, doc: dict[str, Any], spin: Callable[[], object] | None = None,
+             timeout: float = 10.0) -> dict[str, Any]:
+        """Send ``doc`` with a fresh request id and wait (spinning ``spin``) for the
+        ``parameterValues`` answering it; raises TimeoutError."""
+        self._next_request += 1
+        rid = f"r{self._next_request}"
+        self.request({**doc, "id": rid})
+        if not wait_for(lambda: rid in self.rx.answers, timeout, spin):
+            raise TimeoutError(f"no answer to {doc} (statuses: {self.rx.statuses})")
+        with self.lock:
+            return self.rx.answers[rid]
+
+    def advertise(self, channel: int, topic: str, schema_name: str,
+                  encoding: str = "cdr") -> None:
+        """Advertise client channel ``channel`` (clientPublish)."""
+        self.request({"op": "advertise", "channels": [
+            {"id": channel, "topic": topic, "encoding": encoding, "schemaName": schema_name}]})
+
+    def publish(self, channel: int, data: bytes) -> None:
+        """Send one message on client channel ``channel``."""
+        self._send(b"\x01" + struct.pack("<I", channel) + data)
 
     def subscribed(self) -> set[str]:
         with self.lock:
@@ -79,6 +125,12 @@ class FoxgloveTestClient:
         async with websockets.connect(self.url, subprotocols=[Subprotocol(SUBPROTOCOL)],
                                       max_size=None) as ws:
             next_id = 1
+            with self.lock:
+                early = list(self._out)
+                self._out.clear()
+                self._loop, self._ws = asyncio.get_running_loop(), ws
+            for m in early:
+                await ws.send(m)
             while not self._stop.is_set():
                 with self.lock:
                     want = self.rx.channels if "*" in self._want else self._want
@@ -121,7 +173,13 @@ class FoxgloveTestClient:
                         self.rx.channels[ch["topic"]] = ch
                 elif doc.get("op") == "status":
                     self.log.append(doc)
+                    self.rx.statuses.append(doc)
                     self._retry(str(doc.get("message", "")))
+                elif doc.get("op") == "parameterValues":
+                    if doc.get("id"):
+                        self.rx.answers[str(doc["id"])] = doc
+                    else:
+                        self.rx.pushed.append(doc)
                 elif doc.get("op") == "unadvertise":
                     self.log.append(doc)
                     ids = set(doc["channelIds"])

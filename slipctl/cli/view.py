@@ -1,7 +1,8 @@
 """``slipctl view`` (the Foxglove bridge) and ``slipctl bag enrich`` (3-D bags).
 
 ``slipctl view`` starts only the ``foxglove_bridge`` node (same as ``ros2 run slipctl
-foxglove_bridge``); the sim and the controller run on their own.  ``slipctl bag
+foxglove_bridge``); the sim and the controller run on their own.  Clients may set the
+controller's parameters; teleop (publishing /cmd_vel) is opt-in, ``--allow-control``.  ``slipctl bag
 enrich`` needs no running ROS graph.  See docs/foxglove.md.
 """
 
@@ -20,11 +21,18 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "view", help="serve the ROS graph to Foxglove (WebSocket, ws://localhost:8765)",
         description="Start the Foxglove WebSocket bridge (and nothing else): every topic "
                     "raw, plus /tf, /tf_static, /robot_description, /terrain/mesh and "
-                    "/wheel_markers. Connect Foxglove to ws://HOST:PORT and load "
+                    "/wheel_markers; the controller nodes' parameters for the Parameters "
+                    "panel; with --allow-control, /cmd_vel from the Teleop panel and the "
+                    "stop button. Connect Foxglove to ws://HOST:PORT and load "
                     "docs/foxglove-layout.json.",
-        epilog="Every parameter: ros2 run slipctl foxglove_bridge --ros-args -p NAME:=VALUE "
-               "(see docs/foxglove.md).")
-    v.add_argument("--host", default=None, help="listen address (default 127.0.0.1)")
+        epilog="The Foxglove WebSocket protocol has no authentication: anyone who reaches "
+               "the port can tune (and with --allow-control drive) the rover. Keep the "
+               "default loopback address and reach it from another machine through SSH: "
+               "ssh -N -L 8765:localhost:8765 ROVER. Every parameter: ros2 run slipctl "
+               "foxglove_bridge --ros-args -p NAME:=VALUE (see docs/foxglove.md).")
+    v.add_argument("--host", default=None,
+                   help="listen address (default 127.0.0.1, loopback only; 0.0.0.0: every "
+                        "interface, without authentication)")
     v.add_argument("--port", type=int, default=None, help="port (default 8765; 0: any)")
     v.add_argument("--topics", nargs="+", default=None, metavar="TOPIC",
                    help="offer only these topics (default: all)")
@@ -32,6 +40,19 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                    help="terrain preset for the mesh: auto (ask sim_bridge, default), "
                         "none, or a name of config/terrains.yaml")
     v.add_argument("--seed", type=int, default=None, help="random-terrain seed")
+    v.add_argument("--allow-control", action="store_true",
+                   help="let clients publish geometry_msgs/msg/Twist on /cmd_vel (Teleop "
+                        "panel, stop button); a client that leaves or is silent for "
+                        "--input-timeout leaves a zero Twist")
+    v.add_argument("--control-topic", action="append", default=None,
+                   metavar="TOPIC[:TYPE]",
+                   help="with --allow-control, one more topic clients may publish on "
+                        "(TYPE: pkg/msg/Type, default geometry_msgs/msg/Twist); repeatable")
+    v.add_argument("--input-timeout", type=positive_float, default=None, metavar="S",
+                   help="silence after which a client's Twist is zeroed [s] (default 0.25)")
+    v.add_argument("--param-nodes", nargs="*", default=None, metavar="NODE",
+                   help="nodes whose parameters clients may set (default: the "
+                        "controller's four; none: no parameters)")
     v.set_defaults(func=_view)
 
     bag = sub.choices.get("bag")
@@ -64,15 +85,26 @@ def _view(args: argparse.Namespace) -> int:
     from rclpy.parameter import Parameter
 
     from slipctl.foxglove.bridge import FoxgloveBridge
+    from slipctl.foxglove.control import DEFAULT_TOPICS
     from slipctl.ros.entry import run_nodes
 
     over = []
-    for name in ("host", "port", "terrain", "seed"):
+    for name in ("host", "port", "terrain", "seed", "input_timeout"):
         value = getattr(args, name)
         if value is not None:
             over.append(Parameter(name, value=value))
     if args.topics:
         over.append(Parameter("topics", value=list(args.topics)))
+    if args.allow_control:
+        over.append(Parameter("allow_control", value=True))
+    if args.control_topic:
+        if not args.allow_control:
+            print("slipctl view: --control-topic needs --allow-control", file=sys.stderr)
+            return 2
+        over.append(Parameter("control_topics",
+                              value=[*DEFAULT_TOPICS, *args.control_topic]))
+    if args.param_nodes is not None:
+        over.append(Parameter("param_nodes", value=list(args.param_nodes) or [""]))
     return run_nodes([lambda: FoxgloveBridge(parameter_overrides=over)], args=["slipctl-view"])
 
 

@@ -16,6 +16,14 @@ every new subscriber.  The terrain is the preset named by ``terrain`` (``auto``:
 terrain).  With /clock in the graph (``use_clock``) messages carry simulation time
 and the clients are told it, so the app's clock is the simulator's.
 
+Parameters (``param_nodes``, the controller's four nodes by default): Foxglove's
+Parameters panel lists and sets ``/NODE.NAME``, through the nodes' own parameter
+services (:mod:`slipctl.foxglove.params`).  Teleop (``allow_control``, off by
+default): clients may publish on ``control_topics`` only (``/cmd_vel``, a Twist); a
+client that leaves or is silent for ``input_timeout`` leaves a zero Twist
+(:mod:`slipctl.foxglove.control`).  The protocol has no authentication: listen on
+loopback (the default ``host``) or reach it through an SSH tunnel.
+
 Malformed input on a topic is dropped with a throttled warning; it never stops the
 bridge.  See docs/foxglove.md.
 """
@@ -28,6 +36,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
@@ -38,7 +47,15 @@ from slipctl.bag.decoding.decode import DecodeError, decoder_for
 from slipctl.core.rover.params import ParameterError
 from slipctl.core.rover.preset import load_rover
 from slipctl.foxglove import derived as dv
+from slipctl.foxglove.control import (
+    DEFAULT_TOPICS,
+    ClientControl,
+    ControlSpecError,
+    exposure_warning,
+    parse_topics,
+)
 from slipctl.foxglove.frames import FrameError
+from slipctl.foxglove.params import ParameterBroker
 from slipctl.foxglove.scene import SceneError
 from slipctl.foxglove.server import FoxgloveServer, ServerError
 from slipctl.foxglove.tfmsg import TFCodecError
@@ -46,8 +63,14 @@ from slipctl.nodes.recorder import adapt_qos, offered
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.msgtypes import message_class
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
+from slipctl.ros.timeouts import INPUT_TIMEOUT
 
 SIM_NODE = "sim_bridge"
+#: Nodes whose parameters are offered by default: the controller's.
+CONTROLLER_NODES = ("slip_estimator", "inverse_kinematics", "velocity_compensator",
+                    "wheel_command_mux")
+#: Longest watchdog period [s] of client publishing (the silence check).
+WATCHDOG_PERIOD = 0.05
 _CLOCK = struct.Struct("<iI")
 
 
@@ -82,7 +105,19 @@ def param_specs() -> list[ParamSpec]:
                   "always subscribed reliable, transient local)", read_only=True),
         ParamSpec("queue_depth", 10, "subscription history depth [messages]", lo=1,
                   hi=10000, read_only=True),
+        ParamSpec("param_nodes", list(CONTROLLER_NODES), "nodes whose parameters clients "
+                  "may list and set (as /NODE.NAME); [''] or []: none", read_only=True),
+        ParamSpec("allow_control", False, "let clients publish on control_topics "
+                  "(teleop, the stop button); false: client publishing is refused",
+                  read_only=True),
+        ParamSpec("control_topics", list(DEFAULT_TOPICS), "topics clients may publish "
+                  "on, each TOPIC (a geometry_msgs/msg/Twist) or TOPIC:pkg/msg/Type",
+                  read_only=True),
+        ParamSpec("input_timeout", INPUT_TIMEOUT, "a client's Twist channel silent this "
+                  "long gets one zero Twist [s] (wall clock)", lo=0.01, hi=10.0,
+                  read_only=True),
     ]
+
 
 
 class FoxgloveBridge(Node):
@@ -96,8 +131,31 @@ class FoxgloveBridge(Node):
         super().__init__("foxglove_bridge", **kwargs)
         self.p = declare_parameters(self, param_specs(), on_change=self._on_change)
         self.selection = {t for t in self.p["topics"] if t}
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        # woken from the SDK threads (Timer.reset), cancelled when there is nothing to do
+        self._wake_timer = self.create_timer(0.002, self._on_wake, clock=steady)
+        self._wake_timer.cancel()
+        self.params: ParameterBroker | None = None
+        self.control: ClientControl | None = None
+        self.watchdog_period = min(WATCHDOG_PERIOD, float(self.p["input_timeout"]) / 2)
+        nodes = [n for n in self.p["param_nodes"] if n.strip("/ ")]
+        if nodes:
+            self.params = ParameterBroker(
+                self, nodes, self._publish_parameters,
+                self._error_status, self._wake_timer.reset)
+        if self.p["allow_control"]:
+            try:
+                allowed = parse_topics(self.p["control_topics"])
+            except ControlSpecError as exc:
+                raise NodeParameterError(f"foxglove_bridge: {exc}") from None
+            self.control = ClientControl(self, allowed, float(self.p["input_timeout"]),
+                                         self._status,
+                                         self._wake_timer.reset)
+            self._watchdog = self.create_timer(self.watchdog_period, self.control.watchdog,
+                                               clock=steady)
         try:
-            self.server = FoxgloveServer(self.p["host"], int(self.p["port"]))
+            self.server = FoxgloveServer(self.p["host"], int(self.p["port"]),
+                                         params=self.params, control=self.control)
         except ServerError as exc:
             raise NodeParameterError(f"foxglove_bridge: {exc}") from None
         self.derived = dv.Derived(load_rover(), None, float(self.p["terrain_step"]),
@@ -121,7 +179,33 @@ class FoxgloveBridge(Node):
         self.get_logger().info(
             f"Foxglove WebSocket on ws://{self.p['host']}:{self.server.port} "
             f"(subprotocol foxglove.sdk.v1), offering "
-            f"{'all topics' if not self.selection else sorted(self.selection)}")
+            f"{'all topics' if not self.selection else sorted(self.selection)}"
+            + (f"; clients may publish {sorted(self.control.allowed)}" if self.control
+               else "") + (f"; parameters of {', '.join(nodes)}" if nodes else ""))
+        warning = exposure_warning(str(self.p["host"]), self.server.port,
+                                   self.control is not None, nodes)
+        if warning is not None:
+            self.get_logger().warning(warning)
+
+    # the server is made after the handlers that use it
+    def _publish_parameters(self, params: list[Any]) -> None:
+        self.server.publish_parameters(params)
+
+    def _error_status(self, message: str) -> None:
+        self.server.status("error", message)
+
+    def _status(self, level: str, message: str) -> None:
+        self.server.status(level, message)
+
+    def _on_wake(self) -> None:
+        """Handle what the SDK threads queued (parameter sets, client messages)."""
+        self._wake_timer.cancel()
+        if self.control is not None:
+            self.control.process()
+        if self.params is not None:
+            self.params.process()
+            if self.params.busy:            # waiting for a node's answer: look again
+                self._wake_timer.reset()
 
     # ------------------------------------------------------------------ params
     def _on_change(self, changed: dict[str, Any]) -> None:
@@ -142,11 +226,10 @@ class FoxgloveBridge(Node):
     def _start_derived(self) -> None:
         name = str(self.p["terrain"])
         # all derived channels at once, before any client connects (the terrain's data
-        # may come later, terrain = auto)
-        for topic in (dv.TF_TOPIC, dv.DESCRIPTION_TOPIC, dv.MARKERS_TOPIC,
-                      *((dv.TF_STATIC_TOPIC, dv.TERRAIN_TOPIC) if name != "none" else ())):
-            self.server.advertise(topic, dv.TYPES[topic], dv.definition(dv.TYPES[topic]))
-        self._set_latched(dv.DESCRIPTION_TOPIC, self.derived.description_message())
+        # may come later, terrain = auto); with no terrain, only those it can fill
+        for topic in dv.TYPES if name != "none" else dv.STREAMED:
+            self._advertise_derived(topic)
+        self._publish_latched()
         if name == "auto":
             self._param_client = AsyncParameterClient(self, SIM_NODE)
         elif name != "none":
@@ -160,18 +243,20 @@ class FoxgloveBridge(Node):
             self.get_logger().warning(f"no terrain mesh: {exc}")
             return
         self.derived.terrain = hf
-        for topic in (dv.TF_STATIC_TOPIC, dv.TERRAIN_TOPIC):
-            self.server.advertise(topic, dv.TYPES[topic], dv.definition(dv.TYPES[topic]))
-        static, mesh = self.derived.tf_static_message(), self.derived.terrain_message()
-        if static is not None and mesh is not None:
-            self._set_latched(dv.TF_STATIC_TOPIC, static)
-            self._set_latched(dv.TERRAIN_TOPIC, mesh)
+        self._publish_latched()
         self.get_logger().info(f"terrain {name} (seed {seed if seed is not None else '-'}) "
                                f"on {dv.TERRAIN_TOPIC}")
 
-    def _set_latched(self, topic: str, data: bytes) -> None:
-        self._latched[topic] = data
-        self.server.log(topic, data, self._now())
+    def _advertise_derived(self, topic: str) -> None:
+        self.server.advertise(topic, dv.TYPES[topic], dv.definition(dv.TYPES[topic]))
+
+    def _publish_latched(self) -> None:
+        """(Re)send every latched channel the derived state can fill; kept for new
+        subscribers."""
+        for topic, data in self.derived.latched_messages().items():
+            self._advertise_derived(topic)
+            self._latched[topic] = data
+            self.server.log(topic, data, self._now())
 
     def _poll_terrain(self) -> None:
         """terrain = auto: ask the sim_bridge node for its terrain and seed."""
@@ -195,7 +280,11 @@ class FoxgloveBridge(Node):
 
     # ---------------------------------------------------------------- discovery
     def discover(self) -> None:
-        """Advertise graph topics that appeared; drop those whose publishers all left."""
+        """Advertise graph topics that appeared; drop those whose publishers all left;
+        load the parameters of named nodes that appeared."""
+        if self.params is not None:
+            self.params.discover(set(self.get_node_names()))
+            self.params.process()
         present: dict[str, str] = {}
         for topic, types in self.get_topic_names_and_types():
             if self.selection and topic not in self.selection:
@@ -244,6 +333,12 @@ class FoxgloveBridge(Node):
         """Match the ROS subscriptions to the clients' subscriptions; resend latched
         channels to new subscribers; pick up the terrain (``auto``)."""
         self._poll_terrain()
+        if self.params is not None:
+            self.params.process()
+        if self.control is None and self.server.take_new_clients():
+            self.server.status("info", "slipctl view: watching only; teleop and the stop "
+                               "button need slipctl view --allow-control",
+                               "slipctl.control")
         for topic in self.server.take_new_subscriptions():
             data = self._latched.get(topic)
             if data is not None:
@@ -350,7 +445,9 @@ class FoxgloveBridge(Node):
 
     # ---------------------------------------------------------------- lifetime
     def destroy_node(self) -> None:
-        """Stop the server, then destroy the node."""
+        """Zero what clients were driving, stop the server, then destroy the node."""
+        if self.control is not None:
+            self.control.stop_all()
         self.server.stop()
         super().destroy_node()
 

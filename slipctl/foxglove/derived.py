@@ -49,8 +49,12 @@ TYPES = {
     TERRAIN_TOPIC: "visualization_msgs/msg/Marker",
     MARKERS_TOPIC: "visualization_msgs/msg/MarkerArray",
 }
-#: Latched channels (sent once, and again to every new subscriber).
+#: Latched channels (sent once, and again to every new subscriber; transient local in
+#: bags): the one list the bridge and ``bag enrich`` use, through
+#: :meth:`Derived.latched_messages`.
 LATCHED = (TF_STATIC_TOPIC, DESCRIPTION_TOPIC, TERRAIN_TOPIC)
+#: Channels computed per /odom message.
+STREAMED = tuple(t for t in TYPES if t not in LATCHED)
 #: Driver topics each derived channel is computed from.
 INPUTS = {
     TF_TOPIC: ("/odom", "/joint_states"),
@@ -204,6 +208,14 @@ class Derived:
         if self.terrain is None:
             return None
         return markers.serialize(markers.terrain_marker(self.terrain, self.terrain_step))
+
+    def latched_messages(self) -> dict[str, bytes]:
+        """CDR bytes of each :data:`LATCHED` channel that can be built now (/tf_static
+        and /terrain/mesh need a terrain), by topic."""
+        build = {TF_STATIC_TOPIC: self.tf_static_message,
+                 DESCRIPTION_TOPIC: self.description_message,
+                 TERRAIN_TOPIC: self.terrain_message}
+        return {t: data for t in LATCHED if (data := build[t]()) is not None}
 
     def wheel_markers_message(self) -> bytes | None:
         """/wheel_markers CDR bytes, or None until pose, joints and all four wrenches

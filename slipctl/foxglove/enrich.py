@@ -129,11 +129,8 @@ def enrich(bag: str | Path, output: str | Path | None = None, *, rover: RoverPar
                               f"{', '.join(sorted(topics)) or 'none'}")
         report = EnrichReport(output=out)
         want_markers = all(f"/sim/wheel_wrench/wheel_{i}" in topics for i in range(1, 5))
-        new = [dv.TF_TOPIC, dv.DESCRIPTION_TOPIC]
-        if terrain is not None:
-            new += [dv.TF_STATIC_TOPIC, dv.TERRAIN_TOPIC]
-        if want_markers:
-            new.append(dv.MARKERS_TOPIC)
+        latched = d.latched_messages()          # /tf_static and the mesh need a terrain
+        new = [dv.TF_TOPIC, *latched, *([dv.MARKERS_TOPIC] if want_markers else [])]
         report.kept_existing = [t for t in new if t in topics]
         new = [t for t in new if t not in topics]
         writer = BagWriter(tmp)
@@ -146,7 +143,7 @@ def enrich(bag: str | Path, output: str | Path | None = None, *, rover: RoverPar
             for t in new:
                 writer.add_topic(t, dv.TYPES[t], [qos.get(t, LATCHED_QOS)],
                                  definition=dv.definition(dv.TYPES[t]))
-            _copy(reader, writer, d, new, report)
+            _copy(reader, writer, d, new, latched, report)
         finally:
             writer.close()
     os.replace(tmp, out)
@@ -154,7 +151,7 @@ def enrich(bag: str | Path, output: str | Path | None = None, *, rover: RoverPar
 
 
 def _copy(reader: BagReader, writer: BagWriter, d: dv.Derived, new: list[str],
-          report: EnrichReport) -> None:
+          latched: dict[str, bytes], report: EnrichReport) -> None:
     """Copy every message; add the latched channels at the first log time and /tf,
     /wheel_markers after each /odom."""
     inputs = set(dv.INPUTS[dv.MARKERS_TOPIC])
@@ -173,9 +170,8 @@ def _copy(reader: BagReader, writer: BagWriter, d: dv.Derived, new: list[str],
         report.copied += 1
         if not latched_done:
             latched_done = True
-            add(dv.DESCRIPTION_TOPIC, d.description_message(), m.log_time)
-            add(dv.TF_STATIC_TOPIC, d.tf_static_message(), m.log_time)
-            add(dv.TERRAIN_TOPIC, d.terrain_message(), m.log_time)
+            for topic, data in latched.items():
+                add(topic, data, m.log_time)
         topic = m.channel.topic
         if topic not in inputs:
             continue

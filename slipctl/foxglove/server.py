@@ -5,10 +5,18 @@
 Channels carry CDR bytes with the topic's complete ``ros2msg`` definition as schema,
 so the app decodes them as it decodes a rosbag2 MCAP.
 
+Capabilities: ``time`` always; ``parameters`` (and ``parametersSubscribe``) with a
+parameter handler (:class:`slipctl.foxglove.params.ParameterBroker`); ``clientPublish``
+with a control handler (:class:`slipctl.foxglove.control.ClientControl`), so without
+one the SDK itself refuses a client's advertisement with the status "Server does not
+support clientPublish capability".
+
 The SDK calls the listener from its own threads; the listener only counts
 subscribers per channel under a lock and queues new subscriptions, which the ROS
 node collects from its executor thread (:meth:`FoxgloveServer.take_new_subscriptions`,
-:meth:`FoxgloveServer.subscribed`), so no ROS call ever happens on an SDK thread.
+:meth:`FoxgloveServer.subscribed`), and hands the parameter and client-publishing
+calls to the handlers, which queue them for the executor thread: no ROS call ever
+happens on an SDK thread.
 """
 
 from __future__ import annotations
@@ -16,9 +24,11 @@ from __future__ import annotations
 import threading
 import time
 from collections import defaultdict
+from collections.abc import Sequence
+from typing import Protocol
 
 import foxglove
-from foxglove.websocket import Capability, ChannelView, Client, ServerListener
+from foxglove.websocket import Capability, ChannelView, Client, ClientChannel, ServerListener
 
 from slipctl.core.errors import DomainError
 
@@ -29,18 +39,70 @@ class ServerError(DomainError):
     """The WebSocket server cannot start (address in use, bad host)."""
 
 
-class _Listener(ServerListener):
-    """ServerListener: subscriber counts per channel id, and new subscriptions."""
+class ParameterHandler(Protocol):
+    """Serves the ``parameters`` capability (called on SDK threads)."""
 
-    def __init__(self) -> None:
+    def get(self, names: Sequence[str]) -> list[foxglove.Parameter]: ...
+
+    def set(self, params: Sequence[foxglove.Parameter]) -> list[foxglove.Parameter]: ...
+
+
+class ControlHandler(Protocol):
+    """Serves the ``clientPublish`` capability (called on SDK threads)."""
+
+    def advertise(self, client: int, channel: int, topic: str, encoding: str,
+                  schema_name: str) -> None: ...
+
+    def data(self, client: int, channel: int, data: bytes) -> None: ...
+
+    def unadvertise(self, client: int, channel: int) -> None: ...
+
+
+_LEVELS = {"info": foxglove.StatusLevel.Info, "warning": foxglove.StatusLevel.Warning,
+           "error": foxglove.StatusLevel.Error}
+
+
+class _Listener(ServerListener):
+    """ServerListener: subscriber counts per channel id, new subscriptions and clients;
+    parameter and client-publishing calls go to the handlers."""
+
+    def __init__(self, params: ParameterHandler | None,
+                 control: ControlHandler | None) -> None:
         self.lock = threading.Lock()
         self.counts: dict[int, int] = defaultdict(int)
         self.fresh: set[int] = set()
+        self.clients: set[int] = set()
+        self.new_clients = 0
+        self.params, self.control = params, control
 
     def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         with self.lock:
             self.counts[channel.id] += 1
             self.fresh.add(channel.id)
+            if client.id not in self.clients:
+                self.clients.add(client.id)
+                self.new_clients += 1
+
+    def on_get_parameters(self, client: Client, param_names: list[str],
+                          request_id: str | None = None) -> list[foxglove.Parameter]:
+        return [] if self.params is None else self.params.get(param_names)
+
+    def on_set_parameters(self, client: Client, parameters: list[foxglove.Parameter],
+                          request_id: str | None = None) -> list[foxglove.Parameter]:
+        return [] if self.params is None else self.params.set(parameters)
+
+    def on_client_advertise(self, client: Client, channel: ClientChannel) -> None:
+        if self.control is not None:
+            self.control.advertise(client.id, channel.id, channel.topic, channel.encoding,
+                                   channel.schema_name)
+
+    def on_message_data(self, client: Client, client_channel_id: int, data: bytes) -> None:
+        if self.control is not None:
+            self.control.data(client.id, client_channel_id, data)
+
+    def on_client_unadvertise(self, client: Client, client_channel_id: int) -> None:
+        if self.control is not None:
+            self.control.unadvertise(client.id, client_channel_id)
 
     def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
         with self.lock:
@@ -53,6 +115,8 @@ class FoxgloveServer:
     Parameters
     ----------
     host, port : where to listen (port 0: any free port, see :attr:`port`).
+    params : serves the ``parameters`` capability (None: not offered).
+    control : serves ``clientPublish`` (None: not offered; clients are refused).
 
     Raises
     ------
@@ -60,13 +124,20 @@ class FoxgloveServer:
         The server cannot bind (the message names host and port).
     """
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8765) -> None:
+    def __init__(self, host: str = "127.0.0.1", port: int = 8765, *,
+                 params: ParameterHandler | None = None,
+                 control: ControlHandler | None = None) -> None:
         self.context = foxglove.Context()
-        self._listener = _Listener()
+        self._listener = _Listener(params, control)
+        caps = [Capability.Time]
+        if params is not None:
+            caps.append(Capability.Parameters)
+        if control is not None:
+            caps.append(Capability.ClientPublish)
         try:
             self._server = foxglove.start_server(
                 name=SERVER_NAME, host=host, port=port, context=self.context,
-                capabilities=[Capability.Time], server_listener=self._listener,
+                capabilities=caps, server_listener=self._listener,
                 supported_encodings=["cdr"])
         except RuntimeError as exc:     # FoxgloveError: Failed to bind port ...
             raise ServerError(f"cannot serve on {host}:{port}: {exc}") from None
@@ -123,6 +194,23 @@ class FoxgloveServer:
         with self._listener.lock:
             ids, self._listener.fresh = self._listener.fresh, set()
         return {self._topic_of[i] for i in ids if i in self._topic_of}
+
+    def take_new_clients(self) -> int:
+        """Clients seen (at their first subscription) since the last call."""
+        with self._listener.lock:
+            n, self._listener.new_clients = self._listener.new_clients, 0
+        return n
+
+    # ------------------------------------------------------ parameters, status
+    def publish_parameters(self, params: list[foxglove.Parameter]) -> None:
+        """Send parameter values to the clients subscribed to them."""
+        if params and not self._closed:
+            self._server.publish_parameter_values(params)
+
+    def status(self, level: str, message: str, status_id: str | None = None) -> None:
+        """A status line to every client (level ``info``, ``warning`` or ``error``)."""
+        if not self._closed:
+            self._server.publish_status(message, _LEVELS[level], status_id)
 
     # -------------------------------------------------------------------- time
     def broadcast_time(self, ns: int) -> None:
