@@ -196,6 +196,8 @@ def test_cmd_vel_drives_the_rover_and_silence_or_disconnect_stops_it(
     spin(INPUT_TIMEOUT + period + 0.3)
     t_zero = _first_zero_after(cmds, last)
     assert t_zero is not None
+    print(f"silence: zero {t_zero - last:.3f} s after the last command "
+          f"(input_timeout {INPUT_TIMEOUT} s, watchdog period {period} s)")
     assert INPUT_TIMEOUT - 0.01 <= t_zero - last <= INPUT_TIMEOUT + period + 0.05, \
         t_zero - last
 
@@ -206,6 +208,7 @@ def test_cmd_vel_drives_the_rover_and_silence_or_disconnect_stops_it(
     spin(INPUT_TIMEOUT + period + 0.3)
     t_zero = _first_zero_after(cmds, last)
     assert t_zero is not None and t_zero - closed <= INPUT_TIMEOUT + period + 0.05
+    print(f"disconnect: zero {t_zero - closed:.3f} s after the client closed")
     assert cmds.msgs[-1].linear.x == 0.0
     graph["run_sim"](1.5)
     # v_d = 0: the wheels ramp down at alpha_max (10 rad/s^2: 0.2 s) and the rover stops

@@ -111,6 +111,7 @@ class _Set:
     reasons: list[str] = field(default_factory=list)
     deadline: float = 0.0
     answer: dict[str, foxglove.Parameter] = field(default_factory=dict)
+    abandoned: bool = False          # the SDK thread stopped waiting
 
 
 @dataclass
@@ -166,8 +167,9 @@ class ParameterBroker:
         self._queue.append(req)
         self._wake()
         if not req.done.wait(self.timeout + 0.5):
+            req.abandoned = True            # a late answer is published instead
             return self.get([n for n, _ in req.params])
-        return list(req.answer.values())
+        return list(req.answer.values())     # the SDK sends it to the subscribers too
 
     @property
     def busy(self) -> bool:
@@ -286,7 +288,7 @@ class ParameterBroker:
                     self._values[full] = msg
                 req.answer[full] = to_foxglove(full, msg)
                 changed.append(req.answer[full])
-            if changed:
+            if changed and req.abandoned:
                 self._publish(changed)
         for reason in req.reasons:
             self._status(reason)
