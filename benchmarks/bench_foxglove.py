@@ -17,8 +17,13 @@ time over the wall time between the first and the last ``step_period``).  Runs
 alternate so that load from elsewhere on the machine hits both kinds alike; the
 medians are compared.
 
-Run: ``python -m benchmarks.bench_foxglove [--write] [--triples 3] [--seconds 6]``
-(``--write`` updates the "foxglove" section of docs/BENCHMARKS.md).
+Run: ``python -m benchmarks.bench_foxglove [--write] [--triples 3] [--seconds 6]
+[--base DIR] [--kinds ...]`` (``--write`` updates the "foxglove" section of
+docs/BENCHMARKS.md).  ``--base DIR`` adds the kind ``layout@base``: the layout's
+session with the bridge run from another source tree (``DIR`` holds its ``slipctl``
+and ``sim_bridge``, e.g. ``git archive`` of an older commit), interleaved with the
+others, so a change to the bridge is measured against the code before it under the
+same load.
 """
 
 from __future__ import annotations
@@ -91,9 +96,13 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _start_bridge(domain: int, port: int, topics: tuple[str, ...], control: bool = False
+def _start_bridge(domain: int, port: int, topics: tuple[str, ...], control: bool = False,
+                  source: str | None = None
                   ) -> tuple[subprocess.Popen[str], subprocess.Popen[str]]:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    if source is not None:          # the bridge's code from that tree, before the venv's
+        env["PYTHONPATH"] = os.pathsep.join([source, env.get("PYTHONPATH", "")]).rstrip(
+            os.pathsep)
     proc = subprocess.Popen(
         [*_off_the_run_core(), sys.executable, "-m", "slipctl.foxglove.bridge", "--ros-args",
          "-p", f"port:={port}", "-p", f"terrain:={TERRAIN}", "--log-level", "warn",
@@ -138,14 +147,14 @@ def _stop(proc: subprocess.Popen[str]) -> str:
 
 
 def one_run(seconds: float, domain: int, clock: _StepClock, watch: tuple[str, ...] | None,
-            control: bool = False) -> dict[str, float]:
+            control: bool = False, source: str | None = None) -> dict[str, float]:
     """One closed-loop run, with the bridge (``control``: allow_control) and a client
     watching ``watch`` (None: no bridge); returns its RTFs (and what the client
     received)."""
     proc = client = None
     bridged = watch is not None
     if watch is not None:
-        proc, client = _start_bridge(domain, _free_port(), watch, control)
+        proc, client = _start_bridge(domain, _free_port(), watch, control, source)
         time.sleep(0.5)                     # the client connects
     clock.reset()
     bridge_cpu0 = _cpu_seconds(proc.pid) if proc is not None else 0.0
@@ -179,6 +188,12 @@ def main() -> None:
                              "client) runs (default 3)")
     parser.add_argument("--seconds", type=float, default=6.0,
                         help="simulated seconds per run (default 6)")
+    parser.add_argument("--base", default=None, metavar="DIR",
+                        help="also run the layout's session with the bridge from the "
+                             "source tree DIR (kind layout@base)")
+    parser.add_argument("--kinds", nargs="+", default=None, metavar="KIND",
+                        help="only these kinds (none is always run): idle layout control "
+                             "all layout@base")
     args = parser.parse_args()
     from slipctl.domains import pin_to_free_cpu
 
@@ -188,6 +203,10 @@ def main() -> None:
     kinds: dict[str, tuple[str, ...] | None] = {"none": None, "idle": (),
                                                 "layout": LAYOUT, "control": LAYOUT,
                                                 "all": ("*",)}
+    if args.base is not None:
+        kinds["layout@base"] = LAYOUT
+    if args.kinds:
+        kinds = {k: v for k, v in kinds.items() if k == "none" or k in args.kinds}
     res: dict[str, list[dict[str, float]]] = {k: [] for k in kinds}
     with claim_domain() as claim:
         for k in range(max(args.triples, 1)):
@@ -195,7 +214,8 @@ def main() -> None:
             order = list(kinds)[k % n:] + list(kinds)[:k % n]   # rotate the order
             for kind in order:
                 r = one_run(args.seconds, claim.domain, clock, kinds[kind],
-                            control=kind == "control")
+                            control=kind == "control",
+                            source=args.base if kind == "layout@base" else None)
                 res[kind].append(r)
                 print(f"round {k + 1}, client watching {kind}: RTF run {r['rtf_run']:.2f}, "
                       f"loop {r['rtf_loop']:.2f}, run process CPU "
@@ -243,11 +263,12 @@ def main() -> None:
           f"{more_cpu(k):.1f} % | "
           f"{100 * med(k, 'bridge_cpu'):.0f} % of a core | "
           f"{med(k, 'received'):.0f} on {med(k, 'channels'):.0f} channels |"
-          for k in ("idle", "layout", "control", "all")),
+          for k in kinds if k != "none"),
         "",
         "`idle`: the bridge attached, a client connected but subscribed to nothing. "
         "`control`: the layout's client with `allow_control:=true` (teleop offered, "
-        "nobody publishing). The "
+        "nobody publishing). `layout@base`: the layout's session with the bridge of "
+        "the `--base` source tree (the code before a change), in the same rounds. The "
         "client runs in a process of its own. Requirement: the layout's session slows the "
         "loop by less than 10 %. The machine (2 cores) is shared with other jobs (load "
         f"average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end), so the "
