@@ -32,6 +32,8 @@ from rclpy.parameter_client import AsyncParameterClient
 
 #: Longest wait [s] for a node to answer a set.
 SET_TIMEOUT = 2.0
+#: Longest wait [s] for a node to list or get its parameters before asking again.
+LOAD_TIMEOUT = 5.0
 
 _ROS_TYPE = {
     ParameterType.PARAMETER_BOOL: Parameter.Type.BOOL,
@@ -121,6 +123,7 @@ class _Remote:
     getting: Any = None
     names: list[str] = field(default_factory=list)
     loaded: bool = False
+    asked: float = 0.0               # monotonic time of the pending request [s]
 
 
 class ParameterBroker:
@@ -211,15 +214,20 @@ class ParameterBroker:
     def _load(self, name: str, r: _Remote) -> None:
         if r.loaded:
             return
+        if (r.listing is not None or r.getting is not None) and \
+                time.monotonic() - r.asked > LOAD_TIMEOUT:
+            r.listing = r.getting = None        # the node went away: start again
         if r.listing is None and r.getting is None:
             if r.client.services_are_ready():
                 r.listing = r.client.list_parameters()
+                r.asked = time.monotonic()
             return
         if r.listing is not None and r.listing.done():
             res = r.listing.result()
             r.names = list(res.result.names) if res is not None else []
             r.listing = None
             r.getting = r.client.get_parameters(r.names)
+            r.asked = time.monotonic()
         elif r.getting is not None and r.getting.done():
             res = r.getting.result()
             r.getting = None
