@@ -21,7 +21,7 @@ import math
 import numpy as np
 from numba import njit
 
-from slipctl.core.kinematics._kernels import terrain_frames
+from slipctl.core.kinematics._kernels import plane_azimuth, terrain_frames
 
 REVOLUTE, PRISMATIC = 1, 2
 #: Status bit of :func:`triangle_normals`: a wheel fell back to the body z axis.
@@ -340,13 +340,9 @@ def command(parent: np.ndarray, origin: np.ndarray, axis: np.ndarray, kind: np.n
             dplane_out[i] = fallback[i]
             v_out[i] = wx * math.cos(-beta[i]) + wy * math.sin(-beta[i])
         else:
-            # arctan (not arctan2): reverse travel keeps |gamma| < 90 deg and v_i < 0
-            dp = math.atan(wy / sx) - beta[i]
-            cd, sd = math.cos(dp), math.sin(dp)
-            v_out[i] = wx * cd + wy * sd
+            dp, v, u0, u1 = plane_azimuth(wx, wy, beta[i], A[i])
+            v_out[i] = v
             dplane_out[i] = dp
-            u0 = A[i, 0, 0] * cd + A[i, 0, 1] * sd
-            u1 = A[i, 1, 0] * cd + A[i, 1, 1] * sd
             delta_out[i] = _steer_angle(ax[i], k[i], u0, u1)
         if limit[i] >= 0.0:
             delta_out[i] = min(max(delta_out[i], -limit[i]), limit[i])

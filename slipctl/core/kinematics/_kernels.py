@@ -158,6 +158,21 @@ def wheel_frames(l: float, d: float, h: float, R: np.ndarray, q: np.ndarray,
 
 
 @njit(cache=True, nogil=True)
+def plane_azimuth(wx: float, wy: float, beta: float, A: np.ndarray
+                  ) -> tuple[float, float, float, float]:
+    """Eq. 18 in a wheel's terrain plane: from its unsteered terrain-frame velocity
+    (wx, wy) [m/s] and slip angle beta [rad], the in-plane steering angle dp [rad], the
+    wheel speed v [m/s] and the desired forward direction (u0, u1) in odom [-] (A: the
+    wheel's terrain frame rows)."""
+    sx = wx if abs(wx) >= 1e-15 else 1e-15
+    # arctan (not arctan2): reverse travel keeps |gamma| < 90 deg and v_i < 0
+    dp = math.atan(wy / sx) - beta
+    cd, sd = math.cos(dp), math.sin(dp)
+    return (dp, wx * cd + wy * sd, A[0, 0] * cd + A[0, 1] * sd,
+            A[1, 0] * cd + A[1, 1] * sd)
+
+
+@njit(cache=True, nogil=True)
 def steered_velocities(l: float, d: float, h: float, R: np.ndarray, q: np.ndarray,
                        q_dot: np.ndarray, delta: np.ndarray, v0: np.ndarray, w0: np.ndarray,
                        normals: np.ndarray, out: np.ndarray) -> int:
@@ -191,16 +206,11 @@ def ik(l: float, d: float, h: float, R: np.ndarray, q: np.ndarray, q_dot: np.nda
             dplane_out[i] = fallback[i]
             v_out[i] = wx * math.cos(-beta[i]) + wy * math.sin(-beta[i])
         else:
-            sx = wx if abs(wx) >= 1e-15 else 1e-15
-            # arctan (not arctan2): reverse travel keeps |gamma| < 90 deg and v_i < 0
-            dp = math.atan(wy / sx) - beta[i]
-            cd, sd = math.cos(dp), math.sin(dp)
-            v_out[i] = wx * cd + wy * sd
+            dp, v, u0, u1 = plane_azimuth(wx, wy, beta[i], A[i])
+            v_out[i] = v
             dplane_out[i] = dp
-            # desired forward direction u in odom, then the steering joint angle giving
-            # the wheel its azimuth (exact on a tilted body)
-            u0 = A[i, 0, 0] * cd + A[i, 0, 1] * sd
-            u1 = A[i, 1, 0] * cd + A[i, 1, 1] * sd
+            # the steering joint angle giving the wheel the azimuth u (exact on a
+            # tilted body)
             ca = ax[i, 0] * u1 - ax[i, 1] * u0
             cb = ay[i, 0] * u1 - ay[i, 1] * u0
             dl = math.atan2(-ca, cb)
