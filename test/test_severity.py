@@ -4,8 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from slipctl.core.rover.preset import load_rover
+from slipctl.core.terramechanics.slip import wheel_speed_for
 from slipctl.experiments.engine.result import RunMetrics, RunResult
 from slipctl.experiments.engine.spec import RunSpec
 from slipctl.experiments.engine.sweep import Sweep
@@ -18,6 +21,7 @@ from slipctl.experiments.studies.severity import (
     paper_points,
 )
 from slipctl.experiments.studies.severity_report import plot_severity, severity_markdown
+from test.support.figures import lines, points, record_saved, scatters, the_figure, vlines
 
 L = 2.5            # the x0 = 1.5-4 m window [m]
 V_D = 0.2
@@ -63,18 +67,74 @@ def test_ratios_crossings_and_limits() -> None:
     assert crossing(lv, 0.5) is None
 
 
-def test_report_statements_and_plot(tmp_path: Path) -> None:
+def test_report_statements() -> None:
     runs = [r for g, s in ((2, 0.1), (4, 0.2), (6, 0.3)) for r in _runs(g, s)]
     rep = analyse(runs)
     text = " ".join(rep.statements)
     assert "random M3/M1 time 0.83" in text and "flat at M1 slip 0.17" in text
     assert "bumped M3/M1 time 0.72" in text and "flat at M1 slip 0.28" in text
-    # the rover: v_d / (r_s omega_max) = 0.2 / (0.097 * 3), so omega_max binds past s = 0.313
-    assert rep.slip_limit == pytest.approx(1 - 0.2 / (0.097 * 3.0), rel=1e-6)
     md = severity_markdown(rep, Sweep(name="t", runs=tuple(r.spec for r in runs)))
     assert "| flat | grade_deg 4 | 1 | 0.200 | 0.800 | 0.800 | 0.950 | 0.990 | 1.000 | - |" in md
+
+
+def test_the_slip_limit_is_where_m3_needs_omega_max_to_hold_v_d() -> None:
+    rover = load_rover()
+    runs = _runs(2, 0.1)
+    v_d = runs[0].spec.v_d
+    rep = analyse(runs)
+    r_s = rover.wheel.r_s
+    # Eq. 12: holding v_d at slip s takes omega = v_d / (r_s (1 - s)); at the limit
+    # that is the rover's omega_max, below it less, above it more than the motors give
+    assert wheel_speed_for(v_d, rep.slip_limit, r_s) == pytest.approx(rover.omega_max,
+                                                                       rel=1e-9)
+    assert wheel_speed_for(v_d, rep.slip_limit - 0.01, r_s) < rover.omega_max
+    assert wheel_speed_for(v_d, rep.slip_limit + 0.01, r_s) > rover.omega_max
+    assert 0.0 < rep.slip_limit < 1.0
+    assert (f"with omega_max = {rover.omega_max:g} rad/s M3 can hold v_d only up to "
+            f"s = {rep.slip_limit:.3f}") in " ".join(rep.statements)
+
+
+def test_the_plot_draws_each_condition_against_m1_slip(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    saved = record_saved(monkeypatch)
+    runs = [r for g, s in ((2, 0.1), (4, 0.2), (6, 0.3)) for r in _runs(g, s)]
+    runs += _runs(8, 0.35, omega_m3=0.4)
+    rep = analyse(runs)
     plot_severity(rep, tmp_path / "s.png")
-    assert (tmp_path / "s.png").stat().st_size > 10000
+    fig = the_figure(saved, tmp_path / "s.png")
+    panels = dict(zip(("time_m3", "speed_m3", "work_m2", "work_m3"), fig.axes[:4],
+                      strict=True))
+    slips = np.array([0.1, 0.2, 0.3])
+    # _runs: M3/M1 time = 1 - s (M3 holds v_d), M3 speed / v_d = 1, M2/M1 and M3/M1
+    # work 95/100 and 99/100.  In the s = 0.35 condition M3 is at omega_max: that point
+    # is hollow on the three panels that compare M3, filled on the M2/M1 one
+    expected = {"time_m3": 1.0 - slips, "speed_m3": np.ones(3), "work_m2": np.full(3, 0.95),
+                "work_m3": np.full(3, 0.99)}
+    paper = paper_points()
+    for attr, ax in panels.items():
+        assert ax.get_xlabel() == "M1 mean slip over x0 = 1.5-4 m [-]"
+        drawn = scatters(ax)
+        filled = points(drawn, label="flat", filled=True)
+        hollow = points(drawn, filled=False)
+        if attr == "work_m2":   # M1 and M2 at no limit: s = 0.35 filled like the others
+            np.testing.assert_allclose(filled, np.c_[[*slips, 0.35], np.full(4, 0.95)],
+                                       atol=1e-12)
+            assert not len(hollow)
+        else:
+            np.testing.assert_allclose(filled, np.c_[slips, expected[attr]], atol=1e-12)
+            # the s = 0.35 one: M3 time 1 - 0.35, speed v_d, work 99/100
+            at_limit = {"time_m3": 0.65, "speed_m3": 1.0, "work_m3": 0.99}[attr]
+            np.testing.assert_allclose(hollow, [[0.35, at_limit]], atol=1e-12)
+        assert rep.slip_limit in [pytest.approx(x) for x in vlines(ax)]
+        stars = points(drawn, label="", filled=True)
+        if attr == "speed_m3":  # Table 3 gives no speeds
+            assert not len(stars)
+        else:                   # the paper's Table 3 points
+            want = sorted((p["slip"], p[attr]) for p in paper.values())
+            np.testing.assert_allclose(sorted(map(tuple, stars.tolist())), want, rtol=1e-12)
+    one_minus_s = lines(panels["time_m3"])["1 - s (M3 holds v_d)"]
+    np.testing.assert_allclose(one_minus_s[:, 1], 1.0 - one_minus_s[:, 0], atol=1e-12)
+    assert one_minus_s[-1, 0] >= 0.35       # the line spans the conditions drawn
 
 
 def test_proportional_law_speed() -> None:
