@@ -22,9 +22,28 @@ def _closed_loop(pid: VelocityCompensator, v_d: np.ndarray, slip: float, dt: flo
     return np.array(vs), np.array(vcs)
 
 
-def test_defaults_are_the_papers() -> None:
-    p = PidParams()
-    assert (p.kp, p.ki, p.kd) == (10.0, 0.0, 2.0)
+def test_the_default_compensator_acts_with_the_papers_gains() -> None:
+    # Sec. IV, M3: k_p = 10, k_d = 2, k_i = 0.  Driven with a known measurement, the
+    # default compensator must give v_c = v_d + 10 e - 2 dv_m/dt (filtered), no integral
+    pid = VelocityCompensator()
+    dt, v_d = 0.01, 0.2
+    # 10 s at a constant error e = 0.2 - 0.19 = 0.01 m/s: v_c = 0.2 + 10 * 0.01 = 0.3 from
+    # the first step on, and still 0.3 at the end (a k_i would add k_i * e * 10 s)
+    out = [pid.update(v_d, 0.19, dt) for _ in range(1000)]
+    assert out[0].v_c == pytest.approx(0.3, abs=1e-12)
+    assert out[-1].v_c == pytest.approx(0.3, abs=1e-12)
+    # then the measurement rises at 0.05 m/s^2 for 100 steps (to 0.24 m/s): the raw
+    # derivative is -0.05, filtered with a = dt / (tau_d + dt) (default tau_d = 0.1 s):
+    # d = -2 * 0.05 * (1 - (1 - a)^100) = -0.1 m/s; p = 10 (0.2 - 0.24) = -0.4 m/s
+    v_m = 0.19 + 0.05 * dt * np.arange(1, 101)
+    last = [pid.update(v_d, float(v), dt) for v in v_m][-1]
+    a = dt / (0.1 + dt)
+    d = -2.0 * 0.05 * (1.0 - (1.0 - a) ** 100)
+    assert last.d == pytest.approx(d, rel=1e-9)
+    assert last.p == pytest.approx(10.0 * (v_d - 0.24), rel=1e-9)
+    assert last.i == 0.0
+    assert last.v_c == pytest.approx(v_d + 10.0 * (v_d - 0.24) + d, abs=1e-12)
+    assert not last.saturated       # -0.3 m/s: inside the default +-0.5 m/s
 
 
 def test_step_response_steady_state_with_slip() -> None:
