@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
@@ -10,10 +11,10 @@ from rclpy.serialization import deserialize_message, serialize_message
 from slipctl.bag.container.reader import BagReader
 from slipctl.bag.container.writer import BagWriter, QosProfile, qos_yaml
 from slipctl.bag.decoding import msgdefs
-from slipctl.bag.decoding.decode import DecodeError, decoder_for
+from slipctl.bag.decoding.decode import DecodeError, decoder_for, flatten
 from slipctl.ros.msgtypes import message_class
+from test.support.messages import plain
 from test.support.synthetic import SynthRun, topic_set, write_bag
-from test.test_bag_helpers import plain
 
 SEP = "=" * 80
 
@@ -178,7 +179,7 @@ def test_rosbag2_metadata_record_and_yaml(synth_bag: tuple[Path, dict[str, int]]
     assert side == meta
 
 
-def test_decoder_handles_bool_arrays_and_nested_sequences() -> None:
+def _parameter_event() -> Any:
     """rcl_interfaces/ParameterEvent: bools, byte/bool/int/double/string arrays, nesting."""
     from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterValue
 
@@ -186,6 +187,29 @@ def test_decoder_handles_bool_arrays_and_nested_sequences() -> None:
                        byte_array_value=[b"\x01", b"\x02"], integer_array_value=[3, -4],
                        double_array_value=[0.5], string_array_value=["a", "bc"])
     msg = ParameterEvent(node="/n", new_parameters=[Parameter(name="p", value=v)])
-    dec = decoder_for("rcl_interfaces/msg/ParameterEvent",
-                      msgdefs.full_definition("rcl_interfaces/msg/ParameterEvent"))
-    assert plain(dec(serialize_message(msg))) == plain(msg)
+    msg.stamp.sec, msg.stamp.nanosec = 7, 9
+    return msg
+
+
+def _decode_parameter_event(data: bytes) -> Any:
+    return decoder_for("rcl_interfaces/msg/ParameterEvent",
+                       msgdefs.full_definition("rcl_interfaces/msg/ParameterEvent"))(data)
+
+
+def test_decoder_handles_bool_arrays_and_nested_sequences() -> None:
+    msg = _parameter_event()
+    assert plain(_decode_parameter_event(serialize_message(msg))) == plain(msg)
+
+
+def test_flatten_gives_every_numeric_leaf_by_its_path() -> None:
+    # the CSV columns of `bag export`: nested fields joined by ".", array elements by
+    # "[i]", bools and integers as floats, strings (node, name, string arrays) left out
+    v = "new_parameters[0].value."
+    assert flatten(_decode_parameter_event(serialize_message(_parameter_event()))) == {
+        "stamp.sec": 7.0, "stamp.nanosec": 9.0, v + "type": 2.0, v + "bool_value": 1.0,
+        v + "integer_value": 0.0, v + "double_value": 0.0,
+        v + "byte_array_value[0]": 1.0, v + "byte_array_value[1]": 2.0,
+        v + "bool_array_value[0]": 1.0, v + "bool_array_value[1]": 0.0,
+        v + "bool_array_value[2]": 1.0, v + "integer_array_value[0]": 3.0,
+        v + "integer_array_value[1]": -4.0, v + "double_array_value[0]": 0.5}
+    assert flatten({"x": 1.5}, prefix="odom") == {"odom.x": 1.5}

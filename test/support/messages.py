@@ -1,4 +1,5 @@
-"""Helpers shared by the bag tests: plain-value views of messages from three decoders."""
+"""Plain-value views of messages from four decoders (ours, rclpy, rosbags, mcap_ros2),
+so the bag tests can compare what each decoded."""
 
 from __future__ import annotations
 
@@ -32,9 +33,3 @@ def plain(obj: Any) -> Any:
     if isinstance(obj, bool):
         return int(obj)
     return obj
-
-
-def test_plain_views_agree_across_container_types() -> None:
-    # the same message content as numpy arrays, bytes, tuples and dicts
-    assert plain({"a": np.array([1.0, 2.0]), "b": b"\x01\x02", "c": (True, 3)}) == {
-        "a": [1.0, 2.0], "b": [1, 2], "c": [1, 3]}
