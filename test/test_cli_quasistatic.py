@@ -6,9 +6,11 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from slipctl.cli.main import main
+from test.support.figures import lines, record_saved, the_figure
 
 
 def run_json(capsys: pytest.CaptureFixture[str], argv: list[str]) -> tuple[int, dict]:
@@ -86,15 +88,40 @@ def test_bad_input_is_one_line_exit_2(capsys: pytest.CaptureFixture[str],
     assert "Traceback" not in err
 
 
-def test_plot_and_results_section(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_plot_and_results_section(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    saved = record_saved(monkeypatch)
     png, md = tmp_path / "fig7.png", tmp_path / "results.md"
     md.write_text("# Results\n\nhand-written intro\n")
-    code = main(["quasistatic", "sweep", "--ratios", "0.8,1,1.25", "--plot", str(png),
-                 "--write-results", str(md)])
-    capsys.readouterr()
+    code, d = run_json(capsys, ["quasistatic", "sweep", "--ratios", "0.8,1,1.25", "--plot",
+                                str(png), "--write-results", str(md), "--json"])
     assert code == 0
-    assert png.stat().st_size > 10_000
     text = md.read_text()
     assert "hand-written intro" in text
     assert "<!-- BEGIN fig7-quasistatic -->" in text and "68.87" in text
     assert "![Fig. 7 quasi-static](fig7.png)" in text
+    # the plot shows the sweep the command computed (its --json): energy over the
+    # ratio on top, the front and rear slips below, both on a log ratio axis
+    ax_e, ax_s = the_figure(saved, png).axes
+    sweep = d["sweep"]
+    drawn_e, drawn_s = lines(ax_e), lines(ax_s)
+    np.testing.assert_allclose(drawn_e["sweep (quasi-static)"],
+                               [(p["ratio"], p["energy"]) for p in sweep], rtol=1e-12)
+    np.testing.assert_allclose(drawn_s["s1 (front)"], [(p["ratio"], p["s1"]) for p in sweep],
+                               rtol=1e-12)
+    np.testing.assert_allclose(drawn_s["s2 (rear)"], [(p["ratio"], p["s2"]) for p in sweep],
+                               rtol=1e-12)
+    # the optimum (Eq. 11) and the equal-slip point (Eq. 13, ratio 1) as single markers
+    for key, prefix in (("optimum", "optimum (Eq. 11)"), ("equal_slip", "equal slip (Eq. 13)")):
+        [xy] = [v for k, v in drawn_e.items() if k.startswith(prefix)]
+        np.testing.assert_allclose(xy, [(d[key]["ratio"], d[key]["energy"])], rtol=1e-12)
+    np.testing.assert_allclose(drawn_s["optimum"],
+                               [(d["optimum"]["ratio"], d["optimum"]["s1"]),
+                                (d["optimum"]["ratio"], d["optimum"]["s2"])], rtol=1e-12)
+    # at the default slope (9 deg) and distance (0.5 m) the paper's points are drawn too
+    np.testing.assert_allclose(drawn_e["paper: optimum (dynamics simulation)"],
+                               [(0.952, 68.87)])
+    np.testing.assert_allclose(drawn_e["paper: equal slip"], [(1.0, 68.94)])
+    assert ax_e.get_xscale() == ax_s.get_xscale() == "log"
+    assert ax_e.get_ylabel() == "effective energy for 0.5 m [J]"
+    assert ax_s.get_ylabel() == "slip ratio [-]"
