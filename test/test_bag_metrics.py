@@ -7,10 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from matplotlib.axes import Axes
 
 from slipctl.bag.analysis import metrics
 from slipctl.bag.container.reader import BagReader
 from slipctl.cli.main import main
+from test.support.figures import lines, record_saved, the_figure
 from test.support.synthetic import SynthRun, topic_set, write_bag
 
 
@@ -76,21 +78,61 @@ def test_summary_cli_json_and_bad_range(synth: Path, capsys: pytest.CaptureFixtu
     assert "never reaches 1.5" in err and "Traceback" not in err
 
 
-def test_export_plot_compare(tmp_path: Path, synth: Path,
-                             capsys: pytest.CaptureFixture[str]) -> None:
+def test_export_csv(tmp_path: Path, synth: Path) -> None:
     assert main(["bag", "export", str(synth), "--csv", str(tmp_path / "csv"),
                  "--topics", "/odom", "/joint_states"]) == 0
-    lines = (tmp_path / "csv" / "odom.csv").read_text().splitlines()
-    head = lines[0].split(",")
-    assert len(lines) == 1 + 1000  # 10 s at 100 Hz
+    rows = (tmp_path / "csv" / "odom.csv").read_text().splitlines()
+    head = rows[0].split(",")
+    assert len(rows) == 1 + 1000  # 10 s at 100 Hz
     assert head[:2] == ["log_time_ns", "publish_time_ns"]
     col = head.index("pose.pose.position.x")
-    assert float(lines[201].split(",")[col]) == pytest.approx(0.05 * 2.0)  # row k: t = k/100
+    assert float(rows[201].split(",")[col]) == pytest.approx(0.05 * 2.0)  # row k: t = k/100
+
+
+def _check_synth_panels(axes: list[Axes], over: str, prefix: str = "") -> None:
+    """The three panels of the synthetic run (closed forms, test/support/synthetic.py)."""
+    run = SynthRun()
+    t = np.arange(1000) / 100.0                    # 10 s at 100 Hz
+    xs = run.v * t if over == "x" else t           # x = v t [m], or t [s] since the start
+    a_slip, a_eff, a_vel = axes
+    slip, eff, vel = lines(a_slip), lines(a_eff), lines(a_vel)
+    for i, (s, tau0) in enumerate(zip(run.est_slip, run.tau0, strict=True)):
+        name = f"{prefix}wheel_{i + 1}"
+        # the estimator's slip (preferred over /sim/slip), constant
+        np.testing.assert_allclose(slip[name], np.c_[xs, np.full(t.size, s)], atol=1e-9)
+        # the resistance moment: the wheel effort tau0_i + k t
+        np.testing.assert_allclose(eff[name], np.c_[xs, tau0 + run.k * t], atol=1e-9)
+    v = vel[f"{prefix}v" if prefix else "v (/odom)"]
+    v_d = vel[f"{prefix}v_d" if prefix else "v_d (/cmd_vel)"]
+    np.testing.assert_allclose(v, np.c_[xs, np.full(t.size, run.v)], atol=1e-9)
+    np.testing.assert_allclose(v_d, np.c_[xs, np.full(t.size, run.v)], atol=1e-9)
+    assert a_slip.get_ylabel() == "slip ratio [-]\n(/slip_estimator/slip)"
+    assert a_vel.get_xlabel() == {"x": "x [m]", "t": "t [s]"}[over]
+
+
+def test_plot_draws_the_runs_closed_forms(tmp_path: Path, synth: Path,
+                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    saved = record_saved(monkeypatch)
     assert main(["bag", "plot", str(synth), "--out", str(tmp_path / "p.png")]) == 0
+    _check_synth_panels(the_figure(saved, tmp_path / "p.png").axes, "x")
+
+
+def test_compare_overlays_each_labelled_run_in_its_colour(
+        tmp_path: Path, synth: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    saved = record_saved(monkeypatch)
     assert main(["bag", "compare", f"{synth}=M1", f"{synth}=M3", "--over", "t",
                  "--out", str(tmp_path / "c.png")]) == 0
-    assert (tmp_path / "p.png").stat().st_size > 10_000
-    assert (tmp_path / "c.png").stat().st_size > 10_000
+    axes = the_figure(saved, tmp_path / "c.png").axes
+    # the same bag twice: both runs' lines carry the same closed forms, under their labels
+    _check_synth_panels(axes, "t", "M1 ")
+    _check_synth_panels(axes, "t", "M3 ")
+    colours: dict[str, set[str]] = {}
+    for ax in axes:
+        for ln in ax.get_lines():
+            if not ln.get_label().startswith("_"):
+                colours.setdefault(ln.get_label().split()[0], set()).add(str(ln.get_color()))
+    assert set(colours) == {"M1", "M3"}
+    assert len(colours["M1"]) == len(colours["M3"]) == 1 and colours["M1"] != colours["M3"]
 
 
 def test_crossing_before_the_bag_starts_is_refused() -> None:
