@@ -14,11 +14,13 @@ import hashlib
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
 from slipctl.cli.main import main
 from test import foreign
+from test.support.figures import lines, record_saved, the_figure
 
 RPM = ["--wheel-speed-unit", "rpm", "--gear-ratio", str(foreign.GEAR)]
 
@@ -49,7 +51,9 @@ def _json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict:
 
 
 def test_bag_slip_recovers_the_constructed_slips(
-        mocap_bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+        mocap_bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    saved = record_saved(monkeypatch)
     before = _digest(mocap_bag)
     d = _json(capsys, "slip", str(mocap_bag), *RPM, "--plot", str(tmp_path))
     assert d["description"]["source"] == "/robot_description in the bag"
@@ -66,7 +70,15 @@ def test_bag_slip_recovers_the_constructed_slips(
     # at rest 2 s at both ends (plus the first and last moments of the ramps)
     assert {e["reason"] for e in d["excluded"]} == {"standstill"}
     assert 4.0 < d["excluded_seconds"]["standstill"] < 5.5
-    assert Path(d["plot"]).name == "scout_run_slip.png" and Path(d["plot"]).stat().st_size
+    assert Path(d["plot"]).name == "scout_run_slip.png"
+    # the plot: each wheel's kept slip at its constructed value, blank (NaN) where a
+    # window is excluded (at rest at the start), the standstill windows shaded
+    ax_slip = the_figure(saved, d["plot"]).axes[0]
+    drawn = lines(ax_slip)
+    for joint, truth in zip(foreign.WHEELS, foreign.SLIPS, strict=True):
+        assert float(np.nanmedian(drawn[joint][:, 1])) == pytest.approx(truth, abs=0.01)
+        assert np.isnan(drawn[joint][0, 1])
+    assert "standstill" in [a.get_label() for a in ax_slip.patches]
     assert _digest(mocap_bag) == before
 
 
@@ -110,7 +122,9 @@ def test_descriptions_from_files_and_a_wrong_one(
 
 
 def test_odometry_without_encoders_says_what_can_be_computed(
-        odom_only: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+        odom_only: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    saved = record_saved(monkeypatch)
     before = _digest(odom_only)
     assert main(["bag", "slip", str(odom_only)]) == 2
     err = capsys.readouterr().err
@@ -129,7 +143,19 @@ def test_odometry_without_encoders_says_what_can_be_computed(
     assert t["path_length_m"] == pytest.approx(foreign.ellipse_perimeter(), rel=1e-3)
     out = tmp_path / "p.png"
     assert main(["bag", "plot", str(odom_only), "--over", "s", "--out", str(out)]) == 0
-    assert capsys.readouterr().out.strip() == f"written: {out}" and out.stat().st_size
+    assert capsys.readouterr().out.strip() == f"written: {out}"
+    # over the path: the speed from 0 to the loop's length (as path_length_m), the
+    # panels the bag has no data for saying so
+    a_slip, a_eff, a_vel = the_figure(saved, out).axes
+    assert a_slip.texts[0].get_text() == "no slip topic, no estimate"
+    assert a_eff.texts[0].get_text() == "no wheel efforts recorded"
+    assert a_vel.get_xlabel() == "distance along the path [m]"
+    v = lines(a_vel)["v (/odom)"]
+    assert v[0, 0] == 0.0 and np.all(np.diff(v[:, 0]) >= 0.0)
+    assert v[-1, 0] == pytest.approx(foreign.ellipse_perimeter(), rel=1e-3)
+    # the constructed speed: at rest at both ends, cruising at 0.3 (1 +- 0.25) m/s
+    assert abs(v[0, 1]) < 0.01 and abs(v[-1, 1]) < 0.01
+    assert 0.3 < v[:, 1].max() < 0.3 * 1.25 + 0.01
     assert main(["bag", "summary", str(odom_only), "--motion", "/nope"]) == 2
     assert "--motion /nope: no such topic (motion topics: /body_twist, /mocap/pose, /odom)" in \
         capsys.readouterr().err
