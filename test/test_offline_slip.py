@@ -165,7 +165,11 @@ def test_clock_offset_search_range_and_given() -> None:
     v = 0.3 + 0.1 * np.sin(2 * math.pi * t / 6.0)
     m = motion_from_twists(t + 0.25, np.stack([v, 0 * t, 0 * t], 1), np.zeros((len(t), 3)))
     u = np.tile(v[:, None], (1, 4))
-    lag, corr = estimate_clock_offset(t, u, m, desc.positions, None, 1.0)
-    assert lag == pytest.approx(0.25, abs=1e-3) and corr > 0.999
+    fit = estimate_clock_offset(t, u, m, desc.positions, None, 1.0)
+    assert fit.offset == pytest.approx(0.25, abs=1e-3) and fit.correlation > 0.999
+    assert fit.found and fit.why == ""
+    # the true lag outside a +-0.2 s search: the best lag is at the end, not found
+    near = estimate_clock_offset(t, u, m, desc.positions, None, 0.2)
+    assert not near.found and "widen --max-offset" in near.why
     with pytest.raises(OfflineSlipError, match="window"):
         SlipSettings(window=-1.0)

@@ -13,9 +13,13 @@
   differentiated (:mod:`slipctl.core.offline.trajectory`, glitches rejected);
 * ``/cmd_vel`` (v_d), a recorded slip topic, ``/sim/effective_work``, ``/clock``.
 
-Time: header stamps where a message has them, else the receive time mapped
-through ``/clock`` when the bag has it (the simulator may run faster than real
-time), else the receive time.
+Time, one rule per topic, stated in the report (``Run.time_rules``): the header
+stamps when every message of the topic has a non-zero one; else (no stamps, or
+only some messages stamped: two clocks in one stream) the receive time of every
+message, mapped through ``/clock`` when the bag has it (the simulator may run
+faster than real time).  The timing of each stream (median interval, bunched
+samples, repeats, out of order, gaps) is measured (``Run.timing``,
+:mod:`slipctl.core.offline.stamps`).
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from slipctl.bag.analysis.describe import description_for_bag
 from slipctl.bag.container.reader import BagReader
 from slipctl.bag.decoding.decode import Decoded, DecodeError, stamp_seconds
 from slipctl.core.offline.description import RoverDescription
+from slipctl.core.offline.stamps import StampStats, stamp_stats
 from slipctl.core.offline.trajectory import (
     GlitchFilter,
     Motion,
@@ -105,6 +110,8 @@ class Run:
     slip_topic: str | None = None
     sim_work: Series | None = None     # cumulative [J]
     notes: list[str] = field(default_factory=list)
+    time_rules: dict[str, str] = field(default_factory=dict)   # topic -> time source
+    timing: dict[str, StampStats] = field(default_factory=dict)
 
 
 class _Clock:
@@ -248,15 +255,29 @@ def load_run(reader: BagReader, inputs: BagInputs | None = None,
     run = Run(str(reader.path), src, joints, desc, jtopic, slip_topic=slip_topic,
               motion_topic=mtopic, motion_type=reader.type_of(have[mtopic]) if mtopic else None)
 
-    def times(items: list[tuple[int, float | None, Decoded]]) -> np.ndarray:
-        return np.array([s if s is not None else clock(lt) for lt, s, _ in items], dtype=float)
+    unstamped = "receive time" + (" mapped through /clock" if len(clock_log) >= 2 else "")
+
+    def times(items: list[tuple[int, float | None, Decoded]],
+              topic: str | None = None) -> np.ndarray:
+        stamped = sum(s is not None for _, s, _ in items)
+        if stamped == len(items):
+            rule = "header stamps"
+            t = np.array([s for _, s, _ in items], dtype=float)
+        else:
+            rule = unstamped + (f" ({stamped} of {len(items)} messages stamped: one clock "
+                                "for all)" if stamped else " (no header stamps)")
+            t = np.array([clock(lt) for lt, _, _ in items], dtype=float)
+        if topic is not None:
+            run.time_rules[topic] = rule
+            run.timing[topic] = stamp_stats(t)
+        return t
 
     if jtopic and buf.get(jtopic):
-        _joints(run, times(buf[jtopic]), [m for *_, m in buf[jtopic]], inp)
+        _joints(run, times(buf[jtopic], jtopic), [m for *_, m in buf[jtopic]], inp)
     elif jtopic is None:
         run.notes.append("no JointState topic: no wheel speeds or efforts")
     if mtopic and buf.get(mtopic):
-        _motion(run, times(buf[mtopic]), [m for *_, m in buf[mtopic]], inp)
+        _motion(run, times(buf[mtopic], mtopic), [m for *_, m in buf[mtopic]], inp)
     elif mtopic is None:
         run.notes.append("no motion topic (" + ", ".join(t.rsplit("/", 1)[-1]
                                                          for t in MOTION_TYPES) + ")")
@@ -352,12 +373,13 @@ def _motion(run: Run, t: np.ndarray, msgs: list[Decoded], inp: BagInputs) -> Non
     order = np.argsort(t, kind="stable")
     t = t[order]
     msgs = [msgs[i] for i in order]
-    keep = np.concatenate([[True], np.diff(t) > 0.0])
-    if not keep.all():
-        run.notes.append(f"{run.motion_topic}: {int((~keep).sum())} samples with a repeated "
-                         "stamp dropped")
-        t = t[keep]
-        msgs = [m for m, k in zip(msgs, keep, strict=True) if k]
+    if ty in ("geometry_msgs/msg/TwistStamped", "nav_msgs/msg/Odometry"):
+        keep = np.concatenate([[True], np.diff(t) > 0.0])
+        if not keep.all():
+            run.notes.append(f"{run.motion_topic}: {int((~keep).sum())} samples with a "
+                             "repeated stamp dropped")
+            t = t[keep]
+            msgs = [m for m, k in zip(msgs, keep, strict=True) if k]
     try:
         if ty == "geometry_msgs/msg/TwistStamped":
             v = np.array([_vec(m["twist"]["linear"], "x", "y", "z") for m in msgs])

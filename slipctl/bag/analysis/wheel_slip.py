@@ -94,6 +94,11 @@ def slip_report(reader: BagReader, inputs: BagInputs, settings: SlipSettings
         "clock_offset": {"value_s": res.clock_offset, "source": res.offset_source,
                          "correlation": res.offset_correlation,
                          "meaning": "motion clock minus encoder clock [s]"},
+        "time_rules": dict(run.time_rules),
+        "timing": {t: st.to_dict() for t, st in run.timing.items()},
+        "timing_text": {t: st.describe() for t, st in run.timing.items()},
+        "trust": res.trust.to_dict() if res.trust else None,
+        "warning": res.trust.warning_line() if res.trust else "",
         "glitches": {"count": g.count if g else 0,
                      "rejected_samples": len(g.rejected_times) if g else 0,
                      "jumps": len(g.jump_times) if g else 0,
@@ -122,7 +127,8 @@ def _f(v: float | None) -> str:
 def format_slip(d: dict[str, Any]) -> str:
     """Human-readable text of :func:`slip_report`'s dict."""
     c = d["clock_offset"]
-    corr = f", correlation {c['correlation']:.3f}" if c["correlation"] is not None else ""
+    corr = (f", speed fit {c['correlation']:.3f}" if c["correlation"] is not None
+            and np.isfinite(c["correlation"]) else "")
     ws = d["wheel_speed"]
     lines = [f"bag:            {d['bag']}",
              f"rover:          {d['description']['name']} ({d['description']['source']}), "
@@ -134,6 +140,8 @@ def format_slip(d: dict[str, Any]) -> str:
              f"motion:         {d['motion_topic']} ({d['motion_type']})",
              f"clock offset:   {c['value_s']:+.4f} s (motion minus encoders, {c['source']}"
              f"{corr})",
+             *(f"time:           {topic}: {rule}; {d['timing_text'].get(topic, '')}"
+               for topic, rule in d["time_rules"].items()),
              f"glitches:       {d['glitches']['text']}",
              f"samples:        {d['samples']} over {d['duration_s']:.1f} s",
              "slip per wheel  median     IQR (q25 .. q75)        5 .. 95 %          samples"]
@@ -148,6 +156,17 @@ def format_slip(d: dict[str, Any]) -> str:
                          f"{e['t_to_s'] - d['t0_s']:8.3f} s  {e['reason']}")
         if len(d["excluded"]) > 20:
             lines.append(f"  ... {len(d['excluded']) - 20} more (--json lists all)")
+    tr = d.get("trust")
+    if tr:
+        why = ", ".join(f"{r} {100 * f:.0f} %" for r, f in
+                        tr["excluded_fraction_by_reason"].items())
+        lines.append(f"trust:          speed fit {tr['correlation']:.3f}, excluded "
+                     f"{100 * tr['excluded_fraction']:.0f} %" + (f" ({why})" if why else "")
+                     + f", residual {tr['residual_mps']:.3f} m/s "
+                     f"({100 * tr['relative_residual']:.0f} % of the driven speed), "
+                     f"track splits {tr['track_splits_per_minute']:.1f}/min")
+    if d.get("warning"):
+        lines.append(d["warning"])
     lines.extend(f"note:           {n}" for n in d["notes"])
     lines.extend(f"problem:        {p}" for p in d["problems"])
     return "\n".join(lines)

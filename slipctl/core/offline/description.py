@@ -23,10 +23,30 @@ Sources, one loader each:
           - joint: front_left_wheel_joint
             position: [0.25, 0.20, -0.05]    # [m], wheel centre in base_frame
             steering_joint: front_left_steering_joint   # optional
+            kind: mecanum                    # optional: standard (default), mecanum, omni
+            roller_angle: 0.7854             # [rad], mecanum / omni (see below)
           - ...
+        effective_track: 0.62        # [m], optional: skid-steer turning (see below)
 
 * a URDF text (a file, or ``/robot_description`` in a bag):
   :func:`slipctl.core.offline.urdf_wheels.description_from_urdf`.
+
+Wheel kinds.  A standard wheel drives along its heading; its slip is measured on
+the heading.  A mecanum or omni wheel has free rollers on its rim, their axes at
+``roller_angle`` gamma [rad] to the wheel's axle: the axis of the roller in
+contact points along ``(sin gamma, cos gamma)`` in the wheel's (heading, left)
+plane, so gamma = +pi/4 points front-left and -pi/4 front-right (the X and O
+layouts mix both; omni: pi/2, the default).  The rollers roll
+freely across their axes, so the hub's ``r_s * omega`` is matched by the travel
+along the roller axis: the driven speed is ``v_h + v_l / tan(gamma)`` (``v_h``,
+``v_l`` the wheel centre's velocity along and across its heading), and the slip
+(Eq. 3) is measured on that: :meth:`RoverDescription.drive_cotangents`.
+
+Skid-steer turning.  A skid-steered rover turns slower than its wheel speed
+difference over its track says, the wheels scrubbing sideways; ``effective_track``
+[m] is the track that does fit (often 1.2 to 2 times the geometric one).  Given,
+the yaw rate acts on each wheel's travel as if its lateral offset were
+``y_i * effective_track / track`` (:attr:`RoverDescription.travel_positions`).
 """
 
 from __future__ import annotations
@@ -49,6 +69,8 @@ FloatArray = NDArray[np.float64]
 
 #: The preset used when nothing else is given.
 DEFAULT_PRESET = "eldorado2"
+#: Wheel kinds (see the module docstring).
+WHEEL_KINDS = ("standard", "mecanum", "omni")
 
 
 class DescriptionError(DomainError):
@@ -57,13 +79,30 @@ class DescriptionError(DomainError):
 
 @dataclass(frozen=True)
 class WheelDescription:
-    """One wheel: its joint, its centre in the base frame [m], its steering joint."""
+    """One wheel: its joint, its centre in the base frame [m], its steering joint, its
+    kind (standard, mecanum, omni) and the roller angle [rad] of the last two."""
 
     joint: str
     position: tuple[float, float, float]
     steering_joint: str | None = None
+    kind: str = "standard"
+    roller_angle: float | None = None
 
     def __post_init__(self) -> None:
+        if self.kind not in WHEEL_KINDS:
+            raise DescriptionError(f"wheel {self.joint}: kind {self.kind!r} is not one of "
+                                   + ", ".join(WHEEL_KINDS))
+        g = self.roller_angle
+        if self.kind == "standard" and g is not None:
+            raise DescriptionError(f"wheel {self.joint}: roller_angle {g!r} given for a "
+                                   "standard wheel (give kind: mecanum or omni)")
+        if self.kind == "mecanum" and g is None:
+            raise DescriptionError(f"wheel {self.joint}: a mecanum wheel needs its "
+                                   "roller_angle [rad] (+-0.7854 for 45 degrees)")
+        if g is not None and (isinstance(g, bool) or not isinstance(g, int | float)
+                              or not 0.05 <= abs(g) <= math.pi / 2 + 1e-9):
+            raise DescriptionError(f"wheel {self.joint}: roller_angle = {g!r} must be a "
+                                   "number with 0.05 <= |angle| <= pi/2 [rad]")
         if not isinstance(self.joint, str) or not self.joint:
             raise DescriptionError(f"wheel joint name {self.joint!r} must be a non-empty "
                                    "string")
@@ -90,6 +129,7 @@ class RoverDescription:
     shearing_radius : shearing radius r_s [m] (Eq. 3).
     base_frame : the frame of the positions (the child frame of the odometry).
     source : where the description came from (preset, file, bag topic).
+    effective_track : skid-steer effective track [m] (None: the geometric one).
     """
 
     name: str
@@ -98,10 +138,19 @@ class RoverDescription:
     shearing_radius: float
     base_frame: str = "base_link"
     source: str = ""
+    effective_track: float | None = None
 
     def __post_init__(self) -> None:
         if not self.wheels:
             raise DescriptionError(f"rover {self.name!r}: no wheels")
+        e = self.effective_track
+        if e is not None and (isinstance(e, bool) or not isinstance(e, int | float)
+                              or not math.isfinite(e) or not 0.0 < e < 50.0):
+            raise DescriptionError(f"rover {self.name!r}: effective_track = {e!r} must be "
+                                   "in (0, 50) m")
+        if e is not None and self.track <= 0.0:
+            raise DescriptionError(f"rover {self.name!r}: effective_track given but the "
+                                   "wheels have no lateral offset (track 0 m)")
         for name, value in (("wheel_radius", self.wheel_radius),
                             ("shearing_radius", self.shearing_radius)):
             if (isinstance(value, bool) or not isinstance(value, int | float)
@@ -147,13 +196,39 @@ class RoverDescription:
         """Largest lateral wheel offset ``max |y_i|`` [m]."""
         return float(np.max(np.abs(self.positions[:, 1])))
 
+    @property
+    def track(self) -> float:
+        """Geometric track: twice the mean lateral wheel offset ``2 mean |y_i|`` [m]."""
+        return float(2.0 * np.mean(np.abs(self.positions[:, 1])))
+
+    @property
+    def travel_positions(self) -> FloatArray:
+        """Wheel centres (k, 3) [m] for the travel velocity: the lateral offsets scaled
+        by ``effective_track / track`` when an effective track is given."""
+        pos = self.positions
+        if self.effective_track is not None:
+            pos[:, 1] *= self.effective_track / self.track
+        return pos
+
+    def drive_cotangents(self) -> FloatArray:
+        """(k,) ``1 / tan(roller_angle)`` per wheel, 0 for standard wheels [-]: the
+        driven speed is ``v_h + cot * v_l`` (see the module docstring)."""
+        return np.array([0.0 if w.roller_angle is None else 1.0 / math.tan(w.roller_angle)
+                         for w in self.wheels], dtype=float)
+
     def to_dict(self) -> dict[str, Any]:
         """The mapping :func:`description_from_mapping` reads (plus ``source``)."""
         return {"name": self.name, "base_frame": self.base_frame,
                 "wheel_radius": self.wheel_radius, "shearing_radius": self.shearing_radius,
                 "wheels": [{"joint": w.joint, "position": list(w.position),
                             **({"steering_joint": w.steering_joint} if w.steering_joint
-                               else {})} for w in self.wheels],
+                               else {}),
+                            **({"kind": w.kind} if w.kind != "standard" else {}),
+                            **({"roller_angle": w.roller_angle}
+                               if w.roller_angle is not None else {})}
+                           for w in self.wheels],
+                **({"effective_track": self.effective_track}
+                   if self.effective_track is not None else {}),
                 "source": self.source}
 
     def with_radii(self, wheel_radius: float | None = None,
@@ -166,7 +241,8 @@ class RoverDescription:
             rs = wheel_radius
         else:
             rs = self.shearing_radius
-        return RoverDescription(self.name, self.wheels, r, rs, self.base_frame, self.source)
+        return RoverDescription(self.name, self.wheels, r, rs, self.base_frame, self.source,
+                                self.effective_track)
 
 
 def description_from_rover(rover: RoverParams, source: str = "") -> RoverDescription:
@@ -215,7 +291,7 @@ def description_from_mapping(data: Mapping[str, Any], source: str = "") -> Rover
     if not isinstance(data, Mapping):
         raise DescriptionError(f"{where}: expected a mapping, got {type(data).__name__}")
     unknown = sorted(set(data) - {"name", "base_frame", "wheel_radius", "shearing_radius",
-                                  "wheels", "source"})
+                                  "wheels", "source", "effective_track"})
     if unknown:
         raise DescriptionError(f"{where}: unknown keys " + ", ".join(unknown))
     r = _number(data, "wheel_radius", where)
@@ -229,18 +305,22 @@ def description_from_mapping(data: Mapping[str, Any], source: str = "") -> Rover
         if not isinstance(w, Mapping) or "joint" not in w or "position" not in w:
             raise DescriptionError(f"{where}: wheels[{i}] = {w!r} needs 'joint' and "
                                    "'position'")
-        extra = sorted(set(w) - {"joint", "position", "steering_joint"})
+        extra = sorted(set(w) - {"joint", "position", "steering_joint", "kind",
+                                 "roller_angle"})
         if extra:
             raise DescriptionError(f"{where}: wheels[{i}]: unknown keys " + ", ".join(extra))
         pos = w["position"]
         if not isinstance(pos, Sequence) or isinstance(pos, str) or len(pos) != 3:
             raise DescriptionError(f"{where}: wheels[{i}].position = {pos!r} must be [x, y, z]"
                                    " [m]")
+        kind = w.get("kind", "standard")
+        gamma = w.get("roller_angle", math.pi / 2 if kind == "omni" else None)
         wheels.append(WheelDescription(str(w["joint"]), tuple(pos),
-                                       w.get("steering_joint")))
+                                       w.get("steering_joint"), kind, gamma))
     return RoverDescription(str(data.get("name", "rover")), tuple(wheels), r, rs,
                             str(data.get("base_frame", "base_link")),
-                            source or str(data.get("source") or where))
+                            source or str(data.get("source") or where),
+                            data.get("effective_track"))
 
 
 def load_description_file(path: str | Path, wheel_joints: Sequence[str] | None = None

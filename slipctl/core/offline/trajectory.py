@@ -12,9 +12,14 @@ For the bag tools: a whole recording is at hand, so the filters are centred
   ``+- median_window`` [s] of samples (a Hampel filter; ``scale`` = 1.4826 x the
   median residual of the whole track); the same for the attitude (angle to the
   running component-wise median quaternion, ``min_angle``).  Between the kept
-  samples, a step faster than ``max_speed`` [m/s] or ``max_rate`` [rad/s] is a
-  jump that persists (the tracker re-initialised): the track is split there and
-  each segment is differentiated on its own.
+  samples, a jump that persists (the tracker re-initialised) splits the track,
+  and each segment is differentiated on its own.  A jump must be real on three
+  counts: the step is faster than ``max_speed`` [m/s] (``max_rate`` [rad/s]),
+  longer than the track's noise floor ``max(n_sigma * scale, min_jump)``
+  (``min_angle``), and it persists over a window: the local lines through the
+  ``jump_window`` [s] of samples before and after it, both evaluated at the step,
+  are farther apart than that floor.  So a 0.1 mm step over 6 us (two samples
+  delivered together) is not a jump, nor is one noisy sample.
 * :func:`motion_from_poses`: velocity = slope of the local line through the kept
   positions, attitude = the local line's value of the rotation matrix entries
   made orthonormal again, body angular velocity = vee(R^T dR/dt).
@@ -27,6 +32,7 @@ Rotations: :mod:`slipctl.core.kinematics.rotations` (R = base -> world).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,6 +41,7 @@ from numpy.typing import NDArray
 
 from slipctl.core.errors import DomainError
 from slipctl.core.offline.series import integrate
+from slipctl.core.offline.stamps import StampStats, in_time_order, stamp_stats
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -134,6 +141,7 @@ class GlitchFilter:
     min_angle: float = 0.1        # the same for the attitude [rad]
     max_speed: float = 3.0        # a faster step between kept samples is a jump [m/s]
     max_rate: float = 10.0        # a faster attitude step is a jump [rad/s]
+    jump_window: float = 0.1      # a jump must persist over this much track each side [s]
 
 
 @dataclass(frozen=True)
@@ -184,6 +192,39 @@ def continuous_quaternions(q: FloatArray) -> FloatArray:
     return np.asarray(qq * sign[:, None], dtype=float)
 
 
+def _side(t: FloatArray, y: FloatArray, at: float) -> FloatArray:
+    """The least-squares line through the samples ``(t, y)`` evaluated at ``at``
+    (their mean for one sample or no time spread)."""
+    if len(t) < 2 or float(np.ptp(t)) < 1e-9:
+        return np.asarray(y.mean(axis=0), dtype=float)
+    tc = t - t.mean()
+    b = (tc @ (y - y.mean(axis=0))) / float(tc @ tc)
+    return np.asarray(y.mean(axis=0) + b * (at - t.mean()), dtype=float)
+
+
+def _persistent(t: FloatArray, y: FloatArray, cand: BoolArray, floor: float,
+                window: float, angle: bool = False) -> BoolArray:
+    """Which candidate steps ``cand`` (n - 1,) between samples persist: the lines
+    through ``window`` [s] of samples before and after the step, at the step's mid
+    time, differ by more than ``floor`` (distance [m], or the angle [rad] between
+    quaternions when ``angle``)."""
+    out = np.zeros(len(cand), bool)
+    for i in np.flatnonzero(cand):
+        mid = 0.5 * (t[i] + t[i + 1])
+        a = int(np.searchsorted(t, t[i] - window, side="left"))
+        b = int(np.searchsorted(t, t[i + 1] + window, side="right"))
+        before = _side(t[a:i + 1], y[a:i + 1], mid)
+        after = _side(t[i + 1:b], y[i + 1:b], mid)
+        if angle:
+            c = abs(float(before @ after)) / float(np.linalg.norm(before)
+                                                   * np.linalg.norm(after))
+            d = 2.0 * math.acos(min(1.0, c))
+        else:
+            d = float(np.linalg.norm(after - before))
+        out[i] = d > floor
+    return out
+
+
 def find_glitches(t: FloatArray, p: FloatArray, q: FloatArray | None,
                   f: GlitchFilter = GlitchFilter()) -> tuple[Glitches, NDArray[np.int64]]:
     """Outliers and jumps of a pose track; returns (glitches, segment id per kept sample)."""
@@ -200,11 +241,16 @@ def find_glitches(t: FloatArray, p: FloatArray, q: FloatArray | None,
     keep = ~bad
     tk, pk = t[keep], p[keep]
     dt = np.diff(tk)
-    jump = np.linalg.norm(np.diff(pk, axis=0), axis=1) > f.max_speed * dt
+    floor = max(f.n_sigma * scale, f.min_jump)
+    step = np.linalg.norm(np.diff(pk, axis=0), axis=1)
+    jump = _persistent(tk, pk, (step > f.max_speed * dt) & (step > floor), floor,
+                       f.jump_window)
     if q is not None and len(tk) > 1:
         qk = continuous_quaternions(q[keep])
         da = 2.0 * np.arccos(np.clip(np.abs(np.sum(qk[1:] * qk[:-1], axis=1)), 0.0, 1.0))
-        jump |= da > f.max_rate * dt
+        a_floor = max(f.n_sigma * a_scale, f.min_angle)
+        jump |= _persistent(tk, qk, (da > f.max_rate * dt) & (da > a_floor), a_floor,
+                            f.jump_window, angle=True)
     seg = np.concatenate([[0], np.cumsum(jump)]).astype(np.int64)
     return Glitches(bad, tuple(float(x) for x in t[bad]),
                     tuple(float(x) for x in tk[1:][jump])), seg
@@ -227,6 +273,7 @@ class Motion:
     segment: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
     glitches: Glitches | None = None
     source: str = ""
+    timing: StampStats | None = None
 
     def segments(self) -> NDArray[np.int64]:
         """Segment id per sample (zeros if the track was never split)."""
@@ -254,13 +301,17 @@ def motion_from_poses(t: FloatArray, p: FloatArray, q: FloatArray, window: float
                       glitch: GlitchFilter | None = GlitchFilter(), source: str = "") -> Motion:
     """Differentiate a pose track (motion capture, PoseStamped, TransformStamped).
 
-    ``window`` [s] is the local-line width; ``glitch`` None keeps every sample.
-    Raises TrajectoryError for fewer than 3 samples or non-increasing times.
+    ``t`` (n,) [s] as recorded: out of order and repeated stamps are allowed (sorted,
+    repeats merged; counted in ``Motion.timing``).  ``window`` [s] is the local-line
+    width; ``glitch`` None keeps every sample.  Raises TrajectoryError for fewer than
+    3 distinct stamps.
     """
-    t = np.asarray(t, float)
+    timing = stamp_stats(np.asarray(t, float))
+    order = np.argsort(np.asarray(t, float), kind="stable")
+    qs = continuous_quaternions(np.asarray(q, float)[order])
+    t, (p, q) = in_time_order(np.asarray(t, float)[order], np.asarray(p, float)[order], qs)
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
     check_times(t, source or "poses")
-    p = np.asarray(p, float)
-    q = np.asarray(q, float)
     if glitch is not None:
         g, seg = find_glitches(t, p, q, glitch)
         keep = ~g.rejected
@@ -277,7 +328,7 @@ def motion_from_poses(t: FloatArray, p: FloatArray, q: FloatArray, window: float
     w_body = 0.5 * np.stack([W[:, 2, 1] - W[:, 1, 2], W[:, 0, 2] - W[:, 2, 0],
                              W[:, 1, 0] - W[:, 0, 1]], axis=1)
     v_body = np.einsum("nji,nj->ni", R, vel)
-    return Motion(t, v_body, w_body, pos, R, seg, g, source)
+    return Motion(t, v_body, w_body, pos, R, seg, g, source, timing)
 
 
 def motion_from_twists(t: FloatArray, v_body: FloatArray, w_body: FloatArray,

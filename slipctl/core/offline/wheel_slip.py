@@ -5,7 +5,10 @@ its causal filter: the travel velocity of each wheel centre is that of a point
 of the rigid body, ``v_i = v + omega x p_i`` (body twist in the base frame,
 wheel centre ``p_i`` from the :class:`~slipctl.core.offline.description.RoverDescription`),
 projected on the wheel's heading ``(cos delta_i, sin delta_i, 0)`` (``delta_i``
-its steering angle, 0 if not steered); the circumferential speed is
+its steering angle, 0 if not steered), plus ``cot(gamma_i)`` times its component
+across the heading for a mecanum wheel (rollers at ``gamma_i`` to the axle; the
+yaw rate on an effective track for skid steer: :class:`RoverDescription`); the
+circumferential speed is
 ``r_s * omega_i``; the slip is Eq. 3, :func:`slipctl.core.terramechanics.slip.slip_ratio`.
 
 Steps (:func:`estimate_slip`):
@@ -14,9 +17,10 @@ Steps (:func:`estimate_slip`):
    centred local line (:func:`slipctl.core.offline.trajectory.local_linear`, width
    ``window``) as the motion, so both have the same (zero) phase;
 2. the clock offset between the motion and the encoder stamps, unless given:
-   the lag that maximises the summed per-wheel correlation of ``r_s * omega_i``
-   with ``v_lon,i`` (:func:`estimate_clock_offset`; slip scales the
-   circumferential speed, it does not shift it);
+   the lag that maximises the pooled correlation of ``|r_s * omega_i|`` with
+   ``|v_lon,i|`` over the whole run (:mod:`slipctl.core.offline.clock_offset`;
+   slip scales the circumferential speed, it does not shift it); not found
+   (correlation under 0.8, clocks that do not overlap): no slip, said why;
 3. the motion interpolated at each encoder sample, the slip per sample;
 4. samples excluded, with the reason: ``standstill`` (body speed, the wheel speed
    its rotation gives at the half track, and every ``r_s * omega`` below ``v_min``;
@@ -38,8 +42,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipctl.core.errors import DomainError
+from slipctl.core.offline.clock_offset import (
+    OffsetFit,
+    find_offset,
+    overlap_problem,
+    pooled_correlation,
+)
 from slipctl.core.offline.description import RoverDescription
 from slipctl.core.offline.trajectory import Motion, local_linear
+from slipctl.core.offline.trust import Trust, assess
 from slipctl.core.terramechanics.slip import slip_ratio
 
 FloatArray = NDArray[np.float64]
@@ -153,9 +164,10 @@ class OfflineSlip:
     excluded: tuple[Excluded, ...]
     stats: tuple[WheelStats, ...]
     clock_offset: float           # motion clock - encoder clock [s]
-    offset_source: str            # "given" | "estimated" | "assumed 0"
-    offset_correlation: float | None
+    offset_source: str            # "given" | "estimated"
+    offset_correlation: float     # fit of the speeds at that offset [-]
     notes: tuple[str, ...] = field(default_factory=tuple)
+    trust: Trust | None = None
 
 
 def _interp_motion(m: Motion, at: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -165,17 +177,25 @@ def _interp_motion(m: Motion, at: FloatArray) -> tuple[FloatArray, FloatArray]:
 
 
 def wheel_travel(v_body: FloatArray, w_body: FloatArray, positions: FloatArray,
-                 steering: FloatArray | None = None) -> FloatArray:
-    """Longitudinal travel velocity (n, k) [m/s] of each wheel centre.
+                 steering: FloatArray | None = None, cot: FloatArray | None = None
+                 ) -> FloatArray:
+    """Driven travel velocity (n, k) [m/s] of each wheel centre.
 
     ``v_i = v + omega x p_i`` (body frame, (n, 3) twist, (k, 3) positions [m]) on the
-    heading ``(cos delta, sin delta, 0)``, ``steering`` (n, k) [rad] (None: 0).
+    heading ``h = (cos delta, sin delta, 0)``, ``steering`` (n, k) [rad] (None: 0),
+    plus ``cot_i`` (k,) times its component across the heading (mecanum rollers:
+    :meth:`RoverDescription.drive_cotangents`; None: 0, standard wheels).
     """
     vi = v_body[:, None, :] + np.cross(w_body[:, None, :], positions[None, :, :])
     if steering is None:
-        return np.asarray(vi[:, :, 0], dtype=float)
-    return np.asarray(vi[:, :, 0] * np.cos(steering) + vi[:, :, 1] * np.sin(steering),
-                      dtype=float)
+        v_h, v_l = vi[:, :, 0], vi[:, :, 1]
+    else:
+        c, s = np.cos(steering), np.sin(steering)
+        v_h = vi[:, :, 0] * c + vi[:, :, 1] * s
+        v_l = -vi[:, :, 0] * s + vi[:, :, 1] * c
+    if cot is None or not np.any(cot):
+        return np.asarray(v_h, dtype=float)
+    return np.asarray(v_h + np.asarray(cot, float)[None, :] * v_l, dtype=float)
 
 
 def _motion_gap(m: Motion, at: FloatArray, max_gap: float) -> BoolArray:
@@ -190,55 +210,23 @@ def _motion_gap(m: Motion, at: FloatArray, max_gap: float) -> BoolArray:
     return np.asarray(~exact & wide, dtype=bool)
 
 
-def _correlation(u: FloatArray, v: FloatArray) -> float:
-    """Summed per-wheel Pearson correlation of (n, k) arrays (NaN rows skipped)."""
-    total = 0.0
-    for j in range(u.shape[1]):
-        ok = np.isfinite(u[:, j]) & np.isfinite(v[:, j])
-        if ok.sum() < 10:
-            continue
-        a, b = u[ok, j] - u[ok, j].mean(), v[ok, j] - v[ok, j].mean()
-        den = float(np.sqrt((a @ a) * (b @ b)))
-        if den > 0.0:
-            total += float(a @ b) / den
-    return total
-
-
 def estimate_clock_offset(t_enc: FloatArray, surface: FloatArray, m: Motion,
                           positions: FloatArray, steering: FloatArray | None,
-                          max_offset: float) -> tuple[float, float]:
-    """(offset [s], mean per-wheel correlation [-]): motion clock minus encoder clock.
+                          max_offset: float, cot: FloatArray | None = None) -> OffsetFit:
+    """The clock offset (motion clock minus encoder clock) and its fit, by
+    :func:`slipctl.core.offline.clock_offset.find_offset` on the pooled correlation
+    of ``|v_drive,i|`` with ``|r_s omega_i|`` (``surface`` (n, k) [m/s])."""
+    mag = np.abs(surface)
 
-    Searches lags in ``+- max_offset`` on a 10 ms grid, then refines by golden
-    section to about 0.1 ms.
-    """
     def score(lag: float) -> float:
         at = t_enc + lag
         inside = (at >= m.t[0]) & (at <= m.t[-1])
         v, w = _interp_motion(m, at)
-        v_lon = wheel_travel(v, w, positions, steering)
+        v_lon = np.abs(wheel_travel(v, w, positions, steering, cot))
         v_lon[~inside] = np.nan
-        return _correlation(surface, v_lon)
+        return pooled_correlation(mag, v_lon)
 
-    lags = np.arange(-max_offset, max_offset + 1e-9, 0.01) if max_offset > 0 else np.zeros(1)
-    scores = np.array([score(float(x)) for x in lags])
-    best = int(np.argmax(scores))
-    a = float(lags[max(best - 1, 0)])
-    b = float(lags[min(best + 1, len(lags) - 1)])
-    g = (math.sqrt(5.0) - 1.0) / 2.0
-    c, d = b - g * (b - a), a + g * (b - a)
-    fc, fd = score(c), score(d)
-    while b - a > 1e-4:
-        if fc > fd:
-            b, d, fd = d, c, fc
-            c = b - g * (b - a)
-            fc = score(c)
-        else:
-            a, c, fc = c, d, fd
-            d = a + g * (b - a)
-            fd = score(d)
-    lag = 0.5 * (a + b)
-    return lag, score(lag) / max(1, surface.shape[1])
+    return find_offset(score, max_offset)
 
 
 def _windows(t: FloatArray, mask: BoolArray, reason: str) -> list[Excluded]:
@@ -279,7 +267,8 @@ def estimate_slip(desc: RoverDescription, t_enc: FloatArray, omega: FloatArray,
         raise OfflineSlipError(f"wheel speeds have shape {omega.shape}, expected "
                                f"({len(t_enc)}, {k})")
     rs = desc.shearing_radius
-    pos = desc.positions
+    pos = desc.travel_positions
+    cot = desc.drive_cotangents()
     notes: list[str] = []
     gaps_enc = np.zeros(len(t_enc), bool)
     if len(t_enc) > 1:
@@ -289,24 +278,30 @@ def estimate_slip(desc: RoverDescription, t_enc: FloatArray, omega: FloatArray,
     seg = np.concatenate([[0], np.cumsum(np.diff(t_enc) > settings.max_gap)]).astype(np.int64)
     omega_f, _ = local_linear(t_enc, omega, settings.window, seg)
     surface = rs * omega_f
+    if not np.any(np.abs(surface[np.isfinite(surface)]) >= settings.v_min):
+        raise OfflineSlipError("no slip: the wheels never turn (every |r_s * omega| under "
+                               f"{settings.v_min:g} m/s over the run)")
     if settings.clock_offset is not None:
-        offset, corr, src = settings.clock_offset, None, "given"
+        offset, src = settings.clock_offset, "given"
+        fit = estimate_clock_offset(t_enc + offset, surface, motion, pos, steering, 0.0, cot)
+        fit = OffsetFit(offset, fit.correlation, float("nan"), True)
     else:
-        offset, corr = estimate_clock_offset(t_enc, surface, motion, pos, steering,
-                                             settings.max_offset)
-        src = "estimated"
-        if not corr > 0.5:
-            notes.append(f"the clock offset could not be estimated (best correlation "
-                         f"{corr:.2f} at {offset:+.3f} s): assumed 0; give it explicitly")
-            offset, src = 0.0, "assumed 0"
-        elif abs(abs(offset) - settings.max_offset) < 0.011:
-            notes.append(f"the estimated clock offset {offset:+.3f} s is at the end of the "
-                         f"search range +-{settings.max_offset:g} s: widen it")
+        why = overlap_problem(t_enc, motion, settings.max_offset)
+        if why:
+            raise OfflineSlipError(f"no slip: {why}; give --clock-offset SEC")
+        fit = estimate_clock_offset(t_enc, surface, motion, pos, steering,
+                                    settings.max_offset, cot)
+        if not fit.found:
+            raise OfflineSlipError(f"no slip: the clock offset between the motion and the "
+                                   f"encoders is not found: {fit.why}; give --clock-offset "
+                                   "SEC if it is known")
+        offset, src = fit.offset, "estimated"
+    corr = fit.correlation
     at = t_enc + offset
     outside = (at < motion.t[0]) | (at > motion.t[-1])
     gap_m = _motion_gap(motion, at, settings.max_gap) & ~outside
     v, w = _interp_motion(motion, at)
-    v_lon = wheel_travel(v, w, pos, steering)
+    v_lon = wheel_travel(v, w, pos, steering, cot)
     with np.errstate(invalid="ignore"):
         s = slip_ratio(v_lon, omega_f, rs, eps=1e-6)
     speed = np.hypot(v[:, 0], v[:, 1])
@@ -321,8 +316,10 @@ def estimate_slip(desc: RoverDescription, t_enc: FloatArray, omega: FloatArray,
              ("turning in place", spin & ~outside & ~gap_m)]
     row_bad = np.zeros(len(t_enc), bool)
     excluded: list[Excluded] = []
+    by_reason: dict[str, BoolArray] = {}
     for reason, mk in masks:
         excluded += _windows(t_enc, mk & ~row_bad, reason)
+        by_reason[reason] = mk & ~row_bad
         row_bad |= mk
     kept = (~row_bad)[:, None] & ~wheel_slow & np.isfinite(s)
     s = np.where(np.isfinite(omega_f), s, np.nan)
@@ -331,5 +328,9 @@ def estimate_slip(desc: RoverDescription, t_enc: FloatArray, omega: FloatArray,
         if st.samples == 0:
             notes.append(f"{st.joint}: no sample kept (see the excluded windows)")
     excluded.sort(key=lambda e: e.t_from)
+    g = motion.glitches
+    trust = assess(corr, by_reason, kept, v_lon, surface,
+                   np.array([st.median for st in stats]), len(g.jump_times) if g else 0,
+                   float(motion.t[-1] - motion.t[0]) / 60.0)
     return OfflineSlip(t_enc, s, kept, v_lon, surface, tuple(excluded), stats, offset, src,
-                       corr, tuple(notes))
+                       corr, tuple(notes), trust)
