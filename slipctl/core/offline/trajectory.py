@@ -297,6 +297,36 @@ def _orthonormal(M: FloatArray) -> FloatArray:
     return np.asarray(u @ vt, dtype=float)
 
 
+def _check_velocity(t: FloatArray, p: FloatArray, vel: FloatArray, window: float,
+                    what: str, seg: NDArray[np.int64]) -> None:
+    """TrajectoryError when the track is too sparse or too noisy for a velocity over
+    local lines ``window`` [s] wide.  The velocity noise is measured, not modelled:
+    the slopes through the even and through the odd samples differ by noise alone,
+    each half carrying twice the variance of the whole (per axis: var(diff) / 4)."""
+    speed = np.linalg.norm(vel, axis=1)
+    if np.mean(~np.isfinite(speed)) > 0.5:
+        raise TrajectoryError(
+            f"{what}: too sparse for a velocity: median interval "
+            f"{float(np.median(np.diff(t))):.3f} s, most {window:g} s windows hold under 2 "
+            "samples (widen --window)")
+    if len(t) < 20 or window <= 0.0:
+        return
+    _, ve = local_linear(t[0::2], p[0::2], window, seg[0::2])
+    _, vo = local_linear(t[1::2], p[1::2], window, seg[1::2])
+    k = min(len(ve), len(vo))
+    d = ve[:k] - vo[:k]
+    ok = np.all(np.isfinite(d), axis=1)
+    if ok.sum() < 10:
+        return
+    sigma_v = math.sqrt(float(np.mean(d[ok] ** 2)) / 4.0)      # per axis [m/s]
+    signal = math.sqrt(max(float(np.nanmean(speed**2)) - 3.0 * sigma_v**2, 0.0))
+    if sigma_v > max(0.5 * signal, 0.02):
+        raise TrajectoryError(
+            f"{what}: too noisy for a velocity: the velocity noise is {sigma_v:.3g} m/s "
+            f"over {window:g} s windows, against an RMS speed of {signal:.3g} m/s "
+            "(widen --window)")
+
+
 def motion_from_poses(t: FloatArray, p: FloatArray, q: FloatArray, window: float = 0.2,
                       glitch: GlitchFilter | None = GlitchFilter(), source: str = "") -> Motion:
     """Differentiate a pose track (motion capture, PoseStamped, TransformStamped).
@@ -321,6 +351,7 @@ def motion_from_poses(t: FloatArray, p: FloatArray, q: FloatArray, window: float
     if len(t) < 3:
         raise TrajectoryError(f"{source or 'poses'}: {len(t)} usable samples")
     pos, vel = local_linear(t, p, window, seg)
+    _check_velocity(t, p, vel, window, source or "poses", seg)
     Rs = rotations(q)
     Rf, Rdot = local_linear(t, Rs.reshape(len(t), 9), window, seg)
     R = _orthonormal(Rf.reshape(-1, 3, 3))
