@@ -27,6 +27,7 @@ from slipctl.core.control.modes import TargetSet
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.inputs.plausibility import check_components, check_stamp
+from slipctl.core.inputs.rockers import RockerStateError, rockers_at
 from slipctl.core.kinematics.inverse import command_targets
 from slipctl.core.kinematics.tree import contact_normals
 from slipctl.core.rover.preset import load_rover
@@ -53,7 +54,7 @@ from slipctl.ros.rover_params import (
     limits_from,
     steering_limit_spec,
 )
-from slipctl.ros.timeouts import input_timeout_spec
+from slipctl.ros.timeouts import INPUT_TIMEOUT, input_timeout_spec, sync_tolerance_spec
 from slipctl.ros.warmup import ready_kernels
 
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_joint_angle",
@@ -71,7 +72,10 @@ def param_specs() -> list[ParamSpec]:
         steering_limit_spec(rover),
         ParamSpec("compensate_slip_angle", False,
                   "subtract the estimated slip angles beta_i (Eq. 18) from the steering"),
-        input_timeout_spec(what="/cmd_vel (then v_d = 0), odometry or a rocker angle"),
+        input_timeout_spec(what="/cmd_vel (then v_d = 0) or odometry"),
+        # rockers move slowly and a command is answered at once: the last rocker
+        # sample of the input timeout serves (the estimator pairs samples: 0.02 s)
+        sync_tolerance_spec(INPUT_TIMEOUT),
         *limit_specs(*LIMITS),
     ]
 
@@ -199,31 +203,26 @@ class InverseKinematicsNode(Node):
             return None, "no odometry sample at or before the command's stamp"
         if (stamp - odom.stamp_ns) * 1e-9 > timeout:
             return None, f"odometry stale: {(stamp - odom.stamp_ns) * 1e-9:.3f} s old"
-        q = self._joints.pick(self._rockers, "position", at=odom.stamp, tolerance=timeout)
-        if not q.complete:
-            return None, (f"rocker angles unavailable: {', '.join(q.unavailable(self._rockers))}"
-                          f" (no finite position within {timeout:g} s of the odometry)")
-        q_dot = self._joints.pick(self._rockers, "velocity", at=odom.stamp, tolerance=timeout)
-        rates: tuple[float, ...] | None = q_dot.values
-        if not q_dot.complete:
-            self._log.info("rocker-rates", "rocker rates unavailable "
-                           f"({', '.join(q_dot.unavailable(self._rockers))}): using 0")
-            rates = None
         try:
-            check_components("rocker angles", q.values, self._limits.max_joint_angle, "rad")
-            if rates is not None:
-                check_components("rocker rates", rates, self._limits.max_joint_rate, "rad/s")
+            rk = rockers_at(self._joints, self._rockers, odom.stamp,
+                            float(p["sync_tolerance"]), self._limits)
+        except RockerStateError as exc:
+            return None, str(exc)
         except DomainError as exc:
             return None, f"implausible joint state: {exc}"
+        if rk.missing_rates:
+            self._log.info("rocker-rates", "rocker rates unavailable "
+                           f"({', '.join(rk.missing_rates)}): using 0")
+        q, rates = rk.angles, rk.rates
         v_d, yaw_d = (self._nominal if not self._nominal_rx.stale(timeout) else (0.0, 0.0))
         try:
-            normals = contact_normals(self._geom, odom.R, q.values)
+            normals = contact_normals(self._geom, odom.R, q)
             kw: dict[str, Any] = dict(
                 w_body=odom.w_body, q_dot=rates, normals=normals,
                 beta=self._beta if p["compensate_slip_angle"] else None,
                 delta_fallback=self._last_delta, steering_limit=p["steering_limit"])
-            nominal = command_targets(self._geom, odom.R, q.values, v_d, yaw_d, **kw)
-            compensated = command_targets(self._geom, odom.R, q.values, v_c, yaw_c, **kw)
+            nominal = command_targets(self._geom, odom.R, q, v_d, yaw_d, **kw)
+            compensated = command_targets(self._geom, odom.R, q, v_c, yaw_c, **kw)
         except DomainError as exc:            # KinematicsError: e.g. the rover on its side
             return None, f"kinematics: {exc}"
         self._last_delta = compensated.delta

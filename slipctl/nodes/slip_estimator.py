@@ -26,6 +26,7 @@ from slipctl.core.control.slip_estimation import SlipEstimator, SlipEstimatorPar
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.inputs.plausibility import check_components, check_stamp
+from slipctl.core.inputs.rockers import RockerStateError, rockers_at
 from slipctl.core.inputs.timing import SampleClock, StepKind
 from slipctl.core.rover.preset import load_rover
 from slipctl.ros import topics
@@ -42,7 +43,7 @@ from slipctl.ros.rover_params import (
     limits_from,
     shearing_radius_spec,
 )
-from slipctl.ros.timeouts import input_timeout_spec
+from slipctl.ros.timeouts import input_timeout_spec, sync_tolerance_spec
 from slipctl.ros.warmup import ready_kernels
 
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_wheel_speed",
@@ -60,9 +61,7 @@ def param_specs() -> list[ParamSpec]:
         shearing_radius_spec(rover),
         ParamSpec.from_field(SlipEstimatorParams, "tau", "filter_time_constant"),
         ParamSpec.from_field(SlipEstimatorParams, "v_min", "min_speed"),
-        ParamSpec("sync_tolerance", 0.02,
-                  "each joint's sample nearest an odometry stamp is used if within this [s] "
-                  "(half the encoder period or more)", lo=0.0, hi=1.0),
+        sync_tolerance_spec(),
         input_timeout_spec(what="odometry (a longer pause restarts the filter)"),
         *limit_specs(*LIMITS),
     ]
@@ -157,27 +156,25 @@ class SlipEstimatorNode(Node):
         j = self._joints
         omega = j.pick(self._wheels, "velocity", at=odom.stamp, tolerance=tol)
         delta = j.pick(self._steer, "position", at=odom.stamp, tolerance=tol)
-        q = j.pick(self._rockers, "position", at=odom.stamp, tolerance=tol)
-        q_dot = j.pick(self._rockers, "velocity", at=odom.stamp, tolerance=tol)
         for what, pick, names in (("wheel speeds", omega, self._wheels),
-                                  ("steering angles", delta, self._steer),
-                                  ("rocker angles", q, self._rockers)):
+                                  ("steering angles", delta, self._steer)):
             if not pick.complete:
                 self._log.warn(f"missing-{what}", f"no slip estimate: {what} of "
                                f"{', '.join(pick.unavailable(names))} unavailable within "
                                f"{tol:g} s of odometry stamp {odom.stamp:.3f} s")
                 return
-        rates: tuple[float, ...] | None = q_dot.values if q_dot.complete else None
         lim = self._limits
         try:
             check_components("wheel speeds", omega.values, lim.max_wheel_speed, "rad/s")
             check_components("steering angles", delta.values, lim.max_joint_angle, "rad")
-            check_components("rocker angles", q.values, lim.max_joint_angle, "rad")
-            if rates is not None:
-                check_components("rocker rates", rates, lim.max_joint_rate, "rad/s")
+            rk = rockers_at(j, self._rockers, odom.stamp, tol, lim)
+        except RockerStateError as exc:
+            self._log.warn("missing-rocker angles", f"no slip estimate: {exc}")
+            return
         except DomainError as exc:
             self._log.warn("implausible-joints", f"no slip estimate: {exc}")
             return
+        rates = rk.rates
         step = self._stamps.advance(odom.stamp)
         if step.kind is StepKind.REPEAT:
             return
@@ -189,7 +186,7 @@ class SlipEstimatorNode(Node):
             self._estimator.reset()
         try:
             est = self._estimator.update(
-                R=odom.R, v_body=odom.v_body, omega_body=odom.w_body, q=q.values,
+                R=odom.R, v_body=odom.v_body, omega_body=odom.w_body, q=rk.angles,
                 delta=delta.values, omega_wheels=omega.values, dt=step.dt, q_dot=rates)
         except DomainError as exc:     # KinematicsError: e.g. the rover on its side
             self._log.warn("kinematics", f"no slip estimate: {exc}")

@@ -14,3 +14,11 @@ def input_timeout_spec(default: float = INPUT_TIMEOUT, what: str = "an input") -
     return ParamSpec("input_timeout", default,
                      f"{what} counts as missing after this long [s] (steady clock; simulated "
                      "clock under use_sim_time)", lo=0.001, hi=60.0)
+
+
+def sync_tolerance_spec(default: float = 0.02) -> ParamSpec:
+    """``sync_tolerance`` [s]: a joint's sample nearest an odometry stamp is used if
+    within this (:func:`slipctl.core.inputs.rockers.rockers_at`)."""
+    return ParamSpec("sync_tolerance", default,
+                     "each joint's sample nearest an odometry stamp is used if within this "
+                     "[s] (half the encoder period or more)", lo=0.0, hi=1.0)
