@@ -9,8 +9,10 @@
   differentiated from the positions;
 * motion: ``--motion TOPIC``, else ``/odom``, else the one topic of a motion type
   (Odometry, PoseStamped, PoseWithCovarianceStamped, TransformStamped,
-  tf2_msgs/TFMessage with ``motion_frame``, TwistStamped); poses are
-  differentiated (:mod:`slipctl.core.offline.trajectory`, glitches rejected);
+  tf2_msgs/TFMessage with ``motion_frame``, TwistStamped, NavSatFix); poses are
+  differentiated (:mod:`slipctl.core.offline.trajectory`, glitches rejected),
+  fixes put in a local plane and smoothed by their noise
+  (:mod:`slipctl.bag.analysis.gnss`);
 * ``/cmd_vel`` (v_d), a recorded slip topic, ``/sim/effective_work``, ``/clock``.
 
 Time, one rule per topic, stated in the report (``Run.time_rules``): the header
@@ -30,9 +32,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from slipctl.bag.analysis.describe import description_for_bag
+from slipctl.bag.analysis.gnss import NAVSATFIX, gnss_motion
 from slipctl.bag.container.reader import BagReader
 from slipctl.bag.decoding.decode import Decoded, DecodeError, stamp_seconds
 from slipctl.core.offline.description import RoverDescription
+from slipctl.core.offline.gnss import GnssTrack
 from slipctl.core.offline.stamps import StampStats, stamp_stats
 from slipctl.core.offline.trajectory import (
     GlitchFilter,
@@ -50,7 +54,7 @@ JOINT_STATE = "sensor_msgs/msg/JointState"
 MOTION_TYPES = ("nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseStamped",
                 "geometry_msgs/msg/PoseWithCovarianceStamped",
                 "geometry_msgs/msg/TransformStamped", "tf2_msgs/msg/TFMessage",
-                "geometry_msgs/msg/TwistStamped")
+                "geometry_msgs/msg/TwistStamped", "sensor_msgs/msg/NavSatFix")
 
 
 class SignalError(DecodeError):
@@ -112,6 +116,7 @@ class Run:
     notes: list[str] = field(default_factory=list)
     time_rules: dict[str, str] = field(default_factory=dict)   # topic -> time source
     timing: dict[str, StampStats] = field(default_factory=dict)
+    gnss: GnssTrack | None = None
 
 
 class _Clock:
@@ -381,6 +386,10 @@ def _motion(run: Run, t: np.ndarray, msgs: list[Decoded], inp: BagInputs) -> Non
             t = t[keep]
             msgs = [m for m, k in zip(msgs, keep, strict=True) if k]
     try:
+        if ty == NAVSATFIX:
+            run.motion, run.gnss = gnss_motion(t, msgs, run.motion_topic or "")
+            run.notes.append(f"{run.motion_topic}: {run.gnss.describe()}")
+            return
         if ty == "geometry_msgs/msg/TwistStamped":
             v = np.array([_vec(m["twist"]["linear"], "x", "y", "z") for m in msgs])
             w = np.array([_vec(m["twist"]["angular"], "x", "y", "z") for m in msgs])

@@ -143,6 +143,13 @@ def summary(reader: BagReader, x_from: float | None = None, x_to: float | None =
         length = path_length(run.motion, w.t_from, w.t_to)
         out["path_length_m"] = length
         out["path_speed_mps"] = length / w.duration
+    if run.gnss is not None and run.motion is not None:
+        from slipctl.bag.analysis.gnss import odometry_against_gnss
+
+        out["gnss"] = {"text": run.gnss.describe(), "raw_polyline_m": run.gnss.raw_length,
+                       "noise_m": run.gnss.sigma, "window_s": run.gnss.window}
+        out["odometry_vs_gnss"] = odometry_against_gnss(reader, run.motion, w.t_from,
+                                                        w.t_to)
     if run.x is not None and (x_from is not None or x_to is not None):
         dx = metrics.value_at(run.x.t, run.x.v, w.t_to) - metrics.value_at(
             run.x.t, run.x.v, w.t_from)
@@ -193,6 +200,14 @@ def format_summary(d: dict[str, Any]) -> str:
     if d.get("distance_along") == "x":
         lines.append(f"distance (along x):  {d['distance_m']:.3f} m")
         lines.append(f"mean speed (x):      {d['mean_speed_mps']:.4f} m/s")
+    if d.get("gnss"):
+        lines.append(f"gnss:                {d['gnss']['text']}")
+    og = d.get("odometry_vs_gnss")
+    if og:
+        agg = og["aggregate_slip"]
+        lines.append(f"odometry vs gnss:    {og['odometry_topic']} {og['odometry_m']:.2f} m "
+                     f"against {og['gnss_m']:.2f} m: aggregate slip "
+                     + ("-" if agg is None else f"{agg:.3f}"))
     if "path_length_m" in d:
         lines.append(f"path length:         {d['path_length_m']:.3f} m (along the track of "
                      f"{d.get('motion_topic')})")

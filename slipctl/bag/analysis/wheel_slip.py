@@ -56,6 +56,11 @@ def steering_at(run: Run, t: np.ndarray) -> np.ndarray | None:
 def estimate_run(run: Run, settings: SlipSettings) -> OfflineSlip:
     """The offline slip estimate of a loaded run; SignalError says what is missing."""
     desc = run.description
+    if run.gnss is not None:
+        raise SignalError(f"{run.path}: per-wheel slip is not computed from "
+                          f"{run.motion_topic} (a NavSatFix gives no attitude, and "
+                          f"{run.gnss.sigma:.1f} m of noise); 'slipctl bag summary' gives the "
+                          "odometry against the GNSS distance and the aggregate slip")
     if run.velocity is None or run.motion is None or desc is None:
         raise SignalError(f"{run.path}: cannot estimate slip; " + capabilities(run)
                           + (" (" + "; ".join(run.notes) + ")" if run.notes else ""))

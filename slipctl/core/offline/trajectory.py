@@ -274,6 +274,7 @@ class Motion:
     glitches: Glitches | None = None
     source: str = ""
     timing: StampStats | None = None
+    speed: FloatArray | None = None       # (n,) noise-corrected path speed [m/s] (GNSS)
 
     def segments(self) -> NDArray[np.int64]:
         """Segment id per sample (zeros if the track was never split)."""
@@ -376,10 +377,13 @@ def motion_from_twists(t: FloatArray, v_body: FloatArray, w_body: FloatArray,
 
 
 def path_length(m: Motion, t0: float, t1: float) -> float:
-    """Length of the track over [t0, t1] [m]: the polyline of the positions (jumps
+    """Length of the track over [t0, t1] [m]: the integral of the noise-corrected
+    speed where the motion has one (GNSS), the polyline of the positions (jumps
     excluded), else the integral of the body speed |v| when only twists exist."""
     if t1 <= t0:
         return 0.0
+    if m.speed is not None:
+        return integrate(m.t, m.speed, t0, t1)
     if m.position is None:
         return integrate(m.t, np.linalg.norm(m.v_body, axis=1), t0, t1)
     seg = m.segments()
