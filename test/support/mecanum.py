@@ -92,3 +92,55 @@ def poses(rng: np.random.Generator, noise: float = 3e-4, duration: float = DURAT
     yaw_n = pyaw + rng.normal(0.0, 1e-3, true.size)
     q = np.stack([0 * yaw_n, 0 * yaw_n, np.sin(yaw_n / 2), np.cos(yaw_n / 2)], axis=1)
     return T0 + OFFSET + stamp, p, q
+
+
+def description_yaml() -> dict[str, object]:
+    """The description as the documented YAML mapping (``rover_description:``)."""
+    return {"rover_description": {
+        "name": "mecanum4", "wheel_radius": RADIUS,
+        "wheels": [{"joint": n, "position": [float(v) for v in p], "kind": "mecanum",
+                    "roller_angle": float(g)}
+                   for n, p, g in zip(WHEELS, POSITIONS, GAMMA, strict=True)]}}
+
+
+def write_bag(folder: object, seed: int = 7) -> dict[str, int]:
+    """The run as a rosbag2 MCAP bag (rosbags): ``/wheel_states`` (JointState, motor
+    rad/min, empty efforts) and ``/optitrack/pose`` (PoseStamped, recorded in the
+    jittered order, received 2 ms after the stamp); returns the message counts."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    Ty = ts.types
+    rng = np.random.default_rng(seed)
+    te, val = encoders(rng)
+    tm, p, q = poses(rng)
+
+    def header(stamp: float, frame: str) -> object:
+        sec = math.floor(stamp)
+        return Ty["std_msgs/msg/Header"](stamp=Ty["builtin_interfaces/msg/Time"](
+            sec=sec, nanosec=min(round((stamp - sec) * 1e9), 999_999_999)), frame_id=frame)
+
+    msgs: list[tuple[float, object, bytes]] = []
+    with Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP) as w:  # type: ignore[arg-type]
+        cj = w.add_connection("/wheel_states", "sensor_msgs/msg/JointState", typestore=ts)
+        for stamp, row in zip(te, val, strict=True):
+            m = Ty["sensor_msgs/msg/JointState"](header=header(stamp, ""), name=list(WHEELS),
+                                                 position=np.zeros(4),
+                                                 velocity=np.asarray(row, float),
+                                                 effort=np.zeros(0))
+            msgs.append((stamp, cj, ts.serialize_cdr(m, "sensor_msgs/msg/JointState")))
+        cp = w.add_connection("/optitrack/pose", "geometry_msgs/msg/PoseStamped", typestore=ts)
+        P, Q = Ty["geometry_msgs/msg/Point"], Ty["geometry_msgs/msg/Quaternion"]
+        arrival = 0.0
+        for stamp, pp, qq in zip(tm, p, q, strict=True):
+            m = Ty["geometry_msgs/msg/PoseStamped"](
+                header=header(stamp, "world"), pose=Ty["geometry_msgs/msg/Pose"](
+                    position=P(x=pp[0], y=pp[1], z=pp[2]),
+                    orientation=Q(x=qq[0], y=qq[1], z=qq[2], w=qq[3])))
+            arrival = max(arrival + 1e-6, stamp - OFFSET + 0.002)   # in recorded order
+            msgs.append((arrival, cp, ts.serialize_cdr(m, "geometry_msgs/msg/PoseStamped")))
+        msgs.sort(key=lambda e: e[0])
+        for stamp, c, data in msgs:
+            w.write(c, round(stamp * 1e9), data)  # type: ignore[arg-type]
+    return {"/wheel_states": len(te), "/optitrack/pose": len(tm)}
