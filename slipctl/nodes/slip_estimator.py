@@ -14,6 +14,7 @@ docs/safety.md.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from typing import Any
 
@@ -24,10 +25,11 @@ from std_msgs.msg import Float64MultiArray
 
 from slipctl.core.control.slip_estimation import SlipEstimator, SlipEstimatorParams
 from slipctl.core.errors import DomainError
-from slipctl.core.inputs.joints import JointHistory
+from slipctl.core.inputs.joints import JointHistory, JointPick
 from slipctl.core.inputs.plausibility import check_components, check_stamp
 from slipctl.core.inputs.rockers import RockerStateError, rockers_at
 from slipctl.core.inputs.timing import SampleClock, StepKind
+from slipctl.core.offline.wheel_slip import UNITS, WheelSpeedScale
 from slipctl.core.rover.preset import load_rover
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
@@ -62,6 +64,17 @@ def param_specs() -> list[ParamSpec]:
         ParamSpec.from_field(SlipEstimatorParams, "tau", "filter_time_constant"),
         ParamSpec.from_field(SlipEstimatorParams, "v_min", "min_speed"),
         sync_tolerance_spec(),
+        ParamSpec("wheel_speed_unit", "rad/s",
+                  "unit of the wheel joints' velocity (and position): rad/s, motor rpm or "
+                  "encoder ticks (see gear_ratio, ticks_per_rev), as the bag tools' "
+                  "--wheel-speed-unit", choices=UNITS, read_only=True),
+        ParamSpec("gear_ratio", 1.0, "motor revolutions per wheel revolution (1: the values "
+                  "are the wheel's own)", lo=1e-6, hi=1e6, read_only=True),
+        ParamSpec("ticks_per_rev", 1024.0, "encoder ticks per motor revolution (with "
+                  "wheel_speed_unit ticks)", lo=1e-6, hi=1e9, read_only=True),
+        ParamSpec("rate_window", 0.1, "wheel speeds of joints that send no velocity (empty "
+                  "or NaN) are the slope of their positions over +- half this [s]",
+                  lo=0.001, hi=2.0),
         input_timeout_spec(what="odometry (a longer pause restarts the filter)"),
         *limit_specs(*LIMITS),
     ]
@@ -81,6 +94,9 @@ class SlipEstimatorNode(Node):
         self._geom = geometry_from(p)
         self._limits = limits_from(p)
         self._estimator = self._make_estimator()
+        self._speed_factor = WheelSpeedScale(str(p["wheel_speed_unit"]),
+                                             float(p["gear_ratio"]),
+                                             float(p["ticks_per_rev"])).factor
         self._stamps = SampleClock(float(p["input_timeout"]))
         self._log = ProblemLog(self)
         ready_kernels(self)                 # not at the first message
@@ -155,6 +171,11 @@ class SlipEstimatorNode(Node):
         tol = float(self._p["sync_tolerance"])
         j = self._joints
         omega = j.pick(self._wheels, "velocity", at=odom.stamp, tolerance=tol)
+        if not omega.complete:          # position-only encoders: differentiate
+            rate = j.slope(self._wheels, odom.stamp, 0.5 * float(self._p["rate_window"]))
+            omega = JointPick(tuple(v if math.isfinite(v) else r for v, r in
+                                    zip(omega.values, rate.values, strict=True)),
+                              omega.stamps, ())
         delta = j.pick(self._steer, "position", at=odom.stamp, tolerance=tol)
         for what, pick, names in (("wheel speeds", omega, self._wheels),
                                   ("steering angles", delta, self._steer)):
@@ -165,7 +186,8 @@ class SlipEstimatorNode(Node):
                 return
         lim = self._limits
         try:
-            check_components("wheel speeds", omega.values, lim.max_wheel_speed, "rad/s")
+            wheel_speeds = tuple(self._speed_factor * v for v in omega.values)
+            check_components("wheel speeds", wheel_speeds, lim.max_wheel_speed, "rad/s")
             check_components("steering angles", delta.values, lim.max_joint_angle, "rad")
             rk = rockers_at(j, self._rockers, odom.stamp, tol, lim)
         except RockerStateError as exc:
@@ -187,7 +209,7 @@ class SlipEstimatorNode(Node):
         try:
             est = self._estimator.update(
                 R=odom.R, v_body=odom.v_body, omega_body=odom.w_body, q=rk.angles,
-                delta=delta.values, omega_wheels=omega.values, dt=step.dt, q_dot=rates)
+                delta=delta.values, omega_wheels=wheel_speeds, dt=step.dt, q_dot=rates)
         except DomainError as exc:     # KinematicsError: e.g. the rover on its side
             self._log.warn("kinematics", f"no slip estimate: {exc}")
             return

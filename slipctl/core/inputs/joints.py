@@ -156,6 +156,42 @@ class JointHistory:
         return JointPick(tuple(values), tuple(stamps), tuple(missing))
 
 
+    def slope(self, names: Sequence[str], at: float, half_window: float) -> JointPick:
+        """The rate [unit/s] of each joint's *position* at ``at`` [s]: the slope of the
+        least-squares line through its finite positions within ``+- half_window`` [s]
+        (for encoders that give positions only: an empty or NaN velocity, as a
+        ros2_control joint without a velocity interface gives).  NaN (and missing)
+        where fewer than two samples with a time spread are in the window."""
+        values: list[float] = []
+        stamps: list[float] = []
+        missing: list[str] = []
+        for n in names:
+            h = self._h.get(n)
+            pts = [(e[0], e[1]) for e in (h or ()) if abs(e[0] - at) <= half_window
+                   and math.isfinite(e[1])]
+            rate = _slope(pts)
+            if rate is None:
+                missing.append(n)
+                values.append(_NAN)
+                stamps.append(_NAN)
+            else:
+                values.append(rate)
+                stamps.append(at)
+        return JointPick(tuple(values), tuple(stamps), tuple(missing))
+
+
+def _slope(pts: list[tuple[float, float]]) -> float | None:
+    """Least-squares slope of (t, y) points, None without two distinct times."""
+    if len(pts) < 2:
+        return None
+    tm = sum(t for t, _ in pts) / len(pts)
+    ym = sum(y for _, y in pts) / len(pts)
+    stt = sum((t - tm) ** 2 for t, _ in pts)
+    if stt <= 1e-18:
+        return None
+    return sum((t - tm) * (y - ym) for t, y in pts) / stt
+
+
 def _nearest(h: deque[tuple[float, float, float, float]], at: float, tolerance: float
              ) -> tuple[float, float, float, float] | None:
     """The sample of the time-ordered history ``h`` nearest ``at`` [s], if within
