@@ -12,6 +12,7 @@ slip_estimator:
     filter_time_constant: 0.1   # s (0.3 for noisy visual odometry: docs/controller-core.md)
     min_speed: 0.01             # m/s
     sync_tolerance: 0.02        # s, joint sample nearest each odometry stamp, at most this far
+    rate_window: 0.1            # s, position-only encoders: slope of the positions over this
     input_timeout: 0.25         # s, a longer odometry pause restarts the filter
 velocity_compensator:
   ros__parameters:
@@ -29,6 +30,7 @@ inverse_kinematics:
     steering_limit: 1.2         # rad
     compensate_slip_angle: false
     input_timeout: 0.25         # s
+    sync_tolerance: 0.25        # s, rocker sample nearest the odometry stamp, at most this far
 wheel_command_mux:
   ros__parameters:
     method: M3                  # M1 | M2 | M3 | SLIP_FF
