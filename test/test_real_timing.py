@@ -124,3 +124,38 @@ def test_bad_inputs_say_what_cannot_be_computed() -> None:
     with pytest.raises(TrajectoryError, match="too noisy for a velocity"):
         motion_from_poses(tm, noisy, q, 0.2, None)
     assert math.isfinite(m.t[0])
+
+
+def test_bag_slip_on_the_constructed_recording(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """The recording as a rosbags bag, through the CLI as a user runs it."""
+    import json
+
+    import yaml
+
+    from slipctl.cli.main import main
+
+    bag = tmp_path / "mecanum_run"
+    counts = mecanum.write_bag(bag)
+    desc = tmp_path / "mecanum4.yaml"
+    desc.write_text(yaml.safe_dump(mecanum.description_yaml()))
+    argv = ["bag", "slip", str(bag), "--description", str(desc), "--gear-ratio", "300"]
+    assert main([*argv, "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["time_rules"] == {"/wheel_states": "header stamps",
+                               "/optitrack/pose": "header stamps"}
+    timing = d["timing"]["/optitrack/pose"]
+    assert timing["samples"] == counts["/optitrack/pose"] and timing["out_of_order"] > 0
+    assert d["clock_offset"]["value_s"] == pytest.approx(mecanum.OFFSET, abs=5e-3)
+    for (joint, s), truth in zip(d["wheels"].items(), mecanum.SLIPS, strict=True):
+        assert s["median"] == pytest.approx(truth, abs=0.01), joint
+    assert d["trust"]["believable"] and d["warning"] == ""
+    assert d["trust"]["track_splits_per_minute"] < 5.0
+    # described with standard wheels: refused in one line, no number
+    std = mecanum.description_yaml()
+    for w in std["rover_description"]["wheels"]:  # type: ignore[index]
+        w.pop("kind")
+        w.pop("roller_angle")
+    desc.write_text(yaml.safe_dump(std))
+    assert main(argv) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and "clock offset" in err and "not found" in err
