@@ -245,13 +245,19 @@ def _summary(args: argparse.Namespace) -> int:
 
 def _slip(args: argparse.Namespace) -> int:
     from slipctl.bag.analysis.wheel_slip import format_slip, plot_slip, slip_report
+    from slipctl.core.errors import DomainError
     from slipctl.core.offline.wheel_slip import SlipSettings
 
     settings = SlipSettings(window=args.window, v_min=args.v_min,
                             min_turn_radius=args.min_turn_radius, max_gap=args.max_gap,
                             max_offset=args.max_offset, clock_offset=args.clock_offset)
     with BagReader(args.bag) as r:
-        d, res, run = slip_report(r, _inputs(args, r), settings)
+        try:
+            d, res, run = slip_report(r, _inputs(args, r), settings)
+        except DomainError:
+            if _issues(r) and not args.allow_damaged:
+                return _finish([r], args)      # the loss is the first thing to say
+            raise
 
         def emit() -> None:
             if args.plot:

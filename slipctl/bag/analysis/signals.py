@@ -16,9 +16,10 @@
 * ``/cmd_vel`` (v_d), a recorded slip topic, ``/sim/effective_work``, ``/clock``.
 
 Time, one rule per topic, stated in the report (``Run.time_rules``): the header
-stamps when every message of the topic has a non-zero one; else (no stamps, or
-only some messages stamped: two clocks in one stream) the receive time of every
-message, mapped through ``/clock`` when the bag has it (the simulator may run
+stamps when at least 90 % of the topic's messages have a non-zero one (the
+others, e.g. a first message stamped 0 at a simulation's start, take their
+receive time); else (no stamps, or few: two clocks in one stream) the receive
+time of every message, mapped through ``/clock`` when the bag has it (the simulator may run
 faster than real time).  The timing of each stream (median interval, bunched
 samples, repeats, out of order, gaps) is measured (``Run.timing``,
 :mod:`slipctl.core.offline.stamps`).
@@ -267,11 +268,14 @@ def load_run(reader: BagReader, inputs: BagInputs | None = None,
         stamped = sum(s is not None for _, s, _ in items)
         if stamped == len(items):
             rule = "header stamps"
-            t = np.array([s for _, s, _ in items], dtype=float)
+        elif stamped >= 0.9 * len(items):
+            rule = (f"header stamps ({len(items) - stamped} unstamped messages: their "
+                    f"{unstamped})")
         else:
             rule = unstamped + (f" ({stamped} of {len(items)} messages stamped: one clock "
                                 "for all)" if stamped else " (no header stamps)")
-            t = np.array([clock(lt) for lt, _, _ in items], dtype=float)
+        t = np.array([s if s is not None and stamped >= 0.9 * len(items) else clock(lt)
+                      for lt, s, _ in items], dtype=float)
         if topic is not None:
             run.time_rules[topic] = rule
             run.timing[topic] = stamp_stats(t)

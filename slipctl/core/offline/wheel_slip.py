@@ -164,7 +164,7 @@ class OfflineSlip:
     excluded: tuple[Excluded, ...]
     stats: tuple[WheelStats, ...]
     clock_offset: float           # motion clock - encoder clock [s]
-    offset_source: str            # "given" | "estimated"
+    offset_source: str            # "given" | "estimated" | "assumed 0 (does not matter)"
     offset_correlation: float     # fit of the speeds at that offset [-]
     notes: tuple[str, ...] = field(default_factory=tuple)
     trust: Trust | None = None
@@ -248,6 +248,37 @@ def _stats(joint: str, s: FloatArray) -> WheelStats:
     return WheelStats(joint, int(s.size), med, q25, q75, p05, p95, float(np.mean(s)))
 
 
+#: The slip medians may differ by this much over the offset range for the offset not to
+#: matter when it cannot be found [-].
+OFFSET_INSENSITIVE = 0.01
+
+
+def _offset_unobservable(desc: RoverDescription, t_enc: FloatArray, omega: FloatArray,
+                         motion: Motion, steering: FloatArray | None,
+                         settings: SlipSettings, fit: OffsetFit) -> OfflineSlip:
+    """The offset was not found: if the slip medians at the ends and the middle of the
+    search range agree within OFFSET_INSENSITIVE (speeds too steady for the offset to
+    show, or to matter), the estimate at 0 with that said; else OfflineSlipError."""
+    from dataclasses import replace
+
+    runs = {lag: estimate_slip(desc, t_enc, omega, motion, steering,
+                               replace(settings, clock_offset=lag))
+            for lag in (-settings.max_offset, 0.0, settings.max_offset)}
+    med = np.array([[st.median for st in r.stats] for r in runs.values()])
+    spread = float(np.nanmax(np.ptp(med, axis=0))) if np.isfinite(med).any() else math.inf
+    if not spread <= OFFSET_INSENSITIVE:
+        raise OfflineSlipError(f"no slip: the clock offset between the motion and the "
+                               f"encoders is not found: {fit.why}, and it matters (the "
+                               f"medians move by {spread:.3f} over that range); give "
+                               "--clock-offset SEC if it is known")
+    r0 = runs[0.0]
+    note = (f"the clock offset is not observable ({fit.why}) and does not matter: the "
+            f"medians move by {spread:.4f} at most over +-{settings.max_offset:g} s; "
+            "taken as 0")
+    return replace(r0, offset_source="assumed 0 (does not matter)",
+                   notes=(*r0.notes, note))
+
+
 def estimate_slip(desc: RoverDescription, t_enc: FloatArray, omega: FloatArray,
                   motion: Motion, steering: FloatArray | None = None,
                   settings: SlipSettings = SlipSettings()) -> OfflineSlip:
@@ -292,9 +323,7 @@ def estimate_slip(desc: RoverDescription, t_enc: FloatArray, omega: FloatArray,
         fit = estimate_clock_offset(t_enc, surface, motion, pos, steering,
                                     settings.max_offset, cot)
         if not fit.found:
-            raise OfflineSlipError(f"no slip: the clock offset between the motion and the "
-                                   f"encoders is not found: {fit.why}; give --clock-offset "
-                                   "SEC if it is known")
+            return _offset_unobservable(desc, t_enc, omega, motion, steering, settings, fit)
         offset, src = fit.offset, "estimated"
     corr = fit.correlation
     at = t_enc + offset
