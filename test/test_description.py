@@ -109,3 +109,30 @@ def test_validation_refuses_inconsistent_wheels() -> None:
         WheelDescription("a", (0.0, float("nan"), 0.0))
     with pytest.raises(DescriptionError, match="no wheels"):
         RoverDescription("r", (), 0.1, 0.1)
+
+
+def test_wheel_kinds_and_effective_track_from_yaml() -> None:
+    import math as _m
+
+    base = {"name": "m", "wheel_radius": 0.05, "effective_track": 0.5,
+            "wheels": [{"joint": "a", "position": [0.2, 0.17, 0.0], "kind": "mecanum",
+                        "roller_angle": -_m.pi / 4},
+                       {"joint": "b", "position": [0.2, -0.17, 0.0], "kind": "omni"},
+                       {"joint": "c", "position": [-0.2, 0.0, 0.0]}]}
+    d = description_from_mapping(base)
+    assert [w.kind for w in d.wheels] == ["mecanum", "omni", "standard"]
+    # cot(-45 deg) = -1, omni: cot(90 deg) = 0, standard 0
+    np.testing.assert_allclose(d.drive_cotangents(), [-1.0, 0.0, 0.0], atol=1e-12)
+    # track = 2 mean |y| = 2 (0.17 + 0.17 + 0) / 3; offsets scaled by 0.5 / track
+    np.testing.assert_allclose(d.travel_positions[:, 1],
+                               np.array([0.17, -0.17, 0.0]) * 0.5 / (2 * 0.34 / 3))
+    assert description_from_mapping(d.to_dict()) == d
+    bad = {**base, "wheels": [{"joint": "a", "position": [0, 0, 0], "kind": "mecanum"}]}
+    with pytest.raises(DescriptionError, match="a mecanum wheel needs its roller_angle"):
+        description_from_mapping(bad)
+    bad = {**base, "wheels": [{"joint": "a", "position": [0, 0, 0], "kind": "tracked"}]}
+    with pytest.raises(DescriptionError, match="kind 'tracked' is not one of standard"):
+        description_from_mapping(bad)
+    bad = {**base, "wheels": [{"joint": "a", "position": [0, 0, 0], "roller_angle": 0.7}]}
+    with pytest.raises(DescriptionError, match=r"roller_angle 0.7 given for a standard wheel"):
+        description_from_mapping(bad)

@@ -173,3 +173,27 @@ def test_clock_offset_search_range_and_given() -> None:
     assert not near.found and "widen --max-offset" in near.why
     with pytest.raises(OfflineSlipError, match="window"):
         SlipSettings(window=-1.0)
+
+
+def test_skid_steer_effective_track_removes_the_turning_bias() -> None:
+    """A skid-steered rover turning: its wheel speeds fit a track 1.6 x the geometric
+    one (the wheels scrub); with that effective track the constant slip is recovered,
+    with the geometric one the inner and outer wheels read biased slips."""
+    import dataclasses
+
+    desc = _rover()
+    eff = dataclasses.replace(desc, effective_track=1.6 * desc.track)
+    t = np.arange(0.0, 30.0, 0.02)
+    v = 0.3 + 0.05 * np.sin(2 * math.pi * t / 7.0)
+    wz = 0.3 * np.sin(2 * math.pi * t / 11.0)
+    tw = np.stack([v, 0 * t, 0 * t], axis=1)
+    w = np.stack([0 * t, 0 * t, wz], axis=1)
+    m = motion_from_twists(t, tw, w)
+    v_lon = wheel_travel(tw, w, eff.travel_positions)
+    omega = v_lon / (desc.shearing_radius * (1 - 0.1))
+    # window 0: the samples themselves, so the constructed slip is exact
+    ok = estimate_slip(eff, t, omega, m, settings=SlipSettings(window=0.0, clock_offset=0.0))
+    for st in ok.stats:
+        assert st.median == pytest.approx(0.1, abs=1e-6) and st.iqr < 1e-6
+    geo = estimate_slip(desc, t, omega, m, settings=SlipSettings(window=0.0, clock_offset=0.0))
+    assert max(st.iqr for st in geo.stats) > 0.02      # the turning shows as slip
