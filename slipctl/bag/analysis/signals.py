@@ -9,13 +9,20 @@
   differentiated from the positions;
 * motion: ``--motion TOPIC``, else ``/odom``, else the one topic of a motion type
   (Odometry, PoseStamped, PoseWithCovarianceStamped, TransformStamped,
-  tf2_msgs/TFMessage with ``motion_frame``, TwistStamped); poses are
-  differentiated (:mod:`slipctl.core.offline.trajectory`, glitches rejected);
+  tf2_msgs/TFMessage with ``motion_frame``, TwistStamped, NavSatFix); poses are
+  differentiated (:mod:`slipctl.core.offline.trajectory`, glitches rejected),
+  fixes put in a local plane and smoothed by their noise
+  (:mod:`slipctl.bag.analysis.gnss`);
 * ``/cmd_vel`` (v_d), a recorded slip topic, ``/sim/effective_work``, ``/clock``.
 
-Time: header stamps where a message has them, else the receive time mapped
-through ``/clock`` when the bag has it (the simulator may run faster than real
-time), else the receive time.
+Time, one rule per topic, stated in the report (``Run.time_rules``): the header
+stamps when at least 90 % of the topic's messages have a non-zero one (the
+others, e.g. a first message stamped 0 at a simulation's start, take their
+receive time); else (no stamps, or few: two clocks in one stream) the receive
+time of every message, mapped through ``/clock`` when the bag has it (the simulator may run
+faster than real time).  The timing of each stream (median interval, bunched
+samples, repeats, out of order, gaps) is measured (``Run.timing``,
+:mod:`slipctl.core.offline.stamps`).
 """
 
 from __future__ import annotations
@@ -26,9 +33,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from slipctl.bag.analysis.describe import description_for_bag
+from slipctl.bag.analysis.gnss import NAVSATFIX, gnss_motion
 from slipctl.bag.container.reader import BagReader
 from slipctl.bag.decoding.decode import Decoded, DecodeError, stamp_seconds
 from slipctl.core.offline.description import RoverDescription
+from slipctl.core.offline.gnss import GnssTrack
+from slipctl.core.offline.stamps import StampStats, stamp_stats
 from slipctl.core.offline.trajectory import (
     GlitchFilter,
     Motion,
@@ -45,7 +55,7 @@ JOINT_STATE = "sensor_msgs/msg/JointState"
 MOTION_TYPES = ("nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseStamped",
                 "geometry_msgs/msg/PoseWithCovarianceStamped",
                 "geometry_msgs/msg/TransformStamped", "tf2_msgs/msg/TFMessage",
-                "geometry_msgs/msg/TwistStamped")
+                "geometry_msgs/msg/TwistStamped", "sensor_msgs/msg/NavSatFix")
 
 
 class SignalError(DecodeError):
@@ -105,6 +115,9 @@ class Run:
     slip_topic: str | None = None
     sim_work: Series | None = None     # cumulative [J]
     notes: list[str] = field(default_factory=list)
+    time_rules: dict[str, str] = field(default_factory=dict)   # topic -> time source
+    timing: dict[str, StampStats] = field(default_factory=dict)
+    gnss: GnssTrack | None = None
 
 
 class _Clock:
@@ -248,15 +261,32 @@ def load_run(reader: BagReader, inputs: BagInputs | None = None,
     run = Run(str(reader.path), src, joints, desc, jtopic, slip_topic=slip_topic,
               motion_topic=mtopic, motion_type=reader.type_of(have[mtopic]) if mtopic else None)
 
-    def times(items: list[tuple[int, float | None, Decoded]]) -> np.ndarray:
-        return np.array([s if s is not None else clock(lt) for lt, s, _ in items], dtype=float)
+    unstamped = "receive time" + (" mapped through /clock" if len(clock_log) >= 2 else "")
+
+    def times(items: list[tuple[int, float | None, Decoded]],
+              topic: str | None = None) -> np.ndarray:
+        stamped = sum(s is not None for _, s, _ in items)
+        if stamped == len(items):
+            rule = "header stamps"
+        elif stamped >= 0.9 * len(items):
+            rule = (f"header stamps ({len(items) - stamped} unstamped messages: their "
+                    f"{unstamped})")
+        else:
+            rule = unstamped + (f" ({stamped} of {len(items)} messages stamped: one clock "
+                                "for all)" if stamped else " (no header stamps)")
+        t = np.array([s if s is not None and stamped >= 0.9 * len(items) else clock(lt)
+                      for lt, s, _ in items], dtype=float)
+        if topic is not None:
+            run.time_rules[topic] = rule
+            run.timing[topic] = stamp_stats(t)
+        return t
 
     if jtopic and buf.get(jtopic):
-        _joints(run, times(buf[jtopic]), [m for *_, m in buf[jtopic]], inp)
+        _joints(run, times(buf[jtopic], jtopic), [m for *_, m in buf[jtopic]], inp)
     elif jtopic is None:
         run.notes.append("no JointState topic: no wheel speeds or efforts")
     if mtopic and buf.get(mtopic):
-        _motion(run, times(buf[mtopic]), [m for *_, m in buf[mtopic]], inp)
+        _motion(run, times(buf[mtopic], mtopic), [m for *_, m in buf[mtopic]], inp)
     elif mtopic is None:
         run.notes.append("no motion topic (" + ", ".join(t.rsplit("/", 1)[-1]
                                                          for t in MOTION_TYPES) + ")")
@@ -352,13 +382,18 @@ def _motion(run: Run, t: np.ndarray, msgs: list[Decoded], inp: BagInputs) -> Non
     order = np.argsort(t, kind="stable")
     t = t[order]
     msgs = [msgs[i] for i in order]
-    keep = np.concatenate([[True], np.diff(t) > 0.0])
-    if not keep.all():
-        run.notes.append(f"{run.motion_topic}: {int((~keep).sum())} samples with a repeated "
-                         "stamp dropped")
-        t = t[keep]
-        msgs = [m for m, k in zip(msgs, keep, strict=True) if k]
+    if ty in ("geometry_msgs/msg/TwistStamped", "nav_msgs/msg/Odometry"):
+        keep = np.concatenate([[True], np.diff(t) > 0.0])
+        if not keep.all():
+            run.notes.append(f"{run.motion_topic}: {int((~keep).sum())} samples with a "
+                             "repeated stamp dropped")
+            t = t[keep]
+            msgs = [m for m, k in zip(msgs, keep, strict=True) if k]
     try:
+        if ty == NAVSATFIX:
+            run.motion, run.gnss = gnss_motion(t, msgs, run.motion_topic or "")
+            run.notes.append(f"{run.motion_topic}: {run.gnss.describe()}")
+            return
         if ty == "geometry_msgs/msg/TwistStamped":
             v = np.array([_vec(m["twist"]["linear"], "x", "y", "z") for m in msgs])
             w = np.array([_vec(m["twist"]["angular"], "x", "y", "z") for m in msgs])
