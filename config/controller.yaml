@@ -19,7 +19,8 @@ velocity_compensator:
     kp: 10.0                    # paper Sec. VI
     ki: 0.0
     kd: 2.0
-    derivative_filter: 0.1      # s
+    derivative_filter: 0.0      # s, extra low-pass on the derivative
+    measurement_filter: 0.5     # s, each of two low-pass stages on v_m (docs/controller-core.md)
     v_min: -0.5                 # m/s
     v_max: 0.5                  # m/s
     trigger: odom               # odom | cmd_vel

@@ -31,7 +31,7 @@ def test_step_response_steady_state_with_slip() -> None:
     # k_i = 0, v_m = (1 - s) v_c at steady state: v_c = v_d + k_p (v_d - (1 - s) v_c)
     # => v_m / v_d = (1 - s)(1 + k_p)/(1 + k_p (1 - s)) = 0.8*11/9 = 0.97778 (s = 0.2)
     pid = VelocityCompensator(PidParams(v_min=-1.0, v_max=1.0))
-    v, vc = _closed_loop(pid, np.full(600, 0.1), slip=0.2)
+    v, vc = _closed_loop(pid, np.full(1500, 0.1), slip=0.2)
     assert v[-1] == pytest.approx(0.1 * 0.8 * 11 / 9, rel=1e-3)
     assert vc[-1] == pytest.approx(0.1 * 11 / 9, rel=1e-3)
     # uncompensated (passthrough) the rover would settle at 0.08 m/s
@@ -47,7 +47,8 @@ def test_integral_removes_the_residual_error() -> None:
 def test_no_derivative_kick_on_setpoint_step() -> None:
     # measurement constant at 0: after a step of v_d to 0.1 the output is exactly
     # v_d + k_p e = 0.1 + 10*0.1 = 1.1 (no k_d/dt spike), then saturates at v_max
-    pid = VelocityCompensator(PidParams(v_min=-5.0, v_max=5.0))
+    # (the derivative filter alone, no measurement filter: the law before issue 23)
+    pid = VelocityCompensator(PidParams(tau_m=0.0, tau_d=0.1, v_min=-5.0, v_max=5.0))
     pid.update(0.05, 0.0, 0.01)
     out = pid.update(0.1, 0.0, 0.01)
     assert out.v_c == pytest.approx(1.1)
@@ -65,7 +66,9 @@ def test_saturation_and_anti_windup() -> None:
     v_d = np.concatenate([np.full(500, 0.3), np.full(300, 0.05)])
     results = {}
     for aw in (True, False):
-        pid = VelocityCompensator(PidParams(ki=ki, v_min=0.0, v_max=0.2, anti_windup=aw))
+        # the law before issue 23 (no measurement filter): the integrator alone
+        pid = VelocityCompensator(PidParams(ki=ki, tau_m=0.0, tau_d=0.1, v_min=0.0, v_max=0.2,
+                                            anti_windup=aw))
         v, vc = _closed_loop(pid, v_d, slip=0.2, dt=dt)
         assert np.all((vc >= 0.0) & (vc <= 0.2))
         results[aw] = (v, vc, pid.integral)
@@ -84,7 +87,7 @@ def test_discrete_stability_limit_of_the_proportional_loop(t_plant: float, stabl
     # 1 - dt/T (1 + k_p (1 - s)); with dt = 0.05, s = 0.2, k_p = 10 it is
     # 1 - 0.05*9/0.25 = -0.8 (stable) and 1 - 0.05*9/0.2 = -1.25 (unstable: a limit
     # cycle, bounded by the output limits)
-    pid = VelocityCompensator(PidParams(kd=0.0, v_min=-1.0, v_max=1.0))
+    pid = VelocityCompensator(PidParams(kd=0.0, tau_m=0.0, v_min=-1.0, v_max=1.0))
     v, vc = _closed_loop(pid, np.full(400, 0.1), slip=0.2, dt=0.05, t_plant=t_plant)
     if stable:
         assert v[-1] == pytest.approx(0.1 * 0.8 * 11 / 9, rel=1e-3)
@@ -120,7 +123,7 @@ def test_noise_amplification_is_bounded_by_the_derivative_filter() -> None:
     noise = rng.normal(0.0, 0.01, 2000)
     stds = {}
     for tau in (0.0, 0.1):
-        pid = VelocityCompensator(PidParams(tau_d=tau, v_min=-10.0, v_max=10.0))
+        pid = VelocityCompensator(PidParams(tau_d=tau, tau_m=0.0, v_min=-10.0, v_max=10.0))
         stds[tau] = np.std([pid.update(0.1, 0.1 + n, 0.02).v_c for n in noise][10:])
     assert stds[0.0] > 1.0
     assert stds[0.1] < 0.3
@@ -136,7 +139,7 @@ def test_params_validation() -> None:
 def test_an_implausible_measurement_spike_is_bounded_and_recovers_within_tau_d() -> None:
     # the paper's gains at 100 Hz, steady at v = v_d = 0.2 m/s, then one sample of
     # 1.9 m/s (inside the 2 m/s plausibility bound, so the node passes it on)
-    p = PidParams(kp=10.0, kd=2.0, tau_d=0.1, max_accel=20.0)
+    p = PidParams(kp=10.0, kd=2.0, tau_d=0.1, tau_m=0.0, max_accel=20.0)
     pid = VelocityCompensator(p)
     dt = 0.01
     for _ in range(50):
@@ -153,3 +156,37 @@ def test_an_implausible_measurement_spike_is_bounded_and_recovers_within_tau_d()
     assert out[0].d == pytest.approx(p.kd * a * a * p.max_accel, rel=1e-9)
     assert abs(out[-1].d) < 0.004
     assert abs(out[-1].v_c - 0.2) < 0.004
+
+
+def test_the_measurement_filter_keeps_the_steady_state_and_smooths_a_step() -> None:
+    # two stages of a = dt/(tau_m + dt) = 0.01/0.51: after a step of v_m from 0.1 to 0
+    # at v_d = 0.1 the first stage is 0.1 (1 - a), the second 0.1 - 0.1 a^2, so the
+    # P term is k_p * 0.1 a^2 (the raw law would give k_p * 0.1 = 1.0 at once) ...
+    p = PidParams(kd=0.0, v_min=-5.0, v_max=5.0)
+    pid = VelocityCompensator(p)
+    pid.update(0.1, 0.1, 0.01)
+    a = 0.01 / (p.tau_m + 0.01)
+    assert pid.update(0.1, 0.0, 0.01).p == pytest.approx(10.0 * 0.1 * a * a, rel=1e-9)
+    # ... and after 20 tau_m the whole k_p * 0.1: the filter's DC gain is 1
+    out = [pid.update(0.1, 0.0, 0.01) for _ in range(1000)]
+    assert out[-1].p == pytest.approx(1.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("t_plant", [0.01, 0.02, 0.1, 0.5])
+def test_the_papers_gains_settle_with_a_one_period_delay(t_plant: float) -> None:
+    # k_p = 10, k_d = 2 at 100 Hz; the plant answers v_c in the next period (its lag
+    # t_plant from 0.01 s, a rover whose body follows its wheels within a period, to
+    # 0.5 s).  Raw measurement and a first-order derivative filter (the law before
+    # issue 23): for t_plant <= 0.1 s the loop gain at the Nyquist frequency,
+    # (k_p + k_d/(tau_d + dt/2)) |P(-1)| = 29 * 0.8 a/(2 - a), a = dt/t_plant, is
+    # above 1 and v_c cycles between its limits.  With the measurement filter the
+    # loop settles to the steady state of test_step_response_steady_state_with_slip.
+    settled = 0.1 * 0.8 * 11 / 9
+    pid = VelocityCompensator(PidParams(v_min=-1.0, v_max=1.0))
+    v, vc = _closed_loop(pid, np.full(2500, 0.1), slip=0.2, t_plant=t_plant)
+    assert v[-1] == pytest.approx(settled, rel=1e-6)
+    assert np.ptp(vc[-500:]) < 1e-6
+    old = VelocityCompensator(PidParams(tau_m=0.0, tau_d=0.1, v_min=-1.0, v_max=1.0))
+    _, vc_old = _closed_loop(old, np.full(1500, 0.1), slip=0.2, t_plant=t_plant)
+    if t_plant <= 0.1:
+        assert np.ptp(vc_old[-500:]) > 1.0          # a limit cycle between the limits

@@ -65,8 +65,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "summary", help="the paper's metrics from the recorded topics",
         description="Traverse time, path length and speed, effective work (integral of sum "
                     "effort*velocity of the wheel joints, where efforts exist), slip "
-                    "(recorded, or estimated from encoders and motion); with "
-                    "/sim/effective_work in the bag, the simulator's truth beside it.")
+                    "(recorded, or estimated from encoders and motion), chatter (RMS of the "
+                    "wheel command's change from one period to the next, of the effort's "
+                    "between joint-state samples; commands from "
+                    "/wheel_velocity_controller/commands); with /sim/effective_work in "
+                    "the bag, the simulator's truth beside it.")
     s.add_argument("bag")
     s.add_argument("--x-from", type=float, default=None, metavar="M",
                    help="window start: first time the motion's x reaches M [m]")

@@ -35,7 +35,7 @@ from slipctl.ros.timeouts import input_timeout_spec
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_stamp_lead")
 #: ROS parameter -> PidParams field.
 PID_FIELDS = {"kp": "kp", "ki": "ki", "kd": "kd", "derivative_filter": "tau_d",
-              "v_min": "v_min", "v_max": "v_max"}
+              "measurement_filter": "tau_m", "v_min": "v_min", "v_max": "v_max"}
 
 
 def param_specs() -> list[ParamSpec]:
@@ -72,7 +72,8 @@ class VelocityCompensatorNode(Node):
     def _pid_params(self, p: dict[str, Any] | None = None) -> PidParams:
         p = self._p if p is None else p
         return PidParams(kp=float(p["kp"]), ki=float(p["ki"]), kd=float(p["kd"]),
-                         tau_d=float(p["derivative_filter"]), v_min=float(p["v_min"]),
+                         tau_d=float(p["derivative_filter"]),
+                         tau_m=float(p["measurement_filter"]), v_min=float(p["v_min"]),
                          v_max=float(p["v_max"]))
 
     def _on_change(self, changed: dict[str, Any]) -> None:

@@ -9,6 +9,9 @@ motors and the *time* taken to traverse ``x0`` from 1.5 m to 4 m.  Here:
 * effective work [J] = integral over the window of the motor power
   ``sum_i tau_i * omega_i`` [W] (wheel-joint effort [N*m] times velocity
   [rad/s]), trapezoidal on the piecewise-linear interpolant of the samples;
+* chatter: the RMS of the change from one sample to the next of a signal sampled once
+  a period (the wheel commands [rad/s], the wheel efforts [N*m]) over the window,
+  per wheel: a period-to-period limit cycle shows here and not in a mean;
 * slip spread [-] = time mean of ``max_i s_i - min_i s_i`` (how far the
   wheels' slips are from "equal slip"); slip std [-] = time mean of the
   across-wheel standard deviation.
@@ -23,8 +26,8 @@ import numpy as np
 from slipctl.core.errors import DomainError
 from slipctl.core.offline.series import integrate, value_at
 
-__all__ = ["Window", "WindowError", "crossing_time", "integrate", "slip_stats", "value_at",
-           "wheel_power", "window", "work"]
+__all__ = ["Window", "WindowError", "crossing_time", "integrate", "slip_stats", "step_rms",
+           "value_at", "wheel_power", "window", "work"]
 
 
 class WindowError(DomainError):
@@ -112,3 +115,21 @@ def slip_stats(t: np.ndarray, slip: np.ndarray, w: Window) -> dict[str, object]:
     spread = integrate(t, s.max(axis=1) - s.min(axis=1), w.t_from, w.t_to) / d
     std = integrate(t, s.std(axis=1), w.t_from, w.t_to) / d
     return {"mean_per_wheel": mean, "spread_mean": spread, "std_mean": std}
+
+
+def step_rms(t: np.ndarray, values: np.ndarray, w: Window) -> list[float | None]:
+    """Per column, the RMS of the change between consecutive samples inside the window.
+
+    ``values`` (n, k) in the signal's unit (rad/s for commands, N*m for efforts), one
+    sample a control period; pairs with a non-finite member are left out, and a column
+    with no pair inside ``[t_from, t_to]`` gives None.
+    """
+    t = np.asarray(t, float)
+    v = np.asarray(values, float).reshape(t.size, -1)
+    inside = (t >= w.t_from) & (t <= w.t_to)
+    d = np.diff(v[inside], axis=0)
+    out: list[float | None] = []
+    for j in range(v.shape[1]):
+        dj = d[np.isfinite(d[:, j]), j]
+        out.append(float(np.sqrt(np.mean(dj * dj))) if dj.size else None)
+    return out

@@ -11,7 +11,10 @@
   (Odometry, PoseStamped, PoseWithCovarianceStamped, TransformStamped,
   tf2_msgs/TFMessage with ``motion_frame``, TwistStamped); poses are
   differentiated (:mod:`slipctl.core.offline.trajectory`, glitches rejected);
-* ``/cmd_vel`` (v_d), a recorded slip topic, ``/sim/effective_work``, ``/clock``.
+* ``/cmd_vel`` (v_d), the wheel velocity commands (``BagInputs.wheel_commands``,
+  ros2_control's ``/wheel_velocity_controller/commands``: Float64MultiArray, the first
+  k values taken as wheels 1..k), a recorded slip topic, ``/sim/effective_work``,
+  ``/clock``.
 
 Time: header stamps where a message has them, else the receive time mapped
 through ``/clock`` when the bag has it (the simulator may run faster than real
@@ -40,6 +43,8 @@ from slipctl.core.offline.wheel_slip import WheelSpeedScale
 
 SLIP_TOPICS = ("/slip_estimator/slip", "/sim/slip")
 SIM_WORK_TOPIC = "/sim/effective_work"
+#: The wheel velocity command topic of a ros2_control rover (and of ours).
+WHEEL_COMMANDS = "/wheel_velocity_controller/commands"
 JOINT_STATE = "sensor_msgs/msg/JointState"
 #: Motion message types, most preferred first.
 MOTION_TYPES = ("nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseStamped",
@@ -70,6 +75,7 @@ class BagInputs:
     window: float = 0.2
     glitch: GlitchFilter = field(default_factory=GlitchFilter)
     clock_offset: float | None = None
+    wheel_commands: str = WHEEL_COMMANDS
 
 
 @dataclass
@@ -101,6 +107,7 @@ class Run:
     x: Series | None = None            # motion position x [m]
     v_body: Series | None = None       # body forward velocity [m/s]
     v_d: Series | None = None          # /cmd_vel linear.x [m/s]
+    command: Series | None = None      # (n, k) wheel velocity commands [rad/s]
     slip: Series | None = None         # (n, k) [-]
     slip_topic: str | None = None
     sim_work: Series | None = None     # cumulative [J]
@@ -228,8 +235,8 @@ def load_run(reader: BagReader, inputs: BagInputs | None = None,
     jtopic = pick_joint_topic(reader, inp.joint_states, joints)
     mtopic = pick_motion_topic(reader, inp.motion)
     slip_topic = next((t for t in SLIP_TOPICS if t in have), None)
-    wanted = [t for t in (jtopic, mtopic, "/cmd_vel", "/clock", SIM_WORK_TOPIC, slip_topic)
-              if t is not None and t in have]
+    wanted = [t for t in (jtopic, mtopic, "/cmd_vel", "/clock", SIM_WORK_TOPIC, slip_topic,
+                          inp.wheel_commands) if t is not None and t in have]
     clock_log: list[int] = []
     clock_sim: list[float] = []
     buf: dict[str, list[tuple[int, float | None, Decoded]]] = {t: [] for t in wanted}
@@ -264,6 +271,11 @@ def load_run(reader: BagReader, inputs: BagInputs | None = None,
     if cv:  # geometry_msgs/Twist, or TwistStamped
         run.v_d = Series(times(cv), np.array([m.get("twist", m)["linear"]["x"]
                                               for *_, m in cv]))
+    wc = buf.get(inp.wheel_commands, []) if inp.wheel_commands != jtopic else []
+    wc = [item for item in wc if len(item[2].get("data", ())) >= len(joints)]
+    if wc:
+        run.command = Series(times(wc), np.array([list(m["data"])[:len(joints)]
+                                                  for *_, m in wc], dtype=float))
     if slip_topic and buf.get(slip_topic):
         items = buf[slip_topic]
         arr = [np.asarray(m.get("data", []), float) for *_, m in items]

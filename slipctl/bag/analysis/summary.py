@@ -15,6 +15,10 @@ them.  From the signals of :func:`slipctl.bag.analysis.signals.load_run`:
 * effective work [J]: the integral of ``sum_i effort_i * velocity_i`` of the
   wheel joints that have efforts (:mod:`slipctl.bag.analysis.metrics`); not computed,
   and said so, where none has;
+* chatter: the RMS of the period-to-period change of the wheel commands [rad/s] and of
+  the sample-to-sample change of the wheel efforts [N*m] in the window, per wheel and
+  the largest (:func:`slipctl.bag.analysis.metrics.step_rms`): a limit cycle at the
+  control rate shows here when the means hide it;
 * slip: a recorded slip topic (time means, spread), else estimated from the
   encoders and the motion (:mod:`slipctl.core.offline.wheel_slip`, medians), else why not.
 """
@@ -74,6 +78,24 @@ def _work(run: Run, w: metrics.Window, out: dict[str, Any]) -> None:
         run.notes.append("effective work over the wheels with efforts only: "
                          + ", ".join(run.wheel_joints[j] for j in sel))
     run.notes.extend(_gaps(t, w.t_from, w.t_to, run.joint_topic or "joint states"))
+
+
+def _chatter(run: Run, w: metrics.Window, inp: BagInputs) -> dict[str, Any]:
+    """Step RMS of the wheel commands and efforts in the window (None where absent)."""
+    out: dict[str, Any] = {"command_topic": inp.wheel_commands if run.command else None}
+
+    def largest(v: list[float | None]) -> float | None:
+        have = [x for x in v if x is not None]
+        return max(have) if have else None
+
+    for key, series in (("command", run.command), ("effort", run.effort)):
+        if series is None or len(series) < 2:
+            out[f"{key}_step_rms_per_wheel"], out[f"{key}_step_rms"] = None, None
+            continue
+        per = metrics.step_rms(series.t, series.v, w)
+        out[f"{key}_step_rms_per_wheel"] = dict(zip(run.wheel_joints, per, strict=True))
+        out[f"{key}_step_rms"] = largest(per)
+    return out
 
 
 def _estimated_slip(run: Run, inputs: BagInputs, w: metrics.Window) -> dict[str, Any] | None:
@@ -139,6 +161,7 @@ def summary(reader: BagReader, x_from: float | None = None, x_to: float | None =
         out["work_per_wheel_J"] = dict.fromkeys(run.wheel_joints)
         run.notes.append("effective work not computed: no wheel joint states")
     out["wheel_joints"] = list(run.wheel_joints)
+    out["chatter"] = _chatter(run, w, inp)
     if run.motion is not None:
         length = path_length(run.motion, w.t_from, w.t_to)
         out["path_length_m"] = length
@@ -211,6 +234,11 @@ def format_summary(d: dict[str, Any]) -> str:
         err = d.get("work_rel_error")
         lines.append(f"sim truth work:      {d['sim_effective_work_J']:.2f} J"
                      + (f" (recorded vs truth {100 * err:+.2f} %)" if err is not None else ""))
+    c = d.get("chatter") or {}
+    if c.get("command_step_rms") is not None or c.get("effort_step_rms") is not None:
+        lines.append(f"chatter (step RMS):  wheel command {_f(c.get('command_step_rms'), '.4f')}"
+                     f" rad/s, effort {_f(c.get('effort_step_rms'), '.4f')} N*m (largest "
+                     "wheel; change from one period / sample to the next)")
     s = d.get("slip")
     if s and s.get("estimated"):
         lines.append(f"slip (estimated from encoders and motion; clock offset "

@@ -40,7 +40,13 @@ class PidParams:
     kd : float
         Derivative gain [s] (paper: 2), applied to the measured speed.
     tau_d : float
-        Time constant [s] of the first-order filter on the derivative (0 = none).
+        Time constant [s] of an extra first-order filter on the derivative (0 = none,
+        the default: the derivative is taken of the filtered measurement).
+    tau_m : float
+        Time constant [s] of the measurement filter: two first-order stages in
+        series (critically damped, ``1/(1 + tau_m s)^2``) on ``v_m`` before the P and D
+        terms; 0 = none.  It keeps the loop's gain below 1 where the one-period delay
+        of a sampled loop turns the phase (docs/controller-core.md, "Loop analysis").
     v_min, v_max : float
         Output limits on v_c [m/s], ``v_min < v_max``.
     stop_speed : float
@@ -58,7 +64,10 @@ class PidParams:
     ki: float = bounded(0.0, "integral gain [1/s] (paper: 0)", lo=0.0, hi=1000.0)
     kd: float = bounded(2.0, "derivative gain [s] (paper: 2), on the measurement", lo=0.0,
                         hi=1000.0)
-    tau_d: float = bounded(0.1, "derivative low-pass time constant [s]", lo=0.0, hi=10.0)
+    tau_d: float = bounded(0.0, "extra derivative low-pass time constant [s] (the "
+                           "measurement filter already smooths it)", lo=0.0, hi=10.0)
+    tau_m: float = bounded(0.5, "time constant [s] of each of the two measurement "
+                           "low-pass stages (0 = none)", lo=0.0, hi=10.0)
     v_min: float = bounded(-0.5, "lower saturation of v_c [m/s]", lo=-10.0, hi=0.0)
     v_max: float = bounded(0.5, "upper saturation of v_c [m/s]", lo=0.0, hi=10.0)
     stop_speed: float = bounded(1e-4, "|v_d| at or below which v_c = 0 [m/s] (< 0: off)",
@@ -99,10 +108,11 @@ class VelocityCompensator:
         self.reset()
 
     def reset(self) -> None:
-        """Clear the integrator, the derivative filter and the last measurement."""
+        """Clear the integrator, the filters and the last measurement."""
         self._integral = 0.0
         self._d_filt = 0.0
         self._v_prev: float | None = None
+        self._m1 = self._m2 = 0.0
         self._last = PidOutput(0.0, 0.0, 0.0, 0.0, False, True)
 
     @property
@@ -119,6 +129,19 @@ class VelocityCompensator:
         if not math.isfinite(v_d) or abs(v_d) <= self.params.stop_speed:
             return 0.0
         return self._sat(v_d)
+
+    def _filtered(self, v_m: float, dt: float) -> float:
+        """``v_m`` [m/s] through the two measurement stages (started at the first value)."""
+        tau = self.params.tau_m
+        if tau <= 0.0:
+            return v_m
+        if self._v_prev is None:
+            self._m1 = self._m2 = v_m
+            return v_m
+        a = dt / (tau + dt)
+        self._m1 += a * (v_m - self._m1)
+        self._m2 += a * (self._m1 - self._m2)
+        return self._m2
 
     def update(self, v_d: float, v_measured: float, dt: float,
                enabled: bool = True) -> PidOutput:
@@ -145,12 +168,13 @@ class VelocityCompensator:
             return self._last
         if not math.isfinite(v_measured):
             return PidOutput(self._last.v_c, 0.0, 0.0, 0.0, self._last.saturated, False)
-        e = v_d - v_measured
+        v_f = self._filtered(v_measured, dt)
+        e = v_d - v_f
         if self._v_prev is not None:
-            d_raw = min(max(-(v_measured - self._v_prev) / dt, -p.max_accel), p.max_accel)
+            d_raw = min(max(-(v_f - self._v_prev) / dt, -p.max_accel), p.max_accel)
             a = dt / (p.tau_d + dt)
             self._d_filt += a * (d_raw - self._d_filt)
-        self._v_prev = v_measured
+        self._v_prev = v_f
         d_term = p.kd * self._d_filt
         p_term = p.kp * e
         trial_i = self._integral + e * dt

@@ -45,6 +45,10 @@ class RunMetrics:
     omega_limit_fraction : share of the window's periods in which a wheel turned at
         98 % of omega_max or more [-]
     torque_limit_fraction : share in which a wheel motor gave 98 % of t_max or more [-]
+    command_step_rms : chatter: RMS of the wheel command's change from one control
+        period to the next, the largest over the wheels [rad/s]
+    effort_step_rms : chatter: RMS of the wheel effort's change between joint-state
+        samples, the largest over the wheels [N*m]
     """
 
     effective_work: float | None = None
@@ -58,6 +62,8 @@ class RunMetrics:
     sim_effective_work: float | None = None
     omega_limit_fraction: float | None = None
     torque_limit_fraction: float | None = None
+    command_step_rms: float | None = None
+    effort_step_rms: float | None = None
 
     @classmethod
     def from_summary(cls, summ: Mapping[str, Any], **tracked: float | None) -> RunMetrics:
@@ -65,7 +71,10 @@ class RunMetrics:
         slip = summ.get("slip") or {}
         per = slip.get("mean_per_wheel") or {}
         per_t = tuple(float(v) for v in per.values()) if per else None
-        return cls(effective_work=_num(summ.get("effective_work_J")),
+        chatter = summ.get("chatter") or {}
+        return cls(command_step_rms=_num(chatter.get("command_step_rms")),
+                   effort_step_rms=_num(chatter.get("effort_step_rms")),
+                   effective_work=_num(summ.get("effective_work_J")),
                    time=_num(summ.get("traverse_time_s")),
                    mean_speed=_num(summ.get("mean_speed_mps")),
                    slip_mean=(sum(per_t) / len(per_t)) if per_t else None,
