@@ -97,14 +97,16 @@ def noise_markdown(rep: NoiseReport) -> str:
         "odometry of the real rover), x0 from 1.5 m to 4 m.",
         "",
         "| odom noise [m/s] | method | effective work [J] | time [s] | mean speed [m/s] | "
-        "slip spread [-] | slip MAE est. vs true [-] |",
-        "|---|---|---|---|---|---|---|",
+        "slip spread [-] | slip MAE est. vs true [-] | chatter: command [rad/s] | "
+        "chatter: effort [N m] |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rep.runs:
         m = r.result.metrics
         lines.append(f"| {r.noise:g} | {r.variant} | {_f(m.effective_work, 1)} | "
                      f"{_f(m.time, 2)} | {_f(m.mean_speed, 4)} | {_f(m.slip_spread, 4)} | "
-                     f"{_f(m.slip_mae, 4)} |")
+                     f"{_f(m.slip_mae, 4)} | {_f(m.command_step_rms, 4)} | "
+                     f"{_f(m.effort_step_rms, 4)} |")
     by = {(r.noise, r.variant): r for r in rep.runs if r.result.ok}
     noisy = max((r.noise for r in rep.runs), default=0.0)
     a, b, c = by.get((0.0, "M3")), by.get((noisy, "M3")), by.get((noisy, "M3, k_d = 0"))

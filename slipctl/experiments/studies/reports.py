@@ -110,6 +110,12 @@ def table3_markdown(rep: Table3Report) -> str:
         "",
         rep.table_markdown,
         "",
+        "Chatter: the RMS of the wheel command's change from one control period to the "
+        "next, and of the wheel effort's between joint-state samples, for the wheel where "
+        "it is largest, over the window (`bag summary` reports it per wheel; "
+        "[controller-core.md](controller-core.md#loop-analysis) explains the limit cycle "
+        "it exposed).",
+        "",
         "What the paper concludes, and what our runs say:",
         "",
     ]

@@ -62,7 +62,8 @@ def _cell(values: list[float | None]) -> Cell:
 
 Table = dict[str, dict[str, dict[str, Cell]]]
 #: The metrics Table 3 tabulates (RunMetrics field names).
-TABLE_METRICS = ("effective_work", "time", "mean_speed", "slip_spread", "slip_mae")
+TABLE_METRICS = ("effective_work", "time", "mean_speed", "slip_spread", "slip_mae",
+                 "command_step_rms", "effort_step_rms")
 
 
 def aggregate(runs: Sequence[RunResult]) -> Table:
@@ -133,8 +134,9 @@ def findings(agg: Table, v_d: float) -> list[Finding]:
 def format_table(agg: Table) -> str:
     """Markdown Table 3, ours beside the paper's, with M2/M1 and M3/M1 ratios."""
     lines = ["| terrain | method | effective work [J] | paper [J] | time [s] | paper [s] | "
-             "mean speed [m/s] | slip spread [-] | slip MAE est. vs true [-] |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "mean speed [m/s] | slip spread [-] | slip MAE est. vs true [-] | "
+             "chatter: command [rad/s] | chatter: effort [N m] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for terrain in sorted(agg):
         rows = agg[terrain]
         for m in METHODS:
@@ -146,7 +148,8 @@ def format_table(agg: Table) -> str:
                 f"| {terrain} | {m} | {c['effective_work'].fmt(1)} | "
                 f"{pw if math.isfinite(pw) else '-'} | {c['time'].fmt(2)} | "
                 f"{pt if math.isfinite(pt) else '-'} | {c['mean_speed'].fmt(4)} | "
-                f"{c['slip_spread'].fmt(4)} | {c['slip_mae'].fmt(4)} |")
+                f"{c['slip_spread'].fmt(4)} | {c['slip_mae'].fmt(4)} | "
+                f"{c['command_step_rms'].fmt(4)} | {c['effort_step_rms'].fmt(4)} |")
     lines += ["", "| terrain | ratio | ours: work | paper: work | ours: time | paper: time |",
               "|---|---|---|---|---|---|"]
     for terrain in sorted(agg):
