@@ -62,6 +62,21 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     f2.add_argument("--docs-dir", default="docs", help="documentation folder (default docs)")
     f2.set_defaults(func=run_fig2_cmd)
 
+    lp = esub.add_parser(
+        "loop", help="M3's speed loop at 100 Hz: measured plant, gain and phase margins",
+        description="Measures the plant (body speed against v_c, on the simulated rover, "
+                    "with the graph's one-period delay) and tabulates the gain and phase "
+                    "margins of the compensator's loop before issue 23 and for measurement "
+                    "filters tau_m (loop.md and loop_analysis.png; docs/controller-core.md "
+                    "explains them). About 10 s.")
+    lp.add_argument("--out", default="out/loop", help="output folder (default out/loop)")
+    lp.add_argument("--write-docs", action="store_true",
+                    help="also update the 'loop-analysis' section of docs/results.md and "
+                         "docs/loop_analysis.png")
+    lp.add_argument("--docs-dir", default="docs", help="documentation folder (default docs)")
+    lp.add_argument("--json", action="store_true", help="print JSON instead of text")
+    lp.set_defaults(func=run_loop_cmd)
+
     run = esub.add_parser("run", help="one closed-loop run through the ROS graph",
                           description="One run: terrain, method, speed; records a bag and "
                                       "prints the paper's metrics computed from it. The run "
@@ -165,6 +180,20 @@ def _exit_code(runs: list[Any]) -> int:
 
 def _csv(text: str) -> list[str]:
     return [t.strip() for t in text.split(",") if t.strip()]
+
+
+def run_loop_cmd(args: argparse.Namespace) -> int:
+    """``experiment loop``."""
+    from slipctl.experiments.engine.outputs import Outputs
+    from slipctl.experiments.studies.loop import loop_markdown, loop_study
+
+    rep = loop_study(Outputs(Path(args.out), Path(args.docs_dir) if args.write_docs else None))
+    if args.json:
+        print_json(rep.to_json())
+    else:
+        print(loop_markdown(rep))
+        print(f"plot: {rep.plot}")
+    return 0
 
 
 def run_fig2_cmd(args: argparse.Namespace) -> int:
