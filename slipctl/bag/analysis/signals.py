@@ -23,6 +23,7 @@ time), else the receive time.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
@@ -272,7 +273,8 @@ def load_run(reader: BagReader, inputs: BagInputs | None = None,
         run.v_d = Series(times(cv), np.array([m.get("twist", m)["linear"]["x"]
                                               for *_, m in cv]))
     wc = buf.get(inp.wheel_commands, []) if inp.wheel_commands != jtopic else []
-    wc = [item for item in wc if len(item[2].get("data", ())) >= len(joints)]
+    wc = [(lt, _answered(m) or s, m) for lt, s, m in wc
+          if len(m.get("data", ())) >= len(joints)]
     if wc:
         run.command = Series(times(wc), np.array([list(m["data"])[:len(joints)]
                                                   for *_, m in wc], dtype=float))
@@ -288,6 +290,17 @@ def load_run(reader: BagReader, inputs: BagInputs | None = None,
     if sw:
         run.sim_work = Series(times(sw), np.array([m["data"] for *_, m in sw], float))
     return run
+
+
+_ANSWERS = re.compile(r";answers=(\d+)\.(\d{9})$")
+
+
+def _answered(msg: Decoded) -> float | None:
+    """The sample stamp [s] a wheel command answers (our mux's layout label
+    ``wheel;answers=SEC.NANOSEC``), else None (then the receive time is used)."""
+    dims = (msg.get("layout") or {}).get("dim") or []
+    m = _ANSWERS.search(str(dims[0].get("label", ""))) if dims else None
+    return int(m.group(1)) + 1e-9 * int(m.group(2)) if m else None
 
 
 def _joints(run: Run, t: np.ndarray, msgs: list[Decoded], inp: BagInputs) -> None:
