@@ -190,3 +190,17 @@ def test_the_papers_gains_settle_with_a_one_period_delay(t_plant: float) -> None
     _, vc_old = _closed_loop(old, np.full(1500, 0.1), slip=0.2, t_plant=t_plant)
     if t_plant <= 0.1:
         assert np.ptp(vc_old[-500:]) > 1.0          # a limit cycle between the limits
+
+
+def test_a_spike_through_the_measurement_filter_is_spread_not_saturating() -> None:
+    # defaults (tau_m = 0.5 s): one sample of 1.9 m/s at v = v_d = 0.2 m/s enters the
+    # first stage as a * 1.7 = 0.033 m/s and the second one as a few mm/s at most
+    # (measured: v_c dips by 0.146 m/s after 0.16 s, 0.008 m/s left after 2.5 s)
+    pid = VelocityCompensator()
+    for _ in range(50):
+        pid.update(0.2, 0.2, 0.01)
+    out = [pid.update(0.2, 1.9, 0.01)] + [pid.update(0.2, 0.2, 0.01) for _ in range(300)]
+    dev = np.array([o.v_c - 0.2 for o in out])
+    assert not any(o.saturated for o in out)
+    assert np.abs(dev).max() < 0.16
+    assert abs(dev[250]) < 0.01
