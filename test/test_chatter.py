@@ -65,3 +65,30 @@ def test_step_rms_of_an_alternating_signal() -> None:
     assert rms[0] == pytest.approx(0.1)
     assert rms[1] == 0.0
     assert step_rms(t, v, Window(0.5, 1.0)) == [None, None]
+
+
+def test_the_loop_study_finds_the_limit_cycle_and_its_cure() -> None:
+    # a plant that answers in the next period with a lag of 2 periods (y[n] = 1 - 0.5^n,
+    # |P(-1)| = 0.5/1.5 = 1/3): before, the controller's Nyquist gain 29 gives |L| = 9.7
+    # (-19.7 dB of gain margin); after, |L| there is far below 1 and the phase margin
+    # positive
+    from slipctl.core.control.pid import PidParams
+    from slipctl.experiments.studies.loop import (
+        BEFORE,
+        controller_impulse,
+        frequency_response,
+        grid,
+        margins,
+    )
+
+    n = np.arange(400)
+    h = np.diff(np.concatenate([[0.0], 1.0 - 0.5 ** n]))
+    theta = grid()
+    P = frequency_response(h)
+    K0 = frequency_response(controller_impulse(BEFORE))
+    before = margins(K0 * P, K0, theta)
+    assert before.gain_margin_db == pytest.approx(-20 * np.log10(29.048 / 3), abs=0.1)
+    K1 = frequency_response(controller_impulse(PidParams()))
+    after = margins(K1 * P, K1, theta)
+    assert after.gain_margin_db > 20.0
+    assert after.phase_margin_deg is not None and after.phase_margin_deg > 30.0

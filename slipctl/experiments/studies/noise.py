@@ -120,6 +120,9 @@ def noise_markdown(rep: NoiseReport) -> str:
                   f"k_d = 2) cost M3 {100 * (_work(b) / _work(a) - 1):+.1f} % of energy "
                   "against noise-free odometry; with k_d = 0, "
                   f"{100 * (_work(c) / _work(a) - 1):+.1f} %. " + m12 +
-                  " The derivative of a noisy speed at 100 Hz is what drives the wheels to "
-                  "chatter."]
+                  " M3's wheel commands with the noise change by "
+                  f"{_f(b.result.metrics.command_step_rms, 4)} rad/s RMS a period (k_d = 0: "
+                  f"{_f(c.result.metrics.command_step_rms, 4)}): the measurement filter "
+                  "keeps the noise out of the wheels (docs/controller-core.md, loop "
+                  "analysis)."]
     return "\n".join(lines)
