@@ -13,20 +13,24 @@
   differentiated (:mod:`slipctl.core.offline.trajectory`, glitches rejected),
   fixes put in a local plane and smoothed by their noise
   (:mod:`slipctl.bag.analysis.gnss`);
-* ``/cmd_vel`` (v_d), a recorded slip topic, ``/sim/effective_work``, ``/clock``.
+* ``/cmd_vel`` (v_d), the wheel velocity commands (``BagInputs.wheel_commands``,
+  ros2_control's ``/wheel_velocity_controller/commands``: Float64MultiArray, the first
+  k values taken as wheels 1..k), a recorded slip topic, ``/sim/effective_work``,
+  ``/clock``.
 
 Time, one rule per topic, stated in the report (``Run.time_rules``): the header
 stamps when at least 90 % of the topic's messages have a non-zero one (the
 others, e.g. a first message stamped 0 at a simulation's start, take their
 receive time); else (no stamps, or few: two clocks in one stream) the receive
-time of every message, mapped through ``/clock`` when the bag has it (the simulator may run
-faster than real time).  The timing of each stream (median interval, bunched
+time of every message, mapped through ``/clock`` when the bag has it (the simulator
+may run faster than real time).  The timing of each stream (median interval, bunched
 samples, repeats, out of order, gaps) is measured (``Run.timing``,
 :mod:`slipctl.core.offline.stamps`).
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
@@ -50,6 +54,8 @@ from slipctl.core.offline.wheel_slip import WheelSpeedScale
 
 SLIP_TOPICS = ("/slip_estimator/slip", "/sim/slip")
 SIM_WORK_TOPIC = "/sim/effective_work"
+#: The wheel velocity command topic of a ros2_control rover (and of ours).
+WHEEL_COMMANDS = "/wheel_velocity_controller/commands"
 JOINT_STATE = "sensor_msgs/msg/JointState"
 #: Motion message types, most preferred first.
 MOTION_TYPES = ("nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseStamped",
@@ -80,6 +86,7 @@ class BagInputs:
     window: float = 0.2
     glitch: GlitchFilter = field(default_factory=GlitchFilter)
     clock_offset: float | None = None
+    wheel_commands: str = WHEEL_COMMANDS
 
 
 @dataclass
@@ -111,6 +118,7 @@ class Run:
     x: Series | None = None            # motion position x [m]
     v_body: Series | None = None       # body forward velocity [m/s]
     v_d: Series | None = None          # /cmd_vel linear.x [m/s]
+    command: Series | None = None      # (n, k) wheel velocity commands [rad/s]
     slip: Series | None = None         # (n, k) [-]
     slip_topic: str | None = None
     sim_work: Series | None = None     # cumulative [J]
@@ -241,8 +249,8 @@ def load_run(reader: BagReader, inputs: BagInputs | None = None,
     jtopic = pick_joint_topic(reader, inp.joint_states, joints)
     mtopic = pick_motion_topic(reader, inp.motion)
     slip_topic = next((t for t in SLIP_TOPICS if t in have), None)
-    wanted = [t for t in (jtopic, mtopic, "/cmd_vel", "/clock", SIM_WORK_TOPIC, slip_topic)
-              if t is not None and t in have]
+    wanted = [t for t in (jtopic, mtopic, "/cmd_vel", "/clock", SIM_WORK_TOPIC, slip_topic,
+                          inp.wheel_commands) if t is not None and t in have]
     clock_log: list[int] = []
     clock_sim: list[float] = []
     buf: dict[str, list[tuple[int, float | None, Decoded]]] = {t: [] for t in wanted}
@@ -294,6 +302,12 @@ def load_run(reader: BagReader, inputs: BagInputs | None = None,
     if cv:  # geometry_msgs/Twist, or TwistStamped
         run.v_d = Series(times(cv), np.array([m.get("twist", m)["linear"]["x"]
                                               for *_, m in cv]))
+    wc = buf.get(inp.wheel_commands, []) if inp.wheel_commands != jtopic else []
+    wc = [(lt, _answered(m) or s, m) for lt, s, m in wc
+          if len(m.get("data", ())) >= len(joints)]
+    if wc:
+        run.command = Series(times(wc), np.array([list(m["data"])[:len(joints)]
+                                                  for *_, m in wc], dtype=float))
     if slip_topic and buf.get(slip_topic):
         items = buf[slip_topic]
         arr = [np.asarray(m.get("data", []), float) for *_, m in items]
@@ -306,6 +320,17 @@ def load_run(reader: BagReader, inputs: BagInputs | None = None,
     if sw:
         run.sim_work = Series(times(sw), np.array([m["data"] for *_, m in sw], float))
     return run
+
+
+_ANSWERS = re.compile(r";answers=(\d+)\.(\d{9})$")
+
+
+def _answered(msg: Decoded) -> float | None:
+    """The sample stamp [s] a wheel command answers (our mux's layout label
+    ``wheel;answers=SEC.NANOSEC``), else None (then the receive time is used)."""
+    dims = (msg.get("layout") or {}).get("dim") or []
+    m = _ANSWERS.search(str(dims[0].get("label", ""))) if dims else None
+    return int(m.group(1)) + 1e-9 * int(m.group(2)) if m else None
 
 
 def _joints(run: Run, t: np.ndarray, msgs: list[Decoded], inp: BagInputs) -> None:

@@ -97,14 +97,16 @@ def noise_markdown(rep: NoiseReport) -> str:
         "odometry of the real rover), x0 from 1.5 m to 4 m.",
         "",
         "| odom noise [m/s] | method | effective work [J] | time [s] | mean speed [m/s] | "
-        "slip spread [-] | slip MAE est. vs true [-] |",
-        "|---|---|---|---|---|---|---|",
+        "slip spread [-] | slip MAE est. vs true [-] | chatter: command [rad/s] | "
+        "chatter: effort [N m] |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rep.runs:
         m = r.result.metrics
         lines.append(f"| {r.noise:g} | {r.variant} | {_f(m.effective_work, 1)} | "
                      f"{_f(m.time, 2)} | {_f(m.mean_speed, 4)} | {_f(m.slip_spread, 4)} | "
-                     f"{_f(m.slip_mae, 4)} |")
+                     f"{_f(m.slip_mae, 4)} | {_f(m.command_step_rms, 4)} | "
+                     f"{_f(m.effort_step_rms, 4)} |")
     by = {(r.noise, r.variant): r for r in rep.runs if r.result.ok}
     noisy = max((r.noise for r in rep.runs), default=0.0)
     a, b, c = by.get((0.0, "M3")), by.get((noisy, "M3")), by.get((noisy, "M3, k_d = 0"))
@@ -118,6 +120,9 @@ def noise_markdown(rep: NoiseReport) -> str:
                   f"k_d = 2) cost M3 {100 * (_work(b) / _work(a) - 1):+.1f} % of energy "
                   "against noise-free odometry; with k_d = 0, "
                   f"{100 * (_work(c) / _work(a) - 1):+.1f} %. " + m12 +
-                  " The derivative of a noisy speed at 100 Hz is what drives the wheels to "
-                  "chatter."]
+                  " M3's wheel commands with the noise change by "
+                  f"{_f(b.result.metrics.command_step_rms, 4)} rad/s RMS a period (k_d = 0: "
+                  f"{_f(c.result.metrics.command_step_rms, 4)}): the measurement filter "
+                  "keeps the noise out of the wheels (docs/controller-core.md, loop "
+                  "analysis)."]
     return "\n".join(lines)
