@@ -13,8 +13,6 @@ from slipctl.core.control.modes import (
     SlipLimits,
     all_finite,
     slip_ff_wheel_speeds,
-    stale_inputs,
-    watchdog_stop,
     wheel_speeds,
 )
 from slipctl.core.rover.params import ParameterError
@@ -97,19 +95,3 @@ def test_non_finite_guard() -> None:
     with pytest.raises(ParameterError, match="'drop'"):
         NonFiniteGuard(fallback="drop")
     assert all_finite(1.0, [2.0, 3.0]) and not all_finite(1.0, [np.nan]) and not all_finite("x")
-
-
-def test_watchdog() -> None:
-    assert not watchdog_stop({"cmd_vel": 0.1, "odom": 0.02}, 0.5)
-    assert stale_inputs({"cmd_vel": 0.6, "odom": 0.02, "joints": None}, 0.5) == (
-        "cmd_vel", "joints")
-    assert watchdog_stop({"odom": float("nan")}, 0.5)
-    # a clock step back: the message's age is unknown, so the wheels stop
-    assert watchdog_stop({"odom": -0.3}, 0.5)
-    assert not watchdog_stop({"odom": -0.0005}, 0.5)              # jitter, still fresh
-    assert stale_inputs({"cmd_vel": 0.6, "odom": 0.6}, {"cmd_vel": 1.0, "odom": 0.5}) == (
-        "odom",)
-    with pytest.raises(ParameterError, match="'odom'"):
-        stale_inputs({"odom": 0.1}, {"cmd_vel": 1.0})
-    with pytest.raises(ParameterError, match="timeout"):
-        watchdog_stop({"odom": 0.1}, 0.0)

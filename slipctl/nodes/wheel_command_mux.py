@@ -27,13 +27,13 @@ import re
 from typing import Any
 
 import numpy as np
+from geometry_msgs.msg import Twist
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
 from slipctl.core.control.modes import (
-    CLOCK_JITTER,
     Mode,
     NonFiniteGuard,
     RateLimiter,
@@ -42,11 +42,25 @@ from slipctl.core.control.modes import (
     command,
     command_vector,
 )
+from slipctl.core.control.stop import (
+    COMMANDED,
+    ClockStepWatch,
+    StopInputs,
+    asks_standstill,
+    stop_reasons,
+)
 from slipctl.core.errors import DomainError
+from slipctl.core.inputs.plausibility import InputLimits
 from slipctl.core.inputs.timing import SampleClock
 from slipctl.core.rover.preset import load_rover
 from slipctl.ros import topics
-from slipctl.ros.convert import WATCHDOG, decode_targets, encode_command, vector
+from slipctl.ros.convert import (
+    WATCHDOG,
+    decode_targets,
+    encode_command,
+    twist_values,
+    vector,
+)
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import ClockLiveliness, Freshness
 from slipctl.ros.logs import ProblemLog, ros_seconds
@@ -55,6 +69,9 @@ from slipctl.ros.rover_params import shearing_radius_spec, steering_limit_spec
 from slipctl.ros.timeouts import input_timeout_spec
 
 _ZEROS = np.zeros(4)
+#: /cmd_vel is read here only for a stop: any finite command up to the largest allowed
+#: plausibility bound is looked at (the nodes that steer by it refuse and log the rest).
+_ANY_COMMAND = InputLimits(max_body_speed=100.0, max_body_rate=100.0)
 
 
 def param_specs() -> list[ParamSpec]:
@@ -94,10 +111,10 @@ class WheelCommandMuxNode(Node):
         live = ClockLiveliness(self, float(self._p["input_timeout"])) if self._sim_time else None
         self._fresh = {k: Freshness(self, self._sim_time, live) for k in ("targets", "slip")}
         self._targets_stamp = 0.0                  # stamp [s] of the last targets
-        self._ros_last = ros_seconds(self)
-        self._clock_fault = ""
+        self._clock_watch = ClockStepWatch(ros_seconds(self))
         self._steer = np.zeros(4)
         self._estop = False
+        self._standstill = False                   # the latest /cmd_vel asks to stand
         self._stopped = True
         self._pub_wheels = self.create_publisher(Float64MultiArray, topics.WHEEL_COMMANDS, 10)
         self._pub_steer = self.create_publisher(Float64MultiArray, topics.STEERING_COMMANDS,
@@ -108,6 +125,8 @@ class WheelCommandMuxNode(Node):
         self.create_subscription(Float64MultiArray, topics.WHEEL_TARGETS, self._on_targets,
                                  10, raw=True)
         self.create_subscription(Float64MultiArray, topics.SLIP, self._on_slip, 10, raw=True)
+        # a stop is obeyed on arrival, not a control period (and a clock) later
+        self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, 10, raw=True)
         self.create_service(SetBool, "~/estop", self._on_estop)
         self.create_timer(self._p["watchdog_period"], self._watchdog,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -143,60 +162,60 @@ class WheelCommandMuxNode(Node):
             return
         self._fresh["slip"].mark()
 
+    def _on_cmd_vel(self, msg: Twist | bytes) -> None:
+        try:
+            v_d, yaw_rate = twist_values(msg, _ANY_COMMAND)
+        except DomainError:
+            return                    # refused and logged by the nodes that steer by it
+        self._standstill = asks_standstill(v_d, yaw_rate)
+        if self._standstill:
+            self._watchdog()
+
     def _on_estop(self, request: SetBool.Request, response: SetBool.Response
                   ) -> SetBool.Response:
         self._estop = bool(request.data)
         if self._estop:
-            self._stop("e-stop", tag=WATCHDOG)
+            self._stop("e-stop", tag=WATCHDOG, commanded=True)
         response.success = True
         response.message = "e-stop engaged" if self._estop else "e-stop released"
         self.get_logger().warning(response.message)
         return response
 
     # ----------------------------------------------------------------- health
-    def _faults(self) -> list[str]:
-        """Why the law must not run now (empty: it may), by the rules of
-        :mod:`slipctl.ros.freshness` and the ROS clock's own health."""
+    def _faults(self, no_targets: str = "") -> tuple[str, ...]:
+        """Why the law must not run now (empty: it may), by
+        :func:`slipctl.core.control.stop.stop_reasons` on this instant's facts."""
         now = ros_seconds(self)
-        out = []
-        if self._estop:
-            out.append("e-stop")
-        if now < self._ros_last - CLOCK_JITTER:
-            self._clock_fault = (f"ROS clock jumped back from {self._ros_last:.3f} s "
-                                 f"to {now:.3f} s")
-            self._stamps.reset()
-        elif now > self._ros_last:
-            self._clock_fault = ""
-        self._ros_last = now
-        if self._clock_fault:
-            out.append(self._clock_fault)
         timeout = float(self._p["input_timeout"])
         inputs = ("targets", "slip") if self._mode is Mode.SLIP_FF else ("targets",)
-        for name in inputs:
-            why = self._fresh[name].stale(timeout)
-            if why:
-                out.append(f"{name} {why}" if why != "never received" else f"no {name} yet")
-        lead = self._targets_stamp - now
-        if self._sim_time and self._fresh["targets"].received and lead > timeout:
-            out.append(f"the simulated clock stopped: it is {lead:.2f} s behind the "
-                       "driver's stamps")
-        return out
+        driver = self._sim_time and self._fresh["targets"].received
+        return stop_reasons(StopInputs(
+            timeout=timeout, estop=self._estop, standstill=self._standstill,
+            clock_fault=self._clock_watch.update(now),
+            stale={name: self._fresh[name].stale(timeout) for name in inputs},
+            no_targets=no_targets,
+            lead=self._targets_stamp - now if driver else None))
 
     # ----------------------------------------------------------------- output
-    def _stop(self, why: str, tag: int) -> None:
+    def _stop(self, why: str, tag: int, commanded: bool = False) -> None:
         self._limiter.reset(np.zeros(4))
         self._stamps.reset()
         self._pub_wheels.publish(encode_command(_ZEROS, tag, out=self._msg_wheels))
         if not self._stopped:
-            self.get_logger().warning(f"wheels stopped: {why}")
+            log = self.get_logger()
+            (log.info if commanded else log.warning)(f"wheels stopped: {why}")
         else:
             self._held.info(re.sub(r"[-+\d.]+", "#", why), f"wheels held at zero: {why}")
         self._stopped = True
 
     def _watchdog(self) -> None:
-        faults = self._faults()
+        self._stop_if(self._faults(), tag=WATCHDOG)
+
+    def _stop_if(self, faults: tuple[str, ...], tag: int) -> bool:
+        """Stop when there are ``faults``; whether it did."""
         if faults:
-            self._stop("; ".join(faults), tag=WATCHDOG)
+            self._stop("; ".join(faults), tag, commanded=set(faults) <= set(COMMANDED))
+        return bool(faults)
 
     def _on_targets(self, msg: Float64MultiArray | bytes) -> None:
         try:
@@ -206,12 +225,9 @@ class WheelCommandMuxNode(Node):
             return
         self._fresh["targets"].mark()
         self._targets_stamp = tm.stamp_ns * 1e-9
-        faults = self._faults()
-        if tm.targets is None:
-            faults.append("the inverse kinematics has no targets")
-        if faults:
-            self._stop("; ".join(faults), tag=tm.stamp_ns)   # an answer: the driver steps on
-            return
+        no_targets = "the inverse kinematics has no targets" if tm.targets is None else ""
+        if self._stop_if(self._faults(no_targets), tag=tm.stamp_ns):   # an answer: the
+            return                                                       # driver steps on
         assert tm.targets is not None
         mode = self._mode
         try:

@@ -1,4 +1,5 @@
-"""Is an input fresh?  The clock rules of docs/safety.md, in one place.
+"""Is an input fresh?  The clock rules of docs/safety.md (judged by
+:func:`slipctl.core.control.stop.staleness`), fed from the node's clocks.
 
 * On a real rover (``use_sim_time`` false) an input is stale when it has not
   arrived for ``timeout`` seconds of the steady clock: the ROS clock is the system
@@ -23,6 +24,7 @@ from rclpy.node import Node
 from rclpy.qos import LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from slipctl.core.control.stop import Arrival, staleness
 from slipctl.ros import topics
 from slipctl.ros.logs import ros_seconds
 
@@ -108,17 +110,15 @@ class Freshness:
         """Steady seconds since the last arrival (inf before the first)."""
         return float("inf") if self._steady is None else time.monotonic() - self._steady
 
-    def stale(self, timeout: float) -> str:
-        """Why the input is stale after ``timeout`` [s] (empty string: it is fresh)."""
+    def arrival(self) -> Arrival:
+        """How long ago the input last arrived, on the steady and the ROS clock [s]."""
         if self._steady is None or self._ros is None:
-            return "never received"
-        steady = time.monotonic() - self._steady
-        if not self.sim_time:
-            return f"not received for {steady:.2f} s" if steady > timeout else ""
-        age = ros_seconds(self._node) - self._ros
-        if age > timeout:
-            return f"{age:.2f} s old on the simulated clock"
+            return Arrival(None, None)
+        return Arrival(time.monotonic() - self._steady, ros_seconds(self._node) - self._ros)
+
+    def stale(self, timeout: float) -> str:
+        """Why the input is stale after ``timeout`` [s] (empty string: it is fresh), by
+        :func:`slipctl.core.control.stop.staleness`."""
         live = self._liveliness
-        if live is not None and steady > timeout and live.gone():
-            return f"not received for {steady:.2f} s (the simulator's /clock is gone)"
-        return ""
+        return staleness(self.arrival(), timeout, sim_time=self.sim_time,
+                         clock_gone=None if live is None else live.gone)

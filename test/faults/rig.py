@@ -81,6 +81,9 @@ class FakeRover:
     commands: list[Received] = field(default_factory=list)
     alive: bool = True
     clock_frozen: bool = False
+    #: simulated time stands still: /clock repeats its last value and the sensors keep
+    #: coming stamped with it (a paused simulator that still publishes)
+    time_still: bool = False
 
     def attach(self) -> FakeRover:
         n = self.node
@@ -116,7 +119,8 @@ class FakeRover:
         del self._past[:-100]
         if self.sim_clock:
             # sensors keep their own time base; a frozen /clock just stops being sent
-            self.sim_time_ns += round(dt * 1e9)
+            if not self.time_still:
+                self.sim_time_ns += round(dt * 1e9)
             if not self.clock_frozen:
                 self._send("clock", self._pub_clock,
                            Clock(clock=time_from_ns(self.sim_time_ns)))
@@ -208,6 +212,7 @@ class CmdSource:
     def __init__(self, node: Node, v: float = 0.2, yaw_rate: float = 0.0) -> None:
         self.v, self.yaw_rate = v, yaw_rate
         self.tamper: Tamper | None = None
+        self.sent: list[tuple[float, float, float]] = []     # (steady time [s], v, yaw rate)
         self._pub = node.create_publisher(Twist, topics.CMD_VEL, 10)
         node.create_timer(0.05, self._tick)
 
@@ -218,6 +223,7 @@ class CmdSource:
             t = self.tamper(t)
         if t is not None:
             self._pub.publish(t)
+            self.sent.append((time.monotonic(), float(t.linear.x), float(t.angular.z)))
 
 
 @dataclass

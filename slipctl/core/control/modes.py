@@ -12,14 +12,13 @@
 and the estimated slips into wheel speeds *and* steering angles.  Then
 :class:`RateLimiter` (speed and acceleration limits), :func:`command_vector` (the
 one validation and clip of a command vector, used by the mux and the simulated
-driver), :class:`NonFiniteGuard` and the pure watchdog :func:`stale_inputs` /
-:func:`watchdog_stop`.
+driver) and :class:`NonFiniteGuard`.  When the law must not run at all is decided by
+:func:`slipctl.core.control.stop.stop_reasons`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import Enum
 
@@ -27,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from slipctl.core.errors import DomainError
-from slipctl.core.rover.params import ParameterError, _check, bounded, check_bounds
+from slipctl.core.rover.params import ParameterError, bounded, check_bounds
 from slipctl.core.terramechanics.slip import wheel_speed_for
 
 FloatArray = NDArray[np.float64]
@@ -296,38 +295,3 @@ def all_finite(*values: ArrayLike) -> bool:
         return all(bool(np.all(np.isfinite(np.asarray(v, dtype=float)))) for v in values)
     except (TypeError, ValueError):
         return False
-
-
-#: Negative input ages [s] down to this are clock jitter, not a clock step back.
-CLOCK_JITTER = 1e-3
-
-
-def stale_inputs(ages: Mapping[str, float | None],
-                 timeout: float | Mapping[str, float]) -> tuple[str, ...]:
-    """Names of the inputs older than their timeout [s] (or never received / non-finite age).
-
-    ``ages`` maps an input name to the age [s] of its latest message (``None`` = never
-    received).  ``timeout`` [s] is one value for all or a mapping per name (a name
-    missing from it is an error).  A negative age beyond ``CLOCK_JITTER`` means the
-    clock stepped back (a looping bag, a simulator reset): the message's freshness is
-    unknown, so it counts as stale until a new one arrives.
-    """
-    bad = []
-    for name, age in ages.items():
-        if isinstance(timeout, Mapping):
-            if name not in timeout:
-                raise ParameterError(f"no watchdog timeout for input {name!r}; "
-                                     f"have: {', '.join(timeout)}")
-            lim = timeout[name]
-        else:
-            lim = timeout
-        _check(f"watchdog timeout[{name}]", lim, 0.0, None, lo_open=True)
-        if age is None or not math.isfinite(age) or age > lim or age < -CLOCK_JITTER:
-            bad.append(name)
-    return tuple(bad)
-
-
-def watchdog_stop(ages: Mapping[str, float | None],
-                  timeout: float | Mapping[str, float]) -> bool:
-    """True when the wheels must stop: any input stale (see :func:`stale_inputs`)."""
-    return bool(stale_inputs(ages, timeout))

@@ -1,0 +1,142 @@
+"""When the wheels must stop: the one rule of docs/safety.md, as pure functions.
+
+:func:`stop_reasons` is the one place that decides whether the wheel command law may
+run now: an e-stop, a commanded standstill (:func:`asks_standstill`), a ROS clock
+that stepped back (:class:`ClockStepWatch`), an input the law needs gone stale
+(:func:`staleness`, the clock rules), or a simulated clock fallen behind the
+driver's stamps.  The wheel command mux gathers these facts from its clocks and
+topics and calls it at every targets message, every ``/cmd_vel`` and every
+watchdog tick; it stops the wheels (zeros at once, no ramp) when the answer is not
+empty.  Nothing here reads a clock: ages and times come in as seconds.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+from slipctl.core.rover.params import _check
+
+#: A step back of the ROS clock up to this [s] is jitter, not a jump.
+CLOCK_JITTER = 1e-3
+
+
+def asks_standstill(v_d: float, yaw_rate: float) -> bool:
+    """Whether a body command (``v_d`` [m/s], ``yaw_rate`` [rad/s]) asks the rover to
+    stand: both exactly zero (a stopped teleop, Nav2's stop, the path follower's end of
+    path).  A turn on the spot (``v_d = 0``, ``yaw_rate != 0``) is not a stop."""
+    return v_d == 0.0 and yaw_rate == 0.0
+
+
+@dataclass(frozen=True)
+class Arrival:
+    """How long ago an input last arrived: ``steady`` [s] on the steady clock and
+    ``ros`` [s] on the ROS clock; both None before the first message."""
+
+    steady: float | None
+    ros: float | None
+
+
+def staleness(arrival: Arrival, timeout: float, *, sim_time: bool,
+              clock_gone: Callable[[], bool] | None = None) -> str:
+    """Why an input is stale after ``timeout`` [s] (empty string: it is fresh).
+
+    On a real rover (``sim_time`` false) the steady clock judges.  Under simulated time
+    the simulated clock judges (a lockstep simulator pauses clock and sensors
+    together), and the steady clock only once ``clock_gone()`` says the simulator is
+    gone (asked only then: it may be costly).  A non-finite age, or a negative one
+    beyond :data:`CLOCK_JITTER` (the clock stepped back past the arrival, so its
+    freshness is unknown), is stale.
+    """
+    _check("input_timeout", timeout, 0.0, None, lo_open=True)
+    steady, ros = arrival.steady, arrival.ros
+    if steady is None or ros is None:
+        return "never received"
+    age = ros if sim_time else steady
+    if not math.isfinite(age):
+        return f"of unknown age ({age!r} s)"
+    if age < -CLOCK_JITTER:
+        return f"from {-age:.2f} s in the future of the clock (it stepped back)"
+    if not sim_time:
+        return f"not received for {steady:.2f} s" if steady > timeout else ""
+    if ros > timeout:
+        return f"{ros:.2f} s old on the simulated clock"
+    if steady > timeout and clock_gone is not None and clock_gone():
+        return f"not received for {steady:.2f} s (the simulator's /clock is gone)"
+    return ""
+
+
+class ClockStepWatch:
+    """Latches a step back of the ROS clock (a looping bag, a restarted simulator)
+    until the clock moves forward again; :meth:`update` with each reading [s]."""
+
+    def __init__(self, now: float) -> None:
+        self._last = float(now)
+        self.fault = ""
+
+    def update(self, now: float) -> str:
+        """The fault while latched (empty string: the clock is healthy)."""
+        if now < self._last - CLOCK_JITTER:
+            self.fault = f"ROS clock jumped back from {self._last:.3f} s to {now:.3f} s"
+        elif now > self._last:
+            self.fault = ""
+        self._last = float(now)
+        return self.fault
+
+
+@dataclass(frozen=True)
+class StopInputs:
+    """What the stop rule looks at, gathered by the mux at one instant.
+
+    Attributes
+    ----------
+    timeout : float
+        ``input_timeout`` [s].
+    estop : bool
+        The e-stop is engaged.
+    standstill : bool
+        The latest body command asks the rover to stand (:func:`asks_standstill`).
+    clock_fault : str
+        A latched step back of the ROS clock (:class:`ClockStepWatch`), or empty.
+    stale : mapping of str to str
+        For each input the law needs now, why it is stale (:func:`staleness`; empty
+        when fresh).
+    no_targets : str
+        Why the inverse kinematics sent no targets (empty: it did, or none is judged).
+    lead : float or None
+        How far [s] the driver's latest stamp runs ahead of the simulated clock (None:
+        not judged, i.e. not under simulated time or no stamp yet).
+    """
+
+    timeout: float
+    estop: bool = False
+    standstill: bool = False
+    clock_fault: str = ""
+    stale: Mapping[str, str] = field(default_factory=dict)
+    no_targets: str = ""
+    lead: float | None = None
+
+
+def stop_reasons(s: StopInputs) -> tuple[str, ...]:
+    """Why the wheels must stop now, one phrase per reason (empty: the law may run)."""
+    out = []
+    if s.estop:
+        out.append("e-stop")
+    if s.standstill:
+        out.append("/cmd_vel asks for a standstill")
+    if s.clock_fault:
+        out.append(s.clock_fault)
+    for name, why in s.stale.items():
+        if why:
+            out.append(f"no {name} yet" if why == "never received" else f"{name} {why}")
+    if s.no_targets:
+        out.append(s.no_targets)
+    if s.lead is not None and (not math.isfinite(s.lead) or s.lead > s.timeout):
+        out.append(f"the simulated clock stopped: it is {s.lead:.2f} s behind the "
+                   "driver's stamps")
+    return tuple(out)
+
+
+#: The reasons that are commands, not faults (logged as information, not warnings).
+COMMANDED = ("e-stop", "/cmd_vel asks for a standstill")
