@@ -19,14 +19,14 @@ driver) and :class:`NonFiniteGuard`.  When the law must not run at all is decide
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from slipctl.core.errors import DomainError
-from slipctl.core.rover.params import ParameterError, bounded, check_bounds
+from slipctl.core.rover.params import Bound, ParameterError, bounded, check_bounds
 from slipctl.core.terramechanics.slip import wheel_speed_for
 
 FloatArray = NDArray[np.float64]
@@ -197,15 +197,19 @@ def command_vector(values: ArrayLike, n: int, what: str,
 # --------------------------------------------------------------------------- limits and guards
 
 
+def _limit(doc: str, hi: float) -> float:
+    # a bounded field without a default: the rover preset is the one source of the value
+    return field(metadata={"bound": Bound(0.0, hi, True, False, doc)})
+
+
 @dataclass(frozen=True)
 class RateLimits:
     """Wheel command limits: ``|omega| <= omega_max`` [rad/s], ``|d omega/dt| <= alpha_max``
-    [rad/s^2]."""
+    [rad/s^2].  No defaults: the values are the rover's (``RoverParams.omega_max``,
+    ``alpha_max`` of its preset)."""
 
-    omega_max: float = bounded(3.0, "wheel speed limit [rad/s]", lo=0.0, lo_open=True,
-                               hi=100.0)
-    alpha_max: float = bounded(10.0, "wheel acceleration limit [rad/s^2]", lo=0.0,
-                               lo_open=True, hi=1.0e4)
+    omega_max: float = _limit("wheel speed limit [rad/s]", 100.0)
+    alpha_max: float = _limit("wheel acceleration limit [rad/s^2]", 1.0e4)
 
     def __post_init__(self) -> None:
         check_bounds(self, "rate_limits")
@@ -219,8 +223,8 @@ class RateLimiter:
     not ramp calls :meth:`reset` with zeros.
     """
 
-    def __init__(self, limits: RateLimits | None = None, n: int = 4) -> None:
-        self.limits = limits or RateLimits()
+    def __init__(self, limits: RateLimits, n: int = 4) -> None:
+        self.limits = limits
         self.n = n
         self.reset()
 
