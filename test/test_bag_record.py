@@ -115,7 +115,7 @@ def test_qos_adaptation_rule(offers: list[str], reliable: bool, transient: bool)
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
     from slipctl.bag.container.writer import QosProfile
-    from slipctl.nodes.recorder import adapt_qos
+    from slipctl.bag.recording import adapt_qos
 
     q = adapt_qos([QosProfile(reliability=o) for o in offers], 100)
     assert (q.reliability == ReliabilityPolicy.RELIABLE) == reliable

@@ -35,6 +35,7 @@ from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from sim_bridge.terrain import Heightfield, load_terrain, terrain_names
 from slipctl.bag.decoding import msgdefs
 from slipctl.bag.decoding.decode import DecodeError, decoder_for
+from slipctl.bag.recording import adapt_qos, offered
 from slipctl.core.rover.params import ParameterError
 from slipctl.core.rover.preset import load_rover
 from slipctl.foxglove import derived as dv
@@ -42,7 +43,6 @@ from slipctl.foxglove.frames import FrameError
 from slipctl.foxglove.scene import SceneError
 from slipctl.foxglove.server import FoxgloveServer, ServerError
 from slipctl.foxglove.tfmsg import TFCodecError
-from slipctl.nodes.recorder import adapt_qos, offered
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.msgtypes import message_class
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters

@@ -14,22 +14,19 @@ parts) is refused with a line naming what was lost, unless ``allow_damaged``
 
 from __future__ import annotations
 
-import argparse
 import sys
 import threading
 import time
-from collections.abc import Sequence
 from typing import Any
 
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from slipctl.bag.cliargs import play_arguments
 from slipctl.bag.container.reader import BagReader
 from slipctl.bag.playback import Timing, offered_qos, parse_remaps, replay_qos
 from slipctl.core.errors import DomainError
-from slipctl.ros.entry import run_nodes
+from slipctl.nodes.bag_entry import BagProgram
 from slipctl.ros.msgtypes import message_class
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
 
@@ -170,58 +167,16 @@ class Player(Node):
         super().destroy_node()
 
 
-def parse_args(argv: Sequence[str]) -> argparse.Namespace:
-    """Command-line options (ROS arguments already removed; argv[0] is the program)."""
-    ap = argparse.ArgumentParser(
-        prog="player", description="Replay a rosbag2 MCAP bag with its original timing.",
-        epilog="ROS parameters (--ros-args -p NAME:=VALUE): " + ", ".join(
-            f"{s.name} ({s.description})" for s in PARAMS))
-    play_arguments(ap)
-    return ap.parse_args(list(argv[1:]))
-
-
-def overrides(ns: argparse.Namespace) -> list[Parameter]:
-    """Parameter overrides from the command-line options that were given."""
-    out = []
-    for opt in ("bag", "rate", "loop", "topics", "remap", "start_offset", "clock_hz",
-                "start_delay", "allow_damaged"):
-        v = getattr(ns, opt)
-        if v is not None:
-            out.append(Parameter(opt, value=list(v) if isinstance(v, list) else v))
-    if ns.no_clock:
-        out.append(Parameter("clock", value=False))
-    return out
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``ros2 run slipctl player``: plays, exits when done (or on Ctrl-C)."""
-    from rclpy.utilities import remove_ros_args
-
-    args = list(sys.argv if argv is None else argv)
-    return run(parse_args(remove_ros_args(args)), args)
-
-
-def run(ns: argparse.Namespace, args: Sequence[str] | None = None) -> int:
-    """Play with parsed options until the end (or Ctrl-C); returns the exit code."""
-    import rclpy
-
-    over = overrides(ns)
-    holder: list[Player] = []
-
-    def factory() -> Player:
-        node = Player(parameter_overrides=over)
-        holder.append(node)
-        # shut down when playback ends (spin returns), unless looping
-        def stop_when_done() -> None:
-            node.done.wait()
-            if rclpy.ok():
-                rclpy.shutdown()
-
-        threading.Thread(target=stop_when_done, daemon=True).start()
-        return node
-
-    return run_nodes([factory], args=list(args) if args is not None else ["player"],
-                     executor_kind="single")
+#: The ``player`` executable (slipctl.nodes.bag_entry): exits when playback ends.
+PROGRAM = BagProgram(
+    prog="player", description="Replay a rosbag2 MCAP bag with its original timing.",
+    params=PARAMS, add_arguments=play_arguments,
+    options=("bag", "rate", "loop", "topics", "remap", "start_offset", "clock_hz",
+             "start_delay", "allow_damaged"),
+    negations={"no_clock": "clock"},
+    node=Player, finished=lambda node: node.done.is_set(), executor="single")
+parse_args, overrides, run, main = (PROGRAM.parse_args, PROGRAM.overrides, PROGRAM.run,
+                                    PROGRAM.main)
 
 
 if __name__ == "__main__":

@@ -16,29 +16,18 @@ exits with status 1.
 
 from __future__ import annotations
 
-import argparse
 import sys
 import threading
 import time
 from collections import deque
-from collections.abc import Sequence
-from datetime import datetime
-from pathlib import Path
 from typing import Any
 
 from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.qos import (
-    DurabilityPolicy,
-    HistoryPolicy,
-    LivelinessPolicy,
-    QoSProfile,
-    ReliabilityPolicy,
-)
 
 from slipctl.bag.cliargs import record_arguments
-from slipctl.bag.container.writer import INFINITE, BagWriter, QosProfile, WriterError
-from slipctl.ros.entry import run_nodes
+from slipctl.bag.container.writer import BagWriter, WriterError
+from slipctl.bag.recording import adapt_qos, bag_file, existing_bag, offered
+from slipctl.nodes.bag_entry import BagProgram
 from slipctl.ros.msgtypes import message_class
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
 
@@ -63,69 +52,6 @@ PARAMS = (
     ParamSpec("overwrite", False, "replace an existing bag at output (else refused)",
               read_only=True),
 )
-
-
-def _duration(d: Any) -> tuple[int, int]:
-    ns = int(getattr(d, "nanoseconds", 0))
-    if ns <= 0 or ns >= 0x7FFFFFFFFFFFFFFF or ns // 1_000_000_000 >= INFINITE[0]:
-        return INFINITE
-    return ns // 1_000_000_000, ns % 1_000_000_000
-
-
-def offered(qos: QoSProfile) -> QosProfile:
-    """An rclpy QoSProfile as the bag's QosProfile (enum names in lower case)."""
-    def name(v: Any, default: str) -> str:
-        n = getattr(v, "name", str(v)).lower()
-        return n if n else default
-    rel = name(qos.reliability, "unknown")
-    dur = name(qos.durability, "unknown")
-    live = name(qos.liveliness, "unknown")
-    hist = name(qos.history, "unknown")
-    return QosProfile(
-        history=hist if hist in ("system_default", "keep_last", "keep_all") else "unknown",
-        depth=int(qos.depth),
-        reliability=rel if rel in ("system_default", "reliable", "best_effort",
-                                   "best_available") else "unknown",
-        durability=dur if dur in ("system_default", "transient_local", "volatile",
-                                  "best_available") else "unknown",
-        deadline=_duration(qos.deadline), lifespan=_duration(qos.lifespan),
-        liveliness=live if live in ("system_default", "automatic", "manual_by_topic",
-                                    "best_available") else "unknown",
-        liveliness_lease_duration=_duration(qos.liveliness_lease_duration),
-        avoid_ros_namespace_conventions=bool(qos.avoid_ros_namespace_conventions))
-
-
-def adapt_qos(offers: list[QosProfile], depth: int) -> QoSProfile:
-    """Subscription QoS compatible with every publisher (rosbag2's rule)."""
-    reliable = bool(offers) and all(o.reliability == "reliable" for o in offers)
-    transient = bool(offers) and all(o.durability == "transient_local" for o in offers)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient
-        else DurabilityPolicy.VOLATILE,
-        liveliness=LivelinessPolicy.AUTOMATIC)
-
-
-def default_output() -> str:
-    """``bags/run_<YYYYmmdd_HHMMSS>.mcap``."""
-    return f"bags/run_{datetime.now():%Y%m%d_%H%M%S}.mcap"
-
-
-def bag_file(output: str) -> tuple[Path, bool]:
-    """(mcap file, directory form?) for an ``output`` setting."""
-    p = Path(output or default_output())
-    if p.suffix == ".mcap":
-        return p, False
-    return p / f"{p.name}_0.mcap", True
-
-
-def existing_bag(path: Path, as_dir: bool) -> Path | None:
-    """What recording to ``path`` would replace: the file, or the folder's metadata.yaml."""
-    if path.exists():
-        return path
-    meta = path.parent / "metadata.yaml"
-    return meta if as_dir and meta.exists() else None
 
 
 class Recorder(Node):
@@ -306,67 +232,17 @@ class Recorder(Node):
         super().destroy_node()
 
 
-def parse_args(argv: Sequence[str]) -> argparse.Namespace:
-    """Command-line options (ROS arguments already removed; argv[0] is the program)."""
-    ap = argparse.ArgumentParser(
-        prog="recorder",
-        description="Record ROS 2 topics (raw CDR) into a rosbag2-compatible MCAP bag.",
-        epilog="ROS parameters (--ros-args -p NAME:=VALUE): " + ", ".join(
-            f"{s.name} ({s.description})" for s in PARAMS))
-    record_arguments(ap)
-    return ap.parse_args(list(argv[1:]))
-
-
-def overrides(ns: argparse.Namespace) -> list[Parameter]:
-    """Parameter overrides from the command-line options that were given."""
-    out = []
-    for opt, name in (("output", "output"), ("chunk_size", "chunk_size"),
-                      ("flush_period", "flush_period"), ("compression", "compression"),
-                      ("discovery_period", "discovery_period"), ("overwrite", "overwrite")):
-        v = getattr(ns, opt)
-        if v is not None:
-            out.append(Parameter(name, value=v))
-    if ns.topics:
-        out.append(Parameter("topics", value=list(ns.topics)))
-    return out
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``ros2 run slipctl recorder``."""
-    from rclpy.utilities import remove_ros_args
-
-    args = list(sys.argv if argv is None else argv)
-    return run(parse_args(remove_ros_args(args)), args)
-
-
-def run(ns: argparse.Namespace, args: Sequence[str] | None = None) -> int:
-    """Record with parsed options until SIGINT/SIGTERM or a write failure.
-
-    Returns the exit code: 0 after a clean stop, 1 when writing failed, 2 on a
-    parameter error (an existing output without ``--overwrite``).
-    """
-    import rclpy
-
-    over = overrides(ns)
-    holder: list[Recorder] = []
-
-    def factory() -> Recorder:
-        node = Recorder(parameter_overrides=over)
-        holder.append(node)
-
-        def stop_on_failure() -> None:  # end the spin loop when the writer fails
-            node.failed.wait()
-            if rclpy.ok():
-                rclpy.shutdown()
-
-        threading.Thread(target=stop_on_failure, daemon=True).start()
-        return node
-
-    code = run_nodes([factory], args=list(args) if args is not None else ["recorder"],
-                     executor_kind="events")
-    if holder and holder[0].error is not None:
-        return 1
-    return code
+#: The ``recorder`` executable (slipctl.nodes.bag_entry): exits 1 when writing failed.
+PROGRAM = BagProgram(
+    prog="recorder",
+    description="Record ROS 2 topics (raw CDR) into a rosbag2-compatible MCAP bag.",
+    params=PARAMS, add_arguments=record_arguments,
+    options=("output", "chunk_size", "flush_period", "compression", "discovery_period",
+             "overwrite", "topics"),
+    node=Recorder, finished=lambda node: node.failed.is_set(),
+    failed=lambda node: node.error is not None)
+parse_args, overrides, run, main = (PROGRAM.parse_args, PROGRAM.overrides, PROGRAM.run,
+                                    PROGRAM.main)
 
 
 if __name__ == "__main__":

@@ -1,9 +1,20 @@
-"""Process entry for the rclpy executables: executors, the spin loop, exit codes."""
+"""Process entry for the rclpy executables: executors, the spin loop, signals, exit codes.
+
+A clean stop (docs/safety.md): rclpy's own signal handler shuts the context down
+the instant SIGINT or SIGTERM arrives, so a callback still running (or the next one
+the executor dispatches) publishes into a dead context and ends with ``Failed to
+publish: publisher's context is invalid`` and a traceback.  :func:`run_nodes`
+installs its own handlers instead (:class:`StopRequest`): a signal only asks for
+the stop, the spin loop ends between two callbacks, and the nodes and the context
+are shut down after it, in that order.  A second signal forces the stop at once.
+"""
 
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -13,6 +24,7 @@ import yaml
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from slipctl.core.rover.params import ParameterError
 from slipctl.ros.paramspec import NodeParameterError
@@ -34,15 +46,68 @@ def make_executor(kind: str = "events", context: Any = None) -> Executor:
     raise ValueError(f"executor {kind!r} is not one of: events, single")
 
 
-def spin_until_shutdown(executor: Executor, context: Any = None, period: float = 0.1) -> None:
-    """Spin until the context shuts down (Ctrl-C, SIGTERM, rclpy.shutdown()).
+def spin_until_shutdown(executor: Executor, context: Any = None, period: float = 0.1,
+                        stop: Callable[[], bool] | None = None) -> None:
+    """Spin until the context shuts down or ``stop()`` is true.
 
-    ``EventsExecutor.spin()`` in these wheels never returns to Python, so SIGINT
-    and SIGTERM would go unnoticed; bounded ``spin_once`` calls let rclpy's signal
-    handling end the loop (ExternalShutdownException) within ``period`` [s].
+    ``EventsExecutor.spin()`` in these wheels never returns to Python, so a signal
+    would go unnoticed; bounded ``spin_once`` calls end the loop within ``period``
+    [s] of a stop request, always between two callbacks.
     """
-    while rclpy.ok(context=context):
+    while rclpy.ok(context=context) and not (stop is not None and stop()):
         executor.spin_once(timeout_sec=period)
+
+
+class StopRequest:
+    """SIGINT and SIGTERM ask for a stop instead of shutting the context down.
+
+    :meth:`install` in the main thread (elsewhere signals cannot be caught and
+    rclpy's handling stays); :attr:`requested` is then set by the first signal, and a
+    guard condition (:meth:`attach`) shuts the context down from inside the
+    executor, between two callbacks, for spin loops that watch only the context (the
+    sim bridge's).  A second signal raises KeyboardInterrupt at once.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.requested = threading.Event()
+        self._guard: Any = None
+        self._previous: dict[int, Any] = {}
+
+    def install(self) -> bool:
+        """Take over SIGINT and SIGTERM; whether it could (main thread only)."""
+        if threading.current_thread() is not threading.main_thread():
+            return False
+        for sig in self.SIGNALS:
+            self._previous[sig] = signal.signal(sig, self._on_signal)
+        return True
+
+    def restore(self) -> None:
+        """Give the signals back to the handlers they had before :meth:`install`."""
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous.clear()
+
+    def attach(self, node: Node) -> None:
+        """Shut the context of ``node`` down from its executor once a stop is asked."""
+        self._guard = node.create_guard_condition(self._shutdown)
+        if self.requested.is_set():
+            self._guard.trigger()
+
+    def request(self) -> None:
+        """Ask for the stop (from any thread)."""
+        self.requested.set()
+        if self._guard is not None:
+            self._guard.trigger()
+
+    def _on_signal(self, signum: int, _frame: Any) -> None:
+        if self.requested.is_set():
+            raise KeyboardInterrupt
+        self.request()
+
+    def _shutdown(self) -> None:
+        rclpy.try_shutdown()
 
 
 def _program(args: Sequence[str]) -> str:
@@ -74,13 +139,17 @@ def check_ros_arguments(args: Sequence[str]) -> str | None:
 
 def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | None = None,
               executor_kind: str | None = None,
-              spin: Callable[[Executor, list[Node]], object] | None = None) -> int:
+              spin: Callable[[Executor, list[Node]], object] | None = None,
+              until: Callable[[list[Node]], bool] | None = None) -> int:
     """Entry-point body: init rclpy, build the nodes, spin them on one executor.
 
     ``spin(executor, nodes)`` replaces the default spin-until-shutdown loop (the sim
-    bridge drives its own loop).  Returns the process exit code: 0 on Ctrl-C /
-    shutdown or when ``spin`` returns, 2 on bad arguments, a bad params file or a
-    refused parameter (printed as one line naming the problem, no traceback).
+    bridge drives its own loop, which ends when the context shuts down);
+    ``until(nodes)`` ends the default loop when true (the player at the end of its
+    bag).  SIGINT and SIGTERM stop the process cleanly (:class:`StopRequest`).
+    Returns the process exit code: 0 on a signal / shutdown or when ``spin``
+    returns, 2 on bad arguments, a bad params file or a refused parameter (printed
+    as one line naming the problem, no traceback).
     """
     argv = list(args) if args is not None else list(sys.argv)
     prog = _program(argv)
@@ -88,9 +157,13 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
     if problem is not None:
         print(f"{prog}: error: {problem}", file=sys.stderr)
         return 2
+    stop = StopRequest()
+    own_signals = stop.install()
     try:
-        rclpy.init(args=argv)
+        rclpy.init(args=argv, signal_handler_options=(
+            SignalHandlerOptions.NO if own_signals else SignalHandlerOptions.ALL))
     except RCLError as exc:
+        stop.restore()
         text = str(exc).split(", at ")[0]
         print(f"{prog}: error: {text}", file=sys.stderr)
         return 2
@@ -98,13 +171,18 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
     executor = make_executor(executor_kind or os.environ.get("SLIPCTL_EXECUTOR", "events"))
     try:
         for factory in factories:
+            if stop.requested.is_set():
+                return 0                    # stopped while starting: nothing to spin
             nodes.append(factory())
         share_sim_clock(nodes)
         for node in nodes:
             executor.add_node(node)
         if spin is None:
-            spin_until_shutdown(executor)
-        else:
+            spin_until_shutdown(executor, stop=lambda: stop.requested.is_set()
+                                or (until is not None and until(nodes)))
+        elif not stop.requested.is_set():
+            if nodes:
+                stop.attach(nodes[0])
             spin(executor, nodes)
     except (NodeParameterError, ParameterError) as exc:
         print(f"error: {exc}", file=sys.stderr)          # the message names the node
@@ -115,6 +193,6 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         executor.shutdown()
         for node in nodes:
             node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        rclpy.try_shutdown()
+        stop.restore()
     return 0
