@@ -58,3 +58,35 @@ def test_nothing_to_share(context: Context) -> None:
     assert probe.count_subscribers("/clock") == 1       # the one sim-time node's own
     for n in (probe, *users):
         n.destroy_node()
+
+
+def test_a_clock_without_a_lease_is_told_once_in_our_words(
+        context: Context, capfd: pytest.CaptureFixture[str]) -> None:
+    # another simulator's /clock (a default-QoS publisher: no liveliness lease) beside
+    # the mux under sim time: rclpy would warn "offering incompatible QoS ... No
+    # messages will be received from it", true only of the liveliness probe
+    from slipctl.nodes.wheel_command_mux import WheelCommandMuxNode
+
+    mux = WheelCommandMuxNode(context=context,
+                              parameter_overrides=[Parameter("use_sim_time", value=True)])
+    probe = Node("foreign_sim", context=context)
+    pubs = [probe.create_publisher(Clock, "/clock", 10) for _ in range(2)]
+    ex = make_executor(context, probe, mux)
+    msg = Clock()
+    msg.clock.sec = 3
+
+    def moved() -> bool:
+        for p in pubs:
+            p.publish(msg)
+        return mux.get_clock().now().nanoseconds == 3_000_000_000
+
+    assert spin_until(ex, moved, timeout=5.0)      # the clock itself is followed
+    spin_until(ex, lambda: False, timeout=0.5)
+    err = capfd.readouterr().err
+    # (the foreign publisher's own side still says so: that is its process, not ours)
+    assert not [ln for ln in err.splitlines() if "[wheel_command_mux]" in ln
+                and "incompatible QoS" in ln], err
+    assert err.count("this /clock offers no liveliness lease") == 1, err
+    ex.shutdown()
+    for n in (probe, mux):
+        n.destroy_node()

@@ -6,7 +6,9 @@ raw (no deserialisation) when due: ``(log_time - start - offset) / rate`` after
 the start.  ``/clock`` (rosgraph_msgs/Clock) follows the bag: the bag's own
 ``/clock`` messages are replayed if it has them (a simulator run), else a clock
 carrying the bag's receive time is published at ``clock_hz`` (a hardware run),
-so nodes with ``use_sim_time`` follow the bag either way.  Every chunk is
+so nodes with ``use_sim_time`` follow the bag either way.  Either /clock is offered
+with the simulator's DDS liveliness lease (:func:`slipctl.ros.freshness.clock_qos`),
+so a controller notices a player that died (docs/safety.md).  Every chunk is
 checked before playing: a damaged or truncated bag (or one with undecodable
 parts) is refused with a line naming what was lost, unless ``allow_damaged``
 (``--allow-damaged``), which plays every readable message.
@@ -27,6 +29,7 @@ from slipctl.bag.container.reader import BagReader
 from slipctl.bag.playback import Timing, offered_qos, parse_remaps, replay_qos
 from slipctl.core.errors import DomainError
 from slipctl.nodes.bag_entry import BagProgram
+from slipctl.ros.freshness import clock_qos
 from slipctl.ros.msgtypes import message_class
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
 
@@ -94,12 +97,14 @@ class Player(Node):
                 else ReliabilityPolicy.BEST_EFFORT,
                 durability=DurabilityPolicy.TRANSIENT_LOCAL if dur == "transient_local"
                 else DurabilityPolicy.VOLATILE)
+            if topic == "/clock":
+                qos = clock_qos()      # with a liveliness lease, as a simulator's
             self.pubs[topic] = self.create_publisher(cls, self.remaps.get(topic, topic), qos)
         self.clock_pub = None
         if self.p["clock"] and not self.has_clock:
             from rosgraph_msgs.msg import Clock
 
-            self.clock_pub = self.create_publisher(Clock, "/clock", 10)
+            self.clock_pub = self.create_publisher(Clock, "/clock", clock_qos())
         self.published: dict[str, int] = dict.fromkeys(self.pubs, 0)
         self.done = threading.Event()
         self._stop = threading.Event()

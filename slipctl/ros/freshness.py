@@ -19,7 +19,11 @@ from __future__ import annotations
 import time
 
 from rclpy.duration import Duration
-from rclpy.event_handler import QoSLivelinessChangedInfo, SubscriptionEventCallbacks
+from rclpy.event_handler import (
+    QoSLivelinessChangedInfo,
+    QoSRequestedIncompatibleQoSInfo,
+    SubscriptionEventCallbacks,
+)
 from rclpy.node import Node
 from rclpy.qos import LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -60,12 +64,24 @@ class ClockLiveliness:
                          liveliness=LivelinessPolicy.AUTOMATIC,
                          liveliness_lease_duration=Duration(seconds=max(lease, CLOCK_LEASE)))
         # raw: only the liveliness events matter, the messages are not even decoded
+        self._told = False
         node.create_subscription(Clock, topics.CLOCK, lambda _m: None, qos, raw=True,
                                  event_callbacks=SubscriptionEventCallbacks(
-                                     liveliness=self._changed))
+                                     liveliness=self._changed,
+                                     incompatible_qos=self._no_lease))
 
     def _changed(self, info: QoSLivelinessChangedInfo) -> None:
         self.alive = info.alive_count > 0
+
+    def _no_lease(self, _info: QoSRequestedIncompatibleQoSInfo) -> None:
+        # rclpy's own line ("No messages will be received from it") is true of this
+        # probe only: the node's clock has its own subscription.  Said once, plainly.
+        if not self._told:
+            self._told = True
+            self._node.get_logger().info(
+                "this /clock offers no liveliness lease (a default-QoS publisher: a "
+                "Gazebo bridge, a bag player): a dead simulator is caught only by the "
+                "input timeouts")
 
     def _local_clock(self) -> bool:
         """Whether a /clock writer shares this node's DDS participant (process)."""
