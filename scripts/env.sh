@@ -15,6 +15,9 @@ if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$VENV/.slipctl-stamp" 2>/dev/null)" 
     -r "$SLIPCTL_ROOT/requirements-dev.txt" 2> >(grep -v "^WARNING: Location" >&2) || return 1
   "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps \
     --no-build-isolation -e "$SLIPCTL_ROOT" 2> >(grep -v "^WARNING: Location" >&2) || return 1
+  # compile the controller's numba kernels into their cache now, not at the first start
+  "$VENV/bin/python" -m slipctl.ros.warmup \
+    || echo "slipctl: kernel warm-up failed; the first start will compile them" >&2
   echo "$want" > "$VENV/.slipctl-stamp"
 fi
 # shellcheck disable=SC1091

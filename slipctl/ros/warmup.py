@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import sys
 import time
 
 import numpy as np
@@ -66,3 +67,17 @@ def ready_kernels(node: Node) -> None:
     if first and took > SLOW_WARM_UP:
         node.get_logger().info(f"compiled the kinematics kernels in {took:.1f} s (numba; "
                                "cached for the next start)")
+
+
+def main() -> int:
+    """``python -m slipctl.ros.warmup``: compile the kernels now (or load them from
+    numba's cache) and say how long it took; run by scripts/env.sh after an install,
+    so that the first ``ros2 run slipctl controller`` only loads them."""
+    took = warm_up()
+    print(f"slipctl: kinematics kernels ready in {took:.1f} s (numba cache warm)",
+          file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
