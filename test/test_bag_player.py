@@ -69,7 +69,7 @@ def _play(bag: Path, **params: object) -> tuple[dict[str, list[float]], object]:
 
 @pytest.mark.parametrize("rate", [1.0, 4.0])
 def test_timing_within_5_percent(bag: Path, rate: float) -> None:
-    got, _ = _play(bag, rate=rate, topics=["/odom", "/clock"])
+    got, player = _play(bag, rate=rate, topics=["/odom", "/clock"])
     t = got["/odom"]
     assert len(t) == 100  # 2 s at 50 Hz, nothing lost
     # first to last /odom message: 99 periods of 20 ms in the bag = 1.98 s / rate
@@ -78,6 +78,12 @@ def test_timing_within_5_percent(bag: Path, rate: float) -> None:
     # the bag's own /clock (sim time 0 .. 1.99 s) is replayed for use_sim_time nodes
     assert got["clock_values"][0] == pytest.approx(0.0)
     assert got["clock_values"][-1] == pytest.approx(1.99, abs=1e-6)
+    # offered with the simulator's liveliness lease (docs/safety.md)
+    from slipctl.ros.freshness import clock_qos
+
+    clock_pub = player.pubs["/clock"]  # type: ignore[attr-defined]
+    assert clock_pub.qos_profile.liveliness_lease_duration == \
+        clock_qos().liveliness_lease_duration
 
 
 def test_remap_offset_and_generated_clock(bag: Path) -> None:
@@ -90,6 +96,11 @@ def test_remap_offset_and_generated_clock(bag: Path) -> None:
     assert len(vals) >= 50
     assert vals[0] == pytest.approx(1_700_000_000.0 + 1.0, abs=1e-3)
     assert player.published == {"/odom": 50}  # type: ignore[attr-defined]
+    # offered as a simulator offers it: with the liveliness lease (docs/safety.md)
+    from slipctl.ros.freshness import clock_qos
+
+    lease = player.clock_pub.qos_profile.liveliness_lease_duration  # type: ignore[attr-defined]
+    assert lease == clock_qos().liveliness_lease_duration
 
 
 def test_bad_bag_and_remap_are_parameter_errors(tmp_path: Path, bag: Path) -> None:

@@ -97,8 +97,10 @@ class Player(Node):
                 else ReliabilityPolicy.BEST_EFFORT,
                 durability=DurabilityPolicy.TRANSIENT_LOCAL if dur == "transient_local"
                 else DurabilityPolicy.VOLATILE)
-            if topic == "/clock":
-                qos = clock_qos()      # with a liveliness lease, as a simulator's
+            if topic == "/clock":      # with a liveliness lease, as a simulator's
+                lease = clock_qos()
+                qos.liveliness = lease.liveliness
+                qos.liveliness_lease_duration = lease.liveliness_lease_duration
             self.pubs[topic] = self.create_publisher(cls, self.remaps.get(topic, topic), qos)
         self.clock_pub = None
         if self.p["clock"] and not self.has_clock:
