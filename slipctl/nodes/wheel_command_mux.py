@@ -17,8 +17,10 @@ are older than ``input_timeout`` by the rules of :mod:`slipctl.ros.freshness`
 simulator is gone, under ``use_sim_time``), when the ROS clock jumps back, or when
 the simulated clock falls ``input_timeout`` behind the driver's stamps.  The rate limiter
 advances by the targets' stamps and restarts from zero after any stop.
-``~/estop`` (std_srvs/SetBool) latches a stop until released.  Fail-safe rules:
-docs/safety.md.
+``~/estop`` (std_srvs/SetBool) latches a stop until released, and a ``/cmd_vel`` of
+zero (linear.x and angular.z) stops the wheels on its arrival, until a non-zero one
+comes: not a control period and a clock later.  Whether to stop is decided by one
+rule, :func:`slipctl.core.control.stop.stop_reasons`.  Fail-safe rules: docs/safety.md.
 """
 
 from __future__ import annotations
