@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from slipctl.core.control.modes import RateLimiter
+from slipctl.core.control.modes import RateLimiter, RateLimits
 from slipctl.core.control.pid import PidParams, VelocityCompensator
 from slipctl.experiments.engine.outputs import Outputs
 
@@ -37,9 +37,14 @@ def plant_step(v_d: float = 0.2, step: float = 0.005, t_step: float = 4.0,
     """The measured unit step response ``y[n]`` [-] of body speed to ``v_c``, n >= 0."""
     from sim_bridge.config import SimConfig
     from sim_bridge.world import SimWorld
+    from slipctl.core.rover.preset import load_rover
+
+    rover = load_rover()
 
     def drive(with_step: bool) -> np.ndarray:
-        limiter = RateLimiter()
+        # the mux's limits: the rover preset's (as config/controller.yaml sets them)
+        limiter = RateLimiter(RateLimits(omega_max=rover.omega_max,
+                                         alpha_max=rover.alpha_max))
         with SimWorld(SimConfig()) as w:
             r_s = w.rover.wheel.r_s
             periods_per_step = round(DT / w.dt)
