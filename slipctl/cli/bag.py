@@ -25,16 +25,16 @@ from slipctl.bag.cliargs import (
     slip_arguments,
 )
 from slipctl.bag.container.reader import BagReader
-from slipctl.cli.common import print_json
+from slipctl.cli.common import command_group, print_json
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``bag`` command and its subcommands."""
-    p = sub.add_parser("bag", help="record, replay, inspect and plot MCAP bags",
-                       description="rosbag2-compatible MCAP bags: record and play (ROS "
-                                   "nodes), and info/echo/export/summary/slip/plot/compare "
-                                   "(offline, no ROS needed), for any rover's bags.")
-    bs = p.add_subparsers(dest="bag_command", metavar="SUBCOMMAND", required=True)
+    bs = command_group(
+        sub, "bag", "record, replay, inspect and plot MCAP bags",
+        "rosbag2-compatible MCAP bags: record and play (ROS nodes), and "
+        "info/echo/export/summary/slip/plot/compare (offline, no ROS needed), for any "
+        "rover's bags.")
 
     i = bs.add_parser("info", help="duration, counts, types, size, compression, schemas",
                       description="Like 'ros2 bag info': reads the summary section (or scans "

@@ -72,3 +72,15 @@ def print_json(obj: Any) -> None:
     """Print an object as indented JSON (NaN and inf as null)."""
     json.dump(_clean(obj), sys.stdout, indent=2)
     sys.stdout.write("\n")
+
+
+Subparsers = argparse._SubParsersAction  # argparse's type of add_subparsers()
+
+
+def command_group(sub: Subparsers[argparse.ArgumentParser], name: str, summary: str,
+                  description: str, metavar: str = "SUBCOMMAND"
+                  ) -> Subparsers[argparse.ArgumentParser]:
+    """Add the command ``name`` (``summary`` in the command list, ``description`` in its
+    --help) whose subcommands are required; returns its subparsers."""
+    p = sub.add_parser(name, help=summary, description=description)
+    return p.add_subparsers(dest=f"{name}_command", metavar=metavar, required=True)

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from slipctl.cli.common import UsageError, parse_range, positive_float, print_json
+from slipctl.cli.common import UsageError, command_group, parse_range, positive_float, print_json
 from slipctl.cli.experiment_opts import (
     add_batch_options,
     add_run_options,
@@ -28,13 +28,12 @@ from slipctl.cli.experiment_opts import (
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``experiment`` command and its subcommands."""
-    p = sub.add_parser("experiment", help="reproduce the paper's figures and tables",
-                       description="Reproductions of the paper's results. The closed-loop "
-                                   "experiments run the sim bridge (lockstep), the controller "
-                                   "nodes, the path follower and the recorder through ROS "
-                                   "topics, and measure everything from the recorded bags. "
-                                   "Reports go to out/; --write-docs regenerates docs/.")
-    esub = p.add_subparsers(dest="experiment_command", metavar="EXPERIMENT", required=True)
+    esub = command_group(
+        sub, "experiment", "reproduce the paper's figures and tables",
+        "Reproductions of the paper's results. The closed-loop experiments run the sim "
+        "bridge (lockstep), the controller nodes, the path follower and the recorder "
+        "through ROS topics, and measure everything from the recorded bags. Reports go "
+        "to out/; --write-docs regenerates docs/.", metavar="EXPERIMENT")
 
     f2 = esub.add_parser(
         "fig2", help="TE and power against slip for the six Table 1 wheels (Fig. 2)",

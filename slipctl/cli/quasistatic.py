@@ -5,16 +5,15 @@ from __future__ import annotations
 import argparse
 import math
 
-from slipctl.cli.common import UsageError, parse_range, positive_float, print_json
+from slipctl.cli.common import UsageError, command_group, parse_range, positive_float, print_json
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``quasistatic`` command and its subcommands."""
-    p = sub.add_parser(
-        "quasistatic", help="planar quasi-static equilibrium and optimal slips (Eq. 7-13)",
-        description="Quasi-static planar rover model (paper Sec. III-IV) on the El-Dorado II "
-                    "preset (config/eldorado2.yaml). See docs/quasistatic.md.")
-    qsub = p.add_subparsers(dest="quasistatic_command", metavar="SUBCOMMAND", required=True)
+    qsub = command_group(
+        sub, "quasistatic", "planar quasi-static equilibrium and optimal slips (Eq. 7-13)",
+        "Quasi-static planar rover model (paper Sec. III-IV) on the El-Dorado II preset"
+        " (config/eldorado2.yaml). See docs/quasistatic.md.")
 
     s = qsub.add_parser(
         "sweep", help="energy and slips against omega_1/omega_2 on a slope (Fig. 7)",

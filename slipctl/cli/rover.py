@@ -6,18 +6,17 @@ import argparse
 import sys
 from pathlib import Path
 
-from slipctl.cli.common import print_json
+from slipctl.cli.common import command_group, print_json
 from slipctl.core.rover.rover_file import RoverModel
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``rover`` command and its subcommands."""
-    p = sub.add_parser(
-        "rover", help="rover files: any rover from its URDF (check, ros2-control)",
-        description="A rover file names a URDF, a wheel preset (config/wheels.yaml) and a "
-                    "soil (config/soils.yaml); see docs/rovers.md. The shipped ones are in "
-                    "config/rovers/.")
-    rsub = p.add_subparsers(dest="rover_command", metavar="SUBCOMMAND", required=True)
+    rsub = command_group(
+        sub, "rover", "rover files: any rover from its URDF (check, ros2-control)",
+        "A rover file names a URDF, a wheel preset (config/wheels.yaml) and a soil "
+        "(config/soils.yaml); see docs/rovers.md. The shipped ones are in "
+        "config/rovers/.")
     c = rsub.add_parser(
         "check", help="print what was understood of a rover file",
         description="Read a rover file and its URDF and print the wheels (radius, centre "

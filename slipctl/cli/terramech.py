@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from slipctl.cli.common import parse_range, positive_float, print_json
+from slipctl.cli.common import command_group, parse_range, positive_float, print_json
 from slipctl.core.rover.params import soil_preset, wheel_preset, wheel_symbols
 from slipctl.core.terramechanics.performance import TractionCurve, traction_curve
 from slipctl.core.terramechanics.wheel import WheelSoilModel
@@ -12,9 +12,9 @@ from slipctl.core.terramechanics.wheel import WheelSoilModel
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``terramech`` command and its subcommands."""
-    p = sub.add_parser("terramech", help="single-wheel terramechanics (Eq. 1-6, Fig. 2)",
-                       description="Single-wheel terramechanics (paper Sec. II).")
-    tsub = p.add_subparsers(dest="terramech_command", metavar="SUBCOMMAND", required=True)
+    tsub = command_group(
+        sub, "terramech", "single-wheel terramechanics (Eq. 1-6, Fig. 2)",
+        "Single-wheel terramechanics (paper Sec. II).")
     c = tsub.add_parser(
         "curve", help="performance against slip ratio for one wheel, soil and load",
         description="Solve Eq. 4 (F_N = W) at each slip ratio and print sinkage, entrance "

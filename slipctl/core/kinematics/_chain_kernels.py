@@ -21,7 +21,7 @@ import math
 import numpy as np
 from numba import njit
 
-from slipctl.core.kinematics._kernels import plane_azimuth, terrain_frames
+from slipctl.core.kinematics._kernels import plane_target, terrain_frames
 
 REVOLUTE, PRISMATIC = 1, 2
 #: Status bit of :func:`triangle_normals`: a wheel fell back to the body z axis.
@@ -335,15 +335,10 @@ def command(parent: np.ndarray, origin: np.ndarray, axis: np.ndarray, kind: np.n
             delta_out[i] = math.nan
             dplane_out[i] = math.atan(wy / sx) if moving else 0.0
             continue
-        if not moving:
-            delta_out[i] = fallback[i]
-            dplane_out[i] = fallback[i]
-            v_out[i] = wx * math.cos(-beta[i]) + wy * math.sin(-beta[i])
-        else:
-            dp, v, u0, u1 = plane_azimuth(wx, wy, beta[i], A[i])
-            v_out[i] = v
-            dplane_out[i] = dp
-            delta_out[i] = _steer_angle(ax[i], k[i], u0, u1)
+        dp, v, u0, u1 = plane_target(wx, wy, beta[i], fallback[i], moving, A[i])
+        v_out[i] = v
+        dplane_out[i] = dp
+        delta_out[i] = _steer_angle(ax[i], k[i], u0, u1) if moving else fallback[i]
         if limit[i] >= 0.0:
             delta_out[i] = min(max(delta_out[i], -limit[i]), limit[i])
     return status

@@ -173,6 +173,17 @@ def plane_azimuth(wx: float, wy: float, beta: float, A: np.ndarray
 
 
 @njit(cache=True, nogil=True)
+def plane_target(wx: float, wy: float, beta: float, fallback: float, moving: bool,
+                 A: np.ndarray) -> tuple[float, float, float, float]:
+    """:func:`plane_azimuth` for a moving wheel; a wheel at standstill keeps the
+    ``fallback`` angle [rad] and gets its velocity along it (u0, u1 NaN)."""
+    if not moving:
+        return (fallback, wx * math.cos(-beta) + wy * math.sin(-beta), math.nan,
+                math.nan)
+    return plane_azimuth(wx, wy, beta, A)
+
+
+@njit(cache=True, nogil=True)
 def steered_velocities(l: float, d: float, h: float, R: np.ndarray, q: np.ndarray,
                        q_dot: np.ndarray, delta: np.ndarray, v0: np.ndarray, w0: np.ndarray,
                        normals: np.ndarray, out: np.ndarray) -> int:
@@ -201,14 +212,12 @@ def ik(l: float, d: float, h: float, R: np.ndarray, q: np.ndarray, q_dot: np.nda
         wx, wy = vt_out[i, 0], vt_out[i, 1]
         moving = math.hypot(wx, wy) > standstill
         moving_out[i] = moving
+        dp, v, u0, u1 = plane_target(wx, wy, beta[i], fallback[i], moving, A[i])
+        v_out[i] = v
+        dplane_out[i] = dp
         if not moving:
             delta_out[i] = fallback[i]
-            dplane_out[i] = fallback[i]
-            v_out[i] = wx * math.cos(-beta[i]) + wy * math.sin(-beta[i])
         else:
-            dp, v, u0, u1 = plane_azimuth(wx, wy, beta[i], A[i])
-            v_out[i] = v
-            dplane_out[i] = dp
             # the steering joint angle giving the wheel the azimuth u (exact on a
             # tilted body)
             ca = ax[i, 0] * u1 - ax[i, 1] * u0
