@@ -114,7 +114,9 @@ def test_one_absurd_joint_state_leaves_the_slip_estimate_alone(
 def test_absurd_cmd_vel_is_refused_and_logged(ctx: Context,
                                               capfd: pytest.CaptureFixture[str]) -> None:
     with controller(ctx) as rig:
-        rig.spin(3.0)
+        # 6 s: settled (the compensator's measurement low-pass, two 0.5 s stages, is
+        # 99 % through after 3.3 s; the loop around it takes longer)
+        rig.spin(6.0)
         recent = [c.data[0] for c in rig.rover.commands_after(time.monotonic() - 1.0)]
         normal, peak = float(np.median(recent)), max(recent)
         t_fault = time.monotonic()
@@ -146,14 +148,16 @@ def test_a_stamp_from_the_future_does_not_switch_the_pid_off(
 
     with controller(ctx) as rig:
         vc = v_c_series(rig)
-        rig.spin(3.0)
+        rig.spin(6.0)                   # settled (see the absurd /cmd_vel test)
         rig.rover.tamper["odom"] = once(future, 1)
         rig.spin(0.5)
         before = np.median(window(vc, time.monotonic() - 0.3, time.monotonic()))
         rig.rover.slip = 0.3            # the feedback must still answer more slip
-        rig.spin(3.0)
+        rig.spin(5.0)                   # settled again
         after = np.median(window(vc, time.monotonic() - 0.5, time.monotonic()))
-        # P-only: v_c = v_d + kp (v_d - v); more slip, lower v, higher v_c
+        # P-only: v_c = v_d + kp (v_d - v) with v = v_c (1 - s) at steady state, so
+        # v_c = v_d (1 + kp) / (1 + kp (1 - s)): kp = 2, v_d = 0.2, s 0.1 -> 0.3 gives
+        # 0.214 -> 0.250 m/s; more slip, lower v, higher v_c
         assert after > before + 0.03
     assert "ahead of the clock" in capfd.readouterr().err
 
