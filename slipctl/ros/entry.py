@@ -22,6 +22,7 @@ from typing import Any
 import rclpy
 import yaml
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -63,8 +64,8 @@ class StopRequest:
 
     :meth:`install` in the main thread (elsewhere signals cannot be caught and
     rclpy's handling stays); :attr:`requested` is then set by the first signal, and a
-    guard condition (:meth:`attach`) shuts the context down from inside the
-    executor, between two callbacks, for spin loops that watch only the context (the
+    timer (:meth:`attach`) shuts the context down from inside the executor,
+    between two callbacks, for spin loops that watch only the context (the
     sim bridge's).  A second signal raises KeyboardInterrupt at once.
     """
 
@@ -72,7 +73,7 @@ class StopRequest:
 
     def __init__(self) -> None:
         self.requested = threading.Event()
-        self._guard: Any = None
+        self._timer: Any = None
         self._previous: dict[int, Any] = {}
 
     def install(self) -> bool:
@@ -89,25 +90,25 @@ class StopRequest:
             signal.signal(sig, handler)
         self._previous.clear()
 
-    def attach(self, node: Node) -> None:
-        """Shut the context of ``node`` down from its executor once a stop is asked."""
-        self._guard = node.create_guard_condition(self._shutdown)
-        if self.requested.is_set():
-            self._guard.trigger()
+    def attach(self, node: Node, period: float = 0.05) -> None:
+        """Shut the context of ``node`` down from its executor, between two callbacks,
+        within ``period`` [s] (steady clock) of a stop request: a timer (the
+        EventsExecutor takes no guard conditions)."""
+        self._timer = node.create_timer(period, self._poll,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def request(self) -> None:
         """Ask for the stop (from any thread)."""
         self.requested.set()
-        if self._guard is not None:
-            self._guard.trigger()
+
+    def _poll(self) -> None:
+        if self.requested.is_set():
+            rclpy.try_shutdown()
 
     def _on_signal(self, signum: int, _frame: Any) -> None:
         if self.requested.is_set():
             raise KeyboardInterrupt
         self.request()
-
-    def _shutdown(self) -> None:
-        rclpy.try_shutdown()
 
 
 def _program(args: Sequence[str]) -> str:
