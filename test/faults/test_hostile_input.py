@@ -130,7 +130,9 @@ def test_absurd_cmd_vel_is_refused_and_logged(ctx: Context,
         rig.spin(1.0)
         during = rig.rover.commands_after(t_fault)
         # v_d is refused, then missing (v_d = 0 after input_timeout): never saturating
-        assert max(c.data[0] for c in during) <= peak + 1e-6
+        # (1000 m/s taken would pin the wheel at omega_max = 3 rad/s); the filtered loop
+        # may still creep up by a fraction of a per cent
+        assert max(c.data[0] for c in during) <= peak * 1.01
         assert during[-1].data == [0.0] * 4
         rig.cmd.tamper = None
         rig.spin(2.0)
