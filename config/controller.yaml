@@ -12,6 +12,8 @@ slip_estimator:
     filter_time_constant: 0.1   # s (0.3 for noisy visual odometry: docs/controller-core.md)
     min_speed: 0.01             # m/s
     sync_tolerance: 0.02        # s, joint sample nearest each odometry stamp, at most this far
+    motion_type: odometry       # odometry | pose (motion capture) | twist (visual odometry): docs/bags.md
+    pose_window: 0.1            # s, motion_type pose: causal least-squares window of the poses
     rate_window: 0.1            # s, position-only encoders: slope of the positions over this
     input_timeout: 0.25         # s, a longer odometry pause restarts the filter
 velocity_compensator:

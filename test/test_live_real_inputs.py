@@ -4,8 +4,11 @@ ros2_control joint without a velocity interface gives)."""
 
 from __future__ import annotations
 
+import json
 import math
+import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,6 +24,7 @@ from slipctl.core.offline.wheel_slip import WheelSpeedScale
 from slipctl.core.rover.preset import load_rover
 from slipctl.nodes.slip_estimator import SlipEstimatorNode
 from test.rosutil import Collector, make_executor, ros_context, spin_for, spin_until
+from test.support import recorded_rover
 
 ROVER = load_rover()
 GEAR = 25.0
@@ -72,3 +76,70 @@ def test_position_only_encoders_in_motor_rpm_give_the_slip(ctx: Context) -> None
     assert spin_until(ex, lambda: len(slips.msgs) >= 5)
     # Eq. 3, driving: s = (0.1 - 0.08) / 0.1 = 0.2 for every wheel on flat ground
     np.testing.assert_allclose(slips.msgs[-1].data, [0.2] * 4, atol=1e-3)
+
+
+# ------------------------------------------------------------- a recording, live and offline
+
+
+@pytest.fixture(scope="module")
+def recorded_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    d = tmp_path_factory.mktemp("recorded") / "eldorado_mocap"
+    recorded_rover.write_recorded_bag(d)
+    return d
+
+
+def _live_slips(bag: Path, rate: float) -> tuple[np.ndarray, dict[str, int]]:
+    """Play ``bag`` into the estimator (motion capture on /robot/pose, encoders on
+    /wheel_states, remapped as ``-r /odom:=/robot/pose -r /joint_states:=/wheel_states``),
+    in-process on one executor; returns every published slip (n, 4) and the pose
+    differentiator's counts."""
+    from slipctl.nodes.player import Player
+
+    with ros_context() as ctx:
+        est = SlipEstimatorNode(context=ctx, cli_args=[
+            "--ros-args", "-r", f"/odom:={recorded_rover.POSE_TOPIC}",
+            "-r", f"/joint_states:={recorded_rover.JOINT_TOPIC}"], parameter_overrides=[
+            Parameter("motion_type", value="pose"),
+            Parameter("wheel_speed_unit", value="rpm"),
+            Parameter("gear_ratio", value=recorded_rover.GEAR)])
+        probe = Node("probe", context=ctx)
+        slips = Collector(probe, Float64MultiArray, "/slip_estimator/slip", depth=1000)
+        player = Player(context=ctx, parameter_overrides=[
+            Parameter("bag", value=str(bag)), Parameter("rate", value=rate),
+            Parameter("start_delay", value=1.0), Parameter("clock", value=False)])
+        ex = make_executor(ctx, est, probe, player)
+        # bounded: the bag's duration over the rate, plus the start and some slack
+        end = time.monotonic() + recorded_rover.DURATION / rate + 20.0
+        while not player.done.is_set() and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+        spin_for(ex, 0.5)
+        counts = dict(est._poses.counts)
+        done = player.done.is_set()
+        for n in (player, probe, est):
+            n.destroy_node()
+        ex.shutdown()
+    assert done, "playback did not finish in time"
+    return np.array([m.data for m in slips.msgs]), counts
+
+
+def test_live_slips_from_motion_capture_agree_with_bag_slip(
+        recorded_bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from slipctl.cli.main import main
+
+    assert main(["bag", "slip", str(recorded_bag), "--wheel-speed-unit", "rpm",
+                 "--gear-ratio", str(recorded_rover.GEAR), "--json"]) == 0
+    offline = json.loads(capsys.readouterr().out)["wheels"]
+    live, counts = _live_slips(recorded_bag, rate=1.0)
+    # the estimator reports exactly 0 for a wheel at standstill (docs/safety.md); the
+    # bag tools exclude those windows: compare the moving samples
+    moving = live[~np.all(live == 0.0, axis=1)]
+    assert len(moving) > 1000          # ~12.5 s moving at ~169 Hz, minus glitches
+    # the recording's glitches (test/support/recorded_rover.py): 2 single outliers, a
+    # burst of 4, one persistent jump; its repeats merged, its swapped samples reordered
+    assert counts["jumps"] == 1 and counts["outliers"] >= 6
+    assert counts["merged"] > 0 and counts["late"] > 0
+    med = np.median(moving, axis=0)
+    print("live medians", med, "offline", [offline[j]["median"] for j in ROVER.wheel_joints])
+    for k, joint in enumerate(ROVER.wheel_joints):
+        assert med[k] == pytest.approx(offline[joint]["median"], abs=0.01), joint
+        assert med[k] == pytest.approx(recorded_rover.SLIPS[k], abs=0.01), joint

@@ -18,6 +18,7 @@ import math
 from collections import deque
 from typing import Any
 
+from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -27,6 +28,7 @@ from slipctl.core.control.slip_estimation import SlipEstimator, SlipEstimatorPar
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.joints import JointHistory, JointPick
 from slipctl.core.inputs.plausibility import check_components, check_stamp
+from slipctl.core.inputs.pose_rate import PoseDifferentiator, PoseRateParams
 from slipctl.core.inputs.rockers import RockerStateError, rockers_at
 from slipctl.core.inputs.timing import SampleClock, StepKind
 from slipctl.core.offline.wheel_slip import UNITS, WheelSpeedScale
@@ -36,6 +38,7 @@ from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import OdomSample, float_array, joint_arrays, odom_sample
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
+from slipctl.ros.motion import MOTION_TYPES, motion_sample, pose_values, twist_sample
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import (
     geometry_from,
@@ -64,6 +67,13 @@ def param_specs() -> list[ParamSpec]:
         ParamSpec.from_field(SlipEstimatorParams, "tau", "filter_time_constant"),
         ParamSpec.from_field(SlipEstimatorParams, "v_min", "min_speed"),
         sync_tolerance_spec(),
+        ParamSpec("motion_type", "odometry",
+                  "message on the motion topic (/odom): odometry (nav_msgs/Odometry), pose "
+                  "(geometry_msgs/PoseStamped, motion capture: differentiated over "
+                  "pose_window) or twist (geometry_msgs/TwistStamped in the body frame, "
+                  "visual odometry; the rover is taken level)", choices=MOTION_TYPES,
+                  read_only=True),
+        ParamSpec.from_field(PoseRateParams, "window", "pose_window", read_only=True),
         ParamSpec("wheel_speed_unit", "rad/s",
                   "unit of the wheel joints' velocity (and position): rad/s, motor rpm or "
                   "encoder ticks (see gear_ratio, ticks_per_rev), as the bag tools' "
@@ -106,7 +116,15 @@ class SlipEstimatorNode(Node):
         self._pub_beta = self.create_publisher(Float64MultiArray, "~/slip_angle", 10)
         self._msg_slip, self._msg_beta = Float64MultiArray(), Float64MultiArray()
         # deep queues: a burst from the driver (or a bag replay) must not be dropped
-        self.create_subscription(Odometry, topics.ODOM, self._on_odom, 100, raw=True)
+        self._motion_type = str(p["motion_type"])
+        self._poses = PoseDifferentiator(PoseRateParams(window=float(p["pose_window"])))
+        if self._motion_type == "pose":
+            self.create_subscription(PoseStamped, topics.ODOM, self._on_pose, 200, raw=True)
+        elif self._motion_type == "twist":
+            self.create_subscription(TwistStamped, topics.ODOM, self._on_twist, 100,
+                                     raw=True)
+        else:
+            self.create_subscription(Odometry, topics.ODOM, self._on_odom, 100, raw=True)
         self._joint_reader = JointStateReader()
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 100,
                                  raw=True)
@@ -131,6 +149,37 @@ class SlipEstimatorNode(Node):
             check_stamp("odometry", sample.stamp, ros_seconds(self), self._limits)
         except DomainError as exc:
             self._log.warn("odom", f"odometry dropped: {exc}")
+            return
+        self._pending.append(sample)
+        self._estimate()
+
+    def _on_pose(self, msg: bytes) -> None:
+        """Motion capture: the differentiated pose, stamped at its window's mean time."""
+        try:
+            ns, pos, quat = pose_values(msg, self._limits)
+            check_stamp("pose", ns * 1e-9, ros_seconds(self), self._limits)
+            motion, what = self._poses.update(ns * 1e-9, pos, quat)   # type: ignore[arg-type]
+            if motion is None:
+                if what in ("outlier", "jump", "dropped late", "gap"):
+                    self._log.warn(f"pose-{what}", f"pose at {ns * 1e-9:.6f} s: {what} "
+                                   f"(so far: {self._pose_counts()})")
+                return
+            sample = motion_sample(motion, self._limits)
+        except DomainError as exc:
+            self._log.warn("pose", f"pose dropped: {exc}")
+            return
+        self._pending.append(sample)
+        self._estimate()
+
+    def _pose_counts(self) -> str:
+        return ", ".join(f"{k} {v}" for k, v in self._poses.counts.items() if v)
+
+    def _on_twist(self, msg: bytes) -> None:
+        try:
+            sample = twist_sample(msg, self._limits)
+            check_stamp("twist", sample.stamp, ros_seconds(self), self._limits)
+        except DomainError as exc:
+            self._log.warn("twist", f"twist dropped: {exc}")
             return
         self._pending.append(sample)
         self._estimate()
