@@ -12,10 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -76,6 +78,58 @@ def test_position_only_encoders_in_motor_rpm_give_the_slip(ctx: Context) -> None
     assert spin_until(ex, lambda: len(slips.msgs) >= 5)
     # Eq. 3, driving: s = (0.1 - 0.08) / 0.1 = 0.2 for every wheel on flat ground
     np.testing.assert_allclose(slips.msgs[-1].data, [0.2] * 4, atol=1e-3)
+
+
+
+def _joint_state(stamp: object, omega: float) -> JointState:
+    j = JointState()
+    j.header.stamp = stamp
+    j.name = [*ROVER.wheel_joints, *ROVER.steering_joints, *ROVER.rocker_joints]
+    j.position = [0.0] * 10
+    j.velocity = [omega] * 4 + [0.0] * 6
+    return j
+
+
+def test_visual_odometry_twist_and_a_bad_one(ctx: Context) -> None:
+    """motion_type twist: a TwistStamped on /odom, body frame, the rover taken level."""
+    est = SlipEstimatorNode(context=ctx, parameter_overrides=[
+        Parameter("motion_type", value="twist")])
+    probe = Node("probe", context=ctx)
+    slips = Collector(probe, Float64MultiArray, "/slip_estimator/slip")
+    tw_pub = probe.create_publisher(TwistStamped, "/odom", 10)
+    js_pub = probe.create_publisher(JointState, "/joint_states", 10)
+    ex = make_executor(ctx, est, probe)
+    v, omega = 0.08, 0.1 / ROVER.wheel.r_s
+    for k in range(40):
+        stamp = probe.get_clock().now().to_msg()
+        tw = TwistStamped()
+        tw.header.stamp = stamp
+        tw.twist.linear.x = v if k != 20 else math.inf      # one bad message: dropped
+        tw_pub.publish(tw)
+        js_pub.publish(_joint_state(stamp, omega))
+        spin_for(ex, 0.02)
+    assert spin_until(ex, lambda: len(slips.msgs) >= 5)
+    # Eq. 3, driving: s = (0.1 - 0.08) / 0.1 = 0.2, every published estimate finite
+    np.testing.assert_allclose(slips.msgs[-1].data, [0.2] * 4, atol=1e-3)
+    assert all(np.all(np.isfinite(m.data)) for m in slips.msgs)
+
+
+def test_a_bad_pose_is_dropped_and_said(ctx: Context) -> None:
+    est = SlipEstimatorNode(context=ctx, parameter_overrides=[
+        Parameter("motion_type", value="pose")])
+    said: list[str] = []
+    est._log.warn = lambda key, text: said.append(text) or True  # type: ignore[method-assign]
+    for q, pos in (((0.0, 0.0, 0.0, 1.0), (math.nan, 0.0, 0.0)),
+                   ((0.0, 0.0, 0.0, 2.0), (0.0, 0.0, 0.0))):
+        m = PoseStamped()
+        m.header.stamp = est.get_clock().now().to_msg()
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = pos
+        (m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z,
+         m.pose.orientation.w) = q
+        est._on_pose(serialize_message(m))
+    assert len(said) == 2 and "pose is not finite" in said[0]
+    assert "pose orientation" in said[1] and not est._pending
+    assert est._poses.counts["samples"] == 0
 
 
 # ------------------------------------------------------------- a recording, live and offline

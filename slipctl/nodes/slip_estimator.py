@@ -1,6 +1,10 @@
 """``slip_estimator``: per-wheel slip ratio and slip angle from odometry and encoders.
 
-Subscribes ``/odom`` (body attitude and twist, as visual odometry gives it) and
+Subscribes ``/odom``, the body motion, as ``motion_type`` says: nav_msgs/Odometry
+(attitude and twist; the default), geometry_msgs/PoseStamped (motion capture,
+differentiated by :class:`slipctl.core.inputs.pose_rate.PoseDifferentiator` and
+stamped at its window's mean time) or geometry_msgs/TwistStamped (visual odometry,
+body frame, the rover taken level); see :mod:`slipctl.ros.motion` and docs/bags.md.  And
 ``/joint_states`` (wheel encoders, steering and rocker angles, merged by joint name
 with per-joint stamps: a driver may split them over several messages).  Once per
 odometry sample it takes the joint samples nearest that stamp (within

@@ -6,10 +6,13 @@ The live counterpart of :func:`slipctl.core.offline.trajectory.motion_from_poses
 least-squares straight line through the samples of the last ``window`` [s]:
 
 * the line's value and slope are those at the window's *mean sample time*, so the
-  result is stamped there (about ``window / 2`` behind the newest sample): the
-  slope of a least-squares line is the derivative at the mean time (exact for
-  quadratic motion, whatever the spacing of the stamps), so jittered or bunched
-  stamps give no bias; the consumer pairs it with the encoders by that stamp;
+  result is stamped there (about ``window / 2`` behind the newest sample), and the
+  consumer pairs it with the encoders by that stamp.  The slope of a least-squares
+  line is the derivative at the mean time exactly for linear motion, whatever the
+  spacing of the stamps; for an acceleration ``a`` it is off by
+  ``a/2 * m3 / m2`` (third over second central moment of the window's times), zero
+  for symmetric spacing and never more than ``a * window / 2``: jittered or bunched
+  stamps give no bias at constant speed;
 * attitude = the line's value of the rotation matrix entries made orthonormal
   again, body angular velocity = vee(R^T dR/dt), body velocity = R^T dp/dt.
 
