@@ -197,3 +197,14 @@ def test_live_slips_from_motion_capture_agree_with_bag_slip(
     for k, joint in enumerate(ROVER.wheel_joints):
         assert med[k] == pytest.approx(offline[joint]["median"], abs=0.01), joint
         assert med[k] == pytest.approx(recorded_rover.SLIPS[k], abs=0.01), joint
+
+
+def test_an_integer_gear_ratio_on_the_command_line_is_taken(ctx: Context) -> None:
+    """``-p gear_ratio:=25`` is read as an INTEGER by rclpy; a floating-point
+    parameter takes it as 25.0 instead of refusing the type."""
+    est = SlipEstimatorNode(context=ctx, cli_args=[
+        "--ros-args", "-p", "gear_ratio:=25", "-p", "wheel_speed_unit:=rpm"])
+    assert est._p["gear_ratio"] == 25.0 and isinstance(est._p["gear_ratio"], float)
+    # rpm through 25:1: 2 pi / 60 / 25 wheel rad/s per motor rpm
+    assert est._speed_factor == pytest.approx(2 * math.pi / 60 / 25, rel=1e-12)
+    assert est.get_parameter("gear_ratio").value == 25.0

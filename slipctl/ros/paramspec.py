@@ -174,6 +174,19 @@ class ParamSpec:
         return desc
 
 
+def _integer_override_as_float(node: Node, spec: ParamSpec) -> None:
+    """``-p gear_ratio:=25`` for a floating-point parameter: the override is read as an
+    integer; take it as the float it means (rclpy would refuse the type)."""
+    if not isinstance(spec.default, float):
+        return
+    overrides = getattr(node, "_parameter_overrides", None)   # rclpy's, by name
+    if not isinstance(overrides, dict):
+        return
+    given = overrides.get(spec.name)
+    if given is not None and given.type_ is Parameter.Type.INTEGER:
+        overrides[spec.name] = Parameter(spec.name, Parameter.Type.DOUBLE, float(given.value))
+
+
 def declare_parameters(node: Node, specs: Sequence[ParamSpec],
                        on_change: Callable[[dict[str, Any]], None] | None = None
                        ) -> dict[str, Any]:
@@ -195,6 +208,7 @@ def declare_parameters(node: Node, specs: Sequence[ParamSpec],
     values: dict[str, Any] = {}
     who = node.get_name()
     for spec in specs:
+        _integer_override_as_float(node, spec)
         try:
             param = node.declare_parameter(spec.name, spec.default, spec.descriptor())
         except rclpy.exceptions.InvalidParameterValueException as exc:
