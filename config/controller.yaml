@@ -9,6 +9,7 @@
 # so to change one of these from the command line use a second params file.
 slip_estimator:
   ros__parameters:
+    rover: ""                   # rover file (docs/rovers.md) or shipped name; empty: El-Dorado II (the joint lists and geometry below)
     filter_time_constant: 0.1   # s (0.3 for noisy visual odometry: docs/controller-core.md)
     min_speed: 0.01             # m/s
     sync_tolerance: 0.02        # s, joint sample nearest each odometry stamp, at most this far

@@ -53,7 +53,7 @@ from std_msgs.msg import Float64MultiArray
 from sim_bridge import messages as conv
 from sim_bridge.config import CONTACT_MODES, SimConfig
 from sim_bridge.publishers import StatePublishers
-from sim_bridge.rover import SimRover, rover_file_path, sim_rover_from_model
+from sim_bridge.rover import SimRover, sim_rover_from_model
 from sim_bridge.state import SimState
 from sim_bridge.urdf import link_name
 from sim_bridge.world import SimWorld
@@ -61,7 +61,7 @@ from slipctl.core.control.modes import command_vector
 from slipctl.core.errors import DomainError
 from slipctl.core.rover.params import ParameterError
 from slipctl.core.rover.preset import load_rover
-from slipctl.core.rover.rover_file import load_rover_file
+from slipctl.core.rover.rover_file import load_rover_file, rover_file_path
 from slipctl.ros.convert import WATCHDOG, decode_command
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog

@@ -25,7 +25,6 @@ from sim_bridge.urdf import rover_urdf
 from slipctl.core.rover.params import ParameterError, SoilParams, WheelParams, _check
 from slipctl.core.rover.preset import RoverParams
 from slipctl.core.rover.rover_file import LinkMass, RoverModel
-from slipctl.paths import config_dir
 
 FloatArray = NDArray[np.float64]
 
@@ -112,16 +111,6 @@ class SimRover:
                                  if rv.differential else None),
                    wheel=rv.wheel, soil=rv.soil, mass=rv.total_mass, wheel_offsets=off,
                    omega_max=rv.omega_max, t_max=rv.t_max, steering_limit=rv.steering_limit)
-
-
-def rover_file_path(spec: str) -> Path:
-    """The rover file ``spec`` names: a path, or the name of a shipped rover of
-    config/rovers/ (``rocker_bogie6``)."""
-    p = Path(spec)
-    shipped = config_dir() / "rovers" / f"{spec}.yaml"
-    if not p.exists() and p.suffix == "" and len(p.parts) == 1 and shipped.exists():
-        return shipped
-    return p
 
 
 def _limit(model: RoverModel, joints: tuple[str, ...], key: str, what: str) -> float:

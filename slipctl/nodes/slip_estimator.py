@@ -22,28 +22,36 @@ import math
 from collections import deque
 from typing import Any
 
+import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from slipctl.core.control.slip_estimation import SlipEstimator, SlipEstimatorParams
+from slipctl.core.control.slip_estimation import (
+    ChainSlipEstimator,
+    SlipEstimator,
+    SlipEstimatorParams,
+)
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.joints import JointHistory, JointPick
 from slipctl.core.inputs.plausibility import check_components, check_stamp
 from slipctl.core.inputs.pose_rate import PoseDifferentiator, PoseRateParams
 from slipctl.core.inputs.rockers import RockerStateError, rockers_at
 from slipctl.core.inputs.timing import SampleClock, StepKind
+from slipctl.core.kinematics.chain import FIXED
+from slipctl.core.kinematics.general import ChainKinematics
 from slipctl.core.offline.wheel_slip import UNITS, WheelSpeedScale
 from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.rover_file import load_rover_file, rover_file_path
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import OdomSample, float_array, joint_arrays, odom_sample
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.motion import MOTION_TYPES, motion_sample, pose_values, twist_sample
-from slipctl.ros.paramspec import ParamSpec, declare_parameters
+from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
 from slipctl.ros.rover_params import (
     geometry_from,
     geometry_specs,
@@ -65,6 +73,11 @@ def param_specs() -> list[ParamSpec]:
     """The node's parameters (defaults from the rover preset and SlipEstimatorParams)."""
     rover = load_rover()
     return [
+        ParamSpec("rover", "", "rover file (docs/rovers.md) or the name of a shipped one "
+                  "(config/rovers/): its wheels, steering and suspension joints, joint "
+                  "chains (the general Eq. 14-17) and shearing radius replace wheel_joints, "
+                  "steering_joints, rocker_joints, the El-Dorado II geometry and "
+                  "shearing_radius; empty: El-Dorado II", read_only=True),
         *joint_specs(rover, "wheel_joints", "steering_joints", "rocker_joints"),
         *geometry_specs(rover),
         shearing_radius_spec(rover),
@@ -107,6 +120,10 @@ class SlipEstimatorNode(Node):
         self._required = self._wheels + self._steer + self._rockers
         self._geom = geometry_from(p)
         self._limits = limits_from(p)
+        self._kin: ChainKinematics | None = None
+        self._r_s = float(p["shearing_radius"])
+        if p["rover"]:
+            self._use_rover(str(p["rover"]))
         self._estimator = self._make_estimator()
         self._speed_factor = WheelSpeedScale(str(p["wheel_speed_unit"]),
                                              float(p["gear_ratio"]),
@@ -133,11 +150,38 @@ class SlipEstimatorNode(Node):
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 100,
                                  raw=True)
 
-    def _make_estimator(self, p: dict[str, Any] | None = None) -> SlipEstimator:
+    def _use_rover(self, spec: str) -> None:
+        """Any rover: its joint table, wheels and chain joints from the rover file."""
+        try:
+            model = load_rover_file(rover_file_path(spec))
+            table = model.joint_table()
+            self._kin = ChainKinematics(table)
+        except DomainError as exc:
+            raise NodeParameterError(f"slip_estimator: parameter 'rover' = {spec!r}: "
+                                     f"{exc}") from exc
+        wheels = {int(w) for w in table.wheels}
+        self._wheels = model.wheel_joints
+        self._steer = model.steering_joints
+        self._rockers = ()
+        # every moving joint of the chains but the wheels' spin: steering, suspension
+        self._chain_index = [j for j in range(table.n_joints)
+                             if int(table.kind[j]) != FIXED and j not in wheels]
+        self._chain_joints = tuple(table.names[j] for j in self._chain_index)
+        self._required = self._wheels + self._chain_joints
+        self._r_s = model.wheel.r_s
+        # compile (or load) the chain kernels now, not at the first message
+        n = table.n_joints
+        self._kin.contact_velocities(np.eye(3), np.zeros(n), np.zeros(3), np.zeros(3),
+                                     np.zeros(n))
+
+    def _make_estimator(self, p: dict[str, Any] | None = None
+                        ) -> SlipEstimator | ChainSlipEstimator:
         p = self._p if p is None else p
-        params = SlipEstimatorParams(r_s=float(p["shearing_radius"]),
-                                     tau=float(p["filter_time_constant"]),
+        r_s = float(p["shearing_radius"]) if self._kin is None else self._r_s
+        params = SlipEstimatorParams(r_s=r_s, tau=float(p["filter_time_constant"]),
                                      v_min=float(p["min_speed"]))
+        if self._kin is not None:
+            return ChainSlipEstimator(self._kin, params)
         return SlipEstimator(self._geom, params)
 
     def _on_change(self, changed: dict[str, Any]) -> None:
@@ -220,7 +264,70 @@ class SlipEstimatorNode(Node):
         return list(self._joints.pick(self._required, "position", at=stamp,
                                       tolerance=tol).missing)
 
+    def _wheel_speeds(self, at: float, tol: float) -> JointPick:
+        """The wheels' encoder speeds at ``at`` [s] (differentiated positions where the
+        driver sends no velocity), in the driver's unit."""
+        j = self._joints
+        omega = j.pick(self._wheels, "velocity", at=at, tolerance=tol)
+        if not omega.complete:          # position-only encoders: differentiate
+            rate = j.slope(self._wheels, at, 0.5 * float(self._p["rate_window"]))
+            omega = JointPick(tuple(v if math.isfinite(v) else r for v, r in
+                                    zip(omega.values, rate.values, strict=True)),
+                              omega.stamps, ())
+        return omega
+
+    def _estimate_chain(self, odom: OdomSample) -> None:
+        """:meth:`_estimate_one` for a rover file's rover (any chain)."""
+        assert self._kin is not None
+        tol = float(self._p["sync_tolerance"])
+        omega = self._wheel_speeds(odom.stamp, tol)
+        pos = self._joints.pick(self._chain_joints, "position", at=odom.stamp,
+                                tolerance=tol)
+        for what, pick, names in (("wheel speeds", omega, self._wheels),
+                                  ("joint angles", pos, self._chain_joints)):
+            if not pick.complete:
+                self._log.warn(f"missing-{what}", f"no slip estimate: {what} of "
+                               f"{', '.join(pick.unavailable(names))} unavailable within "
+                               f"{tol:g} s of odometry stamp {odom.stamp:.3f} s")
+                return
+        # joint rates where the driver sends them (empty or NaN count as 0)
+        rates = self._joints.pick(self._chain_joints, "velocity", at=odom.stamp,
+                                  tolerance=tol).values
+        lim = self._limits
+        try:
+            wheel_speeds = tuple(self._speed_factor * v for v in omega.values)
+            check_components("wheel speeds", wheel_speeds, lim.max_wheel_speed, "rad/s")
+            check_components("joint angles", pos.values, lim.max_joint_angle, "rad")
+        except DomainError as exc:
+            self._log.warn("implausible-joints", f"no slip estimate: {exc}")
+            return
+        n = self._kin.table.n_joints
+        q, q_dot = np.zeros(n), np.zeros(n)
+        q[self._chain_index] = pos.values
+        q_dot[self._chain_index] = [v if math.isfinite(v) and abs(v) <= lim.max_joint_rate
+                                    else 0.0 for v in rates]
+        step = self._stamps.advance(odom.stamp)
+        if step.kind is StepKind.REPEAT:
+            return
+        if step.restart:
+            self._estimator.reset()
+        estimator = self._estimator
+        assert isinstance(estimator, ChainSlipEstimator)
+        try:
+            est = estimator.update(R=odom.R, v_body=odom.v_body,
+                                         omega_body=odom.w_body, q=q,
+                                         omega_wheels=wheel_speeds, dt=step.dt, q_dot=q_dot)
+        except DomainError as exc:     # KinematicsError: e.g. the rover on its side
+            self._log.warn("kinematics", f"no slip estimate: {exc}")
+            return
+        if est.updated:
+            self._pub_slip.publish(float_array(est.slip, out=self._msg_slip))
+            self._pub_beta.publish(float_array(est.slip_angle, out=self._msg_beta))
+
     def _estimate_one(self, odom: OdomSample) -> None:
+        if self._kin is not None:
+            self._estimate_chain(odom)
+            return
         tol = float(self._p["sync_tolerance"])
         j = self._joints
         omega = j.pick(self._wheels, "velocity", at=odom.stamp, tolerance=tol)
@@ -259,8 +366,10 @@ class SlipEstimatorNode(Node):
                            + f" (now {odom.stamp:.6f} s): slip filter restarted")
         if step.restart:
             self._estimator.reset()
+        estimator = self._estimator
+        assert isinstance(estimator, SlipEstimator)
         try:
-            est = self._estimator.update(
+            est = estimator.update(
                 R=odom.R, v_body=odom.v_body, omega_body=odom.w_body, q=rk.angles,
                 delta=delta.values, omega_wheels=wheel_speeds, dt=step.dt, q_dot=rates)
         except DomainError as exc:     # KinematicsError: e.g. the rover on its side

@@ -24,7 +24,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from slipctl.core.kinematics.rotations import body_twist_to_odom
+from slipctl.core.kinematics.general import ChainKinematics
+from slipctl.core.kinematics.rotations import KinematicsError, body_twist_to_odom
 from slipctl.core.kinematics.tree import (
     NormalMethod,
     contact_normals,
@@ -185,18 +186,89 @@ class SlipEstimator:
                             e.valid, False)
 
 
+class ChainSlipEstimator:
+    """:class:`SlipEstimator` for any rover: the wheel-centre velocities in each
+    wheel's contact frame from the rover's joint table (the general Eq. 14-17,
+    :meth:`slipctl.core.kinematics.general.ChainKinematics.contact_velocities`), then
+    the same filter and slip (Eq. 3) for its ``w`` wheels."""
+
+    def __init__(self, kin: ChainKinematics, params: SlipEstimatorParams) -> None:
+        self.kin = kin
+        self.params = params
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the filter state and the held values."""
+        w = self.kin.table.n_wheels
+        self._x: FloatArray | None = None          # (3, w): v_lon, v_lat, r_s*omega
+        z = np.zeros(w)
+        self._last = SlipEstimate(z, z.copy(), z.copy(), z.copy(), z.copy(),
+                                  np.zeros(w, dtype=bool), False)
+
+    @property
+    def last(self) -> SlipEstimate:
+        """The most recent output."""
+        return self._last
+
+    def update(self, *, R: ArrayLike, v_body: ArrayLike, omega_body: ArrayLike,
+               q: ArrayLike, omega_wheels: ArrayLike, dt: float,
+               q_dot: ArrayLike | None = None) -> SlipEstimate:
+        """Fold one measurement in and return the estimate.
+
+        ``R`` (3, 3) attitude base_link -> odom; ``v_body`` [m/s], ``omega_body``
+        [rad/s] the body twist in base_link; ``q`` (n,) joint values [rad or m] and
+        ``q_dot`` (n,) their rates (None: 0) in the joint table's order (steering
+        angles included, wheel spin ignored); ``omega_wheels`` (w,) encoder speeds
+        [rad/s]; ``dt`` [s] since the previous update.  Non-finite input leaves the
+        last estimate (``updated`` False); a degenerate pose raises KinematicsError.
+        """
+        p, w = self.params, self.kin.table.n_wheels
+        try:
+            om = np.asarray(omega_wheels, dtype=float).reshape(w)
+        except (TypeError, ValueError):
+            return self._stale()
+        if not np.isfinite(om).all():
+            return self._stale()
+        if self._x is not None and not (math.isfinite(dt) and dt > 0.0):
+            return self._stale()
+        try:
+            wtv = self.kin.contact_velocities(R, q, v_body, omega_body, q_dot)
+        except KinematicsError:
+            if not (np.isfinite(np.asarray(R, dtype=float)).all()
+                    and np.isfinite(np.asarray(q, dtype=float)).all()):
+                return self._stale()
+            raise
+        first = self._x is None or p.tau == 0.0
+        if self._x is None:
+            self._x = np.empty((3, w))
+        a = 1.0 if first else 1.0 - math.exp(-dt / p.tau)
+        s, beta = np.empty(w), np.empty(w)
+        valid = np.empty(w, dtype=np.bool_)
+        _filter_and_slip(self._x, wtv, om, a, p.r_s, p.v_min, p.hold_at_standstill,
+                         self._last.slip, self._last.slip_angle, s, beta, valid)
+        v_lon, v_lat, u = self._x
+        self._last = SlipEstimate(s, beta, v_lon.copy(), v_lat.copy(), u.copy(), valid, True)
+        return self._last
+
+    def _stale(self) -> SlipEstimate:
+        e = self._last
+        return SlipEstimate(e.slip, e.slip_angle, e.v_lon, e.v_lat, e.surface_speed,
+                            e.valid, False)
+
+
 @njit(cache=True, nogil=True)
 def _filter_and_slip(x: np.ndarray, wtv: np.ndarray, omega: np.ndarray, a: float, r_s: float,
                      v_min: float, hold: bool, last_s: np.ndarray, last_b: np.ndarray,
                      s_out: np.ndarray, b_out: np.ndarray, valid_out: np.ndarray) -> None:
-    """Steps 4-5 of the module docstring for the four wheels, in place.
+    """Steps 4-5 of the module docstring for every wheel (the columns of ``x``), in
+    place.
 
     ``x`` (3, 4): filtered v_lon, v_lat [m/s] and r_s*omega [m/s], moved by the
     fraction ``a`` towards the new values (``a = 1``: initialise); then the slip ratio
     (Eq. 3), the slip angle and the standstill rule into ``s_out``, ``b_out``,
     ``valid_out``.
     """
-    for i in range(4):
+    for i in range(x.shape[1]):
         raw = (wtv[i, 0], wtv[i, 1], r_s * omega[i])
         for k in range(3):
             if a < 1.0:

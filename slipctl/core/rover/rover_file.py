@@ -58,6 +58,7 @@ from slipctl.core.rover.params import (
 )
 from slipctl.core.rover.roles import Roles, assign_roles
 from slipctl.core.rover.urdf_model import MAX_MASS, UrdfError, UrdfModel, parse_urdf
+from slipctl.paths import config_dir
 
 #: The wheel and soil presets a bare URDF is read with (:func:`rover_from_urdf_text`).
 DEFAULT_WHEEL = "ElDoradoII"
@@ -429,3 +430,13 @@ def load_rover_file(path: str | Path) -> RoverModel:
     if not isinstance(doc, Mapping) or "rover" not in doc:
         raise RoverFileError(f"rover file {p}: expected a 'rover:' mapping (docs/rovers.md)")
     return rover_from_mapping(doc["rover"], p.resolve().parent, f"rover file {p}", p)
+
+
+def rover_file_path(spec: str) -> Path:
+    """The rover file ``spec`` names: a path, or the name of a shipped rover of
+    config/rovers/ (``rocker_bogie6``)."""
+    p = Path(spec)
+    shipped = config_dir() / "rovers" / f"{spec}.yaml"
+    if not p.exists() and p.suffix == "" and len(p.parts) == 1 and shipped.exists():
+        return shipped
+    return p
