@@ -8,16 +8,28 @@ import shutil
 import signal
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
+from slipctl.domains import claim_domain
 from test.rosutil import wait_for_nodes
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The ROS nodes an executable starts.
 NODES = {"controller": ["slip_estimator", "inverse_kinematics", "velocity_compensator",
                         "wheel_command_mux"]}
+
+
+@pytest.fixture(autouse=True)
+def own_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """A ROS domain of the test's own: nodes of processes that ended just before (other
+    tests', kept in the DDS graph until their participants' leases run out) must not
+    be taken for this test's."""
+    with claim_domain() as claim:
+        monkeypatch.setenv("ROS_DOMAIN_ID", str(claim.domain))
+        yield
 
 
 def ros2() -> list[str]:

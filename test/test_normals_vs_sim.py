@@ -16,14 +16,16 @@ from sim_bridge.config import SimConfig
 from sim_bridge.world import SimWorld
 from slipctl.core.kinematics.rotations import rotation_from_quaternion
 from slipctl.core.kinematics.tree import NormalMethod, estimate_contact_normals, wheel_centres
+from slipctl.core.rover.preset import load_rover
 
 
 def normal_errors(terrain: str, seconds: float = 8.0, omega: float = 2.0) -> np.ndarray:
     """Angles [deg] between estimated and true normals, sampled every 0.1 s while driving."""
     errs = []
-    with SimWorld(SimConfig(terrain=terrain)) as world:
-        geom = world.rover.geometry
-        rockers = world.rover.rocker_joints
+    preset = load_rover()                  # the rover the world plays by default
+    with SimWorld(SimConfig(terrain=terrain, rover=preset)) as world:
+        geom = preset.geometry
+        rockers = preset.rocker_joints
         world.step(1000)                   # settle after the drop onto the terrain
         world.set_wheel_velocity_targets([omega] * 4)
         for _ in range(int(seconds / 0.1)):

@@ -32,9 +32,14 @@ def test_the_default_compensator_acts_with_the_papers_gains() -> None:
     out = [pid.update(v_d, 0.19, dt) for _ in range(1000)]
     assert out[0].v_c == pytest.approx(0.3, abs=1e-12)
     assert out[-1].v_c == pytest.approx(0.3, abs=1e-12)
-    # then the measurement rises at 0.05 m/s^2 for 100 steps (to 0.24 m/s): the raw
-    # derivative is -0.05, filtered with a = dt / (tau_d + dt) (default tau_d = 0.1 s):
-    # d = -2 * 0.05 * (1 - (1 - a)^100) = -0.1 m/s; p = 10 (0.2 - 0.24) = -0.4 m/s
+    # then the measurement rises at 0.05 m/s^2 for 100 steps (to 0.24 m/s).  The
+    # default law steps on a low-passed measurement (issue 23; test_chatter.py and the
+    # loop study check it); with that filter off and the derivative filter of before,
+    # tau_d = 0.1 s, the terms have closed forms: the raw derivative is -0.05, filtered
+    # with a = dt / (tau_d + dt): d = -2 * 0.05 * (1 - (1 - a)^100) = -0.1 m/s;
+    # p = 10 (0.2 - 0.24) = -0.4 m/s
+    pid = VelocityCompensator(PidParams(tau_m=0.0, tau_d=0.1))
+    pid.update(v_d, 0.19, dt)
     v_m = 0.19 + 0.05 * dt * np.arange(1, 101)
     last = [pid.update(v_d, float(v), dt) for v in v_m][-1]
     a = dt / (0.1 + dt)

@@ -25,9 +25,13 @@ def signatures():
     for name, mod in list(sys.modules.items()):
         if mod is None or not name.startswith(("slipctl", "sim_bridge")):
             continue
-        for attr, obj in list(vars(mod).items()):
+        for obj in list(vars(mod).values()):
             if isinstance(obj, CPUDispatcher):
-                out[name + "." + attr] = sorted(str(s) for s in obj.signatures)
+                # keyed by where the kernel is defined: a module imported later that
+                # imports the same kernel shares its compiled signatures
+                f = obj.py_func
+                out[f.__module__ + "." + f.__qualname__] = sorted(
+                    str(s) for s in obj.signatures)
     return out
 
 took = warm_up()

@@ -204,8 +204,11 @@ class WheelCommandMuxNode(Node):
         self._stamps.reset()
         self._pub_wheels.publish(encode_command(_ZEROS, tag, out=self._msg_wheels))
         if not self._stopped:
-            log = self.get_logger()
-            (log.info if commanded else log.warning)(f"wheels stopped: {why}")
+            # one call site per severity: rclpy refuses to change a call site's severity
+            if commanded:
+                self.get_logger().info(f"wheels stopped: {why}")
+            else:
+                self.get_logger().warning(f"wheels stopped: {why}")
         else:
             self._held.info(re.sub(r"[-+\d.]+", "#", why), f"wheels held at zero: {why}")
         self._stopped = True

@@ -135,7 +135,7 @@ def test_absurd_cmd_vel_is_refused_and_logged(ctx: Context,
         assert max(c.data[0] for c in during) <= peak * 1.01
         assert during[-1].data == [0.0] * 4
         rig.cmd.tamper = None
-        rig.spin(2.0)
+        rig.spin(6.0)                   # back from the stop through the filtered loop
         assert rig.rover.commands[-1].data[0] == pytest.approx(normal, rel=0.1)
     err = capfd.readouterr().err
     assert "/cmd_vel dropped: /cmd_vel linear.x (1000) m/s is outside +-2 m/s" in err

@@ -185,9 +185,10 @@ def test_a_cpu_hog_does_not_change_a_lockstep_run(tmp_path: object) -> None:
     for key in ("effective_work", "time", "mean_speed"):
         assert getattr(quiet.metrics, key) == getattr(loaded.metrics, key), key
     # the slip means come from /slip_estimator/slip, a message without a header that
-    # the bag tools place in simulated time by its receive time: jitter may move one
-    # sample across a period boundary, nothing more
+    # the bag tools place in simulated time by its receive time: jitter may move a
+    # sample or two across the window's ends (~50 samples of slips that change by
+    # < 3e-3 from one sample to the next: < 1e-4 on the mean)
     assert quiet.metrics.slip_mean_per_wheel is not None
     assert loaded.metrics.slip_mean_per_wheel == pytest.approx(
-        quiet.metrics.slip_mean_per_wheel, abs=1e-5)
+        quiet.metrics.slip_mean_per_wheel, abs=1e-4)
     assert quiet.lockstep_timeouts == loaded.lockstep_timeouts == 0
