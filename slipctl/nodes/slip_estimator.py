@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -192,11 +193,19 @@ class SlipEstimatorNode(Node):
         self._stamps = SampleClock(float(new["input_timeout"]))
 
     def _on_odom(self, msg: bytes) -> None:
+        self._take("odometry", "odom", odom_sample, msg)
+
+    def _on_twist(self, msg: bytes) -> None:
+        self._take("twist", "twist", twist_sample, msg)
+
+    def _take(self, what: str, kind: str, convert: Callable[[bytes, Any], OdomSample],
+              msg: bytes) -> None:
+        """A motion message converted, checked, queued for its joint samples."""
         try:
-            sample = odom_sample(msg, self._limits)
-            check_stamp("odometry", sample.stamp, ros_seconds(self), self._limits)
+            sample = convert(msg, self._limits)
+            check_stamp(what, sample.stamp, ros_seconds(self), self._limits)
         except DomainError as exc:
-            self._log.warn("odom", f"odometry dropped: {exc}")
+            self._log.warn(kind, f"{what} dropped: {exc}")
             return
         self._pending.append(sample)
         self._estimate()
@@ -221,16 +230,6 @@ class SlipEstimatorNode(Node):
 
     def _pose_counts(self) -> str:
         return ", ".join(f"{k} {v}" for k, v in self._poses.counts.items() if v)
-
-    def _on_twist(self, msg: bytes) -> None:
-        try:
-            sample = twist_sample(msg, self._limits)
-            check_stamp("twist", sample.stamp, ros_seconds(self), self._limits)
-        except DomainError as exc:
-            self._log.warn("twist", f"twist dropped: {exc}")
-            return
-        self._pending.append(sample)
-        self._estimate()
 
     def _on_joints(self, msg: JointState | bytes) -> None:
         try:

@@ -102,25 +102,55 @@ class SlipEstimate:
     updated: bool
 
 
-class SlipEstimator:
-    """Stateful filtered slip estimator; one :meth:`update` per measurement."""
+class _SlipFilter:
+    """The filter and slip of ``n`` wheels (steps 4-5), shared by the estimators."""
 
-    def __init__(self, geom: RoverGeometry, params: SlipEstimatorParams) -> None:
-        self.geom = geom
+    def __init__(self, n: int, params: SlipEstimatorParams) -> None:
+        self._n = n
         self.params = params
         self.reset()
 
     def reset(self) -> None:
         """Forget the filter state and the held values."""
-        self._x: FloatArray | None = None          # (3, 4): v_lon, v_lat, r_s*omega
-        z = np.zeros(4)
+        self._x: FloatArray | None = None          # (3, n): v_lon, v_lat, r_s*omega
+        z = np.zeros(self._n)
         self._last = SlipEstimate(z, z.copy(), z.copy(), z.copy(), z.copy(),
-                                  np.zeros(4, dtype=bool), False)
+                                  np.zeros(self._n, dtype=bool), False)
 
     @property
     def last(self) -> SlipEstimate:
         """The most recent output."""
         return self._last
+
+    def _fold(self, wtv: np.ndarray, om: np.ndarray, dt: float) -> SlipEstimate:
+        """Fold contact-frame velocities ``wtv`` (n, 3) [m/s] and encoder speeds ``om``
+        (n,) [rad/s], ``dt`` [s] after the previous update, into the estimate."""
+        p, n = self.params, self._n
+        first = self._x is None or p.tau == 0.0
+        if self._x is None:
+            self._x = np.empty((3, n))
+        a = 1.0 if first else 1.0 - math.exp(-dt / p.tau)
+        s, beta = np.empty(n), np.empty(n)
+        valid = np.empty(n, dtype=np.bool_)
+        _filter_and_slip(self._x, wtv, om, a, p.r_s, p.v_min, p.hold_at_standstill,
+                         self._last.slip, self._last.slip_angle, s, beta, valid)
+        v_lon, v_lat, u = self._x
+        self._last = SlipEstimate(s, beta, v_lon.copy(), v_lat.copy(), u.copy(), valid, True)
+        return self._last
+
+    def _stale(self) -> SlipEstimate:
+        e = self._last
+        return SlipEstimate(e.slip, e.slip_angle, e.v_lon, e.v_lat, e.surface_speed,
+                            e.valid, False)
+
+
+class SlipEstimator(_SlipFilter):
+    """Stateful filtered slip estimator of El-Dorado II; one :meth:`update` per
+    measurement."""
+
+    def __init__(self, geom: RoverGeometry, params: SlipEstimatorParams) -> None:
+        self.geom = geom
+        super().__init__(4, params)
 
     def update(self, *, R: ArrayLike, v_body: ArrayLike, omega_body: ArrayLike,
                q: ArrayLike, delta: ArrayLike, omega_wheels: ArrayLike, dt: float,
@@ -168,25 +198,10 @@ class SlipEstimator:
                    else estimate_contact_normals(wheel_centres(self.geom, np.zeros(3), m, qa),
                                                  m, p.normal_method))
         wtv = wheel_terrain_velocities(self.geom, m, qa, dl, v0, w0, qd, normals)
-        first = self._x is None or p.tau == 0.0
-        if self._x is None:
-            self._x = np.empty((3, 4))
-        a = 1.0 if first else 1.0 - math.exp(-dt / p.tau)
-        s, beta = np.empty(4), np.empty(4)
-        valid = np.empty(4, dtype=np.bool_)
-        _filter_and_slip(self._x, wtv, om, a, p.r_s, p.v_min, p.hold_at_standstill,
-                         self._last.slip, self._last.slip_angle, s, beta, valid)
-        v_lon, v_lat, u = self._x
-        self._last = SlipEstimate(s, beta, v_lon.copy(), v_lat.copy(), u.copy(), valid, True)
-        return self._last
-
-    def _stale(self) -> SlipEstimate:
-        e = self._last
-        return SlipEstimate(e.slip, e.slip_angle, e.v_lon, e.v_lat, e.surface_speed,
-                            e.valid, False)
+        return self._fold(wtv, om, dt)
 
 
-class ChainSlipEstimator:
+class ChainSlipEstimator(_SlipFilter):
     """:class:`SlipEstimator` for any rover: the wheel-centre velocities in each
     wheel's contact frame from the rover's joint table (the general Eq. 14-17,
     :meth:`slipctl.core.kinematics.general.ChainKinematics.contact_velocities`), then
@@ -194,21 +209,7 @@ class ChainSlipEstimator:
 
     def __init__(self, kin: ChainKinematics, params: SlipEstimatorParams) -> None:
         self.kin = kin
-        self.params = params
-        self.reset()
-
-    def reset(self) -> None:
-        """Forget the filter state and the held values."""
-        w = self.kin.table.n_wheels
-        self._x: FloatArray | None = None          # (3, w): v_lon, v_lat, r_s*omega
-        z = np.zeros(w)
-        self._last = SlipEstimate(z, z.copy(), z.copy(), z.copy(), z.copy(),
-                                  np.zeros(w, dtype=bool), False)
-
-    @property
-    def last(self) -> SlipEstimate:
-        """The most recent output."""
-        return self._last
+        super().__init__(kin.table.n_wheels, params)
 
     def update(self, *, R: ArrayLike, v_body: ArrayLike, omega_body: ArrayLike,
                q: ArrayLike, omega_wheels: ArrayLike, dt: float,
@@ -222,7 +223,7 @@ class ChainSlipEstimator:
         [rad/s]; ``dt`` [s] since the previous update.  Non-finite input leaves the
         last estimate (``updated`` False); a degenerate pose raises KinematicsError.
         """
-        p, w = self.params, self.kin.table.n_wheels
+        w = self.kin.table.n_wheels
         try:
             om = np.asarray(omega_wheels, dtype=float).reshape(w)
         except (TypeError, ValueError):
@@ -238,22 +239,7 @@ class ChainSlipEstimator:
                     and np.isfinite(np.asarray(q, dtype=float)).all()):
                 return self._stale()
             raise
-        first = self._x is None or p.tau == 0.0
-        if self._x is None:
-            self._x = np.empty((3, w))
-        a = 1.0 if first else 1.0 - math.exp(-dt / p.tau)
-        s, beta = np.empty(w), np.empty(w)
-        valid = np.empty(w, dtype=np.bool_)
-        _filter_and_slip(self._x, wtv, om, a, p.r_s, p.v_min, p.hold_at_standstill,
-                         self._last.slip, self._last.slip_angle, s, beta, valid)
-        v_lon, v_lat, u = self._x
-        self._last = SlipEstimate(s, beta, v_lon.copy(), v_lat.copy(), u.copy(), valid, True)
-        return self._last
-
-    def _stale(self) -> SlipEstimate:
-        e = self._last
-        return SlipEstimate(e.slip, e.slip_angle, e.v_lon, e.v_lat, e.surface_speed,
-                            e.valid, False)
+        return self._fold(wtv, om, dt)
 
 
 @njit(cache=True, nogil=True)
