@@ -32,6 +32,7 @@ from std_msgs.msg import Float64MultiArray
 
 from slipctl.core.control.slip_estimation import (
     ChainSlipEstimator,
+    SlipEstimate,
     SlipEstimator,
     SlipEstimatorParams,
 )
@@ -275,6 +276,18 @@ class SlipEstimatorNode(Node):
                               omega.stamps, ())
         return omega
 
+    def _complete(self, picks: tuple[tuple[str, JointPick, tuple[str, ...]], ...],
+                  tol: float, stamp: float) -> bool:
+        """Whether every pick (what, values, names) is complete; logs the first that
+        is not."""
+        for what, pick, names in picks:
+            if not pick.complete:
+                self._log.warn(f"missing-{what}", f"no slip estimate: {what} of "
+                               f"{', '.join(pick.unavailable(names))} unavailable within "
+                               f"{tol:g} s of odometry stamp {stamp:.3f} s")
+                return False
+        return True
+
     def _estimate_chain(self, odom: OdomSample) -> None:
         """:meth:`_estimate_one` for a rover file's rover (any chain)."""
         assert self._kin is not None
@@ -282,13 +295,9 @@ class SlipEstimatorNode(Node):
         omega = self._wheel_speeds(odom.stamp, tol)
         pos = self._joints.pick(self._chain_joints, "position", at=odom.stamp,
                                 tolerance=tol)
-        for what, pick, names in (("wheel speeds", omega, self._wheels),
-                                  ("joint angles", pos, self._chain_joints)):
-            if not pick.complete:
-                self._log.warn(f"missing-{what}", f"no slip estimate: {what} of "
-                               f"{', '.join(pick.unavailable(names))} unavailable within "
-                               f"{tol:g} s of odometry stamp {odom.stamp:.3f} s")
-                return
+        if not self._complete((("wheel speeds", omega, self._wheels),
+                               ("joint angles", pos, self._chain_joints)), tol, odom.stamp):
+            return
         # joint rates where the driver sends them (empty or NaN count as 0)
         rates = self._joints.pick(self._chain_joints, "velocity", at=odom.stamp,
                                   tolerance=tol).values
@@ -312,10 +321,14 @@ class SlipEstimatorNode(Node):
             self._estimator.reset()
         estimator = self._estimator
         assert isinstance(estimator, ChainSlipEstimator)
+        self._update_and_publish(estimator.update, R=odom.R, v_body=odom.v_body,
+                                 omega_body=odom.w_body, q=q, omega_wheels=wheel_speeds,
+                                 dt=step.dt, q_dot=q_dot)
+
+    def _update_and_publish(self, update: Callable[..., SlipEstimate], **kw: Any) -> None:
+        """Fold one measurement in (``update(**kw)``) and publish the new estimate."""
         try:
-            est = estimator.update(R=odom.R, v_body=odom.v_body,
-                                         omega_body=odom.w_body, q=q,
-                                         omega_wheels=wheel_speeds, dt=step.dt, q_dot=q_dot)
+            est = update(**kw)
         except DomainError as exc:     # KinematicsError: e.g. the rover on its side
             self._log.warn("kinematics", f"no slip estimate: {exc}")
             return
@@ -329,20 +342,11 @@ class SlipEstimatorNode(Node):
             return
         tol = float(self._p["sync_tolerance"])
         j = self._joints
-        omega = j.pick(self._wheels, "velocity", at=odom.stamp, tolerance=tol)
-        if not omega.complete:          # position-only encoders: differentiate
-            rate = j.slope(self._wheels, odom.stamp, 0.5 * float(self._p["rate_window"]))
-            omega = JointPick(tuple(v if math.isfinite(v) else r for v, r in
-                                    zip(omega.values, rate.values, strict=True)),
-                              omega.stamps, ())
+        omega = self._wheel_speeds(odom.stamp, tol)
         delta = j.pick(self._steer, "position", at=odom.stamp, tolerance=tol)
-        for what, pick, names in (("wheel speeds", omega, self._wheels),
-                                  ("steering angles", delta, self._steer)):
-            if not pick.complete:
-                self._log.warn(f"missing-{what}", f"no slip estimate: {what} of "
-                               f"{', '.join(pick.unavailable(names))} unavailable within "
-                               f"{tol:g} s of odometry stamp {odom.stamp:.3f} s")
-                return
+        if not self._complete((("wheel speeds", omega, self._wheels),
+                               ("steering angles", delta, self._steer)), tol, odom.stamp):
+            return
         lim = self._limits
         try:
             wheel_speeds = tuple(self._speed_factor * v for v in omega.values)
@@ -367,16 +371,9 @@ class SlipEstimatorNode(Node):
             self._estimator.reset()
         estimator = self._estimator
         assert isinstance(estimator, SlipEstimator)
-        try:
-            est = estimator.update(
-                R=odom.R, v_body=odom.v_body, omega_body=odom.w_body, q=rk.angles,
-                delta=delta.values, omega_wheels=wheel_speeds, dt=step.dt, q_dot=rates)
-        except DomainError as exc:     # KinematicsError: e.g. the rover on its side
-            self._log.warn("kinematics", f"no slip estimate: {exc}")
-            return
-        if est.updated:
-            self._pub_slip.publish(float_array(est.slip, out=self._msg_slip))
-            self._pub_beta.publish(float_array(est.slip_angle, out=self._msg_beta))
+        self._update_and_publish(estimator.update, R=odom.R, v_body=odom.v_body,
+                                 omega_body=odom.w_body, q=rk.angles, delta=delta.values,
+                                 omega_wheels=wheel_speeds, dt=step.dt, q_dot=rates)
 
 
 def main(args: list[str] | None = None) -> int:
