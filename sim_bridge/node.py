@@ -59,9 +59,10 @@ from sim_bridge.urdf import link_name
 from sim_bridge.world import SimWorld
 from slipctl.core.control.modes import command_vector
 from slipctl.core.errors import DomainError
+from slipctl.core.rover.locate import rover_file_path
 from slipctl.core.rover.params import ParameterError
 from slipctl.core.rover.preset import load_rover
-from slipctl.core.rover.rover_file import load_rover_file, rover_file_path
+from slipctl.core.rover.rover_file import load_rover_file
 from slipctl.ros.convert import WATCHDOG, decode_command
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog

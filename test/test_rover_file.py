@@ -441,3 +441,31 @@ def test_any_corrupted_attribute_is_read_or_refused_never_a_crash(data: st.DataO
         spans = [m.span(1) for m in _VALUE.finditer(text)]
     with contextlib.suppress(DomainError):
         rover_from_urdf_text(text).joint_table()
+
+
+def test_wheel_kinds_and_effective_track_reach_the_bag_tools(tmp_path: Path) -> None:
+    # a skid-steer's rover file naming mecanum wheels at 45 deg and an effective track:
+    # the description the bag tools read carries them (slip along the driven direction)
+    import math
+
+    src = (ROVERS / "skid4.yaml").read_text()
+    urdf = ROVERS / "skid4.urdf"
+    joints = load_rover_file(ROVERS / "skid4.yaml").wheel_joints
+    f = tmp_path / "mec.yaml"
+    f.write_text(src.replace("urdf: skid4.urdf", f"urdf: {urdf}")
+                 + "  wheel_kinds: {" + ", ".join(
+                     f"{j}: {{kind: mecanum, roller_angle: {math.pi / 4}}}" for j in joints)
+                 + "}\n  effective_track: 0.8\n")
+    d = load_description_file(f)
+    assert [w.kind for w in d.wheels] == ["mecanum"] * 4
+    assert all(w.roller_angle == pytest.approx(math.pi / 4) for w in d.wheels)
+    assert d.effective_track == pytest.approx(0.8)
+    # refused, naming the element: a wheel that is not one, a kind that is not one
+    f.write_text(src.replace("urdf: skid4.urdf", f"urdf: {urdf}")
+                 + "  wheel_kinds: {nope_joint: {kind: mecanum}}\n")
+    with pytest.raises(RoverFileError, match=r"wheel_kinds\.nope_joint"):
+        load_rover_file(f)
+    f.write_text(src.replace("urdf: skid4.urdf", f"urdf: {urdf}")
+                 + "  wheel_kinds: {" + joints[0] + ": {kind: caterpillar}}\n")
+    with pytest.raises(RoverFileError, match="caterpillar"):
+        load_rover_file(f)

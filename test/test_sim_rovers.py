@@ -84,8 +84,7 @@ def test_the_bridge_node_plays_the_six_wheel_rover() -> None:
     try:
         bridge = SimBridgeNode(context=c, parameter_overrides=[
             Parameter("rover", value="rocker_bogie6"),
-            Parameter("mode", value="realtime"),
-            Parameter("rate_factor", value=20.0)])
+            Parameter("mode", value="lockstep"), Parameter("lockstep_timeout", value=0.05)])
         probe = rclpy.create_node("probe", context=c)
         got: list[JointState] = []
         probe.create_subscription(JointState, "/joint_states", got.append, 10)
@@ -96,14 +95,16 @@ def test_the_bridge_node_plays_the_six_wheel_rover() -> None:
         rover = bridge.world.rover
         assert bridge.get_parameter("wheel_joints").value == list(rover.wheel_joints)
         assert len(rover.wheel_joints) == 6 and len(rover.steering_joints) == 4
-        for _ in range(50):                   # discovery, then the first states
+        for _ in range(100):                  # discovery, then the first states
             bridge.step_period(ex)
+            for _ in range(10):
+                ex.spin_once(timeout_sec=0.0)
             if got and cmd.get_subscription_count():
                 break
         assert got and list(got[-1].name) == list(rover.joint_names)
         for _ in range(300):                  # El-Dorado's length: refused (bounded wait)
             cmd.publish(encode_command([1.0] * 4))
-            bridge.step_period(ex)
+            bridge.step_period(ex)        # lockstep: a refused command answers the period
             if bridge.counters["rejected"]:
                 break
         assert bridge.counters["rejected"] >= 1

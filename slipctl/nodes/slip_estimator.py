@@ -45,8 +45,9 @@ from slipctl.core.inputs.timing import SampleClock, StepKind
 from slipctl.core.kinematics.chain import FIXED
 from slipctl.core.kinematics.general import ChainKinematics
 from slipctl.core.offline.wheel_slip import UNITS, WheelSpeedScale
+from slipctl.core.rover.locate import rover_file_path
 from slipctl.core.rover.preset import load_rover
-from slipctl.core.rover.rover_file import load_rover_file, rover_file_path
+from slipctl.core.rover.rover_file import load_rover_file
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import OdomSample, float_array, joint_arrays, odom_sample

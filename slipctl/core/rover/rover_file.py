@@ -17,6 +17,8 @@ A YAML file, every path relative to it::
       held_joints: [mast_joint]              # held at 0
       differential: [rocker_l, rocker_r]     # body pitch = mean of the two (q_a = -q_b)
       limits: {fl_steer: {lower: -1.0, upper: 1.0}, fl_wheel: {velocity: 3.0, effort: 15}}
+      wheel_kinds: {fl_wheel: {kind: mecanum, roller_angle: 0.785}}   # default standard
+      effective_track: 0.62                  # [m], skid-steer turning (docs/bags.md)
 
 :func:`load_rover_file` reads it (:func:`rover_from_urdf_text` a bare URDF text, such
 as a driver's ``/robot_description``, with the same keys as options) into a
@@ -58,7 +60,6 @@ from slipctl.core.rover.params import (
 )
 from slipctl.core.rover.roles import Roles, assign_roles
 from slipctl.core.rover.urdf_model import MAX_MASS, UrdfError, UrdfModel, parse_urdf
-from slipctl.paths import config_dir
 
 #: The wheel and soil presets a bare URDF is read with (:func:`rover_from_urdf_text`).
 DEFAULT_WHEEL = "ElDoradoII"
@@ -71,7 +72,8 @@ FRAME_MASS = 0.01
 FRAME_INERTIA = 0.4 * FRAME_MASS * 0.05 ** 2
 
 _KEYS = {"name", "urdf", "wheel", "soil", "mass", "base_link", "wheel_joints",
-         "steering_joints", "passive_joints", "held_joints", "differential", "limits"}
+         "steering_joints", "passive_joints", "held_joints", "differential", "limits",
+         "wheel_kinds", "effective_track"}
 _LIMIT_KEYS = ("lower", "upper", "velocity", "effort")
 
 
@@ -121,6 +123,8 @@ class RoverModel:
     differential: tuple[str, str] | None = None
     limits: dict[str, dict[str, float | None]] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
+    wheel_kinds: dict[str, tuple[str, float | None]] = field(default_factory=dict)
+    effective_track: float | None = None
 
     @property
     def base_link(self) -> str:
@@ -173,10 +177,13 @@ class RoverModel:
     def description(self) -> RoverDescription:
         """The bag tools' description of this rover (r_s of the wheel preset)."""
         return RoverDescription(
-            self.name, tuple(WheelDescription(w.joint, w.position, w.steering_joint)
+            self.name, tuple(WheelDescription(w.joint, w.position, w.steering_joint,
+                                              *self.wheel_kinds.get(w.joint, ("standard",
+                                                                              None)))
                              for w in self.roles.wheels),
             self.wheel.r, self.wheel.r_s, self.base_link,
-            f"rover file {self.path}" if self.path else self.urdf.source)
+            f"rover file {self.path}" if self.path else self.urdf.source,
+            self.effective_track)
 
     def to_dict(self) -> dict[str, Any]:
         """What ``slipctl rover check --json`` prints (SI units)."""
@@ -402,10 +409,51 @@ def _build(model: UrdfModel, data: Mapping[str, Any], where: str, path: Path | N
                         " (a suspension? name it in passive_joints)")
     r = float(np.mean([w.radius for w in roles.wheels]))
     name = data.get("name", model.name)
-    return RoverModel(str(name), path, urdf_path, model, roles,
-                      _wheel_params(where, data["wheel"], r), _soil_params(where, data["soil"]),
-                      masses, (pair[0], pair[1]) if diff is not None else None,
-                      _limits(where, data.get("limits"), model), tuple(warnings))
+    out = RoverModel(str(name), path, urdf_path, model, roles,
+                     _wheel_params(where, data["wheel"], r), _soil_params(where, data["soil"]),
+                     masses, (pair[0], pair[1]) if diff is not None else None,
+                     _limits(where, data.get("limits"), model), tuple(warnings),
+                     _wheel_kinds(where, data.get("wheel_kinds"), roles),
+                     _effective_track(where, data.get("effective_track")))
+    try:
+        out.description()               # the kinds checked as the bag tools read them
+    except DomainError as exc:
+        raise RoverFileError(f"{where}: {exc}") from None
+    return out
+
+
+def _wheel_kinds(where: str, v: Any, roles: Roles) -> dict[str, tuple[str, float | None]]:
+    """``wheel_kinds: {wheel_joint: {kind: mecanum, roller_angle: 0.785}}`` (docs/bags.md:
+    standard, mecanum or omni, roller angle [rad])."""
+    if v is None:
+        return {}
+    wheels = {w.joint for w in roles.wheels}
+    if not isinstance(v, Mapping):
+        raise RoverFileError(f"{where}: 'wheel_kinds' = {v!r} must map wheel joints to "
+                             "{kind, roller_angle}")
+    out: dict[str, tuple[str, float | None]] = {}
+    for joint, spec in v.items():
+        if joint not in wheels:
+            raise RoverFileError(f"{where}: wheel_kinds.{joint}: not a wheel joint (wheels: "
+                                 + ", ".join(sorted(wheels)) + ")")
+        if not isinstance(spec, Mapping) or set(spec) - {"kind", "roller_angle"}:
+            raise RoverFileError(f"{where}: wheel_kinds.{joint} = {spec!r}: keys are kind, "
+                                 "roller_angle")
+        kind = spec.get("kind", "standard")
+        gamma = spec.get("roller_angle", math.pi / 2 if kind == "omni" else None)
+        if gamma is not None and (isinstance(gamma, bool)
+                                  or not isinstance(gamma, int | float)):
+            raise RoverFileError(f"{where}: wheel_kinds.{joint}.roller_angle = {gamma!r} "
+                                 "must be a number [rad]")
+        out[str(joint)] = (str(kind), None if gamma is None else float(gamma))
+    return out
+
+
+def _effective_track(where: str, v: Any) -> float | None:
+    if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)
+                          or not 0.0 < v < 100.0):
+        raise RoverFileError(f"{where}: 'effective_track' = {v!r} must be in (0, 100) m")
+    return None if v is None else float(v)
 
 
 def is_rover_file(doc: Any) -> bool:
@@ -430,13 +478,3 @@ def load_rover_file(path: str | Path) -> RoverModel:
     if not isinstance(doc, Mapping) or "rover" not in doc:
         raise RoverFileError(f"rover file {p}: expected a 'rover:' mapping (docs/rovers.md)")
     return rover_from_mapping(doc["rover"], p.resolve().parent, f"rover file {p}", p)
-
-
-def rover_file_path(spec: str) -> Path:
-    """The rover file ``spec`` names: a path, or the name of a shipped rover of
-    config/rovers/ (``rocker_bogie6``)."""
-    p = Path(spec)
-    shipped = config_dir() / "rovers" / f"{spec}.yaml"
-    if not p.exists() and p.suffix == "" and len(p.parts) == 1 and shipped.exists():
-        return shipped
-    return p
