@@ -183,7 +183,9 @@ def test_live_slips_from_motion_capture_agree_with_bag_slip(
     assert main(["bag", "slip", str(recorded_bag), "--wheel-speed-unit", "rpm",
                  "--gear-ratio", str(recorded_rover.GEAR), "--json"]) == 0
     offline = json.loads(capsys.readouterr().out)["wheels"]
-    live, counts = _live_slips(recorded_bag, rate=1.0)
+    # half speed: the estimator and the player share one executor thread (a loaded CI
+    # machine fell behind the 169 Hz poses at full speed: stale encoder samples)
+    live, counts = _live_slips(recorded_bag, rate=0.5)
     # the estimator reports exactly 0 for a wheel at standstill (docs/safety.md); the
     # bag tools exclude those windows: compare the moving samples
     moving = live[~np.all(live == 0.0, axis=1)]
