@@ -274,15 +274,17 @@ def test_mux_limits_speed_and_acceleration(ctx: Context) -> None:
     [math.nan] * 16, [math.inf] + [0.1] * 15, [0.1] * 15, [0.1] * 17, [],
 ])
 def test_mux_never_forwards_bad_targets(ctx: Context, bad: list[float]) -> None:
-    rig = MuxRig(ctx, "M2", alpha_max=10000.0)
+    # a 2 s input timeout: a loaded machine must not let the watchdog's stop in
+    rig = MuxRig(ctx, "M2", alpha_max=10000.0, input_timeout=2.0)
     rig.step(TARGETS, n=3)
     before = len(rig.wheels.msgs)
     last = list(rig.wheels.msgs[-1].data)
     rig.step(Float64MultiArray(data=bad), n=3)
     for m in rig.wheels.msgs:
         assert len(m.data) == 4 and all(math.isfinite(x) for x in m.data)
-    # no new command came from the bad targets (the watchdog may still publish later)
-    assert all(list(m.data) == last for m in rig.wheels.msgs[before:])
+    # no new command came from the bad targets: the last good one is held, or the
+    # watchdog stops the wheels (zero), never anything made from the bad values
+    assert all(list(m.data) in (last, [0.0] * 4) for m in rig.wheels.msgs[before:])
 
 
 def test_mux_refuses_non_finite_slip(ctx: Context) -> None:

@@ -224,9 +224,10 @@ def test_other_topics_are_refused_with_a_status(graph: dict[str, Any]) -> None:
                                     for s in client.rx.statuses), 5.0, spin)
         client.publish(3, struct.pack("<I", 0) * 4)
         spin(0.3)
+        # the bridge's own publishers, not the graph's: a bridge of an earlier test in
+        # this process may still be known to discovery under the same node name
         assert "/wheel_velocity_controller/commands" not in {
-            t for t, _ in fox.get_publisher_names_and_types_by_node(
-                "foxglove_bridge", "/")}
+            p.topic_name for p in fox.publishers}
     finally:
         client.close()
 
@@ -255,7 +256,9 @@ def test_without_allow_control_nothing_reaches_the_graph() -> None:
                                         for s in client.rx.statuses), 5.0, spin)
             wait_for(lambda: False, 0.5, spin)
             assert cmds.msgs == []
-            assert probe.count_publishers("/cmd_vel") == 0
+            # the bridge made no publisher of its own (the graph count could still
+            # include an earlier test's teleop bridge that discovery has not dropped)
+            assert "/cmd_vel" not in {p.topic_name for p in fox.publishers}
         finally:
             client.close()
             ex.shutdown()
