@@ -18,11 +18,14 @@ from typing import Any
 from slipctl.cli.common import UsageError, command_group, parse_range, positive_float, print_json
 from slipctl.cli.experiment_opts import (
     add_batch_options,
+    add_rover_option,
     add_run_options,
     engine_from,
     outputs_from,
     positive_int,
     progress_from,
+    refuse_rover_docs,
+    rover_from,
 )
 
 
@@ -79,6 +82,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     run.add_argument("--ratio", type=positive_float, default=1.0,
                      help="RATIO method: omega_front / omega_rear")
     run.add_argument("--soil", help="soil preset of config/soils.yaml (default: the rover's)")
+    add_rover_option(run)
     add_run_options(run, "NODE.PARAM=VALUE", "a node parameter of the graph")
     run.add_argument("--bag", help="bag file to write (default: bags/<label>.mcap)")
     run.add_argument("--spec-json", help=argparse.SUPPRESS)
@@ -103,6 +107,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                     help="comma list")
     t3.add_argument("--bags", default="bags/table3", help="bag folder (default bags/table3)")
     t3.add_argument("--no-plots", action="store_true", help="skip the Fig. 11-12 plots")
+    add_rover_option(t3)
     add_batch_options(t3, "out/table3")
     t3.set_defaults(func=run_table3_cmd)
 
@@ -147,6 +152,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     cmp_.add_argument("--v-d", type=positive_float, default=0.2, help="v_d [m/s]")
     cmp_.add_argument("--bags", default="bags", help="bag folder (default bags)")
     cmp_.add_argument("--plot", default="out/compare.png", help="plot file ('' for none)")
+    add_rover_option(cmp_)
     add_batch_options(cmp_, "out/compare")
     cmp_.set_defaults(func=run_compare_cmd)
 
@@ -217,6 +223,7 @@ def _run_one(args: argparse.Namespace) -> int:
         spec = RunSpec(terrain=args.terrain, method=args.method, seed=args.seed,
                        v_d=args.v_d, ratio=args.ratio, x_end=args.x_end,
                        x_from=args.x_from, x_to=args.x_to, soil=args.soil,
+                       rover=rover_from(args),
                        overrides=tuple((k, v[0] if len(v) == 1 else v) for k, v in args.set),
                        domain_id=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0))
         spec = spec.placed(bag=args.bag or str(Path("bags") / f"{spec.label}.mcap"))
@@ -244,11 +251,14 @@ def run_table3_cmd(args: argparse.Namespace) -> int:
     """``experiment table3``."""
     from slipctl.experiments.studies.table3 import table3
 
+    refuse_rover_docs(args, "docs/results.md's Table 3")
+    rover = rover_from(args)
     seeds = [args.seed + i for i in range(args.seeds)] if args.seeds else [args.seed]
     rep = table3(seeds=seeds, methods=[m.upper() for m in _csv(args.methods)],
                  terrains=_csv(args.terrains), v_d=args.v_d, bag_dir=Path(args.bags),
                  outputs=outputs_from(args), engine=engine_from(args),
-                 progress=progress_from(args, "table3"), plots=not args.no_plots)
+                 progress=progress_from(args, "table3"), plots=not args.no_plots,
+                 rover=rover)
     if args.json:
         print_json(rep.to_json())
     else:
@@ -316,7 +326,7 @@ def run_compare_cmd(args: argparse.Namespace) -> int:
     rep = compare(terrain=args.terrain, methods=[m.upper() for m in _csv(args.methods)],
                   v_d=args.v_d, bag_dir=Path(args.bags), outputs=outputs_from(args),
                   engine=engine_from(args), progress=progress_from(args, "compare"),
-                  plot=Path(args.plot) if args.plot else None)
+                  plot=Path(args.plot) if args.plot else None, rover=rover_from(args))
     if args.json:
         print_json(rep.to_json())
     else:

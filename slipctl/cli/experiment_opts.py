@@ -87,3 +87,32 @@ def outputs_from(args: argparse.Namespace) -> Outputs:
 def progress_from(args: argparse.Namespace, title: str) -> Progress | None:
     """A progress display on stderr, or None with --quiet."""
     return None if args.quiet else Progress(title)
+
+
+def add_rover_option(p: argparse.ArgumentParser) -> None:
+    """``--rover FILE``: the rover every run of the command simulates and controls."""
+    p.add_argument("--rover", metavar="FILE",
+                   help="rover file (docs/rovers.md) or the name of a shipped one of "
+                        "config/rovers/ (eldorado2, rocker_bogie6, skid4); the sim bridge "
+                        "and the controller nodes drive that rover, with its own limits "
+                        "(default: El-Dorado II's preset, config/eldorado2.yaml)")
+
+
+def rover_from(args: argparse.Namespace) -> str | None:
+    """The ``--rover`` of the parsed flags, checked (None when not given).
+
+    Raises RoverFileError (exit status 2, one line) naming a missing or bad file."""
+    from slipctl.experiments.engine.rover import rover_argument
+
+    text = getattr(args, "rover", None)
+    return None if not text else rover_argument(text)
+
+
+def refuse_rover_docs(args: argparse.Namespace, what: str) -> None:
+    """--write-docs regenerates El-Dorado II's results (the paper's rover): not with
+    --rover."""
+    from slipctl.cli.common import UsageError
+
+    if getattr(args, "rover", None) and getattr(args, "write_docs", False):
+        raise UsageError(f"--write-docs rewrites {what}, El-Dorado II's results (the paper's "
+                         "rover); with --rover the report goes to --out only")

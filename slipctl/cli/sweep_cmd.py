@@ -10,9 +10,12 @@ from typing import Any
 from slipctl.cli.common import positive_float, print_json
 from slipctl.cli.experiment_opts import (
     add_batch_options,
+    add_rover_option,
     add_run_options,
     engine_from,
     progress_from,
+    refuse_rover_docs,
+    rover_from,
 )
 
 
@@ -66,6 +69,7 @@ def register_sweeps(esub: argparse._SubParsersAction[argparse.ArgumentParser]) -
     sw.add_argument("--soil", default="", help="comma list of soil presets (default: the "
                                                "rover's)")
     add_run_options(sw, "NODE.PARAM=V1[,V2]", "a node parameter axis")
+    add_rover_option(sw)
     sw.add_argument("--name", help="sweep name (output folder out/sweeps/NAME)")
     sw.add_argument("--no-bags", action="store_true", help="keep no bags")
     _resume_options(sw)
@@ -82,6 +86,7 @@ def register_sweeps(esub: argparse._SubParsersAction[argparse.ArgumentParser]) -
                                                "config/sweeps/severity.yaml)")
     sv.add_argument("--report-only", action="store_true",
                     help="no runs: the report and plots from the table already in --out")
+    add_rover_option(sv)
     _resume_options(sv)
     add_batch_options(sv, "out/severity")
     sv.set_defaults(func=run_severity_cmd)
@@ -91,6 +96,20 @@ def _summary(results: list[Any], out: Path) -> str:
     counts = Counter(r.status for r in results)
     return (f"{len(results)} runs: " + ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))
             + f"; table {out / 'runs.csv'} and {out / 'runs.jsonl'}")
+
+
+def _with_rover(sweep: Any, rover: str | None) -> Any:
+    """``sweep`` with every run on ``rover`` (None: as it is; a sweep file's own
+    ``rover`` axis is how to sweep over rovers)."""
+    from dataclasses import replace
+
+    if rover is None:
+        return sweep
+    runs: dict[str, Any] = {}
+    for s in sweep.runs:
+        spec = replace(s, rover=rover)
+        runs.setdefault(spec.key, spec)
+    return replace(sweep, runs=tuple(runs.values()))
 
 
 def _interrupted(out: Path) -> int:
@@ -113,6 +132,7 @@ def run_sweep_cmd(args: argparse.Namespace) -> int:
         sweep_from_mapping,
     )
 
+    rover = rover_from(args)
     if args.spec:
         sweep = load_sweep(args.spec)
     else:
@@ -123,6 +143,7 @@ def run_sweep_cmd(args: argparse.Namespace) -> int:
                                base={"x_end": args.x_end, "x_from": args.x_from,
                                      "x_to": args.x_to})
         sweep = sweep_from_mapping(data, where="flags")
+    sweep = _with_rover(sweep, rover)
     if args.name:
         sweep = type(sweep)(name=args.name, runs=sweep.runs, description=sweep.description,
                             keep_bags=sweep.keep_bags)
@@ -149,9 +170,11 @@ def run_severity_cmd(args: argparse.Namespace) -> int:
     from slipctl.experiments.studies.severity_report import severity_study
     from slipctl.paths import config_dir
 
+    refuse_rover_docs(args, "docs/results.md's severity section")
+    rover = rover_from(args)
     spec = Path(args.spec) if args.spec else config_dir() / "sweeps" / "severity.yaml"
     try:
-        rep = severity_study(sweep=load_sweep(spec), out=Path(args.out),
+        rep = severity_study(sweep=_with_rover(load_sweep(spec), rover), out=Path(args.out),
                              docs=Path(args.docs_dir) if args.write_docs else None,
                              engine=engine_from(args), resume=args.resume, fresh=args.fresh,
                              run=not args.report_only,

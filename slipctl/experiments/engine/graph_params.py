@@ -7,7 +7,11 @@ One source for every node parameter of a closed-loop run, in this order (later w
 2. ``config/experiment.yaml``, what the lockstep experiment graph needs on top of them
    (each entry says why);
 3. what the run is (:class:`~slipctl.experiments.engine.spec.RunSpec`): terrain, seed, start,
-   odometry noise, method, v_d and the path length;
+   odometry noise, method, v_d and the path length; and, for a run of a rover file,
+   ``rover`` on the sim bridge and the controller nodes
+   (:data:`~slipctl.experiments.engine.rover.ROVER_NODES`) with the rover's own limits
+   (``t_max``, ``omega_max``, ``steering_limit``) over the params files' El-Dorado II
+   values;
 4. the run's ``overrides`` (``node_name.parameter`` pairs).
 
 :func:`read_params_file` reads the ROS params-file form (``node: ros__parameters:
@@ -87,8 +91,12 @@ def merge(layers: Iterable[NodeParams]) -> NodeParams:
     return out
 
 
-def run_layer(spec: RunSpec) -> NodeParams:
-    """The parameters that say what ``spec`` is (layer 3)."""
+def run_layer(spec: RunSpec, rover_file: str | None = None) -> NodeParams:
+    """The parameters that say what ``spec`` is (layer 3).
+
+    ``rover_file``: the rover file the nodes read (default: the one ``spec.rover``
+    names, as an absolute path; a run on another soil passes its copy).
+    """
     out: NodeParams = {
         "sim_bridge": {"terrain": spec.terrain,
                        "seed": -1 if spec.seed is None else int(spec.seed),
@@ -99,7 +107,29 @@ def run_layer(spec: RunSpec) -> NodeParams:
         out["wheel_command_mux"] = {"method": spec.method}
         out["path_follower"] = {"speed": float(spec.v_d),
                                 "path_length": float(spec.x_end - spec.start_x + 1.0)}
+    if spec.rover is not None:
+        _rover_layer(out, spec, rover_file)
     return out
+
+
+def _rover_layer(out: NodeParams, spec: RunSpec, rover_file: str | None) -> None:
+    """``rover`` on every node that takes it, and the rover's limits where the params
+    files give El-Dorado II's (config/sim_bridge.yaml ``t_max``, config/controller.yaml
+    ``omega_max`` and ``steering_limit``)."""
+    from slipctl.experiments.engine.rover import ROVER_NODES, rover_limits, rover_path
+
+    assert spec.rover is not None
+    path = rover_file or str(rover_path(spec.rover))
+    limits = rover_limits(spec.rover)
+    controller = spec.method != "RATIO"
+    for node in ROVER_NODES:
+        if node == "sim_bridge" or controller:
+            out.setdefault(node, {})["rover"] = path
+    out["sim_bridge"]["t_max"] = limits["t_max"]
+    if controller:
+        out["inverse_kinematics"]["steering_limit"] = limits["steering_limit"]
+        out["wheel_command_mux"].update(omega_max=limits["omega_max"],
+                                        steering_limit=limits["steering_limit"])
 
 
 def override_layer(spec: RunSpec) -> NodeParams:
@@ -111,12 +141,16 @@ def override_layer(spec: RunSpec) -> NodeParams:
     return out
 
 
-def graph_parameters(spec: RunSpec, config: Path | None = None) -> NodeParams:
-    """Every node parameter of ``spec``'s graph: the params files, the run, its overrides."""
+def graph_parameters(spec: RunSpec, config: Path | None = None,
+                     rover_file: str | None = None) -> NodeParams:
+    """Every node parameter of ``spec``'s graph: the params files, the run, its overrides.
+
+    ``rover_file``: see :func:`run_layer`.  Raises RoverFileError for a bad rover file.
+    """
     folder = config or config_dir()
     files = [read_params_file(folder / name) for name in PARAMS_FILES
              if (folder / name).is_file()]
-    return merge([*files, run_layer(spec), override_layer(spec)])
+    return merge([*files, run_layer(spec, rover_file), override_layer(spec)])
 
 
 def node_overrides(params: NodeParams, node: str) -> list[Parameter]:

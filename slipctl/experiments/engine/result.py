@@ -24,6 +24,8 @@ FINISHED = ("ok", "stuck", "time_limit")
 #: the engine's wall-time limit, a stopped sweep.
 FAILED = ("error", "killed", "timeout", "interrupted")
 STATUSES = FINISHED + FAILED
+#: Per-wheel columns every row has (El-Dorado II's four); a rover with more wheels adds
+#: its own (``slip_mean_w5`` ...).
 WHEELS = 4
 
 
@@ -37,7 +39,7 @@ class RunMetrics:
     time : traverse time of the window [s]
     mean_speed : window length over traverse time [m/s]
     slip_mean : estimated slip (the controller's), mean over wheels and time [-]
-    slip_mean_per_wheel : the same per wheel 1-4 [-]
+    slip_mean_per_wheel : the same per wheel, in the rover's wheel order [-]
     slip_spread : mean over time of max - min of the estimated slips [-]
     slip_mae : mean |estimated - true| slip [-]
     true_slip_mean : the simulator's slip, mean over wheels and control periods [-]
@@ -132,7 +134,7 @@ class RunResult:
         m = asdict(self.metrics)
         per = m.pop("slip_mean_per_wheel")
         row.update(m)
-        for i in range(WHEELS):
+        for i in range(max(WHEELS, len(per or ()))):
             row[f"slip_mean_w{i + 1}"] = per[i] if per and i < len(per) else None
         row.update({"sim_time": self.sim_time, "wall_time": self.wall_time,
                     "real_time_factor": self.real_time_factor if self.wall_time else None,
@@ -146,11 +148,9 @@ class RunResult:
         spec_names = {f.name for f in fields(RunSpec)}
         spec = RunSpec.from_dict({k: v for k, v in row.items() if k in spec_names
                                   and not (k == "bag" and v is None)})
-        per = [_num(row.get(f"slip_mean_w{i + 1}")) for i in range(WHEELS)]
         names = {f.name for f in fields(RunMetrics)} - {"slip_mean_per_wheel"}
-        wheels = tuple(v for v in per if v is not None)
         metrics = RunMetrics(**{k: _num(row.get(k)) for k in names},
-                             slip_mean_per_wheel=wheels if len(wheels) == WHEELS else None)
+                             slip_mean_per_wheel=_per_wheel(row))
         return cls(spec=spec, status=str(row["status"]), error=row.get("error"),
                    metrics=metrics, sim_time=float(row.get("sim_time") or 0.0),
                    wall_time=float(row.get("wall_time") or 0.0),
@@ -162,6 +162,18 @@ class RunResult:
     def with_host(self, host: str) -> RunResult:
         """The same result, marked as run on ``host``."""
         return replace(self, host=host)
+
+
+def _per_wheel(row: Mapping[str, Any]) -> tuple[float, ...] | None:
+    """``slip_mean_w1``, ``w2`` ... of a row: every wheel's, or None when one is missing
+    (columns past the rover's wheels, which a table of several rovers has, are empty)."""
+    per: list[float | None] = []
+    while f"slip_mean_w{len(per) + 1}" in row:
+        per.append(_num(row[f"slip_mean_w{len(per) + 1}"]))
+    n = next((i for i, v in enumerate(per) if v is None), len(per))
+    if n == 0 or any(v is not None for v in per[n:]):
+        return None
+    return tuple(v for v in per[:n] if v is not None)
 
 
 def _num(v: Any) -> float | None:

@@ -3,11 +3,12 @@
 In one process, on one EventsExecutor and a private ROS domain: the sim bridge
 (lockstep), the four controller nodes (or, for the Fig. 7 runs, a fixed-ratio
 wheel commander), the path follower and the recorder, all joined by real ROS
-topics (Fast DDS).  Every node parameter comes from the params files of config/
-plus the run's own (:mod:`slipctl.experiments.engine.graph_params`).  The bridge drives
-the loop: each control period it publishes the driver topics and waits for the
-wheel command the graph computes from them.  The paper's metrics are then computed
-from the bag alone (:func:`slipctl.bag.analysis.inspect.summary`), as they would be for a bag
+topics (Fast DDS), for El-Dorado II or the rover file of the run (its ``rover``).
+Every node parameter comes from the params files of config/ plus the run's own
+(:mod:`slipctl.experiments.engine.graph_params`).  The bridge drives the loop: each
+control period it publishes the driver topics and waits for the wheel command the
+graph computes from them.  The paper's metrics are then computed from the bag alone
+(:func:`slipctl.bag.analysis.inspect.summary`), as they would be for a bag
 from hardware; the simulator's truth (slip, wheel limits) is tracked beside it.
 """
 
@@ -53,19 +54,24 @@ class RunError(DomainError):
 
 
 class RatioCommander(Node):
-    """Fig. 7 runs: fixed wheel speeds, front (1, 4) = ratio x rear (2, 3).
+    """Fig. 7 runs: fixed wheel speeds, front = ratio x rear.
 
-    One command per /odom, so the lockstep bridge steps right away.  The slower
-    pair turns at ``omega_base`` [rad/s], as in the paper's Table 2 where one pair
-    stays at 200 RPM while the other speeds up.
+    ``front`` flags the front wheels in command order (default El-Dorado II's: wheels
+    1 and 4 in front, 2 and 3 behind); ``n_steering`` zero steering angles go with each
+    command (none for a rover without steering).  One command per /odom, so the
+    lockstep bridge steps right away.  The slower group turns at ``omega_base``
+    [rad/s], as in the paper's Table 2 where one pair stays at 200 RPM while the other
+    speeds up.
     """
 
-    def __init__(self, ratio: float, omega_base: float, **kwargs: Any) -> None:
+    def __init__(self, ratio: float, omega_base: float,
+                 front: tuple[bool, ...] = (True, False, False, True), n_steering: int = 4,
+                 **kwargs: Any) -> None:
         super().__init__("ratio_commander", **kwargs)
-        front = omega_base * max(ratio, 1.0)
-        rear = omega_base / min(ratio, 1.0)
-        self._cmd = float_array([front, rear, rear, front])
-        self._zero = float_array([0.0] * 4)
+        fast = omega_base * max(ratio, 1.0)
+        slow = omega_base / min(ratio, 1.0)
+        self._cmd = float_array([fast if f else slow for f in front])
+        self._zero = float_array([0.0] * n_steering) if n_steering else None
         self._pub = self.create_publisher(Float64MultiArray, "/wheel_velocity_controller/"
                                           "commands", 10)
         self._pub_steer = self.create_publisher(Float64MultiArray,
@@ -73,8 +79,22 @@ class RatioCommander(Node):
         self.create_subscription(Odometry, "/odom", self._on_odom, 10)
 
     def _on_odom(self, _msg: Odometry) -> None:
-        self._pub_steer.publish(self._zero)
+        if self._zero is not None:
+            self._pub_steer.publish(self._zero)
         self._pub.publish(self._cmd)
+
+
+def _ratio_layout(rover: str | None) -> dict[str, Any]:
+    """The RatioCommander's ``front`` and ``n_steering`` for the run's rover: the
+    wheels ahead of the wheels' mean x (base frame, zero joints) are the front ones."""
+    if rover is None:
+        return {}
+    from slipctl.experiments.engine.rover import rover_model
+
+    m = rover_model(rover)
+    x = np.asarray(m.positions, dtype=float)[:, 0]
+    return {"front": tuple(bool(v > x.mean()) for v in x),
+            "n_steering": len(m.steering_joints)}
 
 
 def _controller_nodes(spec: RunSpec, params: NodeParams, ctx: Context) -> list[Node]:
@@ -85,7 +105,8 @@ def _controller_nodes(spec: RunSpec, params: NodeParams, ctx: Context) -> list[N
     from slipctl.nodes.wheel_command_mux import WheelCommandMuxNode
 
     if spec.method == "RATIO":
-        return [RatioCommander(spec.ratio, spec.omega_base, context=ctx,
+        return [RatioCommander(spec.ratio, spec.omega_base, **_ratio_layout(spec.rover),
+                               context=ctx,
                                parameter_overrides=node_overrides(params, "ratio_commander"))]
     return [cls(context=ctx, parameter_overrides=node_overrides(params, name))
             for name, cls in (("slip_estimator", SlipEstimatorNode),
@@ -177,10 +198,11 @@ def run_closed_loop(spec: RunSpec, *, progress: Callable[[str], None] | None = N
     """Run ``spec`` to its end and return the result with metrics from its bag.
 
     Raises RunError when a node refuses its parameters, an override names no
-    parameter of its node, or the soil is unknown.
+    parameter of its node, the soil is unknown or the rover file is bad.
     """
     from slipctl.core.rover.params import ParameterError
-    from slipctl.experiments.engine.soil import soil_config
+    from slipctl.core.rover.rover_file import RoverFileError
+    from slipctl.experiments.engine.soil import run_config
     from slipctl.ros.paramspec import NodeParameterError
 
     bag = Path(spec.bag) if spec.bag else Path(
@@ -190,10 +212,10 @@ def run_closed_loop(spec: RunSpec, *, progress: Callable[[str], None] | None = N
         bag.unlink()
     t_wall0 = time.monotonic()
     try:
-        with _node_logging(verbose), soil_config(spec.soil) as config:
-            params = graph_parameters(spec, config)
+        with _node_logging(verbose), run_config(spec.soil, spec.rover) as (config, rover):
+            params = graph_parameters(spec, config, rover)
             loop, tracker = _run_graph(spec, params, bag, progress, progress_every, t_wall0)
-    except (NodeParameterError, ParameterError) as exc:
+    except (NodeParameterError, ParameterError, RoverFileError) as exc:
         raise RunError(str(exc)) from exc
     wall_time = time.monotonic() - t_wall0
     metrics, error = _metrics(bag, spec, tracker)
@@ -213,12 +235,14 @@ def _metrics(bag: Path, spec: RunSpec, tracker: _Tracker) -> tuple[RunMetrics, s
     from slipctl.bag.analysis.inspect import summary
     from slipctl.bag.container.reader import BagReader
     from slipctl.core.errors import DomainError
+    from slipctl.experiments.engine.rover import bag_inputs
 
     tracked = tracker.measured()
     try:
         with BagReader(bag) as reader:
-            return RunMetrics.from_summary(summary(reader, spec.x_from, spec.x_to),
-                                           **tracked), None
+            return RunMetrics.from_summary(
+                summary(reader, spec.x_from, spec.x_to, inputs=bag_inputs(spec.rover)),
+                **tracked), None
     except (DomainError, OSError) as exc:
         return RunMetrics(**tracked), f"no metrics from the bag: {exc}"
 

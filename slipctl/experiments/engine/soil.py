@@ -5,6 +5,10 @@ A run with ``soil`` set builds its graph while ``SLIPCTL_CONFIG_DIR`` points at 
 temporary folder that links every file of the config folder except
 ``eldorado2.yaml``, which is a copy naming the run's soil.  Nothing in the checkout
 changes; the variable is restored afterwards.
+
+A run of a rover file (``RunSpec.rover``) takes its soil from that file instead:
+:func:`run_config` then writes a copy of the rover file naming the run's soil (its
+URDF by absolute path) into a temporary folder and gives the nodes that copy.
 """
 
 from __future__ import annotations
@@ -54,3 +58,34 @@ def soil_config(soil: str | None) -> Iterator[Path]:
                 os.environ.pop(ENV, None)
             else:
                 os.environ[ENV] = old
+
+
+@contextmanager
+def run_config(soil: str | None, rover: str | None) -> Iterator[tuple[Path, str | None]]:
+    """The config folder and the rover file (absolute path; None: El-Dorado II's preset)
+    of a run on ``soil`` (None: the rover's own) with ``rover`` (a rover file or a
+    shipped rover's name, :mod:`slipctl.experiments.engine.rover`).
+
+    Raises ParameterError for an unknown soil, RoverFileError for a bad rover file.
+    """
+    from slipctl.experiments.engine.rover import rover_model, rover_path
+
+    if rover is None:
+        with soil_config(soil) as folder:
+            yield folder, None
+        return
+    rover_model(rover)                      # refuses a bad rover file, naming it
+    path = rover_path(rover)
+    if soil is None:
+        yield config_dir(), str(path)
+        return
+    soil_preset(soil)
+    data = yaml.safe_load(path.read_text())
+    body = data["rover"]
+    body["soil"] = soil
+    body["urdf"] = str((path.parent / str(body["urdf"])).resolve())
+    with tempfile.TemporaryDirectory(prefix="slipctl-rover-") as tmp:
+        copy = Path(tmp) / path.name
+        copy.write_text(f"# {path} with soil {soil} (slipctl experiment run)\n"
+                        + yaml.safe_dump(data, sort_keys=False))
+        yield config_dir(), str(copy)

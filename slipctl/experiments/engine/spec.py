@@ -14,6 +14,7 @@ import math
 import re
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
+from pathlib import PurePath
 from typing import Any
 
 from sim_bridge.terrain_family import parse_terrain
@@ -54,7 +55,10 @@ class RunSpec:
     start_x : start position [m]
     odom_noise : standard deviation of the odometry twist noise [m/s]
     soil : soil preset of config/soils.yaml the simulated rover drives on (None: the
-        rover preset's, config/eldorado2.yaml)
+        rover's: config/eldorado2.yaml's, or the rover file's)
+    rover : rover file (docs/rovers.md) the run simulates and controls, or the name of a
+        shipped one of config/rovers/ (``rocker_bogie6``); None: El-Dorado II's preset
+        (config/eldorado2.yaml), as before rover files
     overrides : ROS parameters of the graph's nodes as ``("node_name.parameter", value)``
         pairs, sorted, e.g. ``(("velocity_compensator.kd", 0.0),)``; they win over the
         params files
@@ -75,6 +79,7 @@ class RunSpec:
     start_x: float = 0.0
     odom_noise: float = 0.0
     soil: str | None = None
+    rover: str | None = None
     overrides: tuple[tuple[str, Scalar | tuple[Scalar, ...]], ...] = ()
     bag: str | None = None
     domain_id: int = 0
@@ -106,6 +111,9 @@ class RunSpec:
             raise RunSpecError(f"x_from = {self.x_from!r} must be below x_to = {self.x_to!r}")
         if self.soil is not None and not (isinstance(self.soil, str) and self.soil):
             raise RunSpecError(f"soil = {self.soil!r} must be a preset name or None")
+        if self.rover is not None and not (isinstance(self.rover, str) and self.rover):
+            raise RunSpecError(f"rover = {self.rover!r} must be a rover file, a shipped "
+                               "rover's name or None")
         object.__setattr__(self, "overrides", _overrides(self.overrides))
         if not 0 <= self.domain_id <= 232:
             raise RunSpecError(f"domain_id = {self.domain_id!r} is outside [0, 232]")
@@ -116,12 +124,18 @@ class RunSpec:
         extra = f"_r{self.ratio:g}" if self.method == "RATIO" else ""
         seed = "" if self.seed is None else f"_s{self.seed}"
         terrain = re.sub(r"[^A-Za-z0-9_.-]+", "_", self.terrain.replace("=", ""))
-        return f"{terrain}{seed}_{self.method}{extra}"
+        rover = "" if self.rover is None else re.sub(
+            r"[^A-Za-z0-9_-]+", "_", PurePath(self.rover).stem) + "_"
+        return f"{rover}{terrain}{seed}_{self.method}{extra}"
 
     @property
     def key(self) -> str:
-        """16 hex digits naming what the run is (every field but bag and domain_id)."""
-        data = {k: v for k, v in self.to_dict().items() if k not in PLACEMENT}
+        """16 hex digits naming what the run is (every field but bag and domain_id).
+
+        ``rover`` None is left out, so the runs from before rover files keep their keys
+        (and a resumed table its finished runs)."""
+        data = {k: v for k, v in self.to_dict().items() if k not in PLACEMENT
+                and not (k == "rover" and v is None)}
         text = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 

@@ -169,7 +169,8 @@ def _overrides(value: Any, where: str) -> list[dict[str, Any]]:
 
 
 def check_runnable(spec: RunSpec, where: str = "run") -> None:
-    """Refuse a spec whose terrain preset, family parameters or soil do not exist."""
+    """Refuse a spec whose terrain preset, family parameters, soil or rover file do not
+    exist (or, the rover file, cannot be read)."""
     req = parse_terrain(spec.terrain)
     try:
         presets = yaml.safe_load((config_dir() / "terrains.yaml").read_text())["terrains"]
@@ -182,7 +183,11 @@ def check_runnable(spec: RunSpec, where: str = "run") -> None:
         apply_params(spec.terrain, presets[req.preset], dict(req.params))
         if spec.soil is not None:
             soil_preset(spec.soil)
-    except ParameterError as exc:
+        if spec.rover is not None:
+            from slipctl.experiments.engine.rover import rover_model
+
+            rover_model(spec.rover)
+    except (ParameterError, DomainError) as exc:
         raise SweepError(f"{where}: {exc}") from exc
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -49,8 +49,10 @@ class CompareReport:
 
     def text(self) -> str:
         """The comparison as printed."""
-        lines = [f"{self.terrain}, v_d = {self.v_d:g} m/s, x0 from 1.5 m to 4 m "
-                 "(from the bags):"]
+        s = self.runs[0].spec if self.runs else None
+        window = (f"x0 from {s.x_from:g} m to {s.x_to:g} m" if s else "x0 from 1.5 m to 4 m")
+        who = f"{s.rover}: " if s and s.rover else ""
+        lines = [f"{who}{self.terrain}, v_d = {self.v_d:g} m/s, {window} (from the bags):"]
         lines += ["  " + run_line(r) for r in self.runs]
         lines += [f"  {m}/M1: time {t:.3f}, work {w:.3f}" for m, (t, w) in self.ratios().items()]
         lines += [f"  bag: {r.bag}" for r in self.runs]
@@ -68,9 +70,15 @@ class CompareReport:
 
 def compare(*, terrain: str, methods: Sequence[str], v_d: float, bag_dir: Path,
             outputs: Outputs, engine: EngineOptions, progress: Progress | None = None,
-            plot: Path | None = None) -> CompareReport:
-    """Run the methods on ``terrain``; a Fig. 12-style plot to ``plot`` when given."""
-    specs = [RunSpec(terrain=terrain, method=m, v_d=v_d) for m in methods]
+            plot: Path | None = None, rover: str | None = None,
+            base: Mapping[str, Any] | None = None) -> CompareReport:
+    """Run the methods on ``terrain``; a Fig. 12-style plot to ``plot`` when given.
+
+    ``rover``: a rover file or shipped rover name (None: El-Dorado II); ``base``: other
+    :class:`RunSpec` fields every run shares (``x_end``, ``x_from``, ...).
+    """
+    specs = [RunSpec(terrain=terrain, method=m, v_d=v_d, rover=rover, **(base or {}))
+             for m in methods]
     specs = [s.placed(bag=str(bag_dir / f"{s.label}.mcap")) for s in specs]
     t0 = time.monotonic()
     runs = run_specs(specs, options=engine, table=ResultTable(outputs.folder),
@@ -81,13 +89,16 @@ def compare(*, terrain: str, methods: Sequence[str], v_d: float, bag_dir: Path,
         from slipctl.bag.analysis.inspect import load_run
         from slipctl.bag.analysis.plot import plot_compare
         from slipctl.bag.container.reader import BagReader
+        from slipctl.experiments.engine.rover import bag_inputs
 
         loaded = []
         for r in ok:
             assert r.bag is not None
             with BagReader(r.bag) as reader:
-                loaded.append((r.spec.method, load_run(reader)))
+                loaded.append((r.spec.method, load_run(reader, bag_inputs(r.spec.rover))))
         plot.parent.mkdir(parents=True, exist_ok=True)
-        plot_compare(loaded, plot, over="x", title=f"{terrain}: " + " vs ".join(methods))
+        who = "" if rover is None else f"{Path(rover).stem}, "
+        plot_compare(loaded, plot, over="x",
+                     title=f"{who}{terrain}: " + " vs ".join(methods))
         rep.plot = plot
     return rep

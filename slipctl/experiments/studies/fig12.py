@@ -15,6 +15,7 @@ def fig12_plots(runs: Sequence[RunResult], folder: Path) -> dict[str, Path]:
     from slipctl.bag.analysis.inspect import load_run
     from slipctl.bag.analysis.plot import plot_compare
     from slipctl.bag.container.reader import BagReader
+    from slipctl.experiments.engine.rover import bag_inputs
 
     folder.mkdir(parents=True, exist_ok=True)
     out: dict[str, Path] = {}
@@ -29,10 +30,12 @@ def fig12_plots(runs: Sequence[RunResult], folder: Path) -> dict[str, Path]:
         for r in sel:
             assert r.bag is not None
             with BagReader(r.bag) as reader:
-                loaded.append((r.spec.method, load_run(reader)))
+                loaded.append((r.spec.method, load_run(reader, bag_inputs(r.spec.rover))))
         path = folder / f"fig12_{terrain}.png"
         plot_compare(loaded, path, over="x", title=f"Fig. 12: {terrain}")
         out[f"fig12 {terrain}"] = path
+        if any(r.spec.rover is not None for r in sel):
+            continue                 # the track map knows El-Dorado II's rockers only
         track = folder / f"fig11_{terrain}.png"
         plot_fig11({r.spec.method: str(r.bag) for r in sel if r.spec.method in ("M1", "M3")},
                    terrain, sel[0].spec.seed, track)

@@ -362,16 +362,24 @@ def analyse(runs: Sequence[RunResult], wall_time: float = 0.0) -> SeverityReport
     from slipctl.core.rover.preset import load_rover
     from slipctl.core.terramechanics.slip import slip_ratio
 
-    rover = load_rover()
     probe = runs[0].spec if runs else RunSpec(terrain="flat", method="M3")
     v_d = probe.v_d
-    pid = graph_parameters(replace(probe, method="M3"))["velocity_compensator"]
+    params = graph_parameters(replace(probe, method="M3"))
+    pid = params["velocity_compensator"]
     gains = (float(pid["kp"]), float(pid.get("ki", 0.0)))
+    if probe.rover is None:
+        rover = load_rover()
+        omega_max, r_s = rover.omega_max, rover.wheel.r_s
+    else:                                   # the run's rover: its limit, its wheels
+        from slipctl.experiments.engine.rover import rover_model
+
+        omega_max = float(params["wheel_command_mux"]["omega_max"])
+        r_s = rover_model(probe.rover).wheel.r_s
     # the slip at which M3 needs omega_max to hold v_d (Eq. 3)
-    slip_limit = float(slip_ratio(v_d, rover.omega_max, rover.wheel.r_s))
+    slip_limit = float(slip_ratio(v_d, omega_max, r_s))
     conds = conditions(runs)
     lvls = levels(conds)
     return SeverityReport(runs=list(runs), conditions=conds, levels=lvls,
-                          statements=statements(lvls, slip_limit, v_d, rover.omega_max,
+                          statements=statements(lvls, slip_limit, v_d, omega_max,
                                                 gains, unfinished_m1(runs)),
                           slip_limit=slip_limit, wall_time=wall_time)

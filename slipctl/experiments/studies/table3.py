@@ -35,13 +35,16 @@ PAPER = {
 
 def table3_specs(seeds: Sequence[int | None], bag_dir: Path, v_d: float = 0.2,
                  methods: Sequence[str] = METHODS,
-                 terrains: Sequence[str] = tuple(TERRAINS.values())) -> list[RunSpec]:
-    """One run per terrain, method and (random terrain) seed; bags under ``bag_dir``."""
+                 terrains: Sequence[str] = tuple(TERRAINS.values()),
+                 rover: str | None = None) -> list[RunSpec]:
+    """One run per terrain, method and (random terrain) seed; bags under ``bag_dir``.
+
+    ``rover``: a rover file or shipped rover name (None: El-Dorado II, the paper's)."""
     specs = []
     for terrain in terrains:
         for seed in (seeds if terrain == "random_rough" else [None]):
             for m in methods:
-                s = RunSpec(terrain=terrain, method=m, seed=seed, v_d=v_d)
+                s = RunSpec(terrain=terrain, method=m, seed=seed, v_d=v_d, rover=rover)
                 specs.append(s.placed(bag=str(bag_dir / f"{s.label}.mcap")))
     return specs
 
@@ -204,12 +207,14 @@ class Table3Report:
 def table3(*, seeds: Sequence[int | None], methods: Sequence[str], terrains: Sequence[str],
            v_d: float, bag_dir: Path, outputs: Outputs, engine: EngineOptions,
            progress: Progress | None = None, plots: bool = True,
-           sections: bool = True) -> Table3Report:
+           sections: bool = True, rover: str | None = None) -> Table3Report:
     """Run Table 3, write its report (and plots) to ``outputs``; returns the report.
 
     ``sections`` False (Fig. 11-12 alone): the plots only, no report or benchmark
-    sections."""
-    specs = table3_specs(seeds, bag_dir, v_d=v_d, methods=methods, terrains=terrains)
+    sections.  ``rover``: see :func:`table3_specs` (the track map of Fig. 11 is
+    El-Dorado II's alone)."""
+    specs = table3_specs(seeds, bag_dir, v_d=v_d, methods=methods, terrains=terrains,
+                         rover=rover)
     t0 = time.monotonic()
     runs = run_specs(specs, options=engine, table=ResultTable(outputs.folder),
                      progress=progress)
