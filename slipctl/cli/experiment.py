@@ -156,9 +156,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     add_batch_options(cmp_, "out/compare")
     cmp_.set_defaults(func=run_compare_cmd)
 
+    from slipctl.cli.rovers_cmd import register_rovers
     from slipctl.cli.sweep_cmd import register_sweeps
 
     register_sweeps(esub)
+    register_rovers(esub)
 
 
 def _exit_code(runs: list[Any]) -> int:

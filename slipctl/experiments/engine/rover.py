@@ -76,11 +76,16 @@ def rover_argument(text: str) -> str:
 
     Raises RoverFileError naming the file when it is missing or not a good rover file.
     """
+    from slipctl.core.rover.rover_file import RoverFileError
     from slipctl.paths import config_dir
 
-    rover_model(text)
-    path = rover_path(text)
     shipped = (config_dir() / "rovers").resolve()
+    path = rover_path(text)
+    if not path.is_file():
+        names = ", ".join(sorted(p.stem for p in shipped.glob("*.yaml")))
+        raise RoverFileError(f"rover {text!r}: no such file ({path}), nor a shipped rover "
+                             f"of config/rovers/ ({names})")
+    rover_model(text)
     if path.parent == shipped and path.suffix == ".yaml":
         return path.stem
     return str(path)
