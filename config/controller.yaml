@@ -27,6 +27,7 @@ velocity_compensator:
     measurement_filter: 0.5     # s, each of two low-pass stages on v_m (docs/controller-core.md)
     v_min: -0.5                 # m/s
     v_max: 0.5                  # m/s
+    keep_curvature: false       # true: yaw rate x v_c / v_d, a turn keeps its radius under slip
     trigger: odom               # odom | cmd_vel
     input_timeout: 0.25         # s, /cmd_vel older than this: v_d = 0
 inverse_kinematics:

@@ -21,7 +21,8 @@ the order of the ``wheel_joints`` / ``steering_joints`` parameters).  A wheel
 command of the wrong length or with a non-finite value is refused and logged
 (throttled); the last valid wheel command holds until
 ``input_timeout`` of simulation time has passed since it arrived, then the wheel
-targets are 0.  The last valid steering command holds.
+targets are 0.  The last valid steering command holds.  A rover file's rover
+(``rover``) has its URDF offered on ``/robot_description`` (transient local).
 
 The answer to a lockstep period is the first wheel command received after the
 period's publish that is tagged with the period's stamp, or carries no tag (a
@@ -36,7 +37,6 @@ The bridge is the clock: ``use_sim_time`` must stay false.  See docs/sim_bridge.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
 import time
@@ -48,25 +48,23 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 
 from sim_bridge import messages as conv
 from sim_bridge.config import CONTACT_MODES, SimConfig
 from sim_bridge.publishers import StatePublishers
-from sim_bridge.rover import SimRover, sim_rover_from_model
+from sim_bridge.rover import SimRover, sim_rover
 from sim_bridge.state import SimState
 from sim_bridge.urdf import link_name
 from sim_bridge.world import SimWorld
 from slipctl.core.control.modes import command_vector
 from slipctl.core.errors import DomainError
-from slipctl.core.rover.locate import rover_file_path
 from slipctl.core.rover.params import ParameterError
-from slipctl.core.rover.preset import load_rover
-from slipctl.core.rover.rover_file import load_rover_file
 from slipctl.ros.convert import WATCHDOG, decode_command
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
+from slipctl.ros.rover_source import ROBOT_DESCRIPTION, description_qos
 
 WHEEL_TOPIC = "/wheel_velocity_controller/commands"
 STEER_TOPIC = "/steering_position_controller/commands"
@@ -78,20 +76,6 @@ DRAIN_SPINS = 100       # callbacks taken at a lockstep deadline before it count
 ROVER_SPEC = ParamSpec("rover", "", "rover file to simulate (docs/rovers.md; the shipped "
                        "ones are in config/rovers/); empty: the El-Dorado II preset "
                        "(config/eldorado2.yaml)", read_only=True)
-
-
-def sim_rover(path: str, t_max: float | None = None) -> SimRover:
-    """The rover of the ``rover`` parameter (``t_max`` [N*m] overrides the preset's
-    wheel torque limit); ParameterError naming the file and the reason."""
-    if not path:
-        rv = load_rover()
-        return SimRover.from_preset(rv if t_max is None
-                                    else dataclasses.replace(rv, t_max=t_max))
-    try:
-        sr = sim_rover_from_model(load_rover_file(rover_file_path(path)))
-    except DomainError as exc:
-        raise ParameterError(f"rover file {path}: {exc}") from exc
-    return sr if t_max is None else dataclasses.replace(sr, t_max=t_max)
 
 
 def _joint_spec(name: str, joints: tuple[str, ...], doc: str) -> ParamSpec:
@@ -232,6 +216,10 @@ class SimBridgeNode(Node):
         self._last_state: SimState | None = None
 
         self._topics = StatePublishers(self, [link_name(j) for j in rover.wheel_joints])
+        if path:   # its URDF, as a robot_state_publisher offers it (docs/rovers.md)
+            self._description = self.create_publisher(String, ROBOT_DESCRIPTION,
+                                                      description_qos())
+            self._description.publish(String(data=rover.urdf))
 
         # raw: tag and values are read off the bytes (slipctl.ros.cdr)
         self.create_subscription(Float64MultiArray, WHEEL_TOPIC, self._on_wheels, 10,

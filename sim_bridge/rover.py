@@ -12,6 +12,7 @@ rover of a rover file (docs/rovers.md).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
@@ -22,9 +23,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sim_bridge.urdf import rover_urdf
+from slipctl.core.errors import DomainError
+from slipctl.core.rover.locate import rover_file_path
 from slipctl.core.rover.params import ParameterError, SoilParams, WheelParams, _check
-from slipctl.core.rover.preset import RoverParams
-from slipctl.core.rover.rover_file import LinkMass, RoverModel
+from slipctl.core.rover.preset import RoverParams, load_rover
+from slipctl.core.rover.rover_file import LinkMass, RoverModel, load_rover_file
 
 FloatArray = NDArray[np.float64]
 
@@ -183,3 +186,17 @@ def sim_rover_from_model(model: RoverModel, urdf_text: str | None = None) -> Sim
         t_max=_limit(model, wheels, "effort", "effort"),
         steering_limit=(_limit(model, steering, "angle", "lower/upper angle")
                         if steering else math.pi / 2))
+
+
+def sim_rover(path: str, t_max: float | None = None) -> SimRover:
+    """The rover of the ``rover`` parameter (``t_max`` [N*m] overrides the preset's
+    wheel torque limit); ParameterError naming the file and the reason."""
+    if not path:
+        rv = load_rover()
+        return SimRover.from_preset(rv if t_max is None
+                                    else dataclasses.replace(rv, t_max=t_max))
+    try:
+        sr = sim_rover_from_model(load_rover_file(rover_file_path(path)))
+    except DomainError as exc:
+        raise ParameterError(f"rover file {path}: {exc}") from exc
+    return sr if t_max is None else dataclasses.replace(sr, t_max=t_max)

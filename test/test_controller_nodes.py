@@ -308,7 +308,8 @@ def test_mux_slip_ff_stops_on_stale_slip(ctx: Context) -> None:
 
 
 def test_mux_refuses_impossible_limits_and_keeps_its_state(ctx: Context) -> None:
-    rig = MuxRig(ctx, "M2", alpha_max=10000.0)
+    # a 2 s input timeout: a loaded machine must not let the watchdog's stop in
+    rig = MuxRig(ctx, "M2", alpha_max=10000.0, input_timeout=2.0)
     bad = rig.mux.set_parameters([Parameter("omega_max", value=0.0)])[0]
     assert not bad.successful and "omega_max" in bad.reason
     rig.step(TARGETS, n=3)

@@ -111,6 +111,27 @@ def test_targets_round_trip() -> None:
         decode_targets(Float64MultiArray(data=list(rows)))
 
 
+@pytest.mark.parametrize(("w", "s"), [(6, 4), (4, 0), (6, 6)])
+def test_targets_round_trip_for_any_rover(w: int, s: int) -> None:
+    # a 6-wheel rocker-bogie steering its 4 corners, a skid-steer, a rover steering all
+    v = np.arange(2 * w, dtype=float) / 10.0
+    d = -np.arange(1, 2 * s + 1, dtype=float) / 100.0
+    t = TargetSet(v_nominal=v[:w], v_compensated=v[w:], delta_nominal=d[:s],
+                  delta_compensated=d[s:], v_d=0.3)
+    msg = encode_targets(t, 7, n_wheels=w, n_steering=s)
+    assert len(msg.data) == 2 * w + 2 * s + 4
+    assert [dim.size for dim in msg.layout.dim] == [4, w, s]
+    tm = decode_targets(msg, n_wheels=w, n_steering=s)
+    assert tm.targets is not None and tm.stamp_ns == 7
+    np.testing.assert_array_equal(tm.targets.v_compensated, v[w:])
+    np.testing.assert_array_equal(tm.targets.delta_nominal, d[:s])
+    # a 4-wheel message is refused by a mux of another rover, naming both lengths
+    with pytest.raises(MessageError, match=f"expected {2 * w + 2 * s + 4} values, got 20"):
+        decode_targets(encode_targets(None, 0), n_wheels=w, n_steering=s)
+    with pytest.raises(MessageError, match="rows of"):
+        encode_targets(t, 7)                       # the rows do not fit 4 + 4
+
+
 def test_command_tags() -> None:
     assert command_tag(encode_command([0.0] * 4)) is None
     assert command_tag(encode_command([0.0] * 4, WATCHDOG)) == WATCHDOG

@@ -12,7 +12,8 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from sim_bridge.config import SimConfig
-from sim_bridge.node import SimBridgeNode, sim_rover
+from sim_bridge.node import SimBridgeNode
+from sim_bridge.rover import sim_rover
 from sim_bridge.world import SimWorld
 from slipctl.core.rover.params import ParameterError
 from slipctl.core.rover.rover_file import load_rover_file

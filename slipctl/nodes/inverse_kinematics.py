@@ -9,6 +9,14 @@ the contact normals of :func:`slipctl.core.kinematics.tree.contact_normals`.  It
 publishes ``~/wheel_targets`` (:func:`slipctl.ros.convert.encode_targets`), also
 when it cannot compute them (then marked not ok, so the mux answers with a stop
 and names what was missing).  Fail-safe rules: docs/safety.md.
+
+Any rover (docs/rovers.md): with ``rover:=FILE``, or once the driver's
+``/robot_description`` names a rover other than the preset's
+(:mod:`slipctl.ros.rover_source`), Eq. 14-18 run over that rover's chains
+(:meth:`slipctl.core.kinematics.general.ChainKinematics.command`): one speed per wheel,
+one angle per steered wheel, from the angles of every steering and suspension joint.
+Joint states that do not fit the rover (a joint missing) give no targets, and the
+message names the missing and the unexpected joints.
 """
 
 from __future__ import annotations
@@ -25,12 +33,14 @@ from std_msgs.msg import Float64MultiArray
 
 from slipctl.core.control.modes import TargetSet
 from slipctl.core.errors import DomainError
-from slipctl.core.inputs.joints import JointHistory
+from slipctl.core.inputs.joints import JointHistory, joint_mismatch
 from slipctl.core.inputs.plausibility import check_components, check_stamp
 from slipctl.core.inputs.rockers import RockerStateError, rockers_at
 from slipctl.core.kinematics.inverse import command_targets
 from slipctl.core.kinematics.tree import contact_normals
+from slipctl.core.rover.driven import DrivenRover
 from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.rover_file import RoverModel
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import (
@@ -54,6 +64,12 @@ from slipctl.ros.rover_params import (
     limits_from,
     steering_limit_spec,
 )
+from slipctl.ros.rover_source import (
+    DescriptionWatch,
+    is_preset_rover,
+    load_rover_param,
+    rover_spec,
+)
 from slipctl.ros.timeouts import INPUT_TIMEOUT, input_timeout_spec, sync_tolerance_spec
 from slipctl.ros.warmup import ready_kernels
 
@@ -67,6 +83,7 @@ def param_specs() -> list[ParamSpec]:
     """The node's parameters (defaults from the rover preset)."""
     rover = load_rover()
     return [
+        rover_spec(),
         *joint_specs(rover, "rocker_joints"),
         *geometry_specs(rover),
         steering_limit_spec(rover),
@@ -91,6 +108,8 @@ class InverseKinematicsNode(Node):
         self._log = ProblemLog(self)
         ready_kernels(self)                 # not at the first message
         self._rockers = tuple(self._p["rocker_joints"])
+        self._rover: DrivenRover | None = None
+        self._n_wheels, self._n_steering = 4, 4
         self._joints = JointHistory()
         self._odom: deque[OdomSample] = deque(maxlen=ODOM_HISTORY)
         self._pending: tuple[int, float, float] | None = None
@@ -111,6 +130,29 @@ class InverseKinematicsNode(Node):
         # the slip angles only while they are used (one delivery a period less)
         self._beta_sub: Any = None
         self._subscribe_beta(bool(self._p["compensate_slip_angle"]))
+        if self._p["rover"]:
+            self._use(DrivenRover.from_model(load_rover_param(
+                "inverse_kinematics", str(self._p["rover"]))))
+        else:
+            preset = load_rover()
+            self._preset_joints = (preset.wheel_joints, preset.steering_joints)
+            self._description = DescriptionWatch(self, self._on_description)
+
+    # ----------------------------------------------------------------- the rover
+    def _on_description(self, model: RoverModel) -> None:
+        if is_preset_rover(model, *self._preset_joints):
+            return                                   # the preset's rover: its kinematics
+        self._use(DrivenRover.from_model(model))
+        self.get_logger().info(f"rover from /robot_description: {model.name}, "
+                               f"{len(model.wheel_joints)} wheels, "
+                               f"{len(model.steering_joints)} steered")
+
+    def _use(self, rover: DrivenRover) -> None:
+        """Drive ``rover`` from now on (any chain, Eq. 14-18)."""
+        self._rover = rover
+        self._n_wheels, self._n_steering = rover.n_wheels, rover.n_steering
+        self._beta = np.zeros(rover.n_wheels)
+        self._last_delta = np.zeros(rover.n_steering)
 
     def _on_change(self, changed: dict[str, Any]) -> None:
         new = {**self._p, **changed}
@@ -125,7 +167,7 @@ class InverseKinematicsNode(Node):
         elif not on and self._beta_sub is not None:
             self.destroy_subscription(self._beta_sub)
             self._beta_sub = None
-            self._beta = np.zeros(4)
+            self._beta = np.zeros(self._n_wheels)
 
     # ----------------------------------------------------------------- inputs
     def _on_cmd(self, msg: Twist | bytes) -> None:
@@ -159,7 +201,7 @@ class InverseKinematicsNode(Node):
 
     def _on_beta(self, msg: Float64MultiArray | bytes) -> None:
         try:
-            beta = vector(msg, 4, "slip angles")
+            beta = vector(msg, self._n_wheels, "slip angles")
             check_components("slip angles", beta, np.pi, "rad")
         except DomainError as exc:
             self._log.warn("beta", f"slip angles dropped: {exc}")
@@ -193,7 +235,9 @@ class InverseKinematicsNode(Node):
         targets, why = self._targets(stamp, v_c, yaw_c)
         if targets is None:
             self._log.warn(f"no-targets:{why.split(':')[0]}", f"no wheel targets: {why}")
-        self._pub.publish(encode_targets(targets, stamp, out=self._msg))
+        self._pub.publish(encode_targets(targets, stamp, out=self._msg,
+                                         n_wheels=self._n_wheels,
+                                         n_steering=self._n_steering))
 
     def _targets(self, stamp: int, v_c: float, yaw_c: float) -> tuple[TargetSet | None, str]:
         p = self._p
@@ -203,11 +247,15 @@ class InverseKinematicsNode(Node):
             return None, "no odometry sample at or before the command's stamp"
         if (stamp - odom.stamp_ns) * 1e-9 > timeout:
             return None, f"odometry stale: {(stamp - odom.stamp_ns) * 1e-9:.3f} s old"
+        if self._rover is not None:
+            return self._chain_targets(self._rover, odom, v_c, yaw_c)
         try:
             rk = rockers_at(self._joints, self._rockers, odom.stamp,
                             float(p["sync_tolerance"]), self._limits)
         except RockerStateError as exc:
-            return None, str(exc)
+            mismatch = joint_mismatch(self._rockers, self._joints.names)
+            return None, (f"joint states do not fit the rover: {mismatch}" if mismatch
+                          else str(exc))
         except DomainError as exc:
             return None, f"implausible joint state: {exc}"
         if rk.missing_rates:
@@ -223,6 +271,49 @@ class InverseKinematicsNode(Node):
                 delta_fallback=self._last_delta, steering_limit=p["steering_limit"])
             nominal = command_targets(self._geom, odom.R, q, v_d, yaw_d, **kw)
             compensated = command_targets(self._geom, odom.R, q, v_c, yaw_c, **kw)
+        except DomainError as exc:            # KinematicsError: e.g. the rover on its side
+            return None, f"kinematics: {exc}"
+        self._last_delta = compensated.delta
+        return TargetSet(v_nominal=nominal.v, v_compensated=compensated.v,
+                         delta_nominal=nominal.delta, delta_compensated=compensated.delta,
+                         v_d=float(v_d)), ""
+
+
+    def _chain_targets(self, rover: DrivenRover, odom: OdomSample, v_c: float,
+                       yaw_c: float) -> tuple[TargetSet | None, str]:
+        """:meth:`_targets` for a rover file's rover (any chain)."""
+        p = self._p
+        mismatch = joint_mismatch(rover.required_joints, self._joints.names,
+                                  rover.other_joints)
+        if mismatch:
+            return None, f"joint states do not fit rover {rover.name}: {mismatch}"
+        tol = float(p["sync_tolerance"])
+        pos = self._joints.pick(rover.chain_joints, "position", at=odom.stamp, tolerance=tol)
+        if not pos.complete:
+            return None, (f"joint angles unavailable: "
+                          f"{', '.join(pos.unavailable(rover.chain_joints))} (no finite "
+                          f"position within {tol:g} s of the odometry stamp "
+                          f"{odom.stamp:.3f} s)")
+        try:
+            check_components("joint angles", pos.values, self._limits.max_joint_angle, "rad")
+        except DomainError as exc:
+            return None, f"implausible joint state: {exc}"
+        # rates where the driver sends them; a missing or implausible one counts as 0 (a
+        # steering joint snapping to a new angle moves faster than any suspension)
+        rates = self._joints.pick(rover.chain_joints, "velocity", at=odom.stamp,
+                                  tolerance=tol).values
+        q, q_dot = rover.joint_vectors(pos.values, rates, self._limits.max_joint_rate)
+        v_d, yaw_d = (self._nominal if not self._nominal_rx.stale(float(p["input_timeout"]))
+                      else (0.0, 0.0))
+        limit = np.minimum(float(p["steering_limit"]), rover.steering_limits)
+        kw: dict[str, Any] = dict(
+            w_body=odom.w_body, q_dot=q_dot,
+            beta=self._beta if p["compensate_slip_angle"] else None,
+            delta_fallback=self._last_delta, steering_limit=limit)
+        try:
+            k = rover.yaw_gain                    # a skid-steer's effective track
+            nominal = rover.kinematics.command(odom.R, q, v_d, k * yaw_d, **kw)
+            compensated = rover.kinematics.command(odom.R, q, v_c, k * yaw_c, **kw)
         except DomainError as exc:            # KinematicsError: e.g. the rover on its side
             return None, f"kinematics: {exc}"
         self._last_delta = compensated.delta

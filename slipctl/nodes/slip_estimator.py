@@ -37,24 +37,23 @@ from slipctl.core.control.slip_estimation import (
     SlipEstimatorParams,
 )
 from slipctl.core.errors import DomainError
-from slipctl.core.inputs.joints import JointHistory, JointPick
+from slipctl.core.inputs.joints import JointHistory, JointPick, joint_mismatch
 from slipctl.core.inputs.plausibility import check_components, check_stamp
 from slipctl.core.inputs.pose_rate import PoseDifferentiator, PoseRateParams
 from slipctl.core.inputs.rockers import RockerStateError, rockers_at
 from slipctl.core.inputs.timing import SampleClock, StepKind
-from slipctl.core.kinematics.chain import FIXED
 from slipctl.core.kinematics.general import ChainKinematics
 from slipctl.core.offline.wheel_slip import UNITS, WheelSpeedScale
-from slipctl.core.rover.locate import rover_file_path
+from slipctl.core.rover.driven import DrivenRover
 from slipctl.core.rover.preset import load_rover
-from slipctl.core.rover.rover_file import load_rover_file
+from slipctl.core.rover.rover_file import RoverModel
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import OdomSample, float_array, joint_arrays, odom_sample
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.motion import MOTION_TYPES, motion_sample, pose_values, twist_sample
-from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
+from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import (
     geometry_from,
     geometry_specs,
@@ -62,6 +61,11 @@ from slipctl.ros.rover_params import (
     limit_specs,
     limits_from,
     shearing_radius_spec,
+)
+from slipctl.ros.rover_source import (
+    DescriptionWatch,
+    is_preset_rover,
+    load_rover_param,
 )
 from slipctl.ros.timeouts import input_timeout_spec, sync_tolerance_spec
 from slipctl.ros.warmup import ready_kernels
@@ -125,6 +129,7 @@ class SlipEstimatorNode(Node):
         self._limits = limits_from(p)
         self._kin: ChainKinematics | None = None
         self._r_s = float(p["shearing_radius"])
+        self._driven: DrivenRover | None = None
         if p["rover"]:
             self._use_rover(str(p["rover"]))
         self._estimator = self._make_estimator()
@@ -152,30 +157,36 @@ class SlipEstimatorNode(Node):
         self._joint_reader = JointStateReader()
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 100,
                                  raw=True)
+        if not p["rover"]:
+            self._preset_joints = (self._wheels, self._steer)
+            self._description = DescriptionWatch(self, self._on_description)
 
     def _use_rover(self, spec: str) -> None:
         """Any rover: its joint table, wheels and chain joints from the rover file."""
-        try:
-            model = load_rover_file(rover_file_path(spec))
-            table = model.joint_table()
-            self._kin = ChainKinematics(table)
-        except DomainError as exc:
-            raise NodeParameterError(f"slip_estimator: parameter 'rover' = {spec!r}: "
-                                     f"{exc}") from exc
-        wheels = {int(w) for w in table.wheels}
-        self._wheels = model.wheel_joints
-        self._steer = model.steering_joints
+        self._use_model(DrivenRover.from_model(load_rover_param("slip_estimator", spec)))
+
+    def _use_model(self, rover: DrivenRover) -> None:
+        """Estimate for ``rover`` (any chain, the general Eq. 14-17) from now on."""
+        self._driven = rover
+        self._kin = rover.kinematics
+        self._wheels = rover.wheel_joints
+        self._steer = rover.steering_joints
         self._rockers = ()
         # every moving joint of the chains but the wheels' spin: steering, suspension
-        self._chain_index = [j for j in range(table.n_joints)
-                             if int(table.kind[j]) != FIXED and j not in wheels]
-        self._chain_joints = tuple(table.names[j] for j in self._chain_index)
-        self._required = self._wheels + self._chain_joints
-        self._r_s = model.wheel.r_s
-        # compile (or load) the chain kernels now, not at the first message
-        n = table.n_joints
-        self._kin.contact_velocities(np.eye(3), np.zeros(n), np.zeros(3), np.zeros(3),
-                                     np.zeros(n))
+        self._chain_index = list(rover.chain_index)
+        self._chain_joints = rover.chain_joints
+        self._required = rover.required_joints
+        self._r_s = rover.r_s
+
+    def _on_description(self, model: RoverModel) -> None:
+        if is_preset_rover(model, *self._preset_joints):
+            return                                   # the preset's rover: its kinematics
+        self._use_model(DrivenRover.from_model(model))
+        self._estimator = self._make_estimator()
+        self._joints.clear()
+        self._pending.clear()
+        self.get_logger().info(f"rover from /robot_description: {model.name}, "
+                               f"{len(model.wheel_joints)} wheels")
 
     def _make_estimator(self, p: dict[str, Any] | None = None
                         ) -> SlipEstimator | ChainSlipEstimator:
@@ -252,9 +263,16 @@ class SlipEstimatorNode(Node):
                 latest = self._pending[-1].stamp
                 if latest - odom.stamp <= self._joints.horizon:
                     return
-                self._log.warn("no-joints", "no slip estimate: no joint states for "
-                               f"{', '.join(self._missing(odom.stamp)) or 'some joints'} "
-                               f"near odometry stamp {odom.stamp:.3f} s")
+                mismatch = joint_mismatch(self._required, self._joints.names,
+                                          self._driven.other_joints if self._driven else ())
+                if mismatch:
+                    rover = self._driven.name if self._driven else "the preset rover"
+                    self._log.error("mismatch", "no slip estimate: the joint states do "
+                                    f"not fit {rover}: {mismatch}")
+                else:
+                    self._log.warn("no-joints", "no slip estimate: no joint states for "
+                                   f"{', '.join(self._missing(odom.stamp)) or 'some joints'}"
+                                   f" near odometry stamp {odom.stamp:.3f} s")
                 self._pending.popleft()
                 continue
             self._pending.popleft()

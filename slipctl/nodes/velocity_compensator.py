@@ -5,7 +5,9 @@
 (geometry_msgs/TwistStamped stamped with the odometry sample it stepped on, the yaw
 rate passed through).  It runs once per odometry message (``trigger: odom``) or
 once per new ``/cmd_vel`` (``trigger: cmd_vel``, a strict chain for lockstep runs).
-``enabled: false`` is the passthrough of method M2.  The PID advances by the time
+``enabled: false`` is the passthrough of method M2.  ``keep_curvature: true`` scales the
+yaw rate by ``v_c / v_d`` (:func:`slipctl.core.control.pid.curvature_yaw_rate`), so a
+turn keeps its commanded radius under slip.  The PID advances by the time
 between odometry stamps (:class:`slipctl.core.inputs.timing.SampleClock`): a stamp that
 goes back or a pause longer than ``input_timeout`` restarts it.  Fail-safe rules:
 docs/safety.md.
@@ -19,7 +21,7 @@ from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
-from slipctl.core.control.pid import PidParams, VelocityCompensator
+from slipctl.core.control.pid import PidParams, VelocityCompensator, curvature_yaw_rate
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.plausibility import check_stamp
 from slipctl.core.inputs.timing import SampleClock, StepKind
@@ -43,6 +45,9 @@ def param_specs() -> list[ParamSpec]:
     return [
         ParamSpec("enabled", True, "false: passthrough v_c = v_d (method M2)"),
         *(ParamSpec.from_field(PidParams, f, name) for name, f in PID_FIELDS.items()),
+        ParamSpec("keep_curvature", False, "scale the yaw rate by v_c / v_d, so a turn "
+                  "keeps its commanded radius under slip (false: the yaw rate passes "
+                  "through, as in the paper's straight runs)"),
         ParamSpec("trigger", "odom", "what runs one PID step", choices=("odom", "cmd_vel")),
         input_timeout_spec(what="/cmd_vel (then v_d = 0; a longer odometry pause restarts "
                            "the PID)"),
@@ -121,6 +126,8 @@ class VelocityCompensatorNode(Node):
                                    enabled=bool(self._p["enabled"])).v_c
         else:
             v_c = self._pid.feedforward(v_d)
+        if self._p["keep_curvature"]:
+            yaw_rate = curvature_yaw_rate(yaw_rate, v_d, v_c)
         self._pub.publish(make_twist_stamped(v_c, yaw_rate, odom.stamp_ns, out=self._msg))
 
 

@@ -21,6 +21,13 @@ advances by the targets' stamps and restarts from zero after any stop.
 zero (linear.x and angular.z) stops the wheels on its arrival, until a non-zero one
 comes: not a control period and a clock later.  Whether to stop is decided by one
 rule, :func:`slipctl.core.control.stop.stop_reasons`.  Fail-safe rules: docs/safety.md.
+
+Any rover (docs/rovers.md): with ``rover:=FILE``, or once the driver's
+``/robot_description`` names a rover other than the preset's
+(:mod:`slipctl.ros.rover_source`), the mux commands that rover's wheels and steered
+wheels (their counts, the order of the rover's ``wheel_joints`` and
+``steering_joints``), with its r_s, and caps ``omega_max`` and ``steering_limit`` at
+the URDF's joint limits.  A rover without steering gets no steering command.
 """
 
 from __future__ import annotations
@@ -54,7 +61,9 @@ from slipctl.core.control.stop import (
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.plausibility import InputLimits
 from slipctl.core.inputs.timing import SampleClock
+from slipctl.core.rover.driven import DrivenRover
 from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.rover_file import RoverModel
 from slipctl.ros import topics
 from slipctl.ros.convert import (
     WATCHDOG,
@@ -68,9 +77,14 @@ from slipctl.ros.freshness import ClockLiveliness, Freshness
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import shearing_radius_spec, steering_limit_spec
+from slipctl.ros.rover_source import (
+    DescriptionWatch,
+    is_preset_rover,
+    load_rover_param,
+    rover_spec,
+)
 from slipctl.ros.timeouts import input_timeout_spec
 
-_ZEROS = np.zeros(4)
 #: /cmd_vel is read here only for a stop: any finite command up to the largest allowed
 #: plausibility bound is looked at (the nodes that steer by it refuse and log the rest).
 _ANY_COMMAND = InputLimits(max_body_speed=100.0, max_body_rate=100.0)
@@ -80,6 +94,7 @@ def param_specs() -> list[ParamSpec]:
     """The node's parameters (limits from the rover preset)."""
     rover = load_rover()
     return [
+        rover_spec(),
         shearing_radius_spec(rover),
         ParamSpec("method", "M3", "command law: M1 equal speeds, M2 equal slip (IK of v_d), "
                   "M3 equal slip + PID (IK of v_c), SLIP_FF Eq. 12 with estimated slips",
@@ -103,18 +118,27 @@ class WheelCommandMuxNode(Node):
         self._p = declare_parameters(self, param_specs(), on_change=self._on_change)
         self._mode = Mode.parse(self._p["method"])
         self._slip_limits = SlipLimits(self._p["slip_min"], self._p["slip_max"])
-        self._limiter = RateLimiter(self._limits())
-        self._guard = NonFiniteGuard(fallback="zero")
+        self._rover: DrivenRover | None = None
+        self._n, self._s = 4, 4
+        self._r_s = float(self._p["shearing_radius"])
+        if self._p["rover"]:
+            self._rover = DrivenRover.from_model(load_rover_param(
+                "wheel_command_mux", str(self._p["rover"])))
+            self._n, self._s = self._rover.n_wheels, self._rover.n_steering
+            self._r_s = self._rover.r_s
+        self._zeros = np.zeros(self._n)
+        self._limiter = RateLimiter(self._limits(), self._n)
+        self._guard = NonFiniteGuard(self._n, fallback="zero")
         self._stamps = SampleClock(float(self._p["input_timeout"]))
         self._log = ProblemLog(self)
         self._held = ProblemLog(self, period=10.0)
-        self._slip = np.zeros(4)
+        self._slip = np.zeros(self._n)
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
         live = ClockLiveliness(self, float(self._p["input_timeout"])) if self._sim_time else None
         self._fresh = {k: Freshness(self, self._sim_time, live) for k in ("targets", "slip")}
         self._targets_stamp = 0.0                  # stamp [s] of the last targets
         self._clock_watch = ClockStepWatch(ros_seconds(self))
-        self._steer = np.zeros(4)
+        self._steer = np.zeros(self._s)
         self._estop = False
         self._standstill = False                   # the latest /cmd_vel asks to stand
         self._stopped = True
@@ -132,18 +156,42 @@ class WheelCommandMuxNode(Node):
         self.create_service(SetBool, "~/estop", self._on_estop)
         self.create_timer(self._p["watchdog_period"], self._watchdog,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if not self._p["rover"]:
+            preset = load_rover()
+            self._preset_joints = (preset.wheel_joints, preset.steering_joints)
+            self._description = DescriptionWatch(self, self._on_description)
+
+    def _on_description(self, model: RoverModel) -> None:
+        if is_preset_rover(model, *self._preset_joints):
+            return                                   # the preset's rover
+        rover = DrivenRover.from_model(model)
+        self._rover, self._n, self._s, self._r_s = (rover, rover.n_wheels,
+                                                    rover.n_steering, rover.r_s)
+        self._zeros, self._slip, self._steer = (np.zeros(self._n), np.zeros(self._n),
+                                                np.zeros(self._s))
+        self._limiter = RateLimiter(self._limits(), self._n)
+        self._guard = NonFiniteGuard(self._n, fallback="zero")
+        self._stop(f"rover from /robot_description: {model.name}", WATCHDOG, commanded=True)
 
     # ----------------------------------------------------------------- parameters
     def _limits(self, p: dict[str, Any] | None = None) -> RateLimits:
         p = self._p if p is None else p
-        return RateLimits(omega_max=p["omega_max"], alpha_max=p["alpha_max"])
+        cap = self._rover.omega_max if self._rover is not None else float("inf")
+        return RateLimits(omega_max=min(float(p["omega_max"]), cap),
+                          alpha_max=p["alpha_max"])
+
+    def _steering_limit(self) -> float | np.ndarray:
+        limit = float(self._p["steering_limit"])
+        if self._rover is None:
+            return limit
+        return np.minimum(limit, np.asarray(self._rover.steering_limits, dtype=float))
 
     def _on_change(self, changed: dict[str, Any]) -> None:
         new = {**self._p, **changed}
         mode = Mode.parse(new["method"])                 # raise before changing anything
         limiter = None
         if {"omega_max", "alpha_max"} & changed.keys():
-            limiter = RateLimiter(self._limits(new))
+            limiter = RateLimiter(self._limits(new), self._n)
             limiter.reset(self._limiter.output)
         slip_limits = SlipLimits(new["slip_min"], new["slip_max"])
         self._p, self._slip_limits = new, slip_limits
@@ -157,7 +205,7 @@ class WheelCommandMuxNode(Node):
     # ----------------------------------------------------------------- inputs
     def _on_slip(self, msg: Float64MultiArray | bytes) -> None:
         try:
-            self._slip = command_vector(vector(msg, 4, "estimated slips"), 4,
+            self._slip = command_vector(vector(msg, self._n, "estimated slips"), self._n,
                                         "estimated slips", limit=1.0)
         except DomainError as exc:
             self._log.warn("slip", f"slip estimate dropped: {exc}")
@@ -200,9 +248,9 @@ class WheelCommandMuxNode(Node):
 
     # ----------------------------------------------------------------- output
     def _stop(self, why: str, tag: int, commanded: bool = False) -> None:
-        self._limiter.reset(np.zeros(4))
+        self._limiter.reset(self._zeros)
         self._stamps.reset()
-        self._pub_wheels.publish(encode_command(_ZEROS, tag, out=self._msg_wheels))
+        self._pub_wheels.publish(encode_command(self._zeros, tag, out=self._msg_wheels))
         if not self._stopped:
             # one call site per severity: rclpy refuses to change a call site's severity
             if commanded:
@@ -224,7 +272,7 @@ class WheelCommandMuxNode(Node):
 
     def _on_targets(self, msg: Float64MultiArray | bytes) -> None:
         try:
-            tm = decode_targets(msg)
+            tm = decode_targets(msg, self._n, self._s)
         except DomainError as exc:
             self._log.warn("targets", f"wheel targets dropped: {exc}")
             return
@@ -236,7 +284,7 @@ class WheelCommandMuxNode(Node):
         assert tm.targets is not None
         mode = self._mode
         try:
-            target, delta = command(mode, tm.targets, r_s=self._p["shearing_radius"],
+            target, delta = command(mode, tm.targets, r_s=self._r_s,
                                     slips=self._slip,
                                     limits=self._slip_limits)
         except DomainError as exc:
@@ -246,22 +294,25 @@ class WheelCommandMuxNode(Node):
         if not guarded.ok:
             self._log.error("non-finite", f"non-finite wheel command {target.tolist()!r} "
                             "refused: zeros sent")
-        limit = float(self._p["steering_limit"])
+        limit = self._steering_limit()
         try:
-            steer = command_vector(delta, 4, "steering targets", limit)
+            steer = command_vector(delta, self._s, "steering targets")
         except DomainError as exc:
             self._log.error("steering", f"{exc}: steering held")
         else:
-            if np.any(np.abs(delta) > limit):
+            if np.any(np.abs(steer) > limit):
                 self._log.warn("steering-limit", f"steering targets {delta.tolist()!r} rad "
-                               f"clipped to +-{limit:g} rad")
+                               f"clipped to +-{np.max(limit):g} rad")
+                steer = np.minimum(np.maximum(steer, -limit), limit)
             self._steer = steer
         step = self._stamps.advance(self._targets_stamp)
         if step.restart:
-            self._limiter.reset(np.zeros(4))            # (re)start ramps from standstill
+            self._limiter.reset(self._zeros)            # (re)start ramps from standstill
         omega = self._limiter.update(guarded.command, step.dt)
         self._stopped = False
-        self._pub_steer.publish(encode_command(self._steer, tm.stamp_ns, out=self._msg_steer))
+        if self._s:                                     # a skid-steer has no steering
+            self._pub_steer.publish(encode_command(self._steer, tm.stamp_ns,
+                                                   out=self._msg_steer))
         self._pub_wheels.publish(encode_command(omega, tm.stamp_ns, out=self._msg_wheels))
 
 

@@ -298,7 +298,12 @@ def vector(msg: Float64MultiArray | bytes, n: int, what: str) -> FloatArray:
 #: Row labels of /inverse_kinematics/wheel_targets, then the four trailing values.
 TARGET_ROWS = ("v_nominal", "v_compensated", "delta_nominal", "delta_compensated")
 TARGET_TAIL = ("v_d", "ok", "stamp_sec", "stamp_nanosec")
-_N_TARGETS = 4 * len(TARGET_ROWS) + len(TARGET_TAIL)
+
+
+def targets_length(n_wheels: int = 4, n_steering: int = 4) -> int:
+    """Values of a wheel-targets message: two rows of ``n_wheels`` speeds, two of
+    ``n_steering`` angles, then :data:`TARGET_TAIL` (20 for El-Dorado II)."""
+    return 2 * n_wheels + 2 * n_steering + len(TARGET_TAIL)
 
 
 @dataclass(frozen=True)
@@ -319,44 +324,59 @@ class TargetsMessage:
 
 
 def encode_targets(targets: TargetSet | None, stamp_ns_: int,
-                   out: Float64MultiArray | None = None) -> Float64MultiArray:
-    """The wheel-targets message: 4 rows x 4 wheels, then v_d, ok, stamp sec, nanosec.
+                   out: Float64MultiArray | None = None, n_wheels: int = 4,
+                   n_steering: int = 4) -> Float64MultiArray:
+    """The wheel-targets message of a rover with ``n_wheels`` wheels, ``n_steering`` of
+    them steered: v_nominal, v_compensated [m/s] (one per wheel), delta_nominal,
+    delta_compensated [rad] (one per steered wheel), then v_d, ok, stamp sec, nanosec.
 
     ``targets`` None encodes "no targets this period" (ok = 0, rows zero); ``out``: a
-    message to refill.
+    message to refill.  The layout names the rows and gives both counts.  Raises
+    MessageError when the rows of ``targets`` are not of those lengths.
     """
     msg = out or Float64MultiArray()
-    if len(msg.layout.dim) != 2:
+    w, s = int(n_wheels), int(n_steering)
+    dims = msg.layout.dim
+    if len(dims) != 3 or dims[1].size != w or dims[2].size != s:
         msg.layout.dim = [
-            MultiArrayDimension(label=",".join(TARGET_ROWS), size=4, stride=16),
-            MultiArrayDimension(label="wheel", size=4, stride=4),
+            MultiArrayDimension(label=",".join(TARGET_ROWS), size=4, stride=2 * w + 2 * s),
+            MultiArrayDimension(label="wheel", size=w, stride=w),
+            MultiArrayDimension(label="steering", size=s, stride=s),
         ]
     if targets is None:
-        rows = [0.0] * 16
+        rows = [0.0] * (2 * w + 2 * s)
         tail = [0.0, 0.0]
     else:
-        rows = [float(v) for r in (targets.v_nominal, targets.v_compensated,
-                                   targets.delta_nominal, targets.delta_compensated)
-                for v in r]
+        parts = (targets.v_nominal, targets.v_compensated, targets.delta_nominal,
+                 targets.delta_compensated)
+        sizes = (w, w, s, s)
+        if any(len(r) != k for r, k in zip(parts, sizes, strict=True)):
+            raise MessageError(f"wheel targets: rows of {[len(r) for r in parts]} values "
+                               f"for {w} wheels and {s} steered")
+        rows = [float(v) for r in parts for v in r]
         tail = [float(targets.v_d), 1.0]
     sec, nanosec = stamps.from_ns(stamp_ns_)
     msg.data = rows + tail + [float(sec), float(nanosec)]
     return msg
 
 
-def decode_targets(msg: Float64MultiArray | bytes) -> TargetsMessage:
-    """Decode :func:`encode_targets`; raises MessageError for another length or non-finite
-    content."""
-    d = vector(msg, _N_TARGETS, "wheel targets")
-    sec, nsec = float(d[18]), float(d[19])
+def decode_targets(msg: Float64MultiArray | bytes, n_wheels: int = 4,
+                   n_steering: int = 4) -> TargetsMessage:
+    """Decode :func:`encode_targets` of a rover with ``n_wheels`` wheels, ``n_steering``
+    steered; raises MessageError for another length or non-finite content."""
+    w, s = int(n_wheels), int(n_steering)
+    d = vector(msg, targets_length(w, s), "wheel targets")
+    k = 2 * w + 2 * s
+    sec, nsec = float(d[k + 2]), float(d[k + 3])
     if not (0.0 <= sec < 2.0 ** 31 and 0.0 <= nsec < 1e9 and sec.is_integer()
             and nsec.is_integer()):
         raise MessageError(f"wheel targets: stamp ({sec!r} s, {nsec!r} ns) is not a time")
     stamp = stamps.to_ns(int(sec), int(nsec))
-    if d[17] != 1.0:
+    if d[k + 1] != 1.0:
         return TargetsMessage(None, False, stamp)
-    t = TargetSet(v_nominal=d[0:4], v_compensated=d[4:8], delta_nominal=d[8:12],
-                  delta_compensated=d[12:16], v_d=float(d[16]))
+    t = TargetSet(v_nominal=d[0:w], v_compensated=d[w:2 * w],
+                  delta_nominal=d[2 * w:2 * w + s], delta_compensated=d[2 * w + s:k],
+                  v_d=float(d[k]))
     return TargetsMessage(t, True, stamp)
 
 

@@ -88,5 +88,6 @@ def test_a_missing_joint_is_named_and_the_wheels_stay_stopped(
         assert cmds, "the mux answers every period, with a stop"
         assert all(max(abs(v) for v in c.data) == 0.0 for c in cmds)
     err = capfd.readouterr().err
-    assert f"rocker angles unavailable: {gone}" in err
+    # the joints that are missing and those that are not the rover's, by name
+    assert f"missing joints ['{gone}']" in err
     assert "the inverse kinematics has no targets" in err

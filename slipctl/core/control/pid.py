@@ -189,3 +189,17 @@ class VelocityCompensator:
         v_c = self._sat(v_d + p_term + i_term + d_term)
         self._last = PidOutput(v_c, p_term, i_term, d_term, saturated, True)
         return self._last
+
+
+def curvature_yaw_rate(yaw_d: float, v_d: float, v_c: float,
+                       standstill: float = 1e-3) -> float:
+    """The yaw rate [rad/s] that keeps the commanded path curvature ``yaw_d / v_d`` at
+    the compensated speed ``v_c`` [m/s]: ``yaw_d * v_c / v_d``.
+
+    On a turn, slip slows the yaw as much as the speed: compensating v alone turns on a
+    wider radius than commanded.  Below ``standstill`` [m/s] of ``|v_d|`` (turning in
+    place, standing) ``yaw_d`` is kept.  ``yaw_d`` [rad/s], ``v_d`` [m/s].
+    """
+    if abs(v_d) < standstill:
+        return float(yaw_d)
+    return float(yaw_d) * float(v_c) / float(v_d)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from itertools import repeat
 
@@ -123,6 +123,11 @@ class JointHistory:
             while h[0][0] < cut:
                 h.popleft()
 
+    @property
+    def names(self) -> frozenset[str]:
+        """Every joint name a sample was received for."""
+        return frozenset(self._h)
+
     def newest(self, names: Sequence[str]) -> float | None:
         """The oldest of the newest stamps [s] of ``names`` (None if one has no sample)."""
         out = math.inf
@@ -204,3 +209,25 @@ def _nearest(h: deque[tuple[float, float, float, float]], at: float, tolerance: 
         elif e[0] < at:
             break                         # older samples only get further away
     return best if gap <= tolerance else None
+
+
+def joint_mismatch(required: Sequence[str], received: Iterable[str],
+                   known: Iterable[str] = ()) -> str:
+    """What is wrong with the joints a driver sends for a rover, or ``""``.
+
+    ``required``: the rover's joints the controller reads; ``received``: the joint
+    names of the driver's joint states; ``known``: the rover's other joints (fixed,
+    held), which may come too.  The text names the missing joints and the unexpected
+    ones (neither required nor known), sorted, so a user sees at once a driver of
+    another rover or a renamed joint.
+    """
+    got = set(received)
+    missing = [n for n in required if n not in got]
+    if not missing:
+        return ""
+    expected = set(required) | set(known)
+    unexpected = sorted(got - expected)
+    text = f"missing joints {missing!r}"
+    if unexpected:
+        text += f", unexpected joints {unexpected!r}"
+    return text

@@ -37,16 +37,20 @@ class RockerState:
 
 
 def rockers_at(joints: JointHistory, names: Sequence[str], stamp: float, tolerance: float,
-               limits: InputLimits) -> RockerState:
-    """The rocker state at ``stamp`` [s] by the module's rule; RockerStateError if none."""
+               limits: InputLimits, what: str = "rocker") -> RockerState:
+    """The rocker state at ``stamp`` [s] by the module's rule; RockerStateError if none.
+
+    The same rule serves any rover's chain joints (steering, suspension): ``what``
+    names them in the messages.
+    """
     q = joints.pick(names, "position", at=stamp, tolerance=tolerance)
     if not q.complete:
-        raise RockerStateError(f"rocker angles unavailable: {', '.join(q.unavailable(names))}"
+        raise RockerStateError(f"{what} angles unavailable: {', '.join(q.unavailable(names))}"
                                f" (no finite position within {tolerance:g} s of the "
                                f"odometry stamp {stamp:.3f} s)")
     q_dot = joints.pick(names, "velocity", at=stamp, tolerance=tolerance)
     rates: tuple[float, ...] | None = q_dot.values if q_dot.complete else None
-    check_components("rocker angles", q.values, limits.max_joint_angle, "rad")
+    check_components(f"{what} angles", q.values, limits.max_joint_angle, "rad")
     if rates is not None:
-        check_components("rocker rates", rates, limits.max_joint_rate, "rad/s")
+        check_components(f"{what} rates", rates, limits.max_joint_rate, "rad/s")
     return RockerState(q.values, rates, () if rates is not None else q_dot.unavailable(names))

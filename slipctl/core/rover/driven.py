@@ -1,0 +1,138 @@
+"""A rover file's rover as the controller drives it: which joints it reads, in which
+order it commands, and its limits.
+
+The controller nodes (inverse kinematics, slip estimation, the mux) all read the same
+facts of a :class:`~slipctl.core.rover.rover_file.RoverModel`; :class:`DrivenRover` is
+them, computed once:
+
+* the wheel joints (the order of every wheel command and every per-wheel array) and
+  the steering joints (the order of the steering command; unsteered wheels have none);
+* the chain joints: every moving joint on the chains from the body to the wheels but
+  the wheels' spin (steering, suspension), whose angles Eq. 14 needs, and their
+  places in the kinematics' full joint vector;
+* the joints the driver may also send (every other moving joint of the URDF);
+* the shearing radius r_s [m], the wheels' speed limit [rad/s] and each steered
+  wheel's angle limit [rad] where the URDF (or the rover file) gives them;
+* for a skid-steer (no steering joint) with an ``effective_track`` in its rover file:
+  the yaw gain ``effective_track / track``.  A skid-steer's wheels scrub sideways as it
+  turns, so its speed difference turns it less than the rigid-body Eq. 14 says; on flat
+  ground Eq. 14 gives ``v_i = v - yaw_rate * y_i``, and scaling the yaw rate by the gain
+  is the wheels at ``y_i * effective_track / track``: the same model the bag tools use
+  (docs/bags.md, "Skid-steer").
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipctl.core.kinematics.chain import FIXED
+from slipctl.core.kinematics.general import ChainKinematics
+from slipctl.core.rover.rover_file import RoverModel
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class DrivenRover:
+    """The controller's view of a rover (module docstring).
+
+    Attributes
+    ----------
+    name : rover name.
+    kinematics : Eq. 14-18 of its joint table.
+    wheel_joints, steering_joints : command orders.
+    chain_joints : joints whose angles [rad, m] and rates Eq. 14 reads.
+    chain_index : their places in the kinematics' joint vector.
+    other_joints : the URDF's other moving joints (a driver may send them too).
+    r_s : shearing radius of the wheels [m] (Eq. 3).
+    omega_max : the tightest wheel velocity limit of the URDF [rad/s] (inf: none).
+    steering_limits : per steered wheel, the smaller of its |lower|, |upper| [rad] (inf:
+        none).
+    yaw_gain : factor on the commanded yaw rate (1 but for a skid-steer with an
+        effective track) [-].
+    """
+
+    name: str
+    kinematics: ChainKinematics
+    wheel_joints: tuple[str, ...]
+    steering_joints: tuple[str, ...]
+    chain_joints: tuple[str, ...]
+    chain_index: tuple[int, ...]
+    other_joints: tuple[str, ...]
+    r_s: float
+    omega_max: float
+    steering_limits: tuple[float, ...]
+    yaw_gain: float = 1.0
+
+    @classmethod
+    def from_model(cls, model: RoverModel) -> DrivenRover:
+        """The driven rover of ``model`` (its kernels compiled, or loaded, here)."""
+        table = model.joint_table()
+        kin = ChainKinematics(table)
+        wheels = {int(w) for w in table.wheels}
+        index = tuple(j for j in range(table.n_joints)
+                      if int(table.kind[j]) != FIXED and j not in wheels)
+        chain = tuple(table.names[j] for j in index)
+        used = set(chain) | set(model.wheel_joints)
+        other = tuple(j.name for j in model.urdf.joints if j.movable and j.name not in used)
+        speeds = [abs(float(v)) for w in model.wheel_joints
+                  if (v := model.limits.get(w, {}).get("velocity")) is not None and v]
+        steer = []
+        for s in model.steering_joints:
+            lim = model.limits.get(s, {})
+            lo, hi = lim.get("lower"), lim.get("upper")
+            steer.append(math.inf if lo is None or hi is None
+                         else min(abs(float(lo)), abs(float(hi))))
+        gain = 1.0
+        ys = model.positions[:, 1]
+        track = float(np.max(ys) - np.min(ys))
+        if not model.steering_joints and model.effective_track and track > 0.0:
+            gain = float(model.effective_track) / track
+        rover = cls(model.name, kin, tuple(model.wheel_joints), tuple(model.steering_joints),
+                    chain, index, other, float(model.wheel.r_s),
+                    min(speeds) if speeds else math.inf, tuple(steer), gain)
+        rover.warm_up()
+        return rover
+
+    @property
+    def n_wheels(self) -> int:
+        """Number of wheels."""
+        return len(self.wheel_joints)
+
+    @property
+    def n_steering(self) -> int:
+        """Number of steered wheels."""
+        return len(self.steering_joints)
+
+    @property
+    def required_joints(self) -> tuple[str, ...]:
+        """Every joint the driver must send: the wheels and the chain joints."""
+        return self.wheel_joints + tuple(j for j in self.chain_joints
+                                         if j not in self.wheel_joints)
+
+    def joint_vectors(self, angles: Sequence[float], rates: Sequence[float] | None,
+                      max_rate: float = math.inf) -> tuple[FloatArray, FloatArray]:
+        """The kinematics' full joint vectors ``(q, q_dot)`` [rad, m; rad/s, m/s] from
+        the chain joints' ``angles`` and ``rates`` (None, non-finite or above
+        ``max_rate``: 0)."""
+        n = self.kinematics.table.n_joints
+        q, q_dot = np.zeros(n), np.zeros(n)
+        idx = list(self.chain_index)
+        q[idx] = angles
+        if rates is not None:
+            q_dot[idx] = [v if math.isfinite(v) and abs(v) <= max_rate else 0.0
+                          for v in rates]
+        return q, q_dot
+
+    def warm_up(self) -> None:
+        """Run both kernels once (compiled, or loaded from the cache, now and not at the
+        first message)."""
+        n = self.kinematics.table.n_joints
+        eye, z3, zn = np.eye(3), np.zeros(3), np.zeros(n)
+        self.kinematics.contact_velocities(eye, zn, z3, z3, zn)
+        self.kinematics.command(eye, zn, 0.1, 0.0, normals="body")

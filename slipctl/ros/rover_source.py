@@ -1,0 +1,87 @@
+"""Which rover a controller node drives: its ``rover`` parameter, or the driver's
+``/robot_description``.
+
+* ``rover:=FILE`` (a rover file, docs/rovers.md, or the name of a shipped one of
+  config/rovers/): that rover, from the start; a bad file stops the node at start-up
+  with the parameter, the value and the reason.
+* no ``rover``: the rover preset's parameters (config/eldorado2.yaml) until the driver's
+  ``/robot_description`` (std_msgs/String, transient local, as robot_state_publisher
+  offers it) arrives; then the rover that URDF describes, read with the rover file's
+  defaults (docs/rovers.md, "Defaults"), unless its wheel and steering joints are the
+  preset's (the same rover: the preset's kinematics stay).  A description that cannot
+  be read is refused and logged; the node keeps what it had.
+
+Whichever it is, the joints the driver sends are checked against it
+(:func:`slipctl.core.inputs.joints.joint_mismatch`): a controller never drives a rover
+it does not know on a guess.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from slipctl.core.errors import DomainError
+from slipctl.core.rover.locate import rover_file_path
+from slipctl.core.rover.rover_file import RoverModel, load_rover_file, rover_from_urdf_text
+from slipctl.ros.logs import ProblemLog
+from slipctl.ros.paramspec import NodeParameterError, ParamSpec
+
+#: The driver's URDF (std_msgs/String, transient local).
+ROBOT_DESCRIPTION = "/robot_description"
+
+
+def rover_spec() -> ParamSpec:
+    """The read-only ``rover`` parameter of the controller nodes."""
+    return ParamSpec("rover", "", "rover file (docs/rovers.md) or the name of a shipped "
+                     "one (config/rovers/); empty: the rover preset's parameters until the "
+                     "driver's /robot_description names another rover", read_only=True)
+
+
+def description_qos() -> QoSProfile:
+    """QoS of ``/robot_description``: the last one, kept for late joiners."""
+    return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def load_rover_param(node: str, spec: str) -> RoverModel:
+    """The rover of parameter ``rover`` = ``spec`` of node ``node``; NodeParameterError
+    naming the node, the parameter, the value and the reason."""
+    try:
+        return load_rover_file(rover_file_path(spec))
+    except DomainError as exc:
+        raise NodeParameterError(f"{node}: parameter 'rover' = {spec!r}: {exc}") from exc
+
+
+def is_preset_rover(model: RoverModel, wheel_joints: Sequence[str],
+                    steering_joints: Sequence[str]) -> bool:
+    """Whether ``model`` has exactly the preset's wheel and steering joints, in order."""
+    return (tuple(model.wheel_joints) == tuple(wheel_joints)
+            and tuple(model.steering_joints) == tuple(steering_joints))
+
+
+class DescriptionWatch:
+    """Follows ``/robot_description``: ``on_model(model)`` for each new URDF text that
+    reads as a rover (logged and ignored otherwise)."""
+
+    def __init__(self, node: Node, on_model: Callable[[RoverModel], None]) -> None:
+        self._on_model = on_model
+        self._text: str | None = None
+        self._log = ProblemLog(node)
+        self._node = node
+        self.sub = node.create_subscription(String, ROBOT_DESCRIPTION, self._on,
+                                            description_qos())
+
+    def _on(self, msg: String) -> None:
+        text = str(msg.data)
+        if text == self._text:
+            return
+        self._text = text
+        try:
+            model = rover_from_urdf_text(text, source=ROBOT_DESCRIPTION)
+            self._on_model(model)
+        except DomainError as exc:
+            self._log.error("robot_description", f"{ROBOT_DESCRIPTION} refused: {exc}")
