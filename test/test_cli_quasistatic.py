@@ -125,3 +125,47 @@ def test_plot_and_results_section(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert ax_e.get_xscale() == ax_s.get_xscale() == "log"
     assert ax_e.get_ylabel() == "effective energy for 0.5 m [J]"
     assert ax_s.get_ylabel() == "slip ratio [-]"
+
+
+# --------------------------------------------------------------------- --rover FILE
+
+def test_rover_file_runs_the_analyses_with_its_own_axles(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    # rocker_bogie6: 3 axle pairs, slip DOF 2 (Eq. 8), one bogie pair
+    code, d = run_json(capsys, ["quasistatic", "dof", "--rover", "rocker_bogie6", "--json"])
+    assert code == 0 and d["n_s"] == 3 and d["slip_dof"] == 2
+    assert d["planar"]["bogies"] == [["bogie_l_joint", "bogie_r_joint"]]
+    code, d = run_json(capsys, ["quasistatic", "compare", "--rover", "rocker_bogie6",
+                                "--bump-deg", "20", "--json"])
+    assert code == 0 and d["ok"] and d["slip_dof"] == 2
+    assert len(d["equal_slip"]["slips"]) == len(d["optimum"]["slips"]) == 3
+    assert d["optimum"]["energy"] < d["equal_slip"]["energy"]
+    # measured 1.0026 (docs/rovers.md); equal slip is sub-optimal and close
+    assert 1.0 < d["ratio"] <= 1.01
+    assert d["ratio"] == pytest.approx(d["equal_slip"]["energy"] / d["optimum"]["energy"],
+                                       rel=1e-12)
+    # its 75 mm wheels cannot climb the paper's 12 deg slope: exit 1 and why, no traceback
+    code = main(["quasistatic", "compare", "--rover", "rocker_bogie6"])
+    out = capsys.readouterr().out
+    assert code == 1 and "cannot climb" in out and "12 deg slope" in out
+    # the sweep and the single solve take the file too: 3 slips per point
+    code, d = run_json(capsys, ["quasistatic", "sweep", "--rover", "rocker_bogie6",
+                                "--slope-deg", "3", "--ratios", "1", "--json"])
+    assert code == 0 and d["planar"]["n_s"] == 3
+    assert len(d["sweep"][0]["slips"]) == 3
+    code, d = run_json(capsys, ["quasistatic", "solve", "--rover", "rocker_bogie6",
+                                "--slope-deg", "3", "--json"])
+    assert code == 0 and len(d["slips"]) == 3 and len(d["wheel_speeds"]) == 3
+
+
+def test_rover_option_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["quasistatic", "dof", "--rover", "skid4", "--n-s", "3"]) == 2
+    assert "has 2 axle pairs" in capsys.readouterr().err
+    assert main(["quasistatic", "compare", "--rover", str(tmp_path / "none.yaml")]) == 2
+    assert "none.yaml" in capsys.readouterr().err
+    assert main(["quasistatic", "sweep", "--rover", "skid4", "--write-results",
+                 str(tmp_path / "r.md")]) == 2
+    assert "--write-results" in capsys.readouterr().err
+    assert not (tmp_path / "r.md").exists()
+    assert main(["quasistatic", "compare", "--bump-deg", "70"]) == 2
+    assert "--bump-deg 70" in capsys.readouterr().err
