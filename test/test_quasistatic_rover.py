@@ -199,3 +199,18 @@ def test_uniform_slope_moves_every_wheel_with_the_body() -> None:
     rv = planar_from_rover(load_rover_file(ROVERS / "rocker_bogie6.yaml")).planar
     c = QuasiStaticModel(rv).speed_ratios(slope_pose(3, 9.0))
     np.testing.assert_allclose(c, 1.0, atol=1e-12)
+
+
+def test_equal_slip_takes_the_physical_root_not_one_below_lift_off(
+        planar: dict[str, PlanarFromRover]) -> None:
+    # rocker_bogie6 on 4 deg: the traction residual also crosses zero at s = -0.54, where
+    # the front and rear axles would need pulling loads (the continuation below lift-off);
+    # the forward solve once returned that point as "no equilibrium". The physical root
+    # (measured s = 0.339, every load > 0) is an equilibrium, and the optimum's
+    # neighbour: the optimum's work is within 0.1 % below it (measured 0.084 %).
+    rv = planar["rocker_bogie6"].planar
+    r = equal_vs_optimum(rv, slope_pose(3, 4.0))
+    assert r.ok, r.message
+    assert r.equal.state is not None and np.all(r.equal.state.F_N > 0.0)
+    assert 0.2 < r.equal.state.slips[0] < 0.5
+    assert r.excess is not None and 0.0 < r.excess < 1e-3

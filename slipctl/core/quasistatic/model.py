@@ -407,7 +407,12 @@ class QuasiStaticModel:
             return QuasiStaticResult(
                 "no_equilibrium", f"no equilibrium: even at wheel-1 slip {grid[-1]:.2f} the "
                 f"wheels push {trac[-1]:.3g} N more than the slope needs (cannot hold back)")
-        k = int(sign[-1])
+        # a crossing where a wheel would need a pulling load lies on the virtual
+        # continuation below lift-off (spurious roots there, e.g. a 6-wheel rover on
+        # 4 deg); the physical root is preferred when there is one
+        standing = np.all(F_scan >= 0.0, axis=-1)
+        physical = sign[standing[sign] & standing[sign + 1]]
+        k = int(physical[-1] if physical.size else sign[-1])
 
         def f(s1: float) -> float:
             return float(self.solve_loads(pose, self.slips_for_ratios(pose, rho, s1))[1])
