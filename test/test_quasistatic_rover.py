@@ -214,3 +214,23 @@ def test_equal_slip_takes_the_physical_root_not_one_below_lift_off(
     assert r.equal.state is not None and np.all(r.equal.state.F_N > 0.0)
     assert 0.2 < r.equal.state.slips[0] < 0.5
     assert r.excess is not None and 0.0 < r.excess < 1e-3
+
+
+def test_rover_table_gives_dof_and_m2_excess_per_rover(tmp_path: Path) -> None:
+    from slipctl.cli.rover import quasistatic_table
+
+    bad = tmp_path / "bad.yaml"        # rocker_bogie6 without its differential
+    data = yaml.safe_load((ROVERS / "rocker_bogie6.yaml").read_text())
+    del data["rover"]["differential"]
+    data["rover"]["urdf"] = str(ROVERS / "rocker_bogie6.urdf")
+    bad.write_text(yaml.safe_dump(data))
+    text = quasistatic_table([ROVERS / "rocker_bogie6.yaml", bad])
+    rows = [r for r in text.splitlines() if r.startswith("| rocker_bogie6 |")]
+    assert len(rows) == 2
+    cells = [c.strip() for c in rows[0].strip("|").split("|")]
+    assert cells[1:4] == ["3", "2", "1"]               # n_s, slip DOF, bogies
+    assert cells[4] == "cannot climb"                   # 12 deg, see above
+    excess = float(cells[9].removesuffix(" %"))         # the bump: measured +0.26 %
+    assert 0.0 < excess <= 100 * EXCESS_MAX
+    assert "no planar model" in rows[1]
+    assert "rocker_bogie6: no planar model: " in text and "'rocker_l_joint'" in text

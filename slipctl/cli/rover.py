@@ -50,7 +50,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "table", help="the table of the shipped rovers (config/rovers/)",
         description="A Markdown table of rover files (default: every file of "
                     "config/rovers/): wheels, steered wheels, passive and held joints, mass, "
-                    "wheel radius, wheelbase and track, wheel and soil presets.",
+                    "wheel radius, wheelbase and track, wheel and soil presets; and the "
+                    "quasi-static table: axle pairs n_s, slip DOF n_s - 1 (Eq. 7-8) and how "
+                    "much more work equal slip (M2, Eq. 13) needs than the Eq. 11 optimum on "
+                    "a 12 deg slope and a 20 deg bump (a few seconds per rover).",
         epilog="example: slipctl rover table --write-docs")
     t.add_argument("files", type=Path, nargs="*", help="rover files (default: the shipped)")
     t.add_argument("--write-docs", action="store_true",
@@ -150,7 +153,60 @@ def rovers_table(files: list[Path]) -> str:
             + f" | {len(m.roles.held_joints)} | {m.mass:.1f} | {m.wheel.r:.4f} "
             f"| {p[:, 0].max() - p[:, 0].min():.3f} x {p[:, 1].max() - p[:, 1].min():.3f} "
             f"| {m.wheel.name} | {m.soil.name} |")
-    return "\n".join(rows) + "\n"
+    return "\n".join(rows) + "\n\n" + quasistatic_table(files)
+
+
+def quasistatic_table(files: list[Path]) -> str:
+    """Per rover file: its planar model's axle pairs and slip DOF (Eq. 7-8), and equal
+    slip (M2, Eq. 13) against the Eq. 11 optimum on the paper's 12 deg slope and on the
+    standard bump pose (slipctl.core.quasistatic.conditions)."""
+    from slipctl.core.quasistatic.conditions import (
+        BUMP_CONTACT_DEG,
+        TABLE2_SLOPE_DEG,
+        EqualVsOptimum,
+        bump_pose,
+        equal_vs_optimum,
+        slope_pose,
+    )
+    from slipctl.core.quasistatic.from_rover import PlanarTopologyError, planar_from_rover
+    from slipctl.core.rover.rover_file import load_rover_file
+
+    slope, bump = f"{TABLE2_SLOPE_DEG:g} deg slope", f"{BUMP_CONTACT_DEG:g} deg bump"
+    rows = [f"| rover | axle pairs n_s | slip DOF n_s - 1 | bogies | {slope}: equal slip s "
+            f"| work equal / optimum [J/m] | M2 excess | {bump}: equal slip s | work equal / "
+            "optimum [J/m] | M2 excess |", "|---|---|---|---|---|---|---|---|---|---|"]
+    notes: list[str] = []
+
+    def cells(name: str, cond: str, r: EqualVsOptimum) -> str:
+        if r.ratio is None or r.equal.state is None or r.optimum.state is None:
+            notes.append(f"{name}, {cond}: {r.message}.")
+            short = "cannot climb" if "cannot climb" in r.message else r.equal.status
+            return f"{short} | - | -"
+        return (f"{r.equal.state.slips[0]:.3f} | {r.equal.state.energy_per_metre:.2f} / "
+                f"{r.optimum.state.energy_per_metre:.2f} | {100 * (r.ratio - 1.0):+.2f} %")
+
+    for f in files:
+        m = load_rover_file(f)
+        try:
+            p = planar_from_rover(m)
+        except PlanarTopologyError as exc:
+            notes.append(f"{m.name}: no planar model: {exc}.")
+            rows.append(f"| {m.name} | - | - | - | no planar model | - | - | - | - | - |")
+            continue
+        rv = p.planar
+        rows.append(f"| {m.name} | {p.n_s} | {p.dof.slip_dof} | {len(p.bogies)} | "
+                    + cells(m.name, slope, equal_vs_optimum(rv, slope_pose(p.n_s)))
+                    + " | " + cells(m.name, bump, equal_vs_optimum(rv, bump_pose(p.n_s)))
+                    + " |")
+    text = ("Quasi-static (paper Sec. III-IV, `slipctl quasistatic compare --rover NAME`): "
+            f"equal slip (M2) against the energy optimum (Eq. 11) on a uniform {slope} (the "
+            f"paper's Table 2 experiment) and on level ground with the front axle meeting a "
+            f"bump at a {BUMP_CONTACT_DEG:g} deg contact angle (pitch 0). Work is the "
+            "effective work per metre of travel; M2 excess = equal / optimum - 1.\n\n"
+            + "\n".join(rows) + "\n")
+    if notes:
+        text += "\n" + "\n".join(f"* {n}" for n in notes) + "\n"
+    return text
 
 
 def run_table(args: argparse.Namespace) -> int:
