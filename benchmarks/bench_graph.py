@@ -16,7 +16,6 @@ Run: ``python -m benchmarks.bench_graph [--write] [--periods 1000] [--runs 2]``
 
 from __future__ import annotations
 
-import argparse
 import os
 import time
 from collections import defaultdict
@@ -25,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.common import machine, write_section
+from benchmarks.common import graph_main, machine
 
 Timings = dict[str, float]
 
@@ -296,20 +295,7 @@ _NOT_CALLBACKS = ("spin_once", "spin_callbacks", "publish", "world_step", "loop"
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--periods", type=int, default=1000)
-    ap.add_argument("--runs", type=int, default=2)
-    ap.add_argument("--write", action="store_true", help="update docs/BENCHMARKS.md")
-    ns = ap.parse_args()
-    from slipctl.domains import pin_to_free_cpu
-
-    claim = pin_to_free_cpu()          # as every experiment run process pins itself
-    text = run(ns.periods, ns.runs)
-    if claim is not None:
-        text += f"\n\nThe benchmark process was pinned to core {claim.domain}, as runs are."
-    print(text)
-    if ns.write:
-        write_section("graph", "## The full graph in lockstep\n\n" + text)
+    graph_main(__doc__ or "", run, "graph", "The full graph in lockstep")
 
 
 if __name__ == "__main__":

@@ -20,12 +20,10 @@ Run: ``python -m benchmarks.bench_rovers [--write] [--periods 1000] [--runs 2]``
 
 from __future__ import annotations
 
-import argparse
 import os
 import time
-from typing import Any
 
-from benchmarks.common import machine, write_section
+from benchmarks.common import graph_main, machine
 
 #: (label, rover parameter) of each set-up; "" is the preset.
 SETUPS = (("El-Dorado II, preset (four-wheel kernels)", ""),
@@ -37,23 +35,17 @@ SETUPS = (("El-Dorado II, preset (four-wheel kernels)", ""),
 def graph_rtf(rover: str, periods: int) -> tuple[float, int]:
     """Real-time factor of ``periods`` lockstep periods of the graph for ``rover``, and
     the number of wheels."""
-    import rclpy
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
-    from rclpy.context import Context
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
     from sim_bridge.node import SimBridgeNode
     from slipctl.nodes.controller import CONTROLLER_NODES
     from slipctl.ros import topics
-    from slipctl.ros.entry import make_executor
+    from slipctl.ros.entry import local_graph
 
-    c = Context()
-    rclpy.init(context=c)
-    nodes: list[Any] = []
-    ex = make_executor("events", context=c)
-    try:
+    with local_graph() as (c, ex, nodes):
         mine = [Parameter("rover", value=rover)] if rover else []
         bridge = SimBridgeNode(context=c, parameter_overrides=[
             *mine, Parameter("mode", value="lockstep"),
@@ -84,13 +76,6 @@ def graph_rtf(rover: str, periods: int) -> tuple[float, int]:
             bridge.step_period(ex)
         wall = time.perf_counter() - t0
         return periods * bridge.control_period / wall, bridge.world.n_wheels
-    finally:
-        for n in reversed(nodes):
-            ex.remove_node(n)
-            n.destroy_node()
-        ex.shutdown()
-        rclpy.shutdown(context=c)
-
 
 def run(periods: int, runs: int) -> str:
     best: dict[str, float] = {}
@@ -121,21 +106,7 @@ def run(periods: int, runs: int) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--periods", type=int, default=1000)
-    ap.add_argument("--runs", type=int, default=2)
-    ap.add_argument("--write", action="store_true", help="update docs/BENCHMARKS.md")
-    ns = ap.parse_args()
-    from slipctl.domains import pin_to_free_cpu
-
-    claim = pin_to_free_cpu()          # as every experiment run process pins itself
-    text = run(ns.periods, ns.runs)
-    if claim is not None:
-        text += f"\n\nThe benchmark process was pinned to core {claim.domain}, as runs are."
-    print(text)
-    if ns.write:
-        write_section("rovers", "## Any rover: the full controller graph per rover\n\n"
-                      + text)
+    graph_main(__doc__ or "", run, "rovers", "Any rover: the full controller graph per rover")
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 import platform
 import time
@@ -40,3 +41,23 @@ def write_section(name: str, markdown: str) -> None:
     from slipctl.docsgen import update_section
 
     update_section(BENCHMARKS_MD, name, markdown, title="Benchmarks")
+
+
+def graph_main(doc: str, run: Callable[[int, int], str], section: str, title: str) -> None:
+    """The command line of a graph benchmark: ``--periods``, ``--runs``, ``--write``
+    (section ``section`` of docs/BENCHMARKS.md, headed ``title``); the process pinned to
+    a free core as every experiment run process pins itself."""
+    ap = argparse.ArgumentParser(description=doc.split("\n\n", maxsplit=1)[0])
+    ap.add_argument("--periods", type=int, default=1000)
+    ap.add_argument("--runs", type=int, default=2)
+    ap.add_argument("--write", action="store_true", help="update docs/BENCHMARKS.md")
+    ns = ap.parse_args()
+    from slipctl.domains import pin_to_free_cpu
+
+    claim = pin_to_free_cpu()
+    text = run(ns.periods, ns.runs)
+    if claim is not None:
+        text += f"\n\nThe benchmark process was pinned to core {claim.domain}, as runs are."
+    print(text)
+    if ns.write:
+        write_section(section, f"## {title}\n\n" + text)

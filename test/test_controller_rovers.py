@@ -36,7 +36,7 @@ from slipctl.nodes.controller import CONTROLLER_NODES
 from slipctl.nodes.inverse_kinematics import InverseKinematicsNode
 from slipctl.ros import topics
 from slipctl.ros.convert import decode_targets, make_twist_stamped
-from slipctl.ros.entry import make_executor
+from slipctl.ros.entry import local_graph, make_executor
 
 SIM_TIME = [Parameter("use_sim_time", value=True)]
 
@@ -57,11 +57,7 @@ class Graph:
 def graph(rover: str, *, by_description: bool, v: float, yaw_rate: float,
           ik: tuple[Parameter, ...] = (), comp: tuple[Parameter, ...] = ()
           ) -> Iterator[Graph]:
-    c = Context()
-    rclpy.init(context=c)
-    nodes: list[Node] = []
-    ex = make_executor("events", context=c)
-    try:
+    with local_graph() as (c, ex, nodes):
         bridge = SimBridgeNode(context=c, parameter_overrides=[
             Parameter("rover", value=rover), Parameter("mode", value="lockstep"),
             Parameter("lockstep_timeout", value=10.0)])
@@ -96,12 +92,6 @@ def graph(rover: str, *, by_description: bool, v: float, yaw_rate: float,
         for _ in range(50):                          # discovery, the description
             ex.spin_once(timeout_sec=0.01)
         yield g
-    finally:
-        for n in reversed(nodes):
-            ex.remove_node(n)
-            n.destroy_node()
-        ex.shutdown()
-        rclpy.shutdown(context=c)
 
 
 def run(g: Graph, seconds: float) -> None:

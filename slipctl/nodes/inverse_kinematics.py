@@ -22,6 +22,7 @@ message names the missing and the unexpected joints.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -265,18 +266,28 @@ class InverseKinematicsNode(Node):
         v_d, yaw_d = (self._nominal if not self._nominal_rx.stale(timeout) else (0.0, 0.0))
         try:
             normals = contact_normals(self._geom, odom.R, q)
-            kw: dict[str, Any] = dict(
-                w_body=odom.w_body, q_dot=rates, normals=normals,
-                beta=self._beta if p["compensate_slip_angle"] else None,
-                delta_fallback=self._last_delta, steering_limit=p["steering_limit"])
-            nominal = command_targets(self._geom, odom.R, q, v_d, yaw_d, **kw)
-            compensated = command_targets(self._geom, odom.R, q, v_c, yaw_c, **kw)
+        except DomainError as exc:            # KinematicsError: e.g. the rover on its side
+            return None, f"kinematics: {exc}"
+        kw: dict[str, Any] = dict(
+            w_body=odom.w_body, q_dot=rates, normals=normals,
+            beta=self._beta if p["compensate_slip_angle"] else None,
+            delta_fallback=self._last_delta, steering_limit=p["steering_limit"])
+        return self._pair(lambda v, yaw: command_targets(self._geom, odom.R, q, v, yaw, **kw),
+                          (v_d, yaw_d), (v_c, yaw_c))
+
+    def _pair(self, command: Callable[[float, float], Any], nominal_cmd: tuple[float, float],
+              compensated_cmd: tuple[float, float]) -> tuple[TargetSet | None, str]:
+        """The targets of ``command(v, yaw_rate)`` for v_d and for v_c (Eq. 18 output
+        with ``v`` [m/s] and ``delta`` [rad] rows)."""
+        try:
+            nominal = command(*nominal_cmd)
+            compensated = command(*compensated_cmd)
         except DomainError as exc:            # KinematicsError: e.g. the rover on its side
             return None, f"kinematics: {exc}"
         self._last_delta = compensated.delta
         return TargetSet(v_nominal=nominal.v, v_compensated=compensated.v,
                          delta_nominal=nominal.delta, delta_compensated=compensated.delta,
-                         v_d=float(v_d)), ""
+                         v_d=float(nominal_cmd[0])), ""
 
 
     def _chain_targets(self, rover: DrivenRover, odom: OdomSample, v_c: float,
@@ -310,16 +321,9 @@ class InverseKinematicsNode(Node):
             w_body=odom.w_body, q_dot=q_dot,
             beta=self._beta if p["compensate_slip_angle"] else None,
             delta_fallback=self._last_delta, steering_limit=limit)
-        try:
-            k = rover.yaw_gain                    # a skid-steer's effective track
-            nominal = rover.kinematics.command(odom.R, q, v_d, k * yaw_d, **kw)
-            compensated = rover.kinematics.command(odom.R, q, v_c, k * yaw_c, **kw)
-        except DomainError as exc:            # KinematicsError: e.g. the rover on its side
-            return None, f"kinematics: {exc}"
-        self._last_delta = compensated.delta
-        return TargetSet(v_nominal=nominal.v, v_compensated=compensated.v,
-                         delta_nominal=nominal.delta, delta_compensated=compensated.delta,
-                         v_d=float(v_d)), ""
+        k = rover.yaw_gain                        # a skid-steer's effective track
+        return self._pair(lambda v, yaw: rover.kinematics.command(odom.R, q, v, k * yaw, **kw),
+                          (v_d, yaw_d), (v_c, yaw_c))
 
 
 def main(args: list[str] | None = None) -> int:

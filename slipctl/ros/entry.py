@@ -15,7 +15,8 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +24,7 @@ import rclpy
 import yaml
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
+from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -45,6 +47,29 @@ def make_executor(kind: str = "events", context: Any = None) -> Executor:
     if k == "single":
         return SingleThreadedExecutor(context=context)
     raise ValueError(f"executor {kind!r} is not one of: events, single")
+
+
+@contextmanager
+def local_graph(domain_id: int | None = None) -> Iterator[tuple[Context, Executor, list[Node]]]:
+    """A fresh context (on ``domain_id``, default the environment's), an EventsExecutor
+    and a list for the nodes made on them: every node in the list is removed and
+    destroyed, in reverse, then the executor and the context are shut down, also when
+    the body raises.  Add each node to the executor yourself."""
+    ctx = Context()
+    if domain_id is None:
+        rclpy.init(context=ctx)
+    else:
+        rclpy.init(context=ctx, domain_id=domain_id)
+    ex = make_executor("events", context=ctx)
+    nodes: list[Node] = []
+    try:
+        yield ctx, ex, nodes
+    finally:
+        for n in reversed(nodes):
+            ex.remove_node(n)
+            n.destroy_node()
+        ex.shutdown()
+        rclpy.shutdown(context=ctx)
 
 
 def spin_until_shutdown(executor: Executor, context: Any = None, period: float = 0.1,
