@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import shutil
+import textwrap
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -128,7 +129,7 @@ class RoversReport:
                 "max - min of the estimated wheel slips; effective work: the integral of "
                 f"the wheels' T omega. {len(self.runs)} runs, {self.wall_time:.0f} s of "
                 "wall time.")
-        body = [head, "", self.table()]
+        body = [textwrap.fill(head, width=88, break_on_hyphens=False), "", self.table()]
         for rover, p in self.plots.items():
             body += [f"![{rover}: M1 vs M3]({p.name})", ""]
         return "\n".join(body)
