@@ -10,7 +10,7 @@ from slipctl.cli.main import build_parser
 from slipctl.experiments.engine.outputs import Outputs
 
 COMMANDS = ("fig2", "run", "table3", "fig7", "fig12", "noise", "compare", "sweep",
-            "severity", "loop")
+            "severity", "loop", "rovers")
 
 
 @pytest.mark.parametrize("command", COMMANDS)
