@@ -158,3 +158,19 @@ def test_rovers_table_has_a_row_per_rover_and_method() -> None:
     assert lines[2].startswith("| skid4 | M1 | 0.1900 | 0.0123 | 0.0100 | 100.0 | 7.00 | 1.000")
     assert "| eldorado2 | M3 |" in lines[5] and "| n/a |" in lines[5]
     assert "| 0.900 |" in lines[5]             # M3 work over M1 work of the same rover
+
+
+def test_severity_analysis_takes_the_runs_rover() -> None:
+    from slipctl.experiments.studies.severity import analyse
+
+    def run(rover: str | None) -> RunResult:
+        return RunResult(spec=RunSpec(terrain="bumped_unsymmetrical", method="M1",
+                                      rover=rover), status="ok",
+                         metrics=RunMetrics(true_slip_mean=0.1, time=10.0,
+                                            effective_work=100.0))
+    # the slip at which M3 needs omega_max to hold v_d, Eq. 3: s = 1 - v_d / (omega r_s);
+    # El-Dorado II: 1 - 0.2 / (3.0 * 0.097) = 0.313; rocker_bogie6 (its URDF's 8 rad/s,
+    # r_s 0.0775 m): 1 - 0.2 / (8.0 * 0.0775) = 0.677
+    assert analyse([run(None)]).slip_limit == pytest.approx(1 - 0.2 / (3.0 * 0.097), abs=1e-3)
+    assert analyse([run("rocker_bogie6")]).slip_limit == pytest.approx(
+        1 - 0.2 / (8.0 * 0.0775), abs=1e-3)
