@@ -20,7 +20,8 @@ from slipctl.core.kinematics.rotations import (
 )
 from slipctl.core.rover.preset import load_rover
 from slipctl.foxglove import tfmsg
-from slipctl.foxglove.frames import FrameError, RoverFrames, by_child, compose, odom_tf
+from slipctl.foxglove.frames import FrameError, by_child, compose, odom_tf
+from slipctl.foxglove.rover_tree import RoverTree, load_view_rover
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 SAMPLE = [
@@ -116,7 +117,9 @@ def test_quaternion_round_trip() -> None:
 
 def test_frames_compose_to_the_core_wheel_centres() -> None:
     rover = load_rover()
-    fr = RoverFrames.from_rover(rover)
+    # the preset's URDF and the shipped rover file's (a copy of it) draw the same tree
+    fr = RoverTree.from_preset(rover)
+    assert fr.joints == load_view_rover("eldorado2").joints
     rng = np.random.default_rng(11)
     for _ in range(50):
         R = rotation_from_rpy(*rng.uniform(-0.4, 0.4, 3))
@@ -139,7 +142,7 @@ def test_frames_compose_to_the_core_wheel_centres() -> None:
 
 
 def test_frames_refuse_missing_or_bad_joints() -> None:
-    fr = RoverFrames.from_rover(load_rover())
+    fr = load_view_rover("eldorado2")
     names = list(fr.joints)
     with pytest.raises(FrameError, match="rocker_left_joint"):
         fr.joint_tf(names[1:], [0.0] * 9, 0)

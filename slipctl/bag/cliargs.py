@@ -53,9 +53,11 @@ def damage_argument(ap: argparse.ArgumentParser) -> None:
 def input_arguments(ap: argparse.ArgumentParser) -> None:
     """Where a bag's signals are and how to read them (see docs/bags.md)."""
     g = ap.add_argument_group("rover and inputs (defaults: our own bags)")
-    g.add_argument("--description", default=None, metavar="ROVER|FILE|bag",
-                   help="rover description: a preset of config/ (default eldorado2, or the "
-                        "bag's /robot_description if it has one), a shipped rover of "
+    g.add_argument("--rover", "--description", dest="description", default=None,
+                   metavar="ROVER|FILE|bag",
+                   help="the rover (--description is the same option): a preset of "
+                        "config/ (default eldorado2, or the bag's /robot_description if "
+                        "it has one), a shipped rover of "
                         "config/rovers/ (rocker_bogie6, skid4), a rover file "
                         "(docs/rovers.md), a YAML file (rover_description: ...), a URDF "
                         "file, or 'bag'")

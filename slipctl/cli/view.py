@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from slipctl.cli.common import positive_float
 
@@ -30,6 +29,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                "default loopback address and reach it from another machine through SSH: "
                "ssh -N -L 8765:localhost:8765 ROVER. Every parameter: ros2 run slipctl "
                "foxglove_bridge --ros-args -p NAME:=VALUE (see docs/foxglove.md).")
+    v.add_argument("--rover", default=None, metavar="FILE|NAME",
+                   help="the rover drawn (its URDF on /robot_description, every joint in "
+                        "/tf): a rover file (docs/rovers.md), a shipped rover of "
+                        "config/rovers/ (eldorado2, rocker_bogie6, skid4), a URDF, or auto "
+                        "(default: the running sim_bridge's rover, El-Dorado II until it "
+                        "tells)")
     v.add_argument("--host", default=None,
                    help="listen address (default 127.0.0.1, loopback only; 0.0.0.0: every "
                         "interface, without authentication)")
@@ -76,8 +81,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     e.add_argument("--seed", type=int, default=None, help="random-terrain seed")
     e.add_argument("--terrain-step", type=positive_float, default=0.1, metavar="M",
                    help="terrain mesh vertex spacing [m] (default 0.1)")
-    e.add_argument("--rover", default=None, metavar="YAML",
-                   help="rover preset (default config/eldorado2.yaml)")
+    e.add_argument("--rover", default=None, metavar="FILE|NAME",
+                   help="the rover of the run: a rover file (docs/rovers.md), a shipped "
+                        "rover of config/rovers/ (eldorado2, rocker_bogie6, skid4), a URDF, "
+                        "or a rover preset YAML (default eldorado2); its URDF is the "
+                        "bag's /robot_description, its joints the /tf")
     e.set_defaults(func=_enrich)
 
 
@@ -86,9 +94,18 @@ def _view(args: argparse.Namespace) -> int:
 
     from slipctl.foxglove.bridge import FoxgloveBridge
     from slipctl.foxglove.control import DEFAULT_TOPICS
+    from slipctl.foxglove.rover_tree import RoverSpecError, load_view_rover
     from slipctl.ros.entry import run_nodes
 
     over = []
+    if args.rover is not None and args.rover != "auto":
+        try:
+            load_view_rover(args.rover)         # refused here, in one line, not in the node
+        except RoverSpecError as exc:
+            print(f"slipctl view: --rover: {exc}", file=sys.stderr)
+            return 2
+    if args.rover is not None:
+        over.append(Parameter("rover", value=str(args.rover)))
     for name in ("host", "port", "terrain", "seed", "input_timeout"):
         value = getattr(args, name)
         if value is not None:
@@ -110,10 +127,14 @@ def _view(args: argparse.Namespace) -> int:
 
 def _enrich(args: argparse.Namespace) -> int:
     from sim_bridge.terrain import load_terrain
-    from slipctl.core.rover.preset import load_rover
     from slipctl.foxglove.enrich import enrich
+    from slipctl.foxglove.rover_tree import RoverSpecError, load_view_rover
 
-    rover = load_rover(Path(args.rover) if args.rover else None)
+    try:
+        rover = load_view_rover(args.rover)
+    except RoverSpecError as exc:
+        print(f"slipctl bag enrich: --rover: {exc}", file=sys.stderr)
+        return 2
     terrain = None if args.terrain == "none" else load_terrain(args.terrain, args.seed)
     rep = enrich(args.bag, args.output, rover=rover, terrain=terrain,
                  terrain_step=args.terrain_step, overwrite=args.overwrite)

@@ -13,8 +13,12 @@ and /slip_estimator/slip (computed at most ``derived_rate`` times per wall secon
 the latched ``/tf_static``, ``/robot_description`` and ``/terrain/mesh``, sent again to
 every new subscriber.  The terrain is the preset named by ``terrain`` (``auto``: the
 ``terrain`` and ``seed`` parameters of the running ``sim_bridge`` node; ``none``: no
-terrain).  With /clock in the graph (``use_clock``) messages carry simulation time
-and the clients are told it, so the app's clock is the simulator's.
+terrain).  The rover is the one named by ``rover``: a rover file or a shipped rover's name
+(docs/rovers.md), whose URDF is the /robot_description and whose every joint is in /tf,
+from /joint_states by name (``auto``: the ``rover`` parameter of the running
+``sim_bridge``, El-Dorado II until it answers or when it plays the preset).  With
+/clock in the graph (``use_clock``) messages carry simulation time and the clients are
+told it, so the app's clock is the simulator's.
 
 Parameters (``param_nodes``, the controller's four nodes by default): Foxglove's
 Parameters panel lists and sets ``/NODE.NAME``, through the nodes' own parameter
@@ -41,16 +45,15 @@ from rclpy.node import Node
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-from sim_bridge.terrain import Heightfield, load_terrain, terrain_names
+from sim_bridge.terrain import Heightfield, load_terrain
 from slipctl.bag.decoding import msgdefs
 from slipctl.bag.decoding.decode import DecodeError, decoder_for
 from slipctl.bag.recording import adapt_qos, offered
 from slipctl.core import stamps
 from slipctl.core.rover.params import ParameterError
-from slipctl.core.rover.preset import load_rover
 from slipctl.foxglove import derived as dv
+from slipctl.foxglove.bridge_params import param_specs
 from slipctl.foxglove.control import (
-    DEFAULT_TOPICS,
     ClientControl,
     ControlSpecError,
     exposure_warning,
@@ -58,67 +61,18 @@ from slipctl.foxglove.control import (
 )
 from slipctl.foxglove.frames import FrameError
 from slipctl.foxglove.params import ParameterBroker
+from slipctl.foxglove.rover_tree import RoverSpecError, RoverTree, load_view_rover
 from slipctl.foxglove.scene import SceneError
 from slipctl.foxglove.server import FoxgloveServer, ServerError
 from slipctl.foxglove.tfmsg import TFCodecError
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.msgtypes import message_class
-from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
-from slipctl.ros.timeouts import INPUT_TIMEOUT
+from slipctl.ros.paramspec import NodeParameterError, declare_parameters
 
 SIM_NODE = "sim_bridge"
-#: Nodes whose parameters are offered by default: the controller's.
-CONTROLLER_NODES = ("slip_estimator", "inverse_kinematics", "velocity_compensator",
-                    "wheel_command_mux")
 #: Longest watchdog period [s] of client publishing (the silence check).
 WATCHDOG_PERIOD = 0.05
 _CLOCK = struct.Struct("<iI")
-
-
-def param_specs() -> list[ParamSpec]:
-    """The bridge's ROS parameters."""
-    return [
-        ParamSpec("host", "127.0.0.1", "address the WebSocket server listens on",
-                  read_only=True),
-        ParamSpec("port", 8765, "WebSocket port (0: any free port)", lo=0, hi=65535,
-                  read_only=True),
-        ParamSpec("topics", [""], "topics to offer; [''] or []: all (except hidden ones)",
-                  read_only=True),
-        ParamSpec("discovery_period", 1.0, "topic discovery period [s]", lo=0.05, hi=60.0),
-        ParamSpec("derive", True, "offer /tf, /tf_static, /robot_description, "
-                  "/terrain/mesh and /wheel_markers computed here", read_only=True),
-        ParamSpec("terrain", "auto", "terrain preset for /terrain/mesh: auto (the "
-                  "sim_bridge node's), none, or a name of config/terrains.yaml",
-                  choices=("auto", "none", *terrain_names()), read_only=True),
-        ParamSpec("seed", -1, "random-terrain seed with an explicit terrain; -1: the "
-                  "preset's", lo=-1, hi=2 ** 31 - 1, read_only=True),
-        ParamSpec("terrain_step", 0.1, "terrain mesh vertex spacing [m]", lo=0.02, hi=1.0,
-                  read_only=True),
-        ParamSpec("force_scale", 0.002, "contact-force arrow length per newton [m/N]",
-                  lo=0.0, hi=1.0),
-        ParamSpec("derived_rate", 30.0, "most /tf and /wheel_markers messages per second "
-                  "of wall time; 0: one per /odom", lo=0.0, hi=10000.0),
-        ParamSpec("use_clock", True, "stamp messages with /clock (simulation) time and "
-                  "broadcast it to the clients, when /clock is in the graph",
-                  read_only=True),
-        ParamSpec("reliable", False, "subscribe reliable where the publishers offer it; "
-                  "false: best effort (cheaper for the publishers; latched topics are "
-                  "always subscribed reliable, transient local)", read_only=True),
-        ParamSpec("queue_depth", 10, "subscription history depth [messages]", lo=1,
-                  hi=10000, read_only=True),
-        ParamSpec("param_nodes", list(CONTROLLER_NODES), "nodes whose parameters clients "
-                  "may list and set (as /NODE.NAME); [''] or []: none", read_only=True),
-        ParamSpec("allow_control", False, "let clients publish on control_topics "
-                  "(teleop, the stop button); false: client publishing is refused",
-                  read_only=True),
-        ParamSpec("control_topics", list(DEFAULT_TOPICS), "topics clients may publish "
-                  "on, each TOPIC (a geometry_msgs/msg/Twist) or TOPIC:pkg/msg/Type",
-                  read_only=True),
-        ParamSpec("input_timeout", INPUT_TIMEOUT, "a client's Twist channel silent this "
-                  "long gets one zero Twist [s] (wall clock)", lo=0.01, hi=10.0,
-                  read_only=True),
-    ]
-
 
 
 class FoxgloveBridge(Node):
@@ -159,7 +113,13 @@ class FoxgloveBridge(Node):
                                          params=self.params, control=self.control)
         except ServerError as exc:
             raise NodeParameterError(f"foxglove_bridge: {exc}") from None
-        self.derived = dv.Derived(load_rover(), None, float(self.p["terrain_step"]),
+        spec = str(self.p["rover"])
+        try:
+            rover = load_view_rover(None if spec == "auto" else spec)
+        except RoverSpecError as exc:
+            raise NodeParameterError(f"foxglove_bridge: parameter 'rover' = {spec!r}: "
+                                     f"{exc}") from None
+        self.derived = dv.Derived(rover, None, float(self.p["terrain_step"]),
                                   float(self.p["force_scale"]))
         self._types: dict[str, str] = {}          # advertised graph topic -> type
         self._subs: dict[str, Any] = {}           # ROS topic -> raw subscription
@@ -231,9 +191,9 @@ class FoxgloveBridge(Node):
         for topic in dv.TYPES if name != "none" else dv.STREAMED:
             self._advertise_derived(topic)
         self._publish_latched()
-        if name == "auto":
+        if name == "auto" or self.p["rover"] == "auto":
             self._param_client = AsyncParameterClient(self, SIM_NODE)
-        elif name != "none":
+        if name not in ("auto", "none"):
             seed = int(self.p["seed"])
             self._use_terrain(name, None if seed < 0 else seed)
 
@@ -259,21 +219,38 @@ class FoxgloveBridge(Node):
             self._latched[topic] = data
             self.server.log(topic, data, self._now())
 
-    def _poll_terrain(self) -> None:
-        """terrain = auto: ask the sim_bridge node for its terrain and seed."""
+    def _use_rover(self, rover: RoverTree) -> None:
+        """Draw ``rover`` from now on (its description and fixed joints re-sent)."""
+        self.derived = dv.Derived(rover, self.derived.terrain, self.derived.terrain_step,
+                                  self.derived.force_scale)
+        self._publish_latched()
+        self.get_logger().info(f"rover {rover.name}: {rover.n_wheels} wheels, joints "
+                               + ", ".join(rover.joints))
+
+    def _poll_sim(self) -> None:
+        """terrain or rover = auto: ask the sim_bridge node for its terrain, seed and
+        rover."""
         client = self._param_client
         if client is None:
             return
         fut = self._terrain_future
         if fut is None:
             if client.services_are_ready():
-                self._terrain_future = client.get_parameters(["terrain", "seed"])
+                self._terrain_future = client.get_parameters(["terrain", "seed", "rover"])
             return
         if not fut.done():
             return
         self._param_client, self._terrain_future = None, None
         values = getattr(fut.result(), "values", None) or []
-        if len(values) != 2 or not values[0].string_value:
+        if self.p["rover"] == "auto" and len(values) == 3 and values[2].string_value:
+            spec = values[2].string_value
+            try:
+                self._use_rover(load_view_rover(spec))
+            except RoverSpecError as exc:
+                self.get_logger().warning(f"{SIM_NODE}'s rover not drawn: {exc}")
+        if self.p["terrain"] != "auto":
+            return
+        if len(values) < 2 or not values[0].string_value:
             self.get_logger().warning(f"{SIM_NODE} did not tell its terrain; no terrain mesh")
             return
         seed = int(values[1].integer_value)
@@ -323,7 +300,7 @@ class FoxgloveBridge(Node):
         """ROS topics to subscribe: what clients watch, and the derived channels' inputs."""
         watched = self.server.subscribed()
         wanted = {t for t in watched if t in self._types}
-        for out, inputs in dv.INPUTS.items():
+        for out, inputs in self.derived.inputs.items():
             if out in watched:
                 wanted.update(inputs)
         if wanted and self.p["use_clock"]:
@@ -333,7 +310,7 @@ class FoxgloveBridge(Node):
     def sync(self) -> None:
         """Match the ROS subscriptions to the clients' subscriptions; resend latched
         channels to new subscribers; pick up the terrain (``auto``)."""
-        self._poll_terrain()
+        self._poll_sim()
         if self.params is not None:
             self.params.process()
         if self.control is None and self.server.take_new_clients():
@@ -380,14 +357,13 @@ class FoxgloveBridge(Node):
         forward = topic in self._types
         log = self.server.log
         is_clock = topic == "/clock" and self.p["use_clock"]
-        feeds = topic in dv.INPUTS[dv.MARKERS_TOPIC]
 
         def on_message(data: bytes) -> None:
             if is_clock:
                 self._on_clock(data)
             if forward:
                 log(topic, data, self._now())
-            if feeds:
+            if topic in self.derived.inputs[dv.MARKERS_TOPIC]:
                 self._feed(topic, type_name, data)
 
         return on_message

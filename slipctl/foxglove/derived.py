@@ -7,12 +7,16 @@ share it) and produces the serialized messages of the derived channels:
 =====================  ============================  ===================================
 topic                  type                          content
 =====================  ============================  ===================================
-``/tf``                tf2_msgs/msg/TFMessage        odom -> base_link and the 10 joints
-``/tf_static``         tf2_msgs/msg/TFMessage        odom -> terrain (grid origin)
-``/robot_description`` std_msgs/msg/String           the URDF (transient local)
+``/tf``                tf2_msgs/msg/TFMessage        odom -> base_link and every movable joint
+``/tf_static``         tf2_msgs/msg/TFMessage        odom -> terrain, the fixed joints
+``/robot_description`` std_msgs/msg/String           the rover's URDF (transient local)
 ``/terrain/mesh``      visualization_msgs/Marker     the heightfield, TRIANGLE_LIST
 ``/wheel_markers``     visualization_msgs/MarkerArr  contact-force arrows, slip texts
 =====================  ============================  ===================================
+
+The rover is any :class:`slipctl.foxglove.rover_tree.RoverTree` (a rover file's URDF);
+the per-wheel inputs (``/sim/wheel_wrench/wheel_1..n``, the n x 3 contact normals, the n
+slips) follow its wheel order.
 
 Inputs that are malformed (missing joint, non-finite value, bad quaternion) raise
 :class:`slipctl.foxglove.frames.FrameError` from the ``set_*`` methods; callers log
@@ -28,13 +32,13 @@ from typing import Any
 import numpy as np
 
 from sim_bridge.terrain import Heightfield
-from sim_bridge.urdf import rover_urdf
 from slipctl.bag.decoding.decode import stamp_ns as decoded_stamp_ns
-from slipctl.core.kinematics.rotations import KinematicsError, rotation_from_quaternion
+from slipctl.core.kinematics.rotations import rotation_from_quaternion
 from slipctl.core.rover.preset import RoverParams
 from slipctl.foxglove import markers, tfmsg
-from slipctl.foxglove.frames import FrameError, RoverFrames, odom_tf, terrain_tf
-from slipctl.foxglove.scene import SceneError, contact_arrows
+from slipctl.foxglove.frames import FrameError, odom_tf, terrain_tf
+from slipctl.foxglove.rover_tree import RoverTree
+from slipctl.foxglove.scene import contact_arrows
 
 TF_TOPIC = "/tf"
 TF_STATIC_TOPIC = "/tf_static"
@@ -55,12 +59,19 @@ TYPES = {
 LATCHED = (TF_STATIC_TOPIC, DESCRIPTION_TOPIC, TERRAIN_TOPIC)
 #: Channels computed per /odom message.
 STREAMED = tuple(t for t in TYPES if t not in LATCHED)
-#: Driver topics each derived channel is computed from.
-INPUTS = {
-    TF_TOPIC: ("/odom", "/joint_states"),
-    MARKERS_TOPIC: ("/odom", "/joint_states", "/sim/contact_normals", "/slip_estimator/slip",
-                    *(f"/sim/wheel_wrench/wheel_{i}" for i in range(1, 5))),
-}
+WRENCH_PREFIX = "/sim/wheel_wrench/wheel_"
+
+
+def wrench_topics(n_wheels: int) -> tuple[str, ...]:
+    """The simulator's wheel wrench topics of ``n_wheels`` wheels (wheel order)."""
+    return tuple(f"{WRENCH_PREFIX}{i}" for i in range(1, n_wheels + 1))
+
+
+def inputs(n_wheels: int) -> dict[str, tuple[str, ...]]:
+    """Driver topics each streamed channel is computed from, for ``n_wheels`` wheels."""
+    return {TF_TOPIC: ("/odom", "/joint_states"),
+            MARKERS_TOPIC: ("/odom", "/joint_states", "/sim/contact_normals",
+                            "/slip_estimator/slip", *wrench_topics(n_wheels))}
 
 
 def definition(type_name: str) -> str:
@@ -98,22 +109,26 @@ class Derived:
 
     Parameters
     ----------
-    rover : the rover preset (joint names, geometry, wheel radius, URDF).
+    rover : the rover's tree and URDF (:func:`slipctl.foxglove.rover_tree.load_view_rover`),
+        or an El-Dorado II-type preset (:func:`slipctl.core.rover.preset.load_rover`).
     terrain : the heightfield, or None (no terrain mesh, no odom -> terrain).
     terrain_step : terrain mesh vertex spacing [m].
     force_scale : arrow length per newton [m/N].
     """
 
-    def __init__(self, rover: RoverParams, terrain: Heightfield | None = None,
+    def __init__(self, rover: RoverTree | RoverParams, terrain: Heightfield | None = None,
                  terrain_step: float = 0.1, force_scale: float = 0.002) -> None:
-        self.rover = rover
-        self.frames = RoverFrames.from_rover(rover)
+        self.frames = rover if isinstance(rover, RoverTree) else RoverTree.from_preset(rover)
+        self.n_wheels = self.frames.n_wheels
+        #: Driver topics each streamed channel is computed from (this rover's wheels).
+        self.inputs = inputs(self.n_wheels)
+        self._wrench_index = {t: i for i, t in enumerate(wrench_topics(self.n_wheels))}
         self.terrain = terrain
         self.terrain_step = terrain_step
         self.force_scale = force_scale
         self._pose: _Pose | None = None
         self._joints: tuple[int, tuple[str, ...], tuple[float, ...]] | None = None
-        self._forces: list[np.ndarray | None] = [None] * 4
+        self._forces: list[np.ndarray | None] = [None] * self.n_wheels
         self._normals: np.ndarray | None = None
         self._slips: np.ndarray | None = None
 
@@ -131,21 +146,21 @@ class Derived:
         self._joints = (stamp_ns(msg), names, tuple(float(v) for v in msg["position"]))
 
     def set_wrench(self, wheel: int, msg: Mapping[str, Any]) -> None:
-        """A decoded geometry_msgs/WrenchStamped of wheel ``wheel`` (0-3)."""
+        """A decoded geometry_msgs/WrenchStamped of wheel ``wheel`` (0 .. n-1)."""
         f = msg["wrench"]["force"]
         self._forces[wheel] = _finite((f["x"], f["y"], f["z"]), 3, f"wheel {wheel + 1} force")
 
     def set_normals(self, msg: Mapping[str, Any]) -> None:
-        """A decoded /sim/contact_normals (Float64MultiArray, 4 x 3)."""
-        n = _finite(msg["data"], 12, "contact normals").reshape(4, 3)
+        """A decoded /sim/contact_normals (Float64MultiArray, n x 3)."""
+        n = _finite(msg["data"], 3 * self.n_wheels, "contact normals").reshape(-1, 3)
         # zero rows: a wheel without contact (the first period); estimate instead
         self._normals = n if np.all(np.linalg.norm(n, axis=1) > 1e-6) else None
 
     def set_slips(self, msg: Mapping[str, Any]) -> None:
-        """A decoded /slip_estimator/slip (Float64MultiArray, wheels 1-4; NaN allowed)."""
+        """A decoded /slip_estimator/slip (Float64MultiArray, wheels 1-n; NaN allowed)."""
         a = np.asarray(msg["data"], dtype=float).ravel()
-        if a.shape != (4,):
-            raise FrameError(f"slip estimate {a.tolist()} is not 4 values")
+        if a.shape != (self.n_wheels,):
+            raise FrameError(f"slip estimate {a.tolist()} is not {self.n_wheels} values")
         self._slips = a
 
     def feed(self, topic: str, msg: Mapping[str, Any]) -> bool:
@@ -158,8 +173,8 @@ class Derived:
             self.set_normals(msg)
         elif topic == "/slip_estimator/slip":
             self.set_slips(msg)
-        elif topic.startswith("/sim/wheel_wrench/wheel_") and topic[-1] in "1234":
-            self.set_wrench(int(topic[-1]) - 1, msg)
+        elif topic in self._wrench_index:
+            self.set_wrench(self._wrench_index[topic], msg)
         else:
             return False
         return True
@@ -176,7 +191,7 @@ class Derived:
         out: list[tfmsg.Transform] = []
         if self._pose is not None:
             p = self._pose
-            out.append(tfmsg.Transform("odom", "base_link", p.stamp_ns, p.position,
+            out.append(tfmsg.Transform("odom", self.frames.base_link, p.stamp_ns, p.position,
                                        p.orientation))
         if self._joints is not None:
             t, names, pos = self._joints
@@ -189,19 +204,21 @@ class Derived:
         return tfmsg.encode(ts) if ts else None
 
     def static_transforms(self) -> list[tfmsg.Transform]:
-        """The /tf_static transforms: odom -> terrain when a terrain is known."""
-        if self.terrain is None:
-            return []
-        return [terrain_tf(self.terrain.x0, self.terrain.y0)]
+        """The /tf_static transforms: the rover's fixed joints, and odom -> terrain when
+        a terrain is known."""
+        out = self.frames.static_tf()
+        if self.terrain is not None:
+            out.append(terrain_tf(self.terrain.x0, self.terrain.y0))
+        return out
 
     def tf_static_message(self) -> bytes | None:
-        """/tf_static CDR bytes, or None (no terrain)."""
+        """/tf_static CDR bytes, or None (no terrain, no fixed joint)."""
         ts = self.static_transforms()
         return tfmsg.encode(ts) if ts else None
 
     def description_message(self) -> bytes:
-        """/robot_description CDR bytes (the URDF of the rover preset)."""
-        return markers.serialize(markers.robot_description(rover_urdf(self.rover)))
+        """/robot_description CDR bytes (the rover's URDF)."""
+        return markers.serialize(markers.robot_description(self.frames.urdf))
 
     def terrain_message(self) -> bytes | None:
         """/terrain/mesh CDR bytes, or None (no terrain)."""
@@ -218,22 +235,20 @@ class Derived:
         return {t: data for t in LATCHED if (data := build[t]()) is not None}
 
     def wheel_markers_message(self) -> bytes | None:
-        """/wheel_markers CDR bytes, or None until pose, joints and all four wrenches
+        """/wheel_markers CDR bytes, or None until pose, joints and every wheel's wrench
         are known.  Raises FrameError / SceneError for a degenerate wheel state."""
         if self._pose is None or self._joints is None or any(f is None for f in self._forces):
             return None
         p = self._pose
         _, names, pos = self._joints
-        q, delta, _spin = self.frames.joint_positions(names, pos)
-        qq = (float(q[0]), float(q[1]))
+        values = self.frames.joint_values(names, pos)
         R = rotation_from_quaternion(*p.orientation)
         forces = np.stack([f for f in self._forces if f is not None])
-        try:
-            starts, ends, centres = contact_arrows(
-                self.rover.geometry, self.rover.wheel.r, p.position, R, qq, delta, forces,
-                self._normals, self.force_scale)
-        except KinematicsError as exc:       # degenerate normal / collinear centres
-            raise SceneError(str(exc)) from None
+        centres, forward, estimate = self.frames.wheel_frames(np.asarray(p.position), R,
+                                                              values)
+        normals = estimate if self._normals is None else self._normals
+        starts, ends, centres = contact_arrows(centres, forward, normals, self.frames.radius,
+                                               forces, self.force_scale)
         slips: Sequence[float] | None = (None if self._slips is None
                                          else [float(s) for s in self._slips])
         return markers.serialize(markers.wheel_markers(starts, ends, centres, slips,

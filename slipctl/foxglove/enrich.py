@@ -1,19 +1,20 @@
 """``slipctl bag enrich``: add transforms, robot description and terrain to a bag.
 
 Reads any rosbag2 MCAP with /odom and /joint_states (ours, or one recorded on a real
-rover: joint names and geometry come from the rover preset) and writes a new bag with
+rover: joint names and geometry come from the rover's URDF, any number of wheels,
+:class:`slipctl.foxglove.rover_tree.RoverTree`) and writes a new bag with
 every original message (schemas, QoS metadata and times kept) plus the derived
 channels of :mod:`slipctl.foxglove.derived`:
 
 * ``/tf`` -- one TFMessage per /odom message (odom -> base_link at the odometry
-  stamp, the joint transforms of the latest /joint_states at its stamp), at the
-  /odom message's log time;
-* ``/tf_static`` -- odom -> terrain, once, transient local (as tf2's static
-  broadcaster offers it);
+  stamp, every movable joint's transform of the latest /joint_states at its stamp),
+  at the /odom message's log time;
+* ``/tf_static`` -- the fixed joints and odom -> terrain, once, transient local (as
+  tf2's static broadcaster offers it);
 * ``/robot_description`` -- the URDF, once, transient local;
 * ``/terrain/mesh`` -- the terrain preset as a TRIANGLE_LIST marker, once;
 * ``/wheel_markers`` -- contact-force arrows and slip texts, when the bag has the
-  /sim/wheel_wrench/* topics.
+  /sim/wheel_wrench/wheel_1..n topics of the rover's n wheels.
 
 The input is never modified; an existing output is refused unless ``overwrite``.
 Malformed input messages are skipped and counted (:attr:`EnrichReport.skipped`).
@@ -36,6 +37,7 @@ from slipctl.core.errors import DomainError
 from slipctl.core.rover.preset import RoverParams
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove.frames import FrameError
+from slipctl.foxglove.rover_tree import RoverTree
 from slipctl.foxglove.scene import SceneError
 from slipctl.foxglove.tfmsg import TFCodecError
 
@@ -103,10 +105,13 @@ def _check_paths(bag: Path, out: Path, overwrite: bool) -> None:
         raise EnrichError(f"output {out} exists (use --overwrite to replace it)")
 
 
-def enrich(bag: str | Path, output: str | Path | None = None, *, rover: RoverParams,
+def enrich(bag: str | Path, output: str | Path | None = None, *,
+           rover: RoverTree | RoverParams,
            terrain: Heightfield | None = None, terrain_step: float = 0.1,
            overwrite: bool = False) -> EnrichReport:
-    """Write ``output`` (default :func:`default_output`) = ``bag`` + the derived channels.
+    """Write ``output`` (default :func:`default_output`) = ``bag`` + the derived channels
+    of ``rover`` (:func:`slipctl.foxglove.rover_tree.load_view_rover`; a preset is
+    drawn from the simulator's URDF of it).
 
     Raises
     ------
@@ -128,7 +133,7 @@ def enrich(bag: str | Path, output: str | Path | None = None, *, rover: RoverPar
             raise EnrichError(f"bag {src} has no {' or '.join(missing)}; topics: "
                               f"{', '.join(sorted(topics)) or 'none'}")
         report = EnrichReport(output=out)
-        want_markers = all(f"/sim/wheel_wrench/wheel_{i}" in topics for i in range(1, 5))
+        want_markers = all(t in topics for t in dv.wrench_topics(d.n_wheels))
         latched = d.latched_messages()          # /tf_static and the mesh need a terrain
         new = [dv.TF_TOPIC, *latched, *([dv.MARKERS_TOPIC] if want_markers else [])]
         report.kept_existing = [t for t in new if t in topics]
@@ -154,7 +159,7 @@ def _copy(reader: BagReader, writer: BagWriter, d: dv.Derived, new: list[str],
           latched: dict[str, bytes], report: EnrichReport) -> None:
     """Copy every message; add the latched channels at the first log time and /tf,
     /wheel_markers after each /odom."""
-    inputs = set(dv.INPUTS[dv.MARKERS_TOPIC])
+    inputs = set(d.inputs[dv.MARKERS_TOPIC])
     latched_done = False
 
     def add(topic: str, data: bytes | None, log_time: int) -> None:

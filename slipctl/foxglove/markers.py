@@ -76,7 +76,7 @@ def wheel_markers(starts: np.ndarray, ends: np.ndarray, centres: np.ndarray,
     """
     out = MarkerArray()
     life = Duration(sec=int(lifetime), nanosec=int((lifetime % 1.0) * 1e9))
-    for i in range(4):
+    for i in range(len(starts)):
         a = Marker()
         a.header.stamp = stamp(stamp_ns)
         a.header.frame_id = ODOM_FRAME

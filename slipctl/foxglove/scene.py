@@ -7,28 +7,21 @@ visualization_msgs messages.
   split into triangles the way Bullet splits its cells (diagonal from ``(i+1, j)`` to
   ``(i, j+1)``, see :mod:`sim_bridge.terrain`), vertices in the terrain frame (origin
   at the grid corner ``(x0, y0)``), coloured by height.
-* :func:`contact_arrows`: each wheel's contact force (the ``/sim/wheel_wrench/wheel_N``
-  force, given in the wheel-terrain frame forward / lateral / normal) as an arrow in
-  odom from the contact point ``r`` below the wheel centre along the terrain normal.
+* :func:`contact_arrows`: each wheel's contact force, any number of wheels (the
+  ``/sim/wheel_wrench/wheel_N`` force, given in the wheel-terrain frame forward /
+  lateral / normal) as an arrow in odom from the contact point ``r`` below the wheel
+  centre along the terrain normal.
 """
 
 from __future__ import annotations
-
-from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from sim_bridge.terrain import Heightfield
 from slipctl.core.errors import DomainError
-from slipctl.core.kinematics.tree import (
-    azimuth,
-    estimate_contact_normals,
-    wheel_centres,
-    wheel_forward_axes,
-    wheel_terrain_frame,
-)
-from slipctl.core.rover.preset import RoverGeometry
+from slipctl.core.kinematics.rotations import KinematicsError
+from slipctl.core.kinematics.tree import azimuth, wheel_terrain_frame
 
 FloatArray = NDArray[np.float64]
 
@@ -78,36 +71,43 @@ def terrain_triangles(hf: Heightfield, step: float = 0.1) -> tuple[FloatArray, F
     return np.asarray(points, dtype=float), np.asarray(colours, dtype=float)
 
 
-def contact_arrows(geom: RoverGeometry, radius: float, position: ArrayLike, R: ArrayLike,
-                   q: Sequence[float], delta: ArrayLike, forces: ArrayLike,
-                   normals: ArrayLike | None = None, scale: float = 0.002
+def contact_arrows(centres: ArrayLike, forward: ArrayLike, normals: ArrayLike,
+                   radius: float, forces: ArrayLike, scale: float = 0.002
                    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Contact-force arrows of the four wheels in odom.
+    """Contact-force arrows of the ``w`` wheels of any rover in odom.
 
     Parameters
     ----------
-    geom, radius : rover geometry [m] and wheel radius [m].
-    position, R : base_link origin [m] and attitude (base_link -> odom).
-    q, delta : rocker (2,) and steering (4,) angles [rad].
-    forces : (4, 3) wheel-soil force [N] in each wheel-terrain frame (forward,
+    centres : (w, 3) wheel centres in odom [m].
+    forward : (w, 3) each wheel's forward (rolling) direction in odom [-].
+    normals : (w, 3) terrain normals in odom (/sim/contact_normals, or an estimate) [-].
+    radius : wheel radius [m].
+    forces : (w, 3) wheel-soil force [N] in each wheel-terrain frame (forward,
         lateral, normal), as /sim/wheel_wrench/wheel_N carries it.
-    normals : (4, 3) terrain normals in odom (/sim/contact_normals); None: the
-        TRIANGLE estimate from the wheel centres.
     scale : arrow length per newton [m/N].
 
     Returns
     -------
-    (starts, ends, centres) : (4, 3) each [m]: arrow tail at the contact point, head
-    at ``tail + scale * force`` (odom), and the wheel centres.
+    (starts, ends, centres) : (w, 3) each [m]: arrow tail at the contact point ``radius``
+    below the centre along the normal, head at ``tail + scale * force`` (odom), and the
+    wheel centres.
     """
-    centres = wheel_centres(geom, position, R, q)
-    f = np.asarray(forces, dtype=float).reshape(4, 3)
-    n = (estimate_contact_normals(centres) if normals is None
-         else np.asarray(normals, dtype=float).reshape(4, 3))
+    c = np.asarray(centres, dtype=float)
+    w = c.shape[0]
+    try:
+        f = np.asarray(forces, dtype=float).reshape(w, 3)
+        n = np.asarray(normals, dtype=float).reshape(w, 3)
+        fwd = np.asarray(forward, dtype=float).reshape(w, 3)
+    except ValueError as exc:
+        raise SceneError(f"wheel forces, normals and directions must be ({w}, 3): {exc}"
+                         ) from None
     if not (np.all(np.isfinite(f)) and np.all(np.isfinite(n))):
         raise SceneError(f"non-finite wheel forces {f.tolist()} or normals {n.tolist()}")
-    A = wheel_terrain_frame(n, azimuth(wheel_forward_axes(R, q, delta)))
+    try:
+        A = wheel_terrain_frame(n, azimuth(fwd))
+    except KinematicsError as exc:       # a degenerate normal
+        raise SceneError(str(exc)) from None
     unit = A[:, :, 2]
-    starts = centres - radius * unit
+    starts = c - radius * unit
     ends = starts + scale * np.einsum("wij,wj->wi", A, f)
-    return np.asarray(starts, dtype=float), np.asarray(ends, dtype=float), centres
+    return np.asarray(starts, dtype=float), np.asarray(ends, dtype=float), c

@@ -1,0 +1,273 @@
+"""Any rover's transform tree for the 3-D view, from its URDF (pure; no rclpy).
+
+:class:`RoverTree` is what the Foxglove bridge and ``slipctl bag enrich`` draw: the
+rover's URDF text (the ``/robot_description``) and every joint of it below the base
+link, as tf2 transforms::
+
+    odom -> BASE                          from /odom (the rover file's base_link)
+    parent link -> child link             each movable joint, from /joint_states by name
+                                          (wheel spin, steering, suspension: /tf)
+    parent link -> child link             each fixed joint (/tf_static, as
+                                          robot_state_publisher sends them)
+
+A joint transform is the URDF ``<origin>`` times the joint's motion: a rotation by the
+joint value about its ``<axis>`` (revolute, continuous) or a translation along it
+(prismatic).  Joints above the base link (a ``base_footprint`` root) are left out: the
+base link's parent is odom.  Joints absent from /joint_states are drawn at 0, except
+the passive (suspension) and steering joints, whose absence is a :class:`FrameError`
+(the picture would be wrong, not only unspun).
+
+:func:`load_view_rover` reads what ``--rover`` names: a rover file or the name of a
+shipped one (docs/rovers.md), a bare URDF file, or a rover preset YAML of the old form
+(El-Dorado II's, ``config/eldorado2.yaml``).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from sim_bridge.urdf import rover_urdf
+from slipctl.core.errors import DomainError
+from slipctl.core.kinematics.normals import mates_from_table
+from slipctl.core.kinematics.rotations import quaternion_from_rotation
+from slipctl.core.rover.locate import rover_file_path
+from slipctl.core.rover.preset import RoverParams, load_rover
+from slipctl.core.rover.rover_file import (
+    RoverModel,
+    is_rover_file,
+    load_rover_file,
+    rover_from_urdf_text,
+)
+from slipctl.core.rover.urdf_model import UrdfJoint
+from slipctl.foxglove.frames import FrameError
+from slipctl.foxglove.tfmsg import Transform
+from slipctl.paths import config_dir
+
+FloatArray = NDArray[np.float64]
+#: The rover drawn when none is named: El-Dorado II's rover file.
+DEFAULT_ROVER = "eldorado2"
+_FILENAME = re.compile(r'filename\s*=\s*"([^"]*)"')
+
+
+class RoverSpecError(DomainError, ValueError):
+    """``--rover`` names nothing readable; the message names the value and the reason."""
+
+
+def _axis_rotation(axis: FloatArray, a: float) -> FloatArray:
+    """Rotation by ``a`` [rad] about the unit ``axis`` (Rodrigues)."""
+    k = axis
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.asarray(np.eye(3) + math.sin(a) * K + (1.0 - math.cos(a)) * (K @ K), dtype=float)
+
+
+def absolute_mesh_paths(urdf: str, base_dir: Path | None) -> str:
+    """``urdf`` with relative mesh ``filename``s made ``file://`` URIs against
+    ``base_dir`` (the URDF's folder; a viewer cannot resolve a relative path); URIs
+    (``package://``, ``file://``, ``http://``) and texts without a folder are kept."""
+    if base_dir is None:
+        return urdf
+
+    def fix(m: re.Match[str]) -> str:
+        name = m.group(1)
+        if "://" in name or not name:
+            return m.group(0)
+        p = Path(name) if Path(name).is_absolute() else (base_dir / name).resolve()
+        return f'filename="{p.as_uri()}"'
+
+    return _FILENAME.sub(fix, urdf)
+
+
+class RoverTree:
+    """The transform tree and the description of one rover (see the module docstring).
+
+    Parameters
+    ----------
+    model : the rover (:func:`slipctl.core.rover.rover_file.load_rover_file`).
+    urdf : its URDF text, as served on /robot_description.
+    """
+
+    def __init__(self, model: RoverModel, urdf: str) -> None:
+        self.model = model
+        self.urdf = urdf
+        self.name = model.name
+        self.base_link = model.base_link
+        u = model.urdf
+        below = [j for j in u.joints if u.chain(self.base_link, j.child) is not None]
+        self._moving: tuple[UrdfJoint, ...] = tuple(j for j in below if j.movable)
+        self._fixed: tuple[UrdfJoint, ...] = tuple(j for j in below if not j.movable)
+        self._origins = {j.name: j.origin() for j in below}
+        self._axes = {j.name: np.asarray(j.axis, dtype=float) for j in below}
+        self.required = frozenset((*model.roles.passive_joints, *model.steering_joints))
+        self.wheel_joints: tuple[str, ...] = model.wheel_joints
+        self.wheel_links: tuple[str, ...] = tuple(w.link for w in model.roles.wheels)
+        self.radius = float(model.wheel.r)
+        self._parent_joint = {j.child: j for j in below}
+        # each wheel's forward direction in its joint frame: s x z at zero joints
+        # (s the spin axis, z the base z axis), as slipctl.core.kinematics.general
+        fwd, centres = [], []
+        zero = self.link_frames(np.zeros(3), np.eye(3), {})
+        for wj in self.wheel_joints:
+            j = u.joint(wj)
+            p, Rj = self._joint_frame(j, zero)
+            s = Rj @ self._axes[wj]
+            f = np.cross(s, [0.0, 0.0, 1.0])
+            fwd.append(Rj.T @ (f / max(float(np.linalg.norm(f)), 1e-12)))
+            centres.append(p)
+        self._fwd = np.array(fwd)
+        self._mates = mates_from_table(np.array(centres))
+
+    @classmethod
+    def from_preset(cls, rover: RoverParams) -> RoverTree:
+        """The tree of an El-Dorado II-type preset (:func:`load_rover`): the simulator's
+        URDF of it (:func:`sim_bridge.urdf.rover_urdf`), rockers passive."""
+        text = rover_urdf(rover)
+        model = rover_from_urdf_text(text, {
+            "name": rover.name, "wheel_joints": list(rover.wheel_joints),
+            "passive_joints": list(rover.rocker_joints),
+            "differential": list(rover.rocker_joints)}, source=f"rover preset {rover.name}")
+        return cls(model, text)
+
+    @property
+    def joints(self) -> tuple[str, ...]:
+        """The movable joints drawn from /joint_states (topological order)."""
+        return tuple(j.name for j in self._moving)
+
+    @property
+    def n_wheels(self) -> int:
+        """Number of wheels."""
+        return len(self.wheel_joints)
+
+    def joint_values(self, names: Sequence[str], positions: Sequence[float]
+                     ) -> dict[str, float]:
+        """Value of every movable joint [rad or m] from a JointState's names and positions.
+
+        A joint absent from the message is at 0, unless it is passive or steering
+        (FrameError naming it); a non-finite value of a drawn joint raises FrameError.
+        """
+        if len(names) != len(positions):
+            raise FrameError(f"joint_states has {len(names)} names but {len(positions)} "
+                             "positions")
+        by_name = dict(zip(names, positions, strict=True))
+        out: dict[str, float] = {}
+        for j in self._moving:
+            v = by_name.get(j.name)
+            if v is None:
+                if j.name in self.required:
+                    raise FrameError(f"joint_states lacks joint {j.name!r} (has "
+                                     f"{', '.join(names) or 'none'})")
+                v = 0.0
+            v = float(v)
+            if not math.isfinite(v):
+                raise FrameError(f"joint {j.name!r} position {v!r} is not finite")
+            out[j.name] = v
+        return out
+
+    def _local(self, j: UrdfJoint, value: float) -> tuple[FloatArray, FloatArray]:
+        """Child link in the parent link: (origin [m], rotation) at joint ``value``."""
+        T = self._origins[j.name]
+        p, R = T[:3, 3].copy(), T[:3, :3]
+        if j.kind in ("revolute", "continuous"):
+            R = R @ _axis_rotation(self._axes[j.name], value)
+        elif j.kind == "prismatic":
+            p = p + R @ (self._axes[j.name] * value)
+        return p, np.asarray(R, dtype=float)
+
+    def _transform(self, j: UrdfJoint, value: float, stamp_ns: int) -> Transform:
+        p, R = self._local(j, value)
+        return Transform(j.parent, j.child, stamp_ns, (float(p[0]), float(p[1]), float(p[2])),
+                         quaternion_from_rotation(R))
+
+    def joint_tf(self, names: Sequence[str], positions: Sequence[float],
+                 stamp_ns: int) -> list[Transform]:
+        """The movable joints' transforms at ``stamp_ns`` [ns] (see :meth:`joint_values`)."""
+        values = self.joint_values(names, positions)
+        return [self._transform(j, values[j.name], stamp_ns) for j in self._moving]
+
+    def static_tf(self, stamp_ns: int = 0) -> list[Transform]:
+        """The fixed joints' transforms (/tf_static)."""
+        return [self._transform(j, 0.0, stamp_ns) for j in self._fixed]
+
+    def link_frames(self, position: FloatArray, R: FloatArray, values: dict[str, float]
+                    ) -> dict[str, tuple[FloatArray, FloatArray]]:
+        """Every link's (origin [m], rotation) in odom for the base at ``position`` [m],
+        attitude ``R`` (base -> odom) and joint ``values`` (missing: 0)."""
+        out = {self.base_link: (np.asarray(position, dtype=float), np.asarray(R, dtype=float))}
+        for j in self.model.urdf.joints:
+            if j.parent in out and j.name in self._origins:
+                pp, PR = out[j.parent]
+                p, Rl = self._local(j, values.get(j.name, 0.0))
+                out[j.child] = (pp + PR @ p, PR @ Rl)
+        return out
+
+    def _joint_frame(self, j: UrdfJoint, frames: dict[str, tuple[FloatArray, FloatArray]]
+                     ) -> tuple[FloatArray, FloatArray]:
+        """A joint's frame (parent link times ``<origin>``, before its motion) in odom."""
+        pp, PR = frames[j.parent]
+        T = self._origins[j.name]
+        return pp + PR @ T[:3, 3], PR @ T[:3, :3]
+
+    def wheel_frames(self, position: FloatArray, R: FloatArray, values: dict[str, float]
+                     ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(centres (w, 3) [m], forward directions (w, 3) [-], triangle contact normals
+        (w, 3) [-]) of the wheels in odom (the normals as
+        :mod:`slipctl.core.kinematics.general` estimates them; body z where none fits)."""
+        frames = self.link_frames(position, R, values)
+        u = self.model.urdf
+        centres, fwd = [], []
+        for i, wj in enumerate(self.wheel_joints):
+            p, Rj = self._joint_frame(u.joint(wj), frames)
+            centres.append(p)
+            fwd.append(Rj @ self._fwd[i])
+        c = np.array(centres)
+        normals = np.tile(np.asarray(R, dtype=float)[:, 2], (len(c), 1))
+        for i, (m, x) in enumerate(self._mates):
+            if m < 0:
+                continue
+            n = np.cross(c[m] - c[i], c[x] - c[i])
+            norm = float(np.linalg.norm(n))
+            if norm > 1e-12:
+                normals[i] = n / norm
+        normals[normals[:, 2] < 0.0] *= -1.0
+        return c, np.array(fwd), normals
+
+
+def shipped_rovers() -> list[str]:
+    """Names of the rover files in config/rovers/."""
+    return sorted(p.stem for p in (config_dir() / "rovers").glob("*.yaml"))
+
+
+def load_view_rover(spec: str | None = None) -> RoverTree:
+    """The rover ``spec`` names (module docstring); None or '': :data:`DEFAULT_ROVER`.
+
+    Raises RoverSpecError naming ``spec`` and the reason (missing file, not a rover,
+    a broken URDF...).
+    """
+    name = spec or DEFAULT_ROVER
+    path = rover_file_path(name)
+    if not path.is_file():
+        raise RoverSpecError(f"rover {name!r}: no such file, and not a shipped rover "
+                             f"(shipped: {', '.join(shipped_rovers())})")
+    try:
+        if path.suffix.lower() == ".urdf":
+            text = path.read_text()
+            model = rover_from_urdf_text(text, source=f"URDF {path}")
+            return RoverTree(model, absolute_mesh_paths(text, path.resolve().parent))
+        doc = yaml.safe_load(path.read_text())
+        if is_rover_file(doc):
+            model = load_rover_file(path)
+            assert model.urdf_path is not None
+            text = model.urdf_path.read_text()
+            return RoverTree(model, absolute_mesh_paths(text, model.urdf_path.resolve().parent))
+        if isinstance(doc, dict) and "rover" in doc:        # the old preset form
+            return RoverTree.from_preset(load_rover(path))
+    except (DomainError, OSError, yaml.YAMLError) as exc:
+        raise RoverSpecError(f"rover {name!r}: {exc}") from None
+    raise RoverSpecError(f"rover {name!r}: {path} is neither a rover file (rover: with "
+                         "urdf:, docs/rovers.md), a rover preset nor a URDF")
