@@ -23,7 +23,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                     "/wheel_markers; the controller nodes' parameters for the Parameters "
                     "panel; with --allow-control, /cmd_vel from the Teleop panel and the "
                     "stop button. Connect Foxglove to ws://HOST:PORT and load "
-                    "docs/foxglove-layout.json.",
+                    "docs/foxglove-layout.json (El-Dorado II), or the layout --layout "
+                    "writes for your rover.",
         epilog="The Foxglove WebSocket protocol has no authentication: anyone who reaches "
                "the port can tune (and with --allow-control drive) the rover. Keep the "
                "default loopback address and reach it from another machine through SSH: "
@@ -35,6 +36,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                         "config/rovers/ (eldorado2, rocker_bogie6, skid4), a URDF, or auto "
                         "(default: the running sim_bridge's rover, El-Dorado II until it "
                         "tells)")
+    v.add_argument("--layout", default=None, metavar="OUT.json",
+                   help="write the Foxglove layout for --rover (a line per wheel in the "
+                        "slip and wheel-command plots) to OUT.json and exit; import it in "
+                        "Foxglove with Layout -> Import from file")
     v.add_argument("--host", default=None,
                    help="listen address (default 127.0.0.1, loopback only; 0.0.0.0: every "
                         "interface, without authentication)")
@@ -98,12 +103,18 @@ def _view(args: argparse.Namespace) -> int:
     from slipctl.ros.entry import run_nodes
 
     over = []
-    if args.rover is not None and args.rover != "auto":
-        try:
-            load_view_rover(args.rover)         # refused here, in one line, not in the node
+    if args.layout is not None or (args.rover is not None and args.rover != "auto"):
+        try:                                    # refused here, in one line, not in the node
+            tree = load_view_rover(None if args.rover == "auto" else args.rover)
         except RoverSpecError as exc:
             print(f"slipctl view: --rover: {exc}", file=sys.stderr)
             return 2
+        if args.layout is not None:
+            from slipctl.foxglove.layout import write_layout
+
+            out = write_layout(args.layout, tree.name, tree.wheel_joints, tree.base_link)
+            print(f"{out}: Foxglove layout for {tree.name} ({tree.n_wheels} wheels)")
+            return 0
     if args.rover is not None:
         over.append(Parameter("rover", value=str(args.rover)))
     for name in ("host", "port", "terrain", "seed", "input_timeout"):
