@@ -29,9 +29,9 @@ from slipctl.core.kinematics.rotations import quaternion_from_rotation, rotation
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove import tfmsg
 from slipctl.foxglove.bridge import FoxgloveBridge
-from slipctl.foxglove.enrich import enrich
+from slipctl.foxglove.enrich import enrich, rover_for_bag
 from slipctl.foxglove.frames import by_child, compose, odom_tf
-from slipctl.foxglove.rover_tree import RoverSpecError, load_view_rover
+from slipctl.foxglove.rover_tree import RoverSpecError, absolute_mesh_paths, load_view_rover
 from slipctl.nodes.recorder import Recorder
 from slipctl.ros.entry import make_executor
 from slipctl.ros.paramspec import NodeParameterError
@@ -87,6 +87,15 @@ def test_a_bad_rover_is_refused_naming_it(tmp_path: Path,
     with ros_context() as ctx, pytest.raises(NodeParameterError, match="no_such_rover"):
         FoxgloveBridge(context=ctx, parameter_overrides=[
             Parameter("port", value=0), Parameter("rover", value="no_such_rover")])
+
+
+def test_relative_mesh_paths_are_made_file_uris(tmp_path: Path) -> None:
+    urdf = ('<mesh filename="meshes/wheel.stl"/><mesh filename="package://r/m.dae"/>'
+            '<mesh filename="/abs/body.stl"/>')
+    out = absolute_mesh_paths(urdf, tmp_path)
+    assert f'filename="{(tmp_path / "meshes" / "wheel.stl").as_uri()}"' in out
+    assert 'filename="package://r/m.dae"' in out and 'filename="file:///abs/body.stl"' in out
+    assert absolute_mesh_paths(urdf, None) == urdf
 
 
 class _Commander(Node):
@@ -214,6 +223,12 @@ def test_the_six_wheel_bag_is_enriched(session: dict[str, Any], tmp_path: Path,
             links = {t.child for t in tfs} & set(load_view_rover(ROVER).wheel_links)
             wheels.add(len(links))
         assert wheels == {6}
+    # without --rover, a bag with a /robot_description (the enriched one) is drawn from
+    # it (its wheels in the URDF's order); 'bag' requires one
+    assert sorted(rover_for_bag(out, None).wheel_joints) == sorted(session["wheel_joints"])
+    assert rover_for_bag(session["bag"], None).name == "ElDoradoII"
+    with pytest.raises(RoverSpecError, match="no /robot_description"):
+        rover_for_bag(session["bag"], "bag")
     # the command line, with a shipped rover's name
     out2 = tmp_path / "cli.mcap"
     assert cli(["bag", "enrich", str(session["bag"]), "-o", str(out2), "--rover", ROVER,

@@ -89,8 +89,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     e.add_argument("--rover", default=None, metavar="FILE|NAME",
                    help="the rover of the run: a rover file (docs/rovers.md), a shipped "
                         "rover of config/rovers/ (eldorado2, rocker_bogie6, skid4), a URDF, "
-                        "or a rover preset YAML (default eldorado2); its URDF is the "
-                        "bag's /robot_description, its joints the /tf")
+                        "a rover preset YAML, or 'bag' (the bag's /robot_description); "
+                        "default: the bag's /robot_description if it has one, else "
+                        "eldorado2. Its URDF is the /robot_description, its joints the /tf")
     e.set_defaults(func=_enrich)
 
 
@@ -138,11 +139,11 @@ def _view(args: argparse.Namespace) -> int:
 
 def _enrich(args: argparse.Namespace) -> int:
     from sim_bridge.terrain import load_terrain
-    from slipctl.foxglove.enrich import enrich
-    from slipctl.foxglove.rover_tree import RoverSpecError, load_view_rover
+    from slipctl.foxglove.enrich import enrich, rover_for_bag
+    from slipctl.foxglove.rover_tree import RoverSpecError
 
     try:
-        rover = load_view_rover(args.rover)
+        rover = rover_for_bag(args.bag, args.rover)
     except RoverSpecError as exc:
         print(f"slipctl bag enrich: --rover: {exc}", file=sys.stderr)
         return 2

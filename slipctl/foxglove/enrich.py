@@ -30,6 +30,7 @@ from typing import Any
 import yaml
 
 from sim_bridge.terrain import Heightfield
+from slipctl.bag.analysis.describe import ROBOT_DESCRIPTION, robot_description_text
 from slipctl.bag.container.reader import BagError, BagReader, ChannelInfo
 from slipctl.bag.container.writer import INFINITE, BagWriter, QosProfile
 from slipctl.bag.decoding.decode import DecodeError
@@ -37,7 +38,12 @@ from slipctl.core.errors import DomainError
 from slipctl.core.rover.preset import RoverParams
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove.frames import FrameError
-from slipctl.foxglove.rover_tree import RoverTree
+from slipctl.foxglove.rover_tree import (
+    RoverSpecError,
+    RoverTree,
+    load_view_rover,
+    tree_from_urdf_text,
+)
 from slipctl.foxglove.scene import SceneError
 from slipctl.foxglove.tfmsg import TFCodecError
 
@@ -103,6 +109,24 @@ def _check_paths(bag: Path, out: Path, overwrite: bool) -> None:
         raise EnrichError(f"output {out} would overwrite or sit inside the input {bag}")
     if out.exists() and not overwrite:
         raise EnrichError(f"output {out} exists (use --overwrite to replace it)")
+
+
+def rover_for_bag(bag: str | Path, spec: str | None) -> RoverTree:
+    """The rover ``--rover`` names for ``bag``: None (the bag's ``/robot_description``
+    if it has one, else El-Dorado II), ``bag`` (the bag's, required), or what
+    :func:`slipctl.foxglove.rover_tree.load_view_rover` takes.  Raises RoverSpecError."""
+    if spec is not None and spec != "bag":
+        return load_view_rover(spec)
+    text = None
+    if Path(bag).exists():
+        with BagReader(Path(bag)) as reader:
+            text = robot_description_text(reader)
+    if text is not None:
+        return tree_from_urdf_text(text, f"{ROBOT_DESCRIPTION} in {bag}")
+    if spec == "bag":
+        raise RoverSpecError(f"rover 'bag': {bag} has no {ROBOT_DESCRIPTION} "
+                             "(std_msgs/String)")
+    return load_view_rover(None)
 
 
 def enrich(bag: str | Path, output: str | Path | None = None, *,
@@ -191,4 +215,5 @@ def _copy(reader: BagReader, writer: BagWriter, d: dv.Derived, new: list[str],
             skip(topic)
 
 
-__all__ = ["BagError", "EnrichError", "EnrichReport", "default_output", "enrich"]
+__all__ = ["BagError", "EnrichError", "EnrichReport", "default_output", "enrich",
+           "rover_for_bag"]

@@ -238,6 +238,15 @@ class RoverTree:
         return c, np.array(fwd), normals
 
 
+def tree_from_urdf_text(text: str, source: str) -> RoverTree:
+    """The tree of a bare URDF text (a driver's or a bag's ``/robot_description``);
+    RoverSpecError naming ``source`` when it is not a rover."""
+    try:
+        return RoverTree(rover_from_urdf_text(text, source=source), text)
+    except DomainError as exc:
+        raise RoverSpecError(f"{source}: {exc}") from None
+
+
 def shipped_rovers() -> list[str]:
     """Names of the rover files in config/rovers/."""
     return sorted(p.stem for p in (config_dir() / "rovers").glob("*.yaml"))
