@@ -60,11 +60,9 @@ class RoverSpecError(DomainError, ValueError):
     """``--rover`` names nothing readable; the message names the value and the reason."""
 
 
-def _axis_rotation(axis: FloatArray, a: float) -> FloatArray:
-    """Rotation by ``a`` [rad] about the unit ``axis`` (Rodrigues)."""
-    k = axis
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.asarray(np.eye(3) + math.sin(a) * K + (1.0 - math.cos(a)) * (K @ K), dtype=float)
+def _cross_matrix(k: FloatArray) -> FloatArray:
+    """The matrix ``K`` with ``K v = k x v``."""
+    return np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
 
 
 def absolute_mesh_paths(urdf: str, base_dir: Path | None) -> str:
@@ -104,6 +102,20 @@ class RoverTree:
         self._fixed: tuple[UrdfJoint, ...] = tuple(j for j in below if not j.movable)
         self._origins = {j.name: j.origin() for j in below}
         self._axes = {j.name: np.asarray(j.axis, dtype=float) for j in below}
+        # per joint, as plain floats for the per-message path: origin translation, origin
+        # rotation as a quaternion (x, y, z, w), unit axis, axis in the parent link frame
+        # Rodrigues: R0 Rot(k, a) = R0 + sin(a) R0 K + (1 - cos(a)) R0 K^2
+        self._rodrigues = {j.name: (self._origins[j.name][:3, :3] @ _cross_matrix(k),
+                                    self._origins[j.name][:3, :3] @ _cross_matrix(k)
+                                    @ _cross_matrix(k))
+                           for j in below for k in [self._axes[j.name]]}
+        self._fast = {j.name: (tuple(float(v) for v in self._origins[j.name][:3, 3]),
+                               quaternion_from_rotation(self._origins[j.name][:3, :3]),
+                               tuple(float(v) for v in self._axes[j.name] / max(
+                                   float(np.linalg.norm(self._axes[j.name])), 1e-300)),
+                               tuple(float(v) for v in
+                                     self._origins[j.name][:3, :3] @ self._axes[j.name]))
+                      for j in below}
         self.required = frozenset((*model.roles.passive_joints, *model.steering_joints))
         self.wheel_joints: tuple[str, ...] = model.wheel_joints
         self.wheel_links: tuple[str, ...] = tuple(w.link for w in model.roles.wheels)
@@ -121,6 +133,10 @@ class RoverTree:
             fwd.append(Rj.T @ (f / max(float(np.linalg.norm(f)), 1e-12)))
             centres.append(p)
         self._fwd = np.array(fwd)
+        # the wheel joints' frames need the links above them only
+        on_chains = {n for w in model.roles.wheels for n in w.chain}
+        self._not_needed = frozenset(j.name for j in below if j.name not in on_chains
+                                     or j.name in self.wheel_joints)
         self._mates = mates_from_table(np.array(centres))
 
     @classmethod
@@ -174,15 +190,27 @@ class RoverTree:
         T = self._origins[j.name]
         p, R = T[:3, 3].copy(), T[:3, :3]
         if j.kind in ("revolute", "continuous"):
-            R = R @ _axis_rotation(self._axes[j.name], value)
+            RK, RK2 = self._rodrigues[j.name]
+            R = R + math.sin(value) * RK + (1.0 - math.cos(value)) * RK2
         elif j.kind == "prismatic":
             p = p + R @ (self._axes[j.name] * value)
         return p, np.asarray(R, dtype=float)
 
     def _transform(self, j: UrdfJoint, value: float, stamp_ns: int) -> Transform:
-        p, R = self._local(j, value)
-        return Transform(j.parent, j.child, stamp_ns, (float(p[0]), float(p[1]), float(p[2])),
-                         quaternion_from_rotation(R))
+        """Parent -> child at joint ``value``: the origin, then the motion (the
+        quaternion product origin * axis-angle, or a shift along the axis)."""
+        (tx, ty, tz), (x0, y0, z0, w0), (ax, ay, az), (px, py, pz) = self._fast[j.name]
+        if j.kind in ("revolute", "continuous"):
+            s, c = math.sin(0.5 * value), math.cos(0.5 * value)
+            x1, y1, z1, w1 = ax * s, ay * s, az * s, c
+            q = (w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1, w0 * y1 - x0 * z1 + y0 * w1 + z0 * x1,
+                 w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1, w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1)
+            if q[3] < 0.0:
+                q = (-q[0], -q[1], -q[2], -q[3])
+            return Transform(j.parent, j.child, stamp_ns, (tx, ty, tz), q)
+        if j.kind == "prismatic":
+            tx, ty, tz = tx + px * value, ty + py * value, tz + pz * value
+        return Transform(j.parent, j.child, stamp_ns, (tx, ty, tz), (x0, y0, z0, w0))
 
     def joint_tf(self, names: Sequence[str], positions: Sequence[float],
                  stamp_ns: int) -> list[Transform]:
@@ -194,13 +222,15 @@ class RoverTree:
         """The fixed joints' transforms (/tf_static)."""
         return [self._transform(j, 0.0, stamp_ns) for j in self._fixed]
 
-    def link_frames(self, position: FloatArray, R: FloatArray, values: dict[str, float]
-                    ) -> dict[str, tuple[FloatArray, FloatArray]]:
+    def link_frames(self, position: FloatArray, R: FloatArray, values: dict[str, float],
+                    skip: frozenset[str] = frozenset()) -> dict[str, tuple[FloatArray,
+                                                                          FloatArray]]:
         """Every link's (origin [m], rotation) in odom for the base at ``position`` [m],
-        attitude ``R`` (base -> odom) and joint ``values`` (missing: 0)."""
+        attitude ``R`` (base -> odom) and joint ``values`` (missing: 0); the links below
+        the joints ``skip`` are left out."""
         out = {self.base_link: (np.asarray(position, dtype=float), np.asarray(R, dtype=float))}
         for j in self.model.urdf.joints:
-            if j.parent in out and j.name in self._origins:
+            if j.parent in out and j.name in self._origins and j.name not in skip:
                 pp, PR = out[j.parent]
                 p, Rl = self._local(j, values.get(j.name, 0.0))
                 out[j.child] = (pp + PR @ p, PR @ Rl)
@@ -218,7 +248,7 @@ class RoverTree:
         """(centres (w, 3) [m], forward directions (w, 3) [-], triangle contact normals
         (w, 3) [-]) of the wheels in odom (the normals as
         :mod:`slipctl.core.kinematics.general` estimates them; body z where none fits)."""
-        frames = self.link_frames(position, R, values)
+        frames = self.link_frames(position, R, values, self._not_needed)
         u = self.model.urdf
         centres, fwd = [], []
         for i, wj in enumerate(self.wheel_joints):
@@ -227,13 +257,11 @@ class RoverTree:
             fwd.append(Rj @ self._fwd[i])
         c = np.array(centres)
         normals = np.tile(np.asarray(R, dtype=float)[:, 2], (len(c), 1))
-        for i, (m, x) in enumerate(self._mates):
-            if m < 0:
-                continue
-            n = np.cross(c[m] - c[i], c[x] - c[i])
-            norm = float(np.linalg.norm(n))
-            if norm > 1e-12:
-                normals[i] = n / norm
+        m, x = self._mates[:, 0], self._mates[:, 1]
+        n = np.cross(c[m] - c, c[x] - c)            # rows without mates are not used
+        norm = np.linalg.norm(n, axis=1)
+        ok = (m >= 0) & (norm > 1e-12)
+        normals[ok] = n[ok] / norm[ok, None]
         normals[normals[:, 2] < 0.0] *= -1.0
         return c, np.array(fwd), normals
 
