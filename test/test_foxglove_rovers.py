@@ -117,6 +117,34 @@ def test_relative_mesh_paths_are_made_file_uris(tmp_path: Path) -> None:
     assert absolute_mesh_paths(urdf, None) == urdf
 
 
+def test_rover_auto_draws_the_graphs_robot_description() -> None:
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    from test.rosutil import spin_until
+
+    # a real rover's driver: no simulator, a latched /robot_description (the skid-steer's)
+    text = (Path(load_view_rover("skid4").model.urdf_path or "")).read_text()
+    with ros_context() as ctx:
+        driver = Node("driver", context=ctx)
+        pub = driver.create_publisher(String, "/robot_description", QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        pub.publish(String(data=text))
+        fox = FoxgloveBridge(context=ctx, parameter_overrides=[
+            Parameter("port", value=0), Parameter("terrain", value="none"),
+            Parameter("param_nodes", value=[""]), Parameter("discovery_period", value=0.1)])
+        ex = make_executor("events", context=ctx)
+        for n in (driver, fox):
+            ex.add_node(n)
+        assert fox.derived.frames.name == "ElDoradoII"          # until the driver tells
+        assert spin_until(ex, lambda: fox.derived.frames.urdf == text, 10.0)
+        assert fox.derived.n_wheels == 4 and fox.derived.frames.joints == tuple(
+            f"wheel_{c}_joint" for c in ("fl", "rl", "rr", "fr"))
+        ex.shutdown()
+        fox.destroy_node()
+        driver.destroy_node()
+
+
 class _Commander(Node):
     """One wheel command (all wheels at OMEGA) and zero steering per /odom."""
 

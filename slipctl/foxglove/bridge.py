@@ -16,7 +16,8 @@ every new subscriber.  The terrain is the preset named by ``terrain`` (``auto``:
 terrain).  The rover is the one named by ``rover``: a rover file or a shipped rover's name
 (docs/rovers.md), whose URDF is the /robot_description and whose every joint is in /tf,
 from /joint_states by name (``auto``: the ``rover`` parameter of the running
-``sim_bridge``, El-Dorado II until it answers or when it plays the preset).  With
+``sim_bridge``, or the graph's latched /robot_description (a real rover's driver);
+El-Dorado II until one of them tells, or when the simulator plays the preset).  With
 /clock in the graph (``use_clock``) messages carry simulation time and the clients are
 told it, so the app's clock is the simulator's.
 
@@ -43,7 +44,8 @@ from typing import Any
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
 
 from sim_bridge.terrain import Heightfield, load_terrain
 from slipctl.bag.decoding import msgdefs
@@ -61,7 +63,12 @@ from slipctl.foxglove.control import (
 )
 from slipctl.foxglove.frames import FrameError
 from slipctl.foxglove.params import ParameterBroker
-from slipctl.foxglove.rover_tree import RoverSpecError, RoverTree, load_view_rover
+from slipctl.foxglove.rover_tree import (
+    RoverSpecError,
+    RoverTree,
+    load_view_rover,
+    tree_from_urdf_text,
+)
 from slipctl.foxglove.scene import SceneError
 from slipctl.foxglove.server import FoxgloveServer, ServerError
 from slipctl.foxglove.tfmsg import TFCodecError
@@ -227,6 +234,26 @@ class FoxgloveBridge(Node):
         self.get_logger().info(f"rover {rover.name}: {rover.n_wheels} wheels, joints "
                                + ", ".join(rover.joints))
 
+    def _follow_description(self, type_name: str) -> None:
+        """rover = auto: draw the rover of the graph's /robot_description (a driver's,
+        robot_state_publisher's), latched, each time it is published."""
+        if type_name != "std_msgs/msg/String":
+            return
+        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+        def on_description(msg: String) -> None:
+            if msg.data == self.derived.frames.urdf:
+                return
+            try:
+                self._use_rover(tree_from_urdf_text(
+                    msg.data, f"the graph's {dv.DESCRIPTION_TOPIC}"))
+            except RoverSpecError as exc:
+                self.get_logger().warning(f"rover not drawn: {exc}")
+
+        self._description_sub = self.create_subscription(String, dv.DESCRIPTION_TOPIC,
+                                                         on_description, qos)
+
     def _poll_sim(self) -> None:
         """terrain or rover = auto: ask the sim_bridge node for its terrain, seed and
         rover."""
@@ -279,6 +306,8 @@ class FoxgloveBridge(Node):
                 self._skipped.add(topic)
                 self.get_logger().warning(f"{topic} is derived here; the graph's {topic} "
                                           "is not forwarded (set derive:=false to get it)")
+                if topic == dv.DESCRIPTION_TOPIC and self.p["rover"] == "auto":
+                    self._follow_description(type_name)
                 continue
             try:
                 definition = msgdefs.full_definition(type_name)

@@ -31,7 +31,8 @@ def param_specs() -> list[ParamSpec]:
                   "preset's", lo=-1, hi=2 ** 31 - 1, read_only=True),
         ParamSpec("rover", "auto", "rover drawn (robot_description, /tf): a rover file, a "
                   "shipped rover of config/rovers/ (rocker_bogie6), or auto (the "
-                  "sim_bridge node's; El-Dorado II until it tells)", read_only=True),
+                  "sim_bridge node's, or the graph's /robot_description; El-Dorado II "
+                  "until one tells)", read_only=True),
         ParamSpec("terrain_step", 0.1, "terrain mesh vertex spacing [m]", lo=0.02, hi=1.0,
                   read_only=True),
         ParamSpec("force_scale", 0.002, "contact-force arrow length per newton [m/N]",
