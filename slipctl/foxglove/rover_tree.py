@@ -102,13 +102,14 @@ class RoverTree:
         self._fixed: tuple[UrdfJoint, ...] = tuple(j for j in below if not j.movable)
         self._origins = {j.name: j.origin() for j in below}
         self._axes = {j.name: np.asarray(j.axis, dtype=float) for j in below}
-        # per joint, as plain floats for the per-message path: origin translation, origin
-        # rotation as a quaternion (x, y, z, w), unit axis, axis in the parent link frame
-        # Rodrigues: R0 Rot(k, a) = R0 + sin(a) R0 K + (1 - cos(a)) R0 K^2
+        # Rodrigues, for the link frames of the markers:
+        # R0 Rot(k, a) = R0 + sin(a) R0 K + (1 - cos(a)) R0 K^2
         self._rodrigues = {j.name: (self._origins[j.name][:3, :3] @ _cross_matrix(k),
                                     self._origins[j.name][:3, :3] @ _cross_matrix(k)
                                     @ _cross_matrix(k))
                            for j in below for k in [self._axes[j.name]]}
+        # per joint, as plain floats for the per-message /tf: origin translation, origin
+        # rotation as a quaternion (x, y, z, w), unit axis, axis in the parent link frame
         self._fast = {j.name: (tuple(float(v) for v in self._origins[j.name][:3, 3]),
                                quaternion_from_rotation(self._origins[j.name][:3, :3]),
                                tuple(float(v) for v in self._axes[j.name] / max(
@@ -120,7 +121,6 @@ class RoverTree:
         self.wheel_joints: tuple[str, ...] = model.wheel_joints
         self.wheel_links: tuple[str, ...] = tuple(w.link for w in model.roles.wheels)
         self.radius = float(model.wheel.r)
-        self._parent_joint = {j.child: j for j in below}
         # each wheel's forward direction in its joint frame: s x z at zero joints
         # (s the spin axis, z the base z axis), as slipctl.core.kinematics.general
         fwd, centres = [], []
