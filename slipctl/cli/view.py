@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from slipctl.cli.common import positive_float
 
@@ -24,12 +23,23 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                     "/wheel_markers; the controller nodes' parameters for the Parameters "
                     "panel; with --allow-control, /cmd_vel from the Teleop panel and the "
                     "stop button. Connect Foxglove to ws://HOST:PORT and load "
-                    "docs/foxglove-layout.json.",
+                    "docs/foxglove-layout.json (El-Dorado II), or the layout --layout "
+                    "writes for your rover.",
         epilog="The Foxglove WebSocket protocol has no authentication: anyone who reaches "
                "the port can tune (and with --allow-control drive) the rover. Keep the "
                "default loopback address and reach it from another machine through SSH: "
                "ssh -N -L 8765:localhost:8765 ROVER. Every parameter: ros2 run slipctl "
                "foxglove_bridge --ros-args -p NAME:=VALUE (see docs/foxglove.md).")
+    v.add_argument("--rover", default=None, metavar="FILE|NAME",
+                   help="the rover drawn (its URDF on /robot_description, every joint in "
+                        "/tf): a rover file (docs/rovers.md), a shipped rover of "
+                        "config/rovers/ (eldorado2, rocker_bogie6, skid4), a URDF, or auto "
+                        "(default: the running sim_bridge's rover, El-Dorado II until it "
+                        "tells)")
+    v.add_argument("--layout", default=None, metavar="OUT.json",
+                   help="write the Foxglove layout for --rover (a line per wheel in the "
+                        "slip and wheel-command plots) to OUT.json and exit; import it in "
+                        "Foxglove with Layout -> Import from file")
     v.add_argument("--host", default=None,
                    help="listen address (default 127.0.0.1, loopback only; 0.0.0.0: every "
                         "interface, without authentication)")
@@ -76,8 +86,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     e.add_argument("--seed", type=int, default=None, help="random-terrain seed")
     e.add_argument("--terrain-step", type=positive_float, default=0.1, metavar="M",
                    help="terrain mesh vertex spacing [m] (default 0.1)")
-    e.add_argument("--rover", default=None, metavar="YAML",
-                   help="rover preset (default config/eldorado2.yaml)")
+    e.add_argument("--rover", default=None, metavar="FILE|NAME",
+                   help="the rover of the run: a rover file (docs/rovers.md), a shipped "
+                        "rover of config/rovers/ (eldorado2, rocker_bogie6, skid4), a URDF, "
+                        "a rover preset YAML, or 'bag' (the bag's /robot_description); "
+                        "default: the bag's /robot_description if it has one, else "
+                        "eldorado2. Its URDF is the /robot_description, its joints the /tf")
     e.set_defaults(func=_enrich)
 
 
@@ -86,9 +100,24 @@ def _view(args: argparse.Namespace) -> int:
 
     from slipctl.foxglove.bridge import FoxgloveBridge
     from slipctl.foxglove.control import DEFAULT_TOPICS
+    from slipctl.foxglove.rover_tree import RoverSpecError, load_view_rover
     from slipctl.ros.entry import run_nodes
 
     over = []
+    if args.layout is not None or (args.rover is not None and args.rover != "auto"):
+        try:                                    # refused here, in one line, not in the node
+            tree = load_view_rover(None if args.rover == "auto" else args.rover)
+        except RoverSpecError as exc:
+            print(f"slipctl view: --rover: {exc}", file=sys.stderr)
+            return 2
+        if args.layout is not None:
+            from slipctl.foxglove.layout import write_layout
+
+            out = write_layout(args.layout, tree.name, tree.wheel_joints, tree.base_link)
+            print(f"{out}: Foxglove layout for {tree.name} ({tree.n_wheels} wheels)")
+            return 0
+    if args.rover is not None:
+        over.append(Parameter("rover", value=str(args.rover)))
     for name in ("host", "port", "terrain", "seed", "input_timeout"):
         value = getattr(args, name)
         if value is not None:
@@ -110,10 +139,14 @@ def _view(args: argparse.Namespace) -> int:
 
 def _enrich(args: argparse.Namespace) -> int:
     from sim_bridge.terrain import load_terrain
-    from slipctl.core.rover.preset import load_rover
-    from slipctl.foxglove.enrich import enrich
+    from slipctl.foxglove.enrich import enrich, rover_for_bag
+    from slipctl.foxglove.rover_tree import RoverSpecError
 
-    rover = load_rover(Path(args.rover) if args.rover else None)
+    try:
+        rover = rover_for_bag(args.bag, args.rover)
+    except RoverSpecError as exc:
+        print(f"slipctl bag enrich: --rover: {exc}", file=sys.stderr)
+        return 2
     terrain = None if args.terrain == "none" else load_terrain(args.terrain, args.seed)
     rep = enrich(args.bag, args.output, rover=rover, terrain=terrain,
                  terrain_step=args.terrain_step, overwrite=args.overwrite)
