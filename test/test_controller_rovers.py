@@ -27,6 +27,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from sim_bridge.node import SimBridgeNode
+from slipctl.core.control.modes import TargetSet
 from slipctl.core.control.pid import curvature_yaw_rate
 from slipctl.core.inputs.joints import joint_mismatch
 from slipctl.core.rover.driven import DrivenRover
@@ -34,8 +35,9 @@ from slipctl.core.rover.locate import rover_file_path
 from slipctl.core.rover.rover_file import load_rover_file
 from slipctl.nodes.controller import CONTROLLER_NODES
 from slipctl.nodes.inverse_kinematics import InverseKinematicsNode
+from slipctl.nodes.wheel_command_mux import WheelCommandMuxNode
 from slipctl.ros import topics
-from slipctl.ros.convert import decode_targets, make_twist_stamped
+from slipctl.ros.convert import decode_targets, encode_targets, make_twist_stamped
 from slipctl.ros.entry import local_graph, make_executor
 
 SIM_TIME = [Parameter("use_sim_time", value=True)]
@@ -222,3 +224,35 @@ def test_a_skid_steer_effective_track_scales_the_yaw_rate(tmp_path: Path) -> Non
     # a steered rover ignores it: its steering, not scrubbing, turns it
     assert DrivenRover.from_model(load_rover_file(rover_file_path("rocker_bogie6"))
                                   ).yaw_gain == 1.0
+
+
+def test_m1_of_a_skid_steer_follows_the_yaw_command() -> None:
+    # skid4 (y = +-0.2854 m, r_s 0.1726 m) under M1, /cmd_vel 0.2 m/s and 0.2 rad/s:
+    # left (0.2 - 0.2 * 0.2854) / 0.1726 = 0.828, right 1.490 rad/s; the IK's targets
+    # (here all 0.2 m/s) do not enter M1
+    with local_graph() as (c, ex, nodes):
+        mux = WheelCommandMuxNode(context=c, parameter_overrides=[
+            Parameter("rover", value="skid4"), Parameter("method", value="M1"),
+            Parameter("alpha_max", value=10000.0), Parameter("input_timeout", value=2.0)])
+        probe = Node("probe", context=c)
+        nodes += [mux, probe]
+        got: list[list[float]] = []
+        probe.create_subscription(Float64MultiArray, topics.WHEEL_COMMANDS,
+                                  lambda m: got.append(list(m.data)), 10)
+        cmd = probe.create_publisher(Twist, topics.CMD_VEL, 10)
+        targets = probe.create_publisher(Float64MultiArray, topics.WHEEL_TARGETS, 10)
+        for n in nodes:
+            ex.add_node(n)
+        t = TargetSet(v_nominal=np.full(4, 0.2), v_compensated=np.full(4, 0.2),
+                      delta_nominal=np.zeros(0), delta_compensated=np.zeros(0), v_d=0.2)
+        twist = Twist()
+        twist.linear.x, twist.angular.z = 0.2, 0.2
+        for _ in range(10):
+            cmd.publish(twist)
+            for _ in range(3):
+                ex.spin_once(timeout_sec=0.005)
+            targets.publish(encode_targets(t, probe.get_clock().now().nanoseconds,
+                                           n_wheels=4, n_steering=0))
+            for _ in range(3):
+                ex.spin_once(timeout_sec=0.005)
+    np.testing.assert_allclose(got[-1], [0.828, 0.828, 1.490, 1.490], atol=2e-3)

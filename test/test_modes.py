@@ -12,6 +12,7 @@ from slipctl.core.control.modes import (
     RateLimits,
     SlipLimits,
     all_finite,
+    m1_wheel_speeds,
     slip_ff_wheel_speeds,
     wheel_speeds,
 )
@@ -95,3 +96,12 @@ def test_non_finite_guard() -> None:
     with pytest.raises(ParameterError, match="'drop'"):
         NonFiniteGuard(fallback="drop")
     assert all_finite(1.0, [2.0, 3.0]) and not all_finite(1.0, [np.nan]) and not all_finite("x")
+
+
+def test_m1_of_a_skid_steer_steers_by_side() -> None:
+    # wheels at y = +0.3 (left) and -0.3 m (right); v_d 0.2 m/s, yaw 0.5 rad/s to the
+    # left: the left side at 0.2 - 0.5 * 0.3 = 0.05 m/s, the right at 0.35 m/s, / r_s
+    w = m1_wheel_speeds(0.2, 0.1, 4, 0.5, [0.3, 0.3, -0.3, -0.3])
+    np.testing.assert_allclose(w, [0.5, 0.5, 3.5, 3.5])
+    # a steered rover's M1 (no lateral): the paper's equal speeds whatever the yaw
+    np.testing.assert_allclose(m1_wheel_speeds(0.2, 0.1, 4, 0.5), 2.0)

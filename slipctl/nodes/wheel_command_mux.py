@@ -135,7 +135,9 @@ class WheelCommandMuxNode(Node):
         self._slip = np.zeros(self._n)
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
         live = ClockLiveliness(self, float(self._p["input_timeout"])) if self._sim_time else None
-        self._fresh = {k: Freshness(self, self._sim_time, live) for k in ("targets", "slip")}
+        self._fresh = {k: Freshness(self, self._sim_time, live)
+                       for k in ("targets", "slip", "cmd_vel")}
+        self._yaw_d = 0.0                          # the latest /cmd_vel yaw rate [rad/s]
         self._targets_stamp = 0.0                  # stamp [s] of the last targets
         self._clock_watch = ClockStepWatch(ros_seconds(self))
         self._steer = np.zeros(self._s)
@@ -218,6 +220,8 @@ class WheelCommandMuxNode(Node):
         except DomainError:
             return                    # refused and logged by the nodes that steer by it
         self._standstill = asks_standstill(v_d, yaw_rate)
+        self._yaw_d = yaw_rate                     # a skid-steer's M1 steers by it
+        self._fresh["cmd_vel"].mark()
         if self._standstill:
             self._watchdog()
 
@@ -284,9 +288,11 @@ class WheelCommandMuxNode(Node):
         assert tm.targets is not None
         mode = self._mode
         try:
-            target, delta = command(mode, tm.targets, r_s=self._r_s,
-                                    slips=self._slip,
-                                    limits=self._slip_limits)
+            lateral = self._rover.side_lateral if self._rover is not None else None
+            yaw = (self._yaw_d if lateral is not None and not self._fresh["cmd_vel"].stale(
+                float(self._p["input_timeout"])) else 0.0)
+            target, delta = command(mode, tm.targets, r_s=self._r_s, slips=self._slip,
+                                    limits=self._slip_limits, yaw_rate=yaw, lateral=lateral)
         except DomainError as exc:
             self._stop(f"no command: {exc}", tag=tm.stamp_ns)
             return

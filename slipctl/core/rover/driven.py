@@ -55,6 +55,7 @@ class DrivenRover:
         none).
     yaw_gain : factor on the commanded yaw rate (1 but for a skid-steer with an
         effective track) [-].
+    lateral : each wheel's y in the body frame at zero joints [m].
     """
 
     name: str
@@ -68,6 +69,7 @@ class DrivenRover:
     omega_max: float
     steering_limits: tuple[float, ...]
     yaw_gain: float = 1.0
+    lateral: tuple[float, ...] = ()
 
     @classmethod
     def from_model(cls, model: RoverModel) -> DrivenRover:
@@ -95,7 +97,8 @@ class DrivenRover:
             gain = float(model.effective_track) / track
         rover = cls(model.name, kin, tuple(model.wheel_joints), tuple(model.steering_joints),
                     chain, index, other, float(model.wheel.r_s),
-                    min(speeds) if speeds else math.inf, tuple(steer), gain)
+                    min(speeds) if speeds else math.inf, tuple(steer), gain,
+                    tuple(float(y) for y in ys))
         rover.warm_up()
         return rover
 
@@ -108,6 +111,15 @@ class DrivenRover:
     def n_steering(self) -> int:
         """Number of steered wheels."""
         return len(self.steering_joints)
+
+    @property
+    def side_lateral(self) -> tuple[float, ...] | None:
+        """For a rover without steering joints (it steers by its wheel speeds alone):
+        each wheel's y [m] times the yaw gain, what M1 steers by
+        (:func:`slipctl.core.control.modes.m1_wheel_speeds`); None for a steered rover."""
+        if self.n_steering:
+            return None
+        return tuple(self.yaw_gain * y for y in self.lateral)
 
     @property
     def required_joints(self) -> tuple[str, ...]:
