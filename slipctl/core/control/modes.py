@@ -1,6 +1,7 @@
 """Wheel command laws (M1, M2, M3, Eq. 12 slip feed-forward) and their safety limits.
 
-* M1: every wheel ``omega = v_d / r_s``.
+* M1: every wheel ``omega = v_d / r_s`` (a rover without steering joints: equal speeds
+  per side, ``(v_d - yaw_rate * y_i) / r_s``, the one difference it steers by).
 * M2: "equal slip ratio", ``omega_i = v_i / r_s`` with ``v_i`` from the IK fed with v_d.
 * M3: the same, the IK fed with the compensated ``v_c`` (Fig. 8).
 * SLIP_FF: Eq. 12, ``omega_i = v_i / [r_s (1 - s_i)]`` with the estimated slips
