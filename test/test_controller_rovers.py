@@ -9,6 +9,7 @@ file whose joints differ from the driver's, which must never drive.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -91,8 +92,21 @@ def graph(rover: str, *, by_description: bool, v: float, yaw_rate: float,
                                   lambda m: g.steering.append(list(m.data)), 100)
         for n in nodes:
             ex.add_node(n)
-        for _ in range(50):                          # discovery, the description
+        # discovery and, by /robot_description, every controller node on the rover (a
+        # cold machine's discovery can take seconds): at most 20 s
+        controllers = nodes[1:-1]
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.01)
+            if all(getattr(n, "_rover", None) or getattr(n, "_driven", None)
+                   for n in controllers if not n.get_name().startswith("velocity")):
+                break
+        for _ in range(20):
+            ex.spin_once(timeout_sec=0.01)
+        # before the description the mux held the preset's four wheels at zero: what it
+        # commands from here on is what the tests look at
+        g.wheels.clear()
+        g.steering.clear()
         yield g
 
 
