@@ -41,7 +41,6 @@ from slipctl.core.kinematics.inverse import command_targets
 from slipctl.core.kinematics.tree import contact_normals
 from slipctl.core.rover.driven import DrivenRover
 from slipctl.core.rover.preset import load_rover
-from slipctl.core.rover.rover_file import RoverModel
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import (
@@ -67,7 +66,6 @@ from slipctl.ros.rover_params import (
 )
 from slipctl.ros.rover_source import (
     DescriptionWatch,
-    is_preset_rover,
     load_rover_param,
     rover_spec,
 )
@@ -135,19 +133,9 @@ class InverseKinematicsNode(Node):
             self._use(DrivenRover.from_model(load_rover_param(
                 "inverse_kinematics", str(self._p["rover"]))))
         else:
-            preset = load_rover()
-            self._preset_joints = (preset.wheel_joints, preset.steering_joints)
-            self._description = DescriptionWatch(self, self._on_description)
+            self._description = DescriptionWatch(self, self._use)
 
     # ----------------------------------------------------------------- the rover
-    def _on_description(self, model: RoverModel) -> None:
-        if is_preset_rover(model, *self._preset_joints):
-            return                                   # the preset's rover: its kinematics
-        self._use(DrivenRover.from_model(model))
-        self.get_logger().info(f"rover from /robot_description: {model.name}, "
-                               f"{len(model.wheel_joints)} wheels, "
-                               f"{len(model.steering_joints)} steered")
-
     def _use(self, rover: DrivenRover) -> None:
         """Drive ``rover`` from now on (any chain, Eq. 14-18)."""
         self._rover = rover

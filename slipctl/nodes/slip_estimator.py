@@ -46,7 +46,6 @@ from slipctl.core.kinematics.general import ChainKinematics
 from slipctl.core.offline.wheel_slip import UNITS, WheelSpeedScale
 from slipctl.core.rover.driven import DrivenRover
 from slipctl.core.rover.preset import load_rover
-from slipctl.core.rover.rover_file import RoverModel
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import OdomSample, float_array, joint_arrays, odom_sample
@@ -64,7 +63,6 @@ from slipctl.ros.rover_params import (
 )
 from slipctl.ros.rover_source import (
     DescriptionWatch,
-    is_preset_rover,
     load_rover_param,
 )
 from slipctl.ros.timeouts import input_timeout_spec, sync_tolerance_spec
@@ -158,8 +156,8 @@ class SlipEstimatorNode(Node):
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 100,
                                  raw=True)
         if not p["rover"]:
-            self._preset_joints = (self._wheels, self._steer)
-            self._description = DescriptionWatch(self, self._on_description)
+            self._description = DescriptionWatch(self, self._on_description,
+                                                 preset=(self._wheels, self._steer))
 
     def _use_rover(self, spec: str) -> None:
         """Any rover: its joint table, wheels and chain joints from the rover file."""
@@ -178,15 +176,11 @@ class SlipEstimatorNode(Node):
         self._required = rover.required_joints
         self._r_s = rover.r_s
 
-    def _on_description(self, model: RoverModel) -> None:
-        if is_preset_rover(model, *self._preset_joints):
-            return                                   # the preset's rover: its kinematics
-        self._use_model(DrivenRover.from_model(model))
+    def _on_description(self, rover: DrivenRover) -> None:
+        self._use_model(rover)
         self._estimator = self._make_estimator()
         self._joints.clear()
         self._pending.clear()
-        self.get_logger().info(f"rover from /robot_description: {model.name}, "
-                               f"{len(model.wheel_joints)} wheels")
 
     def _make_estimator(self, p: dict[str, Any] | None = None
                         ) -> SlipEstimator | ChainSlipEstimator:

@@ -63,7 +63,6 @@ from slipctl.core.inputs.plausibility import InputLimits
 from slipctl.core.inputs.timing import SampleClock
 from slipctl.core.rover.driven import DrivenRover
 from slipctl.core.rover.preset import load_rover
-from slipctl.core.rover.rover_file import RoverModel
 from slipctl.ros import topics
 from slipctl.ros.convert import (
     WATCHDOG,
@@ -79,7 +78,6 @@ from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import shearing_radius_spec, steering_limit_spec
 from slipctl.ros.rover_source import (
     DescriptionWatch,
-    is_preset_rover,
     load_rover_param,
     rover_spec,
 )
@@ -118,21 +116,11 @@ class WheelCommandMuxNode(Node):
         self._p = declare_parameters(self, param_specs(), on_change=self._on_change)
         self._mode = Mode.parse(self._p["method"])
         self._slip_limits = SlipLimits(self._p["slip_min"], self._p["slip_max"])
-        self._rover: DrivenRover | None = None
-        self._n, self._s = 4, 4
-        self._r_s = float(self._p["shearing_radius"])
-        if self._p["rover"]:
-            self._rover = DrivenRover.from_model(load_rover_param(
-                "wheel_command_mux", str(self._p["rover"])))
-            self._n, self._s = self._rover.n_wheels, self._rover.n_steering
-            self._r_s = self._rover.r_s
-        self._zeros = np.zeros(self._n)
-        self._limiter = RateLimiter(self._limits(), self._n)
-        self._guard = NonFiniteGuard(self._n, fallback="zero")
+        self._configure(DrivenRover.from_model(load_rover_param(
+            "wheel_command_mux", str(self._p["rover"]))) if self._p["rover"] else None)
         self._stamps = SampleClock(float(self._p["input_timeout"]))
         self._log = ProblemLog(self)
         self._held = ProblemLog(self, period=10.0)
-        self._slip = np.zeros(self._n)
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
         live = ClockLiveliness(self, float(self._p["input_timeout"])) if self._sim_time else None
         self._fresh = {k: Freshness(self, self._sim_time, live)
@@ -140,7 +128,6 @@ class WheelCommandMuxNode(Node):
         self._yaw_d = 0.0                          # the latest /cmd_vel yaw rate [rad/s]
         self._targets_stamp = 0.0                  # stamp [s] of the last targets
         self._clock_watch = ClockStepWatch(ros_seconds(self))
-        self._steer = np.zeros(self._s)
         self._estop = False
         self._standstill = False                   # the latest /cmd_vel asks to stand
         self._stopped = True
@@ -159,21 +146,22 @@ class WheelCommandMuxNode(Node):
         self.create_timer(self._p["watchdog_period"], self._watchdog,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         if not self._p["rover"]:
-            preset = load_rover()
-            self._preset_joints = (preset.wheel_joints, preset.steering_joints)
             self._description = DescriptionWatch(self, self._on_description)
 
-    def _on_description(self, model: RoverModel) -> None:
-        if is_preset_rover(model, *self._preset_joints):
-            return                                   # the preset's rover
-        rover = DrivenRover.from_model(model)
-        self._rover, self._n, self._s, self._r_s = (rover, rover.n_wheels,
-                                                    rover.n_steering, rover.r_s)
+    def _configure(self, rover: DrivenRover | None) -> None:
+        """Command ``rover`` (None: the preset's four wheels and steered wheels): the
+        counts, r_s, the limiter and guard, and every per-wheel state zeroed."""
+        self._rover = rover
+        self._n, self._s = (4, 4) if rover is None else (rover.n_wheels, rover.n_steering)
+        self._r_s = float(self._p["shearing_radius"]) if rover is None else rover.r_s
         self._zeros, self._slip, self._steer = (np.zeros(self._n), np.zeros(self._n),
                                                 np.zeros(self._s))
         self._limiter = RateLimiter(self._limits(), self._n)
         self._guard = NonFiniteGuard(self._n, fallback="zero")
-        self._stop(f"rover from /robot_description: {model.name}", WATCHDOG, commanded=True)
+
+    def _on_description(self, rover: DrivenRover) -> None:
+        self._configure(rover)
+        self._stop(f"rover from /robot_description: {rover.name}", WATCHDOG, commanded=True)
 
     # ----------------------------------------------------------------- parameters
     def _limits(self, p: dict[str, Any] | None = None) -> RateLimits:

@@ -25,7 +25,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
 from slipctl.core.errors import DomainError
+from slipctl.core.rover.driven import DrivenRover
 from slipctl.core.rover.locate import rover_file_path
+from slipctl.core.rover.preset import load_rover
 from slipctl.core.rover.rover_file import RoverModel, load_rover_file, rover_from_urdf_text
 from slipctl.ros.logs import ProblemLog
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec
@@ -64,11 +66,18 @@ def is_preset_rover(model: RoverModel, wheel_joints: Sequence[str],
 
 
 class DescriptionWatch:
-    """Follows ``/robot_description``: ``on_model(model)`` for each new URDF text that
-    reads as a rover (logged and ignored otherwise)."""
+    """Follows ``/robot_description`` for a node started without a ``rover``:
+    ``on_rover(rover)`` for each new URDF text that reads as a rover other than the
+    preset's (``preset``: its wheel and steering joints, default those of
+    config/eldorado2.yaml), logged; a text that does not read is logged and ignored."""
 
-    def __init__(self, node: Node, on_model: Callable[[RoverModel], None]) -> None:
-        self._on_model = on_model
+    def __init__(self, node: Node, on_rover: Callable[[DrivenRover], None],
+                 preset: tuple[Sequence[str], Sequence[str]] | None = None) -> None:
+        if preset is None:
+            rv = load_rover()
+            preset = (rv.wheel_joints, rv.steering_joints)
+        self._preset = preset
+        self._on_rover = on_rover
         self._text: str | None = None
         self._log = ProblemLog(node)
         self._node = node
@@ -82,6 +91,12 @@ class DescriptionWatch:
         self._text = text
         try:
             model = rover_from_urdf_text(text, source=ROBOT_DESCRIPTION)
-            self._on_model(model)
+            if is_preset_rover(model, *self._preset):
+                return                         # the preset's rover: its kinematics stay
+            self._on_rover(DrivenRover.from_model(model))
         except DomainError as exc:
             self._log.error("robot_description", f"{ROBOT_DESCRIPTION} refused: {exc}")
+            return
+        self._node.get_logger().info(
+            f"rover from {ROBOT_DESCRIPTION}: {model.name}, {len(model.wheel_joints)} "
+            f"wheels, {len(model.steering_joints)} steered")
