@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from sim_bridge.meshes import pybullet_meshes
 from sim_bridge.urdf import rover_urdf
 from slipctl.core.errors import DomainError
 from slipctl.core.rover.locate import rover_file_path
@@ -160,11 +161,12 @@ def urdf_with_inertials(text: str, masses: Mapping[str, LinkMass]) -> str:
 
 def sim_rover_from_model(model: RoverModel, urdf_text: str | None = None) -> SimRover:
     """The simulator's rover from a rover file's model (docs/rovers.md): its URDF (the
-    model's file, or ``urdf_text`` for a model read from a text) with the model's link
-    masses, its joint roles, differential and limits.  Raises ParameterError (naming
-    the joint) where a limit the simulator needs is missing."""
-    if urdf_text is not None:
-        text = urdf_text
+    model's text or file, or ``urdf_text`` for a model read from a text) with the
+    meshes pybullet reads (:mod:`sim_bridge.meshes`) and the model's link masses, its
+    joint roles, differential and limits.  Raises ParameterError (naming the joint or
+    the mesh) where a limit the simulator needs is missing or a mesh cannot be used."""
+    if urdf_text is not None or model.urdf_text is not None:
+        text = urdf_text if urdf_text is not None else str(model.urdf_text)
     elif model.urdf_path is None:
         raise ParameterError(f"rover {model.name}: read from a URDF text: give the text")
     else:
@@ -173,6 +175,7 @@ def sim_rover_from_model(model: RoverModel, urdf_text: str | None = None) -> Sim
         except OSError as exc:
             raise ParameterError(f"rover {model.name}: URDF {model.urdf_path}: "
                                  f"{exc.strerror or exc}") from None
+    text = _simulated_meshes(model, text)
     wheels, steering = model.wheel_joints, model.steering_joints
     off = np.asarray(model.positions, dtype=float)
     off.setflags(write=False)
@@ -186,6 +189,17 @@ def sim_rover_from_model(model: RoverModel, urdf_text: str | None = None) -> Sim
         t_max=_limit(model, wheels, "effort", "effort"),
         steering_limit=(_limit(model, steering, "angle", "lower/upper angle")
                         if steering else math.pi / 2))
+
+
+def _simulated_meshes(model: RoverModel, text: str) -> str:
+    """``text`` with the meshes pybullet reads, by absolute path
+    (:func:`sim_bridge.meshes.pybullet_meshes`); ParameterError naming the file."""
+    try:
+        return pybullet_meshes(text, model.packages, model.urdf_path.parent
+                               if model.urdf_path is not None else None,
+                               f"URDF {model.urdf_path or model.name}")
+    except DomainError as exc:
+        raise ParameterError(f"rover {model.name}: {exc}") from None
 
 
 def sim_rover(path: str, t_max: float | None = None) -> SimRover:

@@ -19,6 +19,8 @@ A YAML file, every path relative to it::
       limits: {fl_steer: {lower: -1.0, upper: 1.0}, fl_wheel: {velocity: 3.0, effort: 15}}
       wheel_kinds: {fl_wheel: {kind: mecanum, roller_angle: 0.785}}   # default standard
       effective_track: 0.62                  # [m], skid-steer turning (docs/bags.md)
+      packages: {my_rover_description: ../my_rover_description}  # package:// and $(find)
+      xacro_args: {prefix: ""}               # with urdf: my_rover.urdf.xacro (expanded)
 
 :func:`load_rover_file` reads it (:func:`rover_from_urdf_text` a bare URDF text, such
 as a driver's ``/robot_description``, with the same keys as options) into a
@@ -39,7 +41,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +51,12 @@ import yaml
 from slipctl.core.errors import DomainError
 from slipctl.core.kinematics.chain import FIXED, PRISMATIC, REVOLUTE, JointTable
 from slipctl.core.offline.description import RoverDescription, WheelDescription
+from slipctl.core.rover.file_options import (
+    RoverFileError,
+    effective_track_option,
+    packages_option,
+    wheel_kinds_option,
+)
 from slipctl.core.rover.params import (
     ParameterError,
     SoilParams,
@@ -60,6 +68,7 @@ from slipctl.core.rover.params import (
 )
 from slipctl.core.rover.roles import Roles, assign_roles
 from slipctl.core.rover.urdf_model import MAX_MASS, UrdfError, UrdfModel, parse_urdf
+from slipctl.core.rover.xacro_file import read_urdf
 
 #: The wheel and soil presets a bare URDF is read with (:func:`rover_from_urdf_text`).
 DEFAULT_WHEEL = "ElDoradoII"
@@ -73,12 +82,8 @@ FRAME_INERTIA = 0.4 * FRAME_MASS * 0.05 ** 2
 
 _KEYS = {"name", "urdf", "wheel", "soil", "mass", "base_link", "wheel_joints",
          "steering_joints", "passive_joints", "held_joints", "differential", "limits",
-         "wheel_kinds", "effective_track"}
+         "wheel_kinds", "effective_track", "packages", "xacro_args"}
 _LIMIT_KEYS = ("lower", "upper", "velocity", "effort")
-
-
-class RoverFileError(DomainError):
-    """A rover file is malformed; the message names the file, the key and the value."""
 
 
 @dataclass(frozen=True)
@@ -110,6 +115,8 @@ class RoverModel:
     limits : per joint, ``lower``/``upper`` [rad or m], ``velocity`` [rad/s or m/s],
         ``effort`` [N m or N] (the URDF's, with the file's ``limits`` over them).
     warnings : what was defaulted, for the user to see.
+    packages : the rover file's ``packages:`` map, name -> folder (absolute).
+    urdf_text : the URDF text read (a xacro expanded), None when not kept.
     """
 
     name: str
@@ -125,6 +132,8 @@ class RoverModel:
     warnings: tuple[str, ...] = ()
     wheel_kinds: dict[str, tuple[str, float | None]] = field(default_factory=dict)
     effective_track: float | None = None
+    packages: dict[str, Path] = field(default_factory=dict)
+    urdf_text: str | None = None
 
     @property
     def base_link(self) -> str:
@@ -336,15 +345,11 @@ def rover_from_mapping(data: Mapping[str, Any], base_dir: Path, where: str = "ro
     if not isinstance(data["urdf"], str) or not data["urdf"]:
         raise RoverFileError(f"{where}: 'urdf' = {data['urdf']!r} must be a file name")
     urdf_path = (base_dir / data["urdf"]).resolve()
-    if urdf_path.suffix == ".xacro":
-        raise RoverFileError(f"{where}: urdf {urdf_path} is a xacro file: expand it first "
-                             "(xacro FILE > FILE.urdf)")
-    try:
-        text = urdf_path.read_text()
-    except OSError as exc:
-        raise RoverFileError(f"{where}: urdf {urdf_path}: {exc.strerror or exc}") from None
+    packages = packages_option(where, data.get("packages"), base_dir)
+    text = read_urdf(urdf_path, data.get("xacro_args"), packages, where)
     model = parse_urdf(text, source=f"URDF {urdf_path}")
-    return _build(model, data, where, path, urdf_path)
+    return replace(_build(model, data, where, path, urdf_path), packages=packages,
+                   urdf_text=text)
 
 
 def rover_from_urdf_text(text: str, options: Mapping[str, Any] | None = None,
@@ -413,47 +418,13 @@ def _build(model: UrdfModel, data: Mapping[str, Any], where: str, path: Path | N
                      _wheel_params(where, data["wheel"], r), _soil_params(where, data["soil"]),
                      masses, (pair[0], pair[1]) if diff is not None else None,
                      _limits(where, data.get("limits"), model), tuple(warnings),
-                     _wheel_kinds(where, data.get("wheel_kinds"), roles),
-                     _effective_track(where, data.get("effective_track")))
+                     wheel_kinds_option(where, data.get("wheel_kinds"), roles),
+                     effective_track_option(where, data.get("effective_track")))
     try:
         out.description()               # the kinds checked as the bag tools read them
     except DomainError as exc:
         raise RoverFileError(f"{where}: {exc}") from None
     return out
-
-
-def _wheel_kinds(where: str, v: Any, roles: Roles) -> dict[str, tuple[str, float | None]]:
-    """``wheel_kinds: {wheel_joint: {kind: mecanum, roller_angle: 0.785}}`` (docs/bags.md:
-    standard, mecanum or omni, roller angle [rad])."""
-    if v is None:
-        return {}
-    wheels = {w.joint for w in roles.wheels}
-    if not isinstance(v, Mapping):
-        raise RoverFileError(f"{where}: 'wheel_kinds' = {v!r} must map wheel joints to "
-                             "{kind, roller_angle}")
-    out: dict[str, tuple[str, float | None]] = {}
-    for joint, spec in v.items():
-        if joint not in wheels:
-            raise RoverFileError(f"{where}: wheel_kinds.{joint}: not a wheel joint (wheels: "
-                                 + ", ".join(sorted(wheels)) + ")")
-        if not isinstance(spec, Mapping) or set(spec) - {"kind", "roller_angle"}:
-            raise RoverFileError(f"{where}: wheel_kinds.{joint} = {spec!r}: keys are kind, "
-                                 "roller_angle")
-        kind = spec.get("kind", "standard")
-        gamma = spec.get("roller_angle", math.pi / 2 if kind == "omni" else None)
-        if gamma is not None and (isinstance(gamma, bool)
-                                  or not isinstance(gamma, int | float)):
-            raise RoverFileError(f"{where}: wheel_kinds.{joint}.roller_angle = {gamma!r} "
-                                 "must be a number [rad]")
-        out[str(joint)] = (str(kind), None if gamma is None else float(gamma))
-    return out
-
-
-def _effective_track(where: str, v: Any) -> float | None:
-    if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)
-                          or not 0.0 < v < 100.0):
-        raise RoverFileError(f"{where}: 'effective_track' = {v!r} must be in (0, 100) m")
-    return None if v is None else float(v)
 
 
 def is_rover_file(doc: Any) -> bool:
