@@ -117,12 +117,13 @@ class FoxgloveBridge(Node):
                                                clock=steady)
         try:
             self.server = FoxgloveServer(self.p["host"], int(self.p["port"]),
-                                         params=self.params, control=self.control)
+                                         params=self.params, control=self.control,
+                                         assets=self._asset)
         except ServerError as exc:
             raise NodeParameterError(f"foxglove_bridge: {exc}") from None
         spec = str(self.p["rover"])
         try:
-            rover = load_view_rover(None if spec == "auto" else spec)
+            rover = load_view_rover(None if spec == "auto" else spec, keep_package=True)
         except RoverSpecError as exc:
             raise NodeParameterError(f"foxglove_bridge: parameter 'rover' = {spec!r}: "
                                      f"{exc}") from None
@@ -154,6 +155,11 @@ class FoxgloveBridge(Node):
                                    self.control is not None, nodes)
         if warning is not None:
             self.get_logger().warning(warning)
+
+    def _asset(self, uri: str) -> bytes | None:
+        """A client's fetchAsset (SDK thread): the drawn rover's mesh ``uri``, only."""
+        derived = getattr(self, "derived", None)
+        return None if derived is None else derived.frames.asset(uri)
 
     # the server is made after the handlers that use it
     def _publish_parameters(self, params: list[Any]) -> None:
@@ -247,7 +253,7 @@ class FoxgloveBridge(Node):
                 return
             try:
                 self._use_rover(tree_from_urdf_text(
-                    msg.data, f"the graph's {dv.DESCRIPTION_TOPIC}"))
+                    msg.data, f"the graph's {dv.DESCRIPTION_TOPIC}", keep_package=True))
             except RoverSpecError as exc:
                 self.get_logger().warning(f"rover not drawn: {exc}")
 
@@ -272,7 +278,7 @@ class FoxgloveBridge(Node):
         if self.p["rover"] == "auto" and len(values) == 3 and values[2].string_value:
             spec = values[2].string_value
             try:
-                self._use_rover(load_view_rover(spec))
+                self._use_rover(load_view_rover(spec, keep_package=True))
             except RoverSpecError as exc:
                 self.get_logger().warning(f"{SIM_NODE}'s rover not drawn: {exc}")
         if self.p["terrain"] != "auto":

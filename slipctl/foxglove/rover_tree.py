@@ -38,6 +38,7 @@ from slipctl.core.errors import DomainError
 from slipctl.core.kinematics.normals import mates_from_table
 from slipctl.core.kinematics.rotations import quaternion_from_rotation
 from slipctl.core.rover.locate import rover_file_path
+from slipctl.core.rover.meshes import resolve_meshes, rewrite_mesh_uris
 from slipctl.core.rover.preset import RoverParams, load_rover
 from slipctl.core.rover.rover_file import (
     RoverModel,
@@ -82,6 +83,33 @@ def absolute_mesh_paths(urdf: str, base_dir: Path | None) -> str:
     return _FILENAME.sub(fix, urdf)
 
 
+def view_meshes(urdf: str, packages: dict[str, Path] | None, base_dir: Path | None,
+                source: str, keep_package: bool = False, strict: bool = True
+                ) -> tuple[str, dict[str, Path]]:
+    """``urdf`` as a viewer reads it, and the assets a WebSocket client may fetch.
+
+    Every mesh is resolved (:func:`slipctl.core.rover.meshes.resolve_meshes`: the
+    rover file's ``packages``, the ament index, ROS_PACKAGE_PATH, ``file://``, paths
+    relative to ``base_dir``) and written as its absolute ``file://`` URI (Foxglove's
+    and Lichtblick's desktop apps read it; a bag keeps it), except that ``package://``
+    URIs are kept with ``keep_package`` (the live bridge: the app fetches them through
+    the server's asset capability, from the web app and a remote desktop too).  The
+    assets map both the URDF's own URIs and the ``file://`` ones to the files.
+    ``strict``: a mesh that cannot be found is a PackageError naming it; otherwise it
+    is left as the URDF writes it (a driver's /robot_description, which the app may
+    resolve itself).
+    """
+    resolved = resolve_meshes(urdf, packages, base_dir, source, strict=strict)
+    assets = {**resolved, **{p.as_uri(): p for p in resolved.values()}}
+
+    def fix(uri: str) -> str:
+        if uri not in resolved or (keep_package and uri.startswith("package://")):
+            return uri
+        return resolved[uri].as_uri()
+
+    return rewrite_mesh_uris(urdf, fix), assets
+
+
 class RoverTree:
     """The transform tree and the description of one rover (see the module docstring).
 
@@ -89,11 +117,14 @@ class RoverTree:
     ----------
     model : the rover (:func:`slipctl.core.rover.rover_file.load_rover_file`).
     urdf : its URDF text, as served on /robot_description.
+    assets : the files a client may fetch, by URI (:func:`view_meshes`).
     """
 
-    def __init__(self, model: RoverModel, urdf: str) -> None:
+    def __init__(self, model: RoverModel, urdf: str,
+                 assets: dict[str, Path] | None = None) -> None:
         self.model = model
         self.urdf = urdf
+        self.assets: dict[str, Path] = dict(assets or {})
         self.name = model.name
         self.base_link = model.base_link
         u = model.urdf
@@ -149,6 +180,18 @@ class RoverTree:
             "passive_joints": list(rover.rocker_joints),
             "differential": list(rover.rocker_joints)}, source=f"rover preset {rover.name}")
         return cls(model, text)
+
+    def asset(self, uri: str) -> bytes | None:
+        """The bytes of the mesh ``uri`` names (as the URDF writes it, or its
+        ``file://`` URI); None for any other URI (only the rover's meshes are served)
+        or a file that cannot be read."""
+        path = self.assets.get(uri)
+        if path is None:
+            return None
+        try:
+            return path.read_bytes()
+        except OSError:
+            return None
 
     @property
     def joints(self) -> tuple[str, ...]:
@@ -266,11 +309,15 @@ class RoverTree:
         return c, np.array(fwd), normals
 
 
-def tree_from_urdf_text(text: str, source: str) -> RoverTree:
+def tree_from_urdf_text(text: str, source: str, keep_package: bool = False) -> RoverTree:
     """The tree of a bare URDF text (a driver's or a bag's ``/robot_description``);
-    RoverSpecError naming ``source`` when it is not a rover."""
+    RoverSpecError naming ``source`` when it is not a rover.  Its meshes that can be
+    found (the ament index, ROS_PACKAGE_PATH, ``file://``) are served as
+    :func:`view_meshes` says; the others are left as they are."""
     try:
-        return RoverTree(rover_from_urdf_text(text, source=source), text)
+        model = rover_from_urdf_text(text, source=source)
+        return RoverTree(model, *view_meshes(text, None, None, source, keep_package,
+                                             strict=False))
     except DomainError as exc:
         raise RoverSpecError(f"{source}: {exc}") from None
 
@@ -280,11 +327,13 @@ def shipped_rovers() -> list[str]:
     return sorted(p.stem for p in (config_dir() / "rovers").glob("*.yaml"))
 
 
-def load_view_rover(spec: str | None = None) -> RoverTree:
+def load_view_rover(spec: str | None = None, keep_package: bool = False) -> RoverTree:
     """The rover ``spec`` names (module docstring); None or '': :data:`DEFAULT_ROVER`.
+    Its meshes are found and served as :func:`view_meshes` says (``keep_package``:
+    the live bridge's ``package://`` URIs, answered by its asset capability).
 
     Raises RoverSpecError naming ``spec`` and the reason (missing file, not a rover,
-    a broken URDF...).
+    a broken URDF, a mesh or package not found...).
     """
     name = spec or DEFAULT_ROVER
     path = rover_file_path(name)
@@ -295,13 +344,16 @@ def load_view_rover(spec: str | None = None) -> RoverTree:
         if path.suffix.lower() == ".urdf":
             text = path.read_text()
             model = rover_from_urdf_text(text, source=f"URDF {path}")
-            return RoverTree(model, absolute_mesh_paths(text, path.resolve().parent))
+            return RoverTree(model, *view_meshes(text, None, path.resolve().parent,
+                                                 f"URDF {path}", keep_package))
         doc = yaml.safe_load(path.read_text())
         if is_rover_file(doc):
             model = load_rover_file(path)
             assert model.urdf_path is not None
-            text = model.urdf_path.read_text()
-            return RoverTree(model, absolute_mesh_paths(text, model.urdf_path.resolve().parent))
+            text = model.urdf_text or model.urdf_path.read_text()
+            return RoverTree(model, *view_meshes(text, model.packages,
+                                                 model.urdf_path.resolve().parent,
+                                                 f"URDF {model.urdf_path}", keep_package))
         if isinstance(doc, dict) and "rover" in doc:        # the old preset form
             return RoverTree.from_preset(load_rover(path))
     except (DomainError, OSError, yaml.YAMLError) as exc:

@@ -5,7 +5,9 @@
 Channels carry CDR bytes with the topic's complete ``ros2msg`` definition as schema,
 so the app decodes them as it decodes a rosbag2 MCAP.
 
-Capabilities: ``time`` always; ``parameters`` (and ``parametersSubscribe``) with a
+Capabilities: ``time`` always; ``assets`` with an asset handler (a client's
+``fetchAsset`` of a URDF's mesh URI answered with the file's bytes, or "not found");
+``parameters`` (and ``parametersSubscribe``) with a
 parameter handler (:class:`slipctl.foxglove.params.ParameterBroker`); ``clientPublish``
 with a control handler (:class:`slipctl.foxglove.control.ClientControl`), so without
 one the SDK itself refuses a client's advertisement with the status "Server does not
@@ -24,7 +26,7 @@ from __future__ import annotations
 import threading
 import time
 from collections import defaultdict
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Protocol
 
 import foxglove
@@ -117,6 +119,8 @@ class FoxgloveServer:
     host, port : where to listen (port 0: any free port, see :attr:`port`).
     params : serves the ``parameters`` capability (None: not offered).
     control : serves ``clientPublish`` (None: not offered; clients are refused).
+    assets : serves ``assets``: a URI -> its bytes, or None when there is no such asset
+        (called on SDK threads; None: not offered).
 
     Raises
     ------
@@ -126,7 +130,8 @@ class FoxgloveServer:
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8765, *,
                  params: ParameterHandler | None = None,
-                 control: ControlHandler | None = None) -> None:
+                 control: ControlHandler | None = None,
+                 assets: Callable[[str], bytes | None] | None = None) -> None:
         self.context = foxglove.Context()
         self._listener = _Listener(params, control)
         caps = [Capability.Time]
@@ -138,7 +143,7 @@ class FoxgloveServer:
             self._server = foxglove.start_server(
                 name=SERVER_NAME, host=host, port=port, context=self.context,
                 capabilities=caps, server_listener=self._listener,
-                supported_encodings=["cdr"])
+                supported_encodings=["cdr"], asset_handler=assets)
         except RuntimeError as exc:     # FoxgloveError: Failed to bind port ...
             raise ServerError(f"cannot serve on {host}:{port}: {exc}") from None
         self.host = host

@@ -63,18 +63,26 @@ def mesh_refs(text: str) -> list[MeshRef]:
 
 
 def resolve_meshes(text: str, packages: Mapping[str, Path] | None, base_dir: Path | None,
-                   source: str = "URDF", env: Mapping[str, str] | None = None
-                   ) -> dict[str, Path]:
+                   source: str = "URDF", env: Mapping[str, str] | None = None,
+                   strict: bool = True) -> dict[str, Path]:
     """Each mesh ``filename`` of ``text`` -> its file (checked to exist and be
-    readable); PackageError naming ``source``, the link and the file otherwise.
-    ``base_dir`` is the URDF's folder (relative paths), None for a bare text."""
+    readable); PackageError naming ``source``, the link and the file otherwise (not
+    ``strict``: the meshes not found are left out).  ``base_dir`` is the URDF's folder
+    (relative paths), None for a bare text."""
     out: dict[str, Path] = {}
+    seen: set[str] = set()
     for ref in mesh_refs(text):
-        if ref.uri in out:
+        if ref.uri in seen:
             continue
-        if not ref.uri:
-            raise MeshError(f"{source}: {ref.where} has no filename")
-        out[ref.uri] = resolve_uri(ref.uri, packages, base_dir, f"{source}: {ref.where}", env)
+        seen.add(ref.uri)
+        try:
+            if not ref.uri:
+                raise MeshError(f"{source}: {ref.where} has no filename")
+            out[ref.uri] = resolve_uri(ref.uri, packages, base_dir,
+                                       f"{source}: {ref.where}", env)
+        except PackageError:
+            if strict:
+                raise
     return out
 
 
