@@ -95,3 +95,30 @@ def pybullet_meshes(text: str, packages: Mapping[str, Path] | None, base_dir: Pa
                     if sub is not None:
                         vis.append(copy.deepcopy(sub))
     return ET.tostring(root, encoding="unicode")
+
+
+def describe_meshes(text: str, packages: Mapping[str, Path] | None, base_dir: Path | None,
+                    source: str = "URDF") -> str | None:
+    """One line for ``slipctl rover check``: the visual and collision meshes by format
+    and what the simulator does with them; None without meshes.  Raises as
+    :func:`pybullet_meshes` does (a mesh or package not found, a collision pybullet
+    cannot read)."""
+    refs = mesh_refs(text)
+    if not refs:
+        return None
+    pybullet_meshes(text, packages, base_dir, source)
+    files = resolve_meshes(text, packages, base_dir, source)
+    parts = []
+    for role in ("visual", "collision"):
+        count: dict[str, int] = {}
+        for r in refs:
+            if r.role == role:
+                fmt = mesh_format(files[r.uri])
+                count[fmt] = count.get(fmt, 0) + 1
+        if count:
+            kinds = ", ".join(f"{k} {n}" for k, n in sorted(count.items()))
+            dropped = role == "visual" and set(count) - VISUAL_FORMATS
+            parts.append(f"{sum(count.values())} {role} ({kinds})" + (
+                "; the simulator draws its collision shapes for "
+                + ", ".join(sorted(dropped)) if dropped else ""))
+    return "; ".join(parts) + ", all found"

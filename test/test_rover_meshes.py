@@ -242,3 +242,54 @@ def test_a_bad_packages_map_is_refused(tmp_path: Path) -> None:
     with pytest.raises(RoverFileError, match=r"'packages' = \['p'\] must map"):
         load_rover_file(f)
 
+
+
+# ------------------------------------------------------------------ slipctl commands
+
+
+def test_rover_check_says_what_the_simulator_does_with_the_meshes(
+        mesh_rover: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from slipctl.cli.main import main
+
+    assert main(["rover", "check", str(mesh_rover)]) == 0
+    out = capsys.readouterr().out
+    # 5 DAE visuals (chassis, 4 wheels), 1 binary STL collision (the wheels' cylinders
+    # are no meshes)
+    assert ("  meshes      5 visual (dae 5); the simulator draws its collision shapes for "
+            "dae; 1 collision (stl 1), all found") in out
+
+
+def test_every_command_refuses_a_missing_package_in_one_line(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from slipctl.cli.main import main
+
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    mesh_package(tmp_path / "demo_description")
+    f = rover_file(tmp_path / "r.yaml", "demo_description/urdf/mesh_rover.urdf")
+    for argv in (["rover", "check", str(f)], ["rover", "check", str(f), "--json"],
+                 ["experiment", "run", "--rover", str(f), "--x-end", "0.5",
+                  "--bag", str(tmp_path / "x.mcap")]):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "Traceback" not in err[0], argv
+        assert "package 'demo_description' not found" in err[0], argv
+
+
+def test_the_sim_node_refuses_a_missing_package_with_the_reason(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from rclpy.parameter import Parameter
+
+    from sim_bridge.node import SimBridgeNode
+    from slipctl.ros.paramspec import NodeParameterError
+    from test.rosutil import ros_context
+
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    mesh_package(tmp_path / "demo_description")
+    f = rover_file(tmp_path / "r.yaml", "demo_description/urdf/mesh_rover.urdf")
+    with ros_context() as ctx, pytest.raises(
+            NodeParameterError, match=r"parameter 'rover'.*package 'demo_description' not "
+            r"found: add it to the rover file's packages: map"):
+        SimBridgeNode(context=ctx, parameter_overrides=[Parameter("rover", value=str(f))])

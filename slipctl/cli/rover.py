@@ -76,6 +76,17 @@ def _load(path: Path) -> RoverModel:
     return load_rover_file(path)
 
 
+def _meshes(m: RoverModel) -> str | None:
+    """The rover's meshes as the simulator takes them (sim_bridge.meshes), or None;
+    a mesh or package not found is a DomainError (exit 2)."""
+    from sim_bridge.meshes import describe_meshes
+
+    if m.urdf_text is None:
+        return None
+    return describe_meshes(m.urdf_text, m.packages, m.urdf_path.parent if m.urdf_path
+                           else None, f"URDF {m.urdf_path or m.urdf.source}")
+
+
 def _fmt(v: tuple[float, ...] | list[float]) -> str:
     return "(" + ", ".join(f"{x:+.4f}" for x in v) + ")"
 
@@ -83,6 +94,7 @@ def _fmt(v: tuple[float, ...] | list[float]) -> str:
 def run_check(args: argparse.Namespace) -> int:
     """``slipctl rover check``."""
     m = _load(args.file)
+    meshes = _meshes(m)                 # refused here when the simulator could not load it
     for text in m.warnings:
         print(f"slipctl rover check: warning: {text}", file=sys.stderr)
     if args.json:
@@ -114,6 +126,8 @@ def run_check(args: argparse.Namespace) -> int:
         out.append(f"  differential {m.differential[0]} + {m.differential[1]} "
                    "(body pitch = their mean)")
     out.append("  held at 0   " + (", ".join(m.roles.held_joints) or "none"))
+    if meshes:
+        out.append(f"  meshes      {meshes}")
     out.append("  link masses [kg]")
     for name, lm in m.link_masses.items():
         out.append(f"    {name:<28} {lm.mass:9.4f}" + ("  (default)" if lm.defaulted else ""))
