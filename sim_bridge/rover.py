@@ -4,8 +4,9 @@
 motors, terramechanics contact at each), the steering joints of the steered wheels
 (position motors), the passive joints (no motor: suspension), the held joints
 (position motors at zero: deployment or walking joints) and an optional
-differential (two passive joints geared to turn opposite, as El-Dorado II's and a
-rocker-bogie's rockers).  :meth:`SimRover.from_preset` gives El-Dorado II from its
+differential (two passive joints geared to turn opposite in the body frame, as
+El-Dorado II's and a rocker-bogie's rockers; ``q_b = differential_ratio * q_a`` in joint
+coordinates).  :meth:`SimRover.from_preset` gives El-Dorado II from its
 preset, exactly as the simulator always built it; :func:`sim_rover_from_model` any
 rover of a rover file (docs/rovers.md).
 """
@@ -45,12 +46,15 @@ class SimRover:
         (empty for a skid-steer rover).
     passive_joints : joints without a motor (suspension).
     held_joints : actuated joints held at zero position.
-    differential : two passive joints geared to ``q_a = -q_b``, or None.
+    differential : two passive joints ``(a, b)`` geared to ``q_b = differential_ratio *
+        q_a``, or None.
     wheel, soil : the wheel-soil model's parameters.
     mass : whole-rover mass [kg] (the static sinkage at the start pose).
     wheel_offsets : (n, 3) wheel centres in base_link at zero joint values [m].
     omega_max : wheel speed limit [rad/s]; t_max : wheel torque limit [N*m];
     steering_limit : steering angle limit [rad].
+    differential_ratio : the differential's joint-coordinate ratio [-] (-1: parallel
+        axes, El-Dorado II; +1: through a frame turned by pi).
     """
 
     name: str
@@ -67,6 +71,7 @@ class SimRover:
     omega_max: float
     t_max: float
     steering_limit: float
+    differential_ratio: float = -1.0
 
     def __post_init__(self) -> None:
         n = len(self.wheel_joints)
@@ -85,6 +90,17 @@ class SimRover:
                                  "must join two passive joints")
         for field in ("mass", "omega_max", "t_max", "steering_limit"):
             _check(f"rover.{field}", getattr(self, field), 0.0, None, lo_open=True)
+        r = self.differential_ratio
+        if not (math.isfinite(r) and 0.01 <= abs(r) <= 100.0):
+            raise ParameterError(f"rover {self.name}: differential_ratio {r!r} must be a "
+                                 "finite number with 0.01 <= |ratio| <= 100")
+
+    @property
+    def gear_ratio(self) -> float:
+        """pybullet's JOINT_GEAR ratio for the differential: the constraint holds
+        ``qdot_a + gear_ratio * qdot_b = 0``; with ``q_b = k q_a`` that is ``-1 / k``
+        (+1 for El-Dorado II's ``q_b = -q_a``)."""
+        return -1.0 / self.differential_ratio
 
     @property
     def n_wheels(self) -> int:
@@ -136,10 +152,39 @@ def _limit(model: RoverModel, joints: tuple[str, ...], key: str, what: str) -> f
     return min(values)
 
 
+#: Mass pybullet gets for a massless link [kg]: pybullet takes a mass-0 base as static
+#: and freezes a moving link of mass 0 (a joint that never turns).  Negligible against a
+#: rover (1 g; 1 kg and more for any rover).
+SIM_MASSLESS_MASS = 1.0e-3
+#: Its inertia about each axis [kg m^2] (a 5 cm solid sphere of that mass).
+SIM_MASSLESS_INERTIA = 0.4 * SIM_MASSLESS_MASS * 0.05 ** 2
+
+
+def _tiny(m: LinkMass | None) -> LinkMass:
+    i = SIM_MASSLESS_INERTIA
+    return LinkMass(SIM_MASSLESS_MASS, m.com if m is not None else (0.0, 0.0, 0.0),
+                    ((i, 0.0, 0.0), (0.0, i, 0.0), (0.0, 0.0, i)), False, False)
+
+
+def sim_link_masses(model: RoverModel) -> dict[str, LinkMass]:
+    """What pybullet gets per link of the model's URDF: the model's link masses (below
+    the base link), the URDF's inertial (repaired) for a link above it, and
+    :data:`SIM_MASSLESS_MASS` for a massless link (URDF spec: no ``<inertial>``, or mass
+    0).  A massless link on a fixed joint adds nothing; its fixed children (a Husky's
+    ``inertial_link``) carry the body's mass."""
+    out: dict[str, LinkMass] = {}
+    for name, link in model.urdf.links.items():
+        m = model.link_masses.get(name)
+        if m is None and link.inertial is not None:
+            m = LinkMass(link.inertial.mass, link.inertial.com, link.inertial.inertia)
+        out[name] = m if m is not None and m.mass > 0.0 else _tiny(m)
+    return out
+
+
 def urdf_with_inertials(text: str, masses: Mapping[str, LinkMass]) -> str:
     """The URDF ``text`` with every link of ``masses`` given that ``<inertial>`` (mass
     [kg], centre of mass [m] and inertia [kg m^2] in the link frame): what pybullet
-    loads, so that defaulted and rescaled masses are the ones simulated."""
+    loads, so that defaulted, repaired and rescaled masses are the ones simulated."""
     root = ET.fromstring(text)
     for link in root.iter("link"):
         m = masses.get(link.get("name", ""))
@@ -177,7 +222,7 @@ def sim_rover_from_model(model: RoverModel, urdf_text: str | None = None) -> Sim
     off = np.asarray(model.positions, dtype=float)
     off.setflags(write=False)
     return SimRover(
-        name=model.name, urdf=urdf_with_inertials(text, model.link_masses),
+        name=model.name, urdf=urdf_with_inertials(text, sim_link_masses(model)),
         wheel_joints=wheels, steering_joints=steering,
         passive_joints=tuple(model.roles.passive_joints),
         held_joints=tuple(model.roles.held_joints), differential=model.differential,
@@ -185,7 +230,8 @@ def sim_rover_from_model(model: RoverModel, urdf_text: str | None = None) -> Sim
         omega_max=_limit(model, wheels, "velocity", "velocity"),
         t_max=_limit(model, wheels, "effort", "effort"),
         steering_limit=(_limit(model, steering, "angle", "lower/upper angle")
-                        if steering else math.pi / 2))
+                        if steering else math.pi / 2),
+        differential_ratio=model.differential_ratio)
 
 
 def sim_rover(path: str, t_max: float | None = None) -> SimRover:

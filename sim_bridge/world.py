@@ -7,10 +7,12 @@ wraps.  It owns one pybullet physics client in DIRECT mode (no GUI):
   preset ``config/eldorado2.yaml``), any number of wheels, joints found by name;
 * the **differential** (El-Dorado II's rockers): a pybullet gear constraint
   (``JOINT_GEAR``) between the two joined links.  Bullet's gear row is
-  ``qdot_A + ratio*qdot_B = 0``; with
-  ``ratio = +1`` it holds ``q_left = -q_right`` (in the brief's "q_left = ratio*q_right"
-  wording that is ratio -1), so the body pitch is the mean of the rocker pitches.
-  A small position-error correction (``erp``) keeps ``q_left + q_right`` from drifting;
+  ``qdot_A + ratio*qdot_B = 0``; the rover's joint-coordinate ratio ``q_B = k q_A``
+  (:attr:`SimRover.differential_ratio`) gives ``ratio = -1/k``
+  (:attr:`SimRover.gear_ratio`): ``+1`` for El-Dorado II's ``q_left = -q_right``, ``-1``
+  for a right rocker whose frame is turned by pi (``q_right = +q_left``); either way the
+  rockers turn opposite in the body frame and the body pitch is the mean of theirs.
+  A small position-error correction (``erp``) keeps ``q_A + ratio q_B`` from drifting;
 * wheel motors: ``VELOCITY_CONTROL`` with the torque limit ``t_max``; the applied
   torque is read back each step (``numSubSteps = 0``: with sub-steps pybullet's motor
   limit and its reported torque disagree);
@@ -144,7 +146,8 @@ class SimWorld:
                                        jointType=pb.JOINT_GEAR, jointAxis=[0, 1, 0],
                                        parentFramePosition=[0, 0, 0],
                                        childFramePosition=[0, 0, 0], physicsClientId=c)
-            pb.changeConstraint(gear, gearRatio=1.0, maxForce=1e4, erp=cfg.differential_erp,
+            pb.changeConstraint(gear, gearRatio=rv.gear_ratio, maxForce=1e4,
+                                erp=cfg.differential_erp,
                                 physicsClientId=c)
         n_p = len(self._passive)
         if n_p:

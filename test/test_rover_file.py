@@ -219,17 +219,20 @@ def test_defaults_on_a_plain_urdf(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert d["held_joints"] == ["mast_joint"]
     assert d["wheels"][0]["position"] == pytest.approx([0.25, 0.2, -0.15])
     assert d["wheels"][0]["radius"] == 0.1 and d["wheel"]["r"] == 0.1
-    # mast: a 0.1 m cube of 1000 kg/m^3 = 1 kg; imu: a frame, FRAME_MASS
-    assert d["links"]["mast"] == {"mass": pytest.approx(DEFAULT_DENSITY * 1e-3),
-                                  "defaulted": True}
-    assert d["links"]["imu"] == {"mass": FRAME_MASS, "defaulted": True}
-    assert "without <inertial>: mast" in err and "nor primitive shapes: imu" in err
-    # 9 links of 1 kg, the 1 kg mast and the 0.01 kg imu
-    assert d["mass"] == pytest.approx(10.01)
+    # links without <inertial> are massless (URDF spec; this test used to expect a
+    # 1000 kg/m^3 solid for the mast and FRAME_MASS for the imu, with a warning each):
+    # mass 0, no warning, listed in massless_links
+    assert d["links"]["mast"] == {"mass": 0.0, "defaulted": False, "inertial": False}
+    assert d["links"]["imu"] == {"mass": 0.0, "defaulted": False, "inertial": False}
+    assert d["massless_links"] == ["imu", "mast"]
+    assert "inertial" not in err
+    # the 9 links of 1 kg: the URDF's own sum
+    assert d["mass"] == pytest.approx(9.0)
     # mass: scales everything, inertias too
-    m = load_rover_file(write(tmp_path, plain_urdf(), "  mass: 20.02\n"))
-    assert m.mass == pytest.approx(20.02)
+    m = load_rover_file(write(tmp_path, plain_urdf(), "  mass: 18.0\n"))
+    assert m.mass == pytest.approx(18.0)
     assert m.link_masses["base_link"].inertia[0][0] == pytest.approx(0.02)
+    assert m.link_masses["mast"].mass == 0.0
     # a suspension joint with an effort limit is held, and said so
     f = write(tmp_path, plain_urdf().replace('<origin xyz="0 0.2 0"/><axis xyz="0 1 0"/>'
                                              '<limit lower="-1" upper="1" effort="0"',
@@ -406,7 +409,9 @@ def test_a_bare_urdf_with_the_defaults(tmp_path: Path,
     np.testing.assert_allclose([w["position"] for w in d["wheels"]], foreign.POSITIONS,
                                atol=1e-9)
     assert d["wheel"]["preset"] == DEFAULT_WHEEL and d["soil"] == DEFAULT_SOIL
-    assert "no wheel given" in err and "without <inertial>" in err
+    # no link has an <inertial>: a bare URDF takes its shapes' masses, said (a rover file
+    # is refused until it gives mass:, test_massless_links_follow_the_urdf_spec)
+    assert "no wheel given" in err and "links weigh 0 kg: masses from their shapes" in err
     m = rover_from_urdf_text(foreign.urdf_text(), {"wheel": "Wh11", "mass": 30.0})
     assert m.wheel.name == "Wh11" and m.wheel.r == pytest.approx(foreign.RADIUS)
     assert m.mass == pytest.approx(30.0) and m.path is None and m.urdf_path is None

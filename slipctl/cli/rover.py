@@ -25,9 +25,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                     "soil. A broken or ambiguous model is refused with the element and the "
                     "reason (exit status 2).",
         epilog="example: slipctl rover check config/rovers/rocker_bogie6.yaml --json")
-    c.add_argument("file", type=Path,
-                   help="the rover file (YAML), or a bare URDF (read with the defaults, "
-                        "wheel preset ElDoradoII and soil hit_lss1_ding2015)")
+    c.add_argument("file",
+                   help="the rover file (YAML), the name of a shipped one of config/rovers/ "
+                        "(rocker_bogie6), or a bare URDF (read with the defaults, wheel "
+                        "preset ElDoradoII and soil hit_lss1_ding2015)")
     c.add_argument("--json", action="store_true", help="print JSON instead of text")
     c.set_defaults(func=run_check)
     r = rsub.add_parser(
@@ -39,7 +40,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                     "joint names. This is how a real rover is wired to the controller.",
         epilog="example: slipctl rover ros2-control config/rovers/skid4.yaml -o "
                "out/skid4_controllers.yaml")
-    r.add_argument("file", type=Path, help="the rover file (YAML), or a bare URDF")
+    r.add_argument("file", help="the rover file (YAML), the name of a shipped one, or a "
+                                "bare URDF")
     r.add_argument("-o", "--output", type=Path, default=None,
                    help="write here (default: print to stdout)")
     r.add_argument("--update-rate", type=int, default=100,
@@ -55,7 +57,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                     "much more work equal slip (M2, Eq. 13) needs than the Eq. 11 optimum on "
                     "a 12 deg slope and a 20 deg bump (a few seconds per rover).",
         epilog="example: slipctl rover table --write-docs")
-    t.add_argument("files", type=Path, nargs="*", help="rover files (default: the shipped)")
+    t.add_argument("files", nargs="*",
+                   help="rover files or shipped names (default: the shipped)")
     t.add_argument("--write-docs", action="store_true",
                    help="also rewrite the 'rovers-table' section of DOCS/rovers.md")
     t.add_argument("--docs-dir", type=Path, default=Path("docs"),
@@ -63,10 +66,18 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     t.set_defaults(func=run_table)
 
 
-def _load(path: Path) -> RoverModel:
-    """A rover file, or a bare URDF (``.urdf``, ``.xml``) with the defaults."""
+def _load(spec: str | Path) -> RoverModel:
+    """A rover file or a shipped rover's name, or a bare URDF (``.urdf``, ``.xml``) with
+    the defaults."""
+    from slipctl.core.rover.locate import rover_file_path
     from slipctl.core.rover.rover_file import RoverFileError, load_rover_file, rover_from_urdf_text
+    from slipctl.paths import config_dir
 
+    path = rover_file_path(str(spec))
+    if not path.exists() and path.suffix == "" and len(path.parts) == 1:
+        names = ", ".join(sorted(p.stem for p in (config_dir() / "rovers").glob("*.yaml")))
+        raise RoverFileError(f"rover {spec}: no such file, nor a shipped rover of "
+                             f"config/rovers/ ({names})")
     if path.suffix.lower() in (".urdf", ".xml"):
         try:
             text = path.read_text()
@@ -112,13 +123,30 @@ def run_check(args: argparse.Namespace) -> int:
     out.append("  passive     " + (", ".join(m.roles.passive_joints) or "none"))
     if m.differential:
         out.append(f"  differential {m.differential[0]} + {m.differential[1]} "
-                   "(body pitch = their mean)")
+                   f"(body pitch = their mean; q_b = {m.differential_ratio:+g} q_a)")
+    if m.rigid:
+        out.append("  suspension  none: a rigid rover (no passive joint between the body and "
+                   "the wheels)")
     out.append("  held at 0   " + (", ".join(m.roles.held_joints) or "none"))
+    out += _interfaces(m)
     out.append("  link masses [kg]")
     for name, lm in m.link_masses.items():
-        out.append(f"    {name:<28} {lm.mass:9.4f}" + ("  (default)" if lm.defaulted else ""))
+        out.append(f"    {name:<28} {lm.mass:9.4f}" + ("  (default)" if lm.defaulted else "")
+                   + ("  (no <inertial>: massless)" if name in m.massless_links else ""))
+    if m.massless_links:
+        out.append("  massless    " + ", ".join(m.massless_links)
+                   + " (no <inertial>: massless in the URDF spec)")
     print("\n".join(out))
     return 0
+
+
+def _interfaces(m: RoverModel) -> list[str]:
+    """The ``interfaces`` lines of ``rover check`` (what the URDF declares)."""
+    u = m.urdf
+    if not u.declares_interfaces:
+        return ["  interfaces  none declared (no <ros2_control> or <transmission> block)"]
+    return ["  interfaces  (<ros2_control>/<transmission>)"] + [
+        f"    {n}: {i.describe()}" for n, i in u.interfaces.items()]
 
 
 def run_ros2_control(args: argparse.Namespace) -> int:
@@ -211,10 +239,12 @@ def quasistatic_table(files: list[Path]) -> str:
 
 def run_table(args: argparse.Namespace) -> int:
     """``slipctl rover table``."""
+    from slipctl.core.rover.locate import rover_file_path
     from slipctl.docsgen import update_section
     from slipctl.paths import config_dir
 
-    files = list(args.files) or sorted((config_dir() / "rovers").glob("*.yaml"))
+    files = ([rover_file_path(f) for f in args.files]
+             or sorted((config_dir() / "rovers").glob("*.yaml")))
     text = rovers_table(files)
     sys.stdout.write(text)
     if args.write_docs:

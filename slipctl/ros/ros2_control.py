@@ -13,6 +13,13 @@ docs/interfaces.md (:mod:`slipctl.ros.topics`):
   (left out for a rover without steering: a forward controller needs a joint).
 
 The controller names are taken from the topic constants, so the two cannot drift.
+
+Where the URDF declares its joints' interfaces (``<ros2_control>`` or ROS-1
+``<transmission>`` blocks, :mod:`slipctl.core.rover.urdf_interfaces`), the YAML only
+uses joints with the right one: each wheel needs a ``velocity`` command interface and
+each steering joint a ``position`` one.  Anything else (a wheel with only an
+``effort`` interface, say) is refused with :class:`InterfaceError`, one line saying
+what our driver interface needs, since a controller_manager could not load the YAML.
 """
 
 from __future__ import annotations
@@ -26,6 +33,32 @@ from slipctl.core.rover.rover_file import RoverModel
 from slipctl.ros.topics import JOINT_STATES, STEERING_COMMANDS, WHEEL_COMMANDS
 
 JOINT_STATE_BROADCASTER = "joint_state_broadcaster"
+
+
+class InterfaceError(DomainError):
+    """The URDF's declared command interfaces do not fit our driver interface."""
+
+
+def check_interfaces(rover: RoverModel) -> None:
+    """Raise InterfaceError when the URDF declares interfaces and a wheel lacks a
+    velocity command interface or a steering joint a position one (module docstring)."""
+    u = rover.urdf
+    if not u.declares_interfaces:
+        return
+    bad = []
+    for joints, needed in ((rover.wheel_joints, "velocity"),
+                           (rover.steering_joints, "position")):
+        for j in joints:
+            if needed not in u.commands(j):
+                bad.append(f"{j} (command: {', '.join(u.commands(j)) or 'none'})")
+    if bad:
+        raise InterfaceError(
+            f"{rover.urdf.source}: the URDF's <ros2_control>/<transmission> interfaces do not "
+            f"fit slipctl's driver interface: {'; '.join(bad)}. It needs a velocity command "
+            "interface on each wheel joint and a position one on each steering joint "
+            "(JointGroupVelocityController, JointGroupPositionController): add "
+            "<command_interface name=\"velocity\"/> (or \"position\") to those joints, or "
+            "put a velocity loop in the hardware interface")
 
 
 def forward_controller_name(topic: str) -> str:
@@ -60,7 +93,10 @@ def controllers_mapping(rover: RoverModel, update_rate: int = 100) -> dict[str, 
 
 
 def controllers_yaml(rover: RoverModel, update_rate: int = 100) -> str:
-    """The controllers YAML text, with a header saying what each joint needs."""
+    """The controllers YAML text, with a header saying what each joint needs (and what
+    the URDF declares); raises InterfaceError (see :func:`check_interfaces`)."""
+    check_interfaces(rover)
+
     def names(seq: tuple[str, ...]) -> str:
         return ", ".join(seq) or "none"
 
@@ -80,6 +116,9 @@ def controllers_yaml(rover: RoverModel, update_rate: int = 100) -> str:
         f"#   passive ({names(rover.roles.passive_joints)}): state position, velocity",
         f"#   held at 0 by the hardware, not commanded ({names(rover.roles.held_joints)})",
         "# Also needed beside it: /odom (nav_msgs/Odometry) from the rover's odometry."]
+    if rover.urdf.declares_interfaces:
+        head.append("# The URDF declares (<ros2_control>/<transmission>):")
+        head += [f"#   {n}: {i.describe()}" for n, i in rover.urdf.interfaces.items()]
     body = yaml.safe_dump(controllers_mapping(rover, update_rate), sort_keys=False,
                           default_flow_style=False)
     return "\n".join(head) + "\n" + body

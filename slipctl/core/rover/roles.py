@@ -9,11 +9,19 @@ defaults that work on plain URDFs:
   is the cylinder's (all wheels within 1 %); the centre is the wheel joint's frame
   origin in the base link's frame with every joint at zero [m];
 * **passive** (free suspension) joints: every other movable joint with ``<limit
-  effort="0">``;
+  effort="0">``, both joints of a ``<mimic>`` pair whose axes are not vertical (a
+  rocker pair: :mod:`slipctl.core.rover.couplings`), and, in a URDF with
+  ``<ros2_control>`` or ``<transmission>`` blocks, every movable joint they give no
+  command interface;
 * **steering**: for each wheel, the nearest revolute or continuous joint above it
   (between the base and the wheel) that is neither passive nor held and whose axis
   is within :data:`STEERING_CONE_DEG` of the base link's z axis; none if there is none;
 * **held**: every other movable joint (a deployment or walking joint), held at 0.
+
+Where the URDF declares command interfaces (:mod:`slipctl.core.rover.urdf_interfaces`)
+and some wheel candidate has one, the wheels are the candidates with a command
+interface (a velocity one, for our driver interface); a candidate without one is a
+free wheel, passive.  Interfaces decide over ``effort="0"``.
 
 Refused, naming the joint and the reason (:class:`UrdfError`): no wheels; wheel radii
 differing beyond 1 %; a wheel with no chain of joints to the base link; a wheel whose
@@ -100,9 +108,12 @@ def _names(model: UrdfModel, names: Sequence[str] | None, what: str) -> list[str
 
 def _default_wheels(model: UrdfModel, taken: set[str]) -> list[str]:
     out = []
-    for j in map(model.joint, model.document_order or model.joint_names):
-        if j.kind != "continuous" or model.links[j.child].cylinder is None or j.name in taken:
-            continue
+    cands = [j for j in map(model.joint, model.document_order or model.joint_names)
+             if j.kind == "continuous" and model.links[j.child].cylinder is not None
+             and j.name not in taken]
+    if model.declares_interfaces and any(model.commands(j.name) for j in cands):
+        return [j.name for j in cands if model.commands(j.name)]
+    for j in cands:
         if j.effort == 0.0:
             raise UrdfError(f"{model.source}: joint {j.name!r} is continuous with a cylinder "
                             "(a wheel) but has effort limit 0 (passive): name the wheels "
@@ -140,6 +151,20 @@ def _wheel(model: UrdfModel, base: str, j: UrdfJoint) -> WheelRole:
     return WheelRole(j.name, j.child, cyl.radius, (round(float(p[0]), 12),
                                                    round(float(p[1]), 12), round(float(p[2]), 12)),
                      None, tuple(c.name for c in chain))
+
+
+def _mimic_pairs(model: UrdfModel, base: str) -> set[str]:
+    """The joints of ``<mimic>`` pairs whose axes are both off the vertical (rockers)."""
+    out: set[str] = set()
+    for j in model.joints:
+        if j.mimic is None:
+            continue
+        other = model.joint(j.mimic.joint)
+        if (model.chain(base, j.child) is not None and model.chain(base, other.child)
+                is not None and not _is_vertical(model, base, j)
+                and not _is_vertical(model, base, other)):
+            out |= {j.name, other.name}
+    return out
 
 
 def _is_vertical(model: UrdfModel, base: str, j: UrdfJoint) -> bool:
@@ -231,8 +256,11 @@ def assign_roles(model: UrdfModel, base_link: str | None = None,
             f"{w.joint} {w.radius:g} m" for w in wheels))
     below = {j.name for j in model.joints if model.chain(base, j.child) is not None}
     wheel_set = {w.joint for w in wheels}
+    coupled = _mimic_pairs(model, base)
     passive = list(lists["passive"]) + [
-        j.name for j in model.joints if j.movable and j.name in below and j.effort == 0.0
+        j.name for j in model.joints if j.movable and j.name in below
+        and (j.effort == 0.0 or j.name in coupled
+             or (model.declares_interfaces and not model.commands(j.name)))
         and j.name not in wheel_set and j.name not in role_of]
     excluded = set(passive) | set(lists["held"]) | wheel_set
     wheels = _steering(model, base, wheels, dict(steering_joints or {}), excluded)

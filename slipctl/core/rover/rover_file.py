@@ -9,13 +9,15 @@ A YAML file, every path relative to it::
                                   # mapping {b, h, n_lugs, lambda_s}; radius from the URDF
       soil: hit_lss1_ding2015     # preset of config/soils.yaml
       mass: 60.0                  # optional [kg]: scale the URDF's inertials to this total
+                                  # (needed only when the URDF's links weigh 0)
       # optional, for what the URDF leaves ambiguous (defaults: slipctl.core.rover.roles)
       base_link: base_link
       wheel_joints: [fl_wheel, ...]          # wheel order of every per-wheel array
       steering_joints: {fl_wheel: fl_steer, ml_wheel: null}
       passive_joints: [rocker_l, rocker_r]   # free suspension
       held_joints: [mast_joint]              # held at 0
-      differential: [rocker_l, rocker_r]     # body pitch = mean of the two (q_a = -q_b)
+      differential: [rocker_l, rocker_r]     # body pitch = mean of the two (default: a
+                                             # <mimic> pair turning opposite ways)
       limits: {fl_steer: {lower: -1.0, upper: 1.0}, fl_wheel: {velocity: 3.0, effort: 15}}
       wheel_kinds: {fl_wheel: {kind: mecanum, roller_angle: 0.785}}   # default standard
       effective_track: 0.62                  # [m], skid-steer turning (docs/bags.md)
@@ -29,14 +31,22 @@ from the URDF) and the soil.  :meth:`RoverModel.joint_table` is the general Eq. 
 input (:class:`slipctl.core.kinematics.chain.JointTable`); :meth:`RoverModel.description`
 is what the bag tools read.
 
-Links without ``<inertial>`` get a warning and a default: a solid of
-:data:`DEFAULT_DENSITY` filling their collision (else visual) boxes, cylinders and
-spheres, with the inertia of a sphere of that volume; a link with no such geometry
-(a frame, or a mesh) gets :data:`FRAME_MASS` and :data:`FRAME_INERTIA`.
+What a valid URDF leaves out is read as the URDF spec says, or defaulted with a
+warning, never refused:
+
+* links without ``<inertial>`` are massless; ``mass:`` is needed only when the whole
+  rover weighs 0 (then the masses come from the shapes, :mod:`slipctl.core.rover.masses`);
+* an inertia tensor a little off the triangle inequality is repaired, with one warning
+  (:mod:`slipctl.core.rover.inertia`);
+* a wheel or steering joint without velocity, effort or travel limits gets the
+  controller's defaults, with a warning (:mod:`slipctl.core.rover.limits`);
+* a ``<mimic>`` rocker pair turning opposite ways is the differential
+  (:mod:`slipctl.core.rover.couplings`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -49,6 +59,16 @@ import yaml
 from slipctl.core.errors import DomainError
 from slipctl.core.kinematics.chain import FIXED, PRISMATIC, REVOLUTE, JointTable
 from slipctl.core.offline.description import RoverDescription, WheelDescription
+from slipctl.core.rover.couplings import differential as find_differential
+from slipctl.core.rover.limits import LimitsError, file_limits, with_defaults
+from slipctl.core.rover.masses import (
+    DEFAULT_DENSITY,
+    FRAME_INERTIA,
+    FRAME_MASS,
+    LinkMass,
+    link_masses,
+    massless_links,
+)
 from slipctl.core.rover.params import (
     ParameterError,
     SoilParams,
@@ -59,37 +79,23 @@ from slipctl.core.rover.params import (
     wheel_preset,
 )
 from slipctl.core.rover.roles import Roles, assign_roles
-from slipctl.core.rover.urdf_model import MAX_MASS, UrdfError, UrdfModel, parse_urdf
+from slipctl.core.rover.urdf_model import MAX_MASS, UrdfModel, parse_urdf
+
+__all__ = ["DEFAULT_DENSITY", "DEFAULT_SOIL", "DEFAULT_WHEEL", "FRAME_INERTIA",
+           "FRAME_MASS", "LinkMass", "RoverFileError", "RoverModel", "is_rover_file",
+           "link_masses", "load_rover_file", "rover_from_mapping", "rover_from_urdf_text"]
 
 #: The wheel and soil presets a bare URDF is read with (:func:`rover_from_urdf_text`).
 DEFAULT_WHEEL = "ElDoradoII"
 DEFAULT_SOIL = "hit_lss1_ding2015"
-#: Density of the default solid of a link without ``<inertial>`` [kg/m^3] (water).
-DEFAULT_DENSITY = 1000.0
-#: Mass of a link without ``<inertial>`` and without primitive geometry [kg].
-FRAME_MASS = 0.01
-#: Its inertia (a 5 cm solid sphere of FRAME_MASS) [kg m^2].
-FRAME_INERTIA = 0.4 * FRAME_MASS * 0.05 ** 2
 
 _KEYS = {"name", "urdf", "wheel", "soil", "mass", "base_link", "wheel_joints",
          "steering_joints", "passive_joints", "held_joints", "differential", "limits",
          "wheel_kinds", "effective_track"}
-_LIMIT_KEYS = ("lower", "upper", "velocity", "effort")
 
 
 class RoverFileError(DomainError):
     """A rover file is malformed; the message names the file, the key and the value."""
-
-
-@dataclass(frozen=True)
-class LinkMass:
-    """A link's mass [kg], centre of mass in the link frame [m], inertia about it in the
-    link frame [kg m^2] (3 x 3 nested tuples), and whether it is a default."""
-
-    mass: float
-    com: tuple[float, float, float]
-    inertia: tuple[tuple[float, ...], ...]
-    defaulted: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,10 +112,13 @@ class RoverModel:
     wheel : the wheel, its radius ``r`` [m] the URDF's (mean over the wheels).
     soil : the soil.
     link_masses : per link below the base link, after the ``mass`` scaling.
-    differential : two passive joints whose mean is the body pitch, or None.
+    differential : two passive joints ``(a, b)`` whose mean is the body pitch, or None.
     limits : per joint, ``lower``/``upper`` [rad or m], ``velocity`` [rad/s or m/s],
-        ``effort`` [N m or N] (the URDF's, with the file's ``limits`` over them).
-    warnings : what was defaulted, for the user to see.
+        ``effort`` [N m or N] (the URDF's, with the file's ``limits`` over them, and the
+        defaults of :mod:`slipctl.core.rover.limits` for wheels and steering).
+    warnings : what was defaulted or repaired, for the user to see.
+    differential_ratio : ``q_b = differential_ratio * q_a`` in joint coordinates [-]
+        (-1: parallel axes; +1: through a frame turned by pi).
     """
 
     name: str
@@ -125,6 +134,18 @@ class RoverModel:
     warnings: tuple[str, ...] = ()
     wheel_kinds: dict[str, tuple[str, float | None]] = field(default_factory=dict)
     effective_track: float | None = None
+    differential_ratio: float = -1.0
+
+    @property
+    def massless_links(self) -> tuple[str, ...]:
+        """Links without ``<inertial>``: massless (URDF spec)."""
+        return massless_links(self.link_masses)
+
+    @property
+    def rigid(self) -> bool:
+        """No passive joint between the body and the wheels: no suspension."""
+        on_chains = {n for w in self.roles.wheels for n in w.chain}
+        return not any(p in on_chains for p in self.roles.passive_joints)
 
     @property
     def base_link(self) -> str:
@@ -200,63 +221,18 @@ class RoverModel:
             "passive_joints": list(self.roles.passive_joints),
             "held_joints": list(self.roles.held_joints),
             "differential": list(self.differential) if self.differential else None,
+            "differential_ratio": self.differential_ratio if self.differential else None,
+            "rigid": self.rigid,
             "mass": self.mass,
-            "links": {n: {"mass": m.mass, "defaulted": m.defaulted}
+            "links": {n: {"mass": m.mass, "defaulted": m.defaulted, "inertial": m.inertial}
                       for n, m in self.link_masses.items()},
+            "massless_links": list(self.massless_links),
+            "interfaces": {n: {"command": list(i.command), "state": list(i.state)}
+                           for n, i in self.urdf.interfaces.items()},
             "wheel": {"preset": self.wheel.name, "r": self.wheel.r, "b": self.wheel.b,
                       "h": self.wheel.h, "n_lugs": self.wheel.n_lugs,
                       "lambda_s": self.wheel.lambda_s, "r_s": self.wheel.r_s},
             "soil": self.soil.name, "warnings": list(self.warnings)}
-
-
-# ------------------------------------------------------------------------------- masses
-
-
-def _default_mass(model: UrdfModel, name: str) -> LinkMass:
-    vol = model.links[name].volume
-    if vol is not None and vol > 0:
-        m = DEFAULT_DENSITY * vol
-        r = (3.0 * vol / (4.0 * math.pi)) ** (1.0 / 3.0)
-        i = 0.4 * m * r * r
-    else:
-        m, i = FRAME_MASS, FRAME_INERTIA
-    return LinkMass(m, (0.0, 0.0, 0.0), ((i, 0.0, 0.0), (0.0, i, 0.0), (0.0, 0.0, i)), True)
-
-
-def link_masses(model: UrdfModel, base: str, total: float | None = None
-                ) -> tuple[dict[str, LinkMass], list[str]]:
-    """Masses of the base link and the links below it, scaled to ``total`` [kg] when
-    given; and the warnings for the defaulted ones."""
-    names = [base] + [j.child for j in model.joints if model.chain(base, j.child)]
-    out: dict[str, LinkMass] = {}
-    framed: list[str] = []
-    solid: list[str] = []
-    for n in names:
-        inert = model.links[n].inertial
-        if inert is None:
-            out[n] = _default_mass(model, n)
-            (solid if model.links[n].volume else framed).append(n)
-        else:
-            out[n] = LinkMass(inert.mass, inert.com, inert.inertia)
-    warnings = []
-    if solid:
-        warnings.append(f"links without <inertial>: {', '.join(solid)}: a solid of "
-                        f"{DEFAULT_DENSITY:g} kg/m^3 filling their shapes")
-    if framed:
-        warnings.append(f"links without <inertial> nor primitive shapes: {', '.join(framed)}"
-                        f": {FRAME_MASS:g} kg each")
-    s = sum(m.mass for m in out.values())
-    if total is not None:
-        if s <= 0:
-            raise UrdfError(f"{model.source}: mass {total:g} kg given but the links weigh 0")
-        k = total / s
-        out = {n: LinkMass(m.mass * k, m.com, tuple(tuple(v * k for v in row)
-                                                    for row in m.inertia), m.defaulted)
-               for n, m in out.items()}
-    elif s <= 0:
-        raise UrdfError(f"{model.source}: the links below {base!r} weigh 0 kg; give the "
-                        "rover's mass (mass:)")
-    return out, warnings
 
 
 # ------------------------------------------------------------------------------- the file
@@ -266,34 +242,6 @@ def _str_list(where: str, key: str, v: Any) -> list[str]:
     if not isinstance(v, list) or not all(isinstance(x, str) and x for x in v):
         raise RoverFileError(f"{where}: '{key}' = {v!r} must be a list of joint names")
     return v
-
-
-def _limits(where: str, v: Any, model: UrdfModel) -> dict[str, dict[str, float | None]]:
-    out = {j.name: {"lower": j.lower, "upper": j.upper, "velocity": j.velocity,
-                    "effort": j.effort} for j in model.joints if j.movable}
-    if v is None:
-        return out
-    if not isinstance(v, Mapping):
-        raise RoverFileError(f"{where}: 'limits' = {v!r} must map joint names to "
-                             "{lower, upper, velocity, effort}")
-    for joint, lim in v.items():
-        if joint not in out:
-            raise RoverFileError(f"{where}: limits: {joint!r} is not a movable joint of the "
-                                 "URDF")
-        if not isinstance(lim, Mapping) or set(lim) - set(_LIMIT_KEYS):
-            raise RoverFileError(f"{where}: limits.{joint} = {lim!r}: keys are "
-                                 + ", ".join(_LIMIT_KEYS))
-        for k, x in lim.items():
-            if (isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x)
-                    or (k in ("velocity", "effort") and x < 0)):
-                raise RoverFileError(f"{where}: limits.{joint}.{k} = {x!r} must be a finite"
-                                     + (" non-negative" if k in ("velocity", "effort") else "")
-                                     + " number")
-            out[joint][k] = float(x)
-        lo, hi = out[joint]["lower"], out[joint]["upper"]
-        if lo is not None and hi is not None and lo > hi:
-            raise RoverFileError(f"{where}: limits.{joint}: lower {lo:g} > upper {hi:g}")
-    return out
 
 
 def _wheel_params(where: str, v: Any, r: float) -> WheelParams:
@@ -364,14 +312,12 @@ def rover_from_urdf_text(text: str, options: Mapping[str, Any] | None = None,
             opts[key] = default
             notes.append(f"no {key} given: preset {default} assumed")
     model = parse_urdf(text, source=source)
-    rover = _build(model, opts, source, None, None)
-    return RoverModel(rover.name, None, None, model, rover.roles, rover.wheel, rover.soil,
-                      rover.link_masses, rover.differential, rover.limits,
-                      (*notes, *rover.warnings))
+    rover = _build(model, opts, source, None, None, bare=True)
+    return dataclasses.replace(rover, warnings=(*notes, *rover.warnings))
 
 
 def _build(model: UrdfModel, data: Mapping[str, Any], where: str, path: Path | None,
-           urdf_path: Path | None) -> RoverModel:
+           urdf_path: Path | None, bare: bool = False) -> RoverModel:
     unknown = sorted(set(data) - _KEYS)
     if unknown:
         raise RoverFileError(f"{where}: unknown keys {', '.join(map(str, unknown))} (known: "
@@ -394,14 +340,24 @@ def _build(model: UrdfModel, data: Mapping[str, Any], where: str, path: Path | N
                              or not 0.0 < mass <= MAX_MASS):
         raise RoverFileError(f"{where}: 'mass' = {mass!r} must be in (0, {MAX_MASS:g}] kg")
     masses, warnings = link_masses(model, roles.base_link,
-                                   None if mass is None else float(mass))
+                                   None if mass is None else float(mass), bare)
     diff = data.get("differential")
+    pair = None
     if diff is not None:
         pair = _str_list(where, "differential", diff)
         if len(pair) != 2 or not set(pair) <= set(roles.passive_joints):
             raise RoverFileError(f"{where}: 'differential' = {diff!r} must name two passive "
                                  "joints (passive: "
                                  + (", ".join(roles.passive_joints) or "none") + ")")
+    couple, ratio, notes = find_differential(model, roles.base_link, roles.passive_joints,
+                                             pair, where)
+    warnings += notes
+    try:
+        limits, notes = with_defaults(file_limits(where, data.get("limits"), model),
+                                      [w.joint for w in roles.wheels], roles.steering_joints)
+    except LimitsError as exc:
+        raise RoverFileError(str(exc)) from None
+    warnings += notes
     on_chains = {n for w in roles.wheels for n in w.chain}
     held = [n for n in roles.held_joints if n in on_chains]
     if held:
@@ -411,10 +367,9 @@ def _build(model: UrdfModel, data: Mapping[str, Any], where: str, path: Path | N
     name = data.get("name", model.name)
     out = RoverModel(str(name), path, urdf_path, model, roles,
                      _wheel_params(where, data["wheel"], r), _soil_params(where, data["soil"]),
-                     masses, (pair[0], pair[1]) if diff is not None else None,
-                     _limits(where, data.get("limits"), model), tuple(warnings),
+                     masses, couple, limits, tuple(warnings),
                      _wheel_kinds(where, data.get("wheel_kinds"), roles),
-                     _effective_track(where, data.get("effective_track")))
+                     _effective_track(where, data.get("effective_track")), ratio)
     try:
         out.description()               # the kinds checked as the bag tools read them
     except DomainError as exc:

@@ -12,8 +12,15 @@ traceback): text that is not a ``<robot>``, repeated names, a joint whose link d
 not exist, a link that is the child of two joints or a chain of joints that closes
 on itself (a closed loop: a URDF is a tree), a zero-length joint axis, a number that
 is not finite or is absurd for a rover (see :data:`MAX_LENGTH`, :data:`MAX_MASS`),
-negative masses or inertias that no body has (principal moments violating the
-triangle inequality), ``lower > upper``, negative effort or velocity limits.
+negative masses or inertias that no body has (a negative principal moment, or the
+triangle inequality broken beyond the rounding that
+:func:`slipctl.core.rover.inertia.checked_inertia` repairs: a repaired tensor is kept,
+with the change in :attr:`Inertial.repair` and :attr:`UrdfModel.repairs`), ``lower >
+upper``, negative effort or velocity limits, a ``<mimic>`` naming no joint of the URDF.
+
+Also read: each joint's ``<mimic joint multiplier offset>`` (:class:`Mimic`) and the
+command and state interfaces of the ``<ros2_control>`` and ``<transmission>`` blocks
+(:mod:`slipctl.core.rover.urdf_interfaces`).
 """
 
 from __future__ import annotations
@@ -27,6 +34,8 @@ from numpy.typing import NDArray
 
 from slipctl.core.errors import DomainError
 from slipctl.core.kinematics.rotations import rotation_from_rpy
+from slipctl.core.rover.inertia import InertiaError, InertiaRepair, checked_inertia
+from slipctl.core.rover.urdf_interfaces import JointInterfaces, parse_interfaces
 
 FloatArray = NDArray[np.float64]
 
@@ -62,11 +71,24 @@ class Cylinder:
 @dataclass(frozen=True)
 class Inertial:
     """A link's ``<inertial>``: mass [kg], centre of mass in the link frame [m],
-    inertia about the centre of mass in the link frame [kg m^2] (3 x 3, nested tuples)."""
+    inertia about the centre of mass in the link frame [kg m^2] (3 x 3, nested tuples;
+    repaired when the URDF's was a little off the triangle inequality: ``repair`` says
+    how, None when it is the URDF's)."""
 
     mass: float
     com: tuple[float, float, float]
     inertia: tuple[tuple[float, ...], ...]
+    repair: InertiaRepair | None = None
+
+
+@dataclass(frozen=True)
+class Mimic:
+    """A joint's ``<mimic>``: it follows ``joint`` as ``q = multiplier * q_joint +
+    offset`` [rad or m] (URDF spec; multiplier 1 and offset 0 by default)."""
+
+    joint: str
+    multiplier: float = 1.0
+    offset: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -100,6 +122,7 @@ class UrdfJoint:
     upper: float | None = None
     effort: float | None = None
     velocity: float | None = None
+    mimic: Mimic | None = None
 
     @property
     def movable(self) -> bool:
@@ -121,7 +144,9 @@ class UrdfModel:
     ``joints`` are in topological order from the root links (a parent before its
     child), ``document_order`` their names as the file lists them; ``poses`` maps
     each link reachable from a root to its frame in that root's
-    frame at zero joint values (4 x 4).
+    frame at zero joint values (4 x 4); ``interfaces`` the joints' declared command and
+    state interfaces, ``declares_interfaces`` whether the file has any
+    ``<ros2_control>``/``<transmission>`` block naming a joint.
     """
 
     name: str
@@ -131,6 +156,19 @@ class UrdfModel:
     source: str = "URDF"
     poses: dict[str, FloatArray] = field(default_factory=dict, repr=False)
     document_order: tuple[str, ...] = ()
+    interfaces: dict[str, JointInterfaces] = field(default_factory=dict)
+    declares_interfaces: bool = False
+
+    @property
+    def repairs(self) -> tuple[tuple[str, InertiaRepair], ...]:
+        """The links whose inertia tensor was repaired, with the change."""
+        return tuple((n, lk.inertial.repair) for n, lk in self.links.items()
+                     if lk.inertial is not None and lk.inertial.repair is not None)
+
+    def commands(self, joint: str) -> tuple[str, ...]:
+        """The command interfaces the URDF declares for ``joint`` (empty: none)."""
+        ji = self.interfaces.get(joint)
+        return ji.command if ji is not None else ()
 
     def joint(self, name: str) -> UrdfJoint:
         """The joint called ``name``; raises UrdfError listing the joints."""
@@ -243,15 +281,13 @@ def _inertial(link: ET.Element, name: str) -> Inertial | None:
                   [vals["ixz"], vals["iyz"], vals["izz"]]])
     if np.max(np.abs(I)) > MAX_MASS * MAX_LENGTH:
         raise UrdfError(f"{what} <inertia>: {vals} kg m^2 is absurd for a rover")
-    ev = np.linalg.eigvalsh(I)
-    tol = 1e-9 * max(1.0, float(np.max(np.abs(ev))))
-    if ev[0] < -tol or ev[0] + ev[1] < ev[2] - tol:
-        raise UrdfError(f"{what} <inertia>: principal moments {ev.tolist()} kg m^2 are "
-                        "not those of a body (negative, or one larger than the sum of "
-                        "the other two)")
+    try:
+        I, repair = checked_inertia(I)
+    except InertiaError as exc:
+        raise UrdfError(f"{what} <inertia>: {exc}") from None
     R = rotation_from_rpy(*rpy)
     Ib = R @ I @ R.T
-    return Inertial(m, xyz, tuple(tuple(float(v) for v in row) for row in Ib))
+    return Inertial(m, xyz, tuple(tuple(float(v) for v in row) for row in Ib), repair)
 
 
 def _shapes(link: ET.Element, name: str) -> tuple[Cylinder | None, float | None, bool]:
@@ -331,14 +367,32 @@ def _joint(el: ET.Element) -> UrdfJoint:
         lo, hi = vals["lower"], vals["upper"]
         if lo is not None and hi is not None and lo > hi:
             raise UrdfError(f"{what} <limit>: lower {lo:g} > upper {hi:g}")
+    mimic = None
+    m_el = el.find("mimic")
+    if m_el is not None:
+        if not m_el.get("joint"):
+            raise UrdfError(f"{what} <mimic> has no joint attribute")
+        mimic = Mimic(str(m_el.get("joint")),
+                      _num(m_el.get("multiplier"), f"{what} <mimic multiplier>", 1.0),
+                      _num(m_el.get("offset"), f"{what} <mimic offset>", 0.0))
     return UrdfJoint(name, kind, parent.get("link", ""), child.get("link", ""), xyz, rpy,
-                     axis, vals["lower"], vals["upper"], vals["effort"], vals["velocity"])
+                     axis, vals["lower"], vals["upper"], vals["effort"], vals["velocity"],
+                     mimic)
 
 
 def _walk(source: str, links: dict[str, UrdfLink], joints: list[UrdfJoint]
           ) -> tuple[tuple[UrdfJoint, ...], tuple[str, ...], dict[str, FloatArray]]:
     parent_of: dict[str, UrdfJoint] = {}
+    kinds = {j.name: j.kind for j in joints}
     for j in joints:
+        if j.mimic is not None:
+            if j.mimic.joint not in kinds or j.mimic.joint == j.name:
+                raise UrdfError(f"{source}: joint {j.name!r} <mimic joint="
+                                f"{j.mimic.joint!r}>: no such other joint in the URDF")
+            if j.kind == "fixed" or kinds[j.mimic.joint] == "fixed":
+                raise UrdfError(f"{source}: joint {j.name!r} <mimic joint="
+                                f"{j.mimic.joint!r}>: a fixed joint cannot mimic or be "
+                                "mimicked")
         for end in (j.parent, j.child):
             if end not in links:
                 raise UrdfError(f"{source}: joint {j.name!r}: link {end!r} is not a <link> "
@@ -409,5 +463,6 @@ def parse_urdf(text: str, source: str = "URDF") -> UrdfModel:
             raise UrdfError(f"{source}: two joints named {j.name!r}")
         joints.append(j)
     order, roots, poses = _walk(source, links, joints)
+    interfaces, declared = parse_interfaces(root)
     return UrdfModel(root.get("name", "robot"), links, order, roots, source, poses,
-                     tuple(j.name for j in joints))
+                     tuple(j.name for j in joints), interfaces, declared)
