@@ -169,10 +169,14 @@ def test_unplanar_topologies_are_refused_naming_the_element(tmp_path: Path) -> N
             _joint_block(t, "steering_fl_joint", 'axis xyz="0 0 1"', 'axis xyz="0 1 0"'),
             "steering_fl_joint", 'effort="5"', 'effort="0"')),
          r"passive joint 'steering_fl_joint' carries only wheel 'wheel_fl_joint'"),
-        # a wheel joint without an effort limit: no T_max for Eq. 11
-        (dict(limits={"wheel_rl_joint": {"effort": 0.0}}),
-         r"wheel joint 'wheel_rl_joint' has no effort limit"),
     ]
+    # a wheel joint without an effort limit used to be refused here (no T_max for Eq. 11);
+    # the rover model now gives it the documented default (issue 26, item 3), so Eq. 11
+    # reads that
+    from slipctl.core.rover.limits import DEFAULT_WHEEL_EFFORT
+
+    p = _variant(tmp_path, "rocker_bogie6", limits={"wheel_rl_joint": {"effort": 0.0}})
+    assert p.planar.t_max == pytest.approx(min(3.0, DEFAULT_WHEEL_EFFORT))
     for kw, pattern in cases:
         with pytest.raises(PlanarTopologyError, match=pattern):
             _variant(tmp_path, "rocker_bogie6", **kw)

@@ -17,8 +17,6 @@ from slipctl.cli.main import main
 from slipctl.core.kinematics.chain import PRISMATIC, JointTable
 from slipctl.core.offline.description_file import load_description_file
 from slipctl.core.rover.rover_file import (
-    DEFAULT_DENSITY,
-    FRAME_MASS,
     RoverFileError,
     load_rover_file,
 )

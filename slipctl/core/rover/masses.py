@@ -85,8 +85,8 @@ def link_masses(model: UrdfModel, base: str, total: float | None = None,
                         f"{DEFAULT_DENSITY:g} kg/m^3, {FRAME_MASS:g} kg for a link without "
                         "primitive shapes), "
                         + (f"scaled to mass {total:g} kg" if total is not None else
-                           "{:.3g} kg in all; give the rover's mass (mass:) in a rover "
-                           "file".format(s)))
+                           f"{s:.3g} kg in all; give the rover's mass (mass:) in a rover "
+                           "file"))
     if total is not None:
         k = total / s
         out = {n: LinkMass(m.mass * k, m.com, tuple(tuple(v * k for v in row)
