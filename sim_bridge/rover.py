@@ -134,7 +134,9 @@ class SimRover:
 
 def _limit(model: RoverModel, joints: tuple[str, ...], key: str, what: str) -> float:
     """The tightest ``key`` limit over ``joints`` (steering: the smaller of |lower|,
-    upper); ParameterError naming the joint when one has none."""
+    upper).  The rover model fills a missing wheel or steering limit with its default
+    (:mod:`slipctl.core.rover.limits`), so this only guards a zero one: ParameterError
+    naming the joint."""
     values = []
     for j in joints:
         lim = model.limits.get(j, {})
@@ -206,8 +208,9 @@ def urdf_with_inertials(text: str, masses: Mapping[str, LinkMass]) -> str:
 def sim_rover_from_model(model: RoverModel, urdf_text: str | None = None) -> SimRover:
     """The simulator's rover from a rover file's model (docs/rovers.md): its URDF (the
     model's file, or ``urdf_text`` for a model read from a text) with the model's link
-    masses, its joint roles, differential and limits.  Raises ParameterError (naming
-    the joint) where a limit the simulator needs is missing."""
+    masses (:func:`sim_link_masses`), its joint roles, differential (with its ratio) and
+    limits (defaults included).  Raises ParameterError (naming the joint) for a limit
+    the simulator cannot use (zero)."""
     if urdf_text is not None:
         text = urdf_text
     elif model.urdf_path is None:

@@ -12,7 +12,8 @@ them, computed once:
   places in the kinematics' full joint vector;
 * the joints the driver may also send (every other moving joint of the URDF);
 * the shearing radius r_s [m], the wheels' speed limit [rad/s] and each steered
-  wheel's angle limit [rad] where the URDF (or the rover file) gives them;
+  wheel's angle limit [rad]: the rover model's, i.e. the URDF's, the rover file's, or
+  the defaults of :mod:`slipctl.core.rover.limits` where neither gives one;
 * for a skid-steer (no steering joint) with an ``effective_track`` in its rover file:
   the yaw gain ``effective_track / track``.  A skid-steer's wheels scrub sideways as it
   turns, so its speed difference turns it less than the rigid-body Eq. 14 says; on flat
