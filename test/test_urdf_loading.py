@@ -4,14 +4,18 @@ shipped names.  Every URDF is written here (test/urdf_builders.py)."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sim_bridge.rover import (
     SIM_MASSLESS_MASS,
@@ -247,6 +251,9 @@ def test_a_same_way_mimic_is_a_rigid_coupling_and_fixed_rockers_a_rigid_rover(
     d, err = check_json(write(tmp_path, rocker_rover(turned=False, multiplier=1.0)), capsys)
     assert d["differential"] is None
     assert "a rigid coupling, not a differential" in err
+    # a multiplier 0 couples nothing
+    d, err = check_json(write(tmp_path, rocker_rover(multiplier=0.0)), capsys)
+    assert d["differential"] is None and "multiplier 0: outside" in err
     f = write(tmp_path, rocker_rover(rocker_kind="fixed", multiplier=None))
     assert main(["rover", "check", str(f)]) == 0
     out = capsys.readouterr().out
@@ -381,3 +388,31 @@ def test_the_rover_commands_take_a_shipped_name(cmd: list[str],
     assert main([*cmd[:2], "no_such_rover", *cmd[2:]]) == 2
     err = capsys.readouterr().err
     assert "nor a shipped rover of config/rovers/ (eldorado2, rocker_bogie6, skid4)" in err
+
+
+# ------------------------------------------------------------------ hostile values
+
+_VALUE = re.compile(r'="([^"]*)"')
+
+
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_any_corrupted_attribute_of_these_patterns_is_read_or_refused(
+        data: st.DataObject) -> None:
+    """Mimic, interface, inertia and limit attributes replaced by hostile text: the rover
+    (and the simulator's rover of it) is read or refused with a DomainError, one line."""
+    from slipctl.core.errors import DomainError
+
+    block = ros2_control_block({w: ("velocity",) for w in WHEELS})
+    text = data.draw(st.sampled_from([rocker_rover(ros2_control=block), husky_like()]))
+    spans = [m.span(1) for m in _VALUE.finditer(text)]
+    for _ in range(data.draw(st.integers(1, 3))):
+        a, b = data.draw(st.sampled_from(spans))
+        junk = data.draw(st.one_of(
+            st.sampled_from(["", "nan", "inf", "-1", "0", "1e308", "1e-40", "0 0 0",
+                             "rocker_l_joint", "rocker_r_joint", "base_link", "effort"]),
+            st.floats(allow_nan=True, allow_infinity=True).map(repr)))
+        text = text[:a] + junk + text[b:]
+        spans = [m.span(1) for m in _VALUE.finditer(text)]
+    with contextlib.suppress(DomainError):
+        sim_rover_from_model(rover_from_urdf_text(text), text)

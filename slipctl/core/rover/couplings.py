@@ -26,6 +26,8 @@ from slipctl.core.rover.urdf_model import UrdfError, UrdfModel
 
 #: Smallest |cos| of the angle between the two joints' axes of a differential [-].
 MIN_AXIS_COS = math.cos(math.radians(30.0))
+#: Sizes of a mimic multiplier read as a differential's ratio [-] (the simulator's gear).
+RATIO_RANGE = (0.01, 100.0)
 
 
 def axes_dot(model: UrdfModel, base: str, a: str, b: str) -> float:
@@ -61,6 +63,10 @@ def differential(model: UrdfModel, base: str, passive: Sequence[str],
         mim = mimic_ratio(model, a, b)
         if mim is None:
             return (a, b), -math.copysign(1.0, dot), warnings
+        if not RATIO_RANGE[0] <= abs(mim[0]) <= RATIO_RANGE[1]:
+            raise UrdfError(f"{where}: differential [{a}, {b}], but their <mimic> ratio "
+                            f"{mim[0]:g} is outside {RATIO_RANGE[0]:g}...{RATIO_RANGE[1]:g} "
+                            "in size")
         if mim[0] * dot >= 0.0:
             raise UrdfError(f"{where}: differential [{a}, {b}], but their <mimic> (ratio "
                             f"{mim[0]:g}) turns them the same way in {base!r}: a rigid "
@@ -73,7 +79,12 @@ def differential(model: UrdfModel, base: str, passive: Sequence[str],
         a, b = j.mimic.joint, j.name
         dot = axes_dot(model, base, a, b)
         d = j.mimic.multiplier * dot
-        if abs(dot) < MIN_AXIS_COS:
+        if not RATIO_RANGE[0] <= abs(j.mimic.multiplier) <= RATIO_RANGE[1]:
+            warnings.append(f"joint {b!r} mimics {a!r} with multiplier "
+                            f"{j.mimic.multiplier:g}: outside {RATIO_RANGE[0]:g}..."
+                            f"{RATIO_RANGE[1]:g} in size, not a differential (not coupled "
+                            "in the simulator)")
+        elif abs(dot) < MIN_AXIS_COS:
             warnings.append(f"joint {b!r} mimics {a!r} about an axis "
                             f"{math.degrees(math.acos(min(1.0, abs(dot)))):.0f} deg from "
                             "its own: not a differential (not coupled in the simulator)")
