@@ -8,14 +8,21 @@ at the wheel centres.
 
 Per wheel (all vectors in the world / odom frame):
 
-1. **Contact patch.**  ``a`` = wheel axle (the wheel link's y axis).  The terrain
+1. **Contact patch.**  ``a`` = wheel axle: the wheel joint's ``<axis>`` (a unit vector in
+   the wheel link frame, which is the URDF joint frame; El-Dorado II's and the shipped
+   rovers' ``(0, 1, 0)``, a testbed's ``(0, 0, 1)`` under ``rpy="-1.5708 0 0"``) rotated
+   into the world; the wheel centre ``c`` is the link frame's origin (on the axle), not
+   the link's centre of mass.  The terrain
    normal ``n0`` below the wheel centre ``c`` gives a foot point estimate
    ``c - r*n0``; the terrain plane there (height ``z_t``, unit normal ``n``) is the
    local ground.  Distance of ``c`` from that plane ``dist = n . (c - p_t)``;
    rim sinkage ``z = r - dist`` [m]; entrance angle ``theta1 = acos(1 - z/r)``
    (0 when ``z <= 0``: no contact; capped at pi/2, the wheel sunk to its axle).
 2. **Wheel frame.**  forward ``f = (a x n)/|a x n|`` (in the terrain plane),
-   lateral ``l = n x f``, normal ``n``.  Wheel-centre velocity components
+   lateral ``l = n x f``, normal ``n`` (an axle along -y gives ``f`` backwards and a
+   positive joint speed rolls the wheel backwards, as the joint axis says).  The
+   wheel-centre velocity ``v`` is the link origin's (the centre-of-mass velocity plus
+   ``w x (c - com)``); its components
    ``v_x = f.v``, ``v_y = l.v``, ``v_n = n.v`` [m/s]; wheel spin ``omega = a.w``
    [rad/s] (absolute, about the axle).
 3. **Slip (Eq. 3) and slip angle.**  With ``u = r_s*omega`` and the travel
@@ -60,8 +67,8 @@ from numba import njit
 from numpy.typing import NDArray
 
 from sim_bridge.terrain import Heightfield, _lookup
-from slipctl.core.kinematics.rotations import quat_matrix_into
-from slipctl.core.rover.params import _check
+from slipctl.core.kinematics.rotations import quat_matrix_into, rotation_from_quaternion
+from slipctl.core.rover.params import ParameterError, _check
 from slipctl.core.terramechanics.wheel import BETA_MAX, SLIP_LIMIT, THETA1_MAX, WheelSoilModel
 
 FloatArray = NDArray[np.float64]
@@ -100,20 +107,33 @@ class ContactParams:
 
 
 @njit(cache=True, nogil=True)
-def _geometry(links: np.ndarray, x0: float, y0: float, idx: float, idy: float, H: np.ndarray,
+def _geometry(links: np.ndarray, axles: np.ndarray, perps: np.ndarray,
+              offsets: np.ndarray, centre: np.ndarray, x0: float, y0: float, idx: float, idy: float, H: np.ndarray,
               r: float, r_s: float, v_eps: float, v_eps_lat: float, tb_max: float,
               t1_max: float, s_lim: float, theta1: np.ndarray, s: np.ndarray, tb: np.ndarray,
               frame: np.ndarray, kin: np.ndarray) -> None:
     """Steps 1-3 of the module doc for each row of ``links``.
 
-    ``links[k]`` = position (3) [m], quaternion x, y, z, w (4), linear velocity (3)
-    [m/s], angular velocity (3) [rad/s] of wheel k's centre, world frame.
+    ``links[k]`` = centre-of-mass position (3) [m], orientation quaternion x, y, z, w of
+    the inertial frame (4), centre-of-mass velocity (3) [m/s] and angular velocity (3)
+    [rad/s] of wheel k, world frame; ``axles[k]`` its unit axle, ``perps[k]`` a unit
+    vector normal to it and ``offsets[k]`` the link origin (the wheel centre) [m], all
+    in that inertial frame.  Writes the wheel centres (world) into ``centre``.
     """
     R = np.empty((3, 3))
     for k in range(links.shape[0]):
-        cx, cy, cz = links[k, 0], links[k, 1], links[k, 2]
+        o0, o1, o2 = offsets[k, 0], offsets[k, 1], offsets[k, 2]
         quat_matrix_into(links[k, 3], links[k, 4], links[k, 5], links[k, 6], R)
-        ax, ay, az = R[0, 1], R[1, 1], R[2, 1]
+        # wheel centre c = com + R d (d = 0: the com, exactly)
+        rdx = R[0, 0] * o0 + R[0, 1] * o1 + R[0, 2] * o2
+        rdy = R[1, 0] * o0 + R[1, 1] * o1 + R[1, 2] * o2
+        rdz = R[2, 0] * o0 + R[2, 1] * o1 + R[2, 2] * o2
+        cx, cy, cz = links[k, 0] + rdx, links[k, 1] + rdy, links[k, 2] + rdz
+        centre[k, 0], centre[k, 1], centre[k, 2] = cx, cy, cz
+        a0, a1, a2 = axles[k, 0], axles[k, 1], axles[k, 2]
+        ax = R[0, 0] * a0 + R[0, 1] * a1 + R[0, 2] * a2
+        ay = R[1, 0] * a0 + R[1, 1] * a1 + R[1, 2] * a2
+        az = R[2, 0] * a0 + R[2, 1] * a1 + R[2, 2] * a2
         # 1. contact plane at the foot point estimate
         _, gx, gy = _lookup(cx, cy, x0, y0, idx, idy, H)
         inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
@@ -134,8 +154,11 @@ def _geometry(links: np.ndarray, x0: float, y0: float, idx: float, idy: float, H
         fy = az * nx - ax * nz
         fz = ax * ny - ay * nx
         fn = math.sqrt(fx * fx + fy * fy + fz * fz)
-        if fn < 1e-9:  # axle along the normal (wheel on its side): use the link's x axis
-            fx, fy, fz = R[0, 0], R[1, 0], R[2, 0]
+        if fn < 1e-9:  # axle along the normal (wheel on its side): a link axis normal to it
+            p0, p1, p2 = perps[k, 0], perps[k, 1], perps[k, 2]
+            fx = R[0, 0] * p0 + R[0, 1] * p1 + R[0, 2] * p2
+            fy = R[1, 0] * p0 + R[1, 1] * p1 + R[1, 2] * p2
+            fz = R[2, 0] * p0 + R[2, 1] * p1 + R[2, 2] * p2
             fn = math.sqrt(fx * fx + fy * fy + fz * fz)
         fx, fy, fz = fx / fn, fy / fn, fz / fn
         lx = ny * fz - nz * fy
@@ -145,7 +168,11 @@ def _geometry(links: np.ndarray, x0: float, y0: float, idx: float, idy: float, H
         frame[k, 1, 0], frame[k, 1, 1], frame[k, 1, 2] = lx, ly, lz
         frame[k, 2, 0], frame[k, 2, 1], frame[k, 2, 2] = nx, ny, nz
         frame[k, 3, 0], frame[k, 3, 1], frame[k, 3, 2] = ax, ay, az
-        vx_, vy_, vz_ = links[k, 7], links[k, 8], links[k, 9]
+        # velocity of the wheel centre: v_com + w x (c - com)
+        wx_, wy_, wz_ = links[k, 10], links[k, 11], links[k, 12]
+        vx_ = links[k, 7] + (wy_ * rdz - wz_ * rdy)
+        vy_ = links[k, 8] + (wz_ * rdx - wx_ * rdz)
+        vz_ = links[k, 9] + (wx_ * rdy - wy_ * rdx)
         v_x = fx * vx_ + fy * vy_ + fz * vz_
         v_y = lx * vx_ + ly * vy_ + lz * vz_
         v_n = nx * vx_ + ny * vy_ + nz * vz_
@@ -205,6 +232,31 @@ def _wrench(raw: np.ndarray, theta1: np.ndarray, frame: np.ndarray, kin: np.ndar
                                        + frame[k, i, 2] * frame[k, AXLE, 2])
 
 
+def axle_frames(axles: FloatArray | None, n: int) -> tuple[FloatArray, FloatArray]:
+    """Unit axles (n, 3) and a unit vector normal to each (n, 3), link frames [-].
+
+    ``axles`` None: ``(0, 1, 0)`` for every wheel.  The normal is the link axis least
+    aligned with the axle, made orthogonal to it (``(1, 0, 0)`` for ``(0, 1, 0)``).
+    Raises ParameterError for a wrong shape, a non-finite or a zero-length axle.
+    """
+    a = np.tile([0.0, 1.0, 0.0], (n, 1)) if axles is None else np.array(axles, dtype=float)
+    if a.shape != (n, 3) or not np.all(np.isfinite(a)):
+        raise ParameterError(f"contact axles must be ({n}, 3) finite numbers, got "
+                             f"{np.asarray(axles).tolist()}")
+    norm = np.linalg.norm(a, axis=1)
+    if not np.all(norm > 1e-9):
+        raise ParameterError(f"contact axles: wheel {int(np.argmin(norm)) + 1} has a "
+                             f"zero-length axle {a[int(np.argmin(norm))].tolist()}")
+    a = a / norm[:, None]
+    perps = np.empty_like(a)
+    for k in range(n):
+        e = np.zeros(3)
+        e[int(np.argmin(np.abs(a[k])))] = 1.0
+        p = e - float(e @ a[k]) * a[k]
+        perps[k] = p / float(np.linalg.norm(p))
+    return np.ascontiguousarray(a), np.ascontiguousarray(perps)
+
+
 @dataclass
 class WheelContact:
     """Terramechanics contact of ``N_WHEELS`` wheels on a heightfield.
@@ -223,16 +275,25 @@ class WheelContact:
     raw : (4, 4) model output F_N, F_DP, M_R, F_L [N, N, N*m, N] (mirrored state)
     terra : (4, 4) the same, signed as applied (travel direction, blend)
     force, torque : (4, 3) world-frame force [N] and torque [N*m] at the wheel centres
+    centre : (4, 3) the wheel centres [m] (the wheel link origins, world)
     wrench : (4, 6) applied force [N] and torque [N*m] in the wheel frame (f, l, n)
+
+    ``axles`` (n, 3): each wheel's axle in its link frame (the wheel joint's
+    ``<axis>``), normalised here; None: ``(0, 1, 0)`` for every wheel.
     """
 
     model: WheelSoilModel
     terrain: Heightfield
     params: ContactParams = field(default_factory=ContactParams)
     n_wheels: int = N_WHEELS
+    axles: FloatArray | None = None
 
     def __post_init__(self) -> None:
         n = self.n_wheels
+        self._link_axles, self._link_perps = axle_frames(self.axles, n)
+        self._axles, self._perps = self._link_axles, self._link_perps
+        self._offsets = np.zeros((n, 3))
+        self.centre = np.zeros((n, 3))
         self.theta1 = np.zeros(n)
         self.slip = np.zeros(n)
         self.tan_beta = np.zeros(n)
@@ -247,18 +308,41 @@ class WheelContact:
         self._consts = (self.model.wheel.r, self.model.wheel.r_s, self.params.v_eps,
                         self.params.v_eps_lat, math.tan(BETA_MAX), THETA1_MAX, SLIP_LIMIT)
 
+    def set_inertial_frames(self, positions: FloatArray, quaternions: FloatArray) -> None:
+        """Where each wheel's centre-of-mass (inertial) frame sits in its link frame: the
+        ``<inertial>`` origin [m] (n, 3) and orientation quaternions x, y, z, w (n, 4)
+        (pybullet's ``getDynamicsInfo`` items 3 and 4; it turns the frame onto the
+        principal axes).  :meth:`compute` takes the inertial frames' states and moves
+        them to the wheel centres and axles; identity frames (the default) change nothing.
+        """
+        n = self.n_wheels
+        p = np.asarray(positions, dtype=float).reshape(n, 3)
+        q = np.asarray(quaternions, dtype=float).reshape(n, 4)
+        axles, perps = self._link_axles.copy(), self._link_perps.copy()
+        offsets = np.zeros((n, 3))
+        for k in range(n):
+            if np.all(p[k] == 0.0) and np.all(q[k] == (0.0, 0.0, 0.0, 1.0)):
+                continue
+            R = rotation_from_quaternion(*q[k])      # inertial frame -> link frame
+            axles[k], perps[k] = R.T @ axles[k], R.T @ perps[k]
+            offsets[k] = -(R.T @ p[k])
+        self._axles, self._perps, self._offsets = axles, perps, offsets
+
     def compute(self, links: FloatArray) -> None:
         """Contact of the wheels whose centre states are the rows of ``links``.
 
         Parameters
         ----------
-        links : (4, 13) array: position [m] (3), orientation quaternion x, y, z, w
-            (4), linear velocity [m/s] (3), angular velocity [rad/s] (3) of each wheel
-            link (origin at the wheel centre, y axis = axle), world frame.
+        links : (n, 13) array, world frame, per wheel link: its centre of mass [m] (3),
+            the orientation quaternion x, y, z, w of its inertial frame (4), its
+            centre-of-mass velocity [m/s] (3) and angular velocity [rad/s] (3)
+            (pybullet's ``getLinkState`` items 0, 1, 6 and 7).  The wheel centre (the
+            link origin, on the axle: :attr:`centre`) and its velocity follow from
+            :meth:`set_inertial_frames`.
         """
         x0, y0, idx, idy, H = self._hf
         r, r_s, v_eps, v_eps_lat, tb_max, t1_max, s_lim = self._consts
-        _geometry(links, x0, y0, idx, idy, H, r, r_s, v_eps, v_eps_lat, tb_max, t1_max,
+        _geometry(links, self._axles, self._perps, self._offsets, self.centre, x0, y0, idx, idy, H, r, r_s, v_eps, v_eps_lat, tb_max, t1_max,
                   s_lim, self.theta1, self.slip, self.tan_beta, self.frame, self.kin)
         self.raw = self.model.forces_raw(self.theta1, self.slip, self.tan_beta)
         _wrench(self.raw, self.theta1, self.frame, self.kin, self.params.c_n,

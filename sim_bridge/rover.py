@@ -51,6 +51,10 @@ class SimRover:
     wheel_offsets : (n, 3) wheel centres in base_link at zero joint values [m].
     omega_max : wheel speed limit [rad/s]; t_max : wheel torque limit [N*m];
     steering_limit : steering angle limit [rad].
+    wheel_axes : (n, 3) each wheel's axle, a unit vector in its wheel link frame [-]:
+        the wheel joint's ``<axis>`` (the child link frame is the joint frame); None:
+        ``(0, 1, 0)`` for every wheel (El-Dorado II's).  A positive joint speed turns
+        the wheel about it (right hand): an axle along -y rolls the wheel backwards.
     """
 
     name: str
@@ -67,11 +71,13 @@ class SimRover:
     omega_max: float
     t_max: float
     steering_limit: float
+    wheel_axes: FloatArray | None = None
 
     def __post_init__(self) -> None:
         n = len(self.wheel_joints)
         if n < 1:
             raise ParameterError(f"rover {self.name}: no wheel joints")
+        object.__setattr__(self, "wheel_axes", _unit_axes(self.name, self.wheel_axes, n))
         if np.shape(self.wheel_offsets) != (n, 3) or not np.all(
                 np.isfinite(self.wheel_offsets)):
             raise ParameterError(f"rover {self.name}: wheel_offsets must be ({n}, 3) finite "
@@ -114,6 +120,24 @@ class SimRover:
                                  if rv.differential else None),
                    wheel=rv.wheel, soil=rv.soil, mass=rv.total_mass, wheel_offsets=off,
                    omega_max=rv.omega_max, t_max=rv.t_max, steering_limit=rv.steering_limit)
+
+
+def _unit_axes(name: str, axes: FloatArray | None, n: int) -> FloatArray:
+    """``axes`` (n, 3) normalised and read-only (None: ``(0, 1, 0)`` each); ParameterError
+    for a wrong shape, a non-finite or a zero-length axis."""
+    a = np.tile([0.0, 1.0, 0.0], (n, 1)) if axes is None else np.array(axes, dtype=float)
+    norm = np.linalg.norm(a, axis=-1) if a.ndim == 2 else np.zeros(0)
+    if a.shape != (n, 3) or not np.all(np.isfinite(a)) or not np.all(norm > 1e-9):
+        raise ParameterError(f"rover {name}: wheel_axes must be ({n}, 3) finite non-zero "
+                             f"vectors [-], got {np.asarray(axes).tolist()}")
+    a = a / norm[:, None]
+    a.setflags(write=False)
+    return a
+
+
+def wheel_axes_of(model: RoverModel) -> FloatArray:
+    """Each wheel's axle in its link frame (n, 3) [-]: its joint's URDF ``<axis>``."""
+    return np.array([model.urdf.joint(j).axis for j in model.wheel_joints], dtype=float)
 
 
 def _limit(model: RoverModel, joints: tuple[str, ...], key: str, what: str) -> float:
@@ -185,7 +209,8 @@ def sim_rover_from_model(model: RoverModel, urdf_text: str | None = None) -> Sim
         omega_max=_limit(model, wheels, "velocity", "velocity"),
         t_max=_limit(model, wheels, "effort", "effort"),
         steering_limit=(_limit(model, steering, "angle", "lower/upper angle")
-                        if steering else math.pi / 2))
+                        if steering else math.pi / 2),
+        wheel_axes=wheel_axes_of(model))
 
 
 def sim_rover(path: str, t_max: float | None = None) -> SimRover:

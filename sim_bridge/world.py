@@ -94,7 +94,7 @@ class SimWorld:
         self.terrain = cfg.heightfield or load_terrain(cfg.terrain, cfg.seed)
         self.model = WheelSoilModel(rv.wheel, rv.soil)
         self.contact = WheelContact(self.model, self.terrain, cfg.contact_params,
-                                    n_wheels=rv.n_wheels)
+                                    n_wheels=rv.n_wheels, axles=rv.wheel_axes)
         self._terra = cfg.contact == "terramechanics"
         self.dt = cfg.dt
         self._steps = 0
@@ -138,6 +138,9 @@ class SimWorld:
         pb.changeDynamics(self._ground, -1, lateralFriction=cfg.rigid_friction,
                           physicsClientId=c)
         self._com_local = np.array(pb.getDynamicsInfo(b, -1, physicsClientId=c)[3])
+        inertial = [pb.getDynamicsInfo(b, w, physicsClientId=c) for w in self._wheels]
+        self.contact.set_inertial_frames(np.array([d[3] for d in inertial]),
+                                         np.array([d[4] for d in inertial]))
         if rv.differential is not None:
             gear = pb.createConstraint(b, self._index(rv.differential[0]), b,
                                        self._index(rv.differential[1]),
@@ -260,11 +263,13 @@ class SimWorld:
             if self._terra:
                 states = get_links(b, wheels, computeLinkVelocity=1,
                                    computeForwardKinematics=1, physicsClientId=c)
+                # the centre-of-mass frame (0, 1) and its velocities (6, 7): the contact
+                # moves them to the URDF link frame (the wheel centre, on the axle)
                 links[:] = [st[0] + st[1] + st[6] + st[7] for st in states]
                 contact.compute(links)
                 f = contact.force.tolist()
                 t = contact.torque.tolist()
-                pos = links[:, :3].tolist()
+                pos = contact.centre.tolist()
                 for k in range(n_w):
                     force(b, wheels[k], f[k], pos[k], world, physicsClientId=c)
                     torque(b, wheels[k], t[k], world, physicsClientId=c)
