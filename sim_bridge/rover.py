@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from sim_bridge.urdf import rover_urdf
 from slipctl.core.errors import DomainError
+from slipctl.core.kinematics.rotations import rotation_from_rpy, rpy_from_rotation
 from slipctl.core.rover.locate import rover_file_path
 from slipctl.core.rover.params import ParameterError, SoilParams, WheelParams, _check
 from slipctl.core.rover.preset import RoverParams, load_rover
@@ -182,6 +183,88 @@ def urdf_with_inertials(text: str, masses: Mapping[str, LinkMass]) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
+def reroot_urdf(text: str, base: str, name: str = "rover") -> str:
+    """The URDF ``text`` re-rooted at the link ``base`` (pure XML): each joint on the path
+    from the URDF's root down to ``base`` (a ``base_footprint`` above ``base_link``) is
+    turned round, its parent and child swapped and its ``<origin>`` inverted, so that
+    pybullet's base, the body of /odom and of the start pose, is ``base``.  Every link
+    keeps its frame, its ``<inertial>`` and its shapes, and every other joint (other
+    children of the links above, a sensor frame) stays as it is.  A link above ``base``
+    without ``<inertial>`` is massless (the URDF spec): it gets a zero mass, not
+    pybullet's 1 kg (so does any link outside ``base``'s subtree: the rover file's masses
+    are those below ``base``).  ``text`` is returned unchanged when ``base`` is the root.
+
+    Raises ParameterError naming the joint when one on that path is not fixed (the
+    body's own motion is the odometry's: nothing may move between it and the root).
+    """
+    root = ET.fromstring(text)
+    by_child: dict[str, ET.Element] = {}
+    for j in root.findall("joint"):
+        child = j.find("child")
+        if child is not None:
+            by_child[child.get("link", "")] = j
+    path = []
+    link = base
+    while link in by_child and len(path) <= len(by_child):
+        j = by_child[link]
+        path.append(j)
+        link = j.find("parent").get("link", "")  # type: ignore[union-attr]
+    if not path:
+        return text
+    for j in path:
+        if j.get("type") != "fixed":
+            raise ParameterError(
+                f"rover {name}: joint {j.get('name')!r} ({j.get('type')}) is above the base "
+                f"link {base!r}: the simulator needs fixed joints between the URDF's root "
+                f"and the base link (make it fixed, or make its child the base_link)")
+    links = {el.get("name", ""): el for el in root.findall("link")}
+    below = _below(by_child, base)
+    for j in path:
+        parent, child = j.find("parent"), j.find("child")
+        assert parent is not None and child is not None
+        above = parent.get("link", "")
+        origin = j.find("origin")
+        xyz = (0.0, 0.0, 0.0) if origin is None else _floats(origin.get("xyz"))
+        rpy = (0.0, 0.0, 0.0) if origin is None else _floats(origin.get("rpy"))
+        R = rotation_from_rpy(*rpy)
+        p = -(R.T @ np.array(xyz))
+        if origin is None:
+            origin = ET.SubElement(j, "origin")
+        origin.set("xyz", " ".join(f"{v:.17g}" for v in p))
+        origin.set("rpy", " ".join(f"{v:.17g}" for v in rpy_from_rotation(R.T)))
+        parent.set("link", child.get("link", ""))
+        child.set("link", above)
+    for link_name, el in links.items():
+        if link_name not in below and el.find("inertial") is None:
+            inertial = ET.SubElement(el, "inertial")
+            ET.SubElement(inertial, "mass", value="0")
+            ET.SubElement(inertial, "inertia", ixx="0", ixy="0", ixz="0", iyy="0", iyz="0",
+                          izz="0")
+    return ET.tostring(root, encoding="unicode")
+
+
+def _below(by_child: dict[str, ET.Element], base: str) -> set[str]:
+    """``base`` and the links below it in the original tree (``by_child``: the joint of
+    each child link, read before the re-rooting)."""
+    parent_of = {c: j.find("parent").get("link", "")  # type: ignore[union-attr]
+                 for c, j in by_child.items()}
+    out = {base}
+    for link in parent_of:
+        chain, cur = [], link
+        while cur not in out and cur in parent_of and len(chain) <= len(parent_of):
+            chain.append(cur)
+            cur = parent_of[cur]
+        if cur in out:
+            out.update(chain)
+    return out
+
+
+def _floats(text: str | None) -> tuple[float, float, float]:
+    """Three numbers of an ``xyz``/``rpy`` attribute (missing: zeros)."""
+    v = [float(t) for t in (text or "0 0 0").split()]
+    return (v[0], v[1], v[2]) if len(v) == 3 else (0.0, 0.0, 0.0)
+
+
 def sim_rover_from_model(model: RoverModel, urdf_text: str | None = None) -> SimRover:
     """The simulator's rover from a rover file's model (docs/rovers.md): its URDF (the
     model's file, or ``urdf_text`` for a model read from a text) with the model's link
@@ -201,7 +284,9 @@ def sim_rover_from_model(model: RoverModel, urdf_text: str | None = None) -> Sim
     off = np.asarray(model.positions, dtype=float)
     off.setflags(write=False)
     return SimRover(
-        name=model.name, urdf=urdf_with_inertials(text, model.link_masses),
+        name=model.name,
+        urdf=reroot_urdf(urdf_with_inertials(text, model.link_masses), model.base_link,
+                         model.name),
         wheel_joints=wheels, steering_joints=steering,
         passive_joints=tuple(model.roles.passive_joints),
         held_joints=tuple(model.roles.held_joints), differential=model.differential,

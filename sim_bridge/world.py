@@ -52,7 +52,10 @@ from sim_bridge.rover import SimRover
 from sim_bridge.state import SimState, WheelTruth
 from sim_bridge.terrain import load_terrain
 from slipctl.core.control.modes import command_vector
-from slipctl.core.kinematics.rotations import rotation_from_quaternion
+from slipctl.core.kinematics.rotations import (
+    quaternion_from_rotation,
+    rotation_from_quaternion,
+)
 from slipctl.core.rover.params import ParameterError
 from slipctl.core.rover.preset import RoverParams, load_rover
 from slipctl.core.terramechanics.wheel import WheelSoilModel
@@ -137,7 +140,12 @@ class SimWorld:
                               lateralFriction=cfg.rigid_friction, physicsClientId=c)
         pb.changeDynamics(self._ground, -1, lateralFriction=cfg.rigid_friction,
                           physicsClientId=c)
-        self._com_local = np.array(pb.getDynamicsInfo(b, -1, physicsClientId=c)[3])
+        base = pb.getDynamicsInfo(b, -1, physicsClientId=c)
+        self._com_local = np.array(base[3])
+        # pybullet's base pose is its inertial frame's, turned onto the principal axes of
+        # the <inertial> (a CAD base_link's): base_link = that frame times its inverse
+        self._inertial_rot = (None if tuple(base[4]) == (0.0, 0.0, 0.0, 1.0)
+                              else rotation_from_quaternion(*base[4]).T)
         inertial = [pb.getDynamicsInfo(b, w, physicsClientId=c) for w in self._wheels]
         self.contact.set_inertial_frames(np.array([d[3] for d in inertial]),
                                          np.array([d[4] for d in inertial]))
@@ -302,8 +310,17 @@ class SimWorld:
         c = self._cid
         _, q = pb.getBasePositionAndOrientation(self._body, physicsClientId=c)
         v, w = pb.getBaseVelocity(self._body, physicsClientId=c)
-        R = rotation_from_quaternion(*q)
+        R, _ = self._base_attitude(q)
         return np.asarray(v) - _cross(w, R @ self._com_local)
+
+    def _base_attitude(self, q: tuple[float, ...]) -> tuple[FloatArray, tuple[float, ...]]:
+        """base_link's attitude (base -> world) and quaternion from pybullet's base
+        (inertial-frame) quaternion ``q``."""
+        R = rotation_from_quaternion(*q)
+        if self._inertial_rot is None:
+            return R, q
+        R = R @ self._inertial_rot
+        return R, quaternion_from_rotation(R)
 
     # ------------------------------------------------------------------ read-out
     def state(self) -> SimState:
@@ -311,7 +328,7 @@ class SimWorld:
         c, b = self._cid, self._body
         com, q = pb.getBasePositionAndOrientation(b, physicsClientId=c)
         v_com, w = pb.getBaseVelocity(b, physicsClientId=c)
-        R = rotation_from_quaternion(*q)
+        R, q = self._base_attitude(q)
         arm = R @ self._com_local
         w_a = np.asarray(w)
         pos = np.asarray(com) - arm
