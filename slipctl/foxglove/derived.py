@@ -7,7 +7,8 @@ share it) and produces the serialized messages of the derived channels:
 =====================  ============================  ===================================
 topic                  type                          content
 =====================  ============================  ===================================
-``/tf``                tf2_msgs/msg/TFMessage        odom -> base_link and every movable joint
+``/tf``                tf2_msgs/msg/TFMessage        odom -> the URDF's root (base_link, or a
+                                                     base_footprint above it) and every movable joint
 ``/tf_static``         tf2_msgs/msg/TFMessage        odom -> terrain, the fixed joints
 ``/robot_description`` std_msgs/msg/String           the rover's URDF (transient local)
 ``/terrain/mesh``      visualization_msgs/Marker     the heightfield, TRIANGLE_LIST
@@ -186,13 +187,13 @@ class Derived:
 
     # ------------------------------------------------------------------ outputs
     def transforms(self) -> list[tfmsg.Transform]:
-        """odom -> base_link (latest /odom) and the joint transforms (latest
+        """odom -> the URDF's root (from the latest /odom's base_link pose,
+        :meth:`RoverTree.odom_tf`) and the joint transforms (latest
         /joint_states, at its own stamp); empty before the first of each."""
         out: list[tfmsg.Transform] = []
         if self._pose is not None:
             p = self._pose
-            out.append(tfmsg.Transform("odom", self.frames.base_link, p.stamp_ns, p.position,
-                                       p.orientation))
+            out.append(self.frames.odom_tf(p.position, p.orientation, p.stamp_ns))
         if self._joints is not None:
             t, names, pos = self._joints
             out.extend(self.frames.joint_tf(names, pos, t))

@@ -4,16 +4,23 @@
 rover's URDF text (the ``/robot_description``) and every joint of it below the base
 link, as tf2 transforms::
 
-    odom -> BASE                          from /odom (the rover file's base_link)
+    odom -> ROOT                          from /odom (the pose of the rover file's
+                                          base_link) and the fixed ROOT -> BASE
     parent link -> child link             each movable joint, from /joint_states by name
                                           (wheel spin, steering, suspension: /tf)
     parent link -> child link             each fixed joint (/tf_static, as
                                           robot_state_publisher sends them)
 
-A joint transform is the URDF ``<origin>`` times the joint's motion: a rotation by the
+ROOT is the URDF's root: the base link itself, or a ``base_footprint`` above it.  The
+tree is published as robot_state_publisher and an odometry node publish it (REP 105's
+odom -> base_footprint -> base_link): odom -> ROOT on /tf is /odom's base_link pose
+times the transform base_link -> ROOT of the joints between them (at their zero values:
+the body is base_link; a moving joint there would move nothing of the rover), and the
+joints above the base link, with their other children (a laser frame), on /tf_static,
+so that every link of the URDF is reachable from odom.  A joint transform is the URDF
+``<origin>`` times the joint's motion: a rotation by the
 joint value about its ``<axis>`` (revolute, continuous) or a translation along it
-(prismatic).  Joints above the base link (a ``base_footprint`` root) are left out: the
-base link's parent is odom.  Joints absent from /joint_states are drawn at 0, except
+(prismatic).  Joints absent from /joint_states are drawn at 0, except
 the passive (suspension) and steering joints, whose absence is a :class:`FrameError`
 (the picture would be wrong, not only unspun).
 
@@ -36,7 +43,10 @@ from numpy.typing import NDArray
 from sim_bridge.urdf import rover_urdf
 from slipctl.core.errors import DomainError
 from slipctl.core.kinematics.normals import mates_from_table
-from slipctl.core.kinematics.rotations import quaternion_from_rotation
+from slipctl.core.kinematics.rotations import (
+    quaternion_from_rotation,
+    rotation_from_quaternion,
+)
 from slipctl.core.rover.locate import rover_file_path
 from slipctl.core.rover.preset import RoverParams, load_rover
 from slipctl.core.rover.rover_file import (
@@ -46,7 +56,7 @@ from slipctl.core.rover.rover_file import (
     rover_from_urdf_text,
 )
 from slipctl.core.rover.urdf_model import UrdfJoint
-from slipctl.foxglove.frames import FrameError
+from slipctl.foxglove.frames import ODOM_FRAME, FrameError
 from slipctl.foxglove.tfmsg import Transform
 from slipctl.paths import config_dir
 
@@ -97,9 +107,17 @@ class RoverTree:
         self.name = model.name
         self.base_link = model.base_link
         u = model.urdf
-        below = [j for j in u.joints if u.chain(self.base_link, j.child) is not None]
-        self._moving: tuple[UrdfJoint, ...] = tuple(j for j in below if j.movable)
-        self._fixed: tuple[UrdfJoint, ...] = tuple(j for j in below if not j.movable)
+        #: the URDF's root above the base link (odom's child on /tf); the base link itself
+        self.root_link: str = u.root_of(self.base_link)
+        above = {j.name for j in u.chain(self.root_link, self.base_link) or []}
+        below = [j for j in u.joints if u.root_of(j.child) == self.root_link]
+        self._moving: tuple[UrdfJoint, ...] = tuple(j for j in below if j.movable
+                                                    and j.name not in above)
+        self._fixed: tuple[UrdfJoint, ...] = tuple(j for j in below if not j.movable
+                                                   or j.name in above)
+        # base_link -> root at zero joints, for odom -> root
+        T = u.pose_in(self.base_link, self.root_link)
+        self._root_in_base = (T[:3, 3].copy(), T[:3, :3].copy())
         self._origins = {j.name: j.origin() for j in below}
         self._axes = {j.name: np.asarray(j.axis, dtype=float) for j in below}
         # Rodrigues, for the link frames of the markers:
@@ -219,8 +237,25 @@ class RoverTree:
         return [self._transform(j, values[j.name], stamp_ns) for j in self._moving]
 
     def static_tf(self, stamp_ns: int = 0) -> list[Transform]:
-        """The fixed joints' transforms (/tf_static)."""
+        """The fixed joints' transforms (/tf_static), those above the base link with them."""
         return [self._transform(j, 0.0, stamp_ns) for j in self._fixed]
+
+    def odom_tf(self, position: Sequence[float], orientation: Sequence[float],
+                stamp_ns: int) -> Transform:
+        """odom -> :attr:`root_link` from base_link's pose in odom (an /odom pose:
+        position [m], unit quaternion x, y, z, w): that pose itself when the base link is
+        the root, else the pose times base_link -> root (the module docstring)."""
+        p = tuple(float(v) for v in position)
+        q = tuple(float(v) for v in orientation)
+        if self.root_link == self.base_link:
+            return Transform(ODOM_FRAME, self.root_link, stamp_ns, (p[0], p[1], p[2]),
+                             (q[0], q[1], q[2], q[3]))
+        R = rotation_from_quaternion(q[0], q[1], q[2], q[3])
+        t, Rr = self._root_in_base
+        pr = np.asarray(p) + R @ t
+        return Transform(ODOM_FRAME, self.root_link, stamp_ns,
+                         (float(pr[0]), float(pr[1]), float(pr[2])),
+                         quaternion_from_rotation(R @ Rr))
 
     def link_frames(self, position: FloatArray, R: FloatArray, values: dict[str, float],
                     skip: frozenset[str] = frozenset()) -> dict[str, tuple[FloatArray,
