@@ -108,7 +108,8 @@ class ContactParams:
 
 @njit(cache=True, nogil=True)
 def _geometry(links: np.ndarray, axles: np.ndarray, perps: np.ndarray,
-              offsets: np.ndarray, centre: np.ndarray, x0: float, y0: float, idx: float, idy: float, H: np.ndarray,
+              offsets: np.ndarray, centre: np.ndarray, x0: float, y0: float, idx: float,
+              idy: float, H: np.ndarray,
               r: float, r_s: float, v_eps: float, v_eps_lat: float, tb_max: float,
               t1_max: float, s_lim: float, theta1: np.ndarray, s: np.ndarray, tb: np.ndarray,
               frame: np.ndarray, kin: np.ndarray) -> None:
@@ -342,8 +343,9 @@ class WheelContact:
         """
         x0, y0, idx, idy, H = self._hf
         r, r_s, v_eps, v_eps_lat, tb_max, t1_max, s_lim = self._consts
-        _geometry(links, self._axles, self._perps, self._offsets, self.centre, x0, y0, idx, idy, H, r, r_s, v_eps, v_eps_lat, tb_max, t1_max,
-                  s_lim, self.theta1, self.slip, self.tan_beta, self.frame, self.kin)
+        _geometry(links, self._axles, self._perps, self._offsets, self.centre, x0, y0, idx,
+                  idy, H, r, r_s, v_eps, v_eps_lat, tb_max, t1_max, s_lim, self.theta1,
+                  self.slip, self.tan_beta, self.frame, self.kin)
         self.raw = self.model.forces_raw(self.theta1, self.slip, self.tan_beta)
         _wrench(self.raw, self.theta1, self.frame, self.kin, self.params.c_n,
                 self.params.c_t, self.force, self.torque, self.wrench, self.terra)

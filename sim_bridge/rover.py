@@ -203,7 +203,7 @@ def reroot_urdf(text: str, base: str, name: str = "rover") -> str:
         child = j.find("child")
         if child is not None:
             by_child[child.get("link", "")] = j
-    path = []
+    path: list[ET.Element] = []
     link = base
     while link in by_child and len(path) <= len(by_child):
         j = by_child[link]
@@ -250,7 +250,8 @@ def _below(by_child: dict[str, ET.Element], base: str) -> set[str]:
                  for c, j in by_child.items()}
     out = {base}
     for link in parent_of:
-        chain, cur = [], link
+        chain: list[str] = []
+        cur = link
         while cur not in out and cur in parent_of and len(chain) <= len(parent_of):
             chain.append(cur)
             cur = parent_of[cur]

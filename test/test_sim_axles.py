@@ -72,7 +72,7 @@ def test_the_plain_rover_drives_at_its_slip(driven) -> None:
 @pytest.mark.parametrize("pattern", ["z", "-y", "mixed", "footprint"])
 def test_every_axle_pattern_drives_as_the_plain_one(driven, pattern: str) -> None:
     _, _, ref = driven["y"]
-    rover, _, s = driven[pattern]
+    _, _, s = driven[pattern]
     # the same rover: the same travel (1 %), straight, the same slips (0.005)
     assert s.position[0] > 0.3
     assert s.position[0] == pytest.approx(ref.position[0], rel=0.01)

@@ -25,6 +25,7 @@ from slipctl.cli.experiment_opts import (
     positive_int,
     progress_from,
     refuse_rover_docs,
+    refuse_unreachable,
     rover_from,
 )
 
@@ -255,6 +256,7 @@ def run_table3_cmd(args: argparse.Namespace) -> int:
 
     refuse_rover_docs(args, "docs/results.md's Table 3")
     rover = rover_from(args)
+    refuse_unreachable([(args.v_d, rover)])
     seeds = [args.seed + i for i in range(args.seeds)] if args.seeds else [args.seed]
     rep = table3(seeds=seeds, methods=[m.upper() for m in _csv(args.methods)],
                  terrains=_csv(args.terrains), v_d=args.v_d, bag_dir=Path(args.bags),
@@ -291,6 +293,7 @@ def run_fig12_cmd(args: argparse.Namespace) -> int:
     """``experiment fig12``."""
     from slipctl.experiments.studies.table3 import table3
 
+    refuse_unreachable([(args.v_d, None)])
     rep = table3(seeds=[args.seed], methods=["M1", "M2", "M3"],
                  terrains=["bumped_unsymmetrical", "random_rough"], v_d=args.v_d,
                  bag_dir=Path(args.bags), outputs=outputs_from(args),
@@ -325,10 +328,12 @@ def run_compare_cmd(args: argparse.Namespace) -> int:
     """``experiment compare``: the README's main job."""
     from slipctl.experiments.studies.compare import compare
 
+    rover = rover_from(args)
+    refuse_unreachable([(args.v_d, rover)])
     rep = compare(terrain=args.terrain, methods=[m.upper() for m in _csv(args.methods)],
                   v_d=args.v_d, bag_dir=Path(args.bags), outputs=outputs_from(args),
                   engine=engine_from(args), progress=progress_from(args, "compare"),
-                  plot=Path(args.plot) if args.plot else None, rover=rover_from(args))
+                  plot=Path(args.plot) if args.plot else None, rover=rover)
     if args.json:
         print_json(rep.to_json())
     else:

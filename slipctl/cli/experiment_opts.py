@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -106,6 +107,14 @@ def rover_from(args: argparse.Namespace) -> str | None:
 
     text = getattr(args, "rover", None)
     return None if not text else rover_argument(text)
+
+
+def refuse_unreachable(runs: Iterable[tuple[float, str | None]]) -> None:
+    """SpeedError (exit status 2, one line ending ``use --v-d``) when a (v_d [m/s],
+    rover) pair asks for more than the rover's top speed; before anything starts."""
+    from slipctl.experiments.engine.rover import refuse_unreachable as refuse
+
+    refuse(runs)
 
 
 def refuse_rover_docs(args: argparse.Namespace, what: str) -> None:

@@ -46,10 +46,11 @@ def register_rovers(esub: argparse._SubParsersAction[argparse.ArgumentParser]) -
 def run_rovers_cmd(args: argparse.Namespace) -> int:
     """``experiment rovers``."""
     from slipctl.experiments.engine.outputs import Outputs
-    from slipctl.experiments.engine.rover import rover_argument
+    from slipctl.experiments.engine.rover import refuse_unreachable, rover_argument
     from slipctl.experiments.studies.rovers import rovers_study, shipped_rovers
 
     rovers = [rover_argument(r) for r in (_csv(args.rovers) or shipped_rovers())]
+    refuse_unreachable((args.v_d, r) for r in rovers)
     rep = rovers_study(
         rovers=rovers, terrain=args.terrain, methods=[m.upper() for m in _csv(args.methods)],
         v_d=args.v_d, bag_dir=Path(args.bags),

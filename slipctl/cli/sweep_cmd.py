@@ -112,6 +112,14 @@ def _with_rover(sweep: Any, rover: str | None) -> Any:
     return replace(sweep, runs=tuple(runs.values()))
 
 
+def _refuse_unreachable(sweep: Any) -> None:
+    """SpeedError (exit 2) when a run of ``sweep`` asks its rover for a v_d above its top
+    speed, before any run starts."""
+    from slipctl.experiments.engine.rover import refuse_unreachable
+
+    refuse_unreachable((s.v_d, s.rover) for s in sweep.runs if s.method != "RATIO")
+
+
 def _interrupted(out: Path) -> int:
     import sys
 
@@ -144,6 +152,7 @@ def run_sweep_cmd(args: argparse.Namespace) -> int:
                                      "x_to": args.x_to})
         sweep = sweep_from_mapping(data, where="flags")
     sweep = _with_rover(sweep, rover)
+    _refuse_unreachable(sweep)
     if args.name:
         sweep = type(sweep)(name=args.name, runs=sweep.runs, description=sweep.description,
                             keep_bags=sweep.keep_bags)
@@ -173,8 +182,10 @@ def run_severity_cmd(args: argparse.Namespace) -> int:
     refuse_rover_docs(args, "docs/results.md's severity section")
     rover = rover_from(args)
     spec = Path(args.spec) if args.spec else config_dir() / "sweeps" / "severity.yaml"
+    sweep = _with_rover(load_sweep(spec), rover)
+    _refuse_unreachable(sweep)
     try:
-        rep = severity_study(sweep=_with_rover(load_sweep(spec), rover), out=Path(args.out),
+        rep = severity_study(sweep=sweep, out=Path(args.out),
                              docs=Path(args.docs_dir) if args.write_docs else None,
                              engine=engine_from(args), resume=args.resume, fresh=args.fresh,
                              run=not args.report_only,

@@ -7,8 +7,9 @@ share it) and produces the serialized messages of the derived channels:
 =====================  ============================  ===================================
 topic                  type                          content
 =====================  ============================  ===================================
-``/tf``                tf2_msgs/msg/TFMessage        odom -> the URDF's root (base_link, or a
-                                                     base_footprint above it) and every movable joint
+``/tf``                tf2_msgs/msg/TFMessage        odom -> the URDF's root (base_link, or
+                                                     a base_footprint above it) and every
+                                                     movable joint
 ``/tf_static``         tf2_msgs/msg/TFMessage        odom -> terrain, the fixed joints
 ``/robot_description`` std_msgs/msg/String           the rover's URDF (transient local)
 ``/terrain/mesh``      visualization_msgs/Marker     the heightfield, TRIANGLE_LIST

@@ -8,6 +8,12 @@ odometry pose along its heading, at ``speed`` with heading correction; publishes
 against the plausibility bounds and a position that jumps further than the rover
 can move is refused until it persists (:class:`slipctl.core.inputs.plausibility.PositionGate`),
 so one bad sample cannot end or divert the mission.  Fail-safe rules: docs/safety.md.
+
+With ``rover:=FILE`` (a rover file or a shipped rover's name, as the controller nodes
+take it) a ``speed`` above that rover's top speed (wheel velocity limit x r_s:
+:mod:`slipctl.core.rover.top_speed`) is refused, at start-up and when set: the node
+would command a speed the rover cannot reach.  Without it the rover is not known here
+and ``speed`` is only bounded by its own range.
 """
 
 from __future__ import annotations
@@ -25,12 +31,14 @@ from slipctl.core.control.path_follow import PathFollower, PathFollowerParams, s
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.plausibility import PositionGate, check_stamp
 from slipctl.core.kinematics.rotations import rpy_from_rotation
+from slipctl.core.rover.top_speed import SpeedError, unreachable
 from slipctl.ros import topics
 from slipctl.ros.convert import make_twist, odom_sample
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from
+from slipctl.ros.rover_source import load_rover_param, rover_spec
 
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_position_jump",
           "max_stamp_lead")
@@ -46,6 +54,7 @@ def param_specs() -> list[ParamSpec]:
         ParamSpec("path_length", 5.0, "length of the default straight line [m]", lo=0.01,
                   hi=1e4, read_only=True),
         *limit_specs(*LIMITS),
+        rover_spec(),
     ]
 
 
@@ -55,6 +64,12 @@ class PathFollowerNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("path_follower", **kwargs)
         self._p = declare_parameters(self, param_specs(), on_change=self._on_change)
+        self._rover = (load_rover_param("path_follower", str(self._p["rover"]))
+                       if self._p["rover"] else None)
+        problem = self._speed_problem(float(self._p["speed"]))
+        if problem is not None:
+            raise NodeParameterError(f"path_follower: parameter 'speed' = "
+                                     f"{self._p['speed']!r} is not allowed: {problem}")
         wp = list(self._p["waypoints"])
         if len(wp) > 1 and (len(wp) % 2 or len(wp) < 4):
             raise NodeParameterError(
@@ -77,9 +92,20 @@ class PathFollowerNode(Node):
         p = self._p if p is None else p
         return PathFollowerParams(**{f: float(p[f]) for f in FOLLOW_FIELDS})
 
+    def _speed_problem(self, speed: float) -> str | None:
+        """Why ``speed`` [m/s] is above the rover's top speed (None: it is not, or no
+        rover is named)."""
+        if self._rover is None:
+            return None
+        problem = unreachable([speed], self._rover, what="speed")
+        return None if problem is None else f"{problem}; set speed to at most that"
+
     def _on_change(self, changed: dict[str, Any]) -> None:
         new = {**self._p, **changed}
         params = self._params(new)        # raises before anything changes
+        problem = self._speed_problem(params.speed)
+        if problem is not None:
+            raise SpeedError(problem)
         limits = limits_from(new)
         self._p, self._limits = new, limits
         self._gate.limits = limits

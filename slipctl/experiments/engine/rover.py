@@ -11,6 +11,7 @@ are the rover's (:func:`bag_inputs`).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from functools import lru_cache
 from pathlib import Path
 
@@ -20,7 +21,8 @@ from slipctl.core.rover.locate import rover_file_path
 from slipctl.core.rover.rover_file import RoverModel, load_rover_file
 
 #: The runs' graph nodes that take the ``rover`` parameter.
-ROVER_NODES = ("sim_bridge", "slip_estimator", "inverse_kinematics", "wheel_command_mux")
+ROVER_NODES = ("sim_bridge", "slip_estimator", "inverse_kinematics", "wheel_command_mux",
+               "path_follower")
 
 
 def rover_path(rover: str) -> Path:
@@ -89,3 +91,20 @@ def rover_argument(text: str) -> str:
     if path.parent == shipped and path.suffix == ".yaml":
         return path.stem
     return str(path)
+
+
+def refuse_unreachable(runs: Iterable[tuple[float, str | None]]) -> None:
+    """Raise SpeedError (one line, ending ``use --v-d``) when a run's v_d [m/s] is above
+    its rover's top speed (:mod:`slipctl.core.rover.top_speed`); ``runs``: (v_d, rover)
+    pairs, rover None for El-Dorado II's preset.  Called before any run starts."""
+    from slipctl.core.rover.preset import load_rover
+    from slipctl.core.rover.top_speed import SpeedError, unreachable
+
+    by_rover: dict[str | None, set[float]] = {}
+    for v_d, rover in runs:
+        by_rover.setdefault(rover, set()).add(float(v_d))
+    for rover, speeds in by_rover.items():
+        problem = unreachable(sorted(speeds, reverse=True),
+                              load_rover() if rover is None else rover_model(rover))
+        if problem is not None:
+            raise SpeedError(f"{problem}; use --v-d")

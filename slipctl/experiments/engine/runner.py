@@ -198,10 +198,13 @@ def run_closed_loop(spec: RunSpec, *, progress: Callable[[str], None] | None = N
     """Run ``spec`` to its end and return the result with metrics from its bag.
 
     Raises RunError when a node refuses its parameters, an override names no
-    parameter of its node, the soil is unknown or the rover file is bad.
+    parameter of its node, the soil is unknown, the rover file is bad or v_d is above
+    the rover's top speed (before anything starts).
     """
     from slipctl.core.rover.params import ParameterError
     from slipctl.core.rover.rover_file import RoverFileError
+    from slipctl.core.rover.top_speed import SpeedError
+    from slipctl.experiments.engine.rover import refuse_unreachable
     from slipctl.experiments.engine.soil import run_config
     from slipctl.ros.paramspec import NodeParameterError
 
@@ -212,10 +215,12 @@ def run_closed_loop(spec: RunSpec, *, progress: Callable[[str], None] | None = N
         bag.unlink()
     t_wall0 = time.monotonic()
     try:
+        if spec.method != "RATIO":                 # a v_d the rover cannot reach
+            refuse_unreachable([(spec.v_d, spec.rover)])
         with _node_logging(verbose), run_config(spec.soil, spec.rover) as (config, rover):
             params = graph_parameters(spec, config, rover)
             loop, tracker = _run_graph(spec, params, bag, progress, progress_every, t_wall0)
-    except (NodeParameterError, ParameterError, RoverFileError) as exc:
+    except (NodeParameterError, ParameterError, RoverFileError, SpeedError) as exc:
         raise RunError(str(exc)) from exc
     wall_time = time.monotonic() - t_wall0
     metrics, error = _metrics(bag, spec, tracker)
