@@ -213,3 +213,16 @@ def test_mirrored_axles_drive_forward_through_the_controller(tmp_path: Path) -> 
     r = run_closed_loop(spec.placed(bag=str(tmp_path / "mixed.mcap")))
     assert r.ok, (r.status, r.error, r.final_x)
     assert r.metrics.mean_speed == pytest.approx(0.2, rel=0.05)
+
+
+@pytest.mark.parametrize("pattern", ["y", "z", "-y", "mixed"])
+def test_the_bag_tools_know_which_wheels_are_mirrored(tmp_path: Path, pattern: str) -> None:
+    # the offline slip turns a mirrored wheel's joint speed (axle -y: negative while
+    # driving forward) into its forward rolling speed by its spin sign
+    from slipctl.core.offline.urdf_wheels import description_from_urdf
+
+    path = write_rover(tmp_path, pattern)
+    signs = list(FORWARD[pattern])
+    np.testing.assert_array_equal(load_rover_file(path).description().spin_signs, signs)
+    desc = description_from_urdf(path.with_suffix(".urdf").read_text())
+    np.testing.assert_array_equal(desc.spin_signs, signs)

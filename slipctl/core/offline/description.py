@@ -81,15 +81,21 @@ class DescriptionError(DomainError):
 @dataclass(frozen=True)
 class WheelDescription:
     """One wheel: its joint, its centre in the base frame [m], its steering joint, its
-    kind (standard, mecanum, omni) and the roller angle [rad] of the last two."""
+    kind (standard, mecanum, omni) and the roller angle [rad] of the last two, and
+    ``spin``: +1 when a positive joint speed rolls it forward (its axle along +y in the
+    base frame at zero joints, the usual), -1 when its axle is along -y (a mirrored
+    wheel: its encoder reads negative while the rover drives forward)."""
 
     joint: str
     position: tuple[float, float, float]
     steering_joint: str | None = None
     kind: str = "standard"
     roller_angle: float | None = None
+    spin: int = 1
 
     def __post_init__(self) -> None:
+        if self.spin not in (1, -1) or isinstance(self.spin, bool):
+            raise DescriptionError(f"wheel {self.joint}: spin {self.spin!r} must be 1 or -1")
         if self.kind not in WHEEL_KINDS:
             raise DescriptionError(f"wheel {self.joint}: kind {self.kind!r} is not one of "
                                    + ", ".join(WHEEL_KINDS))
@@ -210,6 +216,11 @@ class RoverDescription:
         if self.effective_track is not None:
             pos[:, 1] *= self.effective_track / self.track
         return pos
+
+    @property
+    def spin_signs(self) -> FloatArray:
+        """Each wheel's ``spin`` (k,): joint speed times it rolls the wheel forward."""
+        return np.array([float(w.spin) for w in self.wheels])
 
     def drive_cotangents(self) -> FloatArray:
         """(k,) ``1 / tan(roller_angle)`` per wheel, 0 for standard wheels [-]: the

@@ -17,13 +17,30 @@ The shearing radius is not in a URDF: it is the wheel radius unless given.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from slipctl.core.offline.description import DescriptionError, RoverDescription, WheelDescription
-from slipctl.core.rover.roles import assign_roles
-from slipctl.core.rover.urdf_model import UrdfError, parse_urdf
+from slipctl.core.rover.roles import WheelRole, assign_roles
+from slipctl.core.rover.urdf_model import UrdfError, UrdfModel, parse_urdf
+
+
+def spin_sign(model: UrdfModel, base: str, joint: str) -> int:
+    """+1 when the wheel joint's axis points along +y of ``base`` at zero joints (a
+    positive speed rolls it forward: heading ``s x z`` along +x), -1 along -y."""
+    return 1 if float(model.axis_in(base, model.joint(joint))[1]) >= 0.0 else -1
+
+
+def described_wheels(model: UrdfModel, base: str, wheels: Sequence[WheelRole],
+                     kinds: Mapping[str, tuple[str, float | None]] | None = None
+                     ) -> tuple[WheelDescription, ...]:
+    """The bag tools' wheels of the ``wheels`` roles: joint, centre, steering joint, kind
+    and roller angle (``kinds``: joint -> (kind, roller angle); default standard), spin
+    sign (:func:`spin_sign`)."""
+    return tuple(WheelDescription(w.joint, w.position, w.steering_joint,
+                                  *(kinds or {}).get(w.joint, ("standard", None)),
+                                  spin=spin_sign(model, base, w.joint)) for w in wheels)
 
 
 def description_from_urdf(text: str, wheel_joints: Sequence[str] | None = None,
@@ -43,7 +60,7 @@ def description_from_urdf(text: str, wheel_joints: Sequence[str] | None = None,
     except UrdfError as exc:
         raise DescriptionError(str(exc)) from None
     r0 = float(np.mean([w.radius for w in roles.wheels]))
-    wheels = tuple(WheelDescription(w.joint, w.position, w.steering_joint) for w in roles.wheels)
+    wheels = described_wheels(model, roles.base_link, roles.wheels)
     return RoverDescription(model.name, wheels, r0,
                             shearing_radius if shearing_radius is not None else r0,
                             roles.base_link, source)

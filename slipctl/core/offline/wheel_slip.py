@@ -297,6 +297,8 @@ def estimate_slip(desc: RoverDescription, t_enc: FloatArray, omega: FloatArray,
     if omega.shape != (len(t_enc), k):
         raise OfflineSlipError(f"wheel speeds have shape {omega.shape}, expected "
                                f"({len(t_enc)}, {k})")
+    # joint speeds of mirrored wheels (axle -y) turned into forward rolling speeds
+    omega = omega * desc.spin_signs[None, :]
     rs = desc.shearing_radius
     pos = desc.travel_positions
     cot = desc.drive_cotangents()

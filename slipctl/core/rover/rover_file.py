@@ -48,7 +48,8 @@ import yaml
 
 from slipctl.core.errors import DomainError
 from slipctl.core.kinematics.chain import FIXED, PRISMATIC, REVOLUTE, JointTable
-from slipctl.core.offline.description import RoverDescription, WheelDescription
+from slipctl.core.offline.description import RoverDescription
+from slipctl.core.offline.urdf_wheels import described_wheels
 from slipctl.core.rover.params import (
     ParameterError,
     SoilParams,
@@ -177,10 +178,8 @@ class RoverModel:
     def description(self) -> RoverDescription:
         """The bag tools' description of this rover (r_s of the wheel preset)."""
         return RoverDescription(
-            self.name, tuple(WheelDescription(w.joint, w.position, w.steering_joint,
-                                              *self.wheel_kinds.get(w.joint, ("standard",
-                                                                              None)))
-                             for w in self.roles.wheels),
+            self.name, described_wheels(self.urdf, self.base_link, self.roles.wheels,
+                                        self.wheel_kinds),
             self.wheel.r, self.wheel.r_s, self.base_link,
             f"rover file {self.path}" if self.path else self.urdf.source,
             self.effective_track)
