@@ -59,7 +59,8 @@ import yaml
 
 from slipctl.core.errors import DomainError
 from slipctl.core.kinematics.chain import FIXED, PRISMATIC, REVOLUTE, JointTable
-from slipctl.core.offline.description import RoverDescription, WheelDescription
+from slipctl.core.offline.description import RoverDescription
+from slipctl.core.offline.urdf_wheels import described_wheels
 from slipctl.core.rover.couplings import differential as find_differential
 from slipctl.core.rover.file_options import (
     RoverFileError,
@@ -206,10 +207,8 @@ class RoverModel:
     def description(self) -> RoverDescription:
         """The bag tools' description of this rover (r_s of the wheel preset)."""
         return RoverDescription(
-            self.name, tuple(WheelDescription(w.joint, w.position, w.steering_joint,
-                                              *self.wheel_kinds.get(w.joint, ("standard",
-                                                                              None)))
-                             for w in self.roles.wheels),
+            self.name, described_wheels(self.urdf, self.base_link, self.roles.wheels,
+                                        self.wheel_kinds),
             self.wheel.r, self.wheel.r_s, self.base_link,
             f"rover file {self.path}" if self.path else self.urdf.source,
             self.effective_track)
