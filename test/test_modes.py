@@ -105,3 +105,15 @@ def test_m1_of_a_skid_steer_steers_by_side() -> None:
     np.testing.assert_allclose(w, [0.5, 0.5, 3.5, 3.5])
     # a steered rover's M1 (no lateral): the paper's equal speeds whatever the yaw
     np.testing.assert_allclose(m1_wheel_speeds(0.2, 0.1, 4, 0.5), 2.0)
+
+
+def test_m1_turns_a_mirrored_wheel_backwards() -> None:
+    # a wheel whose joint axis points along the body's -y rolls forward at a negative joint
+    # speed: M1's v_d / r_s = 0.2 / 0.1 = 2 rad/s comes out as -2 rad/s on it, and the
+    # skid-steer's side difference (v_d - yaw_rate * y) / r_s keeps its sign rule
+    from slipctl.core.control.modes import m1_wheel_speeds
+    spin = (1, 1, -1, -1)
+    np.testing.assert_allclose(m1_wheel_speeds(0.2, 0.1, 4, spin=spin), [2.0, 2.0, -2.0, -2.0])
+    y = (0.25, 0.25, -0.25, -0.25)
+    # yaw 0.4 rad/s: left (0.2 - 0.1) / 0.1 = 1, right (0.2 + 0.1) / 0.1 = 3, then signed
+    np.testing.assert_allclose(m1_wheel_speeds(0.2, 0.1, 4, 0.4, y, spin), [1.0, 1.0, -3.0, -3.0])

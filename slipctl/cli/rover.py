@@ -137,8 +137,10 @@ def run_check(args: argparse.Namespace) -> int:
         out.append(f"  differential {m.differential[0]} + {m.differential[1]} "
                    f"(body pitch = their mean; q_b = {m.differential_ratio:+g} q_a)")
     if m.rigid:
+        fixed = m.fixed_on_chains
         out.append("  suspension  none: a rigid rover (no passive joint between the body and "
-                   "the wheels)")
+                   "the wheels" + (f"; fixed between them: {', '.join(fixed)}" if fixed else "")
+                   + ")")
     out.append("  held at 0   " + (", ".join(m.roles.held_joints) or "none"))
     if meshes:
         out.append(f"  meshes      {meshes}")

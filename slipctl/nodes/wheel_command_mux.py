@@ -279,8 +279,10 @@ class WheelCommandMuxNode(Node):
             lateral = self._rover.side_lateral if self._rover is not None else None
             yaw = (self._yaw_d if lateral is not None and not self._fresh["cmd_vel"].stale(
                 float(self._p["input_timeout"])) else 0.0)
+            spin = self._rover.spin if self._rover is not None else None
             target, delta = command(mode, tm.targets, r_s=self._r_s, slips=self._slip,
-                                    limits=self._slip_limits, yaw_rate=yaw, lateral=lateral)
+                                    limits=self._slip_limits, yaw_rate=yaw, lateral=lateral,
+                                    spin=spin)
         except DomainError as exc:
             self._stop(f"no command: {exc}", tag=tm.stamp_ns)
             return

@@ -258,7 +258,8 @@ class Expect:
 
     ``mass`` [kg] is the URDF's own sum of its ``<inertial>`` masses below the base link
     (massless links count 0, as the URDF spec has them); ``warnings`` are substrings
-    that must each appear in one warning.
+    that must each appear in one warning; ``rigid``: no passive joint between the body
+    and the wheels; ``fixed``: the fixed joints between them that ``rover check`` names.
     """
 
     wheels: int
@@ -270,6 +271,7 @@ class Expect:
     base_link: str = "base_link"
     warnings: tuple[str, ...] = ()
     rigid: bool = False
+    fixed: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -569,11 +571,11 @@ CORPUS: tuple[CorpusRover, ...] = (
                                   for leg in ("fl", "ml", "fr", "mr", "rl", "rr")),
                        mass=_BOGIE6_MASS)),
     CorpusRover("neg_y4", (PATTERNS[1],), _neg_y4,
-                Expect(4, 4, mass=24.0 + 4 * (_STEER_MASS + M_WHEEL))),
+                Expect(4, 4, mass=24.0 + 4 * (_STEER_MASS + M_WHEEL), rigid=True)),
     CorpusRover("mesh4", (PATTERNS[2],), _mesh4,
                 Expect(4, 0, mass=24.0 + 4 * M_WHEEL, rigid=True)),
     CorpusRover("footprint4", (PATTERNS[3],), _footprint4,
-                Expect(4, 4, mass=24.0 + 4 * (_STEER_MASS + M_WHEEL))),
+                Expect(4, 4, mass=24.0 + 4 * (_STEER_MASS + M_WHEEL), rigid=True)),
     CorpusRover("inertial_link4", (PATTERNS[3], PATTERNS[4], PATTERNS[5]), _inertial_link4,
                 Expect(4, 0, mass=26.0 + 4 * M_WHEEL, rigid=True, warnings=("limit",))),
     CorpusRover("bare6", (PATTERNS[5],), _bare6,
@@ -587,10 +589,10 @@ CORPUS: tuple[CorpusRover, ...] = (
                        differential=("rocker_L_joint", "rocker_R_joint"),
                        mass=20.0 + 2 * 1.0 + 4 * M_WHEEL)),
     CorpusRover("xacro4", (PATTERNS[10], PATTERNS[2]), _xacro4,
-                Expect(4, 4, mass=24.0 + 4 * (_STEER_MASS + M_WHEEL))),
+                Expect(4, 4, mass=24.0 + 4 * (_STEER_MASS + M_WHEEL), rigid=True)),
     CorpusRover("fixed_rockers4", (PATTERNS[11],), _fixed_rockers4,
                 Expect(4, 0, mass=20.0 + 2 * 1.0 + 4 * M_WHEEL, rigid=True,
-                       warnings=("rigid",))),
+                       fixed=("rocker_left_joint", "rocker_right_joint"))),
 )
 
 

@@ -73,19 +73,26 @@ class SlipLimits:
 
 
 def m1_wheel_speeds(v_d: float, r_s: float, n: int = 4, yaw_rate: float = 0.0,
-                    lateral: ArrayLike | None = None) -> FloatArray:
+                    lateral: ArrayLike | None = None, spin: ArrayLike | None = None
+                    ) -> FloatArray:
     """M1: the same angular velocity ``v_d / r_s`` [rad/s] for all ``n`` wheels.
 
     ``v_d`` desired body speed [m/s], ``r_s`` shearing radius [m].  A rover that steers
     by its wheel speeds alone (a skid-steer: ``lateral``, each wheel's y in the body
     frame [m], given) gets the one difference it cannot steer without, the flat-ground
     rigid-body law ``(v_d - yaw_rate * y_i) / r_s`` (``yaw_rate`` [rad/s]): equal speeds
-    per side, as a steered rover's M1 steers with equal speeds.
+    per side, as a steered rover's M1 steers with equal speeds.  ``spin`` (n,) [-]: each
+    wheel's spin sign, -1 for a wheel whose joint axis points along the body's -y (a
+    positive joint speed rolls it backwards; default +1 for all).
     """
     if lateral is None:
-        return np.full(n, float(v_d) / float(r_s))
-    y = np.asarray(lateral, dtype=float).reshape(n)
-    return (float(v_d) - float(yaw_rate) * y) / float(r_s)
+        omega = np.full(n, float(v_d) / float(r_s))
+    else:
+        y = np.asarray(lateral, dtype=float).reshape(n)
+        omega = (float(v_d) - float(yaw_rate) * y) / float(r_s)
+    if spin is not None:
+        omega = omega * np.asarray(spin, dtype=float).reshape(n)
+    return omega
 
 
 def ik_wheel_speeds(v_i: ArrayLike, r_s: float) -> FloatArray:
@@ -108,8 +115,9 @@ def slip_ff_wheel_speeds(v_i: ArrayLike, slips: ArrayLike, r_s: float,
 def wheel_speeds(mode: Mode, *, r_s: float, v_d: float, v_i_d: ArrayLike,
                  v_i_c: ArrayLike | None = None, slips: ArrayLike | None = None,
                  limits: SlipLimits | None = None, yaw_rate: float = 0.0,
-                 lateral: ArrayLike | None = None) -> FloatArray:
-    """Wheel angular velocities [rad/s] (4,) of the law ``mode``.
+                 lateral: ArrayLike | None = None, spin: ArrayLike | None = None
+                 ) -> FloatArray:
+    """Wheel angular velocities [rad/s] (n,) of the law ``mode``.
 
     Parameters
     ----------
@@ -130,9 +138,12 @@ def wheel_speeds(mode: Mode, *, r_s: float, v_d: float, v_i_d: ArrayLike,
     yaw_rate, lateral : float, array_like (n,), optional
         M1 of a rover that steers by its wheel speeds alone: the commanded yaw rate
         [rad/s] and each wheel's y [m] (:func:`m1_wheel_speeds`).
+    spin : array_like (n,), optional
+        M1: each wheel's spin sign [-] (:func:`m1_wheel_speeds`); the other laws take
+        the sign from the inverse kinematics' wheel velocities.
     """
     if mode is Mode.M1:
-        return m1_wheel_speeds(v_d, r_s, len(np.atleast_1d(v_i_d)), yaw_rate, lateral)
+        return m1_wheel_speeds(v_d, r_s, len(np.atleast_1d(v_i_d)), yaw_rate, lateral, spin)
     if mode is Mode.M2:
         return ik_wheel_speeds(v_i_d, r_s)
     if mode is Mode.M3:
@@ -167,19 +178,21 @@ class TargetSet:
 
 def command(mode: Mode, targets: TargetSet, *, r_s: float, slips: ArrayLike | None = None,
             limits: SlipLimits | None = None, yaw_rate: float = 0.0,
-            lateral: ArrayLike | None = None) -> tuple[FloatArray, FloatArray]:
+            lateral: ArrayLike | None = None, spin: ArrayLike | None = None
+            ) -> tuple[FloatArray, FloatArray]:
     """Wheel angular velocities [rad/s] (n,) and steering angles [rad] (s,) of law
     ``mode`` for a rover of n wheels, s of them steered.
 
     M3 takes the compensated row of ``targets`` (wheel speeds and steering), every
     other law the nominal one; ``r_s`` is the shearing radius [m], ``slips`` the
     estimated slip ratios [-] (SLIP_FF); ``yaw_rate`` [rad/s] and ``lateral`` [m]: M1 of
-    a rover that steers by its wheel speeds alone (:func:`m1_wheel_speeds`).
+    a rover that steers by its wheel speeds alone; ``spin`` [-]: M1's wheel spin signs
+    (:func:`m1_wheel_speeds`).
     """
     compensated = mode is Mode.M3
     omega = wheel_speeds(mode, r_s=r_s, v_d=targets.v_d, v_i_d=targets.v_nominal,
                          v_i_c=targets.v_compensated, slips=slips, limits=limits,
-                         yaw_rate=yaw_rate, lateral=lateral)
+                         yaw_rate=yaw_rate, lateral=lateral, spin=spin)
     delta = targets.delta_compensated if compensated else targets.delta_nominal
     return omega, np.asarray(delta, dtype=float)
 

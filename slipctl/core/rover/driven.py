@@ -57,6 +57,9 @@ class DrivenRover:
     yaw_gain : factor on the commanded yaw rate (1 but for a skid-steer with an
         effective track) [-].
     lateral : each wheel's y in the body frame at zero joints [m].
+    spin : each wheel's spin sign [-]: +1 when its joint axis points along the body's +y
+        at zero joints (a positive speed rolls it forward), -1 along -y (M1's sign; the
+        inverse kinematics' speeds carry it already).
     """
 
     name: str
@@ -71,6 +74,7 @@ class DrivenRover:
     steering_limits: tuple[float, ...]
     yaw_gain: float = 1.0
     lateral: tuple[float, ...] = ()
+    spin: tuple[int, ...] = ()
 
     @classmethod
     def from_model(cls, model: RoverModel) -> DrivenRover:
@@ -99,7 +103,8 @@ class DrivenRover:
         rover = cls(model.name, kin, tuple(model.wheel_joints), tuple(model.steering_joints),
                     chain, index, other, float(model.wheel.r_s),
                     min(speeds) if speeds else math.inf, tuple(steer), gain,
-                    tuple(float(y) for y in ys))
+                    tuple(float(y) for y in ys),
+                    tuple(int(w.spin) for w in model.description().wheels))
         rover.warm_up()
         return rover
 

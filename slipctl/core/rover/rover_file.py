@@ -157,6 +157,13 @@ class RoverModel:
         return not any(p in on_chains for p in self.roles.passive_joints)
 
     @property
+    def fixed_on_chains(self) -> tuple[str, ...]:
+        """Fixed joints between the body and the wheels (rockers declared fixed, brackets),
+        in topological order."""
+        on_chains = {n for w in self.roles.wheels for n in w.chain}
+        return tuple(j.name for j in self.urdf.joints if j.name in on_chains and not j.movable)
+
+    @property
     def base_link(self) -> str:
         """The body's link (base frame)."""
         return self.roles.base_link
@@ -229,7 +236,7 @@ class RoverModel:
             "held_joints": list(self.roles.held_joints),
             "differential": list(self.differential) if self.differential else None,
             "differential_ratio": self.differential_ratio if self.differential else None,
-            "rigid": self.rigid,
+            "rigid": self.rigid, "fixed_on_chains": list(self.fixed_on_chains),
             "mass": self.mass,
             "links": {n: {"mass": m.mass, "defaulted": m.defaulted, "inertial": m.inertial}
                       for n, m in self.link_masses.items()},
