@@ -126,3 +126,56 @@ def test_m3_holds_v_d_and_beats_m1(name: str, terrain: str,
     assert m1.mean_speed < m3.mean_speed, (name, terrain, m1, m3)
     t1, t3 = m1.time, m3.time
     assert t1 is not None and t3 is not None and t3 < t1
+
+
+def _broken(folder: Path, what: str) -> Path:
+    """A corpus rover file broken as ``what`` says."""
+    if what == "missing mesh":
+        path = corpus_rover("mesh4").write(folder)
+        (path.parent / "src" / "corpus_mesh4" / "meshes" / "body.stl").unlink()
+    elif what == "missing package":
+        path = corpus_rover("rocker_skid4").write(folder)
+        path.write_text(path.read_text().replace("corpus_skid: src/corpus_skid",
+                                                 "corpus_other: src/corpus_skid"))
+    elif what == "cycle":
+        path = corpus_rover("neg_y4").write(folder)
+        urdf = path.parent / "rover.urdf"
+        urdf.write_text(urdf.read_text().replace(
+            "</robot>", '  <joint name="loop_joint" type="fixed"><parent link="fl_wheel_link"/>'
+            '<child link="base_link"/></joint>\n</robot>'))
+    else:   # a wheel whose axle is undefined: its cylinder lies across its joint axis
+        path = corpus_rover("mesh4").write(folder)
+        urdf = path.parent / "rover.urdf"
+        text = urdf.read_text()
+        i = text.index('<joint name="fl_wheel_joint"')
+        urdf.write_text(text[:i] + text[i:].replace('<axis xyz="0 1 0"/>', '<axis xyz="0 0 1"/>',
+                                                    1))
+    return path
+
+
+BROKEN = {"missing mesh": "body.stl", "missing package": "corpus_skid",
+          "cycle": "loop", "undefined axle": "fl_wheel_joint"}
+
+
+@pytest.mark.parametrize("what", sorted(BROKEN))
+def test_a_broken_description_is_one_line_and_no_node_starts(
+        what: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from rclpy.parameter import Parameter
+
+    from sim_bridge.node import SimBridgeNode
+    from slipctl.nodes.controller import CONTROLLER_NODES
+    from slipctl.ros.paramspec import NodeParameterError
+    from test.rosutil import ros_context
+
+    path = _broken(tmp_path, what)
+    capsys.readouterr()
+    assert main(["rover", "check", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    # one line, naming the element (no traceback)
+    assert len(err) == 1 and BROKEN[what] in err[0] and "Traceback" not in err[0], err
+    with ros_context() as ctx:
+        for cls in (*CONTROLLER_NODES, SimBridgeNode):
+            if cls.__name__.startswith("Velocity"):
+                continue            # the compensator reads no rover
+            with pytest.raises(NodeParameterError, match=BROKEN[what]):
+                cls(context=ctx, parameter_overrides=[Parameter("rover", value=str(path))])

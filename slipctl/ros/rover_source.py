@@ -27,6 +27,7 @@ from std_msgs.msg import String
 from slipctl.core.errors import DomainError
 from slipctl.core.rover.driven import DrivenRover
 from slipctl.core.rover.locate import rover_file_path
+from slipctl.core.rover.meshes import resolve_meshes
 from slipctl.core.rover.preset import load_rover
 from slipctl.core.rover.rover_file import RoverModel, load_rover_file, rover_from_urdf_text
 from slipctl.ros.logs import ProblemLog
@@ -51,9 +52,17 @@ def description_qos() -> QoSProfile:
 
 def load_rover_param(node: str, spec: str) -> RoverModel:
     """The rover of parameter ``rover`` = ``spec`` of node ``node``; NodeParameterError
-    naming the node, the parameter, the value and the reason."""
+    naming the node, the parameter, the value and the reason.  The rover file's meshes
+    and packages are checked as ``slipctl rover check`` checks them (the controller
+    draws none, but a mesh or package that cannot be found is a broken rover file: the
+    node refuses to start rather than run on a file the simulator and the view refuse)."""
     try:
-        return load_rover_file(rover_file_path(spec))
+        model = load_rover_file(rover_file_path(spec))
+        if model.urdf_text is not None:
+            resolve_meshes(model.urdf_text, model.packages,
+                           model.urdf_path.parent if model.urdf_path is not None else None,
+                           f"URDF {model.urdf_path}")
+        return model
     except DomainError as exc:
         raise NodeParameterError(f"{node}: parameter 'rover' = {spec!r}: {exc}") from exc
 
