@@ -1,5 +1,5 @@
-"""Eq. 14-18 per call: the El-Dorado II kernels of today, the general joint-table kernels
-(slipctl.core.kinematics.general) on 4 and 6 wheels, and Pinocchio on Eq. 14.
+"""Eq. 14-18 per call: the general joint-table kernels (slipctl.core.kinematics.general,
+the one path of every rover since issue 27) on 4 and 6 wheels, and Pinocchio on Eq. 14.
 
 Run: ``python -m benchmarks.bench_kinematics [--write]`` (``--write`` updates the
 "kinematics" section of docs/BENCHMARKS.md).  Pinocchio (PyPI ``pin``) is optional: it
@@ -19,21 +19,13 @@ from benchmarks.common import machine, write_section
 from slipctl.core.kinematics import _chain_kernels as ck
 from slipctl.core.kinematics.chain import JointTable
 from slipctl.core.kinematics.general import ChainKinematics
-from slipctl.core.kinematics.inverse import command_targets
 from slipctl.core.kinematics.rotations import body_twist_to_odom, rotation_from_rpy
-from slipctl.core.kinematics.tree import (
-    contact_normals,
-    wheel_centre_velocities,
-    wheel_terrain_velocities,
-)
-from slipctl.core.rover.preset import RoverGeometry
 from test.support.joint_tables import (
     ELDORADO_URDF,
     rocker_bogie_urdf,
     table_from_urdf,
 )
 
-GEOM = RoverGeometry(l=0.25, d=0.22, h=0.20)
 NUMBER = 5000
 
 
@@ -101,7 +93,7 @@ class _Pinocchio:
         return [pin.getFrameJacobian(m, d, f, ref)[:3] for f in self.frames]
 
 
-def _rows(name: str, urdf: str, eldorado: bool) -> tuple[list[str], float]:
+def _rows(name: str, urdf: str) -> tuple[list[str], float]:
     table = table_from_urdf(urdf)
     kin = ChainKinematics(table)
     rng = np.random.default_rng(0)
@@ -129,12 +121,6 @@ def _rows(name: str, urdf: str, eldorado: bool) -> tuple[list[str], float]:
         ck.centre_velocities(par, ax, kd, wh, jp, jr, lp, qd, v0, w0, vw)
 
     fns["gen_raw"] = raw
-    if eldorado:
-        fns["old_cmd"] = lambda: command_targets(GEOM, R, q[:2], 0.2, 0.3, w_body=wb,
-                                                 q_dot=qd[:2])
-        fns["old_slip"] = lambda: wheel_terrain_velocities(
-            GEOM, R, q[:2], q[2:6], v0, w0, qd[:2], contact_normals(GEOM, R, q[:2]))
-        fns["old_v"] = lambda: wheel_centre_velocities(GEOM, R, q[:2], v0, w0, qd[:2])
     try:
         pino: _Pinocchio | None = _Pinocchio(urdf, table)
     except ImportError:
@@ -149,21 +135,16 @@ def _rows(name: str, urdf: str, eldorado: bool) -> tuple[list[str], float]:
     t = _interleaved(fns)
     gen_cmd, gen_slip, gen_v, gen_j, gen_raw = (t["gen_cmd"], t["gen_slip"], t["gen_v"],
                                                 t["gen_j"], t["gen_raw"])
-    old_cmd, old_slip, old_v = (t.get(k, float("nan")) for k in ("old_cmd", "old_slip",
-                                                                 "old_v"))
     pin_note = f"{t['pin_v']:.1f} us" if pino is not None else "not installed"
     pin_jnote = f"{t['pin_j']:.1f} us" if pino is not None else "not installed"
 
-    def cell(x: float) -> str:
-        return "-" if np.isnan(x) else f"{x:.1f} us"
-
     out.append(f"| {name}: Eq. 14-18, body command -> wheel speeds and steering angles | "
-               f"{cell(old_cmd)} | {gen_cmd:.1f} us | - |")
+               f"{gen_cmd:.1f} us | - |")
     out.append(f"| {name}: contact-frame velocities of the slip estimator (normals + "
-               f"Eq. 14-17) | {cell(old_slip)} | {gen_slip:.1f} us | - |")
-    out.append(f"| {name}: Eq. 14, wheel-centre velocities | {cell(old_v)} | {gen_v:.1f} us "
+               f"Eq. 14-17) | {gen_slip:.1f} us | - |")
+    out.append(f"| {name}: Eq. 14, wheel-centre velocities | {gen_v:.1f} us "
                f"({gen_raw:.2f} us compiled part) | {pin_note} |")
-    out.append(f"| {name}: Eq. 14 as {w} wheel Jacobians | - | {gen_j:.1f} us | {pin_jnote} |")
+    out.append(f"| {name}: Eq. 14 as {w} wheel Jacobians | {gen_j:.1f} us | {pin_jnote} |")
     return out, err
 
 
@@ -175,8 +156,8 @@ def main() -> None:
     ChainKinematics(table_from_urdf(ELDORADO_URDF.read_text())).command(
         np.eye(3), np.zeros(10), 0.1, 0.0)
     first = time.perf_counter() - t0
-    rows4, err4 = _rows("El-Dorado II, 4 wheels, 10 joints", ELDORADO_URDF.read_text(), True)
-    rows6, err6 = _rows("rocker-bogie, 6 wheels, 14 joints", rocker_bogie_urdf(), False)
+    rows4, err4 = _rows("El-Dorado II, 4 wheels, 10 joints", ELDORADO_URDF.read_text())
+    rows6, err6 = _rows("rocker-bogie, 6 wheels, 14 joints", rocker_bogie_urdf())
     try:
         import pinocchio
 
@@ -191,15 +172,15 @@ def main() -> None:
         f"of the calling thread per call, best of {ROUNDS} rounds of {NUMBER} calls with the "
         "candidates taking turns, through the public Python API "
         "(validation, work arrays and result objects included), tilted body, random joint "
-        "values and rates. The El-Dorado II model is sim_bridge/urdf/eldorado2.urdf; the "
+        "values and rates. The El-Dorado II model is config/rovers/eldorado2.urdf; the "
         "rocker-bogie (four steered corners) is the test model of "
         f"test/support/joint_tables.py. {pin_version}: a free-flyer model of the same "
         "URDF; Eq. 14 is `forwardKinematics(q, v)` and `getFrameVelocity` "
         "(LOCAL_WORLD_ALIGNED) of each wheel joint frame, the Jacobians "
         "`computeJointJacobians`, `updateFramePlacements` and `getFrameJacobian` per wheel.",
         "",
-        "| call | El-Dorado kernels of today | general joint-table kernels | Pinocchio |",
-        "|---|---|---|---|",
+        "| call | general joint-table kernels | Pinocchio |",
+        "|---|---|---|",
         *rows4, *rows6,
         "",
         f"Pinocchio's wheel-centre velocities agree with the general kernels to "
@@ -213,8 +194,8 @@ def main() -> None:
         "call, so a Pinocchio path costs its Eq. 14 row on top of ours. Pinocchio is also "
         "about 380 MB of wheels, and its continuous joints are (cos q, sin q) pairs to be "
         "mapped from every JointState. Its figures stay useful as a cross-check: the two "
-        "agree to rounding (above). The general code replaces the El-Dorado kernels at a "
-        "lower cost per call (one compiled call per control call), and going from 4 to 6 "
+        "agree to rounding (above). The general code replaced the El-Dorado kernels (issue "
+        "27; one compiled call per control call), and going from 4 to 6 "
         "wheels adds a few microseconds per call against a lockstep period of several "
         "milliseconds (section 'The full graph in lockstep'): the kinematics cannot "
         "decide the 6-wheel rover's real-time factor; its physics and messages do.",

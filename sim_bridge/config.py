@@ -8,7 +8,6 @@ from sim_bridge.contact import ContactParams
 from sim_bridge.rover import SimRover
 from sim_bridge.terrain import Heightfield
 from slipctl.core.rover.params import ParameterError, _check
-from slipctl.core.rover.preset import RoverParams
 
 CONTACT_MODES = ("terramechanics", "rigid")
 
@@ -23,8 +22,8 @@ class SimConfig:
     seed : overrides the random terrain's seed (None: the preset's); the only
         randomness of the world.
     heightfield : a ready terrain, used instead of ``terrain`` when given.
-    rover : the rover: a preset (None: :func:`load_rover`) or a
-        :class:`sim_bridge.rover.SimRover` for any rover.
+    rover : the rover, a :class:`sim_bridge.rover.SimRover` (None: the default rover,
+        El-Dorado II, :func:`sim_bridge.rover.sim_rover`).
     dt : physics step [s].
     contact : ``"terramechanics"`` or ``"rigid"`` (bare pybullet contact).
     contact_params : regularisation and damping of the terramechanics contact.
@@ -44,7 +43,7 @@ class SimConfig:
     terrain: str = "flat"
     seed: int | None = None
     heightfield: Heightfield | None = None
-    rover: RoverParams | SimRover | None = None
+    rover: SimRover | None = None
     dt: float = 1e-3
     contact: str = "terramechanics"
     contact_params: ContactParams = field(default_factory=ContactParams)

@@ -6,9 +6,8 @@ motors, terramechanics contact at each), the steering joints of the steered whee
 (position motors at zero: deployment or walking joints) and an optional
 differential (two passive joints geared to turn opposite in the body frame, as
 El-Dorado II's and a rocker-bogie's rockers; ``q_b = differential_ratio * q_a`` in joint
-coordinates).  :meth:`SimRover.from_preset` gives El-Dorado II from its
-preset, exactly as the simulator always built it; :func:`sim_rover_from_model` any
-rover of a rover file (docs/rovers.md).
+coordinates).  :func:`sim_rover_from_model` gives any rover of a rover file
+(docs/rovers.md), El-Dorado II (config/rovers/eldorado2.yaml) the default.
 """
 
 from __future__ import annotations
@@ -24,13 +23,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sim_bridge.meshes import pybullet_meshes
-from sim_bridge.urdf import rover_urdf
 from slipctl.core.errors import DomainError
 from slipctl.core.kinematics.rotations import rotation_from_rpy, rpy_from_rotation
 from slipctl.core.rover.locate import rover_file_path
 from slipctl.core.rover.params import ParameterError, SoilParams, WheelParams, _check
-from slipctl.core.rover.preset import RoverParams, load_rover
-from slipctl.core.rover.rover_file import LinkMass, RoverModel, load_rover_file
+from slipctl.core.rover.rover_file import LinkMass, RoverModel, default_rover, load_rover_file
 
 FloatArray = NDArray[np.float64]
 
@@ -124,20 +121,6 @@ class SimRover:
     def weight(self, g: float = 9.81) -> float:
         """Whole-rover weight [N] for gravity g [m/s^2]."""
         return self.mass * g
-
-    @classmethod
-    def from_preset(cls, rv: RoverParams) -> SimRover:
-        """El-Dorado II (or another four-wheel rocker preset) as it always was simulated:
-        rockers passive (geared when ``rv.differential``), four steered wheels."""
-        off = np.asarray(rv.geometry.wheel_offsets(), dtype=float)
-        off.setflags(write=False)
-        return cls(name=rv.name, urdf=rover_urdf(rv), wheel_joints=rv.wheel_joints,
-                   steering_joints=rv.steering_joints, passive_joints=rv.rocker_joints,
-                   held_joints=(),
-                   differential=((rv.rocker_joints[0], rv.rocker_joints[1])
-                                 if rv.differential else None),
-                   wheel=rv.wheel, soil=rv.soil, mass=rv.total_mass, wheel_offsets=off,
-                   omega_max=rv.omega_max, t_max=rv.t_max, steering_limit=rv.steering_limit)
 
 
 def _unit_axes(name: str, axes: FloatArray | None, n: int) -> FloatArray:
@@ -362,14 +345,12 @@ def _simulated_meshes(model: RoverModel, text: str) -> str:
 
 
 def sim_rover(path: str, t_max: float | None = None) -> SimRover:
-    """The rover of the ``rover`` parameter (``t_max`` [N*m] overrides the preset's
-    wheel torque limit); ParameterError naming the file and the reason."""
-    if not path:
-        rv = load_rover()
-        return SimRover.from_preset(rv if t_max is None
-                                    else dataclasses.replace(rv, t_max=t_max))
+    """The rover of the ``rover`` parameter (empty: the default rover, El-Dorado II;
+    ``t_max`` [N*m] overrides its wheel torque limit); ParameterError naming the file and
+    the reason."""
     try:
-        sr = sim_rover_from_model(load_rover_file(rover_file_path(path)))
+        sr = sim_rover_from_model(load_rover_file(rover_file_path(path)) if path
+                                  else default_rover())
     except DomainError as exc:
         raise ParameterError(f"rover file {path}: {exc}") from exc
     return sr if t_max is None else dataclasses.replace(sr, t_max=t_max)

@@ -3,8 +3,8 @@
 :class:`SimWorld` is a plain Python class (no rclpy) that the sim_bridge node
 wraps.  It owns one pybullet physics client in DIRECT mode (no GUI):
 
-* the rover of a :class:`sim_bridge.rover.SimRover` (default: El-Dorado II from the
-  preset ``config/eldorado2.yaml``), any number of wheels, joints found by name;
+* the rover of a :class:`sim_bridge.rover.SimRover` (default: El-Dorado II, the
+  rover file ``config/rovers/eldorado2.yaml``), any number of wheels, joints found by name;
 * the **differential** (El-Dorado II's rockers): a pybullet gear constraint
   (``JOINT_GEAR``) between the two joined links.  Bullet's gear row is
   ``qdot_A + ratio*qdot_B = 0``; the rover's joint-coordinate ratio ``q_B = k q_A``
@@ -50,7 +50,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from sim_bridge.config import SimConfig
 from sim_bridge.contact import BETA, OMEGA, SINK, WheelContact
-from sim_bridge.rover import SimRover
+from sim_bridge.rover import sim_rover
 from sim_bridge.state import SimState, WheelTruth
 from sim_bridge.terrain import load_terrain
 from slipctl.core.control.modes import command_vector
@@ -59,7 +59,6 @@ from slipctl.core.kinematics.rotations import (
     rotation_from_quaternion,
 )
 from slipctl.core.rover.params import ParameterError
-from slipctl.core.rover.preset import RoverParams, load_rover
 from slipctl.core.terramechanics.wheel import WheelSoilModel
 
 FloatArray = NDArray[np.float64]
@@ -91,9 +90,7 @@ class SimWorld:
 
     def __init__(self, config: SimConfig | None = None) -> None:
         self.config = cfg = config or SimConfig()
-        given = cfg.rover or load_rover()
-        self.rover = rv = (SimRover.from_preset(given) if isinstance(given, RoverParams)
-                           else given)
+        self.rover = rv = cfg.rover or sim_rover("")
         self.n_wheels = rv.n_wheels
         self.n_steering = len(rv.steering_joints)
         self.terrain = cfg.heightfield or load_terrain(cfg.terrain, cfg.seed)

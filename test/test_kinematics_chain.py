@@ -1,6 +1,7 @@
 """General Eq. 14-18 (slipctl.core.kinematics.general) on any joint table: against finite
-differences of its own forward kinematics, against the El-Dorado II kernels, and the
-invariants of Eq. 18 on a rocker-bogie and a skid-steer rover."""
+differences of its own forward kinematics, El-Dorado II's forward kinematics in closed
+form, and the invariants of Eq. 18 on a rocker-bogie and a skid-steer rover.  (The
+comparison with the deleted El-Dorado II kernels is test/test_golden_paths.py.)"""
 
 from __future__ import annotations
 
@@ -11,15 +12,7 @@ from hypothesis import assume, given, settings
 
 from slipctl.core.kinematics.chain import FIXED, PRISMATIC, REVOLUTE, JointTable
 from slipctl.core.kinematics.general import ChainKinematics
-from slipctl.core.kinematics.inverse import command_targets
 from slipctl.core.kinematics.rotations import KinematicsError, rotation_from_rpy
-from slipctl.core.kinematics.tree import (
-    contact_normals,
-    wheel_centre_velocities,
-    wheel_centres,
-    wheel_terrain_velocities,
-)
-from slipctl.core.rover.preset import RoverGeometry
 from test.support.joint_tables import (
     eldorado_table,
     rocker_bogie_urdf,
@@ -28,7 +21,7 @@ from test.support.joint_tables import (
     tilted_steering_urdf,
 )
 
-GEOM = RoverGeometry(l=0.25, d=0.22, h=0.20)      # the numbers of eldorado2.urdf
+L, D, H = 0.25, 0.22, 0.20                          # the numbers of eldorado2.urdf
 ELDORADO = eldorado_table()
 BOGIE = table_from_urdf(rocker_bogie_urdf())
 SKID = table_from_urdf(skid_steer_urdf())
@@ -81,14 +74,20 @@ def test_eq14_matches_finite_differences(name: str) -> None:
 
 
 def test_forward_kinematics_of_eldorado_is_the_kernels() -> None:
-    """Same wheel centres as tree.wheel_centres; the joint frames are rotations."""
+    """Wheel centres in closed form, ``p + R (pivot_i + Ry(q_i) (+-l, 0, -h))``; the joint
+    frames are rotations."""
     kin = ChainKinematics(ELDORADO)
     rng = np.random.default_rng(1)
     for _ in range(10):
         p, R, q, *_ = _random_state(rng, ELDORADO)
         pose = kin.forward(p, R, q)
-        np.testing.assert_allclose(pose.wheel_centres, wheel_centres(GEOM, p, R, q[:2]),
-                                   atol=1e-12)
+        ref = []
+        for sx, side in ((1, 0), (-1, 0), (-1, 1), (1, 1)):
+            a = q[side]                                     # left rocker: wheels 1-2
+            arm = np.array([sx * L * np.cos(a) - H * np.sin(a), 0.0,
+                            -sx * L * np.sin(a) - H * np.cos(a)])
+            ref.append(p + R @ (np.array([0.0, D if side == 0 else -D, 0.0]) + arm))
+        np.testing.assert_allclose(pose.wheel_centres, np.array(ref), atol=1e-12)
         for rot in (pose.joint_rotations, pose.link_rotations):
             np.testing.assert_allclose(rot @ rot.transpose(0, 2, 1),
                                        np.broadcast_to(np.eye(3), rot.shape), atol=1e-12)
@@ -158,52 +157,6 @@ def test_random_trees_eq14_and_contact_frames(table: JointTable, seed: int) -> N
     out = kin.command(R, q, 0.3, 0.2, q_dot=qd)
     assert np.isfinite(out.v).all() and np.isfinite(out.delta).all()
     assert out.delta.shape == (int((table.steering >= 0).sum()),)
-
-
-# ------------------------------------------------------------------ El-Dorado II: same as today
-
-
-def test_eldorado_command_equals_todays_kernels() -> None:
-    """Wheel speeds and steering angles of the general code = inverse.command_targets
-    (tilted body, rocker angles and rates, steering, slip angles, fallback, limit)."""
-    kin = ChainKinematics(ELDORADO)
-    rng = np.random.default_rng(18)
-    worst = 0.0
-    for k in range(300):
-        _, R, q, _, _, qd = _random_state(rng, ELDORADO)
-        q[:2] = rng.uniform(-0.3, 0.3, 2)
-        v, yaw = rng.uniform(-0.3, 0.3), rng.uniform(-1.0, 1.0)
-        if k % 10 == 0:
-            v = yaw = 0.0                       # standstill: the fallback angles
-        wb = rng.uniform(-0.5, 0.5, 3)
-        beta = rng.uniform(-0.2, 0.2, 4)
-        fb = rng.uniform(-0.3, 0.3, 4)
-        lim = 0.6 if k % 2 else None
-        ref = command_targets(GEOM, R, q[:2], v, yaw, w_body=wb, q_dot=qd[:2], beta=beta,
-                              delta_fallback=fb, steering_limit=lim)
-        got = kin.command(R, q, v, yaw, w_body=wb, q_dot=qd, beta=beta, delta_fallback=fb,
-                          steering_limit=lim)
-        np.testing.assert_allclose(got.normals, ref.normals, atol=1e-12)
-        np.testing.assert_allclose(got.v, ref.v, atol=1e-9)
-        np.testing.assert_allclose(got.delta, ref.delta, atol=1e-9)
-        np.testing.assert_array_equal(got.moving, ref.moving)
-        worst = max(worst, float(np.abs(got.v - ref.v).max()),
-                    float(np.abs(got.delta - ref.delta).max()))
-    assert worst < 1e-9
-
-
-def test_eldorado_contact_velocities_equal_todays_kernels() -> None:
-    kin = ChainKinematics(ELDORADO)
-    rng = np.random.default_rng(16)
-    for _ in range(100):
-        _, R, q, vb, wb, qd = _random_state(rng, ELDORADO)
-        np.testing.assert_allclose(kin.contact_normals(R, q), contact_normals(GEOM, R, q[:2]),
-                                   atol=1e-12)
-        ref = wheel_terrain_velocities(GEOM, R, q[:2], q[2:6], R @ vb, R @ wb, qd[:2])
-        np.testing.assert_allclose(kin.contact_velocities(R, q, vb, wb, qd), ref, atol=1e-12)
-        np.testing.assert_allclose(kin.centre_velocities(R, q, R @ vb, R @ wb, qd),
-                                   wheel_centre_velocities(GEOM, R, q[:2], R @ vb, R @ wb,
-                                                           qd[:2]), atol=1e-12)
 
 
 # ------------------------------------------------------------------ Eq. 18 invariants

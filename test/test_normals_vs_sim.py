@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from slipctl.core.kinematics.tree import NormalMethod, estimate_contact_normals, wheel_centres
 
 from sim_bridge.config import SimConfig
 from sim_bridge.world import SimWorld
 from slipctl.core.kinematics.rotations import rotation_from_quaternion
-from slipctl.core.kinematics.tree import NormalMethod, estimate_contact_normals, wheel_centres
 from slipctl.core.rover.preset import load_rover
 
 

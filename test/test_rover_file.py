@@ -80,8 +80,9 @@ def test_rover_check_on_every_shipped_file(path: Path,
 
 def test_eldorado2_file_agrees_with_the_preset_and_the_simulator(
         capsys: pytest.CaptureFixture[str]) -> None:
-    from sim_bridge.urdf import rover_urdf
     from slipctl.core.kinematics.tree import wheel_centres_body
+
+    from sim_bridge.urdf import rover_urdf
     from slipctl.core.rover.preset import load_rover
 
     preset = load_rover()

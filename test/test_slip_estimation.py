@@ -4,22 +4,54 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numpy.typing import ArrayLike
 
-from slipctl.core.control.slip_estimation import SlipEstimator, SlipEstimatorParams
-from slipctl.core.kinematics.inverse import body_command_twist, inverse_kinematics
+from slipctl.core.control.slip_estimation import (
+    ChainSlipEstimator,
+    SlipEstimate,
+    SlipEstimatorParams,
+)
+from slipctl.core.kinematics.general import ChainKinematics, ChainTargets
 from slipctl.core.kinematics.rotations import rotation_from_rpy
-from slipctl.core.kinematics.tree import NormalMethod
 from slipctl.core.rover.params import ParameterError
-from slipctl.core.rover.preset import RoverGeometry
 from test.geom import on_plane
+from test.support.joint_tables import eldorado_table
 
-GEOM = RoverGeometry(l=0.25, d=0.22, h=0.20)
+# El-Dorado II (config/rovers/eldorado2.urdf): l, d, h = 0.25, 0.22, 0.20 m.  Since
+# issue 27 the four-wheel SlipEstimator is gone: these tests drive the one estimator
+# (ChainSlipEstimator over El-Dorado's joint table) with the same expected values.
+H = 0.20
 R_S = 0.1
+KIN = ChainKinematics(eldorado_table())
 
 
+class _FourWheel:
+    """El-Dorado II's estimator called with rocker angles (2,), steering (4,) and rocker
+    rates (2,): the table order is rockers, steering, wheels."""
 
-def _est(**kw: object) -> SlipEstimator:
-    return SlipEstimator(GEOM, SlipEstimatorParams(r_s=R_S, **kw))  # type: ignore[arg-type]
+    def __init__(self, params: SlipEstimatorParams) -> None:
+        self.est = ChainSlipEstimator(KIN, params)
+
+    def update(self, *, q: ArrayLike, delta: ArrayLike, q_dot: ArrayLike | None = None,
+               **kw: object) -> SlipEstimate:
+        full = np.zeros(10)
+        try:
+            full[:2], full[2:6] = q, delta
+        except ValueError:
+            full[:] = np.nan
+        rates = np.zeros(10)
+        if q_dot is not None:
+            rates[:2] = q_dot
+        return self.est.update(q=full, q_dot=rates, **kw)  # type: ignore[arg-type]
+
+
+def _est(**kw: object) -> _FourWheel:
+    return _FourWheel(SlipEstimatorParams(r_s=R_S, **kw))  # type: ignore[arg-type]
+
+
+def _ik(R: np.ndarray, v: float, yaw: float, beta: ArrayLike | None = None) -> ChainTargets:
+    """Eq. 14-18 of El-Dorado II at zero joints for the body command (v, yaw)."""
+    return KIN.command(R, np.zeros(10), v, yaw, beta=beta)
 
 
 def test_driving_and_skid_branches_on_flat_ground() -> None:
@@ -39,8 +71,8 @@ def test_slip_on_tilted_plane_while_turning() -> None:
     # omega_i = v_i / [r_s (1 - s_i)] must be estimated at exactly s_i, beta = 0.
     n = np.array([0.25, -0.2, 0.95])
     R = on_plane(n / np.linalg.norm(n), 1.0)
-    v0, w0 = body_command_twist(0.12, 0.25, R)
-    ik = inverse_kinematics(GEOM, R, (0.0, 0.0), v0, w0)
+    ik = _ik(R, 0.12, 0.25)
+    v0, w0 = 0.12 * R[:, 0], 0.25 * R[:, 2]           # the commanded twist in odom
     s_true = np.array([0.1, 0.3, 0.05, 0.2])
     est = _est(tau=0.0)
     e = est.update(R=R, v_body=R.T @ v0, omega_body=R.T @ w0, q=(0.0, 0.0), delta=ik.delta,
@@ -64,18 +96,17 @@ def test_slip_angle_sign() -> None:
     e = est.update(R=np.eye(3), v_body=[-0.1, 0, 0], omega_body=[0, 0, 0], q=(0.0, 0.0),
                    delta=np.full(4, 0.05), omega_wheels=np.full(4, -1.0), dt=0.02)
     np.testing.assert_allclose(e.slip_angle, -0.05, atol=1e-12)
-    v0, w0 = body_command_twist(-0.1, 0.0, np.eye(3))
-    ik = inverse_kinematics(GEOM, np.eye(3), (0.0, 0.0), v0, w0, beta=e.slip_angle)
+    ik = _ik(np.eye(3), -0.1, 0.0, beta=e.slip_angle)
     np.testing.assert_allclose(ik.delta, 0.05, atol=1e-12)
 
 
 def test_rocker_rate_enters_through_the_tree() -> None:
     # Body at rest, left rocker turning at q_dot = 1 rad/s at q = 0: wheel 1 centre
     # (l, 0, -h) from the pivot moves at y x (l, 0, -h) = (-h, 0, -l) -> v_lon = -h
-    est = _est(tau=0.0, normal_method=NormalMethod.BODY)
+    est = _est(tau=0.0)          # (flat, level: the triangle normals are the body z)
     e = est.update(R=np.eye(3), v_body=[0, 0, 0], omega_body=[0, 0, 0], q=(0.0, 0.0),
                    q_dot=(1.0, 0.0), delta=np.zeros(4), omega_wheels=np.zeros(4), dt=0.02)
-    np.testing.assert_allclose(e.v_lon, [-GEOM.h, -GEOM.h, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(e.v_lon, [-H, -H, 0.0, 0.0], atol=1e-12)
 
 
 def test_standstill_is_defined() -> None:

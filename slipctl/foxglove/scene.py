@@ -20,8 +20,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from sim_bridge.terrain import Heightfield
 from slipctl.core.errors import DomainError
+from slipctl.core.kinematics.normals import azimuth, wheel_terrain_frame
 from slipctl.core.kinematics.rotations import KinematicsError
-from slipctl.core.kinematics.tree import azimuth, wheel_terrain_frame
 
 FloatArray = NDArray[np.float64]
 

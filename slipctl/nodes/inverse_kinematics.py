@@ -4,16 +4,15 @@ Once per ``/cmd_vel_compensated`` (geometry_msgs/TwistStamped: v_c and yaw rate,
 stamped with the odometry sample the compensator stepped on) it computes every
 wheel's desired linear velocity v_i [m/s] and steering angle delta_di [rad] for v_c
 and for v_d (``/cmd_vel``), from the attitude and body rates of that odometry
-sample (``/odom``) and the rocker angles (``/joint_states``, merged by name), with
-the contact normals of :func:`slipctl.core.kinematics.tree.contact_normals`.  It
+sample (``/odom``) and the joint angles (``/joint_states``, merged by name), with
+the contact normals of :meth:`slipctl.core.kinematics.general.ChainKinematics.command`.  It
 publishes ``~/wheel_targets`` (:func:`slipctl.ros.convert.encode_targets`), also
 when it cannot compute them (then marked not ok, so the mux answers with a stop
 and names what was missing).  Fail-safe rules: docs/safety.md.
 
-Any rover (docs/rovers.md): with ``rover:=FILE``, or once the driver's
-``/robot_description`` names a rover other than the preset's
-(:mod:`slipctl.ros.rover_source`), Eq. 14-18 run over that rover's chains
-(:meth:`slipctl.core.kinematics.general.ChainKinematics.command`): one speed per wheel,
+Any rover (docs/rovers.md): El-Dorado II by default, the rover of ``rover:=FILE``, or
+the one the driver's ``/robot_description`` describes (:mod:`slipctl.ros.rover_source`);
+Eq. 14-18 run over that rover's chains: one speed per wheel,
 one angle per steered wheel, from the angles of every steering and suspension joint.
 Joint states that do not fit the rover (a joint missing) give no targets, and the
 message names the missing and the unexpected joints.
@@ -36,11 +35,8 @@ from slipctl.core.control.modes import TargetSet
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.joints import JointHistory, joint_mismatch
 from slipctl.core.inputs.plausibility import check_components, check_stamp
-from slipctl.core.inputs.rockers import RockerStateError, rockers_at
-from slipctl.core.kinematics.inverse import command_targets
-from slipctl.core.kinematics.tree import contact_normals
-from slipctl.core.rover.driven import DrivenRover
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.driven import DrivenRover, steering_limits
+from slipctl.core.rover.rover_file import default_rover
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import (
@@ -56,19 +52,8 @@ from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import Freshness
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
-from slipctl.ros.rover_params import (
-    geometry_from,
-    geometry_specs,
-    joint_specs,
-    limit_specs,
-    limits_from,
-    steering_limit_spec,
-)
-from slipctl.ros.rover_source import (
-    DescriptionWatch,
-    load_rover_param,
-    rover_spec,
-)
+from slipctl.ros.rover_params import limit_specs, limits_from, steering_limit_spec
+from slipctl.ros.rover_source import DescriptionWatch, driven_rover_param, rover_spec
 from slipctl.ros.timeouts import INPUT_TIMEOUT, input_timeout_spec, sync_tolerance_spec
 from slipctl.ros.warmup import ready_kernels
 
@@ -79,17 +64,14 @@ ODOM_HISTORY = 16
 
 
 def param_specs() -> list[ParamSpec]:
-    """The node's parameters (defaults from the rover preset)."""
-    rover = load_rover()
+    """The node's parameters (the steering limit's default: the default rover's)."""
     return [
         rover_spec(),
-        *joint_specs(rover, "rocker_joints"),
-        *geometry_specs(rover),
-        steering_limit_spec(rover),
+        steering_limit_spec(min(steering_limits(default_rover()))),
         ParamSpec("compensate_slip_angle", False,
                   "subtract the estimated slip angles beta_i (Eq. 18) from the steering"),
         input_timeout_spec(what="/cmd_vel (then v_d = 0) or odometry"),
-        # rockers move slowly and a command is answered at once: the last rocker
+        # joints move slowly and a command is answered at once: the last joint
         # sample of the input timeout serves (the estimator pairs samples: 0.02 s)
         sync_tolerance_spec(INPUT_TIMEOUT),
         *limit_specs(*LIMITS),
@@ -97,25 +79,19 @@ def param_specs() -> list[ParamSpec]:
 
 
 class InverseKinematicsNode(Node):
-    """Thin shell over :func:`slipctl.core.kinematics.tree.command_targets`."""
+    """Thin shell over :meth:`slipctl.core.kinematics.general.ChainKinematics.command`."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("inverse_kinematics", **kwargs)
         self._p = declare_parameters(self, param_specs(), on_change=self._on_change)
-        self._geom = geometry_from(self._p)
         self._limits = limits_from(self._p)
         self._log = ProblemLog(self)
         ready_kernels(self)                 # not at the first message
-        self._rockers = tuple(self._p["rocker_joints"])
-        self._rover: DrivenRover | None = None
-        self._n_wheels, self._n_steering = 4, 4
         self._joints = JointHistory()
         self._odom: deque[OdomSample] = deque(maxlen=ODOM_HISTORY)
         self._pending: tuple[int, float, float] | None = None
         self._nominal = (0.0, 0.0)
         self._nominal_rx = Freshness(self, bool(self.get_parameter("use_sim_time").value))
-        self._beta = np.zeros(4)
-        self._last_delta = np.zeros(4)
         self._pub = self.create_publisher(Float64MultiArray, "~/wheel_targets", 10)
         self._msg = Float64MultiArray()   # refilled each period (publish serializes at once)
         # raw: the few fields used are read off the bytes (slipctl.ros.cdr)
@@ -128,12 +104,10 @@ class InverseKinematicsNode(Node):
                                  raw=True)
         # the slip angles only while they are used (one delivery a period less)
         self._beta_sub: Any = None
+        self._use(driven_rover_param("inverse_kinematics", str(self._p["rover"])))
+        if not self._p["rover"]:
+            self._description = DescriptionWatch(self, self._use, lambda: self._rover)
         self._subscribe_beta(bool(self._p["compensate_slip_angle"]))
-        if self._p["rover"]:
-            self._use(DrivenRover.from_model(load_rover_param(
-                "inverse_kinematics", str(self._p["rover"]))))
-        else:
-            self._description = DescriptionWatch(self, self._use)
 
     # ----------------------------------------------------------------- the rover
     def _use(self, rover: DrivenRover) -> None:
@@ -236,32 +210,7 @@ class InverseKinematicsNode(Node):
             return None, "no odometry sample at or before the command's stamp"
         if (stamp - odom.stamp_ns) * 1e-9 > timeout:
             return None, f"odometry stale: {(stamp - odom.stamp_ns) * 1e-9:.3f} s old"
-        if self._rover is not None:
-            return self._chain_targets(self._rover, odom, v_c, yaw_c)
-        try:
-            rk = rockers_at(self._joints, self._rockers, odom.stamp,
-                            float(p["sync_tolerance"]), self._limits)
-        except RockerStateError as exc:
-            mismatch = joint_mismatch(self._rockers, self._joints.names)
-            return None, (f"joint states do not fit the rover: {mismatch}" if mismatch
-                          else str(exc))
-        except DomainError as exc:
-            return None, f"implausible joint state: {exc}"
-        if rk.missing_rates:
-            self._log.info("rocker-rates", "rocker rates unavailable "
-                           f"({', '.join(rk.missing_rates)}): using 0")
-        q, rates = rk.angles, rk.rates
-        v_d, yaw_d = (self._nominal if not self._nominal_rx.stale(timeout) else (0.0, 0.0))
-        try:
-            normals = contact_normals(self._geom, odom.R, q)
-        except DomainError as exc:            # KinematicsError: e.g. the rover on its side
-            return None, f"kinematics: {exc}"
-        kw: dict[str, Any] = dict(
-            w_body=odom.w_body, q_dot=rates, normals=normals,
-            beta=self._beta if p["compensate_slip_angle"] else None,
-            delta_fallback=self._last_delta, steering_limit=p["steering_limit"])
-        return self._pair(lambda v, yaw: command_targets(self._geom, odom.R, q, v, yaw, **kw),
-                          (v_d, yaw_d), (v_c, yaw_c))
+        return self._chain_targets(self._rover, odom, v_c, yaw_c)
 
     def _pair(self, command: Callable[[float, float], Any], nominal_cmd: tuple[float, float],
               compensated_cmd: tuple[float, float]) -> tuple[TargetSet | None, str]:
@@ -277,10 +226,9 @@ class InverseKinematicsNode(Node):
                          delta_nominal=nominal.delta, delta_compensated=compensated.delta,
                          v_d=float(nominal_cmd[0])), ""
 
-
     def _chain_targets(self, rover: DrivenRover, odom: OdomSample, v_c: float,
                        yaw_c: float) -> tuple[TargetSet | None, str]:
-        """:meth:`_targets` for a rover file's rover (any chain)."""
+        """:meth:`_targets` for ``rover`` (any chain)."""
         p = self._p
         mismatch = joint_mismatch(rover.required_joints, self._joints.names,
                                   rover.other_joints)

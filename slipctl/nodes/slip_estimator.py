@@ -9,7 +9,9 @@ body frame, the rover taken level); see :mod:`slipctl.ros.motion` and docs/bags.
 with per-joint stamps: a driver may split them over several messages).  Once per
 odometry sample it takes the joint samples nearest that stamp (within
 ``sync_tolerance``; odometry may be stamped tens of milliseconds behind the
-encoders) and runs :class:`slipctl.core.control.slip_estimation.SlipEstimator`, publishing
+encoders) and runs :class:`slipctl.core.control.slip_estimation.ChainSlipEstimator`
+over the rover's joint table (El-Dorado II by default, :mod:`slipctl.ros.rover_source`),
+publishing
 ``~/slip`` and ``~/slip_angle`` (std_msgs/Float64MultiArray, wheel-joint order).
 Pairing by stamp, never by arrival, makes the estimate independent of the order in
 which the streams arrive (live or replayed from a bag).  Fail-safe rules:
@@ -33,19 +35,15 @@ from std_msgs.msg import Float64MultiArray
 from slipctl.core.control.slip_estimation import (
     ChainSlipEstimator,
     SlipEstimate,
-    SlipEstimator,
     SlipEstimatorParams,
 )
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.joints import JointHistory, JointPick, joint_mismatch
 from slipctl.core.inputs.plausibility import check_components, check_stamp
 from slipctl.core.inputs.pose_rate import PoseDifferentiator, PoseRateParams
-from slipctl.core.inputs.rockers import RockerStateError, rockers_at
 from slipctl.core.inputs.timing import SampleClock, StepKind
-from slipctl.core.kinematics.general import ChainKinematics
 from slipctl.core.offline.wheel_slip import UNITS, WheelSpeedScale
 from slipctl.core.rover.driven import DrivenRover
-from slipctl.core.rover.preset import load_rover
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import OdomSample, float_array, joint_arrays, odom_sample
@@ -53,18 +51,8 @@ from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.motion import MOTION_TYPES, motion_sample, pose_values, twist_sample
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
-from slipctl.ros.rover_params import (
-    geometry_from,
-    geometry_specs,
-    joint_specs,
-    limit_specs,
-    limits_from,
-    shearing_radius_spec,
-)
-from slipctl.ros.rover_source import (
-    DescriptionWatch,
-    load_rover_param,
-)
+from slipctl.ros.rover_params import limit_specs, limits_from
+from slipctl.ros.rover_source import DescriptionWatch, driven_rover_param
 from slipctl.ros.timeouts import input_timeout_spec, sync_tolerance_spec
 from slipctl.ros.warmup import ready_kernels
 
@@ -75,17 +63,13 @@ MAX_PENDING = 64
 
 
 def param_specs() -> list[ParamSpec]:
-    """The node's parameters (defaults from the rover preset and SlipEstimatorParams)."""
-    rover = load_rover()
+    """The node's parameters (defaults from SlipEstimatorParams)."""
     return [
         ParamSpec("rover", "", "rover file (docs/rovers.md) or the name of a shipped one "
                   "(config/rovers/): its wheels, steering and suspension joints, joint "
-                  "chains (the general Eq. 14-17) and shearing radius replace wheel_joints, "
-                  "steering_joints, rocker_joints, the El-Dorado II geometry and "
-                  "shearing_radius; empty: El-Dorado II", read_only=True),
-        *joint_specs(rover, "wheel_joints", "steering_joints", "rocker_joints"),
-        *geometry_specs(rover),
-        shearing_radius_spec(rover),
+                  "chains (the general Eq. 14-17) and shearing radius; empty: El-Dorado II "
+                  "(config/rovers/eldorado2.yaml) until the driver's /robot_description "
+                  "describes another rover", read_only=True),
         ParamSpec.from_field(SlipEstimatorParams, "tau", "filter_time_constant"),
         ParamSpec.from_field(SlipEstimatorParams, "v_min", "min_speed"),
         sync_tolerance_spec(),
@@ -113,23 +97,14 @@ def param_specs() -> list[ParamSpec]:
 
 
 class SlipEstimatorNode(Node):
-    """Thin shell over :class:`SlipEstimator`."""
+    """Thin shell over :class:`ChainSlipEstimator`."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("slip_estimator", **kwargs)
         self._p = declare_parameters(self, param_specs(), on_change=self._on_change)
         p = self._p
-        self._wheels = tuple(p["wheel_joints"])
-        self._steer = tuple(p["steering_joints"])
-        self._rockers = tuple(p["rocker_joints"])
-        self._required = self._wheels + self._steer + self._rockers
-        self._geom = geometry_from(p)
         self._limits = limits_from(p)
-        self._kin: ChainKinematics | None = None
-        self._r_s = float(p["shearing_radius"])
-        self._driven: DrivenRover | None = None
-        if p["rover"]:
-            self._use_rover(str(p["rover"]))
+        self._use_model(driven_rover_param("slip_estimator", str(p["rover"])))
         self._estimator = self._make_estimator()
         self._speed_factor = WheelSpeedScale(str(p["wheel_speed_unit"]),
                                              float(p["gear_ratio"]),
@@ -157,19 +132,13 @@ class SlipEstimatorNode(Node):
                                  raw=True)
         if not p["rover"]:
             self._description = DescriptionWatch(self, self._on_description,
-                                                 preset=(self._wheels, self._steer))
-
-    def _use_rover(self, spec: str) -> None:
-        """Any rover: its joint table, wheels and chain joints from the rover file."""
-        self._use_model(DrivenRover.from_model(load_rover_param("slip_estimator", spec)))
+                                                 lambda: self._driven)
 
     def _use_model(self, rover: DrivenRover) -> None:
         """Estimate for ``rover`` (any chain, the general Eq. 14-17) from now on."""
         self._driven = rover
         self._kin = rover.kinematics
         self._wheels = rover.wheel_joints
-        self._steer = rover.steering_joints
-        self._rockers = ()
         # every moving joint of the chains but the wheels' spin: steering, suspension
         self._chain_index = list(rover.chain_index)
         self._chain_joints = rover.chain_joints
@@ -182,15 +151,11 @@ class SlipEstimatorNode(Node):
         self._joints.clear()
         self._pending.clear()
 
-    def _make_estimator(self, p: dict[str, Any] | None = None
-                        ) -> SlipEstimator | ChainSlipEstimator:
+    def _make_estimator(self, p: dict[str, Any] | None = None) -> ChainSlipEstimator:
         p = self._p if p is None else p
-        r_s = float(p["shearing_radius"]) if self._kin is None else self._r_s
-        params = SlipEstimatorParams(r_s=r_s, tau=float(p["filter_time_constant"]),
+        params = SlipEstimatorParams(r_s=self._r_s, tau=float(p["filter_time_constant"]),
                                      v_min=float(p["min_speed"]))
-        if self._kin is not None:
-            return ChainSlipEstimator(self._kin, params)
-        return SlipEstimator(self._geom, params)
+        return ChainSlipEstimator(self._kin, params)
 
     def _on_change(self, changed: dict[str, Any]) -> None:
         new = {**self._p, **changed}
@@ -258,11 +223,10 @@ class SlipEstimatorNode(Node):
                 if latest - odom.stamp <= self._joints.horizon:
                     return
                 mismatch = joint_mismatch(self._required, self._joints.names,
-                                          self._driven.other_joints if self._driven else ())
+                                          self._driven.other_joints)
                 if mismatch:
-                    rover = self._driven.name if self._driven else "the preset rover"
                     self._log.error("mismatch", "no slip estimate: the joint states do "
-                                    f"not fit {rover}: {mismatch}")
+                                    f"not fit {self._driven.name}: {mismatch}")
                 else:
                     self._log.warn("no-joints", "no slip estimate: no joint states for "
                                    f"{', '.join(self._missing(odom.stamp)) or 'some joints'}"
@@ -301,9 +265,19 @@ class SlipEstimatorNode(Node):
                 return False
         return True
 
-    def _estimate_chain(self, odom: OdomSample) -> None:
-        """:meth:`_estimate_one` for a rover file's rover (any chain)."""
-        assert self._kin is not None
+    def _update_and_publish(self, update: Callable[..., SlipEstimate], **kw: Any) -> None:
+        """Fold one measurement in (``update(**kw)``) and publish the new estimate."""
+        try:
+            est = update(**kw)
+        except DomainError as exc:     # KinematicsError: e.g. the rover on its side
+            self._log.warn("kinematics", f"no slip estimate: {exc}")
+            return
+        if est.updated:
+            self._pub_slip.publish(float_array(est.slip, out=self._msg_slip))
+            self._pub_beta.publish(float_array(est.slip_angle, out=self._msg_beta))
+
+    def _estimate_one(self, odom: OdomSample) -> None:
+        """The estimate at odometry sample ``odom``, its joint samples all in."""
         tol = float(self._p["sync_tolerance"])
         omega = self._wheel_speeds(odom.stamp, tol)
         pos = self._joints.pick(self._chain_joints, "position", at=odom.stamp,
@@ -330,63 +304,15 @@ class SlipEstimatorNode(Node):
         step = self._stamps.advance(odom.stamp)
         if step.kind is StepKind.REPEAT:
             return
-        if step.restart:
-            self._estimator.reset()
-        estimator = self._estimator
-        assert isinstance(estimator, ChainSlipEstimator)
-        self._update_and_publish(estimator.update, R=odom.R, v_body=odom.v_body,
-                                 omega_body=odom.w_body, q=q, omega_wheels=wheel_speeds,
-                                 dt=step.dt, q_dot=q_dot)
-
-    def _update_and_publish(self, update: Callable[..., SlipEstimate], **kw: Any) -> None:
-        """Fold one measurement in (``update(**kw)``) and publish the new estimate."""
-        try:
-            est = update(**kw)
-        except DomainError as exc:     # KinematicsError: e.g. the rover on its side
-            self._log.warn("kinematics", f"no slip estimate: {exc}")
-            return
-        if est.updated:
-            self._pub_slip.publish(float_array(est.slip, out=self._msg_slip))
-            self._pub_beta.publish(float_array(est.slip_angle, out=self._msg_beta))
-
-    def _estimate_one(self, odom: OdomSample) -> None:
-        if self._kin is not None:
-            self._estimate_chain(odom)
-            return
-        tol = float(self._p["sync_tolerance"])
-        j = self._joints
-        omega = self._wheel_speeds(odom.stamp, tol)
-        delta = j.pick(self._steer, "position", at=odom.stamp, tolerance=tol)
-        if not self._complete((("wheel speeds", omega, self._wheels),
-                               ("steering angles", delta, self._steer)), tol, odom.stamp):
-            return
-        lim = self._limits
-        try:
-            wheel_speeds = tuple(self._speed_factor * v for v in omega.values)
-            check_components("wheel speeds", wheel_speeds, lim.max_wheel_speed, "rad/s")
-            check_components("steering angles", delta.values, lim.max_joint_angle, "rad")
-            rk = rockers_at(j, self._rockers, odom.stamp, tol, lim)
-        except RockerStateError as exc:
-            self._log.warn("missing-rocker angles", f"no slip estimate: {exc}")
-            return
-        except DomainError as exc:
-            self._log.warn("implausible-joints", f"no slip estimate: {exc}")
-            return
-        rates = rk.rates
-        step = self._stamps.advance(odom.stamp)
-        if step.kind is StepKind.REPEAT:
-            return
         if step.kind in (StepKind.BACK, StepKind.GAP):
             self._log.warn(f"restart-{step.kind.value}", "odometry stamp "
                            + ("went back" if step.kind is StepKind.BACK else "paused")
                            + f" (now {odom.stamp:.6f} s): slip filter restarted")
         if step.restart:
             self._estimator.reset()
-        estimator = self._estimator
-        assert isinstance(estimator, SlipEstimator)
-        self._update_and_publish(estimator.update, R=odom.R, v_body=odom.v_body,
-                                 omega_body=odom.w_body, q=rk.angles, delta=delta.values,
-                                 omega_wheels=wheel_speeds, dt=step.dt, q_dot=rates)
+        self._update_and_publish(self._estimator.update, R=odom.R, v_body=odom.v_body,
+                                 omega_body=odom.w_body, q=q, omega_wheels=wheel_speeds,
+                                 dt=step.dt, q_dot=q_dot)
 
 
 def main(args: list[str] | None = None) -> int:

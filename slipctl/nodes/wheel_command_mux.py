@@ -22,12 +22,12 @@ zero (linear.x and angular.z) stops the wheels on its arrival, until a non-zero 
 comes: not a control period and a clock later.  Whether to stop is decided by one
 rule, :func:`slipctl.core.control.stop.stop_reasons`.  Fail-safe rules: docs/safety.md.
 
-Any rover (docs/rovers.md): with ``rover:=FILE``, or once the driver's
-``/robot_description`` names a rover other than the preset's
-(:mod:`slipctl.ros.rover_source`), the mux commands that rover's wheels and steered
-wheels (their counts, the order of the rover's ``wheel_joints`` and
-``steering_joints``), with its r_s, and caps ``omega_max`` and ``steering_limit`` at
-the URDF's joint limits.  A rover without steering gets no steering command.
+Any rover (docs/rovers.md): El-Dorado II by default, the rover of ``rover:=FILE``, or
+the one the driver's ``/robot_description`` describes (:mod:`slipctl.ros.rover_source`):
+the mux commands that rover's wheels and steered wheels (their counts, the order of
+the rover's ``wheel_joints`` and ``steering_joints``), with its r_s, and caps
+``omega_max`` and ``steering_limit`` at the URDF's joint limits.  A rover without
+steering gets no steering command.
 """
 
 from __future__ import annotations
@@ -61,8 +61,9 @@ from slipctl.core.control.stop import (
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.plausibility import InputLimits
 from slipctl.core.inputs.timing import SampleClock
-from slipctl.core.rover.driven import DrivenRover
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.driven import DrivenRover, steering_limits, wheel_speed_limit
+from slipctl.core.rover.limits import DEFAULT_WHEEL_ACCELERATION
+from slipctl.core.rover.rover_file import default_rover
 from slipctl.ros import topics
 from slipctl.ros.convert import (
     WATCHDOG,
@@ -75,12 +76,8 @@ from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import ClockLiveliness, Freshness
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
-from slipctl.ros.rover_params import shearing_radius_spec, steering_limit_spec
-from slipctl.ros.rover_source import (
-    DescriptionWatch,
-    load_rover_param,
-    rover_spec,
-)
+from slipctl.ros.rover_params import steering_limit_spec
+from slipctl.ros.rover_source import DescriptionWatch, driven_rover_param, rover_spec
 from slipctl.ros.timeouts import input_timeout_spec
 
 #: /cmd_vel is read here only for a stop: any finite command up to the largest allowed
@@ -89,17 +86,16 @@ _ANY_COMMAND = InputLimits(max_body_speed=100.0, max_body_rate=100.0)
 
 
 def param_specs() -> list[ParamSpec]:
-    """The node's parameters (limits from the rover preset)."""
-    rover = load_rover()
+    """The node's parameters (limits from the default rover)."""
+    rover = default_rover()
     return [
         rover_spec(),
-        shearing_radius_spec(rover),
         ParamSpec("method", "M3", "command law: M1 equal speeds, M2 equal slip (IK of v_d), "
                   "M3 equal slip + PID (IK of v_c), SLIP_FF Eq. 12 with estimated slips",
                   choices=("M1", "M2", "M3", "SLIP_FF")),
-        ParamSpec.from_field(RateLimits, "omega_max", default=rover.omega_max),
-        ParamSpec.from_field(RateLimits, "alpha_max", default=rover.alpha_max),
-        steering_limit_spec(rover),
+        ParamSpec.from_field(RateLimits, "omega_max", default=wheel_speed_limit(rover)),
+        ParamSpec.from_field(RateLimits, "alpha_max", default=DEFAULT_WHEEL_ACCELERATION),
+        steering_limit_spec(min(steering_limits(rover))),
         ParamSpec.from_field(SlipLimits, "s_min", "slip_min"),
         ParamSpec.from_field(SlipLimits, "s_max", "slip_max"),
         input_timeout_spec(what="wheel targets (and, for SLIP_FF, slip estimates)"),
@@ -116,8 +112,7 @@ class WheelCommandMuxNode(Node):
         self._p = declare_parameters(self, param_specs(), on_change=self._on_change)
         self._mode = Mode.parse(self._p["method"])
         self._slip_limits = SlipLimits(self._p["slip_min"], self._p["slip_max"])
-        self._configure(DrivenRover.from_model(load_rover_param(
-            "wheel_command_mux", str(self._p["rover"]))) if self._p["rover"] else None)
+        self._configure(driven_rover_param("wheel_command_mux", str(self._p["rover"])))
         self._stamps = SampleClock(float(self._p["input_timeout"]))
         self._log = ProblemLog(self)
         self._held = ProblemLog(self, period=10.0)
@@ -146,14 +141,15 @@ class WheelCommandMuxNode(Node):
         self.create_timer(self._p["watchdog_period"], self._watchdog,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         if not self._p["rover"]:
-            self._description = DescriptionWatch(self, self._on_description)
+            self._description = DescriptionWatch(self, self._on_description,
+                                                 lambda: self._rover)
 
-    def _configure(self, rover: DrivenRover | None) -> None:
-        """Command ``rover`` (None: the preset's four wheels and steered wheels): the
-        counts, r_s, the limiter and guard, and every per-wheel state zeroed."""
+    def _configure(self, rover: DrivenRover) -> None:
+        """Command ``rover``: the counts, r_s, the limiter and guard, and every per-wheel
+        state zeroed."""
         self._rover = rover
-        self._n, self._s = (4, 4) if rover is None else (rover.n_wheels, rover.n_steering)
-        self._r_s = float(self._p["shearing_radius"]) if rover is None else rover.r_s
+        self._n, self._s = rover.n_wheels, rover.n_steering
+        self._r_s = rover.r_s
         self._zeros, self._slip, self._steer = (np.zeros(self._n), np.zeros(self._n),
                                                 np.zeros(self._s))
         self._limiter = RateLimiter(self._limits(), self._n)
@@ -166,14 +162,11 @@ class WheelCommandMuxNode(Node):
     # ----------------------------------------------------------------- parameters
     def _limits(self, p: dict[str, Any] | None = None) -> RateLimits:
         p = self._p if p is None else p
-        cap = self._rover.omega_max if self._rover is not None else float("inf")
-        return RateLimits(omega_max=min(float(p["omega_max"]), cap),
+        return RateLimits(omega_max=min(float(p["omega_max"]), self._rover.omega_max),
                           alpha_max=p["alpha_max"])
 
     def _steering_limit(self) -> float | np.ndarray:
         limit = float(self._p["steering_limit"])
-        if self._rover is None:
-            return limit
         return np.minimum(limit, np.asarray(self._rover.steering_limits, dtype=float))
 
     def _on_change(self, changed: dict[str, Any]) -> None:
@@ -276,13 +269,12 @@ class WheelCommandMuxNode(Node):
         assert tm.targets is not None
         mode = self._mode
         try:
-            lateral = self._rover.side_lateral if self._rover is not None else None
+            lateral = self._rover.side_lateral
             yaw = (self._yaw_d if lateral is not None and not self._fresh["cmd_vel"].stale(
                 float(self._p["input_timeout"])) else 0.0)
-            spin = self._rover.spin if self._rover is not None else None
             target, delta = command(mode, tm.targets, r_s=self._r_s, slips=self._slip,
                                     limits=self._slip_limits, yaw_rate=yaw, lateral=lateral,
-                                    spin=spin)
+                                    spin=self._rover.spin)
         except DomainError as exc:
             self._stop(f"no command: {exc}", tag=tm.stamp_ns)
             return

@@ -4,12 +4,13 @@
 * ``rover:=FILE`` (a rover file, docs/rovers.md, or the name of a shipped one of
   config/rovers/): that rover, from the start; a bad file stops the node at start-up
   with the parameter, the value and the reason.
-* no ``rover``: the rover preset's parameters (config/eldorado2.yaml) until the driver's
-  ``/robot_description`` (std_msgs/String, transient local, as robot_state_publisher
-  offers it) arrives; then the rover that URDF describes, read with the rover file's
-  defaults (docs/rovers.md, "Defaults"), unless its wheel and steering joints are the
-  preset's (the same rover: the preset's kinematics stay).  A description that cannot
-  be read is refused and logged; the node keeps what it had.
+* no ``rover``: the default rover, El-Dorado II (config/rovers/eldorado2.yaml), until
+  the driver's ``/robot_description`` (std_msgs/String, transient local, as
+  robot_state_publisher offers it) arrives; then the rover that URDF describes, read with
+  the rover file's defaults (docs/rovers.md, "Defaults"), unless it is driven exactly as
+  the rover the node has (:meth:`~slipctl.core.rover.driven.DrivenRover.drives_like`:
+  the same joints and the same geometry; joint names alone are not enough).  A
+  description that cannot be read is refused and logged; the node keeps what it had.
 
 Whichever it is, the joints the driver sends are checked against it
 (:func:`slipctl.core.inputs.joints.joint_mismatch`): a controller never drives a rover
@@ -18,7 +19,7 @@ it does not know on a guess.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -27,8 +28,12 @@ from std_msgs.msg import String
 from slipctl.core.errors import DomainError
 from slipctl.core.rover.driven import DrivenRover
 from slipctl.core.rover.locate import rover_file_path
-from slipctl.core.rover.preset import load_rover
-from slipctl.core.rover.rover_file import RoverModel, load_rover_file, rover_from_urdf_text
+from slipctl.core.rover.rover_file import (
+    RoverModel,
+    default_rover,
+    load_rover_file,
+    rover_from_urdf_text,
+)
 from slipctl.ros.logs import ProblemLog
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec
 
@@ -39,8 +44,9 @@ ROBOT_DESCRIPTION = "/robot_description"
 def rover_spec() -> ParamSpec:
     """The read-only ``rover`` parameter of the controller nodes."""
     return ParamSpec("rover", "", "rover file (docs/rovers.md) or the name of a shipped "
-                     "one (config/rovers/); empty: the rover preset's parameters until the "
-                     "driver's /robot_description names another rover", read_only=True)
+                     "one (config/rovers/); empty: El-Dorado II "
+                     "(config/rovers/eldorado2.yaml) until the driver's /robot_description "
+                     "describes another rover", read_only=True)
 
 
 def description_qos() -> QoSProfile:
@@ -50,33 +56,30 @@ def description_qos() -> QoSProfile:
 
 
 def load_rover_param(node: str, spec: str) -> RoverModel:
-    """The rover of parameter ``rover`` = ``spec`` of node ``node``; NodeParameterError
-    naming the node, the parameter, the value and the reason."""
+    """The rover of parameter ``rover`` = ``spec`` of node ``node`` (empty: the default
+    rover); NodeParameterError naming the node, the parameter, the value and the reason."""
+    if not spec:
+        return default_rover()
     try:
         return load_rover_file(rover_file_path(spec))
     except DomainError as exc:
         raise NodeParameterError(f"{node}: parameter 'rover' = {spec!r}: {exc}") from exc
 
 
-def is_preset_rover(model: RoverModel, wheel_joints: Sequence[str],
-                    steering_joints: Sequence[str]) -> bool:
-    """Whether ``model`` has exactly the preset's wheel and steering joints, in order."""
-    return (tuple(model.wheel_joints) == tuple(wheel_joints)
-            and tuple(model.steering_joints) == tuple(steering_joints))
+def driven_rover_param(node: str, spec: str) -> DrivenRover:
+    """:func:`load_rover_param` as the controller drives it."""
+    return DrivenRover.from_model(load_rover_param(node, spec))
 
 
 class DescriptionWatch:
     """Follows ``/robot_description`` for a node started without a ``rover``:
-    ``on_rover(rover)`` for each new URDF text that reads as a rover other than the
-    preset's (``preset``: its wheel and steering joints, default those of
-    config/eldorado2.yaml), logged; a text that does not read is logged and ignored."""
+    ``on_rover(rover)`` for each new URDF text that reads as a rover not driven like
+    ``current()`` (the rover the node drives now), logged; a text that does not read is
+    logged and ignored."""
 
     def __init__(self, node: Node, on_rover: Callable[[DrivenRover], None],
-                 preset: tuple[Sequence[str], Sequence[str]] | None = None) -> None:
-        if preset is None:
-            rv = load_rover()
-            preset = (rv.wheel_joints, rv.steering_joints)
-        self._preset = preset
+                 current: Callable[[], DrivenRover]) -> None:
+        self._current = current
         self._on_rover = on_rover
         self._text: str | None = None
         self._log = ProblemLog(node)
@@ -91,12 +94,13 @@ class DescriptionWatch:
         self._text = text
         try:
             model = rover_from_urdf_text(text, source=ROBOT_DESCRIPTION)
-            if is_preset_rover(model, *self._preset):
-                return                         # the preset's rover: its kinematics stay
-            self._on_rover(DrivenRover.from_model(model))
+            rover = DrivenRover.from_model(model)
         except DomainError as exc:
             self._log.error("robot_description", f"{ROBOT_DESCRIPTION} refused: {exc}")
             return
+        if rover.drives_like(self._current()):
+            return                         # the rover the node drives already
+        self._on_rover(rover)
         self._node.get_logger().info(
             f"rover from {ROBOT_DESCRIPTION}: {model.name}, {len(model.wheel_joints)} "
             f"wheels, {len(model.steering_joints)} steered")

@@ -18,7 +18,7 @@ def input_timeout_spec(default: float = INPUT_TIMEOUT, what: str = "an input") -
 
 def sync_tolerance_spec(default: float = 0.02) -> ParamSpec:
     """``sync_tolerance`` [s]: a joint's sample nearest an odometry stamp is used if
-    within this (:func:`slipctl.core.inputs.rockers.rockers_at`)."""
+    within this (:meth:`slipctl.core.inputs.joints.JointHistory.pick`)."""
     return ParamSpec("sync_tolerance", default,
                      "each joint's sample nearest an odometry stamp is used if within this "
                      "[s] (half the encoder period or more)", lo=0.0, hi=1.0)

@@ -21,11 +21,10 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
 
-from slipctl.core.control.slip_estimation import SlipEstimator, SlipEstimatorParams
+from slipctl.core.control.slip_estimation import ChainSlipEstimator, SlipEstimatorParams
 from slipctl.core.inputs.plausibility import InputLimits
-from slipctl.core.kinematics.inverse import command_targets
-from slipctl.core.kinematics.tree import contact_normals
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.kinematics.general import ChainKinematics
+from slipctl.core.rover.rover_file import default_rover
 from slipctl.ros.convert import odom_sample
 
 
@@ -34,24 +33,23 @@ def warm_up() -> float:
     """Run the slip estimator's and inverse kinematics' maths once; the seconds it
     took [s] (the first call of a process only: later calls return the same figure)."""
     t0 = time.monotonic()
-    rover = load_rover()
-    geom = rover.geometry
+    rover = default_rover()
+    kin = ChainKinematics(rover.joint_table())
+    n, w, k = kin.table.n_joints, kin.table.n_wheels, len(kin.steered)
     msg = Odometry()
     msg.pose.pose.orientation.w = 1.0
     msg.twist.twist.linear.x = 0.1
     for raw in (serialize_message(msg), msg):        # raw subscriptions, message objects
         odom = odom_sample(raw, InputLimits())
-        q, q_dot = (0.0, 0.0), (0.0, 0.0)
-        normals = contact_normals(geom, odom.R, q)
-        for rates, beta in itertools.product((None, q_dot), (None, np.zeros(4))):
-            command_targets(geom, odom.R, q, 0.1, 0.0, w_body=odom.w_body, q_dot=rates,
-                            normals=normals, beta=beta, delta_fallback=np.zeros(4),
-                            steering_limit=0.5)
-        est = SlipEstimator(geom, SlipEstimatorParams(r_s=rover.wheel.r_s))
-        # the initialising and a filter step [s], with and without rocker rates
+        q, q_dot = np.zeros(n), np.zeros(n)
+        for rates, beta in itertools.product((None, q_dot), (None, np.zeros(w))):
+            kin.command(odom.R, q, 0.1, 0.0, w_body=odom.w_body, q_dot=rates, beta=beta,
+                        delta_fallback=np.zeros(k), steering_limit=np.full(k, 0.5))
+        est = ChainSlipEstimator(kin, SlipEstimatorParams(r_s=rover.wheel.r_s))
+        # the initialising and a filter step [s], with and without joint rates
         for dt, rates in itertools.product((0.0, 0.01), (q_dot, None)):
             est.update(R=odom.R, v_body=odom.v_body, omega_body=odom.w_body, q=q,
-                       delta=(0.0,) * 4, omega_wheels=(1.0,) * 4, dt=dt, q_dot=rates)
+                       omega_wheels=(1.0,) * w, dt=dt, q_dot=rates)
     return time.monotonic() - t0
 
 

@@ -17,12 +17,10 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
 from slipctl.core.control.modes import TargetSet
-from slipctl.nodes.slip_estimator import SlipEstimatorNode
 from slipctl.nodes.wheel_command_mux import WheelCommandMuxNode
 from slipctl.ros import topics
 from slipctl.ros.convert import encode_targets, time_from_ns
-from slipctl.ros.paramspec import NodeParameterError
-from test.faults.rig import ROVER, Controller, assert_commands_safe, controller
+from test.faults.rig import Controller, assert_commands_safe, controller
 from test.rosutil import Collector, make_executor, ros_context, spin_for, spin_until
 
 
@@ -175,10 +173,8 @@ def test_duplicate_joint_names_are_refused(ctx: Context,
         rig.spin(1.0)
         assert_commands_safe(rig.rover.commands)
     assert "joint_states names repeat" in capfd.readouterr().err
-    wheels = list(ROVER.wheel_joints)
-    with pytest.raises(NodeParameterError, match="wheel_joints"):
-        SlipEstimatorNode(context=ctx, parameter_overrides=[
-            Parameter("wheel_joints", value=[wheels[0], *wheels[:3]])])
+    # (a repeated name in the estimator's wheel_joints parameter was refused here; since
+    # issue 27 the joints are the rover model's, which refuses a repeated joint itself)
 
 
 def test_mux_clips_steering_to_its_limit(ctx: Context,

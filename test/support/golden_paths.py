@@ -18,7 +18,7 @@ Run (from the repository root)::
                                                    # the commit that made it, see git log)
 
 The old path's modules no longer exist after the commit that froze the data, so
-``--write`` only runs there (``git show <commit>:test/support/golden_paths.py``).
+``--write`` only runs there: commit 0a4d74a (``git show 0a4d74a:test/support/golden_paths.py``).
 """
 
 from __future__ import annotations

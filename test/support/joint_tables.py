@@ -14,7 +14,7 @@ from slipctl.core.kinematics.chain import FIXED, PRISMATIC, REVOLUTE, JointTable
 from slipctl.core.kinematics.rotations import rotation_from_rpy
 
 ROOT = Path(__file__).resolve().parents[2]
-ELDORADO_URDF = ROOT / "sim_bridge" / "urdf" / "eldorado2.urdf"
+ELDORADO_URDF = ROOT / "config" / "rovers" / "eldorado2.urdf"
 _KINDS = {"fixed": FIXED, "revolute": REVOLUTE, "continuous": REVOLUTE,
           "prismatic": PRISMATIC}
 

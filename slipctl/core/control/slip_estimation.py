@@ -1,11 +1,13 @@
-"""Per-wheel slip ratio and slip angle from body twist, encoders and rocker joints.
+"""Per-wheel slip ratio and slip angle from body twist, encoders and the chain joints.
 
-Pipeline per update (all wheels at once):
+Pipeline per update (all wheels at once, any rover):
 
 1. Body twist from ``nav_msgs/Odometry`` (in base_link, the child frame) -> odom.
-2. Wheel-centre velocities through the kinematic tree (Eq. 14-15) with rocker rates.
-3. Projection into each steered wheel's terrain frame (Eq. 16-17), contact normals
-   estimated from attitude + rocker angles (:class:`~slipctl.core.kinematics.tree.NormalMethod`).
+2. Wheel-centre velocities through the rover's joint table (Eq. 14-15) with the joint
+   rates (suspension, steering).
+3. Projection into each wheel's terrain frame at its measured steering (Eq. 16-17),
+   contact normals estimated from the attitude and the joint angles (the triangle
+   estimate of :mod:`slipctl.core.kinematics.general`).
 4. First-order low-pass (time constant ``tau`` [s], exact discretisation
    ``a = 1 - exp(-dt/tau)``) on the longitudinal and lateral velocities and on the
    circumferential speeds ``r_s * omega``.
@@ -25,16 +27,8 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from slipctl.core.kinematics.general import ChainKinematics
-from slipctl.core.kinematics.rotations import KinematicsError, body_twist_to_odom
-from slipctl.core.kinematics.tree import (
-    NormalMethod,
-    contact_normals,
-    estimate_contact_normals,
-    wheel_centres,
-    wheel_terrain_velocities,
-)
+from slipctl.core.kinematics.rotations import KinematicsError
 from slipctl.core.rover.params import _check, bounded, check_bounds
-from slipctl.core.rover.preset import RoverGeometry
 from slipctl.core.terramechanics.slip import STANDSTILL_SPEED, slip_ratio_scalar
 
 FloatArray = NDArray[np.float64]
@@ -55,8 +49,6 @@ class SlipEstimatorParams:
         slip is not computed.
     hold_at_standstill : bool
         True: keep the last valid slip / slip angle at standstill; False: report 0.
-    normal_method : NormalMethod
-        Contact-normal estimate.
     """
 
     r_s: float
@@ -65,7 +57,6 @@ class SlipEstimatorParams:
     v_min: float = bounded(0.01, "below this wheel/body speed [m/s] the slip is reported "
                            "as 0 (standstill)", lo=0.0, lo_open=True, hi=1.0)
     hold_at_standstill: bool = False
-    normal_method: NormalMethod = NormalMethod.TRIANGLE
 
     def __post_init__(self) -> None:
         _check("slip_estimator.r_s", self.r_s, 0.0, None, lo_open=True)
@@ -74,20 +65,20 @@ class SlipEstimatorParams:
 
 @dataclass(frozen=True)
 class SlipEstimate:
-    """One estimator output, arrays in wheel order 1-4.
+    """One estimator output, arrays (w,) in the rover's wheel order.
 
     Attributes
     ----------
-    slip : ndarray (4,)
+    slip : ndarray (w,)
         Slip ratio [-] in [-1, 1] (Eq. 3).
-    slip_angle : ndarray (4,)
+    slip_angle : ndarray (w,)
         Slip angle beta [rad], velocity direction minus wheel heading in the
         terrain plane, positive when the wheel centre drifts to the wheel's left.
-    v_lon, v_lat : ndarray (4,)
+    v_lon, v_lat : ndarray (w,)
         Filtered wheel-centre velocity along / across the wheel heading [m/s].
-    surface_speed : ndarray (4,)
+    surface_speed : ndarray (w,)
         Filtered ``r_s * omega`` [m/s].
-    valid : ndarray (4,) of bool
+    valid : ndarray (w,) of bool
         False at standstill (slip not computed this update).
     updated : bool
         False when the inputs were rejected (non-finite, bad dt): previous output.
@@ -144,68 +135,12 @@ class _SlipFilter:
                             e.valid, False)
 
 
-class SlipEstimator(_SlipFilter):
-    """Stateful filtered slip estimator of El-Dorado II; one :meth:`update` per
-    measurement."""
-
-    def __init__(self, geom: RoverGeometry, params: SlipEstimatorParams) -> None:
-        self.geom = geom
-        super().__init__(4, params)
-
-    def update(self, *, R: ArrayLike, v_body: ArrayLike, omega_body: ArrayLike,
-               q: ArrayLike, delta: ArrayLike, omega_wheels: ArrayLike, dt: float,
-               q_dot: ArrayLike | None = None) -> SlipEstimate:
-        """Fold one measurement in and return the estimate.
-
-        Parameters
-        ----------
-        R : array_like (3, 3)
-            Body attitude base_link -> odom (IMU / odometry orientation).
-        v_body, omega_body : array_like (3,)
-            Body twist in base_link [m/s], [rad/s] (``Odometry.twist``).
-        q : (q_left, q_right)
-            Rocker angles [rad].
-        delta : array_like (4,)
-            Measured steering angles [rad].
-        omega_wheels : array_like (4,)
-            Encoder wheel angular velocities [rad/s].
-        dt : float
-            Time since the previous update [s]; the first update initialises the
-            filter and ignores ``dt``.
-        q_dot : (2,), optional
-            Rocker rates [rad/s] (``None`` = 0).
-        """
-        p = self.params
-        try:
-            m = np.ascontiguousarray(R, dtype=float).reshape(3, 3)
-            flat = np.concatenate([m.ravel(), np.asarray(v_body, dtype=float).reshape(3),
-                                   np.asarray(omega_body, dtype=float).reshape(3),
-                                   np.asarray(q, dtype=float).reshape(2),
-                                   np.asarray(delta, dtype=float).reshape(4),
-                                   np.asarray(omega_wheels, dtype=float).reshape(4),
-                                   np.zeros(2) if q_dot is None
-                                   else np.asarray(q_dot, dtype=float).reshape(2)])
-        except (TypeError, ValueError):
-            return self._stale()
-        if not np.isfinite(flat).all():
-            return self._stale()
-        if self._x is not None and not (math.isfinite(dt) and dt > 0.0):
-            return self._stale()
-        vb, wb, qa, dl, om, qd = (flat[9:12], flat[12:15], flat[15:17], flat[17:21],
-                                  flat[21:25], flat[25:27])
-        v0, w0 = body_twist_to_odom(m, vb, wb)
-        normals = (contact_normals(self.geom, m, qa) if p.normal_method is NormalMethod.TRIANGLE
-                   else estimate_contact_normals(wheel_centres(self.geom, np.zeros(3), m, qa),
-                                                 m, p.normal_method))
-        wtv = wheel_terrain_velocities(self.geom, m, qa, dl, v0, w0, qd, normals)
-        return self._fold(wtv, om, dt)
-
-
 class ChainSlipEstimator(_SlipFilter):
-    """:class:`SlipEstimator` for any rover: the wheel-centre velocities in each
-    wheel's contact frame from the rover's joint table (the general Eq. 14-17,
-    :meth:`slipctl.core.kinematics.general.ChainKinematics.contact_velocities`), then
-    the same filter and slip (Eq. 3) for its ``w`` wheels."""
+    """Stateful filtered slip estimator of any rover; one :meth:`update` per measurement:
+    the wheel-centre velocities in each wheel's contact frame from the rover's joint
+    table (the general Eq. 14-17,
+    :meth:`slipctl.core.kinematics.general.ChainKinematics.contact_velocities`), then the
+    filter and slip (Eq. 3) of its ``w`` wheels (steps 4-5 of the module docstring)."""
 
     def __init__(self, kin: ChainKinematics, params: SlipEstimatorParams) -> None:
         self.kin = kin
@@ -235,9 +170,9 @@ class ChainSlipEstimator(_SlipFilter):
         try:
             wtv = self.kin.contact_velocities(R, q, v_body, omega_body, q_dot)
         except KinematicsError:
-            if not (np.isfinite(np.asarray(R, dtype=float)).all()
-                    and np.isfinite(np.asarray(q, dtype=float)).all()):
-                return self._stale()
+            given = (R, q, v_body, omega_body, () if q_dot is None else q_dot)
+            if not all(np.isfinite(np.asarray(x, dtype=float)).all() for x in given):
+                return self._stale()              # non-finite input: the last estimate
             raise
         return self._fold(wtv, om, dt)
 
@@ -249,7 +184,7 @@ def _filter_and_slip(x: np.ndarray, wtv: np.ndarray, omega: np.ndarray, a: float
     """Steps 4-5 of the module docstring for every wheel (the columns of ``x``), in
     place.
 
-    ``x`` (3, 4): filtered v_lon, v_lat [m/s] and r_s*omega [m/s], moved by the
+    ``x`` (3, w): filtered v_lon, v_lat [m/s] and r_s*omega [m/s], moved by the
     fraction ``a`` towards the new values (``a = 1``: initialise); then the slip ratio
     (Eq. 3), the slip angle and the standstill rule into ``s_out``, ``b_out``,
     ``valid_out``.

@@ -21,11 +21,53 @@ import math
 import numpy as np
 from numba import njit
 
-from slipctl.core.kinematics._kernels import plane_target, terrain_frames
-
 REVOLUTE, PRISMATIC = 1, 2
 #: Status bit of :func:`triangle_normals`: a wheel fell back to the body z axis.
 FALLBACK = 1
+
+
+@njit(cache=True, nogil=True)
+def terrain_frames(normals: np.ndarray, phi: np.ndarray, A: np.ndarray) -> int:
+    """Eq. 16-17 frames (n, 3, 3) for normals (n, 3) and headings (n,): columns x (the
+    heading lifted onto the plane), y = z x x, z (the unit normal)."""
+    for i in range(normals.shape[0]):
+        a, b, c = normals[i, 0], normals[i, 1], normals[i, 2]
+        cp, sp = math.cos(phi[i]), math.sin(phi[i])
+        x0, x1, x2 = c * cp, c * sp, -(a * cp + b * sp)
+        xn = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+        nn = math.sqrt(a * a + b * b + c * c)
+        if not (xn >= 1e-12 and nn >= 1e-12 and xn < math.inf):
+            return 1
+        x0, x1, x2 = x0 / xn, x1 / xn, x2 / xn
+        z0, z1, z2 = a / nn, b / nn, c / nn
+        A[i, 0, 0], A[i, 1, 0], A[i, 2, 0] = x0, x1, x2
+        A[i, 0, 1], A[i, 1, 1], A[i, 2, 1] = z1 * x2 - z2 * x1, z2 * x0 - z0 * x2, z0 * x1 - z1 * x0
+        A[i, 0, 2], A[i, 1, 2], A[i, 2, 2] = z0, z1, z2
+    return 0
+
+@njit(cache=True, nogil=True)
+def plane_azimuth(wx: float, wy: float, beta: float, A: np.ndarray
+                  ) -> tuple[float, float, float, float]:
+    """Eq. 18 in a wheel's terrain plane: from its unsteered terrain-frame velocity
+    (wx, wy) [m/s] and slip angle beta [rad], the in-plane steering angle dp [rad], the
+    wheel speed v [m/s] and the desired forward direction (u0, u1) in odom [-] (A: the
+    wheel's terrain frame rows)."""
+    sx = wx if abs(wx) >= 1e-15 else 1e-15
+    # arctan (not arctan2): reverse travel keeps |gamma| < 90 deg and v_i < 0
+    dp = math.atan(wy / sx) - beta
+    cd, sd = math.cos(dp), math.sin(dp)
+    return (dp, wx * cd + wy * sd, A[0, 0] * cd + A[0, 1] * sd,
+            A[1, 0] * cd + A[1, 1] * sd)
+
+@njit(cache=True, nogil=True)
+def plane_target(wx: float, wy: float, beta: float, fallback: float, moving: bool,
+                 A: np.ndarray) -> tuple[float, float, float, float]:
+    """:func:`plane_azimuth` for a moving wheel; a wheel at standstill keeps the
+    ``fallback`` angle [rad] and gets its velocity along it (u0, u1 NaN)."""
+    if not moving:
+        return (fallback, wx * math.cos(-beta) + wy * math.sin(-beta), math.nan,
+                math.nan)
+    return plane_azimuth(wx, wy, beta, A)
 
 
 @njit(cache=True, nogil=True)

@@ -17,21 +17,22 @@ How the code follows the paper:
   world.  The wheel centre is the origin of the wheel (spin) joint's frame.
 * Eq. 16-17: the contact frame's x axis is the wheel's heading (the azimuth of its
   forward direction) lifted vertically onto the contact plane, z the contact normal, y
-  = z x x: :func:`slipctl.core.kinematics.tree.wheel_terrain_frame`.  A wheel's forward
+  = z x x: :func:`slipctl.core.kinematics.normals.wheel_terrain_frame`.  A wheel's forward
   direction is ``s x z`` at the zero configuration (``s`` its spin axis, ``z`` the base
   z axis), carried by the wheel joint's frame (the spin excluded): on El-Dorado II the
-  steering link's x axis, as in :mod:`~slipctl.core.kinematics.tree`.
-* Contact normals (``normals="triangle"``, the default): per wheel, the plane through its
-  centre and two mates chosen once from the zero configuration: the nearest other wheel
-  on the same side (sign of y) and the nearest wheel on the other side.  On El-Dorado
-  II this is exactly the TRIANGLE estimate of the four-wheel code (rocker mate, cross
-  mate).  On one plane all centres lie one loaded radius above it, so the triangle is
-  parallel to the terrain; on rough terrain it is the chord slope under the wheel's part
-  of the rover.  A rover with fewer than three wheels, a wheel with no wheel on one of
-  the sides (centre line), or a triangle degenerate at run time gets the body's z axis
-  (the IMU attitude): no plane can be fitted, and the body is the best guess of the
-  terrain it stands on.  ``"body"``: the body z for all; ``"plane"``: one least-squares
-  plane through all centres (needs 3 or more wheels); or pass measured normals.
+  steering link's x axis.
+* Contact normals (``normals="triangle"``, the default): per wheel, the plane through
+  its centre and two mates chosen once from the zero configuration: the nearest other
+  wheel on the same side (sign of y) and the nearest wheel on the other side.  On
+  El-Dorado II this is the rocker mate and the cross mate (as the four-wheel code it
+  replaced, to 1e-9: test/test_golden_paths.py).  On one plane all centres lie one
+  loaded radius above it, so the triangle is parallel to the terrain; on rough terrain
+  it is the chord slope under the wheel's part of the rover.  A rover with fewer than
+  three wheels, a wheel with no wheel on one of the sides (centre line), or a triangle
+  degenerate at run time gets the body's z axis (the IMU attitude): no plane can be
+  fitted, and the body is the best guess of the terrain it stands on.  ``"body"``: the
+  body z for all; ``"plane"``: one least-squares plane through all centres (needs 3 or
+  more wheels); or pass measured normals.
 * Eq. 18: ``v_i = wx`` along the direction ``arctan(wy / wx) - beta_i`` in the unsteered
   contact frame; the steering joint angle turns the wheel's forward direction to that
   azimuth, about the steering joint's actual axis (exact on a tilted body and a tilted

@@ -1,11 +1,15 @@
 """Contact-normal estimates for any number of wheels (used by
-:mod:`slipctl.core.kinematics.general`; the choice is explained in its docstring).
+:mod:`slipctl.core.kinematics.general`; the choice is explained in its docstring), and
+the wheel-terrain frame of a normal and a heading (Eq. 16-17).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
+
+from slipctl.core.kinematics._chain_kernels import terrain_frames
+from slipctl.core.kinematics.rotations import KinematicsError
 
 FloatArray = NDArray[np.float64]
 
@@ -60,3 +64,41 @@ def plane_normals(centres: FloatArray, z_body: FloatArray) -> FloatArray:
     if n[2] < 0.0:
         n = -n
     return np.tile(n, (w, 1))
+
+
+def wheel_terrain_frame(normal: ArrayLike, phi: ArrayLike) -> FloatArray:
+    """Eq. 16-17: the wheel-terrain frame ``A_wi`` (wheel frame -> odom), shape (..., 3, 3).
+
+    Parameters
+    ----------
+    normal : array_like (..., 3)
+        Contact-plane normal ``[A, B, C]`` in odom (any length, ``C > 0``) [-].
+    phi : array_like (...)
+        Wheel heading angle [rad]: azimuth of the wheel's forward direction in the
+        odom x-y plane (the paper's ``phi_wi``).
+
+    Returns
+    -------
+    ndarray
+        Columns: ``x_w`` = the heading direction ``(cos phi, sin phi, 0)`` lifted
+        vertically onto the contact plane, ``z_w`` = the unit normal, ``y_w = z_w x x_w``
+        (the paper's closed form with its ``tan phi`` divided out, so it also holds at
+        ``phi = +-90 deg``).  Velocities transform as ``wv = A^T v`` (Eq. 16).  The
+        chain kernels build the same frames (:func:`~._chain_kernels.terrain_frames`).
+    """
+    n = np.asarray(normal, dtype=float)
+    ph = np.asarray(phi, dtype=float)
+    shape = np.broadcast_shapes(n.shape[:-1], ph.shape)
+    nb = np.ascontiguousarray(np.broadcast_to(n, (*shape, 3))).reshape(-1, 3)
+    pb = np.ascontiguousarray(np.broadcast_to(ph, shape)).reshape(-1)
+    A = np.empty((nb.shape[0], 3, 3))
+    if terrain_frames(nb, pb, A):
+        raise KinematicsError(f"degenerate contact normal {n.tolist()} for heading "
+                              f"{ph.tolist()} rad")
+    return A.reshape((*shape, 3, 3))
+
+
+def azimuth(vectors: ArrayLike) -> FloatArray:
+    """Heading angle in the odom x-y plane [rad] of each vector (..., 3): atan2(y, x)."""
+    v = np.asarray(vectors, dtype=float)
+    return np.asarray(np.arctan2(v[..., 1], v[..., 0]), dtype=float)

@@ -38,6 +38,25 @@ from slipctl.core.rover.rover_file import RoverModel
 FloatArray = NDArray[np.float64]
 
 
+def wheel_speed_limit(model: RoverModel) -> float:
+    """The tightest wheel velocity limit of ``model`` [rad/s] (inf: none)."""
+    speeds = [abs(float(v)) for w in model.wheel_joints
+              if (v := model.limits.get(w, {}).get("velocity")) is not None and v]
+    return min(speeds) if speeds else math.inf
+
+
+def steering_limits(model: RoverModel) -> tuple[float, ...]:
+    """Per steered wheel of ``model``, the smaller of its |lower|, |upper| [rad] (inf:
+    none)."""
+    out = []
+    for s in model.steering_joints:
+        lim = model.limits.get(s, {})
+        lo, hi = lim.get("lower"), lim.get("upper")
+        out.append(math.inf if lo is None or hi is None
+                   else min(abs(float(lo)), abs(float(hi))))
+    return tuple(out)
+
+
 @dataclass(frozen=True)
 class DrivenRover:
     """The controller's view of a rover (module docstring).
@@ -87,14 +106,6 @@ class DrivenRover:
         chain = tuple(table.names[j] for j in index)
         used = set(chain) | set(model.wheel_joints)
         other = tuple(j.name for j in model.urdf.joints if j.movable and j.name not in used)
-        speeds = [abs(float(v)) for w in model.wheel_joints
-                  if (v := model.limits.get(w, {}).get("velocity")) is not None and v]
-        steer = []
-        for s in model.steering_joints:
-            lim = model.limits.get(s, {})
-            lo, hi = lim.get("lower"), lim.get("upper")
-            steer.append(math.inf if lo is None or hi is None
-                         else min(abs(float(lo)), abs(float(hi))))
         gain = 1.0
         ys = model.positions[:, 1]
         track = float(np.max(ys) - np.min(ys))
@@ -102,7 +113,7 @@ class DrivenRover:
             gain = float(model.effective_track) / track
         rover = cls(model.name, kin, tuple(model.wheel_joints), tuple(model.steering_joints),
                     chain, index, other, float(model.wheel.r_s),
-                    min(speeds) if speeds else math.inf, tuple(steer), gain,
+                    wheel_speed_limit(model), steering_limits(model), gain,
                     tuple(float(y) for y in ys),
                     tuple(int(w.spin) for w in model.description().wheels))
         rover.warm_up()
@@ -146,6 +157,21 @@ class DrivenRover:
             q_dot[idx] = [v if math.isfinite(v) and abs(v) <= max_rate else 0.0
                           for v in rates]
         return q, q_dot
+
+    def drives_like(self, other: DrivenRover) -> bool:
+        """Whether ``other`` is driven exactly as this rover: the same joints in the same
+        orders, the same joint table (every origin, axis and radius), r_s, limits, yaw
+        gain and spin signs.  Joint names alone do not make two rovers the same."""
+        a, b = self.kinematics.table, other.kinematics.table
+        arrays = ("parent", "origin", "axis", "kind", "wheels", "steering", "radius")
+        return (a.names == b.names
+                and all(np.array_equal(getattr(a, k), getattr(b, k)) for k in arrays)
+                and (self.wheel_joints, self.steering_joints, self.chain_joints,
+                     self.chain_index, self.other_joints, self.r_s, self.omega_max,
+                     self.steering_limits, self.yaw_gain, self.lateral, self.spin)
+                == (other.wheel_joints, other.steering_joints, other.chain_joints,
+                    other.chain_index, other.other_joints, other.r_s, other.omega_max,
+                    other.steering_limits, other.yaw_gain, other.lateral, other.spin))
 
     def warm_up(self) -> None:
         """Run both kernels once (compiled, or loaded from the cache, now and not at the

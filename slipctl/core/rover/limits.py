@@ -9,7 +9,7 @@ the controller nodes and ``rover check``, then sees the same values):
 * a wheel without a positive velocity limit: :data:`DEFAULT_WHEEL_VELOCITY`, the
   controller's ``omega_max`` default (config/controller.yaml, El-Dorado II's preset);
 * a wheel without a positive effort limit: :data:`DEFAULT_WHEEL_EFFORT`, El-Dorado II's
-  wheel torque ``t_max`` (config/eldorado2.yaml);
+  wheel torque ``t_max`` (the effort limit of config/rovers/eldorado2.urdf);
 * a steering joint without a travel (no ``lower`` or ``upper``, or both 0, as a
   ``<limit>`` without them reads in the URDF spec): +-:data:`DEFAULT_STEERING_ANGLE`,
   the controller's ``steering_limit`` default.
@@ -33,6 +33,9 @@ DEFAULT_WHEEL_EFFORT = 15.0
 #: Steering travel of a steering joint without one, +- [rad] (the controller's
 #: steering_limit).
 DEFAULT_STEERING_ANGLE = 1.2
+#: Wheel acceleration limit of the command mux [rad/s^2] (``alpha_max``; a URDF has no
+#: acceleration limits).  El-Dorado II's. assumption
+DEFAULT_WHEEL_ACCELERATION = 10.0
 LIMIT_KEYS = ("lower", "upper", "velocity", "effort")
 Limits = dict[str, dict[str, float | None]]
 

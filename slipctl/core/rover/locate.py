@@ -15,3 +15,13 @@ def rover_file_path(spec: str) -> Path:
     if not p.exists() and p.suffix == "" and len(p.parts) == 1 and shipped.exists():
         return shipped
     return p
+
+
+#: The shipped rover every node and tool drives unless told otherwise: El-Dorado II, the
+#: paper's rover (config/rovers/eldorado2.yaml).
+DEFAULT_ROVER = "eldorado2"
+
+
+def default_rover_path() -> Path:
+    """The rover file of :data:`DEFAULT_ROVER`."""
+    return config_dir() / "rovers" / f"{DEFAULT_ROVER}.yaml"

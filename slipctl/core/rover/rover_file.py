@@ -49,6 +49,7 @@ warning, never refused:
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -69,6 +70,7 @@ from slipctl.core.rover.file_options import (
     wheel_kinds_option,
 )
 from slipctl.core.rover.limits import LimitsError, file_limits, with_defaults
+from slipctl.core.rover.locate import default_rover_path
 from slipctl.core.rover.masses import (
     DEFAULT_DENSITY,
     FRAME_INERTIA,
@@ -91,8 +93,9 @@ from slipctl.core.rover.urdf_model import MAX_MASS, UrdfModel, parse_urdf
 from slipctl.core.rover.xacro_file import read_urdf
 
 __all__ = ["DEFAULT_DENSITY", "DEFAULT_SOIL", "DEFAULT_WHEEL", "FRAME_INERTIA",
-           "FRAME_MASS", "LinkMass", "RoverFileError", "RoverModel", "is_rover_file",
-           "link_masses", "load_rover_file", "rover_from_mapping", "rover_from_urdf_text"]
+           "FRAME_MASS", "LinkMass", "RoverFileError", "RoverModel", "default_rover",
+           "is_rover_file", "link_masses", "load_rover_file", "rover_from_mapping",
+           "rover_from_urdf_text"]
 
 #: The wheel and soil presets a bare URDF is read with (:func:`rover_from_urdf_text`).
 DEFAULT_WHEEL = "ElDoradoII"
@@ -391,6 +394,13 @@ def is_rover_file(doc: Any) -> bool:
     """True when a parsed YAML document is a rover file (``rover:`` with ``urdf:``)."""
     return (isinstance(doc, Mapping) and isinstance(doc.get("rover"), Mapping)
             and "urdf" in doc["rover"])
+
+
+@functools.cache
+def default_rover() -> RoverModel:
+    """The default rover, El-Dorado II (:data:`slipctl.core.rover.locate.DEFAULT_ROVER`),
+    read once (the model is frozen: every caller may share it)."""
+    return load_rover_file(default_rover_path())
 
 
 def load_rover_file(path: str | Path) -> RoverModel:

@@ -17,12 +17,12 @@ def plot_fig11(bags: dict[str, str], terrain: str, seed: int | None, out: Path) 
 
     from sim_bridge.terrain import load_terrain
     from slipctl.bag.container.reader import BagReader
+    from slipctl.core.kinematics.general import ChainKinematics
     from slipctl.core.kinematics.rotations import rotation_from_quaternion
-    from slipctl.core.kinematics.tree import wheel_centres
-    from slipctl.core.rover.preset import load_rover
+    from slipctl.core.rover.rover_file import default_rover
 
     hf = load_terrain(terrain, seed=seed)
-    rover = load_rover()
+    kin = ChainKinematics(default_rover().joint_table())
     xs = np.linspace(-0.5, 4.8, 400)
     ys = np.linspace(-0.6, 0.6, 120)
     X, Y = np.meshgrid(xs, ys)
@@ -33,13 +33,13 @@ def plot_fig11(bags: dict[str, str], terrain: str, seed: int | None, out: Path) 
     styles = ["-", "--", ":", "-."]
     for k, (label, path) in enumerate(bags.items()):
         with BagReader(path) as reader:
-            tracks = _wheel_tracks(reader, rover, rotation_from_quaternion, wheel_centres)
+            tracks = _wheel_tracks(reader, kin, rotation_from_quaternion)
         if tracks is None:
             continue
         body, wheels = tracks
         ax.plot(body[:, 0], body[:, 1], color="k", ls=styles[k % 4], lw=1.0,
                 label=f"{label} body")
-        for i in range(4):
+        for i in range(wheels.shape[1]):
             ax.plot(wheels[:, i, 0], wheels[:, i, 1], color=f"C{i}", ls=styles[k % 4], lw=0.8,
                     label=f"{label} wheel {i + 1}" if k == 0 else None)
     ax.set_xlabel("x [m]")
@@ -52,31 +52,32 @@ def plot_fig11(bags: dict[str, str], terrain: str, seed: int | None, out: Path) 
     plt.close(fig)
 
 
-def _wheel_tracks(reader: Any, rover: Any, to_R: Any, centres: Any
-                  ) -> tuple[np.ndarray, np.ndarray] | None:
-    """Body positions (n, 3) and wheel centres (n, 4, 3) from /odom + /joint_states."""
+def _wheel_tracks(reader: Any, kin: Any, to_R: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """Body positions (n, 3) and wheel centres (n, w, 3) from /odom + /joint_states, the
+    joints of ``kin`` (a ChainKinematics) interpolated to each odometry stamp."""
+    names = kin.table.names
     odom: list[tuple[float, Any]] = []
-    rockers: list[tuple[float, tuple[float, float]]] = []
+    joints: list[tuple[float, list[float]]] = []
     for raw, msg in reader.decoded(["/odom", "/joint_states"]):
         st = msg["header"]["stamp"]
         t = st["sec"] + 1e-9 * st["nanosec"]
         if raw.channel.topic == "/odom":
             odom.append((t, msg["pose"]["pose"]))
         else:
-            names = list(msg["name"])
+            sent = list(msg["name"])
             pos = msg["position"]
-            left, right = (float(pos[names.index(j)]) for j in rover.rocker_joints)
-            rockers.append((t, (left, right)))
-    if not odom or not rockers:
+            joints.append((t, [float(pos[sent.index(j)]) if j in sent else 0.0
+                               for j in names]))
+    if not odom or not joints:
         return None
-    tq = np.array([t for t, _ in rockers])
-    qs = np.array([q for _, q in rockers])
+    tq = np.array([t for t, _ in joints])
+    qs = np.array([q for _, q in joints])
     body, wheels = [], []
     for t, pose in odom[::5]:
         p, o = pose["position"], pose["orientation"]
-        q = (float(np.interp(t, tq, qs[:, 0])), float(np.interp(t, tq, qs[:, 1])))
+        q = np.array([np.interp(t, tq, qs[:, k]) for k in range(len(names))])
         R = to_R(o["x"], o["y"], o["z"], o["w"])
         pos = np.array([p["x"], p["y"], p["z"]])
         body.append(pos)
-        wheels.append(centres(rover.geometry, pos, R, q))
+        wheels.append(kin.forward(pos, R, q).wheel_centres)
     return np.array(body), np.array(wheels)
