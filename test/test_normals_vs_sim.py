@@ -23,7 +23,7 @@ def normal_errors(terrain: str, seconds: float = 8.0, omega: float = 2.0) -> np.
     """Angles [deg] between estimated and true normals, sampled every 0.1 s while driving."""
     errs = []
     preset = load_rover()                  # the rover the world plays by default
-    with SimWorld(SimConfig(terrain=terrain, rover=preset)) as world:
+    with SimWorld(SimConfig(terrain=terrain)) as world:
         geom = preset.geometry
         rockers = preset.rocker_joints
         world.step(1000)                   # settle after the drop onto the terrain
