@@ -107,11 +107,12 @@ def general_path(s: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 def preset_path(s: dict[str, np.ndarray]) -> dict[str, np.ndarray]:  # pragma: no cover
     """The old four-wheel path's outputs (its modules exist only up to the commit that
     froze the data)."""
+    from slipctl.core.kinematics.inverse import command_targets  # type: ignore[import-not-found]
+
     from slipctl.core.control.slip_estimation import (  # type: ignore[attr-defined]
         SlipEstimator,
         SlipEstimatorParams,
     )
-    from slipctl.core.kinematics.inverse import command_targets  # type: ignore[import-not-found]
     from slipctl.core.rover.preset import load_rover  # type: ignore[import-not-found]
 
     rover = load_rover()
