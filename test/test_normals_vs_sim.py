@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from slipctl.core.kinematics.tree import NormalMethod, estimate_contact_normals, wheel_centres
 
 from sim_bridge.config import SimConfig
 from sim_bridge.world import SimWorld
 from slipctl.core.kinematics.rotations import rotation_from_quaternion
-from slipctl.core.kinematics.tree import NormalMethod, estimate_contact_normals, wheel_centres
 from slipctl.core.rover.preset import load_rover
 
 
@@ -23,7 +23,7 @@ def normal_errors(terrain: str, seconds: float = 8.0, omega: float = 2.0) -> np.
     """Angles [deg] between estimated and true normals, sampled every 0.1 s while driving."""
     errs = []
     preset = load_rover()                  # the rover the world plays by default
-    with SimWorld(SimConfig(terrain=terrain, rover=preset)) as world:
+    with SimWorld(SimConfig(terrain=terrain)) as world:
         geom = preset.geometry
         rockers = preset.rocker_joints
         world.step(1000)                   # settle after the drop onto the terrain
