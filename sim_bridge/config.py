@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 from sim_bridge.contact import ContactParams
 from sim_bridge.rover import SimRover
 from sim_bridge.terrain import Heightfield
-from slipctl.core.rover.params import ParameterError, _check
 from slipctl.core.rover.preset import RoverParams
+from slipctl.core.validation import ParameterError, check_range
 
 CONTACT_MODES = ("terramechanics", "rigid")
 
@@ -61,16 +61,16 @@ class SimConfig:
     held_torque: float = 1000.0
 
     def __post_init__(self) -> None:
-        _check("sim.dt", self.dt, 1e-5, 0.02)
+        check_range("sim.dt", self.dt, 1e-5, 0.02)
         if self.contact not in CONTACT_MODES:
             raise ParameterError(f"sim.contact = {self.contact!r} is not one of {CONTACT_MODES}")
-        _check("sim.start_clearance", self.start_clearance, -0.05, 1.0)
+        check_range("sim.start_clearance", self.start_clearance, -0.05, 1.0)
         for name in ("start_x", "start_y", "start_yaw"):
-            _check(f"sim.{name}", getattr(self, name))
-        _check("sim.gravity", self.gravity, 0.0, 50.0)
-        _check("sim.steering_torque", self.steering_torque, 0.0, None, lo_open=True)
-        _check("sim.steering_gain", self.steering_gain, 0.0, 1.0, lo_open=True)
-        _check("sim.solver_iterations", self.solver_iterations, 1, 1000)
-        _check("sim.rigid_friction", self.rigid_friction, 0.0, 10.0)
-        _check("sim.differential_erp", self.differential_erp, 0.0, 1.0)
-        _check("sim.held_torque", self.held_torque, 0.0, None, lo_open=True)
+            check_range(f"sim.{name}", getattr(self, name))
+        check_range("sim.gravity", self.gravity, 0.0, 50.0)
+        check_range("sim.steering_torque", self.steering_torque, 0.0, None, lo_open=True)
+        check_range("sim.steering_gain", self.steering_gain, 0.0, 1.0, lo_open=True)
+        check_range("sim.solver_iterations", self.solver_iterations, 1, 1000)
+        check_range("sim.rigid_friction", self.rigid_friction, 0.0, 10.0)
+        check_range("sim.differential_erp", self.differential_erp, 0.0, 1.0)
+        check_range("sim.held_torque", self.held_torque, 0.0, None, lo_open=True)

@@ -68,8 +68,8 @@ from numpy.typing import NDArray
 
 from sim_bridge.terrain import Heightfield, _lookup
 from slipctl.core.kinematics.rotations import quat_matrix_into, rotation_from_quaternion
-from slipctl.core.rover.params import ParameterError, _check
 from slipctl.core.terramechanics.wheel import BETA_MAX, SLIP_LIMIT, THETA1_MAX, WheelSoilModel
+from slipctl.core.validation import ParameterError, check_range
 
 FloatArray = NDArray[np.float64]
 
@@ -100,10 +100,10 @@ class ContactParams:
     c_t: float = 2000.0
 
     def __post_init__(self) -> None:
-        _check("contact.v_eps", self.v_eps, 0.0, 1.0, lo_open=True)
-        _check("contact.v_eps_lat", self.v_eps_lat, 0.0, 1.0, lo_open=True)
-        _check("contact.c_n", self.c_n, 0.0, 1e5)
-        _check("contact.c_t", self.c_t, 0.0, 1e5)
+        check_range("contact.v_eps", self.v_eps, 0.0, 1.0, lo_open=True)
+        check_range("contact.v_eps_lat", self.v_eps_lat, 0.0, 1.0, lo_open=True)
+        check_range("contact.c_n", self.c_n, 0.0, 1e5)
+        check_range("contact.c_t", self.c_t, 0.0, 1e5)
 
 
 @njit(cache=True, nogil=True)

@@ -59,7 +59,7 @@ from sim_bridge.urdf import link_name
 from sim_bridge.world import SimWorld
 from slipctl.core.control.modes import command_vector
 from slipctl.core.errors import DomainError
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 from slipctl.ros.convert import WATCHDOG, decode_command
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog

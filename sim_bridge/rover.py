@@ -28,9 +28,10 @@ from sim_bridge.urdf import rover_urdf
 from slipctl.core.errors import DomainError
 from slipctl.core.kinematics.rotations import rotation_from_rpy, rpy_from_rotation
 from slipctl.core.rover.locate import rover_file_path
-from slipctl.core.rover.params import ParameterError, SoilParams, WheelParams, _check
+from slipctl.core.rover.params import SoilParams, WheelParams
 from slipctl.core.rover.preset import RoverParams, load_rover
 from slipctl.core.rover.rover_file import LinkMass, RoverModel, load_rover_file
+from slipctl.core.validation import ParameterError, check_range
 
 FloatArray = NDArray[np.float64]
 
@@ -97,7 +98,7 @@ class SimRover:
             raise ParameterError(f"rover {self.name}: differential {self.differential} "
                                  "must join two passive joints")
         for field in ("mass", "omega_max", "t_max", "steering_limit"):
-            _check(f"rover.{field}", getattr(self, field), 0.0, None, lo_open=True)
+            check_range(f"rover.{field}", getattr(self, field), 0.0, None, lo_open=True)
         r = self.differential_ratio
         if not (math.isfinite(r) and 0.01 <= abs(r) <= 100.0):
             raise ParameterError(f"rover {self.name}: differential_ratio {r!r} must be a "

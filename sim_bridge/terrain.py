@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import gaussian_filter
 
 from sim_bridge.terrain_family import apply_params, parse_terrain
-from slipctl.core.rover.params import ParameterError, _check
+from slipctl.core.validation import ParameterError, check_range
 from slipctl.paths import config_dir
 
 FloatArray = NDArray[np.float64]
@@ -125,9 +125,9 @@ class Heightfield:
         if not np.all(np.isfinite(h)):
             raise ParameterError("terrain heights must be finite")
         for name in ("x0", "y0"):
-            _check(f"terrain.{name}", getattr(self, name))
+            check_range(f"terrain.{name}", getattr(self, name))
         for name in ("dx", "dy"):
-            _check(f"terrain.{name}", getattr(self, name), 0.0, None, lo_open=True)
+            check_range(f"terrain.{name}", getattr(self, name), 0.0, None, lo_open=True)
         h.setflags(write=False)
         object.__setattr__(self, "heights", h)
         object.__setattr__(self, "_inv", (1.0 / self.dx, 1.0 / self.dy))
@@ -180,7 +180,7 @@ class Grid:
     resolution: float = 0.02
 
     def __post_init__(self) -> None:
-        _check("grid.resolution", self.resolution, 1e-3, 1.0)
+        check_range("grid.resolution", self.resolution, 1e-3, 1.0)
         if not (self.x_max - self.x_min >= 2 * self.resolution
                 and self.y_max - self.y_min >= 2 * self.resolution):
             raise ParameterError(
@@ -223,8 +223,8 @@ def slope(angle: float, x_start: float = 0.6, blend: float = 0.4, grid: Grid | N
     constant: ``z' = tan(angle) * smoothstep((x - x_start)/blend)``, integrated
     in closed form.
     """
-    _check("slope.angle", angle, -math.radians(45.0), math.radians(45.0))
-    _check("slope.blend", blend, 0.0, None)
+    check_range("slope.angle", angle, -math.radians(45.0), math.radians(45.0))
+    check_range("slope.blend", blend, 0.0, None)
     g = grid or Grid()
     xs, ys = g.axes()
     t = np.tan(angle)
@@ -253,9 +253,9 @@ class Bump:
     ry: float
 
     def __post_init__(self) -> None:
-        _check("bump.h", self.h, -0.5, 0.5)
-        _check("bump.rx", self.rx, 0.0, None, lo_open=True)
-        _check("bump.ry", self.ry, 0.0, None, lo_open=True)
+        check_range("bump.h", self.h, -0.5, 0.5)
+        check_range("bump.rx", self.rx, 0.0, None, lo_open=True)
+        check_range("bump.ry", self.ry, 0.0, None, lo_open=True)
 
 
 def bumps(items: tuple[Bump, ...], grid: Grid | None = None,
@@ -287,9 +287,9 @@ def random_rough(rms: float, corr_length: float, seed: int, x_flat: float = 0.6,
     x_flat, ramp : flat (z = 0) for ``x <= x_flat`` [m], full roughness from
         ``x_flat + ramp`` [m], a smoothstep window between.
     """
-    _check("random.rms", rms, 0.0, 0.5)
-    _check("random.corr_length", corr_length, 0.0, None, lo_open=True)
-    _check("random.ramp", ramp, 0.0, None)
+    check_range("random.rms", rms, 0.0, 0.5)
+    check_range("random.corr_length", corr_length, 0.0, None, lo_open=True)
+    check_range("random.ramp", ramp, 0.0, None)
     g = grid or Grid()
     xs, ys = g.axes()
     rng = np.random.default_rng(int(seed))

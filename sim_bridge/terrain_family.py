@@ -36,7 +36,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 
 #: (low, high, low-open) of every parameter, by name.
 RANGES: dict[str, tuple[float, float, bool]] = {

@@ -58,9 +58,9 @@ from slipctl.core.kinematics.rotations import (
     quaternion_from_rotation,
     rotation_from_quaternion,
 )
-from slipctl.core.rover.params import ParameterError
 from slipctl.core.rover.preset import RoverParams, load_rover
 from slipctl.core.terramechanics.wheel import WheelSoilModel
+from slipctl.core.validation import ParameterError
 
 FloatArray = NDArray[np.float64]
 

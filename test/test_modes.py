@@ -16,8 +16,8 @@ from slipctl.core.control.modes import (
     slip_ff_wheel_speeds,
     wheel_speeds,
 )
-from slipctl.core.rover.params import ParameterError
 from slipctl.core.terramechanics.slip import slip_ratio
+from slipctl.core.validation import ParameterError
 
 R_S = 0.1
 V_ID = np.array([0.10, 0.12, 0.08, 0.09])

@@ -7,7 +7,6 @@ import math
 import pytest
 
 from slipctl.core.rover.params import (
-    ParameterError,
     SoilParams,
     WheelParams,
     load_soils,
@@ -15,6 +14,7 @@ from slipctl.core.rover.params import (
     soil_preset,
     wheel_preset,
 )
+from slipctl.core.validation import ParameterError
 
 GOOD_SOIL = dict(k_c=1400.0, k_phi=820000.0, n0=1.0, n1=0.0, c=170.0,
                  phi=math.radians(35.0), K=0.018, c1=0.43, c2=0.32, c3=0.0)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from slipctl.core.control.path_follow import PathFollower, PathFollowerParams, straight_line
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 
 
 def _drive(f: PathFollower, pose: tuple[float, float, float], dt: float = 0.05,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from slipctl.core.control.pid import PidParams, VelocityCompensator
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 
 
 def _closed_loop(pid: VelocityCompensator, v_d: np.ndarray, slip: float, dt: float = 0.01,

@@ -13,7 +13,7 @@ from slipctl.core.inputs.plausibility import (
     check_components,
     check_stamp,
 )
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 
 
 def test_limits_are_validated_with_their_bounds() -> None:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from slipctl.core.inputs.pose_rate import PoseDifferentiator, PoseRateParams
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 from test.support.jitter import recorded_times
 
 

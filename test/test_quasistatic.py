@@ -25,8 +25,9 @@ from slipctl.core.quasistatic.planar import (
     planar_rover_from_preset,
     slip_dof,
 )
-from slipctl.core.rover.params import ParameterError, soil_preset
+from slipctl.core.rover.params import soil_preset
 from slipctl.core.rover.preset import load_rover
+from slipctl.core.validation import ParameterError
 
 SLOPE = math.radians(9.0)
 

@@ -18,8 +18,8 @@ from sim_bridge.world import SimWorld
 from slipctl.core.rover.file_options import RoverFileError
 from slipctl.core.rover.meshes import mesh_format, rewrite_mesh_uris
 from slipctl.core.rover.packages import PackageError, find_package, resolve_uri
-from slipctl.core.rover.params import ParameterError
 from slipctl.core.rover.rover_file import load_rover_file
+from slipctl.core.validation import ParameterError
 from slipctl.paths import config_dir
 from test.meshdata import (
     mesh_package,

@@ -15,10 +15,10 @@ import pytest
 from sim_bridge.contact import ContactParams, WheelContact
 from sim_bridge.terrain import Grid, flat, slope
 from slipctl.core.kinematics.rotations import rotation_from_quaternion
-from slipctl.core.rover.params import ParameterError
 from slipctl.core.rover.preset import load_rover
 from slipctl.core.terramechanics.slip import slip_ratio
 from slipctl.core.terramechanics.wheel import WheelSoilModel
+from slipctl.core.validation import ParameterError
 
 ROVER = load_rover()
 MODEL = WheelSoilModel(ROVER.wheel, ROVER.soil)

@@ -15,8 +15,8 @@ from sim_bridge.config import SimConfig
 from sim_bridge.node import SimBridgeNode
 from sim_bridge.rover import sim_rover
 from sim_bridge.world import SimWorld
-from slipctl.core.rover.params import ParameterError
 from slipctl.core.rover.rover_file import load_rover_file
+from slipctl.core.validation import ParameterError
 from slipctl.paths import config_dir
 from slipctl.ros.paramspec import NodeParameterError
 

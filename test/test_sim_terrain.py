@@ -18,7 +18,7 @@ from sim_bridge.terrain import (
     slope,
     terrain_names,
 )
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 
 SMALL = Grid(x_min=-1.0, x_max=3.0, y_min=-1.0, y_max=1.0, resolution=0.02)
 

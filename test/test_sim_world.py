@@ -15,9 +15,9 @@ from sim_bridge.config import SimConfig
 from sim_bridge.state import SimState
 from sim_bridge.urdf import default_urdf_path, rover_urdf
 from sim_bridge.world import SimWorld
-from slipctl.core.rover.params import ParameterError
 from slipctl.core.rover.preset import load_rover
 from slipctl.core.terramechanics.wheel import WheelSoilModel
+from slipctl.core.validation import ParameterError
 
 ROVER = load_rover()
 RS = ROVER.wheel.r_s

@@ -9,8 +9,8 @@ from slipctl.core.control.slip_estimation import SlipEstimator, SlipEstimatorPar
 from slipctl.core.kinematics.inverse import body_command_twist, inverse_kinematics
 from slipctl.core.kinematics.rotations import rotation_from_rpy
 from slipctl.core.kinematics.tree import NormalMethod
-from slipctl.core.rover.params import ParameterError
 from slipctl.core.rover.preset import RoverGeometry
+from slipctl.core.validation import ParameterError
 from test.geom import on_plane
 
 GEOM = RoverGeometry(l=0.25, d=0.22, h=0.20)

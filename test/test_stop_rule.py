@@ -15,7 +15,7 @@ from slipctl.core.control.stop import (
     staleness,
     stop_reasons,
 )
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 
 
 def test_only_an_exact_zero_command_asks_for_a_standstill() -> None:

@@ -196,8 +196,8 @@ def test_plain_progress_lines_have_an_eta() -> None:
 def test_soil_config_swaps_the_rovers_soil_for_one_run() -> None:
     import os
 
-    from slipctl.core.rover.params import ParameterError
     from slipctl.core.rover.preset import load_rover
+    from slipctl.core.validation import ParameterError
     from slipctl.experiments.engine.soil import soil_config
 
     before = load_rover().soil

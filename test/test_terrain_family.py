@@ -10,7 +10,7 @@ from rclpy.parameter import Parameter
 
 from sim_bridge.terrain import load_terrain
 from sim_bridge.terrain_family import parse_terrain, terrain_text
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 from test.rosutil import ros_context
 
 BUMPY = "bumped_unsymmetrical"

@@ -52,7 +52,7 @@ from slipctl.bag.decoding import msgdefs
 from slipctl.bag.decoding.decode import DecodeError, decoder_for
 from slipctl.bag.recording import adapt_qos, offered
 from slipctl.core import stamps
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove.bridge_params import param_specs
 from slipctl.foxglove.control import (

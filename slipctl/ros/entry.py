@@ -29,7 +29,7 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 from slipctl.ros.paramspec import NodeParameterError
 from slipctl.ros.sim_clock import share_sim_clock
 

@@ -8,7 +8,7 @@ bad run-time changes with the same message (returned as the failure reason, as
 ``ros2 param set`` shows it).  Choices are matched case-insensitively and handed to
 the node in their canonical spelling.  A parameter that mirrors a field of a core
 dataclass is built with :meth:`ParamSpec.from_field`, so its default, range and
-description have one source: the field's :func:`~slipctl.core.rover.params.bounded`.
+description have one source: the field's :func:`~slipctl.core.validation.bounded`.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from slipctl.core.errors import DomainError
-from slipctl.core.rover.params import field_bound, field_default
+from slipctl.core.validation import field_bound, field_default
 
 
 class NodeParameterError(DomainError):
@@ -77,7 +77,7 @@ class ParamSpec:
     @classmethod
     def from_field(cls, dataclass_type: type, field_name: str, name: str | None = None,
                    *, read_only: bool = False, default: Any = None) -> ParamSpec:
-        """The parameter mirroring a :func:`~slipctl.core.rover.params.bounded` field.
+        """The parameter mirroring a :func:`~slipctl.core.validation.bounded` field.
 
         Default, interval and description come from the field (``default`` overrides
         the default, e.g. from a rover preset); ``name`` defaults to the field name.

@@ -27,8 +27,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from slipctl.core.errors import DomainError
-from slipctl.core.rover.params import Bound, ParameterError, bounded, check_bounds
 from slipctl.core.terramechanics.slip import wheel_speed_for
+from slipctl.core.validation import Bound, ParameterError, bounded, check_bounds
 
 FloatArray = NDArray[np.float64]
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from slipctl.core.rover.params import ParameterError, _check, bounded, check_bounds
+from slipctl.core.validation import ParameterError, bounded, check_bounds, check_range
 
 FloatArray = NDArray[np.float64]
 
@@ -80,7 +80,7 @@ def straight_line(start: ArrayLike, heading: float, length: float) -> FloatArray
 
     ``length`` [m] > 0.
     """
-    _check("path length", length, 0.0, None, lo_open=True)
+    check_range("path length", length, 0.0, None, lo_open=True)
     s = np.asarray(start, dtype=float).reshape(2)
     return np.stack([s, s + length * np.array([math.cos(heading), math.sin(heading)])])
 

@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from slipctl.core.rover.params import ParameterError, bounded, check_bounds
+from slipctl.core.validation import ParameterError, bounded, check_bounds
 
 
 @dataclass(frozen=True)

@@ -33,9 +33,9 @@ from slipctl.core.kinematics.tree import (
     wheel_centres,
     wheel_terrain_velocities,
 )
-from slipctl.core.rover.params import _check, bounded, check_bounds
 from slipctl.core.rover.preset import RoverGeometry
 from slipctl.core.terramechanics.slip import STANDSTILL_SPEED, slip_ratio_scalar
+from slipctl.core.validation import bounded, check_bounds, check_range
 
 FloatArray = NDArray[np.float64]
 
@@ -68,7 +68,7 @@ class SlipEstimatorParams:
     normal_method: NormalMethod = NormalMethod.TRIANGLE
 
     def __post_init__(self) -> None:
-        _check("slip_estimator.r_s", self.r_s, 0.0, None, lo_open=True)
+        check_range("slip_estimator.r_s", self.r_s, 0.0, None, lo_open=True)
         check_bounds(self, "slip_estimator")
 
 

@@ -16,7 +16,7 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
-from slipctl.core.rover.params import _check
+from slipctl.core.validation import check_range
 
 #: A step back of the ROS clock up to this [s] is jitter, not a jump.
 CLOCK_JITTER = 1e-3
@@ -49,7 +49,7 @@ def staleness(arrival: Arrival, timeout: float, *, sim_time: bool,
     beyond :data:`CLOCK_JITTER` (the clock stepped back past the arrival, so its
     freshness is unknown), is stale.
     """
-    _check("input_timeout", timeout, 0.0, None, lo_open=True)
+    check_range("input_timeout", timeout, 0.0, None, lo_open=True)
     steady, ros = arrival.steady, arrival.ros
     if steady is None or ros is None:
         return "never received"

@@ -20,7 +20,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 from slipctl.core.errors import DomainError
-from slipctl.core.rover.params import bounded, check_bounds
+from slipctl.core.validation import bounded, check_bounds
 
 
 class ImplausibleInputError(DomainError):

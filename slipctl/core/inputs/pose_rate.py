@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipctl.core.kinematics.rotations import quat_matrix_into, quaternion_from_rotation
-from slipctl.core.rover.params import bounded, check_bounds
+from slipctl.core.validation import bounded, check_bounds
 
 FloatArray = NDArray[np.float64]
 

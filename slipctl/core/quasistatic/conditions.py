@@ -23,7 +23,7 @@ from slipctl.core.quasistatic.model import QuasiStaticModel
 from slipctl.core.quasistatic.optimal import OptimumInfo, equal_slip, optimal_slips
 from slipctl.core.quasistatic.planar import ANGLE_MAX, PlanarPose, PlanarRover
 from slipctl.core.quasistatic.records import QuasiStaticResult
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 
 #: The slope of the paper's Table 2 experiment (Sec. IV) [deg].
 TABLE2_SLOPE_DEG = 12.0

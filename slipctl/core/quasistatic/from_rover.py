@@ -42,8 +42,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipctl.core.quasistatic.planar import PlanarJoint, PlanarRover, SlipDOF, slip_dof
-from slipctl.core.rover.params import ParameterError
 from slipctl.core.rover.rover_file import RoverModel
+from slipctl.core.validation import ParameterError
 
 FloatArray = NDArray[np.float64]
 

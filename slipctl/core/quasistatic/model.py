@@ -41,9 +41,9 @@ from scipy.optimize import brentq
 from slipctl.core.quasistatic._load_newton import newton_loads
 from slipctl.core.quasistatic.planar import PlanarPose, PlanarRover
 from slipctl.core.quasistatic.records import EquilibriumState, QuasiStaticResult
-from slipctl.core.rover.params import ParameterError
 from slipctl.core.terramechanics.slip import slip_ratio, travel_ratio, wheel_speed_for
 from slipctl.core.terramechanics.wheel import WheelSoilModel
+from slipctl.core.validation import ParameterError
 
 FloatArray = NDArray[np.float64]
 

@@ -22,8 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from slipctl.core.rover.params import ParameterError, SoilParams, WheelParams, _check
+from slipctl.core.rover.params import SoilParams, WheelParams
 from slipctl.core.rover.preset import RoverParams
+from slipctl.core.validation import ParameterError, check_range
 
 FloatArray = NDArray[np.float64]
 
@@ -95,7 +96,7 @@ class PlanarJoint:
     com: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
-        _check("joint.weight", self.weight, 0.0, None)
+        check_range("joint.weight", self.weight, 0.0, None)
         if len(self.wheels) < 2 or len(set(self.wheels)) != len(self.wheels):
             raise ParameterError(f"joint.wheels = {self.wheels!r}: need >= 2 distinct wheels")
 
@@ -141,8 +142,8 @@ class PlanarRover:
                 "(wheel 1 = front)")
         if self.wheel_z and len(self.wheel_z) != n:
             raise ParameterError(f"wheel_z = {self.wheel_z!r} needs {n} values")
-        _check("weight", self.weight, 0.0, None, lo_open=True)
-        _check("t_max", self.t_max, 0.0, None, lo_open=True)
+        check_range("weight", self.weight, 0.0, None, lo_open=True)
+        check_range("t_max", self.t_max, 0.0, None, lo_open=True)
         if isinstance(self.wheels_per_axle, bool) or self.wheels_per_axle < 1:
             raise ParameterError(f"wheels_per_axle = {self.wheels_per_axle!r} must be >= 1")
         if len(self.joints) != n - 2:

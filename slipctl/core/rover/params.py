@@ -9,99 +9,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from slipctl.core.errors import DomainError
+from slipctl.core.validation import ParameterError, check_range
 from slipctl.paths import config_dir
-
-
-class ParameterError(DomainError):
-    """A model parameter is missing, non-finite or outside its allowed range."""
-
-
-def _check(name: str, value: float, lo: float | None = None, hi: float | None = None,
-           lo_open: bool = False, hi_open: bool = False) -> None:
-    """Raise :class:`ParameterError` unless ``lo (<|<=) value (<|<=) hi``."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ParameterError(f"{name} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ParameterError(f"{name} must be finite, got {float(value)!r}")
-    bad_lo = lo is not None and (value <= lo if lo_open else value < lo)
-    bad_hi = hi is not None and (value >= hi if hi_open else value > hi)
-    if bad_lo or bad_hi:
-        raise ParameterError(f"{name} = {float(value)!r} is outside "
-                             f"{_interval(lo, hi, lo_open, hi_open)}")
-
-
-def _interval(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
-    left = "(" if lo_open else "["
-    right = ")" if hi_open else "]"
-    lo_s = "-inf" if lo is None else f"{lo:g}"
-    hi_s = "inf" if hi is None else f"{hi:g}"
-    return f"{left}{lo_s}, {hi_s}{right}"
-
-
-@dataclass(frozen=True)
-class Bound:
-    """The allowed interval and the description (with its unit) of a numeric field.
-
-    Declared once on a dataclass field with :func:`bounded`; the dataclass checks it
-    on construction (:func:`check_bounds`) and a ROS parameter built from the field
-    (``slipctl.ros.paramspec.ParamSpec.from_field``) shows and enforces the same range.
-    """
-
-    lo: float | None = None
-    hi: float | None = None
-    lo_open: bool = False
-    hi_open: bool = False
-    doc: str = ""
-
-    def check(self, name: str, value: float) -> None:
-        """Raise :class:`ParameterError` naming ``name`` unless ``value`` is inside."""
-        _check(name, value, self.lo, self.hi, self.lo_open, self.hi_open)
-
-    def text(self) -> str:
-        """The interval as text, e.g. ``(0, 10]``."""
-        return _interval(self.lo, self.hi, self.lo_open, self.hi_open)
-
-
-def bounded(default: float, doc: str, *, lo: float | None = None, hi: float | None = None,
-            lo_open: bool = False, hi_open: bool = False) -> Any:
-    """A dataclass field with a default, a :class:`Bound` and a description ``doc``."""
-    return field(default=default,
-                 metadata={"bound": Bound(lo, hi, lo_open, hi_open, doc)})
-
-
-def field_bound(cls: type, name: str) -> Bound:
-    """The :class:`Bound` declared on field ``name`` of dataclass ``cls``."""
-    for f in fields(cls):
-        if f.name == name and "bound" in f.metadata:
-            bound: Bound = f.metadata["bound"]
-            return bound
-    raise KeyError(f"{cls.__name__} has no bounded field {name!r}")
-
-
-def field_default(cls: type, name: str) -> Any:
-    """The default of field ``name`` of dataclass ``cls``."""
-    for f in fields(cls):
-        if f.name == name:
-            return f.default
-    raise KeyError(f"{cls.__name__} has no field {name!r}")
-
-
-def check_bounds(obj: Any, prefix: str) -> None:
-    """Check every :func:`bounded` field of dataclass instance ``obj``.
-
-    Raises :class:`ParameterError` naming ``prefix.field``, the value and the interval.
-    """
-    for f in fields(obj):
-        bound = f.metadata.get("bound")
-        if bound is not None:
-            bound.check(f"{prefix}.{f.name}", getattr(obj, f.name))
 
 
 @dataclass(frozen=True)
@@ -133,13 +48,13 @@ class WheelParams:
     name: str = ""
 
     def __post_init__(self) -> None:
-        _check("wheel.r", self.r, 0.0, None, lo_open=True)
-        _check("wheel.b", self.b, 0.0, None, lo_open=True)
-        _check("wheel.h", self.h, 0.0, self.r)
-        _check("wheel.n_lugs", self.n_lugs, 0, None)
+        check_range("wheel.r", self.r, 0.0, None, lo_open=True)
+        check_range("wheel.b", self.b, 0.0, None, lo_open=True)
+        check_range("wheel.h", self.h, 0.0, self.r)
+        check_range("wheel.n_lugs", self.n_lugs, 0, None)
         if int(self.n_lugs) != self.n_lugs:
             raise ParameterError(f"wheel.n_lugs must be a whole number, got {self.n_lugs!r}")
-        _check("wheel.lambda_s", self.lambda_s, 0.0, 1.0)
+        check_range("wheel.lambda_s", self.lambda_s, 0.0, 1.0)
 
     @property
     def r_s(self) -> float:
@@ -190,18 +105,18 @@ class SoilParams:
     name: str = ""
 
     def __post_init__(self) -> None:
-        _check("soil.k_c", self.k_c)
-        _check("soil.k_phi", self.k_phi, 0.0, None)
-        _check("soil.n0", self.n0, 0.0, 3.0, lo_open=True)
-        _check("soil.n1", self.n1, 0.0, 3.0)
-        _check("soil.c", self.c, 0.0, None)
-        _check("soil.phi", self.phi, 0.0, math.pi / 2, lo_open=True, hi_open=True)
-        _check("soil.K", self.K, 0.0, None, lo_open=True)
-        _check("soil.c1", self.c1, 0.0, 1.0, lo_open=True)
-        _check("soil.c2", self.c2, -1.0, 1.0)
-        _check("soil.c3", self.c3, 0.0, 1.0)
+        check_range("soil.k_c", self.k_c)
+        check_range("soil.k_phi", self.k_phi, 0.0, None)
+        check_range("soil.n0", self.n0, 0.0, 3.0, lo_open=True)
+        check_range("soil.n1", self.n1, 0.0, 3.0)
+        check_range("soil.c", self.c, 0.0, None)
+        check_range("soil.phi", self.phi, 0.0, math.pi / 2, lo_open=True, hi_open=True)
+        check_range("soil.K", self.K, 0.0, None, lo_open=True)
+        check_range("soil.c1", self.c1, 0.0, 1.0, lo_open=True)
+        check_range("soil.c2", self.c2, -1.0, 1.0)
+        check_range("soil.c3", self.c3, 0.0, 1.0)
         if self.K_y is not None:
-            _check("soil.K_y", self.K_y, 0.0, None, lo_open=True)
+            check_range("soil.K_y", self.K_y, 0.0, None, lo_open=True)
 
     @property
     def lateral_K(self) -> float:
@@ -253,7 +168,7 @@ def soil_from_mapping(name: str, entry: Mapping[str, Any]) -> SoilParams:
     kw = {k: v for k, v in entry.items() if k in _SOIL_KEYS}
     if "phi_deg" in kw:
         deg = kw.pop("phi_deg")
-        _check(f"soil {name}: phi_deg", deg, 0.0, 90.0, lo_open=True, hi_open=True)
+        check_range(f"soil {name}: phi_deg", deg, 0.0, 90.0, lo_open=True, hi_open=True)
         kw["phi"] = math.radians(deg)
     missing = {"k_c", "k_phi", "n0", "n1", "c", "phi", "K", "c1", "c2"} - kw.keys()
     if missing:

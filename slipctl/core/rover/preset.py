@@ -9,14 +9,13 @@ import numpy as np
 import yaml
 
 from slipctl.core.rover.params import (
-    ParameterError,
     SoilParams,
     WheelParams,
-    _check,
     load_yaml_mapping,
     soil_preset,
     wheel_preset,
 )
+from slipctl.core.validation import ParameterError, check_range
 from slipctl.paths import config_dir
 
 
@@ -31,7 +30,7 @@ class RoverGeometry:
 
     def __post_init__(self) -> None:
         for name in ("l", "d", "h"):
-            _check(f"geometry.{name}", getattr(self, name), 0.0, None, lo_open=True)
+            check_range(f"geometry.{name}", getattr(self, name), 0.0, None, lo_open=True)
 
     def wheel_offsets(self) -> np.ndarray:
         """Wheel centres in base_link at zero joint angles, rows = wheels 1-4 [m]."""
@@ -65,7 +64,7 @@ class RoverParams:
     def __post_init__(self) -> None:
         for name in ("body_mass", "rocker_mass", "steering_mass", "wheel_mass", "t_max",
                      "omega_max", "alpha_max", "rocker_limit", "steering_limit"):
-            _check(f"rover.{name}", getattr(self, name), 0.0, None, lo_open=True)
+            check_range(f"rover.{name}", getattr(self, name), 0.0, None, lo_open=True)
         if len(self.wheel_joints) != 4 or len(self.steering_joints) != 4:
             raise ParameterError(
                 f"rover needs 4 wheel and 4 steering joints, got {self.wheel_joints!r}, "

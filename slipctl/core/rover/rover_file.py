@@ -78,7 +78,6 @@ from slipctl.core.rover.masses import (
     massless_links,
 )
 from slipctl.core.rover.params import (
-    ParameterError,
     SoilParams,
     WheelParams,
     soil_from_mapping,
@@ -89,6 +88,7 @@ from slipctl.core.rover.params import (
 from slipctl.core.rover.roles import Roles, assign_roles
 from slipctl.core.rover.urdf_model import MAX_MASS, UrdfModel, parse_urdf
 from slipctl.core.rover.xacro_file import read_urdf
+from slipctl.core.validation import ParameterError
 
 __all__ = ["DEFAULT_DENSITY", "DEFAULT_SOIL", "DEFAULT_WHEEL", "FRAME_INERTIA",
            "FRAME_MASS", "LinkMass", "RoverFileError", "RoverModel", "is_rover_file",

@@ -201,9 +201,9 @@ def run_closed_loop(spec: RunSpec, *, progress: Callable[[str], None] | None = N
     parameter of its node, the soil is unknown, the rover file is bad or v_d is above
     the rover's top speed (before anything starts).
     """
-    from slipctl.core.rover.params import ParameterError
     from slipctl.core.rover.rover_file import RoverFileError
     from slipctl.core.rover.top_speed import SpeedError
+    from slipctl.core.validation import ParameterError
     from slipctl.experiments.engine.rover import refuse_unreachable
     from slipctl.experiments.engine.soil import run_config
     from slipctl.ros.paramspec import NodeParameterError

@@ -19,7 +19,7 @@ from typing import Any
 
 from sim_bridge.terrain_family import parse_terrain
 from slipctl.core.errors import DomainError
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 
 METHODS = ("M1", "M2", "M3", "SLIP_FF", "RATIO")
 #: The paper measures between x0 = 1.5 m and 4 m (Table 3).

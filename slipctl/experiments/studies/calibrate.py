@@ -20,8 +20,8 @@ from slipctl.core.errors import DomainError
 from slipctl.core.quasistatic.model import QuasiStaticModel
 from slipctl.core.quasistatic.optimal import equal_slip
 from slipctl.core.quasistatic.planar import PlanarPose, planar_rover_from_preset
-from slipctl.core.rover.params import ParameterError
 from slipctl.core.rover.preset import RoverParams
+from slipctl.core.validation import ParameterError
 
 #: Fig. 7 (simulation): equal slip on a 9 degree slope.
 PAPER_EQUAL_SLIP_9DEG = 0.295
