@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 
 from sim_bridge.contact import ContactParams
 from sim_bridge.rover import SimRover
-from sim_bridge.terrain import Heightfield
 from slipctl.core.rover.preset import RoverParams
+from slipctl.core.terrain.heightfield import Heightfield
 from slipctl.core.validation import ParameterError, check_range
 
 CONTACT_MODES = ("terramechanics", "rigid")

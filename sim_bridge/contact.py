@@ -66,8 +66,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from sim_bridge.terrain import Heightfield, _lookup
 from slipctl.core.kinematics.rotations import quat_matrix_into, rotation_from_quaternion
+from slipctl.core.terrain.heightfield import Heightfield, height_and_slope
 from slipctl.core.terramechanics.wheel import BETA_MAX, SLIP_LIMIT, THETA1_MAX, WheelSoilModel
 from slipctl.core.validation import ParameterError, check_range
 
@@ -136,11 +136,11 @@ def _geometry(links: np.ndarray, axles: np.ndarray, perps: np.ndarray,
         ay = R[1, 0] * a0 + R[1, 1] * a1 + R[1, 2] * a2
         az = R[2, 0] * a0 + R[2, 1] * a1 + R[2, 2] * a2
         # 1. contact plane at the foot point estimate
-        _, gx, gy = _lookup(cx, cy, x0, y0, idx, idy, H)
+        _, gx, gy = height_and_slope(cx, cy, x0, y0, idx, idy, H)
         inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
         px = cx + r * gx * inv
         py = cy + r * gy * inv
-        zt, gx, gy = _lookup(px, py, x0, y0, idx, idy, H)
+        zt, gx, gy = height_and_slope(px, py, x0, y0, idx, idy, H)
         inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
         nx, ny, nz = -gx * inv, -gy * inv, inv
         dist = nx * (cx - px) + ny * (cy - py) + nz * (cz - zt)

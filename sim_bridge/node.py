@@ -97,7 +97,7 @@ def param_specs(rover: SimRover | None = None) -> list[ParamSpec]:
         ROVER_SPEC,
         ParamSpec("terrain", "flat", "terrain preset of config/terrains.yaml, optionally "
                   "with family parameters: bumped_unsymmetrical?h_scale=2&grade_deg=5 "
-                  "(sim_bridge/terrain_family.py)", read_only=True),
+                  "(slipctl/core/terrain/family.py)", read_only=True),
         ParamSpec("seed", -1, "random seed: random terrains and the odometry noise; "
                   "-1: the terrain preset's seed, noise seed 0", lo=-1, hi=2 ** 31 - 1,
                   read_only=True),

@@ -52,13 +52,13 @@ from sim_bridge.config import SimConfig
 from sim_bridge.contact import BETA, OMEGA, SINK, WheelContact
 from sim_bridge.rover import SimRover
 from sim_bridge.state import SimState, WheelTruth
-from sim_bridge.terrain import load_terrain
 from slipctl.core.control.modes import command_vector
 from slipctl.core.kinematics.rotations import (
     quaternion_from_rotation,
     rotation_from_quaternion,
 )
 from slipctl.core.rover.preset import RoverParams, load_rover
+from slipctl.core.terrain.heightfield import load_terrain
 from slipctl.core.terramechanics.wheel import WheelSoilModel
 from slipctl.core.validation import ParameterError
 

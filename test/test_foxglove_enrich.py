@@ -18,12 +18,12 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from sim_bridge.terrain import load_terrain
 from slipctl.bag.container.reader import BagReader
 from slipctl.cli.main import main as cli
 from slipctl.core.kinematics import tree as kin
 from slipctl.core.kinematics.rotations import rotation_from_quaternion
 from slipctl.core.rover.preset import load_rover
+from slipctl.core.terrain.heightfield import load_terrain
 from slipctl.experiments.engine.runner import run_closed_loop
 from slipctl.experiments.engine.spec import RunSpec
 from slipctl.foxglove import derived as dv

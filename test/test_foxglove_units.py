@@ -11,8 +11,8 @@ import pytest
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rclpy.parameter import Parameter
 
-from sim_bridge.terrain import load_terrain
 from slipctl.core.rover.preset import load_rover
+from slipctl.core.terrain.heightfield import load_terrain
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove.control import (
     TWIST,

@@ -20,7 +20,6 @@ import pytest
 from sim_bridge.config import SimConfig
 from sim_bridge.contact import OMEGA, WheelContact
 from sim_bridge.rover import SIM_MASSLESS_MASS, reroot_urdf, sim_rover
-from sim_bridge.terrain import Grid, flat
 from sim_bridge.world import SimWorld
 from slipctl.core.errors import DomainError
 from slipctl.core.kinematics.rotations import (
@@ -30,6 +29,7 @@ from slipctl.core.kinematics.rotations import (
 from slipctl.core.rover.preset import load_rover
 from slipctl.core.rover.rover_file import load_rover_file
 from slipctl.core.rover.urdf_model import parse_urdf
+from slipctl.core.terrain.heightfield import Grid, flat
 from slipctl.core.terramechanics.wheel import WheelSoilModel
 from slipctl.experiments.engine.runner import run_closed_loop
 from slipctl.experiments.engine.spec import RunSpec

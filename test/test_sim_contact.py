@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from sim_bridge.contact import ContactParams, WheelContact
-from sim_bridge.terrain import Grid, flat, slope
 from slipctl.core.kinematics.rotations import rotation_from_quaternion
 from slipctl.core.rover.preset import load_rover
+from slipctl.core.terrain.heightfield import Grid, flat, slope
 from slipctl.core.terramechanics.slip import slip_ratio
 from slipctl.core.terramechanics.wheel import WheelSoilModel
 from slipctl.core.validation import ParameterError
@@ -172,7 +172,8 @@ def test_bad_contact_params_are_refused() -> None:
 
 
 def test_contact_maths_import_neither_pybullet_nor_rclpy() -> None:
-    code = ("import sys, sim_bridge.terrain, sim_bridge.contact, sim_bridge.urdf; "
+    code = ("import sys, slipctl.core.terrain.heightfield, sim_bridge.contact, "
+            "sim_bridge.urdf; "
             "bad = [m for m in ('pybullet', 'rclpy') if m in sys.modules]; "
             "sys.exit(1 if bad else 0)")
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0

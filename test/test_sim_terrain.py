@@ -1,4 +1,4 @@
-"""Terrain heightfields (sim_bridge.terrain): generators, presets, height/normal look-up."""
+"""Terrain heightfields (slipctl.core.terrain.heightfield): generators, presets, look-up."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from sim_bridge.terrain import (
+from slipctl.core.terrain.heightfield import (
     Bump,
     Grid,
     Heightfield,

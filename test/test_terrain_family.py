@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 
-from sim_bridge.terrain import load_terrain
-from sim_bridge.terrain_family import parse_terrain, terrain_text
+from slipctl.core.terrain.family import parse_terrain, terrain_text
+from slipctl.core.terrain.heightfield import load_terrain
 from slipctl.core.validation import ParameterError
 from test.rosutil import ros_context
 

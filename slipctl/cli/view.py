@@ -138,7 +138,7 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def _enrich(args: argparse.Namespace) -> int:
-    from sim_bridge.terrain import load_terrain
+    from slipctl.core.terrain.heightfield import load_terrain
     from slipctl.foxglove.enrich import enrich, rover_for_bag
     from slipctl.foxglove.rover_tree import RoverSpecError
 

@@ -47,11 +47,11 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from sim_bridge.terrain import Heightfield, load_terrain
 from slipctl.bag.decoding import msgdefs
 from slipctl.bag.decoding.decode import DecodeError, decoder_for
 from slipctl.bag.recording import adapt_qos, offered
 from slipctl.core import stamps
+from slipctl.core.terrain.heightfield import Heightfield, load_terrain
 from slipctl.core.validation import ParameterError
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove.bridge_params import param_specs

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from sim_bridge.terrain import terrain_names
+from slipctl.core.terrain.heightfield import terrain_names
 from slipctl.foxglove.control import DEFAULT_TOPICS
 from slipctl.ros.paramspec import ParamSpec
 from slipctl.ros.timeouts import INPUT_TIMEOUT

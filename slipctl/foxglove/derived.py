@@ -33,10 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from sim_bridge.terrain import Heightfield
 from slipctl.bag.decoding.decode import stamp_ns as decoded_stamp_ns
 from slipctl.core.kinematics.rotations import rotation_from_quaternion
 from slipctl.core.rover.preset import RoverParams
+from slipctl.core.terrain.heightfield import Heightfield
 from slipctl.foxglove import markers, tfmsg
 from slipctl.foxglove.frames import FrameError, odom_tf, terrain_tf
 from slipctl.foxglove.rover_tree import RoverTree

@@ -29,13 +29,13 @@ from typing import Any
 
 import yaml
 
-from sim_bridge.terrain import Heightfield
 from slipctl.bag.analysis.describe import ROBOT_DESCRIPTION, robot_description_text
 from slipctl.bag.container.reader import BagError, BagReader, ChannelInfo
 from slipctl.bag.container.writer import INFINITE, BagWriter, QosProfile
 from slipctl.bag.decoding.decode import DecodeError
 from slipctl.core.errors import DomainError
 from slipctl.core.rover.preset import RoverParams
+from slipctl.core.terrain.heightfield import Heightfield
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove.frames import FrameError
 from slipctl.foxglove.rover_tree import (

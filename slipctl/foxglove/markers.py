@@ -22,7 +22,7 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import ColorRGBA, String
 from visualization_msgs.msg import Marker, MarkerArray
 
-from sim_bridge.terrain import Heightfield
+from slipctl.core.terrain.heightfield import Heightfield
 from slipctl.foxglove.frames import ODOM_FRAME, TERRAIN_FRAME
 from slipctl.foxglove.scene import terrain_triangles
 from slipctl.ros.convert import time_from_ns

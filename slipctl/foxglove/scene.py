@@ -5,7 +5,7 @@ visualization_msgs messages.
 
 * :func:`terrain_triangles`: the heightfield resampled every ``step`` metres and
   split into triangles the way Bullet splits its cells (diagonal from ``(i+1, j)`` to
-  ``(i, j+1)``, see :mod:`sim_bridge.terrain`), vertices in the terrain frame (origin
+  ``(i, j+1)``, see :mod:`slipctl.core.terrain.heightfield`), vertices in the terrain frame (origin
   at the grid corner ``(x0, y0)``), coloured by height.
 * :func:`contact_arrows`: each wheel's contact force, any number of wheels (the
   ``/sim/wheel_wrench/wheel_N`` force, given in the wheel-terrain frame forward /
@@ -18,10 +18,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from sim_bridge.terrain import Heightfield
 from slipctl.core.errors import DomainError
 from slipctl.core.kinematics.rotations import KinematicsError
 from slipctl.core.kinematics.tree import azimuth, wheel_terrain_frame
+from slipctl.core.terrain.heightfield import Heightfield
 
 FloatArray = NDArray[np.float64]
 

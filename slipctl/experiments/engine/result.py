@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
-from sim_bridge.terrain_family import parse_terrain
+from slipctl.core.terrain.family import parse_terrain
 from slipctl.experiments.engine.spec import RunSpec, RunSpecError
 
 #: Statuses of a run that ended by itself (its metrics are what the run is worth).

@@ -17,8 +17,8 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import PurePath
 from typing import Any
 
-from sim_bridge.terrain_family import parse_terrain
 from slipctl.core.errors import DomainError
+from slipctl.core.terrain.family import parse_terrain
 from slipctl.core.validation import ParameterError
 
 METHODS = ("M1", "M2", "M3", "SLIP_FF", "RATIO")

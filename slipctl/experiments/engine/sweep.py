@@ -31,9 +31,9 @@ from typing import Any
 
 import yaml
 
-from sim_bridge.terrain_family import apply_params, parse_terrain
 from slipctl.core.errors import DomainError
 from slipctl.core.rover.params import soil_preset
+from slipctl.core.terrain.family import apply_params, parse_terrain
 from slipctl.core.validation import ParameterError
 from slipctl.experiments.engine.cluster import EngineOptions, run_specs
 from slipctl.experiments.engine.progress import Progress

@@ -15,11 +15,11 @@ def plot_fig11(bags: dict[str, str], terrain: str, seed: int | None, out: Path) 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sim_bridge.terrain import load_terrain
     from slipctl.bag.container.reader import BagReader
     from slipctl.core.kinematics.rotations import rotation_from_quaternion
     from slipctl.core.kinematics.tree import wheel_centres
     from slipctl.core.rover.preset import load_rover
+    from slipctl.core.terrain.heightfield import load_terrain
 
     hf = load_terrain(terrain, seed=seed)
     rover = load_rover()

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from sim_bridge.terrain_family import parse_terrain
+from slipctl.core.terrain.family import parse_terrain
 from slipctl.experiments.engine.graph_params import graph_parameters
 from slipctl.experiments.engine.result import RunResult
 from slipctl.experiments.engine.spec import RunSpec

@@ -16,7 +16,7 @@ height and correlation length as parameters).  Every kind is flat (z = 0) near
 the start pose, and every kind takes an overall uphill grade.  A preset with
 family parameters (bump height and spacing, rms and correlation length, grade)
 is named by one string, ``bumped_unsymmetrical?h_scale=2&grade_deg=5``
-(:mod:`sim_bridge.terrain_family`).
+(:mod:`slipctl.core.terrain.family`).
 
 No pybullet, no rclpy: this module is pure computation.
 """
@@ -35,7 +35,7 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import gaussian_filter
 
-from sim_bridge.terrain_family import apply_params, parse_terrain
+from slipctl.core.terrain.family import apply_params, parse_terrain
 from slipctl.core.validation import ParameterError, check_range
 from slipctl.paths import config_dir
 
@@ -45,7 +45,7 @@ KINDS = ("flat", "slope", "bumps", "random")
 
 
 @njit(cache=True, nogil=True)
-def _lookup(px: float, py: float, x0: float, y0: float, inv_dx: float, inv_dy: float,
+def height_and_slope(px: float, py: float, x0: float, y0: float, inv_dx: float, inv_dy: float,
             H: np.ndarray) -> tuple[float, float, float]:
     """(z [m], dz/dx [-], dz/dy [-]) of the triangulated grid at (px, py) [m]."""
     ny, nx = H.shape
@@ -90,7 +90,7 @@ def lookup_many(px: np.ndarray, py: np.ndarray, x0: float, y0: float, inv_dx: fl
                 inv_dy: float, H: np.ndarray, z: np.ndarray, n: np.ndarray) -> None:
     """Fill z[k] [m] and the unit upward normal n[k, :] [-] at points (px[k], py[k]) [m]."""
     for k in range(px.shape[0]):
-        zk, gx, gy = _lookup(px[k], py[k], x0, y0, inv_dx, inv_dy, H)
+        zk, gx, gy = height_and_slope(px[k], py[k], x0, y0, inv_dx, inv_dy, H)
         z[k] = zk
         inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
         n[k, 0] = -gx * inv
@@ -366,7 +366,7 @@ def load_terrain(name: str, seed: int | None = None, path: Path | None = None) -
     """The terrain ``name`` of ``config/terrains.yaml`` (or ``path``).
 
     ``name`` is a preset, optionally with family parameters
-    (``bumped_unsymmetrical?h_scale=2&grade_deg=5``, :mod:`sim_bridge.terrain_family`).
+    (``bumped_unsymmetrical?h_scale=2&grade_deg=5``, :mod:`slipctl.core.terrain.family`).
     ``seed`` overrides the preset's seed (random terrains).  Raises ParameterError
     naming the string and the allowed presets or parameters.
     """
