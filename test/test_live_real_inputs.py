@@ -22,7 +22,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from slipctl.core.inputs.joints import JointHistory
-from slipctl.core.offline.wheel_slip import WheelSpeedScale
+from slipctl.core.inputs.wheel_speed import WheelSpeedScale
 from slipctl.core.rover.preset import load_rover
 from slipctl.nodes.slip_estimator import SlipEstimatorNode
 from test.rosutil import Collector, make_executor, ros_context, spin_for, spin_until

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from slipctl.core.inputs.wheel_speed import WheelSpeedError, WheelSpeedScale
 from slipctl.core.offline.description import RoverDescription, WheelDescription
 from slipctl.core.offline.trajectory import (
     GlitchFilter,
@@ -20,7 +21,6 @@ from slipctl.core.offline.trajectory import (
 from slipctl.core.offline.wheel_slip import (
     OfflineSlipError,
     SlipSettings,
-    WheelSpeedScale,
     estimate_clock_offset,
     estimate_slip,
     wheel_travel,
@@ -52,9 +52,10 @@ def test_wheel_speed_scales() -> None:
     # 1000 ticks/s, 500 ticks per motor revolution, 2 motor revolutions per wheel one
     assert WheelSpeedScale("ticks", 2.0, 500.0).factor * 1000.0 == pytest.approx(2 * math.pi)
     assert WheelSpeedScale("rad/s", 4.0).factor == 0.25
-    with pytest.raises(OfflineSlipError, match="not one of rad/s, rpm, ticks"):
+    # the scale is an input of the live estimator too (core.inputs), so its own error
+    with pytest.raises(WheelSpeedError, match="not one of rad/s, rpm, ticks"):
         WheelSpeedScale("deg/s")
-    with pytest.raises(OfflineSlipError, match="ticks_per_rev > 0"):
+    with pytest.raises(WheelSpeedError, match="ticks_per_rev > 0"):
         WheelSpeedScale("ticks")
 
 

@@ -151,8 +151,8 @@ def _finish(readers: list[BagReader], args: argparse.Namespace,
 
 def _inputs(args: argparse.Namespace, reader: BagReader) -> BagInputs:
     from slipctl.bag.analysis.describe import description_for_bag
+    from slipctl.core.inputs.wheel_speed import WheelSpeedScale
     from slipctl.core.offline.trajectory import GlitchFilter
-    from slipctl.core.offline.wheel_slip import WheelSpeedScale
 
     desc = description_for_bag(reader, args.description, args.wheel_radius,
                                args.shearing_radius)

@@ -42,8 +42,8 @@ from slipctl.core.inputs.plausibility import check_components, check_stamp
 from slipctl.core.inputs.pose_rate import PoseDifferentiator, PoseRateParams
 from slipctl.core.inputs.rockers import RockerStateError, rockers_at
 from slipctl.core.inputs.timing import SampleClock, StepKind
+from slipctl.core.inputs.wheel_speed import UNITS, WheelSpeedScale
 from slipctl.core.kinematics.general import ChainKinematics
-from slipctl.core.offline.wheel_slip import UNITS, WheelSpeedScale
 from slipctl.core.rover.driven import DrivenRover
 from slipctl.core.rover.preset import load_rover
 from slipctl.ros import topics

@@ -40,6 +40,7 @@ from slipctl.bag.analysis.describe import description_for_bag
 from slipctl.bag.analysis.gnss import NAVSATFIX, gnss_motion
 from slipctl.bag.container.reader import BagReader
 from slipctl.bag.decoding.decode import Decoded, DecodeError, stamp_seconds
+from slipctl.core.inputs.wheel_speed import WheelSpeedScale
 from slipctl.core.offline.description import RoverDescription
 from slipctl.core.offline.gnss import GnssTrack
 from slipctl.core.offline.stamps import StampStats, stamp_stats
@@ -50,7 +51,6 @@ from slipctl.core.offline.trajectory import (
     motion_from_poses,
     motion_from_twists,
 )
-from slipctl.core.offline.wheel_slip import WheelSpeedScale
 
 SLIP_TOPICS = ("/slip_estimator/slip", "/sim/slip")
 SIM_WORK_TOPIC = "/sim/effective_work"

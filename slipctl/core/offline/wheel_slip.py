@@ -13,9 +13,10 @@ circumferential speed is
 
 Steps (:func:`estimate_slip`):
 
-1. wheel speeds to rad/s (:class:`WheelSpeedScale`), smoothed by the same
-   centred local line (:func:`slipctl.core.offline.trajectory.local_linear`, width
-   ``window``) as the motion, so both have the same (zero) phase;
+1. wheel speeds to rad/s (:class:`~slipctl.core.inputs.wheel_speed.WheelSpeedScale`),
+   smoothed by the same centred local line
+   (:func:`slipctl.core.offline.trajectory.local_linear`, width ``window``) as the
+   motion, so both have the same (zero) phase;
 2. the clock offset between the motion and the encoder stamps, unless given:
    the lag that maximises the pooled correlation of ``|r_s * omega_i|`` with
    ``|v_lon,i|`` over the whole run (:mod:`slipctl.core.offline.clock_offset`;
@@ -56,49 +57,8 @@ from slipctl.core.terramechanics.slip import slip_ratio
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-UNITS = ("rad/s", "rpm", "ticks")
-
-
 class OfflineSlipError(DomainError):
     """The inputs cannot give a slip estimate (no overlap, bad settings)."""
-
-
-@dataclass(frozen=True)
-class WheelSpeedScale:
-    """How recorded wheel speeds map to wheel angular velocity [rad/s].
-
-    ``unit``: ``rad/s`` (value / gear_ratio), ``rpm`` (motor revolutions per
-    minute: value * 2 pi / 60 / gear_ratio) or ``ticks`` (encoder ticks per
-    second: value * 2 pi / (ticks_per_rev * gear_ratio)).  ``gear_ratio``: motor
-    revolutions per wheel revolution (1: the value is the wheel's own);
-    ``ticks_per_rev``: encoder ticks per motor revolution.
-    """
-
-    unit: str = "rad/s"
-    gear_ratio: float = 1.0
-    ticks_per_rev: float | None = None
-
-    def __post_init__(self) -> None:
-        if self.unit not in UNITS:
-            raise OfflineSlipError(f"wheel speed unit {self.unit!r} is not one of "
-                                   + ", ".join(UNITS))
-        if not (math.isfinite(self.gear_ratio) and self.gear_ratio != 0.0):
-            raise OfflineSlipError(f"gear ratio {self.gear_ratio!r} must be finite and "
-                                   "non-zero")
-        if self.unit == "ticks" and not (self.ticks_per_rev is not None
-                                         and math.isfinite(self.ticks_per_rev)
-                                         and self.ticks_per_rev > 0.0):
-            raise OfflineSlipError(f"unit ticks needs ticks_per_rev > 0, got "
-                                   f"{self.ticks_per_rev!r}")
-
-    @property
-    def factor(self) -> float:
-        """Wheel rad/s per recorded unit."""
-        if self.unit == "rpm":
-            return 2.0 * math.pi / 60.0 / self.gear_ratio
-        if self.unit == "ticks":
-            return 2.0 * math.pi / (float(self.ticks_per_rev or 1.0) * self.gear_ratio)
-        return 1.0 / self.gear_ratio
 
 
 @dataclass(frozen=True)
