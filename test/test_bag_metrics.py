@@ -160,17 +160,21 @@ def test_slip_means_use_the_covered_part_of_the_window() -> None:
 # Golden figures of the shipped sample bags.  Since the one stamp conversion
 # (slipctl.core.stamps: a bag stamp in seconds is ns * 1e-9, as the live nodes read it,
 # where it was sec + 1e-9 * nanosec) some figures moved in their last bit: M1 work
-# ...914 -> ...917 J, M3 work ...711 -> ...715 J (relative 2e-16).
+# ...914 -> ...917 J, M3 work ...711 -> ...715 J (relative 2e-16).  Since /clock and the
+# mux's "answers" label go through it too (issue 27), the figures that read receive
+# times through /clock moved in their last bit again: M1 sim work ...526 -> ...52601 J,
+# M1 spread 0.039433844585640206 -> ...6402, M3 spread ...71625 -> ...716249, M3 wheel 2
+# ...06238 -> ...0624 (one ulp each, relative <= 2e-16).
 GOLDEN = {
     "M1": {"effective_work_J": 124.61095910131917, "traverse_time_s": 7.77532519837742,
-           "mean_speed_mps": 0.18005677759846705, "sim_effective_work_J": 124.610731515526,
-           "spread_mean": 0.039433844585640206,
+           "mean_speed_mps": 0.18005677759846705, "sim_effective_work_J": 124.61073151552601,
+           "spread_mean": 0.0394338445856402,
            "mean_per_wheel": [0.08972645839269074, 0.09020130607548021,
                               0.09616940073363427, 0.09564530623244381]},
     "M3": {"effective_work_J": 122.84676378310715, "traverse_time_s": 7.069851385671039,
            "mean_speed_mps": 0.19802396452596976, "sim_effective_work_J": 122.84012095815112,
-           "spread_mean": 0.00981483498771625,
-           "mean_per_wheel": [0.08927144452810992, 0.08962140559906238,
+           "spread_mean": 0.009814834987716249,
+           "mean_per_wheel": [0.08927144452810992, 0.0896214055990624,
                               0.08496305518138356, 0.08456103981898754]},
 }
 

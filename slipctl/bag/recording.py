@@ -20,13 +20,17 @@ from rclpy.qos import (
 )
 
 from slipctl.bag.container.writer import INFINITE, QosProfile
+from slipctl.core import stamps
 
 
 def _duration(d: Any) -> tuple[int, int]:
+    """An rclpy Duration as the bag's ``(sec [s], nanosec [ns])``; none, zero or beyond
+    rosbag2's largest is :data:`INFINITE` (rosbag2 writes an unset duration so)."""
     ns = int(getattr(d, "nanoseconds", 0))
-    if ns <= 0 or ns >= 0x7FFFFFFFFFFFFFFF or ns // 1_000_000_000 >= INFINITE[0]:
+    sec, nanosec = stamps.from_ns(ns)
+    if ns <= 0 or ns >= 0x7FFFFFFFFFFFFFFF or sec >= INFINITE[0]:
         return INFINITE
-    return ns // 1_000_000_000, ns % 1_000_000_000
+    return sec, nanosec
 
 
 def offered(qos: QoSProfile) -> QosProfile:

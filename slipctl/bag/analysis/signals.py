@@ -40,6 +40,7 @@ from slipctl.bag.analysis.describe import description_for_bag
 from slipctl.bag.analysis.gnss import NAVSATFIX, gnss_motion
 from slipctl.bag.container.reader import BagReader
 from slipctl.bag.decoding.decode import Decoded, DecodeError, stamp_seconds
+from slipctl.core import stamps
 from slipctl.core.inputs.wheel_speed import WheelSpeedScale
 from slipctl.core.offline.description import RoverDescription
 from slipctl.core.offline.gnss import GnssTrack
@@ -137,7 +138,7 @@ class _Clock:
 
     def __call__(self, log_ns: int) -> float:
         if self.log.size < 2:
-            return log_ns * 1e-9
+            return stamps.seconds(log_ns)
         return float(np.interp(float(log_ns), self.log, self.sim))
 
 
@@ -259,7 +260,7 @@ def load_run(reader: BagReader, inputs: BagInputs | None = None,
         if topic == "/clock":
             c = msg["clock"]
             clock_log.append(raw.log_time)
-            clock_sim.append(c["sec"] + 1e-9 * c["nanosec"])
+            clock_sim.append(stamps.seconds(stamps.to_ns(c["sec"], c["nanosec"])))
             continue
         stamp = stamp_seconds(msg)
         buf[topic].append((raw.log_time, stamp or None, msg))
@@ -330,7 +331,7 @@ def _answered(msg: Decoded) -> float | None:
     ``wheel;answers=SEC.NANOSEC``), else None (then the receive time is used)."""
     dims = (msg.get("layout") or {}).get("dim") or []
     m = _ANSWERS.search(str(dims[0].get("label", ""))) if dims else None
-    return int(m.group(1)) + 1e-9 * int(m.group(2)) if m else None
+    return stamps.seconds(stamps.to_ns(int(m.group(1)), int(m.group(2)))) if m else None
 
 
 def _joints(run: Run, t: np.ndarray, msgs: list[Decoded], inp: BagInputs) -> None:
