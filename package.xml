@@ -27,7 +27,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
   <exec_depend>xacro</exec_depend>
-  <!-- pybullet, mcap and mcap-ros2-support have no rosdep keys: pip (requirements.txt) -->
+  <!-- pybullet and mcap have no rosdep keys: pip (requirements.txt) -->
 
   <test_depend>python3-pytest</test_depend>
 

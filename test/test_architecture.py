@@ -169,6 +169,19 @@ def test_controller_side_never_loads_pybullet(name: str) -> None:
     assert "sim_bridge.world" not in imports(MODULES[name])
 
 
+#: Import names of the packages requirements-dev.txt holds and requirements.txt does not:
+#: the installed product must not need them.
+TEST_ONLY = ("pytest", "hypothesis", "rosbags", "mcap_ros2", "websockets", "colcon_core")
+
+
+def test_the_product_imports_no_test_only_package() -> None:
+    runtime = (ROOT / "requirements.txt").read_text()
+    assert "mcap-ros2-support" not in runtime        # only the tests read bags with it
+    bad = {name: sorted(i for i in imports(path) if i.split(".")[0] in TEST_ONLY)
+           for name, path in MODULES.items()}
+    assert not {k: v for k, v in bad.items() if v}
+
+
 def test_sim_bridge_and_bags_never_import_the_nodes() -> None:
     for name, path in MODULES.items():
         if under(name, ("sim_bridge", "slipctl.bag")):
