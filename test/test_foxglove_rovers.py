@@ -27,7 +27,6 @@ from slipctl.cli.main import main as cli
 from slipctl.core.kinematics.general import ChainKinematics
 from slipctl.core.kinematics.rotations import quaternion_from_rotation, rotation_from_rpy
 from slipctl.foxglove import derived as dv
-from slipctl.foxglove import tfmsg
 from slipctl.foxglove.bridge import FoxgloveBridge
 from slipctl.foxglove.enrich import enrich, rover_for_bag
 from slipctl.foxglove.frames import by_child, compose, odom_tf
@@ -36,6 +35,7 @@ from slipctl.nodes.recorder import Recorder
 from slipctl.ros.entry import make_executor
 from slipctl.ros.paramspec import NodeParameterError
 from test.rosutil import ros_context
+from test.support.tf import decode_tf
 from test.wsclient import FoxgloveTestClient, wait_for
 
 ROVER = "rocker_bogie6"
@@ -230,7 +230,7 @@ def test_the_view_publishes_a_transform_for_every_joint(session: dict[str, Any])
     assert len(msgs) > 0.5 * PERIODS and len(tree.wheel_links) == 6
     worst, checked = 0.0, 0
     for _, data in msgs:
-        tfs = tfmsg.decode(data)
+        tfs = decode_tf(data)
         # odom -> base_link and the 14 joints: 2 rockers, 2 bogies, 4 steering, 6 wheels
         assert {t.child for t in tfs} == {"base_link", *(
             tree.model.urdf.joint(j).child for j in tree.joints)}
@@ -266,7 +266,7 @@ def test_the_six_wheel_bag_is_enriched(session: dict[str, Any], tmp_path: Path,
         assert rep.added[dv.MARKERS_TOPIC] > 0 and rep.skipped == {}
         wheels: set[int] = set()
         for m in r.messages(topics=[dv.TF_TOPIC]):
-            tfs = tfmsg.decode(m.data)
+            tfs = decode_tf(m.data)
             links = {t.child for t in tfs} & set(load_view_rover(ROVER).wheel_links)
             wheels.add(len(links))
         assert wheels == {6}

@@ -22,6 +22,7 @@ from slipctl.core.rover.preset import load_rover
 from slipctl.foxglove import tfmsg
 from slipctl.foxglove.frames import FrameError, by_child, compose, odom_tf
 from slipctl.foxglove.rover_tree import RoverTree, load_view_rover
+from test.support.tf import decode_tf
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 SAMPLE = [
@@ -50,7 +51,7 @@ def test_cdr_is_byte_identical_to_rosbags_tf2_msgs(n: int) -> None:
     ours = tfmsg.encode(SAMPLE[:n])
     assert ours == bytes(TS.serialize_cdr(_rosbags_message(SAMPLE[:n]),
                                           "tf2_msgs/msg/TFMessage"))
-    assert tfmsg.decode(ours) == SAMPLE[:n]
+    assert decode_tf(ours) == SAMPLE[:n]
 
 
 def test_definition_decodes_with_mcap_ros2() -> None:
@@ -95,12 +96,6 @@ def test_type_hash_is_the_real_packages() -> None:
 def test_encode_refuses_bad_transforms(bad: tfmsg.Transform) -> None:
     with pytest.raises(tfmsg.TFCodecError):
         tfmsg.encode([bad])
-
-
-@pytest.mark.parametrize("cut", [3, 7, 20, 60])
-def test_decode_refuses_truncated_bytes(cut: int) -> None:
-    with pytest.raises(tfmsg.TFCodecError):
-        tfmsg.decode(tfmsg.encode(SAMPLE)[:cut])
 
 
 def test_quaternion_round_trip() -> None:

@@ -15,7 +15,10 @@ module writes what the real package produces, byte for byte:
   nanosec``, two strings (``uint32`` length including the NUL, bytes, NUL), seven
   ``float64`` aligned to 8 bytes from the start of the payload.
 
-The tests check all three against rosbags' own tf2_msgs types and mcap_ros2.
+The tests check all three against rosbags' own tf2_msgs types and mcap_ros2.  There is
+no decoder here: a TFMessage is read back, from a bag or a socket, by the bag tools' one
+schema-driven decoder (:func:`slipctl.bag.decoding.decode.decoder_for` with
+:func:`definition`).
 """
 
 from __future__ import annotations
@@ -45,7 +48,7 @@ _DOUBLES = struct.Struct("<7d")
 
 
 class TFCodecError(DomainError):
-    """A TFMessage cannot be encoded (non-finite value, bad frame name) or decoded."""
+    """A TFMessage cannot be encoded: a non-finite value, a bad frame name or stamp."""
 
 
 @dataclass(frozen=True)
@@ -154,47 +157,3 @@ def encode(transforms: Sequence[Transform]) -> bytes:
         _pad(buf, 8)
         buf += _DOUBLES.pack(*values)
     return bytes(buf)
-
-
-def decode(data: bytes) -> list[Transform]:
-    """The transforms of a TFMessage's CDR bytes (little-endian CDR only).
-
-    Raises TFCodecError for a truncated or malformed buffer.
-    """
-    b = memoryview(data)
-    if len(b) < 8 or bytes(b[:2]) != b"\x00\x01":
-        raise TFCodecError(f"not little-endian CDR (header {bytes(b[:4]).hex()})")
-    pos = 4
-
-    def align(n: int) -> None:
-        nonlocal pos
-        pos += (-(pos - 4)) % n
-
-    def take(n: int) -> memoryview:
-        nonlocal pos
-        if pos + n > len(b):
-            raise TFCodecError(f"TFMessage truncated at byte {pos} of {len(b)}")
-        out = b[pos:pos + n]
-        pos += n
-        return out
-
-    def string() -> str:
-        align(4)
-        (n,) = struct.unpack("<I", take(4))
-        if n == 0:
-            raise TFCodecError("string of length 0 (no NUL terminator)")
-        return bytes(take(n)[:-1]).decode("utf-8", errors="replace")
-
-    (count,) = struct.unpack("<I", take(4))
-    if count > len(b):
-        raise TFCodecError(f"TFMessage claims {count} transforms in {len(b)} bytes")
-    out = []
-    for _ in range(count):
-        align(4)
-        sec, nsec = struct.unpack("<iI", take(8))
-        parent, child = string(), string()
-        align(8)
-        v = _DOUBLES.unpack(take(56))
-        out.append(Transform(parent, child, stamps.to_ns(sec, nsec),
-                             (v[0], v[1], v[2]), (v[3], v[4], v[5], v[6])))
-    return out
