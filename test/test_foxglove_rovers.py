@@ -30,7 +30,7 @@ from slipctl.foxglove import derived as dv
 from slipctl.foxglove.bridge import FoxgloveBridge
 from slipctl.foxglove.enrich import enrich, rover_for_bag
 from slipctl.foxglove.frames import by_child, compose, odom_tf
-from slipctl.foxglove.rover_tree import RoverSpecError, absolute_mesh_paths, load_view_rover
+from slipctl.foxglove.rover_tree import RoverSpecError, load_view_rover
 from slipctl.nodes.recorder import Recorder
 from slipctl.ros.entry import make_executor
 from slipctl.ros.paramspec import NodeParameterError
@@ -106,15 +106,6 @@ def test_a_bad_rover_is_refused_naming_it(tmp_path: Path,
     with ros_context() as ctx, pytest.raises(NodeParameterError, match="no_such_rover"):
         FoxgloveBridge(context=ctx, parameter_overrides=[
             Parameter("port", value=0), Parameter("rover", value="no_such_rover")])
-
-
-def test_relative_mesh_paths_are_made_file_uris(tmp_path: Path) -> None:
-    urdf = ('<mesh filename="meshes/wheel.stl"/><mesh filename="package://r/m.dae"/>'
-            '<mesh filename="/abs/body.stl"/>')
-    out = absolute_mesh_paths(urdf, tmp_path)
-    assert f'filename="{(tmp_path / "meshes" / "wheel.stl").as_uri()}"' in out
-    assert 'filename="package://r/m.dae"' in out and 'filename="file:///abs/body.stl"' in out
-    assert absolute_mesh_paths(urdf, None) == urdf
 
 
 def test_rover_auto_draws_the_graphs_robot_description() -> None:

@@ -8,7 +8,6 @@ import pytest
 from slipctl.core.kinematics.inverse import body_command_twist, inverse_kinematics
 from slipctl.core.kinematics.rotations import (
     KinematicsError,
-    angular_velocity_from_rpy_rates,
     body_twist_to_odom,
     rot_x,
     rot_y,
@@ -30,6 +29,7 @@ from slipctl.core.kinematics.tree import (
 )
 from slipctl.core.rover.preset import RoverGeometry, load_rover
 from test.geom import on_plane
+from test.support.rpy_rates import angular_velocity_from_rpy_rates
 
 GEOM = RoverGeometry(l=0.25, d=0.22, h=0.20)
 

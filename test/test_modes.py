@@ -11,7 +11,6 @@ from slipctl.core.control.modes import (
     RateLimiter,
     RateLimits,
     SlipLimits,
-    all_finite,
     m1_wheel_speeds,
     slip_ff_wheel_speeds,
     wheel_speeds,
@@ -95,7 +94,6 @@ def test_non_finite_guard() -> None:
     np.testing.assert_allclose(z.update([np.nan] * 4).command, 0.0)
     with pytest.raises(ParameterError, match="'drop'"):
         NonFiniteGuard(fallback="drop")
-    assert all_finite(1.0, [2.0, 3.0]) and not all_finite(1.0, [np.nan]) and not all_finite("x")
 
 
 def test_m1_of_a_skid_steer_steers_by_side() -> None:

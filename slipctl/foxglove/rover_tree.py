@@ -32,7 +32,6 @@ shipped one (docs/rovers.md), a bare URDF file, or a rover preset YAML of the ol
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -64,7 +63,6 @@ from slipctl.paths import config_dir
 FloatArray = NDArray[np.float64]
 #: The rover drawn when none is named: El-Dorado II's rover file.
 DEFAULT_ROVER = "eldorado2"
-_FILENAME = re.compile(r'filename\s*=\s*"([^"]*)"')
 
 
 class RoverSpecError(DomainError, ValueError):
@@ -74,23 +72,6 @@ class RoverSpecError(DomainError, ValueError):
 def _cross_matrix(k: FloatArray) -> FloatArray:
     """The matrix ``K`` with ``K v = k x v``."""
     return np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-
-
-def absolute_mesh_paths(urdf: str, base_dir: Path | None) -> str:
-    """``urdf`` with relative mesh ``filename``s made ``file://`` URIs against
-    ``base_dir`` (the URDF's folder; a viewer cannot resolve a relative path); URIs
-    (``package://``, ``file://``, ``http://``) and texts without a folder are kept."""
-    if base_dir is None:
-        return urdf
-
-    def fix(m: re.Match[str]) -> str:
-        name = m.group(1)
-        if "://" in name or not name:
-            return m.group(0)
-        p = Path(name) if Path(name).is_absolute() else (base_dir / name).resolve()
-        return f'filename="{p.as_uri()}"'
-
-    return _FILENAME.sub(fix, urdf)
 
 
 def view_meshes(urdf: str, packages: dict[str, Path] | None, base_dir: Path | None,

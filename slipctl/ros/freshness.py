@@ -122,10 +122,6 @@ class Freshness:
         self._ros = ros_seconds(self._node)
         self._steady = time.monotonic()
 
-    def steady_age(self) -> float:
-        """Steady seconds since the last arrival (inf before the first)."""
-        return float("inf") if self._steady is None else time.monotonic() - self._steady
-
     def arrival(self) -> Arrival:
         """How long ago the input last arrived, on the steady and the ROS clock [s]."""
         if self._steady is None or self._ros is None:

@@ -321,11 +321,3 @@ class NonFiniteGuard:
             return GuardResult(c.copy(), True)
         safe = self._last.copy() if self.fallback == "hold" else np.zeros(self.n)
         return GuardResult(safe, False)
-
-
-def all_finite(*values: ArrayLike) -> bool:
-    """True when every element of every argument is a finite number."""
-    try:
-        return all(bool(np.all(np.isfinite(np.asarray(v, dtype=float)))) for v in values)
-    except (TypeError, ValueError):
-        return False

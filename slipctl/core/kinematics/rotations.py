@@ -10,7 +10,6 @@ called from the simulator's contact kernel.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import numpy as np
 from numba import njit
@@ -147,20 +146,6 @@ def rpy_from_rotation(R: ArrayLike) -> tuple[float, float, float]:
     roll = float(np.arctan2(m[2, 1], m[2, 2]))
     yaw = float(np.arctan2(m[1, 0], m[0, 0]))
     return roll, pitch, yaw
-
-
-def angular_velocity_from_rpy_rates(rpy: Sequence[float], rpy_rates: Sequence[float]
-                                    ) -> FloatArray:
-    """Angular velocity in odom [rad/s] from RPY angles [rad] and their rates [rad/s].
-
-    For ``R = Rz(yaw) Ry(pitch) Rx(roll)``:
-    ``omega = yaw_dot*z + pitch_dot*Rz(yaw) y + roll_dot*Rz(yaw) Ry(pitch) x``.
-    """
-    roll, pitch, yaw = (float(a) for a in rpy)
-    dr, dp, dy = (float(a) for a in rpy_rates)
-    del roll
-    rz = rot_z(yaw)
-    return np.asarray(dy * _EZ + dp * (rz @ _EY) + dr * (rz @ rot_y(pitch) @ _EX), dtype=float)
 
 
 def body_twist_to_odom(R: ArrayLike, v_body: ArrayLike, omega_body: ArrayLike

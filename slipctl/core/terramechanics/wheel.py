@@ -209,10 +209,6 @@ class WheelSoilModel:
                        self._p, self._u, self._wu, out)
         return out
 
-    def normal_force(self, theta1: ArrayLike, s: ArrayLike) -> FloatArray:
-        """F_N [N] for entrance angle theta1 [rad] and slip s [-]."""
-        return self.forces(theta1, s).F_N
-
     def stresses(self, theta: ArrayLike, theta1: float, s: float) -> tuple[FloatArray,
                                                                            FloatArray]:
         """Normal and shear stress ``(sigma, tau)`` [Pa] at angles theta [rad] of one state.

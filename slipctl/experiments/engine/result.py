@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 from slipctl.core.terrain.family import parse_terrain
@@ -159,9 +159,6 @@ class RunResult:
                    lockstep_timeouts=int(row.get("lockstep_timeouts") or 0),
                    periods=int(row.get("periods") or 0))
 
-    def with_host(self, host: str) -> RunResult:
-        """The same result, marked as run on ``host``."""
-        return replace(self, host=host)
 
 
 def _per_wheel(row: Mapping[str, Any]) -> tuple[float, ...] | None:
