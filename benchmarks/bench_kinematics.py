@@ -16,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 
 from benchmarks.common import machine, write_section
-from slipctl.core.kinematics import _chain_kernels as ck
+from slipctl.core.kinematics import _chain_kernels as kernels
 from slipctl.core.kinematics.chain import JointTable
 from slipctl.core.kinematics.general import ChainKinematics
 from slipctl.core.kinematics.inverse import command_targets
@@ -125,8 +125,8 @@ def _rows(name: str, urdf: str, eldorado: bool) -> tuple[list[str], float]:
     par, org, ax, kd, wh = (kin._parent, kin._origin, kin._axis, kin._kind, kin._wheels)
 
     def raw() -> None:
-        ck.forward(par, org, ax, kd, R, q, jp, jr, lp, lr)
-        ck.centre_velocities(par, ax, kd, wh, jp, jr, lp, qd, v0, w0, vw)
+        kernels.forward(par, org, ax, kd, R, q, jp, jr, lp, lr)
+        kernels.centre_velocities(par, ax, kd, wh, jp, jr, lp, qd, v0, w0, vw)
 
     fns["gen_raw"] = raw
     if eldorado:

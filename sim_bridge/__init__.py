@@ -1,1 +1,2 @@
-"""The simulated El-Dorado II: pybullet multibody + terramechanics contact."""
+"""The simulated rover (any rover of a rover file; El-Dorado II by default): pybullet
+multibody + terramechanics contact."""

@@ -260,24 +260,24 @@ def axle_frames(axles: FloatArray | None, n: int) -> tuple[FloatArray, FloatArra
 
 @dataclass
 class WheelContact:
-    """Terramechanics contact of ``N_WHEELS`` wheels on a heightfield.
+    """Terramechanics contact of ``n_wheels`` wheels (n below) on a heightfield.
 
     Holds preallocated buffers: :meth:`compute` overwrites them and returns
     nothing; read the attributes afterwards (copy what you keep).
 
     Attributes (after :meth:`compute`)
     ----------------------------------
-    theta1 : (4,) entrance angle [rad]
-    slip : (4,) slip ratio used by the model [-] (Eq. 3; regularised below v_eps)
-    tan_beta : (4,) tan of the slip angle [-]
-    frame : (4, 4, 3) unit vectors forward, lateral, normal, axle [-] (world)
-    kin : (4, 8) v_x, v_y, v_n [m/s], omega [rad/s], sinkage [m], beta [rad],
+    theta1 : (n,) entrance angle [rad]
+    slip : (n,) slip ratio used by the model [-] (Eq. 3; regularised below v_eps)
+    tan_beta : (n,) tan of the slip angle [-]
+    frame : (n, 4, 3) unit vectors forward, lateral, normal, axle [-] (world)
+    kin : (n, 8) v_x, v_y, v_n [m/s], omega [rad/s], sinkage [m], beta [rad],
         travel sign [-], standstill blend k [-]
-    raw : (4, 4) model output F_N, F_DP, M_R, F_L [N, N, N*m, N] (mirrored state)
-    terra : (4, 4) the same, signed as applied (travel direction, blend)
-    force, torque : (4, 3) world-frame force [N] and torque [N*m] at the wheel centres
-    centre : (4, 3) the wheel centres [m] (the wheel link origins, world)
-    wrench : (4, 6) applied force [N] and torque [N*m] in the wheel frame (f, l, n)
+    raw : (n, 4) model output F_N, F_DP, M_R, F_L [N, N, N*m, N] (mirrored state)
+    terra : (n, 4) the same, signed as applied (travel direction, blend)
+    force, torque : (n, 3) world-frame force [N] and torque [N*m] at the wheel centres
+    centre : (n, 3) the wheel centres [m] (the wheel link origins, world)
+    wrench : (n, 6) applied force [N] and torque [N*m] in the wheel frame (f, l, n)
 
     ``axles`` (n, 3): each wheel's axle in its link frame (the wheel joint's
     ``<axis>``), normalised here; None: ``(0, 1, 0)`` for every wheel.

@@ -1,4 +1,4 @@
-"""``sim_bridge``: the simulated El-Dorado II behind the ros2_control driver interface.
+"""``sim_bridge``: the simulated rover behind the ros2_control driver interface.
 
 A thin rclpy shell over :class:`sim_bridge.world.SimWorld`.  Each control period
 (``physics_rate / control_rate`` physics steps, default 10 x 1 ms) it publishes,

@@ -16,7 +16,7 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class WheelTruth:
-    """Ground truth of the four wheels (rows = wheels 1-4), from the last physics step.
+    """Ground truth of the n wheels (rows in the rover's wheel order), from the last step.
 
     Attributes
     ----------
@@ -26,11 +26,11 @@ class WheelTruth:
     sinkage : rim sinkage [m] (<= 0: no contact).
     theta1 : entrance angle [rad].
     omega : wheel spin about its axle [rad/s] (absolute, not relative to the body).
-    contact_normal : (4, 3) unit terrain normal [-], odom frame.
-    wheel_frame : (4, 3, 3) rows forward, lateral, normal [-] of each wheel frame, odom.
-    terramechanics : (4, 4) F_N [N], F_DP [N], M_R [N*m], F_L [N] of the wheel-soil model,
+    contact_normal : (n, 3) unit terrain normal [-], odom frame.
+    wheel_frame : (n, 3, 3) rows forward, lateral, normal [-] of each wheel frame, odom.
+    terramechanics : (n, 4) F_N [N], F_DP [N], M_R [N*m], F_L [N] of the wheel-soil model,
         signed as applied (F_DP along forward, F_L along lateral, M_R resisting spin).
-    wrench : (4, 6) applied force [N] and torque [N*m] at the wheel centre in the wheel
+    wrench : (n, 6) applied force [N] and torque [N*m] at the wheel centre in the wheel
         frame (forward, lateral, normal): the terramechanics forces plus the
         documented damping (:mod:`sim_bridge.contact`).
     """

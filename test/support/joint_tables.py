@@ -114,14 +114,15 @@ def rocker_bogie_urdf() -> str:
     class: about 0.6 m wheelbase, 0.5 m track, 0.065 m wheels)."""
     joints, links, wheels = [], [], []
     for side, sy in (("left", 1), ("right", -1)):
-        rk, bg = f"rocker_{side}", f"bogie_{side}"
-        links += [rk, bg]
-        joints.append(_joint(f"{rk}_joint", "revolute", "base_link", rk, (0.05, sy * 0.25, 0)))
-        joints.append(_joint(f"{bg}_joint", "revolute", rk, bg, (-0.15, 0, -0.05)))
+        rocker, bogie = f"rocker_{side}", f"bogie_{side}"
+        links += [rocker, bogie]
+        joints.append(_joint(f"{rocker}_joint", "revolute", "base_link", rocker,
+                             (0.05, sy * 0.25, 0)))
+        joints.append(_joint(f"{bogie}_joint", "revolute", rocker, bogie, (-0.15, 0, -0.05)))
         # every wheel centre 0.22 m below the rocker pivot at zero angles
-        for pos, par, xyz, steer in (("front", rk, (0.28, 0, -0.1), True),
-                                     ("middle", bg, (0.1, 0, -0.05), False),
-                                     ("rear", bg, (-0.2, 0, -0.05), True)):
+        for pos, par, xyz, steer in (("front", rocker, (0.28, 0, -0.1), True),
+                                     ("middle", bogie, (0.1, 0, -0.05), False),
+                                     ("rear", bogie, (-0.2, 0, -0.05), True)):
             wl = f"wheel_{pos}_{side}"
             links.append(wl)
             wheels.append(wl)

@@ -127,11 +127,11 @@ def wheel_speeds(mode: Mode, *, r_s: float, v_d: float, v_i_d: ArrayLike,
         Shearing radius [m].
     v_d : float
         Desired body speed [m/s] (M1).
-    v_i_d : array_like (4,)
+    v_i_d : array_like (n,)
         IK wheel velocities [m/s] for v_d (M2, SLIP_FF).
-    v_i_c : array_like (4,), optional
+    v_i_c : array_like (n,), optional
         IK wheel velocities [m/s] for the compensated v_c (M3; required there).
-    slips : array_like (4,), optional
+    slips : array_like (n,), optional
         Estimated slip ratios [-] (SLIP_FF; required there).
     limits : SlipLimits, optional
         Slip clipping for SLIP_FF.
@@ -157,14 +157,15 @@ def wheel_speeds(mode: Mode, *, r_s: float, v_d: float, v_i_d: ArrayLike,
 
 @dataclass(frozen=True)
 class TargetSet:
-    """The inverse kinematics' output for one control period (Eq. 18), wheels 1-4.
+    """The inverse kinematics' output for one period (Eq. 18), in the rover's joint order.
 
     Attributes
     ----------
-    v_nominal, v_compensated : ndarray (4,)
+    v_nominal, v_compensated : ndarray (n,)
         Wheel linear velocities [m/s] for v_d (M2, SLIP_FF) and for v_c (M3).
-    delta_nominal, delta_compensated : ndarray (4,)
-        Steering angles [rad] for v_d and for v_c.
+    delta_nominal, delta_compensated : ndarray (m,)
+        Steering angles [rad] for v_d and for v_c, one per steering joint (m = 0 for
+        a rover without steering).
     v_d : float
         The desired body speed [m/s] the nominal row was computed for (M1).
     """

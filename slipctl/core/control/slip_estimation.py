@@ -74,20 +74,20 @@ class SlipEstimatorParams:
 
 @dataclass(frozen=True)
 class SlipEstimate:
-    """One estimator output, arrays in wheel order 1-4.
+    """One estimator output, one entry per wheel in the rover's wheel order.
 
     Attributes
     ----------
-    slip : ndarray (4,)
+    slip : ndarray (n,)
         Slip ratio [-] in [-1, 1] (Eq. 3).
-    slip_angle : ndarray (4,)
+    slip_angle : ndarray (n,)
         Slip angle beta [rad], velocity direction minus wheel heading in the
         terrain plane, positive when the wheel centre drifts to the wheel's left.
-    v_lon, v_lat : ndarray (4,)
+    v_lon, v_lat : ndarray (n,)
         Filtered wheel-centre velocity along / across the wheel heading [m/s].
-    surface_speed : ndarray (4,)
+    surface_speed : ndarray (n,)
         Filtered ``r_s * omega`` [m/s].
-    valid : ndarray (4,) of bool
+    valid : ndarray (n,) of bool
         False at standstill (slip not computed this update).
     updated : bool
         False when the inputs were rejected (non-finite, bad dt): previous output.
@@ -106,16 +106,16 @@ class _SlipFilter:
     """The filter and slip of ``n`` wheels (steps 4-5), shared by the estimators."""
 
     def __init__(self, n: int, params: SlipEstimatorParams) -> None:
-        self._n = n
+        self._n_wheels = n
         self.params = params
         self.reset()
 
     def reset(self) -> None:
         """Forget the filter state and the held values."""
         self._x: FloatArray | None = None          # (3, n): v_lon, v_lat, r_s*omega
-        z = np.zeros(self._n)
+        z = np.zeros(self._n_wheels)
         self._last = SlipEstimate(z, z.copy(), z.copy(), z.copy(), z.copy(),
-                                  np.zeros(self._n, dtype=bool), False)
+                                  np.zeros(self._n_wheels, dtype=bool), False)
 
     @property
     def last(self) -> SlipEstimate:
@@ -125,7 +125,7 @@ class _SlipFilter:
     def _fold(self, wtv: np.ndarray, om: np.ndarray, dt: float) -> SlipEstimate:
         """Fold contact-frame velocities ``wtv`` (n, 3) [m/s] and encoder speeds ``om``
         (n,) [rad/s], ``dt`` [s] after the previous update, into the estimate."""
-        p, n = self.params, self._n
+        p, n = self.params, self._n_wheels
         first = self._x is None or p.tau == 0.0
         if self._x is None:
             self._x = np.empty((3, n))

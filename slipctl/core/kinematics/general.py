@@ -55,7 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from slipctl.core.kinematics import _chain_kernels as ck
+from slipctl.core.kinematics import _chain_kernels as kernels
 from slipctl.core.kinematics.chain import FIXED, JointTable
 from slipctl.core.kinematics.normals import mates_from_table, plane_normals
 from slipctl.core.kinematics.rotations import KinematicsError
@@ -165,7 +165,7 @@ class ChainKinematics:
             if sj >= 0 and int(sj) not in table.chain(int(wj)):
                 raise KinematicsError(f"wheel {table.names[wj]}: steering joint "
                                       f"{table.names[sj]} is not between it and the base")
-            if sj >= 0 and int(self._kind[sj]) != ck.REVOLUTE:
+            if sj >= 0 and int(self._kind[sj]) != kernels.REVOLUTE:
                 raise KinematicsError(f"wheel {i} ({table.names[wj]}): steering joint "
                                       f"{table.names[sj]} is not revolute")
         #: Indices of the wheels that have a steering joint (s,).
@@ -179,7 +179,7 @@ class ChainKinematics:
         self._w3 = np.zeros(3)
         self._jp, self._lp = np.empty((n, 3)), np.empty((n, 3))
         self._jr, self._lr = np.empty((n, 3, 3)), np.empty((n, 3, 3))
-        ck.forward(self._parent, self._origin, self._axis, self._kind, self._R, self._q,
+        kernels.forward(self._parent, self._origin, self._axis, self._kind, self._R, self._q,
                    self._jp, self._jr, self._lp, self._lr)
         self._fwd = _forward_directions(table, self._jr)
         self._mates = mates_from_table(self._lp[self._wheels])
@@ -213,11 +213,11 @@ class ChainKinematics:
             self._w3[...] = 0.0
         if fk:
             self._finite()
-            ck.forward(self._parent, self._origin, self._axis, self._kind, self._R,
+            kernels.forward(self._parent, self._origin, self._axis, self._kind, self._R,
                        self._q, self._jp, self._jr, self._lp, self._lr)
 
     def _finite(self) -> None:
-        if not ck.finite(self._R, self._q, self._qd, self._v3, self._w3):
+        if not kernels.finite(self._R, self._q, self._qd, self._v3, self._w3):
             raise KinematicsError(self._nonfinite())
 
     def _nonfinite(self) -> str:
@@ -252,7 +252,7 @@ class ChainKinematics:
                 return np.tile(self._R[:, 2], (w, 1)), False
             if normals == "plane":
                 self._finite()
-                ck.forward(self._parent, self._origin, self._axis, self._kind, self._R,
+                kernels.forward(self._parent, self._origin, self._axis, self._kind, self._R,
                            self._q, self._jp, self._jr, self._lp, self._lr)
                 return plane_normals(self._lp[self._wheels], self._R[:, 2]), False
             raise KinematicsError(f"unknown normal method {normals!r}; allowed: "
@@ -279,7 +279,7 @@ class ChainKinematics:
         joint rates [rad/s, m/s])."""
         self._load(R, q)
         out = np.empty((self.table.n_wheels, 3, 6 + self.table.n_joints))
-        ck.jacobians(self._parent, self._axis, self._kind, self._wheels, self._jp, self._jr,
+        kernels.jacobians(self._parent, self._axis, self._kind, self._wheels, self._jp, self._jr,
                      self._lp, out)
         return out
 
@@ -294,7 +294,7 @@ class ChainKinematics:
             raise KinematicsError(f"body twist: (3,) vectors expected: {exc}") from None
         self._load(R, q, q_dot, twist=True)
         out = np.empty((self.table.n_wheels, 3))
-        ck.centre_velocities(self._parent, self._axis, self._kind, self._wheels, self._jp,
+        kernels.centre_velocities(self._parent, self._axis, self._kind, self._wheels, self._jp,
                              self._jr, self._lp, self._qd, self._v3, self._w3, out)
         return out
 
@@ -304,7 +304,7 @@ class ChainKinematics:
         self._load(R, q)
         n, own = self._normals(method)
         if own:
-            ck.triangle_normals(self._wheels, self._mates, self._lp, self._R, n)
+            kernels.triangle_normals(self._wheels, self._mates, self._lp, self._R, n)
         return n
 
     # ------------------------------------------------------------------ the two control calls
@@ -328,7 +328,7 @@ class ChainKinematics:
             raise KinematicsError(f"body twist: (3,) vectors expected: {exc}") from None
         nrm, own = self._normals(normals)
         out = np.empty((self.table.n_wheels, 3))
-        status = ck.measured(self._parent, self._origin, self._axis, self._kind, self._wheels,
+        status = kernels.measured(self._parent, self._origin, self._axis, self._kind, self._wheels,
                              self._fwd, self._mates, self._R, self._q, self._qd, self._v3,
                              self._w3, nrm, own, out)
         if status & 4:
@@ -384,7 +384,7 @@ class ChainKinematics:
             steering_limit, -1.0, "steering_limit", True)
         vo, do, dp = np.empty(w), np.empty(w), np.empty(w)
         vt, mv = np.empty((w, 3)), np.empty(w, dtype=np.bool_)
-        status = ck.command(self._parent, self._origin, self._axis, self._kind, self._wheels,
+        status = kernels.command(self._parent, self._origin, self._axis, self._kind, self._wheels,
                             self._steering, self._fwd, self._mates, self._R, self._q,
                             self._qd, vc, yr, self._w3, nrm, own, b, fb,
                             lim, self.standstill_speed, vo, do, dp, vt, mv)

@@ -124,9 +124,9 @@ class WheelSoilModel:
     wheel: WheelParams
     soil: SoilParams
     n_quad: int = 8
-    _p: FloatArray = field(init=False, repr=False, compare=False)
-    _u: FloatArray = field(init=False, repr=False, compare=False)
-    _wu: FloatArray = field(init=False, repr=False, compare=False)
+    _kernel_params: FloatArray = field(init=False, repr=False, compare=False)
+    _quad_nodes: FloatArray = field(init=False, repr=False, compare=False)
+    _quad_weights: FloatArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if isinstance(self.n_quad, bool) or not 2 <= self.n_quad <= 200:
@@ -143,9 +143,9 @@ class WheelSoilModel:
         p[[_k.KC, _k.KPHI, _k.N0, _k.N1, _k.C]] = soil.k_c, soil.k_phi, soil.n0, soil.n1, soil.c
         p[[_k.TPHI, _k.KX, _k.KY]] = math.tan(soil.phi), soil.K, soil.lateral_K
         p[[_k.C1, _k.C2, _k.C3]] = soil.c1, soil.c2, soil.c3
-        object.__setattr__(self, "_p", p)
-        object.__setattr__(self, "_u", np.ascontiguousarray(0.5 * (x + 1.0)))
-        object.__setattr__(self, "_wu", np.ascontiguousarray(0.5 * w))
+        object.__setattr__(self, "_kernel_params", p)
+        object.__setattr__(self, "_quad_nodes", np.ascontiguousarray(0.5 * (x + 1.0)))
+        object.__setattr__(self, "_quad_weights", np.ascontiguousarray(0.5 * w))
 
     # ------------------------------------------------------------------ angles
     def angle_laws(self, theta1: ArrayLike, s: ArrayLike) -> tuple[FloatArray, FloatArray,
@@ -206,7 +206,7 @@ class WheelSoilModel:
         _k.forces_many(np.ascontiguousarray(theta1, dtype=float),
                        np.ascontiguousarray(s, dtype=float),
                        np.ascontiguousarray(tan_beta, dtype=float),
-                       self._p, self._u, self._wu, out)
+                       self._kernel_params, self._quad_nodes, self._quad_weights, out)
         return out
 
     def stresses(self, theta: ArrayLike, theta1: float, s: float) -> tuple[FloatArray,
@@ -284,9 +284,9 @@ class WheelSoilModel:
             b_a = np.broadcast_to(np.asarray(beta, dtype=float), shape).ravel()
             tb = np.tan(np.minimum(np.maximum(b_a, -BETA_MAX), BETA_MAX))
         s_flat = np.ascontiguousarray(s_a.ravel())
-        _k.solve_and_evaluate(np.ascontiguousarray(W_a.ravel()), s_flat, tb, self._p,
-                              self._u, self._wu, THETA1_MIN, THETA1_MAX, rtol, max_iter,
-                              theta1, ok, out)
+        _k.solve_and_evaluate(np.ascontiguousarray(W_a.ravel()), s_flat, tb,
+                              self._kernel_params, self._quad_nodes, self._quad_weights,
+                              THETA1_MIN, THETA1_MAX, rtol, max_iter, theta1, ok, out)
         t1 = theta1.reshape(shape)
         f = self._package(t1, s_a, out)
         return WheelState(F_N=f.F_N, F_DP=f.F_DP, M_R=f.M_R, F_L=f.F_L, theta1=f.theta1,
