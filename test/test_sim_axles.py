@@ -223,10 +223,10 @@ def test_mirrored_axles_drive_forward_through_the_controller(tmp_path: Path) -> 
 def test_the_bag_tools_know_which_wheels_are_mirrored(tmp_path: Path, pattern: str) -> None:
     # the offline slip turns a mirrored wheel's joint speed (axle -y: negative while
     # driving forward) into its forward rolling speed by its spin sign
-    from slipctl.core.offline.urdf_wheels import description_from_urdf
+    from slipctl.core.offline.urdf_wheels import description_from_urdf, rover_description
 
     path = write_rover(tmp_path, pattern)
     signs = list(FORWARD[pattern])
-    np.testing.assert_array_equal(load_rover_file(path).description().spin_signs, signs)
+    np.testing.assert_array_equal(rover_description(load_rover_file(path)).spin_signs, signs)
     desc = description_from_urdf(path.with_suffix(".urdf").read_text())
     np.testing.assert_array_equal(desc.spin_signs, signs)

@@ -64,6 +64,7 @@ from numpy.typing import NDArray
 
 from slipctl.core.errors import DomainError
 from slipctl.core.rover.preset import RoverParams, load_rover
+from slipctl.core.rover.wheel_kinds import wheel_kind_problem
 from slipctl.paths import config_dir
 
 FloatArray = NDArray[np.float64]
@@ -71,7 +72,6 @@ FloatArray = NDArray[np.float64]
 #: The preset used when nothing else is given.
 DEFAULT_PRESET = "eldorado2"
 #: Wheel kinds (see the module docstring).
-WHEEL_KINDS = ("standard", "mecanum", "omni")
 
 
 class DescriptionError(DomainError):
@@ -96,20 +96,9 @@ class WheelDescription:
     def __post_init__(self) -> None:
         if self.spin not in (1, -1) or isinstance(self.spin, bool):
             raise DescriptionError(f"wheel {self.joint}: spin {self.spin!r} must be 1 or -1")
-        if self.kind not in WHEEL_KINDS:
-            raise DescriptionError(f"wheel {self.joint}: kind {self.kind!r} is not one of "
-                                   + ", ".join(WHEEL_KINDS))
-        g = self.roller_angle
-        if self.kind == "standard" and g is not None:
-            raise DescriptionError(f"wheel {self.joint}: roller_angle {g!r} given for a "
-                                   "standard wheel (give kind: mecanum or omni)")
-        if self.kind == "mecanum" and g is None:
-            raise DescriptionError(f"wheel {self.joint}: a mecanum wheel needs its "
-                                   "roller_angle [rad] (+-0.7854 for 45 degrees)")
-        if g is not None and (isinstance(g, bool) or not isinstance(g, int | float)
-                              or not 0.05 <= abs(g) <= math.pi / 2 + 1e-9):
-            raise DescriptionError(f"wheel {self.joint}: roller_angle = {g!r} must be a "
-                                   "number with 0.05 <= |angle| <= pi/2 [rad]")
+        problem = wheel_kind_problem(self.joint, self.kind, self.roller_angle)
+        if problem:
+            raise DescriptionError(problem)
         if not isinstance(self.joint, str) or not self.joint:
             raise DescriptionError(f"wheel joint name {self.joint!r} must be a non-empty "
                                    "string")

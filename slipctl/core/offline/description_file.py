@@ -15,7 +15,7 @@ from slipctl.core.offline.description import (
     description_from_mapping,
     description_from_rover,
 )
-from slipctl.core.offline.urdf_wheels import description_from_urdf
+from slipctl.core.offline.urdf_wheels import description_from_urdf, rover_description
 from slipctl.core.rover.preset import load_rover
 from slipctl.core.rover.rover_file import load_rover_file
 
@@ -44,7 +44,7 @@ def load_description_file(path: str | Path, wheel_joints: Sequence[str] | None =
         return description_from_mapping(doc["rover_description"], source=str(p))
     if isinstance(doc, dict) and isinstance(doc.get("rover"), dict):
         if "urdf" in doc["rover"]:  # a rover file (docs/rovers.md)
-            return load_rover_file(p).description()
+            return rover_description(load_rover_file(p))
         return description_from_rover(load_rover(p), source=f"preset file {p}")
     raise DescriptionError(f"rover description {p}: expected a 'rover_description:' mapping "
                            "(see docs/bags.md), a rover preset ('rover:') or a URDF")

@@ -22,14 +22,9 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from slipctl.core.offline.description import DescriptionError, RoverDescription, WheelDescription
-from slipctl.core.rover.roles import WheelRole, assign_roles
+from slipctl.core.rover.roles import WheelRole, assign_roles, spin_sign
+from slipctl.core.rover.rover_file import RoverModel
 from slipctl.core.rover.urdf_model import UrdfError, UrdfModel, parse_urdf
-
-
-def spin_sign(model: UrdfModel, base: str, joint: str) -> int:
-    """+1 when the wheel joint's axis points along +y of ``base`` at zero joints (a
-    positive speed rolls it forward: heading ``s x z`` along +x), -1 along -y."""
-    return 1 if float(model.axis_in(base, model.joint(joint))[1]) >= 0.0 else -1
 
 
 def described_wheels(model: UrdfModel, base: str, wheels: Sequence[WheelRole],
@@ -37,7 +32,7 @@ def described_wheels(model: UrdfModel, base: str, wheels: Sequence[WheelRole],
                      ) -> tuple[WheelDescription, ...]:
     """The bag tools' wheels of the ``wheels`` roles: joint, centre, steering joint, kind
     and roller angle (``kinds``: joint -> (kind, roller angle); default standard), spin
-    sign (:func:`spin_sign`)."""
+    sign (:func:`slipctl.core.rover.roles.spin_sign`)."""
     return tuple(WheelDescription(w.joint, w.position, w.steering_joint,
                                   *(kinds or {}).get(w.joint, ("standard", None)),
                                   spin=spin_sign(model, base, w.joint)) for w in wheels)
@@ -64,3 +59,13 @@ def description_from_urdf(text: str, wheel_joints: Sequence[str] | None = None,
     return RoverDescription(model.name, wheels, r0,
                             shearing_radius if shearing_radius is not None else r0,
                             roles.base_link, source)
+
+
+def rover_description(model: RoverModel) -> RoverDescription:
+    """The bag tools' description of a rover file's rover (r_s of the wheel preset)."""
+    return RoverDescription(
+        model.name, described_wheels(model.urdf, model.base_link, model.roles.wheels,
+                                     model.wheel_kinds),
+        model.wheel.r, model.wheel.r_s, model.base_link,
+        f"rover file {model.path}" if model.path else model.urdf.source,
+        model.effective_track)

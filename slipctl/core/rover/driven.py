@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from slipctl.core.kinematics.chain import FIXED
 from slipctl.core.kinematics.general import ChainKinematics
+from slipctl.core.rover.roles import spin_sign
 from slipctl.core.rover.rover_file import RoverModel
 
 FloatArray = NDArray[np.float64]
@@ -104,7 +105,8 @@ class DrivenRover:
                     chain, index, other, float(model.wheel.r_s),
                     min(speeds) if speeds else math.inf, tuple(steer), gain,
                     tuple(float(y) for y in ys),
-                    tuple(int(w.spin) for w in model.description().wheels))
+                    tuple(spin_sign(model.urdf, model.base_link, w.joint)
+                          for w in model.roles.wheels))
         rover.warm_up()
         return rover
 

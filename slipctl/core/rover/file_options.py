@@ -14,6 +14,7 @@ from typing import Any
 
 from slipctl.core.errors import DomainError
 from slipctl.core.rover.roles import Roles
+from slipctl.core.rover.wheel_kinds import wheel_kind_problem
 
 
 class RoverFileError(DomainError):
@@ -43,6 +44,9 @@ def wheel_kinds_option(where: str, v: Any, roles: Roles) -> dict[str, tuple[str,
                                   or not isinstance(gamma, int | float)):
             raise RoverFileError(f"{where}: wheel_kinds.{joint}.roller_angle = {gamma!r} "
                                  "must be a number [rad]")
+        problem = wheel_kind_problem(str(joint), kind, gamma)
+        if problem:
+            raise RoverFileError(f"{where}: {problem}")
         out[str(joint)] = (str(kind), None if gamma is None else float(gamma))
     return out
 

@@ -272,3 +272,9 @@ def assign_roles(model: UrdfModel, base_link: str | None = None,
     held = [j.name for j in model.joints if j.movable and j.name in below
             and j.name not in wheel_set | steer | set(passive)]
     return Roles(base, tuple(wheels), tuple(passive), tuple(held))
+
+
+def spin_sign(model: UrdfModel, base: str, joint: str) -> int:
+    """+1 when the wheel joint's axis points along +y of ``base`` at zero joints (a
+    positive speed rolls it forward: heading ``s x z`` along +x), -1 along -y."""
+    return 1 if float(model.axis_in(base, model.joint(joint))[1]) >= 0.0 else -1

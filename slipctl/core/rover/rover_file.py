@@ -57,10 +57,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from slipctl.core.errors import DomainError
 from slipctl.core.kinematics.chain import FIXED, PRISMATIC, REVOLUTE, JointTable
-from slipctl.core.offline.description import RoverDescription
-from slipctl.core.offline.urdf_wheels import described_wheels
 from slipctl.core.rover.couplings import differential as find_differential
 from slipctl.core.rover.file_options import (
     RoverFileError,
@@ -210,15 +207,6 @@ class RoverModel:
             steering=np.array([index[w.steering_joint] if w.steering_joint else -1
                                for w in wheels], dtype=np.int64),
             radius=np.array([w.radius for w in wheels], dtype=float))
-
-    def description(self) -> RoverDescription:
-        """The bag tools' description of this rover (r_s of the wheel preset)."""
-        return RoverDescription(
-            self.name, described_wheels(self.urdf, self.base_link, self.roles.wheels,
-                                        self.wheel_kinds),
-            self.wheel.r, self.wheel.r_s, self.base_link,
-            f"rover file {self.path}" if self.path else self.urdf.source,
-            self.effective_track)
 
     def to_dict(self) -> dict[str, Any]:
         """What ``slipctl rover check --json`` prints (SI units)."""
@@ -380,10 +368,6 @@ def _build(model: UrdfModel, data: Mapping[str, Any], where: str, path: Path | N
                      masses, couple, limits, tuple(warnings),
                      wheel_kinds_option(where, data.get("wheel_kinds"), roles),
                      effective_track_option(where, data.get("effective_track")), ratio)
-    try:
-        out.description()               # the kinds checked as the bag tools read them
-    except DomainError as exc:
-        raise RoverFileError(f"{where}: {exc}") from None
     return out
 
 

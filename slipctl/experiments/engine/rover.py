@@ -17,6 +17,7 @@ from pathlib import Path
 
 from slipctl.bag.analysis.signals import BagInputs
 from slipctl.core.offline.description import RoverDescription
+from slipctl.core.offline.urdf_wheels import rover_description as description_of
 from slipctl.core.rover.locate import rover_file_path
 from slipctl.core.rover.rover_file import RoverModel, load_rover_file
 
@@ -50,7 +51,7 @@ def rover_model(rover: str) -> RoverModel:
 
 def rover_description(rover: str | None) -> RoverDescription | None:
     """The bag tools' description of the run's rover (None: the default preset's)."""
-    return None if rover is None else rover_model(rover).description()
+    return None if rover is None else description_of(rover_model(rover))
 
 
 def bag_inputs(rover: str | None) -> BagInputs | None:
