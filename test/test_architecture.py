@@ -2,7 +2,9 @@
 
 Each package may import only from its own layer or the layers below it (imports
 inside functions count too), and some layers may not import rclpy or pybullet at
-all.  Modules stay small: none over 480 lines.
+all.  No two modules, and no two sub-packages of the core, import each other, directly
+or round a circle.  Size is ruff's concern (branches, arguments, statements per
+function: pyproject.toml), not a line cap on a file.
 """
 
 from __future__ import annotations
@@ -39,7 +41,6 @@ NO_PYBULLET = ("slipctl.ros", "slipctl.nodes", "slipctl.bag", "slipctl.foxglove"
 ROS_PACKAGES = ("rclpy", "std_msgs", "sensor_msgs", "nav_msgs", "geometry_msgs",
                 "builtin_interfaces", "rosgraph_msgs", "rcl_interfaces", "std_srvs",
                 "visualization_msgs", "tf2_msgs")
-MAX_LINES = 480
 
 
 def modules() -> dict[str, Path]:
@@ -188,15 +189,49 @@ def test_sim_bridge_and_bags_never_import_the_nodes() -> None:
             assert not [i for i in imports(path) if under(i, ("slipctl.nodes",))], name
 
 
-@pytest.mark.parametrize("name", sorted(MODULES))
-def test_modules_stay_small(name: str) -> None:
-    lines = len(MODULES[name].read_text().splitlines())
-    assert lines <= MAX_LINES, f"{name}: {lines} lines"
-
-
 def test_no_import_circles() -> None:
     found = circles(import_graph(MODULES))
     assert not found, f"import circles (imports inside functions count): {found}"
+
+
+#: Modules whose imports of another core sub-package are left for now: El-Dorado II's
+#: preset path (kinematics.tree, kinematics.inverse -> rover.preset), deleted by the
+#: one-model work of issue 27; an entry of a module that is gone is ignored.
+SUBPACKAGE_EXEMPT = ("slipctl.core.kinematics.tree", "slipctl.core.kinematics.inverse")
+
+
+def core_subpackage(module: str, mods: dict[str, Path]) -> str | None:
+    """The core sub-package of ``module`` (``slipctl.core.rover``), else None (a module
+    beside the sub-packages, ``core.errors``, is none: every sub-package may use it)."""
+    parts = module.split(".")
+    if parts[:2] != ["slipctl", "core"] or len(parts) < 3:
+        return None
+    pkg = ".".join(parts[:3])
+    return pkg if pkg in mods and mods[pkg].name == "__init__.py" else None
+
+
+def subpackage_graph(mods: dict[str, Path],
+                     exempt: tuple[str, ...] = ()) -> dict[str, set[str]]:
+    """Core sub-package -> the other core sub-packages its modules import."""
+    out: dict[str, set[str]] = {}
+    for name, deps in import_graph(mods).items():
+        mine = core_subpackage(name, mods)
+        if mine is None:
+            continue
+        out.setdefault(mine, set())
+        if name in exempt:
+            continue
+        for d in deps:
+            theirs = core_subpackage(d, mods)
+            if theirs is not None and theirs != mine:
+                out[mine].add(theirs)
+                out.setdefault(theirs, set())
+    return out
+
+
+def test_no_circles_between_core_subpackages() -> None:
+    found = circles(subpackage_graph(MODULES, SUBPACKAGE_EXEMPT))
+    assert not found, f"core sub-packages that import each other: {found}"
 
 
 def _plant(tmp_path: Path, files: dict[str, str]) -> dict[str, Path]:
@@ -221,6 +256,35 @@ def test_the_checker_sees_a_planted_circle(tmp_path: Path) -> None:
                                             "slipctl.core.c"]]
     mods["slipctl.core.c"].write_text("import numpy\n")   # broken: no circle left
     assert circles(import_graph(mods)) == []
+
+
+def test_the_checker_sees_a_planted_circle_between_core_subpackages(tmp_path: Path) -> None:
+    # no module circle (a.x -> b.y, b.z -> a.w), but the sub-packages a and b import
+    # each other: caught at the sub-package level only
+    mods = _plant(tmp_path, {
+        "slipctl.core.a.x": "from slipctl.core.b.y import f\n",
+        "slipctl.core.b.y": "def f():\n    return 1\n",
+        "slipctl.core.b.z": "def g():\n    import slipctl.core.a.w\n",
+        "slipctl.core.a.w": "import slipctl.core.errors\n",
+        "slipctl.core.errors": "\n",
+    })
+    for pkg in ("a", "b"):                      # the two packages, as __init__.py files
+        (tmp_path / pkg).mkdir()
+        mods[f"slipctl.core.{pkg}"] = tmp_path / pkg / "__init__.py"
+        mods[f"slipctl.core.{pkg}"].write_text("\n")
+    assert circles(import_graph(mods)) == []
+    assert circles(subpackage_graph(mods)) == [["slipctl.core.a", "slipctl.core.b"]]
+    mods["slipctl.core.b.z"].write_text("import numpy\n")      # broken: no circle left
+    assert circles(subpackage_graph(mods)) == []
+    # the real tree with one planted module, core/offline -> core/rover being allowed:
+    # core/rover importing core/offline again closes a circle
+    real = {**MODULES, **_plant(tmp_path, {
+        "slipctl.core.rover.planted": "from slipctl.core.offline import wheel_slip\n"})}
+    assert any({"slipctl.core.offline", "slipctl.core.rover"} <= set(c)
+               for c in circles(subpackage_graph(real, SUBPACKAGE_EXEMPT)))
+    # an exempt module's imports do not count
+    assert circles(subpackage_graph(real, (*SUBPACKAGE_EXEMPT,
+                                           "slipctl.core.rover.planted"))) == []
 
 
 def test_the_checker_sees_a_planted_upward_import(tmp_path: Path) -> None:
