@@ -1,4 +1,4 @@
-"""``sim_bridge``: the simulated El-Dorado II behind the ros2_control driver interface.
+"""``sim_bridge``: the simulated rover behind the ros2_control driver interface.
 
 A thin rclpy shell over :class:`sim_bridge.world.SimWorld`.  Each control period
 (``physics_rate / control_rate`` physics steps, default 10 x 1 ms) it publishes,
@@ -59,7 +59,7 @@ from sim_bridge.urdf import link_name
 from sim_bridge.world import SimWorld
 from slipctl.core.control.modes import command_vector
 from slipctl.core.errors import DomainError
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 from slipctl.ros.convert import WATCHDOG, decode_command
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog
@@ -97,7 +97,7 @@ def param_specs(rover: SimRover | None = None) -> list[ParamSpec]:
         ROVER_SPEC,
         ParamSpec("terrain", "flat", "terrain preset of config/terrains.yaml, optionally "
                   "with family parameters: bumped_unsymmetrical?h_scale=2&grade_deg=5 "
-                  "(sim_bridge/terrain_family.py)", read_only=True),
+                  "(slipctl/core/terrain/family.py)", read_only=True),
         ParamSpec("seed", -1, "random seed: random terrains and the odometry noise; "
                   "-1: the terrain preset's seed, noise seed 0", lo=-1, hi=2 ** 31 - 1,
                   read_only=True),

@@ -13,11 +13,11 @@ import pytest
 from slipctl.core.kinematics.normals import azimuth, wheel_terrain_frame
 from slipctl.core.kinematics.rotations import (
     KinematicsError,
-    angular_velocity_from_rpy_rates,
     rotation_from_quaternion,
     rotation_from_rpy,
     rpy_from_rotation,
 )
+from test.support.rpy_rates import angular_velocity_from_rpy_rates
 
 
 def _paper_A(A: float, B: float, C: float, phi: float) -> np.ndarray:

@@ -11,13 +11,12 @@ from slipctl.core.control.modes import (
     RateLimiter,
     RateLimits,
     SlipLimits,
-    all_finite,
     m1_wheel_speeds,
     slip_ff_wheel_speeds,
     wheel_speeds,
 )
-from slipctl.core.rover.params import ParameterError
 from slipctl.core.terramechanics.slip import slip_ratio
+from slipctl.core.validation import ParameterError
 
 R_S = 0.1
 V_ID = np.array([0.10, 0.12, 0.08, 0.09])
@@ -95,7 +94,6 @@ def test_non_finite_guard() -> None:
     np.testing.assert_allclose(z.update([np.nan] * 4).command, 0.0)
     with pytest.raises(ParameterError, match="'drop'"):
         NonFiniteGuard(fallback="drop")
-    assert all_finite(1.0, [2.0, 3.0]) and not all_finite(1.0, [np.nan]) and not all_finite("x")
 
 
 def test_m1_of_a_skid_steer_steers_by_side() -> None:

@@ -11,30 +11,27 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from slipctl.core.kinematics.tree import NormalMethod, estimate_contact_normals, wheel_centres
 
 from sim_bridge.config import SimConfig
 from sim_bridge.world import SimWorld
 from slipctl.core.kinematics.rotations import rotation_from_quaternion
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.driven import DrivenRover
+from slipctl.core.rover.rover_file import default_rover
 
 
 def normal_errors(terrain: str, seconds: float = 8.0, omega: float = 2.0) -> np.ndarray:
     """Angles [deg] between estimated and true normals, sampled every 0.1 s while driving."""
     errs = []
-    preset = load_rover()                  # the rover the world plays by default
+    rover = DrivenRover.from_model(default_rover())   # the rover the world plays by default
     with SimWorld(SimConfig(terrain=terrain)) as world:
-        geom = preset.geometry
-        rockers = preset.rocker_joints
         world.step(1000)                   # settle after the drop onto the terrain
-        world.set_wheel_velocity_targets([omega] * 4)
+        world.set_wheel_velocity_targets([omega] * rover.n_wheels)
         for _ in range(int(seconds / 0.1)):
             world.step(100)
             st = world.state()
             R = rotation_from_quaternion(*st.orientation)
-            q = tuple(st.joint(name)[0] for name in rockers)
-            est = estimate_contact_normals(wheel_centres(geom, np.zeros(3), R, q), R,
-                                           NormalMethod.TRIANGLE)
+            q, _ = rover.joint_vectors([st.joint(name)[0] for name in rover.chain_joints], None)
+            est = rover.kinematics.contact_normals(R, q, "triangle")
             true = st.wheels.contact_normal
             cos = np.clip(np.sum(est * true, axis=1), -1.0, 1.0)
             errs.append(np.degrees(np.arccos(cos)))

@@ -13,7 +13,7 @@ from slipctl.core.control.slip_estimation import (
 )
 from slipctl.core.kinematics.general import ChainKinematics, ChainTargets
 from slipctl.core.kinematics.rotations import rotation_from_rpy
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 from test.geom import on_plane
 from test.support.joint_tables import eldorado_table
 

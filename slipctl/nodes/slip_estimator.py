@@ -42,7 +42,7 @@ from slipctl.core.inputs.joints import JointHistory, JointPick, joint_mismatch
 from slipctl.core.inputs.plausibility import check_components, check_stamp
 from slipctl.core.inputs.pose_rate import PoseDifferentiator, PoseRateParams
 from slipctl.core.inputs.timing import SampleClock, StepKind
-from slipctl.core.offline.wheel_slip import UNITS, WheelSpeedScale
+from slipctl.core.inputs.wheel_speed import UNITS, WheelSpeedScale
 from slipctl.core.rover.driven import DrivenRover
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader

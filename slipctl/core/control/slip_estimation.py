@@ -28,8 +28,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from slipctl.core.kinematics.general import ChainKinematics
 from slipctl.core.kinematics.rotations import KinematicsError
-from slipctl.core.rover.params import _check, bounded, check_bounds
 from slipctl.core.terramechanics.slip import STANDSTILL_SPEED, slip_ratio_scalar
+from slipctl.core.validation import bounded, check_bounds, check_range
 
 FloatArray = NDArray[np.float64]
 
@@ -59,26 +59,26 @@ class SlipEstimatorParams:
     hold_at_standstill: bool = False
 
     def __post_init__(self) -> None:
-        _check("slip_estimator.r_s", self.r_s, 0.0, None, lo_open=True)
+        check_range("slip_estimator.r_s", self.r_s, 0.0, None, lo_open=True)
         check_bounds(self, "slip_estimator")
 
 
 @dataclass(frozen=True)
 class SlipEstimate:
-    """One estimator output, arrays (w,) in the rover's wheel order.
+    """One estimator output, one entry per wheel in the rover's wheel order.
 
     Attributes
     ----------
-    slip : ndarray (w,)
+    slip : ndarray (n,)
         Slip ratio [-] in [-1, 1] (Eq. 3).
-    slip_angle : ndarray (w,)
+    slip_angle : ndarray (n,)
         Slip angle beta [rad], velocity direction minus wheel heading in the
         terrain plane, positive when the wheel centre drifts to the wheel's left.
-    v_lon, v_lat : ndarray (w,)
+    v_lon, v_lat : ndarray (n,)
         Filtered wheel-centre velocity along / across the wheel heading [m/s].
-    surface_speed : ndarray (w,)
+    surface_speed : ndarray (n,)
         Filtered ``r_s * omega`` [m/s].
-    valid : ndarray (w,) of bool
+    valid : ndarray (n,) of bool
         False at standstill (slip not computed this update).
     updated : bool
         False when the inputs were rejected (non-finite, bad dt): previous output.
@@ -97,16 +97,16 @@ class _SlipFilter:
     """The filter and slip of ``n`` wheels (steps 4-5), shared by the estimators."""
 
     def __init__(self, n: int, params: SlipEstimatorParams) -> None:
-        self._n = n
+        self._n_wheels = n
         self.params = params
         self.reset()
 
     def reset(self) -> None:
         """Forget the filter state and the held values."""
         self._x: FloatArray | None = None          # (3, n): v_lon, v_lat, r_s*omega
-        z = np.zeros(self._n)
+        z = np.zeros(self._n_wheels)
         self._last = SlipEstimate(z, z.copy(), z.copy(), z.copy(), z.copy(),
-                                  np.zeros(self._n, dtype=bool), False)
+                                  np.zeros(self._n_wheels, dtype=bool), False)
 
     @property
     def last(self) -> SlipEstimate:
@@ -116,7 +116,7 @@ class _SlipFilter:
     def _fold(self, wtv: np.ndarray, om: np.ndarray, dt: float) -> SlipEstimate:
         """Fold contact-frame velocities ``wtv`` (n, 3) [m/s] and encoder speeds ``om``
         (n,) [rad/s], ``dt`` [s] after the previous update, into the estimate."""
-        p, n = self.params, self._n
+        p, n = self.params, self._n_wheels
         first = self._x is None or p.tau == 0.0
         if self._x is None:
             self._x = np.empty((3, n))
