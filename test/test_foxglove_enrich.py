@@ -20,7 +20,6 @@ from rosbags.typesys import Stores, get_typestore
 
 from slipctl.bag.container.reader import BagReader
 from slipctl.cli.main import main as cli
-from slipctl.core.kinematics import tree as kin
 from slipctl.core.kinematics.rotations import rotation_from_quaternion
 from slipctl.core.rover.preset import load_rover
 from slipctl.core.terrain.heightfield import load_terrain
@@ -29,6 +28,7 @@ from slipctl.experiments.engine.spec import RunSpec
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove.enrich import EnrichError, enrich
 from slipctl.foxglove.frames import by_child, compose
+from test.support import eldorado_closed_form as kin
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 ROVER = load_rover()

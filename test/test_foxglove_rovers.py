@@ -74,10 +74,13 @@ def test_the_tree_agrees_with_the_core_chain_kinematics(name: str) -> None:
 
 
 def test_el_dorado_wheel_frames_are_the_four_wheel_codes() -> None:
-    from slipctl.core.kinematics import tree as kin
+    from slipctl.core.rover.driven import DrivenRover
     from slipctl.core.rover.preset import load_rover
+    from slipctl.core.rover.rover_file import default_rover
+    from test.support import eldorado_closed_form as kin
 
     tree, geom = load_view_rover("eldorado2"), load_rover().geometry
+    rover = DrivenRover.from_model(default_rover())
     rng = np.random.default_rng(8)
     for _ in range(20):
         R = rotation_from_rpy(*rng.uniform(-0.3, 0.3, 3))
@@ -85,11 +88,12 @@ def test_el_dorado_wheel_frames_are_the_four_wheel_codes() -> None:
         q, delta = rng.uniform(-0.3, 0.3, 2), rng.uniform(-1.0, 1.0, 4)
         values = dict(zip(tree.joints, [*q, *delta, *rng.uniform(-9, 9, 4)], strict=True))
         centres, forward, normals = tree.wheel_frames(pos, R, values)
-        # the contact arrows' inputs as the El-Dorado code had them: Eq. 15 centres,
-        # R Ry(q) Rz(delta) x headings, the TRIANGLE normals
+        # the contact arrows' inputs in closed form: Eq. 15 centres, R Ry(q) Rz(delta) x
+        # headings, and the controller's TRIANGLE normals (general kinematics)
         assert np.allclose(centres, kin.wheel_centres(geom, pos, R, q), atol=1e-12)
         assert np.allclose(forward, kin.wheel_forward_axes(R, q, delta), atol=1e-12)
-        assert np.allclose(normals, kin.estimate_contact_normals(centres), atol=1e-12)
+        qv, _ = rover.joint_vectors([values[j] for j in rover.chain_joints], None)
+        assert np.allclose(normals, rover.kinematics.contact_normals(R, qv), atol=1e-12)
 
 
 def test_a_bad_rover_is_refused_naming_it(tmp_path: Path,

@@ -12,7 +12,6 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.typesys import Stores, get_typestore
 
 from slipctl.bag.decoding import msgdefs
-from slipctl.core.kinematics import tree as kin
 from slipctl.core.kinematics.rotations import (
     quaternion_from_rotation,
     rotation_from_quaternion,
@@ -22,6 +21,8 @@ from slipctl.core.rover.preset import load_rover
 from slipctl.foxglove import tfmsg
 from slipctl.foxglove.frames import FrameError, by_child, compose, odom_tf
 from slipctl.foxglove.rover_tree import RoverTree, load_view_rover
+from test.support import eldorado_closed_form as kin
+from test.support.eldorado_closed_form import rot_y
 from test.support.tf import decode_tf
 
 TS = get_typestore(Stores.ROS2_JAZZY)
@@ -132,7 +133,7 @@ def test_frames_compose_to_the_core_wheel_centres() -> None:
             p, Rw = compose(by_child(tfs, link))
             assert np.allclose(p, centres[i], atol=1e-12)
             # the wheel link's x axis, spin undone, is the wheel's rolling direction
-            spin_back = kin.joint_transforms(rover.geometry, q, delta, -spin)[1][6 + i]
+            spin_back = rot_y(-spin[i])
             assert np.allclose((Rw @ spin_back)[:, 0], axes[i], atol=1e-12)
 
 

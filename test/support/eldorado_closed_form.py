@@ -1,0 +1,49 @@
+"""El-Dorado II's wheel frames in closed form: the reference the transform-tree tests
+compare against, now that the four-wheel kernels are gone (issue 27).
+
+Wheel i (1 FL, 2 RL on the left rocker; 3 RR, 4 FR on the right) hangs ``(x_i, 0, -h)``
+below its rocker's pivot ``(0, y_i, 0)`` (``(x_i, y_i, -h)`` = the preset's wheel offsets,
+``(+-l, +-d, -h)``); the rocker turns about its pivot's y axis by its angle q, the
+steering about the steering link's z by delta_i, the wheel about its own y.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from slipctl.core.rover.preset import RoverGeometry
+
+FloatArray = NDArray[np.float64]
+#: Which rocker angle (0: left, 1: right) carries each wheel.
+SIDE = (0, 0, 1, 1)
+
+
+def rot_y(a: float) -> FloatArray:
+    """Rotation about y by ``a`` [rad]."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(a: float) -> FloatArray:
+    """Rotation about z by ``a`` [rad]."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def wheel_centres(geom: RoverGeometry, pos: ArrayLike, R: ArrayLike, q: ArrayLike
+                  ) -> FloatArray:
+    """Wheel centres (4, 3) [m] in odom for the base at ``pos`` [m], attitude ``R`` and
+    rocker angles ``q`` (2,) [rad]."""
+    out = []
+    for (x, y, z), side in zip(geom.wheel_offsets(), SIDE, strict=True):
+        local = np.array([0.0, y, 0.0]) + rot_y(float(q[side])) @ np.array([x, 0.0, z])  # type: ignore[index]
+        out.append(np.asarray(pos, dtype=float) + np.asarray(R) @ local)
+    return np.array(out)
+
+
+def wheel_forward_axes(R: ArrayLike, q: ArrayLike, delta: ArrayLike) -> FloatArray:
+    """Each wheel's rolling direction (4, 3) [-]: ``R Ry(q) Rz(delta) x``."""
+    x = np.array([1.0, 0.0, 0.0])
+    return np.array([np.asarray(R) @ rot_y(float(q[side])) @ rot_z(float(d)) @ x  # type: ignore[index]
+                     for side, d in zip(SIDE, np.asarray(delta, dtype=float), strict=True)])
