@@ -21,6 +21,7 @@ from slipctl.bag.decoding import msgdefs
 from slipctl.experiments.engine.runner import RatioCommander
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove import tfmsg
+from test.support.tf import decode_tf
 from slipctl.foxglove.bridge import FoxgloveBridge
 from slipctl.foxglove.frames import by_child, compose
 from slipctl.nodes.slip_estimator import SlipEstimatorNode
@@ -127,7 +128,7 @@ def test_transforms_match_the_sim(session: dict[str, Any]) -> None:
     links = session["bridge"].derived.frames.wheel_links
     worst = 0.0
     for _, data in msgs:
-        tfs = tfmsg.decode(data)
+        tfs = decode_tf(data)
         base = next(t for t in tfs if t.child == "base_link")
         t = truth.get(base.stamp_ns)
         if t is None:
@@ -146,7 +147,7 @@ def test_latched_channels_arrive(session: dict[str, Any]) -> None:
     rx = session["client"].rx.messages
     urdf = deserialize_message(rx[dv.DESCRIPTION_TOPIC][0][1], String).data
     assert "<robot" in urdf and "wheel_4_joint" in urdf
-    static = tfmsg.decode(rx[dv.TF_STATIC_TOPIC][0][1])
+    static = decode_tf(rx[dv.TF_STATIC_TOPIC][0][1])
     assert [(t.parent, t.child) for t in static] == [("odom", "terrain")]
     assert rx[dv.TERRAIN_TOPIC] and rx[dv.MARKERS_TOPIC]
 

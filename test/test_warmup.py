@@ -48,7 +48,7 @@ rclpy.shutdown(context=ctx)
 after = signatures()
 new = {k: [s for s in v if s not in before.get(k, [])] for k, v in after.items()}
 print(json.dumps({"new": {k: v for k, v in new.items() if v}, "commands": commands,
-                  "kernels": sum(map(len, before.values())), "took": took}))
+                  "kernels": sorted(k for k, v in before.items() if v), "took": took}))
 """
 
 
@@ -57,5 +57,8 @@ def test_no_kernel_compiles_after_the_warm_up() -> None:
                          capture_output=True, text=True, timeout=240, check=True).stdout
     got = json.loads(out.strip().splitlines()[-1])
     assert got["commands"] > 20                 # the loop ran (20 Hz odometry for 3 s)
-    assert got["kernels"] >= 10                 # the warm-up compiled the kinematics
+    # the warm-up compiled (or loaded) the general Eq. 14-18 kernels the IK and the
+    # estimator call: the command (Eq. 18) and the measured contact velocities (Eq. 17)
+    chain = "slipctl.core.kinematics._chain_kernels."
+    assert {chain + "command", chain + "measured"} <= set(got["kernels"]), got["kernels"]
     assert got["new"] == {}, got["new"]
