@@ -47,6 +47,7 @@ def _counts(path: Path) -> tuple[dict[str, int], BagReader]:
     return {r.channels[c].topic: n for c, n in r.stats.per_channel.items()}, r
 
 
+@pytest.mark.slow
 def test_no_drops_sigterm_clean_close_and_independent_readers(tmp_path: Path) -> None:
     bag_dir = tmp_path / "run"
     rec = _record(bag_dir)  # a folder: the bag-directory form with metadata.yaml
@@ -65,6 +66,7 @@ def test_no_drops_sigterm_clean_close_and_independent_readers(tmp_path: Path) ->
     assert_three_readers_agree(bag_dir, mcap, published)
 
 
+@pytest.mark.slow
 def test_sigint_closes_cleanly(tmp_path: Path) -> None:
     rec = _record(tmp_path / "a.mcap", "--topics", "/odom", "/clock")
     try:
@@ -79,6 +81,7 @@ def test_sigint_closes_cleanly(tmp_path: Path) -> None:
     assert got == {t: published[t] for t in ("/odom", "/clock")}
 
 
+@pytest.mark.slow
 def test_sigkill_loses_at_most_the_last_flush_period(tmp_path: Path) -> None:
     """flush_period 0.2 s: everything published > 0.2 s before the kill is recovered."""
     rec = _record(tmp_path / "k.mcap", "--flush-period", "0.2")

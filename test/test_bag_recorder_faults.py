@@ -60,6 +60,7 @@ def test_existing_output_is_refused_unless_overwrite(tmp_path: Path) -> None:
         assert r.problems == [] and r.stats.message_count == 0
 
 
+@pytest.mark.slow
 def test_compression_choice_in_upper_case_records(tmp_path: Path) -> None:
     out = tmp_path / "z.mcap"
     rec = _recorder("-o", str(out), "--ros-args", "-p", "compression:=ZSTD")
@@ -132,6 +133,7 @@ def test_write_failure_stops_recording_once_and_leaves_a_readable_bag(
         assert all(m.channel.topic == "/talk" for m in got)
 
 
+@pytest.mark.slow
 def test_full_disk_in_a_real_process_exits_1(tmp_path: Path) -> None:
     """The file-size limit (RLIMIT_FSIZE) makes writes fail with EFBIG, as a full disk does."""
     out = tmp_path / "limited.mcap"

@@ -29,6 +29,7 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, RunResult]:
     return {"M1": out[0], "M3": out[1], "M3 noisy": out[2]}
 
 
+@pytest.mark.slow
 def test_m3_commands_are_steady_on_flat_ground(runs: dict[str, RunResult]) -> None:
     m1, m3 = runs["M1"].metrics, runs["M3"].metrics
     assert m1.command_step_rms is not None and m3.command_step_rms is not None
@@ -39,6 +40,7 @@ def test_m3_commands_are_steady_on_flat_ground(runs: dict[str, RunResult]) -> No
     assert m3.command_step_rms <= 0.01
 
 
+@pytest.mark.slow
 def test_m3_efforts_are_as_steady_as_m1s(runs: dict[str, RunResult]) -> None:
     m1, m3 = runs["M1"].metrics, runs["M3"].metrics
     assert m1.effort_step_rms is not None and m3.effort_step_rms is not None
@@ -47,6 +49,7 @@ def test_m3_efforts_are_as_steady_as_m1s(runs: dict[str, RunResult]) -> None:
     assert m3.effort_step_rms <= 3.0 * max(m1.effort_step_rms, 1e-3)
 
 
+@pytest.mark.slow
 def test_m3_commands_stay_steady_with_noisy_odometry(runs: dict[str, RunResult]) -> None:
     m = runs["M3 noisy"].metrics
     # k_p = 10 on white noise of 5 mm/s unfiltered would move v_c by 10 * sqrt(2) * 5 mm/s

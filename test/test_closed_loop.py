@@ -20,6 +20,9 @@ from slipctl.nodes.slip_estimator import SlipEstimatorNode
 from slipctl.ros.entry import make_executor
 from test.rosutil import Collector, ros_context, spin_until
 
+# closed loop: three full runs through the ROS graph
+pytestmark = pytest.mark.slow
+
 V_D = 0.2
 
 

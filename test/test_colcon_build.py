@@ -16,6 +16,9 @@ from pathlib import Path
 
 import pytest
 
+# colcon: builds the package in a workspace
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parent.parent
 SOURCES = ("package.xml", "setup.py", "setup.cfg", "resource", "slipctl", "sim_bridge", "config")
 

@@ -117,6 +117,7 @@ def run(g: Graph, seconds: float) -> None:
 
 @pytest.mark.parametrize(("rover", "by_description"), [
     ("rocker_bogie6", False), ("rocker_bogie6", True), ("skid4", False), ("skid4", True)])
+@pytest.mark.slow
 def test_the_controller_drives_any_rover_straight(rover: str, by_description: bool) -> None:
     v_d = 0.1
     with graph(rover, by_description=by_description, v=v_d, yaw_rate=0.0) as g:
@@ -137,6 +138,7 @@ def test_the_controller_drives_any_rover_straight(rover: str, by_description: bo
     assert speed == pytest.approx(v_d, rel=0.05)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rover", ["rocker_bogie6", "skid4"])
 def test_the_controller_turns_any_rover(rover: str) -> None:
     v_d, yaw_d = 0.1, 0.2            # a 0.5 m radius turn to the left

@@ -175,6 +175,7 @@ def _first_zero_after(cmds: Collector, t: float) -> float | None:
                  if tm > t and m.linear.x == 0.0), None)
 
 
+@pytest.mark.slow
 def test_cmd_vel_drives_the_rover_and_silence_or_disconnect_stops_it(
         graph: dict[str, Any]) -> None:
     sim, spin, cmds = graph["sim"], graph["spin"], graph["cmds"]

@@ -155,9 +155,27 @@ def test_random_trees_eq14_and_contact_frames(table: JointTable, seed: int) -> N
     np.testing.assert_allclose(np.linalg.norm(cv, axis=1), np.linalg.norm(vw, axis=1),
                                atol=1e-9)
     np.testing.assert_allclose(cv[:, 2], vw @ R[:, 2], atol=1e-9)
-    out = kin.command(R, q, 0.3, 0.2, q_dot=qd)
-    assert np.isfinite(out.v).all() and np.isfinite(out.delta).all()
+    v_c, yaw_rate = 0.3, 0.2
+    out = kin.command(R, q, v_c, yaw_rate, q_dot=qd)
     assert out.delta.shape == (int((table.steering >= 0).sum()),)
+    assert np.isfinite(out.delta).all()
+    # Eq. 14 of the commanded twist (no measured roll/pitch rate: w_body None): v_c along
+    # the body x, yaw_rate about the body z, both in the world; the contact frames keep
+    # its speed and put its normal part in column 2
+    vw_cmd = kin.centre_velocities(R, q, v_c * R[:, 0], yaw_rate * R[:, 2], qd)
+    np.testing.assert_allclose(np.linalg.norm(out.v_contact, axis=1),
+                               np.linalg.norm(vw_cmd, axis=1), atol=1e-9)
+    np.testing.assert_allclose(out.v_contact[:, 2], np.sum(vw_cmd * out.normals, axis=1),
+                               atol=1e-9)
+    # Eq. 18 with beta = 0: a steered wheel turns to its in-plane velocity (wx, wy) and
+    # rolls at its in-plane speed, signed by wx (arctan keeps reverse travel reverse):
+    # wx cos(atan(wy/wx)) + wy sin(atan(wy/wx)) = sign(wx) hypot(wx, wy); a wheel without
+    # steering, or one at standstill (fallback angle 0), rolls at its heading part wx
+    wx, wy = out.v_contact[:, 0], out.v_contact[:, 1]
+    turns = (table.steering >= 0) & out.moving
+    np.testing.assert_allclose(out.v, np.where(turns, np.sign(wx) * np.hypot(wx, wy), wx),
+                               atol=1e-9)
+    np.testing.assert_allclose(out.delta_plane[turns], np.arctan(wy / wx)[turns], atol=1e-9)
 
 
 # ------------------------------------------------------------------ El-Dorado II: same as today

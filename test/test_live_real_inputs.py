@@ -176,6 +176,7 @@ def _live_slips(bag: Path, rate: float) -> tuple[np.ndarray, dict[str, int]]:
     return np.array([m.data for m in slips.msgs]), counts
 
 
+@pytest.mark.slow
 def test_live_slips_from_motion_capture_agree_with_bag_slip(
         recorded_bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from slipctl.cli.main import main

@@ -20,6 +20,9 @@ from sim_bridge.node import SimBridgeNode
 from slipctl.ros.entry import make_executor
 from test.rosutil import ros_context
 
+# processes: the controller graph as processes driving the sim
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parent.parent
 
 

@@ -7,8 +7,10 @@ from collections.abc import Iterator
 import pytest
 import rclpy
 from rclpy.context import Context
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.task import Future
 
 from slipctl.ros.entry import make_executor
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
@@ -74,11 +76,38 @@ def test_runtime_change_validated_and_reported(context: Context) -> None:
     node.destroy_node()
 
 
+def _one_tick(executor: Executor, context: Context) -> int:
+    """Spin ``executor`` on a node whose 1 ms timer cancels itself at its first call and
+    completes the future spun on; how often the timer's callback ran."""
+    node = Node("ticker", context=context)
+    done: Future = Future()
+    ticks: list[int] = []
+
+    def tick() -> None:
+        ticks.append(1)
+        timer.cancel()
+        done.set_result(len(ticks))
+
+    timer = node.create_timer(0.001, tick)
+    executor.add_node(node)
+    executor.spin_until_future_complete(done, timeout_sec=30.0)
+    executor.remove_node(node)
+    node.destroy_node()
+    return len(ticks)
+
+
 def test_make_executor(context: Context) -> None:
-    for kind in ("events", "single"):
+    # each name gives its executor (rclpy.experimental.EventsExecutor is a factory of the
+    # C++ class of that name), on the given context (names in any case), and the executor
+    # runs the callbacks of the nodes added to it: the timer fires once, then cancels
+    for kind, cls in (("events", "EventsExecutor"), ("single", "SingleThreadedExecutor"),
+                      ("Events", "EventsExecutor")):
         ex = make_executor(kind, context=context)
+        assert type(ex).__name__ == cls, (kind, type(ex))
+        assert ex.context is context
+        assert _one_tick(ex, context) == 1, kind
         ex.shutdown()
-    with pytest.raises(ValueError, match="bogus"):
+    with pytest.raises(ValueError, match=r"executor 'bogus' is not one of: events, single"):
         make_executor("bogus", context=context)
 
 

@@ -16,6 +16,9 @@ import pytest
 from slipctl.domains import claim_domain
 from test.rosutil import wait_for_nodes
 
+# processes: every node as its own process
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parent.parent
 #: The ROS nodes an executable starts.
 NODES = {"controller": ["slip_estimator", "inverse_kinematics", "velocity_compensator",

@@ -4,13 +4,18 @@ recorder; the metrics from the recorded bags, as ``experiment compare --rover`` 
 them.
 
 On the bumped unsymmetrical terrain (bumps under the left wheels at x = 1.9 and 2.7 m),
-for El-Dorado II, the 6-wheel rocker-bogie and the 4-wheel skid-steer:
+for the 6-wheel rocker-bogie and the 4-wheel skid-steer:
 
 * M3 holds v_d within 5 % (the PID of Fig. 8 compensates the slip);
 * M3's slip spread is below M1's (slip-ratio coordination);
 * M2's effective work is at most M1's (equal slip is the energy optimum, Eq. 7-11).
 
-And the steered rovers follow a left arc: the body turns at the commanded yaw rate.
+El-Dorado II's three criteria are test_closed_loop's, which holds them more strongly:
+over the paper's full window (x0 = 1.5-4 m, not these short runs' 1.5-2.9 m), with M1's
+speed equal to v_d (1 - s) and both M2's and M3's slip spread below M1's.
+
+And the steered rovers, El-Dorado II among them, follow a left arc: the body turns at the
+commanded yaw rate.
 
 The skid-steer steers by its wheel speeds alone, also under M1 (see RIGID), and as a
 rigid rover its M2 is nearly its M1: test_skid_steer_m2_is_m1_without_heading_correction
@@ -35,7 +40,11 @@ from slipctl.experiments.engine.result import RunResult
 from slipctl.experiments.engine.runner import run_closed_loop
 from slipctl.experiments.engine.spec import RunSpec
 
-ROVERS = ("eldorado2", "rocker_bogie6", "skid4")
+# closed loop: runs of every shipped rover through the ROS graph
+pytestmark = pytest.mark.slow
+
+#: The straight runs: the rovers other than El-Dorado II (test_closed_loop has its runs).
+ROVERS = ("rocker_bogie6", "skid4")
 STEERED = ("eldorado2", "rocker_bogie6")
 METHODS = ("M1", "M2", "M3")
 V_D = 0.2

@@ -458,7 +458,11 @@ def test_ros2_run_sim_bridge_runs_for_duration_then_exits_0() -> None:
          "-p", "lockstep_timeout:=0.005"],
         capture_output=True, text=True, timeout=60, env=os.environ.copy(), check=False)
     assert proc.returncode == 0, proc.stderr
+    # duration 0.2 s at the default control_rate 100 Hz: 20 periods; nothing commands the
+    # rover on this test's own ROS domain, so every one of them waits its 5 ms, times out
+    # and steps on with the held command, and no command is there to be rejected
     assert "0.20 s simulated" in proc.stderr
+    assert "20 lockstep timeouts, 0 rejected commands" in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr
 
 

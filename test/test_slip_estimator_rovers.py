@@ -19,6 +19,7 @@ from slipctl.ros.convert import encode_command
 from slipctl.ros.paramspec import NodeParameterError
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rover", ["rocker_bogie6", "skid4"])
 def test_estimated_slip_follows_the_true_slip(rover: str) -> None:
     c = Context()

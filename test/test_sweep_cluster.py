@@ -15,9 +15,13 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
+
+# sweep cluster: closed-loop runs on dask clusters
+pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parents[1]
 #: Two runs of 0.5 m on flat ground (2.7 s simulated each), metrics over x = 0.2-0.45 m.
@@ -58,9 +62,21 @@ def test_local_cluster_sweep_leaves_the_checkout_clean(tmp_path: Path) -> None:
     assert "0 runs (2 already done)" in resumed.stderr
     assert rows(table) == got
     # the quick commands that run no closed loop write under out/ too
-    for cmd in (["experiment", "fig2"], ["experiment", "severity", "--report-only"]):
-        res = slipctl(*cmd, cwd=clone)
-        assert res.returncode == 0, (cmd, res.stderr)
+    fig2 = slipctl("experiment", "fig2", cwd=clone)
+    assert fig2.returncode == 0, fig2.stderr
+    assert "written: out/fig2/fig2.md, out/fig2/fig2.png" in fig2.stdout
+    # the paper's power statement holds for all six wheels of its Table 1 (the TE band
+    # does not: docs/results.md)
+    report = (clone / "out" / "fig2" / "fig2.md").read_text()
+    assert "steeper slope past s = 0.4 for 6 of 6" in report
+    assert (clone / "out" / "fig2" / "fig2.png").stat().st_size > 10000
+    severity = slipctl("experiment", "severity", "--report-only", cwd=clone)
+    assert severity.returncode == 0, severity.stderr
+    # --report-only in a fresh clone: the study's report of no runs (nothing simulated),
+    # written to its default folder
+    report = (clone / "out" / "severity" / "severity.md").read_text()
+    assert " 0 in the table, 0 s simulated" in report
+    assert (clone / "out" / "severity" / "severity.png").is_file()
     status = subprocess.run(["git", "status", "--porcelain"], cwd=clone, capture_output=True,
                             text=True, check=True).stdout
     assert status == "", status
@@ -178,9 +194,10 @@ def test_ctrl_c_keeps_what_finished_and_resume_completes(tmp_path: Path) -> None
     args = ["experiment", "sweep", "--terrain", "flat,flat?grade_deg=1,flat?grade_deg=2",
             "--method", "M1", "--x-end", "0.6173", "--no-bags", "--jobs", "1", "--out",
             str(tmp_path)]
-    sweep = subprocess.Popen([sys.executable, "-P", "-m", "slipctl", *args], cwd=tmp_path,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                             start_new_session=True)
+    with _sigint_not_ignored():
+        sweep = subprocess.Popen([sys.executable, "-P", "-m", "slipctl", *args],
+                                 cwd=tmp_path, stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True, start_new_session=True)
     table = tmp_path / "runs.jsonl"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and sweep.poll() is None:
@@ -202,6 +219,24 @@ def test_ctrl_c_keeps_what_finished_and_resume_completes(tmp_path: Path) -> None
     done = slipctl(*args, "--resume", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert len(rows(table)) == 3 and rows(table)[0] == kept[0]
+
+
+@contextmanager
+def _sigint_not_ignored() -> Iterator[None]:
+    """SIGINT caught (not ignored) here while a child starts, so that the child starts
+    with it at its default, as a terminal's shell starts a command, and Python turns it
+    into KeyboardInterrupt: a test run started in the background of a non-interactive
+    shell inherits an ignored SIGINT and would hand it on, and the test's Ctrl-C would
+    never arrive. (A caught signal is reset to the default by exec; an ignored one is
+    inherited.)"""
+    before = signal.getsignal(signal.SIGINT)
+    if before is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        if before is signal.SIG_IGN:
+            signal.signal(signal.SIGINT, before)
 
 
 def _cmdline(d: Path) -> bytes:

@@ -10,6 +10,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+# process: the controller nodes for 3 s in a fresh process
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 
 # In a fresh process (the test session's own process has compiled whatever earlier

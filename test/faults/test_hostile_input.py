@@ -56,6 +56,7 @@ def quat_overflow(msg: Any) -> Any:
     return msg
 
 
+@pytest.mark.slow
 def test_an_overflowing_quaternion_is_dropped_not_fatal(
         ctx: Context, capfd: pytest.CaptureFixture[str]) -> None:
     with controller(ctx, imu=True) as rig:
@@ -70,6 +71,7 @@ def test_an_overflowing_quaternion_is_dropped_not_fatal(
     assert "Traceback" not in err and "RuntimeWarning" not in err
 
 
+@pytest.mark.slow
 def test_one_absurd_twist_changes_nothing(ctx: Context,
                                           capfd: pytest.CaptureFixture[str]) -> None:
     def spike(msg: Any) -> Any:
@@ -91,6 +93,7 @@ def test_one_absurd_twist_changes_nothing(ctx: Context,
     assert "outside +-2 m/s" in capfd.readouterr().err
 
 
+@pytest.mark.slow
 def test_one_absurd_joint_state_leaves_the_slip_estimate_alone(
         ctx: Context, capfd: pytest.CaptureFixture[str]) -> None:
     def spike(msg: Any) -> Any:
@@ -111,6 +114,7 @@ def test_one_absurd_joint_state_leaves_the_slip_estimate_alone(
     assert "wheel speeds (1e+06" in capfd.readouterr().err
 
 
+@pytest.mark.slow
 def test_absurd_cmd_vel_is_refused_and_logged(ctx: Context,
                                               capfd: pytest.CaptureFixture[str]) -> None:
     with controller(ctx) as rig:
@@ -141,6 +145,7 @@ def test_absurd_cmd_vel_is_refused_and_logged(ctx: Context,
     assert "/cmd_vel dropped: /cmd_vel linear.x (1000) m/s is outside +-2 m/s" in err
 
 
+@pytest.mark.slow
 def test_a_stamp_from_the_future_does_not_switch_the_pid_off(
         ctx: Context, capfd: pytest.CaptureFixture[str]) -> None:
     def future(msg: Any) -> Any:

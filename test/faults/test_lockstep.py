@@ -138,6 +138,7 @@ def _graph(ctx: Context) -> tuple[SimBridgeNode, Executor, list[Node]]:
     return b, ex, nodes
 
 
+@pytest.mark.slow
 def test_an_estopped_controller_answers_every_period(ctx: Context) -> None:
     b, ex, nodes = _graph(ctx)
     rtf(b, ex, 50)
@@ -166,6 +167,7 @@ def test_an_estopped_controller_answers_every_period(ctx: Context) -> None:
         n.destroy_node()
 
 
+@pytest.mark.slow
 def test_a_cpu_hog_does_not_change_a_lockstep_run(tmp_path: object) -> None:
     spec = RunSpec(terrain="bumped_unsymmetrical", method="M3", v_d=0.2, x_end=0.9,
                    x_from=0.3, x_to=0.8, t_limit=10.0)

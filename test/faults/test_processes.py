@@ -33,6 +33,9 @@ from test.rosutil import (
 )
 from test.test_node_processes import ros2
 
+# processes: every test starts node processes
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[2]
 BIG, NAN = 1e300, math.nan
 

@@ -18,6 +18,9 @@ from std_msgs.msg import Float64MultiArray
 from test.faults.rig import KP, ROVER, Controller, assert_commands_safe, controller
 from test.rosutil import Collector, ros_context
 
+# closed loop: the controller and the stand-in driver, seconds of wall time each
+pytestmark = pytest.mark.slow
+
 #: P-only M3 residual for slip s (core/control/pid.py): v/v_d = (1-s)(1+kp)/(1+kp(1-s)).
 SLIP = 0.1
 RESIDUAL = (1 - SLIP) * (1 + KP) / (1 + KP * (1 - SLIP))

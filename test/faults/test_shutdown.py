@@ -20,6 +20,7 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+import pytest
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.executors import Executor
@@ -30,6 +31,9 @@ from slipctl.core.rover.preset import load_rover
 from slipctl.ros import topics
 from slipctl.ros.convert import time_from_ns
 from test.rosutil import make_executor, ros_context, spin_for, spin_until
+
+# processes: twenty shutdowns of node processes under traffic
+pytestmark = pytest.mark.slow
 
 #: The publishing executables of one round (the controller holds the other three nodes),
 #: started at once: two rounds (SIGINT, then SIGTERM) of ten make the twenty shutdowns.

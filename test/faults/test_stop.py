@@ -21,6 +21,9 @@ from std_srvs.srv import SetBool
 from test.faults.rig import Controller, Received, controller
 from test.rosutil import ros_context
 
+# closed loop: the controller and the stand-in driver, seconds of wall time each
+pytestmark = pytest.mark.slow
+
 #: One control period of the rig (20 Hz odometry) plus slack for a loaded machine [s]
 #: of wall time; the stop itself does not wait for a period (it is answered on arrival).
 STOP_BOUND = 0.1

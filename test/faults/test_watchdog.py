@@ -16,6 +16,9 @@ from slipctl.ros.timeouts import INPUT_TIMEOUT
 from test.faults.rig import ROVER, Received, assert_commands_safe, controller
 from test.rosutil import ros_context
 
+# closed loop: the controller and the stand-in driver, seconds of wall time each
+pytestmark = pytest.mark.slow
+
 #: input_timeout + watchdog_period (defaults), plus 0.15 s for a loaded machine.
 STOP_BOUND = INPUT_TIMEOUT + 0.05 + 0.15
 #: Under sim time a dead simulator is noticed by its /clock liveliness lease.
