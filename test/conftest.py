@@ -8,7 +8,10 @@ from slipctl.domains import claim_domain
 
 # Before anything imports rclpy: a domain claimed for the whole session (an flock in
 # the temp folder, shared with the experiment batches), so concurrent test processes
-# and the runs they start never see each other.
+# and the runs they start never see each other.  Under pytest-xdist every worker is a
+# process of its own that imports this file, so each worker claims its own domain (the
+# environment it inherits from the controller is overwritten here); the experiment
+# engine's runs claim theirs from the same flock folder.
 _CLAIM = claim_domain()
 os.environ["ROS_DOMAIN_ID"] = str(_CLAIM.domain)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -21,4 +24,7 @@ def pytest_sessionstart(session: object) -> None:
     driver's wall-clock timers) would otherwise take for a fault."""
     from slipctl.ros.warmup import warm_up
 
+    config = getattr(session, "config", None)
+    if config is not None and config.pluginmanager.has_plugin("dsession"):
+        return           # the pytest-xdist controller runs no test: its workers warm up
     warm_up()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -22,6 +23,16 @@ def test_claims_are_exclusive_and_released() -> None:
     assert sorted(x.domain for x in claims) == [150, 151, 152]
     for x in claims:
         x.release()
+
+
+def test_this_test_process_holds_its_domain() -> None:
+    # test/conftest.py claimed ROS_DOMAIN_ID for this process (for each pytest-xdist
+    # worker its own): the claim is held for the whole session, so no other claimant
+    # (another worker, a run of the experiment engine) can take the same domain
+    domain = int(os.environ["ROS_DOMAIN_ID"])
+    assert domain in range(1, 102)
+    with pytest.raises(NoFreeDomainError):
+        claim_domain(range(domain, domain + 1))
 
 
 def test_another_process_sees_the_claim() -> None:

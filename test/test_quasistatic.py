@@ -239,6 +239,7 @@ def test_optimiser_respects_torque_limit(rover: PlanarRover, t_max: float) -> No
     assert abs(opt.state.torque).max() == pytest.approx(t_max, rel=1e-4)  # active
 
 
+@pytest.mark.slow
 def test_optimiser_never_returns_violating_point(rover: PlanarRover) -> None:
     # A COM 1.03 m high on 12 deg: the front's share G cos(a)/2 is less than the slope
     # moment G sin(a) z_G/(2 l) plus the couples' sum(M_R)/(2 l), so F_N1 < 0 at every

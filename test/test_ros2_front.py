@@ -48,6 +48,7 @@ def test_pkg_executables_lists_the_nodes_only() -> None:
     assert not names & {"slipctl", "ros2"}
 
 
+@pytest.mark.slow
 def test_run_console_script_passes_arguments() -> None:
     # the bridge refuses the terrain it is given: the arguments reached it
     out = subprocess.run([*ros2_cmd(), "run", "slipctl", "sim_bridge", "--ros-args", "-p",

@@ -382,6 +382,7 @@ def test_the_bag_tools_resolve_a_shipped_rover_by_name() -> None:
     assert resolve_description("eldorado2").source.startswith("preset")
 
 
+@pytest.mark.slow
 def test_the_docs_table_is_the_commands(tmp_path: Path) -> None:
     from slipctl.cli.rover import rovers_table
 

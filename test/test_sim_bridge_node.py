@@ -452,6 +452,7 @@ def _ros2() -> list[str]:
     return [exe] if exe else [sys.executable, "-m", "slipctl.cli.ros2"]
 
 
+@pytest.mark.slow
 def test_ros2_run_sim_bridge_runs_for_duration_then_exits_0() -> None:
     proc = subprocess.run(
         [*_ros2(), "run", "slipctl", "sim_bridge", "--ros-args", "-p", "duration:=0.2",
@@ -466,6 +467,7 @@ def test_ros2_run_sim_bridge_runs_for_duration_then_exits_0() -> None:
     assert "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow
 def test_bad_parameter_exits_2_with_one_line() -> None:
     proc = subprocess.run(
         [sys.executable, "-m", "sim_bridge.node", "--ros-args", "-p", "use_sim_time:=true"],
