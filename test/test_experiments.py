@@ -12,6 +12,7 @@ from slipctl.experiments.engine.spec import RunSpec, RunSpecError
 from slipctl.experiments.studies.table3 import aggregate, findings, format_table
 
 
+@pytest.mark.slow
 def test_run_command_json(capfd: pytest.CaptureFixture[str], tmp_path: object) -> None:
     # the run uses ROS_DOMAIN_ID: the domain test/conftest.py claimed for this session
     bag = f"{tmp_path}/r.mcap"

@@ -88,7 +88,11 @@ def test_refused_commands_do_not_stall_lockstep(ctx: Context) -> None:
     # timeout (which made it ~0.01x real time before)
     assert rejected >= 3 * (PERIODS // 3) - 3
     assert timeouts <= 3
-    assert max(slow) >= 0.8 * max(fast), (slow, fast)
+    # nor a part of it: a period of wall cost c at the valid runs' real-time factor
+    # 0.01 s / c, with a wait w added, runs at c / (c + w) of it; a refused command
+    # that waited even 3 periods' worth (w = 3 c) would give 0.25. (The bound is loose
+    # for a machine busy with other work: 0.8 failed at a load average of 13 on 2 cores.)
+    assert max(slow) >= 0.25 * max(fast), (slow, fast)
     ex.shutdown()
     for n in (b, answerer):
         n.destroy_node()
