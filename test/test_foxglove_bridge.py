@@ -21,12 +21,12 @@ from slipctl.bag.decoding import msgdefs
 from slipctl.experiments.engine.runner import RatioCommander
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove import tfmsg
-from test.support.tf import decode_tf
 from slipctl.foxglove.bridge import FoxgloveBridge
 from slipctl.foxglove.frames import by_child, compose
 from slipctl.nodes.slip_estimator import SlipEstimatorNode
 from slipctl.ros.entry import make_executor
 from test.rosutil import ros_context
+from test.support.tf import decode_tf
 from test.wsclient import SUBPROTOCOL, FoxgloveTestClient, wait_for
 
 TERRAIN = "bumped_unsymmetrical"
