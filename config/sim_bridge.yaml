@@ -25,7 +25,7 @@ sim_bridge:
     mode: lockstep                # lockstep: wait for each period's wheel command | realtime: wall-clock pacing
     rate_factor: 1.0              # realtime mode: wall-clock speed-up
     lockstep_timeout: 1.0         # s of WALL time: longest lockstep wait for a wheel command, then step on with the held one
-    input_timeout: 0.5            # s of SIM time: the wheels stop when the last valid wheel command is older
+    command_timeout: 0.5          # s of SIM time: the wheels stop when the last valid wheel command is older
     duration: 0.0                 # s of sim time to run, then exit 0; 0: until Ctrl-C
 
     # --- sim-only truth under /sim/ (the controller never subscribes to it)

@@ -224,7 +224,7 @@ def test_command_holds_through_bad_ones_until_the_timeout_then_wheels_stop(
         ctx: Context) -> None:
     # valid 2 rad/s for the first 20 periods (last one received at sim time 0.19 s),
     # then NaN commands only
-    bridge = make_bridge(ctx, lockstep_timeout=0.002, input_timeout=0.305)
+    bridge = make_bridge(ctx, lockstep_timeout=0.002, command_timeout=0.305)
     commander = Commander(lambda k, m: [2.0] * 4 if k < 20 else [math.nan] * 4,
                           context=ctx)
     ex = executor(ctx, bridge, commander)
@@ -475,7 +475,7 @@ def test_params_file_holds_every_parameter_at_its_default() -> None:
     import rclpy
     import yaml
 
-    from sim_bridge.node import param_specs
+    from sim_bridge.params import param_specs
 
     path = ROOT / "config" / "sim_bridge.yaml"
     listed = yaml.safe_load(path.read_text())["sim_bridge"]["ros__parameters"]

@@ -28,6 +28,8 @@ from slipctl.cli.experiment_opts import (
     refuse_unreachable,
     rover_from,
 )
+from slipctl.core.control.modes import METHODS as CONTROL_METHODS
+from slipctl.experiments.engine.spec import METHODS
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -77,7 +79,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     run.add_argument("--terrain", default="bumped_unsymmetrical",
                      help="terrain of config/terrains.yaml, optionally with family "
                           "parameters: 'bumped_unsymmetrical?h_scale=2&grade_deg=5'")
-    run.add_argument("--method", default="M3", help="M1, M2, M3, SLIP_FF or RATIO")
+    run.add_argument("--method", default="M3", help=", ".join(METHODS[:-1]) + " or RATIO")
     run.add_argument("--seed", type=int, help="terrain seed (random terrain)")
     run.add_argument("--v-d", type=positive_float, default=0.2, help="v_d [m/s]")
     run.add_argument("--ratio", type=positive_float, default=1.0,
@@ -103,7 +105,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                     help="repeat the random-terrain runs over N seeds (seed, seed+1, ...) "
                          "and report mean and spread")
     t3.add_argument("--v-d", type=positive_float, default=0.2, help="v_d [m/s] (default 0.2)")
-    t3.add_argument("--methods", default="M1,M2,M3,SLIP_FF", help="comma list")
+    t3.add_argument("--methods", default=",".join(CONTROL_METHODS), help="comma list")
     t3.add_argument("--terrains", default="bumped_unsymmetrical,random_rough",
                     help="comma list")
     t3.add_argument("--bags", default="bags/table3", help="bag folder (default bags/table3)")

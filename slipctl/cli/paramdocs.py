@@ -22,7 +22,7 @@ NODES = {
     "velocity_compensator": "slipctl.nodes.velocity_compensator",
     "wheel_command_mux": "slipctl.nodes.wheel_command_mux",
     "path_follower": "slipctl.nodes.path_follower",
-    "sim_bridge": "sim_bridge.node",
+    "sim_bridge": "sim_bridge.params",
 }
 SECTION = "parameters"
 #: The document holding the tables (in the source tree).

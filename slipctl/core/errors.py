@@ -9,6 +9,28 @@ bare ValueError, so a programming error still surfaces as a traceback.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 
 class DomainError(ValueError):
     """An input that breaks a domain rule; the message names it and its value."""
+
+
+LEVELS = ("info", "warn", "error")
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One reason for a throttled log line, returned by a core object (never logged in
+    the core): ``key`` the kind of problem (the throttling key), ``text`` the line,
+    ``level`` one of :data:`LEVELS`.  The node hands it to its
+    :class:`slipctl.ros.logs.ProblemLog` (:meth:`~slipctl.ros.logs.ProblemLog.report`).
+    """
+
+    key: str
+    text: str
+    level: str = "warn"
+
+    def __post_init__(self) -> None:
+        if self.level not in LEVELS:
+            raise DomainError(f"problem level {self.level!r} is not one of {LEVELS}")

@@ -30,6 +30,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from slipctl.core import stamps
 from slipctl.core.control.modes import TargetSet
 from slipctl.core.errors import DomainError
+from slipctl.core.inputs.odometry import OdomSample, check_motion
 from slipctl.core.inputs.plausibility import InputLimits, check_components
 from slipctl.core.kinematics.rotations import (
     QUATERNION_NORM_TOLERANCE,
@@ -65,30 +66,6 @@ def time_from_ns(ns: int) -> Time:
 # ----------------------------------------------------------------------- odometry
 
 
-@dataclass(frozen=True)
-class OdomSample:
-    """What the nodes use of nav_msgs/Odometry.
-
-    Attributes
-    ----------
-    position : body position in the odom frame [m]
-    quaternion : orientation (x, y, z, w) [-], unit length
-    R : the same orientation as a rotation matrix base_link -> odom (3, 3) [-], read-only
-    v_body : linear velocity in base_link (the child frame) [m/s]
-    w_body : angular velocity in base_link [rad/s]
-    stamp : header stamp [s]
-    stamp_ns : header stamp [ns]
-    """
-
-    position: tuple[float, float, float]
-    quaternion: tuple[float, float, float, float]
-    R: FloatArray
-    v_body: tuple[float, float, float]
-    w_body: tuple[float, float, float]
-    stamp: float
-    stamp_ns: int
-
-
 def odometry_values(data: bytes | memoryview) -> tuple[int, tuple[float, ...]] | None:
     """``(stamp [ns], 13 floats: position, quaternion, linear, angular)`` straight from a
     serialized little-endian nav_msgs/Odometry (~2 us against ~40 us for rclpy's
@@ -96,13 +73,13 @@ def odometry_values(data: bytes | memoryview) -> tuple[int, tuple[float, ...]] |
     return cdr.odometry(data)
 
 
-def odom_sample(msg: Odometry | bytes, limits: InputLimits) -> OdomSample:
-    """Unpack and check an Odometry message (a message object, or its serialized bytes
-    from a raw subscription).
+def odometry(msg: Odometry | bytes) -> OdomSample:
+    """Unpack an Odometry message (a message object, or its serialized bytes from a raw
+    subscription); the plausibility checks are the intake's
+    (:class:`slipctl.core.inputs.odometry.OdometryIntake`).
 
-    Raises MessageError (non-finite content, an orientation that is not a unit
-    quaternion, a truncated message) or ImplausibleInputError (position or twist
-    beyond ``limits``).
+    Raises MessageError: non-finite content, an orientation that is not a unit
+    quaternion, a truncated message.
     """
     if isinstance(msg, bytes):
         ns, vals, unit, R = _odometry_checked(msg)      # one decode for all the nodes
@@ -110,12 +87,22 @@ def odom_sample(msg: Odometry | bytes, limits: InputLimits) -> OdomSample:
         if isinstance(msg, memoryview):
             msg = bytes(msg)
         ns, vals, unit, R = _odometry_unpacked(msg)
-    pos, vb, wb = vals[0:3], vals[7:10], vals[10:13]
-    check_components("odometry position", pos, limits.max_position, "m")
-    check_components("odometry linear velocity", vb, limits.max_body_speed, "m/s")
-    check_components("odometry angular velocity", wb, limits.max_body_rate, "rad/s")
-    return OdomSample(position=pos, quaternion=unit, R=R, v_body=vb,  # type: ignore[arg-type]
-                      w_body=wb, stamp=ns * 1e-9, stamp_ns=ns)  # type: ignore[arg-type]
+    return OdomSample(position=vals[0:3], quaternion=unit, R=R,  # type: ignore[arg-type]
+                      v_body=vals[7:10], w_body=vals[10:13],  # type: ignore[arg-type]
+                      stamp=ns * 1e-9, stamp_ns=ns)
+
+
+def odom_sample(msg: Odometry | bytes, limits: InputLimits) -> OdomSample:
+    """:func:`odometry`, checked against ``limits``
+    (:func:`slipctl.core.inputs.odometry.check_motion`).
+
+    Raises MessageError (non-finite content, an orientation that is not a unit
+    quaternion, a truncated message) or ImplausibleInputError (position or twist
+    beyond ``limits``).
+    """
+    sample = odometry(msg)
+    check_motion(sample, limits)
+    return sample
 
 
 _Unpacked = tuple[int, tuple[float, ...], tuple[float, float, float, float], FloatArray]

@@ -16,6 +16,8 @@ from collections.abc import Callable
 
 from rclpy.node import Node
 
+from slipctl.core.errors import Problem
+
 #: Seconds between two log lines of the same kind of problem.
 THROTTLE = 2.0
 _NUMBERS = re.compile(r"[-+]?(?:\d[\d.]*(?:e[-+]?\d+)?|nan|inf)")
@@ -78,6 +80,15 @@ class ProblemLog:
         if line is not None:
             self._logger.info(line)
         return line is not None
+
+
+    def report(self, problem: Problem | None) -> bool:
+        """Log a core object's :class:`~slipctl.core.errors.Problem` at its level
+        (None: nothing); whether a line was logged."""
+        if problem is None:
+            return False
+        log = {"info": self.info, "warn": self.warn, "error": self.error}[problem.level]
+        return log(problem.key, problem.text)
 
 
 def ros_seconds(node: Node) -> float:

@@ -52,7 +52,15 @@ class Mode(Enum):
             return cls(key)
         except ValueError:
             raise ParameterError(f"unknown wheel command mode {text!r}; allowed: "
-                             f"{', '.join(m.value for m in cls)}") from None
+                                 f"{', '.join(m.value for m in cls)}") from None
+
+
+#: The command laws, written once: the mux's ``method`` choices and the experiments'
+#: controller methods are these names.
+METHODS: tuple[str, ...] = tuple(m.value for m in Mode)
+#: What each law does (the mux's ``method`` parameter description).
+METHOD_HELP = ("command law: M1 equal speeds, M2 equal slip (IK of v_d), M3 equal slip + "
+               "PID (IK of v_c), SLIP_FF Eq. 12 with estimated slips")
 
 
 @dataclass(frozen=True)

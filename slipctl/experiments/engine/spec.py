@@ -18,10 +18,12 @@ from pathlib import PurePath
 from typing import Any
 
 from sim_bridge.terrain_family import parse_terrain
+from slipctl.core.control.modes import METHODS as CONTROL_METHODS
 from slipctl.core.errors import DomainError
 from slipctl.core.rover.params import ParameterError
 
-METHODS = ("M1", "M2", "M3", "SLIP_FF", "RATIO")
+#: The controller graph's laws and RATIO (fixed front/rear wheel speed ratio, Fig. 7).
+METHODS = (*CONTROL_METHODS, "RATIO")
 #: The paper measures between x0 = 1.5 m and 4 m (Table 3).
 X_FROM, X_TO = 1.5, 4.0
 #: Fields that say where and how a run is executed, not what it is (not in the key).

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from slipctl.core.control.modes import METHODS as CONTROL_METHODS
 from slipctl.experiments.engine.cluster import EngineOptions, run_specs
 from slipctl.experiments.engine.outputs import Outputs
 from slipctl.experiments.engine.progress import Progress
@@ -25,7 +26,8 @@ from slipctl.experiments.engine.table import ResultTable
 from slipctl.experiments.studies.fig12 import fig12_plots
 
 TERRAINS = {"bumped": "bumped_unsymmetrical", "random": "random_rough"}
-METHODS = ("M1", "M2", "M3", "SLIP_FF")
+#: Table 3's rows: every law of the controller graph.
+METHODS = CONTROL_METHODS
 #: The paper's Table 3: (effective work [J], time [s]) for x0 from 1.5 m to 4 m.
 PAPER = {
     "bumped_unsymmetrical": {"M1": (387.5, 13.26), "M2": (384.6, 13.06), "M3": (385.8, 9.52)},

@@ -1,0 +1,156 @@
+"""The wheel command mux's path after the law: guard -> steering limit -> rate limiter.
+
+:class:`CommandPath` takes the law's wheel speeds and steering angles
+(:func:`slipctl.core.control.modes.command`) and makes the command the driver gets:
+
+1. :class:`~slipctl.core.control.modes.NonFiniteGuard`: a wheel command with a NaN or
+   inf is replaced by zeros (an error);
+2. the steering rule, :func:`saturate_steering` (below): a steering vector that is not
+   ``s`` finite values is refused and the last one held (an error); one beyond the
+   limit is saturated to it (a warning: the inverse kinematics already saturates by
+   the same limit, so only a foreign or misconfigured source gets here);
+3. :class:`~slipctl.core.control.modes.RateLimiter`, advanced by the targets' stamps
+   (:class:`~slipctl.core.inputs.timing.SampleClock`): a first stamp, a stamp that
+   goes back or a pause longer than ``restart_gap`` restarts the ramps from standstill.
+
+:meth:`CommandPath.stop` is the stop of the stop rule (zeros at once, no ramp; the
+next command ramps from standstill).  The reasons for the node's throttled log come
+back as :class:`~slipctl.core.errors.Problem` records; nothing here logs.
+
+The steering limit, one rule for the controller and the driver: a steering angle
+beyond the limit is *saturated* to it, never refused, as ros2_control's joint limiters
+saturate a position command (refusing would hold an older angle, further from what
+was asked than the limit is).  The limit of each steered wheel is the smaller of the
+``steering_limit`` parameter and its URDF joint's (:func:`steering_limits`); the
+inverse kinematics' kernel saturates its targets by it, the mux saturates what it
+sends by it, and the simulated driver saturates what it receives by its joints' own
+(:func:`slipctl.core.control.modes.command_vector` with ``limit``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from slipctl.core.control.modes import (
+    NonFiniteGuard,
+    RateLimiter,
+    RateLimits,
+    command_vector,
+)
+from slipctl.core.errors import DomainError, Problem
+from slipctl.core.inputs.timing import SampleClock
+
+FloatArray = NDArray[np.float64]
+
+
+def steering_limits(limit: float, joint_limits: Sequence[float] | None = None
+                    ) -> float | FloatArray:
+    """The steering limit [rad] of each steered wheel: the ``steering_limit`` parameter
+    ``limit`` capped by the joints' own ``joint_limits`` [rad] (None: the parameter
+    alone, a scalar)."""
+    if joint_limits is None:
+        return float(limit)
+    return np.minimum(float(limit), np.asarray(joint_limits, dtype=float))
+
+
+def saturate_steering(delta: ArrayLike, limit: float | ArrayLike) -> tuple[FloatArray, bool]:
+    """``delta`` [rad] saturated to ``+-limit`` [rad] (scalar or per wheel), and whether
+    any angle was beyond it: the one steering rule (module docstring)."""
+    d = np.asarray(delta, dtype=float)
+    lim = np.asarray(limit, dtype=float)
+    over = bool(np.any(np.abs(d) > lim))
+    return (np.minimum(np.maximum(d, -lim), lim) if over else d), over
+
+
+@dataclass(frozen=True)
+class PathOutput:
+    """One :meth:`CommandPath.run`: the wheel command ``omega`` [rad/s] (n,), the
+    steering command ``steer`` [rad] (s,) and the reasons to log."""
+
+    omega: FloatArray
+    steer: FloatArray
+    problems: tuple[Problem, ...] = ()
+
+
+class CommandPath:
+    """Guard, steering rule and rate limiter for ``n`` wheels, ``s`` of them steered.
+
+    Parameters
+    ----------
+    n, s : int
+        Wheel and steered-wheel counts.
+    limits : RateLimits
+        Wheel speed and acceleration limits.
+    steering_limit : float or array_like (s,)
+        Steering limit [rad] (:func:`steering_limits`).
+    restart_gap : float
+        A pause between the targets' stamps longer than this [s] restarts the ramps.
+    """
+
+    def __init__(self, n: int, s: int, limits: RateLimits,
+                 steering_limit: float | ArrayLike, restart_gap: float) -> None:
+        self.n, self.s = n, s
+        self.zeros = np.zeros(n)
+        self.steering_limit = steering_limit
+        self._guard = NonFiniteGuard(n, fallback="zero")
+        self._limiter = RateLimiter(limits, n)
+        self._stamps = SampleClock(restart_gap)
+        self._steer = np.zeros(s)
+
+    @property
+    def limits(self) -> RateLimits:
+        """The wheel limits in force."""
+        return self._limiter.limits
+
+    @limits.setter
+    def limits(self, limits: RateLimits) -> None:
+        """New wheel limits; the ramp goes on from the last output."""
+        limiter = RateLimiter(limits, self.n)
+        limiter.reset(self._limiter.output)
+        self._limiter = limiter
+
+    @property
+    def restart_gap(self) -> float:
+        """The pause [s] that restarts the ramps."""
+        return self._stamps.max_gap
+
+    @restart_gap.setter
+    def restart_gap(self, gap: float) -> None:
+        self._stamps.max_gap = float(gap)
+
+    def stop(self) -> FloatArray:
+        """Stop: the wheel command is zeros now, and the next ramps start from standstill;
+        returns the zeros [rad/s]."""
+        self._limiter.reset(self.zeros)
+        self._stamps.reset()
+        return self.zeros
+
+    def run(self, omega: ArrayLike, delta: ArrayLike, stamp: float) -> PathOutput:
+        """The driver's command for the law's wheel speeds ``omega`` [rad/s] and steering
+        ``delta`` [rad] of the targets stamped ``stamp`` [s]."""
+        problems = []
+        guarded = self._guard.update(omega)
+        if not guarded.ok:
+            problems.append(Problem("non-finite", "non-finite wheel command "
+                                    f"{np.asarray(omega).tolist()!r} refused: zeros sent",
+                                    "error"))
+        try:
+            steer = command_vector(delta, self.s, "steering targets")
+        except DomainError as exc:
+            problems.append(Problem("steering", f"{exc}: steering held", "error"))
+        else:
+            steer, over = saturate_steering(steer, self.steering_limit)
+            if over:
+                problems.append(Problem(
+                    "steering-limit", f"steering targets {np.asarray(delta).tolist()!r} "
+                    f"rad clipped to +-{np.max(self.steering_limit):g} rad"))
+            self._steer = steer
+        step = self._stamps.advance(stamp)
+        if step.restart:
+            self._limiter.reset(self.zeros)            # (re)start ramps from standstill
+        return PathOutput(self._limiter.update(guarded.command, step.dt), self._steer,
+                          tuple(problems))

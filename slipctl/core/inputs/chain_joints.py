@@ -1,0 +1,175 @@
+"""A rover's chain joints at one odometry stamp: the one pairing rule of the nodes.
+
+The inverse kinematics and the slip estimator both evaluate a rover's chains
+(:class:`slipctl.core.kinematics.general.ChainKinematics`) at an odometry sample, so
+both need the chain joints' angles and rates of that instant, and the estimator the
+wheel speeds too.  :class:`ChainJointReader` answers both from a
+:class:`slipctl.core.inputs.joints.JointHistory`, by one rule:
+
+* **angles**: each chain joint's sample nearest the odometry stamp, if within the
+  sync tolerance [s]; every angle finite and within ``max_joint_angle``, else no
+  state (the :class:`~slipctl.core.errors.Problem` names the joints and why);
+* **rates**: from the same samples, *per joint*: a missing, non-finite or
+  implausible rate (beyond ``max_joint_rate``) counts as 0.  This is the chain rule
+  both nodes already used; the preset path's all-or-nothing rocker rule (one
+  missing rate dropped every rate, one implausible rate refused the whole state) is
+  not kept: the rates enter Eq. 15-17 only as a correction, a steering joint
+  snapping to a new angle moves faster than any suspension, and one joint without a
+  rate sensor must not cost the others theirs or stop the rover;
+* **wheel speeds** (the estimator): the encoders' velocity nearest the stamp within
+  the tolerance; a wheel that sends no velocity (empty or NaN: position-only
+  encoders) gets the least-squares slope of its positions over ``rate_window``;
+  scaled to rad/s and within ``max_wheel_speed``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipctl.core.errors import DomainError, Problem
+from slipctl.core.inputs.joints import JointHistory, JointPick, joint_mismatch
+from slipctl.core.inputs.plausibility import InputLimits, check_components
+
+FloatArray = NDArray[np.float64]
+
+
+class _Table(Protocol):
+    n_joints: int
+
+
+class _Kinematics(Protocol):
+    @property
+    def table(self) -> _Table: ...
+
+
+class _ChainRover(Protocol):
+    """What :meth:`ChainJointReader.of` reads of a driven rover."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def kinematics(self) -> _Kinematics: ...
+    @property
+    def chain_joints(self) -> Sequence[str]: ...
+    @property
+    def chain_index(self) -> Sequence[int]: ...
+    @property
+    def wheel_joints(self) -> Sequence[str]: ...
+    @property
+    def other_joints(self) -> Sequence[str]: ...
+
+
+@dataclass(frozen=True)
+class ChainState:
+    """The kinematics' full joint vectors at one stamp: ``q`` [rad, m] and ``q_dot``
+    [rad/s, m/s] (n,), the joints off the chains (wheel spin, fixed) at 0."""
+
+    q: FloatArray
+    q_dot: FloatArray
+
+
+@dataclass(frozen=True)
+class ChainJointReader:
+    """The pairing rule (module docstring) for one rover.
+
+    Attributes
+    ----------
+    rover : the rover's name (in the reasons).
+    chain_joints : the joints whose angles and rates the chains read.
+    chain_index : their places in the kinematics' joint vector of ``n_joints``.
+    n_joints : length of the kinematics' joint vector.
+    wheel_joints : the wheel joints (encoders).
+    other_joints : the rover's other joints a driver may send too.
+    tolerance : a joint's sample is used if within this of the stamp [s].
+    limits : the plausibility bounds.
+    """
+
+    rover: str
+    chain_joints: tuple[str, ...]
+    chain_index: tuple[int, ...]
+    n_joints: int
+    wheel_joints: tuple[str, ...] = ()
+    other_joints: tuple[str, ...] = ()
+    tolerance: float = 0.02
+    limits: InputLimits = field(default_factory=InputLimits)
+
+    @classmethod
+    def of(cls, rover: _ChainRover, tolerance: float, limits: InputLimits
+           ) -> ChainJointReader:
+        """The reader of a driven rover (:class:`slipctl.core.rover.driven.DrivenRover`)."""
+        return cls(rover.name, tuple(rover.chain_joints), tuple(rover.chain_index),
+                   int(rover.kinematics.table.n_joints), tuple(rover.wheel_joints),
+                   tuple(rover.other_joints), float(tolerance), limits)
+
+    def __post_init__(self) -> None:
+        if len(self.chain_index) != len(self.chain_joints):
+            raise DomainError(f"chain joints {self.chain_joints!r} and their places "
+                              f"{self.chain_index!r} differ in length")
+        if not (math.isfinite(self.tolerance) and self.tolerance >= 0.0):
+            raise DomainError(f"sync tolerance {self.tolerance!r} s must be finite and >= 0")
+
+    @property
+    def required(self) -> tuple[str, ...]:
+        """Every joint the driver must send: the wheels and the chain joints."""
+        return self.wheel_joints + tuple(j for j in self.chain_joints
+                                         if j not in self.wheel_joints)
+
+    def mismatch(self, joints: JointHistory) -> str:
+        """What is wrong with the joint names received for this rover, or ``""``
+        (:func:`slipctl.core.inputs.joints.joint_mismatch`)."""
+        return joint_mismatch(self.required, joints.names, self.other_joints)
+
+    def _unavailable(self, what: str, pick: JointPick, names: Sequence[str], at: float
+                     ) -> Problem:
+        return Problem(f"missing-{what}", f"{what} unavailable: "
+                       f"{', '.join(pick.unavailable(names))} (no finite value within "
+                       f"{self.tolerance:g} s of the odometry stamp {at:.3f} s)")
+
+    def state(self, joints: JointHistory, at: float) -> ChainState | Problem:
+        """The chain state at the odometry stamp ``at`` [s], or why there is none."""
+        mismatch = self.mismatch(joints)
+        if mismatch:
+            return Problem("mismatch", f"joint states do not fit rover {self.rover}: "
+                           f"{mismatch}", "error")
+        names, tol = self.chain_joints, self.tolerance
+        pos = joints.pick(names, "position", at=at, tolerance=tol)
+        if not pos.complete:
+            return self._unavailable("joint angles", pos, names, at)
+        try:
+            check_components("joint angles", pos.values, self.limits.max_joint_angle, "rad")
+        except DomainError as exc:
+            return Problem("implausible-joints", f"implausible joint state: {exc}")
+        rates = joints.pick(names, "velocity", at=at, tolerance=tol).values
+        q, q_dot = np.zeros(self.n_joints), np.zeros(self.n_joints)
+        idx = list(self.chain_index)
+        q[idx] = pos.values
+        top = self.limits.max_joint_rate
+        q_dot[idx] = [v if math.isfinite(v) and abs(v) <= top else 0.0 for v in rates]
+        return ChainState(q, q_dot)
+
+    def wheel_speeds(self, joints: JointHistory, at: float, rate_window: float,
+                     factor: float = 1.0) -> tuple[float, ...] | Problem:
+        """The wheels' encoder speeds [rad/s] at ``at`` [s]: the driver's velocity
+        times ``factor`` (its unit to rad/s), or the slope of its positions over
+        ``rate_window`` [s] where it sends none; or why there are none."""
+        wheels = self.wheel_joints
+        omega = joints.pick(wheels, "velocity", at=at, tolerance=self.tolerance)
+        if not omega.complete:          # position-only encoders: differentiate
+            rate = joints.slope(wheels, at, 0.5 * rate_window)
+            omega = JointPick(tuple(v if math.isfinite(v) else r for v, r in
+                                    zip(omega.values, rate.values, strict=True)),
+                              omega.stamps, ())
+        if not omega.complete:
+            return self._unavailable("wheel speeds", omega, wheels, at)
+        speeds = tuple(factor * v for v in omega.values)
+        try:
+            check_components("wheel speeds", speeds, self.limits.max_wheel_speed, "rad/s")
+        except DomainError as exc:
+            return Problem("implausible-joints", f"implausible joint state: {exc}")
+        return speeds

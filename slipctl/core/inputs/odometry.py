@@ -1,0 +1,132 @@
+"""One odometry intake for every node that reads the body motion (docs/safety.md).
+
+The inverse kinematics, the velocity compensator, the path follower and the slip
+estimator each take ``/odom`` through an :class:`OdometryIntake`: the message is
+converted (a converter the node passes in, e.g. :func:`slipctl.ros.convert.odometry`),
+then checked the one way: every value finite and within the plausibility bounds
+(:class:`slipctl.core.inputs.plausibility.InputLimits`), the stamp not ahead of the
+node's clock by more than ``max_stamp_lead``, optionally a position that does not jump
+further than the rover can move (:class:`~slipctl.core.inputs.plausibility.PositionGate`),
+and the stamp's order against the last accepted sample (a stamp that goes back means
+the source restarted; the sample is taken and flagged).  A refused sample comes back
+with the reason as a :class:`~slipctl.core.errors.Problem` for the node's throttled
+log; nothing here logs or reads a clock.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipctl.core.errors import DomainError, Problem
+from slipctl.core.inputs.plausibility import (
+    InputLimits,
+    PositionGate,
+    check_components,
+    check_stamp,
+)
+
+
+@dataclass(frozen=True)
+class OdomSample:
+    """What the nodes use of one body-motion sample (nav_msgs/Odometry and the like).
+
+    Attributes
+    ----------
+    position : body position in the odom frame [m]
+    quaternion : orientation (x, y, z, w) [-], unit length
+    R : the same orientation as a rotation matrix base_link -> odom (3, 3) [-], read-only
+    v_body : linear velocity in base_link (the child frame) [m/s]
+    w_body : angular velocity in base_link [rad/s]
+    stamp : header stamp [s]
+    stamp_ns : header stamp [ns]
+    """
+
+    position: tuple[float, float, float]
+    quaternion: tuple[float, float, float, float]
+    R: NDArray[np.float64]
+    v_body: tuple[float, float, float]
+    w_body: tuple[float, float, float]
+    stamp: float
+    stamp_ns: int
+
+
+def check_motion(sample: OdomSample, limits: InputLimits, what: str = "odometry") -> None:
+    """Raise :class:`~slipctl.core.inputs.plausibility.ImplausibleInputError` unless the
+    position [m] and the body twist [m/s, rad/s] of ``sample`` are finite and within
+    ``limits``; ``what`` names the source in the message."""
+    check_components(f"{what} position", sample.position, limits.max_position, "m")
+    check_components(f"{what} linear velocity", sample.v_body, limits.max_body_speed, "m/s")
+    check_components(f"{what} angular velocity", sample.w_body, limits.max_body_rate,
+                     "rad/s")
+
+
+@dataclass(frozen=True)
+class Intake:
+    """One :meth:`OdometryIntake.take`: the accepted ``sample`` (None: refused, and
+    ``problem`` says why), and ``went_back``: its stamp is behind the last accepted
+    one (the source restarted)."""
+
+    sample: OdomSample | None
+    problem: Problem | None = None
+    went_back: bool = False
+
+
+class OdometryIntake:
+    """The checks of one node's odometry input (see the module docstring).
+
+    Parameters
+    ----------
+    convert : callable
+        ``convert(msg)`` -> :class:`OdomSample`; raises a DomainError for a message it
+        cannot convert (truncated, non-finite, not a unit quaternion).
+    limits : InputLimits
+        The plausibility bounds (settable: the node's parameters may change).
+    what : str
+        The input's name in the reasons ("odometry", "twist").
+    key : str
+        The throttling key of a refused sample.
+    gate : bool
+        Also refuse positions that jump further than the rover can move, until the jump
+        persists (:class:`~slipctl.core.inputs.plausibility.PositionGate`).
+    """
+
+    def __init__(self, convert: Callable[[Any], OdomSample], limits: InputLimits, *,
+                 what: str = "odometry", key: str = "odom", gate: bool = False) -> None:
+        self._convert = convert
+        self.what, self.key = what, key
+        self._gate = PositionGate(limits) if gate else None
+        self._limits = limits
+        self._last_ns: int | None = None
+
+    @property
+    def limits(self) -> InputLimits:
+        """The plausibility bounds in force."""
+        return self._limits
+
+    @limits.setter
+    def limits(self, limits: InputLimits) -> None:
+        self._limits = limits
+        if self._gate is not None:
+            self._gate.limits = limits
+
+    def take(self, msg: Any, now: float) -> Intake:
+        """Convert and check ``msg`` at the node's clock ``now`` [s]."""
+        try:
+            sample = self._convert(msg)
+            check_motion(sample, self._limits, self.what)
+            check_stamp(self.what, sample.stamp, now, self._limits)
+            believable = self._gate is None or self._gate.accept(sample.stamp,
+                                                                 sample.position)
+        except DomainError as exc:
+            return Intake(None, Problem(self.key, f"{self.what} dropped: {exc}"))
+        if not believable:
+            return Intake(None, Problem("jump", f"{self.what} position {sample.position} m "
+                                        "jumps further than the rover can move: dropped "
+                                        "until it persists"))
+        last, self._last_ns = self._last_ns, sample.stamp_ns
+        return Intake(sample, None, last is not None and sample.stamp_ns < last)
