@@ -73,13 +73,13 @@ class SimBridgeNode(Node):
                                                            on_change=self._on_change)}
         self._log = ProblemLog(self)
         self.add_on_set_parameters_callback(self._refuse_sim_time)
-        config, self._n_steps = bridge_config(p)
+        config, rover, self._n_steps = bridge_config(p)
         self._period = 1.0 / p["control_rate"]
         try:
             self._world = SimWorld(config)
         except ParameterError as exc:
             raise NodeParameterError(f"sim_bridge: {exc}") from exc
-        rover, seed = config.rover, int(p["seed"])
+        seed = int(p["seed"])
         self._noise = conv.OdomNoise(p["odom_noise_linear"], p["odom_noise_angular"],
                                      max(seed, 0))
         self._mode = p["mode"].lower()

@@ -83,8 +83,9 @@ def param_specs(rover: SimRover | None = None) -> list[ParamSpec]:
     ]
 
 
-def bridge_config(p: Mapping[str, Any]) -> tuple[SimConfig, int]:
-    """The world the parameters ``p`` describe and the physics steps per control period;
+def bridge_config(p: Mapping[str, Any]) -> tuple[SimConfig, SimRover, int]:
+    """The world the parameters ``p`` describe, its rover and the physics steps per
+    control period;
     NodeParameterError naming the parameter (the rover file, rates that are not whole
     multiples, joint names that are not the rover's)."""
     ratio = p["physics_rate"] / p["control_rate"]
@@ -107,4 +108,4 @@ def bridge_config(p: Mapping[str, Any]) -> tuple[SimConfig, int]:
     return SimConfig(terrain=p["terrain"], seed=None if seed < 0 else seed, rover=rover,
                      dt=1.0 / p["physics_rate"], contact=p["contact"],
                      start_x=p["start_x"], start_y=p["start_y"],
-                     start_yaw=p["start_yaw"]), round(ratio)
+                     start_yaw=p["start_yaw"]), rover, round(ratio)

@@ -32,10 +32,13 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from slipctl.core.control.command_path import steering_limits
 from slipctl.core.control.modes import TargetSet
 from slipctl.core.errors import DomainError
+from slipctl.core.inputs.chain_joints import ChainJointReader, ChainState
 from slipctl.core.inputs.joints import JointHistory, joint_mismatch
-from slipctl.core.inputs.plausibility import check_components, check_stamp
+from slipctl.core.inputs.odometry import OdometryIntake, OdomSample
+from slipctl.core.inputs.plausibility import check_components
 from slipctl.core.inputs.rockers import RockerStateError, rockers_at
 from slipctl.core.kinematics.inverse import command_targets
 from slipctl.core.kinematics.tree import contact_normals
@@ -44,11 +47,10 @@ from slipctl.core.rover.preset import load_rover
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import (
-    OdomSample,
     decode_twist_stamped,
     encode_targets,
     joint_arrays,
-    odom_sample,
+    odometry,
     twist_values,
     vector,
 )
@@ -69,7 +71,7 @@ from slipctl.ros.rover_source import (
     load_rover_param,
     rover_spec,
 )
-from slipctl.ros.timeouts import INPUT_TIMEOUT, input_timeout_spec, sync_tolerance_spec
+from slipctl.ros.timeouts import input_timeout_spec, max_odom_lag_spec, sync_tolerance_spec
 from slipctl.ros.warmup import ready_kernels
 
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_joint_angle",
@@ -88,10 +90,11 @@ def param_specs() -> list[ParamSpec]:
         steering_limit_spec(rover),
         ParamSpec("compensate_slip_angle", False,
                   "subtract the estimated slip angles beta_i (Eq. 18) from the steering"),
-        input_timeout_spec(what="/cmd_vel (then v_d = 0) or odometry"),
-        # rockers move slowly and a command is answered at once: the last rocker
-        # sample of the input timeout serves (the estimator pairs samples: 0.02 s)
-        sync_tolerance_spec(INPUT_TIMEOUT),
+        input_timeout_spec(what="/cmd_vel (then v_d = 0)"),
+        max_odom_lag_spec(),
+        # joints move slowly and a command is answered at once: the last joint sample
+        # of a quarter second serves (the estimator pairs samples: 0.02 s)
+        sync_tolerance_spec(0.25),
         *limit_specs(*LIMITS),
     ]
 
@@ -105,9 +108,11 @@ class InverseKinematicsNode(Node):
         self._geom = geometry_from(self._p)
         self._limits = limits_from(self._p)
         self._log = ProblemLog(self)
+        self._intake = OdometryIntake(odometry, self._limits)
         ready_kernels(self)                 # not at the first message
         self._rockers = tuple(self._p["rocker_joints"])
         self._rover: DrivenRover | None = None
+        self._chain: ChainJointReader | None = None
         self._n_wheels, self._n_steering = 4, 4
         self._joints = JointHistory()
         self._odom: deque[OdomSample] = deque(maxlen=ODOM_HISTORY)
@@ -139,6 +144,8 @@ class InverseKinematicsNode(Node):
     def _use(self, rover: DrivenRover) -> None:
         """Drive ``rover`` from now on (any chain, Eq. 14-18)."""
         self._rover = rover
+        self._chain = ChainJointReader.of(rover, float(self._p["sync_tolerance"]),
+                                          self._limits)
         self._n_wheels, self._n_steering = rover.n_wheels, rover.n_steering
         self._beta = np.zeros(rover.n_wheels)
         self._last_delta = np.zeros(rover.n_steering)
@@ -147,6 +154,10 @@ class InverseKinematicsNode(Node):
         new = {**self._p, **changed}
         limits = limits_from(new)                      # raises before anything changes
         self._p, self._limits = new, limits
+        self._intake.limits = limits
+        if self._rover is not None:
+            self._chain = ChainJointReader.of(self._rover, float(new["sync_tolerance"]),
+                                              limits)
         self._subscribe_beta(bool(new["compensate_slip_angle"]))
 
     def _subscribe_beta(self, on: bool) -> None:
@@ -168,17 +179,15 @@ class InverseKinematicsNode(Node):
         self._nominal_rx.mark()
 
     def _on_odom(self, msg: bytes) -> None:
-        try:
-            sample = odom_sample(msg, self._limits)
-            check_stamp("odometry", sample.stamp, ros_seconds(self), self._limits)
-        except DomainError as exc:
-            self._log.warn("odom", f"odometry dropped: {exc}")
+        got = self._intake.take(msg, ros_seconds(self))
+        if got.sample is None:
+            self._log.report(got.problem)
             return
-        if self._odom and sample.stamp_ns < self._odom[-1].stamp_ns:
+        if got.went_back:
             self._odom.clear()                    # the source restarted
-        self._odom.append(sample)
+        self._odom.append(got.sample)
         pending = self._pending
-        if pending is not None and pending[0] <= sample.stamp_ns:
+        if pending is not None and pending[0] <= got.sample.stamp_ns:
             self._pending = None
             self._compute(*pending)
 
@@ -234,7 +243,7 @@ class InverseKinematicsNode(Node):
         odom = self._odom_at(stamp)
         if odom is None:
             return None, "no odometry sample at or before the command's stamp"
-        if (stamp - odom.stamp_ns) * 1e-9 > timeout:
+        if (stamp - odom.stamp_ns) * 1e-9 > float(p["max_odom_lag"]):
             return None, f"odometry stale: {(stamp - odom.stamp_ns) * 1e-9:.3f} s old"
         if self._rover is not None:
             return self._chain_targets(self._rover, odom, v_c, yaw_c)
@@ -282,29 +291,14 @@ class InverseKinematicsNode(Node):
                        yaw_c: float) -> tuple[TargetSet | None, str]:
         """:meth:`_targets` for a rover file's rover (any chain)."""
         p = self._p
-        mismatch = joint_mismatch(rover.required_joints, self._joints.names,
-                                  rover.other_joints)
-        if mismatch:
-            return None, f"joint states do not fit rover {rover.name}: {mismatch}"
-        tol = float(p["sync_tolerance"])
-        pos = self._joints.pick(rover.chain_joints, "position", at=odom.stamp, tolerance=tol)
-        if not pos.complete:
-            return None, (f"joint angles unavailable: "
-                          f"{', '.join(pos.unavailable(rover.chain_joints))} (no finite "
-                          f"position within {tol:g} s of the odometry stamp "
-                          f"{odom.stamp:.3f} s)")
-        try:
-            check_components("joint angles", pos.values, self._limits.max_joint_angle, "rad")
-        except DomainError as exc:
-            return None, f"implausible joint state: {exc}"
-        # rates where the driver sends them; a missing or implausible one counts as 0 (a
-        # steering joint snapping to a new angle moves faster than any suspension)
-        rates = self._joints.pick(rover.chain_joints, "velocity", at=odom.stamp,
-                                  tolerance=tol).values
-        q, q_dot = rover.joint_vectors(pos.values, rates, self._limits.max_joint_rate)
+        assert self._chain is not None
+        state = self._chain.state(self._joints, odom.stamp)
+        if not isinstance(state, ChainState):
+            return None, state.text
+        q, q_dot = state.q, state.q_dot
         v_d, yaw_d = (self._nominal if not self._nominal_rx.stale(float(p["input_timeout"]))
                       else (0.0, 0.0))
-        limit = np.minimum(float(p["steering_limit"]), rover.steering_limits)
+        limit = steering_limits(float(p["steering_limit"]), rover.steering_limits)
         kw: dict[str, Any] = dict(
             w_body=odom.w_body, q_dot=q_dot,
             beta=self._beta if p["compensate_slip_angle"] else None,

@@ -6,7 +6,7 @@ odometry pose along its heading, at ``speed`` with heading correction; publishes
 ``/cmd_vel`` (geometry_msgs/Twist) once per odometry message and ``~/done``
 (std_msgs/Bool, latched) when the end is reached.  Odometry poses are checked
 against the plausibility bounds and a position that jumps further than the rover
-can move is refused until it persists (:class:`slipctl.core.inputs.plausibility.PositionGate`),
+can move is refused until it persists (:class:`slipctl.core.inputs.odometry.OdometryIntake`),
 so one bad sample cannot end or divert the mission.  Fail-safe rules: docs/safety.md.
 
 With ``rover:=FILE`` (a rover file or a shipped rover's name, as the controller nodes
@@ -28,12 +28,11 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import Bool
 
 from slipctl.core.control.path_follow import PathFollower, PathFollowerParams, straight_line
-from slipctl.core.errors import DomainError
-from slipctl.core.inputs.plausibility import PositionGate, check_stamp
+from slipctl.core.inputs.odometry import OdometryIntake
 from slipctl.core.kinematics.rotations import rpy_from_rotation
 from slipctl.core.rover.top_speed import SpeedError, unreachable
 from slipctl.ros import topics
-from slipctl.ros.convert import make_twist, odom_sample
+from slipctl.ros.convert import make_twist, odometry
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
@@ -77,7 +76,7 @@ class PathFollowerNode(Node):
                 "x0, y0, x1, y1, ... (an even count of at least 4)")
         self._waypoints = np.reshape(wp, (-1, 2)) if len(wp) >= 4 else None
         self._limits = limits_from(self._p)
-        self._gate = PositionGate(self._limits)
+        self._intake = OdometryIntake(odometry, self._limits, gate=True)
         self._log = ProblemLog(self)
         self._follower: PathFollower | None = None
         self._done = False
@@ -108,21 +107,15 @@ class PathFollowerNode(Node):
             raise SpeedError(problem)
         limits = limits_from(new)
         self._p, self._limits = new, limits
-        self._gate.limits = limits
+        self._intake.limits = limits
         if self._follower is not None:
             self._follower.params = params
 
     def _on_odom(self, msg: bytes) -> None:
-        try:
-            odom = odom_sample(msg, self._limits)
-            check_stamp("odometry", odom.stamp, ros_seconds(self), self._limits)
-            believable = self._gate.accept(odom.stamp, odom.position)
-        except DomainError as exc:
-            self._log.warn("odom", f"odometry dropped: {exc}")
-            return
-        if not believable:
-            self._log.warn("jump", f"odometry position {odom.position} m jumps further than "
-                           "the rover can move: dropped until it persists")
+        got = self._intake.take(msg, ros_seconds(self))
+        odom = got.sample
+        if odom is None:
+            self._log.report(got.problem)
             return
         yaw = rpy_from_rotation(odom.R)[2]
         x, y = odom.position[0], odom.position[1]

@@ -23,7 +23,6 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -36,8 +35,10 @@ from slipctl.core.control.slip_estimation import (
     SlipEstimator,
     SlipEstimatorParams,
 )
-from slipctl.core.errors import DomainError
+from slipctl.core.errors import DomainError, Problem
+from slipctl.core.inputs.chain_joints import ChainJointReader, ChainState
 from slipctl.core.inputs.joints import JointHistory, JointPick, joint_mismatch
+from slipctl.core.inputs.odometry import OdometryIntake, OdomSample
 from slipctl.core.inputs.plausibility import check_components, check_stamp
 from slipctl.core.inputs.pose_rate import PoseDifferentiator, PoseRateParams
 from slipctl.core.inputs.rockers import RockerStateError, rockers_at
@@ -48,7 +49,7 @@ from slipctl.core.rover.driven import DrivenRover
 from slipctl.core.rover.preset import load_rover
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
-from slipctl.ros.convert import OdomSample, float_array, joint_arrays, odom_sample
+from slipctl.ros.convert import float_array, joint_arrays, odometry
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.motion import MOTION_TYPES, motion_sample, pose_values, twist_sample
@@ -65,7 +66,7 @@ from slipctl.ros.rover_source import (
     DescriptionWatch,
     load_rover_param,
 )
-from slipctl.ros.timeouts import input_timeout_spec, sync_tolerance_spec
+from slipctl.ros.timeouts import joint_history_spec, restart_gap_spec, sync_tolerance_spec
 from slipctl.ros.warmup import ready_kernels
 
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_wheel_speed",
@@ -107,7 +108,8 @@ def param_specs() -> list[ParamSpec]:
         ParamSpec("rate_window", 0.1, "wheel speeds of joints that send no velocity (empty "
                   "or NaN) are the slope of their positions over +- half this [s]",
                   lo=0.001, hi=2.0),
-        input_timeout_spec(what="odometry (a longer pause restarts the filter)"),
+        restart_gap_spec("the slip filter (between odometry stamps)"),
+        joint_history_spec(),
         *limit_specs(*LIMITS),
     ]
 
@@ -128,16 +130,20 @@ class SlipEstimatorNode(Node):
         self._kin: ChainKinematics | None = None
         self._r_s = float(p["shearing_radius"])
         self._driven: DrivenRover | None = None
+        self._chain: ChainJointReader | None = None
         if p["rover"]:
             self._use_rover(str(p["rover"]))
         self._estimator = self._make_estimator()
         self._speed_factor = WheelSpeedScale(str(p["wheel_speed_unit"]),
                                              float(p["gear_ratio"]),
                                              float(p["ticks_per_rev"])).factor
-        self._stamps = SampleClock(float(p["input_timeout"]))
+        self._stamps = SampleClock(float(p["restart_gap"]))
         self._log = ProblemLog(self)
+        self._intakes = {"odometry": OdometryIntake(odometry, self._limits),
+                         "twist": OdometryIntake(lambda m: twist_sample(m, self._limits),
+                                                 self._limits, what="twist", key="twist")}
         ready_kernels(self)                 # not at the first message
-        self._joints = JointHistory(horizon=max(0.5, 4.0 * float(p["input_timeout"])))
+        self._joints = JointHistory(horizon=float(p["joint_history"]))
         self._pending: deque[OdomSample] = deque(maxlen=MAX_PENDING)
         self._pub_slip = self.create_publisher(Float64MultiArray, "~/slip", 10)
         self._pub_beta = self.create_publisher(Float64MultiArray, "~/slip_angle", 10)
@@ -175,6 +181,12 @@ class SlipEstimatorNode(Node):
         self._chain_joints = rover.chain_joints
         self._required = rover.required_joints
         self._r_s = rover.r_s
+        self._chain = self._chain_reader()
+
+    def _chain_reader(self) -> ChainJointReader | None:
+        rover = self._driven
+        return (None if rover is None else
+                ChainJointReader.of(rover, float(self._p["sync_tolerance"]), self._limits))
 
     def _on_description(self, rover: DrivenRover) -> None:
         self._use_model(rover)
@@ -197,24 +209,24 @@ class SlipEstimatorNode(Node):
         estimator = self._make_estimator(new)       # raises before anything changes
         limits = limits_from(new)
         self._p, self._estimator, self._limits = new, estimator, limits
-        self._stamps = SampleClock(float(new["input_timeout"]))
+        for intake in self._intakes.values():
+            intake.limits = limits
+        self._chain = self._chain_reader()
+        self._stamps = SampleClock(float(new["restart_gap"]))
 
     def _on_odom(self, msg: bytes) -> None:
-        self._take("odometry", "odom", odom_sample, msg)
+        self._take(self._intakes["odometry"], msg)
 
     def _on_twist(self, msg: bytes) -> None:
-        self._take("twist", "twist", twist_sample, msg)
+        self._take(self._intakes["twist"], msg)
 
-    def _take(self, what: str, kind: str, convert: Callable[[bytes, Any], OdomSample],
-              msg: bytes) -> None:
+    def _take(self, intake: OdometryIntake, msg: bytes) -> None:
         """A motion message converted, checked, queued for its joint samples."""
-        try:
-            sample = convert(msg, self._limits)
-            check_stamp(what, sample.stamp, ros_seconds(self), self._limits)
-        except DomainError as exc:
-            self._log.warn(kind, f"{what} dropped: {exc}")
+        got = intake.take(msg, ros_seconds(self))
+        if got.sample is None:
+            self._log.report(got.problem)
             return
-        self._pending.append(sample)
+        self._pending.append(got.sample)
         self._estimate()
 
     def _on_pose(self, msg: bytes) -> None:
@@ -303,30 +315,15 @@ class SlipEstimatorNode(Node):
 
     def _estimate_chain(self, odom: OdomSample) -> None:
         """:meth:`_estimate_one` for a rover file's rover (any chain)."""
-        assert self._kin is not None
-        tol = float(self._p["sync_tolerance"])
-        omega = self._wheel_speeds(odom.stamp, tol)
-        pos = self._joints.pick(self._chain_joints, "position", at=odom.stamp,
-                                tolerance=tol)
-        if not self._complete((("wheel speeds", omega, self._wheels),
-                               ("joint angles", pos, self._chain_joints)), tol, odom.stamp):
+        chain = self._chain
+        assert chain is not None
+        speeds = chain.wheel_speeds(self._joints, odom.stamp, float(self._p["rate_window"]),
+                                    self._speed_factor)
+        state = chain.state(self._joints, odom.stamp) if isinstance(speeds, tuple) else speeds
+        if not isinstance(state, ChainState):
+            self._log.report(Problem(state.key, f"no slip estimate: {state.text}",
+                                     state.level))
             return
-        # joint rates where the driver sends them (empty or NaN count as 0)
-        rates = self._joints.pick(self._chain_joints, "velocity", at=odom.stamp,
-                                  tolerance=tol).values
-        lim = self._limits
-        try:
-            wheel_speeds = tuple(self._speed_factor * v for v in omega.values)
-            check_components("wheel speeds", wheel_speeds, lim.max_wheel_speed, "rad/s")
-            check_components("joint angles", pos.values, lim.max_joint_angle, "rad")
-        except DomainError as exc:
-            self._log.warn("implausible-joints", f"no slip estimate: {exc}")
-            return
-        n = self._kin.table.n_joints
-        q, q_dot = np.zeros(n), np.zeros(n)
-        q[self._chain_index] = pos.values
-        q_dot[self._chain_index] = [v if math.isfinite(v) and abs(v) <= lim.max_joint_rate
-                                    else 0.0 for v in rates]
         step = self._stamps.advance(odom.stamp)
         if step.kind is StepKind.REPEAT:
             return
@@ -335,8 +332,8 @@ class SlipEstimatorNode(Node):
         estimator = self._estimator
         assert isinstance(estimator, ChainSlipEstimator)
         self._update_and_publish(estimator.update, R=odom.R, v_body=odom.v_body,
-                                 omega_body=odom.w_body, q=q, omega_wheels=wheel_speeds,
-                                 dt=step.dt, q_dot=q_dot)
+                                 omega_body=odom.w_body, q=state.q, omega_wheels=speeds,
+                                 dt=step.dt, q_dot=state.q_dot)
 
     def _update_and_publish(self, update: Callable[..., SlipEstimate], **kw: Any) -> None:
         """Fold one measurement in (``update(**kw)``) and publish the new estimate."""

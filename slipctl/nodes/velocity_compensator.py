@@ -9,7 +9,9 @@ once per new ``/cmd_vel`` (``trigger: cmd_vel``, a strict chain for lockstep run
 yaw rate by ``v_c / v_d`` (:func:`slipctl.core.control.pid.curvature_yaw_rate`), so a
 turn keeps its commanded radius under slip.  The PID advances by the time
 between odometry stamps (:class:`slipctl.core.inputs.timing.SampleClock`): a stamp that
-goes back or a pause longer than ``input_timeout`` restarts it.  Fail-safe rules:
+goes back or a pause longer than ``restart_gap`` restarts it; a ``/cmd_vel`` older than
+``input_timeout`` (the stop rule's age) counts as v_d = 0.  Odometry is taken through
+:class:`slipctl.core.inputs.odometry.OdometryIntake`.  Fail-safe rules:
 docs/safety.md.
 """
 
@@ -23,16 +25,16 @@ from rclpy.node import Node
 
 from slipctl.core.control.pid import PidParams, VelocityCompensator, curvature_yaw_rate
 from slipctl.core.errors import DomainError
-from slipctl.core.inputs.plausibility import check_stamp
+from slipctl.core.inputs.odometry import OdometryIntake, OdomSample
 from slipctl.core.inputs.timing import SampleClock, StepKind
 from slipctl.ros import topics
-from slipctl.ros.convert import OdomSample, make_twist_stamped, odom_sample, twist_values
+from slipctl.ros.convert import make_twist_stamped, odometry, twist_values
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import Freshness
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from
-from slipctl.ros.timeouts import input_timeout_spec
+from slipctl.ros.timeouts import input_timeout_spec, restart_gap_spec
 
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_stamp_lead")
 #: ROS parameter -> PidParams field.
@@ -49,8 +51,8 @@ def param_specs() -> list[ParamSpec]:
                   "keeps its commanded radius under slip (false: the yaw rate passes "
                   "through, as in the paper's straight runs)"),
         ParamSpec("trigger", "odom", "what runs one PID step", choices=("odom", "cmd_vel")),
-        input_timeout_spec(what="/cmd_vel (then v_d = 0; a longer odometry pause restarts "
-                           "the PID)"),
+        input_timeout_spec(what="/cmd_vel (then v_d = 0)"),
+        restart_gap_spec("the PID (between odometry stamps)"),
         *limit_specs(*LIMITS),
     ]
 
@@ -63,7 +65,8 @@ class VelocityCompensatorNode(Node):
         self._p = declare_parameters(self, param_specs(), on_change=self._on_change)
         self._pid = VelocityCompensator(self._pid_params())
         self._limits = limits_from(self._p)
-        self._stamps = SampleClock(float(self._p["input_timeout"]))
+        self._stamps = SampleClock(float(self._p["restart_gap"]))
+        self._intake = OdometryIntake(odometry, self._limits)
         self._log = ProblemLog(self)
         self._v_d = 0.0
         self._yaw_rate = 0.0
@@ -86,7 +89,8 @@ class VelocityCompensatorNode(Node):
         pid = VelocityCompensator(self._pid_params(new))   # raises on e.g. v_min >= v_max
         limits = limits_from(new)
         self._p, self._pid, self._limits = new, pid, limits
-        self._stamps = SampleClock(float(new["input_timeout"]))
+        self._intake.limits = limits
+        self._stamps = SampleClock(float(new["restart_gap"]))
 
     def _on_cmd(self, msg: Twist | bytes) -> None:
         try:
@@ -99,15 +103,13 @@ class VelocityCompensatorNode(Node):
             self._step(self._odom)
 
     def _on_odom(self, msg: bytes) -> None:
-        try:
-            sample = odom_sample(msg, self._limits)
-            check_stamp("odometry", sample.stamp, ros_seconds(self), self._limits)
-        except DomainError as exc:
-            self._log.warn("odom", f"odometry dropped: {exc}")
+        got = self._intake.take(msg, ros_seconds(self))
+        if got.sample is None:
+            self._log.report(got.problem)
             return
-        self._odom = sample
+        self._odom = got.sample
         if self._p["trigger"] == "odom":
-            self._step(sample)
+            self._step(got.sample)
 
     def _step(self, odom: OdomSample) -> None:
         """One PID step on odometry sample ``odom``; feedforward only without a new one."""

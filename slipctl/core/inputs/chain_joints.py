@@ -40,7 +40,8 @@ FloatArray = NDArray[np.float64]
 
 
 class _Table(Protocol):
-    n_joints: int
+    @property
+    def n_joints(self) -> int: ...
 
 
 class _Kinematics(Protocol):
