@@ -16,7 +16,8 @@ slip_estimator:
     motion_type: odometry       # odometry | pose (motion capture) | twist (visual odometry): docs/bags.md
     pose_window: 0.1            # s, motion_type pose: causal least-squares window of the poses
     rate_window: 0.1            # s, position-only encoders: slope of the positions over this
-    input_timeout: 0.25         # s, a longer odometry pause restarts the filter
+    restart_gap: 0.25           # s, a longer pause between odometry stamps restarts the filter
+    joint_history: 1.0          # s, joint samples kept; odometry this far ahead stops waiting for them
 velocity_compensator:
   ros__parameters:
     enabled: true               # false = method M2 passthrough
@@ -29,13 +30,15 @@ velocity_compensator:
     v_max: 0.5                  # m/s
     keep_curvature: false       # true: yaw rate x v_c / v_d, a turn keeps its radius under slip
     trigger: odom               # odom | cmd_vel
-    input_timeout: 0.25         # s, /cmd_vel older than this: v_d = 0
+    input_timeout: 0.25         # s, /cmd_vel older than this: v_d = 0 (the stop rule's age)
+    restart_gap: 0.25           # s, a longer pause between odometry stamps restarts the PID
 inverse_kinematics:
   ros__parameters:
     steering_limit: 1.2         # rad
     compensate_slip_angle: false
-    input_timeout: 0.25         # s
-    sync_tolerance: 0.25        # s, rocker sample nearest the odometry stamp, at most this far
+    input_timeout: 0.25         # s, /cmd_vel older than this: v_d = 0 (the stop rule's age)
+    max_odom_lag: 0.25          # s, a command stamped further past its odometry sample: no targets
+    sync_tolerance: 0.25        # s, joint sample nearest the odometry stamp, at most this far
 wheel_command_mux:
   ros__parameters:
     method: M3                  # M1 | M2 | M3 | SLIP_FF
@@ -45,6 +48,7 @@ wheel_command_mux:
     slip_min: -0.5              # Eq. 12 law
     slip_max: 0.6
     input_timeout: 0.25         # s: the watchdog stops the wheels after this (docs/safety.md)
+    restart_gap: 0.25           # s, a longer pause between the targets' stamps restarts the ramps
 path_follower:
   ros__parameters:
     speed: 0.1                  # m/s
