@@ -1,27 +1,18 @@
 """``wheel_command_mux``: the command law in force (M1, M2, M3, Eq. 12) to the driver.
 
-Once per ``/inverse_kinematics/wheel_targets`` it applies the law of ``method``
-(switchable at run time; :func:`slipctl.core.control.modes.command`), then the command
-path of :class:`slipctl.core.control.command_path.CommandPath` (non-finite guard,
-the steering rule, the speed and acceleration limits advancing by the targets'
-stamps, restarted after a stop or a pause longer than ``restart_gap``), and publishes
-``/steering_position_controller/commands`` then ``/wheel_velocity_controller/commands``.
-Every targets message is answered, with a stop when the law cannot run, tagged with
-the odometry stamp it belongs to (:func:`slipctl.ros.convert.encode_command`), so a
-lockstep driver steps on at once.
-
-Whether to stop is the one rule, :func:`slipctl.core.control.stop.stop_reasons`: an
-e-stop (``~/estop``, std_srvs/SetBool, latched), a ``/cmd_vel`` of zero (obeyed on its
-arrival), a ROS clock that jumped back, targets (and, for SLIP_FF, slip estimates)
-older than ``input_timeout`` by the clock rules of :mod:`slipctl.ros.freshness`, or a
-simulated clock ``input_timeout`` behind the driver's stamps.  A watchdog on the
-steady clock asks it every ``watchdog_period``.  Fail-safe rules: docs/safety.md.
-
-Any rover (docs/rovers.md): with ``rover:=FILE``, or the driver's
-``/robot_description`` (:mod:`slipctl.ros.rover_source`), the mux commands that
-rover's wheels and steered wheels, with its r_s, and caps ``omega_max`` and
-``steering_limit`` at the URDF's joint limits.  A rover without steering gets no
-steering command.
+Per ``/inverse_kinematics/wheel_targets``: the law of ``method`` (switchable at run
+time; :func:`slipctl.core.control.modes.command`), then the command path
+(:class:`slipctl.core.control.command_path.CommandPath`: guard, steering rule, speed
+and acceleration limits by the targets' stamps), published on
+``/steering_position_controller/commands`` then ``/wheel_velocity_controller/commands``
+tagged with the targets' odometry stamp, so a lockstep driver steps on at once.  Every
+targets message is answered, with a stop when the one stop rule
+(:func:`slipctl.core.control.stop.stop_reasons`, facts from
+:class:`slipctl.ros.freshness.StopFacts`) says so: ``~/estop``, a zero ``/cmd_vel``
+(obeyed on arrival), a clock jumping back, inputs older than ``input_timeout``.  A
+steady-clock watchdog asks it every ``watchdog_period``.  Any rover (docs/rovers.md):
+its wheels, steered wheels and r_s, ``omega_max`` and ``steering_limit`` capped at its
+URDF's joint limits.  Fail-safe rules: docs/safety.md.
 """
 
 from __future__ import annotations
@@ -36,23 +27,10 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
+from slipctl.core.control import modes
 from slipctl.core.control.command_path import CommandPath, steering_limits
-from slipctl.core.control.modes import (
-    METHOD_HELP,
-    METHODS,
-    Mode,
-    RateLimits,
-    SlipLimits,
-    command,
-    command_vector,
-)
-from slipctl.core.control.stop import (
-    COMMANDED,
-    ClockStepWatch,
-    StopInputs,
-    asks_standstill,
-    stop_reasons,
-)
+from slipctl.core.control.modes import Mode, RateLimits, SlipLimits
+from slipctl.core.control.stop import COMMANDED, asks_standstill
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.plausibility import InputLimits
 from slipctl.core.rover.driven import DrivenRover
@@ -60,8 +38,8 @@ from slipctl.core.rover.preset import load_rover
 from slipctl.ros import topics
 from slipctl.ros.convert import WATCHDOG, decode_targets, encode_command, twist_values, vector
 from slipctl.ros.entry import run_nodes
-from slipctl.ros.freshness import ClockLiveliness, Freshness
-from slipctl.ros.logs import ProblemLog, ros_seconds
+from slipctl.ros.freshness import StopFacts
+from slipctl.ros.logs import ProblemLog
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import shearing_radius_spec, steering_limit_spec
 from slipctl.ros.rover_source import DescriptionWatch, load_rover_param, rover_spec
@@ -78,7 +56,7 @@ def param_specs() -> list[ParamSpec]:
     return [
         rover_spec(),
         shearing_radius_spec(rover),
-        ParamSpec("method", "M3", METHOD_HELP, choices=METHODS),
+        ParamSpec("method", "M3", modes.METHOD_HELP, choices=modes.METHODS),
         ParamSpec.from_field(RateLimits, "omega_max", default=rover.omega_max),
         ParamSpec.from_field(RateLimits, "alpha_max", default=rover.alpha_max),
         steering_limit_spec(rover),
@@ -103,15 +81,9 @@ class WheelCommandMuxNode(Node):
         self._configure(DrivenRover.from_model(load_rover_param(
             "wheel_command_mux", str(self._p["rover"]))) if self._p["rover"] else None)
         self._log, self._held = ProblemLog(self), ProblemLog(self, period=10.0)
-        self._sim_time = bool(self.get_parameter("use_sim_time").value)
-        live = (ClockLiveliness(self, float(self._p["clock_lease_max"])) if self._sim_time
-                else None)
-        self._fresh = {k: Freshness(self, self._sim_time, live)
-                       for k in ("targets", "slip", "cmd_vel")}
+        self._facts = StopFacts(self, float(self._p["clock_lease_max"]))
+        self._fresh = self._facts.fresh
         self._yaw_d = 0.0                          # the latest /cmd_vel yaw rate [rad/s]
-        self._targets_stamp = 0.0                  # stamp [s] of the last targets
-        self._clock_watch = ClockStepWatch(ros_seconds(self))
-        self._estop = self._standstill = False     # standstill: /cmd_vel asks to stand
         self._stopped = True
         self._pub_wheels = self.create_publisher(Float64MultiArray, topics.WHEEL_COMMANDS, 10)
         self._pub_steer = self.create_publisher(Float64MultiArray, topics.STEERING_COMMANDS,
@@ -169,7 +141,7 @@ class WheelCommandMuxNode(Node):
 
     def _on_slip(self, msg: Float64MultiArray | bytes) -> None:
         try:
-            self._slip = command_vector(vector(msg, self._n, "estimated slips"), self._n,
+            self._slip = modes.command_vector(vector(msg, self._n, "estimated slips"), self._n,
                                         "estimated slips", limit=1.0)
         except DomainError as exc:
             self._log.warn("slip", f"slip estimate dropped: {exc}")
@@ -181,32 +153,26 @@ class WheelCommandMuxNode(Node):
             v_d, yaw_rate = twist_values(msg, _ANY_COMMAND)
         except DomainError:
             return                    # refused and logged by the nodes that steer by it
-        self._standstill = asks_standstill(v_d, yaw_rate)
+        self._facts.standstill = asks_standstill(v_d, yaw_rate)
         self._yaw_d = yaw_rate                     # a skid-steer's M1 steers by it
         self._fresh["cmd_vel"].mark()
-        if self._standstill:
+        if self._facts.standstill:
             self._watchdog()
 
     def _on_estop(self, request: SetBool.Request, response: SetBool.Response
                   ) -> SetBool.Response:
-        self._estop = bool(request.data)
-        if self._estop:
+        self._facts.estop = bool(request.data)
+        if self._facts.estop:
             self._stop("e-stop", tag=WATCHDOG, commanded=True)
         response.success = True
-        response.message = "e-stop engaged" if self._estop else "e-stop released"
+        response.message = "e-stop engaged" if self._facts.estop else "e-stop released"
         self.get_logger().warning(response.message)
         return response
 
     def _faults(self, no_targets: str = "") -> tuple[str, ...]:
         """Why the law must not run now (empty: it may), by the stop rule."""
-        now, timeout = ros_seconds(self), float(self._p["input_timeout"])
-        inputs = ("targets", "slip") if self._mode is Mode.SLIP_FF else ("targets",)
-        driver = self._sim_time and self._fresh["targets"].received
-        return stop_reasons(StopInputs(
-            timeout=timeout, estop=self._estop, standstill=self._standstill,
-            clock_fault=self._clock_watch.update(now),
-            stale={name: self._fresh[name].stale(timeout) for name in inputs},
-            no_targets=no_targets, lead=self._targets_stamp - now if driver else None))
+        needs = ("targets", "slip") if self._mode is Mode.SLIP_FF else ("targets",)
+        return self._facts.faults(float(self._p["input_timeout"]), needs, no_targets)
 
     def _stop(self, why: str, tag: int, commanded: bool = False) -> None:
         self._pub_wheels.publish(encode_command(self._path.stop(), tag, out=self._msg_wheels))
@@ -236,7 +202,7 @@ class WheelCommandMuxNode(Node):
             self._log.warn("targets", f"wheel targets dropped: {exc}")
             return
         self._fresh["targets"].mark()
-        self._targets_stamp = tm.stamp_ns * 1e-9
+        self._facts.targets_stamp = tm.stamp_ns * 1e-9
         no_targets = "the inverse kinematics has no targets" if tm.targets is None else ""
         if self._stop_if(self._faults(no_targets), tag=tm.stamp_ns) or tm.targets is None:
             return                                   # an answer: the driver steps on
@@ -245,13 +211,13 @@ class WheelCommandMuxNode(Node):
         yaw = (self._yaw_d if lateral is not None and not self._fresh["cmd_vel"].stale(
             float(self._p["input_timeout"])) else 0.0)
         try:
-            target, delta = command(self._mode, tm.targets, r_s=self._r_s, slips=self._slip,
-                                    limits=self._slip_limits, yaw_rate=yaw, lateral=lateral,
-                                    spin=rover.spin if rover is not None else None)
+            target, delta = modes.command(self._mode, tm.targets, r_s=self._r_s, slips=self._slip,
+                                          limits=self._slip_limits, yaw_rate=yaw, lateral=lateral,
+                                          spin=rover.spin if rover is not None else None)
         except DomainError as exc:
             self._stop(f"no command: {exc}", tag=tm.stamp_ns)
             return
-        out = self._path.run(target, delta, self._targets_stamp)
+        out = self._path.run(target, delta, self._facts.targets_stamp)
         for problem in out.problems:
             self._log.report(problem)
         self._stopped = False

@@ -28,7 +28,7 @@ from rclpy.node import Node
 from rclpy.qos import LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from slipctl.core.control.stop import Arrival, staleness
+from slipctl.core.control.stop import Arrival, ClockStepWatch, StopInputs, staleness, stop_reasons
 from slipctl.ros import topics
 from slipctl.ros.logs import ros_seconds
 
@@ -138,3 +138,34 @@ class Freshness:
         live = self._liveliness
         return staleness(self.arrival(), timeout, sim_time=self.sim_time,
                          clock_gone=None if live is None else live.gone)
+
+
+class StopFacts:
+    """What the stop rule (:func:`slipctl.core.control.stop.stop_reasons`) looks at, for
+    the wheel command mux: the arrival of its ``inputs`` (:class:`Freshness`, with the
+    /clock liveliness under ``use_sim_time``, accepting leases up to ``clock_lease``
+    [s]), the ROS clock's steps back, the e-stop, a standstill /cmd_vel and the stamp
+    [s] of the latest targets; :meth:`faults` gathers them at one instant."""
+
+    def __init__(self, node: Node, clock_lease: float,
+                 inputs: tuple[str, ...] = ("targets", "slip", "cmd_vel")) -> None:
+        self._node = node
+        self.sim_time = bool(node.get_parameter("use_sim_time").value)
+        live = ClockLiveliness(node, clock_lease) if self.sim_time else None
+        self.fresh = {k: Freshness(node, self.sim_time, live) for k in inputs}
+        self._clock_watch = ClockStepWatch(ros_seconds(node))
+        self.estop = False
+        self.standstill = False                   # the latest /cmd_vel asks to stand
+        self.targets_stamp = 0.0                  # stamp [s] of the latest targets
+
+    def faults(self, timeout: float, needs: tuple[str, ...], no_targets: str = ""
+               ) -> tuple[str, ...]:
+        """Why the law must not run now (empty: it may), with ``needs`` the inputs the
+        law in force needs fresh within ``timeout`` [s] (``input_timeout``)."""
+        now = ros_seconds(self._node)
+        driver = self.sim_time and self.fresh["targets"].received
+        return stop_reasons(StopInputs(
+            timeout=timeout, estop=self.estop, standstill=self.standstill,
+            clock_fault=self._clock_watch.update(now),
+            stale={name: self.fresh[name].stale(timeout) for name in needs},
+            no_targets=no_targets, lead=self.targets_stamp - now if driver else None))
