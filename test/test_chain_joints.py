@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from slipctl.core.errors import Problem
-from slipctl.core.inputs.chain_joints import ChainJointReader, ChainState
+from slipctl.core.inputs.chain_joints import ChainJointReader, ChainState, OdometryWait
 from slipctl.core.inputs.joints import JointHistory
+from slipctl.core.inputs.odometry import OdomSample
 from slipctl.core.inputs.plausibility import InputLimits
 
 NAN = math.nan
@@ -85,3 +87,32 @@ def test_implausible_wheel_speeds_are_refused() -> None:
     h = history((1.0, {"w1": (0.0, 40.0), "w2": (0.0, 1.0)}))
     p = READER.wheel_speeds(h, 1.0, rate_window=0.1)
     assert isinstance(p, Problem) and "wheel speeds" in p.text and "+-30" in p.text
+
+
+def odom(t: float) -> OdomSample:
+    return OdomSample(position=(0.0, 0.0, 0.0), quaternion=(0.0, 0.0, 0.0, 1.0),
+                      R=np.eye(3), v_body=(0.0, 0.0, 0.0), w_body=(0.0, 0.0, 0.0),
+                      stamp=t, stamp_ns=round(t * 1e9))
+
+
+def test_odometry_waits_for_joint_samples_at_or_after_its_stamp() -> None:
+    h = JointHistory(horizon=0.5)
+    w = OdometryWait()
+    w.add(odom(1.0))
+    assert list(w.ready(h, ("a",), "r")) == []                  # no joints yet: wait
+    h.update(("a",), [0.0], [0.0], [], 0.99)
+    assert list(w.ready(h, ("a",), "r")) == []                  # older than the odometry
+    h.update(("a",), [0.0], [0.0], [], 1.01)
+    got = list(w.ready(h, ("a",), "r"))
+    assert [g.stamp for g in got] == [1.0]                      # type: ignore[union-attr]
+
+
+def test_odometry_far_ahead_of_the_encoders_is_given_up_with_the_reason() -> None:
+    h = JointHistory(horizon=0.5)
+    h.update(("x",), [0.0], [0.0], [], 1.0)                      # another rover's joint
+    w = OdometryWait()
+    for t in (1.0, 1.2, 1.6):                                    # 0.6 s > 0.5 s ahead
+        w.add(odom(t))
+    got = list(w.ready(h, ("a",), "rover r"))
+    assert len(got) == 1 and isinstance(got[0], Problem)
+    assert got[0].key == "mismatch" and "fit rover r: missing joints ['a']" in got[0].text

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from slipctl.core.errors import DomainError
-from slipctl.core.inputs.odometry import OdometryIntake, OdomSample
+from slipctl.core.inputs.odometry import OdometryHistory, OdometryIntake, OdomSample
 from slipctl.core.inputs.plausibility import InputLimits
 
 LIMITS = InputLimits(max_body_speed=2.0, max_position=100.0, max_stamp_lead=1.0,
@@ -75,3 +75,17 @@ def test_new_limits_apply_to_the_next_sample() -> None:
     assert intake.take(sample(1.0, v=1.5), now=1.0).sample is not None
     intake.limits = InputLimits(max_body_speed=1.0)
     assert intake.take(sample(1.1, v=1.5), now=1.1).sample is None
+
+
+def test_a_command_is_paired_with_its_own_sample_or_waits_for_it() -> None:
+    h = OdometryHistory(maxlen=4)
+    assert h.at(10**9) is None
+    assert not h.request(10**9, "cmd@1.0")             # no sample yet: it waits
+    assert h.add(sample(0.99)) is None                 # an older sample: still waiting
+    assert h.add(sample(1.0)) == "cmd@1.0"             # its own sample: handed back
+    assert h.request(round(0.995e9), "cmd@0.995")      # its sample is in: paired now,
+    at = h.at(round(0.995e9))                          # with the newest at or before it
+    assert at is not None and at.stamp == pytest.approx(0.99)
+    assert not h.request(round(1.005e9), "cmd@1.005")  # newer than every sample: waits
+    h.add(sample(0.5), went_back=True)                 # the source restarted
+    assert h.at(round(0.99e9)) is not None and h.at(round(0.99e9)).stamp == 0.5  # type: ignore[union-attr]

@@ -21,7 +21,6 @@ message names the missing and the unexpected joints.
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -37,7 +36,7 @@ from slipctl.core.control.modes import TargetSet
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.chain_joints import ChainJointReader, ChainState
 from slipctl.core.inputs.joints import JointHistory, joint_mismatch
-from slipctl.core.inputs.odometry import OdometryIntake, OdomSample
+from slipctl.core.inputs.odometry import OdometryHistory, OdometryIntake, OdomSample
 from slipctl.core.inputs.plausibility import check_components
 from slipctl.core.inputs.rockers import RockerStateError, rockers_at
 from slipctl.core.kinematics.inverse import command_targets
@@ -115,8 +114,7 @@ class InverseKinematicsNode(Node):
         self._chain: ChainJointReader | None = None
         self._n_wheels, self._n_steering = 4, 4
         self._joints = JointHistory()
-        self._odom: deque[OdomSample] = deque(maxlen=ODOM_HISTORY)
-        self._pending: tuple[int, float, float] | None = None
+        self._odom = OdometryHistory(ODOM_HISTORY)
         self._nominal = (0.0, 0.0)
         self._nominal_rx = Freshness(self, bool(self.get_parameter("use_sim_time").value))
         self._beta = np.zeros(4)
@@ -183,12 +181,8 @@ class InverseKinematicsNode(Node):
         if got.sample is None:
             self._log.report(got.problem)
             return
-        if got.went_back:
-            self._odom.clear()                    # the source restarted
-        self._odom.append(got.sample)
-        pending = self._pending
-        if pending is not None and pending[0] <= got.sample.stamp_ns:
-            self._pending = None
+        pending = self._odom.add(got.sample, got.went_back)
+        if pending is not None:                   # a command that waited for this sample
             self._compute(*pending)
 
     def _on_joints(self, msg: JointState | bytes) -> None:
@@ -214,20 +208,10 @@ class InverseKinematicsNode(Node):
             self._log.warn("cmd_vel_compensated", f"{topics.CMD_VEL_COMPENSATED} dropped: "
                            f"{exc}")
             return
-        if not self._odom or stamp > self._odom[-1].stamp_ns:
-            self._pending = (stamp, v_c, yaw_c)      # its odometry sample is on its way
-            return
-        self._compute(stamp, v_c, yaw_c)
+        if self._odom.request(stamp, (stamp, v_c, yaw_c)):   # else its sample is on its way
+            self._compute(stamp, v_c, yaw_c)
 
     # ----------------------------------------------------------------- output
-    def _odom_at(self, stamp: int) -> OdomSample | None:
-        best = None
-        for s in reversed(self._odom):
-            if s.stamp_ns <= stamp:
-                best = s
-                break
-        return best
-
     def _compute(self, stamp: int, v_c: float, yaw_c: float) -> None:
         """Targets for the compensated command stamped ``stamp`` [ns]."""
         targets, why = self._targets(stamp, v_c, yaw_c)
@@ -240,7 +224,7 @@ class InverseKinematicsNode(Node):
     def _targets(self, stamp: int, v_c: float, yaw_c: float) -> tuple[TargetSet | None, str]:
         p = self._p
         timeout = float(p["input_timeout"])
-        odom = self._odom_at(stamp)
+        odom = self._odom.at(stamp)
         if odom is None:
             return None, "no odometry sample at or before the command's stamp"
         if (stamp - odom.stamp_ns) * 1e-9 > float(p["max_odom_lag"]):

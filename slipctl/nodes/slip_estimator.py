@@ -19,7 +19,6 @@ docs/safety.md.
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -36,8 +35,8 @@ from slipctl.core.control.slip_estimation import (
     SlipEstimatorParams,
 )
 from slipctl.core.errors import DomainError, Problem
-from slipctl.core.inputs.chain_joints import ChainJointReader, ChainState
-from slipctl.core.inputs.joints import JointHistory, JointPick, joint_mismatch
+from slipctl.core.inputs.chain_joints import ChainJointReader, ChainState, OdometryWait
+from slipctl.core.inputs.joints import JointHistory, JointPick
 from slipctl.core.inputs.odometry import OdometryIntake, OdomSample
 from slipctl.core.inputs.plausibility import check_components, check_stamp
 from slipctl.core.inputs.pose_rate import PoseDifferentiator, PoseRateParams
@@ -144,7 +143,7 @@ class SlipEstimatorNode(Node):
                                                  self._limits, what="twist", key="twist")}
         ready_kernels(self)                 # not at the first message
         self._joints = JointHistory(horizon=float(p["joint_history"]))
-        self._pending: deque[OdomSample] = deque(maxlen=MAX_PENDING)
+        self._pending = OdometryWait(MAX_PENDING)
         self._pub_slip = self.create_publisher(Float64MultiArray, "~/slip", 10)
         self._pub_beta = self.create_publisher(Float64MultiArray, "~/slip_angle", 10)
         self._msg_slip, self._msg_beta = Float64MultiArray(), Float64MultiArray()
@@ -226,7 +225,7 @@ class SlipEstimatorNode(Node):
         if got.sample is None:
             self._log.report(got.problem)
             return
-        self._pending.append(got.sample)
+        self._pending.add(got.sample)
         self._estimate()
 
     def _on_pose(self, msg: bytes) -> None:
@@ -244,7 +243,7 @@ class SlipEstimatorNode(Node):
         except DomainError as exc:
             self._log.warn("pose", f"pose dropped: {exc}")
             return
-        self._pending.append(sample)
+        self._pending.add(sample)
         self._estimate()
 
     def _pose_counts(self) -> str:
@@ -260,34 +259,14 @@ class SlipEstimatorNode(Node):
 
     def _estimate(self) -> None:
         """Estimate for every pending odometry sample whose joint samples are all in."""
-        newest = self._joints.newest(self._required)
-        while self._pending:
-            odom = self._pending[0]
-            if newest is None or newest < odom.stamp:
-                # the joint samples at or after this stamp are still to come, unless the
-                # odometry is already far ahead of the encoders
-                latest = self._pending[-1].stamp
-                if latest - odom.stamp <= self._joints.horizon:
-                    return
-                mismatch = joint_mismatch(self._required, self._joints.names,
-                                          self._driven.other_joints if self._driven else ())
-                if mismatch:
-                    rover = self._driven.name if self._driven else "the preset rover"
-                    self._log.error("mismatch", "no slip estimate: the joint states do "
-                                    f"not fit {rover}: {mismatch}")
-                else:
-                    self._log.warn("no-joints", "no slip estimate: no joint states for "
-                                   f"{', '.join(self._missing(odom.stamp)) or 'some joints'}"
-                                   f" near odometry stamp {odom.stamp:.3f} s")
-                self._pending.popleft()
-                continue
-            self._pending.popleft()
-            self._estimate_one(odom)
-
-    def _missing(self, stamp: float) -> list[str]:
-        tol = float(self._p["sync_tolerance"])
-        return list(self._joints.pick(self._required, "position", at=stamp,
-                                      tolerance=tol).missing)
+        rover = self._driven
+        for got in self._pending.ready(
+                self._joints, self._required, rover.name if rover else "the preset rover",
+                rover.other_joints if rover else (), float(self._p["sync_tolerance"])):
+            if isinstance(got, Problem):
+                self._log.report(Problem(got.key, f"no slip estimate: {got.text}", got.level))
+            else:
+                self._estimate_one(got)
 
     def _wheel_speeds(self, at: float, tol: float) -> JointPick:
         """The wheels' encoder speeds at ``at`` [s] (differentiated positions where the

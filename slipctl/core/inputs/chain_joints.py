@@ -16,6 +16,10 @@ wheel speeds too.  :class:`ChainJointReader` answers both from a
   not kept: the rates enter Eq. 15-17 only as a correction, a steering joint
   snapping to a new angle moves faster than any suspension, and one joint without a
   rate sensor must not cost the others theirs or stop the rover;
+* **waiting** (the estimator, :class:`OdometryWait`): an odometry sample is taken once
+  every joint has a sample at or after its stamp (the encoders may be stamped later
+  than the odometry), or given up, with the reason, once the odometry runs more than
+  the joint history ahead of it;
 * **wheel speeds** (the estimator): the encoders' velocity nearest the stamp within
   the tolerance; a wheel that sends no velocity (empty or NaN: position-only
   encoders) gets the least-squares slope of its positions over ``rate_window``;
@@ -25,7 +29,8 @@ wheel speeds too.  :class:`ChainJointReader` answers both from a
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections import deque
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -34,6 +39,7 @@ from numpy.typing import NDArray
 
 from slipctl.core.errors import DomainError, Problem
 from slipctl.core.inputs.joints import JointHistory, JointPick, joint_mismatch
+from slipctl.core.inputs.odometry import OdomSample
 from slipctl.core.inputs.plausibility import InputLimits, check_components
 
 FloatArray = NDArray[np.float64]
@@ -174,3 +180,49 @@ class ChainJointReader:
         except DomainError as exc:
             return Problem("implausible-joints", f"implausible joint state: {exc}")
         return speeds
+
+
+class OdometryWait:
+    """Odometry samples waiting for their joint samples (at most ``maxlen``), by the
+    waiting rule of the module docstring."""
+
+    def __init__(self, maxlen: int = 64) -> None:
+        self._q: deque[OdomSample] = deque(maxlen=maxlen)
+
+    def add(self, sample: OdomSample) -> None:
+        """Queue ``sample`` for its joint samples."""
+        self._q.append(sample)
+
+    def clear(self) -> None:
+        """Forget every waiting sample."""
+        self._q.clear()
+
+    def ready(self, joints: JointHistory, required: Sequence[str], rover: str,
+              known: Sequence[str] = (), tolerance: float = 0.02
+              ) -> Iterator[OdomSample | Problem]:
+        """The waiting samples, oldest first, whose joint samples are all in, or a
+        Problem for each one given up; stops at the first that must wait on.  ``required``
+        the joints the driver must send, ``known`` the rover's others (in the reasons)."""
+        newest = joints.newest(required)
+        q = self._q
+        while q:
+            odom = q[0]
+            if newest is None or newest < odom.stamp:
+                # the joint samples at or after this stamp are still to come, unless the
+                # odometry is already far ahead of the encoders
+                if q[-1].stamp - odom.stamp <= joints.horizon:
+                    return
+                q.popleft()
+                mismatch = joint_mismatch(required, joints.names, known)
+                if mismatch:
+                    yield Problem("mismatch", f"the joint states do not fit {rover}: "
+                                  f"{mismatch}", "error")
+                else:
+                    missing = joints.pick(required, "position", at=odom.stamp,
+                                          tolerance=tolerance).missing
+                    yield Problem("no-joints", "no joint states for "
+                                  f"{', '.join(missing) or 'some joints'} near odometry "
+                                  f"stamp {odom.stamp:.3f} s")
+                continue
+            q.popleft()
+            yield odom

@@ -10,11 +10,13 @@ further than the rover can move (:class:`~slipctl.core.inputs.plausibility.Posit
 and the stamp's order against the last accepted sample (a stamp that goes back means
 the source restarted; the sample is taken and flagged).  A refused sample comes back
 with the reason as a :class:`~slipctl.core.errors.Problem` for the node's throttled
-log; nothing here logs or reads a clock.
+log; nothing here logs or reads a clock.  :class:`OdometryHistory` pairs a stamped
+command with its own odometry sample (the inverse kinematics).
 """
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -130,3 +132,44 @@ class OdometryIntake:
                                         "until it persists"))
         last, self._last_ns = self._last_ns, sample.stamp_ns
         return Intake(sample, None, last is not None and sample.stamp_ns < last)
+
+
+class OdometryHistory:
+    """The last ``maxlen`` odometry samples, to pair a stamped command with its own.
+
+    A command stamped with the odometry sample it was computed on (the compensator's
+    ``/cmd_vel_compensated``) is paired with the newest sample at or before its stamp
+    (:meth:`at`); a command that arrives before its sample waits, one at a time
+    (:meth:`request`), and is handed back by the :meth:`add` that brings the sample.
+    """
+
+    def __init__(self, maxlen: int = 16) -> None:
+        self._samples: deque[OdomSample] = deque(maxlen=maxlen)
+        self._pending: tuple[int, Any] | None = None
+
+    def add(self, sample: OdomSample, went_back: bool = False) -> Any | None:
+        """Keep ``sample`` (``went_back``: the source restarted, the older ones are
+        void); the waiting command it completes (None: none)."""
+        if went_back:
+            self._samples.clear()
+        self._samples.append(sample)
+        pending = self._pending
+        if pending is not None and pending[0] <= sample.stamp_ns:
+            self._pending = None
+            return pending[1]
+        return None
+
+    def request(self, stamp_ns: int, command: Any) -> bool:
+        """Whether the sample of a command stamped ``stamp_ns`` [ns] is in; if not, the
+        command waits (replacing a waiting one) until :meth:`add` brings it."""
+        if not self._samples or stamp_ns > self._samples[-1].stamp_ns:
+            self._pending = (stamp_ns, command)
+            return False
+        return True
+
+    def at(self, stamp_ns: int) -> OdomSample | None:
+        """The newest sample at or before ``stamp_ns`` [ns] (None: none kept)."""
+        for s in reversed(self._samples):
+            if s.stamp_ns <= stamp_ns:
+                return s
+        return None
