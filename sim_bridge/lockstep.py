@@ -166,16 +166,19 @@ class DriverCommands:
     decode : callable
         ``decode(msg)`` -> ``(tag or None, values)``; raises a DomainError for a message
         it cannot read.
+    clock : callable
+        The simulated time [s] a wheel command arrives at.
     """
 
     def __init__(self, n_wheels: int, n_steering: int, omega_max: float,
                  steering_limit: float, command_timeout: float, watchdog_tag: int,
-                 decode: Callable[[Any], tuple[int | None, Any]]) -> None:
+                 decode: Callable[[Any], tuple[int | None, Any]],
+                 clock: Callable[[], float]) -> None:
         self.n_wheels, self.n_steering = n_wheels, n_steering
         self.omega_max, self.steering_limit = float(omega_max), float(steering_limit)
         self.answer = LockstepAnswer(watchdog_tag)
         self.hold = CommandHold(n_wheels, command_timeout)
-        self._decode = decode
+        self._decode, self._clock = decode, clock
         self.steering = np.zeros(n_steering)
         self.rejected = 0
         self._applied = np.zeros(n_wheels)        # what the world holds (from zero)
@@ -185,8 +188,8 @@ class DriverCommands:
         self.rejected += 1
         return Problem(f"refused-{what}", f"{what} command refused: {exc}; {holding}")
 
-    def wheels(self, msg: Any, now: float) -> Problem | None:
-        """A wheel command message at simulated time ``now`` [s]; why it was not taken."""
+    def wheels(self, msg: Any) -> Problem | None:
+        """A wheel command message (now, by the clock); why it was not taken."""
         try:
             tag, values = self._decode(msg)
         except DomainError as exc:           # unreadable: refused, and so an answer
@@ -200,7 +203,7 @@ class DriverCommands:
                                  self.omega_max)
         except DomainError as exc:           # the held command applies until it times out
             return self._refused("wheel", exc, _HOLDING)
-        self.hold.take(cmd, now)
+        self.hold.take(cmd, self._clock())
         return None
 
     def steer(self, msg: Any) -> Problem | None:
@@ -212,6 +215,12 @@ class DriverCommands:
             return self._refused("steering", exc, f"holding {self.steering.tolist()!r}")
         return None
 
+    def counters(self, **more: int) -> dict[str, int]:
+        """Valid ``wheel_commands`` taken, ``rejected`` commands and ``late`` ones (for
+        another period), with the counters ``more`` of the caller."""
+        return {**more, "wheel_commands": self.hold.count, "rejected": self.rejected,
+                "late": self.answer.late}
+
     @property
     def applied(self) -> NDArray[np.float64]:
         """The wheel targets last handed to the world [rad/s] (copy)."""
@@ -219,8 +228,9 @@ class DriverCommands:
 
     def changes(self, now: float) -> tuple[NDArray[np.float64] | None,
                                            NDArray[np.float64] | None, str]:
-        """What to hand to the world at ``now`` [s]: the wheel targets and the steering
-        targets where they changed (None: unchanged), and why the wheels stop now
+        """What to hand to the world at ``now`` [s] (it re-validates and re-sends a target
+        to pybullet: only on a change): the wheel and steering targets where they
+        changed (None: unchanged), and why the wheels stop now
         (:meth:`CommandHold.at`; empty: they do not)."""
         omega, why = self.hold.at(now)
         wheels = steer = None
@@ -229,3 +239,11 @@ class DriverCommands:
         if not np.array_equal(self.steering, self._applied_steer):
             steer = self._applied_steer = np.array(self.steering, dtype=float)
         return wheels, steer, why
+
+
+def run_summary(sim: float, wall: float, timeouts: int, rejected: int) -> str:
+    """The line a run ends with: ``sim`` [s] simulated in ``wall`` [s], the lockstep
+    timeouts and the rejected commands."""
+    return (f"{sim:.2f} s simulated in {wall:.2f} s of wall time (real-time factor "
+            f"{sim / max(wall, 1e-9):.1f}x), {timeouts} lockstep timeouts, {rejected} "
+            "rejected commands")

@@ -5,13 +5,17 @@ generated from :func:`param_specs`)."""
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
+
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from sim_bridge.config import CONTACT_MODES, SimConfig
 from sim_bridge.rover import SimRover, sim_rover
 from slipctl.core.rover.params import ParameterError
-from slipctl.ros.paramspec import NodeParameterError, ParamSpec
+from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
 
 MODES = ("lockstep", "realtime")
 
@@ -109,3 +113,30 @@ def bridge_config(p: Mapping[str, Any]) -> tuple[SimConfig, SimRover, int]:
                      dt=1.0 / p["physics_rate"], contact=p["contact"],
                      start_x=p["start_x"], start_y=p["start_y"],
                      start_yaw=p["start_yaw"]), rover, round(ratio)
+
+
+SIM_TIME = ("parameter 'use_sim_time' = True is not allowed: the bridge publishes /clock "
+            "and must run on wall time (use_sim_time false)")
+
+
+def declare_bridge_parameters(node: Node, on_change: Callable[[dict[str, Any]], None]
+                              ) -> dict[str, Any]:
+    """Declare the bridge's parameters on ``node`` (the rover first: it gives the other
+    defaults) and refuse ``use_sim_time`` true, now and at run time; the values.
+    NodeParameterError naming the parameter."""
+    if node.get_parameter("use_sim_time").value:
+        raise NodeParameterError(f"sim_bridge: {SIM_TIME}")
+    path = declare_parameters(node, [ROVER_SPEC])["rover"]
+    try:
+        rest = [s for s in param_specs(sim_rover(path)) if s.name != ROVER_SPEC.name]
+    except ParameterError as exc:
+        raise NodeParameterError(f"sim_bridge: parameter 'rover' = {path!r}: {exc}"
+                                 ) from exc
+    values = {"rover": path, **declare_parameters(node, rest, on_change=on_change)}
+    node.add_on_set_parameters_callback(_refuse_sim_time)
+    return values
+
+
+def _refuse_sim_time(params: list[Parameter]) -> SetParametersResult:
+    bad = any(prm.name == "use_sim_time" and prm.value for prm in params)
+    return SetParametersResult(successful=not bad, reason=SIM_TIME if bad else "")

@@ -75,19 +75,19 @@ def decode(msg: object) -> tuple[int | None, list[float]]:
 
 def test_driver_commands_validate_saturate_and_report() -> None:
     d = DriverCommands(2, 1, omega_max=3.0, steering_limit=0.5, command_timeout=0.5,
-                       watchdog_tag=WATCHDOG, decode=decode)
+                       watchdog_tag=WATCHDOG, decode=decode, clock=lambda: 0.0)
     d.answer.open(10)
-    assert d.wheels((10, [5.0, -1.0]), now=0.0) is None and d.answer.answered
+    assert d.wheels((10, [5.0, -1.0])) is None and d.answer.answered
     wheels, steer, why = d.changes(0.0)
     assert wheels is not None and wheels.tolist() == [3.0, -1.0]   # saturated to 3 rad/s
     assert steer is None and why == ""
     assert d.changes(0.01)[0] is None                # unchanged: not handed again
     assert d.steer((None, [0.9])) is None and d.steering.tolist() == [0.5]
-    p = d.wheels((10, [math.nan, 0.0]), now=0.02)
+    p = d.wheels((10, [math.nan, 0.0]))
     assert p is not None and p.key == "refused-wheel" and d.rejected == 1
-    p = d.wheels(b"xx", now=0.02)
+    p = d.wheels(b"xx")
     assert p is not None and "truncated" in p.text and d.rejected == 2
-    late = d.wheels((3, [0.0, 0.0]), now=0.02)
+    late = d.wheels((3, [0.0, 0.0]))
     assert late is not None and late.key == "late" and d.answer.late == 1
     assert d.hold.count == 1
     assert np.array_equal(d.applied, [3.0, -1.0])
