@@ -93,3 +93,13 @@ def test_a_skid_steer_has_an_empty_steering_command() -> None:
     out = CommandPath(4, 0, LIMITS, steering_limits(0.5, []), 0.25).run(
         np.ones(4), np.zeros(0), 0.0)
     assert out.steer.shape == (0,) and out.problems == ()
+
+
+def test_the_joints_own_limits_cap_the_parameters() -> None:
+    p = CommandPath(2, 2, LIMITS, 0.5, 0.25, joint_omega_max=2.0, joint_steering=[0.3, 1.0])
+    p.set_limits(omega_max=3.0, alpha_max=1e4, steering_limit=0.8)
+    # omega_max min(3, 2) = 2 rad/s; steering min(0.8, [0.3, 1.0]) = [0.3, 0.8] rad
+    assert p.limits.omega_max == 2.0
+    p.run(np.full(2, 5.0), np.zeros(2), 0.0)
+    out = p.run(np.full(2, 5.0), [0.5, -0.9], 0.01)
+    assert out.omega == pytest.approx([2.0, 2.0]) and out.steer == pytest.approx([0.3, -0.8])

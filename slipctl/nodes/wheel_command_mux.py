@@ -1,23 +1,16 @@
 """``wheel_command_mux``: the command law in force (M1, M2, M3, Eq. 12) to the driver.
 
 Per ``/inverse_kinematics/wheel_targets``: the law of ``method`` (switchable at run
-time; :func:`slipctl.core.control.modes.command`), then the command path
-(:class:`slipctl.core.control.command_path.CommandPath`: guard, steering rule, speed
-and acceleration limits by the targets' stamps), published on
-``/steering_position_controller/commands`` then ``/wheel_velocity_controller/commands``
-tagged with the targets' odometry stamp, so a lockstep driver steps on at once.  Every
-targets message is answered, with a stop when the one stop rule
+time; :func:`slipctl.core.control.modes.command`) and the command path
+(:class:`slipctl.core.control.command_path.CommandPath`), published tagged with the
+targets' odometry stamp; or a stop when the one stop rule says so
 (:func:`slipctl.core.control.stop.stop_reasons`, facts from
-:class:`slipctl.ros.freshness.StopFacts`) says so: ``~/estop``, a zero ``/cmd_vel``
-(obeyed on arrival), a clock jumping back, inputs older than ``input_timeout``.  A
-steady-clock watchdog asks it every ``watchdog_period``.  Any rover (docs/rovers.md):
-its wheels, steered wheels and r_s, ``omega_max`` and ``steering_limit`` capped at its
-URDF's joint limits.  Fail-safe rules: docs/safety.md.
+:class:`slipctl.ros.freshness.StopFacts`), asked again by a steady-clock watchdog.  Any
+rover (docs/rovers.md): its wheels, r_s and joint limits.  Safety: docs/safety.md.
 """
 
 from __future__ import annotations
 
-import re
 from typing import Any
 
 import numpy as np
@@ -28,7 +21,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
 from slipctl.core.control import modes
-from slipctl.core.control.command_path import CommandPath, steering_limits
+from slipctl.core.control.command_path import CommandPath
 from slipctl.core.control.modes import Mode, RateLimits, SlipLimits
 from slipctl.core.control.stop import COMMANDED, asks_standstill
 from slipctl.core.errors import DomainError
@@ -39,14 +32,13 @@ from slipctl.ros import topics
 from slipctl.ros.convert import WATCHDOG, decode_targets, encode_command, twist_values, vector
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import StopFacts
-from slipctl.ros.logs import ProblemLog
+from slipctl.ros.logs import ProblemLog, StopLog
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import shearing_radius_spec, steering_limit_spec
 from slipctl.ros.rover_source import DescriptionWatch, load_rover_param, rover_spec
 from slipctl.ros.timeouts import clock_lease_spec, input_timeout_spec, restart_gap_spec
 
-#: /cmd_vel is read here only for a stop: any finite command up to the largest allowed
-#: plausibility bound is looked at (the nodes that steer by it refuse and log the rest).
+#: /cmd_vel is read for a stop only: any finite command within the largest bounds.
 _ANY_COMMAND = InputLimits(max_body_speed=100.0, max_body_rate=100.0)
 
 
@@ -80,20 +72,16 @@ class WheelCommandMuxNode(Node):
         self._slip_limits = SlipLimits(self._p["slip_min"], self._p["slip_max"])
         self._configure(DrivenRover.from_model(load_rover_param(
             "wheel_command_mux", str(self._p["rover"]))) if self._p["rover"] else None)
-        self._log, self._held = ProblemLog(self), ProblemLog(self, period=10.0)
+        self._log, self._stops = ProblemLog(self), StopLog(self)
         self._facts = StopFacts(self, float(self._p["clock_lease_max"]))
-        self._fresh = self._facts.fresh
         self._yaw_d = 0.0                          # the latest /cmd_vel yaw rate [rad/s]
-        self._stopped = True
-        self._pub_wheels = self.create_publisher(Float64MultiArray, topics.WHEEL_COMMANDS, 10)
-        self._pub_steer = self.create_publisher(Float64MultiArray, topics.STEERING_COMMANDS,
-                                                10)
-        # refilled per command (publish serializes at once)
+        self._pub_wheels, self._pub_steer = (self.create_publisher(Float64MultiArray, t, 10)
+                                             for t in (topics.WHEEL_COMMANDS,
+                                                       topics.STEERING_COMMANDS))
+        # refilled per command (publish serializes at once); raw: arrays read off the bytes
         self._msg_wheels, self._msg_steer = Float64MultiArray(), Float64MultiArray()
-        # raw: the arrays are read off the bytes (slipctl.ros.cdr)
-        self.create_subscription(Float64MultiArray, topics.WHEEL_TARGETS, self._on_targets,
-                                 10, raw=True)
-        self.create_subscription(Float64MultiArray, topics.SLIP, self._on_slip, 10, raw=True)
+        for topic, take in ((topics.WHEEL_TARGETS, self._on_targets), (topics.SLIP, self._on_slip)):
+            self.create_subscription(Float64MultiArray, topic, take, 10, raw=True)
         # a stop is obeyed on arrival, not a control period (and a clock) later
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, 10, raw=True)
         self.create_service(SetBool, "~/estop", self._on_estop)
@@ -104,37 +92,27 @@ class WheelCommandMuxNode(Node):
 
     def _configure(self, rover: DrivenRover | None) -> None:
         """Command ``rover`` (None: the preset's four wheels and steered wheels)."""
-        self._rover = rover
+        self._rover, p = rover, self._p
         self._n, self._s = (4, 4) if rover is None else (rover.n_wheels, rover.n_steering)
-        self._r_s = float(self._p["shearing_radius"]) if rover is None else rover.r_s
+        self._r_s = float(p["shearing_radius"]) if rover is None else rover.r_s
         self._slip = np.zeros(self._n)
-        self._path = CommandPath(self._n, self._s, self._limits(), self._steering_limit(),
-                                 float(self._p["restart_gap"]))
-
-    def _steering_limit(self, p: dict[str, Any] | None = None) -> Any:
-        p = self._p if p is None else p
-        rover = self._rover
-        return steering_limits(float(p["steering_limit"]),
-                               None if rover is None else rover.steering_limits)
+        self._path = CommandPath(self._n, self._s, RateLimits(p["omega_max"], p["alpha_max"]),
+                                 0.0, float(p["restart_gap"]),
+                                 *(() if rover is None else (rover.omega_max,
+                                                              rover.steering_limits)))
+        self._path.set_limits(p["omega_max"], p["alpha_max"], p["steering_limit"])
 
     def _on_description(self, rover: DrivenRover) -> None:
         self._configure(rover)
         self._stop(f"rover from /robot_description: {rover.name}", WATCHDOG, commanded=True)
 
-    def _limits(self, p: dict[str, Any] | None = None) -> RateLimits:
-        p = self._p if p is None else p
-        cap = self._rover.omega_max if self._rover is not None else float("inf")
-        return RateLimits(omega_max=min(float(p["omega_max"]), cap), alpha_max=p["alpha_max"])
-
     def _on_change(self, changed: dict[str, Any]) -> None:
         new = {**self._p, **changed}
         mode = Mode.parse(new["method"])                 # raise before changing anything
-        limits = self._limits(new) if {"omega_max", "alpha_max"} & changed.keys() else None
-        self._p, self._slip_limits = new, SlipLimits(new["slip_min"], new["slip_max"])
+        slip_limits = SlipLimits(new["slip_min"], new["slip_max"])
+        self._path.set_limits(new["omega_max"], new["alpha_max"], new["steering_limit"])
+        self._p, self._slip_limits = new, slip_limits
         self._path.restart_gap = float(new["restart_gap"])
-        self._path.steering_limit = self._steering_limit(new)
-        if limits is not None:
-            self._path.limits = limits
         if mode is not self._mode:
             self._mode = mode
             self.get_logger().info(f"method is now {mode.name}")
@@ -146,7 +124,7 @@ class WheelCommandMuxNode(Node):
         except DomainError as exc:
             self._log.warn("slip", f"slip estimate dropped: {exc}")
             return
-        self._fresh["slip"].mark()
+        self._facts.fresh["slip"].mark()
 
     def _on_cmd_vel(self, msg: Twist | bytes) -> None:
         try:
@@ -155,7 +133,7 @@ class WheelCommandMuxNode(Node):
             return                    # refused and logged by the nodes that steer by it
         self._facts.standstill = asks_standstill(v_d, yaw_rate)
         self._yaw_d = yaw_rate                     # a skid-steer's M1 steers by it
-        self._fresh["cmd_vel"].mark()
+        self._facts.fresh["cmd_vel"].mark()
         if self._facts.standstill:
             self._watchdog()
 
@@ -164,8 +142,8 @@ class WheelCommandMuxNode(Node):
         self._facts.estop = bool(request.data)
         if self._facts.estop:
             self._stop("e-stop", tag=WATCHDOG, commanded=True)
-        response.success = True
-        response.message = "e-stop engaged" if self._facts.estop else "e-stop released"
+        response.success, response.message = True, ("e-stop engaged" if self._facts.estop
+                                                     else "e-stop released")
         self.get_logger().warning(response.message)
         return response
 
@@ -176,21 +154,12 @@ class WheelCommandMuxNode(Node):
 
     def _stop(self, why: str, tag: int, commanded: bool = False) -> None:
         self._pub_wheels.publish(encode_command(self._path.stop(), tag, out=self._msg_wheels))
-        if not self._stopped:
-            # one call site per severity: rclpy refuses to change a call site's severity
-            if commanded:
-                self.get_logger().info(f"wheels stopped: {why}")
-            else:
-                self.get_logger().warning(f"wheels stopped: {why}")
-        else:
-            self._held.info(re.sub(r"[-+\d.]+", "#", why), f"wheels held at zero: {why}")
-        self._stopped = True
+        self._stops.stop(why, commanded)
 
     def _watchdog(self) -> None:
         self._stop_if(self._faults(), tag=WATCHDOG)
 
-    def _stop_if(self, faults: tuple[str, ...], tag: int) -> bool:
-        """Stop when there are ``faults``; whether it did."""
+    def _stop_if(self, faults: tuple[str, ...], tag: int) -> bool:   # whether it stopped
         if faults:
             self._stop("; ".join(faults), tag, commanded=set(faults) <= set(COMMANDED))
         return bool(faults)
@@ -201,14 +170,14 @@ class WheelCommandMuxNode(Node):
         except DomainError as exc:
             self._log.warn("targets", f"wheel targets dropped: {exc}")
             return
-        self._fresh["targets"].mark()
+        self._facts.fresh["targets"].mark()
         self._facts.targets_stamp = tm.stamp_ns * 1e-9
         no_targets = "the inverse kinematics has no targets" if tm.targets is None else ""
         if self._stop_if(self._faults(no_targets), tag=tm.stamp_ns) or tm.targets is None:
             return                                   # an answer: the driver steps on
         rover = self._rover
         lateral = rover.side_lateral if rover is not None else None
-        yaw = (self._yaw_d if lateral is not None and not self._fresh["cmd_vel"].stale(
+        yaw = (self._yaw_d if lateral is not None and not self._facts.fresh["cmd_vel"].stale(
             float(self._p["input_timeout"])) else 0.0)
         try:
             target, delta = modes.command(self._mode, tm.targets, r_s=self._r_s, slips=self._slip,
@@ -220,7 +189,7 @@ class WheelCommandMuxNode(Node):
         out = self._path.run(target, delta, self._facts.targets_stamp)
         for problem in out.problems:
             self._log.report(problem)
-        self._stopped = False
+        self._stops.stopped = False
         if self._s:                                     # a skid-steer has no steering
             self._pub_steer.publish(encode_command(out.steer, tm.stamp_ns, out=self._msg_steer))
         self._pub_wheels.publish(encode_command(out.omega, tm.stamp_ns, out=self._msg_wheels))

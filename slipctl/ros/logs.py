@@ -91,6 +91,29 @@ class ProblemLog:
         return log(problem.key, problem.text)
 
 
+class StopLog:
+    """The wheel command mux's stop lines: the first stop after motion logged at once
+    (information when commanded, a warning when a fault), the stops that hold the wheels
+    at zero afterwards throttled per kind (numbers blanked) every ``period`` [s]."""
+
+    def __init__(self, node: Node, period: float = 10.0) -> None:
+        self._logger = node.get_logger()
+        self._held = ProblemLog(node, period=period)
+        self.stopped = True
+
+    def stop(self, why: str, commanded: bool) -> None:
+        """The wheels were stopped for ``why`` (``commanded``: an e-stop, a standstill)."""
+        if not self.stopped:
+            # one call site per severity: rclpy refuses to change a call site's severity
+            if commanded:
+                self._logger.info(f"wheels stopped: {why}")
+            else:
+                self._logger.warning(f"wheels stopped: {why}")
+        else:
+            self._held.info(re.sub(r"[-+\d.]+", "#", why), f"wheels held at zero: {why}")
+        self.stopped = True
+
+
 def ros_seconds(node: Node) -> float:
     """The node's ROS clock [s] (simulation time under ``use_sim_time``).
 

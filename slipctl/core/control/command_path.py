@@ -29,6 +29,7 @@ sends by it, and the simulated driver saturates what it receives by its joints' 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -89,17 +90,35 @@ class CommandPath:
         Steering limit [rad] (:func:`steering_limits`).
     restart_gap : float
         A pause between the targets' stamps longer than this [s] restarts the ramps.
+    joint_omega_max : float
+        The wheel joints' own velocity limit [rad/s]: caps ``omega_max`` in
+        :meth:`set_limits` (inf: none).
+    joint_steering : sequence of float, optional
+        The steering joints' own limits [rad]: cap ``steering_limit`` in
+        :meth:`set_limits` (:func:`steering_limits`).
     """
 
     def __init__(self, n: int, s: int, limits: RateLimits,
-                 steering_limit: float | ArrayLike, restart_gap: float) -> None:
+                 steering_limit: float | ArrayLike, restart_gap: float,
+                 joint_omega_max: float = math.inf,
+                 joint_steering: Sequence[float] | None = None) -> None:
         self.n, self.s = n, s
         self.zeros = np.zeros(n)
         self.steering_limit = steering_limit
+        self.joint_omega_max, self.joint_steering = float(joint_omega_max), joint_steering
         self._guard = NonFiniteGuard(n, fallback="zero")
         self._limiter = RateLimiter(limits, n)
         self._stamps = SampleClock(restart_gap)
         self._steer = np.zeros(s)
+
+    def set_limits(self, omega_max: float, alpha_max: float, steering_limit: float) -> None:
+        """The parameters' limits [rad/s, rad/s^2, rad], capped by the joints' own; the
+        ramp goes on from the last output.  Raises a ParameterError (nothing changes)
+        for a limit out of range."""
+        limits = RateLimits(omega_max=min(float(omega_max), self.joint_omega_max),
+                            alpha_max=float(alpha_max))
+        self.limits = limits
+        self.steering_limit = steering_limits(steering_limit, self.joint_steering)
 
     @property
     def limits(self) -> RateLimits:
