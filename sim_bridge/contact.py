@@ -66,10 +66,10 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from sim_bridge.terrain import Heightfield, _lookup
 from slipctl.core.kinematics.rotations import quat_matrix_into, rotation_from_quaternion
-from slipctl.core.rover.params import ParameterError, _check
+from slipctl.core.terrain.heightfield import Heightfield, height_and_slope
 from slipctl.core.terramechanics.wheel import BETA_MAX, SLIP_LIMIT, THETA1_MAX, WheelSoilModel
+from slipctl.core.validation import ParameterError, check_range
 
 FloatArray = NDArray[np.float64]
 
@@ -100,10 +100,10 @@ class ContactParams:
     c_t: float = 2000.0
 
     def __post_init__(self) -> None:
-        _check("contact.v_eps", self.v_eps, 0.0, 1.0, lo_open=True)
-        _check("contact.v_eps_lat", self.v_eps_lat, 0.0, 1.0, lo_open=True)
-        _check("contact.c_n", self.c_n, 0.0, 1e5)
-        _check("contact.c_t", self.c_t, 0.0, 1e5)
+        check_range("contact.v_eps", self.v_eps, 0.0, 1.0, lo_open=True)
+        check_range("contact.v_eps_lat", self.v_eps_lat, 0.0, 1.0, lo_open=True)
+        check_range("contact.c_n", self.c_n, 0.0, 1e5)
+        check_range("contact.c_t", self.c_t, 0.0, 1e5)
 
 
 @njit(cache=True, nogil=True)
@@ -136,11 +136,11 @@ def _geometry(links: np.ndarray, axles: np.ndarray, perps: np.ndarray,
         ay = R[1, 0] * a0 + R[1, 1] * a1 + R[1, 2] * a2
         az = R[2, 0] * a0 + R[2, 1] * a1 + R[2, 2] * a2
         # 1. contact plane at the foot point estimate
-        _, gx, gy = _lookup(cx, cy, x0, y0, idx, idy, H)
+        _, gx, gy = height_and_slope(cx, cy, x0, y0, idx, idy, H)
         inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
         px = cx + r * gx * inv
         py = cy + r * gy * inv
-        zt, gx, gy = _lookup(px, py, x0, y0, idx, idy, H)
+        zt, gx, gy = height_and_slope(px, py, x0, y0, idx, idy, H)
         inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
         nx, ny, nz = -gx * inv, -gy * inv, inv
         dist = nx * (cx - px) + ny * (cy - py) + nz * (cz - zt)
@@ -260,24 +260,24 @@ def axle_frames(axles: FloatArray | None, n: int) -> tuple[FloatArray, FloatArra
 
 @dataclass
 class WheelContact:
-    """Terramechanics contact of ``N_WHEELS`` wheels on a heightfield.
+    """Terramechanics contact of ``n_wheels`` wheels (n below) on a heightfield.
 
     Holds preallocated buffers: :meth:`compute` overwrites them and returns
     nothing; read the attributes afterwards (copy what you keep).
 
     Attributes (after :meth:`compute`)
     ----------------------------------
-    theta1 : (4,) entrance angle [rad]
-    slip : (4,) slip ratio used by the model [-] (Eq. 3; regularised below v_eps)
-    tan_beta : (4,) tan of the slip angle [-]
-    frame : (4, 4, 3) unit vectors forward, lateral, normal, axle [-] (world)
-    kin : (4, 8) v_x, v_y, v_n [m/s], omega [rad/s], sinkage [m], beta [rad],
+    theta1 : (n,) entrance angle [rad]
+    slip : (n,) slip ratio used by the model [-] (Eq. 3; regularised below v_eps)
+    tan_beta : (n,) tan of the slip angle [-]
+    frame : (n, 4, 3) unit vectors forward, lateral, normal, axle [-] (world)
+    kin : (n, 8) v_x, v_y, v_n [m/s], omega [rad/s], sinkage [m], beta [rad],
         travel sign [-], standstill blend k [-]
-    raw : (4, 4) model output F_N, F_DP, M_R, F_L [N, N, N*m, N] (mirrored state)
-    terra : (4, 4) the same, signed as applied (travel direction, blend)
-    force, torque : (4, 3) world-frame force [N] and torque [N*m] at the wheel centres
-    centre : (4, 3) the wheel centres [m] (the wheel link origins, world)
-    wrench : (4, 6) applied force [N] and torque [N*m] in the wheel frame (f, l, n)
+    raw : (n, 4) model output F_N, F_DP, M_R, F_L [N, N, N*m, N] (mirrored state)
+    terra : (n, 4) the same, signed as applied (travel direction, blend)
+    force, torque : (n, 3) world-frame force [N] and torque [N*m] at the wheel centres
+    centre : (n, 3) the wheel centres [m] (the wheel link origins, world)
+    wrench : (n, 6) applied force [N] and torque [N*m] in the wheel frame (f, l, n)
 
     ``axles`` (n, 3): each wheel's axle in its link frame (the wheel joint's
     ``<axis>``), normalised here; None: ``(0, 1, 0)`` for every wheel.

@@ -32,7 +32,7 @@ from sim_bridge.state import SimState
 from sim_bridge.urdf import link_name
 from sim_bridge.world import SimWorld
 from slipctl.core.errors import Problem
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 from slipctl.ros.convert import WATCHDOG, decode_command
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog

@@ -81,7 +81,6 @@ def test_rover_check_on_every_shipped_file(path: Path,
 def test_eldorado2_file_agrees_with_the_preset_and_the_simulator(
         capsys: pytest.CaptureFixture[str]) -> None:
     from sim_bridge.urdf import rover_urdf
-    from slipctl.core.kinematics.tree import wheel_centres_body
     from slipctl.core.rover.preset import load_rover
 
     preset = load_rover()
@@ -103,8 +102,15 @@ def test_eldorado2_file_agrees_with_the_preset_and_the_simulator(
     q = (0.13, -0.07)
     angles = {"rocker_left_joint": q[0], "rocker_right_joint": q[1],
               "steering_1_joint": 0.4, "steering_3_joint": -0.9, "wheel_2_joint": 2.0}
-    np.testing.assert_allclose(forward(m.joint_table(), angles),
-                               wheel_centres_body(preset.geometry, q), atol=1e-12)
+    # closed form: wheel i hangs (x_i, 0, -h) from its rocker's pivot (0, y_i, 0), turned
+    # about the pivot's y axis by its rocker angle (1 FL, 2 RL: left; 3 RR, 4 FR: right)
+    g = preset.geometry
+    want = []
+    for (x, y, z), qi in zip(g.wheel_offsets(), (q[0], q[0], q[1], q[1]), strict=True):
+        c, s = np.cos(qi), np.sin(qi)
+        want.append([c * x + s * z, y, -s * x + c * z])
+    assert z == pytest.approx(-g.h)
+    np.testing.assert_allclose(forward(m.joint_table(), angles), want, atol=1e-12)
 
 
 def test_shipped_urdfs_are_the_writers() -> None:

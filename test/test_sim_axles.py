@@ -20,7 +20,6 @@ import pytest
 from sim_bridge.config import SimConfig
 from sim_bridge.contact import OMEGA, WheelContact
 from sim_bridge.rover import SIM_MASSLESS_MASS, reroot_urdf, sim_rover
-from sim_bridge.terrain import Grid, flat
 from sim_bridge.world import SimWorld
 from slipctl.core.errors import DomainError
 from slipctl.core.kinematics.rotations import (
@@ -30,6 +29,7 @@ from slipctl.core.kinematics.rotations import (
 from slipctl.core.rover.preset import load_rover
 from slipctl.core.rover.rover_file import load_rover_file
 from slipctl.core.rover.urdf_model import parse_urdf
+from slipctl.core.terrain.heightfield import Grid, flat
 from slipctl.core.terramechanics.wheel import WheelSoilModel
 from slipctl.experiments.engine.runner import run_closed_loop
 from slipctl.experiments.engine.spec import RunSpec
@@ -223,10 +223,10 @@ def test_mirrored_axles_drive_forward_through_the_controller(tmp_path: Path) -> 
 def test_the_bag_tools_know_which_wheels_are_mirrored(tmp_path: Path, pattern: str) -> None:
     # the offline slip turns a mirrored wheel's joint speed (axle -y: negative while
     # driving forward) into its forward rolling speed by its spin sign
-    from slipctl.core.offline.urdf_wheels import description_from_urdf
+    from slipctl.core.offline.urdf_wheels import description_from_urdf, rover_description
 
     path = write_rover(tmp_path, pattern)
     signs = list(FORWARD[pattern])
-    np.testing.assert_array_equal(load_rover_file(path).description().spin_signs, signs)
+    np.testing.assert_array_equal(rover_description(load_rover_file(path)).spin_signs, signs)
     desc = description_from_urdf(path.with_suffix(".urdf").read_text())
     np.testing.assert_array_equal(desc.spin_signs, signs)

@@ -1,4 +1,4 @@
-"""Terrain heightfields (sim_bridge.terrain): generators, presets, height/normal look-up."""
+"""Terrain heightfields (slipctl.core.terrain.heightfield): generators, presets, look-up."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from sim_bridge.terrain import (
+from slipctl.core.terrain.heightfield import (
     Bump,
     Grid,
     Heightfield,
@@ -18,7 +18,7 @@ from sim_bridge.terrain import (
     slope,
     terrain_names,
 )
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.validation import ParameterError
 
 SMALL = Grid(x_min=-1.0, x_max=3.0, y_min=-1.0, y_max=1.0, resolution=0.02)
 

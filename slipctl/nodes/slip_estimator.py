@@ -9,16 +9,20 @@ body frame, the rover taken level); see :mod:`slipctl.ros.motion` and docs/bags.
 with per-joint stamps: a driver may split them over several messages).  Once per
 odometry sample it takes the joint samples nearest that stamp (within
 ``sync_tolerance``; odometry may be stamped tens of milliseconds behind the
-encoders) and runs :class:`slipctl.core.control.slip_estimation.SlipEstimator`, publishing
+encoders) and runs :class:`slipctl.core.control.slip_estimation.ChainSlipEstimator`
+over the rover's joint table (El-Dorado II by default, :mod:`slipctl.ros.rover_source`),
+publishing
 ``~/slip`` and ``~/slip_angle`` (std_msgs/Float64MultiArray, wheel-joint order).
 Pairing by stamp, never by arrival, makes the estimate independent of the order in
 which the streams arrive (live or replayed from a bag).  Fail-safe rules:
-docs/safety.md.
+docs/safety.md.  The pairing and the joint picks are
+:class:`slipctl.core.inputs.chain_joints.OdometryWait` and
+:class:`~slipctl.core.inputs.chain_joints.ChainJointReader`, the intake of the motion
+:class:`slipctl.core.inputs.odometry.OdometryIntake`.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any
 
@@ -31,21 +35,17 @@ from std_msgs.msg import Float64MultiArray
 from slipctl.core.control.slip_estimation import (
     ChainSlipEstimator,
     SlipEstimate,
-    SlipEstimator,
     SlipEstimatorParams,
 )
 from slipctl.core.errors import DomainError, Problem
 from slipctl.core.inputs.chain_joints import ChainJointReader, ChainState, OdometryWait
-from slipctl.core.inputs.joints import JointHistory, JointPick
+from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.inputs.odometry import OdometryIntake, OdomSample
-from slipctl.core.inputs.plausibility import check_components, check_stamp
+from slipctl.core.inputs.plausibility import check_stamp
 from slipctl.core.inputs.pose_rate import PoseDifferentiator, PoseRateParams
-from slipctl.core.inputs.rockers import RockerStateError, rockers_at
 from slipctl.core.inputs.timing import SampleClock, StepKind
-from slipctl.core.kinematics.general import ChainKinematics
-from slipctl.core.offline.wheel_slip import UNITS, WheelSpeedScale
+from slipctl.core.inputs.wheel_speed import UNITS, WheelSpeedScale
 from slipctl.core.rover.driven import DrivenRover
-from slipctl.core.rover.preset import load_rover
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import float_array, joint_arrays, odometry
@@ -53,18 +53,8 @@ from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.motion import MOTION_TYPES, motion_sample, pose_values, twist_sample
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
-from slipctl.ros.rover_params import (
-    geometry_from,
-    geometry_specs,
-    joint_specs,
-    limit_specs,
-    limits_from,
-    shearing_radius_spec,
-)
-from slipctl.ros.rover_source import (
-    DescriptionWatch,
-    load_rover_param,
-)
+from slipctl.ros.rover_params import limit_specs, limits_from
+from slipctl.ros.rover_source import DescriptionWatch, driven_rover_param
 from slipctl.ros.timeouts import joint_history_spec, restart_gap_spec, sync_tolerance_spec
 from slipctl.ros.warmup import ready_kernels
 
@@ -75,17 +65,13 @@ MAX_PENDING = 64
 
 
 def param_specs() -> list[ParamSpec]:
-    """The node's parameters (defaults from the rover preset and SlipEstimatorParams)."""
-    rover = load_rover()
+    """The node's parameters (defaults from SlipEstimatorParams)."""
     return [
         ParamSpec("rover", "", "rover file (docs/rovers.md) or the name of a shipped one "
                   "(config/rovers/): its wheels, steering and suspension joints, joint "
-                  "chains (the general Eq. 14-17) and shearing radius replace wheel_joints, "
-                  "steering_joints, rocker_joints, the El-Dorado II geometry and "
-                  "shearing_radius; empty: El-Dorado II", read_only=True),
-        *joint_specs(rover, "wheel_joints", "steering_joints", "rocker_joints"),
-        *geometry_specs(rover),
-        shearing_radius_spec(rover),
+                  "chains (the general Eq. 14-17) and shearing radius; empty: El-Dorado II "
+                  "(config/rovers/eldorado2.yaml) until the driver's /robot_description "
+                  "describes another rover", read_only=True),
         ParamSpec.from_field(SlipEstimatorParams, "tau", "filter_time_constant"),
         ParamSpec.from_field(SlipEstimatorParams, "v_min", "min_speed"),
         sync_tolerance_spec(),
@@ -114,24 +100,14 @@ def param_specs() -> list[ParamSpec]:
 
 
 class SlipEstimatorNode(Node):
-    """Thin shell over :class:`SlipEstimator`."""
+    """Thin shell over :class:`ChainSlipEstimator`."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("slip_estimator", **kwargs)
         self._p = declare_parameters(self, param_specs(), on_change=self._on_change)
         p = self._p
-        self._wheels = tuple(p["wheel_joints"])
-        self._steer = tuple(p["steering_joints"])
-        self._rockers = tuple(p["rocker_joints"])
-        self._required = self._wheels + self._steer + self._rockers
-        self._geom = geometry_from(p)
         self._limits = limits_from(p)
-        self._kin: ChainKinematics | None = None
-        self._r_s = float(p["shearing_radius"])
-        self._driven: DrivenRover | None = None
-        self._chain: ChainJointReader | None = None
-        if p["rover"]:
-            self._use_rover(str(p["rover"]))
+        self._use_model(driven_rover_param("slip_estimator", str(p["rover"])))
         self._estimator = self._make_estimator()
         self._speed_factor = WheelSpeedScale(str(p["wheel_speed_unit"]),
                                              float(p["gear_ratio"]),
@@ -162,30 +138,14 @@ class SlipEstimatorNode(Node):
                                  raw=True)
         if not p["rover"]:
             self._description = DescriptionWatch(self, self._on_description,
-                                                 preset=(self._wheels, self._steer))
-
-    def _use_rover(self, spec: str) -> None:
-        """Any rover: its joint table, wheels and chain joints from the rover file."""
-        self._use_model(DrivenRover.from_model(load_rover_param("slip_estimator", spec)))
+                                                 lambda: self._driven)
 
     def _use_model(self, rover: DrivenRover) -> None:
         """Estimate for ``rover`` (any chain, the general Eq. 14-17) from now on."""
-        self._driven = rover
-        self._kin = rover.kinematics
-        self._wheels = rover.wheel_joints
-        self._steer = rover.steering_joints
-        self._rockers = ()
+        self._driven, self._kin, self._r_s = rover, rover.kinematics, rover.r_s
         # every moving joint of the chains but the wheels' spin: steering, suspension
-        self._chain_index = list(rover.chain_index)
-        self._chain_joints = rover.chain_joints
-        self._required = rover.required_joints
-        self._r_s = rover.r_s
-        self._chain = self._chain_reader()
-
-    def _chain_reader(self) -> ChainJointReader | None:
-        rover = self._driven
-        return (None if rover is None else
-                ChainJointReader.of(rover, float(self._p["sync_tolerance"]), self._limits))
+        self._chain = ChainJointReader.of(rover, float(self._p["sync_tolerance"]),
+                                          self._limits)
 
     def _on_description(self, rover: DrivenRover) -> None:
         self._use_model(rover)
@@ -193,15 +153,11 @@ class SlipEstimatorNode(Node):
         self._joints.clear()
         self._pending.clear()
 
-    def _make_estimator(self, p: dict[str, Any] | None = None
-                        ) -> SlipEstimator | ChainSlipEstimator:
+    def _make_estimator(self, p: dict[str, Any] | None = None) -> ChainSlipEstimator:
         p = self._p if p is None else p
-        r_s = float(p["shearing_radius"]) if self._kin is None else self._r_s
-        params = SlipEstimatorParams(r_s=r_s, tau=float(p["filter_time_constant"]),
+        params = SlipEstimatorParams(r_s=self._r_s, tau=float(p["filter_time_constant"]),
                                      v_min=float(p["min_speed"]))
-        if self._kin is not None:
-            return ChainSlipEstimator(self._kin, params)
-        return SlipEstimator(self._geom, params)
+        return ChainSlipEstimator(self._kin, params)
 
     def _on_change(self, changed: dict[str, Any]) -> None:
         new = {**self._p, **changed}
@@ -210,7 +166,7 @@ class SlipEstimatorNode(Node):
         self._p, self._estimator, self._limits = new, estimator, limits
         for intake in self._intakes.values():
             intake.limits = limits
-        self._chain = self._chain_reader()
+        self._chain = ChainJointReader.of(self._driven, float(new["sync_tolerance"]), limits)
         self._stamps = SampleClock(float(new["restart_gap"]))
 
     def _on_odom(self, msg: bytes) -> None:
@@ -259,60 +215,13 @@ class SlipEstimatorNode(Node):
 
     def _estimate(self) -> None:
         """Estimate for every pending odometry sample whose joint samples are all in."""
-        rover = self._driven
-        for got in self._pending.ready(
-                self._joints, self._required, rover.name if rover else "the preset rover",
-                rover.other_joints if rover else (), float(self._p["sync_tolerance"])):
+        rover, chain = self._driven, self._chain
+        for got in self._pending.ready(self._joints, chain.required, rover.name,
+                                       rover.other_joints, chain.tolerance):
             if isinstance(got, Problem):
                 self._log.report(Problem(got.key, f"no slip estimate: {got.text}", got.level))
             else:
                 self._estimate_one(got)
-
-    def _wheel_speeds(self, at: float, tol: float) -> JointPick:
-        """The wheels' encoder speeds at ``at`` [s] (differentiated positions where the
-        driver sends no velocity), in the driver's unit."""
-        j = self._joints
-        omega = j.pick(self._wheels, "velocity", at=at, tolerance=tol)
-        if not omega.complete:          # position-only encoders: differentiate
-            rate = j.slope(self._wheels, at, 0.5 * float(self._p["rate_window"]))
-            omega = JointPick(tuple(v if math.isfinite(v) else r for v, r in
-                                    zip(omega.values, rate.values, strict=True)),
-                              omega.stamps, ())
-        return omega
-
-    def _complete(self, picks: tuple[tuple[str, JointPick, tuple[str, ...]], ...],
-                  tol: float, stamp: float) -> bool:
-        """Whether every pick (what, values, names) is complete; logs the first that
-        is not."""
-        for what, pick, names in picks:
-            if not pick.complete:
-                self._log.warn(f"missing-{what}", f"no slip estimate: {what} of "
-                               f"{', '.join(pick.unavailable(names))} unavailable within "
-                               f"{tol:g} s of odometry stamp {stamp:.3f} s")
-                return False
-        return True
-
-    def _estimate_chain(self, odom: OdomSample) -> None:
-        """:meth:`_estimate_one` for a rover file's rover (any chain)."""
-        chain = self._chain
-        assert chain is not None
-        speeds = chain.wheel_speeds(self._joints, odom.stamp, float(self._p["rate_window"]),
-                                    self._speed_factor)
-        state = chain.state(self._joints, odom.stamp) if isinstance(speeds, tuple) else speeds
-        if not isinstance(state, ChainState):
-            self._log.report(Problem(state.key, f"no slip estimate: {state.text}",
-                                     state.level))
-            return
-        step = self._stamps.advance(odom.stamp)
-        if step.kind is StepKind.REPEAT:
-            return
-        if step.restart:
-            self._estimator.reset()
-        estimator = self._estimator
-        assert isinstance(estimator, ChainSlipEstimator)
-        self._update_and_publish(estimator.update, R=odom.R, v_body=odom.v_body,
-                                 omega_body=odom.w_body, q=state.q, omega_wheels=speeds,
-                                 dt=step.dt, q_dot=state.q_dot)
 
     def _update_and_publish(self, update: Callable[..., SlipEstimate], **kw: Any) -> None:
         """Fold one measurement in (``update(**kw)``) and publish the new estimate."""
@@ -326,29 +235,15 @@ class SlipEstimatorNode(Node):
             self._pub_beta.publish(float_array(est.slip_angle, out=self._msg_beta))
 
     def _estimate_one(self, odom: OdomSample) -> None:
-        if self._kin is not None:
-            self._estimate_chain(odom)
+        """The estimate at odometry sample ``odom``, its joint samples all in."""
+        chain = self._chain
+        speeds = chain.wheel_speeds(self._joints, odom.stamp, float(self._p["rate_window"]),
+                                    self._speed_factor)
+        state = chain.state(self._joints, odom.stamp) if isinstance(speeds, tuple) else speeds
+        if not isinstance(state, ChainState):
+            self._log.report(Problem(state.key, f"no slip estimate: {state.text}",
+                                     state.level))
             return
-        tol = float(self._p["sync_tolerance"])
-        j = self._joints
-        omega = self._wheel_speeds(odom.stamp, tol)
-        delta = j.pick(self._steer, "position", at=odom.stamp, tolerance=tol)
-        if not self._complete((("wheel speeds", omega, self._wheels),
-                               ("steering angles", delta, self._steer)), tol, odom.stamp):
-            return
-        lim = self._limits
-        try:
-            wheel_speeds = tuple(self._speed_factor * v for v in omega.values)
-            check_components("wheel speeds", wheel_speeds, lim.max_wheel_speed, "rad/s")
-            check_components("steering angles", delta.values, lim.max_joint_angle, "rad")
-            rk = rockers_at(j, self._rockers, odom.stamp, tol, lim)
-        except RockerStateError as exc:
-            self._log.warn("missing-rocker angles", f"no slip estimate: {exc}")
-            return
-        except DomainError as exc:
-            self._log.warn("implausible-joints", f"no slip estimate: {exc}")
-            return
-        rates = rk.rates
         step = self._stamps.advance(odom.stamp)
         if step.kind is StepKind.REPEAT:
             return
@@ -358,11 +253,9 @@ class SlipEstimatorNode(Node):
                            + f" (now {odom.stamp:.6f} s): slip filter restarted")
         if step.restart:
             self._estimator.reset()
-        estimator = self._estimator
-        assert isinstance(estimator, SlipEstimator)
-        self._update_and_publish(estimator.update, R=odom.R, v_body=odom.v_body,
-                                 omega_body=odom.w_body, q=rk.angles, delta=delta.values,
-                                 omega_wheels=wheel_speeds, dt=step.dt, q_dot=rates)
+        self._update_and_publish(self._estimator.update, R=odom.R, v_body=odom.v_body,
+                                 omega_body=odom.w_body, q=state.q, omega_wheels=speeds,
+                                 dt=step.dt, q_dot=state.q_dot)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -26,16 +26,17 @@ from slipctl.core.control.modes import Mode, RateLimits, SlipLimits
 from slipctl.core.control.stop import COMMANDED, asks_standstill
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.plausibility import InputLimits
-from slipctl.core.rover.driven import DrivenRover
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.driven import DrivenRover, steering_limits, wheel_speed_limit
+from slipctl.core.rover.limits import DEFAULT_WHEEL_ACCELERATION
+from slipctl.core.rover.rover_file import default_rover
 from slipctl.ros import topics
 from slipctl.ros.convert import WATCHDOG, decode_targets, encode_command, twist_values, vector
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import StopFacts
 from slipctl.ros.logs import ProblemLog, StopLog
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
-from slipctl.ros.rover_params import shearing_radius_spec, steering_limit_spec
-from slipctl.ros.rover_source import DescriptionWatch, load_rover_param, rover_spec
+from slipctl.ros.rover_params import steering_limit_spec
+from slipctl.ros.rover_source import DescriptionWatch, driven_rover_param, rover_spec
 from slipctl.ros.timeouts import clock_lease_spec, input_timeout_spec, restart_gap_spec
 
 #: /cmd_vel is read for a stop only: any finite command within the largest bounds.
@@ -43,15 +44,14 @@ _ANY_COMMAND = InputLimits(max_body_speed=100.0, max_body_rate=100.0)
 
 
 def param_specs() -> list[ParamSpec]:
-    """The node's parameters (limits from the rover preset)."""
-    rover = load_rover()
+    """The node's parameters (limits from the default rover)."""
+    rover = default_rover()
     return [
         rover_spec(),
-        shearing_radius_spec(rover),
         ParamSpec("method", "M3", modes.METHOD_HELP, choices=modes.METHODS),
-        ParamSpec.from_field(RateLimits, "omega_max", default=rover.omega_max),
-        ParamSpec.from_field(RateLimits, "alpha_max", default=rover.alpha_max),
-        steering_limit_spec(rover),
+        ParamSpec.from_field(RateLimits, "omega_max", default=wheel_speed_limit(rover)),
+        ParamSpec.from_field(RateLimits, "alpha_max", default=DEFAULT_WHEEL_ACCELERATION),
+        steering_limit_spec(min(steering_limits(rover))),
         ParamSpec.from_field(SlipLimits, "s_min", "slip_min"),
         ParamSpec.from_field(SlipLimits, "s_max", "slip_max"),
         input_timeout_spec(what="wheel targets (and, for SLIP_FF, slip estimates)"),
@@ -70,8 +70,7 @@ class WheelCommandMuxNode(Node):
         self._p = declare_parameters(self, param_specs(), on_change=self._on_change)
         self._mode = Mode.parse(self._p["method"])
         self._slip_limits = SlipLimits(self._p["slip_min"], self._p["slip_max"])
-        self._configure(DrivenRover.from_model(load_rover_param(
-            "wheel_command_mux", str(self._p["rover"]))) if self._p["rover"] else None)
+        self._configure(driven_rover_param("wheel_command_mux", str(self._p["rover"])))
         self._log, self._stops = ProblemLog(self), StopLog(self)
         self._facts = StopFacts(self, float(self._p["clock_lease_max"]))
         self._yaw_d = 0.0                          # the latest /cmd_vel yaw rate [rad/s]
@@ -88,18 +87,17 @@ class WheelCommandMuxNode(Node):
         self.create_timer(self._p["watchdog_period"], self._watchdog,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         if not self._p["rover"]:
-            self._description = DescriptionWatch(self, self._on_description)
+            self._description = DescriptionWatch(self, self._on_description,
+                                                 lambda: self._rover)
 
-    def _configure(self, rover: DrivenRover | None) -> None:
-        """Command ``rover`` (None: the preset's four wheels and steered wheels)."""
+    def _configure(self, rover: DrivenRover) -> None:
+        """Command ``rover``: its counts, r_s and joint limits, every per-wheel state zeroed."""
         self._rover, p = rover, self._p
-        self._n, self._s = (4, 4) if rover is None else (rover.n_wheels, rover.n_steering)
-        self._r_s = float(p["shearing_radius"]) if rover is None else rover.r_s
+        self._n, self._s, self._r_s = rover.n_wheels, rover.n_steering, rover.r_s
         self._slip = np.zeros(self._n)
         self._path = CommandPath(self._n, self._s, RateLimits(p["omega_max"], p["alpha_max"]),
-                                 0.0, float(p["restart_gap"]),
-                                 *(() if rover is None else (rover.omega_max,
-                                                              rover.steering_limits)))
+                                 0.0, float(p["restart_gap"]), rover.omega_max,
+                                 rover.steering_limits)
         self._path.set_limits(p["omega_max"], p["alpha_max"], p["steering_limit"])
 
     def _on_description(self, rover: DrivenRover) -> None:
@@ -176,13 +174,13 @@ class WheelCommandMuxNode(Node):
         if self._stop_if(self._faults(no_targets), tag=tm.stamp_ns) or tm.targets is None:
             return                                   # an answer: the driver steps on
         rover = self._rover
-        lateral = rover.side_lateral if rover is not None else None
+        lateral = rover.side_lateral
         yaw = (self._yaw_d if lateral is not None and not self._facts.fresh["cmd_vel"].stale(
             float(self._p["input_timeout"])) else 0.0)
         try:
             target, delta = modes.command(self._mode, tm.targets, r_s=self._r_s, slips=self._slip,
                                           limits=self._slip_limits, yaw_rate=yaw, lateral=lateral,
-                                          spin=rover.spin if rover is not None else None)
+                                          spin=rover.spin)
         except DomainError as exc:
             self._stop(f"no command: {exc}", tag=tm.stamp_ns)
             return

@@ -17,21 +17,22 @@ How the code follows the paper:
   world.  The wheel centre is the origin of the wheel (spin) joint's frame.
 * Eq. 16-17: the contact frame's x axis is the wheel's heading (the azimuth of its
   forward direction) lifted vertically onto the contact plane, z the contact normal, y
-  = z x x: :func:`slipctl.core.kinematics.tree.wheel_terrain_frame`.  A wheel's forward
+  = z x x: :func:`slipctl.core.kinematics.normals.wheel_terrain_frame`.  A wheel's forward
   direction is ``s x z`` at the zero configuration (``s`` its spin axis, ``z`` the base
   z axis), carried by the wheel joint's frame (the spin excluded): on El-Dorado II the
-  steering link's x axis, as in :mod:`~slipctl.core.kinematics.tree`.
-* Contact normals (``normals="triangle"``, the default): per wheel, the plane through its
-  centre and two mates chosen once from the zero configuration: the nearest other wheel
-  on the same side (sign of y) and the nearest wheel on the other side.  On El-Dorado
-  II this is exactly the TRIANGLE estimate of the four-wheel code (rocker mate, cross
-  mate).  On one plane all centres lie one loaded radius above it, so the triangle is
-  parallel to the terrain; on rough terrain it is the chord slope under the wheel's part
-  of the rover.  A rover with fewer than three wheels, a wheel with no wheel on one of
-  the sides (centre line), or a triangle degenerate at run time gets the body's z axis
-  (the IMU attitude): no plane can be fitted, and the body is the best guess of the
-  terrain it stands on.  ``"body"``: the body z for all; ``"plane"``: one least-squares
-  plane through all centres (needs 3 or more wheels); or pass measured normals.
+  steering link's x axis.
+* Contact normals (``normals="triangle"``, the default): per wheel, the plane through
+  its centre and two mates chosen once from the zero configuration: the nearest other
+  wheel on the same side (sign of y) and the nearest wheel on the other side.  On
+  El-Dorado II this is the rocker mate and the cross mate (as the four-wheel code it
+  replaced, to 1e-9: test/test_golden_paths.py).  On one plane all centres lie one
+  loaded radius above it, so the triangle is parallel to the terrain; on rough terrain
+  it is the chord slope under the wheel's part of the rover.  A rover with fewer than
+  three wheels, a wheel with no wheel on one of the sides (centre line), or a triangle
+  degenerate at run time gets the body's z axis (the IMU attitude): no plane can be
+  fitted, and the body is the best guess of the terrain it stands on.  ``"body"``: the
+  body z for all; ``"plane"``: one least-squares plane through all centres (needs 3 or
+  more wheels); or pass measured normals.
 * Eq. 18: ``v_i = wx`` along the direction ``arctan(wy / wx) - beta_i`` in the unsteered
   contact frame; the steering joint angle turns the wheel's forward direction to that
   azimuth, about the steering joint's actual axis (exact on a tilted body and a tilted
@@ -55,7 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from slipctl.core.kinematics import _chain_kernels as ck
+from slipctl.core.kinematics import _chain_kernels as kernels
 from slipctl.core.kinematics.chain import FIXED, JointTable
 from slipctl.core.kinematics.normals import mates_from_table, plane_normals
 from slipctl.core.kinematics.rotations import KinematicsError
@@ -165,7 +166,7 @@ class ChainKinematics:
             if sj >= 0 and int(sj) not in table.chain(int(wj)):
                 raise KinematicsError(f"wheel {table.names[wj]}: steering joint "
                                       f"{table.names[sj]} is not between it and the base")
-            if sj >= 0 and int(self._kind[sj]) != ck.REVOLUTE:
+            if sj >= 0 and int(self._kind[sj]) != kernels.REVOLUTE:
                 raise KinematicsError(f"wheel {i} ({table.names[wj]}): steering joint "
                                       f"{table.names[sj]} is not revolute")
         #: Indices of the wheels that have a steering joint (s,).
@@ -179,7 +180,7 @@ class ChainKinematics:
         self._w3 = np.zeros(3)
         self._jp, self._lp = np.empty((n, 3)), np.empty((n, 3))
         self._jr, self._lr = np.empty((n, 3, 3)), np.empty((n, 3, 3))
-        ck.forward(self._parent, self._origin, self._axis, self._kind, self._R, self._q,
+        kernels.forward(self._parent, self._origin, self._axis, self._kind, self._R, self._q,
                    self._jp, self._jr, self._lp, self._lr)
         self._fwd = _forward_directions(table, self._jr)
         self._mates = mates_from_table(self._lp[self._wheels])
@@ -213,11 +214,11 @@ class ChainKinematics:
             self._w3[...] = 0.0
         if fk:
             self._finite()
-            ck.forward(self._parent, self._origin, self._axis, self._kind, self._R,
+            kernels.forward(self._parent, self._origin, self._axis, self._kind, self._R,
                        self._q, self._jp, self._jr, self._lp, self._lr)
 
     def _finite(self) -> None:
-        if not ck.finite(self._R, self._q, self._qd, self._v3, self._w3):
+        if not kernels.finite(self._R, self._q, self._qd, self._v3, self._w3):
             raise KinematicsError(self._nonfinite())
 
     def _nonfinite(self) -> str:
@@ -252,7 +253,7 @@ class ChainKinematics:
                 return np.tile(self._R[:, 2], (w, 1)), False
             if normals == "plane":
                 self._finite()
-                ck.forward(self._parent, self._origin, self._axis, self._kind, self._R,
+                kernels.forward(self._parent, self._origin, self._axis, self._kind, self._R,
                            self._q, self._jp, self._jr, self._lp, self._lr)
                 return plane_normals(self._lp[self._wheels], self._R[:, 2]), False
             raise KinematicsError(f"unknown normal method {normals!r}; allowed: "
@@ -279,7 +280,7 @@ class ChainKinematics:
         joint rates [rad/s, m/s])."""
         self._load(R, q)
         out = np.empty((self.table.n_wheels, 3, 6 + self.table.n_joints))
-        ck.jacobians(self._parent, self._axis, self._kind, self._wheels, self._jp, self._jr,
+        kernels.jacobians(self._parent, self._axis, self._kind, self._wheels, self._jp, self._jr,
                      self._lp, out)
         return out
 
@@ -294,7 +295,7 @@ class ChainKinematics:
             raise KinematicsError(f"body twist: (3,) vectors expected: {exc}") from None
         self._load(R, q, q_dot, twist=True)
         out = np.empty((self.table.n_wheels, 3))
-        ck.centre_velocities(self._parent, self._axis, self._kind, self._wheels, self._jp,
+        kernels.centre_velocities(self._parent, self._axis, self._kind, self._wheels, self._jp,
                              self._jr, self._lp, self._qd, self._v3, self._w3, out)
         return out
 
@@ -304,7 +305,7 @@ class ChainKinematics:
         self._load(R, q)
         n, own = self._normals(method)
         if own:
-            ck.triangle_normals(self._wheels, self._mates, self._lp, self._R, n)
+            kernels.triangle_normals(self._wheels, self._mates, self._lp, self._R, n)
         return n
 
     # ------------------------------------------------------------------ the two control calls
@@ -328,7 +329,7 @@ class ChainKinematics:
             raise KinematicsError(f"body twist: (3,) vectors expected: {exc}") from None
         nrm, own = self._normals(normals)
         out = np.empty((self.table.n_wheels, 3))
-        status = ck.measured(self._parent, self._origin, self._axis, self._kind, self._wheels,
+        status = kernels.measured(self._parent, self._origin, self._axis, self._kind, self._wheels,
                              self._fwd, self._mates, self._R, self._q, self._qd, self._v3,
                              self._w3, nrm, own, out)
         if status & 4:
@@ -384,7 +385,7 @@ class ChainKinematics:
             steering_limit, -1.0, "steering_limit", True)
         vo, do, dp = np.empty(w), np.empty(w), np.empty(w)
         vt, mv = np.empty((w, 3)), np.empty(w, dtype=np.bool_)
-        status = ck.command(self._parent, self._origin, self._axis, self._kind, self._wheels,
+        status = kernels.command(self._parent, self._origin, self._axis, self._kind, self._wheels,
                             self._steering, self._fwd, self._mates, self._R, self._q,
                             self._qd, vc, yr, self._w3, nrm, own, b, fb,
                             lim, self.standstill_speed, vo, do, dp, vt, mv)

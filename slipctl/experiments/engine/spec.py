@@ -17,10 +17,10 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import PurePath
 from typing import Any
 
-from sim_bridge.terrain_family import parse_terrain
 from slipctl.core.control.modes import METHODS as CONTROL_METHODS
 from slipctl.core.errors import DomainError
-from slipctl.core.rover.params import ParameterError
+from slipctl.core.terrain.family import parse_terrain
+from slipctl.core.validation import ParameterError
 
 #: The controller graph's laws and RATIO (fixed front/rear wheel speed ratio, Fig. 7).
 METHODS = (*CONTROL_METHODS, "RATIO")
