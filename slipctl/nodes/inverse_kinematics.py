@@ -1,26 +1,18 @@
 """``inverse_kinematics``: Eq. 14-18, wheel velocities and steering angles.
 
-Once per ``/cmd_vel_compensated`` (geometry_msgs/TwistStamped: v_c and yaw rate,
-stamped with the odometry sample the compensator stepped on) it computes every
-wheel's desired linear velocity v_i [m/s] and steering angle delta_di [rad] for v_c
-and for v_d (``/cmd_vel``), from the attitude and body rates of that odometry
-sample (``/odom``) and the joint angles (``/joint_states``, merged by name), with
-the contact normals of :meth:`slipctl.core.kinematics.general.ChainKinematics.command`.  It
-publishes ``~/wheel_targets`` (:func:`slipctl.ros.convert.encode_targets`), also
-when it cannot compute them (then marked not ok, so the mux answers with a stop
-and names what was missing).  Fail-safe rules: docs/safety.md.
-
-Any rover (docs/rovers.md): El-Dorado II by default, the rover of ``rover:=FILE``, or
-the one the driver's ``/robot_description`` describes (:mod:`slipctl.ros.rover_source`);
-Eq. 14-18 run over that rover's chains: one speed per wheel,
-one angle per steered wheel, from the angles of every steering and suspension joint.
-Joint states that do not fit the rover (a joint missing) give no targets, and the
-message names the missing and the unexpected joints.
+Once per ``/cmd_vel_compensated`` (v_c, stamped with the odometry sample the
+compensator stepped on) it computes each wheel's speed v_i [m/s] and each steered
+wheel's angle delta_di [rad] for v_c and for v_d (``/cmd_vel``) over the rover's chains
+(:meth:`slipctl.core.kinematics.general.ChainKinematics.command`), at that odometry
+sample (:class:`slipctl.core.inputs.odometry.OdometryHistory`) and its joint angles
+(:class:`slipctl.core.inputs.chain_joints.ChainJointReader`), and publishes
+``~/wheel_targets``, marked not ok with the reason when it cannot (the mux then answers
+with a stop).  The rover: El-Dorado II, ``rover:=FILE`` or the driver's
+``/robot_description`` (docs/rovers.md).  Fail-safe rules: docs/safety.md.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -35,7 +27,7 @@ from slipctl.core.control.modes import TargetSet
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.chain_joints import ChainJointReader, ChainState
 from slipctl.core.inputs.joints import JointHistory
-from slipctl.core.inputs.odometry import OdometryHistory, OdometryIntake, OdomSample
+from slipctl.core.inputs.odometry import OdometryHistory, OdometryIntake
 from slipctl.core.inputs.plausibility import check_components
 from slipctl.core.rover.driven import DrivenRover, steering_limits
 from slipctl.core.rover.rover_file import default_rover
@@ -193,45 +185,32 @@ class InverseKinematicsNode(Node):
                                          n_steering=self._n_steering))
 
     def _targets(self, stamp: int, v_c: float, yaw_c: float) -> tuple[TargetSet | None, str]:
+        """Eq. 14-18 for v_d and v_c at the odometry sample of ``stamp`` [ns] (None: no
+        targets, and why)."""
+        p, rover = self._p, self._rover
         odom = self._odom.at(stamp)
         if odom is None:
             return None, "no odometry sample at or before the command's stamp"
-        if (stamp - odom.stamp_ns) * 1e-9 > float(self._p["max_odom_lag"]):
+        if (stamp - odom.stamp_ns) * 1e-9 > float(p["max_odom_lag"]):
             return None, f"odometry stale: {(stamp - odom.stamp_ns) * 1e-9:.3f} s old"
-        return self._chain_targets(self._rover, odom, v_c, yaw_c)
-
-    def _pair(self, command: Callable[[float, float], Any], nominal_cmd: tuple[float, float],
-              compensated_cmd: tuple[float, float]) -> tuple[TargetSet | None, str]:
-        """The targets of ``command(v, yaw_rate)`` for v_d and for v_c (Eq. 18 output
-        with ``v`` [m/s] and ``delta`` [rad] rows)."""
-        try:
-            nominal = command(*nominal_cmd)
-            compensated = command(*compensated_cmd)
-        except DomainError as exc:            # KinematicsError: e.g. the rover on its side
-            return None, f"kinematics: {exc}"
-        self._last_delta = compensated.delta
-        return TargetSet(v_nominal=nominal.v, v_compensated=compensated.v,
-                         delta_nominal=nominal.delta, delta_compensated=compensated.delta,
-                         v_d=float(nominal_cmd[0])), ""
-
-    def _chain_targets(self, rover: DrivenRover, odom: OdomSample, v_c: float,
-                       yaw_c: float) -> tuple[TargetSet | None, str]:
-        """:meth:`_targets` for ``rover`` (any chain)."""
-        p = self._p
         state = self._chain.state(self._joints, odom.stamp)
         if not isinstance(state, ChainState):
             return None, state.text
-        q, q_dot = state.q, state.q_dot
-        v_d, yaw_d = (self._nominal if not self._nominal_rx.stale(float(p["input_timeout"]))
-                      else (0.0, 0.0))
-        limit = command_path.steering_limits(float(p["steering_limit"]), rover.steering_limits)
+        v_d, yaw_d = ((0.0, 0.0) if self._nominal_rx.stale(float(p["input_timeout"]))
+                      else self._nominal)
         kw: dict[str, Any] = dict(
-            w_body=odom.w_body, q_dot=q_dot,
+            w_body=odom.w_body, q_dot=state.q_dot,
             beta=self._beta if p["compensate_slip_angle"] else None,
-            delta_fallback=self._last_delta, steering_limit=limit)
+            delta_fallback=self._last_delta, steering_limit=command_path.steering_limits(
+                float(p["steering_limit"]), rover.steering_limits))
         k = rover.yaw_gain                        # a skid-steer's effective track
-        return self._pair(lambda v, yaw: rover.kinematics.command(odom.R, q, v, k * yaw, **kw),
-                          (v_d, yaw_d), (v_c, yaw_c))
+        try:
+            nominal = rover.kinematics.command(odom.R, state.q, v_d, k * yaw_d, **kw)
+            compensated = rover.kinematics.command(odom.R, state.q, v_c, k * yaw_c, **kw)
+        except DomainError as exc:            # KinematicsError: e.g. the rover on its side
+            return None, f"kinematics: {exc}"
+        self._last_delta = compensated.delta
+        return TargetSet.of(nominal, compensated, v_d), ""
 
 
 def main(args: list[str] | None = None) -> int:

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -163,6 +164,15 @@ def wheel_speeds(mode: Mode, *, r_s: float, v_d: float, v_i_d: ArrayLike,
     return slip_ff_wheel_speeds(v_i_d, slips, r_s, limits)
 
 
+class _Rows(Protocol):
+    """An inverse kinematics output (:class:`slipctl.core.kinematics.general.ChainTargets`)."""
+
+    @property
+    def v(self) -> FloatArray: ...
+    @property
+    def delta(self) -> FloatArray: ...
+
+
 @dataclass(frozen=True)
 class TargetSet:
     """The inverse kinematics' output for one period (Eq. 18), in the rover's joint order.
@@ -183,6 +193,14 @@ class TargetSet:
     delta_nominal: FloatArray
     delta_compensated: FloatArray
     v_d: float
+
+    @classmethod
+    def of(cls, nominal: _Rows, compensated: _Rows, v_d: float) -> TargetSet:
+        """The targets of the inverse kinematics' two outputs (each with ``v`` [m/s] and
+        ``delta`` [rad] rows) for v_d and for v_c; ``v_d`` [m/s]."""
+        return cls(v_nominal=nominal.v, v_compensated=compensated.v,
+                   delta_nominal=nominal.delta, delta_compensated=compensated.delta,
+                   v_d=float(v_d))
 
 
 def command(mode: Mode, targets: TargetSet, *, r_s: float, slips: ArrayLike | None = None,
