@@ -1,27 +1,18 @@
 """``inverse_kinematics``: Eq. 14-18, wheel velocities and steering angles.
 
-Once per ``/cmd_vel_compensated`` (geometry_msgs/TwistStamped: v_c and yaw rate,
-stamped with the odometry sample the compensator stepped on) it computes every
-wheel's desired linear velocity v_i [m/s] and steering angle delta_di [rad] for v_c
-and for v_d (``/cmd_vel``), from the attitude and body rates of that odometry
-sample (``/odom``) and the joint angles (``/joint_states``, merged by name), with
-the contact normals of :meth:`slipctl.core.kinematics.general.ChainKinematics.command`.  It
-publishes ``~/wheel_targets`` (:func:`slipctl.ros.convert.encode_targets`), also
-when it cannot compute them (then marked not ok, so the mux answers with a stop
-and names what was missing).  Fail-safe rules: docs/safety.md.
-
-Any rover (docs/rovers.md): El-Dorado II by default, the rover of ``rover:=FILE``, or
-the one the driver's ``/robot_description`` describes (:mod:`slipctl.ros.rover_source`);
-Eq. 14-18 run over that rover's chains: one speed per wheel,
-one angle per steered wheel, from the angles of every steering and suspension joint.
-Joint states that do not fit the rover (a joint missing) give no targets, and the
-message names the missing and the unexpected joints.
+Once per ``/cmd_vel_compensated`` (v_c, stamped with the odometry sample the
+compensator stepped on) it computes each wheel's speed v_i [m/s] and each steered
+wheel's angle delta_di [rad] for v_c and for v_d (``/cmd_vel``) over the rover's chains
+(:meth:`slipctl.core.kinematics.general.ChainKinematics.command`), at that odometry
+sample (:class:`slipctl.core.inputs.odometry.OdometryHistory`) and its joint angles
+(:class:`slipctl.core.inputs.chain_joints.ChainJointReader`), and publishes
+``~/wheel_targets``, marked not ok with the reason when it cannot (the mux then answers
+with a stop).  The rover: El-Dorado II, ``rover:=FILE`` or the driver's
+``/robot_description`` (docs/rovers.md).  Fail-safe rules: docs/safety.md.
 """
 
 from __future__ import annotations
 
-from collections import deque
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -31,20 +22,22 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from slipctl.core.control import command_path
 from slipctl.core.control.modes import TargetSet
 from slipctl.core.errors import DomainError
-from slipctl.core.inputs.joints import JointHistory, joint_mismatch
-from slipctl.core.inputs.plausibility import check_components, check_stamp
+from slipctl.core.inputs.chain_joints import ChainJointReader, ChainState
+from slipctl.core.inputs.joints import JointHistory
+from slipctl.core.inputs.odometry import OdometryHistory, OdometryIntake
+from slipctl.core.inputs.plausibility import check_components
 from slipctl.core.rover.driven import DrivenRover, steering_limits
 from slipctl.core.rover.rover_file import default_rover
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import (
-    OdomSample,
     decode_twist_stamped,
     encode_targets,
     joint_arrays,
-    odom_sample,
+    odometry,
     twist_values,
     vector,
 )
@@ -54,7 +47,7 @@ from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from, steering_limit_spec
 from slipctl.ros.rover_source import DescriptionWatch, driven_rover_param, rover_spec
-from slipctl.ros.timeouts import INPUT_TIMEOUT, input_timeout_spec, sync_tolerance_spec
+from slipctl.ros.timeouts import input_timeout_spec, max_odom_lag_spec, sync_tolerance_spec
 from slipctl.ros.warmup import ready_kernels
 
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_joint_angle",
@@ -70,10 +63,11 @@ def param_specs() -> list[ParamSpec]:
         steering_limit_spec(min(steering_limits(default_rover()))),
         ParamSpec("compensate_slip_angle", False,
                   "subtract the estimated slip angles beta_i (Eq. 18) from the steering"),
-        input_timeout_spec(what="/cmd_vel (then v_d = 0) or odometry"),
-        # joints move slowly and a command is answered at once: the last joint
-        # sample of the input timeout serves (the estimator pairs samples: 0.02 s)
-        sync_tolerance_spec(INPUT_TIMEOUT),
+        input_timeout_spec(what="/cmd_vel (then v_d = 0)"),
+        max_odom_lag_spec(),
+        # joints move slowly and a command is answered at once: the last joint sample
+        # of a quarter second serves (the estimator pairs samples: 0.02 s)
+        sync_tolerance_spec(0.25),
         *limit_specs(*LIMITS),
     ]
 
@@ -86,10 +80,10 @@ class InverseKinematicsNode(Node):
         self._p = declare_parameters(self, param_specs(), on_change=self._on_change)
         self._limits = limits_from(self._p)
         self._log = ProblemLog(self)
+        self._intake = OdometryIntake(odometry, self._limits)
         ready_kernels(self)                 # not at the first message
         self._joints = JointHistory()
-        self._odom: deque[OdomSample] = deque(maxlen=ODOM_HISTORY)
-        self._pending: tuple[int, float, float] | None = None
+        self._odom = OdometryHistory(ODOM_HISTORY)
         self._nominal = (0.0, 0.0)
         self._nominal_rx = Freshness(self, bool(self.get_parameter("use_sim_time").value))
         self._pub = self.create_publisher(Float64MultiArray, "~/wheel_targets", 10)
@@ -113,6 +107,8 @@ class InverseKinematicsNode(Node):
     def _use(self, rover: DrivenRover) -> None:
         """Drive ``rover`` from now on (any chain, Eq. 14-18)."""
         self._rover = rover
+        self._chain = ChainJointReader.of(rover, float(self._p["sync_tolerance"]),
+                                          self._limits)
         self._n_wheels, self._n_steering = rover.n_wheels, rover.n_steering
         self._beta = np.zeros(rover.n_wheels)
         self._last_delta = np.zeros(rover.n_steering)
@@ -121,6 +117,8 @@ class InverseKinematicsNode(Node):
         new = {**self._p, **changed}
         limits = limits_from(new)                      # raises before anything changes
         self._p, self._limits = new, limits
+        self._intake.limits = limits
+        self._chain = ChainJointReader.of(self._rover, float(new["sync_tolerance"]), limits)
         self._subscribe_beta(bool(new["compensate_slip_angle"]))
 
     def _subscribe_beta(self, on: bool) -> None:
@@ -142,18 +140,12 @@ class InverseKinematicsNode(Node):
         self._nominal_rx.mark()
 
     def _on_odom(self, msg: bytes) -> None:
-        try:
-            sample = odom_sample(msg, self._limits)
-            check_stamp("odometry", sample.stamp, ros_seconds(self), self._limits)
-        except DomainError as exc:
-            self._log.warn("odom", f"odometry dropped: {exc}")
+        got = self._intake.take(msg, ros_seconds(self))
+        if got.sample is None:
+            self._log.report(got.problem)
             return
-        if self._odom and sample.stamp_ns < self._odom[-1].stamp_ns:
-            self._odom.clear()                    # the source restarted
-        self._odom.append(sample)
-        pending = self._pending
-        if pending is not None and pending[0] <= sample.stamp_ns:
-            self._pending = None
+        pending = self._odom.add(got.sample, got.went_back)
+        if pending is not None:                   # a command that waited for this sample
             self._compute(*pending)
 
     def _on_joints(self, msg: JointState | bytes) -> None:
@@ -179,20 +171,10 @@ class InverseKinematicsNode(Node):
             self._log.warn("cmd_vel_compensated", f"{topics.CMD_VEL_COMPENSATED} dropped: "
                            f"{exc}")
             return
-        if not self._odom or stamp > self._odom[-1].stamp_ns:
-            self._pending = (stamp, v_c, yaw_c)      # its odometry sample is on its way
-            return
-        self._compute(stamp, v_c, yaw_c)
+        if self._odom.request(stamp, (stamp, v_c, yaw_c)):   # else its sample is on its way
+            self._compute(stamp, v_c, yaw_c)
 
     # ----------------------------------------------------------------- output
-    def _odom_at(self, stamp: int) -> OdomSample | None:
-        best = None
-        for s in reversed(self._odom):
-            if s.stamp_ns <= stamp:
-                best = s
-                break
-        return best
-
     def _compute(self, stamp: int, v_c: float, yaw_c: float) -> None:
         """Targets for the compensated command stamped ``stamp`` [ns]."""
         targets, why = self._targets(stamp, v_c, yaw_c)
@@ -203,63 +185,32 @@ class InverseKinematicsNode(Node):
                                          n_steering=self._n_steering))
 
     def _targets(self, stamp: int, v_c: float, yaw_c: float) -> tuple[TargetSet | None, str]:
-        p = self._p
-        timeout = float(p["input_timeout"])
-        odom = self._odom_at(stamp)
+        """Eq. 14-18 for v_d and v_c at the odometry sample of ``stamp`` [ns] (None: no
+        targets, and why)."""
+        p, rover = self._p, self._rover
+        odom = self._odom.at(stamp)
         if odom is None:
             return None, "no odometry sample at or before the command's stamp"
-        if (stamp - odom.stamp_ns) * 1e-9 > timeout:
+        if (stamp - odom.stamp_ns) * 1e-9 > float(p["max_odom_lag"]):
             return None, f"odometry stale: {(stamp - odom.stamp_ns) * 1e-9:.3f} s old"
-        return self._chain_targets(self._rover, odom, v_c, yaw_c)
-
-    def _pair(self, command: Callable[[float, float], Any], nominal_cmd: tuple[float, float],
-              compensated_cmd: tuple[float, float]) -> tuple[TargetSet | None, str]:
-        """The targets of ``command(v, yaw_rate)`` for v_d and for v_c (Eq. 18 output
-        with ``v`` [m/s] and ``delta`` [rad] rows)."""
+        state = self._chain.state(self._joints, odom.stamp)
+        if not isinstance(state, ChainState):
+            return None, state.text
+        v_d, yaw_d = ((0.0, 0.0) if self._nominal_rx.stale(float(p["input_timeout"]))
+                      else self._nominal)
+        kw: dict[str, Any] = dict(
+            w_body=odom.w_body, q_dot=state.q_dot,
+            beta=self._beta if p["compensate_slip_angle"] else None,
+            delta_fallback=self._last_delta, steering_limit=command_path.steering_limits(
+                float(p["steering_limit"]), rover.steering_limits))
+        k = rover.yaw_gain                        # a skid-steer's effective track
         try:
-            nominal = command(*nominal_cmd)
-            compensated = command(*compensated_cmd)
+            nominal = rover.kinematics.command(odom.R, state.q, v_d, k * yaw_d, **kw)
+            compensated = rover.kinematics.command(odom.R, state.q, v_c, k * yaw_c, **kw)
         except DomainError as exc:            # KinematicsError: e.g. the rover on its side
             return None, f"kinematics: {exc}"
         self._last_delta = compensated.delta
-        return TargetSet(v_nominal=nominal.v, v_compensated=compensated.v,
-                         delta_nominal=nominal.delta, delta_compensated=compensated.delta,
-                         v_d=float(nominal_cmd[0])), ""
-
-    def _chain_targets(self, rover: DrivenRover, odom: OdomSample, v_c: float,
-                       yaw_c: float) -> tuple[TargetSet | None, str]:
-        """:meth:`_targets` for ``rover`` (any chain)."""
-        p = self._p
-        mismatch = joint_mismatch(rover.required_joints, self._joints.names,
-                                  rover.other_joints)
-        if mismatch:
-            return None, f"joint states do not fit rover {rover.name}: {mismatch}"
-        tol = float(p["sync_tolerance"])
-        pos = self._joints.pick(rover.chain_joints, "position", at=odom.stamp, tolerance=tol)
-        if not pos.complete:
-            return None, (f"joint angles unavailable: "
-                          f"{', '.join(pos.unavailable(rover.chain_joints))} (no finite "
-                          f"position within {tol:g} s of the odometry stamp "
-                          f"{odom.stamp:.3f} s)")
-        try:
-            check_components("joint angles", pos.values, self._limits.max_joint_angle, "rad")
-        except DomainError as exc:
-            return None, f"implausible joint state: {exc}"
-        # rates where the driver sends them; a missing or implausible one counts as 0 (a
-        # steering joint snapping to a new angle moves faster than any suspension)
-        rates = self._joints.pick(rover.chain_joints, "velocity", at=odom.stamp,
-                                  tolerance=tol).values
-        q, q_dot = rover.joint_vectors(pos.values, rates, self._limits.max_joint_rate)
-        v_d, yaw_d = (self._nominal if not self._nominal_rx.stale(float(p["input_timeout"]))
-                      else (0.0, 0.0))
-        limit = np.minimum(float(p["steering_limit"]), rover.steering_limits)
-        kw: dict[str, Any] = dict(
-            w_body=odom.w_body, q_dot=q_dot,
-            beta=self._beta if p["compensate_slip_angle"] else None,
-            delta_fallback=self._last_delta, steering_limit=limit)
-        k = rover.yaw_gain                        # a skid-steer's effective track
-        return self._pair(lambda v, yaw: rover.kinematics.command(odom.R, q, v, k * yaw, **kw),
-                          (v_d, yaw_d), (v_c, yaw_c))
+        return TargetSet.of(nominal, compensated, v_d), ""
 
 
 def main(args: list[str] | None = None) -> int:

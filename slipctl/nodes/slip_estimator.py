@@ -15,17 +15,17 @@ publishing
 ``~/slip`` and ``~/slip_angle`` (std_msgs/Float64MultiArray, wheel-joint order).
 Pairing by stamp, never by arrival, makes the estimate independent of the order in
 which the streams arrive (live or replayed from a bag).  Fail-safe rules:
-docs/safety.md.
+docs/safety.md.  The pairing and the joint picks are
+:class:`slipctl.core.inputs.chain_joints.OdometryWait` and
+:class:`~slipctl.core.inputs.chain_joints.ChainJointReader`, the intake of the motion
+:class:`slipctl.core.inputs.odometry.OdometryIntake`.
 """
 
 from __future__ import annotations
 
-import math
-from collections import deque
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -37,23 +37,25 @@ from slipctl.core.control.slip_estimation import (
     SlipEstimate,
     SlipEstimatorParams,
 )
-from slipctl.core.errors import DomainError
-from slipctl.core.inputs.joints import JointHistory, JointPick, joint_mismatch
-from slipctl.core.inputs.plausibility import check_components, check_stamp
+from slipctl.core.errors import DomainError, Problem
+from slipctl.core.inputs.chain_joints import ChainJointReader, ChainState, OdometryWait
+from slipctl.core.inputs.joints import JointHistory
+from slipctl.core.inputs.odometry import OdometryIntake, OdomSample
+from slipctl.core.inputs.plausibility import check_stamp
 from slipctl.core.inputs.pose_rate import PoseDifferentiator, PoseRateParams
 from slipctl.core.inputs.timing import SampleClock, StepKind
 from slipctl.core.inputs.wheel_speed import UNITS, WheelSpeedScale
 from slipctl.core.rover.driven import DrivenRover
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
-from slipctl.ros.convert import OdomSample, float_array, joint_arrays, odom_sample
+from slipctl.ros.convert import float_array, joint_arrays, odometry
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.motion import MOTION_TYPES, motion_sample, pose_values, twist_sample
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from
 from slipctl.ros.rover_source import DescriptionWatch, driven_rover_param
-from slipctl.ros.timeouts import input_timeout_spec, sync_tolerance_spec
+from slipctl.ros.timeouts import joint_history_spec, restart_gap_spec, sync_tolerance_spec
 from slipctl.ros.warmup import ready_kernels
 
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_wheel_speed",
@@ -91,7 +93,8 @@ def param_specs() -> list[ParamSpec]:
         ParamSpec("rate_window", 0.1, "wheel speeds of joints that send no velocity (empty "
                   "or NaN) are the slope of their positions over +- half this [s]",
                   lo=0.001, hi=2.0),
-        input_timeout_spec(what="odometry (a longer pause restarts the filter)"),
+        restart_gap_spec("the slip filter (between odometry stamps)"),
+        joint_history_spec(),
         *limit_specs(*LIMITS),
     ]
 
@@ -109,11 +112,14 @@ class SlipEstimatorNode(Node):
         self._speed_factor = WheelSpeedScale(str(p["wheel_speed_unit"]),
                                              float(p["gear_ratio"]),
                                              float(p["ticks_per_rev"])).factor
-        self._stamps = SampleClock(float(p["input_timeout"]))
+        self._stamps = SampleClock(float(p["restart_gap"]))
         self._log = ProblemLog(self)
+        self._intakes = {"odometry": OdometryIntake(odometry, self._limits),
+                         "twist": OdometryIntake(lambda m: twist_sample(m, self._limits),
+                                                 self._limits, what="twist", key="twist")}
         ready_kernels(self)                 # not at the first message
-        self._joints = JointHistory(horizon=max(0.5, 4.0 * float(p["input_timeout"])))
-        self._pending: deque[OdomSample] = deque(maxlen=MAX_PENDING)
+        self._joints = JointHistory(horizon=float(p["joint_history"]))
+        self._pending = OdometryWait(MAX_PENDING)
         self._pub_slip = self.create_publisher(Float64MultiArray, "~/slip", 10)
         self._pub_beta = self.create_publisher(Float64MultiArray, "~/slip_angle", 10)
         self._msg_slip, self._msg_beta = Float64MultiArray(), Float64MultiArray()
@@ -136,14 +142,10 @@ class SlipEstimatorNode(Node):
 
     def _use_model(self, rover: DrivenRover) -> None:
         """Estimate for ``rover`` (any chain, the general Eq. 14-17) from now on."""
-        self._driven = rover
-        self._kin = rover.kinematics
-        self._wheels = rover.wheel_joints
+        self._driven, self._kin, self._r_s = rover, rover.kinematics, rover.r_s
         # every moving joint of the chains but the wheels' spin: steering, suspension
-        self._chain_index = list(rover.chain_index)
-        self._chain_joints = rover.chain_joints
-        self._required = rover.required_joints
-        self._r_s = rover.r_s
+        self._chain = ChainJointReader.of(rover, float(self._p["sync_tolerance"]),
+                                          self._limits)
 
     def _on_description(self, rover: DrivenRover) -> None:
         self._use_model(rover)
@@ -162,24 +164,24 @@ class SlipEstimatorNode(Node):
         estimator = self._make_estimator(new)       # raises before anything changes
         limits = limits_from(new)
         self._p, self._estimator, self._limits = new, estimator, limits
-        self._stamps = SampleClock(float(new["input_timeout"]))
+        for intake in self._intakes.values():
+            intake.limits = limits
+        self._chain = ChainJointReader.of(self._driven, float(new["sync_tolerance"]), limits)
+        self._stamps = SampleClock(float(new["restart_gap"]))
 
     def _on_odom(self, msg: bytes) -> None:
-        self._take("odometry", "odom", odom_sample, msg)
+        self._take(self._intakes["odometry"], msg)
 
     def _on_twist(self, msg: bytes) -> None:
-        self._take("twist", "twist", twist_sample, msg)
+        self._take(self._intakes["twist"], msg)
 
-    def _take(self, what: str, kind: str, convert: Callable[[bytes, Any], OdomSample],
-              msg: bytes) -> None:
+    def _take(self, intake: OdometryIntake, msg: bytes) -> None:
         """A motion message converted, checked, queued for its joint samples."""
-        try:
-            sample = convert(msg, self._limits)
-            check_stamp(what, sample.stamp, ros_seconds(self), self._limits)
-        except DomainError as exc:
-            self._log.warn(kind, f"{what} dropped: {exc}")
+        got = intake.take(msg, ros_seconds(self))
+        if got.sample is None:
+            self._log.report(got.problem)
             return
-        self._pending.append(sample)
+        self._pending.add(got.sample)
         self._estimate()
 
     def _on_pose(self, msg: bytes) -> None:
@@ -197,7 +199,7 @@ class SlipEstimatorNode(Node):
         except DomainError as exc:
             self._log.warn("pose", f"pose dropped: {exc}")
             return
-        self._pending.append(sample)
+        self._pending.add(sample)
         self._estimate()
 
     def _pose_counts(self) -> str:
@@ -213,57 +215,13 @@ class SlipEstimatorNode(Node):
 
     def _estimate(self) -> None:
         """Estimate for every pending odometry sample whose joint samples are all in."""
-        newest = self._joints.newest(self._required)
-        while self._pending:
-            odom = self._pending[0]
-            if newest is None or newest < odom.stamp:
-                # the joint samples at or after this stamp are still to come, unless the
-                # odometry is already far ahead of the encoders
-                latest = self._pending[-1].stamp
-                if latest - odom.stamp <= self._joints.horizon:
-                    return
-                mismatch = joint_mismatch(self._required, self._joints.names,
-                                          self._driven.other_joints)
-                if mismatch:
-                    self._log.error("mismatch", "no slip estimate: the joint states do "
-                                    f"not fit {self._driven.name}: {mismatch}")
-                else:
-                    self._log.warn("no-joints", "no slip estimate: no joint states for "
-                                   f"{', '.join(self._missing(odom.stamp)) or 'some joints'}"
-                                   f" near odometry stamp {odom.stamp:.3f} s")
-                self._pending.popleft()
-                continue
-            self._pending.popleft()
-            self._estimate_one(odom)
-
-    def _missing(self, stamp: float) -> list[str]:
-        tol = float(self._p["sync_tolerance"])
-        return list(self._joints.pick(self._required, "position", at=stamp,
-                                      tolerance=tol).missing)
-
-    def _wheel_speeds(self, at: float, tol: float) -> JointPick:
-        """The wheels' encoder speeds at ``at`` [s] (differentiated positions where the
-        driver sends no velocity), in the driver's unit."""
-        j = self._joints
-        omega = j.pick(self._wheels, "velocity", at=at, tolerance=tol)
-        if not omega.complete:          # position-only encoders: differentiate
-            rate = j.slope(self._wheels, at, 0.5 * float(self._p["rate_window"]))
-            omega = JointPick(tuple(v if math.isfinite(v) else r for v, r in
-                                    zip(omega.values, rate.values, strict=True)),
-                              omega.stamps, ())
-        return omega
-
-    def _complete(self, picks: tuple[tuple[str, JointPick, tuple[str, ...]], ...],
-                  tol: float, stamp: float) -> bool:
-        """Whether every pick (what, values, names) is complete; logs the first that
-        is not."""
-        for what, pick, names in picks:
-            if not pick.complete:
-                self._log.warn(f"missing-{what}", f"no slip estimate: {what} of "
-                               f"{', '.join(pick.unavailable(names))} unavailable within "
-                               f"{tol:g} s of odometry stamp {stamp:.3f} s")
-                return False
-        return True
+        rover, chain = self._driven, self._chain
+        for got in self._pending.ready(self._joints, chain.required, rover.name,
+                                       rover.other_joints, chain.tolerance):
+            if isinstance(got, Problem):
+                self._log.report(Problem(got.key, f"no slip estimate: {got.text}", got.level))
+            else:
+                self._estimate_one(got)
 
     def _update_and_publish(self, update: Callable[..., SlipEstimate], **kw: Any) -> None:
         """Fold one measurement in (``update(**kw)``) and publish the new estimate."""
@@ -278,29 +236,14 @@ class SlipEstimatorNode(Node):
 
     def _estimate_one(self, odom: OdomSample) -> None:
         """The estimate at odometry sample ``odom``, its joint samples all in."""
-        tol = float(self._p["sync_tolerance"])
-        omega = self._wheel_speeds(odom.stamp, tol)
-        pos = self._joints.pick(self._chain_joints, "position", at=odom.stamp,
-                                tolerance=tol)
-        if not self._complete((("wheel speeds", omega, self._wheels),
-                               ("joint angles", pos, self._chain_joints)), tol, odom.stamp):
+        chain = self._chain
+        speeds = chain.wheel_speeds(self._joints, odom.stamp, float(self._p["rate_window"]),
+                                    self._speed_factor)
+        state = chain.state(self._joints, odom.stamp) if isinstance(speeds, tuple) else speeds
+        if not isinstance(state, ChainState):
+            self._log.report(Problem(state.key, f"no slip estimate: {state.text}",
+                                     state.level))
             return
-        # joint rates where the driver sends them (empty or NaN count as 0)
-        rates = self._joints.pick(self._chain_joints, "velocity", at=odom.stamp,
-                                  tolerance=tol).values
-        lim = self._limits
-        try:
-            wheel_speeds = tuple(self._speed_factor * v for v in omega.values)
-            check_components("wheel speeds", wheel_speeds, lim.max_wheel_speed, "rad/s")
-            check_components("joint angles", pos.values, lim.max_joint_angle, "rad")
-        except DomainError as exc:
-            self._log.warn("implausible-joints", f"no slip estimate: {exc}")
-            return
-        n = self._kin.table.n_joints
-        q, q_dot = np.zeros(n), np.zeros(n)
-        q[self._chain_index] = pos.values
-        q_dot[self._chain_index] = [v if math.isfinite(v) and abs(v) <= lim.max_joint_rate
-                                    else 0.0 for v in rates]
         step = self._stamps.advance(odom.stamp)
         if step.kind is StepKind.REPEAT:
             return
@@ -311,8 +254,8 @@ class SlipEstimatorNode(Node):
         if step.restart:
             self._estimator.reset()
         self._update_and_publish(self._estimator.update, R=odom.R, v_body=odom.v_body,
-                                 omega_body=odom.w_body, q=q, omega_wheels=wheel_speeds,
-                                 dt=step.dt, q_dot=q_dot)
+                                 omega_body=odom.w_body, q=state.q, omega_wheels=speeds,
+                                 dt=step.dt, q_dot=state.q_dot)
 
 
 def main(args: list[str] | None = None) -> int:
