@@ -14,6 +14,7 @@ from rosbags.typesys import Stores, get_typestore
 from slipctl.bag.decoding import msgdefs
 from slipctl.core.kinematics.rotations import (
     quaternion_from_rotation,
+    rot_y,
     rotation_from_quaternion,
     rotation_from_rpy,
 )
@@ -22,7 +23,6 @@ from slipctl.foxglove import tfmsg
 from slipctl.foxglove.frames import FrameError, by_child, compose, odom_tf
 from slipctl.foxglove.rover_tree import RoverTree, load_view_rover
 from test.support import eldorado_closed_form as kin
-from test.support.eldorado_closed_form import rot_y
 from test.support.tf import decode_tf
 
 TS = get_typestore(Stores.ROS2_JAZZY)

@@ -12,23 +12,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from slipctl.core.kinematics.rotations import rot_y, rot_z
 from slipctl.core.rover.preset import RoverGeometry
 
 FloatArray = NDArray[np.float64]
 #: Which rocker angle (0: left, 1: right) carries each wheel.
 SIDE = (0, 0, 1, 1)
-
-
-def rot_y(a: float) -> FloatArray:
-    """Rotation about y by ``a`` [rad]."""
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def rot_z(a: float) -> FloatArray:
-    """Rotation about z by ``a`` [rad]."""
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def wheel_centres(geom: RoverGeometry, pos: ArrayLike, R: ArrayLike, q: ArrayLike

@@ -41,6 +41,8 @@ from typing import Any
 
 import yaml
 
+from slipctl.core.rover.urdf_writer import box_inertia
+
 Vec = tuple[float, float, float]
 
 #: Wheel radius [m], width [m] and mass [kg] of every corpus wheel.
@@ -75,12 +77,6 @@ def _f(v: float) -> str:
 
 def _v(v: Vec) -> str:
     return " ".join(_f(x) for x in v)
-
-
-def box_inertia(m: float, size: Vec) -> Vec:
-    """Principal moments [kg m^2] of a solid box of mass ``m`` [kg], ``size`` [m]."""
-    a, b, c = size
-    return (m * (b * b + c * c) / 12, m * (a * a + c * c) / 12, m * (a * a + b * b) / 12)
 
 
 def cylinder_inertia(m: float, r: float, length: float) -> Vec:

@@ -197,6 +197,10 @@ class OdometryWait:
         """Forget every waiting sample."""
         self._q.clear()
 
+    def __len__(self) -> int:
+        """How many samples are waiting."""
+        return len(self._q)
+
     def ready(self, joints: JointHistory, required: Sequence[str], rover: str,
               known: Sequence[str] = (), tolerance: float = 0.02
               ) -> Iterator[OdomSample | Problem]:

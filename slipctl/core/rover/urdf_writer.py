@@ -33,7 +33,8 @@ def _v(v: Vec) -> str:
     return " ".join(_f(x) for x in v)
 
 
-def _box_i(m: float, s: Vec) -> Vec:
+def box_inertia(m: float, s: Vec) -> Vec:
+    """Principal moments [kg m^2] of a solid box of mass ``m`` [kg] and size ``s`` [m]."""
     a, b, c = s
     return (m * (b * b + c * c) / 12, m * (a * a + c * c) / 12, m * (a * a + b * b) / 12)
 
@@ -126,14 +127,14 @@ def rocker_bogie_urdf(d: RockerBogie | None = None) -> str:
     d = d or RockerBogie()
     u = _Urdf("rocker_bogie6", "6-wheel rocker-bogie, Open Source Rover class.")
     bz = d.body_size[2]
-    u.link("base_link", d.body_mass, _box_i(d.body_mass, d.body_size),
+    u.link("base_link", d.body_mass, box_inertia(d.body_mass, d.body_size),
            f'<box size="{_v(d.body_size)}"/>', (0.0, 0.0, bz / 2), collision=True)
     h = d.z_steer - d.z_wheel                     # steering joint to wheel centre
     arm = d.x_corner - d.x_bogie
     for s, sign in (("l", 1.0), ("r", -1.0)):
         rocker, bogie = f"rocker_{s}", f"bogie_{s}"
         dy_c = sign * (d.y_corner - d.y_rocker)   # corner bracket offset from the rocker
-        u.link(rocker, d.rocker_mass, _box_i(d.rocker_mass, (arm, 0.03, 0.03)),
+        u.link(rocker, d.rocker_mass, box_inertia(d.rocker_mass, (arm, 0.03, 0.03)),
                f'<box size="{_v((arm, 0.03, 0.03))}"/>', ((d.x_corner + d.x_bogie) / 2, 0, 0))
         u.joint(f"{rocker}_joint", "revolute", "base_link", rocker,
                 (0.0, sign * d.y_rocker, 0.0), (0.0, 1.0, 0.0), 0.0, 10.0, d.rocker_limit)
@@ -142,7 +143,7 @@ def rocker_bogie_urdf(d: RockerBogie | None = None) -> str:
                                                d.z_steer - d.z_bogie))):
             if end == "r":
                 size = (d.x_corner, 0.03, 0.03)   # from the middle to the rear wheel
-                u.link(bogie, d.bogie_mass, _box_i(d.bogie_mass, size),
+                u.link(bogie, d.bogie_mass, box_inertia(d.bogie_mass, size),
                        f'<box size="{_v(size)}"/>', ((-d.x_corner - 2 * d.x_bogie) / 2, 0, 0))
                 u.joint(f"{bogie}_joint", "revolute", rocker, bogie,
                         (d.x_bogie, 0.0, d.z_bogie), (0.0, 1.0, 0.0), 0.0, 10.0,
@@ -151,7 +152,7 @@ def rocker_bogie_urdf(d: RockerBogie | None = None) -> str:
                         (-d.x_bogie, sign * (d.y_middle - d.y_rocker), d.z_wheel - d.z_bogie),
                         d.r, d.wheel_width, d.wheel_mass, d.wheel_effort, d.wheel_velocity)
             steer = f"steering_{end}{s}"
-            u.link(f"{steer}_link", d.steering_mass, _box_i(d.steering_mass, (0.04, 0.04, h)),
+            u.link(f"{steer}_link", d.steering_mass, box_inertia(d.steering_mass, (0.04, 0.04, h)),
                    f'<box size="{_v((0.04, 0.04, h))}"/>', (0.0, 0.0, -h / 2))
             u.joint(f"{steer}_joint", "revolute", parent, f"{steer}_link", xyz,
                     (0.0, 0.0, 1.0), d.steering_effort, d.steering_velocity, d.steering_limit)
@@ -187,7 +188,7 @@ def skid_steer_urdf(d: SkidSteer | None = None) -> str:
     ``wheel_rr``, ``wheel_fr`` on the body, no suspension, no steering."""
     d = d or SkidSteer()
     u = _Urdf("skid4", "4-wheel skid-steer, no suspension, Husky class.")
-    u.link("base_link", d.body_mass, _box_i(d.body_mass, d.body_size),
+    u.link("base_link", d.body_mass, box_inertia(d.body_mass, d.body_size),
            f'<box size="{_v(d.body_size)}"/>', (0.0, 0.0, d.body_size[2] / 2 - 0.05),
            collision=True)
     for name, sx, sy in (("fl", 1, 1), ("rl", -1, 1), ("rr", -1, -1), ("fr", 1, -1)):
