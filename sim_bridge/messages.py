@@ -2,10 +2,14 @@
 
 Pure conversions from a :class:`sim_bridge.state.SimState` to standard message
 types, plus :class:`OdomNoise`, the optional visual-odometry error model of
-``/odom``.  Every builder takes an optional ``out`` message and fills it in
-place (the node reuses one message object per topic: ``publish`` serializes
-at call time, so refilling it next period is safe), or builds a new one, and an
-optional ``stamp`` (the period's Time, shared by all its messages).
+``/odom``.  The topics published every period (``/clock``, ``/joint_states``,
+``/odom`` and the per-wheel truth arrays) are written straight to their CDR bytes
+(:mod:`slipctl.ros.cdr`: a publisher sends bytes as they are, where a message object
+costs a field-by-field conversion first); the others are message objects, each
+builder taking an optional ``out`` message to fill in place (the node reuses one
+message object per topic: ``publish`` serializes at call time, so refilling it
+next period is safe).  Every stamped builder takes the period's stamp (shared by all
+its messages).
 
 Frames (REP 105): ``odom`` (the simulator's world frame, z up) and ``base_link``
 (the URDF base frame, rocker-pivot midpoint).  Stamps are simulation time.
@@ -15,22 +19,20 @@ truth).
 
 from __future__ import annotations
 
-import array
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
 from numpy.typing import NDArray
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+from sensor_msgs.msg import Imu
+from std_msgs.msg import Float64
 
 from sim_bridge.state import SimState
 from slipctl.core import stamps
 from slipctl.core.kinematics.rotations import rotation_from_quaternion
+from slipctl.ros import cdr
 
 FloatArray = NDArray[np.float64]
 
@@ -39,6 +41,7 @@ BASE_FRAME = "base_link"
 IMU_FRAME = "base_link"
 _ZERO_COV = np.zeros(36)
 _ZERO_COV.setflags(write=False)
+_ZERO_COV_BYTES = cdr.f64_bytes(_ZERO_COV)
 
 
 def sim_stamp_ns(t: float) -> int:
@@ -52,29 +55,22 @@ def sim_stamp(t: float) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
-def _doubles(values: FloatArray | Sequence[float]) -> array.array[float]:
-    return array.array("d", np.asarray(values, dtype=float).ravel().tobytes())
+def _ns(state: SimState, stamp_ns: int | None) -> int:
+    return sim_stamp_ns(state.time) if stamp_ns is None else stamp_ns
 
 
-def clock(state: SimState, out: Clock | None = None, stamp: Time | None = None) -> Clock:
-    """rosgraph_msgs/Clock at the state's time (``stamp``: its precomputed Time)."""
-    msg = out or Clock()
-    msg.clock = stamp or sim_stamp(state.time)
-    return msg
+def clock(state: SimState, stamp_ns: int | None = None) -> bytes:
+    """rosgraph_msgs/Clock (serialized) at the state's time (``stamp_ns``: its
+    precomputed stamp [ns])."""
+    return cdr.clock_bytes(_ns(state, stamp_ns))
 
 
-def joint_states(state: SimState, out: JointState | None = None,
-                 stamp: Time | None = None) -> JointState:
-    """sensor_msgs/JointState of all joints (rockers, steering, wheels): position [rad],
-    velocity [rad/s], effort [N*m], stamped with simulation time."""
-    msg = out or JointState()
-    msg.header.stamp = stamp or sim_stamp(state.time)
-    if list(msg.name) != list(state.joint_names):
-        msg.name = list(state.joint_names)
-    msg.position = _doubles(state.joint_position)
-    msg.velocity = _doubles(state.joint_velocity)
-    msg.effort = _doubles(state.joint_effort)
-    return msg
+def joint_states(state: SimState, stamp_ns: int | None = None) -> bytes:
+    """sensor_msgs/JointState (serialized) of all joints (rockers, steering, wheels):
+    position [rad], velocity [rad/s], effort [N*m], stamped with simulation time."""
+    return cdr.joint_state_bytes(_ns(state, stamp_ns), "", state.joint_names,
+                                 state.joint_position, state.joint_velocity,
+                                 state.joint_effort)
 
 
 def imu(state: SimState, out: Imu | None = None, frame_id: str = IMU_FRAME,
@@ -187,53 +183,37 @@ def exact_reading(state: SimState) -> OdomReading:
 
 
 def odometry(state: SimState, reading: OdomReading | None = None,
-             out: Odometry | None = None, stamp: Time | None = None) -> Odometry:
-    """nav_msgs/Odometry: pose in ``odom`` [m, -], twist in ``base_link`` [m/s, rad/s]
-    (REP 105), from ``reading`` (default: the exact truth of ``state``)."""
+             stamp_ns: int | None = None) -> bytes:
+    """nav_msgs/Odometry (serialized): pose in ``odom`` [m, -], twist in ``base_link``
+    [m/s, rad/s] (REP 105), from ``reading`` (default: the exact truth of ``state``)."""
     if reading is None:
         pos, quat = state.position, state.orientation
         v, w = state.linear_velocity_body, state.angular_velocity_body
-        pose_cov = twist_cov = _ZERO_COV
+        pose_cov = twist_cov = _ZERO_COV_BYTES
     else:
         pos, quat, v, w = reading.position, reading.orientation, reading.v_body, reading.w_body
-        pose_cov, twist_cov = reading.pose_covariance, reading.twist_covariance
-    msg = out or Odometry()
-    msg.header.stamp = stamp or sim_stamp(state.time)
-    msg.header.frame_id = ODOM_FRAME
-    msg.child_frame_id = BASE_FRAME
-    p, q = msg.pose.pose.position, msg.pose.pose.orientation
-    p.x, p.y, p.z = pos.tolist()
-    q.x, q.y, q.z, q.w = quat.tolist()
-    lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
-    lin.x, lin.y, lin.z = v.tolist()
-    ang.x, ang.y, ang.z = w.tolist()
-    msg.pose.covariance = np.asarray(pose_cov, dtype=np.float64).reshape(36)
-    msg.twist.covariance = np.asarray(twist_cov, dtype=np.float64).reshape(36)
-    return msg
+        pose_cov = (_ZERO_COV_BYTES if reading.pose_covariance is _ZERO_COV
+                    else cdr.f64_bytes(reading.pose_covariance))
+        twist_cov = (_ZERO_COV_BYTES if reading.twist_covariance is _ZERO_COV
+                     else cdr.f64_bytes(reading.twist_covariance))
+    return cdr.odometry_bytes(_ns(state, stamp_ns), ODOM_FRAME, BASE_FRAME,
+                              (*pos.tolist(), *quat.tolist()), pose_cov,
+                              (*v.tolist(), *w.tolist()), twist_cov)
 
 
-def wheel_array(values: FloatArray | Sequence[float],
-                out: Float64MultiArray | None = None) -> Float64MultiArray:
-    """Float64MultiArray of one value per wheel (wheel order), 1-D layout labelled wheel."""
-    msg = out or Float64MultiArray()
-    if not msg.layout.dim:
-        n = len(values)
-        msg.layout.dim = [MultiArrayDimension(label="wheel", size=n, stride=n)]
-    msg.data = _doubles(values)
-    return msg
+def wheel_array(values: FloatArray | Sequence[float]) -> bytes:
+    """Float64MultiArray (serialized) of one value per wheel (wheel order), 1-D layout
+    labelled wheel."""
+    n = len(values)
+    return cdr.float64_multi_array_bytes((("wheel", n, n),), values)
 
 
-def contact_normals(state: SimState, out: Float64MultiArray | None = None
-                    ) -> Float64MultiArray:
-    """The wheels' terrain normals [-] in odom as an n x 3 Float64MultiArray, row-major
-    (rows the wheels labelled ``wheel``, columns ``x,y,z``)."""
-    msg = out or Float64MultiArray()
-    if not msg.layout.dim:
-        n = len(state.wheels.contact_normal)
-        msg.layout.dim = [MultiArrayDimension(label="wheel", size=n, stride=3 * n),
-                          MultiArrayDimension(label="x,y,z", size=3, stride=3)]
-    msg.data = _doubles(state.wheels.contact_normal)
-    return msg
+def contact_normals(state: SimState) -> bytes:
+    """The wheels' terrain normals [-] in odom as an n x 3 Float64MultiArray
+    (serialized), row-major (rows the wheels labelled ``wheel``, columns ``x,y,z``)."""
+    n = len(state.wheels.contact_normal)
+    return cdr.float64_multi_array_bytes((("wheel", n, 3 * n), ("x,y,z", 3, 3)),
+                                         state.wheels.contact_normal)
 
 
 def wheel_wrench(state: SimState, wheel: int, frame_id: str,

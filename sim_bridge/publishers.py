@@ -52,32 +52,27 @@ class StatePublishers:
         self._joints = node.create_publisher(JointState, topics.JOINT_STATES, 10)
         self._imu = node.create_publisher(Imu, topics.IMU, 10)
         self._odom = node.create_publisher(Odometry, topics.ODOM, 10)
-        self._msg_clock = Clock()
-        self._msg_truth = {name: Float64MultiArray() for name in TRUTH_ARRAYS}
-        self._msg_normals = Float64MultiArray()
         self._msg_wrench = [WrenchStamped() for _ in range(n)]
         self._msg_work = Float64()
-        self._msg_joints = JointState()
         self._msg_imu = Imu()
-        self._msg_odom = Odometry()
 
     def publish(self, state: SimState, reading: conv.OdomReading | None, truth: bool) -> None:
         """Publish one period: ``state``, odometry ``reading`` (None: the exact truth),
         and the truth topics if ``truth``."""
-        stamp = conv.sim_stamp(state.time)         # one Time for the period's messages
-        self._clock.publish(conv.clock(state, self._msg_clock, stamp))
+        ns = conv.sim_stamp_ns(state.time)         # one stamp for the period's messages
+        self._clock.publish(conv.clock(state, ns))
         if self._periods % TRUTH_RECHECK == 0:
             # /imu/data only while someone listens (the controller does not)
             self._imu_wanted = self._imu.get_subscription_count() > 0
         if truth:
-            self._publish_truth(state, stamp)
+            self._publish_truth(state)
         self._periods += 1
-        self._joints.publish(conv.joint_states(state, self._msg_joints, stamp))
+        self._joints.publish(conv.joint_states(state, ns))
         if self._imu_wanted:
-            self._imu.publish(conv.imu(state, self._msg_imu, stamp=stamp))
-        self._odom.publish(conv.odometry(state, reading, self._msg_odom, stamp))
+            self._imu.publish(conv.imu(state, self._msg_imu, stamp=conv.sim_stamp(state.time)))
+        self._odom.publish(conv.odometry(state, reading, ns))
 
-    def _publish_truth(self, state: SimState, stamp: conv.Time) -> None:
+    def _publish_truth(self, state: SimState) -> None:
         # truth topics only while someone listens (each publish costs ~5-10 us);
         # who listens is looked up every TRUTH_RECHECK periods
         if self._periods % TRUTH_RECHECK == 0 or not self._listeners:
@@ -87,10 +82,11 @@ class StatePublishers:
         for i, (name, values) in enumerate((("slip", w.slip), ("slip_angle", w.slip_angle),
                                             ("sinkage", w.sinkage))):
             if wanted[i]:
-                self._truth[name].publish(conv.wheel_array(values, self._msg_truth[name]))
+                self._truth[name].publish(conv.wheel_array(values))
         if wanted[3]:
-            self._normals.publish(conv.contact_normals(state, self._msg_normals))
+            self._normals.publish(conv.contact_normals(state))
         n = len(self._wrench)
+        stamp = conv.sim_stamp(state.time) if any(wanted[4:4 + n]) else None
         for k in range(n):
             if wanted[4 + k]:
                 self._wrench[k].publish(conv.wheel_wrench(

@@ -129,3 +129,86 @@ def test_absurd_lengths_are_refused_without_allocating() -> None:
 def test_big_endian_bytes_fall_back_to_rclpy() -> None:
     raw = b"\x00\x00" + serialize_message(Twist())[2:]    # CDR_BE header
     assert cdr.twist(raw) is None
+
+
+# ----------------------------------------------------------------------- writers
+# What each writer gives must deserialize, through rclpy, to the message it stands for,
+# so no subscriber can tell the two apart.  The bytes are not compared with rclpy's
+# own: Fast CDR leaves its alignment padding uninitialised and its buffer ends with
+# slack after the last field, so two serializations of one message differ there.
+# (No NUL inside a string: a ROS string cannot hold one.)
+plain = st.text(alphabet=st.characters(blacklist_categories=("Cs",),
+                                       blacklist_characters="\x00"), max_size=9)
+
+
+def _same(got: bytes, msg: object) -> None:
+    assert got[:4] == cdr.ENCAPSULATION
+    assert deserialize_message(got, type(msg)) == msg
+
+def _ns(stamp: tuple[int, int]) -> int:
+    return stamp[0] * 1_000_000_000 + stamp[1]
+
+
+@settings(max_examples=200, deadline=None)
+@given(frame=plain, stamp=stamps, joints=st.lists(plain, max_size=6, unique=True), data=st.data())
+def test_joint_state_writer_equals_rclpy(frame: str, stamp: tuple[int, int],
+                                         joints: list[str], data: st.DataObject) -> None:
+    n = len(joints)
+    arrays = [data.draw(st.sampled_from([[], None])) or
+              data.draw(st.lists(floats, min_size=n, max_size=n)) for _ in range(3)]
+    msg = _joint_state(frame, stamp, joints, *arrays)
+    _same(cdr.joint_state_bytes(_ns(stamp), frame, tuple(joints), *arrays), msg)
+
+
+@settings(max_examples=200, deadline=None)
+@given(frames=st.tuples(plain, plain), stamp=stamps,
+       values=st.lists(floats, min_size=85, max_size=85))
+def test_odometry_writer_equals_rclpy(frames: tuple[str, str], stamp: tuple[int, int],
+                                      values: list[float]) -> None:
+    from nav_msgs.msg import Odometry
+
+    msg = Odometry()
+    msg.header.frame_id, msg.child_frame_id = frames
+    msg.header.stamp.sec, msg.header.stamp.nanosec = stamp
+    pose, twist = msg.pose.pose, msg.twist.twist
+    (pose.position.x, pose.position.y, pose.position.z, pose.orientation.x,
+     pose.orientation.y, pose.orientation.z, pose.orientation.w) = values[0:7]
+    msg.pose.covariance = values[7:43]
+    (twist.linear.x, twist.linear.y, twist.linear.z,
+     twist.angular.x, twist.angular.y, twist.angular.z) = values[43:49]
+    msg.twist.covariance = values[49:85]
+    got = cdr.odometry_bytes(_ns(stamp), *frames, values[0:7], cdr.f64_bytes(values[7:43]),
+                             values[43:49], cdr.f64_bytes(values[49:85]))
+    _same(got, msg)
+    # and the reader takes back what was written
+    assert cdr.odometry(got) == (_ns(stamp), tuple(values[0:7] + values[43:49]))
+
+
+@settings(max_examples=200, deadline=None)
+@given(labels=st.lists(plain, max_size=3), data=st.lists(floats, max_size=24),
+       sizes=st.lists(st.integers(0, 2**32 - 1), min_size=6, max_size=6))
+def test_float_array_writer_equals_rclpy(labels: list[str], data: list[float],
+                                         sizes: list[int]) -> None:
+    dims = tuple((label, sizes[2 * i], sizes[2 * i + 1]) for i, label in enumerate(labels))
+    msg = Float64MultiArray(data=data)
+    msg.layout.dim = [MultiArrayDimension(label=lb, size=sz, stride=sd) for lb, sz, sd in dims]
+    _same(cdr.float64_multi_array_bytes(dims, data), msg)
+
+
+@settings(max_examples=100, deadline=None)
+@given(frame=plain, stamp=stamps, values=st.lists(floats, min_size=6, max_size=6))
+def test_twist_writers_equal_rclpy(frame: str, stamp: tuple[int, int],
+                                   values: list[float]) -> None:
+    from rosgraph_msgs.msg import Clock
+
+    twist = Twist()
+    (twist.linear.x, twist.linear.y, twist.linear.z,
+     twist.angular.x, twist.angular.y, twist.angular.z) = values
+    _same(cdr.twist_bytes(values[:3], values[3:]), twist)
+    stamped = TwistStamped(twist=twist)
+    stamped.header.frame_id = frame
+    stamped.header.stamp.sec, stamped.header.stamp.nanosec = stamp
+    _same(cdr.twist_stamped_bytes(_ns(stamp), frame, values[:3], values[3:]), stamped)
+    clock = Clock()
+    clock.clock.sec, clock.clock.nanosec = stamp
+    _same(cdr.clock_bytes(_ns(stamp)), clock)

@@ -46,9 +46,9 @@ from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import (
     OdomSample,
     decode_twist_stamped,
-    encode_targets,
     joint_arrays,
     odom_sample,
+    targets_bytes,
     twist_values,
     vector,
 )
@@ -117,7 +117,6 @@ class InverseKinematicsNode(Node):
         self._beta = np.zeros(4)
         self._last_delta = np.zeros(4)
         self._pub = self.create_publisher(Float64MultiArray, "~/wheel_targets", 10)
-        self._msg = Float64MultiArray()   # refilled each period (publish serializes at once)
         # raw: the few fields used are read off the bytes (slipctl.ros.cdr)
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd, 10, raw=True)
         self.create_subscription(TwistStamped, topics.CMD_VEL_COMPENSATED,
@@ -224,9 +223,8 @@ class InverseKinematicsNode(Node):
         targets, why = self._targets(stamp, v_c, yaw_c)
         if targets is None:
             self._log.warn(f"no-targets:{why.split(':')[0]}", f"no wheel targets: {why}")
-        self._pub.publish(encode_targets(targets, stamp, out=self._msg,
-                                         n_wheels=self._n_wheels,
-                                         n_steering=self._n_steering))
+        self._pub.publish(targets_bytes(targets, stamp, n_wheels=self._n_wheels,
+                                        n_steering=self._n_steering))
 
     def _targets(self, stamp: int, v_c: float, yaw_c: float) -> tuple[TargetSet | None, str]:
         p = self._p

@@ -33,7 +33,7 @@ from slipctl.core.inputs.plausibility import PositionGate, check_stamp
 from slipctl.core.kinematics.rotations import rpy_from_rotation
 from slipctl.core.rover.top_speed import SpeedError, unreachable
 from slipctl.ros import topics
-from slipctl.ros.convert import make_twist, odom_sample
+from slipctl.ros.convert import odom_sample, twist_bytes
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
@@ -82,7 +82,6 @@ class PathFollowerNode(Node):
         self._follower: PathFollower | None = None
         self._done = False
         self._pub = self.create_publisher(Twist, topics.CMD_VEL, 10)
-        self._msg = Twist()               # refilled each step (publish serializes at once)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._pub_done = self.create_publisher(Bool, "~/done", latched)
         self._pub_done.publish(Bool(data=False))
@@ -132,7 +131,7 @@ class PathFollowerNode(Node):
                 path = straight_line((x, y), yaw, self._p["path_length"])
             self._follower = PathFollower(path, self._params())
         cmd = self._follower.update(x, y, yaw)
-        self._pub.publish(make_twist(cmd.v_d, cmd.yaw_rate, out=self._msg))
+        self._pub.publish(twist_bytes(cmd.v_d, cmd.yaw_rate))
         if cmd.done and not self._done:
             self._done = True
             self._pub_done.publish(Bool(data=True))

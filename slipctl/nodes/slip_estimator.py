@@ -48,7 +48,7 @@ from slipctl.core.rover.driven import DrivenRover
 from slipctl.core.rover.preset import load_rover
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
-from slipctl.ros.convert import OdomSample, float_array, joint_arrays, odom_sample
+from slipctl.ros.convert import OdomSample, float_array_bytes, joint_arrays, odom_sample
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.motion import MOTION_TYPES, motion_sample, pose_values, twist_sample
@@ -141,7 +141,6 @@ class SlipEstimatorNode(Node):
         self._pending: deque[OdomSample] = deque(maxlen=MAX_PENDING)
         self._pub_slip = self.create_publisher(Float64MultiArray, "~/slip", 10)
         self._pub_beta = self.create_publisher(Float64MultiArray, "~/slip_angle", 10)
-        self._msg_slip, self._msg_beta = Float64MultiArray(), Float64MultiArray()
         # deep queues: a burst from the driver (or a bag replay) must not be dropped
         self._motion_type = str(p["motion_type"])
         self._poses = PoseDifferentiator(PoseRateParams(window=float(p["pose_window"])))
@@ -346,8 +345,8 @@ class SlipEstimatorNode(Node):
             self._log.warn("kinematics", f"no slip estimate: {exc}")
             return
         if est.updated:
-            self._pub_slip.publish(float_array(est.slip, out=self._msg_slip))
-            self._pub_beta.publish(float_array(est.slip_angle, out=self._msg_beta))
+            self._pub_slip.publish(float_array_bytes(est.slip))
+            self._pub_beta.publish(float_array_bytes(est.slip_angle))
 
     def _estimate_one(self, odom: OdomSample) -> None:
         if self._kin is not None:

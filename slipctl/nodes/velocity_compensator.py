@@ -26,7 +26,7 @@ from slipctl.core.errors import DomainError
 from slipctl.core.inputs.plausibility import check_stamp
 from slipctl.core.inputs.timing import SampleClock, StepKind
 from slipctl.ros import topics
-from slipctl.ros.convert import OdomSample, make_twist_stamped, odom_sample, twist_values
+from slipctl.ros.convert import OdomSample, odom_sample, twist_stamped_bytes, twist_values
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import Freshness
 from slipctl.ros.logs import ProblemLog, ros_seconds
@@ -70,7 +70,6 @@ class VelocityCompensatorNode(Node):
         self._cmd_rx = Freshness(self, bool(self.get_parameter("use_sim_time").value))
         self._odom: OdomSample | None = None
         self._pub = self.create_publisher(TwistStamped, topics.CMD_VEL_COMPENSATED, 10)
-        self._msg = TwistStamped()        # refilled each step (publish serializes at once)
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd, 10, raw=True)
         self.create_subscription(Odometry, topics.ODOM, self._on_odom, 10, raw=True)
 
@@ -128,7 +127,7 @@ class VelocityCompensatorNode(Node):
             v_c = self._pid.feedforward(v_d)
         if self._p["keep_curvature"]:
             yaw_rate = curvature_yaw_rate(yaw_rate, v_d, v_c)
-        self._pub.publish(make_twist_stamped(v_c, yaw_rate, odom.stamp_ns, out=self._msg))
+        self._pub.publish(twist_stamped_bytes(v_c, yaw_rate, odom.stamp_ns))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -66,8 +66,8 @@ from slipctl.core.rover.preset import load_rover
 from slipctl.ros import topics
 from slipctl.ros.convert import (
     WATCHDOG,
+    command_bytes,
     decode_targets,
-    encode_command,
     twist_values,
     vector,
 )
@@ -135,7 +135,6 @@ class WheelCommandMuxNode(Node):
         self._pub_steer = self.create_publisher(Float64MultiArray, topics.STEERING_COMMANDS,
                                                 10)
         # refilled per command (publish serializes at once)
-        self._msg_wheels, self._msg_steer = Float64MultiArray(), Float64MultiArray()
         # raw: the arrays are read off the bytes (slipctl.ros.cdr)
         self.create_subscription(Float64MultiArray, topics.WHEEL_TARGETS, self._on_targets,
                                  10, raw=True)
@@ -242,7 +241,7 @@ class WheelCommandMuxNode(Node):
     def _stop(self, why: str, tag: int, commanded: bool = False) -> None:
         self._limiter.reset(self._zeros)
         self._stamps.reset()
-        self._pub_wheels.publish(encode_command(self._zeros, tag, out=self._msg_wheels))
+        self._pub_wheels.publish(command_bytes(self._zeros, tag))
         if not self._stopped:
             # one call site per severity: rclpy refuses to change a call site's severity
             if commanded:
@@ -307,9 +306,8 @@ class WheelCommandMuxNode(Node):
         omega = self._limiter.update(guarded.command, step.dt)
         self._stopped = False
         if self._s:                                     # a skid-steer has no steering
-            self._pub_steer.publish(encode_command(self._steer, tm.stamp_ns,
-                                                   out=self._msg_steer))
-        self._pub_wheels.publish(encode_command(omega, tm.stamp_ns, out=self._msg_wheels))
+            self._pub_steer.publish(command_bytes(self._steer, tm.stamp_ns))
+        self._pub_wheels.publish(command_bytes(omega, tm.stamp_ns))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -1,4 +1,5 @@
-"""The fields the nodes use, read straight off serialized messages (raw subscriptions).
+"""The fields the nodes use, read straight off serialized messages (raw subscriptions),
+and the messages published every control period written straight to their bytes.
 
 rclpy turns every received message into Python objects field by field (~8-40 us a
 message); a raw subscription hands over the CDR bytes for ~5 us, and these readers
@@ -16,6 +17,11 @@ doubles is aligned to 8 only when it is not empty (as Fast CDR writes it).
 from __future__ import annotations
 
 import struct
+from collections.abc import Sequence
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
 
 from slipctl.core import stamps
 from slipctl.core.errors import DomainError
@@ -197,3 +203,148 @@ def twist_stamped(data: Buffer) -> tuple[int, tuple[float, ...]] | None:
         return ns, _SIX(data, 4 + off)
     except struct.error as exc:
         raise _guard("twist", data, exc) from None
+
+
+# ----------------------------------------------------------------------- writers
+#
+# The other direction, for the topics published every control period: a publisher
+# handed the CDR bytes sends them as they are (``Publisher.publish(bytes)``), where
+# a message object is first converted field by field (~10-25 us a message: an
+# Odometry's two 36-value covariances, a JointState's names).  Each writer gives the
+# bytes rclpy's own serialization gives for the same message (test_ros_cdr checks
+# them equal), so a subscriber cannot tell the two apart.
+
+ENCAPSULATION = b"\x00\x01\x00\x00"          #: plain little-endian CDR
+_PACK_STAMP = struct.Struct("<iI").pack
+_PACK_U32 = struct.Struct("<I").pack
+_PACK_SIX = struct.Struct("<6d").pack
+_PACK_POSE = struct.Struct("<7d").pack
+
+
+class _Block:
+    """Bytes of CDR fields from body offset ``off`` on, aligned as CDR aligns them."""
+
+    def __init__(self, off: int) -> None:
+        self.off = off
+        self.parts: list[bytes] = []
+
+    def align(self, n: int) -> None:
+        pad = -self.off % n
+        if pad:
+            self.parts.append(b"\x00" * pad)
+            self.off += pad
+
+    def raw(self, data: bytes) -> None:
+        self.parts.append(data)
+        self.off += len(data)
+
+    def u32(self, v: int) -> None:
+        self.align(4)
+        self.raw(_PACK_U32(v))
+
+    def string(self, text: str) -> None:
+        data = text.encode("utf-8") + b"\x00"
+        self.u32(len(data))
+        self.raw(data)
+
+    def doubles(self, data: bytes) -> None:
+        """A float64 sequence given as its little-endian bytes."""
+        self.u32(len(data) // 8)
+        if data:
+            self.align(8)
+            self.raw(data)
+
+    def bytes(self) -> bytes:
+        return b"".join(self.parts)
+
+
+def f64_bytes(values: Any) -> bytes:
+    """Little-endian float64 bytes of a sequence or array of numbers."""
+    return np.asarray(values, dtype="<f8").tobytes()
+
+
+def _stamp_bytes(ns: int) -> bytes:
+    return _PACK_STAMP(*stamps.from_ns(ns))
+
+
+@lru_cache(maxsize=64)
+def _frame_block(frame_ids: tuple[str, ...], align: int) -> bytes:
+    """The strings after a header's stamp (body offset 8), padded to ``align``."""
+    b = _Block(8)
+    for f in frame_ids:
+        b.string(f)
+    b.align(align)
+    return b.bytes()
+
+
+def clock_bytes(ns: int) -> bytes:
+    """rosgraph_msgs/Clock at ``ns`` [ns]."""
+    return ENCAPSULATION + _stamp_bytes(ns)
+
+
+def twist_bytes(linear: Sequence[float], angular: Sequence[float]) -> bytes:
+    """geometry_msgs/Twist (linear [m/s], angular [rad/s], three values each)."""
+    return ENCAPSULATION + _PACK_SIX(*linear, *angular)
+
+
+def twist_stamped_bytes(ns: int, frame_id: str, linear: Sequence[float],
+                        angular: Sequence[float]) -> bytes:
+    """geometry_msgs/TwistStamped stamped ``ns`` [ns] in ``frame_id``."""
+    return (ENCAPSULATION + _stamp_bytes(ns) + _frame_block((frame_id,), 8)
+            + _PACK_SIX(*linear, *angular))
+
+
+def odometry_bytes(ns: int, frame_id: str, child_frame_id: str, pose: Sequence[float],
+                   pose_covariance: bytes, twist: Sequence[float],
+                   twist_covariance: bytes) -> bytes:
+    """nav_msgs/Odometry: ``pose`` the 7 values position [m], quaternion (x, y, z, w)
+    [-]; ``twist`` the 6 values linear [m/s], angular [rad/s]; each covariance as the
+    :func:`f64_bytes` of its 36 values."""
+    return b"".join((ENCAPSULATION, _stamp_bytes(ns),
+                     _frame_block((frame_id, child_frame_id), 8), _PACK_POSE(*pose),
+                     pose_covariance, _PACK_SIX(*twist), twist_covariance))
+
+
+@lru_cache(maxsize=16)
+def _names_block(frame_id: str, names: tuple[str, ...]) -> tuple[bytes, int]:
+    """A JointState's frame id and names (from body offset 8) and the offset after."""
+    b = _Block(8)
+    b.string(frame_id)
+    b.u32(len(names))
+    for name in names:
+        b.string(name)
+    return b.bytes(), b.off
+
+
+def joint_state_bytes(ns: int, frame_id: str, names: tuple[str, ...], position: Any,
+                      velocity: Any, effort: Any) -> bytes:
+    """sensor_msgs/JointState stamped ``ns`` [ns]; the three arrays as numbers
+    (position [rad or m], velocity, effort), each empty or one per name."""
+    head, off = _names_block(frame_id, names)
+    b = _Block(off)
+    for values in (position, velocity, effort):
+        b.doubles(f64_bytes(values))
+    return b"".join((ENCAPSULATION, _stamp_bytes(ns), head, *b.parts))
+
+
+@lru_cache(maxsize=64)
+def _layout_block(dims: tuple[tuple[str, int, int], ...]) -> tuple[bytes, int]:
+    """A MultiArrayLayout (``dims`` of (label, size, stride), data_offset 0) from body
+    offset 0, and the offset after it."""
+    b = _Block(0)
+    b.u32(len(dims))
+    for label, size, stride in dims:
+        b.string(label)
+        b.u32(size)
+        b.u32(stride)
+    b.u32(0)
+    return b.bytes(), b.off
+
+
+def float64_multi_array_bytes(dims: tuple[tuple[str, int, int], ...], data: Any) -> bytes:
+    """std_msgs/Float64MultiArray with layout ``dims`` ((label, size, stride) each,
+    data_offset 0) and ``data``."""
+    head, off = _layout_block(dims)
+    b = _Block(off)
+    b.doubles(f64_bytes(data))
+    return b"".join((ENCAPSULATION, head, *b.parts))

@@ -197,6 +197,18 @@ def make_twist(v: float, yaw_rate: float, out: Twist | None = None) -> Twist:
     return msg
 
 
+def twist_bytes(v: float, yaw_rate: float) -> bytes:
+    """:func:`make_twist` serialized (:mod:`slipctl.ros.cdr`): what the nodes publish."""
+    return cdr.twist_bytes((float(v), 0.0, 0.0), (0.0, 0.0, float(yaw_rate)))
+
+
+def twist_stamped_bytes(v: float, yaw_rate: float, stamp_ns_: int,
+                        frame_id: str = "base_link") -> bytes:
+    """:func:`make_twist_stamped` serialized: what the nodes publish."""
+    return cdr.twist_stamped_bytes(stamp_ns_, frame_id, (float(v), 0.0, 0.0),
+                                   (0.0, 0.0, float(yaw_rate)))
+
+
 def make_twist_stamped(v: float, yaw_rate: float, stamp_ns_: int,
                        frame_id: str = "base_link",
                        out: TwistStamped | None = None) -> TwistStamped:
@@ -268,6 +280,12 @@ def float_array(values: Sequence[float] | np.ndarray, label: str = "wheel",
     return msg
 
 
+def float_array_bytes(values: Sequence[float] | np.ndarray, label: str = "wheel") -> bytes:
+    """:func:`float_array` serialized (:mod:`slipctl.ros.cdr`): what the nodes publish."""
+    data = np.asarray(values, dtype=float).ravel()
+    return cdr.float64_multi_array_bytes(((label, data.size, data.size),), data)
+
+
 def array_message(msg: Float64MultiArray | bytes) -> tuple[tuple[str, ...], Sequence[float]]:
     """``(labels of layout.dim, data)`` of a Float64MultiArray or its serialized bytes
     (MessageError when truncated)."""
@@ -335,14 +353,31 @@ def encode_targets(targets: TargetSet | None, stamp_ns_: int,
     MessageError when the rows of ``targets`` are not of those lengths.
     """
     msg = out or Float64MultiArray()
+    dims, data = _target_fields(targets, stamp_ns_, n_wheels, n_steering)
+    if [(d.label, d.size, d.stride) for d in msg.layout.dim] != list(dims):
+        msg.layout.dim = [MultiArrayDimension(label=lb, size=sz, stride=sd)
+                          for lb, sz, sd in dims]
+    msg.data = data
+    return msg
+
+
+def targets_bytes(targets: TargetSet | None, stamp_ns_: int, n_wheels: int = 4,
+                  n_steering: int = 4) -> bytes:
+    """:func:`encode_targets` serialized (:mod:`slipctl.ros.cdr`): what the inverse
+    kinematics publishes."""
+    return cdr.float64_multi_array_bytes(*_target_fields(targets, stamp_ns_, n_wheels,
+                                                         n_steering))
+
+
+def _target_layout(w: int, s: int) -> tuple[tuple[str, int, int], ...]:
+    return ((",".join(TARGET_ROWS), 4, 2 * w + 2 * s), ("wheel", w, w), ("steering", s, s))
+
+
+def _target_fields(targets: TargetSet | None, stamp_ns_: int, n_wheels: int,
+                   n_steering: int) -> tuple[tuple[tuple[str, int, int], ...], list[float]]:
+    """The layout (label, size, stride per dimension) and data of a wheel-targets
+    message (:func:`encode_targets`)."""
     w, s = int(n_wheels), int(n_steering)
-    dims = msg.layout.dim
-    if len(dims) != 3 or dims[1].size != w or dims[2].size != s:
-        msg.layout.dim = [
-            MultiArrayDimension(label=",".join(TARGET_ROWS), size=4, stride=2 * w + 2 * s),
-            MultiArrayDimension(label="wheel", size=w, stride=w),
-            MultiArrayDimension(label="steering", size=s, stride=s),
-        ]
     if targets is None:
         rows = [0.0] * (2 * w + 2 * s)
         tail = [0.0, 0.0]
@@ -356,8 +391,7 @@ def encode_targets(targets: TargetSet | None, stamp_ns_: int,
         rows = [float(v) for r in parts for v in r]
         tail = [float(targets.v_d), 1.0]
     sec, nanosec = stamps.from_ns(stamp_ns_)
-    msg.data = rows + tail + [float(sec), float(nanosec)]
-    return msg
+    return _target_layout(w, s), rows + tail + [float(sec), float(nanosec)]
 
 
 def decode_targets(msg: Float64MultiArray | bytes, n_wheels: int = 4,
@@ -397,12 +431,20 @@ def encode_command(values: Sequence[float] | np.ndarray, tag: int | None = None,
     stop sent by a watchdog, None for no tag.  The tag rides in the layout's label,
     which ros2_control's forward controllers ignore.  ``out``: a message to refill.
     """
+    return float_array(values, _command_label(tag), out)
+
+
+def command_bytes(values: Sequence[float] | np.ndarray, tag: int | None = None) -> bytes:
+    """:func:`encode_command` serialized (:mod:`slipctl.ros.cdr`): what the mux
+    publishes."""
+    return float_array_bytes(values, _command_label(tag))
+
+
+def _command_label(tag: int | None) -> str:
     if tag is None or tag == WATCHDOG:
-        label = "wheel" if tag is None else _WATCHDOG
-    else:
-        sec, nanosec = stamps.from_ns(tag)
-        label = f"{_ANSWER}{sec}.{nanosec:09d}"
-    return float_array(values, label, out)
+        return "wheel" if tag is None else _WATCHDOG
+    sec, nanosec = stamps.from_ns(tag)
+    return f"{_ANSWER}{sec}.{nanosec:09d}"
 
 
 def command_tag(msg: Float64MultiArray) -> int | None:

@@ -11,6 +11,7 @@ are shut down after it, in that order.  A second signal forces the stop at once.
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -32,6 +33,26 @@ from rclpy.signals import SignalHandlerOptions
 from slipctl.core.rover.params import ParameterError
 from slipctl.ros.paramspec import NodeParameterError
 from slipctl.ros.sim_clock import share_sim_clock
+
+
+@contextmanager
+def settled_heap() -> Iterator[None]:
+    """Collect once, then keep the objects alive now out of the garbage collector's
+    scans while the body runs (``gc.freeze``); ``gc.unfreeze`` after.
+
+    A built graph holds a few hundred thousand objects (rclpy, numpy, numba,
+    pybullet, the nodes).  Without the freeze the collector's full (generation 2)
+    pass walks all of them every few thousand periods: 80-90 ms in one go here,
+    which shows as a stalled period and a latency outlier of the controller.  The
+    frozen objects are still freed by reference counting; only cycles among them wait
+    for the unfreeze.
+    """
+    gc.collect()
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
 
 
 def make_executor(kind: str = "events", context: Any = None) -> Executor:
@@ -203,13 +224,14 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         share_sim_clock(nodes)
         for node in nodes:
             executor.add_node(node)
-        if spin is None:
-            spin_until_shutdown(executor, stop=lambda: stop.requested.is_set()
-                                or (until is not None and until(nodes)))
-        elif not stop.requested.is_set():
-            if nodes:
-                stop.attach(nodes[0])
-            spin(executor, nodes)
+        with settled_heap():
+            if spin is None:
+                spin_until_shutdown(executor, stop=lambda: stop.requested.is_set()
+                                    or (until is not None and until(nodes)))
+            elif not stop.requested.is_set():
+                if nodes:
+                    stop.attach(nodes[0])
+                spin(executor, nodes)
     except (NodeParameterError, ParameterError) as exc:
         print(f"error: {exc}", file=sys.stderr)          # the message names the node
         return 2

@@ -39,7 +39,7 @@ from slipctl.experiments.engine.result import RunMetrics, RunResult
 from slipctl.experiments.engine.spec import RunSpec
 from slipctl.ros import topics
 from slipctl.ros.convert import array_message, float_array
-from slipctl.ros.entry import make_executor
+from slipctl.ros.entry import make_executor, settled_heap
 from slipctl.ros.sim_clock import share_sim_clock
 
 #: A wheel counts as at its limit from this share of omega_max or t_max.
@@ -285,7 +285,9 @@ def _run_graph(spec: RunSpec, params: NodeParams, bag: Path,
         _settle(ex, bridge, recorder)
         wheels = [bridge.world.state().joint_names.index(j)
                   for j in bridge.world.rover.wheel_joints]
-        _step(spec, bridge, ex, tracker, wheels, loop, progress, progress_every, t_wall0)
+        with settled_heap():          # no full collection of the graph mid-run
+            _step(spec, bridge, ex, tracker, wheels, loop, progress, progress_every,
+                  t_wall0)
         loop.sim_time = float(bridge.sim_time)
         loop.timeouts = int(bridge.counters.get("lockstep_timeouts", 0))
         loop.periods = int(bridge.counters.get("periods", 0))
