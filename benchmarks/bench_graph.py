@@ -12,19 +12,34 @@ it ran.  CPU time of the process is reported beside wall time.
 
 Run: ``python -m benchmarks.bench_graph [--write] [--periods 1000] [--runs 2]``
 (``--write`` updates the "graph" section of docs/BENCHMARKS.md).
+
+Against another source tree (a worktree of an older commit), side by side in one run:
+``python -m benchmarks.bench_graph --base DIR [--rounds 5] [--write]``: each round runs
+the world alone and one graph run in a fresh process of either tree, the two trees
+taking turns (and starting the round in turn), so both see the same machine load;
+best and median per tree ("graph-ab" section with ``--write``).  The base tree needs
+``slipctl.experiments.engine.runner`` (any commit since the n-wheel work).
+Every run claims a ROS domain of its own: two graphs of a machine on one domain
+would answer each other's periods.
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import os
+import statistics
+import subprocess
+import sys
 import time
 from collections import defaultdict
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from benchmarks.common import graph_main, machine
+from benchmarks.common import graph_main, machine, write_section
 
 Timings = dict[str, float]
 
@@ -79,16 +94,24 @@ def _instrument(timed: _Timed) -> Callable[[], None]:
         def __init__(self, inner: Any) -> None:
             self._inner = inner
 
-        def spin_once(self, timeout_sec: float | None = None) -> None:
+        def _timed(self, spin: Callable[[], None]) -> None:
             if not timed.stepping:
-                self._inner.spin_once(timeout_sec=timeout_sec)
+                spin()
                 return
             before = timed.inside
             t0 = time.perf_counter()
-            self._inner.spin_once(timeout_sec=timeout_sec)
+            spin()
             dt = time.perf_counter() - t0
             timed.t["spin_once"] += dt
             timed.t["spin_callbacks"] += timed.inside - before
+
+        def spin_once(self, timeout_sec: float | None = None) -> None:
+            self._timed(lambda: self._inner.spin_once(timeout_sec=timeout_sec))
+
+        def spin_until_future_complete(self, future: Any,
+                                       timeout_sec: float | None = None) -> None:
+            self._timed(lambda: self._inner.spin_until_future_complete(
+                future, timeout_sec=timeout_sec))
 
         def __getattr__(self, name: str) -> Any:
             return getattr(self._inner, name)
@@ -193,6 +216,7 @@ def delivery_cost(n: int = 3000) -> float:
 def graph_run(periods: int) -> dict[str, Any]:
     """One instrumented closed-loop run of ``periods`` control periods."""
     import sim_bridge.world as world_mod
+    from slipctl.domains import claim_domain
     from slipctl.experiments.engine.runner import RunSpec, run_closed_loop
 
     timed = _Timed()
@@ -207,11 +231,13 @@ def graph_run(periods: int) -> dict[str, Any]:
 
     world_mod.SimWorld.timing = timing  # type: ignore[method-assign]
     try:
-        spec = RunSpec(terrain="bumped_unsymmetrical", method="M3", v_d=0.2, x_end=50.0,
-                       t_limit=periods * 0.01 - 1e-9, x_from=0.5, x_to=1.0)
-        cpu0 = time.process_time()
-        res = run_closed_loop(spec)
-        cpu = time.process_time() - cpu0
+        with claim_domain() as claim:
+            spec = RunSpec(terrain="bumped_unsymmetrical", method="M3", v_d=0.2, x_end=50.0,
+                           t_limit=periods * 0.01 - 1e-9, x_from=0.5, x_to=1.0,
+                           domain_id=claim.domain)
+            cpu0 = time.process_time()
+            res = run_closed_loop(spec)
+            cpu = time.process_time() - cpu0
     finally:
         undo()
         world_mod.SimWorld.timing = orig_timing  # type: ignore[method-assign]
@@ -226,7 +252,7 @@ def breakdown(run: dict[str, Any]) -> list[tuple[str, float]]:
     rows = [
         ("world step (pybullet + terramechanics + per-step loop)", t.get("world_step", 0.0)),
         ("sim message construction + publishes", t.get("publish", 0.0)),
-        ("executor inside spin_once (take, deserialize, dispatch)",
+        ("executor inside its spin calls (take, deserialize, dispatch)",
          t.get("spin_once", 0.0) - t.get("spin_callbacks", 0.0)),
     ]
     for name in ("inverse_kinematics", "slip_estimator", "velocity_compensator",
@@ -294,7 +320,88 @@ def run(periods: int, runs: int) -> str:
 _NOT_CALLBACKS = ("spin_once", "spin_callbacks", "publish", "world_step", "loop")
 
 
+def measure(periods: int) -> dict[str, float]:
+    """One round in this process: the world alone (best of 2) and one graph run."""
+    alone = max(world_alone(periods) for _ in range(2))
+    g = graph_run(periods)
+    res = g["result"]
+    loop = 1e4 / (g["t"]["loop"] / g["n"]["loop"] * 1e6)
+    return {"world": alone, "loop": loop, "whole": res.real_time_factor,
+            "cpu_us": g["cpu"] / res.periods * 1e6, "final_x": res.final_x,
+            "timeouts": res.lockstep_timeouts}
+
+
+def _round(tree: Path, periods: int) -> dict[str, float]:
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--json",
+                          "--periods", str(periods)], cwd=tree, env=env, check=True,
+                         capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def compare(base: Path, rounds: int, periods: int) -> str:
+    """Side by side against the tree ``base``, ``rounds`` rounds taking turns."""
+    here = Path(__file__).resolve().parent.parent
+    trees = {"this tree": here, f"base ({base.name})": base}
+    got: dict[str, list[dict[str, float]]] = {k: [] for k in trees}
+    load0 = os.getloadavg()[0]
+    for r in range(rounds):
+        for name in (list(trees) if r % 2 == 0 else list(trees)[::-1]):
+            got[name].append(_round(trees[name], periods))
+    load1 = os.getloadavg()[0]
+    lines = [
+        f"Machine: {machine()}; 1-minute load average {load0:.1f} at the start, "
+        f"{load1:.1f} at the end (the machine was shared with other work).",
+        f"{rounds} rounds of {periods} periods (bumped unsymmetrical, M3), the trees taking "
+        "turns; each round a fresh process per tree: the world alone (best of 2), then one "
+        "graph run. Ratio = real-time factor of the graph / that of the world alone in the "
+        "same process. Best and median over the rounds.",
+        "",
+        "| tree | whole run / world alone | stepping loop / world alone | whole run RTF | "
+        "stepping loop RTF | world alone RTF | CPU per period | final x |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, rows in got.items():
+        whole = [g["whole"] / g["world"] for g in rows]
+        loop = [g["loop"] / g["world"] for g in rows]
+
+        def bm(vals: list[float], fmt: str) -> str:
+            return f"{max(vals):{fmt}} / {statistics.median(vals):{fmt}}"
+
+        lines.append(
+            f"| {name} | {bm(whole, '.3f')} | {bm(loop, '.3f')} | "
+            f"{bm([g['whole'] for g in rows], '.2f')}x | {bm([g['loop'] for g in rows], '.2f')}x"
+            f" | {bm([g['world'] for g in rows], '.2f')}x | "
+            f"{min(g['cpu_us'] for g in rows):.0f} / "
+            f"{statistics.median(g['cpu_us'] for g in rows):.0f} us | "
+            f"{', '.join(sorted({format(g['final_x'], '.6f') for g in rows}))} m |")
+    lines += ["", "(best / median; CPU: least / median CPU time of the run's process per "
+              "period, whole run.)"]
+    return "\n".join(lines)
+
+
 def main() -> None:
+    if "--json" in sys.argv or "--base" in sys.argv:
+        ap = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n", maxsplit=1)[0])
+        ap.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
+        ap.add_argument("--base", type=Path, help="source tree to compare with")
+        ap.add_argument("--rounds", type=int, default=5)
+        ap.add_argument("--periods", type=int, default=1000)
+        ap.add_argument("--write", action="store_true", help="update docs/BENCHMARKS.md")
+        ns = ap.parse_args()
+        if ns.json:
+            from slipctl.domains import pin_to_free_cpu
+
+            claim = pin_to_free_cpu()
+            print(json.dumps(measure(ns.periods)))
+            del claim
+            return
+        text = compare(ns.base.resolve(), ns.rounds, ns.periods)
+        print(text)
+        if ns.write:
+            write_section("graph-ab", "## The full graph in lockstep against its base\n\n"
+                          + text)
+        return
     graph_main(__doc__ or "", run, "graph", "The full graph in lockstep")
 
 

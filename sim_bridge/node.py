@@ -48,6 +48,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray, String
 
 from sim_bridge import messages as conv
@@ -208,6 +209,8 @@ class SimBridgeNode(Node):
         self._rejected = 0
         self._late = 0
         self._answered = True                # the current period's answer has come
+        self._answer = Future()              # ... as a future the lockstep wait spins on
+        self._answer.set_result(True)
         self._period_stamp: int | None = None  # stamp [ns] of the period being answered
         self._timeouts = 0
         self._stopped = True
@@ -292,7 +295,7 @@ class SimBridgeNode(Node):
             tag, values = decode_command(msg)
         except DomainError as exc:             # unreadable: refused, and so an answer
             self._rejected += 1
-            self._answered = True
+            self._answer_period()
             self._log.warn("refused-wheels", f"wheel command refused: {exc}; holding the "
                            "last valid command until it times out")
             return
@@ -302,7 +305,7 @@ class SimBridgeNode(Node):
                            f"now {self._period_stamp} ns) ignored")
             return
         if tag != WATCHDOG:
-            self._answered = True             # refused or not, it answers the period
+            self._answer_period()             # refused or not, it answers the period
         try:
             cmd = command_vector(values, self.world.n_wheels, "wheel velocity command",
                                  float(self.world.rover.omega_max))
@@ -315,6 +318,11 @@ class SimBridgeNode(Node):
         self._wheel_cmd = cmd
         self._wheel_rx_time = self.sim_time
         self._wheel_count += 1
+
+    def _answer_period(self) -> None:
+        self._answered = True
+        if not self._answer.done():
+            self._answer.set_result(True)
 
     def _on_steering(self, msg: Float64MultiArray | bytes) -> None:
         try:
@@ -381,7 +389,9 @@ class SimBridgeNode(Node):
                                f"sim time {self.sim_time:.3f} s; stepping on with the held "
                                "command")
                 return
-            executor.spin_once(timeout_sec=remaining)
+            # the executor takes the period's callbacks in one call until the answer
+            # (a spin_once per callback costs ~4 us more each)
+            executor.spin_until_future_complete(self._answer, timeout_sec=remaining)
 
     def _pace_realtime(self, executor: Executor) -> None:
         wall = self._period / float(self._p["rate_factor"])
@@ -406,6 +416,7 @@ class SimBridgeNode(Node):
         self._last_state = state
         self._period_stamp = conv.sim_stamp_ns(state.time)
         self._answered = False
+        self._answer = Future()
         self.publish_state(state)
         if self._mode == "lockstep":
             self._wait_lockstep(ex)

@@ -16,15 +16,23 @@ from slipctl.core.inputs.plausibility import ImplausibleInputError, InputLimits
 from slipctl.ros.convert import (
     WATCHDOG,
     MessageError,
+    command_bytes,
     command_tag,
+    decode_command,
     decode_targets,
     encode_command,
     encode_targets,
     float_array,
+    float_array_bytes,
+    make_twist,
+    make_twist_stamped,
     odom_sample,
     stamp_ns,
     stamp_seconds,
+    targets_bytes,
     time_from_ns,
+    twist_bytes,
+    twist_stamped_bytes,
     twist_values,
     vector,
 )
@@ -139,6 +147,40 @@ def test_command_tags() -> None:
     assert command_tag(Float64MultiArray(data=[1.0])) is None     # no layout: untagged
     m = float_array([1, 2, 3, 4])
     assert m.layout.dim[0].size == 4 and list(m.data) == [1, 2, 3, 4]
+
+
+def test_published_bytes_are_the_messages() -> None:
+    # what the nodes publish (bytes) deserializes to what the message builders make,
+    # and decodes as the builders' messages do
+    from geometry_msgs.msg import TwistStamped
+    from rclpy.serialization import deserialize_message
+
+    rows = np.arange(16, dtype=float) / 10.0
+    t = TargetSet(v_nominal=rows[0:4], v_compensated=rows[4:8], delta_nominal=rows[8:12],
+                  delta_compensated=rows[12:16], v_d=0.2)
+    for targets in (t, None):
+        raw = targets_bytes(targets, 1_700_000_000_123_456_789)
+        assert (deserialize_message(raw, Float64MultiArray)
+                == encode_targets(targets, 1_700_000_000_123_456_789))
+        got = decode_targets(raw)
+        assert got.ok is (targets is not None) and got.stamp_ns == 1_700_000_000_123_456_789
+        if targets is not None:
+            assert got.targets is not None and got.targets.v_d == 0.2
+            np.testing.assert_array_equal(got.targets.delta_compensated, rows[12:16])
+    six = TargetSet(v_nominal=rows[0:6], v_compensated=rows[6:12], delta_nominal=rows[12:14],
+                    delta_compensated=rows[14:16], v_d=0.3)
+    assert (deserialize_message(targets_bytes(six, 7, 6, 2), Float64MultiArray)
+            == encode_targets(six, 7, n_wheels=6, n_steering=2))
+    for tag in (None, WATCHDOG, 3_000_000_042):
+        raw = command_bytes([1.0, -2.5, 3.0, 0.0], tag)
+        assert deserialize_message(raw, Float64MultiArray) == encode_command(
+            [1.0, -2.5, 3.0, 0.0], tag)
+        assert decode_command(raw)[0] == tag
+    assert deserialize_message(float_array_bytes(rows[:5], "x"),
+                               Float64MultiArray) == float_array(rows[:5], "x")
+    assert deserialize_message(twist_bytes(0.2, -0.1), Twist) == make_twist(0.2, -0.1)
+    assert (deserialize_message(twist_stamped_bytes(0.2, -0.1, 3_000_000_042), TwistStamped)
+            == make_twist_stamped(0.2, -0.1, 3_000_000_042))
 
 
 def test_targets_with_an_absurd_stamp_are_refused() -> None:

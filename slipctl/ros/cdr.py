@@ -217,6 +217,7 @@ def twist_stamped(data: Buffer) -> tuple[int, tuple[float, ...]] | None:
 ENCAPSULATION = b"\x00\x01\x00\x00"          #: plain little-endian CDR
 _PACK_STAMP = struct.Struct("<iI").pack
 _PACK_U32 = struct.Struct("<I").pack
+_PACK_II = struct.Struct("<II").pack
 _PACK_SIX = struct.Struct("<6d").pack
 _PACK_POSE = struct.Struct("<7d").pack
 
@@ -247,20 +248,35 @@ class _Block:
         self.u32(len(data))
         self.raw(data)
 
-    def doubles(self, data: bytes) -> None:
-        """A float64 sequence given as its little-endian bytes."""
-        self.u32(len(data) // 8)
-        if data:
-            self.align(8)
-            self.raw(data)
-
     def bytes(self) -> bytes:
         return b"".join(self.parts)
 
 
 def f64_bytes(values: Any) -> bytes:
     """Little-endian float64 bytes of a sequence or array of numbers."""
-    return np.asarray(values, dtype="<f8").tobytes()
+    if isinstance(values, np.ndarray):
+        return values.astype("<f8", copy=False).tobytes()
+    return _pack_doubles(len(values))(*values)
+
+
+@lru_cache(maxsize=64)
+def _pack_doubles(n: int) -> Any:
+    return struct.Struct(f"<{n}d").pack
+
+
+@lru_cache(maxsize=256)
+def _sequence_heads(off: int, counts: tuple[int, ...]) -> tuple[bytes, ...]:
+    """For float64 sequences of ``counts`` values one after the other from body offset
+    ``off``: the bytes before each one's values (padding, length, padding)."""
+    heads = []
+    for n in counts:
+        b = _Block(off)
+        b.u32(n)
+        if n:
+            b.align(8)
+        heads.append(b.bytes())
+        off = b.off + 8 * n
+    return tuple(heads)
 
 
 def _stamp_bytes(ns: int) -> bytes:
@@ -321,30 +337,36 @@ def joint_state_bytes(ns: int, frame_id: str, names: tuple[str, ...], position: 
     """sensor_msgs/JointState stamped ``ns`` [ns]; the three arrays as numbers
     (position [rad or m], velocity, effort), each empty or one per name."""
     head, off = _names_block(frame_id, names)
-    b = _Block(off)
-    for values in (position, velocity, effort):
-        b.doubles(f64_bytes(values))
-    return b"".join((ENCAPSULATION, _stamp_bytes(ns), head, *b.parts))
+    data = [f64_bytes(v) for v in (position, velocity, effort)]
+    h = _sequence_heads(off, tuple(len(d) // 8 for d in data))
+    return b"".join((ENCAPSULATION, _stamp_bytes(ns), head, h[0], data[0], h[1], data[1],
+                     h[2], data[2]))
 
 
 @lru_cache(maxsize=64)
 def _layout_block(dims: tuple[tuple[str, int, int], ...]) -> tuple[bytes, int]:
     """A MultiArrayLayout (``dims`` of (label, size, stride), data_offset 0) from body
-    offset 0, and the offset after it."""
-    b = _Block(0)
-    b.u32(len(dims))
+    offset 0, and the offset after it (remembered: most layouts repeat)."""
+    return _layout(dims)
+
+
+def _layout(dims: tuple[tuple[str, int, int], ...]) -> tuple[bytes, int]:
+    parts, off = [_PACK_U32(len(dims))], 4
     for label, size, stride in dims:
-        b.string(label)
-        b.u32(size)
-        b.u32(stride)
-    b.u32(0)
-    return b.bytes(), b.off
+        text = label.encode("utf-8") + b"\x00"
+        pad = -(off + 4 + len(text)) % 4
+        parts += (_PACK_U32(len(text)), text, b"\x00" * pad, _PACK_II(size, stride))
+        off += 4 + len(text) + pad + 8
+    parts.append(_PACK_U32(0))                       # data_offset
+    return b"".join(parts), off + 4
 
 
-def float64_multi_array_bytes(dims: tuple[tuple[str, int, int], ...], data: Any) -> bytes:
+def float64_multi_array_bytes(dims: tuple[tuple[str, int, int], ...], data: Any,
+                              once: bool = False) -> bytes:
     """std_msgs/Float64MultiArray with layout ``dims`` ((label, size, stride) each,
-    data_offset 0) and ``data``."""
-    head, off = _layout_block(dims)
-    b = _Block(off)
-    b.doubles(f64_bytes(data))
-    return b"".join((ENCAPSULATION, head, *b.parts))
+    data_offset 0) and ``data``; ``once``: a layout that will not repeat (a lockstep
+    command's tag), not remembered."""
+    head, off = _layout(dims) if once else _layout_block(dims)
+    values = f64_bytes(data)
+    return b"".join((ENCAPSULATION, head, _sequence_heads(off, (len(values) // 8,))[0],
+                     values))

@@ -280,10 +280,12 @@ def float_array(values: Sequence[float] | np.ndarray, label: str = "wheel",
     return msg
 
 
-def float_array_bytes(values: Sequence[float] | np.ndarray, label: str = "wheel") -> bytes:
-    """:func:`float_array` serialized (:mod:`slipctl.ros.cdr`): what the nodes publish."""
+def float_array_bytes(values: Sequence[float] | np.ndarray, label: str = "wheel",
+                      once: bool = False) -> bytes:
+    """:func:`float_array` serialized (:mod:`slipctl.ros.cdr`): what the nodes publish
+    (``once``: a label that will not repeat)."""
     data = np.asarray(values, dtype=float).ravel()
-    return cdr.float64_multi_array_bytes(((label, data.size, data.size),), data)
+    return cdr.float64_multi_array_bytes(((label, data.size, data.size),), data, once=once)
 
 
 def array_message(msg: Float64MultiArray | bytes) -> tuple[tuple[str, ...], Sequence[float]]:
@@ -437,7 +439,7 @@ def encode_command(values: Sequence[float] | np.ndarray, tag: int | None = None,
 def command_bytes(values: Sequence[float] | np.ndarray, tag: int | None = None) -> bytes:
     """:func:`encode_command` serialized (:mod:`slipctl.ros.cdr`): what the mux
     publishes."""
-    return float_array_bytes(values, _command_label(tag))
+    return float_array_bytes(values, _command_label(tag), once=tag is not None)
 
 
 def _command_label(tag: int | None) -> str:
