@@ -69,6 +69,10 @@ def echo_node(seconds: float) -> None:
         rclpy.shutdown(context=ctx)
 
 
+#: Seconds between the controller's first answer and the start of the measurement.
+WARM_UP = 2.0
+
+
 def measure(executor_kind: str, seconds: float, domain: int,
             stages: bool = True) -> dict[str, np.ndarray]:
     """Per-stamp latencies [s]: ``total`` (odom published to wheel command received) and,
@@ -100,8 +104,11 @@ def measure(executor_kind: str, seconds: float, domain: int,
     seen: dict[str, dict[int, float]] = {k: {} for k in ("odom", "compensated", "targets",
                                                          "command")}
     measuring = [False]
+    first_answer: list[float] = []          # when the controller first answered [s]
 
     def mark(kind: str, stamp: int | None) -> None:
+        if kind == "command" and not first_answer and stamp is not None:
+            first_answer.append(time.monotonic())
         if measuring[0] and stamp is not None and stamp != WATCHDOG:
             seen[kind].setdefault(stamp, time.perf_counter())
 
@@ -126,14 +133,21 @@ def measure(executor_kind: str, seconds: float, domain: int,
     cmd = Twist()
     cmd.linear.x = 0.1
     try:
-        t_end = time.monotonic() + seconds + 3.0
-        warm = time.monotonic() + 3.0                  # discovery and JIT warm-up
+        # measure from WARM_UP s after the controller first answers: before that its
+        # process is still starting (imports, kernels, discovery), and the odometry it
+        # queues meanwhile drains through the first periods measured (those were the
+        # 40-130 ms "outliers" of a loaded machine)
+        give_up = time.monotonic() + seconds + 60.0
+        t_end = give_up
         while time.monotonic() < t_end:
             stamp = node.get_clock().now()
             js.header.stamp = odom.header.stamp = stamp.to_msg()
             pubs["joints"].publish(js)
             pubs["cmd"].publish(cmd)
-            measuring[0] = time.monotonic() > warm
+            if first_answer and not measuring[0] and (
+                    time.monotonic() > first_answer[0] + WARM_UP):
+                measuring[0] = True
+                t_end = time.monotonic() + seconds
             mark("odom", stamp.nanoseconds)
             pubs["odom"].publish(odom)
             deadline = time.monotonic() + 0.01

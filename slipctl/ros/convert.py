@@ -105,11 +105,23 @@ def odom_sample(msg: Odometry | bytes, limits: InputLimits) -> OdomSample:
     beyond ``limits``).
     """
     if isinstance(msg, bytes):
-        ns, vals, unit, R = _odometry_checked(msg)      # one decode for all the nodes
-    else:
-        if isinstance(msg, memoryview):
-            msg = bytes(msg)
-        ns, vals, unit, R = _odometry_unpacked(msg)
+        return _odom_sample_of_bytes(msg, limits)      # one decode for all the nodes
+    if isinstance(msg, memoryview):
+        return _odom_sample_of_bytes(bytes(msg), limits)
+    return _odom_sample(_odometry_unpacked(msg), limits)
+
+
+@lru_cache(maxsize=8)
+def _odom_sample_of_bytes(data: bytes, limits: InputLimits) -> OdomSample:
+    """:func:`odom_sample` of serialized bytes, remembered: every node of a process gets
+    its own copy of each /odom message, and the nodes' limits are mostly equal, so
+    equal bytes are decoded and checked once (a refusal is not remembered: it raises
+    again).  The sample is immutable (its rotation matrix read-only)."""
+    return _odom_sample(_odometry_checked(data), limits)
+
+
+def _odom_sample(unpacked: _Unpacked, limits: InputLimits) -> OdomSample:
+    ns, vals, unit, R = unpacked
     pos, vb, wb = vals[0:3], vals[7:10], vals[10:13]
     check_components("odometry position", pos, limits.max_position, "m")
     check_components("odometry linear velocity", vb, limits.max_body_speed, "m/s")
