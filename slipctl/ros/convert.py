@@ -377,14 +377,9 @@ def encode_targets(targets: TargetSet | None, stamp_ns_: int,
 
 def targets_bytes(targets: TargetSet | None, stamp_ns_: int, n_wheels: int = 4,
                   n_steering: int = 4) -> bytes:
-    """:func:`encode_targets` serialized (:mod:`slipctl.ros.cdr`): what the inverse
-    kinematics publishes."""
+    """:func:`encode_targets` serialized (:mod:`slipctl.ros.cdr`): what the IK sends."""
     return cdr.float64_multi_array_bytes(*_target_fields(targets, stamp_ns_, n_wheels,
                                                          n_steering))
-
-
-def _target_layout(w: int, s: int) -> tuple[tuple[str, int, int], ...]:
-    return ((",".join(TARGET_ROWS), 4, 2 * w + 2 * s), ("wheel", w, w), ("steering", s, s))
 
 
 def _target_fields(targets: TargetSet | None, stamp_ns_: int, n_wheels: int,
@@ -405,7 +400,8 @@ def _target_fields(targets: TargetSet | None, stamp_ns_: int, n_wheels: int,
         rows = [float(v) for r in parts for v in r]
         tail = [float(targets.v_d), 1.0]
     sec, nanosec = stamps.from_ns(stamp_ns_)
-    return _target_layout(w, s), rows + tail + [float(sec), float(nanosec)]
+    layout = ((",".join(TARGET_ROWS), 4, 2 * w + 2 * s), ("wheel", w, w), ("steering", s, s))
+    return layout, rows + tail + [float(sec), float(nanosec)]
 
 
 def decode_targets(msg: Float64MultiArray | bytes, n_wheels: int = 4,
@@ -449,8 +445,7 @@ def encode_command(values: Sequence[float] | np.ndarray, tag: int | None = None,
 
 
 def command_bytes(values: Sequence[float] | np.ndarray, tag: int | None = None) -> bytes:
-    """:func:`encode_command` serialized (:mod:`slipctl.ros.cdr`): what the mux
-    publishes."""
+    """:func:`encode_command` serialized (:mod:`slipctl.ros.cdr`): what the mux sends."""
     return float_array_bytes(values, _command_label(tag), once=tag is not None)
 
 
