@@ -39,6 +39,10 @@ from sim_bridge.terrain_family import apply_params, parse_terrain
 from slipctl.core.rover.params import ParameterError, _check
 from slipctl.paths import config_dir
 
+#: libyaml's safe loader where PyYAML has it (the same documents, ~10x faster:
+#: config files are read at every run's start), else PyYAML's own.
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 FloatArray = NDArray[np.float64]
 
 KINDS = ("flat", "slope", "bumps", "random")
@@ -354,7 +358,7 @@ def terrain_names(path: Path | None = None) -> list[str]:
 def _read(path: Path | None) -> dict[str, Any]:
     p = path or config_dir() / "terrains.yaml"
     try:
-        data = yaml.safe_load(p.read_text())
+        data = yaml.load(p.read_text(), Loader=_YAML_LOADER)
         if not isinstance(data, dict) or not isinstance(data.get("terrains"), dict):
             raise ParameterError(f"{p}: no 'terrains' mapping")
         return data

@@ -37,17 +37,16 @@ from slipctl.ros.sim_clock import share_sim_clock
 
 @contextmanager
 def settled_heap() -> Iterator[None]:
-    """Collect once, then keep the objects alive now out of the garbage collector's
-    scans while the body runs (``gc.freeze``); ``gc.unfreeze`` after.
+    """Keep the objects alive now out of the garbage collector's scans while the body
+    runs (``gc.freeze``); ``gc.unfreeze`` after.
 
-    A built graph holds a few hundred thousand objects (rclpy, numpy, numba,
-    pybullet, the nodes).  Without the freeze the collector's full (generation 2)
-    pass walks all of them every few thousand periods: 80-90 ms in one go here,
-    which shows as a stalled period and a latency outlier of the controller.  The
-    frozen objects are still freed by reference counting; only cycles among them wait
-    for the unfreeze.
+    A built graph holds ~140,000 objects (rclpy, numpy, numba, pybullet, the nodes).
+    Without the freeze the collector's full (generation 2) pass walks all of them
+    about once per thousand periods: 80-90 ms in one go here, which shows as a stalled
+    period and a latency outlier of the controller.  No collection first (it would
+    cost as much once per run): the frozen objects are still freed by reference
+    counting, and cycles among them are collected after the unfreeze.
     """
-    gc.collect()
     gc.freeze()
     try:
         yield

@@ -18,6 +18,10 @@ import yaml
 from slipctl.core.errors import DomainError
 from slipctl.paths import config_dir
 
+#: libyaml's safe loader where PyYAML has it (the same documents, ~10x faster:
+#: config files are read at every run's start), else PyYAML's own.
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 
 class ParameterError(DomainError):
     """A model parameter is missing, non-finite or outside its allowed range."""
@@ -239,7 +243,7 @@ def load_yaml_mapping(path: Path) -> dict[str, Any]:
         key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
         if key in _YAML_CACHE:
             return _YAML_CACHE[key]
-        data = yaml.safe_load(path.read_text())
+        data = yaml.load(path.read_text(), Loader=_YAML_LOADER)
     except (OSError, yaml.YAMLError) as exc:
         raise ParameterError(f"cannot read preset file {path}: {exc}") from exc
     if not isinstance(data, dict):

@@ -31,6 +31,10 @@ from slipctl.core.errors import DomainError
 from slipctl.experiments.engine.spec import RunSpec
 from slipctl.paths import config_dir
 
+#: libyaml's safe loader where PyYAML has it (the same documents, ~10x faster:
+#: config files are read at every run's start), else PyYAML's own.
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 #: The params files every experiment graph starts from, in order.
 PARAMS_FILES = ("sim_bridge.yaml", "controller.yaml", "experiment.yaml")
 WILDCARD = "/**"
@@ -50,7 +54,7 @@ def read_params_file(path: str | Path) -> NodeParams:
     """
     p = Path(path)
     try:
-        data = yaml.safe_load(p.read_text())
+        data = yaml.load(p.read_text(), Loader=_YAML_LOADER)
     except (OSError, yaml.YAMLError) as exc:
         raise ParamsFileError(f"cannot read params file {p}: {exc}") from exc
     if data is None:

@@ -24,6 +24,10 @@ import yaml
 from slipctl.core.rover.params import soil_preset
 from slipctl.paths import config_dir
 
+#: libyaml's safe loader where PyYAML has it (the same documents, ~10x faster:
+#: config files are read at every run's start), else PyYAML's own.
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 ROVER_FILE = "eldorado2.yaml"
 ENV = "SLIPCTL_CONFIG_DIR"
 
@@ -39,7 +43,7 @@ def soil_config(soil: str | None) -> Iterator[Path]:
         yield source
         return
     soil_preset(soil)                       # refuses an unknown soil, naming the known
-    data = yaml.safe_load((source / ROVER_FILE).read_text())
+    data = yaml.load((source / ROVER_FILE).read_text(), Loader=_YAML_LOADER)
     data["rover"]["soil"] = soil
     old = os.environ.get(ENV)
     with tempfile.TemporaryDirectory(prefix="slipctl-config-") as tmp:
@@ -80,7 +84,7 @@ def run_config(soil: str | None, rover: str | None) -> Iterator[tuple[Path, str 
         yield config_dir(), str(path)
         return
     soil_preset(soil)
-    data = yaml.safe_load(path.read_text())
+    data = yaml.load(path.read_text(), Loader=_YAML_LOADER)
     body = data["rover"]
     body["soil"] = soil
     body["urdf"] = str((path.parent / str(body["urdf"])).resolve())
