@@ -342,7 +342,9 @@ def _round(tree: Path, periods: int) -> dict[str, float]:
 def compare(base: Path, rounds: int, periods: int) -> str:
     """Side by side against the tree ``base``, ``rounds`` rounds taking turns."""
     here = Path(__file__).resolve().parent.parent
-    trees = {"this tree": here, f"base ({base.name})": base}
+    rev = subprocess.run(["git", "-C", str(base), "rev-parse", "--short", "HEAD"],
+                         capture_output=True, text=True, check=False).stdout.strip()
+    trees = {"this tree": here, f"base ({rev or base.name})": base}
     got: dict[str, list[dict[str, float]]] = {k: [] for k in trees}
     load0 = os.getloadavg()[0]
     for r in range(rounds):
