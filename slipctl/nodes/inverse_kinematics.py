@@ -35,9 +35,9 @@ from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import (
     decode_twist_stamped,
-    encode_targets,
     joint_arrays,
     odometry,
+    targets_bytes,
     twist_values,
     vector,
 )
@@ -87,7 +87,6 @@ class InverseKinematicsNode(Node):
         self._nominal = (0.0, 0.0)
         self._nominal_rx = Freshness(self, bool(self.get_parameter("use_sim_time").value))
         self._pub = self.create_publisher(Float64MultiArray, "~/wheel_targets", 10)
-        self._msg = Float64MultiArray()   # refilled each period (publish serializes at once)
         # raw: the few fields used are read off the bytes (slipctl.ros.cdr)
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd, 10, raw=True)
         self.create_subscription(TwistStamped, topics.CMD_VEL_COMPENSATED,
@@ -180,9 +179,8 @@ class InverseKinematicsNode(Node):
         targets, why = self._targets(stamp, v_c, yaw_c)
         if targets is None:
             self._log.warn(f"no-targets:{why.split(':')[0]}", f"no wheel targets: {why}")
-        self._pub.publish(encode_targets(targets, stamp, out=self._msg,
-                                         n_wheels=self._n_wheels,
-                                         n_steering=self._n_steering))
+        self._pub.publish(targets_bytes(targets, stamp, n_wheels=self._n_wheels,
+                                        n_steering=self._n_steering))
 
     def _targets(self, stamp: int, v_c: float, yaw_c: float) -> tuple[TargetSet | None, str]:
         """Eq. 14-18 for v_d and v_c at the odometry sample of ``stamp`` [ns] (None: no

@@ -18,6 +18,10 @@ import yaml
 from slipctl.core.validation import ParameterError, check_range
 from slipctl.paths import config_dir
 
+#: libyaml's safe loader where PyYAML has it (the same documents, ~10x faster:
+#: config files are read at every run's start), else PyYAML's own.
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 
 @dataclass(frozen=True)
 class WheelParams:
@@ -154,7 +158,7 @@ def load_yaml_mapping(path: Path) -> dict[str, Any]:
         key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
         if key in _YAML_CACHE:
             return _YAML_CACHE[key]
-        data = yaml.safe_load(path.read_text())
+        data = yaml.load(path.read_text(), Loader=_YAML_LOADER)
     except (OSError, yaml.YAMLError) as exc:
         raise ParameterError(f"cannot read preset file {path}: {exc}") from exc
     if not isinstance(data, dict):
