@@ -42,6 +42,7 @@ from typing import Any
 import yaml
 
 from slipctl.core.rover.urdf_writer import box_inertia
+from test import meshdata
 
 Vec = tuple[float, float, float]
 
@@ -235,14 +236,7 @@ def write_dae_triangle(path: Path) -> None:
 
 def write_package(root: Path, name: str) -> Path:
     """A ROS package folder ``root/name`` with its package.xml; returns it."""
-    pkg = root / name
-    pkg.mkdir(parents=True, exist_ok=True)
-    (pkg / "package.xml").write_text(
-        f'<?xml version="1.0"?>\n<package format="3">\n  <name>{name}</name>\n'
-        "  <version>0.0.1</version>\n  <description>corpus meshes</description>\n"
-        "  <maintainer email=\"corpus@example.com\">corpus</maintainer>\n"
-        "  <license>Apache-2.0</license>\n</package>\n")
-    return pkg
+    return meshdata.write_package(root / name, name)
 
 
 # ------------------------------------------------------------------------------ the corpus
