@@ -24,7 +24,7 @@ from slipctl.bag.decoding import msgdefs
 from slipctl.bag.decoding.decode import DecodeError, decoder_for, stamp_ns
 from slipctl.foxglove import tfmsg
 from slipctl.ros import cdr
-from test.support.tf import decode_tf
+from test.support.tf import SAMPLE, decode_tf
 
 floats = st.floats(allow_nan=False, width=64)
 names = st.text(max_size=9)
@@ -107,13 +107,6 @@ def test_twists(six: tuple[float, ...], stamp: tuple[int, int], frame: str) -> N
     assert cdr.twist_stamped(raw) == (stamp_ns(bag), values(bag["twist"]))
 
 
-SAMPLE = [
-    tfmsg.Transform("odom", "base_link", 12_000_000_345, (1.5, -0.25, 0.125),
-                    (0.0, 0.0, 0.6, 0.8)),
-    tfmsg.Transform("base_link", "rocker_left", 7, (0.0, 0.22, 0.0),
-                    (0.0, 0.0499792, 0.0, 0.9987503)),
-    tfmsg.Transform("a", "bb_ccc", 0, (1e-300, -0.0, 3.0), (1.0, 0.0, 0.0, 0.0)),
-]
 
 
 @pytest.mark.parametrize("n", [0, 1, 2, 3])

@@ -23,16 +23,9 @@ from slipctl.foxglove import tfmsg
 from slipctl.foxglove.frames import FrameError, by_child, compose, odom_tf
 from slipctl.foxglove.rover_tree import RoverTree, load_view_rover
 from test.support import eldorado_closed_form as kin
-from test.support.tf import decode_tf
+from test.support.tf import SAMPLE, decode_tf
 
 TS = get_typestore(Stores.ROS2_JAZZY)
-SAMPLE = [
-    tfmsg.Transform("odom", "base_link", 12_000_000_345, (1.5, -0.25, 0.125),
-                    (0.0, 0.0, 0.6, 0.8)),
-    tfmsg.Transform("base_link", "rocker_left", 7, (0.0, 0.22, 0.0),
-                    (0.0, 0.0499792, 0.0, 0.9987503)),
-    tfmsg.Transform("a", "bb_ccc", 0, (1e-300, -0.0, 3.0), (1.0, 0.0, 0.0, 0.0)),
-]
 
 
 def _rosbags_message(ts: list[tfmsg.Transform]) -> object:

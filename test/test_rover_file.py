@@ -22,6 +22,7 @@ from slipctl.core.rover.rover_file import (
 )
 from slipctl.core.rover.urdf_model import UrdfError
 from slipctl.paths import config_dir
+from test.urdf_builders import write_rover_file as write
 
 ROVERS = config_dir() / "rovers"
 SHIPPED = sorted(ROVERS.glob("*.yaml"))
@@ -201,14 +202,6 @@ def plain_urdf() -> str:
                   _joint(f"wheel_r{s}_joint", "continuous", f"rocker_{s}", f"wheel_r{s}",
                          "-0.25 0 -0.15")]
     return '<robot name="plain">\n' + "".join(parts).replace('"R"', '"0.1"') + "</robot>\n"
-
-
-def write(tmp: Path, urdf: str, extra: str = "") -> Path:
-    (tmp / "m.urdf").write_text(urdf)
-    f = tmp / "rover.yaml"
-    f.write_text("rover:\n  urdf: m.urdf\n  wheel: ElDoradoII\n  soil: hit_lss1_ding2015\n"
-                 + extra)
-    return f
 
 
 def test_defaults_on_a_plain_urdf(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

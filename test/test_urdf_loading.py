@@ -42,14 +42,7 @@ from test.urdf_builders import (
     rocker_rover,
     ros2_control_block,
 )
-
-
-def write(tmp: Path, urdf: str, extra: str = "") -> Path:
-    (tmp / "m.urdf").write_text(urdf)
-    f = tmp / "rover.yaml"
-    f.write_text("rover:\n  urdf: m.urdf\n  wheel: ElDoradoII\n  soil: hit_lss1_ding2015\n"
-                 + extra)
-    return f
+from test.urdf_builders import write_rover_file as write
 
 
 def check_json(f: Path | str, capsys: pytest.CaptureFixture[str]) -> tuple[dict, str]:

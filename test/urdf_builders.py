@@ -10,6 +10,7 @@ base_link has only a collision box and whose chassis mass is on a fixed child li
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 #: CAD-rounded principal moments, 2 % over the triangle inequality [kg m^2].
 CAD_MOMENTS = (3.58e-5, 4.60e-5, 8.35e-5)
@@ -121,3 +122,13 @@ def husky_like(inertial_on_base: bool = False) -> str:
                            f"{name}_wheel_link", f"{x} {y} 0.03282"))
     parts.append("</robot>")
     return "\n".join(parts)
+
+
+def write_rover_file(tmp: Path, urdf: str, extra: str = "") -> Path:
+    """``urdf`` as tmp/m.urdf and its four-line rover file tmp/rover.yaml (ElDoradoII wheel,
+    hit_lss1_ding2015 soil) with the lines ``extra``; returns the rover file."""
+    (tmp / "m.urdf").write_text(urdf)
+    f = tmp / "rover.yaml"
+    f.write_text("rover:\n  urdf: m.urdf\n  wheel: ElDoradoII\n  soil: hit_lss1_ding2015\n"
+                 + extra)
+    return f

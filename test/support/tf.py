@@ -17,3 +17,14 @@ def decode_tf(data: bytes) -> list[tfmsg.Transform]:
                                    stamp_ns(t) or 0, (tr["x"], tr["y"], tr["z"]),
                                    (rot["x"], rot["y"], rot["z"], rot["w"])))
     return out
+
+
+#: Transforms with edge cases (a stamp past 2^32 ns, a -0.0, a 1e-300, unequal name
+#: lengths for the CDR padding) that the TF tests encode and read back.
+SAMPLE = [
+    tfmsg.Transform("odom", "base_link", 12_000_000_345, (1.5, -0.25, 0.125),
+                    (0.0, 0.0, 0.6, 0.8)),
+    tfmsg.Transform("base_link", "rocker_left", 7, (0.0, 0.22, 0.0),
+                    (0.0, 0.0499792, 0.0, 0.9987503)),
+    tfmsg.Transform("a", "bb_ccc", 0, (1e-300, -0.0, 3.0), (1.0, 0.0, 0.0, 0.0)),
+]
