@@ -8,20 +8,21 @@ PACKAGE = "slipctl"
 
 # Executables, as `ros2 run slipctl NAME` knows them.  colcon installs them under
 # lib/slipctl/ (setup.cfg); pip ignores setup.cfg's install_scripts and puts them in
-# bin/, which the `ros2` front (slipctl.cli.ros2) also searches.
+# bin/, which the `ros2` front (slipctl.cli.ros2) also searches.  Each goes through
+# slipctl.start, which ends a program stopped while it is still importing quietly.
 EXECUTABLES = {
-    "slipctl": "slipctl.cli.main:main",
-    "ros2": "slipctl.cli.ros2:main",
-    "controller": "slipctl.nodes.controller:main",
-    "slip_estimator": "slipctl.nodes.slip_estimator:main",
-    "inverse_kinematics": "slipctl.nodes.inverse_kinematics:main",
-    "velocity_compensator": "slipctl.nodes.velocity_compensator:main",
-    "wheel_command_mux": "slipctl.nodes.wheel_command_mux:main",
-    "path_follower": "slipctl.nodes.path_follower:main",
-    "recorder": "slipctl.nodes.recorder:main",
-    "player": "slipctl.nodes.player:main",
-    "sim_bridge": "sim_bridge.node:main",
-    "foxglove_bridge": "slipctl.foxglove.bridge:main",
+    "slipctl": "slipctl.start:slipctl",
+    "ros2": "slipctl.start:ros2",
+    "controller": "slipctl.start:controller",
+    "slip_estimator": "slipctl.start:slip_estimator",
+    "inverse_kinematics": "slipctl.start:inverse_kinematics",
+    "velocity_compensator": "slipctl.start:velocity_compensator",
+    "wheel_command_mux": "slipctl.start:wheel_command_mux",
+    "path_follower": "slipctl.start:path_follower",
+    "recorder": "slipctl.start:recorder",
+    "player": "slipctl.start:player",
+    "sim_bridge": "slipctl.start:sim_bridge",
+    "foxglove_bridge": "slipctl.start:foxglove_bridge",
 }
 
 setup(

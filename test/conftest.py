@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+
+import pytest
 
 from slipctl.domains import claim_domain
 
@@ -28,3 +31,15 @@ def pytest_sessionstart(session: object) -> None:
     if config is not None and config.pluginmanager.has_plugin("dsession"):
         return           # the pytest-xdist controller runs no test: its workers warm up
     warm_up()
+
+
+@pytest.fixture
+def own_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
+    """A ROS domain of the test's own, for tests that start node processes: nodes of
+    processes that ended just before (other tests', kept in the DDS graph until their
+    participants' leases run out, or slow to exit) must not be taken for this test's,
+    nor drive its rover.  The domain id is the value; the environment has it, so a
+    Context made and a process started in the test use it."""
+    with claim_domain() as claim:
+        monkeypatch.setenv("ROS_DOMAIN_ID", str(claim.domain))
+        yield claim.domain

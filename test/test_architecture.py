@@ -20,7 +20,8 @@ ROOT = Path(__file__).resolve().parent.parent
 #: Layers, bottom first: (name, module prefixes).  A module may import its own
 #: layer and those listed before it.
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
-    ("base", ("slipctl.paths", "slipctl.docsgen", "slipctl.domains", "slipctl.__init__")),
+    ("base", ("slipctl.paths", "slipctl.docsgen", "slipctl.domains", "slipctl.start",
+              "slipctl.__init__")),
     ("core", ("slipctl.core",)),
     ("ros", ("slipctl.ros",)),
     ("bag", ("slipctl.bag",)),

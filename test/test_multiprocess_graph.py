@@ -17,7 +17,6 @@ import pytest
 from rclpy.parameter import Parameter
 
 from sim_bridge.node import SimBridgeNode
-from slipctl.domains import claim_domain
 from slipctl.ros.entry import make_executor
 from test.rosutil import ros_context
 
@@ -33,17 +32,7 @@ def _ros2() -> list[str]:
 
 
 @pytest.fixture
-def own_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
-    """A ROS domain of the test's own (as test_node_processes has): a node process of an
-    earlier test of the session that is still in the DDS graph (its lease not yet run
-    out, or a process slow to exit) must not drive this graph's rover."""
-    with claim_domain() as claim:
-        monkeypatch.setenv("ROS_DOMAIN_ID", str(claim.domain))
-        yield
-
-
-@pytest.fixture
-def graph(own_domain: None) -> Iterator[None]:
+def graph(own_domain: int) -> Iterator[None]:
     # (a node-specific entry of a params file beats a plain -p, as in ROS 2 generally,
     # so the follower's speed is set without the params file)
     params = ["--params-file", str(ROOT / "config" / "controller.yaml")]

@@ -8,12 +8,10 @@ import shutil
 import signal
 import subprocess
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
-from slipctl.domains import claim_domain
 from test.rosutil import wait_for_nodes
 
 # processes: every node as its own process
@@ -26,13 +24,9 @@ NODES = {"controller": ["slip_estimator", "inverse_kinematics", "velocity_compen
 
 
 @pytest.fixture(autouse=True)
-def own_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
-    """A ROS domain of the test's own: nodes of processes that ended just before (other
-    tests', kept in the DDS graph until their participants' leases run out) must not
-    be taken for this test's."""
-    with claim_domain() as claim:
-        monkeypatch.setenv("ROS_DOMAIN_ID", str(claim.domain))
-        yield
+def _own_domain(own_domain: int) -> int:
+    """Every test here in a ROS domain of its own (conftest.own_domain)."""
+    return own_domain
 
 
 def ros2() -> list[str]:

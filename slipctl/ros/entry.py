@@ -7,10 +7,13 @@ publish: publisher's context is invalid`` and a traceback.  :func:`run_nodes`
 installs its own handlers instead (:class:`StopRequest`): a signal only asks for
 the stop, the spin loop ends between two callbacks, and the nodes and the context
 are shut down after it, in that order.  A second signal forces the stop at once.
+SIGUSR1 writes every thread's Python stack to stderr (``faulthandler``): for a process
+that does not stop, ``kill -USR1 PID`` shows where it is.
 """
 
 from __future__ import annotations
 
+import faulthandler
 import gc
 import os
 import signal
@@ -205,6 +208,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         return 2
     stop = StopRequest()
     own_signals = stop.install()
+    if own_signals:
+        faulthandler.register(signal.SIGUSR1, all_threads=True)
     try:
         rclpy.init(args=argv, signal_handler_options=(
             SignalHandlerOptions.NO if own_signals else SignalHandlerOptions.ALL))

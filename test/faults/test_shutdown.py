@@ -17,6 +17,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import time
 from collections import Counter
 from pathlib import Path
 
@@ -80,6 +81,16 @@ class Traffic:
         self._cmd.publish(cmd)
 
 
+def stacks_of_the_stuck(procs: dict[str, subprocess.Popen[str]]) -> None:
+    """Ask each process still running for its threads' stacks (SIGUSR1: run_nodes'
+    faulthandler writes them to its stderr, which the failure message shows)."""
+    stuck = [p for p in procs.values() if p.poll() is None]
+    for p in stuck:
+        p.send_signal(signal.SIGUSR1)
+    if stuck:
+        time.sleep(2.0)
+
+
 def one_round(ex: Executor, node: Node, sig: signal.Signals, r: int) -> list[str]:
     """Start one process of each executable, stop them all with ``sig`` under traffic;
     what was unclean."""
@@ -102,6 +113,7 @@ def one_round(ex: Executor, node: Node, sig: signal.Signals, r: int) -> list[str
         # the traffic goes on while they stop
         spin_until(ex, lambda: all(p.poll() is not None for p in procs.values()),
                    timeout=120.0, step=0.05)
+        stacks_of_the_stuck(procs)
     finally:
         for p in procs.values():
             if p.poll() is None:
@@ -112,12 +124,15 @@ def one_round(ex: Executor, node: Node, sig: signal.Signals, r: int) -> list[str
         bad = [b for b in BAD if b in err]
         if p.returncode != 0 or bad:
             failures.append(f"round {r} {name} ({sig.name}): exit {p.returncode}, {bad}:\n"
-                            f"{err[-2000:]}")
+                            f"{err[-6000:]}")
     spin_until(ex, lambda: not running(), timeout=5.0, step=0.05)
     return failures
 
 
-def test_twenty_shutdowns_under_traffic_are_clean() -> None:
+def test_twenty_shutdowns_under_traffic_are_clean(own_domain: int) -> None:
+    # its own domain: a node of an earlier test's process still in the graph (its lease
+    # not run out) counted as one of these and let the signals go out before the last
+    # process was up (CI, session 20: a path_follower that never stopped, exit -9)
     failures: list[str] = []
     with ros_context() as ctx:
         node = Node("traffic", context=ctx)
