@@ -1,0 +1,236 @@
+"""``bag soil``: the soil parameters a recorded drive determines (docs/soil.md).
+
+Inputs from the bag: the wheel efforts (JointState effort [N*m], the motor torque), the
+wheel speeds and the motion; the slips are ``bag slip``'s
+(:func:`slipctl.bag.analysis.wheel_slip.estimate_run`: its kept samples only, so its
+exclusions - standstill, turning in place, gaps - hold here too).  Each wheel's load
+comes from the rover file's planar quasi-static model at the measured pitch and slips
+(:class:`slipctl.core.soil.loads.AxleLoads`).  The fit is
+:func:`slipctl.core.soil.fit.fit_soil`, the rover file's soil its prior.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from slipctl.bag.analysis.signals import Run, SignalError
+from slipctl.bag.analysis.wheel_slip import estimate_run
+from slipctl.bag.container.reader import BagReader
+from slipctl.bag.decoding.decode import stamp_seconds
+from slipctl.core.offline.trajectory import rotations
+from slipctl.core.offline.wheel_slip import OfflineSlip, SlipSettings
+from slipctl.core.quasistatic.from_rover import planar_from_rover
+from slipctl.core.quasistatic.model import QuasiStaticModel
+from slipctl.core.rover.rover_file import RoverModel
+from slipctl.core.soil.fit import FitSettings, SoilFit, fit_soil
+from slipctl.core.soil.loads import AxleLoads, slope_of
+from slipctl.core.soil.samples import TorqueSamples
+
+#: The soils.yaml keys an entry written by ``--write-soil`` carries, in file order.
+SOIL_KEYS = ("k_c", "k_phi", "n0", "n1", "c", "phi", "K", "c1", "c2", "c3")
+
+
+@dataclass(frozen=True)
+class SoilInputs:
+    """The fit's samples of one bag and how they were made."""
+
+    samples: TorqueSamples
+    slip: OfflineSlip
+    rover: RoverModel
+    t_max: float | None          # wheel torque limit [N*m]
+    notes: tuple[str, ...]
+
+
+def has_efforts(run: Run) -> bool:
+    """Whether the run recorded wheel efforts (finite and not all zero)."""
+    e = run.effort
+    if e is None or e.v.size == 0:
+        return False
+    finite = np.isfinite(e.v)
+    return bool(np.any(finite) and np.any(e.v[finite] != 0.0))
+
+
+def wheel_torque_limit(rover: RoverModel) -> float | None:
+    """The smallest effort limit of the rover's wheel joints [N*m], or None."""
+    vals = [rover.limits.get(w.joint, {}).get("effort") for w in rover.roles.wheels]
+    got = [float(v) for v in vals if v is not None]
+    return min(got) if got else None
+
+
+def motion_attitude(reader: BagReader, run: Run) -> tuple[np.ndarray, np.ndarray] | None:
+    """(times [s], (n, 3, 3) rotations) of the motion topic's orientations, or None.
+
+    The bag tools' motion keeps an Odometry's twist, not its orientation; the loads need
+    the pitch, read here from the same messages (header stamps; None when unstamped).
+    """
+    topic, ty = run.motion_topic, run.motion_type or ""
+    if topic is None or ty not in ("nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseStamped",
+                                   "geometry_msgs/msg/PoseWithCovarianceStamped"):
+        return None
+    t: list[float] = []
+    q: list[list[float]] = []
+    for _, msg in reader.decoded([topic]):
+        stamp = stamp_seconds(msg)
+        pose = msg["pose"]["pose"] if ty != "geometry_msgs/msg/PoseStamped" else msg["pose"]
+        o = pose["orientation"]
+        if stamp:
+            t.append(stamp)
+            q.append([o["x"], o["y"], o["z"], o["w"]])
+    if len(t) < 2:
+        return None
+    ta, qa = np.asarray(t, float), np.asarray(q, float)
+    order = np.argsort(ta, kind="stable")
+    ta, qa = ta[order], qa[order]
+    good = np.concatenate([[True], np.diff(ta) > 0.0]) & (np.linalg.norm(qa, axis=1) > 0.5)
+    return ta[good], rotations(qa[good])
+
+
+def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
+                attitude: tuple[np.ndarray, np.ndarray] | None = None) -> SoilInputs:
+    """The fit's samples of a loaded run; SignalError (one line) when it has no efforts,
+    no slip or wheels the rover file does not know.  ``attitude``: (times, rotations)
+    when the run's motion has none (:func:`motion_attitude`)."""
+    if not has_efforts(run):
+        raise SignalError(f"{run.path}: no wheel efforts (JointState effort of the wheel "
+                          f"joints {list(run.wheel_joints)} is absent or all zero): the soil "
+                          "cannot be identified without the wheel torques")
+    res = estimate_run(run, settings)
+    desc, effort, motion = run.description, run.effort, run.motion
+    assert desc is not None and effort is not None and motion is not None
+    notes: list[str] = []
+    k = len(desc.wheel_joints)
+    torque = np.stack([np.interp(res.t, effort.t, effort.v[:, i]) for i in range(k)], axis=1)
+    raw_bad = ~np.isfinite(effort.v)
+    if np.any(raw_bad):     # interp spreads a NaN over its neighbours: keep it one sample
+        near = np.searchsorted(effort.t, res.t).clip(0, len(effort.t) - 1)
+        torque[raw_bad[near]] = np.nan
+    direction = np.sign(res.surface_speed)
+    torque = torque * desc.spin_signs[None, :] * direction
+    at = res.t + res.clock_offset
+    att = (motion.t, motion.R) if motion.R is not None else attitude
+    if att is not None:
+        t_att, R_att = att
+        rot = np.stack([np.stack([np.interp(at, t_att, R_att[:, a, b])
+                                  for b in range(3)], axis=1) for a in range(3)], axis=1)
+        slope = slope_of(rot)
+    else:
+        slope = np.zeros(len(at))
+        notes.append(f"{run.motion_topic} has no attitude: the loads assume level ground")
+    speed = np.hypot(motion.v_body[:, 0], motion.v_body[:, 1])
+    dist_m = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1])
+                                              * np.diff(motion.t))])
+    distance = np.interp(at, motion.t, dist_m)
+    p = planar_from_rover(rover)
+    loads = AxleLoads(QuasiStaticModel(p.planar), p.axles, p.planar.wheels_per_axle)
+    W = loads.wheel_loads(desc.wheel_joints, slope, res.slip)
+    kept = res.kept
+    rows, cols = np.nonzero(kept)
+    samples = TorqueSamples(res.slip[rows, cols], W[rows, cols], torque[rows, cols],
+                            cols.astype(np.int64), None, distance[rows])
+    return SoilInputs(samples, res, rover, wheel_torque_limit(rover), tuple(notes))
+
+
+def soil_report(inputs: SoilInputs, fit: SoilFit) -> dict[str, Any]:
+    """The JSON report of a fit (``parameters``: {name: {value, std, identified, ...}})."""
+    def num(v: float) -> float | None:
+        return float(v) if math.isfinite(v) else None
+
+    s = inputs.samples
+    return {
+        "parameters": {n: {"value": num(p.value), "std": num(p.std),
+                           "identified": p.identified, "unit": p.unit, "reason": p.reason}
+                       for n, p in fit.parameters.items()},
+        "torque_rms_relative": num(fit.torque_rms_relative),
+        "converged": fit.converged,
+        "message": fit.message,
+        "prior_soil": inputs.rover.soil.name,
+        "samples": len(s),
+        "ignored": fit.ignored,
+        "cells": fit.cells,
+        "excitation": {"distinct_slips": fit.excitation.distinct_slips,
+                       "slip_spread": fit.excitation.slip_spread,
+                       "load_spread": fit.excitation.load_spread},
+        "distance_m": num(float(np.nanmax(s.distance))) if s.distance is not None and len(s)
+        else None,
+        "loads": "planar quasi-static model at the measured pitch (docs/soil.md)",
+        "notes": list(inputs.notes),
+    }
+
+
+def format_soil(d: dict[str, Any]) -> str:
+    """The report as a table."""
+    lines = [f"prior soil:     {d['prior_soil']}",
+             f"samples:        {d['samples']} kept wheel samples in {d['cells']} cells over "
+             f"{d['distance_m'] or 0.0:.2f} m" + (
+                 "; ignored: " + ", ".join(f"{v} {k}" for k, v in d["ignored"].items())
+                 if d["ignored"] else ""),
+             f"excitation:     {d['excitation']['distinct_slips']} distinct slips, slip "
+             f"spread {d['excitation']['slip_spread']:.3f}, load spread "
+             f"{100 * d['excitation']['load_spread']:.0f} %",
+             f"fit:            {'converged' if d['converged'] else 'NOT CONVERGED'}: "
+             f"{d['message']}",
+             f"torque RMS:     {_pct(d['torque_rms_relative'])} of the measured RMS",
+             f"{'parameter':<8} {'value':>12} {'std':>11} {'unit':<10} identified"]
+    for name, p in d["parameters"].items():
+        v = "n/a" if p["value"] is None else f"{p['value']:.5g}"
+        sd = "n/a" if p["std"] is None else f"{p['std']:.3g}"
+        lines.append(f"{name:<8} {v:>12} {sd:>11} {p['unit']:<10} "
+                     + ("yes" if p["identified"] else "no: " + p["reason"]))
+    lines += [f"note:           {n}" for n in d["notes"]]
+    return "\n".join(lines)
+
+
+def _pct(v: float | None) -> str:
+    return "n/a" if v is None else f"{100 * v:.1f} %"
+
+
+def soil_entry(fit: SoilFit, label: str) -> dict[str, Any]:
+    """A config/soils.yaml entry of the fitted soil (``phi_deg`` beside ``phi``)."""
+    entry: dict[str, Any] = {"label": label}
+    for key in SOIL_KEYS:
+        entry[key] = float(getattr(fit.soil, key))
+        if key == "phi":
+            entry["phi_deg"] = round(math.degrees(fit.soil.phi), 4)
+    ident = fit.identified()
+    entry["source"] = f"slipctl bag soil: {label}"
+    entry["status"] = ("calibrated: " + ", ".join(ident) + " fitted to a recorded drive"
+                       if ident else "assumption: nothing identified, the prior soil")
+    entry["notes"] = "; ".join(f"{n}: {p.reason}" for n, p in fit.parameters.items()
+                               if not p.identified)
+    return entry
+
+
+def write_soil(path: str | Path, name: str, entry: dict[str, Any]) -> Path:
+    """Add (or replace) soil ``name`` in the soils file ``path`` (created if absent)."""
+    p = Path(path)
+    data: dict[str, Any] = {"soils": {}}
+    if p.exists():
+        try:
+            loaded = yaml.safe_load(p.read_text())
+        except (OSError, yaml.YAMLError) as exc:
+            raise SignalError(f"--write-soil {p}: cannot read it ({exc})") from None
+        if loaded is not None:
+            if not isinstance(loaded, dict) or not isinstance(loaded.get("soils", {}), dict):
+                raise SignalError(f"--write-soil {p}: not a soils file (needs a 'soils:' "
+                                  "mapping); name a new file")
+            data = loaded
+            data.setdefault("soils", {})
+    if not name or not name.replace("_", "").isalnum():
+        raise SignalError(f"--write-soil NAME {name!r}: use letters, digits and '_'")
+    data["soils"][name] = entry
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text("# soils written by 'slipctl bag soil' (config/soils.yaml's format)\n"
+                 + yaml.safe_dump(data, sort_keys=False))
+    return p
+
+
+def fit_inputs(inputs: SoilInputs, settings: FitSettings | None = None) -> SoilFit:
+    """:func:`fit_soil` of a bag's samples with the rover file's wheel, soil and limit."""
+    fs = settings or FitSettings(saturation_torque=inputs.t_max)
+    return fit_soil(inputs.rover.wheel, inputs.rover.soil, inputs.samples, fs)

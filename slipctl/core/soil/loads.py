@@ -1,0 +1,95 @@
+"""Each wheel's vertical load over a run, from the planar quasi-static model (Sec. III,
+Eq. 7-10) at the measured pitch and slips.
+
+The approximation (docs/soil.md): at each sample the rover stands on a uniform slope
+equal to its measured body pitch (:meth:`PlanarPose.uniform_slope`), with each planar
+wheel (an axle pair, :func:`~slipctl.core.quasistatic.from_rover.planar_from_rover`) at
+the mean slip of its two wheels; the equilibrium's pair normal force is split equally
+between the left and the right wheel (roll is not modelled: on ground that is level
+across the track the rockers' differential shares an axle's load equally).  The pitch
+sets the normal component of the weight and, with the drawbar pulls and the centre of
+mass height, the load transfer between the axles; wheel accelerations and the
+contact angles of rough ground under single wheels are not in it.  The equilibrium uses
+the prior soil's drawbar pull; the load depends on it only through that transfer.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipctl.core.errors import DomainError
+from slipctl.core.quasistatic.model import QuasiStaticModel
+from slipctl.core.quasistatic.planar import ANGLE_MAX, PlanarPose
+
+FloatArray = NDArray[np.float64]
+
+#: Pitch cells of the batched load solve [rad] (0.1 deg: the loads change by < 0.2 %).
+PITCH_CELL = math.radians(0.1)
+
+
+class WheelLoadError(DomainError):
+    """The wheels of the data do not match the planar model's axles."""
+
+
+def slope_of(R: FloatArray) -> FloatArray:
+    """Uphill slope of the body's forward axis [rad] from (n, 3, 3) body-to-world rotations
+    (nose up positive: the planar model's convention, opposite to ROS's pitch sign)."""
+    fwd = R[:, :, 0]
+    return np.asarray(np.arctan2(fwd[:, 2], np.hypot(fwd[:, 0], fwd[:, 1])), float)
+
+
+@dataclass(frozen=True)
+class AxleLoads:
+    """Per-wheel loads of a rover from its planar model.
+
+    Parameters
+    ----------
+    model : the planar quasi-static model (wheel, soil, masses).
+    axles : per planar wheel, front first, the (left, right) wheel joint names.
+    wheels_per_axle : physical wheels one planar wheel stands for (2).
+    """
+
+    model: QuasiStaticModel
+    axles: tuple[tuple[str, str], ...]
+    wheels_per_axle: int = 2
+
+    def wheel_loads(self, joints: tuple[str, ...], slope: FloatArray, slip: FloatArray
+                    ) -> FloatArray:
+        """Vertical load [N] of each wheel, shape (n, k), NaN where not computed.
+
+        Parameters
+        ----------
+        joints : the k wheel joints, in the column order of ``slip``.
+        slope : (n,) uphill slope of the body [rad].
+        slip : (n, k) slip ratios [-] (NaN: unknown; the axle partner's is used).
+        """
+        col = {j: i for i, j in enumerate(joints)}
+        missing = [j for ax in self.axles for j in ax if j not in col]
+        if missing:
+            raise WheelLoadError(f"the planar model's wheel joints {missing} are not among "
+                                 f"the data's {list(joints)}")
+        n = len(slope)
+        pair = np.empty((n, len(self.axles)))
+        for a, (left, right) in enumerate(self.axles):
+            both = np.stack([slip[:, col[left]], slip[:, col[right]]], axis=1)
+            with np.errstate(invalid="ignore"), np.testing.suppress_warnings() as sup:
+                sup.filter(RuntimeWarning)
+                pair[:, a] = np.nanmean(both, axis=1)
+        loads = np.full((n, len(joints)), np.nan)
+        ok = np.isfinite(slope) & np.all(np.isfinite(pair), axis=1)
+        cells = np.round(np.clip(slope, -ANGLE_MAX, ANGLE_MAX) / PITCH_CELL).astype(np.int64)
+        F = np.full((n, len(self.axles)), np.nan)
+        for cell in np.unique(cells[ok]):
+            rows = np.flatnonzero(ok & (cells == cell))
+            pose = PlanarPose.uniform_slope(float(cell) * PITCH_CELL, len(self.axles))
+            f_n, _ = self.model.solve_loads(pose, np.clip(pair[rows], -0.99, 0.99))
+            F[rows] = f_n
+        for a, (left, right) in enumerate(self.axles):
+            share = np.maximum(F[:, a], 0.0) / self.wheels_per_axle
+            loads[:, col[left]] = share
+            loads[:, col[right]] = share
+        return loads
