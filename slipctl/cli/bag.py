@@ -26,6 +26,7 @@ from slipctl.bag.cliargs import (
 )
 from slipctl.bag.container.reader import BagReader
 from slipctl.cli.common import command_group, print_json
+from slipctl.cli.soil import bag_soil_parser
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -95,22 +96,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     damage_argument(sl)
     sl.set_defaults(func=_slip)
 
-    so = bs.add_parser(
-        "soil", help="identify the soil from wheel torques, slips and loads (docs/soil.md)",
-        description="Fits the parameters of the wheel-soil model (Eq. 1-6) that the drive "
-                    "determines, from the wheel efforts (JointState effort [N m]), the slips "
-                    "of 'bag slip' and each wheel's load from the rover file's quasi-static "
-                    "model at the measured pitch; the rest stay at the rover file's soil, "
-                    "with the reason. Needs a rover file (--rover, default eldorado2).")
-    so.add_argument("bag")
-    so.add_argument("--json", action="store_true", help="print JSON")
-    so.add_argument("--write-soil", nargs=2, default=None, metavar=("FILE", "NAME"),
-                    help="write the fitted soil as entry NAME of a soils.yaml-shaped FILE "
-                         "(added to it if it exists; never the shipped config/soils.yaml)")
-    input_arguments(so)
-    slip_arguments(so)
-    damage_argument(so)
-    so.set_defaults(func=_soil)
+    bag_soil_parser(bs).set_defaults(func=_soil)
 
     pl = bs.add_parser("plot", help="Fig. 12 panels of one run (PNG)")
     pl.add_argument("bag")

@@ -14,11 +14,33 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from slipctl.bag.cliargs import damage_argument, input_arguments, slip_arguments
 from slipctl.bag.container.reader import BagReader
 from slipctl.cli.common import print_json
 
 #: Seconds after which the stages are announced on stderr.
 PROGRESS_AFTER = 2.0
+
+
+def bag_soil_parser(bs: Any) -> argparse.ArgumentParser:
+    """Add ``bag soil`` to the ``bag`` subcommands ``bs``; returns its parser."""
+    so: argparse.ArgumentParser = bs.add_parser(
+        "soil", help="identify the soil from wheel torques, slips and loads (docs/soil.md)",
+        description="Fits the parameters of the wheel-soil model (Eq. 1-6) that the drive "
+                    "determines, from the wheel efforts (JointState effort [N m]), the slips "
+                    "of 'bag slip' and each wheel's load from the rover file's quasi-static "
+                    "model at the measured pitch; the rest stay at the rover file's soil, "
+                    "with the reason. Needs a rover file (--rover, default eldorado2). "
+                    "Exit 1 when the fit does not converge.")
+    so.add_argument("bag")
+    so.add_argument("--json", action="store_true", help="print JSON")
+    so.add_argument("--write-soil", nargs=2, default=None, metavar=("FILE", "NAME"),
+                    help="write the fitted soil as entry NAME of a soils.yaml-shaped FILE "
+                         "(added to it if it exists; never the shipped config/soils.yaml)")
+    input_arguments(so)
+    slip_arguments(so)
+    damage_argument(so)
+    return so
 
 
 class _Progress:
@@ -104,7 +126,7 @@ def run_bag_soil(args: argparse.Namespace, inputs: Callable[..., Any],
         fit = fit_inputs(data)
         progress("done")
         d = soil_report(data, fit)
-        d["bag"] = r.path
+        d["bag"] = str(r.path)
         if args.write_soil:
             entry = soil_entry(fit, f"{args.write_soil[1]} (identified from {r.path})")
             d["written"] = str(write_soil(args.write_soil[0], args.write_soil[1], entry))

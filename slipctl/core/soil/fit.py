@@ -7,7 +7,8 @@ and vertical load W the load solve gives the entrance angle and the resistance m
 
 1. **screen and bin** (:mod:`slipctl.core.soil.samples`): non-finite, saturated and
    unloaded samples are ignored and counted; the rest are averaged per wheel x slip x
-   load cell, one residual per cell;
+   load cell, one residual per cell, weighted by the square root of its share of the
+   samples (a transient crossing a cell weighs less than a stretch driven in it);
 2. **gate by excitation** - what the data cannot tell apart whatever the noise:
    fewer than ``min_distinct_slips`` distinct slips: nothing (one torque level per load
    cannot separate friction from shear deformation and sinkage); ``K`` needs slips
@@ -23,11 +24,14 @@ and vertical load W the load solve gives the entrance angle and the resistance m
    plus ``(z_model - z)/sinkage_sigma`` with sinkage, plus broad priors
    ``(x - x_prior)/prior_std`` on every gated candidate (``phi`` in rad, ``log K``,
    ``c`` in Pa, ``log k``, ``n0``);
-4. **identifiability**: the posterior covariance ``(J'J/chi2_scale + P^-1)^-1`` (J the data
-   Jacobian, ``chi2_scale = max(1, chi2/dof)``, P the prior covariance); a parameter is
-   identified when its posterior std is under ``max_std_ratio`` of its prior std (the
-   data, not the prior, fix it) and, for ``phi``, ``K`` and ``k``, under
-   ``max_relative_std`` of its value;
+4. **identifiability**, one parameter at a time: the posterior covariance
+   ``(J'J/chi2_scale + P^-1)^-1`` (J the data Jacobian, ``chi2_scale =
+   max(1, chi2/dof)``, P the prior covariance); a parameter is identified when its
+   posterior std is under ``max_std_ratio`` of its prior std (the data, not the prior,
+   fix it) and, for ``phi``, ``K`` and ``k``, under
+   ``max_relative_std`` of its value (``c``: under ``max_cohesion_std`` of the larger of
+   its value and the prior's); while one fails, the earliest failing one of
+   :data:`ELIMINATION` (cohesion first) is fixed at the prior and stage 1 repeated;
 5. **stage 2**: least squares of the identified parameters alone (no prior), the rest
    at the prior soil; the std reported is the marginal posterior std at that point
    (correlation with every candidate included).  A stage that does not converge says
@@ -69,6 +73,12 @@ LUMPED_REASON = ("one wheel width b gives only the lumped k = k_c/b + k_phi (rep
                  "'k'); k_c and k_phi are scaled together at the prior soil's ratio")
 
 
+#: The order in which failing parameters are fixed at the prior, one at a time: cohesion
+#: first (it barely moves the torque of a sand, Hutangkabodee 2006, and trades with phi
+#: unless the normal stress varies widely), then the sinkage parameters, then K, phi.
+ELIMINATION = ("c", "n0", "k", "K", "phi")
+
+
 class SoilFitError(DomainError):
     """Bad fit settings."""
 
@@ -86,6 +96,7 @@ class FitSettings:
     min_distinct_slips, min_slip_spread [-], min_load_spread [-] : the excitation gates
     max_std_ratio : posterior over prior std for "identified" [-]
     max_relative_std : std over value for phi, K, k [-]
+    max_cohesion_std : std of c over the larger of its value and the prior's [-]
     sinkage_sigma : sinkage measurement std [m]
     max_nfev : evaluations per least-squares stage
     """
@@ -99,13 +110,14 @@ class FitSettings:
     min_load_spread: float = 0.15
     max_std_ratio: float = 0.3
     max_relative_std: float = 0.15
+    max_cohesion_std: float = 0.5
     sinkage_sigma: float = 0.002
     max_nfev: int = 200
 
     def __post_init__(self) -> None:
         for name in ("torque_noise_relative", "slip_bin", "load_bin_relative",
                      "min_slip_spread", "min_load_spread", "max_std_ratio",
-                     "max_relative_std", "sinkage_sigma"):
+                     "max_relative_std", "max_cohesion_std", "sinkage_sigma"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
                 raise SoilFitError(f"fit setting {name} = {v!r} must be finite and > 0")
@@ -193,7 +205,10 @@ class _Problem:
         self.wheel, self.prior, self.cells, self.settings = wheel, prior, cells, settings
         self.k0 = lumped_k(prior, wheel)
         rms = float(np.sqrt(np.mean(cells.torque ** 2))) if cells.torque.size else 1.0
-        self.sigma = settings.torque_noise_relative * np.abs(cells.torque) + 0.02 * rms + 1e-9
+        weight = np.sqrt(cells.count / max(float(np.mean(cells.count)), 1.0)) \
+            if cells.count.size else np.ones(0)
+        self.sigma = (settings.torque_noise_relative * np.abs(cells.torque) + 0.02 * rms
+                      + 1e-9) / np.maximum(weight, 1e-3)
 
     def x_prior(self, c: _Candidate) -> float:
         if c.name == "k":
@@ -329,8 +344,8 @@ def fit_soil(wheel: WheelParams, prior: SoilParams, samples: TorqueSamples,
                 identified = ()
             else:
                 x_final.update(zip(identified, r2.x, strict=True))
-    return _result(prob, kept, ignored, ex, cells, identified, x_final, reasons,
-                   converged, message)
+    return _result(prob, kept, ignored, ex, identified, x_final,
+                   (reasons, converged, message))
 
 
 def _map_fit(prob: _Problem, names: tuple[str, ...]) -> Any:
@@ -359,10 +374,11 @@ def _ls_fit(prob: _Problem, names: tuple[str, ...], start: FloatArray) -> Any:
 def _worst(prob: _Problem, names: tuple[str, ...], x: FloatArray) -> tuple[str, float, str]:
     """The least determined of ``names`` at ``x``: (name, score, reason); score < 1: every
     one passes (posterior/prior std under max_std_ratio, relative std under
-    max_relative_std for phi, K, k)."""
+    max_relative_std for phi, K, k, max_cohesion_std for c)."""
     st = prob.settings
     std_x, p_std = _posterior(prob, names, x)
     best = ("", -math.inf, "")
+    failing: list[tuple[str, float, str]] = []
     for j, n in enumerate(names):
         ratio = std_x[j] / p_std[j]
         value = abs(_value(prob, n, x[j]))
@@ -371,12 +387,19 @@ def _worst(prob: _Problem, names: tuple[str, ...], x: FloatArray) -> tuple[str, 
         score = ratio / st.max_std_ratio
         why = (f"the data determine it poorly: posterior std {ratio:.2f} x the prior's "
                f"(needs < {st.max_std_ratio:g}); kept at the prior soil")
-        if n in ("phi", "K", "k") and rel / st.max_relative_std > score:
-            score = rel / st.max_relative_std
+        limit = st.max_relative_std
+        if n == "c":    # of the larger of value and prior: a sand's c is near zero
+            rel, limit = phys / max(value, prob.prior.c, 1.0), st.max_cohesion_std
+        if n in ("phi", "K", "k", "c") and rel / limit > score:
+            score = rel / limit
             why = (f"the data determine it poorly: std {100 * rel:.0f} % of the value (needs "
-                   f"< {100 * st.max_relative_std:.0f} %); kept at the prior soil")
+                   f"< {100 * limit:.0f} %); kept at the prior soil")
         if score > best[1]:
             best = (n, score, why)
+        if score >= 1.0:
+            failing.append((n, score, why))
+    if failing:     # the nuisance first: the parameter fixed is the earliest of ELIMINATION
+        return min(failing, key=lambda f: ELIMINATION.index(f[0]))
     return best
 
 
@@ -393,13 +416,12 @@ def _value(prob: _Problem, name: str, x: float) -> float:
 
 
 def _result(prob: _Problem, kept: TorqueSamples, ignored: dict[str, int], ex: Excitation,
-            cells: Binned, identified: tuple[str, ...],
-            x_final: dict[str, float], reasons: dict[str, str], converged: bool,
-            message: str) -> SoilFit:
+            identified: tuple[str, ...], x_final: dict[str, float],
+            outcome: tuple[dict[str, str], bool, str]) -> SoilFit:
+    reasons, converged, message = outcome
     names = tuple(x_final)
     soil = prob.soil(names, np.array([x_final[n] for n in names]))
     std: dict[str, float] = {}
-    cand = {c.name: c for c in _CANDIDATES}
     if identified and converged:
         std_x, _ = _posterior(prob, identified, np.array([x_final[n] for n in identified]))
         std = {n: _physical_std(n, _value(prob, n, x_final[n]), std_x[j])
@@ -431,7 +453,8 @@ def _result(prob: _Problem, kept: TorqueSamples, ignored: dict[str, int], ex: Ex
     if not message:
         message = (f"identified {', '.join(identified)}" if identified
                    else "no parameter identified (low confidence): see the reasons")
-    return SoilFit(params, soil, rms_rel, converged, message, ignored, ex, len(cells.count))
+    return SoilFit(params, soil, rms_rel, converged, message, ignored, ex,
+                   len(prob.cells.count))
 
 
 @dataclass

@@ -76,9 +76,9 @@ class AxleLoads:
         pair = np.empty((n, len(self.axles)))
         for a, (left, right) in enumerate(self.axles):
             both = np.stack([slip[:, col[left]], slip[:, col[right]]], axis=1)
-            with np.errstate(invalid="ignore"), np.testing.suppress_warnings() as sup:
-                sup.filter(RuntimeWarning)
-                pair[:, a] = np.nanmean(both, axis=1)
+            n_ok = np.sum(np.isfinite(both), axis=1)
+            total = np.nansum(both, axis=1)
+            pair[:, a] = np.where(n_ok > 0, total / np.maximum(n_ok, 1), np.nan)
         loads = np.full((n, len(joints)), np.nan)
         ok = np.isfinite(slope) & np.all(np.isfinite(pair), axis=1)
         cells = np.round(np.clip(slope, -ANGLE_MAX, ANGLE_MAX) / PITCH_CELL).astype(np.int64)

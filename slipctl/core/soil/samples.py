@@ -184,7 +184,7 @@ def excitation(samples: TorqueSamples, slip_width: float, min_share: float = 0.0
     n = len(samples)
     if n == 0:
         return Excitation(0, 0.0, 0.0, 0)
-    cells, count = np.unique(np.floor(samples.slip / slip_width).astype(np.int64),
+    _, count = np.unique(np.floor(samples.slip / slip_width).astype(np.int64),
                              return_counts=True)
     distinct = int(np.count_nonzero(count >= max(min_share * n, 1.0)))
     p05, p95 = np.percentile(samples.slip, [5.0, 95.0])

@@ -1,0 +1,103 @@
+"""``slipctl bag soil``: bad inputs, the report and --write-soil on synthetic bags; one slow
+end-to-end run on a short simulated recording."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+from slipctl.cli.main import main
+from slipctl.core.rover.params import soil_from_mapping
+from slipctl.paths import config_dir
+from test.support.synthetic import SynthRun, write_bag
+
+
+@dataclass(frozen=True)
+class NoEffortRun(SynthRun):
+    """The synthetic run with JointState messages that carry no effort."""
+
+    def message(self, topic: str, t: float) -> Any:
+        m = super().message(topic, t)
+        if topic == "/joint_states":
+            m.effort = []
+        return m
+
+
+@pytest.fixture(scope="module")
+def steady_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    # every wheel at 0.6 rad/s under a body at 0.05 m/s: one slip, 1 - 0.05/(0.097*0.6)
+    p = tmp_path_factory.mktemp("soil") / "steady.mcap"
+    write_bag(str(p), duration=3.0, run=SynthRun(omega=(0.6,) * 4, tau0=(1.0,) * 4, k=0.0))
+    return p
+
+
+def test_a_bag_without_efforts_exits_2_with_one_line(tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    bag = tmp_path / "no_effort.mcap"
+    write_bag(str(bag), duration=1.0, run=NoEffortRun())
+    assert main(["bag", "soil", str(bag)]) == 2
+    out, err = capsys.readouterr()
+    assert out == ""                        # no soil printed
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "no wheel efforts" in lines[0] and str(bag) in lines[0]
+
+
+def test_steady_drive_reports_low_confidence_and_writes_the_prior(
+        steady_bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out_file = tmp_path / "my_soils.yaml"
+    code = main(["bag", "soil", str(steady_bag), "--json",
+                 "--write-soil", str(out_file), "steady_test"])
+    d = json.loads(capsys.readouterr().out)
+    assert code == 0
+    params = d["parameters"]
+    for name in ("phi", "K", "n0", "k_c", "k_phi", "c", "c1", "c2", "c3"):
+        assert set(params[name]) >= {"value", "std", "identified"}
+        assert params[name]["identified"] is False
+    assert "distinct slip" in params["phi"]["reason"]
+    assert d["torque_rms_relative"] is not None and d["torque_rms_relative"] > 0.0
+    doc = yaml.safe_load(out_file.read_text())
+    soil = soil_from_mapping("steady_test", doc["soils"]["steady_test"])
+    # nothing identified: the written soil is the prior (the rover file's)
+    assert soil.phi == pytest.approx(params["phi"]["value"])
+    assert doc["soils"]["steady_test"]["status"].startswith("assumption")
+
+
+def test_write_soil_refuses_the_shipped_soils_file(steady_bag: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    shipped = config_dir() / "soils.yaml"
+    before = shipped.read_text()
+    assert main(["bag", "soil", str(steady_bag), "--write-soil", str(shipped), "x"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "shipped" in err[0]
+    assert shipped.read_text() == before
+
+
+def test_a_urdf_is_not_enough(steady_bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    urdf = config_dir() / "rovers" / "eldorado2.urdf"
+    assert main(["bag", "soil", str(steady_bag), "--rover", str(urdf)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "needs a rover file" in err[0]
+
+
+@pytest.mark.slow
+def test_end_to_end_on_a_short_simulated_drive(tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    from benchmarks.soil_id import simulate
+
+    bag = tmp_path / "drive.mcap"
+    truth = simulate(bag, x_end=2.2, quiet=True)
+    capsys.readouterr()
+    assert main(["bag", "soil", str(bag), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    phi = d["parameters"]["phi"]
+    # the loads are quasi-static estimates: the torque fits within 10 % RMS, and phi
+    # (identified on the slope's run-up and climb) lies within 10 % of the truth
+    assert d["torque_rms_relative"] < 0.10
+    assert d["excitation"]["distinct_slips"] >= 3
+    assert phi["identified"], phi["reason"]
+    assert abs(phi["value"] - truth["phi"]) / truth["phi"] < 0.10
