@@ -1,9 +1,10 @@
 """Which rover a controller node drives: its ``rover`` parameter, or the driver's
 ``/robot_description``.
 
-* ``rover:=FILE`` (a rover file, docs/rovers.md, or the name of a shipped one of
-  config/rovers/): that rover, from the start; a bad file stops the node at start-up
-  with the parameter, the value and the reason.
+* ``rover:=FILE`` (a rover file, docs/rovers.md, the bag tools' description YAML,
+  docs/bags.md, or the name of a shipped one of config/rovers/): that rover, from the
+  start (a description through :mod:`slipctl.core.offline.description_rover`); a
+  bad file stops the node at start-up with the parameter, the value and the reason.
 * no ``rover``: the default rover, El-Dorado II (config/rovers/eldorado2.yaml), until
   the driver's ``/robot_description`` (std_msgs/String, transient local, as
   robot_state_publisher offers it) arrives; then the rover that URDF describes, read with
@@ -26,13 +27,13 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
 from slipctl.core.errors import DomainError
+from slipctl.core.offline.description_rover import load_controller_rover
 from slipctl.core.rover.driven import DrivenRover
 from slipctl.core.rover.locate import rover_file_path
 from slipctl.core.rover.meshes import resolve_meshes
 from slipctl.core.rover.rover_file import (
     RoverModel,
     default_rover,
-    load_rover_file,
     rover_from_urdf_text,
 )
 from slipctl.ros.logs import ProblemLog
@@ -44,7 +45,8 @@ ROBOT_DESCRIPTION = "/robot_description"
 
 def rover_spec() -> ParamSpec:
     """The read-only ``rover`` parameter of the controller nodes."""
-    return ParamSpec("rover", "", "rover file (docs/rovers.md) or the name of a shipped "
+    return ParamSpec("rover", "", "rover file (docs/rovers.md), description YAML "
+                     "(rover_description:, docs/bags.md) or the name of a shipped "
                      "one (config/rovers/); empty: El-Dorado II "
                      "(config/rovers/eldorado2.yaml) until the driver's /robot_description "
                      "describes another rover", read_only=True)
@@ -66,7 +68,7 @@ def load_rover_param(node: str, spec: str) -> RoverModel:
     if not spec:
         return default_rover()
     try:
-        model = load_rover_file(rover_file_path(spec))
+        model = load_controller_rover(rover_file_path(spec))
         if model.urdf_text is not None:
             resolve_meshes(model.urdf_text, model.packages,
                            model.urdf_path.parent if model.urdf_path is not None else None,

@@ -401,5 +401,7 @@ def load_rover_file(path: str | Path) -> RoverModel:
     except yaml.YAMLError as exc:
         raise RoverFileError(f"rover file {p}: not valid YAML ({exc})") from None
     if not isinstance(doc, Mapping) or "rover" not in doc:
-        raise RoverFileError(f"rover file {p}: expected a 'rover:' mapping (docs/rovers.md)")
+        raise RoverFileError(f"rover file {p}: expected a 'rover:' mapping (docs/rovers.md)"
+                             " or, where a controller node reads it, a "
+                             "'rover_description:' (docs/bags.md)")
     return rover_from_mapping(doc["rover"], p.resolve().parent, f"rover file {p}", p)
