@@ -1,0 +1,57 @@
+"""A node's :class:`~slipctl.core.health.HealthBoard` on ``/diagnostics``.
+
+``diagnostic_msgs/DiagnosticArray`` on the absolute topic ``/diagnostics`` (where
+diagnostic_updater publishes, rqt_robot_monitor and Foxglove's Diagnostics panel
+look), from a steady-clock timer every ``tick`` [s]: the board says when (once a
+second, at once on a change).  The statuses' ``hardware_id`` is the rover's name.
+The publisher keeps the last 10 (KEEP_LAST): a subscriber that stops reading never
+holds up the node.
+"""
+
+from __future__ import annotations
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from slipctl.core.health import HealthBoard, Status
+
+#: The standard topic.
+DIAGNOSTICS = "/diagnostics"
+
+
+def status_message(status: Status, hardware_id: str = "") -> DiagnosticStatus:
+    """One status as ``diagnostic_msgs/DiagnosticStatus``."""
+    msg = DiagnosticStatus()
+    msg.level = bytes([int(status.level)])
+    msg.name = status.name
+    msg.message = status.message
+    msg.hardware_id = hardware_id
+    msg.values = [KeyValue(key=k, value=v) for k, v in status.values]
+    return msg
+
+
+class DiagnosticsPublisher:
+    """Publishes ``board`` (default: a new one named after ``node``) on /diagnostics."""
+
+    def __init__(self, node: Node, board: HealthBoard | None = None, tick: float = 0.1,
+                 hardware_id: str = "") -> None:
+        self.board = board if board is not None else HealthBoard(node.get_name())
+        self.hardware_id = hardware_id
+        self._node = node
+        self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+        self._last = time.monotonic()
+        node.create_timer(tick, self._on_tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _on_tick(self) -> None:
+        now = time.monotonic()
+        due = self.board.tick(now - self._last)
+        self._last = now
+        if due is None:
+            return
+        msg = DiagnosticArray()
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        msg.status = [status_message(s, self.hardware_id) for s in due]
+        self._pub.publish(msg)
