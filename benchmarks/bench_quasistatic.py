@@ -14,10 +14,10 @@ import sys
 import time
 
 from benchmarks.common import best_time, machine, write_section
+from slipctl.core.quasistatic.from_rover import default_planar
 from slipctl.core.quasistatic.model import QuasiStaticModel
 from slipctl.core.quasistatic.optimal import equal_slip, optimal_slips
-from slipctl.core.quasistatic.planar import PlanarPose, planar_rover_from_preset
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.quasistatic.planar import PlanarPose
 from slipctl.experiments.studies.fig7_quasistatic import run_fig7
 
 GOAL_S = 10.0
@@ -38,7 +38,7 @@ def main() -> None:
         walls.append(time.perf_counter() - t0)
     wall = min(walls)
 
-    model = QuasiStaticModel(planar_rover_from_preset(load_rover()))
+    model = QuasiStaticModel(default_planar().planar)
     pose = PlanarPose.uniform_slope(math.radians(9.0), 2)
     run_fig7(model=model)                                  # warm the compiled kernels
     t_sweep = best_time(lambda: run_fig7(model=model), repeat=3)
@@ -50,7 +50,7 @@ def main() -> None:
 
     lines = [
         f"Measured by `python -m benchmarks.bench_quasistatic` on {machine()}; El-Dorado II "
-        "preset, 9 degree slope, the paper's 13 ratios.",
+        "(config/rovers/eldorado2.yaml), 9 degree slope, the paper's 13 ratios.",
         "",
         "| what | time |",
         "|---|---|",

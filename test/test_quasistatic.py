@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from slipctl.core.quasistatic.from_rover import default_planar
 from slipctl.core.quasistatic.model import QuasiStaticModel
 from slipctl.core.quasistatic.optimal import (
     LOAD_MARGIN,
@@ -22,11 +23,9 @@ from slipctl.core.quasistatic.planar import (
     PlanarPose,
     PlanarRover,
     multiwheel_rover,
-    planar_rover_from_preset,
     slip_dof,
 )
 from slipctl.core.rover.params import soil_preset
-from slipctl.core.rover.preset import load_rover
 from slipctl.core.validation import ParameterError
 
 SLOPE = math.radians(9.0)
@@ -37,9 +36,8 @@ def rover() -> PlanarRover:
     # The tests' regimes (where the optimum is interior, which T_max binds, which
     # wheel lifts first) were derived on the uncalibrated Ishigami soil; pin it so a
     # recalibration of the preset (slipctl/experiments/studies/calibrate.py) cannot move them.
-    preset = load_rover()
-    return planar_rover_from_preset(
-        dataclasses.replace(preset, soil=soil_preset("lunar_regolith_sim_ishigami2007")))
+    return dataclasses.replace(default_planar().planar,
+                               soil=soil_preset("lunar_regolith_sim_ishigami2007"))
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +75,7 @@ def test_dof_count(n_s: int, forces: int, dof: int) -> None:
     assert (d.unknown_forces, d.slip_dof) == (forces, dof)
     assert (d.n_links, d.n_joints, d.wheel_unknowns) == (n_s - 1, n_s - 2, 3 * n_s)
     # the planar model's own count: n_s + 1 equations in n_s loads + n_s slips
-    rv = multiwheel_rover(planar_rover_from_preset(load_rover()), n_s)
+    rv = multiwheel_rover(default_planar().planar, n_s)
     assert 2 * rv.n_s - (rv.n_s + 1) == d.slip_dof
     assert len(rv.joints) == d.n_joints
 
@@ -87,9 +85,11 @@ def test_dof_rejects_bad_count() -> None:
         slip_dof(1)
 
 
-def test_preset_geometry(rover: PlanarRover) -> None:
-    # COM height above the wheel line: (24 kg*(0.20 + 0.05) + 4*0.20 + 4*0.20 + 8*0) / 40
-    assert rover.com == pytest.approx((0.0, (24 * 0.25 + 4 * 0.2 + 4 * 0.2) / 40.0))
+def test_eldorado2_geometry(rover: PlanarRover) -> None:
+    # COM height above the wheel line, from the URDF's inertials (body 24 kg at h + 0.05,
+    # rockers 4 kg at h, steering brackets 4 kg at h - 0.1, wheels 8 kg at 0; h = 0.20):
+    # (24 * 0.25 + 4 * 0.2 + 4 * 0.1 + 8 * 0) / 40 = 0.18 m
+    assert rover.com == pytest.approx((0.0, (24 * 0.25 + 4 * 0.2 + 4 * 0.1) / 40.0))
     assert rover.weight == pytest.approx(40.0 * 9.81)
     assert rover.wheel_x == (0.25, -0.25)
     assert rover.n_wheels == 4

@@ -20,10 +20,9 @@ from slipctl.core.quasistatic.conditions import (
 from slipctl.core.quasistatic.from_rover import (
     PlanarFromRover,
     PlanarTopologyError,
+    default_planar,
     planar_from_rover,
 )
-from slipctl.core.quasistatic.planar import planar_rover_from_preset
-from slipctl.core.rover.preset import load_rover
 from slipctl.core.rover.rover_file import load_rover_file, rover_from_mapping
 from slipctl.paths import config_dir
 
@@ -41,33 +40,26 @@ def planar() -> dict[str, PlanarFromRover]:
     return {n: planar_from_rover(load_rover_file(ROVERS / f"{n}.yaml")) for n in SHIPPED}
 
 
-def test_eldorado2_file_is_the_preset_model(planar: dict[str, PlanarFromRover]) -> None:
-    preset = planar_rover_from_preset(load_rover())
+def test_eldorado2_planar_model_is_the_urdfs(planar: dict[str, PlanarFromRover]) -> None:
     got = planar["eldorado2"].planar
-    assert got.wheel_x == pytest.approx(preset.wheel_x, abs=1e-12)     # (+l, -l)
-    assert got.wheel_z == preset.wheel_z == ()
-    assert got.joints == preset.joints == ()
-    assert got.weight == pytest.approx(preset.weight, rel=1e-12)       # 40 kg * 9.81
-    assert got.t_max == preset.t_max == 15.0      # the URDF's wheel effort limit
-    assert (got.wheel, got.soil, got.wheels_per_axle, got.name) == (
-        preset.wheel, preset.soil, preset.wheels_per_axle, preset.name)
-    assert got.com[0] == pytest.approx(preset.com[0], abs=1e-12)
-    # The one difference: the URDF puts each 1 kg steering bracket's centre of mass
-    # 0.1 m below its joint, the preset at the joint (its stated assumption), so the
-    # COM is 4 * 1 kg * 0.1 m / 40 kg = 0.01 m lower.
-    assert got.com[1] == pytest.approx(preset.com[1] - 0.01, abs=1e-12)
+    assert got.wheel_x == pytest.approx((0.25, -0.25), abs=1e-12)   # (+l, -l) of the URDF
+    assert got.wheel_z == () and got.joints == ()   # one rigid link, wheels on its line
+    assert got.weight == pytest.approx(40.0 * 9.81, rel=1e-12)       # 40 kg * 9.81
+    assert got.t_max == 15.0                        # the URDF's wheel effort limit
+    assert (got.wheel.name, got.soil.name, got.wheels_per_axle) == (
+        "ElDoradoII", "lunar_regolith_sim_ishigami2007_fig7cal", 2)
+    # COM above the wheel-centre line, from the URDF's inertials: body 24 kg at
+    # h + 0.05, rockers 2 x 2 kg at h, steering brackets 4 x 1 kg at h - 0.1 (their
+    # centre 0.1 m below the steering joint), wheels 4 x 2 kg at 0; h = 0.20 m:
+    # (24 * 0.25 + 4 * 0.20 + 4 * 0.10) / 40 = 0.18 m.  (The deleted preset put the
+    # brackets at their joints: 0.19 m; docs/quasistatic.md gives what that moved.)
+    assert got.com == pytest.approx((0.0, (24 * 0.25 + 4 * 0.20 + 4 * 0.10) / 40), abs=1e-12)
     assert planar["eldorado2"].axles == (("wheel_1_joint", "wheel_4_joint"),
                                          ("wheel_2_joint", "wheel_3_joint"))
     assert planar["eldorado2"].rockers == ("rocker_left_joint", "rocker_right_joint")
-    # ... which moves the quasi-static figures on the paper's 12 deg slope only a little
-    # (measured: equal-slip s 0.40234 vs 0.40220, work 273.79 vs 273.93 J/m)
-    a = equal_vs_optimum(got, slope_pose(2))
-    b = equal_vs_optimum(preset, slope_pose(2))
-    assert a.ok and b.ok and a.equal.state is not None and b.equal.state is not None
-    assert a.equal.state.slips[0] == pytest.approx(b.equal.state.slips[0], abs=1e-3)
-    assert a.equal.state.energy_per_metre == pytest.approx(b.equal.state.energy_per_metre,
-                                                           rel=1e-3)
-    assert a.ratio == pytest.approx(b.ratio, abs=2e-4)
+    # the default planar model is this one, built once from the default rover
+    assert default_planar() is default_planar()
+    assert default_planar().planar == got
 
 
 def test_rocker_bogie6_has_three_axles_two_slip_dof(

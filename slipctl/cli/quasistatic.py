@@ -16,8 +16,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``quasistatic`` command and its subcommands."""
     qsub = command_group(
         sub, "quasistatic", "planar quasi-static equilibrium and optimal slips (Eq. 7-13)",
-        "Quasi-static planar rover model (paper Sec. III-IV) on the El-Dorado II preset"
-        " (config/eldorado2.yaml), or on any rover file's own geometry with --rover"
+        "Quasi-static planar rover model (paper Sec. III-IV) on El-Dorado II"
+        " (config/rovers/eldorado2.yaml), or on any rover file's own geometry with --rover"
         " (its axle pairs, bogies and masses; docs/rovers.md). See docs/quasistatic.md.")
 
     s = qsub.add_parser(
@@ -98,20 +98,19 @@ def _rover_option(p: argparse.ArgumentParser, text: str | None = None) -> None:
                         "(default: the El-Dorado II preset)")
 
 
-def _planar(spec: str | None) -> PlanarFromRover | None:
-    """The rover file's planar model, or None for the preset."""
+def _planar(spec: str | None) -> PlanarFromRover:
+    """The rover file's planar model (None: El-Dorado II's, the default rover's)."""
+    from slipctl.core.quasistatic.from_rover import default_planar, planar_from_rover
+
     if spec is None:
-        return None
-    from slipctl.core.quasistatic.from_rover import planar_from_rover
+        return default_planar()
     from slipctl.core.rover.locate import rover_file_path
     from slipctl.core.rover.rover_file import load_rover_file
 
     return planar_from_rover(load_rover_file(rover_file_path(spec)))
 
 
-def _rover_json(p: PlanarFromRover | None) -> dict[str, object] | None:
-    if p is None:
-        return None
+def _rover_json(p: PlanarFromRover) -> dict[str, object]:
     return {"n_s": p.n_s, "slip_dof": p.dof.slip_dof, "axles": [list(a) for a in p.axles],
             "rockers": list(p.rockers), "bogies": [list(b) for b in p.bogies]}
 
@@ -144,8 +143,7 @@ def run_sweep(args: argparse.Namespace) -> int:
         raise UsageError("--write-results writes El-Dorado II's Fig. 7 section: not with "
                          f"--rover {args.rover!r}")
     p = _planar(args.rover)
-    res = run_fig7(slope_deg=slope, ratios=ratios, distance=args.distance,
-                   rover=p.planar if p is not None else None)
+    res = run_fig7(slope_deg=slope, ratios=ratios, distance=args.distance, rover=p.planar)
     if args.json:
         print_json({**fig7_json(res), "planar": _rover_json(p)})
     else:
@@ -171,12 +169,11 @@ def run_sweep(args: argparse.Namespace) -> int:
 def run_solve(args: argparse.Namespace) -> int:
     """``quasistatic solve``."""
     from slipctl.core.quasistatic.model import QuasiStaticModel
-    from slipctl.core.quasistatic.planar import PlanarPose, planar_rover_from_preset
-    from slipctl.core.rover.preset import load_rover
+    from slipctl.core.quasistatic.planar import PlanarPose
 
     slope = _check_slope(args.slope_deg)
     p = _planar(args.rover)
-    model = QuasiStaticModel(p.planar if p is not None else planar_rover_from_preset(load_rover()))
+    model = QuasiStaticModel(p.planar)
     n_s = model.rover.n_s
     pose = PlanarPose.uniform_slope(math.radians(slope), n_s)
     # wheels 2..n_s alike (on a uniform slope), as the sweep sets them
@@ -217,13 +214,14 @@ def run_dof(args: argparse.Namespace) -> int:
 
     from slipctl.core.quasistatic.planar import slip_dof
 
-    p = _planar(args.rover)
+    # no --rover: the Eq. 7 count of --n-s planar wheels (no rover behind it)
+    p = _planar(args.rover) if args.rover is not None else None
     if p is not None and args.n_s is not None and args.n_s != p.n_s:
         raise UsageError(f"--n-s {args.n_s} but --rover {args.rover!r} has {p.n_s} axle "
                          "pairs: give one of them")
     d = p.dof if p is not None else slip_dof(2 if args.n_s is None else args.n_s)
     if args.json:
-        print_json({**asdict(d), "planar": _rover_json(p)})
+        print_json({**asdict(d), "planar": None if p is None else _rover_json(p)})
         return 0
     if p is not None:
         print(f"{p.planar.name}: axle pairs, front first: "
@@ -246,11 +244,8 @@ def run_compare(args: argparse.Namespace) -> int:
         equal_vs_optimum,
         slope_pose,
     )
-    from slipctl.core.quasistatic.planar import planar_rover_from_preset
-    from slipctl.core.rover.preset import load_rover
-
     p = _planar(args.rover)
-    rv = p.planar if p is not None else planar_rover_from_preset(load_rover())
+    rv = p.planar
     if args.bump_deg is not None:
         deg = _check_slope(args.bump_deg, "--bump-deg")
         pose, cond = bump_pose(rv.n_s, deg), f"level ground, front axle on a {deg:g} deg bump"

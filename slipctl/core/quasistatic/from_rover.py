@@ -16,14 +16,18 @@ passive joints are its bogies.  The reduction, at zero joint angles:
   passive joint must turn about the lateral axis (within :data:`AXIS_TOLERANCE_DEG` of
   the base ``y`` axis) and carry two or more wheels of one side.  One that carries a
   whole side is a rocker: with the rockers coupled by the rover's ``differential`` and
-  the terrain symmetric, the body pitches with them, so it is rigid with the body (as
-  in :func:`~slipctl.core.quasistatic.planar.planar_rover_from_preset`).  The others
+  the terrain symmetric, the body pitches with them, so it is rigid with the body
+  (El-Dorado II: one rigid link with two wheels at ``x = +-l``, no joint).  The others
   are the bogies, the planar system's ``n_s - 2`` joints (Eq. 7): pivot at the joint's
   origin, weight and centre of mass of the links below it on both sides;
 * **masses**: ``G`` is the whole rover's weight (every link below the base, at its
   inertial's centre of mass), and each planar wheel stands for two physical wheels
   (``wheels_per_axle = 2``), so the wheel-soil model sees ``F_N / 2`` per wheel;
 * **torque limit** ``T_max`` (Eq. 11): the smallest effort limit of the wheel joints.
+
+This is the one way a :class:`~slipctl.core.quasistatic.planar.PlanarRover` is built
+from a rover; :func:`default_planar` is El-Dorado II's (of
+:func:`slipctl.core.rover.rover_file.default_rover`), built once.
 
 Whatever has no planar meaning is refused with a :class:`PlanarTopologyError` naming
 the element: a wheel on the mid-plane, unmatched sides, a sliding or rolling passive
@@ -34,6 +38,7 @@ mechanism), a wheel joint without an effort limit.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -42,7 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipctl.core.quasistatic.planar import PlanarJoint, PlanarRover, SlipDOF, slip_dof
-from slipctl.core.rover.rover_file import RoverModel
+from slipctl.core.rover.rover_file import RoverModel, default_rover
 from slipctl.core.validation import ParameterError
 
 FloatArray = NDArray[np.float64]
@@ -266,7 +271,7 @@ def planar_from_rover(rover: RoverModel, g: float = GRAVITY) -> PlanarFromRover:
                 f"{where}: wheel joint {w.joint!r} has no effort limit (effort = {eff!r}): "
                 "Eq. 11's torque limit T_max needs one (limits: {joint: {effort: N m}})")
         efforts.append(float(eff))
-    # all on the line (to rounding): the default, as planar_rover_from_preset's
+    # all on the line (to rounding): the default, no heights
     wheel_z = (() if np.all(np.abs(xz[:, 1]) < 1e-12)
                else tuple(float(v) for v in xz[:, 1]))
     try:
@@ -282,3 +287,12 @@ def planar_from_rover(rover: RoverModel, g: float = GRAVITY) -> PlanarFromRover:
     return PlanarFromRover(rv, tuple((wheels[a].joint, wheels[b].joint)
                                      for a, b in zip(left, right, strict=True)),
                            rockers, tuple(bogies), slip_dof(n_s))
+
+
+@functools.cache
+def default_planar() -> PlanarFromRover:
+    """The planar model of the default rover, El-Dorado II
+    (:func:`~slipctl.core.rover.rover_file.default_rover`), built once (frozen: every
+    caller may share it).  Its centre of mass is the URDF's: 0.18 m above the
+    wheel-centre line."""
+    return planar_from_rover(default_rover())

@@ -3,7 +3,9 @@
 A rover on terrain symmetric about its mid-plane is reduced to a planar system
 of ``n_s`` wheels (Fig. 3): each planar wheel stands for the axle *pair* of
 physical wheels (left + right), and ``G`` is the whole rover's weight.  The
-equilibrium of this system is :class:`~slipctl.core.quasistatic.model.QuasiStaticModel`.
+equilibrium of this system is :class:`~slipctl.core.quasistatic.model.QuasiStaticModel`;
+a rover file's planar model is built by
+:func:`slipctl.core.quasistatic.from_rover.planar_from_rover` (the one builder).
 
 Frames and signs (see docs/quasistatic.md):
 
@@ -23,7 +25,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipctl.core.rover.params import SoilParams, WheelParams
-from slipctl.core.rover.preset import RoverParams
 from slipctl.core.validation import ParameterError, check_range
 
 FloatArray = NDArray[np.float64]
@@ -178,31 +179,6 @@ class PlanarRover:
         """Wheel centres in the body frame, shape (n_s, 2) [m]."""
         z = self.wheel_z or (0.0,) * self.n_s
         return np.column_stack([np.asarray(self.wheel_x, float), np.asarray(z, float)])
-
-
-def planar_rover_from_preset(rover: RoverParams, g: float = 9.81) -> PlanarRover:
-    """The planar (Fig. 4) model of a four-wheeled rocker rover preset.
-
-    With the rockers coupled by the differential and the terrain symmetric, both
-    rockers turn alike and the body pitches with them: the planar system is one
-    rigid link with two wheels (front = wheel 1 at ``x = +l``, rear = wheel 2 at
-    ``x = -l``) and no joint.  The body frame's origin is the midpoint of the two
-    wheel centres; the centre of mass is the mass-weighted mean of the body (at
-    ``body_com``), the rockers (at their pivots: assumption), the steering brackets
-    (at the steering joints: assumption) and the wheels (at their centres).
-    ``G`` is the whole rover's weight [N]; each planar wheel is a pair of wheels.
-    """
-    geo = rover.geometry
-    # z measured from the wheel-centre line: base_link (rocker pivots) is h above it
-    parts = [(rover.body_mass, geo.body_com[0], geo.h + geo.body_com[2]),
-             (2 * rover.rocker_mass, 0.0, geo.h),
-             (4 * rover.steering_mass, 0.0, geo.h),   # two at +l, two at -l: mean x 0
-             (4 * rover.wheel_mass, 0.0, 0.0)]
-    m = sum(p[0] for p in parts)
-    com = (sum(p[0] * p[1] for p in parts) / m, sum(p[0] * p[2] for p in parts) / m)
-    return PlanarRover(wheel_x=(geo.l, -geo.l), com=com, weight=rover.weight(g),
-                       wheel=rover.wheel, soil=rover.soil, t_max=rover.t_max,
-                       wheels_per_axle=2, name=f"{rover.name} (planar, 2 axle pairs)")
 
 
 def multiwheel_rover(base: PlanarRover, n_s: int, pivot_height: float = 0.05) -> PlanarRover:

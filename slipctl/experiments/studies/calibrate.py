@@ -19,26 +19,27 @@ from scipy.optimize import brentq
 from slipctl.core.errors import DomainError
 from slipctl.core.quasistatic.model import QuasiStaticModel
 from slipctl.core.quasistatic.optimal import equal_slip
-from slipctl.core.quasistatic.planar import PlanarPose, planar_rover_from_preset
-from slipctl.core.rover.preset import RoverParams
+from slipctl.core.quasistatic.planar import PlanarPose, PlanarRover
 from slipctl.core.validation import ParameterError
 
 #: Fig. 7 (simulation): equal slip on a 9 degree slope.
 PAPER_EQUAL_SLIP_9DEG = 0.295
 
 
-def equal_slip_on_slope(rover: RoverParams, c3: float, slope_deg: float = 9.0) -> float:
-    """Quasi-static equal-slip ratio [-] of ``rover`` on a uniform slope with soil c3 [-]."""
+def equal_slip_on_slope(rover: PlanarRover, c3: float, slope_deg: float = 9.0) -> float:
+    """Quasi-static equal-slip ratio [-] of the planar ``rover`` (El-Dorado II's:
+    :func:`slipctl.core.quasistatic.from_rover.default_planar`) on a uniform slope
+    [deg] with soil c3 [-]."""
     rv = dataclasses.replace(rover, soil=dataclasses.replace(rover.soil, c3=c3))
-    model = QuasiStaticModel(planar_rover_from_preset(rv))
-    result = equal_slip(model, PlanarPose.uniform_slope(math.radians(slope_deg), 2))
+    result = equal_slip(QuasiStaticModel(rv),
+                        PlanarPose.uniform_slope(math.radians(slope_deg), rv.n_s))
     if result.state is None:
         raise ParameterError(f"no equal-slip equilibrium on {slope_deg!r} deg with c3 = {c3!r}: "
                          f"{result.message}")
     return float(result.state.slips[0])
 
 
-def calibrate_c3(rover: RoverParams, target: float = PAPER_EQUAL_SLIP_9DEG,
+def calibrate_c3(rover: PlanarRover, target: float = PAPER_EQUAL_SLIP_9DEG,
                  slope_deg: float = 9.0, bracket: tuple[float, float] = (0.3, 0.95)) -> float:
     """The c3 [-] for which the equal-slip ratio on ``slope_deg`` equals ``target`` [-].
 

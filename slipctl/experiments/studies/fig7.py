@@ -44,12 +44,12 @@ def fig7_specs(bag_dir: Path, ratios: Sequence[float] | None = None,
 def quasistatic_fig7(ratios: Sequence[float], slope_deg: float = 9.0,
                      distance: float = 0.5) -> list[dict[str, float]]:
     """The quasi-static prediction at the same ratios (the model of Eq. 7-13)."""
+    from slipctl.core.quasistatic.from_rover import default_planar
     from slipctl.core.quasistatic.model import QuasiStaticModel
     from slipctl.core.quasistatic.optimal import ratio_sweep
-    from slipctl.core.quasistatic.planar import PlanarPose, planar_rover_from_preset
-    from slipctl.core.rover.preset import load_rover
+    from slipctl.core.quasistatic.planar import PlanarPose
 
-    model = QuasiStaticModel(planar_rover_from_preset(load_rover()))
+    model = QuasiStaticModel(default_planar().planar)
     pose = PlanarPose.uniform_slope(math.radians(slope_deg), 2)
     out = []
     for p in ratio_sweep(model, pose, ratios):

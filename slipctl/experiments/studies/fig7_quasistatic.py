@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from slipctl.core.quasistatic.from_rover import default_planar
 from slipctl.core.quasistatic.model import QuasiStaticModel
 from slipctl.core.quasistatic.optimal import (
     OptimumInfo,
@@ -28,14 +29,8 @@ from slipctl.core.quasistatic.optimal import (
     paper_ratio_set,
     ratio_sweep,
 )
-from slipctl.core.quasistatic.planar import (
-    PlanarPose,
-    PlanarRover,
-    multiwheel_rover,
-    planar_rover_from_preset,
-)
+from slipctl.core.quasistatic.planar import PlanarPose, PlanarRover, multiwheel_rover
 from slipctl.core.quasistatic.records import EquilibriumState, QuasiStaticResult
-from slipctl.core.rover.preset import load_rover
 
 #: The paper's Fig. 7 simulation figures (Sec. IV text), 9 degree slope, 0.5 m.
 PAPER_OPTIMUM = {"ratio": 0.952, "s1": 0.273, "s2": 0.307, "energy": 68.87}
@@ -64,7 +59,7 @@ def run_fig7(slope_deg: float = DEFAULT_SLOPE_DEG, ratios: Sequence[float] | Non
     """Sweep omega_1/omega_2 [-] on a uniform slope [deg]; energies for distance [m]."""
     t0 = time.perf_counter()
     if model is None:
-        model = QuasiStaticModel(rover or planar_rover_from_preset(load_rover()))
+        model = QuasiStaticModel(rover or default_planar().planar)
     pose = PlanarPose.uniform_slope(math.radians(slope_deg), model.rover.n_s)
     rs = paper_ratio_set() if ratios is None else [float(r) for r in ratios]
     sweep = ratio_sweep(model, pose, rs)
@@ -215,7 +210,7 @@ class MultiwheelRow:
 
 def multiwheel_rows(slope_deg: float = DEFAULT_SLOPE_DEG) -> list[MultiwheelRow]:
     """Equal slip against the optimum for the 4-, 6- and 8-wheeled planar variants."""
-    base = planar_rover_from_preset(load_rover())
+    base = default_planar().planar
     rows = []
     for n_s in (2, 3, 4):
         model = QuasiStaticModel(multiwheel_rover(base, n_s))
