@@ -1,4 +1,4 @@
-"""The rover description: preset, user YAML, URDF; validation with clear errors."""
+"""The rover description: the rover file's, user YAML, URDF; validation with clear errors."""
 
 from __future__ import annotations
 
@@ -12,38 +12,47 @@ from slipctl.core.offline.description import (
     RoverDescription,
     WheelDescription,
     description_from_mapping,
-    preset_description,
 )
 from slipctl.core.offline.description_file import load_description_file
-from slipctl.core.offline.urdf_wheels import description_from_urdf
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.offline.urdf_wheels import default_description, description_from_urdf
+from slipctl.paths import config_dir
 from test import foreign
 
 
-def test_preset_is_eldorado2_from_its_config() -> None:
-    d = preset_description()
-    rover = load_rover()
-    assert d.wheel_joints == rover.wheel_joints
-    assert d.steering_joints == rover.steering_joints
-    # wheel centres (+-l, +-d, -h) of config/eldorado2.yaml (l 0.25, d 0.22, h 0.20)
-    np.testing.assert_allclose(d.positions, rover.geometry.wheel_offsets())
-    assert d.positions[0].tolist() == [0.25, 0.22, -0.2]
-    # r_s = r + lambda_s h of the ElDoradoII wheel (r 92 mm)
-    assert d.wheel_radius == 0.092 and d.shearing_radius == pytest.approx(rover.wheel.r_s)
+def test_default_description_is_eldorado2s_rover_file() -> None:
+    d = default_description()
+    assert d is default_description()                 # built once
+    assert d.name == "ElDoradoII" and d.source.endswith("config/rovers/eldorado2.yaml")
+    assert d.wheel_joints == tuple(f"wheel_{i}_joint" for i in range(1, 5))
+    assert d.steering_joints == tuple(f"steering_{i}_joint" for i in range(1, 5))
+    # wheel centres (+-l, +-d, -h) of the URDF (l 0.25, d 0.22, h 0.20 m), wheels
+    # 1 FL, 2 RL, 3 RR, 4 FR (Fig. 9)
+    l, w, h = 0.25, 0.22, 0.20
+    np.testing.assert_allclose(d.positions, [[l, w, -h], [-l, w, -h], [-l, -w, -h],
+                                             [l, -w, -h]], atol=1e-12)
+    # r_s = r + lambda_s h of the ElDoradoII wheel: 0.092 + 0.5 * 0.010 m
+    assert d.wheel_radius == pytest.approx(0.092)
+    assert d.shearing_radius == pytest.approx(0.092 + 0.5 * 0.010)
     assert d.half_track == pytest.approx(0.22)
-    with pytest.raises(DescriptionError, match=r"no rover preset 'nope'.*eldorado2"):
-        preset_description("nope")
+    assert d.spin_signs.tolist() == [1.0] * 4         # every axle along +y
 
 
-def test_the_simulators_urdf_gives_the_presets_wheels() -> None:
-    from sim_bridge.urdf import rover_urdf
-
-    d = description_from_urdf(rover_urdf(load_rover()))
-    p = preset_description()
+def test_the_rover_files_urdf_alone_gives_the_same_wheels() -> None:
+    urdf = (config_dir() / "rovers" / "eldorado2.urdf").read_text()
+    d = description_from_urdf(urdf)
+    p = default_description()
     assert d.wheel_joints == p.wheel_joints and d.steering_joints == p.steering_joints
     np.testing.assert_allclose(d.positions, p.positions, atol=1e-9)
     assert d.wheel_radius == pytest.approx(0.092)
     assert d.shearing_radius == d.wheel_radius  # not in a URDF
+
+
+def test_an_old_rover_preset_file_is_refused_naming_the_way(tmp_path: Path) -> None:
+    old = tmp_path / "old.yaml"
+    old.write_text("rover:\n  name: X\n  geometry: {l: 0.25, d: 0.22, h: 0.2}\n")
+    with pytest.raises(DescriptionError, match=r"old\.yaml: 'rover:' without 'urdf:'.*"
+                       r"rover file"):
+        load_description_file(old)
 
 
 def test_foreign_urdf_other_root_and_positions() -> None:

@@ -379,7 +379,8 @@ def test_the_bag_tools_resolve_a_shipped_rover_by_name() -> None:
     assert d.wheel_joints == ("wheel_fl_joint", "wheel_rl_joint", "wheel_rr_joint",
                               "wheel_fr_joint")
     assert d.wheel_radius == pytest.approx(0.1651)
-    assert resolve_description("eldorado2").source.startswith("preset")
+    # El-Dorado II by name is its rover file of config/rovers/ (the preset is gone)
+    assert resolve_description("eldorado2").source.endswith("config/rovers/eldorado2.yaml")
 
 
 @pytest.mark.slow

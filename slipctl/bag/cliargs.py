@@ -55,10 +55,10 @@ def input_arguments(ap: argparse.ArgumentParser) -> None:
     g = ap.add_argument_group("rover and inputs (defaults: our own bags)")
     g.add_argument("--rover", "--description", dest="description", default=None,
                    metavar="ROVER|FILE|bag",
-                   help="the rover (--description is the same option): a preset of "
-                        "config/ (default eldorado2, or the bag's /robot_description if "
-                        "it has one), a shipped rover of "
-                        "config/rovers/ (rocker_bogie6, skid4), a rover file "
+                   help="the rover (--description is the same option): a shipped rover "
+                        "of config/rovers/ (eldorado2, rocker_bogie6, skid4; default "
+                        "eldorado2, or the bag's /robot_description if it has one), a "
+                        "rover file "
                         "(docs/rovers.md), a YAML file (rover_description: ...), a URDF "
                         "file, or 'bag'")
     g.add_argument("--wheel-radius", type=float, default=None, metavar="M",

@@ -95,7 +95,7 @@ def _rover_option(p: argparse.ArgumentParser, text: str | None = None) -> None:
     p.add_argument("--rover", metavar="FILE", default=None,
                    help=text or "a rover file, or a shipped rover's name (eldorado2, "
                         "rocker_bogie6, skid4): its planar model from its own geometry "
-                        "(default: the El-Dorado II preset)")
+                        "(default: El-Dorado II, eldorado2)")
 
 
 def _planar(spec: str | None) -> PlanarFromRover:

@@ -1,17 +1,14 @@
-"""The rover description of a bag: a preset, a file, or the bag's ``/robot_description``."""
+"""The rover description of a bag: a shipped rover, a file, or the bag's
+``/robot_description``."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 from slipctl.bag.container.reader import BagReader
-from slipctl.core.offline.description import (
-    DEFAULT_PRESET,
-    DescriptionError,
-    RoverDescription,
-    preset_description,
-)
+from slipctl.core.offline.description import DescriptionError, RoverDescription
 from slipctl.core.offline.description_file import load_description_file
+from slipctl.core.offline.urdf_wheels import default_description
 from slipctl.paths import config_dir
 
 ROBOT_DESCRIPTION = "/robot_description"
@@ -29,14 +26,12 @@ def robot_description_text(reader: BagReader) -> str | None:
 
 
 def resolve_description(spec: str) -> RoverDescription:
-    """A description from a name or a file: a preset of config/ (``eldorado2``), a
-    shipped rover file of config/rovers/ (``rocker_bogie6``), or a file (a rover file
-    of docs/rovers.md, a URDF, or the YAML that
-    :func:`slipctl.core.offline.description.load_description_file` reads)."""
+    """A description from a name or a file: a shipped rover file of config/rovers/
+    (``eldorado2``, ``rocker_bogie6``), or a file (a rover file of docs/rovers.md, a
+    URDF, or the YAML that
+    :func:`slipctl.core.offline.description_file.load_description_file` reads)."""
     if Path(spec).suffix or "/" in spec:
         return load_description_file(spec)
-    if (config_dir() / f"{spec}.yaml").is_file():
-        return preset_description(spec)
     shipped = config_dir() / "rovers" / f"{spec}.yaml"
     if shipped.is_file():
         return load_description_file(shipped)
@@ -49,7 +44,7 @@ def description_for_bag(reader: BagReader, spec: str | None,
     """Resolve ``spec`` for a bag.
 
     ``spec``: None (the bag's ``/robot_description`` if present, else the default
-    preset), ``bag`` (the bag's ``/robot_description``, required), or what
+    rover's, El-Dorado II), ``bag`` (the bag's ``/robot_description``, required), or what
     :func:`resolve_description` takes.  The radii [m]
     replace the description's where given.  Raises DescriptionError.
     """
@@ -63,7 +58,7 @@ def description_for_bag(reader: BagReader, spec: str | None,
             raise DescriptionError(f"{reader.path}: no {ROBOT_DESCRIPTION} (std_msgs/String) "
                                    "in the bag")
         else:
-            desc = preset_description(DEFAULT_PRESET)
+            desc = default_description()
     else:
         desc = resolve_description(spec)
     if wheel_radius is not None or shearing_radius is not None:

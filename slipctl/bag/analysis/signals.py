@@ -73,7 +73,7 @@ class SignalError(DecodeError):
 class BagInputs:
     """Where a bag's signals are and how to read them (defaults: our own bags).
 
-    ``description`` None: the bag's ``/robot_description`` if any, else the preset.
+    ``description`` None: the bag's ``/robot_description`` if any, else El-Dorado II's.
     ``window`` [s]: local-line width for differentiating poses.
     ``clock_offset`` [s]: motion clock minus encoder clock, if known.
     """

@@ -7,11 +7,15 @@
 angles [m] (REP 103: x forward, y left, z up), and the steering joint of each
 wheel where it has one.  It is frozen and validated on construction.
 
-Sources, one loader each:
+Sources, one builder each:
 
-* a rover preset in ``config/`` (:func:`preset_description`; El-Dorado II,
-  ``config/eldorado2.yaml``, is the default) through :mod:`slipctl.core.rover.preset`;
-* a YAML file the user writes (:func:`description_from_mapping`,
+* the rover model (:class:`slipctl.core.rover.rover_file.RoverModel`, a rover file of
+  docs/rovers.md or a URDF text): :func:`slipctl.core.offline.urdf_wheels.rover_description`,
+  the bag tools' view of the one rover model; El-Dorado II's, the default rover's,
+  is :func:`slipctl.core.offline.urdf_wheels.default_description` (built once);
+* the bag tools' description YAML, the way to describe a rover that has no URDF
+  (only its wheels: what the slip and work metrics need), a file the user writes
+  (:func:`description_from_mapping`,
   :func:`slipctl.core.offline.description_file.load_description_file`), documented in
   docs/bags.md::
 
@@ -29,8 +33,8 @@ Sources, one loader each:
           - ...
         effective_track: 0.62        # [m], optional: skid-steer turning (see below)
 
-* a URDF text (a file, or ``/robot_description`` in a bag):
-  :func:`slipctl.core.offline.urdf_wheels.description_from_urdf`.
+* a bare URDF text (a file, or ``/robot_description`` in a bag) with the rover
+  file's role defaults: :func:`slipctl.core.offline.urdf_wheels.description_from_urdf`.
 
 Wheel kinds.  A standard wheel drives along its heading; its slip is measured on
 the heading.  A mecanum or omni wheel has free rollers on its rim, their axes at
@@ -55,23 +59,15 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from slipctl.core.errors import DomainError
-from slipctl.core.rover.preset import RoverParams, load_rover
 from slipctl.core.rover.wheel_kinds import wheel_kind_problem
-from slipctl.paths import config_dir
 
 FloatArray = NDArray[np.float64]
-
-#: The preset used when nothing else is given.
-DEFAULT_PRESET = "eldorado2"
-#: Wheel kinds (see the module docstring).
 
 
 class DescriptionError(DomainError):
@@ -124,7 +120,7 @@ class RoverDescription:
     wheel_radius : rim radius r [m].
     shearing_radius : shearing radius r_s [m] (Eq. 3).
     base_frame : the frame of the positions (the child frame of the odometry).
-    source : where the description came from (preset, file, bag topic).
+    source : where the description came from (rover file, file, bag topic).
     effective_track : skid-steer effective track [m] (None: the geometric one).
     """
 
@@ -244,36 +240,6 @@ class RoverDescription:
             rs = self.shearing_radius
         return RoverDescription(self.name, self.wheels, r, rs, self.base_frame, self.source,
                                 self.effective_track)
-
-
-def description_from_rover(rover: RoverParams, source: str = "") -> RoverDescription:
-    """The description of a rover preset (wheel centres at zero rocker angles)."""
-    offsets = rover.geometry.wheel_offsets()
-    wheels = tuple(WheelDescription(j, (float(p[0]), float(p[1]), float(p[2])), s)
-                   for j, p, s in zip(rover.wheel_joints, offsets, rover.steering_joints,
-                                      strict=True))
-    return RoverDescription(rover.name, wheels, rover.wheel.r, rover.wheel.r_s,
-                            source=source or f"preset {rover.name}")
-
-
-def preset_description(name: str = DEFAULT_PRESET, config: Path | None = None
-                       ) -> RoverDescription:
-    """The description of ``config/<name>.yaml`` (a rover preset with a ``rover:`` key)."""
-    base = config or config_dir()
-    path = base / f"{name}.yaml"
-    if not path.is_file():
-        have = sorted(p.stem for p in base.glob("*.yaml") if _is_rover_preset(p))
-        raise DescriptionError(f"no rover preset {name!r} in {base} (presets: "
-                               + (", ".join(have) or "none") + ")")
-    return description_from_rover(load_rover(path), source=f"preset {name} ({path})")
-
-
-def _is_rover_preset(path: Path) -> bool:
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError):
-        return False
-    return isinstance(doc, dict) and isinstance(doc.get("rover"), dict)
 
 
 def _number(data: Mapping[str, Any], key: str, where: str) -> float:

@@ -1,5 +1,5 @@
 """A rover description from a file of any of its forms: a URDF, the documented YAML, a
-preset.  Kept apart from :mod:`slipctl.core.offline.description` (the records) and
+rover file.  Kept apart from :mod:`slipctl.core.offline.description` (the records) and
 :mod:`slipctl.core.offline.urdf_wheels` (the URDF walk), which it joins."""
 
 from __future__ import annotations
@@ -13,18 +13,15 @@ from slipctl.core.offline.description import (
     DescriptionError,
     RoverDescription,
     description_from_mapping,
-    description_from_rover,
 )
 from slipctl.core.offline.urdf_wheels import description_from_urdf, rover_description
-from slipctl.core.rover.preset import load_rover
 from slipctl.core.rover.rover_file import load_rover_file
 
 
 def load_description_file(path: str | Path, wheel_joints: Sequence[str] | None = None
                           ) -> RoverDescription:
     """A description from a file: a URDF (``.urdf``/``.xml``), the documented YAML
-    (``rover_description:``), a rover file (``rover:`` with ``urdf:``, docs/rovers.md)
-    or a rover preset YAML (``rover:``).
+    (``rover_description:``) or a rover file (``rover:`` with ``urdf:``, docs/rovers.md).
 
     ``wheel_joints`` picks the wheels of a URDF (default: every continuous joint
     whose child link has a cylinder).  Raises DescriptionError.
@@ -45,6 +42,8 @@ def load_description_file(path: str | Path, wheel_joints: Sequence[str] | None =
     if isinstance(doc, dict) and isinstance(doc.get("rover"), dict):
         if "urdf" in doc["rover"]:  # a rover file (docs/rovers.md)
             return rover_description(load_rover_file(p))
-        return description_from_rover(load_rover(p), source=f"preset file {p}")
+        raise DescriptionError(f"rover description {p}: 'rover:' without 'urdf:' (the old "
+                               "rover preset form, no longer read): give a rover file "
+                               "(docs/rovers.md) or a 'rover_description:' (docs/bags.md)")
     raise DescriptionError(f"rover description {p}: expected a 'rover_description:' mapping "
-                           "(see docs/bags.md), a rover preset ('rover:') or a URDF")
+                           "(see docs/bags.md), a rover file ('rover:' with 'urdf:') or a URDF")

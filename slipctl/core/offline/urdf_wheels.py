@@ -13,17 +13,21 @@ file's defaults, docs/rovers.md):
   the wheel, not passive (effort 0), whose axis is within 30 deg of the base z axis.
 
 The shearing radius is not in a URDF: it is the wheel radius unless given.
+
+:func:`rover_description` is the description of a rover model (a rover file's: the
+shearing radius of its wheel preset), :func:`default_description` El-Dorado II's.
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from slipctl.core.offline.description import DescriptionError, RoverDescription, WheelDescription
 from slipctl.core.rover.roles import WheelRole, assign_roles, spin_sign
-from slipctl.core.rover.rover_file import RoverModel
+from slipctl.core.rover.rover_file import RoverModel, default_rover
 from slipctl.core.rover.urdf_model import UrdfError, UrdfModel, parse_urdf
 
 
@@ -69,3 +73,10 @@ def rover_description(model: RoverModel) -> RoverDescription:
         model.wheel.r, model.wheel.r_s, model.base_link,
         f"rover file {model.path}" if model.path else model.urdf.source,
         model.effective_track)
+
+
+@functools.cache
+def default_description() -> RoverDescription:
+    """The bag tools' description of the default rover, El-Dorado II
+    (:func:`~slipctl.core.rover.rover_file.default_rover`), built once (frozen)."""
+    return rover_description(default_rover())
