@@ -21,17 +21,17 @@ from rosbags.typesys import Stores, get_typestore
 from slipctl.bag.container.reader import BagReader
 from slipctl.cli.main import main as cli
 from slipctl.core.kinematics.rotations import rotation_from_quaternion
-from slipctl.core.rover.preset import load_rover
 from slipctl.core.terrain.heightfield import load_terrain
 from slipctl.experiments.engine.runner import run_closed_loop
 from slipctl.experiments.engine.spec import RunSpec
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove.enrich import EnrichError, enrich
 from slipctl.foxglove.frames import by_child, compose
+from slipctl.foxglove.rover_tree import load_view_rover
 from test.support import eldorado_closed_form as kin
 
 TS = get_typestore(Stores.ROS2_JAZZY)
-ROVER = load_rover()
+ROVER = load_view_rover("eldorado2")       # El-Dorado II's tree, its rover file's URDF
 
 
 @pytest.fixture(scope="module")
@@ -91,10 +91,10 @@ def _fk_error(path: Path) -> tuple[float, int]:
         od = odoms[(base.header.stamp.sec, base.header.stamp.nanosec)]
         js = joints[(wheel.header.stamp.sec, wheel.header.stamp.nanosec)]
         pos = dict(zip(js.name, js.position, strict=True))
-        q = [pos[j] for j in ROVER.rocker_joints]
+        q = [pos[j] for j in kin.ROCKER_JOINTS]
         o, p = od.pose.pose.orientation, od.pose.pose.position
         R = rotation_from_quaternion(o.x, o.y, o.z, o.w)
-        centres = kin.wheel_centres(ROVER.geometry, [p.x, p.y, p.z], R, q)
+        centres = kin.wheel_centres([p.x, p.y, p.z], R, q)
         for i in range(4):
             c, _ = compose(by_child(table, f"wheel_{i + 1}"))
             worst = max(worst, float(np.abs(c - centres[i]).max()))
@@ -147,8 +147,8 @@ def _foreign_bag(path: Path, n: int = 50) -> Path:
     another order plus extras, odometry from a VO node, one broken message each."""
     t = TS.types
     Time, Header = t["builtin_interfaces/msg/Time"], t["std_msgs/msg/Header"]
-    names = ["imu_gimbal", *reversed([*ROVER.rocker_joints, *ROVER.steering_joints,
-                                      *ROVER.wheel_joints])]
+    names = ["imu_gimbal", *reversed([*kin.ROCKER_JOINTS, *kin.STEERING_JOINTS,
+                                      *kin.WHEEL_JOINTS])]
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
         js = w.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=TS)
         od = w.add_connection("/odom", "nav_msgs/msg/Odometry", typestore=TS)

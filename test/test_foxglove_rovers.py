@@ -75,11 +75,10 @@ def test_the_tree_agrees_with_the_core_chain_kinematics(name: str) -> None:
 
 def test_el_dorado_wheel_frames_are_the_four_wheel_codes() -> None:
     from slipctl.core.rover.driven import DrivenRover
-    from slipctl.core.rover.preset import load_rover
     from slipctl.core.rover.rover_file import default_rover
     from test.support import eldorado_closed_form as kin
 
-    tree, geom = load_view_rover("eldorado2"), load_rover().geometry
+    tree = load_view_rover("eldorado2")
     rover = DrivenRover.from_model(default_rover())
     rng = np.random.default_rng(8)
     for _ in range(20):
@@ -90,7 +89,7 @@ def test_el_dorado_wheel_frames_are_the_four_wheel_codes() -> None:
         centres, forward, normals = tree.wheel_frames(pos, R, values)
         # the contact arrows' inputs in closed form: Eq. 15 centres, R Ry(q) Rz(delta) x
         # headings, and the controller's TRIANGLE normals (general kinematics)
-        assert np.allclose(centres, kin.wheel_centres(geom, pos, R, q), atol=1e-12)
+        assert np.allclose(centres, kin.wheel_centres(pos, R, q), atol=1e-12)
         assert np.allclose(forward, kin.wheel_forward_axes(R, q, delta), atol=1e-12)
         qv, _ = rover.joint_vectors([values[j] for j in rover.chain_joints], None)
         assert np.allclose(normals, rover.kinematics.contact_normals(R, qv), atol=1e-12)
@@ -100,6 +99,11 @@ def test_a_bad_rover_is_refused_naming_it(tmp_path: Path,
                                           capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(RoverSpecError, match=r"'no_such_rover'.*shipped: eldorado2"):
         load_view_rover("no_such_rover")
+    old = tmp_path / "old_preset.yaml"           # the rover preset form, gone with issue 27
+    old.write_text("rover:\n  name: X\n  geometry: {l: 0.25, d: 0.22, h: 0.2}\n")
+    with pytest.raises(RoverSpecError, match=r"old_preset\.yaml has 'rover:' without "
+                       r"'urdf:'.*rover file"):
+        load_view_rover(str(old))
     broken = tmp_path / "broken.yaml"
     broken.write_text("rover:\n  urdf: missing.urdf\n  wheel: ElDoradoII\n  soil: x\n")
     for argv in (["view", "--rover", "no_such_rover"],

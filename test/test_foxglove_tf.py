@@ -18,10 +18,9 @@ from slipctl.core.kinematics.rotations import (
     rotation_from_quaternion,
     rotation_from_rpy,
 )
-from slipctl.core.rover.preset import load_rover
 from slipctl.foxglove import tfmsg
 from slipctl.foxglove.frames import FrameError, by_child, compose, odom_tf
-from slipctl.foxglove.rover_tree import RoverTree, load_view_rover
+from slipctl.foxglove.rover_tree import load_view_rover
 from test.support import eldorado_closed_form as kin
 from test.support.tf import SAMPLE, decode_tf
 
@@ -105,10 +104,10 @@ def test_quaternion_round_trip() -> None:
 
 
 def test_frames_compose_to_the_core_wheel_centres() -> None:
-    rover = load_rover()
-    # the preset's URDF and the shipped rover file's (a copy of it) draw the same tree
-    fr = RoverTree.from_preset(rover)
-    assert fr.joints == load_view_rover("eldorado2").joints
+    fr = load_view_rover("eldorado2")
+    # every movable joint of El-Dorado II's URDF is drawn: 2 rockers, 4 steering, 4 wheels
+    assert sorted(fr.joints) == sorted((*kin.ROCKER_JOINTS, *kin.STEERING_JOINTS,
+                                        *kin.WHEEL_JOINTS))
     rng = np.random.default_rng(11)
     for _ in range(50):
         R = rotation_from_rpy(*rng.uniform(-0.4, 0.4, 3))
@@ -120,7 +119,7 @@ def test_frames_compose_to_the_core_wheel_centres() -> None:
         names = ["extra", *reversed(fr.joints)]
         values = [9.0, *reversed([*q, *delta, *spin])]
         tfs = [odom_tf(pos, quaternion_from_rotation(R), 0), *fr.joint_tf(names, values, 0)]
-        centres = kin.wheel_centres(rover.geometry, pos, R, q)
+        centres = kin.wheel_centres(pos, R, q)
         axes = kin.wheel_forward_axes(R, q, delta)
         for i, link in enumerate(fr.wheel_links):
             p, Rw = compose(by_child(tfs, link))

@@ -11,7 +11,6 @@ import pytest
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rclpy.parameter import Parameter
 
-from slipctl.core.rover.preset import load_rover
 from slipctl.core.terrain.heightfield import load_terrain
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove.control import (
@@ -23,6 +22,7 @@ from slipctl.foxglove.control import (
     parse_topics,
 )
 from slipctl.foxglove.params import full_name, split_name, to_foxglove, to_ros
+from slipctl.foxglove.rover_tree import load_view_rover
 from slipctl.ros.timeouts import INPUT_TIMEOUT
 
 LAYOUT = Path(__file__).resolve().parents[1] / "docs" / "foxglove-layout.json"
@@ -85,7 +85,7 @@ def test_exposure() -> None:
 
 
 def test_latched_channels_have_one_definition() -> None:
-    rover = load_rover()
+    rover = load_view_rover("eldorado2")
     assert set(dv.LATCHED) | set(dv.STREAMED) == set(dv.TYPES)
     assert list(dv.Derived(rover).latched_messages()) == [dv.DESCRIPTION_TOPIC]
     d = dv.Derived(rover, load_terrain("flat", None))

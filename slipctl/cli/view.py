@@ -89,7 +89,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     e.add_argument("--rover", default=None, metavar="FILE|NAME",
                    help="the rover of the run: a rover file (docs/rovers.md), a shipped "
                         "rover of config/rovers/ (eldorado2, rocker_bogie6, skid4), a URDF, "
-                        "a rover preset YAML, or 'bag' (the bag's /robot_description); "
+                        "or 'bag' (the bag's /robot_description); "
                         "default: the bag's /robot_description if it has one, else "
                         "eldorado2. Its URDF is the /robot_description, its joints the /tf")
     e.set_defaults(func=_enrich)

@@ -17,7 +17,7 @@ terrain).  The rover is the one named by ``rover``: a rover file or a shipped ro
 (docs/rovers.md), whose URDF is the /robot_description and whose every joint is in /tf,
 from /joint_states by name (``auto``: the ``rover`` parameter of the running
 ``sim_bridge``, or the graph's latched /robot_description (a real rover's driver);
-El-Dorado II until one of them tells, or when the simulator plays the preset).  With
+El-Dorado II until one of them tells, or when the simulator plays its default rover).  With
 /clock in the graph (``use_clock``) messages carry simulation time and the clients are
 told it, so the app's clock is the simulator's.
 

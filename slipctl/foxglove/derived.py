@@ -35,7 +35,6 @@ import numpy as np
 
 from slipctl.bag.decoding.decode import stamp_ns as decoded_stamp_ns
 from slipctl.core.kinematics.rotations import rotation_from_quaternion
-from slipctl.core.rover.preset import RoverParams
 from slipctl.core.terrain.heightfield import Heightfield
 from slipctl.foxglove import markers, tfmsg
 from slipctl.foxglove.frames import FrameError, odom_tf, terrain_tf
@@ -111,16 +110,15 @@ class Derived:
 
     Parameters
     ----------
-    rover : the rover's tree and URDF (:func:`slipctl.foxglove.rover_tree.load_view_rover`),
-        or an El-Dorado II-type preset (:func:`slipctl.core.rover.preset.load_rover`).
+    rover : the rover's tree and URDF (:func:`slipctl.foxglove.rover_tree.load_view_rover`).
     terrain : the heightfield, or None (no terrain mesh, no odom -> terrain).
     terrain_step : terrain mesh vertex spacing [m].
     force_scale : arrow length per newton [m/N].
     """
 
-    def __init__(self, rover: RoverTree | RoverParams, terrain: Heightfield | None = None,
+    def __init__(self, rover: RoverTree, terrain: Heightfield | None = None,
                  terrain_step: float = 0.1, force_scale: float = 0.002) -> None:
-        self.frames = rover if isinstance(rover, RoverTree) else RoverTree.from_preset(rover)
+        self.frames = rover
         self.n_wheels = self.frames.n_wheels
         #: Driver topics each streamed channel is computed from (this rover's wheels).
         self.inputs = inputs(self.n_wheels)

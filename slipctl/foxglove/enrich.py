@@ -34,7 +34,6 @@ from slipctl.bag.container.reader import BagError, BagReader, ChannelInfo
 from slipctl.bag.container.writer import INFINITE, BagWriter, QosProfile
 from slipctl.bag.decoding.decode import DecodeError
 from slipctl.core.errors import DomainError
-from slipctl.core.rover.preset import RoverParams
 from slipctl.core.terrain.heightfield import Heightfield
 from slipctl.foxglove import derived as dv
 from slipctl.foxglove.frames import FrameError
@@ -130,12 +129,11 @@ def rover_for_bag(bag: str | Path, spec: str | None) -> RoverTree:
 
 
 def enrich(bag: str | Path, output: str | Path | None = None, *,
-           rover: RoverTree | RoverParams,
+           rover: RoverTree,
            terrain: Heightfield | None = None, terrain_step: float = 0.1,
            overwrite: bool = False) -> EnrichReport:
     """Write ``output`` (default :func:`default_output`) = ``bag`` + the derived channels
-    of ``rover`` (:func:`slipctl.foxglove.rover_tree.load_view_rover`; a preset is
-    drawn from the simulator's URDF of it).
+    of ``rover`` (:func:`slipctl.foxglove.rover_tree.load_view_rover`).
 
     Raises
     ------

@@ -25,8 +25,8 @@ the passive (suspension) and steering joints, whose absence is a :class:`FrameEr
 (the picture would be wrong, not only unspun).
 
 :func:`load_view_rover` reads what ``--rover`` names: a rover file or the name of a
-shipped one (docs/rovers.md), a bare URDF file, or a rover preset YAML of the old form
-(El-Dorado II's, ``config/eldorado2.yaml``).
+shipped one (docs/rovers.md; El-Dorado II, ``eldorado2``, the default), or a bare URDF
+file.
 """
 
 from __future__ import annotations
@@ -39,7 +39,6 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from sim_bridge.urdf import rover_urdf
 from slipctl.core.errors import DomainError
 from slipctl.core.kinematics.normals import mates_from_table
 from slipctl.core.kinematics.rotations import (
@@ -48,7 +47,6 @@ from slipctl.core.kinematics.rotations import (
 )
 from slipctl.core.rover.locate import rover_file_path
 from slipctl.core.rover.meshes import resolve_meshes, rewrite_mesh_uris
-from slipctl.core.rover.preset import RoverParams, load_rover
 from slipctl.core.rover.rover_file import (
     RoverModel,
     is_rover_file,
@@ -168,17 +166,6 @@ class RoverTree:
         self._not_needed = frozenset(j.name for j in below if j.name not in on_chains
                                      or j.name in self.wheel_joints)
         self._mates = mates_from_table(np.array(centres))
-
-    @classmethod
-    def from_preset(cls, rover: RoverParams) -> RoverTree:
-        """The tree of an El-Dorado II-type preset (:func:`load_rover`): the simulator's
-        URDF of it (:func:`sim_bridge.urdf.rover_urdf`), rockers passive."""
-        text = rover_urdf(rover)
-        model = rover_from_urdf_text(text, {
-            "name": rover.name, "wheel_joints": list(rover.wheel_joints),
-            "passive_joints": list(rover.rocker_joints),
-            "differential": list(rover.rocker_joints)}, source=f"rover preset {rover.name}")
-        return cls(model, text)
 
     def asset(self, uri: str) -> bytes | None:
         """The bytes of the mesh ``uri`` names (as the URDF writes it, or its
@@ -370,9 +357,11 @@ def load_view_rover(spec: str | None = None, keep_package: bool = False) -> Rove
             return RoverTree(model, *view_meshes(text, model.packages,
                                                  model.urdf_path.resolve().parent,
                                                  f"URDF {model.urdf_path}", keep_package))
-        if isinstance(doc, dict) and "rover" in doc:        # the old preset form
-            return RoverTree.from_preset(load_rover(path))
     except (DomainError, OSError, yaml.YAMLError) as exc:
         raise RoverSpecError(f"rover {name!r}: {exc}") from None
+    if isinstance(doc, dict) and "rover" in doc:            # the old preset form
+        raise RoverSpecError(f"rover {name!r}: {path} has 'rover:' without 'urdf:' (the "
+                             "old rover preset form, no longer read): give a rover file "
+                             "(docs/rovers.md)")
     raise RoverSpecError(f"rover {name!r}: {path} is neither a rover file (rover: with "
-                         "urdf:, docs/rovers.md), a rover preset nor a URDF")
+                         "urdf:, docs/rovers.md) nor a URDF")
