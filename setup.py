@@ -35,7 +35,6 @@ setup(
         ("share/" + PACKAGE + "/config/sweeps", sorted(glob("config/sweeps/*.yaml"))),
         ("share/" + PACKAGE + "/config/rovers",
          sorted(glob("config/rovers/*.yaml") + glob("config/rovers/*.urdf"))),
-        ("share/" + PACKAGE + "/urdf", sorted(glob("sim_bridge/urdf/*.urdf"))),
     ],
     install_requires=["setuptools"],
     zip_safe=False,

@@ -27,7 +27,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from benchmarks.common import machine, write_section
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.rover_file import default_rover
 from slipctl.domains import claim_domain
 from slipctl.ros.entry import make_executor
 
@@ -96,7 +96,7 @@ def measure(executor_kind: str, seconds: float, domain: int,  # noqa: PLR0915 (o
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
-    rover = load_rover()
+    rover = default_rover()
     node = Node("bench_driver", context=ctx)
     pubs = {"odom": node.create_publisher(Odometry, "/odom", 10),
             "joints": node.create_publisher(JointState, "/joint_states", 10),
@@ -125,7 +125,7 @@ def measure(executor_kind: str, seconds: float, domain: int,  # noqa: PLR0915 (o
     ex = make_executor("events", context=ctx)
     ex.add_node(node)
     js = JointState()
-    js.name = [*rover.wheel_joints, *rover.steering_joints, *rover.rocker_joints]
+    js.name = [*rover.wheel_joints, *rover.steering_joints, *rover.roles.passive_joints]
     js.position, js.velocity, js.effort = [0.0] * 10, [1.0] * 4 + [0.0] * 6, [0.0] * 10
     odom = Odometry()
     odom.pose.pose.orientation.w = 1.0

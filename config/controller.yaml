@@ -2,7 +2,7 @@
 # (and the nodes run alone). Values are the defaults, which the nodes' parameter specs
 # define (test/test_param_sources.py keeps this file equal to them); docs/interfaces.md
 # lists every parameter with its range and meaning. Units SI. The rover's geometry and
-# joint names (read-only) default to the El-Dorado II preset; a real rover sets them in
+# joint names (read-only) default to El-Dorado II (config/rovers/eldorado2.yaml); a real rover sets them in
 # a params file of its own, as it sets the plausibility bounds (max_*, docs/safety.md).
 # Against the simulator add `-p use_sim_time:=true`. A node-specific entry here beats a
 # plain `-p name:=value` on the command line (ROS 2's rule: the more specific key wins),

@@ -6,13 +6,13 @@ sim_bridge:
     use_sim_time: false           # must stay false: the bridge IS the clock (it publishes /clock)
 
     # --- world (read-only)
-    rover: ""                     # rover file (docs/rovers.md, config/rovers/); empty: El-Dorado II (config/eldorado2.yaml). Its joint names and command order are the rover file's
+    rover: ""                     # rover file (docs/rovers.md, config/rovers/); empty: El-Dorado II (config/rovers/eldorado2.yaml). Its joint names and command order are the rover file's
     terrain: flat                 # flat | slope_9 | slope_12 | bumped_unsymmetrical | random_rough (config/terrains.yaml), optionally NAME?key=value&... (family parameters)
     seed: -1                      # random terrain + odometry-noise seed; -1: the terrain preset's seed, noise seed 0
     contact: terramechanics       # terramechanics | rigid (bare pybullet contact, for comparisons)
     physics_rate: 1000.0          # Hz, physics steps; a whole multiple of control_rate
     control_rate: 100.0           # Hz, publish / command periods (10 physics steps each)
-    t_max: 15.0                   # N*m, wheel motor torque limit T_max (Eq. 11); default from config/eldorado2.yaml
+    t_max: 15.0                   # N*m, wheel motor torque limit T_max (Eq. 11); El-Dorado II's (the wheel effort limit of config/rovers/eldorado2.urdf)
     start_x: 0.0                  # m, start position of base_link in odom
     start_y: 0.0                  # m
     start_yaw: 0.0                # rad, start heading

@@ -29,7 +29,6 @@ from sim_bridge.lockstep import DriverCommands, Pacer, run_summary, wait_for_ans
 from sim_bridge.params import bridge_config, declare_bridge_parameters
 from sim_bridge.publishers import StatePublishers
 from sim_bridge.state import SimState
-from sim_bridge.urdf import link_name
 from sim_bridge.world import SimWorld
 from slipctl.core.errors import Problem
 from slipctl.core.validation import ParameterError
@@ -68,7 +67,7 @@ class SimBridgeNode(Node):
         self._timeouts = self._periods = 0
         self._pacer = Pacer()
         self._last_state: SimState | None = None
-        self._topics = StatePublishers(self, [link_name(j) for j in rover.wheel_joints])
+        self._topics = StatePublishers(self, list(rover.wheel_links))
         if p["rover"]:   # its URDF, as a robot_state_publisher offers it (docs/rovers.md)
             self.create_publisher(String, ROBOT_DESCRIPTION, description_qos()).publish(
                 String(data=rover.urdf))

@@ -20,10 +20,10 @@ from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_paramet
 MODES = ("lockstep", "realtime")
 
 
-#: The rover the bridge plays: a rover file, or El-Dorado II's preset.
+#: The rover the bridge plays: a rover file, or the default rover (El-Dorado II).
 ROVER_SPEC = ParamSpec("rover", "", "rover file to simulate (docs/rovers.md; the shipped "
-                       "ones are in config/rovers/); empty: the El-Dorado II preset "
-                       "(config/eldorado2.yaml)", read_only=True)
+                       "ones are in config/rovers/); empty: El-Dorado II "
+                       "(config/rovers/eldorado2.yaml)", read_only=True)
 
 
 def _joint_spec(name: str, joints: tuple[str, ...], doc: str) -> ParamSpec:

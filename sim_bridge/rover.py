@@ -59,6 +59,8 @@ class SimRover:
         the wheel joint's ``<axis>`` (the child link frame is the joint frame); None:
         ``(0, 1, 0)`` for every wheel (El-Dorado II's).  A positive joint speed turns
         the wheel about it (right hand): an axle along -y rolls the wheel backwards.
+    wheel_links : each wheel joint's child link, in wheel order (the frame of its
+        wrench); empty: the joint names without ``_joint``.
     """
 
     name: str
@@ -77,11 +79,18 @@ class SimRover:
     steering_limit: float
     differential_ratio: float = -1.0
     wheel_axes: FloatArray | None = None
+    wheel_links: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         n = len(self.wheel_joints)
         if n < 1:
             raise ParameterError(f"rover {self.name}: no wheel joints")
+        if not self.wheel_links:
+            object.__setattr__(self, "wheel_links", tuple(j.removesuffix("_joint")
+                                                          for j in self.wheel_joints))
+        if len(self.wheel_links) != n:
+            raise ParameterError(f"rover {self.name}: {len(self.wheel_links)} wheel links "
+                                 f"for {n} wheel joints")
         object.__setattr__(self, "wheel_axes", _unit_axes(self.name, self.wheel_axes, n))
         if np.shape(self.wheel_offsets) != (n, 3) or not np.all(
                 np.isfinite(self.wheel_offsets)):
@@ -331,7 +340,8 @@ def sim_rover_from_model(model: RoverModel, urdf_text: str | None = None) -> Sim
         t_max=_limit(model, wheels, "effort", "effort"),
         steering_limit=(_limit(model, steering, "angle", "lower/upper angle")
                         if steering else math.pi / 2),
-        differential_ratio=model.differential_ratio, wheel_axes=wheel_axes_of(model))
+        differential_ratio=model.differential_ratio, wheel_axes=wheel_axes_of(model),
+        wheel_links=tuple(w.link for w in model.roles.wheels))
 
 
 def _simulated_meshes(model: RoverModel, text: str) -> str:

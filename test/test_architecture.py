@@ -33,7 +33,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
 #: Modules that must import neither rclpy (nor message packages) nor pybullet.
 PURE = ("slipctl.core", "slipctl.paths", "slipctl.bag.container", "slipctl.bag.decoding",
         "slipctl.bag.analysis", "sim_bridge.contact", "sim_bridge.state", "sim_bridge.config",
-        "sim_bridge.urdf", "sim_bridge.meshes")
+        "sim_bridge.meshes")
 #: Modules that must not import pybullet (they run beside a real rover, or build
 #: messages from simulator records only).
 NO_PYBULLET = ("slipctl.ros", "slipctl.nodes", "slipctl.bag", "slipctl.foxglove",

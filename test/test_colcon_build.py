@@ -67,7 +67,7 @@ def test_share_and_index_are_installed(workspace: Path) -> None:
     prefix = workspace / "install" / "slipctl"
     assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / "slipctl").is_file()
     assert (prefix / "share" / "slipctl" / "package.xml").is_file()
-    for name in ("soils.yaml", "wheels.yaml", "eldorado2.yaml"):
+    for name in ("soils.yaml", "wheels.yaml", "controller.yaml"):
         assert (prefix / "share" / "slipctl" / "config" / name).is_file()
     # the shipped rover files, each beside its URDF (their paths are relative)
     rovers = prefix / "share" / "slipctl" / "config" / "rovers"

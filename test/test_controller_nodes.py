@@ -21,7 +21,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
 from slipctl.core.control.modes import TargetSet
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.rover_file import default_rover
 from slipctl.nodes.inverse_kinematics import InverseKinematicsNode
 from slipctl.nodes.slip_estimator import SlipEstimatorNode
 from slipctl.nodes.velocity_compensator import VelocityCompensatorNode
@@ -31,7 +31,7 @@ from slipctl.ros.topics import STEERING_COMMANDS as STEER_TOPIC
 from slipctl.ros.topics import WHEEL_COMMANDS as WHEEL_TOPIC
 from test.rosutil import Collector, make_executor, ros_context, spin_for, spin_until
 
-ROVER = load_rover()
+ROVER = default_rover()
 R_S = ROVER.wheel.r_s
 
 
@@ -66,7 +66,7 @@ class Driver:
         self.odom.publish(o)
         j = JointState()
         j.header.stamp = stamp
-        j.name = [*ROVER.wheel_joints, *ROVER.steering_joints, *ROVER.rocker_joints]
+        j.name = [*ROVER.wheel_joints, *ROVER.steering_joints, *ROVER.roles.passive_joints]
         j.position = [0.0] * 10
         j.velocity = [self.wheel_omega] * 4 + [0.0] * 6
         j.effort = [0.0] * 10
@@ -184,10 +184,10 @@ def test_ik_turning_gives_ackermann_angles(ctx: Context) -> None:
     assert spin_until(ex, lambda: len(out.msgs) >= 3)
     t = decode_targets(out.msgs[-1]).targets
     assert t is not None
-    g = ROVER.geometry
+    l, d = 0.25, 0.22                   # El-Dorado II's URDF: wheel 1 at (l, d, -h)
     # wheel 1 (front left, at x = l, y = d): velocity (v - w*d, w*l): delta = atan(w l/(v - w d))
-    assert t.delta_nominal[0] == pytest.approx(math.atan2(w * g.l, v - w * g.d), abs=1e-6)
-    assert t.v_nominal[0] == pytest.approx(math.hypot(v - w * g.d, w * g.l), abs=1e-6)
+    assert t.delta_nominal[0] == pytest.approx(math.atan2(w * l, v - w * d), abs=1e-6)
+    assert t.v_nominal[0] == pytest.approx(math.hypot(v - w * d, w * l), abs=1e-6)
 
 
 class MuxRig:

@@ -23,12 +23,12 @@ from std_msgs.msg import Float64MultiArray
 
 from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.inputs.wheel_speed import WheelSpeedScale
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.rover_file import default_rover
 from slipctl.nodes.slip_estimator import SlipEstimatorNode
 from test.rosutil import Collector, make_executor, ros_context, spin_for, spin_until
 from test.support import recorded_rover
 
-ROVER = load_rover()
+ROVER = default_rover()
 GEAR = 25.0
 
 
@@ -69,7 +69,7 @@ def test_position_only_encoders_in_motor_rpm_give_the_slip(ctx: Context) -> None
         odom_pub.publish(o)
         j = JointState()
         j.header.stamp = stamp
-        j.name = [*ROVER.wheel_joints, *ROVER.steering_joints, *ROVER.rocker_joints]
+        j.name = [*ROVER.wheel_joints, *ROVER.steering_joints, *ROVER.roles.passive_joints]
         # wheel angle omega * t, in the recorded unit; no velocities at all
         j.position = [omega * 0.02 * k / unit] * 4 + [0.0] * 6
         j.velocity = [math.nan] * 10
@@ -84,7 +84,7 @@ def test_position_only_encoders_in_motor_rpm_give_the_slip(ctx: Context) -> None
 def _joint_state(stamp: object, omega: float) -> JointState:
     j = JointState()
     j.header.stamp = stamp
-    j.name = [*ROVER.wheel_joints, *ROVER.steering_joints, *ROVER.rocker_joints]
+    j.name = [*ROVER.wheel_joints, *ROVER.steering_joints, *ROVER.roles.passive_joints]
     j.position = [0.0] * 10
     j.velocity = [omega] * 4 + [0.0] * 6
     return j

@@ -18,6 +18,7 @@ from slipctl.core.kinematics.chain import PRISMATIC, JointTable
 from slipctl.core.offline.description_file import load_description_file
 from slipctl.core.rover.rover_file import (
     RoverFileError,
+    default_rover,
     load_rover_file,
 )
 from slipctl.core.rover.urdf_model import UrdfError
@@ -79,38 +80,53 @@ def test_rover_check_on_every_shipped_file(path: Path,
     assert m.joint_table().radius.tolist() == [w["radius"] for w in d["wheels"]]
 
 
-def test_eldorado2_file_agrees_with_the_preset_and_the_simulator(
+def test_eldorado2_file_is_its_committed_urdf_and_its_geometry(
         capsys: pytest.CaptureFixture[str]) -> None:
-    from sim_bridge.urdf import rover_urdf
-    from slipctl.core.rover.preset import load_rover
+    from sim_bridge.rover import sim_rover
+    from test.support import eldorado_closed_form as kin
 
-    preset = load_rover()
-    assert (ROVERS / "eldorado2.urdf").read_text() == rover_urdf(preset)
-    d = check_json(ROVERS / "eldorado2.yaml", capsys)
-    # (+-l, +-d, -h) = (+-0.25, +-0.22, -0.20) of config/eldorado2.yaml, wheels 1 FL .. 4 FR
-    np.testing.assert_allclose([w["position"] for w in d["wheels"]],
-                               preset.geometry.wheel_offsets(), atol=1e-12)
-    assert [w["joint"] for w in d["wheels"]] == list(preset.wheel_joints)
-    assert [w["steering_joint"] for w in d["wheels"]] == list(preset.steering_joints)
-    assert d["passive_joints"] == list(preset.rocker_joints) == d["differential"]
-    assert d["held_joints"] == []
-    assert d["mass"] == pytest.approx(preset.total_mass)   # 40 kg
-    assert d["wheel"]["r"] == preset.wheel.r and d["wheel"]["r_s"] == preset.wheel.r_s
-    assert d["soil"] == preset.soil.name
-    # joint table vs the El-Dorado II kernel: rockers and steering away from zero
-    # (steering does not move the centre: the wheel is h below the steering axis)
+    # config/rovers/eldorado2.urdf is the source (its generator went with the rover
+    # preset, issue 27): the rover file loads exactly that text, and so the simulator
     m = load_rover_file(ROVERS / "eldorado2.yaml")
+    assert m.urdf_path == (ROVERS / "eldorado2.urdf").resolve()
+    assert m.urdf_text == (ROVERS / "eldorado2.urdf").read_text()
+    assert default_rover().urdf_text == m.urdf_text
+    d = check_json(ROVERS / "eldorado2.yaml", capsys)
+    # (+-l, +-d, -h) = (+-0.25, +-0.22, -0.20) m, wheels 1 FL .. 4 FR
+    np.testing.assert_allclose([w["position"] for w in d["wheels"]], kin.OFFSETS,
+                               atol=1e-12)
+    assert [w["joint"] for w in d["wheels"]] == list(kin.WHEEL_JOINTS)
+    assert [w["steering_joint"] for w in d["wheels"]] == list(kin.STEERING_JOINTS)
+    assert d["passive_joints"] == list(kin.ROCKER_JOINTS) == d["differential"]
+    assert d["held_joints"] == []
+    assert d["mass"] == pytest.approx(kin.MASS)          # 24 + 4 + 4 + 8 = 40 kg
+    # r = 92 mm (the URDF's cylinders), r_s = r + lambda_s h = 0.092 + 0.5 * 0.010
+    assert d["wheel"]["r"] == pytest.approx(0.092)
+    assert d["wheel"]["r_s"] == pytest.approx(0.097)
+    assert d["soil"] == "lunar_regolith_sim_ishigami2007_fig7cal"
+    # what the deleted preset carried beside the geometry, now in the URDF's limits:
+    # wheel torque 15 N m and speed 3 rad/s, steering +-1.2 rad, rockers +-0.5 rad
+    for w in kin.WHEEL_JOINTS:
+        assert (m.limits[w]["effort"], m.limits[w]["velocity"]) == (15.0, 3.0)
+    for j in kin.STEERING_JOINTS:
+        assert (m.limits[j]["lower"], m.limits[j]["upper"]) == (-1.2, 1.2)
+    for j in kin.ROCKER_JOINTS:
+        assert (m.limits[j]["lower"], m.limits[j]["upper"]) == (-0.5, 0.5)
+    sr = sim_rover("")
+    assert (sr.t_max, sr.omega_max, sr.steering_limit) == (15.0, 3.0, 1.2)
+    assert sr.wheel_links == ("wheel_1", "wheel_2", "wheel_3", "wheel_4")
+    # joint table vs the closed form: rockers and steering away from zero
+    # (steering does not move the centre: the wheel is h below the steering axis)
     q = (0.13, -0.07)
     angles = {"rocker_left_joint": q[0], "rocker_right_joint": q[1],
               "steering_1_joint": 0.4, "steering_3_joint": -0.9, "wheel_2_joint": 2.0}
     # closed form: wheel i hangs (x_i, 0, -h) from its rocker's pivot (0, y_i, 0), turned
     # about the pivot's y axis by its rocker angle (1 FL, 2 RL: left; 3 RR, 4 FR: right)
-    g = preset.geometry
     want = []
-    for (x, y, z), qi in zip(g.wheel_offsets(), (q[0], q[0], q[1], q[1]), strict=True):
+    for (x, y, z), qi in zip(kin.OFFSETS, (q[0], q[0], q[1], q[1]), strict=True):
         c, s = np.cos(qi), np.sin(qi)
         want.append([c * x + s * z, y, -s * x + c * z])
-    assert z == pytest.approx(-g.h)
+    assert z == pytest.approx(-kin.H)
     np.testing.assert_allclose(forward(m.joint_table(), angles), want, atol=1e-12)
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.rover_file import default_rover
 from slipctl.core.terramechanics.slip import wheel_speed_for
 from slipctl.experiments.engine.result import RunMetrics, RunResult
 from slipctl.experiments.engine.spec import RunSpec
@@ -78,19 +78,19 @@ def test_report_statements() -> None:
 
 
 def test_the_slip_limit_is_where_m3_needs_omega_max_to_hold_v_d() -> None:
-    rover = load_rover()
     runs = _runs(2, 0.1)
     v_d = runs[0].spec.v_d
     rep = analyse(runs)
-    r_s = rover.wheel.r_s
+    # El-Dorado II: r_s = 0.092 + 0.5 * 0.010 m, the mux's omega_max 3 rad/s
+    r_s, omega_max = default_rover().wheel.r_s, 3.0
+    assert r_s == pytest.approx(0.097)
     # Eq. 12: holding v_d at slip s takes omega = v_d / (r_s (1 - s)); at the limit
     # that is the rover's omega_max, below it less, above it more than the motors give
-    assert wheel_speed_for(v_d, rep.slip_limit, r_s) == pytest.approx(rover.omega_max,
-                                                                       rel=1e-9)
-    assert wheel_speed_for(v_d, rep.slip_limit - 0.01, r_s) < rover.omega_max
-    assert wheel_speed_for(v_d, rep.slip_limit + 0.01, r_s) > rover.omega_max
+    assert wheel_speed_for(v_d, rep.slip_limit, r_s) == pytest.approx(omega_max, rel=1e-9)
+    assert wheel_speed_for(v_d, rep.slip_limit - 0.01, r_s) < omega_max
+    assert wheel_speed_for(v_d, rep.slip_limit + 0.01, r_s) > omega_max
     assert 0.0 < rep.slip_limit < 1.0
-    assert (f"with omega_max = {rover.omega_max:g} rad/s M3 can hold v_d only up to "
+    assert (f"with omega_max = {omega_max:g} rad/s M3 can hold v_d only up to "
             f"s = {rep.slip_limit:.3f}") in " ".join(rep.statements)
 
 

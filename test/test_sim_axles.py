@@ -26,8 +26,7 @@ from slipctl.core.kinematics.rotations import (
     quaternion_from_rotation,
     rotation_from_rpy,
 )
-from slipctl.core.rover.preset import load_rover
-from slipctl.core.rover.rover_file import load_rover_file
+from slipctl.core.rover.rover_file import default_rover, load_rover_file
 from slipctl.core.rover.urdf_model import parse_urdf
 from slipctl.core.terrain.heightfield import Grid, flat
 from slipctl.core.terramechanics.wheel import WheelSoilModel
@@ -101,7 +100,7 @@ def test_the_contact_moves_a_turned_inertial_frame_to_the_wheel_centre() -> None
     # world y) and whose inertial frame sits 2-3 mm off the axle, turned by (0.2, 0.1, 0):
     # given the inertial frame's state, the contact must see what a plain wheel (axle y,
     # identity frames) at the link origin sees.
-    rv = load_rover()
+    rv = default_rover()
     model = WheelSoilModel(rv.wheel, rv.soil)
     terrain = flat(Grid(x_min=-2.0, x_max=2.0, y_min=-2.0, y_max=2.0, resolution=0.02))
     c = np.array([[0.3, 0.2, 0.14], [0.3, -0.2, 0.141], [-0.3, 0.2, 0.139], [-0.3, -0.2, 0.14]])

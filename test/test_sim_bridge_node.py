@@ -33,12 +33,12 @@ from sim_bridge.config import SimConfig
 from sim_bridge.messages import OdomNoise, sim_stamp
 from sim_bridge.node import STEER_TOPIC, WHEEL_TOPIC, SimBridgeNode
 from sim_bridge.world import SimWorld
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.rover_file import default_rover
 from slipctl.ros.entry import make_executor
 from slipctl.ros.paramspec import NodeParameterError
 from test.rosutil import Collector, ros_context, spin_until
 
-ROVER = load_rover()
+ROVER = default_rover()
 R_S = ROVER.wheel.r_s
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -147,7 +147,8 @@ def test_publishes_all_topics_in_order_with_consistent_stamps(ctx: Context) -> N
         assert sorted(names) == sorted(topics)
     # content
     js = got["/joint_states"][-1]
-    assert list(js.name) == [*ROVER.rocker_joints, *ROVER.steering_joints, *ROVER.wheel_joints]
+    assert list(js.name) == [*ROVER.roles.passive_joints, *ROVER.steering_joints,
+                             *ROVER.wheel_joints]
     assert len(js.position) == len(js.velocity) == len(js.effort) == 10
     np.testing.assert_allclose(js.velocity[-4:], 1.0, atol=0.05)   # commanded 1 rad/s
     odom = got["/odom"][-1]
@@ -165,7 +166,7 @@ def test_publishes_all_topics_in_order_with_consistent_stamps(ctx: Context) -> N
                                                       "wheel_4"]
     # each wheel carries about G/4 = 98.1 N along its normal (symmetric rover, flat)
     for w in wrenches:
-        assert w.wrench.force.z == pytest.approx(ROVER.weight() / 4, rel=0.05)
+        assert w.wrench.force.z == pytest.approx(ROVER.mass * 9.81 / 4, rel=0.05)
     normals = got["/sim/contact_normals"][-1]
     assert [(d.label, d.size) for d in normals.layout.dim] == [("wheel", 4), ("x,y,z", 3)]
     np.testing.assert_allclose(np.reshape(normals.data, (4, 3)), [[0, 0, 1]] * 4, atol=1e-6)

@@ -14,13 +14,13 @@ import pytest
 
 from sim_bridge.contact import ContactParams, WheelContact
 from slipctl.core.kinematics.rotations import rotation_from_quaternion
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.rover_file import default_rover
 from slipctl.core.terrain.heightfield import Grid, flat, slope
 from slipctl.core.terramechanics.slip import slip_ratio
 from slipctl.core.terramechanics.wheel import WheelSoilModel
 from slipctl.core.validation import ParameterError
 
-ROVER = load_rover()
+ROVER = default_rover()
 MODEL = WheelSoilModel(ROVER.wheel, ROVER.soil)
 R, RS = ROVER.wheel.r, ROVER.wheel.r_s
 GRID = Grid(x_min=-2.0, x_max=2.0, y_min=-2.0, y_max=2.0, resolution=0.02)
@@ -173,7 +173,7 @@ def test_bad_contact_params_are_refused() -> None:
 
 def test_contact_maths_import_neither_pybullet_nor_rclpy() -> None:
     code = ("import sys, slipctl.core.terrain.heightfield, sim_bridge.contact, "
-            "sim_bridge.urdf; "
+            "sim_bridge.meshes; "
             "bad = [m for m in ('pybullet', 'rclpy') if m in sys.modules]; "
             "sys.exit(1 if bad else 0)")
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0

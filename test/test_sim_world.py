@@ -12,14 +12,15 @@ import pytest
 from scipy.optimize import brentq
 
 from sim_bridge.config import SimConfig
+from sim_bridge.rover import sim_rover
 from sim_bridge.state import SimState
-from sim_bridge.urdf import default_urdf_path, rover_urdf
 from sim_bridge.world import SimWorld
-from slipctl.core.rover.preset import load_rover
 from slipctl.core.terramechanics.wheel import WheelSoilModel
 from slipctl.core.validation import ParameterError
+from slipctl.paths import config_dir
+from test.support import eldorado_closed_form as kin
 
-ROVER = load_rover()
+ROVER = sim_rover("")                      # the simulator's default rover, El-Dorado II
 RS = ROVER.wheel.r_s
 OMEGA = 2.0  # rad/s, wheel speed of the driving tests (u = r_s*omega = 0.194 m/s)
 
@@ -44,31 +45,31 @@ def flat_run() -> tuple[SimState, SimState]:
     return a, b
 
 
-def test_committed_urdf_matches_the_preset() -> None:
-    text = rover_urdf(ROVER)
-    assert default_urdf_path().read_text() == text, "run: python -m sim_bridge.urdf"
-    root = ET.fromstring(text)
+def test_the_committed_urdf_is_el_dorado_ii() -> None:
+    # config/rovers/eldorado2.urdf is the source of El-Dorado II (its generator went
+    # with the rover preset, issue 27); test_rover_file checks its geometry
+    root = ET.fromstring((config_dir() / "rovers" / "eldorado2.urdf").read_text())
     joints = {j.get("name"): j.get("type") for j in root.iter("joint")}
-    assert joints == {**dict.fromkeys(ROVER.rocker_joints, "revolute"),
-                      **dict.fromkeys(ROVER.steering_joints, "revolute"),
-                      **dict.fromkeys(ROVER.wheel_joints, "continuous")}
+    assert joints == {**dict.fromkeys(kin.ROCKER_JOINTS, "revolute"),
+                      **dict.fromkeys(kin.STEERING_JOINTS, "revolute"),
+                      **dict.fromkeys(kin.WHEEL_JOINTS, "continuous")}
     mass = sum(float(m.get("value", "0")) for m in root.iter("mass"))
-    assert mass == pytest.approx(ROVER.total_mass)  # 40 kg
+    assert mass == pytest.approx(kin.MASS)  # 24 + 2 x 2 + 4 x 1 + 4 x 2 = 40 kg
+    assert ROVER.mass == pytest.approx(kin.MASS)
     # 30 lugs per wheel
     wheel = next(lk for lk in root.iter("link") if lk.get("name") == "wheel_1")
     assert sum(1 for v in wheel.iter("visual") if v.find("geometry/box") is not None) == 30
 
 
-def test_joints_are_found_by_name_and_wheels_sit_where_the_preset_says() -> None:
+def test_joints_are_found_by_name_and_wheels_sit_where_the_urdf_says() -> None:
     with SimWorld(SimConfig()) as w:
         s = w.state()
-        assert s.joint_names == (*ROVER.rocker_joints, *ROVER.steering_joints,
-                                 *ROVER.wheel_joints)
+        assert s.joint_names == (*kin.ROCKER_JOINTS, *kin.STEERING_JOINTS, *kin.WHEEL_JOINTS)
         # wheel centres at base_link + (+-l, +-d, -h), order 1 FL, 2 RL, 3 RR, 4 FR
         c = w.client_id
         centres = np.array([pb.getLinkState(w.body_id, w.joint_index(n),
                                             physicsClientId=c)[4] for n in ROVER.wheel_joints])
-        np.testing.assert_allclose(centres - s.position, ROVER.geometry.wheel_offsets(),
+        np.testing.assert_allclose(centres - s.position, kin.OFFSETS,
                                    atol=1e-9)
         with pytest.raises(KeyError, match="no joint 'nope'"):
             s.joint("nope")
@@ -220,5 +221,5 @@ def test_rigid_mode_runs_the_same_multibody_on_bare_contact() -> None:
     with SimWorld(SimConfig(contact="rigid")) as w:
         w.step(200)
         s = w.state()
-    assert float(s.position[2]) == pytest.approx(ROVER.wheel.r + ROVER.geometry.h, abs=0.01)
+    assert float(s.position[2]) == pytest.approx(ROVER.wheel.r + kin.H, abs=0.01)
     np.testing.assert_array_equal(s.wheels.terramechanics, 0.0)

@@ -193,23 +193,30 @@ def test_plain_progress_lines_have_an_eta() -> None:
     assert lines[2].startswith("[2/3] flat_M2: error")
 
 
-def test_soil_config_swaps_the_rovers_soil_for_one_run() -> None:
-    import os
-
-    from slipctl.core.rover.preset import load_rover
+def test_a_run_on_another_soil_simulates_a_copy_of_the_default_rover() -> None:
+    from slipctl.core.rover.rover_file import default_rover, load_rover_file
     from slipctl.core.validation import ParameterError
-    from slipctl.experiments.engine.soil import soil_config
+    from slipctl.experiments.engine.graph_params import graph_parameters
+    from slipctl.experiments.engine.soil import run_config
 
-    before = load_rover().soil
-    with soil_config("dry_sand_ding2015") as folder:
-        assert os.environ["SLIPCTL_CONFIG_DIR"] == str(folder)
-        assert load_rover().soil.name.lower() == "dry_sand_ding2015"
-        assert (folder / "controller.yaml").read_text() == (
-            config_dir() / "controller.yaml").read_text()
-    assert "SLIPCTL_CONFIG_DIR" not in os.environ or os.environ["SLIPCTL_CONFIG_DIR"] != str(
-        folder)
-    assert load_rover().soil == before
-    with pytest.raises(ParameterError, match="unknown soil 'mud'"), soil_config("mud"):
+    spec = RunSpec(terrain="flat", method="M2", soil="dry_sand_ding2015")
+    with run_config(spec.soil, None) as (folder, rover):
+        assert folder == config_dir() and rover is not None
+        copy = load_rover_file(rover)
+        # El-Dorado II's rover file with the run's soil, nothing else changed
+        assert copy.soil.name.lower() == "dry_sand_ding2015"
+        assert copy.urdf_path == default_rover().urdf_path
+        assert copy.wheel_joints == default_rover().wheel_joints
+        assert copy.mass == pytest.approx(default_rover().mass)
+        params = graph_parameters(spec, folder, rover)
+        # the simulator plays the copy; the controller nodes keep their default rover
+        assert params["sim_bridge"]["rover"] == rover
+        assert "rover" not in params["inverse_kinematics"]
+    assert not Path(rover).exists()
+    assert default_rover().soil.name == "lunar_regolith_sim_ishigami2007_fig7cal"
+    with run_config(None, None) as (_, rover):
+        assert rover is None                # the default rover on its own soil
+    with pytest.raises(ParameterError, match="unknown soil 'mud'"), run_config("mud", None):
         pass
 
 

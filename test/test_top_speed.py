@@ -13,8 +13,7 @@ from rclpy.parameter import Parameter
 
 from slipctl.cli.main import main as cli
 from slipctl.core.rover.limits import DEFAULT_WHEEL_VELOCITY
-from slipctl.core.rover.preset import load_rover
-from slipctl.core.rover.rover_file import load_rover_file
+from slipctl.core.rover.rover_file import default_rover, load_rover_file
 from slipctl.core.rover.top_speed import SpeedError, top_speed, unreachable
 from slipctl.experiments.engine.rover import refuse_unreachable
 from slipctl.experiments.engine.runner import RunError, run_closed_loop
@@ -45,8 +44,8 @@ def test_top_speed_is_the_wheel_limit_times_r_s(slow: Path) -> None:
     assert (omega, r_s) == (1.0, pytest.approx(0.1075)) and top == pytest.approx(TOP)
     assert unreachable([0.1], load_rover_file(slow)) is None
     # El-Dorado II: 3 rad/s x r_s 0.097 m = 0.291 m/s, above the experiments' 0.2 m/s
-    rv = load_rover()
-    assert top_speed(rv)[0] == pytest.approx(rv.omega_max * rv.wheel.r_s)
+    rv = default_rover()
+    assert top_speed(rv) == pytest.approx((3.0 * 0.097, 3.0, 0.097))
     assert unreachable([0.2], rv) is None and unreachable([0.3], rv) is not None
 
 

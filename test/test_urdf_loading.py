@@ -29,8 +29,7 @@ from slipctl.core.rover.limits import (
     DEFAULT_WHEEL_EFFORT,
     DEFAULT_WHEEL_VELOCITY,
 )
-from slipctl.core.rover.preset import load_rover
-from slipctl.core.rover.rover_file import load_rover_file, rover_from_urdf_text
+from slipctl.core.rover.rover_file import default_rover, load_rover_file, rover_from_urdf_text
 from slipctl.core.rover.urdf_model import parse_urdf
 from slipctl.paths import config_dir
 from test.urdf_builders import (
@@ -117,7 +116,9 @@ def test_a_large_violation_is_refused_naming_the_link(
 # ------------------------------------------------------------------ item 3: limits
 
 def test_the_limit_defaults_are_the_controllers() -> None:
-    rv = load_rover()                      # El-Dorado II: config/eldorado2.yaml
+    # El-Dorado II's URDF limits (config/rovers/eldorado2.urdf), the controller's params
+    # file and the defaults of a URDF without limits agree
+    rv = sim_rover_from_model(default_rover())
     mux = yaml.safe_load((config_dir() / "controller.yaml").read_text())[
         "wheel_command_mux"]["ros__parameters"]
     assert DEFAULT_WHEEL_VELOCITY == rv.omega_max == mux["omega_max"]

@@ -96,7 +96,7 @@ def add_rover_option(p: argparse.ArgumentParser) -> None:
                    help="rover file (docs/rovers.md) or the name of a shipped one of "
                         "config/rovers/ (eldorado2, rocker_bogie6, skid4); the sim bridge "
                         "and the controller nodes drive that rover, with its own limits "
-                        "(default: El-Dorado II's preset, config/eldorado2.yaml)")
+                        "(default: El-Dorado II, config/rovers/eldorado2.yaml)")
 
 
 def rover_from(args: argparse.Namespace) -> str | None:

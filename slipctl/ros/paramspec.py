@@ -80,7 +80,7 @@ class ParamSpec:
         """The parameter mirroring a :func:`~slipctl.core.validation.bounded` field.
 
         Default, interval and description come from the field (``default`` overrides
-        the default, e.g. from a rover preset); ``name`` defaults to the field name.
+        the default, e.g. from the rover model); ``name`` defaults to the field name.
         """
         b = field_bound(dataclass_type, field_name)
         value = field_default(dataclass_type, field_name) if default is None else default

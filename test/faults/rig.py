@@ -36,19 +36,25 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.driven import steering_limits
+from slipctl.core.rover.rover_file import default_rover
+from slipctl.core.rover.top_speed import wheel_speed_limit
 from slipctl.nodes.controller import CONTROLLER_NODES
 from slipctl.ros import topics
 from slipctl.ros.convert import command_tag, time_from_ns
 from slipctl.ros.entry import make_executor
 from slipctl.ros.freshness import clock_qos
 
-ROVER = load_rover()
+ROVER = default_rover()
 R_S = ROVER.wheel.r_s
+#: El-Dorado II's wheel speed limit [rad/s] (its URDF's, the mux's omega_max).
+OMEGA_MAX = wheel_speed_limit(ROVER)
+#: El-Dorado II's steering limit [rad] (its URDF's steering travel).
+STEERING_LIMIT = min(steering_limits(ROVER))
 #: The rover's joints in the driver's own order, with two the controller never uses.
 DRIVER_WHEELS = [ROVER.wheel_joints[i] for i in (2, 0, 3, 1)]
 DRIVER_OTHERS = [*reversed(ROVER.steering_joints), "mast_pan_joint",
-                 *ROVER.rocker_joints, "arm_joint"]
+                 *ROVER.roles.passive_joints, "arm_joint"]
 
 Tamper = Callable[[Any], Any | None]
 #: Proportional gain of the rig's compensator (k_d = 0).
@@ -284,7 +290,7 @@ def cls_name(cls: type) -> str:
             "WheelCommandMuxNode": "wheel_command_mux"}[cls.__name__]
 
 
-def assert_commands_safe(cmds: list[Received], omega_max: float = ROVER.omega_max) -> None:
+def assert_commands_safe(cmds: list[Received], omega_max: float = OMEGA_MAX) -> None:
     """Every command has 4 finite entries within the wheel speed limit."""
     for c in cmds:
         assert len(c.data) == 4, c

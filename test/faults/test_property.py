@@ -19,10 +19,10 @@ from slipctl.nodes.controller import CONTROLLER_NODES
 from slipctl.ros import topics
 from slipctl.ros.convert import time_from_ns
 from slipctl.ros.entry import make_executor
-from test.faults.rig import ROVER
+from test.faults.rig import OMEGA_MAX, ROVER, STEERING_LIMIT
 from test.rosutil import Collector, ros_context, spin_for, spin_until
 
-JOINTS = [*ROVER.wheel_joints, *ROVER.steering_joints, *ROVER.rocker_joints, "other_joint"]
+JOINTS = [*ROVER.wheel_joints, *ROVER.steering_joints, *ROVER.roles.passive_joints, "other_joint"]
 #: Any float, with the edge values weighted in; and a plausible one.
 ANY = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
                 st.sampled_from([0.0, -0.0, 1e300, -1e300, 1e-300, math.nan, math.inf]))
@@ -152,8 +152,8 @@ def test_random_input_never_crashes_nor_commands_unsafely() -> None:
     assert wheels.msgs, "the controller answered nothing"
     for m in wheels.msgs:
         assert len(m.data) == 4
-        assert all(math.isfinite(v) and abs(v) <= ROVER.omega_max + 1e-9 for v in m.data), m
+        assert all(math.isfinite(v) and abs(v) <= OMEGA_MAX + 1e-9 for v in m.data), m
     for m in steer.msgs:
         assert len(m.data) == 4
-        assert all(math.isfinite(v) and abs(v) <= ROVER.steering_limit + 1e-9
+        assert all(math.isfinite(v) and abs(v) <= STEERING_LIMIT + 1e-9
                    for v in m.data), m

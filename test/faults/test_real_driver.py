@@ -75,7 +75,7 @@ def test_rocker_rates_are_optional(ctx: Context, rates: str) -> None:
 
 def test_a_missing_joint_is_named_and_the_wheels_stay_stopped(
         ctx: Context, capfd: pytest.CaptureFixture[str]) -> None:
-    gone = ROVER.rocker_joints[1]
+    gone = ROVER.roles.passive_joints[1]
 
     def drop_rocker(msg: JointState) -> JointState:
         keep = [i for i, n in enumerate(msg.name) if n != gone]

@@ -27,7 +27,7 @@ from rclpy.executors import Executor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.rover_file import default_rover
 from slipctl.ros import topics
 from slipctl.ros.convert import time_from_ns
 from test.rosutil import make_executor, ros_context, spin_for, spin_until
@@ -54,11 +54,11 @@ class Traffic:
     """Odometry, joint states and /cmd_vel at 200 Hz, stamped with the steady clock."""
 
     def __init__(self, node: Node) -> None:
-        rover = load_rover()
+        rover = default_rover()
         self._odom = node.create_publisher(Odometry, topics.ODOM, 10)
         self._joints = node.create_publisher(JointState, topics.JOINT_STATES, 10)
         self._cmd = node.create_publisher(Twist, topics.CMD_VEL, 10)
-        self._names = [*rover.wheel_joints, *rover.steering_joints, *rover.rocker_joints]
+        self._names = [*rover.wheel_joints, *rover.steering_joints, *rover.roles.passive_joints]
         self._clock = node.get_clock()
         node.create_timer(0.005, self._tick)
 

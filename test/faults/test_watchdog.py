@@ -10,10 +10,11 @@ from collections.abc import Iterator
 import pytest
 from rclpy.context import Context
 
+from slipctl.core.rover.limits import DEFAULT_WHEEL_ACCELERATION
 from slipctl.ros.convert import WATCHDOG
 from slipctl.ros.freshness import CLOCK_LEASE
 from slipctl.ros.timeouts import INPUT_TIMEOUT
-from test.faults.rig import ROVER, Received, assert_commands_safe, controller
+from test.faults.rig import Received, assert_commands_safe, controller
 from test.rosutil import ros_context
 
 # closed loop: the controller and the stand-in driver, seconds of wall time each
@@ -76,7 +77,7 @@ def test_a_frozen_clock_stops_the_wheels_although_sensors_keep_coming(ctx: Conte
 
 
 def test_a_clock_that_jumps_back_stops_and_restarts_the_ramp(ctx: Context) -> None:
-    alpha = ROVER.alpha_max
+    alpha = DEFAULT_WHEEL_ACCELERATION        # the mux's alpha_max (config/controller.yaml)
     with controller(ctx, sim_time=True) as rig:
         rig.spin(3.0)
         held = rig.rover.commands[-1].data[0]

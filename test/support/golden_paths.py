@@ -108,12 +108,12 @@ def preset_path(s: dict[str, np.ndarray]) -> dict[str, np.ndarray]:  # pragma: n
     """The old four-wheel path's outputs (its modules exist only up to the commit that
     froze the data)."""
     from slipctl.core.kinematics.inverse import command_targets  # type: ignore[import-not-found]
+    from slipctl.core.rover.preset import load_rover  # type: ignore[import-not-found]
 
     from slipctl.core.control.slip_estimation import (  # type: ignore[attr-defined]
         SlipEstimator,
         SlipEstimatorParams,
     )
-    from slipctl.core.rover.preset import load_rover  # type: ignore[import-not-found]
 
     rover = load_rover()
     geom = rover.geometry

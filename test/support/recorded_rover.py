@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.rover_file import default_rover
 from test.support.jitter import recorded_times
 
-ROVER = load_rover()
+ROVER = default_rover()
 SLIPS = np.array([0.05, 0.12, 0.08, 0.20])
 GEAR = 25.0
 T0 = 1_650_000_000.0            # epoch of the recording [s]
@@ -78,11 +78,11 @@ def write_recorded_bag(folder: Path, seed: int = 5) -> dict[str, int]:
         grid = np.arange(0.0, DURATION, 0.02)
         te = np.sort(np.clip(grid + rng.uniform(-0.002, 0.002, grid.size), 0.0, DURATION))
         st = _at(tr, te)
-        y = ROVER.geometry.wheel_offsets()[:, 1]
+        y = ROVER.positions[:, 1]
         v_lon = st["v"][:, None] - st["wz"][:, None] * y[None, :]
         omega = v_lon / (ROVER.wheel.r_s * (1.0 - SLIPS[None, :]))
         rpm = omega * 60.0 / (2 * math.pi) * GEAR + rng.normal(0.0, 0.3, omega.shape)
-        names = [*ROVER.wheel_joints, *ROVER.steering_joints, *ROVER.rocker_joints]
+        names = [*ROVER.wheel_joints, *ROVER.steering_joints, *ROVER.roles.passive_joints]
         for stamp, row in zip(te, rpm, strict=True):
             m = T["sensor_msgs/msg/JointState"](
                 header=header(T0 + stamp, ""), name=names, position=np.zeros(10),

@@ -255,15 +255,17 @@ def command_vector(values: ArrayLike, n: int, what: str,
 
 
 def _limit(doc: str, hi: float) -> float:
-    # a bounded field without a default: the rover preset is the one source of the value
+    # a bounded field without a default: the rover (its URDF, the mux's parameters) is
+    # the one source of the value
     return field(metadata={"bound": Bound(0.0, hi, True, False, doc)})
 
 
 @dataclass(frozen=True)
 class RateLimits:
     """Wheel command limits: ``|omega| <= omega_max`` [rad/s], ``|d omega/dt| <= alpha_max``
-    [rad/s^2].  No defaults: the values are the rover's (``RoverParams.omega_max``,
-    ``alpha_max`` of its preset)."""
+    [rad/s^2].  No defaults: the values are the rover's (its wheel joints' velocity
+    limit, :func:`slipctl.core.rover.top_speed.wheel_speed_limit`) and the mux's
+    (``alpha_max``, :data:`slipctl.core.rover.limits.DEFAULT_WHEEL_ACCELERATION`)."""
 
     omega_max: float = _limit("wheel speed limit [rad/s]", 100.0)
     alpha_max: float = _limit("wheel acceleration limit [rad/s^2]", 1.0e4)

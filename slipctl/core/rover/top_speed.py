@@ -20,7 +20,6 @@ import math
 from collections.abc import Iterable
 
 from slipctl.core.errors import DomainError
-from slipctl.core.rover.preset import RoverParams
 from slipctl.core.rover.rover_file import RoverModel
 
 
@@ -35,16 +34,14 @@ def wheel_speed_limit(model: RoverModel) -> float:
     return min(speeds) if speeds else math.inf
 
 
-def top_speed(rover: RoverModel | RoverParams) -> tuple[float, float, float]:
-    """(top speed [m/s], wheel velocity limit [rad/s], r_s [m]) of a rover file's model
-    or a rover preset (El-Dorado II's: its ``omega_max``)."""
-    omega = (float(rover.omega_max) if isinstance(rover, RoverParams)
-             else wheel_speed_limit(rover))
+def top_speed(rover: RoverModel) -> tuple[float, float, float]:
+    """(top speed [m/s], wheel velocity limit [rad/s], r_s [m]) of a rover model."""
+    omega = wheel_speed_limit(rover)
     r_s = float(rover.wheel.r_s)
     return omega * r_s, omega, r_s
 
 
-def unreachable(speeds: Iterable[float], rover: RoverModel | RoverParams,
+def unreachable(speeds: Iterable[float], rover: RoverModel,
                 what: str = "v_d") -> str | None:
     """None when every speed [m/s] is within the rover's top speed, else the line that
     says which is not: ``v_d 0.2 m/s is above this rover's top speed 0.071 m/s (...)``."""

@@ -1,7 +1,7 @@
 """The URDFs of the shipped rovers of config/rovers/, written from their dimensions.
 
-Two rovers besides El-Dorado II (whose URDF is ``sim_bridge/urdf.py``'s, copied to
-``config/rovers/eldorado2.urdf``):
+Two rovers besides El-Dorado II (whose committed ``config/rovers/eldorado2.urdf`` is its
+own source: its generator went with the rover preset, issue 27):
 
 * :func:`rocker_bogie_urdf`: a 6-wheel rocker-bogie of the JPL Open Source Rover
   class, four steered corners, rocker and bogie joints passive (effort 0);

@@ -99,7 +99,8 @@ def run_layer(spec: RunSpec, rover_file: str | None = None) -> NodeParams:
     """The parameters that say what ``spec`` is (layer 3).
 
     ``rover_file``: the rover file the nodes read (default: the one ``spec.rover``
-    names, as an absolute path; a run on another soil passes its copy).
+    names, as an absolute path, none for the default rover; a run on another soil
+    passes its copy, :func:`slipctl.experiments.engine.soil.run_config`).
     """
     out: NodeParams = {
         "sim_bridge": {"terrain": spec.terrain,
@@ -113,6 +114,11 @@ def run_layer(spec: RunSpec, rover_file: str | None = None) -> NodeParams:
                                 "path_length": float(spec.x_end - spec.start_x + 1.0)}
     if spec.rover is not None:
         _rover_layer(out, spec, rover_file)
+    elif rover_file is not None:
+        # the default rover on another soil (slipctl.experiments.engine.soil): the
+        # simulator plays the copy naming it; the controller nodes, which read no soil,
+        # keep their default rover (the same URDF)
+        out["sim_bridge"]["rover"] = rover_file
     return out
 
 

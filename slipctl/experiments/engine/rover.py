@@ -2,8 +2,9 @@
 
 A run's ``rover`` is a rover file (docs/rovers.md) or the name of a shipped one of
 config/rovers/ (resolved by :func:`slipctl.core.rover.locate.rover_file_path`); None
-is El-Dorado II's preset (config/eldorado2.yaml), the rover of every run before rover
-files, whose results stay as they were.  The graph's nodes get the file's absolute
+is the default rover, El-Dorado II (config/rovers/eldorado2.yaml, the nodes' own
+default: no ``rover`` parameter is set), the rover of every run before rover files,
+whose results stay as they were.  The graph's nodes get the file's absolute
 path as their ``rover`` parameter (:mod:`slipctl.experiments.engine.graph_params`);
 the metrics read the run's bag with the file's description, so the wheels of the bag
 are the rover's (:func:`bag_inputs`).
@@ -17,6 +18,7 @@ from pathlib import Path
 
 from slipctl.bag.analysis.signals import BagInputs
 from slipctl.core.offline.description import RoverDescription
+from slipctl.core.offline.urdf_wheels import default_description
 from slipctl.core.offline.urdf_wheels import rover_description as description_of
 from slipctl.core.rover.locate import rover_file_path
 from slipctl.core.rover.rover_file import RoverModel, load_rover_file
@@ -49,15 +51,17 @@ def rover_model(rover: str) -> RoverModel:
     return _model(path, stamp)
 
 
-def rover_description(rover: str | None) -> RoverDescription | None:
-    """The bag tools' description of the run's rover (None: the default preset's)."""
-    return None if rover is None else description_of(rover_model(rover))
+def rover_description(rover: str | None) -> RoverDescription:
+    """The bag tools' description of the run's rover (None: the default rover's,
+    El-Dorado II)."""
+    return default_description() if rover is None else description_of(rover_model(rover))
 
 
-def bag_inputs(rover: str | None) -> BagInputs | None:
-    """How to read the bag of a run of ``rover`` (None: the defaults, El-Dorado II)."""
-    desc = rover_description(rover)
-    return None if desc is None else BagInputs(description=desc)
+def bag_inputs(rover: str | None) -> BagInputs:
+    """How to read the bag of a run of ``rover`` (None: El-Dorado II): with the run's
+    rover description, whatever /robot_description the bag holds (a run on another soil
+    plays a copy of the rover file, whose URDF has no shearing radius)."""
+    return BagInputs(description=rover_description(rover))
 
 
 def rover_limits(rover: str) -> dict[str, float]:
@@ -97,8 +101,9 @@ def rover_argument(text: str) -> str:
 def refuse_unreachable(runs: Iterable[tuple[float, str | None]]) -> None:
     """Raise SpeedError (one line, ending ``use --v-d``) when a run's v_d [m/s] is above
     its rover's top speed (:mod:`slipctl.core.rover.top_speed`); ``runs``: (v_d, rover)
-    pairs, rover None for El-Dorado II's preset.  Called before any run starts."""
-    from slipctl.core.rover.preset import load_rover
+    pairs, rover None for the default rover (El-Dorado II).  Called before any run
+    starts."""
+    from slipctl.core.rover.rover_file import default_rover
     from slipctl.core.rover.top_speed import SpeedError, unreachable
 
     by_rover: dict[str | None, set[float]] = {}
@@ -106,6 +111,6 @@ def refuse_unreachable(runs: Iterable[tuple[float, str | None]]) -> None:
         by_rover.setdefault(rover, set()).add(float(v_d))
     for rover, speeds in by_rover.items():
         problem = unreachable(sorted(speeds, reverse=True),
-                              load_rover() if rover is None else rover_model(rover))
+                              default_rover() if rover is None else rover_model(rover))
         if problem is not None:
             raise SpeedError(f"{problem}; use --v-d")

@@ -1,19 +1,15 @@
-"""A run on another soil: the config folder the run's nodes see, with that soil in it.
+"""A run on another soil: a copy of the rover file naming that soil.
 
-The simulated rover takes its soil from ``config/eldorado2.yaml`` (``rover.soil``).
-A run with ``soil`` set builds its graph while ``SLIPCTL_CONFIG_DIR`` points at a
-temporary folder that links every file of the config folder except
-``eldorado2.yaml``, which is a copy naming the run's soil.  Nothing in the checkout
-changes; the variable is restored afterwards.
-
-A run of a rover file (``RunSpec.rover``) takes its soil from that file instead:
-:func:`run_config` then writes a copy of the rover file naming the run's soil (its
-URDF by absolute path) into a temporary folder and gives the nodes that copy.
+The simulated rover takes its soil from its rover file (``rover.soil``; El-Dorado II's
+is config/rovers/eldorado2.yaml, the default rover).  A run with ``soil`` set writes
+a copy of the rover file naming the run's soil (its URDF by absolute path) into a
+temporary folder and gives the simulator that copy (:func:`run_config`); nothing in
+the checkout changes.  Only the simulator reads the soil: the controller nodes keep
+the run's rover (:mod:`slipctl.experiments.engine.graph_params`).
 """
 
 from __future__ import annotations
 
-import os
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -21,6 +17,7 @@ from pathlib import Path
 
 import yaml
 
+from slipctl.core.rover.locate import default_rover_path
 from slipctl.core.rover.params import soil_preset
 from slipctl.paths import config_dir
 
@@ -28,62 +25,27 @@ from slipctl.paths import config_dir
 #: config files are read at every run's start), else PyYAML's own.
 _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
-ROVER_FILE = "eldorado2.yaml"
-ENV = "SLIPCTL_CONFIG_DIR"
-
-
-@contextmanager
-def soil_config(soil: str | None) -> Iterator[Path]:
-    """The config folder of a run on ``soil`` (None: the normal one, unchanged).
-
-    Raises ParameterError for a soil that config/soils.yaml does not know.
-    """
-    source = config_dir()
-    if soil is None:
-        yield source
-        return
-    soil_preset(soil)                       # refuses an unknown soil, naming the known
-    data = yaml.load((source / ROVER_FILE).read_text(), Loader=_YAML_LOADER)
-    data["rover"]["soil"] = soil
-    old = os.environ.get(ENV)
-    with tempfile.TemporaryDirectory(prefix="slipctl-config-") as tmp:
-        folder = Path(tmp)
-        for f in source.iterdir():
-            if f.name != ROVER_FILE:
-                (folder / f.name).symlink_to(f.resolve())
-        (folder / ROVER_FILE).write_text(
-            f"# {ROVER_FILE} of {source} with soil {soil} (slipctl experiment run)\n"
-            + yaml.safe_dump(data, sort_keys=False))
-        os.environ[ENV] = str(folder)
-        try:
-            yield folder
-        finally:
-            if old is None:
-                os.environ.pop(ENV, None)
-            else:
-                os.environ[ENV] = old
-
 
 @contextmanager
 def run_config(soil: str | None, rover: str | None) -> Iterator[tuple[Path, str | None]]:
-    """The config folder and the rover file (absolute path; None: El-Dorado II's preset)
-    of a run on ``soil`` (None: the rover's own) with ``rover`` (a rover file or a
-    shipped rover's name, :mod:`slipctl.experiments.engine.rover`).
+    """The config folder and the rover file (absolute path) of a run on ``soil`` (None:
+    the rover's own) with ``rover`` (a rover file or a shipped rover's name,
+    :mod:`slipctl.experiments.engine.rover`; None: the default rover, El-Dorado II).
+
+    The rover file is None for the default rover on its own soil (the nodes' default),
+    the copy naming ``soil`` when one is given.
 
     Raises ParameterError for an unknown soil, RoverFileError for a bad rover file.
     """
     from slipctl.experiments.engine.rover import rover_model, rover_path
 
-    if rover is None:
-        with soil_config(soil) as folder:
-            yield folder, None
-        return
-    rover_model(rover)                      # refuses a bad rover file, naming it
-    path = rover_path(rover)
+    if rover is not None:
+        rover_model(rover)                  # refuses a bad rover file, naming it
     if soil is None:
-        yield config_dir(), str(path)
+        yield config_dir(), None if rover is None else str(rover_path(rover))
         return
-    soil_preset(soil)
+    soil_preset(soil)                       # refuses an unknown soil, naming the known
+    path = default_rover_path().resolve() if rover is None else rover_path(rover)
     data = yaml.load(path.read_text(), Loader=_YAML_LOADER)
     body = data["rover"]
     body["soil"] = soil

@@ -57,10 +57,10 @@ class RunSpec:
     start_x : start position [m]
     odom_noise : standard deviation of the odometry twist noise [m/s]
     soil : soil preset of config/soils.yaml the simulated rover drives on (None: the
-        rover's: config/eldorado2.yaml's, or the rover file's)
+        rover file's)
     rover : rover file (docs/rovers.md) the run simulates and controls, or the name of a
-        shipped one of config/rovers/ (``rocker_bogie6``); None: El-Dorado II's preset
-        (config/eldorado2.yaml), as before rover files
+        shipped one of config/rovers/ (``rocker_bogie6``); None: the default rover,
+        El-Dorado II (config/rovers/eldorado2.yaml), as before rover files
     overrides : ROS parameters of the graph's nodes as ``("node_name.parameter", value)``
         pairs, sorted, e.g. ``(("velocity_compensator.kd", 0.0),)``; they win over the
         params files

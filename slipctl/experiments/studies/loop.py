@@ -37,14 +37,17 @@ def plant_step(v_d: float = 0.2, step: float = 0.005, t_step: float = 4.0,
     """The measured unit step response ``y[n]`` [-] of body speed to ``v_c``, n >= 0."""
     from sim_bridge.config import SimConfig
     from sim_bridge.world import SimWorld
-    from slipctl.core.rover.preset import load_rover
+    from slipctl.core.rover.limits import DEFAULT_WHEEL_ACCELERATION
+    from slipctl.core.rover.rover_file import default_rover
+    from slipctl.core.rover.top_speed import wheel_speed_limit
 
-    rover = load_rover()
+    # the mux's limits, as config/controller.yaml sets them: El-Dorado II's wheel
+    # velocity limit (its URDF's, 3 rad/s) and the mux's acceleration limit (10 rad/s^2)
+    limits = RateLimits(omega_max=wheel_speed_limit(default_rover()),
+                        alpha_max=DEFAULT_WHEEL_ACCELERATION)
 
     def drive(with_step: bool) -> np.ndarray:
-        # the mux's limits: the rover preset's (as config/controller.yaml sets them)
-        limiter = RateLimiter(RateLimits(omega_max=rover.omega_max,
-                                         alpha_max=rover.alpha_max))
+        limiter = RateLimiter(limits)
         with SimWorld(SimConfig()) as w:
             r_s = w.rover.wheel.r_s
             periods_per_step = round(DT / w.dt)
@@ -136,7 +139,7 @@ class LoopReport:
 def loop_study(outputs: Outputs, tau_m: tuple[float, ...] = (0.2, 0.3, 0.4, 0.5, 0.7)
                ) -> LoopReport:
     """Measure the plant, analyse the loops, write the plot and the report."""
-    from slipctl.core.rover.preset import load_rover
+    from slipctl.core.rover.rover_file import default_rover
 
     step = plant_step()
     h = np.diff(np.concatenate([[0.0], step]))
@@ -151,7 +154,7 @@ def loop_study(outputs: Outputs, tau_m: tuple[float, ...] = (0.2, 0.3, 0.4, 0.5,
         K = frequency_response(controller_impulse(p))
         rows.append((name, margins(K * P, K, theta)))
         curves[name] = K * P
-    rep = LoopReport(step, rows, load_rover().wheel.r_s)
+    rep = LoopReport(step, rows, default_rover().wheel.r_s)
     rep.plot = _plot(rep, theta, P, curves, outputs.path("loop_analysis.png"))
     outputs.report("loop", "loop-analysis", loop_markdown(rep), (rep.plot,))
     return rep

@@ -359,22 +359,18 @@ def statements(lvls: Sequence[Level], slip_limit: float, v_d: float, omega_max: 
 
 def analyse(runs: Sequence[RunResult], wall_time: float = 0.0) -> SeverityReport:
     """Conditions, levels and the plain statements of the study's runs."""
-    from slipctl.core.rover.preset import load_rover
+    from slipctl.core.rover.rover_file import default_rover
     from slipctl.core.terramechanics.slip import slip_ratio
+    from slipctl.experiments.engine.rover import rover_model
 
     probe = runs[0].spec if runs else RunSpec(terrain="flat", method="M3")
     v_d = probe.v_d
     params = graph_parameters(replace(probe, method="M3"))
     pid = params["velocity_compensator"]
     gains = (float(pid["kp"]), float(pid.get("ki", 0.0)))
-    if probe.rover is None:
-        rover = load_rover()
-        omega_max, r_s = rover.omega_max, rover.wheel.r_s
-    else:                                   # the run's rover: its limit, its wheels
-        from slipctl.experiments.engine.rover import rover_model
-
-        omega_max = float(params["wheel_command_mux"]["omega_max"])
-        r_s = rover_model(probe.rover).wheel.r_s
+    # the run's rover (None: El-Dorado II): its mux's wheel speed limit, its wheels
+    omega_max = float(params["wheel_command_mux"]["omega_max"])
+    r_s = (default_rover() if probe.rover is None else rover_model(probe.rover)).wheel.r_s
     # the slip at which M3 needs omega_max to hold v_d (Eq. 3)
     slip_limit = float(slip_ratio(v_d, omega_max, r_s))
     conds = conditions(runs)
