@@ -1,1 +1,2 @@
-"""The rover model: validated parameter dataclasses, presets and the El-Dorado II preset."""
+"""The rover model: the rover file (one frozen model from a URDF), its wheel and soil
+parameter records and their presets; El-Dorado II is the default rover file."""

@@ -7,7 +7,7 @@ controller need, with one warning per kind of default (every consumer, the simul
 the controller nodes and ``rover check``, then sees the same values):
 
 * a wheel without a positive velocity limit: :data:`DEFAULT_WHEEL_VELOCITY`, the
-  controller's ``omega_max`` default (config/controller.yaml, El-Dorado II's preset);
+  controller's ``omega_max`` default (config/controller.yaml, El-Dorado II's URDF);
 * a wheel without a positive effort limit: :data:`DEFAULT_WHEEL_EFFORT`, El-Dorado II's
   wheel torque ``t_max`` (the effort limit of config/rovers/eldorado2.urdf);
 * a steering joint without a travel (no ``lower`` or ``upper``, or both 0, as a
