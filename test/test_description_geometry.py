@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -53,6 +54,15 @@ def test_same_joint_names_other_geometry_is_another_rover() -> None:
     assert again.drives_like(eldorado)          # the same URDF read bare: the same drive
 
 
+def driven_rover(node: Any) -> DrivenRover:
+    """The rover a controller node drives now (the estimator's tracker, the inverse
+    kinematics' solver, the mux's own)."""
+    for core in ("_tracker", "_solver"):
+        if hasattr(node, core):
+            return getattr(node, core).rover
+    return node._rover
+
+
 def test_nodes_drive_the_geometry_of_the_description(ctx: Context) -> None:
     nodes = [cls(context=ctx) for cls in (InverseKinematicsNode, SlipEstimatorNode,
                                           WheelCommandMuxNode)]
@@ -62,11 +72,11 @@ def test_nodes_drive_the_geometry_of_the_description(ctx: Context) -> None:
     pub = pub_node.create_publisher(String, "/robot_description", qos)
     ex = make_executor(ctx, *nodes, pub_node)
     try:
-        before = [n._rover if hasattr(n, "_rover") else n._driven for n in nodes]
+        before = [driven_rover(n) for n in nodes]
         pub.publish(String(data=_longer_eldorado()))
 
         def driven() -> list[DrivenRover]:
-            return [n._rover if hasattr(n, "_rover") else n._driven for n in nodes]
+            return [driven_rover(n) for n in nodes]
 
         assert spin_until(ex, lambda: all(a is not b for a, b in zip(driven(), before,
                                                                      strict=True)), 10.0)
@@ -79,7 +89,7 @@ def test_nodes_drive_the_geometry_of_the_description(ctx: Context) -> None:
                               normals="body")
             assert out.delta[0] == pytest.approx(-math.atan(L_OTHER / D), abs=1e-9)
         ik = nodes[0]
-        assert ik._rover.drives_like(DrivenRover.from_model(
+        assert ik._solver.rover.drives_like(DrivenRover.from_model(
             rover_from_urdf_text(_longer_eldorado())))
     finally:
         ex.shutdown()

@@ -126,10 +126,10 @@ def test_a_bad_pose_is_dropped_and_said(ctx: Context) -> None:
         m.pose.position.x, m.pose.position.y, m.pose.position.z = pos
         (m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z,
          m.pose.orientation.w) = q
-        est._on_pose(serialize_message(m))
+        est._on_motion(serialize_message(m))
     assert len(said) == 2 and "pose is not finite" in said[0]
-    assert "pose orientation" in said[1] and not est._pending
-    assert est._poses.counts["samples"] == 0
+    assert "pose orientation" in said[1] and not est._tracker.pending
+    assert est._intake.poses.counts["samples"] == 0
 
 
 # ------------------------------------------------------------- a recording, live and offline
@@ -167,7 +167,7 @@ def _live_slips(bag: Path, rate: float) -> tuple[np.ndarray, dict[str, int]]:
         while not player.done.is_set() and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.01)
         spin_for(ex, 0.5)
-        counts = dict(est._poses.counts)
+        counts = dict(est._intake.poses.counts)
         done = player.done.is_set()
         for n in (player, probe, est):
             n.destroy_node()
@@ -207,7 +207,7 @@ def test_an_integer_gear_ratio_on_the_command_line_is_taken(ctx: Context) -> Non
     parameter takes it as 25.0 instead of refusing the type."""
     est = SlipEstimatorNode(context=ctx, cli_args=[
         "--ros-args", "-p", "gear_ratio:=25", "-p", "wheel_speed_unit:=rpm"])
-    assert est._p["gear_ratio"] == 25.0 and isinstance(est._p["gear_ratio"], float)
+    assert est._params["gear_ratio"] == 25.0 and isinstance(est._params["gear_ratio"], float)
     # rpm through 25:1: 2 pi / 60 / 25 wheel rad/s per motor rpm
     assert est._speed_factor == pytest.approx(2 * math.pi / 60 / 25, rel=1e-12)
     assert est.get_parameter("gear_ratio").value == 25.0

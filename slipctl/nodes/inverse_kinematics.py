@@ -5,7 +5,7 @@ compensator stepped on) it computes each wheel's speed v_i [m/s] and each steere
 wheel's angle delta_di [rad] for v_c and for v_d (``/cmd_vel``) over the rover's chains
 (:meth:`slipctl.core.kinematics.general.ChainKinematics.command`), at that odometry
 sample (:class:`slipctl.core.inputs.odometry.OdometryHistory`) and its joint angles
-(:class:`slipctl.core.inputs.chain_joints.ChainJointReader`), and publishes
+(:class:`slipctl.core.control.wheel_targets.WheelTargetSolver`), and publishes
 ``~/wheel_targets``, marked not ok with the reason when it cannot (the mux then answers
 with a stop).  The rover: El-Dorado II, ``rover:=FILE`` or the driver's
 ``/robot_description`` (docs/rovers.md).  Fail-safe rules: docs/safety.md.
@@ -15,21 +15,18 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from slipctl.core.control import command_path
 from slipctl.core.control.modes import TargetSet
+from slipctl.core.control.wheel_targets import TargetRules, WheelTargetSolver
 from slipctl.core.errors import DomainError
-from slipctl.core.inputs.chain_joints import ChainJointReader, ChainState
 from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.inputs.odometry import OdometryHistory, OdometryIntake
-from slipctl.core.inputs.plausibility import check_components
-from slipctl.core.rover.driven import DrivenRover, steering_limits
+from slipctl.core.rover.driven import steering_limits
 from slipctl.core.rover.rover_file import default_rover
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
@@ -73,12 +70,12 @@ def param_specs() -> list[ParamSpec]:
 
 
 class InverseKinematicsNode(Node):
-    """Thin shell over :meth:`slipctl.core.kinematics.general.ChainKinematics.command`."""
+    """Thin shell over :class:`slipctl.core.control.wheel_targets.WheelTargetSolver`."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("inverse_kinematics", **kwargs)
-        self._p = declare_parameters(self, param_specs(), on_change=self._on_change)
-        self._limits = limits_from(self._p)
+        self._params = declare_parameters(self, param_specs(), on_change=self._on_change)
+        self._limits = limits_from(self._params)
         self._log = ProblemLog(self)
         self._intake = OdometryIntake(odometry, self._limits)
         ready_kernels(self)                 # not at the first message
@@ -97,27 +94,29 @@ class InverseKinematicsNode(Node):
                                  raw=True)
         # the slip angles only while they are used (one delivery a period less)
         self._beta_sub: Any = None
-        self._use(driven_rover_param("inverse_kinematics", str(self._p["rover"])))
-        if not self._p["rover"]:
-            self._description = DescriptionWatch(self, self._use, lambda: self._rover)
-        self._subscribe_beta(bool(self._p["compensate_slip_angle"]))
+        self._solver = WheelTargetSolver(
+            driven_rover_param("inverse_kinematics", str(self._params["rover"])),
+            self._rules(self._params), self._limits)
+        if not self._params["rover"]:
+            self._description = DescriptionWatch(self, self._solver.use_rover,
+                                                 lambda: self._solver.rover)
+        self._subscribe_beta(bool(self._params["compensate_slip_angle"]))
 
-    # ----------------------------------------------------------------- the rover
-    def _use(self, rover: DrivenRover) -> None:
-        """Drive ``rover`` from now on (any chain, Eq. 14-18)."""
-        self._rover = rover
-        self._chain = ChainJointReader.of(rover, float(self._p["sync_tolerance"]),
-                                          self._limits)
-        self._n_wheels, self._n_steering = rover.n_wheels, rover.n_steering
-        self._beta = np.zeros(rover.n_wheels)
-        self._last_delta = np.zeros(rover.n_steering)
+    # ----------------------------------------------------------------- parameters
+    @staticmethod
+    def _rules(params: dict[str, Any]) -> TargetRules:
+        """The solver's settings of the parameters ``params``."""
+        return TargetRules(steering_limit=float(params["steering_limit"]),
+                           max_odom_lag=float(params["max_odom_lag"]),
+                           sync_tolerance=float(params["sync_tolerance"]),
+                           compensate_slip_angle=bool(params["compensate_slip_angle"]))
 
     def _on_change(self, changed: dict[str, Any]) -> None:
-        new = {**self._p, **changed}
+        new = {**self._params, **changed}
         limits = limits_from(new)                      # raises before anything changes
-        self._p, self._limits = new, limits
+        self._params, self._limits = new, limits
         self._intake.limits = limits
-        self._chain = ChainJointReader.of(self._rover, float(new["sync_tolerance"]), limits)
+        self._solver.configure(self._rules(new), limits)
         self._subscribe_beta(bool(new["compensate_slip_angle"]))
 
     def _subscribe_beta(self, on: bool) -> None:
@@ -127,7 +126,6 @@ class InverseKinematicsNode(Node):
         elif not on and self._beta_sub is not None:
             self.destroy_subscription(self._beta_sub)
             self._beta_sub = None
-            self._beta = np.zeros(self._n_wheels)
 
     # ----------------------------------------------------------------- inputs
     def _on_cmd(self, msg: Twist | bytes) -> None:
@@ -155,12 +153,10 @@ class InverseKinematicsNode(Node):
 
     def _on_beta(self, msg: Float64MultiArray | bytes) -> None:
         try:
-            beta = vector(msg, self._n_wheels, "slip angles")
-            check_components("slip angles", beta, np.pi, "rad")
+            self._solver.set_slip_angles(vector(msg, self._solver.rover.n_wheels,
+                                                "slip angles"))
         except DomainError as exc:
             self._log.warn("beta", f"slip angles dropped: {exc}")
-            return
-        self._beta = beta
 
     def _on_compensated(self, msg: TwistStamped | bytes) -> None:
         try:
@@ -179,36 +175,18 @@ class InverseKinematicsNode(Node):
         targets, why = self._targets(stamp, v_c, yaw_c)
         if targets is None:
             self._log.warn(f"no-targets:{why.split(':')[0]}", f"no wheel targets: {why}")
-        self._pub.publish(targets_bytes(targets, stamp, n_wheels=self._n_wheels,
-                                        n_steering=self._n_steering))
+        rover = self._solver.rover
+        self._pub.publish(targets_bytes(targets, stamp, n_wheels=rover.n_wheels,
+                                        n_steering=rover.n_steering))
 
     def _targets(self, stamp: int, v_c: float, yaw_c: float) -> tuple[TargetSet | None, str]:
-        """Eq. 14-18 for v_d and v_c at the odometry sample of ``stamp`` [ns] (None: no
-        targets, and why)."""
-        p, rover = self._p, self._rover
-        odom = self._odom.at(stamp)
-        if odom is None:
-            return None, "no odometry sample at or before the command's stamp"
-        if (stamp - odom.stamp_ns) * 1e-9 > float(p["max_odom_lag"]):
-            return None, f"odometry stale: {(stamp - odom.stamp_ns) * 1e-9:.3f} s old"
-        state = self._chain.state(self._joints, odom.stamp)
-        if not isinstance(state, ChainState):
-            return None, state.text
-        v_d, yaw_d = ((0.0, 0.0) if self._nominal_rx.stale(float(p["input_timeout"]))
-                      else self._nominal)
-        kw: dict[str, Any] = dict(
-            w_body=odom.w_body, q_dot=state.q_dot,
-            beta=self._beta if p["compensate_slip_angle"] else None,
-            delta_fallback=self._last_delta, steering_limit=command_path.steering_limits(
-                float(p["steering_limit"]), rover.steering_limits))
-        k = rover.yaw_gain                        # a skid-steer's effective track
-        try:
-            nominal = rover.kinematics.command(odom.R, state.q, v_d, k * yaw_d, **kw)
-            compensated = rover.kinematics.command(odom.R, state.q, v_c, k * yaw_c, **kw)
-        except DomainError as exc:            # KinematicsError: e.g. the rover on its side
-            return None, f"kinematics: {exc}"
-        self._last_delta = compensated.delta
-        return TargetSet.of(nominal, compensated, v_d), ""
+        """The solver's targets for v_c and v_d (zero once /cmd_vel is stale) at the
+        command's odometry sample (None: no targets, and why)."""
+        nominal = ((0.0, 0.0) if self._nominal_rx.stale(float(self._params["input_timeout"]))
+                   else self._nominal)
+        got = self._solver.solve(stamp, (v_c, yaw_c), nominal, self._odom.at(stamp),
+                                 self._joints)
+        return (None, got) if isinstance(got, str) else (got, "")
 
 
 def main(args: list[str] | None = None) -> int:

@@ -15,15 +15,15 @@ publishing
 ``~/slip`` and ``~/slip_angle`` (std_msgs/Float64MultiArray, wheel-joint order).
 Pairing by stamp, never by arrival, makes the estimate independent of the order in
 which the streams arrive (live or replayed from a bag).  Fail-safe rules:
-docs/safety.md.  The pairing and the joint picks are
-:class:`slipctl.core.inputs.chain_joints.OdometryWait` and
-:class:`~slipctl.core.inputs.chain_joints.ChainJointReader`, the intake of the motion
-:class:`slipctl.core.inputs.odometry.OdometryIntake`.
+docs/safety.md.  The pairing, the joint picks, the restarts and the filter are
+:class:`slipctl.core.control.slip_tracking.SlipTracker`, the intake of the motion
+:class:`slipctl.core.inputs.odometry.OdometryIntake` (a pose stream:
+:class:`~slipctl.core.inputs.odometry.PoseIntake`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Iterable
 from typing import Any
 
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -32,20 +32,12 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from slipctl.core.control.slip_estimation import (
-    ChainSlipEstimator,
-    SlipEstimate,
-    SlipEstimatorParams,
-)
+from slipctl.core.control.slip_estimation import SlipEstimate, SlipEstimatorParams
+from slipctl.core.control.slip_tracking import SlipTracker, SlipTracking
 from slipctl.core.errors import DomainError, Problem
-from slipctl.core.inputs.chain_joints import ChainJointReader, ChainState, OdometryWait
-from slipctl.core.inputs.joints import JointHistory
-from slipctl.core.inputs.odometry import OdometryIntake, OdomSample
-from slipctl.core.inputs.plausibility import check_stamp
-from slipctl.core.inputs.pose_rate import PoseDifferentiator, PoseRateParams
-from slipctl.core.inputs.timing import SampleClock, StepKind
+from slipctl.core.inputs.odometry import OdometryIntake, PoseIntake
+from slipctl.core.inputs.pose_rate import PoseRateParams
 from slipctl.core.inputs.wheel_speed import UNITS, WheelSpeedScale
-from slipctl.core.rover.driven import DrivenRover
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import float_array_bytes, joint_arrays, odometry
@@ -60,8 +52,8 @@ from slipctl.ros.warmup import ready_kernels
 
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_wheel_speed",
           "max_joint_angle", "max_joint_rate", "max_stamp_lead")
-#: Odometry samples waiting for their joint samples, at most.
-MAX_PENDING = 64
+#: The message class of each ``motion_type`` on /odom.
+MOTION_CLASSES = {"odometry": Odometry, "pose": PoseStamped, "twist": TwistStamped}
 
 
 def param_specs() -> list[ParamSpec]:
@@ -100,161 +92,87 @@ def param_specs() -> list[ParamSpec]:
 
 
 class SlipEstimatorNode(Node):
-    """Thin shell over :class:`ChainSlipEstimator`."""
+    """Thin shell over :class:`slipctl.core.control.slip_tracking.SlipTracker`."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("slip_estimator", **kwargs)
-        self._p = declare_parameters(self, param_specs(), on_change=self._on_change)
-        p = self._p
-        self._limits = limits_from(p)
-        self._use_model(driven_rover_param("slip_estimator", str(p["rover"])))
-        self._estimator = self._make_estimator()
-        self._speed_factor = WheelSpeedScale(str(p["wheel_speed_unit"]),
-                                             float(p["gear_ratio"]),
-                                             float(p["ticks_per_rev"])).factor
-        self._stamps = SampleClock(float(p["restart_gap"]))
+        self._params = declare_parameters(self, param_specs(), on_change=self._on_change)
+        params = self._params
+        self._limits = limits_from(params)
+        self._speed_factor = WheelSpeedScale(str(params["wheel_speed_unit"]),
+                                             float(params["gear_ratio"]),
+                                             float(params["ticks_per_rev"])).factor
+        self._tracker = SlipTracker(
+            driven_rover_param("slip_estimator", str(params["rover"])),
+            self._tracking(params), self._limits, float(params["joint_history"]))
         self._log = ProblemLog(self)
-        self._intakes = {"odometry": OdometryIntake(odometry, self._limits),
-                         "twist": OdometryIntake(lambda m: twist_sample(m, self._limits),
-                                                 self._limits, what="twist", key="twist")}
+        self._intake = self._motion_intake(str(params["motion_type"]),
+                                           float(params["pose_window"]))
         ready_kernels(self)                 # not at the first message
-        self._joints = JointHistory(horizon=float(p["joint_history"]))
-        self._pending = OdometryWait(MAX_PENDING)
         self._pub_slip = self.create_publisher(Float64MultiArray, "~/slip", 10)
         self._pub_beta = self.create_publisher(Float64MultiArray, "~/slip_angle", 10)
         # deep queues: a burst from the driver (or a bag replay) must not be dropped
-        self._motion_type = str(p["motion_type"])
-        self._poses = PoseDifferentiator(PoseRateParams(window=float(p["pose_window"])))
-        if self._motion_type == "pose":
-            self.create_subscription(PoseStamped, topics.ODOM, self._on_pose, 200, raw=True)
-        elif self._motion_type == "twist":
-            self.create_subscription(TwistStamped, topics.ODOM, self._on_twist, 100,
-                                     raw=True)
-        else:
-            self.create_subscription(Odometry, topics.ODOM, self._on_odom, 100, raw=True)
+        motion_class = MOTION_CLASSES[str(params["motion_type"])]
+        self.create_subscription(motion_class, topics.ODOM, self._on_motion,
+                                 200 if motion_class is PoseStamped else 100, raw=True)
         self._joint_reader = JointStateReader()
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 100,
                                  raw=True)
-        if not p["rover"]:
-            self._description = DescriptionWatch(self, self._on_description,
-                                                 lambda: self._driven)
+        if not params["rover"]:
+            self._description = DescriptionWatch(self, self._tracker.use_rover,
+                                                 lambda: self._tracker.rover)
 
-    def _use_model(self, rover: DrivenRover) -> None:
-        """Estimate for ``rover`` (any chain, the general Eq. 14-17) from now on."""
-        self._driven, self._kin, self._r_s = rover, rover.kinematics, rover.r_s
-        # every moving joint of the chains but the wheels' spin: steering, suspension
-        self._chain = ChainJointReader.of(rover, float(self._p["sync_tolerance"]),
-                                          self._limits)
+    def _tracking(self, params: dict[str, Any]) -> SlipTracking:
+        """The tracker's settings of the parameters ``params``."""
+        return SlipTracking(tau=float(params["filter_time_constant"]),
+                            v_min=float(params["min_speed"]),
+                            sync_tolerance=float(params["sync_tolerance"]),
+                            rate_window=float(params["rate_window"]),
+                            restart_gap=float(params["restart_gap"]),
+                            speed_factor=self._speed_factor)
 
-    def _on_description(self, rover: DrivenRover) -> None:
-        self._use_model(rover)
-        self._estimator = self._make_estimator()
-        self._joints.clear()
-        self._pending.clear()
-
-    def _make_estimator(self, p: dict[str, Any] | None = None) -> ChainSlipEstimator:
-        p = self._p if p is None else p
-        params = SlipEstimatorParams(r_s=self._r_s, tau=float(p["filter_time_constant"]),
-                                     v_min=float(p["min_speed"]))
-        return ChainSlipEstimator(self._kin, params)
+    def _motion_intake(self, motion_type: str, pose_window: float
+                       ) -> OdometryIntake | PoseIntake:
+        """The intake of ``motion_type``'s messages on /odom (:mod:`slipctl.ros.motion`)."""
+        if motion_type == "pose":
+            return PoseIntake(pose_values, motion_sample, self._limits,
+                              PoseRateParams(window=pose_window))
+        if motion_type == "twist":
+            return OdometryIntake(lambda m: twist_sample(m, self._limits), self._limits,
+                                  what="twist", key="twist")
+        return OdometryIntake(odometry, self._limits)
 
     def _on_change(self, changed: dict[str, Any]) -> None:
-        new = {**self._p, **changed}
-        estimator = self._make_estimator(new)       # raises before anything changes
+        new = {**self._params, **changed}
         limits = limits_from(new)
-        self._p, self._estimator, self._limits = new, estimator, limits
-        for intake in self._intakes.values():
-            intake.limits = limits
-        self._chain = ChainJointReader.of(self._driven, float(new["sync_tolerance"]), limits)
-        self._stamps = SampleClock(float(new["restart_gap"]))
+        self._tracker.configure(self._tracking(new), limits)   # raises before any change
+        self._params, self._limits = new, limits
+        self._intake.limits = limits
 
-    def _on_odom(self, msg: bytes) -> None:
-        self._take(self._intakes["odometry"], msg)
-
-    def _on_twist(self, msg: bytes) -> None:
-        self._take(self._intakes["twist"], msg)
-
-    def _take(self, intake: OdometryIntake, msg: bytes) -> None:
+    def _on_motion(self, msg: bytes) -> None:
         """A motion message converted, checked, queued for its joint samples."""
-        got = intake.take(msg, ros_seconds(self))
+        got = self._intake.take(msg, ros_seconds(self))
         if got.sample is None:
             self._log.report(got.problem)
             return
-        self._pending.add(got.sample)
-        self._estimate()
-
-    def _on_pose(self, msg: bytes) -> None:
-        """Motion capture: the differentiated pose, stamped at its window's mean time."""
-        try:
-            ns, pos, quat = pose_values(msg, self._limits)
-            check_stamp("pose", ns * 1e-9, ros_seconds(self), self._limits)
-            motion, what = self._poses.update(ns * 1e-9, pos, quat)   # type: ignore[arg-type]
-            if motion is None:
-                if what in ("outlier", "jump", "dropped late", "gap"):
-                    self._log.warn(f"pose-{what}", f"pose at {ns * 1e-9:.6f} s: {what} "
-                                   f"(so far: {self._pose_counts()})")
-                return
-            sample = motion_sample(motion, self._limits)
-        except DomainError as exc:
-            self._log.warn("pose", f"pose dropped: {exc}")
-            return
-        self._pending.add(sample)
-        self._estimate()
-
-    def _pose_counts(self) -> str:
-        return ", ".join(f"{k} {v}" for k, v in self._poses.counts.items() if v)
+        self._publish(self._tracker.add_odometry(got.sample))
 
     def _on_joints(self, msg: JointState | bytes) -> None:
         try:
-            self._joints.update(*joint_arrays(msg, self._joint_reader))
+            results = self._tracker.add_joints(*joint_arrays(msg, self._joint_reader))
         except DomainError as exc:
             self._log.warn("joints", f"joint state dropped: {exc}")
             return
-        self._estimate()
+        self._publish(results)
 
-    def _estimate(self) -> None:
-        """Estimate for every pending odometry sample whose joint samples are all in."""
-        rover, chain = self._driven, self._chain
-        for got in self._pending.ready(self._joints, chain.required, rover.name,
-                                       rover.other_joints, chain.tolerance):
+    def _publish(self, results: Iterable[SlipEstimate | Problem]) -> None:
+        """Publish each new estimate, log each reason there is none."""
+        for got in results:
             if isinstance(got, Problem):
-                self._log.report(Problem(got.key, f"no slip estimate: {got.text}", got.level))
+                self._log.report(got)
             else:
-                self._estimate_one(got)
-
-    def _update_and_publish(self, update: Callable[..., SlipEstimate], **kw: Any) -> None:
-        """Fold one measurement in (``update(**kw)``) and publish the new estimate."""
-        try:
-            est = update(**kw)
-        except DomainError as exc:     # KinematicsError: e.g. the rover on its side
-            self._log.warn("kinematics", f"no slip estimate: {exc}")
-            return
-        if est.updated:
-            self._pub_slip.publish(float_array_bytes(est.slip))
-            self._pub_beta.publish(float_array_bytes(est.slip_angle))
-
-    def _estimate_one(self, odom: OdomSample) -> None:
-        """The estimate at odometry sample ``odom``, its joint samples all in."""
-        chain = self._chain
-        speeds = chain.wheel_speeds(self._joints, odom.stamp, float(self._p["rate_window"]),
-                                    self._speed_factor)
-        state = chain.state(self._joints, odom.stamp) if isinstance(speeds, tuple) else speeds
-        if not isinstance(state, ChainState):
-            self._log.report(Problem(state.key, f"no slip estimate: {state.text}",
-                                     state.level))
-            return
-        step = self._stamps.advance(odom.stamp)
-        if step.kind is StepKind.REPEAT:
-            return
-        if step.kind in (StepKind.BACK, StepKind.GAP):
-            self._log.warn(f"restart-{step.kind.value}", "odometry stamp "
-                           + ("went back" if step.kind is StepKind.BACK else "paused")
-                           + f" (now {odom.stamp:.6f} s): slip filter restarted")
-        if step.restart:
-            self._estimator.reset()
-        self._update_and_publish(self._estimator.update, R=odom.R, v_body=odom.v_body,
-                                 omega_body=odom.w_body, q=state.q, omega_wheels=speeds,
-                                 dt=step.dt, q_dot=state.q_dot)
+                self._pub_slip.publish(float_array_bytes(got.slip))
+                self._pub_beta.publish(float_array_bytes(got.slip_angle))
 
 
 def main(args: list[str] | None = None) -> int:

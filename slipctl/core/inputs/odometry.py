@@ -10,8 +10,10 @@ further than the rover can move (:class:`~slipctl.core.inputs.plausibility.Posit
 and the stamp's order against the last accepted sample (a stamp that goes back means
 the source restarted; the sample is taken and flagged).  A refused sample comes back
 with the reason as a :class:`~slipctl.core.errors.Problem` for the node's throttled
-log; nothing here logs or reads a clock.  :class:`OdometryHistory` pairs a stamped
-command with its own odometry sample (the inverse kinematics).
+log; nothing here logs or reads a clock.  :class:`PoseIntake` answers the same way for
+a pose stream (motion capture: the slip estimator's ``motion_type`` pose), differentiated
+by :class:`slipctl.core.inputs.pose_rate.PoseDifferentiator`.  :class:`OdometryHistory`
+pairs a stamped command with its own odometry sample (the inverse kinematics).
 """
 
 from __future__ import annotations
@@ -31,6 +33,11 @@ from slipctl.core.inputs.plausibility import (
     check_components,
     check_stamp,
 )
+from slipctl.core.inputs.pose_rate import BodyMotion, PoseDifferentiator, PoseRateParams
+
+#: What :meth:`PoseDifferentiator.update` says of a pose it drops that is worth a line
+#: (a merged, late or filling sample is normal).
+POSE_EVENTS = ("outlier", "jump", "dropped late", "gap")
 
 
 @dataclass(frozen=True)
@@ -132,6 +139,60 @@ class OdometryIntake:
                                         "until it persists"))
         last, self._last_ns = self._last_ns, sample.stamp_ns
         return Intake(sample, None, last is not None and sample.stamp_ns < last)
+
+
+#: ``(stamp [ns], position [m] (3,), unit quaternion x, y, z, w)`` of one pose message.
+PoseValues = tuple[int, tuple[float, float, float], tuple[float, float, float, float]]
+
+
+class PoseIntake:
+    """The checks of a pose stream (motion capture), answering as
+    :class:`OdometryIntake` does: the differentiated pose, stamped at its window's mean
+    time, once the window holds enough samples.
+
+    Parameters
+    ----------
+    convert : callable
+        ``convert(msg, limits)`` -> :data:`PoseValues`; raises a DomainError for a message
+        it cannot convert (non-finite, not a unit quaternion, beyond ``max_position``).
+    to_sample : callable
+        ``to_sample(motion, limits)`` -> :class:`OdomSample` of a differentiated pose;
+        raises a DomainError for a twist beyond ``limits`` (a glitch that got through).
+    limits : InputLimits
+        The plausibility bounds (settable).
+    params : PoseRateParams
+        The differentiation's settings.
+    """
+
+    def __init__(self, convert: Callable[[Any, InputLimits], PoseValues],
+                 to_sample: Callable[[BodyMotion, InputLimits], OdomSample],
+                 limits: InputLimits, params: PoseRateParams) -> None:
+        self._convert, self._to_sample = convert, to_sample
+        self.limits = limits
+        self.poses = PoseDifferentiator(params)
+
+    def counts_text(self) -> str:
+        """The differentiator's non-zero counts, as ``"samples 12, merged 1"``."""
+        return ", ".join(f"{kind} {count}" for kind, count in self.poses.counts.items()
+                         if count)
+
+    def take(self, msg: Any, now: float) -> Intake:
+        """Convert, check and differentiate ``msg`` at the node's clock ``now`` [s]: the
+        sample, or None (with the reason when it is one of :data:`POSE_EVENTS` or a
+        refused message; none while the window fills)."""
+        try:
+            ns, position, quaternion = self._convert(msg, self.limits)
+            stamp = ns * 1e-9
+            check_stamp("pose", stamp, now, self.limits)
+            motion, what = self.poses.update(stamp, np.asarray(position),
+                                             np.asarray(quaternion))
+            if motion is None:
+                return Intake(None, Problem(
+                    f"pose-{what}", f"pose at {stamp:.6f} s: {what} (so far: "
+                    f"{self.counts_text()})") if what in POSE_EVENTS else None)
+            return Intake(self._to_sample(motion, self.limits))
+        except DomainError as exc:
+            return Intake(None, Problem("pose", f"pose dropped: {exc}"))
 
 
 class OdometryHistory:
