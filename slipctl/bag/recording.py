@@ -1,8 +1,9 @@
 """Recording, the rclpy side of it: the subscription QoS that adapts to the publishers'
-offers (rosbag2's rule) and the output paths of a recording.
+offers (rosbag2's rule), the output paths of a recording and the topics it records.
 
 The recorder node (slipctl.nodes.recorder) discovers topics, subscribes raw and
-queues; the choices live here, as the player's do in :mod:`slipctl.bag.playback`.
+queues for :class:`slipctl.bag.container.queued.QueuedWriter`; the choices live here,
+as the player's do in :mod:`slipctl.bag.playback`.
 """
 
 from __future__ import annotations
@@ -87,3 +88,12 @@ def existing_bag(path: Path, as_dir: bool) -> Path | None:
         return path
     meta = path.parent / "metadata.yaml"
     return meta if as_dir and meta.exists() else None
+
+
+def records_topic(topic: str, selection: set[str] | frozenset[str]) -> bool:
+    """Whether a recording of the topics ``selection`` (empty: all) records ``topic``: a
+    selected one, or with no selection any topic but a hidden one (a name part that
+    starts with ``_``, as rosbag2 skips them)."""
+    if selection:
+        return topic in selection
+    return not any(part.startswith("_") for part in topic.split("/"))

@@ -17,23 +17,17 @@ exits with status 1.
 from __future__ import annotations
 
 import sys
-import threading
-import time
-from collections import deque
 from typing import Any
 
 from rclpy.node import Node
 
 from slipctl.bag.cliargs import record_arguments
+from slipctl.bag.container.queued import QueuedWriter
 from slipctl.bag.container.writer import BagWriter, WriterError
-from slipctl.bag.recording import adapt_qos, bag_file, existing_bag, offered
+from slipctl.bag.recording import adapt_qos, bag_file, existing_bag, offered, records_topic
 from slipctl.nodes.bag_entry import BagProgram
 from slipctl.ros.msgtypes import message_class
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
-
-#: The writer thread wakes this often [s], or when this many messages are queued.
-WAKE_PERIOD = 0.03
-WAKE_BATCH = 512
 
 PARAMS = (
     ParamSpec("output", "", "bag path: NAME.mcap (one file) or a folder (bag directory "
@@ -55,7 +49,8 @@ PARAMS = (
 
 
 class Recorder(Node):
-    """Records topics raw into a :class:`BagWriter`."""
+    """Records topics raw into a :class:`BagWriter`, written by a
+    :class:`~slipctl.bag.container.queued.QueuedWriter`."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("recorder", **kwargs)
@@ -67,35 +62,32 @@ class Recorder(Node):
                 f"recorder: {old} exists; refusing to overwrite it (--overwrite, or "
                 "-p overwrite:=true, replaces it)")
         try:
-            self.writer = BagWriter(path, chunk_size=int(self.p["chunk_size"]),
-                                    compression=str(self.p["compression"]).lower(),
-                                    metadata_yaml=as_dir)
+            writer = BagWriter(path, chunk_size=int(self.p["chunk_size"]),
+                               compression=str(self.p["compression"]).lower(),
+                               metadata_yaml=as_dir)
         except (OSError, WriterError) as exc:
             raise NodeParameterError(f"recorder: cannot write {path}: {exc}") from None
         self.path = path
-        #: The write error that stopped recording (None while recording works).
-        self.error: OSError | None = None
-        self.failed = threading.Event()
+        self._bag = QueuedWriter(writer, float(self.p["flush_period"]),
+                                 self.get_logger().error)
+        self.writer, self.failed = writer, self._bag.failed
         self.selection = {t for t in self.p["topics"] if t}
         self._subs: dict[str, Any] = {}
         self._skipped: set[str] = set()
-        self._dirty = False
-        self._last_flush = time.monotonic()
-        self._closed = False
-        self._queue: deque[tuple[str, bytes, int, int]] = deque()
-        self._wake = threading.Event()
-        self._stop = threading.Event()
-        self._lock = threading.Lock()
-        self._thread = threading.Thread(target=self._drain, name="bag-writer", daemon=True)
-        self._thread.start()
         self.discover()
         self._discovery = self.create_timer(float(self.p["discovery_period"]), self.discover)
         self.get_logger().info(
             f"recording {'all topics' if not self.selection else sorted(self.selection)} "
             f"to {path}")
 
+    @property
+    def error(self) -> OSError | None:
+        """The write error that stopped recording (None while recording works)."""
+        return self._bag.error
+
     def _on_change(self, changed: dict[str, Any]) -> None:
         self.p.update(changed)
+        self._bag.flush_period = float(self.p["flush_period"])
         if "discovery_period" in changed:
             self._discovery.cancel()
             self._discovery = self.create_timer(float(changed["discovery_period"]),
@@ -108,12 +100,9 @@ class Recorder(Node):
     def discover(self) -> None:
         """Subscribe to newly seen topics that match the selection."""
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._subs or topic in self._skipped:
+            if (topic in self._subs or topic in self._skipped
+                    or not records_topic(topic, self.selection)):
                 continue
-            if self.selection and topic not in self.selection:
-                continue
-            if not self.selection and any(part.startswith("_") for part in topic.split("/")):
-                continue  # hidden topic
             pubs = self.get_publishers_info_by_topic(topic)
             if not pubs:
                 continue
@@ -124,82 +113,17 @@ class Recorder(Node):
                 self._skipped.add(topic)
                 self.get_logger().warning(f"{topic}: type {type_name} not installed, skipped")
                 continue
-            if self.failed.is_set():
-                return
             offers = [offered(p.qos_profile) for p in pubs]
-            try:
-                with self._lock:
-                    self.writer.add_topic(topic, type_name, offers)
-            except OSError as exc:
-                self._fail(exc)
-                return
+            if not self._bag.add_topic(topic, type_name, offers):
+                return                              # recording stopped
             qos = adapt_qos(offers, int(self.p["queue_depth"]))
+            # one-argument callback: rclpy.experimental.EventsExecutor rejects callbacks
+            # that take a MessageInfo (SystemError), so the source timestamp is not
+            # available; the publish time is recorded as the receive time
             self._subs[topic] = self.create_subscription(
-                cls, topic, self._callback(topic), qos, raw=True)
+                cls, topic, self._bag.callback(topic), qos, raw=True)
             self.get_logger().info(f"subscribed {topic} [{type_name}] "
                                    f"({qos.reliability.name.lower()})")
-
-    def _callback(self, topic: str) -> Any:
-        put = self._queue.append
-        wake = self._wake.set
-        failed = self.failed.is_set
-
-        # One-argument callback: rclpy.experimental.EventsExecutor rejects callbacks
-        # that take a MessageInfo (SystemError), so the source timestamp is not
-        # available; the publish time is recorded as the receive time.
-        q = self._queue
-
-        def on_message(data: bytes) -> None:
-            if failed():
-                return  # recording stopped: the writer failed
-            now = time.time_ns()
-            put((topic, data, now, now))
-            # the writer wakes by itself every WAKE_PERIOD; waking it per message cost
-            # the main thread 20-28 % in cross-core hand-offs (docs/BENCHMARKS.md)
-            if len(q) >= WAKE_BATCH:
-                wake()
-
-        return on_message
-
-    def _fail(self, exc: OSError) -> None:
-        """Stop recording after a failed write: one ERROR, nothing more written."""
-        if self.failed.is_set():
-            return
-        self.error = exc
-        self.failed.set()
-        self._queue.clear()
-        self.get_logger().error(
-            f"recording stopped: writing {self.path} failed ({exc.strerror or exc}); the "
-            f"{self.writer.message_count} messages written before are readable "
-            "(slipctl bag info); later messages are dropped")
-
-    def _drain(self) -> None:
-        """Writer thread: moves queued messages into the bag (compression happens here)."""
-        try:
-            self._drain_loop()
-        except OSError as exc:
-            self._fail(exc)
-
-    def _drain_loop(self) -> None:
-        q, write = self._queue, self.writer.write
-        while True:
-            self._wake.wait(WAKE_PERIOD)
-            self._wake.clear()
-            while q:
-                with self._lock:  # batches, so add_topic can get in between
-                    for _ in range(min(len(q), 1000)):
-                        topic, data, lt, pt = q.popleft()
-                        write(topic, data, lt, pt)
-                self._dirty = True
-            period = float(self.p["flush_period"])
-            if (period > 0.0 and self._dirty
-                    and time.monotonic() - self._last_flush >= period):
-                with self._lock:
-                    self.writer.flush()
-                self._dirty = False
-                self._last_flush = time.monotonic()
-            if self._stop.is_set() and not q:
-                return
 
     def counts(self) -> dict[str, int]:
         """Messages recorded per topic."""
@@ -207,25 +131,9 @@ class Recorder(Node):
 
     def close(self) -> None:
         """Finish the bag (summary, metadata record, metadata.yaml); idempotent."""
-        if not self._closed:
-            self._closed = True
-            self._stop.set()
-            self._wake.set()
-            self._thread.join()
-            if self.error is None:
-                try:
-                    self.writer.close()
-                except OSError as exc:
-                    self._fail(exc)
-            if self.error is not None:
-                self.writer.abort()
-                print(f"recorder: recording failed ({self.error.strerror or self.error}); "
-                      f"{self.writer.message_count} messages written to {self.path} before "
-                      "the failure (no summary: readers rebuild it by scanning)",
-                      file=sys.stderr)
-                return
-            print(f"recorder: {self.writer.message_count} messages on "
-                  f"{len(self.writer.topics)} topics -> {self.path}", file=sys.stderr)
+        said = self._bag.close()
+        if said is not None:
+            print(f"recorder: {said}", file=sys.stderr)
 
     def destroy_node(self) -> None:
         self.close()
