@@ -305,7 +305,7 @@ class WheelContact:
         self.force = np.zeros((n, 3))
         self.torque = np.zeros((n, 3))
         self.wrench = np.zeros((n, 6))
-        self._hf = self.terrain.kernel_args()
+        self._heightfield_args = self.terrain.kernel_args()
         self._consts = (self.model.wheel.r, self.model.wheel.r_s, self.params.v_eps,
                         self.params.v_eps_lat, math.tan(BETA_MAX), THETA1_MAX, SLIP_LIMIT)
 
@@ -341,7 +341,7 @@ class WheelContact:
             link origin, on the axle: :attr:`centre`) and its velocity follow from
             :meth:`set_inertial_frames`.
         """
-        x0, y0, idx, idy, H = self._hf
+        x0, y0, idx, idy, H = self._heightfield_args
         r, r_s, v_eps, v_eps_lat, tb_max, t1_max, s_lim = self._consts
         _geometry(links, self._axles, self._perps, self._offsets, self.centre, x0, y0, idx,
                   idy, H, r, r_s, v_eps, v_eps_lat, tb_max, t1_max, s_lim, self.theta1,

@@ -12,7 +12,8 @@ command hold (no rclpy, no pybullet; :mod:`sim_bridge.node` wires them).
   as a timeout (a stalled process may hold the answer).
 * :class:`DriverCommands`: the three together with the commands' validation
   (length, finiteness, saturation to the joints' limits), as the node uses them.
-* :class:`Pacer`: the wall-clock deadlines of ``mode = realtime``.
+* :class:`Pacer`: the wall-clock deadlines of ``mode = realtime``; :class:`PeriodWait`
+  the period's wait of either mode, with its lockstep timeouts counted.
 * :class:`CommandHold`: the last valid wheel command holds until it is
   ``command_timeout`` [s of simulated time] old, then the wheels get 0, as
   ros2_control's forward controllers hold theirs.
@@ -100,20 +101,20 @@ class CommandHold:
         self.timeout = float(timeout)
         self._cmd = np.zeros(n)
         self._zeros = np.zeros(n)
-        self._rx: float | None = None
+        self._received_at: float | None = None
         self.count = 0
         self.stopped = True
 
     def take(self, command: ArrayLike, now: float) -> None:
         """A valid wheel command arrived at simulated time ``now`` [s]."""
         self._cmd = np.asarray(command, dtype=float)
-        self._rx = now
+        self._received_at = now
         self.count += 1
 
     def at(self, now: float) -> tuple[NDArray[np.float64], str]:
         """The wheel command in force at ``now`` [s] and, when the wheels stop now (the
         held command just timed out), why (else an empty string)."""
-        rx = self._rx
+        rx = self._received_at
         if rx is not None and now - rx <= self.timeout + 1e-12:
             self.stopped = False
             return self._cmd, ""
@@ -145,6 +146,58 @@ class Pacer:
             self._next = now
         self._next += wall
         return self._next, behind
+
+
+class PeriodWait:
+    """How a period waits for its commands, in wall time: ``lockstep`` spins until the
+    period's answer (:attr:`answer`) or ``lockstep_timeout`` [s] (:func:`wait_for_answer`),
+    ``realtime`` spins until the period's wall-clock deadline at ``rate_factor`` times
+    real time (:class:`Pacer`).  Counts the lockstep timeouts (:attr:`timeouts`); what
+    went wrong comes back as a Problem.
+
+    Parameters
+    ----------
+    answer : the lockstep answer the driver's wheel commands feed.
+    mode : ``lockstep`` or ``realtime`` (any case).
+    lockstep_timeout : the longest wait for an answer [s of wall time].
+    rate_factor : realtime: the simulation runs this many times faster than the wall [-].
+    clock : the wall clock [s] (tests may pass their own).
+    """
+
+    def __init__(self, answer: LockstepAnswer, mode: str, lockstep_timeout: float,
+                 rate_factor: float, clock: Callable[[], float] = time.monotonic) -> None:
+        self.answer = answer
+        self._pacer = Pacer()
+        self._clock = clock
+        self.timeouts = 0
+        self.mode, self.lockstep_timeout, self.rate_factor = "", 0.0, 0.0
+        self.configure(mode, lockstep_timeout, rate_factor)
+
+    def configure(self, mode: str, lockstep_timeout: float, rate_factor: float) -> None:
+        """New settings; a new mode or rate factor starts the realtime pacing again."""
+        mode, rate_factor = str(mode).lower(), float(rate_factor)
+        if (mode, rate_factor) != (self.mode, self.rate_factor):
+            self._pacer.reset()
+        self.mode, self.rate_factor = mode, rate_factor
+        self.lockstep_timeout = float(lockstep_timeout)
+
+    def wait(self, period: float, spin: Callable[[float], None], sim_time: float
+             ) -> Problem | None:
+        """Wait for the commands of the period of ``period`` [s sim] published at
+        ``sim_time`` [s], spinning ``spin(timeout_sec)``; what went wrong, if anything."""
+        if self.mode == "lockstep":
+            timeout = self.lockstep_timeout
+            if wait_for_answer(lambda: self.answer.answered, spin, timeout, self._clock):
+                return None
+            self.timeouts += 1
+            return Problem("lockstep-timeout", f"lockstep: no wheel command within "
+                           f"{timeout:g} s (wall) at sim time {sim_time:.3f} s; stepping on "
+                           "with the held command")
+        deadline, behind = self._pacer.next(period / self.rate_factor, self._clock())
+        while (remaining := deadline - self._clock()) > 0.0:
+            spin(remaining)
+        return (Problem("realtime", "realtime: behind the wall clock; resynchronised")
+                if behind else None)
 
 
 _HOLDING = "holding the last valid command until it times out"

@@ -25,7 +25,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 
 from sim_bridge import messages as conv
-from sim_bridge.lockstep import DriverCommands, Pacer, run_summary, wait_for_answer
+from sim_bridge.lockstep import DriverCommands, PeriodWait, run_summary
 from sim_bridge.params import bridge_config, declare_bridge_parameters
 from sim_bridge.publishers import StatePublishers
 from sim_bridge.state import SimState
@@ -50,7 +50,7 @@ class SimBridgeNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("sim_bridge", **kwargs)
         self._world: SimWorld | None = None
-        self._p = p = declare_bridge_parameters(self, self._on_change)
+        self._params = p = declare_bridge_parameters(self, self._on_change)
         self._log = ProblemLog(self)
         config, rover, self._n_steps = bridge_config(p)
         self._period = 1.0 / p["control_rate"]
@@ -60,13 +60,13 @@ class SimBridgeNode(Node):
             raise NodeParameterError(f"sim_bridge: {exc}") from exc
         self._noise = conv.OdomNoise(p["odom_noise_linear"], p["odom_noise_angular"],
                                      max(int(p["seed"]), 0))
-        self._mode = p["mode"].lower()
         self._cmd = DriverCommands(rover.n_wheels, len(rover.steering_joints),
                                    rover.omega_max, rover.steering_limit,
                                    float(p["command_timeout"]), WATCHDOG, decode_command,
                                    lambda: self.world.time)
-        self._timeouts = self._periods = 0
-        self._pacer = Pacer()
+        self._wait = PeriodWait(self._cmd.answer, p["mode"], float(p["lockstep_timeout"]),
+                                float(p["rate_factor"]))
+        self._periods = 0
         self._last_state: SimState | None = None
         self._topics = StatePublishers(self, [link_name(j) for j in rover.wheel_joints])
         if p["rover"]:   # its URDF, as a robot_state_publisher offers it (docs/rovers.md)
@@ -78,17 +78,18 @@ class SimBridgeNode(Node):
                                      raw=True)
         self.get_logger().info(
             f"terrain {p['terrain']}, {p['contact']} contact, {p['physics_rate']:g} Hz physics, "
-            f"{p['control_rate']:g} Hz control, mode {self._mode}, t_max {p['t_max']:g} N*m")
+            f"{p['control_rate']:g} Hz control, mode {self._wait.mode}, t_max {p['t_max']:g} N*m")
 
     def _on_change(self, changed: dict[str, Any]) -> None:
-        self._p.update(changed)
+        self._params.update(changed)
         if {"odom_noise_linear", "odom_noise_angular"} & changed.keys():
-            self._noise.set_levels(self._p["odom_noise_linear"], self._p["odom_noise_angular"])
+            self._noise.set_levels(self._params["odom_noise_linear"],
+                                   self._params["odom_noise_angular"])
+
         if "command_timeout" in changed:
             self._cmd.hold.timeout = float(changed["command_timeout"])
-        self._mode = str(self._p["mode"]).lower()
-        if {"mode", "rate_factor"} & changed.keys():
-            self._pacer.reset()
+        self._wait.configure(self._params["mode"], float(self._params["lockstep_timeout"]),
+                             float(self._params["rate_factor"]))
 
     @property
     def world(self) -> SimWorld:
@@ -105,7 +106,7 @@ class SimBridgeNode(Node):
     @property
     def counters(self) -> dict[str, int]:
         """Periods, lockstep timeouts and commands (:meth:`DriverCommands.counters`)."""
-        return self._cmd.counters(periods=self._periods, lockstep_timeouts=self._timeouts)
+        return self._cmd.counters(periods=self._periods, lockstep_timeouts=self._wait.timeouts)
 
     def _logged(self, take: Callable[[Any], Problem | None]) -> Callable[[Any], None]:
         def callback(msg: Any) -> None:
@@ -124,29 +125,12 @@ class SimBridgeNode(Node):
     def publish_state(self, state: SimState) -> None:
         """Publish one period's topics for ``state`` (:class:`StatePublishers`)."""
         reading = self._noise.reading(state, self._period) if self._noise.active else None
-        self._topics.publish(state, reading, truth=bool(self._p["publish_truth"]))
+        self._topics.publish(state, reading, truth=bool(self._params["publish_truth"]))
 
     def _executor(self, executor: Executor | None) -> Executor:
         if (ex := executor or self.executor) is None:
             raise RuntimeError("sim_bridge: step_period needs an executor holding the node")
         return ex
-
-    def _wait_lockstep(self, executor: Executor) -> None:
-        timeout = float(self._p["lockstep_timeout"])
-        if not wait_for_answer(lambda: self._cmd.answer.answered,
-                               lambda t: executor.spin_once(timeout_sec=t), timeout):
-            self._timeouts += 1
-            self._log.warn("lockstep-timeout", f"lockstep: no wheel command within "
-                           f"{timeout:g} s (wall) at sim time {self.sim_time:.3f} s; "
-                           "stepping on with the held command")
-
-    def _pace_realtime(self, executor: Executor) -> None:
-        deadline, behind = self._pacer.next(self._period / float(self._p["rate_factor"]),
-                                            time.monotonic())
-        if behind:
-            self._log.warn("realtime", "realtime: behind the wall clock; resynchronised")
-        while (remaining := deadline - time.monotonic()) > 0.0:
-            executor.spin_once(timeout_sec=remaining)
 
     def step_period(self, executor: Executor | None = None) -> SimState:
         """One control period: publish the state, wait for (lockstep) or pace (realtime)
@@ -156,7 +140,8 @@ class SimBridgeNode(Node):
         state = self._last_state = self.world.state()
         self._cmd.answer.open(conv.sim_stamp_ns(state.time))
         self.publish_state(state)
-        (self._wait_lockstep if self._mode == "lockstep" else self._pace_realtime)(ex)
+        self._log.report(self._wait.wait(self._period, lambda t: ex.spin_once(timeout_sec=t),
+                                         state.time))
         self._apply_commands()
         self.world.step(self._n_steps)
         self._periods += 1
@@ -166,7 +151,7 @@ class SimBridgeNode(Node):
         """Step periods for ``duration`` [s of sim time] (None: the parameter; 0: forever)
         or until the context shuts down; the number of periods stepped."""
         ex = self._executor(executor)
-        limit = float(self._p["duration"] if duration is None else duration)
+        limit = float(self._params["duration"] if duration is None else duration)
         start_sim, start_wall, start_periods = self.sim_time, time.monotonic(), self._periods
         try:
             while self.context.ok() and not (
@@ -175,7 +160,7 @@ class SimBridgeNode(Node):
         finally:
             wall, sim = time.monotonic() - start_wall, self.sim_time - start_sim
             if self.context.ok():
-                self.get_logger().info(run_summary(sim, wall, self._timeouts,
+                self.get_logger().info(run_summary(sim, wall, self._wait.timeouts,
                                                    self._cmd.rejected))
         return self._periods - start_periods
 

@@ -4,7 +4,8 @@ Each package may import only from its own layer or the layers below it (imports
 inside functions count too), and some layers may not import rclpy or pybullet at
 all.  No two modules, and no two sub-packages of the core, import each other, directly
 or round a circle.  Size is ruff's concern (branches, arguments, statements per
-function: pyproject.toml), not a line cap on a file.
+function: pyproject.toml), not a line cap on a file; only a node file has one (200
+lines), to stay wiring.
 """
 
 from __future__ import annotations
@@ -187,6 +188,21 @@ def test_sim_bridge_and_bags_never_import_the_nodes() -> None:
     for name, path in MODULES.items():
         if under(name, ("sim_bridge", "slipctl.bag")):
             assert not [i for i in imports(path) if under(i, ("slipctl.nodes",))], name
+
+
+#: A node reads as wiring (docs/architecture.md): it declares its parameters, converts
+#: messages, calls the core and publishes; the logic lives in the core objects.
+NODE_FILES = ("slipctl/nodes/*.py", "sim_bridge/node.py")
+MAX_NODE_LINES = 200
+
+
+def test_every_node_file_reads_as_wiring_within_200_lines() -> None:
+    files = sorted({p for pattern in NODE_FILES for p in ROOT.glob(pattern)})
+    assert len(files) >= 9                  # the six nodes, the entries, the bridge
+    long = {str(p.relative_to(ROOT)): n for p in files
+            if (n := len(p.read_text().splitlines())) > MAX_NODE_LINES}
+    assert not long, (f"node files over {MAX_NODE_LINES} lines (move the logic into a core "
+                      f"object): {long}")
 
 
 def test_no_import_circles() -> None:

@@ -65,9 +65,9 @@ def _messages_in_chunk(reader: BagReader, offset: int) -> int:
         head = f.read(9)
         (n,) = struct.unpack_from("<Q", head, 1)
         b = Buf(f.read(n))
-        b.p += 16
+        b.pos += 16
         usize = b.u64()
-        b.p += 4
+        b.pos += 4
         comp = b.string()
         inner = decompress(comp, b.raw(b.u64()), usize)
     return sum(1 for op, _ in records(inner) if op == 5)

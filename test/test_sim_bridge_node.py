@@ -398,7 +398,7 @@ def test_runtime_parameter_changes(ctx: Context) -> None:
     res = bridge.set_parameters([Parameter("mode", value="realtime"),
                                  Parameter("odom_noise_linear", value=0.02)])
     assert all(r.successful for r in res)
-    assert bridge._mode == "realtime" and bridge._noise.sigma_v == 0.02
+    assert bridge._wait.mode == "realtime" and bridge._noise.sigma_v == 0.02
 
 
 # ---------------------------------------------------------------------- odometry noise

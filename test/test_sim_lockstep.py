@@ -13,6 +13,7 @@ from sim_bridge.lockstep import (
     LockstepAnswer,
     Offer,
     Pacer,
+    PeriodWait,
     wait_for_answer,
 )
 from slipctl.core.errors import DomainError
@@ -99,3 +100,48 @@ def test_the_pacer_resynchronises_when_behind() -> None:
     assert p.next(0.01, 5.005) == pytest.approx((5.02, False))
     deadline, behind = p.next(0.01, 6.0)             # a second behind: start again
     assert behind and deadline == pytest.approx(6.01)
+
+
+class _WallClock:
+    """A wall clock [s] that a spin advances by its timeout."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+        self.spins: list[float] = []
+
+    def spin(self, timeout: float) -> None:
+        self.spins.append(timeout)
+        self.now += timeout
+
+
+def test_the_period_wait_counts_lockstep_timeouts_and_says_them() -> None:
+    wall = _WallClock()
+    answer = LockstepAnswer(WATCHDOG)
+    wait = PeriodWait(answer, "LOCKSTEP", 0.5, 1.0, clock=lambda: wall.now)
+    assert wait.mode == "lockstep"                        # any case
+    answer.open(100)
+    problem = wait.wait(0.01, wall.spin, 2.0)
+    assert problem is not None and problem.key == "lockstep-timeout"
+    assert "within 0.5 s (wall) at sim time 2.000 s" in problem.text
+    assert wait.timeouts == 1 and wall.spins[0] == 0.5    # then the drain spins
+    answer.open(110)
+    answer.offer(110)                                     # answered before the wait
+    assert wait.wait(0.01, wall.spin, 2.01) is None and wait.timeouts == 1
+
+
+def test_the_period_wait_paces_realtime_at_the_rate_factor() -> None:
+    wall = _WallClock()
+    wait = PeriodWait(LockstepAnswer(WATCHDOG), "realtime", 0.5, 2.0, clock=lambda: wall.now)
+    # a 0.01 s period at twice real time: 0.005 s of wall time per period
+    assert wait.wait(0.01, wall.spin, 0.0) is None
+    assert wall.now == pytest.approx(0.005)
+    assert wait.wait(0.01, wall.spin, 0.01) is None
+    assert wall.now == pytest.approx(0.010)
+    wall.now += 1.0                                       # the process stalled a second
+    problem = wait.wait(0.01, wall.spin, 0.02)
+    assert problem is not None and problem.key == "realtime"
+    assert wall.now == pytest.approx(1.015)               # resynchronised from the stall
+    wait.configure("realtime", 0.5, 4.0)                  # a new factor: pacing restarts
+    start = wall.now
+    assert wait.wait(0.01, wall.spin, 0.03) is None
+    assert wall.now - start == pytest.approx(0.0025)

@@ -91,44 +91,44 @@ class FoxgloveBridge(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("foxglove_bridge", **kwargs)
-        self.p = declare_parameters(self, param_specs(), on_change=self._on_change)
-        self.selection = {t for t in self.p["topics"] if t}
+        self.settings = declare_parameters(self, param_specs(), on_change=self._on_change)
+        self.selection = {t for t in self.settings["topics"] if t}
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         # woken from the SDK threads (Timer.reset), cancelled when there is nothing to do
         self._wake_timer = self.create_timer(0.002, self._on_wake, clock=steady)
         self._wake_timer.cancel()
         self.params: ParameterBroker | None = None
         self.control: ClientControl | None = None
-        self.watchdog_period = min(WATCHDOG_PERIOD, float(self.p["input_timeout"]) / 2)
-        nodes = [n for n in self.p["param_nodes"] if n.strip("/ ")]
+        self.watchdog_period = min(WATCHDOG_PERIOD, float(self.settings["input_timeout"]) / 2)
+        nodes = [n for n in self.settings["param_nodes"] if n.strip("/ ")]
         if nodes:
             self.params = ParameterBroker(
                 self, nodes, self._publish_parameters,
                 self._error_status, self._wake_timer.reset)
-        if self.p["allow_control"]:
+        if self.settings["allow_control"]:
             try:
-                allowed = parse_topics(self.p["control_topics"])
+                allowed = parse_topics(self.settings["control_topics"])
             except ControlSpecError as exc:
                 raise NodeParameterError(f"foxglove_bridge: {exc}") from None
-            self.control = ClientControl(self, allowed, float(self.p["input_timeout"]),
+            self.control = ClientControl(self, allowed, float(self.settings["input_timeout"]),
                                          self._status,
                                          self._wake_timer.reset)
             self._watchdog = self.create_timer(self.watchdog_period, self.control.watchdog,
                                                clock=steady)
         try:
-            self.server = FoxgloveServer(self.p["host"], int(self.p["port"]),
+            self.server = FoxgloveServer(self.settings["host"], int(self.settings["port"]),
                                          params=self.params, control=self.control,
                                          assets=self._asset)
         except ServerError as exc:
             raise NodeParameterError(f"foxglove_bridge: {exc}") from None
-        spec = str(self.p["rover"])
+        spec = str(self.settings["rover"])
         try:
             rover = load_view_rover(None if spec == "auto" else spec, keep_package=True)
         except RoverSpecError as exc:
             raise NodeParameterError(f"foxglove_bridge: parameter 'rover' = {spec!r}: "
                                      f"{exc}") from None
-        self.derived = dv.Derived(rover, None, float(self.p["terrain_step"]),
-                                  float(self.p["force_scale"]))
+        self.derived = dv.Derived(rover, None, float(self.settings["terrain_step"]),
+                                  float(self.settings["force_scale"]))
         self._types: dict[str, str] = {}          # advertised graph topic -> type
         self._subs: dict[str, Any] = {}           # ROS topic -> raw subscription
         self._decoders: dict[str, Callable[[bytes], dict[str, Any]]] = {}
@@ -140,18 +140,18 @@ class FoxgloveBridge(Node):
         self._dropped = 0
         self._param_client: AsyncParameterClient | None = None
         self._terrain_future: Any = None
-        if self.p["derive"]:
+        if self.settings["derive"]:
             self._start_derived()
         self.discover()
-        self._discovery = self.create_timer(float(self.p["discovery_period"]), self.discover)
+        self._discovery = self.create_timer(float(self.settings["discovery_period"]), self.discover)
         self._sync_timer = self.create_timer(0.1, self.sync)
         self.get_logger().info(
-            f"Foxglove WebSocket on ws://{self.p['host']}:{self.server.port} "
+            f"Foxglove WebSocket on ws://{self.settings['host']}:{self.server.port} "
             f"(subprotocol foxglove.sdk.v1), offering "
             f"{'all topics' if not self.selection else sorted(self.selection)}"
             + (f"; clients may publish {sorted(self.control.allowed)}" if self.control
                else "") + (f"; parameters of {', '.join(nodes)}" if nodes else ""))
-        warning = exposure_warning(str(self.p["host"]), self.server.port,
+        warning = exposure_warning(str(self.settings["host"]), self.server.port,
                                    self.control is not None, nodes)
         if warning is not None:
             self.get_logger().warning(warning)
@@ -183,7 +183,7 @@ class FoxgloveBridge(Node):
 
     # ------------------------------------------------------------------ params
     def _on_change(self, changed: dict[str, Any]) -> None:
-        self.p.update(changed)
+        self.settings.update(changed)
         if "discovery_period" in changed:
             self._discovery.cancel()
             self._discovery = self.create_timer(float(changed["discovery_period"]),
@@ -198,16 +198,16 @@ class FoxgloveBridge(Node):
 
     # ----------------------------------------------------------------- derived
     def _start_derived(self) -> None:
-        name = str(self.p["terrain"])
+        name = str(self.settings["terrain"])
         # all derived channels at once, before any client connects (the terrain's data
         # may come later, terrain = auto); with no terrain, only those it can fill
         for topic in dv.TYPES if name != "none" else dv.STREAMED:
             self._advertise_derived(topic)
         self._publish_latched()
-        if name == "auto" or self.p["rover"] == "auto":
+        if name == "auto" or self.settings["rover"] == "auto":
             self._param_client = AsyncParameterClient(self, SIM_NODE)
         if name not in ("auto", "none"):
-            seed = int(self.p["seed"])
+            seed = int(self.settings["seed"])
             self._use_terrain(name, None if seed < 0 else seed)
 
     def _use_terrain(self, name: str, seed: int | None) -> None:
@@ -275,13 +275,13 @@ class FoxgloveBridge(Node):
             return
         self._param_client, self._terrain_future = None, None
         values = getattr(fut.result(), "values", None) or []
-        if self.p["rover"] == "auto" and len(values) == 3 and values[2].string_value:
+        if self.settings["rover"] == "auto" and len(values) == 3 and values[2].string_value:
             spec = values[2].string_value
             try:
                 self._use_rover(load_view_rover(spec, keep_package=True))
             except RoverSpecError as exc:
                 self.get_logger().warning(f"{SIM_NODE}'s rover not drawn: {exc}")
-        if self.p["terrain"] != "auto":
+        if self.settings["terrain"] != "auto":
             return
         if len(values) < 2 or not values[0].string_value:
             self.get_logger().warning(f"{SIM_NODE} did not tell its terrain; no terrain mesh")
@@ -308,11 +308,11 @@ class FoxgloveBridge(Node):
         for topic, type_name in present.items():
             if topic in self._types or topic in self._skipped:
                 continue
-            if self.p["derive"] and topic in dv.TYPES:
+            if self.settings["derive"] and topic in dv.TYPES:
                 self._skipped.add(topic)
                 self.get_logger().warning(f"{topic} is derived here; the graph's {topic} "
                                           "is not forwarded (set derive:=false to get it)")
-                if topic == dv.DESCRIPTION_TOPIC and self.p["rover"] == "auto":
+                if topic == dv.DESCRIPTION_TOPIC and self.settings["rover"] == "auto":
                     self._follow_description(type_name)
                 continue
             try:
@@ -338,7 +338,7 @@ class FoxgloveBridge(Node):
         for out, inputs in self.derived.inputs.items():
             if out in watched:
                 wanted.update(inputs)
-        if wanted and self.p["use_clock"]:
+        if wanted and self.settings["use_clock"]:
             wanted.add("/clock")
         return wanted
 
@@ -377,8 +377,8 @@ class FoxgloveBridge(Node):
         if not pubs:
             return
         offers = [offered(p.qos_profile) for p in pubs]
-        qos = adapt_qos(offers, int(self.p["queue_depth"]))
-        if not self.p["reliable"] and qos.durability != DurabilityPolicy.TRANSIENT_LOCAL:
+        qos = adapt_qos(offers, int(self.settings["queue_depth"]))
+        if not self.settings["reliable"] and qos.durability != DurabilityPolicy.TRANSIENT_LOCAL:
             qos.reliability = ReliabilityPolicy.BEST_EFFORT
         self._subs[topic] = self.create_subscription(cls, topic, self._callback(topic, type_name),
                                                      qos, raw=True)
@@ -391,7 +391,7 @@ class FoxgloveBridge(Node):
     def _callback(self, topic: str, type_name: str) -> Callable[[bytes], None]:
         forward = topic in self._types
         log = self.server.log
-        is_clock = topic == "/clock" and self.p["use_clock"]
+        is_clock = topic == "/clock" and self.settings["use_clock"]
 
         def on_message(data: bytes) -> None:
             if is_clock:
@@ -434,7 +434,7 @@ class FoxgloveBridge(Node):
                                       throttle_duration_sec=2.0)
 
     def _emit_derived(self) -> None:
-        rate = float(self.p["derived_rate"])
+        rate = float(self.settings["derived_rate"])
         wall = time.monotonic()
         if rate > 0.0 and wall - self._last_derived < 1.0 / rate:
             return

@@ -62,20 +62,20 @@ class PathFollowerNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("path_follower", **kwargs)
-        self._p = declare_parameters(self, param_specs(), on_change=self._on_change)
-        self._rover = (load_rover_param("path_follower", str(self._p["rover"]))
-                       if self._p["rover"] else None)
-        problem = self._speed_problem(float(self._p["speed"]))
+        self._params = declare_parameters(self, param_specs(), on_change=self._on_change)
+        self._rover = (load_rover_param("path_follower", str(self._params["rover"]))
+                       if self._params["rover"] else None)
+        problem = self._speed_problem(float(self._params["speed"]))
         if problem is not None:
             raise NodeParameterError(f"path_follower: parameter 'speed' = "
-                                     f"{self._p['speed']!r} is not allowed: {problem}")
-        wp = list(self._p["waypoints"])
+                                     f"{self._params['speed']!r} is not allowed: {problem}")
+        wp = list(self._params["waypoints"])
         if len(wp) > 1 and (len(wp) % 2 or len(wp) < 4):
             raise NodeParameterError(
                 f"path_follower: parameter 'waypoints' = {wp!r} is not allowed: must be "
                 "x0, y0, x1, y1, ... (an even count of at least 4)")
         self._waypoints = np.reshape(wp, (-1, 2)) if len(wp) >= 4 else None
-        self._limits = limits_from(self._p)
+        self._limits = limits_from(self._params)
         self._intake = OdometryIntake(odometry, self._limits, gate=True)
         self._log = ProblemLog(self)
         self._follower: PathFollower | None = None
@@ -86,8 +86,8 @@ class PathFollowerNode(Node):
         self._pub_done.publish(Bool(data=False))
         self.create_subscription(Odometry, topics.ODOM, self._on_odom, 10, raw=True)
 
-    def _params(self, p: dict[str, Any] | None = None) -> PathFollowerParams:
-        p = self._p if p is None else p
+    def _follower_params(self, p: dict[str, Any] | None = None) -> PathFollowerParams:
+        p = self._params if p is None else p
         return PathFollowerParams(**{f: float(p[f]) for f in FOLLOW_FIELDS})
 
     def _speed_problem(self, speed: float) -> str | None:
@@ -99,13 +99,13 @@ class PathFollowerNode(Node):
         return None if problem is None else f"{problem}; set speed to at most that"
 
     def _on_change(self, changed: dict[str, Any]) -> None:
-        new = {**self._p, **changed}
-        params = self._params(new)        # raises before anything changes
+        new = {**self._params, **changed}
+        params = self._follower_params(new)      # raises before anything changes
         problem = self._speed_problem(params.speed)
         if problem is not None:
             raise SpeedError(problem)
         limits = limits_from(new)
-        self._p, self._limits = new, limits
+        self._params, self._limits = new, limits
         self._intake.limits = limits
         if self._follower is not None:
             self._follower.params = params
@@ -121,8 +121,8 @@ class PathFollowerNode(Node):
         if self._follower is None:
             path = self._waypoints
             if path is None:
-                path = straight_line((x, y), yaw, self._p["path_length"])
-            self._follower = PathFollower(path, self._params())
+                path = straight_line((x, y), yaw, self._params["path_length"])
+            self._follower = PathFollower(path, self._follower_params())
         cmd = self._follower.update(x, y, yaw)
         self._pub.publish(twist_bytes(cmd.v_d, cmd.yaw_rate))
         if cmd.done and not self._done:

@@ -58,16 +58,16 @@ class Player(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("player", **kwargs)
-        self.p = declare_parameters(self, PARAMS)
-        if not self.p["bag"]:
+        self.params = declare_parameters(self, PARAMS)
+        if not self.params["bag"]:
             raise NodeParameterError("player: no bag given (parameter 'bag' or BAG argument)")
         try:
-            self.reader = BagReader(self.p["bag"])
-            self.remaps = parse_remaps([r for r in self.p["remap"] if r])
+            self.reader = BagReader(self.params["bag"])
+            self.remaps = parse_remaps([r for r in self.params["remap"] if r])
         except (DomainError, OSError) as exc:
             raise NodeParameterError(f"player: {exc}") from None
         self.reader.verify()
-        if self.reader.problems and not self.p["allow_damaged"]:
+        if self.reader.problems and not self.params["allow_damaged"]:
             problems = "; ".join(self.reader.problems)
             self.reader.close()
             raise NodeParameterError(
@@ -76,7 +76,7 @@ class Player(Node):
         for prob in self.reader.problems:
             self.get_logger().warning(f"{self.reader.path}: {prob}")
         chans = self.reader.topics()
-        chosen = {t for t in self.p["topics"] if t}
+        chosen = {t for t in self.params["topics"] if t}
         missing = chosen - set(chans)
         if missing:
             raise NodeParameterError(f"player: topics not in the bag: {sorted(missing)}")
@@ -104,7 +104,7 @@ class Player(Node):
                 qos.liveliness_lease_duration = lease.liveliness_lease_duration
             self.pubs[topic] = self.create_publisher(cls, self.remaps.get(topic, topic), qos)
         self.clock_pub = None
-        if self.p["clock"] and not self.has_clock:
+        if self.params["clock"] and not self.has_clock:
             from rosgraph_msgs.msg import Clock
 
             self.clock_pub = self.create_publisher(Clock, "/clock", clock_qos())
@@ -116,11 +116,11 @@ class Player(Node):
 
     def _play(self) -> None:
         try:
-            if self._stop.wait(float(self.p["start_delay"])):
+            if self._stop.wait(float(self.params["start_delay"])):
                 return
             while True:
                 self._play_once()
-                if not self.p["loop"] or self._stop.is_set():
+                if not self.params["loop"] or self._stop.is_set():
                     break
         except Exception as exc:  # never let the thread die silently
             self.get_logger().error(f"playback failed: {exc}")
@@ -130,9 +130,9 @@ class Player(Node):
     def _play_once(self) -> None:
         from rosgraph_msgs.msg import Clock
 
-        timing = Timing(self.reader.stats.start, time.monotonic(), float(self.p["rate"]),
-                        float(self.p["start_offset"]))
-        clock_period = 1e9 / float(self.p["clock_hz"])
+        timing = Timing(self.reader.stats.start, time.monotonic(), float(self.params["rate"]),
+                        float(self.params["start_offset"]))
+        clock_period = 1e9 / float(self.params["clock_hz"])
         next_clock = float(timing.first_ns)
         for m in self.reader.messages(list(self.pubs)):
             if m.log_time < timing.first_ns:

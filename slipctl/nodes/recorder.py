@@ -54,28 +54,28 @@ class Recorder(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("recorder", **kwargs)
-        self.p = declare_parameters(self, PARAMS, self._on_change)
-        path, as_dir = bag_file(self.p["output"])
+        self.params = declare_parameters(self, PARAMS, self._on_change)
+        path, as_dir = bag_file(self.params["output"])
         old = existing_bag(path, as_dir)
-        if old is not None and not self.p["overwrite"]:
+        if old is not None and not self.params["overwrite"]:
             raise NodeParameterError(
                 f"recorder: {old} exists; refusing to overwrite it (--overwrite, or "
                 "-p overwrite:=true, replaces it)")
         try:
-            writer = BagWriter(path, chunk_size=int(self.p["chunk_size"]),
-                               compression=str(self.p["compression"]).lower(),
+            writer = BagWriter(path, chunk_size=int(self.params["chunk_size"]),
+                               compression=str(self.params["compression"]).lower(),
                                metadata_yaml=as_dir)
         except (OSError, WriterError) as exc:
             raise NodeParameterError(f"recorder: cannot write {path}: {exc}") from None
         self.path = path
-        self._bag = QueuedWriter(writer, float(self.p["flush_period"]),
+        self._bag = QueuedWriter(writer, float(self.params["flush_period"]),
                                  self.get_logger().error)
         self.writer, self.failed = writer, self._bag.failed
-        self.selection = {t for t in self.p["topics"] if t}
+        self.selection = {t for t in self.params["topics"] if t}
         self._subs: dict[str, Any] = {}
         self._skipped: set[str] = set()
         self.discover()
-        self._discovery = self.create_timer(float(self.p["discovery_period"]), self.discover)
+        self._discovery = self.create_timer(float(self.params["discovery_period"]), self.discover)
         self.get_logger().info(
             f"recording {'all topics' if not self.selection else sorted(self.selection)} "
             f"to {path}")
@@ -86,8 +86,8 @@ class Recorder(Node):
         return self._bag.error
 
     def _on_change(self, changed: dict[str, Any]) -> None:
-        self.p.update(changed)
-        self._bag.flush_period = float(self.p["flush_period"])
+        self.params.update(changed)
+        self._bag.flush_period = float(self.params["flush_period"])
         if "discovery_period" in changed:
             self._discovery.cancel()
             self._discovery = self.create_timer(float(changed["discovery_period"]),
@@ -116,7 +116,7 @@ class Recorder(Node):
             offers = [offered(p.qos_profile) for p in pubs]
             if not self._bag.add_topic(topic, type_name, offers):
                 return                              # recording stopped
-            qos = adapt_qos(offers, int(self.p["queue_depth"]))
+            qos = adapt_qos(offers, int(self.params["queue_depth"]))
             # one-argument callback: rclpy.experimental.EventsExecutor rejects callbacks
             # that take a MessageInfo (SystemError), so the source timestamp is not
             # available; the publish time is recorded as the receive time

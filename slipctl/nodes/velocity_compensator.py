@@ -62,10 +62,10 @@ class VelocityCompensatorNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("velocity_compensator", **kwargs)
-        self._p = declare_parameters(self, param_specs(), on_change=self._on_change)
+        self._params = declare_parameters(self, param_specs(), on_change=self._on_change)
         self._pid = VelocityCompensator(self._pid_params())
-        self._limits = limits_from(self._p)
-        self._stamps = SampleClock(float(self._p["restart_gap"]))
+        self._limits = limits_from(self._params)
+        self._stamps = SampleClock(float(self._params["restart_gap"]))
         self._intake = OdometryIntake(odometry, self._limits)
         self._log = ProblemLog(self)
         self._v_d = 0.0
@@ -77,17 +77,17 @@ class VelocityCompensatorNode(Node):
         self.create_subscription(Odometry, topics.ODOM, self._on_odom, 10, raw=True)
 
     def _pid_params(self, p: dict[str, Any] | None = None) -> PidParams:
-        p = self._p if p is None else p
+        p = self._params if p is None else p
         return PidParams(kp=float(p["kp"]), ki=float(p["ki"]), kd=float(p["kd"]),
                          tau_d=float(p["derivative_filter"]),
                          tau_m=float(p["measurement_filter"]), v_min=float(p["v_min"]),
                          v_max=float(p["v_max"]))
 
     def _on_change(self, changed: dict[str, Any]) -> None:
-        new = {**self._p, **changed}
+        new = {**self._params, **changed}
         pid = VelocityCompensator(self._pid_params(new))   # raises on e.g. v_min >= v_max
         limits = limits_from(new)
-        self._p, self._pid, self._limits = new, pid, limits
+        self._params, self._pid, self._limits = new, pid, limits
         self._intake.limits = limits
         self._stamps = SampleClock(float(new["restart_gap"]))
 
@@ -98,7 +98,7 @@ class VelocityCompensatorNode(Node):
             self._log.warn("cmd_vel", f"/cmd_vel dropped: {exc}")
             return
         self._cmd_rx.mark()
-        if self._p["trigger"] == "cmd_vel" and self._odom is not None:
+        if self._params["trigger"] == "cmd_vel" and self._odom is not None:
             self._step(self._odom)
 
     def _on_odom(self, msg: bytes) -> None:
@@ -107,12 +107,12 @@ class VelocityCompensatorNode(Node):
             self._log.report(got.problem)
             return
         self._odom = got.sample
-        if self._p["trigger"] == "odom":
+        if self._params["trigger"] == "odom":
             self._step(got.sample)
 
     def _step(self, odom: OdomSample) -> None:
         """One PID step on odometry sample ``odom``; feedforward only without a new one."""
-        stale = self._cmd_rx.stale(float(self._p["input_timeout"]))
+        stale = self._cmd_rx.stale(float(self._params["input_timeout"]))
         v_d, yaw_rate = (0.0, 0.0) if stale else (self._v_d, self._yaw_rate)
         step = self._stamps.advance(odom.stamp)
         if step.kind in (StepKind.BACK, StepKind.GAP):
@@ -124,10 +124,10 @@ class VelocityCompensatorNode(Node):
             self._pid.reset()
         if step.kind is StepKind.STEP:
             v_c = self._pid.update(v_d, odom.v_body[0], step.dt,
-                                   enabled=bool(self._p["enabled"])).v_c
+                                   enabled=bool(self._params["enabled"])).v_c
         else:
             v_c = self._pid.feedforward(v_d)
-        if self._p["keep_curvature"]:
+        if self._params["keep_curvature"]:
             yaw_rate = curvature_yaw_rate(yaw_rate, v_d, v_c)
         self._pub.publish(twist_stamped_bytes(v_c, yaw_rate, odom.stamp_ns))
 

@@ -67,12 +67,12 @@ class WheelCommandMuxNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("wheel_command_mux", **kwargs)
-        self._p = declare_parameters(self, param_specs(), on_change=self._on_change)
-        self._mode = Mode.parse(self._p["method"])
-        self._slip_limits = SlipLimits(self._p["slip_min"], self._p["slip_max"])
-        self._configure(driven_rover_param("wheel_command_mux", str(self._p["rover"])))
+        self._params = declare_parameters(self, param_specs(), on_change=self._on_change)
+        self._mode = Mode.parse(self._params["method"])
+        self._slip_limits = SlipLimits(self._params["slip_min"], self._params["slip_max"])
+        self._configure(driven_rover_param("wheel_command_mux", str(self._params["rover"])))
         self._log, self._stops = ProblemLog(self), StopLog(self)
-        self._facts = StopFacts(self, float(self._p["clock_lease_max"]))
+        self._facts = StopFacts(self, float(self._params["clock_lease_max"]))
         self._yaw_d = 0.0                          # the latest /cmd_vel yaw rate [rad/s]
         self._pub_wheels, self._pub_steer = (self.create_publisher(Float64MultiArray, t, 10)
                                              for t in (topics.WHEEL_COMMANDS,
@@ -84,20 +84,21 @@ class WheelCommandMuxNode(Node):
         # a stop is obeyed on arrival, not a control period (and a clock) later
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, 10, raw=True)
         self.create_service(SetBool, "~/estop", self._on_estop)
-        self.create_timer(self._p["watchdog_period"], self._watchdog,
+        self.create_timer(self._params["watchdog_period"], self._watchdog,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        if not self._p["rover"]:
+        if not self._params["rover"]:
             self._description = DescriptionWatch(self, self._on_description,
                                                  lambda: self._rover)
 
     def _configure(self, rover: DrivenRover) -> None:
         """Command ``rover``: its counts, r_s and joint limits, every per-wheel state zeroed."""
-        self._rover, p = rover, self._p
-        self._n, self._s, self._r_s = rover.n_wheels, rover.n_steering, rover.r_s
-        self._slip = np.zeros(self._n)
-        self._path = CommandPath(self._n, self._s, RateLimits(p["omega_max"], p["alpha_max"]),
-                                 0.0, float(p["restart_gap"]), rover.omega_max,
-                                 rover.steering_limits)
+        self._rover, p = rover, self._params
+        self._n_wheels, self._n_steering = rover.n_wheels, rover.n_steering
+        self._r_s = rover.r_s
+        self._slip = np.zeros(self._n_wheels)
+        self._path = CommandPath(self._n_wheels, self._n_steering,
+                                 RateLimits(p["omega_max"], p["alpha_max"]), 0.0,
+                                 float(p["restart_gap"]), rover.omega_max, rover.steering_limits)
         self._path.set_limits(p["omega_max"], p["alpha_max"], p["steering_limit"])
 
     def _on_description(self, rover: DrivenRover) -> None:
@@ -105,11 +106,11 @@ class WheelCommandMuxNode(Node):
         self._stop(f"rover from /robot_description: {rover.name}", WATCHDOG, commanded=True)
 
     def _on_change(self, changed: dict[str, Any]) -> None:
-        new = {**self._p, **changed}
+        new = {**self._params, **changed}
         mode = Mode.parse(new["method"])                 # raise before changing anything
         slip_limits = SlipLimits(new["slip_min"], new["slip_max"])
         self._path.set_limits(new["omega_max"], new["alpha_max"], new["steering_limit"])
-        self._p, self._slip_limits = new, slip_limits
+        self._params, self._slip_limits = new, slip_limits
         self._path.restart_gap = float(new["restart_gap"])
         if mode is not self._mode:
             self._mode = mode
@@ -117,8 +118,9 @@ class WheelCommandMuxNode(Node):
 
     def _on_slip(self, msg: Float64MultiArray | bytes) -> None:
         try:
-            self._slip = modes.command_vector(vector(msg, self._n, "estimated slips"), self._n,
-                                        "estimated slips", limit=1.0)
+            slips = vector(msg, self._n_wheels, "estimated slips")
+            self._slip = modes.command_vector(slips, self._n_wheels, "estimated slips",
+                                              limit=1.0)
         except DomainError as exc:
             self._log.warn("slip", f"slip estimate dropped: {exc}")
             return
@@ -148,7 +150,7 @@ class WheelCommandMuxNode(Node):
     def _faults(self, no_targets: str = "") -> tuple[str, ...]:
         """Why the law must not run now (empty: it may), by the stop rule."""
         needs = ("targets", "slip") if self._mode is Mode.SLIP_FF else ("targets",)
-        return self._facts.faults(float(self._p["input_timeout"]), needs, no_targets)
+        return self._facts.faults(float(self._params["input_timeout"]), needs, no_targets)
 
     def _stop(self, why: str, tag: int, commanded: bool = False) -> None:
         self._pub_wheels.publish(encode_command(self._path.stop(), tag, out=self._msg_wheels))
@@ -164,7 +166,7 @@ class WheelCommandMuxNode(Node):
 
     def _on_targets(self, msg: Float64MultiArray | bytes) -> None:
         try:
-            tm = decode_targets(msg, self._n, self._s)
+            tm = decode_targets(msg, self._n_wheels, self._n_steering)
         except DomainError as exc:
             self._log.warn("targets", f"wheel targets dropped: {exc}")
             return
@@ -176,7 +178,7 @@ class WheelCommandMuxNode(Node):
         rover = self._rover
         lateral = rover.side_lateral
         yaw = (self._yaw_d if lateral is not None and not self._facts.fresh["cmd_vel"].stale(
-            float(self._p["input_timeout"])) else 0.0)
+            float(self._params["input_timeout"])) else 0.0)
         try:
             target, delta = modes.command(self._mode, tm.targets, r_s=self._r_s, slips=self._slip,
                                           limits=self._slip_limits, yaw_rate=yaw, lateral=lateral,
@@ -188,7 +190,7 @@ class WheelCommandMuxNode(Node):
         for problem in out.problems:
             self._log.report(problem)
         self._stops.stopped = False
-        if self._s:                                     # a skid-steer has no steering
+        if self._n_steering:                                     # a skid-steer has no steering
             self._pub_steer.publish(encode_command(out.steer, tm.stamp_ns, out=self._msg_steer))
         self._pub_wheels.publish(encode_command(out.omega, tm.stamp_ns, out=self._msg_wheels))
 

@@ -94,10 +94,10 @@ class DescriptionWatch:
         self._text: str | None = None
         self._log = ProblemLog(node)
         self._node = node
-        self.sub = node.create_subscription(String, ROBOT_DESCRIPTION, self._on,
+        self.sub = node.create_subscription(String, ROBOT_DESCRIPTION, self._on_description,
                                             description_qos())
 
-    def _on(self, msg: String) -> None:
+    def _on_description(self, msg: String) -> None:
         text = str(msg.data)
         if text == self._text:
             return

@@ -77,11 +77,11 @@ class BagReader:
         self._problems: list[str] = []
         self.undecodable: dict[str, list[int]] = {}
         self._decoders: dict[int, Any] = {}
-        self._f: BinaryIO = self.path.open("rb")
+        self._file: BinaryIO = self.path.open("rb")
         try:
             self._open()
         except BaseException:
-            self._f.close()
+            self._file.close()
             raise
 
     # ------------------------------------------------------------ contents
@@ -128,7 +128,7 @@ class BagReader:
 
     # ------------------------------------------------------------ opening
     def _open(self) -> None:
-        f = self._f
+        f = self._file
         head = f.read(len(MAGIC))
         if len(head) == 0:
             raise BagError(f"{self.path}: the file is empty")
@@ -160,7 +160,7 @@ class BagReader:
                                  "(truncated or still being written); contents rebuilt "
                                  "by scanning")
             return False
-        f = self._f
+        f = self._file
         f.seek(self.size - FOOTER_LEN)
         tail = f.read(FOOTER_LEN)
         if tail[-8:] != MAGIC or tail[0] != OP_FOOTER:
@@ -210,22 +210,22 @@ class BagReader:
         return True
 
     def _forget_summary(self) -> None:
-        self._data = DataSection(self._f, self.size, self.data_start)
+        self._data = DataSection(self._file, self.size, self.data_start)
 
     def _read_statistics(self, b: Buf) -> None:
         s = self.stats
         s.message_count = b.u64()
-        b.p += 2 + 4 + 4 + 4
+        b.pos += 2 + 4 + 4 + 4
         s.chunk_count = b.u32()
         s.start, s.end = b.u64(), b.u64()
         n = b.u32()
-        end = b.p + n
-        while b.p < end:
+        end = b.pos + n
+        while b.pos < end:
             cid = b.u16()
             s.per_channel[cid] = b.u64()
 
     def _read_metadata_at(self, off: int, length: int, name: str) -> None:
-        f = self._f
+        f = self._file
         f.seek(off)
         rec = f.read(length)
         try:
@@ -317,7 +317,7 @@ class BagReader:
 
     def close(self) -> None:
         """Close the file."""
-        self._f.close()
+        self._file.close()
 
     def __enter__(self) -> BagReader:
         return self

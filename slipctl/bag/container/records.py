@@ -96,38 +96,38 @@ class ChunkIndex:
 class Buf:
     """Cursor over record bytes with MCAP primitive readers (BagError past the end)."""
 
-    __slots__ = ("b", "p")
+    __slots__ = ("buf", "pos")
 
     def __init__(self, b: bytes | memoryview) -> None:
-        self.b = b
-        self.p = 0
+        self.buf = b
+        self.pos = 0
 
     def _need(self, n: int) -> None:
-        if self.p + n > len(self.b):
+        if self.pos + n > len(self.buf):
             raise BagError("record field runs past its record")
 
     def u16(self) -> int:
         self._need(2)
-        (v,) = struct.unpack_from("<H", self.b, self.p)
-        self.p += 2
+        (v,) = struct.unpack_from("<H", self.buf, self.pos)
+        self.pos += 2
         return int(v)
 
     def u32(self) -> int:
         self._need(4)
-        (v,) = struct.unpack_from("<I", self.b, self.p)
-        self.p += 4
+        (v,) = struct.unpack_from("<I", self.buf, self.pos)
+        self.pos += 4
         return int(v)
 
     def u64(self) -> int:
         self._need(8)
-        (v,) = struct.unpack_from("<Q", self.b, self.p)
-        self.p += 8
+        (v,) = struct.unpack_from("<Q", self.buf, self.pos)
+        self.pos += 8
         return int(v)
 
     def raw(self, n: int) -> bytes:
         self._need(n)
-        v = bytes(self.b[self.p:self.p + n])
-        self.p += n
+        v = bytes(self.buf[self.pos:self.pos + n])
+        self.pos += n
         return v
 
     def string(self) -> str:
@@ -135,9 +135,9 @@ class Buf:
 
     def str_map(self) -> dict[str, str]:
         n = self.u32()
-        end = self.p + n
+        end = self.pos + n
         out = {}
-        while self.p < end:
+        while self.pos < end:
             k = self.string()
             out[k] = self.string()
         return out
@@ -234,9 +234,9 @@ def parse_chunk_index(body: bytes | memoryview) -> ChunkIndex:
     b = Buf(body)
     t0, t1, off, length = b.u64(), b.u64(), b.u64(), b.u64()
     n = b.u32()
-    end = b.p + n
+    end = b.pos + n
     offsets = {}
-    while b.p < end:
+    while b.pos < end:
         cid = b.u16()
         offsets[cid] = b.u64()
     mi_len = b.u64()
@@ -251,11 +251,11 @@ def parse_message_index(body: bytes | memoryview) -> tuple[int, list[int]]:
     n = b.u32()
     if n % 16:
         raise BagError(f"message index of channel {cid}: {n} bytes is not whole entries")
-    end = b.p + n
+    end = b.pos + n
     times = []
-    while b.p < end:
+    while b.pos < end:
         times.append(b.u64())
-        b.p += 8
+        b.pos += 8
     return cid, times
 
 

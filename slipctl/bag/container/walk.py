@@ -110,7 +110,7 @@ class DataSection:
     """
 
     def __init__(self, f: BinaryIO, size: int, data_start: int) -> None:
-        self.f = f
+        self.file = f
         self.size = size
         self.data_start = data_start
         self.schemas: dict[int, SchemaInfo] = {}
@@ -150,14 +150,14 @@ class DataSection:
         hi: int | None = None
         try:
             for off in offsets:
-                self.f.seek(off)
-                head = self.f.read(9)
+                self.file.seek(off)
+                head = self.file.read(9)
                 if len(head) < 9 or head[0] != OP_MESSAGE_INDEX:
                     return None
                 (n,) = struct.unpack_from("<Q", head, 1)
                 if off + 9 + n > self.size:
                     return None
-                cid, times = parse_message_index(self.f.read(n))
+                cid, times = parse_message_index(self.file.read(n))
                 per[cid] = per.get(cid, 0) + len(times)
                 if times:
                     lo = min(times) if lo is None else min(lo, *times)
@@ -170,8 +170,8 @@ class DataSection:
         """Offsets of the message index records that directly follow offset ``pos``."""
         out = []
         while pos + 9 <= self.size:
-            self.f.seek(pos)
-            head = self.f.read(9)
+            self.file.seek(pos)
+            head = self.file.read(9)
             if len(head) < 9 or head[0] != OP_MESSAGE_INDEX:
                 break
             (n,) = struct.unpack_from("<Q", head, 1)
@@ -225,14 +225,14 @@ class DataSection:
     def _indexes_before(self, start: int, stop: int) -> list[int]:
         """The run of message index records ending exactly at ``stop``, searched from
         ``start`` (the indexes of a chunk whose own record is unreadable)."""
-        self.f.seek(start)
-        buf = self.f.read(stop - start)
+        self.file.seek(start)
+        buf = self.file.read(stop - start)
         k = buf.find(b"\x07")
         while k >= 0:
             run = self._following_indexes(start + k)
             if run:
-                self.f.seek(run[-1] + 1)
-                (n,) = struct.unpack_from("<Q", self.f.read(8))
+                self.file.seek(run[-1] + 1)
+                (n,) = struct.unpack_from("<Q", self.file.read(8))
                 if run[-1] + 9 + n == stop:
                     return run
             k = buf.find(b"\x07", k + 1)
@@ -242,8 +242,8 @@ class DataSection:
         """Whether a plausible record (or the end of the file) starts at ``pos``."""
         if pos >= self.size:
             return pos == self.size
-        self.f.seek(pos)
-        head = self.f.read(9)
+        self.file.seek(pos)
+        head = self.file.read(9)
         if len(head) < 9:
             return False
         (n,) = struct.unpack_from("<Q", head, 1)
@@ -254,8 +254,8 @@ class DataSection:
         block = 1 << 20
         pos = start
         while pos < self.size:
-            self.f.seek(pos)
-            buf = self.f.read(block + 64)
+            self.file.seek(pos)
+            buf = self.file.read(block + 64)
             k = buf.find(b"\x06")
             while 0 <= k < block:
                 cand = pos + k
@@ -266,10 +266,10 @@ class DataSection:
         return None
 
     def _chunk_ok(self, offset: int) -> bool:
-        self.f.seek(offset + 1)
-        (n,) = struct.unpack_from("<Q", self.f.read(8))
+        self.file.seek(offset + 1)
+        (n,) = struct.unpack_from("<Q", self.file.read(8))
         try:
-            chunk_payload(parse_chunk(self.f.read(n)))
+            chunk_payload(parse_chunk(self.file.read(n)))
         except (BagError, struct.error):
             return False
         return True
@@ -282,7 +282,7 @@ class DataSection:
         without summary); ``verify`` checks every chunk (decompression, CRC);
         ``read`` yields the messages (of the ``wanted`` channel ids, None: all).
         """
-        f = self.f
+        f = self.file
         pos = self.data_start
         per: dict[int, int] = defaultdict(int)
         got: dict[int, int] = defaultdict(int)

@@ -112,7 +112,7 @@ class PathFollower:
 
     def reset(self) -> None:
         """Start again from the first segment."""
-        self._i = 0
+        self._segment = 0
         self._done = False
 
     def _point_at(self, s: float) -> FloatArray:
@@ -128,18 +128,18 @@ class PathFollower:
         """
         p = self.params
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
-            return FollowCommand(0.0, 0.0, self._done, 0.0, 0.0, self._i)
+            return FollowCommand(0.0, 0.0, self._done, 0.0, 0.0, self._segment)
         pos = np.array([x, y])
         last = len(self._len) - 1
         # advance while the projection lies beyond the current segment's end
         while True:
-            j = self._i
+            j = self._segment
             t = float((pos - self.waypoints[j]) @ self._seg[j]) / float(self._len[j]) ** 2
-            if t > 1.0 and self._i < last:
-                self._i += 1
+            if t > 1.0 and self._segment < last:
+                self._segment += 1
                 continue
             break
-        i = self._i
+        i = self._segment
         rel = pos - self.waypoints[i]
         cross = float(self._seg[i, 0] * rel[1] - self._seg[i, 1] * rel[0]) / self._len[i]
         s_proj = self._cum[i] + min(max(t, 0.0), 1.0) * self._len[i]

@@ -103,7 +103,7 @@ class _SlipFilter:
 
     def reset(self) -> None:
         """Forget the filter state and the held values."""
-        self._x: FloatArray | None = None          # (3, n): v_lon, v_lat, r_s*omega
+        self._filtered: FloatArray | None = None          # (3, n): v_lon, v_lat, r_s*omega
         z = np.zeros(self._n_wheels)
         self._last = SlipEstimate(z, z.copy(), z.copy(), z.copy(), z.copy(),
                                   np.zeros(self._n_wheels, dtype=bool), False)
@@ -117,15 +117,15 @@ class _SlipFilter:
         """Fold contact-frame velocities ``wtv`` (n, 3) [m/s] and encoder speeds ``om``
         (n,) [rad/s], ``dt`` [s] after the previous update, into the estimate."""
         p, n = self.params, self._n_wheels
-        first = self._x is None or p.tau == 0.0
-        if self._x is None:
-            self._x = np.empty((3, n))
+        first = self._filtered is None or p.tau == 0.0
+        if self._filtered is None:
+            self._filtered = np.empty((3, n))
         a = 1.0 if first else 1.0 - math.exp(-dt / p.tau)
         s, beta = np.empty(n), np.empty(n)
         valid = np.empty(n, dtype=np.bool_)
-        _filter_and_slip(self._x, wtv, om, a, p.r_s, p.v_min, p.hold_at_standstill,
+        _filter_and_slip(self._filtered, wtv, om, a, p.r_s, p.v_min, p.hold_at_standstill,
                          self._last.slip, self._last.slip_angle, s, beta, valid)
-        v_lon, v_lat, u = self._x
+        v_lon, v_lat, u = self._filtered
         self._last = SlipEstimate(s, beta, v_lon.copy(), v_lat.copy(), u.copy(), valid, True)
         return self._last
 
@@ -165,7 +165,7 @@ class ChainSlipEstimator(_SlipFilter):
             return self._stale()
         if not np.isfinite(om).all():
             return self._stale()
-        if self._x is not None and not (math.isfinite(dt) and dt > 0.0):
+        if self._filtered is not None and not (math.isfinite(dt) and dt > 0.0):
             return self._stale()
         try:
             wtv = self.kin.contact_velocities(R, q, v_body, omega_body, q_dot)

@@ -32,7 +32,7 @@ from slipctl.core.control.slip_estimation import (
     SlipEstimatorParams,
 )
 from slipctl.core.errors import DomainError, Problem
-from slipctl.core.inputs.chain_joints import ChainJointReader, ChainState, OdometryWait
+from slipctl.core.inputs.chain_joints import ChainJointReader, OdometryWait
 from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.inputs.odometry import OdomSample
 from slipctl.core.inputs.plausibility import InputLimits
@@ -142,8 +142,11 @@ class SlipTracker:
         reader, joints = self._reader, self.joints
         speeds = reader.wheel_speeds(joints, odom.stamp, self.settings.rate_window,
                                      self.settings.speed_factor)
-        state = reader.state(joints, odom.stamp) if isinstance(speeds, tuple) else speeds
-        if not isinstance(state, ChainState):
+        if isinstance(speeds, Problem):
+            yield _no_estimate(speeds)
+            return
+        state = reader.state(joints, odom.stamp)
+        if isinstance(state, Problem):
             yield _no_estimate(state)
             return
         step = self._stamps.advance(odom.stamp)

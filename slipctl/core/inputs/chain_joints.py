@@ -187,19 +187,19 @@ class OdometryWait:
     waiting rule of the module docstring."""
 
     def __init__(self, maxlen: int = 64) -> None:
-        self._q: deque[OdomSample] = deque(maxlen=maxlen)
+        self._waiting: deque[OdomSample] = deque(maxlen=maxlen)
 
     def add(self, sample: OdomSample) -> None:
         """Queue ``sample`` for its joint samples."""
-        self._q.append(sample)
+        self._waiting.append(sample)
 
     def clear(self) -> None:
         """Forget every waiting sample."""
-        self._q.clear()
+        self._waiting.clear()
 
     def __len__(self) -> int:
         """How many samples are waiting."""
-        return len(self._q)
+        return len(self._waiting)
 
     def ready(self, joints: JointHistory, required: Sequence[str], rover: str,
               known: Sequence[str] = (), tolerance: float = 0.02
@@ -208,7 +208,7 @@ class OdometryWait:
         Problem for each one given up; stops at the first that must wait on.  ``required``
         the joints the driver must send, ``known`` the rover's others (in the reasons)."""
         newest = joints.newest(required)
-        q = self._q
+        q = self._waiting
         while q:
             odom = q[0]
             if newest is None or newest < odom.stamp:

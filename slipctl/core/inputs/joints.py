@@ -69,13 +69,13 @@ class JointHistory:
             raise ValueError(f"horizon = {horizon!r} must be finite and > 0")
         self.horizon = float(horizon)
         self.max_samples = int(max_samples)
-        self._h: dict[str, deque[tuple[float, float, float, float]]] = {}
+        self._histories: dict[str, deque[tuple[float, float, float, float]]] = {}
         self._key: tuple[str, ...] | None = None
         self._slots: list[deque[tuple[float, float, float, float]]] | None = None
 
     def clear(self) -> None:
         """Forget every sample."""
-        self._h.clear()
+        self._histories.clear()
         self._slots = None
 
     @staticmethod
@@ -109,7 +109,7 @@ class JointHistory:
             raise JointStateError(f"joint_states stamp {stamp!r} is not finite")
         slots = self._slots
         if slots is None:               # the histories of these names, in their order
-            slots = self._slots = [self._h.setdefault(name, deque(maxlen=self.max_samples))
+            slots = self._slots = [self._histories.setdefault(name, deque(maxlen=self.max_samples))
                                    for name in key]
         cut = stamp - self.horizon
         for h, p, v, e in zip(slots, *arrays, strict=False):
@@ -126,13 +126,13 @@ class JointHistory:
     @property
     def names(self) -> frozenset[str]:
         """Every joint name a sample was received for."""
-        return frozenset(self._h)
+        return frozenset(self._histories)
 
     def newest(self, names: Sequence[str]) -> float | None:
         """The oldest of the newest stamps [s] of ``names`` (None if one has no sample)."""
         out = math.inf
         for n in names:
-            h = self._h.get(n)
+            h = self._histories.get(n)
             if not h:
                 return None
             out = min(out, h[-1][0])
@@ -147,7 +147,7 @@ class JointHistory:
         stamps: list[float] = []
         missing: list[str] = []
         for n in names:
-            h = self._h.get(n)
+            h = self._histories.get(n)
             s = None
             if h:
                 s = h[-1] if at is None else _nearest(h, at, tolerance)
@@ -171,7 +171,7 @@ class JointHistory:
         stamps: list[float] = []
         missing: list[str] = []
         for n in names:
-            h = self._h.get(n)
+            h = self._histories.get(n)
             pts = [(e[0], e[1]) for e in (h or ()) if abs(e[0] - at) <= half_window
                    and math.isfinite(e[1])]
             rate = _slope(pts)

@@ -175,15 +175,15 @@ class ChainKinematics:
         self.steering_joints = tuple(table.names[int(self._steering[i])] for i in self.steered)
         self._R = np.eye(3)
         self._q = np.zeros(n)
-        self._qd = np.zeros(n)
+        self._q_dot = np.zeros(n)
         self._v3 = np.zeros(3)
         self._w3 = np.zeros(3)
-        self._jp, self._lp = np.empty((n, 3)), np.empty((n, 3))
-        self._jr, self._lr = np.empty((n, 3, 3)), np.empty((n, 3, 3))
+        self._joint_pos, self._link_pos = np.empty((n, 3)), np.empty((n, 3))
+        self._joint_rot, self._link_rot = np.empty((n, 3, 3)), np.empty((n, 3, 3))
         kernels.forward(self._parent, self._origin, self._axis, self._kind, self._R, self._q,
-                   self._jp, self._jr, self._lp, self._lr)
-        self._fwd = _forward_directions(table, self._jr)
-        self._mates = mates_from_table(self._lp[self._wheels])
+                        self._joint_pos, self._joint_rot, self._link_pos, self._link_rot)
+        self._forward_directions = _forward_directions(table, self._joint_rot)
+        self._mates = mates_from_table(self._link_pos[self._wheels])
         self._zero_w = np.zeros(w)
         self._no_limit = -np.ones(w)
 
@@ -203,9 +203,9 @@ class ChainKinematics:
             self._R[...] = R
             self._q[...] = q
             if q_dot is None:
-                self._qd[...] = 0.0
+                self._q_dot[...] = 0.0
             else:
-                self._qd[...] = q_dot
+                self._q_dot[...] = q_dot
         except (TypeError, ValueError, IndexError) as exc:
             raise KinematicsError(f"attitude (3, 3) and joint values "
                                   f"({self.table.n_joints},) expected: {exc}") from None
@@ -215,15 +215,16 @@ class ChainKinematics:
         if fk:
             self._finite()
             kernels.forward(self._parent, self._origin, self._axis, self._kind, self._R,
-                       self._q, self._jp, self._jr, self._lp, self._lr)
+                            self._q, self._joint_pos, self._joint_rot, self._link_pos,
+                            self._link_rot)
 
     def _finite(self) -> None:
-        if not kernels.finite(self._R, self._q, self._qd, self._v3, self._w3):
+        if not kernels.finite(self._R, self._q, self._q_dot, self._v3, self._w3):
             raise KinematicsError(self._nonfinite())
 
     def _nonfinite(self) -> str:
         return (f"non-finite attitude {self._R.tolist()}, joint values {self._q.tolist()}, "
-                f"joint rates {self._qd.tolist()} or twist {self._v3.tolist()}, "
+                f"joint rates {self._q_dot.tolist()} or twist {self._v3.tolist()}, "
                 f"{self._w3.tolist()}")
 
     def _per_wheel(self, x: ArrayLike | None, default: float, what: str,
@@ -254,8 +255,9 @@ class ChainKinematics:
             if normals == "plane":
                 self._finite()
                 kernels.forward(self._parent, self._origin, self._axis, self._kind, self._R,
-                           self._q, self._jp, self._jr, self._lp, self._lr)
-                return plane_normals(self._lp[self._wheels], self._R[:, 2]), False
+                                self._q, self._joint_pos, self._joint_rot, self._link_pos,
+                                self._link_rot)
+                return plane_normals(self._link_pos[self._wheels], self._R[:, 2]), False
             raise KinematicsError(f"unknown normal method {normals!r}; allowed: "
                                   f"{', '.join(NORMAL_METHODS)} or a ({w}, 3) array")
         n = np.array(normals, dtype=float)
@@ -271,8 +273,8 @@ class ChainKinematics:
         ``position`` [m], attitude ``R`` (base_link -> world) and joint values ``q`` (n,)."""
         self._load(R, q)
         p = np.asarray(position, dtype=float).reshape(3)
-        return ChainPose(self._jp + p, self._jr.copy(), self._lp + p, self._lr.copy(),
-                         self._lp[self._wheels] + p)
+        return ChainPose(self._joint_pos + p, self._joint_rot.copy(), self._link_pos + p,
+                         self._link_rot.copy(), self._link_pos[self._wheels] + p)
 
     def wheel_jacobians(self, R: ArrayLike, q: ArrayLike) -> FloatArray:
         """Eq. 14 as one matrix per wheel (w, 3, 6 + n): wheel ``i``'s centre velocity
@@ -280,8 +282,8 @@ class ChainKinematics:
         joint rates [rad/s, m/s])."""
         self._load(R, q)
         out = np.empty((self.table.n_wheels, 3, 6 + self.table.n_joints))
-        kernels.jacobians(self._parent, self._axis, self._kind, self._wheels, self._jp, self._jr,
-                     self._lp, out)
+        kernels.jacobians(self._parent, self._axis, self._kind, self._wheels, self._joint_pos,
+                          self._joint_rot, self._link_pos, out)
         return out
 
     def centre_velocities(self, R: ArrayLike, q: ArrayLike, v0: ArrayLike, w0: ArrayLike,
@@ -295,8 +297,9 @@ class ChainKinematics:
             raise KinematicsError(f"body twist: (3,) vectors expected: {exc}") from None
         self._load(R, q, q_dot, twist=True)
         out = np.empty((self.table.n_wheels, 3))
-        kernels.centre_velocities(self._parent, self._axis, self._kind, self._wheels, self._jp,
-                             self._jr, self._lp, self._qd, self._v3, self._w3, out)
+        kernels.centre_velocities(self._parent, self._axis, self._kind, self._wheels,
+                                  self._joint_pos, self._joint_rot, self._link_pos, self._q_dot,
+                                  self._v3, self._w3, out)
         return out
 
     def contact_normals(self, R: ArrayLike, q: ArrayLike,
@@ -305,7 +308,7 @@ class ChainKinematics:
         self._load(R, q)
         n, own = self._normals(method)
         if own:
-            kernels.triangle_normals(self._wheels, self._mates, self._lp, self._R, n)
+            kernels.triangle_normals(self._wheels, self._mates, self._link_pos, self._R, n)
         return n
 
     # ------------------------------------------------------------------ the two control calls
@@ -329,9 +332,9 @@ class ChainKinematics:
             raise KinematicsError(f"body twist: (3,) vectors expected: {exc}") from None
         nrm, own = self._normals(normals)
         out = np.empty((self.table.n_wheels, 3))
-        status = kernels.measured(self._parent, self._origin, self._axis, self._kind, self._wheels,
-                             self._fwd, self._mates, self._R, self._q, self._qd, self._v3,
-                             self._w3, nrm, own, out)
+        status = kernels.measured(self._parent, self._origin, self._axis, self._kind,
+                                  self._wheels, self._forward_directions, self._mates, self._R,
+                                  self._q, self._q_dot, self._v3, self._w3, nrm, own, out)
         if status & 4:
             raise KinematicsError(self._nonfinite())
         if status:
@@ -385,10 +388,10 @@ class ChainKinematics:
             steering_limit, -1.0, "steering_limit", True)
         vo, do, dp = np.empty(w), np.empty(w), np.empty(w)
         vt, mv = np.empty((w, 3)), np.empty(w, dtype=np.bool_)
-        status = kernels.command(self._parent, self._origin, self._axis, self._kind, self._wheels,
-                            self._steering, self._fwd, self._mates, self._R, self._q,
-                            self._qd, vc, yr, self._w3, nrm, own, b, fb,
-                            lim, self.standstill_speed, vo, do, dp, vt, mv)
+        status = kernels.command(self._parent, self._origin, self._axis, self._kind,
+                                 self._wheels, self._steering, self._forward_directions,
+                                 self._mates, self._R, self._q, self._q_dot, vc, yr, self._w3,
+                                 nrm, own, b, fb, lim, self.standstill_speed, vo, do, dp, vt, mv)
         if status & 4:
             raise KinematicsError(f"non-finite body command v = {v}, yaw_rate = {yaw_rate}, "
                                   f"or {self._nonfinite()}")
