@@ -55,20 +55,20 @@ def sim_stamp(t: float) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
-def _ns(state: SimState, stamp_ns: int | None) -> int:
+def _stamp_ns_of(state: SimState, stamp_ns: int | None) -> int:
     return sim_stamp_ns(state.time) if stamp_ns is None else stamp_ns
 
 
 def clock(state: SimState, stamp_ns: int | None = None) -> bytes:
     """rosgraph_msgs/Clock (serialized) at the state's time (``stamp_ns``: its
     precomputed stamp [ns])."""
-    return cdr.clock_bytes(_ns(state, stamp_ns))
+    return cdr.clock_bytes(_stamp_ns_of(state, stamp_ns))
 
 
 def joint_states(state: SimState, stamp_ns: int | None = None) -> bytes:
     """sensor_msgs/JointState (serialized) of all joints (rockers, steering, wheels):
     position [rad], velocity [rad/s], effort [N*m], stamped with simulation time."""
-    return cdr.joint_state_bytes(_ns(state, stamp_ns), "", state.joint_names,
+    return cdr.joint_state_bytes(_stamp_ns_of(state, stamp_ns), "", state.joint_names,
                                  state.joint_position, state.joint_velocity,
                                  state.joint_effort)
 
@@ -196,7 +196,7 @@ def odometry(state: SimState, reading: OdomReading | None = None,
                     else cdr.f64_bytes(reading.pose_covariance))
         twist_cov = (_ZERO_COV_BYTES if reading.twist_covariance is _ZERO_COV
                      else cdr.f64_bytes(reading.twist_covariance))
-    return cdr.odometry_bytes(_ns(state, stamp_ns), ODOM_FRAME, BASE_FRAME,
+    return cdr.odometry_bytes(_stamp_ns_of(state, stamp_ns), ODOM_FRAME, BASE_FRAME,
                               (*pos.tolist(), *quat.tolist()), pose_cov,
                               (*v.tolist(), *w.tolist()), twist_cov)
 

@@ -127,7 +127,7 @@ class _Gen:
         self.lines: list[str] = []
         self.env: dict[str, Any] = {"np": np, "_str": _read_string, "DecodeError": DecodeError}
 
-    def fn(self, type_name: str) -> str:
+    def decoder_name(self, type_name: str) -> str:
         if type_name in self.names:
             return self.names[type_name]
         if type_name not in self.types:
@@ -173,7 +173,7 @@ class _Gen:
             if f.array is None:
                 return [f"    {v}, p = _str(b, p)"]
             return self.loop(f, v, "_str")
-        sub = self.fn(f.base)
+        sub = self.decoder_name(f.base)
         if f.array is None:
             return [f"    {v}, p = {sub}(b, p)"]
         return self.loop(f, v, sub)
@@ -209,7 +209,7 @@ def decoder_for(type_name: str, definition: str) -> Callable[[bytes], Decoded]:
     """
     types = parse_definition(type_name, definition)
     gen = _Gen(types)
-    root = gen.fn(_resolve(type_name, type_name.split("/", maxsplit=1)[0]))
+    root = gen.decoder_name(_resolve(type_name, type_name.split("/", maxsplit=1)[0]))
     src = "\n".join(gen.lines)
     env = gen.env
     exec(compile(src, f"<cdr {type_name}>", "exec"), env)  # generated from the schema above

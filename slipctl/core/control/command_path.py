@@ -102,7 +102,7 @@ class CommandPath:
                  steering_limit: float | ArrayLike, restart_gap: float,
                  joint_omega_max: float = math.inf,
                  joint_steering: Sequence[float] | None = None) -> None:
-        self.n, self.s = n, s
+        self.n_wheels, self.n_steering = n, s
         self.zeros = np.zeros(n)
         self.steering_limit = steering_limit
         self.joint_omega_max, self.joint_steering = float(joint_omega_max), joint_steering
@@ -128,7 +128,7 @@ class CommandPath:
     @limits.setter
     def limits(self, limits: RateLimits) -> None:
         """New wheel limits; the ramp goes on from the last output."""
-        limiter = RateLimiter(limits, self.n)
+        limiter = RateLimiter(limits, self.n_wheels)
         limiter.reset(self._limiter.output)
         self._limiter = limiter
 
@@ -158,7 +158,7 @@ class CommandPath:
                                     f"{np.asarray(omega).tolist()!r} refused: zeros sent",
                                     "error"))
         try:
-            steer = command_vector(delta, self.s, "steering targets")
+            steer = command_vector(delta, self.n_steering, "steering targets")
         except DomainError as exc:
             problems.append(Problem("steering", f"{exc}: steering held", "error"))
         else:

@@ -282,12 +282,13 @@ class RateLimiter:
 
     def __init__(self, limits: RateLimits, n: int = 4) -> None:
         self.limits = limits
-        self.n = n
+        self.n_wheels = n
         self.reset()
 
     def reset(self, value: ArrayLike | None = None) -> None:
         """Set the output to ``value`` [rad/s] (default zeros), clipped to omega_max."""
-        v = np.zeros(self.n) if value is None else np.asarray(value, dtype=float).reshape(self.n)
+        n = self.n_wheels
+        v = np.zeros(n) if value is None else np.asarray(value, dtype=float).reshape(n)
         self._out = np.clip(v, -self.limits.omega_max, self.limits.omega_max)
 
     @property
@@ -304,7 +305,7 @@ class RateLimiter:
         if not (math.isfinite(dt) and dt > 0.0):
             return self.output
         lim = self.limits
-        t = np.asarray(target, dtype=float).reshape(self.n)
+        t = np.asarray(target, dtype=float).reshape(self.n_wheels)
         t = np.where(np.isfinite(t), t, self._out)
         t = np.minimum(np.maximum(t, -lim.omega_max), lim.omega_max)
         step = lim.alpha_max * dt
@@ -329,22 +330,22 @@ class NonFiniteGuard:
     def __init__(self, n: int = 4, fallback: str = "hold") -> None:
         if fallback not in ("hold", "zero"):
             raise ParameterError(f"guard fallback {fallback!r} not in ('hold', 'zero')")
-        self.n = n
+        self.n_wheels = n
         self.fallback = fallback
         self.reset()
 
     def reset(self) -> None:
         """Forget the last good command (the next fallback is zeros)."""
-        self._last = np.zeros(self.n)
+        self._last = np.zeros(self.n_wheels)
 
     def update(self, command: ArrayLike) -> GuardResult:
         """Check ``command`` (n,); returns it if all finite, else the fallback (ok=False)."""
         try:
-            c = np.asarray(command, dtype=float).reshape(self.n)
+            c = np.asarray(command, dtype=float).reshape(self.n_wheels)
         except (TypeError, ValueError):
             c = None
         if c is not None and bool(np.isfinite(c).all()):
             self._last = c.copy()
             return GuardResult(c.copy(), True)
-        safe = self._last.copy() if self.fallback == "hold" else np.zeros(self.n)
+        safe = self._last.copy() if self.fallback == "hold" else np.zeros(self.n_wheels)
         return GuardResult(safe, False)

@@ -19,13 +19,13 @@ from slipctl.experiments.engine.table import ResultTable
 
 def run_line(r: RunResult) -> str:
     """One result as a line of text."""
-    def f(v: float | None, d: int) -> str:
+    def cell(v: float | None, d: int) -> str:
         return "n/a" if v is None or not math.isfinite(v) else f"{v:.{d}f}"
     m, s = r.metrics, r.spec
     seed = "" if s.seed is None else f" seed {s.seed}"
-    return (f"{s.terrain}{seed} {s.method}: {r.status}, work {f(m.effective_work, 1)} J, "
-            f"time {f(m.time, 2)} s, mean speed {f(m.mean_speed, 4)} m/s (v_d {s.v_d:g}), "
-            f"slip spread {f(m.slip_spread, 4)}")
+    return (f"{s.terrain}{seed} {s.method}: {r.status}, work {cell(m.effective_work, 1)} J, "
+            f"time {cell(m.time, 2)} s, mean speed {cell(m.mean_speed, 4)} m/s (v_d {s.v_d:g}), "
+            f"slip spread {cell(m.slip_spread, 4)}")
 
 
 @dataclass

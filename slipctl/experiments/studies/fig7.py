@@ -181,7 +181,7 @@ def fig7(*, bag_dir: Path, outputs: Outputs, engine: EngineOptions,
     return rep
 
 
-def _f(v: float | None, d: int = 3) -> str:
+def _cell(v: float | None, d: int = 3) -> str:
     return "n/a" if v is None or not math.isfinite(v) else f"{v:.{d}f}"
 
 
@@ -204,14 +204,14 @@ def fig7_markdown(rep: Fig7Report) -> str:
     ]
     for p in rep.points:
         q = p.quasistatic
-        lines.append(f"| {p.ratio:.4f} | {_f(p.s1)} | {_f(p.s2)} | {_f(p.energy, 2)} | "
-                     f"{_f(q['s1'])} | {_f(q['s2'])} | {_f(q['energy'], 2)} |")
+        lines.append(f"| {p.ratio:.4f} | {_cell(p.s1)} | {_cell(p.s2)} | {_cell(p.energy, 2)} | "
+                     f"{_cell(q['s1'])} | {_cell(q['s2'])} | {_cell(q['energy'], 2)} |")
     best, eq = rep.optimum, rep.equal_speed
     if best and eq and best.energy is not None and eq.energy is not None:
         gap = 100.0 * (eq.energy - best.energy) / eq.energy
         lines += ["", f"Lowest energy at ratio {best.ratio:.3f} ({best.energy:.2f} J, "
-                      f"s1 = {_f(best.s1)}, s2 = {_f(best.s2)}), {gap:.2f} % below ratio 1 "
-                      f"({eq.energy:.2f} J, s1 = {_f(eq.s1)}, s2 = {_f(eq.s2)}). "
+                      f"s1 = {_cell(best.s1)}, s2 = {_cell(best.s2)}), {gap:.2f} % below ratio 1 "
+                      f"({eq.energy:.2f} J, s1 = {_cell(eq.s1)}, s2 = {_cell(eq.s2)}). "
                       "Paper (simulation): optimum 68.87 J at ratio 0.952 (s = 0.273 / 0.307), "
                       "equal slip 68.94 J (s = 0.295), energy rising on both sides."]
     if rep.plot:

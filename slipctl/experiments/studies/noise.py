@@ -78,7 +78,7 @@ def noise_study(*, levels: Sequence[float], bag_dir: Path, outputs: Outputs,
     return rep
 
 
-def _f(v: float | None, d: int) -> str:
+def _cell(v: float | None, d: int) -> str:
     return "n/a" if v is None else f"{v:.{d}f}"
 
 
@@ -103,10 +103,10 @@ def noise_markdown(rep: NoiseReport) -> str:
     ]
     for r in rep.runs:
         m = r.result.metrics
-        lines.append(f"| {r.noise:g} | {r.variant} | {_f(m.effective_work, 1)} | "
-                     f"{_f(m.time, 2)} | {_f(m.mean_speed, 4)} | {_f(m.slip_spread, 4)} | "
-                     f"{_f(m.slip_mae, 4)} | {_f(m.command_step_rms, 4)} | "
-                     f"{_f(m.effort_step_rms, 4)} |")
+        lines.append(f"| {r.noise:g} | {r.variant} | {_cell(m.effective_work, 1)} | "
+                     f"{_cell(m.time, 2)} | {_cell(m.mean_speed, 4)} | {_cell(m.slip_spread, 4)} | "
+                     f"{_cell(m.slip_mae, 4)} | {_cell(m.command_step_rms, 4)} | "
+                     f"{_cell(m.effort_step_rms, 4)} |")
     by = {(r.noise, r.variant): r for r in rep.runs if r.result.ok}
     noisy = max((r.noise for r in rep.runs), default=0.0)
     a, b, c = by.get((0.0, "M3")), by.get((noisy, "M3")), by.get((noisy, "M3, k_d = 0"))
@@ -121,8 +121,8 @@ def noise_markdown(rep: NoiseReport) -> str:
                   "against noise-free odometry; with k_d = 0, "
                   f"{100 * (_work(c) / _work(a) - 1):+.1f} %. " + m12 +
                   " M3's wheel commands with the noise change by "
-                  f"{_f(b.result.metrics.command_step_rms, 4)} rad/s RMS a period (k_d = 0: "
-                  f"{_f(c.result.metrics.command_step_rms, 4)}): the measurement filter "
+                  f"{_cell(b.result.metrics.command_step_rms, 4)} rad/s RMS a period (k_d = 0: "
+                  f"{_cell(c.result.metrics.command_step_rms, 4)}): the measurement filter "
                   "keeps the noise out of the wheels (docs/controller-core.md, loop "
                   "analysis)."]
     return "\n".join(lines)

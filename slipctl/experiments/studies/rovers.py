@@ -100,7 +100,7 @@ class RoversReport:
 
     def table(self) -> str:
         """The Markdown table."""
-        def f(v: float | None, d: int) -> str:
+        def cell(v: float | None, d: int) -> str:
             return "n/a" if v is None or not math.isfinite(v) else f"{v:.{d}f}"
         lines = ["| rover | method | v mean [m/s] | v fluctuation [m/s] | slip spread [-] "
                  "| effective work [J] | time [s] | work / M1 | status |",
@@ -111,9 +111,9 @@ class RoversReport:
             ratio = (row["effective_work"] / base if base and row["effective_work"]
                      is not None else None)
             lines.append(
-                f"| {row['rover']} | {row['method']} | {f(row['mean_speed'], 4)} "
-                f"| {f(row['speed_std'], 4)} | {f(row['slip_spread'], 4)} "
-                f"| {f(row['effective_work'], 1)} | {f(row['time'], 2)} | {f(ratio, 3)} "
+                f"| {row['rover']} | {row['method']} | {cell(row['mean_speed'], 4)} "
+                f"| {cell(row['speed_std'], 4)} | {cell(row['slip_spread'], 4)} "
+                f"| {cell(row['effective_work'], 1)} | {cell(row['time'], 2)} | {cell(ratio, 3)} "
                 f"| {row['status']} |")
         return "\n".join(lines) + "\n"
 

@@ -23,7 +23,7 @@ from slipctl.experiments.studies.severity import (
 )
 
 
-def _f(v: float, d: int = 3) -> str:
+def _cell(v: float, d: int = 3) -> str:
     return "n/a" if math.isnan(v) else f"{v:.{d}f}"
 
 
@@ -51,9 +51,9 @@ def severity_markdown(rep: SeverityReport, sweep: Sweep) -> str:
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for lv in rep.levels:
-        lines.append(f"| {lv.family} | {lv.label} | {lv.n} | {_f(lv.slip)} | "
-                     f"{_f(lv.time_m3)} | {_f(1.0 - lv.slip)} | {_f(lv.work_m2)} | "
-                     f"{_f(lv.work_m3)} | {_f(lv.speed_m3)} | "
+        lines.append(f"| {lv.family} | {lv.label} | {lv.n} | {_cell(lv.slip)} | "
+                     f"{_cell(lv.time_m3)} | {_cell(1.0 - lv.slip)} | {_cell(lv.work_m2)} | "
+                     f"{_cell(lv.work_m3)} | {_cell(lv.speed_m3)} | "
                      f"{', '.join(lv.at_limit) or '-'} |")
     p = paper_points()
     lines += ["", "Paper (Table 3): " + "; ".join(
