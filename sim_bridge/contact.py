@@ -106,8 +106,11 @@ class ContactParams:
         check_range("contact.c_t", self.c_t, 0.0, 1e5)
 
 
+# the numba nopython kernels below take flat arrays and scalars (no dataclass in nopython
+# mode): their argument lists are the packed wheels and terrain, by design; _geometry is
+# one pass over the wheels, steps 1-3 in the order the module docstring gives them
 @njit(cache=True, nogil=True)
-def _geometry(links: np.ndarray, axles: np.ndarray, perps: np.ndarray,
+def _geometry(links: np.ndarray, axles: np.ndarray, perps: np.ndarray,  # noqa: PLR0913, PLR0915
               offsets: np.ndarray, centre: np.ndarray, x0: float, y0: float, idx: float,
               idy: float, H: np.ndarray,
               r: float, r_s: float, v_eps: float, v_eps_lat: float, tb_max: float,
@@ -201,7 +204,7 @@ def _geometry(links: np.ndarray, axles: np.ndarray, perps: np.ndarray,
 
 
 @njit(cache=True, nogil=True)
-def _wrench(raw: np.ndarray, theta1: np.ndarray, frame: np.ndarray, kin: np.ndarray,
+def _wrench(raw: np.ndarray, theta1: np.ndarray, frame: np.ndarray, kin: np.ndarray,  # noqa: PLR0913
             c_n: float, c_t: float, force: np.ndarray, torque: np.ndarray,
             wrench: np.ndarray, terra: np.ndarray) -> None:
     """Step 5: world force/torque at the wheel centres, the wheel-frame wrench and the

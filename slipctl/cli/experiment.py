@@ -40,7 +40,24 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "bridge (lockstep), the controller nodes, the path follower and the recorder "
         "through ROS topics, and measure everything from the recorded bags. Reports go "
         "to out/; --write-docs regenerates docs/.", metavar="EXPERIMENT")
+    _add_fig2(esub)
+    _add_loop(esub)
+    _add_run(esub)
+    _add_table3(esub)
+    _add_fig7(esub)
+    _add_fig12(esub)
+    _add_noise(esub)
+    _add_compare(esub)
 
+    from slipctl.cli.rovers_cmd import register_rovers
+    from slipctl.cli.sweep_cmd import register_sweeps
+
+    register_sweeps(esub)
+    register_rovers(esub)
+
+
+def _add_fig2(esub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``experiment fig2`` command."""
     f2 = esub.add_parser(
         "fig2", help="TE and power against slip for the six Table 1 wheels (Fig. 2)",
         description="Tractive efficiency and power against slip ratio for the six wheels "
@@ -55,6 +72,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     f2.add_argument("--docs-dir", default="docs", help="documentation folder (default docs)")
     f2.set_defaults(func=run_fig2_cmd)
 
+
+def _add_loop(esub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``experiment loop`` command."""
     lp = esub.add_parser(
         "loop", help="M3's speed loop at 100 Hz: measured plant, gain and phase margins",
         description="Measures the plant (body speed against v_c, on the simulated rover, "
@@ -70,6 +90,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     lp.add_argument("--json", action="store_true", help="print JSON instead of text")
     lp.set_defaults(func=run_loop_cmd)
 
+
+def _add_run(esub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``experiment run`` command."""
     run = esub.add_parser("run", help="one closed-loop run through the ROS graph",
                           description="One run: terrain, method, speed; records a bag and "
                                       "prints the paper's metrics computed from it. The run "
@@ -94,6 +117,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     run.add_argument("--verbose", action="store_true", help="show the nodes' INFO lines")
     run.set_defaults(func=run_one_cmd)
 
+
+def _add_table3(esub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``experiment table3`` command."""
     t3 = esub.add_parser(
         "table3", help="Table 3: M1, M2, M3 and Eq. 12 on the bumped and random terrains",
         description="Runs every method on the bumped unsymmetrical and the random rough "
@@ -114,6 +140,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     add_batch_options(t3, "out/table3")
     t3.set_defaults(func=run_table3_cmd)
 
+
+def _add_fig7(esub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``experiment fig7`` command."""
     f7 = esub.add_parser(
         "fig7", help="Fig. 7, dynamic: wheel-speed ratios up a 9 degree slope",
         description="Fixed front/rear wheel-speed ratios (1, 1.05, 1.1, 1.2, 1.4, 1.7, 2 "
@@ -125,6 +154,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     add_batch_options(f7, "out/fig7")
     f7.set_defaults(func=run_fig7_cmd)
 
+
+def _add_fig12(esub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``experiment fig12`` command."""
     f12 = esub.add_parser(
         "fig12", help="Fig. 11-12: tracks, slips, resistance moments, speeds of M1/M2/M3",
         description="M1, M2 and M3 on both terrains (the Table 3 runs without the Eq. 12 "
@@ -135,6 +167,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     add_batch_options(f12, "out/fig12")
     f12.set_defaults(func=run_fig12_cmd)
 
+
+def _add_noise(esub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``experiment noise`` command."""
     nz = esub.add_parser(
         "noise", help="odometry noise against M1, M2, M3 (beyond the paper)",
         description="M1, M2, M3 and M3 with k_d = 0 on one terrain, with noise-free and "
@@ -145,6 +180,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     add_batch_options(nz, "out/noise")
     nz.set_defaults(func=run_noise_cmd)
 
+
+def _add_compare(esub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``experiment compare`` command."""
     cmp_ = esub.add_parser(
         "compare", help="a few methods on one terrain, side by side (the README's main job)",
         description="Runs the given methods on one terrain in parallel and prints the "
@@ -158,12 +196,6 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     add_rover_option(cmp_)
     add_batch_options(cmp_, "out/compare")
     cmp_.set_defaults(func=run_compare_cmd)
-
-    from slipctl.cli.rovers_cmd import register_rovers
-    from slipctl.cli.sweep_cmd import register_sweeps
-
-    register_sweeps(esub)
-    register_rovers(esub)
 
 
 def _exit_code(runs: list[Any]) -> int:

@@ -177,8 +177,10 @@ class ChainSlipEstimator(_SlipFilter):
         return self._fold(wtv, om, dt)
 
 
+# a numba nopython kernel takes flat arrays and scalars (no dataclass): its argument list
+# is the packed filter state, by design
 @njit(cache=True, nogil=True)
-def _filter_and_slip(x: np.ndarray, wtv: np.ndarray, omega: np.ndarray, a: float, r_s: float,
+def _filter_and_slip(x: np.ndarray, wtv: np.ndarray, omega: np.ndarray, a: float, r_s: float,  # noqa: PLR0913
                      v_min: float, hold: bool, last_s: np.ndarray, last_b: np.ndarray,
                      s_out: np.ndarray, b_out: np.ndarray, valid_out: np.ndarray) -> None:
     """Steps 4-5 of the module docstring for every wheel (the columns of ``x``), in

@@ -89,8 +89,9 @@ def height_and_slope(px: float, py: float, x0: float, y0: float, inv_dx: float, 
     return z, (sx * inv_dx if fx else 0.0), (sy * inv_dy if fy else 0.0)
 
 
+# a numba nopython kernel: the terrain packed as flat arrays and scalars, by design
 @njit(cache=True, nogil=True)
-def lookup_many(px: np.ndarray, py: np.ndarray, x0: float, y0: float, inv_dx: float,
+def lookup_many(px: np.ndarray, py: np.ndarray, x0: float, y0: float, inv_dx: float,  # noqa: PLR0913
                 inv_dy: float, H: np.ndarray, z: np.ndarray, n: np.ndarray) -> None:
     """Fill z[k] [m] and the unit upward normal n[k, :] [-] at points (px[k], py[k]) [m]."""
     for k in range(px.shape[0]):

@@ -286,8 +286,8 @@ def _run_graph(spec: RunSpec, params: NodeParams, bag: Path,
         wheels = [bridge.world.state().joint_names.index(j)
                   for j in bridge.world.rover.wheel_joints]
         with settled_heap():          # no full collection of the graph mid-run
-            _step(spec, bridge, ex, tracker, wheels, loop, progress, progress_every,
-                  t_wall0)
+            _step(spec, bridge, ex, tracker, wheels, loop,
+                  _ProgressLines(spec, progress, progress_every, t_wall0))
         loop.sim_time = float(bridge.sim_time)
         loop.timeouts = int(bridge.counters.get("lockstep_timeouts", 0))
         loop.periods = int(bridge.counters.get("periods", 0))
@@ -331,10 +331,28 @@ def _settle(ex: Any, bridge: Any, recorder: Any) -> None:
             return
 
 
+class _ProgressLines:
+    """The stepping loop's progress: one line through ``say`` every ``every`` [s of wall
+    time] at most (``say`` None: none), with the real-time factor since ``t_wall0`` [s]."""
+
+    def __init__(self, spec: RunSpec, say: Callable[[str], None] | None, every: float,
+                 t_wall0: float) -> None:
+        self._label, self._x_end = spec.label, spec.x_end
+        self._say, self._every, self._t_wall0 = say, every, t_wall0
+        self._last = time.monotonic()
+
+    def period(self, x: float, sim_time: float) -> None:
+        """A period stepped: the body at ``x`` [m] at ``sim_time`` [s]."""
+        if self._say is None or time.monotonic() - self._last < self._every:
+            return
+        self._last = time.monotonic()
+        wall = self._last - self._t_wall0
+        self._say(f"[{self._label}] x = {x:5.2f} m of {self._x_end:g}, sim t = "
+                  f"{sim_time:5.1f} s, {sim_time / max(wall, 1e-9):4.1f}x real time")
+
+
 def _step(spec: RunSpec, bridge: Any, ex: Any, tracker: _Tracker, wheels: list[int],
-          loop: _Loop, progress: Callable[[str], None] | None, progress_every: float,
-          t_wall0: float) -> None:
-    last_report = time.monotonic()
+          loop: _Loop, progress: _ProgressLines) -> None:
     best_x, best_t = spec.start_x, 0.0
     while True:
         st = bridge.step_period(ex)
@@ -351,11 +369,7 @@ def _step(spec: RunSpec, bridge: Any, ex: Any, tracker: _Tracker, wheels: list[i
             return
         if st.time >= spec.t_limit:
             return
-        if progress is not None and time.monotonic() - last_report >= progress_every:
-            last_report = time.monotonic()
-            wall = last_report - t_wall0
-            progress(f"[{spec.label}] x = {loop.x:5.2f} m of {spec.x_end:g}, sim t = "
-                     f"{st.time:5.1f} s, {st.time / max(wall, 1e-9):4.1f}x real time")
+        progress.period(loop.x, st.time)
 
 
 def _check_overrides(spec: RunSpec, nodes: list[Node]) -> None:
