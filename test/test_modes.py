@@ -6,11 +6,14 @@ import numpy as np
 import pytest
 
 from slipctl.core.control.modes import (
+    M1Turn,
     Mode,
     NonFiniteGuard,
     RateLimiter,
     RateLimits,
     SlipLimits,
+    TargetSet,
+    command,
     m1_wheel_speeds,
     slip_ff_wheel_speeds,
     wheel_speeds,
@@ -115,3 +118,16 @@ def test_m1_turns_a_mirrored_wheel_backwards() -> None:
     y = (0.25, 0.25, -0.25, -0.25)
     # yaw 0.4 rad/s: left (0.2 - 0.1) / 0.1 = 1, right (0.2 + 0.1) / 0.1 = 3, then signed
     np.testing.assert_allclose(m1_wheel_speeds(0.2, 0.1, 4, 0.4, y, spin), [1.0, 1.0, -3.0, -3.0])
+
+
+def test_m1_turns_a_skid_steer_by_its_wheel_speeds_and_signs_them() -> None:
+    targets = TargetSet(v_nominal=V_ID, v_compensated=V_ID, delta_nominal=np.zeros(0),
+                        delta_compensated=np.zeros(0), v_d=0.2)
+    turn = M1Turn(yaw_rate=0.5, lateral=(0.3, -0.3, 0.3, -0.3), spin=(1, 1, -1, -1))
+    omega, delta = command(Mode.M1, targets, r_s=R_S, turn=turn)
+    # (v_d - yaw_rate * y_i) / r_s: (0.2 -+ 0.15) / 0.1 = 0.5 (left), 3.5 (right), signed
+    np.testing.assert_allclose(omega, [0.5, 3.5, -0.5, -3.5], rtol=1e-12)
+    assert delta.shape == (0,)
+    # a steered rover (no lateral): every wheel at v_d / r_s whatever the yaw rate
+    np.testing.assert_allclose(command(Mode.M1, targets, r_s=R_S,
+                                       turn=M1Turn(yaw_rate=0.5))[0], [2.0] * 4)

@@ -181,8 +181,8 @@ class WheelCommandMuxNode(Node):
             float(self._params["input_timeout"])) else 0.0)
         try:
             target, delta = modes.command(self._mode, tm.targets, r_s=self._r_s, slips=self._slip,
-                                          limits=self._slip_limits, yaw_rate=yaw, lateral=lateral,
-                                          spin=rover.spin)
+                                          limits=self._slip_limits,
+                                          turn=modes.M1Turn(yaw, lateral, rover.spin))
         except DomainError as exc:
             self._stop(f"no command: {exc}", tag=tm.stamp_ns)
             return

@@ -121,11 +121,29 @@ def slip_ff_wheel_speeds(v_i: ArrayLike, slips: ArrayLike, r_s: float,
     return np.asarray(wheel_speed_for(np.asarray(v_i, dtype=float), s, float(r_s)), dtype=float)
 
 
+@dataclass(frozen=True)
+class M1Turn:
+    """What M1 needs beyond v_d (:func:`m1_wheel_speeds`).
+
+    Attributes
+    ----------
+    yaw_rate : the commanded yaw rate [rad/s] of a rover that steers by its wheel speeds
+        alone (a skid-steer).
+    lateral : array_like (n,), optional
+        That rover's wheels' y in the body frame [m] (None: a steered rover, every wheel
+        at ``v_d / r_s``).
+    spin : array_like (n,), optional
+        Each wheel's spin sign [-] (None: +1 for all).
+    """
+
+    yaw_rate: float = 0.0
+    lateral: ArrayLike | None = None
+    spin: ArrayLike | None = None
+
+
 def wheel_speeds(mode: Mode, *, r_s: float, v_d: float, v_i_d: ArrayLike,
                  v_i_c: ArrayLike | None = None, slips: ArrayLike | None = None,
-                 limits: SlipLimits | None = None, yaw_rate: float = 0.0,
-                 lateral: ArrayLike | None = None, spin: ArrayLike | None = None
-                 ) -> FloatArray:
+                 limits: SlipLimits | None = None, turn: M1Turn = M1Turn()) -> FloatArray:
     """Wheel angular velocities [rad/s] (n,) of the law ``mode``.
 
     Parameters
@@ -144,15 +162,14 @@ def wheel_speeds(mode: Mode, *, r_s: float, v_d: float, v_i_d: ArrayLike,
         Estimated slip ratios [-] (SLIP_FF; required there).
     limits : SlipLimits, optional
         Slip clipping for SLIP_FF.
-    yaw_rate, lateral : float, array_like (n,), optional
-        M1 of a rover that steers by its wheel speeds alone: the commanded yaw rate
-        [rad/s] and each wheel's y [m] (:func:`m1_wheel_speeds`).
-    spin : array_like (n,), optional
-        M1: each wheel's spin sign [-] (:func:`m1_wheel_speeds`); the other laws take
-        the sign from the inverse kinematics' wheel velocities.
+    turn : M1Turn
+        M1: the yaw rate and wheels' y of a rover that steers by its wheel speeds alone,
+        and the wheels' spin signs (:func:`m1_wheel_speeds`); the other laws take the
+        sign from the inverse kinematics' wheel velocities.
     """
     if mode is Mode.M1:
-        return m1_wheel_speeds(v_d, r_s, len(np.atleast_1d(v_i_d)), yaw_rate, lateral, spin)
+        return m1_wheel_speeds(v_d, r_s, len(np.atleast_1d(v_i_d)), turn.yaw_rate,
+                               turn.lateral, turn.spin)
     if mode is Mode.M2:
         return ik_wheel_speeds(v_i_d, r_s)
     if mode is Mode.M3:
@@ -204,22 +221,19 @@ class TargetSet:
 
 
 def command(mode: Mode, targets: TargetSet, *, r_s: float, slips: ArrayLike | None = None,
-            limits: SlipLimits | None = None, yaw_rate: float = 0.0,
-            lateral: ArrayLike | None = None, spin: ArrayLike | None = None
+            limits: SlipLimits | None = None, turn: M1Turn = M1Turn()
             ) -> tuple[FloatArray, FloatArray]:
     """Wheel angular velocities [rad/s] (n,) and steering angles [rad] (s,) of law
     ``mode`` for a rover of n wheels, s of them steered.
 
     M3 takes the compensated row of ``targets`` (wheel speeds and steering), every
     other law the nominal one; ``r_s`` is the shearing radius [m], ``slips`` the
-    estimated slip ratios [-] (SLIP_FF); ``yaw_rate`` [rad/s] and ``lateral`` [m]: M1 of
-    a rover that steers by its wheel speeds alone; ``spin`` [-]: M1's wheel spin signs
-    (:func:`m1_wheel_speeds`).
+    estimated slip ratios [-] (SLIP_FF); ``turn`` what M1 needs beyond v_d (:class:`M1Turn`).
     """
     compensated = mode is Mode.M3
     omega = wheel_speeds(mode, r_s=r_s, v_d=targets.v_d, v_i_d=targets.v_nominal,
                          v_i_c=targets.v_compensated, slips=slips, limits=limits,
-                         yaw_rate=yaw_rate, lateral=lateral, spin=spin)
+                         turn=turn)
     delta = targets.delta_compensated if compensated else targets.delta_nominal
     return omega, np.asarray(delta, dtype=float)
 
