@@ -185,3 +185,35 @@ def test_slope_of_a_pitched_body() -> None:
     R = np.array([[[math.cos(a), 0.0, math.sin(a)], [0.0, 1.0, 0.0],
                    [-math.sin(a), 0.0, math.cos(a)]]])
     assert slope_of(R)[0] == pytest.approx(0.2)
+
+
+def test_identify_solves_the_fit_and_the_soil_dependent_loads_in_turn() -> None:
+    from slipctl.core.soil.identify import DriveSamples, identify
+
+    # a drive on flat ground then 9 deg, front and rear at different slips: the torques
+    # are the truth's at the truth's loads, which differ from the prior's loads by the
+    # drawbar-pull transfer (a few N per wheel), so one fit at the prior's loads is off
+    p = planar_from_rover(ROVER)
+    loads = AxleLoads(QuasiStaticModel(p.planar), p.axles, p.planar.wheels_per_axle)
+    joints = tuple(w.joint for w in ROVER.roles.wheels)
+    front = [joints.index(j) for j in p.axles[0]]
+    rng = np.random.default_rng(11)
+    n = 1200
+    slope = np.where(np.arange(n) < n // 2, 0.0, np.radians(9.0))
+    slip = np.empty((n, 4))
+    base = rng.choice([0.04, 0.1, 0.2, 0.3], n)
+    for j in range(4):
+        slip[:, j] = base * (1.6 if j in front else 1.0)
+    W = loads.with_soil(TRUTH).wheel_loads(joints, slope, slip)
+    torque = WheelSoilModel(WHEEL, TRUTH).solve_load(W.ravel(), slip.ravel()).M_R
+    torque = np.asarray(torque).reshape(n, 4) * (1.0 + 0.03 * rng.standard_normal((n, 4)))
+    drive = DriveSamples(joints, slope, slip, torque, np.ones((n, 4), bool))
+    res = identify(WHEEL, PRIOR, loads, drive)
+    assert res.rounds >= 2 and res.load_change < 0.002
+    phi = res.fit.parameters["phi"]
+    assert phi.identified and abs(phi.value - TRUTH.phi) / TRUTH.phi < 0.05
+    assert res.fit.torque_rms_relative < 0.05      # the 3 % noise and little more
+    # the loads of the last round are the fitted soil's: the front wheels within 1 % of
+    # the truth's mean front load
+    Wf = res.samples.load[np.isin(res.samples.wheel, front)]
+    assert float(np.mean(Wf)) == pytest.approx(float(np.mean(W[:, front])), rel=0.01)

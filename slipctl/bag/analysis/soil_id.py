@@ -28,9 +28,14 @@ from slipctl.core.offline.wheel_slip import OfflineSlip, SlipSettings
 from slipctl.core.quasistatic.from_rover import planar_from_rover
 from slipctl.core.quasistatic.model import QuasiStaticModel
 from slipctl.core.rover.rover_file import RoverModel
-from slipctl.core.soil.fit import FitSettings, SoilFit, fit_soil
+from slipctl.core.soil.fit import FitSettings, SoilFit
+from slipctl.core.soil.identify import DriveSamples, Identification, identify
 from slipctl.core.soil.loads import AxleLoads, slope_of
 from slipctl.core.soil.samples import TorqueSamples
+
+#: Largest body pitch rate of a sample the fit uses [rad/s]: the loads are quasi-static,
+#: and the slip window lags the slip where the pitch changes (the foot of a slope).
+MAX_PITCH_RATE = math.radians(1.0)
 
 #: The soils.yaml keys an entry written by ``--write-soil`` carries, in file order.
 SOIL_KEYS = ("k_c", "k_phi", "n0", "n1", "c", "phi", "K", "c1", "c2", "c3")
@@ -38,13 +43,17 @@ SOIL_KEYS = ("k_c", "k_phi", "n0", "n1", "c", "phi", "K", "c1", "c2", "c3")
 
 @dataclass(frozen=True)
 class SoilInputs:
-    """The fit's samples of one bag and how they were made."""
+    """The fit's samples of one bag and how they were made (``samples``: with the prior
+    soil's loads; ``drive``: before the loads, which :func:`fit_inputs` solves in turn
+    with the fit)."""
 
     samples: TorqueSamples
     slip: OfflineSlip
     rover: RoverModel
     t_max: float | None          # wheel torque limit [N*m]
     notes: tuple[str, ...]
+    drive: DriveSamples
+    loads: AxleLoads
 
 
 def has_efforts(run: Run) -> bool:
@@ -92,10 +101,12 @@ def motion_attitude(reader: BagReader, run: Run) -> tuple[np.ndarray, np.ndarray
 
 
 def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
-                attitude: tuple[np.ndarray, np.ndarray] | None = None) -> SoilInputs:
+                attitude: tuple[np.ndarray, np.ndarray] | None = None,
+                max_pitch_rate: float = MAX_PITCH_RATE) -> SoilInputs:
     """The fit's samples of a loaded run; SignalError (one line) when it has no efforts,
     no slip or wheels the rover file does not know.  ``attitude``: (times, rotations)
-    when the run's motion has none (:func:`motion_attitude`)."""
+    when the run's motion has none (:func:`motion_attitude`); instants pitching faster
+    than ``max_pitch_rate`` [rad/s] are left out (not steady), and counted in the notes."""
     if not has_efforts(run):
         raise SignalError(f"{run.path}: no wheel efforts (JointState effort of the wheel "
                           f"joints {list(run.wheel_joints)} is absent or all zero): the soil "
@@ -128,12 +139,18 @@ def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
     distance = np.interp(at, motion.t, dist_m)
     p = planar_from_rover(rover)
     loads = AxleLoads(QuasiStaticModel(p.planar), p.axles, p.planar.wheels_per_axle)
-    W = loads.wheel_loads(desc.wheel_joints, slope, res.slip)
-    kept = res.kept
-    rows, cols = np.nonzero(kept)
-    samples = TorqueSamples(res.slip[rows, cols], W[rows, cols], torque[rows, cols],
-                            cols.astype(np.int64), None, distance[rows])
-    return SoilInputs(samples, res, rover, wheel_torque_limit(rover), tuple(notes))
+    kept = np.asarray(res.kept, bool)
+    if len(at) > 1:
+        unsteady = np.abs(np.gradient(slope, at)) > max_pitch_rate
+        dropped = int(np.count_nonzero(kept & unsteady[:, None]))
+        if dropped:
+            kept = kept & ~unsteady[:, None]
+            notes.append(f"{dropped} wheel samples left out while the body pitched faster "
+                         f"than {math.degrees(max_pitch_rate):g} deg/s (not quasi-static)")
+    drive = DriveSamples(tuple(desc.wheel_joints), slope, res.slip, torque, kept, distance)
+    samples = drive.samples(loads.wheel_loads(drive.joints, slope, res.slip))
+    return SoilInputs(samples, res, rover, wheel_torque_limit(rover), tuple(notes), drive,
+                      loads)
 
 
 def soil_report(inputs: SoilInputs, fit: SoilFit) -> dict[str, Any]:
@@ -230,7 +247,14 @@ def write_soil(path: str | Path, name: str, entry: dict[str, Any]) -> Path:
     return p
 
 
-def fit_inputs(inputs: SoilInputs, settings: FitSettings | None = None) -> SoilFit:
-    """:func:`fit_soil` of a bag's samples with the rover file's wheel, soil and limit."""
+def identify_inputs(inputs: SoilInputs, settings: FitSettings | None = None
+                    ) -> Identification:
+    """:func:`~slipctl.core.soil.identify.identify` of a bag's drive with the rover file's
+    wheel, soil, load model and torque limit."""
     fs = settings or FitSettings(saturation_torque=inputs.t_max)
-    return fit_soil(inputs.rover.wheel, inputs.rover.soil, inputs.samples, fs)
+    return identify(inputs.rover.wheel, inputs.rover.soil, inputs.loads, inputs.drive, fs)
+
+
+def fit_inputs(inputs: SoilInputs, settings: FitSettings | None = None) -> SoilFit:
+    """The fit of :func:`identify_inputs`."""
+    return identify_inputs(inputs, settings).fit

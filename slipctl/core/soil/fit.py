@@ -7,8 +7,8 @@ and vertical load W the load solve gives the entrance angle and the resistance m
 
 1. **screen and bin** (:mod:`slipctl.core.soil.samples`): non-finite, saturated and
    unloaded samples are ignored and counted; the rest are averaged per wheel x slip x
-   load cell, one residual per cell, weighted by the square root of its share of the
-   samples (a transient crossing a cell weighs less than a stretch driven in it);
+   load cell, one residual per cell, whose std is the samples' noise over sqrt(count)
+   combined with a model error floor (``model_error_relative``);
 2. **gate by excitation** - what the data cannot tell apart whatever the noise:
    fewer than ``min_distinct_slips`` distinct slips: nothing (one torque level per load
    cannot separate friction from shear deformation and sinkage); ``K`` needs slips
@@ -20,7 +20,7 @@ and vertical load W the load solve gives the entrance angle and the resistance m
    kept at the prior;
 3. **stage 1, maximum a posteriori**: bounded nonlinear least squares
    (:func:`scipy.optimize.least_squares`, trust-region reflective) of
-   ``(M_R - T)/sigma_T`` (``sigma_T = torque_noise_relative*|T| + 2 % of the RMS``)
+   ``(M_R - T)/sigma_T`` (``sigma_T``: the cell's std of step 1)
    plus ``(z_model - z)/sinkage_sigma`` with sinkage, plus broad priors
    ``(x - x_prior)/prior_std`` on every gated candidate (``phi`` in rad, ``log K``,
    ``c`` in Pa, ``log k``, ``n0``);
@@ -31,11 +31,15 @@ and vertical load W the load solve gives the entrance angle and the resistance m
    fix it) and, for ``phi``, ``K`` and ``k``, under
    ``max_relative_std`` of its value (``c``: under ``max_cohesion_std`` of the larger of
    its value and the prior's); while one fails, the earliest failing one of
-   :data:`ELIMINATION` (cohesion first) is fixed at the prior and stage 1 repeated;
-5. **stage 2**: least squares of the identified parameters alone (no prior), the rest
-   at the prior soil; the std reported is the marginal posterior std at that point
-   (correlation with every candidate included).  A stage that does not converge says
-   so and identifies nothing.
+   :data:`ELIMINATION` (cohesion first) is fixed at the prior and stage 1 repeated; the
+   fixed ones of :data:`NUISANCE` stay in the fit within their priors, so their
+   uncertainty (not the prior's value) enters the others' value and std;
+5. **stage 2**: least squares of the identified parameters without a prior (the
+   nuisance ones within theirs); the std reported is the marginal posterior std at that
+   point.  The soil reported keeps every unidentified parameter at the prior; when that
+   soil's torque RMS exceeds ``max_torque_rms`` nothing is identified (a misfit: the
+   drive did not excite what was fixed, or the loads and slips are off).  A stage that
+   does not converge says so and identifies nothing.
 """
 
 from __future__ import annotations
@@ -77,6 +81,10 @@ LUMPED_REASON = ("one wheel width b gives only the lumped k = k_c/b + k_phi (rep
 #: first (it barely moves the torque of a sand, Hutangkabodee 2006, and trades with phi
 #: unless the normal stress varies widely), then the sinkage parameters, then K, phi.
 ELIMINATION = ("c", "n0", "k", "K", "phi")
+#: The fixed parameters whose uncertainty still counts (their prior std) in the std of the
+#: identified ones: a K the data cannot fix widens phi's std (they trade along the
+#: torque-slip curve).  Cohesion is fixed outright (its torque effect is small).
+NUISANCE = ("phi", "K", "k", "n0")
 
 
 class SoilFitError(DomainError):
@@ -89,7 +97,7 @@ class FitSettings:
 
     Attributes
     ----------
-    torque_noise_relative : assumed torque noise per cell, relative [-]
+    torque_noise_relative : assumed torque noise per sample, relative [-]
     saturation_torque : motor torque limit [N*m] (None: none known)
     slip_bin : slip cell width [-]; load_bin_relative : load cell width over the median
         load [-]
@@ -97,6 +105,8 @@ class FitSettings:
     max_std_ratio : posterior over prior std for "identified" [-]
     max_relative_std : std over value for phi, K, k [-]
     max_cohesion_std : std of c over the larger of its value and the prior's [-]
+    max_torque_rms : largest torque RMS of an identifying fit, relative [-]
+    model_error_relative : the model's error floor per cell (loads, slips), relative [-]
     sinkage_sigma : sinkage measurement std [m]
     max_nfev : evaluations per least-squares stage
     """
@@ -111,13 +121,16 @@ class FitSettings:
     max_std_ratio: float = 0.3
     max_relative_std: float = 0.15
     max_cohesion_std: float = 0.5
+    max_torque_rms: float = 0.10
+    model_error_relative: float = 0.01
     sinkage_sigma: float = 0.002
     max_nfev: int = 200
 
     def __post_init__(self) -> None:
         for name in ("torque_noise_relative", "slip_bin", "load_bin_relative",
                      "min_slip_spread", "min_load_spread", "max_std_ratio",
-                     "max_relative_std", "max_cohesion_std", "sinkage_sigma"):
+                     "max_relative_std", "max_cohesion_std", "max_torque_rms",
+                     "model_error_relative", "sinkage_sigma"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
                 raise SoilFitError(f"fit setting {name} = {v!r} must be finite and > 0")
@@ -205,10 +218,11 @@ class _Problem:
         self.wheel, self.prior, self.cells, self.settings = wheel, prior, cells, settings
         self.k0 = lumped_k(prior, wheel)
         rms = float(np.sqrt(np.mean(cells.torque ** 2))) if cells.torque.size else 1.0
-        weight = np.sqrt(cells.count / max(float(np.mean(cells.count)), 1.0)) \
-            if cells.count.size else np.ones(0)
-        self.sigma = (settings.torque_noise_relative * np.abs(cells.torque) + 0.02 * rms
-                      + 1e-9) / np.maximum(weight, 1e-3)
+        # a cell mean: the samples' noise over sqrt(count), plus the model's own error
+        # floor (loads, slips); chi2_scale widens both when the residuals say more
+        t = np.abs(cells.torque)
+        noise = settings.torque_noise_relative * t / np.sqrt(np.maximum(cells.count, 1))
+        self.sigma = np.hypot(noise, settings.model_error_relative * t) + 0.005 * rms + 1e-9
 
     def x_prior(self, c: _Candidate) -> float:
         if c.name == "k":
@@ -271,18 +285,25 @@ def _gate(name: str, ex: Excitation, settings: FitSettings, has_sinkage: bool) -
     return ""
 
 
-def _posterior(prob: _Problem, names: tuple[str, ...], x: FloatArray
+def _posterior(prob: _Problem, names: tuple[str, ...], x: FloatArray,
+               nuisance: tuple[str, ...] = (), x_nuisance: FloatArray | None = None
                ) -> tuple[FloatArray, FloatArray]:
-    """(posterior std, prior std) in fit space of ``names`` at ``x``."""
+    """(posterior std, prior std) in fit space of ``names`` at ``x``, marginal over the
+    ``nuisance`` candidates (at ``x_nuisance``, default the prior, with their prior std)."""
     cand = {c.name: c for c in _CANDIDATES}
-    jac = prob.jacobian(names, x)
-    res = prob.data_residuals(names, x)
+    every = names + nuisance
+    x_n = (np.array([prob.x_prior(cand[n]) for n in nuisance]) if x_nuisance is None
+           else np.asarray(x_nuisance, float))
+    x_all = np.concatenate([x, x_n])
+    jac = prob.jacobian(every, x_all)
+    res = prob.data_residuals(every, x_all)
     dof = max(res.size - len(names), 1)
     scale = max(1.0, float(res @ res) / dof)
-    prior_std = np.array([cand[n].prior_std for n in names])
+    prior_std = np.array([cand[n].prior_std for n in every])
     info = jac.T @ jac / scale + np.diag(1.0 / prior_std ** 2)
     cov = np.linalg.pinv(info)
-    return np.sqrt(np.maximum(np.diag(cov), 0.0)), prior_std
+    std = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    return std[:len(names)], prior_std[:len(names)]
 
 
 def _physical_std(name: str, value: float, std_x: float) -> float:
@@ -318,6 +339,8 @@ def fit_soil(wheel: WheelParams, prior: SoilParams, samples: TorqueSamples,
     x_final = {c.name: prob.x_prior(c) for c in _CANDIDATES}
     r1: Any = None
     identified: tuple[str, ...] = ()
+    nuisance: tuple[str, ...] = ()
+    x_nuisance: FloatArray | None = None
     if len(kept) == 0:
         message = "no usable sample (" + (", ".join(f"{v} {k}" for k, v in ignored.items())
                                           or "none given") + ")"
@@ -325,27 +348,40 @@ def fit_soil(wheel: WheelParams, prior: SoilParams, samples: TorqueSamples,
     elif gated:
         free = gated
         while free:
-            r1 = _map_fit(prob, free)
+            r1 = _map_fit(prob, free + nuisance)
             if not r1.success:
                 converged = False
                 message = f"the fit did not converge (stage 1: {r1.message})"
                 break
-            worst, score, why = _worst(prob, free, r1.x)
+            worst, score, why = _worst(prob, free, r1.x, nuisance)
             if score < 1.0:
                 identified = free
                 break
             reasons[worst] = why
             free = tuple(n for n in free if n != worst)
+            if worst in NUISANCE:
+                nuisance = (*nuisance, worst)
         if identified:
-            r2 = _ls_fit(prob, identified, r1.x)
+            r2 = _ls_fit(prob, identified, nuisance, r1.x)
             if not r2.success:
                 converged = False
                 message = f"the fit did not converge (stage 2: {r2.message})"
                 identified = ()
             else:
-                x_final.update(zip(identified, r2.x, strict=True))
+                x_final.update(zip(identified, r2.x[:len(identified)], strict=True))
+                x_nuisance = r2.x[len(identified):]
+                rms = _rms_relative(prob, prob.soil(identified, r2.x[:len(identified)]), kept)
+                if not rms <= settings.max_torque_rms:
+                    why = (f"the model with the rest at the prior does not explain the torques "
+                           f"(RMS {100 * rms:.1f} % > {100 * settings.max_torque_rms:.0f} % "
+                           "of the measured): loads or slips the model does not see (rough "
+                           "ground, transients) or parameters the drive did not excite; "
+                           "kept at the prior soil")
+                    reasons.update({n: why for n in identified})
+                    x_final = {c.name: prob.x_prior(c) for c in _CANDIDATES}
+                    identified, message = (), "no parameter identified (misfit): " + why
     return _result(prob, kept, ignored, ex, identified, x_final,
-                   (reasons, converged, message))
+                   (reasons, converged, message), (nuisance, x_nuisance))
 
 
 def _map_fit(prob: _Problem, names: tuple[str, ...]) -> Any:
@@ -362,21 +398,34 @@ def _map_fit(prob: _Problem, names: tuple[str, ...]) -> Any:
                          max_nfev=prob.settings.max_nfev, method="trf")
 
 
-def _ls_fit(prob: _Problem, names: tuple[str, ...], start: FloatArray) -> Any:
-    """Stage 2: the data alone, ``names`` free from ``start``."""
+def _ls_fit(prob: _Problem, names: tuple[str, ...], nuisance: tuple[str, ...],
+            start: FloatArray) -> Any:
+    """Stage 2: ``names`` free from ``start`` without a prior, the ``nuisance`` ones free
+    within their priors (their uncertainty, not the prior's value, enters the fit)."""
     cand = {c.name: c for c in _CANDIDATES}
-    lo, hi = _bounds(prob, names)
-    return least_squares(lambda x: prob.data_residuals(names, x), np.clip(start, lo, hi),
-                         bounds=(lo, hi), x_scale=np.array([cand[n].prior_std for n in names]),
+    every = names + nuisance
+    lo, hi = _bounds(prob, every)
+    x0 = np.array([prob.x_prior(cand[n]) for n in nuisance])
+    p_std = np.array([cand[n].prior_std for n in nuisance])
+    k = len(names)
+
+    def residuals(x: FloatArray) -> FloatArray:
+        return np.concatenate([prob.data_residuals(every, x), (x[k:] - x0) / p_std])
+
+    return least_squares(residuals, np.clip(start, lo, hi), bounds=(lo, hi),
+                         x_scale=np.array([cand[n].prior_std for n in every]),
                          max_nfev=prob.settings.max_nfev, method="trf")
 
 
-def _worst(prob: _Problem, names: tuple[str, ...], x: FloatArray) -> tuple[str, float, str]:
+def _worst(prob: _Problem, names: tuple[str, ...], x: FloatArray,
+           nuisance: tuple[str, ...]) -> tuple[str, float, str]:
     """The least determined of ``names`` at ``x``: (name, score, reason); score < 1: every
     one passes (posterior/prior std under max_std_ratio, relative std under
     max_relative_std for phi, K, k, max_cohesion_std for c)."""
     st = prob.settings
-    std_x, p_std = _posterior(prob, names, x)
+    x_nuisance = x[len(names):]
+    x = x[:len(names)]
+    std_x, p_std = _posterior(prob, names, x, nuisance, x_nuisance)
     best = ("", -math.inf, "")
     failing: list[tuple[str, float, str]] = []
     for j, n in enumerate(names):
@@ -417,13 +466,15 @@ def _value(prob: _Problem, name: str, x: float) -> float:
 
 def _result(prob: _Problem, kept: TorqueSamples, ignored: dict[str, int], ex: Excitation,
             identified: tuple[str, ...], x_final: dict[str, float],
-            outcome: tuple[dict[str, str], bool, str]) -> SoilFit:
+            outcome: tuple[dict[str, str], bool, str],
+            nuisance: tuple[tuple[str, ...], FloatArray | None]) -> SoilFit:
     reasons, converged, message = outcome
     names = tuple(x_final)
     soil = prob.soil(names, np.array([x_final[n] for n in names]))
     std: dict[str, float] = {}
     if identified and converged:
-        std_x, _ = _posterior(prob, identified, np.array([x_final[n] for n in identified]))
+        std_x, _ = _posterior(prob, identified, np.array([x_final[n] for n in identified]),
+                              *nuisance)
         std = {n: _physical_std(n, _value(prob, n, x_final[n]), std_x[j])
                for j, n in enumerate(identified)}
     params: dict[str, ParameterEstimate] = {}
@@ -444,17 +495,22 @@ def _result(prob: _Problem, kept: TorqueSamples, ignored: dict[str, int], ex: Ex
                                       SHAPE_REASON)
     order = ("phi", "K", "n0", "n1", "k_c", "k_phi", "k", "c", "c1", "c2", "c3")
     params = {n: params[n] for n in order}
-    rms_rel = float("nan")
-    if len(kept):
-        m_r, _ = prob.predict(soil, kept.slip, kept.load)
-        rms_t = float(np.sqrt(np.mean(kept.torque ** 2)))
-        rms_rel = float(np.sqrt(np.mean((m_r - kept.torque) ** 2)) / rms_t) if rms_t > 0 \
-            else float("nan")
+    rms_rel = _rms_relative(prob, soil, kept)
     if not message:
         message = (f"identified {', '.join(identified)}" if identified
                    else "no parameter identified (low confidence): see the reasons")
     return SoilFit(params, soil, rms_rel, converged, message, ignored, ex,
                    len(prob.cells.count))
+
+
+def _rms_relative(prob: _Problem, soil: SoilParams, kept: TorqueSamples) -> float:
+    """RMS(M_R - T) / RMS(T) over ``kept`` [-] (NaN without samples)."""
+    if not len(kept):
+        return float("nan")
+    m_r, _ = prob.predict(soil, kept.slip, kept.load)
+    rms_t = float(np.sqrt(np.mean(kept.torque ** 2)))
+    return float(np.sqrt(np.mean((m_r - kept.torque) ** 2)) / rms_t) if rms_t > 0 \
+        else float("nan")
 
 
 @dataclass

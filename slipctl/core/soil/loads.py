@@ -9,14 +9,16 @@ between the left and the right wheel (roll is not modelled: on ground that is le
 across the track the rockers' differential shares an axle's load equally).  The pitch
 sets the normal component of the weight and, with the drawbar pulls and the centre of
 mass height, the load transfer between the axles; wheel accelerations and the
-contact angles of rough ground under single wheels are not in it.  The equilibrium uses
-the prior soil's drawbar pull; the load depends on it only through that transfer.
+contact angles of rough ground under single wheels are not in it.  The equilibrium's
+drawbar pulls are the model's soil's: the loads depend on the soil through that
+transfer (:meth:`AxleLoads.with_soil`; :mod:`slipctl.core.soil.identify` solves the fit
+and the loads in turn).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,6 +26,7 @@ from numpy.typing import NDArray
 from slipctl.core.errors import DomainError
 from slipctl.core.quasistatic.model import QuasiStaticModel
 from slipctl.core.quasistatic.planar import ANGLE_MAX, PlanarPose
+from slipctl.core.rover.params import SoilParams
 
 FloatArray = NDArray[np.float64]
 
@@ -56,6 +59,11 @@ class AxleLoads:
     model: QuasiStaticModel
     axles: tuple[tuple[str, str], ...]
     wheels_per_axle: int = 2
+
+    def with_soil(self, soil: SoilParams) -> AxleLoads:
+        """The same loads with the equilibrium's drawbar pulls on ``soil``."""
+        return replace(self, model=QuasiStaticModel(replace(self.model.rover, soil=soil),
+                                                    self.model.n_quad))
 
     def wheel_loads(self, joints: tuple[str, ...], slope: FloatArray, slip: FloatArray
                     ) -> FloatArray:

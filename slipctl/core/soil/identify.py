@@ -1,0 +1,142 @@
+"""Soil identification of a drive: the fit and the loads it implies, solved in turn.
+
+Each wheel's load comes from the planar quasi-static model (:mod:`slipctl.core.soil.loads`),
+whose load transfer between the axles depends on the drawbar pulls, hence on the soil
+being identified: on El-Dorado II up a 9 deg slope at front/rear slips 0.25/0.07 the
+prior soil puts 75.2/118.0 N on a front/rear wheel where the true soil (phi + 12 %)
+gives 72.5/121.3 N, a 4 % load error that biased phi by 9 %.  :func:`identify` fits
+with the prior soil's loads, recomputes the loads with the fitted soil and refits,
+until the loads move by less than ``load_tolerance`` (relative) or after
+``max_rounds`` fits.  The prior of every round stays the rover's soil.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from slipctl.core.errors import DomainError
+from slipctl.core.rover.params import SoilParams, WheelParams
+from slipctl.core.soil.fit import FitSettings, SoilFit, fit_soil
+from slipctl.core.soil.loads import AxleLoads
+from slipctl.core.soil.samples import TorqueSamples
+
+FloatArray = NDArray[np.float64]
+
+
+class DriveSampleError(DomainError):
+    """Drive arrays of mismatched shapes."""
+
+
+@dataclass(frozen=True)
+class DriveSamples:
+    """A drive's wheel samples before their loads (n instants, k wheels).
+
+    Attributes
+    ----------
+    joints : the k wheel joints (columns)
+    slope : (n,) uphill slope of the body [rad]
+    slip : (n, k) slip ratios [-] (NaN: unknown)
+    torque : (n, k) driving torques [N*m]
+    kept : (n, k) whether the sample enters the fit (the slip rules' exclusions)
+    distance : (n,) distance driven [m], or None
+    """
+
+    joints: tuple[str, ...]
+    slope: FloatArray
+    slip: FloatArray
+    torque: FloatArray
+    kept: NDArray[np.bool_]
+    distance: FloatArray | None = None
+
+    def __post_init__(self) -> None:
+        n, k = len(self.slope), len(self.joints)
+        for name in ("slip", "torque", "kept"):
+            if np.shape(getattr(self, name)) != (n, k):
+                raise DriveSampleError(f"{name} has shape {np.shape(getattr(self, name))}, "
+                                       f"needs ({n}, {k}): {n} instants x {k} wheels")
+        if self.distance is not None and len(self.distance) != n:
+            raise DriveSampleError(f"distance has {len(self.distance)} instants, needs {n}")
+
+    def rows(self, mask: ArrayLike) -> DriveSamples:
+        """The instants ``mask`` selects."""
+        m = np.asarray(mask)
+        return DriveSamples(self.joints, self.slope[m], self.slip[m], self.torque[m],
+                            self.kept[m], None if self.distance is None else self.distance[m])
+
+    def with_torque(self, torque: FloatArray) -> DriveSamples:
+        """The same drive with other torques [N*m] (n, k)."""
+        return DriveSamples(self.joints, self.slope, self.slip, torque, self.kept,
+                            self.distance)
+
+    def samples(self, loads: FloatArray) -> TorqueSamples:
+        """The kept samples with the (n, k) loads [N]."""
+        r, c = np.nonzero(self.kept)
+        return TorqueSamples(self.slip[r, c], loads[r, c], self.torque[r, c],
+                             c.astype(np.int64), None,
+                             None if self.distance is None else self.distance[r])
+
+
+@dataclass(frozen=True)
+class Identification:
+    """The outcome of :func:`identify`.
+
+    Attributes
+    ----------
+    fit : the last fit
+    samples : its samples (loads of the soil of the fit before it)
+    rounds : fits made [-]
+    load_change : largest relative change of a mean wheel load in the last round [-]
+    """
+
+    fit: SoilFit
+    samples: TorqueSamples
+    rounds: int
+    load_change: float
+
+
+def identify(wheel: WheelParams, prior: SoilParams, loads: AxleLoads, drive: DriveSamples,
+             settings: FitSettings | None = None, max_rounds: int = 4,
+             load_tolerance: float = 0.002) -> Identification:
+    """Fit the soil of ``drive`` with the loads of the fitted soil (module docstring).
+
+    Parameters
+    ----------
+    wheel, prior : the rover's wheel and soil (the fit's prior and first loads).
+    loads : the rover's planar load model.
+    drive : slopes [rad], slips [-] and torques [N*m] of the drive.
+    settings : the fit's settings (None: the defaults).
+    max_rounds : fits at most [-]; load_tolerance : relative load change that ends [-].
+    """
+    settings = settings or FitSettings()
+    soil = prior
+    W = loads.with_soil(soil).wheel_loads(drive.joints, drive.slope, drive.slip)
+    change, rounds = float("inf"), 0
+    while True:
+        samples = drive.samples(W)
+        fit = fit_soil(wheel, prior, samples, settings)
+        rounds += 1
+        if not fit.converged or not fit.identified() or rounds >= max_rounds:
+            break
+        W_new = loads.with_soil(fit.soil).wheel_loads(drive.joints, drive.slope, drive.slip)
+        change = _change(W, W_new, drive.kept)
+        W = W_new
+        if change < load_tolerance:
+            samples = drive.samples(W)
+            fit = fit_soil(wheel, prior, samples, settings)
+            rounds += 1
+            break
+    return Identification(fit, samples, rounds, change)
+
+
+def _change(old: FloatArray, new: FloatArray, kept: NDArray[np.bool_]) -> float:
+    """Largest relative change of a wheel's mean load over the kept samples."""
+    worst = 0.0
+    for j in range(old.shape[1]):
+        m = kept[:, j] & np.isfinite(old[:, j]) & np.isfinite(new[:, j])
+        if np.any(m):
+            a, b = float(np.mean(old[m, j])), float(np.mean(new[m, j]))
+            worst = max(worst, abs(b - a) / max(abs(a), 1e-9))
+    return worst
