@@ -85,19 +85,23 @@ def test_a_urdf_is_not_enough(steady_bag: Path, capsys: pytest.CaptureFixture[st
 
 
 @pytest.mark.slow
-def test_end_to_end_on_a_short_simulated_drive(tmp_path: Path,
+def test_end_to_end_on_a_short_simulated_climb(tmp_path: Path,
                                                capsys: pytest.CaptureFixture[str]) -> None:
-    from benchmarks.soil_id import simulate
+    from dataclasses import replace
 
-    bag = tmp_path / "drive.mcap"
-    truth = simulate(bag, x_end=2.2, quiet=True)
-    capsys.readouterr()
+    from slipctl.core.rover.rover_file import default_rover
+    from slipctl.experiments.studies.soil_id import CASES, record, truth_soil
+
+    case = replace(CASES["slope"], x_end=2.6)
+    truth = truth_soil(default_rover().soil, case)
+    bag = tmp_path / "climb.mcap"
+    record(case, truth, bag)
     assert main(["bag", "soil", str(bag), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     phi = d["parameters"]["phi"]
-    # the loads are quasi-static estimates: the torque fits within 10 % RMS, and phi
-    # (identified on the slope's run-up and climb) lies within 10 % of the truth
-    assert d["torque_rms_relative"] < 0.10
+    # the climb at front/rear slips ~0.45/0.1 after the flat run-up: >= 3 slips; the
+    # model is the simulator's own, so the torque fits to the slip estimate's error
     assert d["excitation"]["distinct_slips"] >= 3
+    assert d["torque_rms_relative"] < 0.05
     assert phi["identified"], phi["reason"]
-    assert abs(phi["value"] - truth["phi"]) / truth["phi"] < 0.10
+    assert abs(phi["value"] - truth.phi) / truth.phi < 0.05

@@ -50,10 +50,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     _add_compare(esub)
 
     from slipctl.cli.rovers_cmd import register_rovers
+    from slipctl.cli.soil import register_soil_study
     from slipctl.cli.sweep_cmd import register_sweeps
 
     register_sweeps(esub)
     register_rovers(esub)
+    register_soil_study(esub)
 
 
 def _add_fig2(esub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

@@ -141,3 +141,60 @@ def run_bag_soil(args: argparse.Namespace, inputs: Callable[..., Any],
 
         code = finish([r], args, emit)
         return code if fit.converged or code else 1
+
+
+def register_soil_study(esub: Any) -> None:
+    """Add ``experiment soil``: identification against a known soil (docs/soil.md)."""
+    from slipctl.experiments.studies.soil_id import CASES
+
+    so: argparse.ArgumentParser = esub.add_parser(
+        "soil", help="soil identification against a known soil (issue 30's goals)",
+        description="Records El-Dorado II RATIO runs on soils that are not presets (the "
+                    "rover file's soil changed, given inline in a copy of the rover file), "
+                    "identifies each bag by 'bag soil' with noise on the efforts and "
+                    "prints identified against true; writes soil_id.md, soil_id.png "
+                    "(identified against true over distance) and soil_id.json to --out.")
+    so.add_argument("--cases", default=",".join(CASES),
+                    help=f"comma list of {', '.join(CASES)} (default all)")
+    so.add_argument("--noise", type=float, default=0.03,
+                    help="relative effort noise [-] (default 0.03)")
+    so.add_argument("--step", type=float, default=0.5,
+                    help="distance step of the refits over distance [m] (default 0.5)")
+    so.add_argument("--out", default="out/soil_id", help="output folder")
+    so.add_argument("--reuse", action="store_true",
+                    help="identify the bags of an earlier run in --out instead of recording")
+    so.add_argument("--json", action="store_true", help="print JSON")
+    so.set_defaults(func=run_soil_study)
+
+
+def run_soil_study(args: argparse.Namespace) -> int:
+    """``experiment soil``: 0 when every run recorded and was identified."""
+    import json
+
+    from slipctl.cli.common import UsageError
+    from slipctl.experiments.studies.soil_id import CASES, plot, study_case, table
+
+    names = [c.strip() for c in args.cases.split(",") if c.strip()]
+    unknown = [n for n in names if n not in CASES]
+    if unknown or not names:
+        raise UsageError(f"--cases {args.cases!r}: unknown {unknown}; known: "
+                         f"{', '.join(CASES)}")
+    if not (0.0 <= args.noise < 1.0 and args.step > 0.0):
+        raise UsageError(f"--noise {args.noise} must be in [0, 1), --step {args.step} > 0")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results = []
+    for n in names:
+        print(f"slipctl experiment soil: case {n}", file=sys.stderr, flush=True)
+        results.append(study_case(n, out, args.noise, args.reuse, args.step))
+    text = table(results, args.noise)
+    png = plot(results, out / "soil_id.png")
+    (out / "soil_id.md").write_text(text + "\n\n![identified against true](soil_id.png)\n")
+    (out / "soil_id.json").write_text(json.dumps(
+        {"noise": args.noise, "results": results}, indent=2, default=float))
+    if args.json:
+        print_json({"noise": args.noise, "results": results})
+    else:
+        print(text)
+        print(f"written: {out / 'soil_id.md'}, {png}, {out / 'soil_id.json'}")
+    return 0 if all(r["run"] in ("ok", "reused", "time_limit") for r in results) else 1

@@ -1,0 +1,58 @@
+"""The soil study's pieces (slipctl.experiments.studies.soil_id) without a simulator run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from slipctl.core.rover.rover_file import default_rover, load_rover_file
+from slipctl.experiments.studies.soil_id import (
+    CASES,
+    converged_at,
+    table,
+    truth_rover_file,
+    truth_soil,
+)
+
+
+def test_the_truth_is_not_a_preset_and_reaches_the_simulator_through_a_rover_file(
+        tmp_path: Path) -> None:
+    prior = default_rover().soil
+    truth = truth_soil(prior, CASES["slope"])
+    # phi x 0.9, K x 1.4, k_c and k_phi x 1.3, c 1200 Pa
+    assert truth.phi == pytest.approx(prior.phi * 0.9)
+    assert pytest.approx(prior.K * 1.4) == truth.K
+    assert truth.k_c / truth.k_phi == pytest.approx(prior.k_c / prior.k_phi)
+    assert truth.c == 1200.0
+    rover = load_rover_file(truth_rover_file(tmp_path, truth))
+    assert rover.soil.phi == pytest.approx(truth.phi)
+    assert pytest.approx(truth.K) == rover.soil.K
+    assert rover.soil.k_phi == pytest.approx(truth.k_phi)
+    assert rover.wheel == default_rover().wheel
+
+
+def _row(d: float, phi_err: float, ok: bool = True) -> dict[str, object]:
+    p = {"identified": ok, "error_relative": phi_err, "value": 1.0, "std": 0.1, "true": 1.0}
+    return {"distance": d, "phi": p, "K": dict(p, error_relative=0.0)}
+
+
+def test_converged_at_is_the_first_distance_from_which_every_later_fit_meets_the_goals(
+        ) -> None:
+    rows = [_row(0.5, 0.2), _row(1.0, 0.01), _row(1.5, 0.08), _row(2.0, 0.02),
+            _row(2.5, -0.03)]
+    # 1.0 m meets the 5 % goal but 1.5 m does not again: from 2.0 m on every one does
+    assert converged_at(rows) == 2.0
+    assert converged_at([_row(0.5, 0.0, ok=False)]) is None
+
+
+def test_table_names_unidentified_parameters() -> None:
+    p = {"value": 0.6, "std": 0.15, "identified": False, "true": 0.7,
+         "error_relative": -0.1, "reason": "r"}
+    res = [{"case": "flat", "terrain": "flat", "distance_m": 3.0, "distinct_slips": 1,
+            "converged_at_m": None,
+            "final": {"torque_rms_relative": 0.3, "message": "no parameter identified",
+                      **{n: p for n in ("phi", "K", "c", "k")}}}]
+    text = table(res, 0.03)
+    assert text.count("not identified") == 4
+    assert "3 % effort noise" in text
