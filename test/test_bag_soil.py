@@ -86,7 +86,7 @@ def test_a_urdf_is_not_enough(steady_bag: Path, capsys: pytest.CaptureFixture[st
 
 @pytest.mark.slow
 def test_end_to_end_on_a_short_simulated_climb(tmp_path: Path,
-                                               capsys: pytest.CaptureFixture[str]) -> None:
+                                               capfd: pytest.CaptureFixture[str]) -> None:
     from dataclasses import replace
 
     from slipctl.core.rover.rover_file import default_rover
@@ -95,9 +95,10 @@ def test_end_to_end_on_a_short_simulated_climb(tmp_path: Path,
     case = replace(CASES["slope"], x_end=2.6)
     truth = truth_soil(default_rover().soil, case)
     bag = tmp_path / "climb.mcap"
-    record(case, truth, bag)
+    record(case, truth, bag)         # capfd: pybullet needs a real fd
+    capfd.readouterr()
     assert main(["bag", "soil", str(bag), "--json"]) == 0
-    d = json.loads(capsys.readouterr().out)
+    d = json.loads(capfd.readouterr().out)
     phi = d["parameters"]["phi"]
     # the climb at front/rear slips ~0.45/0.1 after the flat run-up: >= 3 slips; the
     # model is the simulator's own, so the torque fits to the slip estimate's error

@@ -1,0 +1,176 @@
+"""The live soil estimate and each wheel's traction reserve (issue 30 item 2's logic).
+
+:class:`LiveSoilEstimator` holds the instants of the last ``window`` seconds (one body
+slope, and per wheel a slip, a torque and whether the slip rules kept it) and, when
+asked, identifies the soil of the window by :func:`slipctl.core.soil.identify.identify`
+(the same fit as ``bag soil``): the estimate is "identified" with the fitted soil, or
+"not identifiable yet" with the prior's and the reason, never a value the data cannot
+fix.  :func:`traction_reserve` is each wheel's drawbar-pull margin at its slip and
+load on a soil: ``1 - F_DP(s, W) / max_s F_DP(s, W)`` [-] (0: the wheel pulls all the
+soil gives; slipping more gains nothing: how close it is to immobilisation), 0 past the
+peak and where the soil gives no positive pull.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from slipctl.core.rover.params import SoilParams, WheelParams
+from slipctl.core.soil.fit import FitSettings, SoilFit
+from slipctl.core.soil.identify import DriveSamples, identify
+from slipctl.core.soil.loads import AxleLoads
+from slipctl.core.terramechanics.wheel import WheelSoilModel
+from slipctl.core.validation import check_range
+
+FloatArray = NDArray[np.float64]
+
+#: Slips [-] at which the drawbar-pull peak is searched.
+SLIP_GRID = np.linspace(0.0, 0.95, 96)
+
+
+@dataclass(frozen=True)
+class LiveSettings:
+    """Settings of the live estimate.
+
+    Attributes
+    ----------
+    window : seconds of samples held [s]
+    min_instants : instants needed before a fit is tried [-]
+    warn_reserve : traction reserve under which a wheel warns [-]
+    fit : the fit's settings
+    """
+
+    window: float = 30.0
+    min_instants: int = 100
+    warn_reserve: float = 0.2
+    fit: FitSettings = field(default_factory=FitSettings)
+
+    def __post_init__(self) -> None:
+        check_range("window", self.window, 0.0, 3600.0, lo_open=True)
+        check_range("min_instants", self.min_instants, 1, 10 ** 7)
+        check_range("warn_reserve", self.warn_reserve, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class LiveEstimate:
+    """One live estimate.
+
+    Attributes
+    ----------
+    identified : whether any parameter is identified ("not identifiable yet" if not)
+    soil : the fitted soil, or the prior when nothing is identified
+    fit : the fit, or None when too few instants were held
+    message : one line on the outcome
+    instants : instants held [-]; ignored : instants refused (non-finite) since the start
+    """
+
+    identified: bool
+    soil: SoilParams
+    fit: SoilFit | None
+    message: str
+    instants: int
+    ignored: int
+
+    @property
+    def status(self) -> str:
+        """'identified' or 'not identifiable yet'."""
+        return "identified" if self.identified else "not identifiable yet"
+
+
+class LiveSoilEstimator:
+    """The soil of the last ``settings.window`` seconds (module docstring).
+
+    Parameters
+    ----------
+    wheel, prior : the rover's wheel and soil; loads : its planar load model;
+    joints : the wheel joints, in the order of every sample.
+    """
+
+    def __init__(self, wheel: WheelParams, prior: SoilParams, loads: AxleLoads,
+                 joints: tuple[str, ...], settings: LiveSettings | None = None) -> None:
+        self.wheel, self.prior, self.loads, self.joints = wheel, prior, loads, joints
+        self.settings = settings or LiveSettings()
+        self._held: deque[tuple[float, float, FloatArray, FloatArray, NDArray[np.bool_]]] = \
+            deque()
+        self.ignored = 0
+
+    def add(self, t: float, slope: float, slip: ArrayLike, torque: ArrayLike,
+            kept: ArrayLike | None = None) -> bool:
+        """Hold one instant: time [s], body slope [rad], per wheel slip [-] and torque
+        [N*m]; False (counted) when it is not usable (non-finite time or slope, wrong
+        length).  Wheels with a non-finite slip or torque are left out of the fit."""
+        s = np.asarray(slip, float).ravel()
+        tq = np.asarray(torque, float).ravel()
+        k = len(self.joints)
+        if not (math.isfinite(t) and math.isfinite(slope)) or s.size != k or tq.size != k:
+            self.ignored += 1
+            return False
+        ok = np.isfinite(s) & np.isfinite(tq)
+        if kept is not None:
+            ok &= np.asarray(kept, bool).ravel()
+        self._held.append((t, slope, s, tq, ok))
+        while self._held and self._held[0][0] < t - self.settings.window:
+            self._held.popleft()
+        return True
+
+    @property
+    def instants(self) -> int:
+        """Instants held [-]."""
+        return len(self._held)
+
+    def reset(self) -> None:
+        """Forget every instant (a soil change)."""
+        self._held.clear()
+
+    def estimate(self) -> LiveEstimate:
+        """The soil of the instants held."""
+        n = len(self._held)
+        if n < self.settings.min_instants:
+            return LiveEstimate(False, self.prior, None,
+                                f"{n} instants held, {self.settings.min_instants} needed",
+                                n, self.ignored)
+        slope = np.array([h[1] for h in self._held])
+        slip = np.stack([h[2] for h in self._held])
+        torque = np.stack([h[3] for h in self._held])
+        kept = np.stack([h[4] for h in self._held])
+        drive = DriveSamples(self.joints, slope, np.where(kept, slip, np.nan), torque, kept)
+        res = identify(self.wheel, self.prior, self.loads, drive, self.settings.fit)
+        fit = res.fit
+        ok = bool(fit.converged and fit.identified())
+        return LiveEstimate(ok, fit.soil if ok else self.prior, fit, fit.message, n,
+                            self.ignored)
+
+    def wheel_loads(self, slope: float, slip: ArrayLike, soil: SoilParams) -> FloatArray:
+        """Each wheel's load [N] at one instant on ``soil``."""
+        s = np.asarray(slip, float).reshape(1, -1)
+        return np.asarray(self.loads.with_soil(soil).wheel_loads(
+            self.joints, np.array([slope]), s)[0], float)
+
+
+def traction_reserve(wheel: WheelParams, soil: SoilParams, slip: ArrayLike,
+                     load: ArrayLike) -> FloatArray:
+    """Per wheel ``1 - F_DP(s, W)/max F_DP(., W)`` [-] in [0, 1] (module docstring);
+    NaN where the slip or the load [N] is not finite or the load is not positive."""
+    s = np.asarray(slip, float).ravel()
+    w = np.asarray(load, float).ravel()
+    out = np.full(s.shape, np.nan)
+    ok = np.isfinite(s) & np.isfinite(w) & (w > 0.0)
+    if not np.any(ok):
+        return out
+    model = WheelSoilModel(wheel, soil)
+    ws, ss = w[ok], np.clip(s[ok], -1.0, 1.0)
+    grid = np.broadcast_to(SLIP_GRID, (ws.size, SLIP_GRID.size))
+    curve = np.asarray(model.solve_load(np.repeat(ws[:, None], SLIP_GRID.size, axis=1),
+                                        grid).F_DP, float)
+    peak = np.max(curve, axis=1)
+    dp = np.asarray(model.solve_load(ws, ss).F_DP, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(peak > 0.0, 1.0 - dp / np.where(peak > 0.0, peak, 1.0), 0.0)
+    past_peak = ss >= SLIP_GRID[np.argmax(curve, axis=1)]
+    out[ok] = np.where(past_peak, 0.0, np.clip(r, 0.0, 1.0))
+    return out

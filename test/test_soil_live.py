@@ -1,0 +1,88 @@
+"""The live soil estimate and the traction reserve (slipctl.core.soil.live)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from slipctl.core.quasistatic.from_rover import planar_from_rover
+from slipctl.core.quasistatic.model import QuasiStaticModel
+from slipctl.core.rover.rover_file import default_rover
+from slipctl.core.soil.live import (
+    SLIP_GRID,
+    LiveSettings,
+    LiveSoilEstimator,
+    traction_reserve,
+)
+from slipctl.core.soil.loads import AxleLoads
+from slipctl.core.terramechanics.wheel import WheelSoilModel
+from slipctl.core.validation import ParameterError
+
+ROVER = default_rover()
+WHEEL, PRIOR = ROVER.wheel, ROVER.soil
+TRUTH = replace(PRIOR, phi=PRIOR.phi * 0.9, K=PRIOR.K * 1.4, name="truth")
+P = planar_from_rover(ROVER)
+LOADS = AxleLoads(QuasiStaticModel(P.planar), P.axles, P.planar.wheels_per_axle)
+JOINTS = tuple(w.joint for w in ROVER.roles.wheels)
+FRONT = [JOINTS.index(j) for j in P.axles[0]]
+
+
+def _feed(est: LiveSoilEstimator, slips: np.ndarray, slope: float, seed: int = 2) -> None:
+    """One instant per row of ``slips`` (front wheels at 1.6 x), at 10 Hz, the first
+    half on flat ground, the second at ``slope`` [rad], with the truth's torques at the
+    truth's loads and 3 % noise."""
+    rng = np.random.default_rng(seed)
+    for i, s0 in enumerate(slips):
+        at = slope if i >= len(slips) // 2 else 0.0
+        s = np.array([s0 * (1.6 if j in FRONT else 1.0) for j in range(4)])
+        W = LOADS.with_soil(TRUTH).wheel_loads(JOINTS, np.array([at]), s[None, :])[0]
+        t = np.asarray(WheelSoilModel(WHEEL, TRUTH).solve_load(W, s).M_R, float)
+        est.add(0.1 * i, at, s, t * (1.0 + 0.03 * rng.standard_normal(4)))
+
+
+def test_spread_slips_identify_constant_slip_is_not_identifiable_yet() -> None:
+    est = LiveSoilEstimator(WHEEL, PRIOR, LOADS, JOINTS, LiveSettings(window=60.0))
+    assert est.estimate().status == "not identifiable yet"     # nothing held
+    rng = np.random.default_rng(4)
+    _feed(est, rng.choice([0.04, 0.1, 0.2, 0.3], 300), np.radians(9.0))
+    e = est.estimate()
+    assert e.status == "identified", e.message
+    phi = e.fit.parameters["phi"] if e.fit else None
+    assert phi is not None and phi.identified
+    assert abs(e.soil.phi - TRUTH.phi) / TRUTH.phi < 0.05
+    est.reset()
+    _feed(est, np.full(300, 0.12), np.radians(9.0))
+    e2 = est.estimate()
+    # one slip (front and rear: two, under 3 distinct): the prior, not a value
+    assert e2.status == "not identifiable yet"
+    assert e2.soil == PRIOR and "low confidence" in e2.message
+
+
+def test_the_window_drops_old_instants_and_bad_ones_are_counted() -> None:
+    est = LiveSoilEstimator(WHEEL, PRIOR, LOADS, JOINTS, LiveSettings(window=5.0))
+    for i in range(100):                                       # 10 s at 10 Hz
+        est.add(0.1 * i, 0.0, [0.1] * 4, [1.0] * 4)
+    # instants within 5 s of the last (9.9 s): 4.9 .. 9.9 s, 51 of them
+    assert est.instants == 51
+    assert not est.add(10.0, float("nan"), [0.1] * 4, [1.0] * 4)
+    assert not est.add(10.0, 0.0, [0.1] * 3, [1.0] * 3)
+    assert est.estimate().ignored == 2
+    with pytest.raises(ParameterError, match="window"):
+        LiveSettings(window=0.0)
+
+
+def test_traction_reserve_falls_to_zero_at_the_drawbar_pull_peak() -> None:
+    W = np.full(SLIP_GRID.size, 60.0)
+    dp = np.asarray(WheelSoilModel(WHEEL, PRIOR).solve_load(W, SLIP_GRID).F_DP, float)
+    s_peak = float(SLIP_GRID[np.argmax(dp)])
+    r = traction_reserve(WHEEL, PRIOR, [0.05, 0.2, s_peak, min(s_peak + 0.05, 0.95)],
+                         [60.0] * 4)
+    # at a slip the pull is F_DP(s); the reserve is 1 - F_DP(s)/F_DP(peak): falling with
+    # slip, 0 at and past the peak
+    assert r[0] > r[1] > 0.0
+    expected = 1.0 - dp[np.searchsorted(SLIP_GRID, 0.2)] / dp.max()
+    assert r[1] == pytest.approx(expected, abs=0.02)
+    assert r[2] == 0.0 and r[3] == 0.0
+    assert np.isnan(traction_reserve(WHEEL, PRIOR, [np.nan, 0.1], [60.0, 0.0])).all()
