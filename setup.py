@@ -15,6 +15,7 @@ EXECUTABLES = {
     "ros2": "slipctl.start:ros2",
     "controller": "slipctl.start:controller",
     "slip_estimator": "slipctl.start:slip_estimator",
+    "soil_estimator": "slipctl.start:soil_estimator",
     "inverse_kinematics": "slipctl.start:inverse_kinematics",
     "velocity_compensator": "slipctl.start:velocity_compensator",
     "wheel_command_mux": "slipctl.start:wheel_command_mux",

@@ -77,6 +77,11 @@ def slip_estimator() -> int:
     return start("slipctl.nodes.slip_estimator", "slip_estimator")
 
 
+def soil_estimator() -> int:
+    """``ros2 run slipctl soil_estimator``."""
+    return start("slipctl.nodes.soil_estimator", "soil_estimator")
+
+
 def inverse_kinematics() -> int:
     """``ros2 run slipctl inverse_kinematics``."""
     return start("slipctl.nodes.inverse_kinematics", "inverse_kinematics")

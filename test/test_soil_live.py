@@ -86,3 +86,31 @@ def test_traction_reserve_falls_to_zero_at_the_drawbar_pull_peak() -> None:
     assert r[1] == pytest.approx(expected, abs=0.02)
     assert r[2] == 0.0 and r[3] == 0.0
     assert np.isnan(traction_reserve(WHEEL, PRIOR, [np.nan, 0.1], [60.0, 0.0])).all()
+
+
+def test_the_tracker_signs_torques_thins_instants_and_skips_pitching() -> None:
+    from slipctl.core.health import Level
+    from slipctl.core.soil.tracking import SoilTracker, TrackingSettings, traction_status
+
+    est = LiveSoilEstimator(WHEEL, PRIOR, LOADS, JOINTS, LiveSettings(min_instants=1))
+    tr = SoilTracker(est, TrackingSettings(sample_period=0.1))
+    level = np.eye(3)
+    ok = [True] * 4
+    # 0.05 s apart at 0.2 m/s: every second one is held (sample_period 0.1 s)
+    for i in range(10):
+        tr.add(0.05 * i, level, (0.2, 0.0, 0.0), [0.1] * 4, [-0.1, 0.1, 0.1, 0.1], ok,
+               [2.0] * 4)
+    assert est.instants == 5
+    assert tr.distance == pytest.approx(0.2 * 0.45)           # 9 steps of 0.05 s
+    drive = est.window_samples()
+    assert drive is not None
+    # a wheel turning backwards drives with the effort's opposite sign
+    assert drive.torque[0].tolist() == [-2.0, 2.0, 2.0, 2.0]
+    # pitching 5 deg in 0.1 s (50 deg/s, over 1 deg/s): not held, counted
+    c, s = np.cos(np.radians(5.0)), np.sin(np.radians(5.0))
+    pitched = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])   # nose up
+    assert not tr.add(0.55, pitched, (0.2, 0.0, 0.0), [0.1] * 4, [0.1] * 4, ok, [2.0] * 4)
+    assert tr.unsteady == 1 and est.instants == 5
+    assert np.isfinite(tr.reserve(PRIOR)).all()
+    assert traction_status(JOINTS, [0.5, 0.1, np.nan, 0.6], 0.2, False)[0] is Level.WARN
+    assert traction_status(JOINTS, [np.nan] * 4, 0.2, True)[0] is Level.OK

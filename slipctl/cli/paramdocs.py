@@ -18,6 +18,7 @@ from slipctl.ros.paramspec import ParamSpec, plain
 #: Node name -> module whose ``param_specs()`` lists its parameters.
 NODES = {
     "slip_estimator": "slipctl.nodes.slip_estimator",
+    "soil_estimator": "slipctl.nodes.soil_estimator",
     "inverse_kinematics": "slipctl.nodes.inverse_kinematics",
     "velocity_compensator": "slipctl.nodes.velocity_compensator",
     "wheel_command_mux": "slipctl.nodes.wheel_command_mux",

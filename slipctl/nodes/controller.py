@@ -1,7 +1,8 @@
 """``controller``: the four controller nodes in one process, on one executor.
 
-slip_estimator, inverse_kinematics, velocity_compensator and wheel_command_mux,
-spun by ``rclpy.experimental.EventsExecutor`` (about 10x the message throughput
+slip_estimator, inverse_kinematics, velocity_compensator and wheel_command_mux (and
+soil_estimator, idle unless ``-p soil_estimation:=true``: docs/soil.md), spun by
+``rclpy.experimental.EventsExecutor`` (about 10x the message throughput
 of SingleThreadedExecutor here; docs/BENCHMARKS.md).  ``SLIPCTL_EXECUTOR=single``
 selects SingleThreadedExecutor.  Parameters come as usual:
 ``ros2 run slipctl controller --ros-args --params-file config/controller.yaml``.
@@ -11,12 +12,13 @@ from __future__ import annotations
 
 from slipctl.nodes.inverse_kinematics import InverseKinematicsNode
 from slipctl.nodes.slip_estimator import SlipEstimatorNode
+from slipctl.nodes.soil_estimator import OptionalSoilEstimator
 from slipctl.nodes.velocity_compensator import VelocityCompensatorNode
 from slipctl.nodes.wheel_command_mux import WheelCommandMuxNode
 from slipctl.ros.entry import run_nodes
 
 CONTROLLER_NODES = (SlipEstimatorNode, InverseKinematicsNode, VelocityCompensatorNode,
-                    WheelCommandMuxNode)
+                    WheelCommandMuxNode, OptionalSoilEstimator)
 
 
 def main(args: list[str] | None = None) -> int:

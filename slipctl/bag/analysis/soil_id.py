@@ -25,17 +25,13 @@ from slipctl.bag.container.reader import BagReader
 from slipctl.bag.decoding.decode import stamp_seconds
 from slipctl.core.offline.trajectory import rotations
 from slipctl.core.offline.wheel_slip import OfflineSlip, SlipSettings
-from slipctl.core.quasistatic.from_rover import planar_from_rover
-from slipctl.core.quasistatic.model import QuasiStaticModel
 from slipctl.core.rover.rover_file import RoverModel
 from slipctl.core.soil.fit import FitSettings, SoilFit
 from slipctl.core.soil.identify import DriveSamples, Identification, identify
+from slipctl.core.soil.live import rover_loads, wheel_torque_limit
 from slipctl.core.soil.loads import AxleLoads, slope_of
 from slipctl.core.soil.samples import TorqueSamples
-
-#: Largest body pitch rate of a sample the fit uses [rad/s]: the loads are quasi-static,
-#: and the slip window lags the slip where the pitch changes (the foot of a slope).
-MAX_PITCH_RATE = math.radians(1.0)
+from slipctl.core.soil.tracking import MAX_PITCH_RATE
 
 #: The soils.yaml keys an entry written by ``--write-soil`` carries, in file order.
 SOIL_KEYS = ("k_c", "k_phi", "n0", "n1", "c", "phi", "K", "c1", "c2", "c3")
@@ -63,13 +59,6 @@ def has_efforts(run: Run) -> bool:
         return False
     finite = np.isfinite(e.v)
     return bool(np.any(finite) and np.any(e.v[finite] != 0.0))
-
-
-def wheel_torque_limit(rover: RoverModel) -> float | None:
-    """The smallest effort limit of the rover's wheel joints [N*m], or None."""
-    vals = [rover.limits.get(w.joint, {}).get("effort") for w in rover.roles.wheels]
-    got = [float(v) for v in vals if v is not None]
-    return min(got) if got else None
 
 
 def motion_attitude(reader: BagReader, run: Run) -> tuple[np.ndarray, np.ndarray] | None:
@@ -137,8 +126,7 @@ def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
     dist_m = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1])
                                               * np.diff(motion.t))])
     distance = np.interp(at, motion.t, dist_m)
-    p = planar_from_rover(rover)
-    loads = AxleLoads(QuasiStaticModel(p.planar), p.axles, p.planar.wheels_per_axle)
+    loads = rover_loads(rover)
     kept = np.asarray(res.kept, bool)
     if len(at) > 1:
         unsteady = np.abs(np.gradient(slope, at)) > max_pitch_rate

@@ -88,6 +88,8 @@ class SlipTracker:
         self.joints = JointHistory(horizon=joint_history)
         self._pending = OdometryWait(MAX_PENDING)
         self.rover = rover
+        #: the odometry sample of the estimate just handed back (its stamp and attitude)
+        self.last_odometry: OdomSample | None = None
         self.configure(settings, limits)
 
     @property
@@ -166,6 +168,7 @@ class SlipTracker:
             yield Problem("kinematics", f"no slip estimate: {exc}")
             return
         if estimate.updated:
+            self.last_odometry = odom
             yield estimate
 
 

@@ -20,12 +20,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from slipctl.core.quasistatic.from_rover import planar_from_rover
+from slipctl.core.quasistatic.model import QuasiStaticModel
 from slipctl.core.rover.params import SoilParams, WheelParams
+from slipctl.core.rover.rover_file import RoverModel
 from slipctl.core.soil.fit import FitSettings, SoilFit
 from slipctl.core.soil.identify import DriveSamples, identify
 from slipctl.core.soil.loads import AxleLoads
 from slipctl.core.terramechanics.wheel import WheelSoilModel
-from slipctl.core.validation import check_range
+from slipctl.core.validation import bounded, check_bounds
 
 FloatArray = NDArray[np.float64]
 
@@ -33,27 +36,36 @@ FloatArray = NDArray[np.float64]
 SLIP_GRID = np.linspace(0.0, 0.95, 96)
 
 
+def rover_loads(rover: RoverModel) -> AxleLoads:
+    """The planar load model of ``rover`` (its rover file's quasi-static model)."""
+    p = planar_from_rover(rover)
+    return AxleLoads(QuasiStaticModel(p.planar), p.axles, p.planar.wheels_per_axle)
+
+
+def wheel_torque_limit(rover: RoverModel) -> float | None:
+    """The smallest effort limit of the rover's wheel joints [N*m], or None."""
+    vals = [rover.limits.get(w.joint, {}).get("effort") for w in rover.roles.wheels]
+    got = [float(v) for v in vals if v is not None]
+    return min(got) if got else None
+
+
 @dataclass(frozen=True)
 class LiveSettings:
-    """Settings of the live estimate.
+    """Settings of the live estimate (each field's description: ``bounded``)."""
 
-    Attributes
-    ----------
-    window : seconds of samples held [s]
-    min_instants : instants needed before a fit is tried [-]
-    warn_reserve : traction reserve under which a wheel warns [-]
-    fit : the fit's settings
-    """
-
-    window: float = 30.0
-    min_instants: int = 100
-    warn_reserve: float = 0.2
+    window: float = bounded(120.0, "seconds of samples the soil fit holds [s]",
+                            lo=0.0, hi=3600.0, lo_open=True)
+    window_distance: float = bounded(3.0, "metres driven of samples the soil fit holds [m] "
+                                     "(after a soil change the old soil is gone within "
+                                     "this)", lo=0.0, hi=1e4, lo_open=True)
+    min_instants: int = bounded(100, "instants held before a soil fit is tried [-]",
+                                lo=1, hi=10 ** 7)
+    warn_reserve: float = bounded(0.2, "a wheel's traction reserve under this warns on "
+                                  "/diagnostics [-]", lo=0.0, hi=1.0)
     fit: FitSettings = field(default_factory=FitSettings)
 
     def __post_init__(self) -> None:
-        check_range("window", self.window, 0.0, 3600.0, lo_open=True)
-        check_range("min_instants", self.min_instants, 1, 10 ** 7)
-        check_range("warn_reserve", self.warn_reserve, 0.0, 1.0)
+        check_bounds(self, "soil_estimator")
 
 
 @dataclass(frozen=True)
@@ -95,26 +107,30 @@ class LiveSoilEstimator:
                  joints: tuple[str, ...], settings: LiveSettings | None = None) -> None:
         self.wheel, self.prior, self.loads, self.joints = wheel, prior, loads, joints
         self.settings = settings or LiveSettings()
-        self._held: deque[tuple[float, float, FloatArray, FloatArray, NDArray[np.bool_]]] = \
-            deque()
+        self._held: deque[tuple[float, float, FloatArray, FloatArray, NDArray[np.bool_],
+                               float]] = deque()
         self.ignored = 0
 
     def add(self, t: float, slope: float, slip: ArrayLike, torque: ArrayLike,
-            kept: ArrayLike | None = None) -> bool:
+            kept: ArrayLike | None = None, distance: float | None = None) -> bool:
         """Hold one instant: time [s], body slope [rad], per wheel slip [-] and torque
-        [N*m]; False (counted) when it is not usable (non-finite time or slope, wrong
-        length).  Wheels with a non-finite slip or torque are left out of the fit."""
+        [N*m], the distance driven [m] (None: time only); False (counted) when it is not
+        usable (non-finite time or slope, wrong length).  Wheels with a non-finite slip
+        or torque are left out of the fit."""
         s = np.asarray(slip, float).ravel()
         tq = np.asarray(torque, float).ravel()
         k = len(self.joints)
+        d = math.nan if distance is None else float(distance)
         if not (math.isfinite(t) and math.isfinite(slope)) or s.size != k or tq.size != k:
             self.ignored += 1
             return False
         ok = np.isfinite(s) & np.isfinite(tq)
         if kept is not None:
             ok &= np.asarray(kept, bool).ravel()
-        self._held.append((t, slope, s, tq, ok))
-        while self._held and self._held[0][0] < t - self.settings.window:
+        self._held.append((t, slope, s, tq, ok, d))
+        cfg = self.settings
+        while self._held and (self._held[0][0] < t - cfg.window
+                              or self._held[0][5] < d - cfg.window_distance):
             self._held.popleft()
         return True
 
@@ -127,23 +143,36 @@ class LiveSoilEstimator:
         """Forget every instant (a soil change)."""
         self._held.clear()
 
-    def estimate(self) -> LiveEstimate:
-        """The soil of the instants held."""
-        n = len(self._held)
-        if n < self.settings.min_instants:
+    def window_samples(self) -> DriveSamples | None:
+        """A copy of the instants held (None under ``min_instants``): what
+        :meth:`estimate_of` fits, taken where instants are added (a fit may then run
+        elsewhere, e.g. in a worker thread, while more arrive)."""
+        if len(self._held) < self.settings.min_instants:
+            return None
+        held = list(self._held)
+        kept = np.stack([h[4] for h in held])
+        dist = np.array([h[5] for h in held])
+        return DriveSamples(self.joints, np.array([h[1] for h in held]),
+                            np.where(kept, np.stack([h[2] for h in held]), np.nan),
+                            np.stack([h[3] for h in held]), kept,
+                            dist if np.all(np.isfinite(dist)) else None)
+
+    def estimate_of(self, drive: DriveSamples | None) -> LiveEstimate:
+        """The soil of ``drive`` (:meth:`window_samples`; None: too few instants)."""
+        if drive is None:
+            n = self.instants
             return LiveEstimate(False, self.prior, None,
                                 f"{n} instants held, {self.settings.min_instants} needed",
                                 n, self.ignored)
-        slope = np.array([h[1] for h in self._held])
-        slip = np.stack([h[2] for h in self._held])
-        torque = np.stack([h[3] for h in self._held])
-        kept = np.stack([h[4] for h in self._held])
-        drive = DriveSamples(self.joints, slope, np.where(kept, slip, np.nan), torque, kept)
         res = identify(self.wheel, self.prior, self.loads, drive, self.settings.fit)
         fit = res.fit
         ok = bool(fit.converged and fit.identified())
-        return LiveEstimate(ok, fit.soil if ok else self.prior, fit, fit.message, n,
-                            self.ignored)
+        return LiveEstimate(ok, fit.soil if ok else self.prior, fit, fit.message,
+                            len(drive.slope), self.ignored)
+
+    def estimate(self) -> LiveEstimate:
+        """The soil of the instants held."""
+        return self.estimate_of(self.window_samples())
 
     def wheel_loads(self, slope: float, slip: ArrayLike, soil: SoilParams) -> FloatArray:
         """Each wheel's load [N] at one instant on ``soil``."""

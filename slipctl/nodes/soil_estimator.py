@@ -1,0 +1,188 @@
+"""``soil_estimator``: the soil identified while driving, and each wheel's traction reserve.
+
+Subscribes ``/odom`` (nav_msgs/Odometry) and ``/joint_states`` (the wheel encoders and
+their efforts [N*m]) and runs the slip estimator's own
+:class:`~slipctl.core.control.slip_tracking.SlipTracker` over them; at each slip estimate
+:class:`slipctl.core.soil.tracking.SoilTracker` holds an instant (slope, slips, torques)
+for :class:`slipctl.core.soil.live.LiveSoilEstimator`, the ``bag soil`` fit over the last
+``window`` seconds and ``window_distance`` metres.  Once a second (steady clock) it
+publishes
+
+* ``~/soil`` (std_msgs/String, JSON): ``status`` ("identified" or "not identifiable
+  yet"), ``parameters`` {name: {value, std, identified, unit, reason}} (a value only
+  when identified), ``torque_rms_relative``, ``instants``, ``distance_m``;
+* ``~/traction_reserve`` (std_msgs/Float64MultiArray, wheel order): each wheel's
+  drawbar-pull margin ``1 - F_DP(s)/max F_DP`` [-] at its current slip on the
+  identified soil (the rover file's until then), NaN at standstill;
+* ``/diagnostics``: ``soil_estimator: soil`` and ``soil_estimator: traction`` (WARN
+  when a wheel's reserve is under ``warn_reserve``).
+
+The fit (0.5-1.5 s for 300-1500 instants) runs in a worker thread, one at a time, and
+is published at the first tick after it ends.  In ``ros2 run slipctl controller`` the
+node is there but idle unless ``-p soil_estimation:=true``.  docs/soil.md.
+"""
+
+from __future__ import annotations
+
+import json
+from concurrent.futures import Future, ThreadPoolExecutor
+from typing import Any
+
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, String
+
+from slipctl.core.control.slip_tracking import SlipTracker, SlipTracking
+from slipctl.core.errors import DomainError, Problem
+from slipctl.core.inputs.odometry import OdometryIntake
+from slipctl.core.rover.driven import DrivenRover
+from slipctl.core.soil.fit import FitSettings
+from slipctl.core.soil.live import (
+    LiveEstimate,
+    LiveSettings,
+    LiveSoilEstimator,
+    rover_loads,
+    wheel_torque_limit,
+)
+from slipctl.core.soil.tracking import (
+    SoilTracker,
+    TrackingSettings,
+    estimate_record,
+    soil_status,
+    traction_status,
+)
+from slipctl.nodes import slip_estimator
+from slipctl.ros import topics
+from slipctl.ros.cdr import JointStateReader
+from slipctl.ros.convert import float_array_bytes, joint_arrays, odometry
+from slipctl.ros.diagnostics import DiagnosticsPublisher
+from slipctl.ros.entry import run_nodes
+from slipctl.ros.logs import ProblemLog, ros_seconds
+from slipctl.ros.paramspec import ParamSpec, declare_parameters
+from slipctl.ros.rover_params import limits_from
+from slipctl.ros.rover_source import load_rover_param, rover_spec
+
+#: The slip estimator's parameters this node shares (its own slip estimate).
+SLIP_PARAMS = ("filter_time_constant", "min_speed", "sync_tolerance", "rate_window",
+               "restart_gap", "joint_history", *slip_estimator.LIMITS)
+
+
+def param_specs(enabled: bool = True) -> list[ParamSpec]:
+    """The node's parameters (``enabled``: the default of ``soil_estimation``)."""
+    return [
+        ParamSpec("soil_estimation", enabled, "estimate the soil (false: the node idles; "
+                  "the controller's default)", read_only=True),
+        rover_spec(),
+        ParamSpec.from_field(LiveSettings, "window", read_only=True),
+        ParamSpec.from_field(LiveSettings, "window_distance", read_only=True),
+        ParamSpec.from_field(LiveSettings, "min_instants", read_only=True),
+        ParamSpec.from_field(LiveSettings, "warn_reserve", read_only=True),
+        ParamSpec.from_field(TrackingSettings, "sample_period", read_only=True),
+        *(s for s in slip_estimator.param_specs() if s.name in SLIP_PARAMS),
+    ]
+
+
+class SoilEstimatorNode(Node):
+    """Thin shell over :class:`slipctl.core.soil.tracking.SoilTracker`."""
+
+    def __init__(self, enabled: bool = True, **kwargs: Any) -> None:
+        super().__init__("soil_estimator", **kwargs)
+        self._params = p = declare_parameters(self, param_specs(enabled))
+        if not p["soil_estimation"]:
+            return
+        model = load_rover_param("soil_estimator", str(p["rover"]))
+        rover = DrivenRover.from_model(model)
+        self._joints = rover.wheel_joints
+        limits = limits_from(p)
+        self._slips = SlipTracker(rover, SlipTracking(
+            tau=float(p["filter_time_constant"]), v_min=float(p["min_speed"]),
+            sync_tolerance=float(p["sync_tolerance"]), rate_window=float(p["rate_window"]),
+            restart_gap=float(p["restart_gap"])), limits, float(p["joint_history"]))
+        settings = LiveSettings(float(p["window"]), float(p["window_distance"]),
+                                int(p["min_instants"]), float(p["warn_reserve"]),
+                                FitSettings(saturation_torque=wheel_torque_limit(model)))
+        self._soil = SoilTracker(
+            LiveSoilEstimator(model.wheel, model.soil, rover_loads(model), self._joints,
+                              settings), TrackingSettings(float(p["sample_period"])))
+        self._estimate = self._soil.estimator.estimate_of(None)
+        self._pool = ThreadPoolExecutor(1, thread_name_prefix="soil_fit")
+        self._running: Future[LiveEstimate] | None = None
+        self._log = ProblemLog(self)
+        self._intake = OdometryIntake(odometry, limits)
+        self._joint_reader = JointStateReader()
+        self._pub_soil = self.create_publisher(String, "~/soil", 10)
+        self._pub_reserve = self.create_publisher(Float64MultiArray, "~/traction_reserve", 10)
+        self._diag = DiagnosticsPublisher(self, hardware_id=model.name)
+        self.create_subscription(Odometry, topics.ODOM, self._on_odom, 100, raw=True)
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 100,
+                                 raw=True)
+        self.create_timer(1.0, self._on_tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _on_odom(self, msg: bytes) -> None:
+        got = self._intake.take(msg, ros_seconds(self))
+        if got.sample is None:
+            self._log.report(got.problem)
+            return
+        self._take(self._slips.add_odometry(got.sample))
+
+    def _on_joints(self, msg: bytes) -> None:
+        try:
+            self._take(self._slips.add_joints(*joint_arrays(msg, self._joint_reader)))
+        except DomainError as exc:
+            self._log.warn("joints", f"joint state dropped: {exc}")
+
+    def _take(self, results: Any) -> None:
+        """Each new slip estimate with its odometry and efforts to the soil tracker."""
+        for got in results:
+            odom = self._slips.last_odometry
+            if isinstance(got, Problem) or odom is None:
+                continue            # the slip estimator logs these; here they only wait
+            effort = self._slips.joints.pick(self._joints, "effort", odom.stamp,
+                                             self._slips.settings.sync_tolerance).values
+            self._soil.add(odom.stamp, odom.R, odom.v_body, got.slip, got.surface_speed,
+                           got.valid, effort)
+
+    def _on_tick(self) -> None:
+        """Once a second: the finished fit in, the next one started, everything out."""
+        run = self._running
+        if run is not None and run.done():
+            try:
+                self._estimate = run.result()
+            except (DomainError, ValueError, ArithmeticError) as exc:
+                self._log.warn("fit", f"soil fit failed: {exc}")
+            run = None
+        if run is None:
+            est = self._soil.estimator
+            self._running = self._pool.submit(est.estimate_of, est.window_samples())
+        e, board = self._estimate, self._diag.board
+        record = estimate_record(e, self._soil.distance)
+        self._pub_soil.publish(String(data=json.dumps(record)))
+        board.set("soil", *soil_status(e), status=e.status, instants=e.instants,
+                  distance_m=self._soil.distance, unsteady=self._soil.unsteady)
+        reserve = self._soil.reserve(e.soil)
+        self._pub_reserve.publish(float_array_bytes(reserve))
+        level, text = traction_status(self._joints, reserve,
+                                      self._soil.estimator.settings.warn_reserve, e.identified)
+        board.set("traction", level, text,
+                  **{j: float(r) for j, r in zip(self._joints, reserve, strict=True)})
+
+    def destroy_node(self) -> None:
+        """Stop the fit's worker (a fit under way ends on its own) and the node."""
+        pool = getattr(self, "_pool", None)
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+        super().destroy_node()
+
+
+class OptionalSoilEstimator(SoilEstimatorNode):
+    """The controller's soil estimator: idle unless ``-p soil_estimation:=true``."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(enabled=False, **kwargs)
+
+
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run slipctl soil_estimator``."""
+    return run_nodes([SoilEstimatorNode], args)
