@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import yaml
 
@@ -106,3 +107,14 @@ def test_end_to_end_on_a_short_simulated_climb(tmp_path: Path,
     assert d["torque_rms_relative"] < 0.05
     assert phi["identified"], phi["reason"]
     assert abs(phi["value"] - truth.phi) / truth.phi < 0.05
+    # live agrees with offline on the same bag: the soil_estimator's logic over the
+    # bag's messages (its own slip filter, every instant, the loads of axle slips within
+    # 0.002 shared) ends within 2 combined std of bag soil's phi (no effort noise here)
+    from slipctl.core.soil.live import LiveSettings
+    from slipctl.experiments.studies.soil_live import Segment, replay
+
+    rows = replay([Segment(bag, {"phi": truth.phi, "K": truth.K})], default_rover(),
+                  LiveSettings(), noise=0.0, period=1e3)
+    live = rows[-1]["phi"]
+    assert live["identified"], rows[-1]["message"]
+    assert abs(live["value"] - phi["value"]) < 2.0 * np.hypot(live["std"], phi["std"])

@@ -114,3 +114,16 @@ def test_the_tracker_signs_torques_thins_instants_and_skips_pitching() -> None:
     assert np.isfinite(tr.reserve(PRIOR)).all()
     assert traction_status(JOINTS, [0.5, 0.1, np.nan, 0.6], 0.2, False)[0] is Level.WARN
     assert traction_status(JOINTS, [np.nan] * 4, 0.2, True)[0] is Level.OK
+
+
+def test_loads_shared_within_a_slip_cell_stay_within_a_tenth_of_a_percent() -> None:
+    from dataclasses import replace as dc_replace
+
+    rng = np.random.default_rng(3)
+    slope = np.radians(rng.uniform(0.0, 12.0, 200))
+    slip = np.repeat(rng.uniform(0.05, 0.8, (200, 1)), 4, axis=1)
+    exact = LOADS.wheel_loads(JOINTS, slope, slip)
+    shared = dc_replace(LOADS, slip_cell=0.002).wheel_loads(JOINTS, slope, slip)
+    # a slip moved by at most 0.001 (half the cell) shifts the drawbar pulls and so the
+    # load transfer between the axles by a small fraction of a wheel's ~60-120 N
+    assert np.allclose(shared, exact, rtol=1e-3)

@@ -145,7 +145,7 @@ def run_bag_soil(args: argparse.Namespace, inputs: Callable[..., Any],
 
 def register_soil_study(esub: Any) -> None:
     """Add ``experiment soil``: identification against a known soil (docs/soil.md)."""
-    from slipctl.experiments.studies.soil_id import CASES
+    from slipctl.experiments.studies.soil_id import CASES, DEFAULT_CASES
 
     so: argparse.ArgumentParser = esub.add_parser(
         "soil", help="soil identification against a known soil (issue 30's goals)",
@@ -154,8 +154,9 @@ def register_soil_study(esub: Any) -> None:
                     "identifies each bag by 'bag soil' with noise on the efforts and "
                     "prints identified against true; writes soil_id.md, soil_id.png "
                     "(identified against true over distance) and soil_id.json to --out.")
-    so.add_argument("--cases", default=",".join(CASES),
-                    help=f"comma list of {', '.join(CASES)} (default all)")
+    so.add_argument("--cases", default=",".join(DEFAULT_CASES),
+                    help=f"comma list of {', '.join(CASES)} (default "
+                         f"{','.join(DEFAULT_CASES)})")
     so.add_argument("--noise", type=float, default=0.03,
                     help="relative effort noise [-] (default 0.03)")
     so.add_argument("--step", type=float, default=0.5,
@@ -163,6 +164,12 @@ def register_soil_study(esub: Any) -> None:
     so.add_argument("--out", default="out/soil_id", help="output folder")
     so.add_argument("--reuse", action="store_true",
                     help="identify the bags of an earlier run in --out instead of recording")
+    so.add_argument("--live", action="store_true",
+                    help="instead: the soil_estimator's live estimate on the slope bag "
+                         "against bag soil, and across a soil change (slope then slope_b "
+                         "as one drive); writes soil_live.md, .png, .json")
+    so.add_argument("--window-distance", type=float, default=3.0,
+                    help="--live: the estimate's window [m] (default 3.0, the node's)")
     so.add_argument("--json", action="store_true", help="print JSON")
     so.set_defaults(func=run_soil_study)
 
@@ -183,6 +190,8 @@ def run_soil_study(args: argparse.Namespace) -> int:
         raise UsageError(f"--noise {args.noise} must be in [0, 1), --step {args.step} > 0")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.live:
+        return _live_study(args, out)
     results = []
     for n in names:
         print(f"slipctl experiment soil: case {n}", file=sys.stderr, flush=True)
@@ -198,3 +207,25 @@ def run_soil_study(args: argparse.Namespace) -> int:
         print(text)
         print(f"written: {out / 'soil_id.md'}, {png}, {out / 'soil_id.json'}")
     return 0 if all(r["run"] in ("ok", "reused", "time_limit") for r in results) else 1
+
+
+def _live_study(args: argparse.Namespace, out: Path) -> int:
+    """``experiment soil --live``."""
+    import json
+
+    from slipctl.cli.common import UsageError
+    from slipctl.experiments.studies.soil_live import live_plot, live_table, study_live
+
+    if not args.window_distance > 0.0:
+        raise UsageError(f"--window-distance {args.window_distance} must be > 0")
+    d = study_live(out, args.noise, args.window_distance, args.reuse)
+    text = live_table(d)
+    png = live_plot(d, out / "soil_live.png")
+    (out / "soil_live.md").write_text(text + "\n\n![live against true](soil_live.png)\n")
+    (out / "soil_live.json").write_text(json.dumps(d, indent=2, default=float))
+    if args.json:
+        print_json(d)
+    else:
+        print(text)
+        print(f"written: {out / 'soil_live.md'}, {png}, {out / 'soil_live.json'}")
+    return 0

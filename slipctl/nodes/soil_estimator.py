@@ -17,15 +17,17 @@ publishes
 * ``/diagnostics``: ``soil_estimator: soil`` and ``soil_estimator: traction`` (WARN
   when a wheel's reserve is under ``warn_reserve``).
 
-The fit (0.5-1.5 s for 300-1500 instants) runs in a worker thread, one at a time, and
-is published at the first tick after it ends.  In ``ros2 run slipctl controller`` the
-node is there but idle unless ``-p soil_estimation:=true``.  docs/soil.md.
+The fit (about 3 s for the 5400 instants of a 60 s climb at 100 Hz) runs in a worker
+thread, one at a time, and is published at the first tick after it ends.  In ``ros2 run
+slipctl controller`` the node is there but idle unless ``-p soil_estimation:=true``.
+docs/soil.md.
 """
 
 from __future__ import annotations
 
 import json
 from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import replace
 from typing import Any
 
 from nav_msgs.msg import Odometry
@@ -38,8 +40,8 @@ from slipctl.core.control.slip_tracking import SlipTracker, SlipTracking
 from slipctl.core.errors import DomainError, Problem
 from slipctl.core.inputs.odometry import OdometryIntake
 from slipctl.core.rover.driven import DrivenRover
-from slipctl.core.soil.fit import FitSettings
 from slipctl.core.soil.live import (
+    LIVE_SLIP_CELL,
     LiveEstimate,
     LiveSettings,
     LiveSoilEstimator,
@@ -101,11 +103,13 @@ class SoilEstimatorNode(Node):
             sync_tolerance=float(p["sync_tolerance"]), rate_window=float(p["rate_window"]),
             restart_gap=float(p["restart_gap"])), limits, float(p["joint_history"]))
         settings = LiveSettings(float(p["window"]), float(p["window_distance"]),
-                                int(p["min_instants"]), float(p["warn_reserve"]),
-                                FitSettings(saturation_torque=wheel_torque_limit(model)))
+                                int(p["min_instants"]), float(p["warn_reserve"]))
+        settings = replace(settings, fit=replace(
+            settings.fit, saturation_torque=wheel_torque_limit(model)))
+        loads = rover_loads(model, LIVE_SLIP_CELL)
         self._soil = SoilTracker(
-            LiveSoilEstimator(model.wheel, model.soil, rover_loads(model), self._joints,
-                              settings), TrackingSettings(float(p["sample_period"])))
+            LiveSoilEstimator(model.wheel, model.soil, loads, self._joints, settings),
+            TrackingSettings(float(p["sample_period"])))
         self._estimate = self._soil.estimator.estimate_of(None)
         self._pool = ThreadPoolExecutor(1, thread_name_prefix="soil_fit")
         self._running: Future[LiveEstimate] | None = None

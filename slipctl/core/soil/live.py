@@ -32,14 +32,25 @@ from slipctl.core.validation import bounded, check_bounds
 
 FloatArray = NDArray[np.float64]
 
+#: The live estimate's load cell in axle slip [-] (:class:`AxleLoads`): a 0.002 slip
+#: moves a wheel's load by well under 0.1 %.
+LIVE_SLIP_CELL = 0.002
+
+#: The live fit's misfit gate [-]: twice the assumed 3 % effort noise (offline: 10 %).  A
+#: window across a soil change holds two soils; on El-Dorado II's slope -> slope_b drive
+#: one fit at 0.6 m after the change misfit by 7.4 % and put phi 34 % off.
+LIVE_MAX_TORQUE_RMS = 0.06
+
 #: Slips [-] at which the drawbar-pull peak is searched.
 SLIP_GRID = np.linspace(0.0, 0.95, 96)
 
 
-def rover_loads(rover: RoverModel) -> AxleLoads:
-    """The planar load model of ``rover`` (its rover file's quasi-static model)."""
+def rover_loads(rover: RoverModel, slip_cell: float = 0.0) -> AxleLoads:
+    """The planar load model of ``rover`` (its rover file's quasi-static model; axle
+    slips within ``slip_cell`` [-] sharing one equilibrium: :class:`AxleLoads`)."""
     p = planar_from_rover(rover)
-    return AxleLoads(QuasiStaticModel(p.planar), p.axles, p.planar.wheels_per_axle)
+    return AxleLoads(QuasiStaticModel(p.planar), p.axles, p.planar.wheels_per_axle,
+                     slip_cell)
 
 
 def wheel_torque_limit(rover: RoverModel) -> float | None:
@@ -62,7 +73,8 @@ class LiveSettings:
                                 lo=1, hi=10 ** 7)
     warn_reserve: float = bounded(0.2, "a wheel's traction reserve under this warns on "
                                   "/diagnostics [-]", lo=0.0, hi=1.0)
-    fit: FitSettings = field(default_factory=FitSettings)
+    fit: FitSettings = field(
+        default_factory=lambda: FitSettings(max_torque_rms=LIVE_MAX_TORQUE_RMS))
 
     def __post_init__(self) -> None:
         check_bounds(self, "soil_estimator")

@@ -54,11 +54,14 @@ class AxleLoads:
     model : the planar quasi-static model (wheel, soil, masses).
     axles : per planar wheel, front first, the (left, right) wheel joint names.
     wheels_per_axle : physical wheels one planar wheel stands for (2).
+    slip_cell : axle slips within this [-] share one equilibrium (0: each its own; the
+        live estimate's 0.002 cuts its cost by the repeats of a steady drive).
     """
 
     model: QuasiStaticModel
     axles: tuple[tuple[str, str], ...]
     wheels_per_axle: int = 2
+    slip_cell: float = 0.0
 
     def with_soil(self, soil: SoilParams) -> AxleLoads:
         """The same loads with the equilibrium's drawbar pulls on ``soil``."""
@@ -94,8 +97,15 @@ class AxleLoads:
         for cell in np.unique(cells[ok]):
             rows = np.flatnonzero(ok & (cells == cell))
             pose = PlanarPose.uniform_slope(float(cell) * PITCH_CELL, len(self.axles))
-            f_n, _ = self.model.solve_loads(pose, np.clip(pair[rows], -0.99, 0.99))
-            F[rows] = f_n
+            s = np.clip(pair[rows], -0.99, 0.99)
+            if self.slip_cell > 0.0:
+                s, back = np.unique(np.round(s / self.slip_cell) * self.slip_cell, axis=0,
+                                    return_inverse=True)
+                f_n, _ = self.model.solve_loads(pose, s)
+                F[rows] = np.asarray(f_n)[back.ravel()]
+            else:
+                f_n, _ = self.model.solve_loads(pose, s)
+                F[rows] = f_n
         for a, (left, right) in enumerate(self.axles):
             share = np.maximum(F[:, a], 0.0) / self.wheels_per_axle
             loads[:, col[left]] = share

@@ -14,8 +14,10 @@ stamp, and holds an instant in a :class:`~slipctl.core.soil.live.LiveSoilEstimat
   counted in ``unsteady``), nor wheels at standstill (the slip rule's ``valid``);
 * the distance driven is the integral of the body's planar speed (the distance
   window);
-* at most one instant per ``sample_period`` [s] (the fit's cost grows with the
-  instants: a 120 s window at 10 Hz is 1200).
+* at most one instant per ``sample_period`` [s] (default 0: every estimate; the fit's
+  cost grows with the instants held, 2.8-3.7 s for the 5400 of a 60 s climb at 100 Hz
+  with the loads of axle slips within 0.002 shared; thinning to 10 Hz moved phi from
+  +4 % to +9 % on that climb with 3 % effort noise).
 
 :meth:`SoilTracker.reserve` is each wheel's traction reserve at the latest instant on
 a soil, :func:`traction_status` and :func:`soil_status` the /diagnostics rules.
@@ -48,7 +50,7 @@ MAX_PITCH_RATE = math.radians(1.0)
 class TrackingSettings:
     """How instants are taken (module docstring; each field's description: ``bounded``)."""
 
-    sample_period: float = bounded(0.1, "the soil fit holds at most one instant per this "
+    sample_period: float = bounded(0.0, "the soil fit holds at most one instant per this "
                                    "[s]", lo=0.0, hi=60.0)
     max_pitch_rate: float = bounded(MAX_PITCH_RATE, "instants pitching faster than this "
                                     "[rad/s] are not held (not quasi-static)", lo=0.0,

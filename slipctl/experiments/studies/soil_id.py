@@ -51,7 +51,11 @@ CASES = {
                   "random rough ground: slips and loads vary under single wheels"),
     "flat": Case("flat", 1.0, 3.0, 1.12, 0.7, 1.0, 500.0,
                  "flat ground at one constant slip: no excitation"),
+    "slope_b": Case("slope_12", 1.5, 4.5, 1.12, 0.7, 1.0, 500.0,
+                    "the slope on the flat case's soil: the live study's soil after a change"),
 }
+#: The cases ``experiment soil`` runs unless told.
+DEFAULT_CASES = ("slope", "rough", "flat")
 
 
 def truth_soil(prior: SoilParams, case: Case) -> SoilParams:

@@ -1,0 +1,258 @@
+"""The live soil estimate against ``bag soil`` and across a soil change (issue 30's goals
+"live agrees with offline on the same bag" and "after a soil change mid-run it converges
+again within 3 m"; docs/soil.md).
+
+:func:`replay` feeds a bag's ``/odom`` and ``/joint_states`` records, in the order they
+were logged, through what the ``soil_estimator`` node runs between its subscriptions and
+its publishers: the same converters of the serialized messages
+(:func:`slipctl.ros.convert.odometry`, :func:`~slipctl.ros.convert.joint_arrays`), its
+:class:`~slipctl.core.control.slip_tracking.SlipTracker` and
+:class:`~slipctl.core.soil.tracking.SoilTracker`, and a fit every ``period`` seconds of
+the bag's stamps (the node: every second of wall time).  What it leaves out is the
+transport (and the node's worker thread: here the fit is synchronous).
+
+The soil change: the bags of two runs on two soils, the second's stamps moved to follow
+the first's, as one drive; the simulator's soil is one per run.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from slipctl.core.control.slip_estimation import SlipEstimatorParams
+from slipctl.core.control.slip_tracking import SlipTracker, SlipTracking
+from slipctl.core.errors import Problem
+from slipctl.core.inputs.odometry import OdomSample
+from slipctl.core.inputs.plausibility import InputLimits
+from slipctl.core.rover.driven import DrivenRover
+from slipctl.core.rover.rover_file import RoverModel
+from slipctl.core.soil.live import (
+    LIVE_SLIP_CELL,
+    LiveEstimate,
+    LiveSettings,
+    LiveSoilEstimator,
+    rover_loads,
+    wheel_torque_limit,
+)
+from slipctl.core.soil.tracking import SoilTracker, TrackingSettings
+
+#: (names, position, velocity, effort, stamp [s]) of one JointState.
+Joints = tuple[tuple[str, ...], Sequence[float], Sequence[float], Sequence[float], float]
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One bag of a replayed drive and the soil it was recorded on (``truth``: phi [rad],
+    K [m], ...)."""
+
+    bag: Path
+    truth: dict[str, float]
+
+
+def bag_inputs(bag: Path, noise: float, rng: np.random.Generator, wheels: Sequence[str],
+               shift: float = 0.0) -> Iterator[OdomSample | Joints]:
+    """The odometry samples and joint states of ``bag`` in log order, stamps moved by
+    ``shift`` [s], the wheels' efforts with ``noise`` relative Gaussian noise."""
+    from slipctl.bag.container.reader import BagReader
+    from slipctl.ros import topics
+    from slipctl.ros.cdr import JointStateReader
+    from slipctl.ros.convert import joint_arrays, odometry
+
+    reader_js = JointStateReader()
+    with BagReader(bag) as r:
+        for m in r.messages([topics.ODOM, topics.JOINT_STATES]):
+            if m.channel.topic == topics.ODOM:
+                o = odometry(bytes(m.data))
+                yield replace(o, stamp=o.stamp + shift,
+                              stamp_ns=o.stamp_ns + round(shift * 1e9))
+                continue
+            names, pos, vel, eff, stamp = joint_arrays(bytes(m.data), reader_js)
+            e = np.asarray(eff, float).copy()
+            if e.size:
+                for i, n in enumerate(names):
+                    if n in wheels:
+                        e[i] *= 1.0 + noise * rng.standard_normal()
+            yield names, pos, vel, e.tolist(), stamp + shift
+
+
+def replay(segments: Sequence[Segment], rover: RoverModel, settings: LiveSettings,
+           noise: float = 0.03, period: float = 2.0, seed: int = 1,
+           tracking: TrackingSettings | None = None) -> list[dict[str, Any]]:
+    """The live estimates of the drive of ``segments`` (one after the other), one row
+    every ``period`` s of stamps and one at the end: time, distance, segment, status and
+    phi, K against the segment's truth."""
+    driven = DrivenRover.from_model(rover)
+    joints = driven.wheel_joints
+    from slipctl.ros.timeouts import RESTART_GAP
+
+    d = SlipEstimatorParams(r_s=driven.r_s)       # the node's defaults
+    slips = SlipTracker(driven, SlipTracking(
+        tau=d.tau, v_min=d.v_min, sync_tolerance=0.02,
+        rate_window=0.1, restart_gap=RESTART_GAP), InputLimits(), 1.0)
+    fs = replace(settings.fit, saturation_torque=wheel_torque_limit(rover))
+    est = LiveSoilEstimator(rover.wheel, rover.soil, rover_loads(rover, LIVE_SLIP_CELL), joints,
+                            replace(settings, fit=fs))
+    tracker = SoilTracker(est, tracking)
+    rng = np.random.default_rng(seed)
+    rows: list[dict[str, Any]] = []
+    shift, next_fit, change_at = 0.0, -math.inf, 0.0
+    for k, seg in enumerate(segments):
+        last = shift
+        change_at = tracker.distance
+        for item in bag_inputs(seg.bag, noise, rng, joints, shift):
+            if isinstance(item, OdomSample):
+                got = slips.add_odometry(item)
+                last = max(last, item.stamp)
+            else:
+                got = slips.add_joints(*item)
+            for e in got:
+                odom = slips.last_odometry
+                if isinstance(e, Problem) or odom is None:
+                    continue
+                effort = slips.joints.pick(joints, "effort", odom.stamp, 0.02).values
+                tracker.add(odom.stamp, odom.R, odom.v_body, e.slip, e.surface_speed,
+                            e.valid, effort)
+                if odom.stamp >= next_fit:
+                    next_fit = odom.stamp + period
+                    rows.append(_row(est.estimate(), odom.stamp, tracker.distance,
+                                     tracker.distance - change_at, k, seg.truth))
+        shift = last + 1.0
+    if rows and rows[-1]["t"] < last:
+        rows.append(_row(est.estimate(), last, tracker.distance,
+                         tracker.distance - change_at, len(segments) - 1, segments[-1].truth))
+    return rows
+
+
+def _row(e: LiveEstimate, t: float, distance: float, since: float, segment: int,
+         truth: dict[str, float]) -> dict[str, Any]:
+    row: dict[str, Any] = {"t": t, "distance": distance, "since_change": since,
+                           "segment": segment, "status": e.status, "message": e.message,
+                           "instants": e.instants,
+                           "torque_rms_relative": None if e.fit is None
+                           else e.fit.torque_rms_relative}
+    for n in ("phi", "K"):
+        p = None if e.fit is None else e.fit.parameters[n]
+        ok = bool(e.identified and p is not None and p.identified)
+        row[n] = {"value": p.value if ok and p else None, "std": p.std if ok and p else None,
+                  "identified": ok, "true": truth[n],
+                  "error_relative": (p.value - truth[n]) / truth[n] if ok and p else None}
+    return row
+
+
+def converged_since(rows: list[dict[str, Any]], segment: int, goals: dict[str, float]
+                    ) -> float | None:
+    """The distance [m] into ``segment`` from which phi and K are identified within the
+    goals in every later row of it (None: never)."""
+    mine = [r for r in rows if r["segment"] == segment]
+
+    def good(r: dict[str, Any]) -> bool:
+        return all(r[n]["identified"] and abs(r[n]["error_relative"]) < goals[n]
+                   for n in ("phi", "K"))
+
+    for i, r in enumerate(mine):
+        if all(good(q) for q in mine[i:]):
+            return float(r["since_change"])
+    return None
+
+
+def live_settings(window_distance: float) -> LiveSettings:
+    """The node's defaults with ``window_distance`` [m]."""
+    return LiveSettings(window_distance=window_distance)
+
+
+def study_live(out: Path, noise: float, window_distance: float, reuse: bool,
+               period: float = 5.0) -> dict[str, Any]:
+    """The two goals on the ``slope`` and ``slope_b`` bags (recorded unless ``reuse``
+    finds them in ``out``): the live estimate of ``slope`` against its ``bag soil``, and
+    ``slope`` then ``slope_b`` as one drive."""
+    from slipctl.core.rover.rover_file import default_rover
+    from slipctl.experiments.studies.soil_id import (
+        CASES,
+        GOALS,
+        identify_bag,
+        record,
+        truth_soil,
+    )
+
+    rover = default_rover()
+    segs = []
+    for name in ("slope", "slope_b"):
+        truth = truth_soil(rover.soil, CASES[name])
+        bag = out / f"soil_id_{name}.mcap"
+        if not (reuse and bag.exists()):
+            record(CASES[name], truth, bag)
+        segs.append(Segment(bag, {"phi": truth.phi, "K": truth.K}))
+    settings = live_settings(window_distance)
+    same = replay(segs[:1], rover, settings, noise, period)
+    _, ident = identify_bag(segs[0].bag, noise)
+    offline = {n: {"value": ident.fit.parameters[n].value,
+                   "std": ident.fit.parameters[n].std,
+                   "identified": ident.fit.parameters[n].identified} for n in ("phi", "K")}
+    change = replay(segs, rover, settings, noise, period)
+    return {"noise": noise, "window_distance": window_distance, "truth": [s.truth for s in segs],
+            "offline": offline, "offline_torque_rms": ident.fit.torque_rms_relative,
+            "live": same, "live_converged_at_m": converged_since(same, 0, GOALS),
+            "change": change, "change_converged_after_m": converged_since(change, 1, GOALS),
+            "change_at_m": next((r["distance"] - r["since_change"] for r in change
+                                 if r["segment"] == 1), None)}
+
+
+def live_table(d: dict[str, Any]) -> str:
+    """The Markdown table of the two goals."""
+    last = d["live"][-1]
+    lines = [f"Live soil estimate (soil_estimator's logic over the bags), "
+             f"{100 * d['noise']:g} % effort noise, window {d['window_distance']:g} m",
+             "", "| drive | parameter | true | live | live std | bag soil | bag soil std |",
+             "|---|---|---|---|---|---|---|"]
+    for n in ("phi", "K"):
+        lv, off = last[n], d["offline"][n]
+        shown = f"{lv['value']:.4g}" if lv["identified"] else "not identified"
+        lines.append(f"| slope, end ({last['distance']:.1f} m) | {n} | {lv['true']:.4g} | "
+                     f"{shown} | " + (f"{lv['std']:.2g}" if lv["identified"] else "-")
+                     + f" | {off['value']:.4g} | {off['std']:.2g} |")
+    conv = d["live_converged_at_m"]
+    after = d["change_converged_after_m"]
+    lines += ["", "- live on slope: phi and K within the goals from "
+              + (f"{conv:.1f} m" if conv is not None else "- (never)"),
+              f"- soil change at {d['change_at_m'] or 0.0:.1f} m (slope -> slope_b): "
+              "phi and K within the goals of the new soil from "
+              + (f"{after:.1f} m after the change" if after is not None else "- (never)")]
+    return "\n".join(lines)
+
+
+def live_plot(d: dict[str, Any], png: Path) -> Path:
+    """phi and K live against true over distance, across the soil change."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    rows = d["change"]
+    dist = np.array([r["distance"] for r in rows])
+    for ax, n, unit, scale in ((axes[0], "phi", "deg", math.degrees(1.0)),
+                               (axes[1], "K", "mm", 1e3)):
+        ok = np.array([r[n]["identified"] for r in rows])
+        v = np.array([r[n]["value"] if r[n]["identified"] else np.nan for r in rows]) * scale
+        sd = np.array([r[n]["std"] if r[n]["identified"] else np.nan for r in rows]) * scale
+        true = np.array([r[n]["true"] for r in rows]) * scale
+        ax.errorbar(dist[ok], v[ok], sd[ok], fmt="o", ms=3, label="live (1 std)")
+        ax.plot(dist[~ok], np.full((~ok).sum(), np.nanmin(true)), "x", color="grey",
+                label="not identifiable yet")
+        ax.step(dist, true, "k--", where="pre", label="true")
+        if d["change_at_m"] is not None:
+            ax.axvline(d["change_at_m"], color="r", lw=0.8, label="soil change")
+        ax.set_xlabel("distance driven [m]")
+        ax.set_ylabel(f"{n} [{unit}]")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+    return png
