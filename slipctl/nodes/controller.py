@@ -18,12 +18,12 @@ from slipctl.nodes.wheel_command_mux import WheelCommandMuxNode
 from slipctl.ros.entry import run_nodes
 
 CONTROLLER_NODES = (SlipEstimatorNode, InverseKinematicsNode, VelocityCompensatorNode,
-                    WheelCommandMuxNode, OptionalSoilEstimator)
+                    WheelCommandMuxNode)
 
 
 def main(args: list[str] | None = None) -> int:
     """``ros2 run slipctl controller``."""
-    return run_nodes(CONTROLLER_NODES, args)
+    return run_nodes((*CONTROLLER_NODES, OptionalSoilEstimator), args)
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ docs/soil.md.
 from __future__ import annotations
 
 import json
-from concurrent.futures import Future, ThreadPoolExecutor
+import threading
 from dataclasses import replace
 from typing import Any
 
@@ -40,6 +40,7 @@ from slipctl.core.control.slip_tracking import SlipTracker, SlipTracking
 from slipctl.core.errors import DomainError, Problem
 from slipctl.core.inputs.odometry import OdometryIntake
 from slipctl.core.rover.driven import DrivenRover
+from slipctl.core.soil.identify import DriveSamples
 from slipctl.core.soil.live import (
     LIVE_SLIP_CELL,
     LiveEstimate,
@@ -111,8 +112,8 @@ class SoilEstimatorNode(Node):
             LiveSoilEstimator(model.wheel, model.soil, loads, self._joints, settings),
             TrackingSettings(float(p["sample_period"])))
         self._estimate = self._soil.estimator.estimate_of(None)
-        self._pool = ThreadPoolExecutor(1, thread_name_prefix="soil_fit")
-        self._running: Future[LiveEstimate] | None = None
+        self._fit: threading.Thread | None = None
+        self._result: LiveEstimate | str | None = None      # the fit's outcome, or why not
         self._log = ProblemLog(self)
         self._intake = OdometryIntake(odometry, limits)
         self._joint_reader = JointStateReader()
@@ -150,16 +151,16 @@ class SoilEstimatorNode(Node):
 
     def _on_tick(self) -> None:
         """Once a second: the finished fit in, the next one started, everything out."""
-        run = self._running
-        if run is not None and run.done():
-            try:
-                self._estimate = run.result()
-            except (DomainError, ValueError, ArithmeticError) as exc:
-                self._log.warn("fit", f"soil fit failed: {exc}")
-            run = None
-        if run is None:
-            est = self._soil.estimator
-            self._running = self._pool.submit(est.estimate_of, est.window_samples())
+        if self._fit is not None and not self._fit.is_alive():
+            got, self._fit = self._result, None
+            if isinstance(got, str):
+                self._log.warn("fit", f"soil fit failed: {got}")
+            elif got is not None:
+                self._estimate = got
+        if self._fit is None:       # a daemon: a fit under way never holds up a stop
+            self._fit = threading.Thread(target=self._run_fit, name="soil_fit", daemon=True,
+                                         args=(self._soil.estimator.window_samples(),))
+            self._fit.start()
         e, board = self._estimate, self._diag.board
         record = estimate_record(e, self._soil.distance)
         self._pub_soil.publish(String(data=json.dumps(record)))
@@ -172,12 +173,12 @@ class SoilEstimatorNode(Node):
         board.set("traction", level, text,
                   **{j: float(r) for j, r in zip(self._joints, reserve, strict=True)})
 
-    def destroy_node(self) -> None:
-        """Stop the fit's worker (a fit under way ends on its own) and the node."""
-        pool = getattr(self, "_pool", None)
-        if pool is not None:
-            pool.shutdown(wait=False, cancel_futures=True)
-        super().destroy_node()
+    def _run_fit(self, drive: DriveSamples | None) -> None:
+        """The worker: the fit of ``drive`` (a copy of the window) into ``_result``."""
+        try:
+            self._result = self._soil.estimator.estimate_of(drive)
+        except (DomainError, ValueError, ArithmeticError) as exc:
+            self._result = str(exc)
 
 
 class OptionalSoilEstimator(SoilEstimatorNode):
