@@ -9,6 +9,7 @@ import pytest
 
 from slipctl.core.quasistatic.from_rover import planar_from_rover
 from slipctl.core.quasistatic.model import QuasiStaticModel
+from slipctl.core.rover.params import SoilParams
 from slipctl.core.rover.rover_file import default_rover
 from slipctl.core.soil.live import (
     SLIP_GRID,
@@ -29,17 +30,19 @@ JOINTS = tuple(w.joint for w in ROVER.roles.wheels)
 FRONT = [JOINTS.index(j) for j in P.axles[0]]
 
 
-def _feed(est: LiveSoilEstimator, slips: np.ndarray, slope: float, seed: int = 2) -> None:
-    """One instant per row of ``slips`` (front wheels at 1.6 x), at 10 Hz, the first
-    half on flat ground, the second at ``slope`` [rad], with the truth's torques at the
-    truth's loads and 3 % noise."""
+def _feed(est: LiveSoilEstimator, slips: np.ndarray, slope: float, seed: int = 2,
+          soil: SoilParams = TRUTH, t0: float = 0.0) -> None:
+    """One instant per row of ``slips`` (front wheels at 1.6 x), at 10 Hz and 0.05 m/s
+    from ``t0`` [s], the first half on flat ground, the second at ``slope`` [rad], with
+    ``soil``'s torques at its loads and 3 % noise."""
     rng = np.random.default_rng(seed)
     for i, s0 in enumerate(slips):
         at = slope if i >= len(slips) // 2 else 0.0
         s = np.array([s0 * (1.6 if j in FRONT else 1.0) for j in range(4)])
-        W = LOADS.with_soil(TRUTH).wheel_loads(JOINTS, np.array([at]), s[None, :])[0]
-        t = np.asarray(WheelSoilModel(WHEEL, TRUTH).solve_load(W, s).M_R, float)
-        est.add(0.1 * i, at, s, t * (1.0 + 0.03 * rng.standard_normal(4)))
+        W = LOADS.with_soil(soil).wheel_loads(JOINTS, np.array([at]), s[None, :])[0]
+        t = np.asarray(WheelSoilModel(WHEEL, soil).solve_load(W, s).M_R, float)
+        ti = t0 + 0.1 * i
+        est.add(ti, at, s, t * (1.0 + 0.03 * rng.standard_normal(4)), distance=0.05 * ti)
 
 
 def test_spread_slips_identify_constant_slip_is_not_identifiable_yet() -> None:
@@ -127,3 +130,24 @@ def test_loads_shared_within_a_slip_cell_stay_within_a_tenth_of_a_percent() -> N
     # a slip moved by at most 0.001 (half the cell) shifts the drawbar pulls and so the
     # load transfer between the axles by a small fraction of a wheel's ~60-120 N
     assert np.allclose(shared, exact, rtol=1e-3)
+
+
+def test_a_soil_change_forgets_the_older_instants() -> None:
+    from slipctl.core.soil.tracking import SoilTracker
+
+    other = replace(PRIOR, phi=PRIOR.phi * 1.12, K=PRIOR.K * 0.7, name="other")
+    est = LiveSoilEstimator(WHEEL, PRIOR, LOADS, JOINTS, LiveSettings(window=1e3))
+    tr = SoilTracker(est)
+    rng = np.random.default_rng(4)
+    _feed(est, rng.choice([0.04, 0.1, 0.2, 0.3], 300), np.radians(9.0))   # 1.5 m
+    e = est.estimate()
+    assert e.identified, e.message
+    assert tr.after_change(e) is e                     # the same soil: no change
+    _feed(est, rng.choice([0.04, 0.1, 0.2, 0.3], 80), np.radians(9.0), soil=other,
+          t0=30.0)                                     # 8 s, 0.4 m on the other soil
+    # phi +12 % and K -30 % against the identified soil: its torques misfit the last
+    # 0.3 m by over 15 %: a change, the older instants forgotten
+    e2 = tr.after_change(e)
+    assert not e2.identified and "soil change" in e2.message
+    assert tr.changes == 1
+    assert est.instants <= 61                          # 0.3 m at 0.005 m per instant

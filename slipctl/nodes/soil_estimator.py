@@ -157,6 +157,7 @@ class SoilEstimatorNode(Node):
                 self._log.warn("fit", f"soil fit failed: {got}")
             elif got is not None:
                 self._estimate = got
+        self._estimate = self._soil.after_change(self._estimate)
         if self._fit is None:       # a daemon: a fit under way never holds up a stop
             self._fit = threading.Thread(target=self._run_fit, name="soil_fit", daemon=True,
                                          args=(self._soil.estimator.window_samples(),))

@@ -73,6 +73,12 @@ class LiveSettings:
                                 lo=1, hi=10 ** 7)
     warn_reserve: float = bounded(0.2, "a wheel's traction reserve under this warns on "
                                   "/diagnostics [-]", lo=0.0, hi=1.0)
+    change_distance: float = bounded(0.3, "a soil change is judged on the last this many "
+                                     "metres driven [m]", lo=0.0, hi=100.0, lo_open=True)
+    change_misfit: float = bounded(0.15, "an identified soil misfitting the torques of the "
+                                   "last change_distance by more than this (relative RMS) "
+                                   "is a soil change: the older instants are forgotten [-]",
+                                   lo=0.0, hi=10.0, lo_open=True)
     fit: FitSettings = field(
         default_factory=lambda: FitSettings(max_torque_rms=LIVE_MAX_TORQUE_RMS))
 
@@ -154,6 +160,37 @@ class LiveSoilEstimator:
     def reset(self) -> None:
         """Forget every instant (a soil change)."""
         self._held.clear()
+
+    def recent(self, distance: float) -> DriveSamples | None:
+        """The instants within ``distance`` [m] of the newest (None: none, or no
+        distances held)."""
+        if not self._held or not math.isfinite(self._held[-1][5]):
+            return None
+        cut = self._held[-1][5] - distance
+        held = [h for h in self._held if h[5] >= cut]
+        kept = np.stack([h[4] for h in held])
+        return DriveSamples(self.joints, np.array([h[1] for h in held]),
+                            np.where(kept, np.stack([h[2] for h in held]), np.nan),
+                            np.stack([h[3] for h in held]), kept)
+
+    def keep_recent(self, distance: float) -> None:
+        """Forget the instants more than ``distance`` [m] behind the newest."""
+        if self._held and math.isfinite(self._held[-1][5]):
+            cut = self._held[-1][5] - distance
+            while self._held and self._held[0][5] < cut:
+                self._held.popleft()
+
+    def misfit(self, drive: DriveSamples, soil: SoilParams) -> float:
+        """RMS of the torques ``soil`` predicts minus those of ``drive``'s kept samples,
+        over their RMS [-] (NaN: none kept)."""
+        W = self.loads.with_soil(soil).wheel_loads(drive.joints, drive.slope, drive.slip)
+        r, c = np.nonzero(drive.kept & np.isfinite(W))
+        if r.size == 0:
+            return math.nan
+        pred = np.asarray(WheelSoilModel(self.wheel, soil).solve_load(
+            W[r, c], drive.slip[r, c]).M_R, float)
+        t = drive.torque[r, c]
+        return float(np.sqrt(np.mean((pred - t) ** 2)) / max(np.sqrt(np.mean(t ** 2)), 1e-12))
 
     def window_samples(self) -> DriveSamples | None:
         """A copy of the instants held (None under ``min_instants``): what

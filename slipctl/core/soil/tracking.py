@@ -69,6 +69,7 @@ class SoilTracker:
         self.settings = settings or TrackingSettings()
         self.distance = 0.0                       # [m]
         self.unsteady = 0
+        self.changes = 0                          # soil changes seen
         self._last: tuple[float, float] | None = None       # (stamp, slope)
         self._held_at = -math.inf
         self.latest: tuple[float, FloatArray, NDArray[np.bool_]] | None = None
@@ -100,6 +101,36 @@ class SoilTracker:
         if held:
             self._held_at = stamp
         return held
+
+    def soil_changed(self, est: LiveEstimate) -> float | None:
+        """Whether the soil of ``est`` (identified) misfits the last ``change_distance``
+        by more than ``change_misfit``: then the instants before them are forgotten and
+        the misfit [-] is returned (None: no change seen, or nothing to judge)."""
+        cfg = self.estimator.settings
+        if not est.identified:
+            return None
+        recent = self.estimator.recent(cfg.change_distance)
+        if recent is None or np.count_nonzero(recent.kept) < cfg.min_instants:
+            return None
+        misfit = self.estimator.misfit(recent, est.soil)
+        if not misfit > cfg.change_misfit:
+            return None
+        self.estimator.keep_recent(cfg.change_distance)
+        self.changes += 1
+        return misfit
+
+    def after_change(self, est: LiveEstimate) -> LiveEstimate:
+        """``est``, or "not identifiable yet" with the prior when :meth:`soil_changed`
+        finds the soil changed (a fit of the older window finishing later is judged
+        again at the next call)."""
+        misfit = self.soil_changed(est)
+        if misfit is None:
+            return est
+        e = self.estimator
+        return LiveEstimate(False, e.prior, None, f"soil change at {self.distance:.2f} m: "
+                            f"the soil identified misfits the last "
+                            f"{e.settings.change_distance:g} m by {100 * misfit:.0f} %; "
+                            "the instants before them forgotten", e.instants, e.ignored)
 
     def reserve(self, soil: SoilParams) -> FloatArray:
         """Each wheel's traction reserve [-] at the latest instant on ``soil`` (NaN at

@@ -101,6 +101,8 @@ def replay(segments: Sequence[Segment], rover: RoverModel, settings: LiveSetting
     tracker = SoilTracker(est, tracking)
     rng = np.random.default_rng(seed)
     rows: list[dict[str, Any]] = []
+    changes: list[float] = []                # distances [m] at which a change was seen
+    last_est = est.estimate()
     shift, next_fit, change_at = 0.0, -math.inf, 0.0
     for k, seg in enumerate(segments):
         last = shift
@@ -120,12 +122,17 @@ def replay(segments: Sequence[Segment], rover: RoverModel, settings: LiveSetting
                             e.valid, effort)
                 if odom.stamp >= next_fit:
                     next_fit = odom.stamp + period
-                    rows.append(_row(est.estimate(), odom.stamp, tracker.distance,
+                    if tracker.after_change(last_est) is not last_est:
+                        changes.append(tracker.distance)
+                    last_est = est.estimate()
+                    rows.append(_row(last_est, odom.stamp, tracker.distance,
                                      tracker.distance - change_at, k, seg.truth))
         shift = last + 1.0
     if rows and rows[-1]["t"] < last:
         rows.append(_row(est.estimate(), last, tracker.distance,
                          tracker.distance - change_at, len(segments) - 1, segments[-1].truth))
+    for r in rows:
+        r["changes_seen"] = [c for c in changes if c <= r["distance"]]
     return rows
 
 
@@ -223,6 +230,14 @@ def live_table(d: dict[str, Any]) -> str:
               f"- soil change at {d['change_at_m'] or 0.0:.1f} m (slope -> slope_b): "
               "phi and K within the goals of the new soil from "
               + (f"{after:.1f} m after the change" if after is not None else "- (never)")]
+    seen = d["change"][-1].get("changes_seen", [])
+    lines.append("- change seen at " + (", ".join(f"{c:.2f} m" for c in seen) or "-"))
+    first = next((r for r in d["change"] if r["segment"] == 1 and r["phi"]["identified"]
+                  and r["K"]["identified"]), None)
+    if first is not None:
+        lines.append(f"- identified again {first['since_change']:.2f} m after the change: "
+                     f"phi {100 * first['phi']['error_relative']:+.1f} %, "
+                     f"K {100 * first['K']['error_relative']:+.1f} %")
     return "\n".join(lines)
 
 
