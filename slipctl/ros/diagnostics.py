@@ -5,12 +5,14 @@ diagnostic_updater publishes, rqt_robot_monitor and Foxglove's Diagnostics panel
 look), from a steady-clock timer every ``tick`` [s]: the board says when (once a
 second, at once on a change).  The statuses' ``hardware_id`` is the rover's name.
 The publisher keeps the last 10 (KEEP_LAST): a subscriber that stops reading never
-holds up the node.
+holds up the node.  ``refresh`` (optional) is called before each tick, for statuses
+that are facts of the moment (a node's lifecycle state) rather than events.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
@@ -37,15 +39,18 @@ class DiagnosticsPublisher:
     """Publishes ``board`` (default: a new one named after ``node``) on /diagnostics."""
 
     def __init__(self, node: Node, board: HealthBoard | None = None, tick: float = 0.1,
-                 hardware_id: str = "") -> None:
+                 hardware_id: str = "", refresh: Callable[[], None] | None = None) -> None:
         self.board = board if board is not None else HealthBoard(node.get_name())
         self.hardware_id = hardware_id
         self._node = node
+        self._refresh = refresh
         self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
         self._last = time.monotonic()
         node.create_timer(tick, self._on_tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_tick(self) -> None:
+        if self._refresh is not None:
+            self._refresh()
         now = time.monotonic()
         due = self.board.tick(now - self._last)
         self._last = now

@@ -1,0 +1,234 @@
+"""Managed (lifecycle) bring-up of a node: :class:`ManagedNode` over rclpy's LifecycleNode.
+
+A subclass supplies what the node builds and does, and the base keeps the standard
+state machine (unconfigured, inactive, active, finalized) and its services
+(``/NODE/change_state``, ``get_state``, ``get_available_states``,
+``get_available_transitions``, ``get_transition_graph``):
+
+* :meth:`ManagedNode.configure` checks the rover and the parameters and builds the
+  core objects, the publishers, subscriptions, timers and services.  A refusal is a
+  :class:`~slipctl.core.errors.DomainError` (a
+  :class:`~slipctl.ros.paramspec.NodeParameterError`, a rover file's error): the
+  transition returns FAILURE, the reason is logged in one line and the node is left
+  unconfigured, everything the attempt made undone (it may be configured again).
+* activate: the publishers made in configure are lifecycle publishers, on from here
+  (:meth:`ManagedNode.activate` may do more).
+* :meth:`ManagedNode.deactivate` sends what stops the rover (the mux: zero wheel
+  speeds) while the publishers are still on; they are off after it.
+* cleanup and shutdown destroy what configure made (:meth:`ManagedNode.cleanup` drops
+  the rest); shutdown from active deactivates first.
+
+The parameter ``managed`` (default false) chooses the bring-up: false, the node
+configures and activates itself in its constructor (``ros2 run slipctl controller``
+as before; a refusal is raised, as a constructor's was, and the program exits 2);
+true, it waits in unconfigured for a lifecycle manager.  A transition asked out of
+order (activate while unconfigured) is refused, success false, with one line saying
+the state the node is in and the transitions it has.  Parameters declared by
+configure stay declared through cleanup (a second configure reads their values then),
+so a refused value can be corrected with ``ros2 param set`` and configure asked again.
+
+The node's lifecycle state is a status on ``/diagnostics`` (``NODE: lifecycle``,
+:mod:`slipctl.ros.diagnostics`), published in every state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from lifecycle_msgs.msg import State
+from lifecycle_msgs.srv import ChangeState
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.parameter import Parameter
+
+from slipctl.core.errors import DomainError
+from slipctl.core.health import Level
+from slipctl.ros.diagnostics import DiagnosticsPublisher
+from slipctl.ros.paramspec import ParamSpec, declare_parameters
+
+SUCCESS, FAILURE, ERROR = (TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE,
+                           TransitionCallbackReturn.ERROR)
+
+#: The bring-up parameter every managed node has.
+MANAGED = ParamSpec("managed", False, "true: wait for the lifecycle services (configure, "
+                    "activate, ...); false: configure and activate at start", read_only=True)
+
+#: What each entity kind made in configure is destroyed with.
+_DESTROY = {"publisher": "destroy_lifecycle_publisher", "subscription": "destroy_subscription",
+            "timer": "destroy_timer", "service": "destroy_service", "client": "destroy_client"}
+
+
+class ManagedNode(LifecycleNode):
+    """A lifecycle node whose subclass builds in :meth:`configure` (see the module
+    docstring).  A subclass's ``__init__`` calls ``super().__init__(name, **kwargs)``
+    and nothing else: unmanaged, the base configures and activates it there."""
+
+    def __init__(self, node_name: str, **kwargs: Any) -> None:
+        self._building = False                      # made entities are configure's
+        self._made: list[tuple[str, Any]] = []
+        self._param_callbacks: list[Callable[..., Any]] = []
+        super().__init__(node_name, **kwargs)
+        #: the reason of the last refused configure (None: none refused)
+        self.refusal: BaseException | None = None
+        self.managed = False
+        self.managed = bool(declare_parameters(self, [MANAGED])["managed"])
+        self.diagnostics = DiagnosticsPublisher(self, refresh=self._lifecycle_status)
+        # the standard service, with out-of-order requests refused in one line
+        self._standard_change = self._service_change_state.callback
+        self._service_change_state.callback = self._on_change_state
+        if not self.managed:
+            if self.trigger_configure() is not SUCCESS:
+                assert self.refusal is not None
+                raise self.refusal
+            self.trigger_activate()
+
+    # --------------------------------------------------------------- subclass hooks
+    def configure(self) -> None:
+        """Check the parameters and the rover, build the core objects and the ROS
+        entities; raise a DomainError to refuse."""
+
+    def activate(self) -> None:
+        """Start commanding (the lifecycle publishers are on already)."""
+
+    def deactivate(self) -> None:
+        """Stop the rover (publish the zero command now: the publishers are still on)."""
+
+    def cleanup(self) -> None:
+        """Drop the core objects (the ROS entities configure made are destroyed after)."""
+
+    # ---------------------------------------------------------------- the state
+    @property
+    def state(self) -> str:
+        """The lifecycle state's label (``unconfigured``, ``inactive``, ``active``, ...)."""
+        return str(self._state_machine.current_state[1])
+
+    def transitions(self) -> dict[str, int]:
+        """The transitions available now: label -> id."""
+        return {label: tid for tid, label, *_ in self._state_machine.available_transitions}
+
+    def _lifecycle_status(self) -> None:
+        name, state = self.get_name(), self.state
+        if state == "active":
+            level, text = Level.OK, "active: commanding"
+        elif state == "inactive":
+            level, text = Level.WARN, (f"inactive: not commanding; activate it (ros2 "
+                                       f"lifecycle set /{name} activate)")
+        elif state == "unconfigured" and self.refusal is not None:
+            level, text = Level.ERROR, (f"unconfigured, configure refused: {self.refusal}; "
+                                        "correct it and configure again")
+        elif state == "unconfigured":
+            level, text = Level.WARN, (f"unconfigured: configure it (ros2 lifecycle set "
+                                       f"/{name} configure)")
+        else:
+            level, text = Level.WARN, f"{state}: not commanding"
+        self.diagnostics.board.set("lifecycle", level, text, state=state,
+                                   managed=self.managed)
+
+    def _on_change_state(self, request: ChangeState.Request,
+                         response: ChangeState.Response) -> ChangeState.Response:
+        have = self.transitions()
+        asked = request.transition.label or next(
+            (label for label, tid in have.items() if tid == request.transition.id),
+            str(request.transition.id))
+        if asked not in have or (request.transition.label == "" and
+                                 have[asked] != request.transition.id):
+            self.get_logger().warning(
+                f"transition {asked!r} refused: the node is {self.state} (it can: "
+                f"{', '.join(sorted(have)) or 'nothing'})")
+            response.success = False
+            return response
+        response = self._standard_change(request, response)
+        self._lifecycle_status()
+        return response
+
+    # --------------------------------------------------------------- transitions
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._building = True
+        try:
+            self.configure()
+        except DomainError as exc:
+            self._release()
+            self.refusal = exc
+            if self.managed:                      # unmanaged, the program says it
+                self.get_logger().error(f"configure refused: {exc}")
+            return FAILURE
+        except Exception as exc:                  # a defect: shown, and the node unconfigured
+            self._release()
+            self.refusal = exc
+            self.get_logger().error(f"configure failed: {type(exc).__name__}: {exc}")
+            return ERROR
+        finally:
+            self._building = False
+        self.refusal = None
+        return SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        done = super().on_activate(state)               # the publishers on
+        self.activate()
+        return done
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.deactivate()
+        return super().on_deactivate(state)              # the publishers off
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.cleanup()
+        self._release()
+        return SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if state.state_id == State.PRIMARY_STATE_ACTIVE:
+            self.on_deactivate(state)
+        if state.state_id in (State.PRIMARY_STATE_ACTIVE, State.PRIMARY_STATE_INACTIVE):
+            self.cleanup()
+        self._release()
+        return SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release()
+        return SUCCESS                                   # back to unconfigured
+
+    def _release(self) -> None:
+        """Destroy what configure made, last made first; remove its parameter callbacks."""
+        for kind, entity in reversed(self._made):
+            getattr(self, _DESTROY[kind])(entity)
+        self._made.clear()
+        for callback in self._param_callbacks:
+            self.remove_on_set_parameters_callback(callback)
+        self._param_callbacks.clear()
+
+    # ------------------------------------- what configure makes is configure's
+    def _own(self, kind: str, entity: Any) -> Any:
+        if self._building:
+            self._made.append((kind, entity))
+        return entity
+
+    def create_publisher(self, *args: Any, **kwargs: Any) -> Any:
+        if getattr(self, "_building", False):
+            return self._own("publisher", self.create_lifecycle_publisher(*args, **kwargs))
+        return super().create_publisher(*args, **kwargs)
+
+    def create_subscription(self, *args: Any, **kwargs: Any) -> Any:
+        return self._own("subscription", super().create_subscription(*args, **kwargs))
+
+    def create_timer(self, *args: Any, **kwargs: Any) -> Any:
+        return self._own("timer", super().create_timer(*args, **kwargs))
+
+    def create_service(self, *args: Any, **kwargs: Any) -> Any:
+        return self._own("service", super().create_service(*args, **kwargs))
+
+    def create_client(self, *args: Any, **kwargs: Any) -> Any:
+        return self._own("client", super().create_client(*args, **kwargs))
+
+    def add_on_set_parameters_callback(self, callback: Callable[..., Any]) -> None:
+        super().add_on_set_parameters_callback(callback)
+        if self._building:
+            self._param_callbacks.append(callback)
+
+    def declare_parameter(self, name: str, value: Any = None, descriptor: Any = None,
+                          ignore_override: bool = False) -> Parameter:
+        """As rclpy's; a parameter declared already (by an earlier configure) is
+        returned as it is now."""
+        if self.has_parameter(name):
+            return self.get_parameter(name)
+        return super().declare_parameter(name, value, descriptor, ignore_override)
