@@ -20,7 +20,9 @@ them.  From the signals of :func:`slipctl.bag.analysis.signals.load_run`:
   the largest (:func:`slipctl.bag.analysis.metrics.step_rms`): a limit cycle at the
   control rate shows here when the means hide it;
 * slip: a recorded slip topic (time means, spread), else estimated from the
-  encoders and the motion (:mod:`slipctl.core.offline.wheel_slip`, medians), else why not.
+  encoders and the motion (:mod:`slipctl.core.offline.wheel_slip`, medians), else why not;
+* diagnostics: the WARN, ERROR and STALE periods of ``/diagnostics``
+  (:mod:`slipctl.bag.analysis.health`).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from slipctl.bag.analysis import metrics
+from slipctl.bag.analysis.health import health_lines, health_report
 from slipctl.bag.analysis.signals import SLIP_TOPICS, BagInputs, Run, SignalError, load_run
 from slipctl.bag.container.reader import BagReader
 from slipctl.core.errors import DomainError
@@ -202,6 +205,7 @@ def summary(reader: BagReader, x_from: float | None = None, x_to: float | None =
         out["sim_effective_work_J"] = truth
         total = out["effective_work_J"]
         out["work_rel_error"] = (total - truth) / truth if truth and total is not None else None
+    out["diagnostics"] = health_report(reader)
     out["notes"] = run.notes
     out["problems"] = list(reader.problems) + reader.undecodable_lines()
     return out
@@ -267,6 +271,7 @@ def format_summary(d: dict[str, Any]) -> str:
             f"{k} {v:.4f}" for k, v in s["mean_per_wheel"].items()))
         lines.append(f"  spread (max-min):  {s['spread_mean']:.4f}   "
                      f"across-wheel std: {s['std_mean']:.4f}")
+    lines.extend(health_lines(d.get("diagnostics")))
     lines.append(f"time source:         {d['time_source']}")
     lines.extend(f"note:                {n}" for n in d["notes"])
     lines.extend(f"problem:             {p}" for p in d["problems"])
