@@ -117,8 +117,8 @@ def test_the_slip_estimator_takes_a_description(tmp_path: Path) -> None:
         node = SlipEstimatorNode(context=ctx, parameter_overrides=[
             Parameter("rover", value=str(path))])
         try:
-            assert node._driven.wheel_joints == mecanum.WHEELS
-            assert node._driven.r_s == pytest.approx(mecanum.RADIUS)
+            assert node._tracker.rover.wheel_joints == mecanum.WHEELS
+            assert node._tracker.rover.r_s == pytest.approx(mecanum.RADIUS)
         finally:
             node.destroy_node()
     assert math.isfinite(mecanum.RADIUS)
