@@ -48,14 +48,14 @@ class ToyNode(ManagedNode):
 
 
 class Manager:
-    """The standard services of /toy, called from a client node."""
+    """The standard services of node ``name``, called from a client node."""
 
-    def __init__(self, node: Node, executor: Any) -> None:
+    def __init__(self, node: Node, executor: Any, name: str = "toy") -> None:
         self.executor = executor
-        self.change = node.create_client(ChangeState, "/toy/change_state")
-        self.get = node.create_client(GetState, "/toy/get_state")
+        self.change = node.create_client(ChangeState, f"/{name}/change_state")
+        self.get = node.create_client(GetState, f"/{name}/get_state")
         self.available = node.create_client(GetAvailableTransitions,
-                                            "/toy/get_available_transitions")
+                                            f"/{name}/get_available_transitions")
 
     def call(self, client: Any, request: Any) -> Any:
         assert spin_until(self.executor, client.service_is_ready, timeout=10.0)

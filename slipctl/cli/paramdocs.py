@@ -29,10 +29,19 @@ SECTION = "parameters"
 DOC = Path(__file__).resolve().parents[2] / "docs" / "interfaces.md"
 
 
+#: The managed (lifecycle) nodes: they declare ``managed`` too (slipctl.ros.managed).
+MANAGED_NODES = ("slip_estimator", "inverse_kinematics", "velocity_compensator",
+                 "wheel_command_mux")
+
+
 def node_specs(node: str) -> list[ParamSpec]:
-    """The ParamSpecs node ``node`` declares (defaults from the presets)."""
+    """The ParamSpecs node ``node`` declares (defaults from the default rover)."""
     module = importlib.import_module(NODES[node])
     specs: Callable[[], list[ParamSpec]] = module.param_specs
+    if node in MANAGED_NODES:
+        from slipctl.ros.managed import MANAGED
+
+        return [*specs(), MANAGED]
     return specs()
 
 

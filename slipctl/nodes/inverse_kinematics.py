@@ -17,7 +17,6 @@ from typing import Any
 
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -41,9 +40,10 @@ from slipctl.ros.convert import (
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import Freshness
 from slipctl.ros.logs import ProblemLog, ros_seconds
+from slipctl.ros.managed import ManagedNode
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from, steering_limit_spec
-from slipctl.ros.rover_source import DescriptionWatch, driven_rover_param, rover_spec
+from slipctl.ros.rover_source import rover_spec
 from slipctl.ros.timeouts import input_timeout_spec, max_odom_lag_spec, sync_tolerance_spec
 from slipctl.ros.warmup import ready_kernels
 
@@ -69,11 +69,13 @@ def param_specs() -> list[ParamSpec]:
     ]
 
 
-class InverseKinematicsNode(Node):
+class InverseKinematicsNode(ManagedNode):
     """Thin shell over :class:`slipctl.core.control.wheel_targets.WheelTargetSolver`."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("inverse_kinematics", **kwargs)
+
+    def configure(self) -> None:
         self._params = declare_parameters(self, param_specs(), on_change=self._on_change)
         self._limits = limits_from(self._params)
         self._log = ProblemLog(self)
@@ -94,13 +96,16 @@ class InverseKinematicsNode(Node):
                                  raw=True)
         # the slip angles only while they are used (one delivery a period less)
         self._beta_sub: Any = None
-        self._solver = WheelTargetSolver(
-            driven_rover_param("inverse_kinematics", str(self._params["rover"])),
-            self._rules(self._params), self._limits)
-        if not self._params["rover"]:
-            self._description = DescriptionWatch(self, self._solver.use_rover,
-                                                 lambda: self._solver.rover)
+        self._solver = WheelTargetSolver(self.rover_in_force(
+            str(self._params["rover"]),
+            lambda r: self._solver.use_rover(r),          # noqa: PLW0108 (made here)
+            lambda: self._solver.rover), self._rules(self._params), self._limits)
         self._subscribe_beta(bool(self._params["compensate_slip_angle"]))
+
+    def deactivate(self) -> None:                # managed: "no targets", the mux stops
+        rover = self._solver.rover
+        self._pub.publish(targets_bytes(None, 0, n_wheels=rover.n_wheels,
+                                        n_steering=rover.n_steering))
 
     # ----------------------------------------------------------------- parameters
     @staticmethod

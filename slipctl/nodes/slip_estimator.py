@@ -28,7 +28,6 @@ from typing import Any
 
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -43,10 +42,10 @@ from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import float_array_bytes, joint_arrays, odometry
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
+from slipctl.ros.managed import ManagedNode
 from slipctl.ros.motion import MOTION_TYPES, motion_sample, pose_values, twist_sample
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from
-from slipctl.ros.rover_source import DescriptionWatch, driven_rover_param
 from slipctl.ros.timeouts import joint_history_spec, restart_gap_spec, sync_tolerance_spec
 from slipctl.ros.warmup import ready_kernels
 
@@ -91,19 +90,24 @@ def param_specs() -> list[ParamSpec]:
     ]
 
 
-class SlipEstimatorNode(Node):
-    """Thin shell over :class:`slipctl.core.control.slip_tracking.SlipTracker`."""
+class SlipEstimatorNode(ManagedNode):
+    """Thin shell over :class:`slipctl.core.control.slip_tracking.SlipTracker` (managed:
+    :mod:`slipctl.ros.managed`; deactivated it estimates nothing, the mux stops SLIP_FF)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("slip_estimator", **kwargs)
+
+    def configure(self) -> None:
         self._params = declare_parameters(self, param_specs(), on_change=self._on_change)
         params = self._params
         self._limits = limits_from(params)
         self._speed_factor = WheelSpeedScale(str(params["wheel_speed_unit"]),
                                              float(params["gear_ratio"]),
                                              float(params["ticks_per_rev"])).factor
-        self._tracker = SlipTracker(
-            driven_rover_param("slip_estimator", str(params["rover"])),
+        self._tracker = SlipTracker(self.rover_in_force(
+            str(params["rover"]),
+            lambda r: self._tracker.use_rover(r),          # noqa: PLW0108 (made here)
+            lambda: self._tracker.rover),
             self._tracking(params), self._limits, float(params["joint_history"]))
         self._log = ProblemLog(self)
         self._intake = self._motion_intake(str(params["motion_type"]),
@@ -118,9 +122,6 @@ class SlipEstimatorNode(Node):
         self._joint_reader = JointStateReader()
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 100,
                                  raw=True)
-        if not params["rover"]:
-            self._description = DescriptionWatch(self, self._tracker.use_rover,
-                                                 lambda: self._tracker.rover)
 
     def _tracking(self, params: dict[str, Any]) -> SlipTracking:
         """The tracker's settings of the parameters ``params``."""

@@ -21,7 +21,6 @@ from typing import Any
 
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 
 from slipctl.core.control.pid import PidParams, VelocityCompensator, curvature_yaw_rate
 from slipctl.core.errors import DomainError
@@ -32,6 +31,7 @@ from slipctl.ros.convert import odometry, twist_stamped_bytes, twist_values
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import Freshness
 from slipctl.ros.logs import ProblemLog, ros_seconds
+from slipctl.ros.managed import ManagedNode
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from
 from slipctl.ros.timeouts import input_timeout_spec, restart_gap_spec
@@ -57,11 +57,13 @@ def param_specs() -> list[ParamSpec]:
     ]
 
 
-class VelocityCompensatorNode(Node):
-    """Thin shell over :class:`VelocityCompensator`."""
+class VelocityCompensatorNode(ManagedNode):
+    """Thin shell over :class:`VelocityCompensator` (managed: :mod:`slipctl.ros.managed`)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("velocity_compensator", **kwargs)
+
+    def configure(self) -> None:
         self._params = declare_parameters(self, param_specs(), on_change=self._on_change)
         self._pid = VelocityCompensator(self._pid_params())
         self._limits = limits_from(self._params)
@@ -75,6 +77,13 @@ class VelocityCompensatorNode(Node):
         self._pub = self.create_publisher(TwistStamped, topics.CMD_VEL_COMPENSATED, 10)
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd, 10, raw=True)
         self.create_subscription(Odometry, topics.ODOM, self._on_odom, 10, raw=True)
+
+    def activate(self) -> None:                  # from rest: no integral carried over
+        self._pid.reset()
+
+    def deactivate(self) -> None:                # v_c = 0 at the last odometry sample
+        if self._odom is not None:
+            self._pub.publish(twist_stamped_bytes(0.0, 0.0, self._odom.stamp_ns))
 
     def _pid_params(self, p: dict[str, Any] | None = None) -> PidParams:
         p = self._params if p is None else p

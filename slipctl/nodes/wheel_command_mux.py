@@ -15,8 +15,6 @@ from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import Twist
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
@@ -34,9 +32,10 @@ from slipctl.ros.convert import WATCHDOG, decode_targets, encode_command, twist_
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import StopFacts
 from slipctl.ros.logs import ProblemLog, StopLog
+from slipctl.ros.managed import ManagedNode
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import steering_limit_spec
-from slipctl.ros.rover_source import DescriptionWatch, driven_rover_param, rover_spec
+from slipctl.ros.rover_source import rover_spec
 from slipctl.ros.timeouts import clock_lease_spec, input_timeout_spec, restart_gap_spec
 
 #: /cmd_vel is read for a stop only: any finite command within the largest bounds.
@@ -62,15 +61,18 @@ def param_specs() -> list[ParamSpec]:
     ]
 
 
-class WheelCommandMuxNode(Node):
-    """Thin shell over :mod:`slipctl.core.control.modes` and its command path."""
+class WheelCommandMuxNode(ManagedNode):
+    """Thin shell over :mod:`slipctl.core.control.modes` and its command path (managed)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("wheel_command_mux", **kwargs)
+
+    def configure(self) -> None:
         self._params = declare_parameters(self, param_specs(), on_change=self._on_change)
         self._mode = Mode.parse(self._params["method"])
         self._slip_limits = SlipLimits(self._params["slip_min"], self._params["slip_max"])
-        self._configure(driven_rover_param("wheel_command_mux", str(self._params["rover"])))
+        self._configure(self.rover_in_force(str(self._params["rover"]), self._on_description,
+                                            lambda: self._rover))
         self._log, self._stops = ProblemLog(self), StopLog(self)
         self._facts = StopFacts(self, float(self._params["clock_lease_max"]))
         self._yaw_d = 0.0                          # the latest /cmd_vel yaw rate [rad/s]
@@ -84,17 +86,15 @@ class WheelCommandMuxNode(Node):
         # a stop is obeyed on arrival, not a control period (and a clock) later
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, 10, raw=True)
         self.create_service(SetBool, "~/estop", self._on_estop)
-        self.create_timer(self._params["watchdog_period"], self._watchdog,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
-        if not self._params["rover"]:
-            self._description = DescriptionWatch(self, self._on_description,
-                                                 lambda: self._rover)
+        self.create_steady_timer(self._params["watchdog_period"], self._watchdog)
+
+    def deactivate(self) -> None:                 # zero wheel speeds, then silence
+        self._stop("deactivated", WATCHDOG, commanded=True)
 
     def _configure(self, rover: DrivenRover) -> None:
         """Command ``rover``: its counts, r_s and joint limits, every per-wheel state zeroed."""
         self._rover, p = rover, self._params
-        self._n_wheels, self._n_steering = rover.n_wheels, rover.n_steering
-        self._r_s = rover.r_s
+        self._n_wheels, self._n_steering, self._r_s = rover.n_wheels, rover.n_steering, rover.r_s
         self._slip = np.zeros(self._n_wheels)
         self._path = CommandPath(self._n_wheels, self._n_steering,
                                  RateLimits(p["omega_max"], p["alpha_max"]), 0.0,

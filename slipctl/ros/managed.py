@@ -12,9 +12,13 @@ state machine (unconfigured, inactive, active, finalized) and its services
   transition returns FAILURE, the reason is logged in one line and the node is left
   unconfigured, everything the attempt made undone (it may be configured again).
 * activate: the publishers made in configure are lifecycle publishers, on from here
-  (:meth:`ManagedNode.activate` may do more).
+  (:meth:`ManagedNode.activate` may do more); the timers and the subscriptions
+  configure made run from here on (inactive, a message is dropped on arrival: the
+  node neither computes nor logs; a subscription made with ``when_inactive=True``,
+  the rover's ``/robot_description``, is always taken).
 * :meth:`ManagedNode.deactivate` sends what stops the rover (the mux: zero wheel
-  speeds) while the publishers are still on; they are off after it.
+  speeds) while the publishers are still on; they, the timers and the subscriptions
+  are off after it.
 * cleanup and shutdown destroy what configure made (:meth:`ManagedNode.cleanup` drops
   the rest); shutdown from active deactivates first.
 
@@ -38,13 +42,16 @@ from typing import Any
 
 from lifecycle_msgs.msg import State
 from lifecycle_msgs.srv import ChangeState
+from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 
 from slipctl.core.errors import DomainError
 from slipctl.core.health import Level
+from slipctl.core.rover.driven import DrivenRover
 from slipctl.ros.diagnostics import DiagnosticsPublisher
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
+from slipctl.ros.rover_source import DescriptionWatch, driven_rover_param
 
 SUCCESS, FAILURE, ERROR = (TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE,
                            TransitionCallbackReturn.ERROR)
@@ -64,9 +71,10 @@ class ManagedNode(LifecycleNode):
     and nothing else: unmanaged, the base configures and activates it there."""
 
     def __init__(self, node_name: str, **kwargs: Any) -> None:
-        self._building = False                      # made entities are configure's
+        self._building = False          # from configure to cleanup: made entities are its
         self._made: list[tuple[str, Any]] = []
         self._param_callbacks: list[Callable[..., Any]] = []
+        self._active = False                        # the subscriptions' gate
         super().__init__(node_name, **kwargs)
         #: the reason of the last refused configure (None: none refused)
         self.refusal: BaseException | None = None
@@ -95,6 +103,20 @@ class ManagedNode(LifecycleNode):
 
     def cleanup(self) -> None:
         """Drop the core objects (the ROS entities configure made are destroyed after)."""
+
+    def rover_in_force(self, spec: str, on_rover: Callable[[DrivenRover], None],
+                       current: Callable[[], DrivenRover]) -> DrivenRover:
+        """The rover of parameter ``rover`` = ``spec``
+        (:func:`~slipctl.ros.rover_source.driven_rover_param`: a bad file refuses
+        configure); without one the default rover, and from here the driver's
+        ``/robot_description`` followed (:class:`~slipctl.ros.rover_source.DescriptionWatch`,
+        taken also while inactive: ``on_rover(rover)`` for a new rover, ``current()``
+        the rover driven now)."""
+        rover = driven_rover_param(self.get_name(), spec)
+        self.description: DescriptionWatch | None = None
+        if not spec:
+            self.description = DescriptionWatch(self, on_rover, current, always=True)
+        return rover
 
     # ---------------------------------------------------------------- the state
     @property
@@ -157,19 +179,26 @@ class ManagedNode(LifecycleNode):
             self.refusal = exc
             self.get_logger().error(f"configure failed: {type(exc).__name__}: {exc}")
             return ERROR
-        finally:
-            self._building = False
         self.refusal = None
         return SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         done = super().on_activate(state)               # the publishers on
         self.activate()
+        for timer in self._made_timers():
+            timer.reset()
+        self._active = True
         return done
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.deactivate()
+        self._active = False
+        for timer in self._made_timers():
+            timer.cancel()
         return super().on_deactivate(state)              # the publishers off
+
+    def _made_timers(self) -> list[Any]:
+        return [entity for kind, entity in self._made if kind == "timer"]
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.cleanup()
@@ -190,6 +219,7 @@ class ManagedNode(LifecycleNode):
 
     def _release(self) -> None:
         """Destroy what configure made, last made first; remove its parameter callbacks."""
+        self._building = False
         for kind, entity in reversed(self._made):
             getattr(self, _DESTROY[kind])(entity)
         self._made.clear()
@@ -201,15 +231,36 @@ class ManagedNode(LifecycleNode):
     def _own(self, kind: str, entity: Any) -> Any:
         if self._building:
             self._made.append((kind, entity))
+            if kind == "timer" and not self._active:
+                entity.cancel()                       # runs from activate on
         return entity
+
+    def _gated(self, callback: Callable[[Any], None]) -> Callable[[Any], None]:
+        def take(msg: Any) -> None:
+            if self._active:
+                callback(msg)
+        return take
 
     def create_publisher(self, *args: Any, **kwargs: Any) -> Any:
         if getattr(self, "_building", False):
             return self._own("publisher", self.create_lifecycle_publisher(*args, **kwargs))
         return super().create_publisher(*args, **kwargs)
 
-    def create_subscription(self, *args: Any, **kwargs: Any) -> Any:
+    def create_subscription(self, *args: Any, when_inactive: bool = False,
+                            **kwargs: Any) -> Any:
+        """As rclpy's; made in configure, its callback runs only while active unless
+        ``when_inactive``."""
+        if getattr(self, "_building", False) and not when_inactive:
+            if len(args) > 2:
+                args = (*args[:2], self._gated(args[2]), *args[3:])
+            else:
+                kwargs["callback"] = self._gated(kwargs["callback"])
         return self._own("subscription", super().create_subscription(*args, **kwargs))
+
+    def create_steady_timer(self, period: float, callback: Callable[[], None]) -> Any:
+        """A timer every ``period`` [s] of the steady clock (a watchdog's)."""
+        return self.create_timer(period, callback,
+                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def create_timer(self, *args: Any, **kwargs: Any) -> Any:
         return self._own("timer", super().create_timer(*args, **kwargs))

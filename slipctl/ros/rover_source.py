@@ -21,6 +21,7 @@ it does not know on a guess.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -90,14 +91,16 @@ class DescriptionWatch:
     logged and ignored."""
 
     def __init__(self, node: Node, on_rover: Callable[[DrivenRover], None],
-                 current: Callable[[], DrivenRover]) -> None:
+                 current: Callable[[], DrivenRover], always: bool = False) -> None:
         self._current = current
         self._on_rover = on_rover
         self._text: str | None = None
         self._log = ProblemLog(node)
         self._node = node
+        # always: a managed node takes it also while inactive (slipctl.ros.managed)
+        extra: dict[str, Any] = {"when_inactive": True} if always else {}
         self.sub = node.create_subscription(String, ROBOT_DESCRIPTION, self._on_description,
-                                            description_qos())
+                                            description_qos(), **extra)
 
     def _on_description(self, msg: String) -> None:
         text = str(msg.data)
