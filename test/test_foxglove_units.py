@@ -113,3 +113,5 @@ def test_layout_has_teleop_stop_and_parameters() -> None:
     assert all(v == 0.0 for part in ("linear", "angular") for v in value[part].values())
     assert set(value["linear"]) == set(value["angular"]) == {"x", "y", "z"}
     assert any(k.startswith("Parameters!") for k in cfg)
+    diagnostics = next(v for k, v in cfg.items() if k.startswith("DiagnosticSummary!"))
+    assert diagnostics["topicToRender"] == "/diagnostics"

@@ -57,6 +57,7 @@ def test_a_failed_write_stops_recording_once(tmp_path: Path,
 
 @pytest.mark.parametrize(("topic", "selection", "recorded"), [
     ("/odom", set(), True),
+    ("/diagnostics", set(), True),             # the nodes' health (issue 28 item 2)
     ("/_hidden/x", set(), False),              # hidden: a name part starting with _
     ("/a/_b", set(), False),
     ("/_hidden/x", {"/_hidden/x"}, True),      # asked for by name: recorded

@@ -22,7 +22,7 @@ Times are seconds [s] of a clock that does not stop (the node's steady clock).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -110,6 +110,14 @@ class HealthBoard:
         if old is None or (old.status.level, old.status.message) != (level, message):
             self._changed = True
         self._entries[concern] = _Entry(status)
+
+    def retain(self, keep: Callable[[str], bool]) -> None:
+        """Drop the statuses whose name ``keep(name)`` refuses (a node's concerns gone
+        with what made them); a drop is a change (published)."""
+        gone = [c for c, e in self._entries.items() if not keep(e.status.name)]
+        for concern in gone:
+            del self._entries[concern]
+        self._changed = self._changed or bool(gone)
 
     def statuses(self) -> tuple[Status, ...]:
         """Every concern's status now (STALE where not set for ``stale_after``)."""

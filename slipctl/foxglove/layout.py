@@ -4,7 +4,9 @@ One 3-D panel (the rover's URDF on /robot_description, /tf, the terrain mesh, th
 contact-force arrows and slip labels), a plot of the estimated slips and one of the
 wheel commands with one line per wheel of the rover (``s1`` .. ``sn``, ``omega1`` ..
 ``omegan``, wheel order of the rover file, named in the plot titles), the body speed
-against v_d, the Teleop panel and the stop button on /cmd_vel, and the Parameters panel.
+against v_d, the Teleop panel and the stop button on /cmd_vel, the Parameters panel and
+the Diagnostics panel (Foxglove's Diagnostics summary of ``/diagnostics``: every node's
+statuses, the worst first; slipctl.ros.node_health).
 docs/foxglove-layout.json is this layout for El-Dorado II (``slipctl view --layout
 docs/foxglove-layout.json``; a test keeps them equal).
 """
@@ -94,7 +96,12 @@ def layout(name: str, wheels: Sequence[str], base_link: str = "base_link") -> di
                 "foxglovePanelTitle": "Stop"},
             "Parameters!controller": {
                 "title": "Controller parameters (/wheel_command_mux.method, "
-                         "/velocity_compensator.kp, ...)"}},
+                         "/velocity_compensator.kp, ...)"},
+            "DiagnosticSummary!health": {
+                "topicToRender": "/diagnostics", "minLevel": 0, "sortByLevel": True,
+                "pinnedIds": [], "hardwareIdFilter": "",
+                "foxglovePanelTitle": "Diagnostics: each node's inputs, stops, saturation, "
+                                      "slip trust, rover, clock"}},
         "globalVariables": {}, "userNodes": {}, "playbackConfig": {"speed": 1},
         "layout": {
             "first": "3D!rover",
@@ -106,8 +113,10 @@ def layout(name: str, wheels: Sequence[str], base_link: str = "base_link") -> di
                     "second": {
                         "first": {"first": "Teleop!drive", "second": "Publish!stop",
                                   "direction": "column", "splitPercentage": 70},
-                        "second": "Parameters!controller", "direction": "row",
-                        "splitPercentage": 40},
+                        "second": {"first": "Parameters!controller",
+                                   "second": "DiagnosticSummary!health",
+                                   "direction": "column", "splitPercentage": 40},
+                        "direction": "row", "splitPercentage": 40},
                     "direction": "column", "splitPercentage": 55},
                 "direction": "column", "splitPercentage": 25},
             "direction": "row", "splitPercentage": 55}}

@@ -44,6 +44,7 @@ from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.managed import ManagedNode
 from slipctl.ros.motion import MOTION_TYPES, motion_sample, pose_values, twist_sample
+from slipctl.ros.node_health import Report, estimator_statuses
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from
 from slipctl.ros.timeouts import joint_history_spec, restart_gap_spec, sync_tolerance_spec
@@ -165,6 +166,11 @@ class SlipEstimatorNode(ManagedNode):
             self._log.warn("joints", f"joint state dropped: {exc}")
             return
         self._publish(results)
+
+    def health_statuses(self) -> list[Report]:
+        """The estimate's trust and the wheels' torque on /diagnostics, once a period."""
+        return estimator_statuses(self.health, self._tracker.rover, self._tracker.joints,
+                                  topics.SLIP)
 
     def _publish(self, results: Iterable[SlipEstimate | Problem]) -> None:
         """Publish each new estimate, log each reason there is none."""

@@ -41,6 +41,13 @@ class ProblemLog:
         self._last: dict[str, float] = {}
         self._held: dict[str, int] = {}
         self.counts: dict[str, int] = {}
+        #: warnings and errors (logged or held), and the latest one's text: the node's
+        #: ``problems`` on /diagnostics (slipctl.ros.node_health)
+        self.problems: int = 0
+        self.latest: str | None = None
+        health = getattr(node, "health", None)       # a managed node's /diagnostics
+        if health is not None:
+            health.problem_logs.append(self)
 
     def _due(self, key: str, text: str) -> str | None:
         """The line to log for ``key`` now, or None while throttled.
@@ -62,6 +69,7 @@ class ProblemLog:
 
     def warn(self, key: str, text: str) -> bool:
         """Log a warning of kind ``key`` unless one was logged within the period."""
+        self.problems, self.latest = self.problems + 1, text
         line = self._due(key, text)
         if line is not None:
             self._logger.warning(line)
@@ -69,6 +77,7 @@ class ProblemLog:
 
     def error(self, key: str, text: str) -> bool:
         """Log an error of kind ``key`` unless one was logged within the period."""
+        self.problems, self.latest = self.problems + 1, text
         line = self._due(key, text)
         if line is not None:
             self._logger.error(line)
@@ -100,9 +109,15 @@ class StopLog:
         self._logger = node.get_logger()
         self._held = ProblemLog(node, period=period)
         self.stopped = True
+        self.why: str | None = None                  # the stop in force (None: none yet)
+        self.commanded = False
+        health = getattr(node, "health", None)       # a managed node's /diagnostics
+        if health is not None:
+            health.stop_log = self
 
     def stop(self, why: str, commanded: bool) -> None:
         """The wheels were stopped for ``why`` (``commanded``: an e-stop, a standstill)."""
+        self.why, self.commanded = why, commanded
         if not self.stopped:
             # one call site per severity: rclpy refuses to change a call site's severity
             if commanded:

@@ -32,7 +32,11 @@ configure stay declared through cleanup (a second configure reads their values t
 so a refused value can be corrected with ``ros2 param set`` and configure asked again.
 
 The node's lifecycle state is a status on ``/diagnostics`` (``NODE: lifecycle``,
-:mod:`slipctl.ros.diagnostics`), published in every state.
+:mod:`slipctl.ros.diagnostics`), published in every state; configured, the node's other
+concerns too (:class:`slipctl.ros.node_health.NodeHealth`: the inputs' freshness,
+problems, stop reasons, saturation, the rover in force, the clock), from what the base
+sees of the subscriptions, publishers and logs configure made and from the
+``health_statuses()`` of the objects the node holds.
 """
 
 from __future__ import annotations
@@ -50,6 +54,7 @@ from slipctl.core.errors import DomainError
 from slipctl.core.health import Level
 from slipctl.core.rover.driven import DrivenRover
 from slipctl.ros.diagnostics import DiagnosticsPublisher
+from slipctl.ros.node_health import NodeHealth
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_source import DescriptionWatch, driven_rover_param
 
@@ -81,6 +86,7 @@ class ManagedNode(LifecycleNode):
         self.managed = False
         self.managed = bool(declare_parameters(self, [MANAGED])["managed"])
         self.diagnostics = DiagnosticsPublisher(self, refresh=self._lifecycle_status)
+        self.health = NodeHealth(self, self.diagnostics.board)
         # the standard service, with out-of-order requests refused in one line
         self._standard_change = self._service_change_state.callback
         self._service_change_state.callback = self._on_change_state
@@ -113,6 +119,8 @@ class ManagedNode(LifecycleNode):
         taken also while inactive: ``on_rover(rover)`` for a new rover, ``current()``
         the rover driven now)."""
         rover = driven_rover_param(self.get_name(), spec)
+        self.health.rover = (rover.name, f"rover:={spec}" if spec else
+                             "the default rover until /robot_description describes another")
         self.description: DescriptionWatch | None = None
         if not spec:
             self.description = DescriptionWatch(self, on_rover, current, always=True)
@@ -145,6 +153,13 @@ class ManagedNode(LifecycleNode):
             level, text = Level.WARN, f"{state}: not commanding"
         self.diagnostics.board.set("lifecycle", level, text, state=state,
                                    managed=self.managed)
+        if state in ("inactive", "active"):
+            self.health.refresh(self._health_sources())
+
+    def _health_sources(self) -> list[Any]:
+        """The node and the objects it holds that report ``health_statuses()``."""
+        found = [v for v in vars(self).values() if hasattr(v, "health_statuses")]
+        return [self, *found] if hasattr(self, "health_statuses") else found
 
     def _on_change_state(self, request: ChangeState.Request,
                          response: ChangeState.Response) -> ChangeState.Response:
@@ -220,6 +235,7 @@ class ManagedNode(LifecycleNode):
     def _release(self) -> None:
         """Destroy what configure made, last made first; remove its parameter callbacks."""
         self._building = False
+        self.health.forget()
         for kind, entity in reversed(self._made):
             getattr(self, _DESTROY[kind])(entity)
         self._made.clear()
@@ -235,15 +251,13 @@ class ManagedNode(LifecycleNode):
                 entity.cancel()                       # runs from activate on
         return entity
 
-    def _gated(self, callback: Callable[[Any], None]) -> Callable[[Any], None]:
-        def take(msg: Any) -> None:
-            if self._active:
-                callback(msg)
-        return take
+    def _is_active(self) -> bool:
+        return self._active
 
     def create_publisher(self, *args: Any, **kwargs: Any) -> Any:
         if getattr(self, "_building", False):
-            return self._own("publisher", self.create_lifecycle_publisher(*args, **kwargs))
+            return self._own("publisher", self.health.count(
+                self.create_lifecycle_publisher(*args, **kwargs)))
         return super().create_publisher(*args, **kwargs)
 
     def create_subscription(self, *args: Any, when_inactive: bool = False,
@@ -251,10 +265,13 @@ class ManagedNode(LifecycleNode):
         """As rclpy's; made in configure, its callback runs only while active unless
         ``when_inactive``."""
         if getattr(self, "_building", False) and not when_inactive:
+            topic = args[1] if len(args) > 1 else kwargs["topic"]
             if len(args) > 2:
-                args = (*args[:2], self._gated(args[2]), *args[3:])
+                args = (*args[:2], self.health.track(topic, args[2], self._is_active),
+                        *args[3:])
             else:
-                kwargs["callback"] = self._gated(kwargs["callback"])
+                kwargs["callback"] = self.health.track(topic, kwargs["callback"],
+                                                       self._is_active)
         return self._own("subscription", super().create_subscription(*args, **kwargs))
 
     def create_steady_timer(self, period: float, callback: Callable[[], None]) -> Any:

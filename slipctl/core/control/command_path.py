@@ -43,6 +43,7 @@ from slipctl.core.control.modes import (
     command_vector,
 )
 from slipctl.core.errors import DomainError, Problem
+from slipctl.core.health import Level, saturation
 from slipctl.core.inputs.timing import SampleClock
 
 FloatArray = NDArray[np.float64]
@@ -110,6 +111,9 @@ class CommandPath:
         self._limiter = RateLimiter(limits, n)
         self._stamps = SampleClock(restart_gap)
         self._steer = np.zeros(s)
+        #: runs, and runs whose command sat at the speed / steering limit, since the
+        #: last :meth:`health_statuses` (the saturation on /diagnostics)
+        self.runs = self.speed_limited = self.steering_limited = 0
 
     def set_limits(self, omega_max: float, alpha_max: float, steering_limit: float) -> None:
         """The parameters' limits [rad/s, rad/s^2, rad], capped by the joints' own; the
@@ -119,6 +123,22 @@ class CommandPath:
                             alpha_max=float(alpha_max))
         self.limits = limits
         self.steering_limit = steering_limits(steering_limit, self.joint_steering)
+
+    def health_statuses(self) -> list[tuple[str, Level, str, dict[str, object]]]:
+        """The speed and steering saturation since the last call (the share of runs
+        whose law asked more than the limit; :func:`slipctl.core.health.saturation`),
+        as ``(concern, level, message, values)``; the counts restart."""
+        out: list[tuple[str, Level, str, dict[str, object]]] = []
+        for what, n, name, limit in (
+                ("speed", self.speed_limited, "omega_max", self.limits.omega_max),
+                ("steering", self.steering_limited, "steering_limit",
+                 float(np.min(self.steering_limit)) if self.n_steering else math.inf)):
+            share = n / self.runs if self.runs else 0.0
+            level, text = saturation(f"wheel {what}", share, name)
+            out.append((f"saturation {what}", level, text,
+                        {"share": share, "limit": limit, "runs": self.runs}))
+        self.runs = self.speed_limited = self.steering_limited = 0
+        return out
 
     @property
     def limits(self) -> RateLimits:
@@ -163,6 +183,7 @@ class CommandPath:
             problems.append(Problem("steering", f"{exc}: steering held", "error"))
         else:
             steer, over = saturate_steering(steer, self.steering_limit)
+            self.steering_limited += bool(over)
             if over:
                 problems.append(Problem(
                     "steering-limit", f"steering targets {np.asarray(delta).tolist()!r} "
@@ -171,5 +192,7 @@ class CommandPath:
         step = self._stamps.advance(stamp)
         if step.restart:
             self._limiter.reset(self.zeros)            # (re)start ramps from standstill
+        self.runs += 1
+        self.speed_limited += bool(np.any(np.abs(guarded.command) > self.limits.omega_max))
         return PathOutput(self._limiter.update(guarded.command, step.dt), self._steer,
                           tuple(problems))

@@ -80,6 +80,8 @@ class DrivenRover:
     spin : each wheel's spin sign [-]: +1 when its joint axis points along the body's +y
         at zero joints (a positive speed rolls it forward), -1 along -y (M1's sign; the
         inverse kinematics' speeds carry it already).
+    effort_limits : each wheel joint's effort limit [N m] (inf: none), for the torque
+        saturation on /diagnostics.
     """
 
     name: str
@@ -95,6 +97,7 @@ class DrivenRover:
     yaw_gain: float = 1.0
     lateral: tuple[float, ...] = ()
     spin: tuple[int, ...] = ()
+    effort_limits: tuple[float, ...] = ()
 
     @classmethod
     def from_model(cls, model: RoverModel) -> DrivenRover:
@@ -117,7 +120,9 @@ class DrivenRover:
                     wheel_speed_limit(model), steering_limits(model), gain,
                     tuple(float(y) for y in ys),
                     tuple(spin_sign(model.urdf, model.base_link, w.joint)
-                          for w in model.roles.wheels))
+                          for w in model.roles.wheels),
+                    tuple(float(model.limits.get(w, {}).get("effort") or math.inf)
+                          for w in model.wheel_joints))
         rover.warm_up()
         return rover
 
