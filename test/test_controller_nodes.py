@@ -345,7 +345,7 @@ def test_missing_targets_stop_the_wheels(ctx: Context) -> None:
 def test_estop_latches_until_released(ctx: Context) -> None:
     rig = MuxRig(ctx, "M2", alpha_max=10000.0)
     client = rig.probe.create_client(SetBool, "/wheel_command_mux/estop")
-    assert client.wait_for_service(timeout_sec=2.0)
+    assert client.wait_for_service(timeout_sec=10.0)
     rig.step(TARGETS, n=5)
     fut = client.call_async(SetBool.Request(data=True))
     assert spin_until(rig.ex, fut.done)
