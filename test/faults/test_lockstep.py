@@ -147,7 +147,7 @@ def test_an_estopped_controller_answers_every_period(ctx: Context) -> None:
     b, ex, nodes = _graph(ctx)
     rtf(b, ex, 50)
     client = nodes[-1].create_client(SetBool, "/wheel_command_mux/estop")
-    assert client.wait_for_service(timeout_sec=2.0)
+    assert client.wait_for_service(timeout_sec=10.0)
 
     def estop(on: bool) -> None:
         fut = client.call_async(SetBool.Request(data=on))

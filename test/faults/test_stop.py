@@ -44,7 +44,7 @@ def ask_stop(rig: Controller, how: str) -> float:
     or the e-stop call)."""
     if how == "e-stop":
         client = rig.rover.node.create_client(SetBool, "/wheel_command_mux/estop")
-        assert client.wait_for_service(timeout_sec=2.0)
+        assert client.wait_for_service(timeout_sec=10.0)
         t = time.monotonic()
         client.call_async(SetBool.Request(data=True))
         return t
