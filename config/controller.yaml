@@ -28,6 +28,8 @@ velocity_compensator:
     measurement_filter: 0.5     # s, each of two low-pass stages on v_m (docs/controller-core.md)
     v_min: -0.5                 # m/s
     v_max: 0.5                  # m/s
+    ramp_rate: 0.5              # m/s^2, v_d rate limit of the reference (0: none); a start ramps from the measured speed
+    filter_reference: true      # the P term compares v_d through the measurement filter (false: the law before issue 28)
     keep_curvature: false       # true: yaw rate x v_c / v_d, a turn keeps its radius under slip
     trigger: odom               # odom | cmd_vel
     input_timeout: 0.25         # s, /cmd_vel older than this: v_d = 0 (the stop rule's age)

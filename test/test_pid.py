@@ -27,18 +27,21 @@ def test_the_default_compensator_acts_with_the_papers_gains() -> None:
     # default compensator must give v_c = v_d + 10 e - 2 dv_m/dt (filtered), no integral
     pid = VelocityCompensator()
     dt, v_d = 0.01, 0.2
-    # 10 s at a constant error e = 0.2 - 0.19 = 0.01 m/s: v_c = 0.2 + 10 * 0.01 = 0.3 from
-    # the first step on, and still 0.3 at the end (a k_i would add k_i * e * 10 s)
+    # 10 s at a constant error e = 0.2 - 0.19 = 0.01 m/s: v_c = 0.2 + 10 * 0.01 = 0.3 at
+    # the end (a k_i would add k_i * e * 10 s).  Issue 28: the start is bumpless, so the
+    # first step is not 0.3 but the measured 0.19 plus one ramp step 0.5 * 0.01 = 0.005,
+    # plus k_p times the reference filter's first move, a^2 * 0.005 (a = dt / 0.51)
     out = [pid.update(v_d, 0.19, dt) for _ in range(1000)]
-    assert out[0].v_c == pytest.approx(0.3, abs=1e-12)
-    assert out[-1].v_c == pytest.approx(0.3, abs=1e-12)
+    a = dt / (0.5 + dt)
+    assert out[0].v_c == pytest.approx(0.195 + 10.0 * a * a * 0.005, abs=1e-12)
+    assert out[-1].v_c == pytest.approx(0.3, abs=1e-8)   # the filter: 20 tau_m, e^-20 left
     # then the measurement rises at 0.05 m/s^2 for 100 steps (to 0.24 m/s).  The
     # default law steps on a low-passed measurement (issue 23; test_chatter.py and the
     # loop study check it); with that filter off and the derivative filter of before,
     # tau_d = 0.1 s, the terms have closed forms: the raw derivative is -0.05, filtered
     # with a = dt / (tau_d + dt): d = -2 * 0.05 * (1 - (1 - a)^100) = -0.1 m/s;
     # p = 10 (0.2 - 0.24) = -0.4 m/s
-    pid = VelocityCompensator(PidParams(tau_m=0.0, tau_d=0.1))
+    pid = VelocityCompensator(PidParams(tau_m=0.0, tau_d=0.1, ramp_rate=0.0))
     pid.update(v_d, 0.19, dt)
     v_m = 0.19 + 0.05 * dt * np.arange(1, 101)
     last = [pid.update(v_d, float(v), dt) for v in v_m][-1]
@@ -71,8 +74,10 @@ def test_integral_removes_the_residual_error() -> None:
 def test_no_derivative_kick_on_setpoint_step() -> None:
     # measurement constant at 0: after a step of v_d to 0.1 the output is exactly
     # v_d + k_p e = 0.1 + 10*0.1 = 1.1 (no k_d/dt spike), then saturates at v_max
-    # (the derivative filter alone, no measurement filter: the law before issue 23)
-    pid = VelocityCompensator(PidParams(tau_m=0.0, tau_d=0.1, v_min=-5.0, v_max=5.0))
+    # (the derivative filter alone, no measurement filter and no ramp: the law before
+    # issues 23 and 28; with the ramp the reference would move 0.5 * 0.01 a step)
+    pid = VelocityCompensator(PidParams(tau_m=0.0, tau_d=0.1, v_min=-5.0, v_max=5.0,
+                                        ramp_rate=0.0))
     pid.update(0.05, 0.0, 0.01)
     out = pid.update(0.1, 0.0, 0.01)
     assert out.v_c == pytest.approx(1.1)
@@ -90,9 +95,10 @@ def test_saturation_and_anti_windup() -> None:
     v_d = np.concatenate([np.full(500, 0.3), np.full(300, 0.05)])
     results = {}
     for aw in (True, False):
-        # the law before issue 23 (no measurement filter): the integrator alone
+        # the law before issue 23 (no measurement filter, no ramp: the step of v_d
+        # to 0.05 is at once): the integrator alone
         pid = VelocityCompensator(PidParams(ki=ki, tau_m=0.0, tau_d=0.1, v_min=0.0, v_max=0.2,
-                                            anti_windup=aw))
+                                            anti_windup=aw, ramp_rate=0.0))
         v, vc = _closed_loop(pid, v_d, slip=0.2, dt=dt)
         assert np.all((vc >= 0.0) & (vc <= 0.2))
         results[aw] = (v, vc, pid.integral)
@@ -228,3 +234,116 @@ def test_a_spike_through_the_measurement_filter_is_spread_not_saturating() -> No
     assert not any(o.saturated for o in out)
     assert np.abs(dev).max() < 0.16
     assert abs(dev[250]) < 0.01
+
+
+# --------------------------------------------------------------- issue 28: a start without a lurch
+
+
+def _lurch_plant(pid: VelocityCompensator, v_d: np.ndarray, dt: float = 0.01,
+                 lag: float = 0.1, accel: float = 0.92, cap: float = 0.276
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """A rover from standstill with El-Dorado II's limits: the wheels follow v_c at most
+    ``accel`` [m/s^2] (the mux's alpha_max r_s), up to ``cap`` [m/s] (omega_max r_s),
+    the body the wheels with a first-order ``lag`` [s]; v_c acts one period later."""
+    wheel = body = 0.0
+    vs, vcs = [], []
+    for vd in v_d:
+        vc = pid.update(float(vd), body, dt).v_c
+        wheel += min(max(min(vc, cap) - wheel, -accel * dt), accel * dt)
+        body += dt / lag * (wheel - body)
+        vs.append(body)
+        vcs.append(vc)
+    return np.array(vs), np.array(vcs)
+
+
+def test_the_reference_ramps_from_the_measured_speed_at_the_rate() -> None:
+    # ramp 0.5 m/s^2 at 100 Hz: 0.005 m/s a step.  From a measured 0.05 m/s the
+    # reference is 0.05 + 0.005 k after k steps, and v_d = 0.2 after 30 steps
+    pid = VelocityCompensator(PidParams(ramp_rate=0.5))
+    refs = []
+    for _ in range(40):
+        pid.update(0.2, 0.05, 0.01)
+        refs.append(pid.reference)
+    assert refs[0] == pytest.approx(0.055, abs=1e-12)
+    assert refs[9] == pytest.approx(0.1, abs=1e-12)
+    assert refs[29] == pytest.approx(0.2, abs=1e-12)
+    assert refs[-1] == pytest.approx(0.2, abs=1e-12)      # held at v_d, not past it
+    # a step down moves it down at the same rate: 0.2 - 0.005 k towards 0.1
+    down = []
+    for _ in range(25):
+        pid.update(0.1, 0.2, 0.01)
+        down.append(pid.reference)
+    assert down[9] == pytest.approx(0.15, abs=1e-12)
+    assert down[-1] == pytest.approx(0.1, abs=1e-12)
+    # without a ramp the reference is v_d at once
+    flat = VelocityCompensator(PidParams(ramp_rate=0.0))
+    flat.update(0.2, 0.05, 0.01)
+    assert flat.reference == 0.2
+
+
+def test_a_start_is_bumpless_from_the_measured_speed() -> None:
+    # the rover already rolls at 0.15 m/s when the compensator starts (after a stop or a
+    # restart) at v_d = 0.2 m/s; a = dt / (tau_m + dt) = 0.01 / 0.51
+    a = 0.01 / 0.51
+    # ramp: the reference starts at 0.15 and moves 0.005; both filters start at 0.15,
+    # so the first P term is k_p (r_f - v_f) = 10 * a^2 * 0.005
+    pid = VelocityCompensator()
+    first = pid.update(0.2, 0.15, 0.01)
+    assert first.v_c == pytest.approx(0.155 + 10.0 * a * a * 0.005, abs=1e-12)
+    # no ramp: v_c = v_d + 10 * a^2 * 0.05 (the reference filter's first move)
+    pid = VelocityCompensator(PidParams(ramp_rate=0.0))
+    assert pid.update(0.2, 0.15, 0.01).v_c == pytest.approx(0.2 + 10.0 * a * a * 0.05,
+                                                            abs=1e-12)
+    # the law before issue 28 kicks: 0.2 + 10 (0.2 - 0.15) = 0.7, saturated at 0.5
+    old = VelocityCompensator(PidParams(ramp_rate=0.0, filter_reference=False))
+    out = old.update(0.2, 0.15, 0.01)
+    assert out.v_c == pytest.approx(0.5) and out.saturated
+    # without a measurement to step on yet, the feedforward is the measured speed
+    # (ramp on), and the held reference once running; a stop resets to a new start
+    pid = VelocityCompensator()
+    assert pid.feedforward(0.2, 0.15) == pytest.approx(0.15)
+    pid.update(0.2, 0.15, 0.01)
+    assert pid.feedforward(0.2, 0.0) == pytest.approx(0.155)
+    assert pid.update(0.0, 0.15, 0.01).v_c == 0.0
+    assert pid.reference is None and pid.feedforward(0.2, 0.1) == pytest.approx(0.1)
+
+
+def test_the_feedback_on_the_measurement_is_unchanged() -> None:
+    # filtering the reference changes the path from v_d only: the response to the
+    # measurement (the loop, its margins, the chatter) is the law of before, sample for
+    # sample (the loop study's impulse response of -dv_c/dv_m)
+    from slipctl.experiments.studies.loop import controller_impulse
+
+    new = controller_impulse(PidParams(), n=400)
+    old = controller_impulse(PidParams(filter_reference=False, ramp_rate=0.0), n=400)
+    assert np.max(np.abs(new - old)) < 1e-9
+    # at a constant v_d, once the reference filter has settled, the two laws give the
+    # same v_c on the same noisy measurement
+    rng = np.random.default_rng(3)
+    v_m = 0.2 + rng.normal(0.0, 0.005, 1500)
+    a, b = VelocityCompensator(), VelocityCompensator(PidParams(filter_reference=False))
+    out_a = [a.update(0.2, float(v), 0.01).v_c for v in v_m]
+    out_b = [b.update(0.2, float(v), 0.01).v_c for v in v_m]
+    # the reference filter's start (0.2 - v_m[0], a few mm/s) decays as t e^(-t/tau_m):
+    # after 15 s (30 tau_m) it is below 1e-9 m/s
+    assert abs(out_a[-1] - out_b[-1]) < 1e-9
+
+
+def test_no_windup_of_the_filter_while_the_wheels_are_at_their_limit() -> None:
+    # From standstill at v_d = 0.2 m/s with El-Dorado II's limits (_lurch_plant).  The
+    # law before issue 28 compares the raw v_d with the filtered speed: v_c sits on
+    # v_max = 0.5 m/s while the filter lags (two stages of 0.5 s), the wheels run at
+    # their cap 0.276 m/s, and the body gets there: peak 0.276 / 0.2 = 1.38, then it
+    # dips below 0.85 v_d when the filter catches up.  The law now: peak at most
+    # 1.05 v_d, and above 0.85 v_d once at 0.95 v_d (issue 28's targets).
+    v_d = np.full(600, 0.2)
+    old, old_vc = _lurch_plant(VelocityCompensator(
+        PidParams(filter_reference=False, ramp_rate=0.0)), v_d)
+    assert old.max() == pytest.approx(0.276, abs=0.002)
+    assert old_vc[:50].min() == pytest.approx(0.5)              # saturated from the start
+    new, new_vc = _lurch_plant(VelocityCompensator(), v_d)
+    assert new.max() <= 1.05 * 0.2
+    reached = int(np.flatnonzero(new >= 0.95 * 0.2)[0])
+    assert new[reached:].min() >= 0.85 * 0.2
+    assert new_vc.max() < 0.5                                   # never saturated
+    assert new[-1] == pytest.approx(0.2, abs=1e-3)              # the same steady state

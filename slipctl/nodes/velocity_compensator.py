@@ -39,7 +39,8 @@ from slipctl.ros.timeouts import input_timeout_spec, restart_gap_spec
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_stamp_lead")
 #: ROS parameter -> PidParams field.
 PID_FIELDS = {"kp": "kp", "ki": "ki", "kd": "kd", "derivative_filter": "tau_d",
-              "measurement_filter": "tau_m", "v_min": "v_min", "v_max": "v_max"}
+              "measurement_filter": "tau_m", "v_min": "v_min", "v_max": "v_max",
+              "ramp_rate": "ramp_rate"}
 
 
 def param_specs() -> list[ParamSpec]:
@@ -47,6 +48,9 @@ def param_specs() -> list[ParamSpec]:
     return [
         ParamSpec("enabled", True, "false: passthrough v_c = v_d (method M2)"),
         *(ParamSpec.from_field(PidParams, f, name) for name, f in PID_FIELDS.items()),
+        ParamSpec("filter_reference", True, "true: the P and I terms compare v_d through "
+                  "the measurement filter with the filtered speed (a start without a "
+                  "lurch); false: the raw v_d, the law before issue 28"),
         ParamSpec("keep_curvature", False, "scale the yaw rate by v_c / v_d, so a turn "
                   "keeps its commanded radius under slip (false: the yaw rate passes "
                   "through, as in the paper's straight runs)"),
@@ -81,7 +85,8 @@ class VelocityCompensatorNode(Node):
         return PidParams(kp=float(p["kp"]), ki=float(p["ki"]), kd=float(p["kd"]),
                          tau_d=float(p["derivative_filter"]),
                          tau_m=float(p["measurement_filter"]), v_min=float(p["v_min"]),
-                         v_max=float(p["v_max"]))
+                         v_max=float(p["v_max"]), ramp_rate=float(p["ramp_rate"]),
+                         filter_reference=bool(p["filter_reference"]))
 
     def _on_change(self, changed: dict[str, Any]) -> None:
         new = {**self._p, **changed}
@@ -126,7 +131,7 @@ class VelocityCompensatorNode(Node):
             v_c = self._pid.update(v_d, odom.v_body[0], step.dt,
                                    enabled=bool(self._p["enabled"])).v_c
         else:
-            v_c = self._pid.feedforward(v_d)
+            v_c = self._pid.feedforward(v_d, odom.v_body[0])
         if self._p["keep_curvature"]:
             yaw_rate = curvature_yaw_rate(yaw_rate, v_d, v_c)
         self._pub.publish(twist_stamped_bytes(v_c, yaw_rate, odom.stamp_ns))

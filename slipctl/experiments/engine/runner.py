@@ -36,6 +36,7 @@ from std_msgs.msg import Float64MultiArray
 from slipctl.core.errors import DomainError
 from slipctl.experiments.engine.graph_params import NodeParams, graph_parameters, node_overrides
 from slipctl.experiments.engine.result import RunMetrics, RunResult
+from slipctl.experiments.engine.schedule import ScheduleCommander, SpeedSchedule
 from slipctl.experiments.engine.spec import RunSpec
 from slipctl.ros import topics
 from slipctl.ros.convert import array_message, float_array
@@ -46,7 +47,7 @@ from slipctl.ros.sim_clock import share_sim_clock
 LIMIT_SHARE = 0.98
 GRAPH_NODES = ("sim_bridge", "recorder", "slip_estimator", "velocity_compensator",
                "inverse_kinematics", "wheel_command_mux", "path_follower", "ratio_commander",
-               "slip_tracker")
+               "slip_tracker", "speed_schedule")
 
 
 class RunError(DomainError):
@@ -97,7 +98,8 @@ def _ratio_layout(rover: str | None) -> dict[str, Any]:
             "n_steering": len(m.steering_joints)}
 
 
-def _controller_nodes(spec: RunSpec, params: NodeParams, ctx: Context) -> list[Node]:
+def _controller_nodes(spec: RunSpec, params: NodeParams, ctx: Context,
+                      schedule: SpeedSchedule | None = None) -> list[Node]:
     from slipctl.nodes.inverse_kinematics import InverseKinematicsNode
     from slipctl.nodes.path_follower import PathFollowerNode
     from slipctl.nodes.slip_estimator import SlipEstimatorNode
@@ -108,12 +110,19 @@ def _controller_nodes(spec: RunSpec, params: NodeParams, ctx: Context) -> list[N
         return [RatioCommander(spec.ratio, spec.omega_base, **_ratio_layout(spec.rover),
                                context=ctx,
                                parameter_overrides=node_overrides(params, "ratio_commander"))]
-    return [cls(context=ctx, parameter_overrides=node_overrides(params, name))
-            for name, cls in (("slip_estimator", SlipEstimatorNode),
-                              ("velocity_compensator", VelocityCompensatorNode),
-                              ("inverse_kinematics", InverseKinematicsNode),
-                              ("wheel_command_mux", WheelCommandMuxNode),
-                              ("path_follower", PathFollowerNode))]
+    nodes: list[Node] = [
+        cls(context=ctx, parameter_overrides=node_overrides(params, name))
+        for name, cls in (("slip_estimator", SlipEstimatorNode),
+                          ("velocity_compensator", VelocityCompensatorNode),
+                          ("inverse_kinematics", InverseKinematicsNode),
+                          ("wheel_command_mux", WheelCommandMuxNode))]
+    if schedule is not None:
+        nodes.append(ScheduleCommander(schedule, context=ctx, parameter_overrides=[
+            Parameter("use_sim_time", value=True)]))
+    else:
+        nodes.append(PathFollowerNode(context=ctx, parameter_overrides=node_overrides(
+            params, "path_follower")))
+    return nodes
 
 
 class _Tracker(Node):
@@ -194,8 +203,13 @@ def _node_logging(verbose: bool) -> Iterator[None]:
 
 
 def run_closed_loop(spec: RunSpec, *, progress: Callable[[str], None] | None = None,
-                    progress_every: float = 2.0, verbose: bool = False) -> RunResult:
+                    progress_every: float = 2.0, verbose: bool = False,
+                    schedule: SpeedSchedule | None = None) -> RunResult:
     """Run ``spec`` to its end and return the result with metrics from its bag.
+
+    ``schedule``: v_d steps over time (:class:`SpeedSchedule`) from a
+    :class:`ScheduleCommander` in place of the path follower (``spec.v_d`` is then only
+    checked against the rover's top speed: give the schedule's largest).
 
     Raises RunError when a node refuses its parameters, an override names no
     parameter of its node, the soil is unknown, the rover file is bad or v_d is above
@@ -219,7 +233,8 @@ def run_closed_loop(spec: RunSpec, *, progress: Callable[[str], None] | None = N
             refuse_unreachable([(spec.v_d, spec.rover)])
         with _node_logging(verbose), run_config(spec.soil, spec.rover) as (config, rover):
             params = graph_parameters(spec, config, rover)
-            loop, tracker = _run_graph(spec, params, bag, progress, progress_every, t_wall0)
+            loop, tracker = _run_graph(spec, params, bag, progress, progress_every, t_wall0,
+                                       schedule)
     except (NodeParameterError, ParameterError, RoverFileError, SpeedError) as exc:
         raise RunError(str(exc)) from exc
     wall_time = time.monotonic() - t_wall0
@@ -254,7 +269,8 @@ def _metrics(bag: Path, spec: RunSpec, tracker: _Tracker) -> tuple[RunMetrics, s
 
 def _run_graph(spec: RunSpec, params: NodeParams, bag: Path,
                progress: Callable[[str], None] | None, progress_every: float,
-               t_wall0: float) -> tuple[_Loop, _Tracker]:
+               t_wall0: float, schedule: SpeedSchedule | None = None
+               ) -> tuple[_Loop, _Tracker]:
     """Build the graph in a fresh context on ``spec.domain_id``, step it to the end."""
     from sim_bridge.node import SimBridgeNode
     from slipctl.nodes.recorder import Recorder
@@ -271,7 +287,7 @@ def _run_graph(spec: RunSpec, params: NodeParams, bag: Path,
         recorder = Recorder(context=ctx, parameter_overrides=[
             *node_overrides(params, "recorder"), Parameter("output", value=str(bag))])
         nodes.append(recorder)
-        nodes.extend(_controller_nodes(spec, params, ctx))
+        nodes.extend(_controller_nodes(spec, params, ctx, schedule))
         _check_overrides(spec, nodes)
         mux = params.get("wheel_command_mux", {})
         tracker = _Tracker((spec.x_from, spec.x_to),

@@ -61,14 +61,18 @@ def plant_step(v_d: float = 0.2, step: float = 0.005, t_step: float = 4.0,
 
 
 def controller_impulse(params: PidParams, n: int = 3000) -> np.ndarray:
-    """``-dv_c/dv_m`` [-] of the law for a unit impulse of the measurement, n samples."""
+    """``-dv_c/dv_m`` [-] of the law for a unit impulse of the measurement, n samples.
+
+    The difference of two runs that differ only in one sample of the measurement
+    (the reference ramps and filters alike in both): the law is linear in ``v_m``
+    inside its wide limits, so this is exactly its feedback part."""
     wide = replace(params, v_min=-10.0, v_max=10.0, stop_speed=-1.0, max_accel=1.0e4)
-    pid = VelocityCompensator(wide)
-    base = [pid.update(0.1, 0.0, DT).v_c for _ in range(2)]
-    pid2 = VelocityCompensator(wide)
-    pid2.update(0.1, 0.0, DT)
-    out = [pid2.update(0.1, 1.0e-3 if k == 0 else 0.0, DT).v_c for k in range(n)]
-    return -(np.asarray(out) - base[-1]) / 1.0e-3
+    base, kicked = VelocityCompensator(wide), VelocityCompensator(wide)
+    base.update(0.1, 0.0, DT)
+    kicked.update(0.1, 0.0, DT)
+    out = [kicked.update(0.1, 1.0e-3 if k == 0 else 0.0, DT).v_c
+           - base.update(0.1, 0.0, DT).v_c for k in range(n)]
+    return -np.asarray(out) / 1.0e-3
 
 
 #: FFT length: the grid is theta = 2 pi k / NFFT, k = 1 .. NFFT/2 (Nyquist last).
