@@ -10,6 +10,7 @@ odometry stamp, so a stop is exactly ``(0, 0)`` (the mux's commanded standstill)
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -50,7 +51,7 @@ class SpeedSchedule:
         if steps[0][0] != 0.0:
             raise ScheduleError(f"speed schedule: the first step is at t = {steps[0][0]!r} "
                                 "s; it must be at 0")
-        for (t0, _), (t1, _) in zip(steps, steps[1:], strict=False):
+        for (t0, _), (t1, _) in itertools.pairwise(steps):
             if not t1 > t0:
                 raise ScheduleError(f"speed schedule: step at t = {t1!r} s does not follow "
                                     f"t = {t0!r} s; times must increase")

@@ -26,6 +26,7 @@ rewrites the section ``start-step`` of docs/controller-core.md.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -87,8 +88,9 @@ class Figures:
     command_step_rms: float | None
 
     def passes(self, flat: bool) -> bool:
-        """Whether the figures meet issue 28's targets (the floor on flat ground only)."""
-        floor_ok = not flat or (self.floor is not None and self.floor >= FLOOR_MIN)
+        """Whether the figures meet issue 28's targets: the start reaches 0.95 v_d, and
+        once there stays above the floor (on flat ground only)."""
+        floor_ok = self.floor is not None and (not flat or self.floor >= FLOOR_MIN)
         return (self.peak <= PEAK_MAX and floor_ok and self.step_down <= STEP_MAX
                 and self.step_up <= STEP_MAX and self.stop <= STEP_MAX and not self.reversal)
 
@@ -112,7 +114,7 @@ def figures(tr: Trace, schedule: SpeedSchedule = SCHEDULE) -> Figures:
     reached = np.flatnonzero(vm >= 0.95 * v0)
     floor = float(np.min(vm[reached[0]:])) / v0 if reached.size else None
     over = []
-    for (_, _, v_before), (a, b, v_after) in zip(phases, phases[1:], strict=False):
+    for (_, _, v_before), (a, b, v_after) in itertools.pairwise(phases):
         sel = (t >= a) & (t < b)
         size = abs(v_after - v_before)
         if not sel.any() or size == 0.0:
@@ -129,7 +131,7 @@ def figures(tr: Trace, schedule: SpeedSchedule = SCHEDULE) -> Figures:
     if steady.sum() >= 2:
         d = np.diff(tr.commands[steady], axis=0)
         rms = float(np.max(np.sqrt(np.mean(d * d, axis=0))))
-    down, up, stop = (over + [0.0, 0.0, 0.0])[:3]
+    down, up, stop = [*over, 0.0, 0.0, 0.0][:3]
     return Figures(peak=peak, floor=floor, step_down=down, step_up=up, stop=stop,
                    reversal=bool(np.max(back) > REVERSAL_DISTANCE) or wrong_way,
                    command_step_rms=rms)
@@ -169,9 +171,10 @@ class Row:
     trace: Trace
 
 
-def run_one(rover: str, terrain: str, law: str, bag: Path,
-            schedule: SpeedSchedule = SCHEDULE) -> Row:
-    """One scheduled run through the graph, in a ROS domain of its own."""
+def run_one(rover: str | None, terrain: str, law: str, bag: Path,
+            schedule: SpeedSchedule = SCHEDULE, after: float = AFTER_STOP) -> Row:
+    """One scheduled run through the graph, in a ROS domain of its own, ``after`` [s]
+    past the schedule's last step; ``rover`` None: El-Dorado II's preset."""
     from slipctl.domains import claim_domain
     from slipctl.experiments.engine.runner import run_closed_loop
     from slipctl.experiments.engine.spec import RunSpec
@@ -180,11 +183,11 @@ def run_one(rover: str, terrain: str, law: str, bag: Path,
     with claim_domain() as claim:
         spec = RunSpec(terrain=terrain, method=method, rover=rover,
                        v_d=max(v for _, v in schedule.steps), x_end=50.0,
-                       t_limit=schedule.last + AFTER_STOP, start_x=START_X,
+                       t_limit=schedule.last + after, start_x=START_X,
                        overrides=overrides, bag=str(bag), domain_id=claim.domain)
         run_closed_loop(spec, schedule=schedule)
     tr = trace(bag, rover)
-    return Row(rover, terrain, law, figures(tr, schedule), tr)
+    return Row(rover or "El-Dorado II (preset)", terrain, law, figures(tr, schedule), tr)
 
 
 def _pct(v: float | None) -> str:
