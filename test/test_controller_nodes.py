@@ -21,7 +21,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
 from slipctl.core.control.modes import TargetSet
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.rover_file import default_rover
 from slipctl.nodes.inverse_kinematics import InverseKinematicsNode
 from slipctl.nodes.slip_estimator import SlipEstimatorNode
 from slipctl.nodes.velocity_compensator import VelocityCompensatorNode
@@ -31,7 +31,7 @@ from slipctl.ros.topics import STEERING_COMMANDS as STEER_TOPIC
 from slipctl.ros.topics import WHEEL_COMMANDS as WHEEL_TOPIC
 from test.rosutil import Collector, make_executor, ros_context, spin_for, spin_until
 
-ROVER = load_rover()
+ROVER = default_rover()
 R_S = ROVER.wheel.r_s
 
 
@@ -66,7 +66,7 @@ class Driver:
         self.odom.publish(o)
         j = JointState()
         j.header.stamp = stamp
-        j.name = [*ROVER.wheel_joints, *ROVER.steering_joints, *ROVER.rocker_joints]
+        j.name = [*ROVER.wheel_joints, *ROVER.steering_joints, *ROVER.roles.passive_joints]
         j.position = [0.0] * 10
         j.velocity = [self.wheel_omega] * 4 + [0.0] * 6
         j.effort = [0.0] * 10
@@ -120,7 +120,9 @@ def test_slip_estimator_is_finite_at_standstill(ctx: Context) -> None:
 
 
 def test_compensator_feedforward_plus_p(ctx: Context) -> None:
-    comp = VelocityCompensatorNode(context=ctx)
+    # the law before issue 28 (raw v_d in the error, no ramp): the paper's Fig. 8 sum
+    comp = VelocityCompensatorNode(context=ctx, parameter_overrides=[
+        Parameter("filter_reference", value=False), Parameter("ramp_rate", value=0.0)])
     probe = Node("probe", context=ctx)
     out = Collector(probe, TwistStamped, "/cmd_vel_compensated")
     driver = Driver(probe)          # measured 0.08 m/s, constant: no derivative term
@@ -131,6 +133,25 @@ def test_compensator_feedforward_plus_p(ctx: Context) -> None:
     assert out.msgs[-1].twist.linear.x == pytest.approx(0.3, abs=1e-6)
     # stamped with the odometry sample it stepped on
     assert stamp_ns(out.msgs[-1].header.stamp) <= stamp_ns(driver.stamp)
+
+
+def test_compensator_starts_bumpless_by_default(ctx: Context) -> None:
+    comp = VelocityCompensatorNode(context=ctx)
+    probe = Node("probe", context=ctx)
+    out = Collector(probe, TwistStamped, "/cmd_vel_compensated")
+    driver = Driver(probe)          # measured 0.08 m/s, v_d 0.1 m/s
+    ex = make_executor(ctx, comp, probe)
+    drive(ex, driver, 0.3, v_d=0.1)
+    moving = [m.twist.linear.x for m in out.msgs if m.twist.linear.x != 0.0]
+    assert moving
+    # the first command starts from the measured 0.08 m/s: feedforward before the first
+    # step gives exactly 0.08; a first step of dt ramps the reference by 0.5 dt (at most
+    # to 0.1) and moves the twice-filtered reference by kp a^2 0.02, a = dt/(0.5 + dt):
+    # 0.1056 m/s at dt = 0.1 s.  The law before gave 0.1 + 10 * 0.02 = 0.3 m/s.
+    assert 0.08 - 1e-6 <= moving[0] <= 0.11
+    # and it rises with the filter: after t = 0.3 s of drive the filtered reference has
+    # gone 1 - exp(-t/0.5)(1 + t/0.5) = 0.122 of the 0.02 gap, v_c 0.1 + 10 * 0.0024
+    assert max(moving) <= 0.13
 
 
 def test_compensator_passthrough_when_disabled(ctx: Context) -> None:
@@ -184,10 +205,10 @@ def test_ik_turning_gives_ackermann_angles(ctx: Context) -> None:
     assert spin_until(ex, lambda: len(out.msgs) >= 3)
     t = decode_targets(out.msgs[-1]).targets
     assert t is not None
-    g = ROVER.geometry
+    l, d = 0.25, 0.22                   # El-Dorado II's URDF: wheel 1 at (l, d, -h)
     # wheel 1 (front left, at x = l, y = d): velocity (v - w*d, w*l): delta = atan(w l/(v - w d))
-    assert t.delta_nominal[0] == pytest.approx(math.atan2(w * g.l, v - w * g.d), abs=1e-6)
-    assert t.v_nominal[0] == pytest.approx(math.hypot(v - w * g.d, w * g.l), abs=1e-6)
+    assert t.delta_nominal[0] == pytest.approx(math.atan2(w * l, v - w * d), abs=1e-6)
+    assert t.v_nominal[0] == pytest.approx(math.hypot(v - w * d, w * l), abs=1e-6)
 
 
 class MuxRig:

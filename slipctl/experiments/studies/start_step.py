@@ -174,7 +174,8 @@ class Row:
 def run_one(rover: str | None, terrain: str, law: str, bag: Path,
             schedule: SpeedSchedule = SCHEDULE, after: float = AFTER_STOP) -> Row:
     """One scheduled run through the graph, in a ROS domain of its own, ``after`` [s]
-    past the schedule's last step; ``rover`` None: El-Dorado II's preset."""
+    past the schedule's last step; ``rover`` None: the default rover, El-Dorado II
+    (config/rovers/eldorado2.yaml)."""
     from slipctl.domains import claim_domain
     from slipctl.experiments.engine.runner import run_closed_loop
     from slipctl.experiments.engine.spec import RunSpec
@@ -187,7 +188,7 @@ def run_one(rover: str | None, terrain: str, law: str, bag: Path,
                        overrides=overrides, bag=str(bag), domain_id=claim.domain)
         run_closed_loop(spec, schedule=schedule)
     tr = trace(bag, rover)
-    return Row(rover or "El-Dorado II (preset)", terrain, law, figures(tr, schedule), tr)
+    return Row(rover or "eldorado2", terrain, law, figures(tr, schedule), tr)
 
 
 def _pct(v: float | None) -> str:
