@@ -298,6 +298,8 @@ def test_a_start_is_bumpless_from_the_measured_speed() -> None:
     old = VelocityCompensator(PidParams(ramp_rate=0.0, filter_reference=False))
     out = old.update(0.2, 0.15, 0.01)
     assert out.v_c == pytest.approx(0.5) and out.saturated
+    # and its feedforward is the v_d of now, not the one it last stepped on
+    assert old.feedforward(0.3, 0.0) == pytest.approx(0.3)
     # without a measurement to step on yet, the feedforward is the measured speed
     # (ramp on), and the held reference once running; a stop resets to a new start
     pid = VelocityCompensator()

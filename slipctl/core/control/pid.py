@@ -170,15 +170,18 @@ class VelocityCompensator:
         """The command without a feedback step [m/s] (0 at or below ``stop_speed``),
         used when there is no new measurement to step on; the state is kept.
 
-        Running: the saturated reference.  Before the first step with a ramp: the
+        With a ramp, running: the saturated reference; before the first step: the
         measured speed ``v_measured`` [m/s] when finite (the start is bumpless), else
-        ``sat(v_d)``.
+        ``sat(v_d)``.  Without a ramp (``ramp_rate`` 0): ``sat(v_d)``, the law before
+        issue 28.
         """
         if not math.isfinite(v_d) or abs(v_d) <= self.params.stop_speed:
             return 0.0
+        if self.params.ramp_rate <= 0.0:
+            return self._sat(v_d)
         if self._ref is not None:
             return self._sat(self._ref)
-        if self.params.ramp_rate > 0.0 and math.isfinite(v_measured):
+        if math.isfinite(v_measured):
             return self._sat(v_measured)
         return self._sat(v_d)
 
