@@ -8,8 +8,9 @@ reversal, the command step RMS, and a plot under ``--out``.
 
 Run: ``python -m benchmarks.start_step [--rovers eldorado2,skid4] [--terrains flat]
 [--laws after,before] [--write-docs]`` (``--write-docs`` rewrites the section
-``start-step`` of docs/controller-core.md; the plot stays under ``--out``, out/ by
-default).  About 16.5 s of simulated time a run: 12 runs for the defaults.
+``start-step`` of docs/controller-core.md and copies the plot to docs/start_step.png;
+without it the plot stays under ``--out``, out/ by default).  About 16.5 s of
+simulated time a run: 12 runs for the defaults, about 4 min of wall time at load 10.
 """
 
 from __future__ import annotations
@@ -55,12 +56,14 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"[{time.monotonic() - t0:6.0f} s] {name}: peak {row.figures.peak:.3f}",
                       file=sys.stderr, flush=True)
     png = study.plot(rows, ns.out / "start_step.png")
-    text = study.markdown(rows, png)
-    print(text)
+    print(study.markdown(rows, png))
     if ns.write_docs:
+        import shutil
+
         from slipctl.docsgen import update_section
 
-        update_section(DOC, study.SECTION, text)
+        shutil.copyfile(png, DOC.parent / "start_step.png")
+        update_section(DOC, study.SECTION, study.markdown(rows, Path("start_step.png")))
         print(f"wrote section {study.SECTION} of {DOC}", file=sys.stderr)
     return 0
 
