@@ -45,6 +45,8 @@ def test_the_figures_of_a_known_trace() -> None:
     f = figures(_trace(v))
     assert f.peak == pytest.approx(1.1)
     assert f.floor == pytest.approx(0.8)
+    # 0.44 t first reaches 0.19 at t = 0.432 s: the sample at 0.44 s
+    assert f.rise == pytest.approx(0.44, abs=1e-6)
     assert f.step_down == pytest.approx(0.04)
     assert f.step_up == pytest.approx(0.06)
     assert f.stop == pytest.approx(0.05)
@@ -65,7 +67,7 @@ def test_a_start_that_never_reaches_095_has_no_floor() -> None:
     t = 0.01 * np.arange(1650)
     f = figures(_trace(np.where(t < 6.0, 0.18, 0.1)))
     assert f.peak == pytest.approx(0.9)
-    assert f.floor is None
+    assert f.floor is None and f.rise is None
     assert not f.passes(flat=True) and f.passes(flat=False) is False
 
 

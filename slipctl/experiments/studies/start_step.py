@@ -9,7 +9,7 @@ happen on the bumps.  From each bag (:func:`trace`), :func:`figures` gives:
 
 * ``peak``: the largest body speed of the first phase over v_d;
 * ``floor``: after the body first reached 0.95 v_d, its lowest speed of that phase over
-  v_d (the dip after a lurch);
+  v_d (the dip after a lurch); ``rise``: the time [s] it took to get there;
 * ``step_down``, ``step_up``, ``stop``: each step's overshoot, the body speed past the
   new v_d in the step's direction over the step size (a stop's: how far it goes below
   0, over 0.2 m/s);
@@ -81,6 +81,7 @@ class Figures:
 
     peak: float
     floor: float | None
+    rise: float | None
     step_down: float
     step_up: float
     stop: float
@@ -113,6 +114,7 @@ def figures(tr: Trace, schedule: SpeedSchedule = SCHEDULE) -> Figures:
     peak = float(np.max(vm)) / v0
     reached = np.flatnonzero(vm >= 0.95 * v0)
     floor = float(np.min(vm[reached[0]:])) / v0 if reached.size else None
+    rise = float(t[first][reached[0]] - phases[0][0]) if reached.size else None
     over = []
     for (_, _, v_before), (a, b, v_after) in itertools.pairwise(phases):
         sel = (t >= a) & (t < b)
@@ -132,7 +134,7 @@ def figures(tr: Trace, schedule: SpeedSchedule = SCHEDULE) -> Figures:
         d = np.diff(tr.commands[steady], axis=0)
         rms = float(np.max(np.sqrt(np.mean(d * d, axis=0))))
     down, up, stop = [*over, 0.0, 0.0, 0.0][:3]
-    return Figures(peak=peak, floor=floor, step_down=down, step_up=up, stop=stop,
+    return Figures(peak=peak, floor=floor, rise=rise, step_down=down, step_up=up, stop=stop,
                    reversal=bool(np.max(back) > REVERSAL_DISTANCE) or wrong_way,
                    command_step_rms=rms)
 
@@ -214,15 +216,17 @@ def _pct(v: float | None) -> str:
 
 def table(rows: Sequence[Row]) -> str:
     """The figures as a Markdown table."""
-    lines = ["| rover | terrain | law | peak / v_d | floor after 0.95 v_d | step 0.2 -> 0.1 "
-             "| step 0.1 -> 0.2 | stop | reversal | command step RMS [rad/s] | targets |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| rover | terrain | law | peak / v_d | to 0.95 v_d [s] | floor after 0.95 v_d "
+             "| step 0.2 -> 0.1 | step 0.1 -> 0.2 | stop | reversal | command step RMS "
+             "[rad/s] | targets |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         f = r.figures
         flat = r.terrain == "flat"
         floor = "-" if f.floor is None else f"{f.floor:.3f}"
         rms = "-" if f.command_step_rms is None else f"{f.command_step_rms:.4f}"
-        lines.append(f"| {r.rover} | {r.terrain} | {r.law} | {f.peak:.3f} | {floor} | "
+        rise = "-" if f.rise is None else f"{f.rise:.2f}"
+        lines.append(f"| {r.rover} | {r.terrain} | {r.law} | {f.peak:.3f} | {rise} | {floor} | "
                      f"{_pct(f.step_down)} | {_pct(f.step_up)} | {_pct(f.stop)} | "
                      f"{'yes' if f.reversal else 'no'} | {rms} | "
                      f"{'met' if f.passes(flat) else 'missed'} |")
