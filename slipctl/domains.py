@@ -64,12 +64,43 @@ def _claim(kind: str, ids: list[int]) -> DomainClaim | None:
     return None
 
 
-def claim_domain(domains: range = SAFE_DOMAINS, seed: int | None = None) -> DomainClaim:
-    """Claim a free domain of ``domains``, trying them from a random start.
+#: The environment variable that narrows the domains runs claim (:func:`allowed_domains`).
+DOMAINS_ENV = "SLIPCTL_DOMAINS"
+
+
+class DomainsSettingError(ValueError):
+    """``SLIPCTL_DOMAINS`` is not a domain or a range ``A-B`` inside 1-101."""
+
+    def __init__(self, value: str) -> None:
+        super().__init__(f"{DOMAINS_ENV}={value!r}: give a ROS domain or a range A-B "
+                         f"inside {SAFE_DOMAINS[0]}-{SAFE_DOMAINS[-1]}, e.g. 32 or 40-49")
+        self.value = value
+
+
+def allowed_domains() -> range:
+    """The domains runs claim: ``SLIPCTL_DOMAINS`` (``N`` or ``A-B``) when set, else
+    1-101.  A claim keeps runs from each other, not from a program started without one
+    (``ros2 run`` in a shell's ROS_DOMAIN_ID); on a machine shared by several users
+    give each a range of their own.  Raises DomainsSettingError for a bad value."""
+    value = os.environ.get(DOMAINS_ENV, "").strip()
+    if not value:
+        return SAFE_DOMAINS
+    lo, dash, hi = value.partition("-")
+    if not (lo.isdigit() and (hi.isdigit() or not dash)):
+        raise DomainsSettingError(value)
+    domains = range(int(lo), int(hi or lo) + 1)
+    if not domains or domains[0] < SAFE_DOMAINS[0] or domains[-1] > SAFE_DOMAINS[-1]:
+        raise DomainsSettingError(value)
+    return domains
+
+
+def claim_domain(domains: range | None = None, seed: int | None = None) -> DomainClaim:
+    """Claim a free domain of ``domains`` (None: :func:`allowed_domains`), trying them
+    from a random start.
 
     Raises NoFreeDomainError when all are taken.
     """
-    ids = list(domains)
+    ids = list(allowed_domains() if domains is None else domains)
     start = random.Random(seed if seed is not None else os.getpid()).randrange(len(ids))
     claim = _claim("domain", ids[start:] + ids[:start])
     if claim is None:

@@ -8,7 +8,12 @@ import sys
 
 import pytest
 
-from slipctl.domains import NoFreeDomainError, claim_domain
+from slipctl.domains import (
+    DomainsSettingError,
+    NoFreeDomainError,
+    allowed_domains,
+    claim_domain,
+)
 
 
 def test_claims_are_exclusive_and_released() -> None:
@@ -67,3 +72,20 @@ def test_runs_pin_to_cores_no_other_run_holds() -> None:
     for (_, affinity), c in zip(lines, got, strict=True):
         if c >= 0:
             assert affinity.strip() == f"[{c}]"
+
+
+def test_slipctl_domains_narrows_the_claims(monkeypatch: pytest.MonkeyPatch) -> None:
+    # one machine shared by several users: each gives its runs a range of their own
+    monkeypatch.setenv("SLIPCTL_DOMAINS", "150")
+    with pytest.raises(DomainsSettingError, match="SLIPCTL_DOMAINS='150'"):
+        allowed_domains()                         # 150 is outside 1-101
+    monkeypatch.setenv("SLIPCTL_DOMAINS", "97-99")
+    assert allowed_domains() == range(97, 100)
+    with claim_domain() as a, claim_domain() as b:
+        assert {a.domain, b.domain} <= {97, 98, 99} and a.domain != b.domain
+    for bad in ("x", "99-97", "0", "5-", "-5"):
+        monkeypatch.setenv("SLIPCTL_DOMAINS", bad)
+        with pytest.raises(DomainsSettingError):
+            allowed_domains()
+    monkeypatch.delenv("SLIPCTL_DOMAINS")
+    assert allowed_domains() == range(1, 102)

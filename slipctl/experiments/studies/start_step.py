@@ -173,34 +173,17 @@ class Row:
     trace: Trace
 
 
-def _claim_own_domain() -> Any:
-    """The session's ``ROS_DOMAIN_ID`` when it is set and free, claimed (other runs'
-    random claims then pass it by), else a free domain: a random claim alone can land
-    on a domain another program uses unclaimed (a skid4 graph's 12-value targets met
-    this run's mux)."""
-    import os
-
-    from slipctl.domains import NoFreeDomainError, claim_domain
-
-    own = os.environ.get("ROS_DOMAIN_ID", "")
-    if own.isdigit():
-        try:
-            return claim_domain(range(int(own), int(own) + 1))
-        except NoFreeDomainError:
-            pass
-    return claim_domain()
-
-
 def run_one(rover: str | None, terrain: str, law: str, bag: Path,
             schedule: SpeedSchedule = SCHEDULE, after: float = AFTER_STOP) -> Row:
     """One scheduled run through the graph, in a ROS domain of its own, ``after`` [s]
     past the schedule's last step; ``rover`` None: the default rover, El-Dorado II
     (config/rovers/eldorado2.yaml)."""
+    from slipctl.domains import claim_domain
     from slipctl.experiments.engine.runner import run_closed_loop
     from slipctl.experiments.engine.spec import RunSpec
 
     method, overrides = LAWS[law]
-    with _claim_own_domain() as claim:
+    with claim_domain() as claim:
         spec = RunSpec(terrain=terrain, method=method, rover=rover,
                        v_d=max(v for _, v in schedule.steps), x_end=50.0,
                        t_limit=schedule.last + after, start_x=START_X,
