@@ -7,6 +7,7 @@ import math
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pytest
@@ -197,13 +198,19 @@ def test_ik_turning_gives_ackermann_angles(ctx: Context) -> None:
     driver = Driver(probe)
     ex = make_executor(ctx, ik, probe)
     v, w = 0.1, 0.2
-    for _ in range(20):
+
+    def targets() -> Any:
+        return decode_targets(out.msgs[-1]).targets if out.msgs else None
+
+    # inputs until the IK answers with targets (bounded: 500 rounds of 0.02 s)
+    for _ in range(500):
         driver.publish_state()
         driver.publish_cmd(v, w)
         driver.publish_cmd(v, w, compensated=True)
         spin_for(ex, 0.02)
-    assert spin_until(ex, lambda: len(out.msgs) >= 3)
-    t = decode_targets(out.msgs[-1]).targets
+        if len(out.msgs) >= 3 and targets() is not None:
+            break
+    t = targets()
     assert t is not None
     l, d = 0.25, 0.22                   # El-Dorado II's URDF: wheel 1 at (l, d, -h)
     # wheel 1 (front left, at x = l, y = d): velocity (v - w*d, w*l): delta = atan(w l/(v - w d))

@@ -106,8 +106,15 @@ def _rig(ctx: Context, case: Case, **params: Any) -> tuple[ManagedNode, Any, Man
     return node, ex, manager, out, Traffic(probe, ex, case.out)
 
 
-def _mine(node: Node, infos: list[Any]) -> int:
-    return sum(1 for i in infos if i.node_name == node.get_name())
+def _pubs(node: Node, topic: str) -> int:
+    """The node's own publishers on ``topic`` (its handles, not the graph: an earlier
+    test's node of the same name can linger in the graph's discovery cache)."""
+    return sum(1 for p in node.publishers if p.topic_name == topic)
+
+
+def _subs(node: Node, topic: str) -> int:
+    """The node's own subscriptions on ``topic`` (as :func:`_pubs`)."""
+    return sum(1 for s in node.subscriptions if s.topic_name == topic)
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -143,13 +150,13 @@ def test_every_transition_under_traffic(ctx: Context, name: str) -> None:
     # a message in flight at the transition at most, then nothing
     assert len(out.msgs) - n_after <= 2, f"{name} went on sending when inactive"
 
-    assert _mine(node, node.get_publishers_info_by_topic(case.out)) == 1
+    assert _pubs(node, case.out) == 1
     assert manager.transition("cleanup") and manager.state() == "unconfigured"
     # what configure made is gone: its publisher, its subscriptions
-    assert _mine(node, node.get_publishers_info_by_topic(case.out)) == 0
-    assert _mine(node, node.get_subscriptions_info_by_topic("/cmd_vel")) == 0 or name == (
+    assert _pubs(node, case.out) == 0
+    assert _subs(node, "/cmd_vel") == 0 or name == (
         "slip_estimator")
-    assert sum(_mine(node, node.get_subscriptions_info_by_topic(t))
+    assert sum(_subs(node, t)
                for t in ("/odom", "/joint_states", "/inverse_kinematics/wheel_targets")) == 0
     # configured and activated again: it commands again
     assert manager.transition("configure") and manager.transition("activate")
@@ -171,7 +178,7 @@ def test_a_bad_rover_refuses_configure(ctx: Context, name: str, tmp_path: Any) -
     assert isinstance(node.refusal, NodeParameterError)
     assert "parameter 'rover'" in str(node.refusal) and "no_such_rover" in str(node.refusal)
     # nothing of the attempt left
-    assert _mine(node, node.get_publishers_info_by_topic(CASES[name].out)) == 0
+    assert _pubs(node, CASES[name].out) == 0
     assert manager.can() == {"configure", "shutdown"}
 
 
