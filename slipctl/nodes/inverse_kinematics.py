@@ -201,10 +201,12 @@ class InverseKinematicsNode(Node):
             beta=self._beta if p["compensate_slip_angle"] else None,
             delta_fallback=self._last_delta, steering_limit=command_path.steering_limits(
                 float(p["steering_limit"]), rover.steering_limits))
-        k = rover.yaw_gain                        # a skid-steer's effective track
+        gain = rover.yaw_gain_at                  # a skid-steer's effective track
         try:
-            nominal = rover.kinematics.command(odom.R, state.q, v_d, k * yaw_d, **kw)
-            compensated = rover.kinematics.command(odom.R, state.q, v_c, k * yaw_c, **kw)
+            nominal = rover.kinematics.command(odom.R, state.q, v_d,
+                                               gain(v_d, yaw_d) * yaw_d, **kw)
+            compensated = rover.kinematics.command(odom.R, state.q, v_c,
+                                                   gain(v_c, yaw_c) * yaw_c, **kw)
         except DomainError as exc:            # KinematicsError: e.g. the rover on its side
             return None, f"kinematics: {exc}"
         self._last_delta = compensated.delta

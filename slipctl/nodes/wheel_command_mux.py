@@ -74,6 +74,7 @@ class WheelCommandMuxNode(Node):
         self._log, self._stops = ProblemLog(self), StopLog(self)
         self._facts = StopFacts(self, float(self._p["clock_lease_max"]))
         self._yaw_d = 0.0                          # the latest /cmd_vel yaw rate [rad/s]
+        self._v_cmd = 0.0                          # and its speed [m/s]
         self._pub_wheels, self._pub_steer = (self.create_publisher(Float64MultiArray, t, 10)
                                              for t in (topics.WHEEL_COMMANDS,
                                                        topics.STEERING_COMMANDS))
@@ -130,7 +131,7 @@ class WheelCommandMuxNode(Node):
         except DomainError:
             return                    # refused and logged by the nodes that steer by it
         self._facts.standstill = asks_standstill(v_d, yaw_rate)
-        self._yaw_d = yaw_rate                     # a skid-steer's M1 steers by it
+        self._yaw_d, self._v_cmd = yaw_rate, v_d   # a skid-steer's M1 steers by it
         self._facts.fresh["cmd_vel"].mark()
         if self._facts.standstill:
             self._watchdog()
@@ -174,7 +175,7 @@ class WheelCommandMuxNode(Node):
         if self._stop_if(self._faults(no_targets), tag=tm.stamp_ns) or tm.targets is None:
             return                                   # an answer: the driver steps on
         rover = self._rover
-        lateral = rover.side_lateral
+        lateral = rover.side_lateral_at(self._v_cmd, self._yaw_d)
         yaw = (self._yaw_d if lateral is not None and not self._facts.fresh["cmd_vel"].stale(
             float(self._p["input_timeout"])) else 0.0)
         try:

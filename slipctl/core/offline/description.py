@@ -63,6 +63,7 @@ import yaml
 from numpy.typing import NDArray
 
 from slipctl.core.errors import DomainError
+from slipctl.core.kinematics.skid_turning import TurningTracks, curvature_of
 from slipctl.core.rover.preset import RoverParams, load_rover
 from slipctl.core.rover.wheel_kinds import wheel_kind_problem
 from slipctl.paths import config_dir
@@ -126,6 +127,8 @@ class RoverDescription:
     base_frame : the frame of the positions (the child frame of the odometry).
     source : where the description came from (preset, file, bag topic).
     effective_track : skid-steer effective track [m] (None: the geometric one).
+    turning : skid-steer effective track by path curvature (a rover file's
+        ``effective_track_by_curvature``; None: ``effective_track``).
     """
 
     name: str
@@ -135,6 +138,7 @@ class RoverDescription:
     base_frame: str = "base_link"
     source: str = ""
     effective_track: float | None = None
+    turning: TurningTracks | None = None
 
     def __post_init__(self) -> None:
         if not self.wheels:
@@ -206,6 +210,15 @@ class RoverDescription:
             pos[:, 1] *= self.effective_track / self.track
         return pos
 
+    def travel_gain(self, v: FloatArray, yaw_rate: FloatArray) -> FloatArray | None:
+        """Per sample, the factor on :attr:`travel_positions`' lateral offsets of the
+        effective track by curvature at the body's measured ``v`` (n,) [m/s] and
+        ``yaw_rate`` (n,) [rad/s]: ``B_eff(|yaw_rate / v|) / B`` (None: no table)."""
+        if self.turning is None:
+            return None
+        kappa = curvature_of(np.asarray(v, float), np.asarray(yaw_rate, float))
+        return np.asarray(self.turning.track_at(kappa), float) / self.track
+
     @property
     def spin_signs(self) -> FloatArray:
         """Each wheel's ``spin`` (k,): joint speed times it rolls the wheel forward."""
@@ -243,7 +256,7 @@ class RoverDescription:
         else:
             rs = self.shearing_radius
         return RoverDescription(self.name, self.wheels, r, rs, self.base_frame, self.source,
-                                self.effective_track)
+                                self.effective_track, self.turning)
 
 
 def description_from_rover(rover: RoverParams, source: str = "") -> RoverDescription:

@@ -68,4 +68,5 @@ def rover_description(model: RoverModel) -> RoverDescription:
                                      model.wheel_kinds),
         model.wheel.r, model.wheel.r_s, model.base_link,
         f"rover file {model.path}" if model.path else model.urdf.source,
-        model.effective_track)
+        model.effective_track,
+        None if model.steering_joints else model.effective_track_by_curvature)

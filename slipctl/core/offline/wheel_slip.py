@@ -239,6 +239,17 @@ def _offset_unobservable(desc: RoverDescription, t_enc: FloatArray, omega: Float
                    notes=(*r0.notes, note))
 
 
+def _skid_travel(desc: RoverDescription, v_lon: FloatArray, v: FloatArray, w: FloatArray,
+                 pos: FloatArray, steering: FloatArray | None) -> FloatArray:
+    """``v_lon`` (n, k) [m/s] with a skid-steer's effective track by curvature: each
+    sample's lateral offsets scaled by its own gain (``travel_positions`` scales them
+    by one), Eq. 14's ``-yaw_rate * y_i`` term of the forward travel."""
+    gain = desc.travel_gain(v[:, 0], w[:, 2])
+    if gain is None or steering is not None:
+        return v_lon
+    return v_lon - w[:, 2:3] * pos[None, :, 1] * (gain[:, None] - 1.0)
+
+
 def estimate_slip(desc: RoverDescription, t_enc: FloatArray, omega: FloatArray,
                   motion: Motion, steering: FloatArray | None = None,
                   settings: SlipSettings = SlipSettings()) -> OfflineSlip:
@@ -292,7 +303,7 @@ def estimate_slip(desc: RoverDescription, t_enc: FloatArray, omega: FloatArray,
     outside = (at < motion.t[0]) | (at > motion.t[-1])
     gap_m = _motion_gap(motion, at, settings.max_gap) & ~outside
     v, w = _interp_motion(motion, at)
-    v_lon = wheel_travel(v, w, pos, steering, cot)
+    v_lon = _skid_travel(desc, wheel_travel(v, w, pos, steering, cot), v, w, pos, steering)
     with np.errstate(invalid="ignore"):
         s = slip_ratio(v_lon, omega_f, rs)
     speed = np.hypot(v[:, 0], v[:, 1])

@@ -19,7 +19,9 @@ them, computed once:
   turns, so its speed difference turns it less than the rigid-body Eq. 14 says; on flat
   ground Eq. 14 gives ``v_i = v - yaw_rate * y_i``, and scaling the yaw rate by the gain
   is the wheels at ``y_i * effective_track / track``: the same model the bag tools use
-  (docs/bags.md, "Skid-steer").
+  (docs/bags.md, "Skid-steer").  With ``effective_track_by_curvature`` (the
+  effective track by path curvature, :mod:`slipctl.core.kinematics.skid_turning`) the
+  gain is that of the command's curvature: :meth:`DrivenRover.yaw_gain_at`.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from numpy.typing import NDArray
 
 from slipctl.core.kinematics.chain import FIXED
 from slipctl.core.kinematics.general import ChainKinematics
+from slipctl.core.kinematics.skid_turning import TurningTracks
 from slipctl.core.rover.roles import spin_sign
 from slipctl.core.rover.rover_file import RoverModel
 
@@ -80,6 +83,9 @@ class DrivenRover:
     spin : each wheel's spin sign [-]: +1 when its joint axis points along the body's +y
         at zero joints (a positive speed rolls it forward), -1 along -y (M1's sign; the
         inverse kinematics' speeds carry it already).
+    turning : a skid-steer's effective track by curvature (None: ``yaw_gain`` at every
+        curvature).
+    track : the geometric track ``max y - min y`` [m].
     """
 
     name: str
@@ -95,6 +101,8 @@ class DrivenRover:
     yaw_gain: float = 1.0
     lateral: tuple[float, ...] = ()
     spin: tuple[int, ...] = ()
+    turning: TurningTracks | None = None
+    track: float = 0.0
 
     @classmethod
     def from_model(cls, model: RoverModel) -> DrivenRover:
@@ -117,7 +125,9 @@ class DrivenRover:
                     wheel_speed_limit(model), steering_limits(model), gain,
                     tuple(float(y) for y in ys),
                     tuple(spin_sign(model.urdf, model.base_link, w.joint)
-                          for w in model.roles.wheels))
+                          for w in model.roles.wheels),
+                    None if model.steering_joints or track <= 0.0
+                    else model.effective_track_by_curvature, track)
         rover.warm_up()
         return rover
 
@@ -131,6 +141,14 @@ class DrivenRover:
         """Number of steered wheels."""
         return len(self.steering_joints)
 
+    def yaw_gain_at(self, v: float, yaw_rate: float) -> float:
+        """The factor [-] on the commanded yaw rate for the command ``(v [m/s],
+        yaw_rate [rad/s])``: ``B_eff(|yaw_rate / v|) / track`` with a table of effective
+        tracks, else :attr:`yaw_gain`."""
+        if self.turning is None:
+            return self.yaw_gain
+        return self.turning.track_for(v, yaw_rate) / self.track
+
     @property
     def side_lateral(self) -> tuple[float, ...] | None:
         """For a rover without steering joints (it steers by its wheel speeds alone):
@@ -139,6 +157,14 @@ class DrivenRover:
         if self.n_steering:
             return None
         return tuple(self.yaw_gain * y for y in self.lateral)
+
+    def side_lateral_at(self, v: float, yaw_rate: float) -> tuple[float, ...] | None:
+        """:attr:`side_lateral` for the command ``(v [m/s], yaw_rate [rad/s])``: each
+        wheel's y [m] times :meth:`yaw_gain_at`; None for a steered rover."""
+        if self.n_steering:
+            return None
+        gain = self.yaw_gain_at(v, yaw_rate)
+        return tuple(gain * y for y in self.lateral)
 
     @property
     def required_joints(self) -> tuple[str, ...]:
@@ -170,10 +196,12 @@ class DrivenRover:
                 and all(np.array_equal(getattr(a, k), getattr(b, k)) for k in arrays)
                 and (self.wheel_joints, self.steering_joints, self.chain_joints,
                      self.chain_index, self.other_joints, self.r_s, self.omega_max,
-                     self.steering_limits, self.yaw_gain, self.lateral, self.spin)
+                     self.steering_limits, self.yaw_gain, self.lateral, self.spin,
+                     self.turning)
                 == (other.wheel_joints, other.steering_joints, other.chain_joints,
                     other.chain_index, other.other_joints, other.r_s, other.omega_max,
-                    other.steering_limits, other.yaw_gain, other.lateral, other.spin))
+                    other.steering_limits, other.yaw_gain, other.lateral, other.spin,
+                    other.turning))
 
     def warm_up(self) -> None:
         """Run both kernels once (compiled, or loaded from the cache, now and not at the

@@ -1,8 +1,8 @@
 """The rover file's optional keys that need no URDF walk (pure; docs/rovers.md).
 
 :class:`RoverFileError` (a malformed rover file) and the readers of ``wheel_kinds``,
-``effective_track`` and ``packages``; :mod:`slipctl.core.rover.rover_file` reads the
-rest.
+``effective_track``, ``effective_track_by_curvature`` and ``packages``;
+:mod:`slipctl.core.rover.rover_file` reads the rest.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from slipctl.core.errors import DomainError
+from slipctl.core.kinematics.skid_turning import TurningTableError, TurningTracks
 from slipctl.core.rover.roles import Roles
 from slipctl.core.rover.wheel_kinds import wheel_kind_problem
 
@@ -56,6 +57,23 @@ def effective_track_option(where: str, v: Any) -> float | None:
                           or not 0.0 < v < 100.0):
         raise RoverFileError(f"{where}: 'effective_track' = {v!r} must be in (0, 100) m")
     return None if v is None else float(v)
+
+
+def turning_tracks_option(where: str, v: Any, effective_track: float | None
+                          ) -> TurningTracks | None:
+    """``effective_track_by_curvature: {0.25: 1.43, 0.5: 1.6, in_place: 1.8}``: a
+    skid-steer's effective track [m] by path curvature [1/m]
+    (:class:`~slipctl.core.kinematics.skid_turning.TurningTracks`); not with
+    ``effective_track``."""
+    if v is None:
+        return None
+    if effective_track is not None:
+        raise RoverFileError(f"{where}: give one of 'effective_track' and "
+                             "'effective_track_by_curvature', not both")
+    try:
+        return TurningTracks.from_mapping(v)
+    except TurningTableError as exc:
+        raise RoverFileError(f"{where}: 'effective_track_by_curvature': {exc}") from None
 
 
 def packages_option(where: str, v: Any, base_dir: Path) -> dict[str, Path]:

@@ -59,11 +59,13 @@ import numpy as np
 import yaml
 
 from slipctl.core.kinematics.chain import FIXED, PRISMATIC, REVOLUTE, JointTable
+from slipctl.core.kinematics.skid_turning import TurningTracks
 from slipctl.core.rover.couplings import differential as find_differential
 from slipctl.core.rover.file_options import (
     RoverFileError,
     effective_track_option,
     packages_option,
+    turning_tracks_option,
     wheel_kinds_option,
 )
 from slipctl.core.rover.limits import LimitsError, file_limits, with_defaults
@@ -100,7 +102,8 @@ DEFAULT_SOIL = "hit_lss1_ding2015"
 
 _KEYS = {"name", "urdf", "wheel", "soil", "mass", "base_link", "wheel_joints",
          "steering_joints", "passive_joints", "held_joints", "differential", "limits",
-         "wheel_kinds", "effective_track", "packages", "xacro_args"}
+         "wheel_kinds", "effective_track", "effective_track_by_curvature", "packages",
+         "xacro_args"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,6 +129,9 @@ class RoverModel:
         (-1: parallel axes; +1: through a frame turned by pi).
     packages : the rover file's ``packages:`` map, name -> folder (absolute).
     urdf_text : the URDF text read (a xacro expanded), None when not kept.
+    effective_track_by_curvature : a skid-steer's effective track [m] by path curvature
+        (:mod:`slipctl.core.kinematics.skid_turning`), None: ``effective_track`` or the
+        geometric track.
     """
 
     name: str
@@ -144,6 +150,7 @@ class RoverModel:
     differential_ratio: float = -1.0
     packages: dict[str, Path] = field(default_factory=dict)
     urdf_text: str | None = None
+    effective_track_by_curvature: TurningTracks | None = None
 
     @property
     def massless_links(self) -> tuple[str, ...]:
@@ -370,7 +377,10 @@ def _build(model: UrdfModel, data: Mapping[str, Any], where: str, path: Path | N
                      _wheel_params(where, data["wheel"], r), _soil_params(where, data["soil"]),
                      masses, couple, limits, tuple(warnings),
                      wheel_kinds_option(where, data.get("wheel_kinds"), roles),
-                     effective_track_option(where, data.get("effective_track")), ratio)
+                     effective_track_option(where, data.get("effective_track")), ratio,
+                     effective_track_by_curvature=turning_tracks_option(
+                         where, data.get("effective_track_by_curvature"),
+                         data.get("effective_track")))
     return out
 
 
