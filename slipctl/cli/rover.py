@@ -1,4 +1,5 @@
-"""``slipctl rover``: rover files (docs/rovers.md): check one, write its ros2_control YAML."""
+"""``slipctl rover``: rover files (docs/rovers.md): check one, write its ros2_control YAML,
+calibrate a skid-steer's effective track from a bag."""
 
 from __future__ import annotations
 
@@ -7,13 +8,13 @@ import sys
 from pathlib import Path
 
 from slipctl.cli.common import command_group, print_json
-from slipctl.core.rover.rover_file import RoverModel
+from slipctl.core.rover.rover_file import RoverFileError, RoverModel
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``rover`` command and its subcommands."""
     rsub = command_group(
-        sub, "rover", "rover files: any rover from its URDF (check, ros2-control)",
+        sub, "rover", "rover files: any rover from its URDF (check, ros2-control, calibrate)",
         "A rover file names a URDF, a wheel preset (config/wheels.yaml) and a soil "
         "(config/soils.yaml); see docs/rovers.md. The shipped ones are in "
         "config/rovers/.")
@@ -64,6 +65,31 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     t.add_argument("--docs-dir", type=Path, default=Path("docs"),
                    help="where rovers.md is, with --write-docs (default docs)")
     t.set_defaults(func=run_table)
+    k = rsub.add_parser(
+        "calibrate", help="fit a skid-steer's effective track from a turning run's bag",
+        description="Fit the effective track of a rover without steering joints (a "
+                    "skid-steer turns by scrubbing its wheels sideways, which the rigid-body "
+                    "Eq. 14 does not model) from a bag of a turning run: the wheel speeds "
+                    "of its JointState topic and the body motion (odometry, poses or "
+                    "twists). Prints one effective track, one per measured path curvature, "
+                    "the residuals and the rover-file keys (docs/rovers.md, 'Skid-steer "
+                    "turning'). A bag that does not turn is refused (exit status 2).",
+        epilog="example: slipctl rover calibrate skid4 --bag bags/turns --write "
+               "out/skid4_calibrated.yaml")
+    k.add_argument("rover", help="the rover file (YAML) or the name of a shipped one")
+    k.add_argument("--bag", required=True, type=Path, help="the recorded turning run (MCAP "
+                                                           "file or bag folder)")
+    k.add_argument("--json", action="store_true", help="print JSON instead of text")
+    k.add_argument("--write", type=Path, default=None, metavar="FILE",
+                   help="write a rover file: the rover's with the calibrated keys "
+                        "(paths made relative to FILE; FILE must not exist)")
+    k.add_argument("--min-yaw-rate", type=float, default=0.01,
+                   help="a sample turns when the wheels' and the measured |yaw rate| reach "
+                        "this [rad/s] (default 0.01)")
+    k.add_argument("--min-samples", type=int, default=50,
+                   help="fewest turning samples for a fit, and per curvature bin "
+                        "(default 50)")
+    k.set_defaults(func=run_calibrate)
 
 
 def _load(spec: str | Path) -> RoverModel:
@@ -270,3 +296,59 @@ def run_table(args: argparse.Namespace) -> int:
                        title="Rovers")
         print(f"updated {target}", file=sys.stderr)
     return 0
+
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    """``slipctl rover calibrate``."""
+    from slipctl.bag.analysis.turning import calibrate_bag, fit_report, format_fit
+    from slipctl.bag.container.reader import BagReader
+    from slipctl.core.offline.turning_fit import TurnFitSettings
+
+    model = _load(args.rover)
+    settings = TurnFitSettings(min_yaw_rate=args.min_yaw_rate, min_samples=args.min_samples)
+    if args.write is not None and args.write.exists():
+        raise RoverFileError(f"{args.write}: exists; name a new file for --write")
+    with BagReader(args.bag) as reader:
+        fit = calibrate_bag(reader, model, settings)
+    if args.write is not None:
+        write_calibrated(model, fit.rover_file_keys(), args.write)
+    if args.json:
+        print_json({**fit_report(fit, model.name, str(args.bag)),
+                    "written": str(args.write) if args.write else None})
+    else:
+        print(format_fit(fit, model.name, str(args.bag)))
+        if args.write is not None:
+            print(f"wrote {args.write}")
+    return 0
+
+
+def write_calibrated(model: RoverModel, keys: dict[str, object], out: Path) -> None:
+    """Write a rover file at ``out``: ``model``'s rover file with ``keys`` in place of
+    its effective-track keys, its paths (``urdf``, ``packages``) relative to ``out``."""
+    import os
+
+    import yaml
+
+    from slipctl.core.rover.rover_file import load_rover_file
+
+    if model.path is None:
+        raise RoverFileError(f"rover {model.name}: no rover file to write the keys into "
+                             "(a bare URDF): write a rover file first (docs/rovers.md)")
+    doc = yaml.safe_load(model.path.read_text())
+    data = dict(doc["rover"])
+    src, dest = model.path.parent.resolve(), out.parent.resolve()
+
+    def moved(rel: str) -> str:
+        return os.path.relpath((src / rel).resolve(), dest)
+
+    data["urdf"] = moved(str(data["urdf"]))
+    if isinstance(data.get("packages"), dict):
+        data["packages"] = {k: moved(str(v)) for k, v in data["packages"].items()}
+    for key in ("effective_track", "effective_track_by_curvature"):
+        data.pop(key, None)
+    data.update(keys)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(f"# {model.name} with its effective track fitted by slipctl rover "
+                   f"calibrate (from {model.path})\n"
+                   + yaml.safe_dump({"rover": data}, sort_keys=False))
+    load_rover_file(out)                  # what was written reads back
