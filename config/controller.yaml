@@ -45,6 +45,7 @@ wheel_command_mux:
     omega_max: 3.0              # rad/s
     alpha_max: 10.0             # rad/s^2
     steering_limit: 1.2         # rad
+    keep_curvature: false       # true: at omega_max/alpha_max every wheel scaled alike (a skid-steer keeps its turn)
     slip_min: -0.5              # Eq. 12 law
     slip_max: 0.6
     input_timeout: 0.25         # s: the watchdog stops the wheels after this (docs/safety.md)

@@ -83,6 +83,41 @@ def test_the_fit_gives_a_table_by_curvature_and_turning_in_place() -> None:
     assert set(keys) == {fit.table.curvatures[0], fit.table.curvatures[1], "in_place"}
 
 
+def test_the_body_lag_after_a_command_change_is_left_out() -> None:
+    from slipctl.core.offline.turning_fit import steady
+
+    # 8 s at 50 Hz; the body yaws at the model's rate only from 0.5 s after the start
+    # (before: 0): over all samples that lag biases B_eff up by the lost share; with the
+    # times, samples count once the wheels held for settle = 1 s, so B_eff is exact
+    omega, v, yaw = turning_run(1.6, n=400, noise=0.0)
+    t = np.arange(400) / 50.0
+    yaw = np.where(t < 0.5, 0.0, yaw)
+    biased = fit_turning(omega, v, np.where(t < 0.5, 0.011, yaw), LATERAL, SPIN, R_S)
+    # 25 of 400 samples at 0.011 instead of 0.0714 rad/s: c falls by about 25/400 *
+    # (1 - 0.011 / 0.0714) = 5.3 %, B_eff rises as much (to about 1.69 m)
+    assert biased.overall.effective_track == pytest.approx(1.6 / (1 - 0.0529), rel=0.01)
+    fit = fit_turning(omega, v, yaw, LATERAL, SPIN, R_S, t=t)
+    assert fit.overall.effective_track == pytest.approx(1.6, rel=1e-9)
+    assert fit.turning_samples == 400 - 50                 # the first second left out
+    # a change of command restarts the wait: 1 s after it
+    v_w, yaw_w = np.full(400, 0.1), np.where(t < 4.0, 0.2, 0.4)
+    ok = steady(t, v_w, yaw_w, 1.0)
+    assert not ok[:50].any() and ok[50:200].all()
+    assert not ok[200:250].any() and ok[250:].all()
+
+
+def test_the_bins_follow_the_wheels_curvature_not_the_measured_one() -> None:
+    # one command (wheels at 0.4 rad/s, 0.1 m/s / 0.9) whose measured yaw rate scatters
+    # widely (stick-slip: 0.4 * 0.5708 / 3.2 = 0.0714 rad/s +- 0.03): binned by the
+    # measured curvature (0.71 1/m +- 0.3) it would split into bins whose B_eff follows
+    # the scatter; binned by the wheels' curvature (3.6 1/m for every sample) it is one
+    # bin, and its B_eff is the mean's, 3.2 m, within the noise's 0.03 / sqrt(1000)
+    omega, v, yaw = turning_run(3.2, yaw_w=0.4, noise=0.03, n=1000)
+    fit = fit_turning(omega, v, yaw, LATERAL, SPIN, R_S)
+    assert len(fit.bins) == 1
+    assert fit.bins[0].effective_track == pytest.approx(3.2, rel=0.03)
+
+
 def test_a_run_without_turning_is_refused() -> None:
     omega, v, yaw = turning_run(1.6, yaw_w=0.0)
     with pytest.raises(TurnFitError, match="no turning: 0 samples turn"):
@@ -241,3 +276,43 @@ def test_calibrate_prints_the_fit_and_writes_a_rover_file(tmp_path: Path) -> Non
     # never over an existing file
     again = cli("skid4", "--bag", str(tmp_path / "turn.mcap"), "--write", str(out))
     assert again.returncode == 2 and "exists" in again.stderr
+
+
+def test_keep_curvature_scales_the_wheels_alike_at_the_limits() -> None:
+    from slipctl.core.control.modes import RateLimiter, RateLimits
+
+    # skid4 turning left: inner (left) wheels 1 rad/s, outer 3 rad/s, a ratio of 3;
+    # omega_max 2 rad/s
+    target = np.array([1.0, 1.0, 3.0, 3.0])
+    fast = RateLimits(omega_max=2.0, alpha_max=1.0e4)
+    kept = RateLimiter(fast, 4, keep_ratio=True).update(target, 0.01)
+    clipped = RateLimiter(fast, 4).update(target, 0.01)
+    # scaled by 2 / 3: [0.667, 0.667, 2, 2], the ratio 3 kept; clipped per wheel [1, 1,
+    # 2, 2], a ratio of 2: the speed difference (what turns it) falls from 2 to 1 rad/s
+    # while the mean falls only from 2 to 1.5, so the curvature drops to 2/3 (1 / 1.5
+    # against 2 / 2)
+    np.testing.assert_allclose(kept, [2 / 3, 2 / 3, 2.0, 2.0])
+    np.testing.assert_allclose(clipped, [1.0, 1.0, 2.0, 2.0])
+    # from standstill with alpha_max * dt = 0.5 rad/s a step: kept, the first step is
+    # the target times 0.5 / 3 (ratio 3 all along the ramp); clipped per wheel every
+    # wheel gets 0.5: the rover starts straight
+    slow = RateLimits(omega_max=10.0, alpha_max=50.0)
+    np.testing.assert_allclose(RateLimiter(slow, 4, keep_ratio=True).update(target, 0.01),
+                               target * 0.5 / 3.0)
+    np.testing.assert_allclose(RateLimiter(slow, 4).update(target, 0.01), [0.5] * 4)
+
+
+def test_the_command_path_takes_keep_curvature_from_the_parameters() -> None:
+    from slipctl.core.control.command_path import CommandPath
+
+    rover = DrivenRover.from_model(load_rover_file(rover_file_path("skid4")))
+    params = {"omega_max": 2.0, "alpha_max": 1.0e4, "steering_limit": 0.5,
+              "restart_gap": 0.5, "keep_curvature": True}
+    path = CommandPath.for_rover(rover, params)
+    path.run([1.0, 1.0, 3.0, 3.0], [], 0.0)                   # the first stamp: a restart
+    out = path.run([1.0, 1.0, 3.0, 3.0], [], 0.01)
+    np.testing.assert_allclose(out.omega, [2 / 3, 2 / 3, 2.0, 2.0])
+    # switched off at run time: clipped per wheel from the next command
+    path.set_limits(2.0, 1.0e4, 0.5, keep_curvature=False)
+    np.testing.assert_allclose(path.run([1.0, 1.0, 3.0, 3.0], [], 0.02).omega,
+                               [1.0, 1.0, 2.0, 2.0])

@@ -89,6 +89,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     k.add_argument("--min-samples", type=int, default=50,
                    help="fewest turning samples for a fit, and per curvature bin "
                         "(default 50)")
+    k.add_argument("--settle", type=float, default=1.0,
+                   help="a sample counts once the wheels' speeds have held this long [s] "
+                        "(default 1.0)")
     k.set_defaults(func=run_calibrate)
 
 
@@ -305,7 +308,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
     from slipctl.core.offline.turning_fit import TurnFitSettings
 
     model = _load(args.rover)
-    settings = TurnFitSettings(min_yaw_rate=args.min_yaw_rate, min_samples=args.min_samples)
+    settings = TurnFitSettings(min_yaw_rate=args.min_yaw_rate, min_samples=args.min_samples,
+                               settle=args.settle)
     if args.write is not None and args.write.exists():
         raise RoverFileError(f"{args.write}: exists; name a new file for --write")
     with BagReader(args.bag) as reader:

@@ -52,6 +52,9 @@ def param_specs() -> list[ParamSpec]:
         ParamSpec.from_field(RateLimits, "omega_max", default=wheel_speed_limit(rover)),
         ParamSpec.from_field(RateLimits, "alpha_max", default=DEFAULT_WHEEL_ACCELERATION),
         steering_limit_spec(min(steering_limits(rover))),
+        ParamSpec("keep_curvature", False, "at omega_max and alpha_max scale every wheel's "
+                  "speed alike (a skid-steer's turn keeps its curvature, slower); false: "
+                  "each wheel clipped on its own"),
         ParamSpec.from_field(SlipLimits, "s_min", "slip_min"),
         ParamSpec.from_field(SlipLimits, "s_max", "slip_max"),
         input_timeout_spec(what="wheel targets (and, for SLIP_FF, slip estimates)"),
@@ -77,8 +80,7 @@ class WheelCommandMuxNode(Node):
         self._pub_wheels, self._pub_steer = (self.create_publisher(Float64MultiArray, t, 10)
                                              for t in (topics.WHEEL_COMMANDS,
                                                        topics.STEERING_COMMANDS))
-        # refilled per command (publish serializes at once); raw: arrays read off the bytes
-        self._msg_wheels, self._msg_steer = Float64MultiArray(), Float64MultiArray()
+        self._msg_wheels, self._msg_steer = Float64MultiArray(), Float64MultiArray()  # reused
         for topic, take in ((topics.WHEEL_TARGETS, self._on_targets), (topics.SLIP, self._on_slip)):
             self.create_subscription(Float64MultiArray, topic, take, 10, raw=True)
         # a stop is obeyed on arrival, not a control period (and a clock) later
@@ -94,12 +96,8 @@ class WheelCommandMuxNode(Node):
         """Command ``rover``: its counts, r_s and joint limits, every per-wheel state zeroed."""
         self._rover, p = rover, self._params
         self._n_wheels, self._n_steering = rover.n_wheels, rover.n_steering
-        self._r_s = rover.r_s
-        self._slip = np.zeros(self._n_wheels)
-        self._path = CommandPath(self._n_wheels, self._n_steering,
-                                 RateLimits(p["omega_max"], p["alpha_max"]), 0.0,
-                                 float(p["restart_gap"]), rover.omega_max, rover.steering_limits)
-        self._path.set_limits(p["omega_max"], p["alpha_max"], p["steering_limit"])
+        self._r_s, self._slip = rover.r_s, np.zeros(self._n_wheels)
+        self._path = CommandPath.for_rover(rover, p)
 
     def _on_description(self, rover: DrivenRover) -> None:
         self._configure(rover)
@@ -109,7 +107,8 @@ class WheelCommandMuxNode(Node):
         new = {**self._params, **changed}
         mode = Mode.parse(new["method"])                 # raise before changing anything
         slip_limits = SlipLimits(new["slip_min"], new["slip_max"])
-        self._path.set_limits(new["omega_max"], new["alpha_max"], new["steering_limit"])
+        self._path.set_limits(new["omega_max"], new["alpha_max"], new["steering_limit"],
+                              new["keep_curvature"])
         self._params, self._slip_limits = new, slip_limits
         self._path.restart_gap = float(new["restart_gap"])
         if mode is not self._mode:

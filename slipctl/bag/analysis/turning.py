@@ -47,7 +47,7 @@ def calibrate_bag(reader: BagReader, model: RoverModel,
                      axis=1)
     return fit_turning(omega, m.v_body[inside, 0], m.w_body[inside, 2],
                        desc.positions[:, 1], desc.spin_signs, float(model.wheel.r_s),
-                       settings or TurnFitSettings())
+                       settings or TurnFitSettings(), t=t)
 
 
 def _num(v: float, fmt: str) -> str:

@@ -12,6 +12,9 @@
 3. :class:`~slipctl.core.control.modes.RateLimiter`, advanced by the targets' stamps
    (:class:`~slipctl.core.inputs.timing.SampleClock`): a first stamp, a stamp that
    goes back or a pause longer than ``restart_gap`` restarts the ramps from standstill.
+   With ``keep_curvature`` its speed and acceleration limits scale the whole wheel
+   vector, keeping every wheel's ratio (a skid-steer's turn keeps its curvature at the
+   limit); without, each wheel is clipped on its own.
 
 :meth:`CommandPath.stop` is the stop of the stop rule (zeros at once, no ramp; the
 next command ramps from standstill).  The reasons for the node's throttled log come
@@ -30,8 +33,9 @@ sends by it, and the simulated driver saturates what it receives by its joints' 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -44,6 +48,7 @@ from slipctl.core.control.modes import (
 )
 from slipctl.core.errors import DomainError, Problem
 from slipctl.core.inputs.timing import SampleClock
+from slipctl.core.rover.driven import DrivenRover
 
 FloatArray = NDArray[np.float64]
 
@@ -96,27 +101,46 @@ class CommandPath:
     joint_steering : sequence of float, optional
         The steering joints' own limits [rad]: cap ``steering_limit`` in
         :meth:`set_limits` (:func:`steering_limits`).
+    keep_curvature : bool
+        Scale the wheel vector at the limits instead of clipping each wheel
+        (:class:`~slipctl.core.control.modes.RateLimiter`'s ``keep_ratio``).
     """
 
     def __init__(self, n: int, s: int, limits: RateLimits,
                  steering_limit: float | ArrayLike, restart_gap: float,
                  joint_omega_max: float = math.inf,
-                 joint_steering: Sequence[float] | None = None) -> None:
+                 joint_steering: Sequence[float] | None = None,
+                 keep_curvature: bool = False) -> None:
         self.n_wheels, self.n_steering = n, s
         self.zeros = np.zeros(n)
         self.steering_limit = steering_limit
         self.joint_omega_max, self.joint_steering = float(joint_omega_max), joint_steering
         self._guard = NonFiniteGuard(n, fallback="zero")
-        self._limiter = RateLimiter(limits, n)
+        self._limiter = RateLimiter(limits, n, keep_curvature)
         self._stamps = SampleClock(restart_gap)
         self._steer = np.zeros(s)
 
-    def set_limits(self, omega_max: float, alpha_max: float, steering_limit: float) -> None:
-        """The parameters' limits [rad/s, rad/s^2, rad], capped by the joints' own; the
-        ramp goes on from the last output.  Raises a ParameterError (nothing changes)
-        for a limit out of range."""
+    @classmethod
+    def for_rover(cls, rover: DrivenRover, params: Mapping[str, Any]) -> CommandPath:
+        """The path of ``rover`` (its wheel counts and joint limits) with the mux's
+        parameters ``params`` by name: ``omega_max`` [rad/s], ``alpha_max`` [rad/s^2],
+        ``steering_limit`` [rad], ``restart_gap`` [s], ``keep_curvature``."""
+        path = cls(rover.n_wheels, rover.n_steering,
+                   RateLimits(params["omega_max"], params["alpha_max"]), 0.0,
+                   float(params["restart_gap"]), rover.omega_max, rover.steering_limits)
+        path.set_limits(params["omega_max"], params["alpha_max"], params["steering_limit"],
+                        bool(params["keep_curvature"]))
+        return path
+
+    def set_limits(self, omega_max: float, alpha_max: float, steering_limit: float,
+                   keep_curvature: bool | None = None) -> None:
+        """The parameters' limits [rad/s, rad/s^2, rad], capped by the joints' own, and
+        ``keep_curvature`` (None: as it is); the ramp goes on from the last output.
+        Raises a ParameterError (nothing changes) for a limit out of range."""
         limits = RateLimits(omega_max=min(float(omega_max), self.joint_omega_max),
                             alpha_max=float(alpha_max))
+        if keep_curvature is not None:
+            self._limiter.keep_ratio = bool(keep_curvature)
         self.limits = limits
         self.steering_limit = steering_limits(steering_limit, self.joint_steering)
 
@@ -128,7 +152,7 @@ class CommandPath:
     @limits.setter
     def limits(self, limits: RateLimits) -> None:
         """New wheel limits; the ramp goes on from the last output."""
-        limiter = RateLimiter(limits, self.n_wheels)
+        limiter = RateLimiter(limits, self.n_wheels, self._limiter.keep_ratio)
         limiter.reset(self._limiter.output)
         self._limiter = limiter
 

@@ -294,11 +294,21 @@ class RateLimiter:
     :meth:`update` moves the output towards the (speed-clipped) target by at most
     ``alpha_max * dt`` per wheel.  Starts from zeros (soft start); an e-stop that must
     not ramp calls :meth:`reset` with zeros.
+
+    With ``keep_ratio`` (the mux's ``keep_curvature``) both limits scale the whole
+    vector instead of clipping each wheel: a target beyond ``omega_max`` is scaled by
+    ``omega_max / max|target|`` and a change beyond ``alpha_max * dt`` by ``alpha_max *
+    dt / max|change|``, so every wheel keeps its ratio to the others (from standstill,
+    all along the ramp too).  A rover that turns by its wheel speeds (a skid-steer: ``v_i
+    = v - yaw_rate * y_i``) then keeps the commanded curvature ``yaw_rate / v`` at the
+    limit, only slower; clipped per wheel, the saturated outer wheels lose speed the
+    inner ones do not, and the turn widens.
     """
 
-    def __init__(self, limits: RateLimits, n: int = 4) -> None:
+    def __init__(self, limits: RateLimits, n: int = 4, keep_ratio: bool = False) -> None:
         self.limits = limits
         self.n_wheels = n
+        self.keep_ratio = keep_ratio
         self.reset()
 
     def reset(self, value: ArrayLike | None = None) -> None:
@@ -323,8 +333,16 @@ class RateLimiter:
         lim = self.limits
         t = np.asarray(target, dtype=float).reshape(self.n_wheels)
         t = np.where(np.isfinite(t), t, self._out)
-        t = np.minimum(np.maximum(t, -lim.omega_max), lim.omega_max)
         step = lim.alpha_max * dt
+        if self.keep_ratio:
+            peak = float(np.max(np.abs(t), initial=0.0))
+            if peak > lim.omega_max:
+                t = t * (lim.omega_max / peak)
+            change = t - self._out
+            largest = float(np.max(np.abs(change), initial=0.0))
+            self._out = self._out + (change * (step / largest) if largest > step else change)
+            return self.output
+        t = np.minimum(np.maximum(t, -lim.omega_max), lim.omega_max)
         self._out = self._out + np.minimum(np.maximum(t - self._out, -step), step)
         return self.output
 

@@ -17,13 +17,19 @@ From the wheel speeds and the measured body motion of a run, at common sample ti
 * the forward speed factor ``eta = sum(v_w v) / sum(v_w^2)`` [-] over the same
   samples: the share of the wheels' speed the body keeps on the turn (1 - the mean
   slip), for the report;
-* by curvature: the turning samples binned by their measured curvature ``|yaw / v|``
-  [1/m] around the centres of :attr:`TurnFitSettings.curvatures` (geometric midpoints
-  between them), those whose wheels' curvature ``|yaw_w / v_w|`` is above
-  ``in_place_curvature`` as turning in place; each bin with
-  at least ``min_samples`` gets its own ``B_eff`` and ``eta``: the rover file's
-  ``effective_track_by_curvature`` (:class:`~slipctl.core.kinematics.skid_turning.
-  TurningTracks`), keyed by the bin's median measured curvature.
+* by curvature: the turning samples binned by the wheels' curvature ``|yaw_w / v_w|``
+  [1/m] (what was commanded, not the measured curvature: binning on the measured yaw
+  rate would pick, within one command, the samples that happened to turn more, and
+  bias each bin's ``B_eff``) around the centres of :attr:`TurnFitSettings.curvatures`
+  (geometric midpoints between them), those above ``in_place_curvature`` as turning in
+  place; each bin with at least ``min_samples`` gets its own ``B_eff`` and ``eta``:
+  the rover file's ``effective_track_by_curvature`` (:class:`~slipctl.core.kinematics.
+  skid_turning.TurningTracks`), keyed by the bin's median *measured* curvature
+  ``|yaw / v|`` (the path the controller is asked for); a bin whose key does not rise
+  above the one before is left out with a note;
+* with sample times ``t``: a sample counts only once the wheels' twist has held (within
+  5 % + 0.005 m/s or rad/s) for :attr:`TurnFitSettings.settle` seconds, so the body's
+  lag after each change of command does not enter the fit.
 
 The residuals are the RMS of ``yaw - c yaw_w`` [rad/s] and of ``v - eta v_w`` [m/s],
 per fit, and the RMS yaw residual of the table (each sample's ``B_eff`` at its
@@ -61,12 +67,14 @@ class TurnFitSettings:
     min_samples : fewest turning samples for a fit, and per curvature bin [-].
     curvatures : bin centres [1/m], increasing.
     in_place_curvature : the wheels' curvature above which a sample turns in place [1/m].
+    settle : with sample times, how long the wheels' twist must have held [s].
     """
 
     min_yaw_rate: float = 0.01
     min_samples: int = 50
     curvatures: tuple[float, ...] = (0.0625, 0.125, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 4.0)
     in_place_curvature: float = 8.0
+    settle: float = 1.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.min_yaw_rate) and self.min_yaw_rate > 0.0):
@@ -77,6 +85,8 @@ class TurnFitSettings:
         if not c or any(not 0.0 < k < math.inf for k in c) or any(
                 b <= a for a, b in itertools.pairwise(c)):
             raise TurnFitError(f"curvature bins {list(c)} must be increasing, finite, > 0")
+        if not (math.isfinite(self.settle) and self.settle >= 0.0):
+            raise TurnFitError(f"settle = {self.settle!r} must be >= 0 s")
         if not c[-1] < self.in_place_curvature < math.inf:
             raise TurnFitError(f"in_place_curvature = {self.in_place_curvature!r} must be "
                                f"finite and above the last bin ({c[-1]:g} 1/m)")
@@ -167,6 +177,24 @@ def wheel_twist(omega: FloatArray, lateral: FloatArray, spin: FloatArray,
     return v_w, yaw_w
 
 
+def steady(t: FloatArray, v_w: FloatArray, yaw_w: FloatArray, settle: float
+           ) -> NDArray[np.bool_]:
+    """Per sample at times ``t`` (n,) [s]: whether the wheels' twist ``(v_w [m/s],
+    yaw_w [rad/s])`` has stayed within 5 % + 0.005 of its value for the ``settle`` [s]
+    before it (the first ``settle`` seconds never)."""
+    t = np.asarray(t, float)
+    out = np.zeros(t.size, dtype=bool)
+    # from the last sample at or before t - settle: held since before then
+    start = np.maximum(np.searchsorted(t, t - settle, side="right") - 1, 0)
+    for i in np.flatnonzero(t - t[0] >= settle):
+        ok = True
+        for x in (v_w, yaw_w):
+            seg = x[start[i]:i + 1]
+            ok = ok and float(np.max(np.abs(seg - x[i]))) <= 0.05 * abs(x[i]) + 0.005
+        out[i] = ok
+    return out
+
+
 def _fit(kappa: float, v_w: FloatArray, yaw_w: FloatArray, v: FloatArray,
          yaw: FloatArray, track: float, in_place: bool) -> TrackFit:
     c = float(yaw_w @ yaw / (yaw_w @ yaw_w))
@@ -183,7 +211,8 @@ def _fit(kappa: float, v_w: FloatArray, yaw_w: FloatArray, v: FloatArray,
 
 def fit_turning(omega: FloatArray, v: FloatArray, yaw: FloatArray, lateral: FloatArray,
                 spin: FloatArray, r_s: float,
-                settings: TurnFitSettings = TurnFitSettings()) -> TurnFit:
+                settings: TurnFitSettings | None = None, t: FloatArray | None = None
+                ) -> TurnFit:
     """Fit the effective track of a steering-less rover (module docstring).
 
     Parameters
@@ -193,6 +222,8 @@ def fit_turning(omega: FloatArray, v: FloatArray, yaw: FloatArray, lateral: Floa
     lateral : (k,) wheel lateral offsets y_i [m] (base frame, +y left).
     spin : (k,) each wheel's spin sign (+1: a positive joint speed rolls it forward).
     r_s : shearing radius [m] (the one the inverse kinematics divides by).
+    settings : what counts as turning, the bins (None: the defaults).
+    t : (n,) sample times [s], increasing (None: every sample steady).
 
     Raises
     ------
@@ -215,12 +246,15 @@ def fit_turning(omega: FloatArray, v: FloatArray, yaw: FloatArray, lateral: Floa
         raise TurnFitError(f"shearing radius {r_s!r} must be > 0 m")
     v_w, yaw_w = wheel_twist(np.nan_to_num(omega, nan=0.0), lateral, spin, r_s)
     finite = np.isfinite(v) & np.isfinite(yaw) & np.all(np.isfinite(omega), axis=1)
-    s = settings
+    s = settings or TurnFitSettings()
+    if t is not None:
+        finite &= steady(np.asarray(t, float).ravel(), v_w, yaw_w, s.settle)
     with np.errstate(invalid="ignore"):
         kappa_all = np.asarray(curvature_of(np.nan_to_num(v), np.nan_to_num(yaw)), float)
         # in place: the wheels' own curvature (what the command was), not the body's (a
         # skid-steer turning on the spot may drift)
-        spot = np.asarray(curvature_of(v_w, yaw_w), float) >= s.in_place_curvature
+        kappa_w = np.asarray(curvature_of(v_w, yaw_w), float)
+        spot = kappa_w >= s.in_place_curvature
         # moving: the wheels roll the way the body goes (their curvature is defined)
         rolling = (v * v_w > 0.0) & (np.abs(v_w) >= STANDSTILL)
         turning = (finite & (np.abs(yaw_w) >= s.min_yaw_rate)
@@ -239,7 +273,7 @@ def fit_turning(omega: FloatArray, v: FloatArray, yaw: FloatArray, lateral: Floa
     overall = _fit(float(np.median(kappa)), vwt, ywt, vt, yt, track, bool(np.all(in_place)))
     centres = np.asarray(s.curvatures, float)
     edges = np.sqrt(centres[1:] * centres[:-1])
-    which = np.where(in_place, len(centres), np.searchsorted(edges, kappa))
+    which = np.where(in_place, len(centres), np.searchsorted(edges, kappa_w[turning]))
     bins: list[TrackFit] = []
     notes: list[str] = []
     for b in range(len(centres) + 1):
@@ -247,11 +281,16 @@ def fit_turning(omega: FloatArray, v: FloatArray, yaw: FloatArray, lateral: Floa
         if not np.any(sel):
             continue
         if np.count_nonzero(sel) < s.min_samples:
-            notes.append(f"{np.count_nonzero(sel)} samples near curvature "
+            notes.append(f"{np.count_nonzero(sel)} samples near wheels' curvature "
                          + ("in place" if b == len(centres) else f"{centres[b]:g} 1/m")
                          + f": fewer than {s.min_samples}, not fitted")
             continue
         k_med = math.inf if b == len(centres) else float(np.median(kappa[sel]))
+        if bins and math.isfinite(k_med) and not k_med > bins[-1].curvature:
+            notes.append(f"wheels' curvature near {centres[b]:g} 1/m: measured "
+                         f"{k_med:.3g} 1/m, not above the bin before "
+                         f"({bins[-1].curvature:.3g}): not fitted")
+            continue
         bins.append(_fit(k_med, vwt[sel], ywt[sel], vt[sel], yt[sel], track,
                          b == len(centres)))
     usable = [f for f in bins if math.isfinite(f.effective_track) and f.effective_track > 0]
