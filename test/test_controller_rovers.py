@@ -58,8 +58,8 @@ class Graph:
 
 @contextmanager
 def graph(rover: str, *, by_description: bool, v: float, yaw_rate: float,
-          ik: tuple[Parameter, ...] = (), comp: tuple[Parameter, ...] = ()
-          ) -> Iterator[Graph]:
+          ik: tuple[Parameter, ...] = (), comp: tuple[Parameter, ...] = (),
+          mux: tuple[Parameter, ...] = ()) -> Iterator[Graph]:
     with local_graph() as (c, ex, nodes):
         bridge = SimBridgeNode(context=c, parameter_overrides=[
             Parameter("rover", value=rover), Parameter("mode", value="lockstep"),
@@ -72,6 +72,8 @@ def graph(rover: str, *, by_description: bool, v: float, yaw_rate: float,
             own = [] if cls.__name__.startswith("Velocity") else mine
             if cls.__name__.startswith("Inverse"):
                 own = [*own, *ik]
+            if cls.__name__.startswith("WheelCommand"):
+                own = [*own, *mux]
             nodes.append(cls(context=c, parameter_overrides=[*SIM_TIME, *own, *extra]))
         probe = Node("probe", context=c)
         nodes.append(probe)
@@ -165,6 +167,35 @@ def test_the_controller_turns_any_rover(rover: str) -> None:
         assert yaw == pytest.approx(yaw_d, rel=0.05)
     else:
         assert 0.2 * yaw_d < yaw < yaw_d
+
+
+@pytest.mark.slow
+def test_keep_curvature_holds_a_saturated_skid_steer_on_its_turn() -> None:
+    # M2 (the wheels are Eq. 14's for the command) at 0.2 m/s, 0.4 rad/s: the wheels
+    # ask 0.2 -+ 0.4 * 0.2854 m/s, 0.497 and 1.820 rad/s (r_s 0.1726 m), a ratio of
+    # 3.66; omega_max 1.2 rad/s saturates the outer ones
+    def turn(**mux: object) -> tuple[float, np.ndarray]:
+        params = tuple(Parameter(k, value=v) for k, v in {"method": "M2", **mux}.items())
+        with graph("skid4", by_description=False, v=0.2, yaw_rate=0.4, mux=params) as g:
+            run(g, 4.0)
+        # the body's curvature |yaw / v| over the last 2 s, and the wheel commands
+        kappa = float(np.mean(g.yaw_rates[-200:]) / np.mean(g.speeds[-200:]))
+        return kappa, np.mean(np.array(g.wheels[-100:]), axis=0)
+
+    free, w_free = turn()
+    kept, w_kept = turn(omega_max=1.2, keep_curvature=True)
+    clipped, w_clipped = turn(omega_max=1.2, keep_curvature=False)
+    ratio = (0.2 + 0.4 * 0.2854) / (0.2 - 0.4 * 0.2854)
+    assert np.max(w_free) / np.min(w_free) == pytest.approx(ratio, rel=0.01)
+    # kept: every wheel scaled by 1.2 / 1.82, the ratio the same, and the body on the
+    # same curvature, only slower (measured 0.745 and 0.745 1/m)
+    assert np.max(w_kept) == pytest.approx(1.2, rel=1e-6)
+    assert np.max(w_kept) / np.min(w_kept) == pytest.approx(ratio, rel=0.01)
+    assert kept == pytest.approx(free, rel=0.05)
+    # clipped per wheel: the outer wheels lose 0.62 rad/s, the inner ones nothing, a
+    # ratio of 2.41: the turn widens (measured 0.583 1/m, 22 % less)
+    assert np.max(w_clipped) / np.min(w_clipped) == pytest.approx(1.2 / 0.497, rel=0.02)
+    assert clipped < 0.9 * free
 
 
 def test_joint_mismatch_names_missing_and_unexpected_joints() -> None:

@@ -195,6 +195,43 @@ def steady(t: FloatArray, v_w: FloatArray, yaw_w: FloatArray, settle: float
     return out
 
 
+Groups = list[tuple[str, NDArray[np.intp]]]
+
+
+def _curvature_bins(kappa_w: FloatArray, in_place: NDArray[np.bool_],
+                    centres: tuple[float, ...]) -> Groups:
+    """The samples by the wheels' curvature ``kappa_w`` [1/m] around ``centres``
+    (geometric midpoints between them), the in-place ones last."""
+    c = np.asarray(centres, float)
+    which = np.where(in_place, len(c), np.searchsorted(np.sqrt(c[1:] * c[:-1]), kappa_w))
+    return [("in place" if b == len(c) else f"near {c[b]:g} 1/m", np.flatnonzero(which == b))
+            for b in range(len(c) + 1) if np.any(which == b)]
+
+
+def _held_groups(index: NDArray[np.intp], kappa_w: FloatArray,
+                 in_place: NDArray[np.bool_]) -> Groups:
+    """The samples of a timed run by held command: a run of consecutive samples
+    (``index`` into the run, all steady) is one command; commands whose wheels'
+    curvature ``kappa_w`` [1/m] agrees within 5 % are one group; by increasing
+    curvature, in place last."""
+    breaks = np.flatnonzero(np.diff(index) != 1) + 1
+    runs = np.split(np.arange(index.size), breaks)
+    merged: list[tuple[float, list[NDArray[np.intp]]]] = []
+    for r in runs:
+        k = math.inf if bool(np.all(in_place[r])) else float(np.median(kappa_w[r]))
+        for i, (k0, parts) in enumerate(merged):
+            if k == k0 or (math.isfinite(k) and math.isfinite(k0)
+                           and abs(k - k0) <= 0.05 * k0):
+                parts.append(r)
+                merged[i] = (k0, parts)
+                break
+        else:
+            merged.append((k, [r]))
+    merged.sort(key=lambda m: m[0])
+    return [("in place" if not math.isfinite(k) else f"{k:.3g} 1/m",
+             np.concatenate(parts)) for k, parts in merged]
+
+
 def _fit(kappa: float, v_w: FloatArray, yaw_w: FloatArray, v: FloatArray,
          yaw: FloatArray, track: float, in_place: bool) -> TrackFit:
     c = float(yaw_w @ yaw / (yaw_w @ yaw_w))
@@ -271,28 +308,23 @@ def fit_turning(omega: FloatArray, v: FloatArray, yaw: FloatArray, lateral: Floa
     kappa = kappa_all[turning]
     in_place = spot[turning]
     overall = _fit(float(np.median(kappa)), vwt, ywt, vt, yt, track, bool(np.all(in_place)))
-    centres = np.asarray(s.curvatures, float)
-    edges = np.sqrt(centres[1:] * centres[:-1])
-    which = np.where(in_place, len(centres), np.searchsorted(edges, kappa_w[turning]))
+    kw_t = kappa_w[turning]
+    groups = (_held_groups(np.flatnonzero(turning), kw_t, in_place) if t is not None
+              else _curvature_bins(kw_t, in_place, s.curvatures))
     bins: list[TrackFit] = []
     notes: list[str] = []
-    for b in range(len(centres) + 1):
-        sel = which == b
-        if not np.any(sel):
+    for label, sel in groups:
+        if sel.size < s.min_samples:
+            notes.append(f"{sel.size} samples at wheels' curvature {label}: fewer than "
+                         f"{s.min_samples}, not fitted")
             continue
-        if np.count_nonzero(sel) < s.min_samples:
-            notes.append(f"{np.count_nonzero(sel)} samples near wheels' curvature "
-                         + ("in place" if b == len(centres) else f"{centres[b]:g} 1/m")
-                         + f": fewer than {s.min_samples}, not fitted")
-            continue
-        k_med = math.inf if b == len(centres) else float(np.median(kappa[sel]))
+        spot_bin = bool(np.all(in_place[sel]))
+        k_med = math.inf if spot_bin else float(np.median(kappa[sel]))
         if bins and math.isfinite(k_med) and not k_med > bins[-1].curvature:
-            notes.append(f"wheels' curvature near {centres[b]:g} 1/m: measured "
-                         f"{k_med:.3g} 1/m, not above the bin before "
-                         f"({bins[-1].curvature:.3g}): not fitted")
+            notes.append(f"wheels' curvature {label}: measured {k_med:.3g} 1/m, not above "
+                         f"the one before ({bins[-1].curvature:.3g}): not fitted")
             continue
-        bins.append(_fit(k_med, vwt[sel], ywt[sel], vt[sel], yt[sel], track,
-                         b == len(centres)))
+        bins.append(_fit(k_med, vwt[sel], ywt[sel], vt[sel], yt[sel], track, spot_bin))
     usable = [f for f in bins if math.isfinite(f.effective_track) and f.effective_track > 0]
     table: TurningTracks | None = None
     table_rms = math.nan
