@@ -169,6 +169,29 @@ def test_the_controller_turns_any_rover(rover: str) -> None:
         assert 0.2 * yaw_d < yaw < yaw_d
 
 
+#: skid4's effective track by curvature, from ``slipctl rover calibrate`` of a
+#: closed-loop run of the simulated skid4 (M3 at 0.1 m/s, the yaw command held 5 s at
+#: each of 0.1, 0.2, 0.4, 0.5, 0.6, 0.8 rad/s; docs/rovers.md, "Skid-steer turning").
+SKID4_TRACKS = ("{0.3743: 1.5453, 0.6036: 1.9545, 0.8004: 3.1031, 0.8504: 3.7534, "
+                "0.8876: 4.443, 0.942: 5.9416}")
+
+
+@pytest.mark.slow
+def test_a_calibrated_skid_steer_turns_at_the_commanded_rate(tmp_path: Path) -> None:
+    src = rover_file_path("skid4")
+    (tmp_path / "skid4.urdf").write_text((src.parent / "skid4.urdf").read_text())
+    path = tmp_path / "skid4_calibrated.yaml"
+    path.write_text(src.read_text() + f"  effective_track_by_curvature: {SKID4_TRACKS}\n")
+    v_d, yaw_d = 0.1, 0.06            # 0.6 1/m: the table's 1.9545 m, a gain of 3.42
+    with graph(str(path), by_description=False, v=v_d, yaw_rate=yaw_d) as g:
+        run(g, 6.0)
+    yaw, speed = float(np.mean(g.yaw_rates[-200:])), float(np.mean(g.speeds[-200:]))
+    # the yaw rate within 5 % (measured 0.0591 rad/s; the plain Eq. 14 gives 0.0236),
+    # and M3 holds the speed within 5 % (measured 0.0967 m/s)
+    assert yaw == pytest.approx(yaw_d, rel=0.05)
+    assert speed == pytest.approx(v_d, rel=0.05)
+
+
 @pytest.mark.slow
 def test_keep_curvature_holds_a_saturated_skid_steer_on_its_turn() -> None:
     # M2 (the wheels are Eq. 14's for the command) at 0.2 m/s, 0.4 rad/s: the wheels

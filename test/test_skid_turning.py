@@ -106,6 +106,23 @@ def test_the_body_lag_after_a_command_change_is_left_out() -> None:
     assert not ok[200:250].any() and ok[250:].all()
 
 
+def test_a_timed_run_gives_one_point_per_held_command() -> None:
+    # 4 s at 0.1 rad/s (B 1.5 m) then 4 s at 0.14 rad/s (B 1.9 m), wheels at 0.1 / 0.9
+    # m/s: wheels' curvatures 0.9 and 1.26 1/m, one curvature bin apart at most; timed,
+    # each held command is its own point, keyed by its measured curvature (0.1 * 0.5708
+    # / 1.5 / 0.1 = 0.381 and 0.14 * 0.5708 / 1.9 / 0.1 = 0.421 1/m), the first second of
+    # each left out
+    a = turning_run(1.5, yaw_w=0.1, n=200, noise=0.0)
+    b = turning_run(1.9, yaw_w=0.14, n=200, noise=0.0)
+    omega, v, yaw = (np.concatenate([x, y]) for x, y in zip(a, b, strict=True))
+    t = np.arange(400) / 50.0
+    fit = fit_turning(omega, v, yaw, LATERAL, SPIN, R_S, t=t)
+    assert [f.samples for f in fit.bins] == [150, 150]
+    np.testing.assert_allclose([f.effective_track for f in fit.bins], [1.5, 1.9], rtol=1e-9)
+    np.testing.assert_allclose([f.curvature for f in fit.bins],
+                               [0.1 * TRACK / 1.5 / 0.1, 0.14 * TRACK / 1.9 / 0.1], rtol=1e-9)
+
+
 def test_the_bins_follow_the_wheels_curvature_not_the_measured_one() -> None:
     # one command (wheels at 0.4 rad/s, 0.1 m/s / 0.9) whose measured yaw rate scatters
     # widely (stick-slip: 0.4 * 0.5708 / 3.2 = 0.0714 rad/s +- 0.03): binned by the
