@@ -59,8 +59,8 @@ def format_fit(fit: TurnFit, rover: str, bag: str) -> str:
     o = fit.overall
     lines = [f"rover {rover}, bag {bag}: {fit.turning_samples} turning samples of "
              f"{fit.samples}; geometric track {fit.track:.4f} m",
-             f"one effective track: {o.effective_track:.4f} m (curvature ratio "
-             f"{o.yaw_ratio:.3f}; yaw residual RMS {o.yaw_rms:.4f} rad/s, speed factor "
+             f"one effective track: {o.effective_track:.4f} m (yaw rate over the "
+             f"wheels' {o.yaw_ratio:.3f}; yaw residual RMS {o.yaw_rms:.4f} rad/s, speed factor "
              f"{_num(o.speed_factor, '.3f')}, speed residual RMS "
              f"{_num(o.speed_rms, '.4f')} m/s)",
              "by measured curvature:",
@@ -73,7 +73,9 @@ def format_fit(fit: TurnFit, rover: str, bag: str) -> str:
                      f"{_num(b.speed_rms, '15.4f')}  {b.samples:7d}")
     if fit.table is not None:
         lines.append(f"with the table: yaw residual RMS {fit.table_yaw_rms:.4f} rad/s "
-                     f"(one track: {o.yaw_rms:.4f})")
+                     f"(one track: {o.yaw_rms:.4f}); commands beyond "
+                     f"{max(fit.table.curvatures, default=0.0):g} 1/m hold the last "
+                     "value: keep them within the calibrated curvatures")
     lines += [f"note: {n}" for n in fit.notes]
     lines.append("rover-file keys:")
     lines += ["  " + ln for ln in rover_file_text(fit).splitlines()]

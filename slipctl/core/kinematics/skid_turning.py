@@ -5,8 +5,9 @@ The rigid-body Eq. 14 (``v_i = v - yaw_rate * y_i`` on flat ground) says the
 difference ``Delta = yaw_rate * track`` turns it at ``yaw_rate``; a skid-steer's wheels
 scrub sideways, so it turns at ``Delta / B_eff`` with an *effective track*
 ``B_eff > track``.  On soft soil ``B_eff`` is not one number: it grows with the path
-curvature ``kappa = |yaw_rate / v|`` [1/m] (measured on the simulated skid4 from 1.43
-m at 0.1 1/m to 3.8 m at 0.85 1/m, docs/rovers.md "Skid-steer turning").
+curvature ``kappa = |yaw_rate / v|`` [1/m] (measured on the simulated skid4 in closed
+loop at 0.1 m/s from 1.55 m at 0.37 1/m to 5.9 m at 0.94 1/m; at one curvature it does
+not change with the speed: docs/rovers.md "Skid-steer turning").
 
 :class:`TurningTracks` is that function, a table of ``(kappa, B_eff)`` pairs plus an
 optional value for turning in place, read from a rover file's

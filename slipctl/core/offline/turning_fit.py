@@ -12,8 +12,10 @@ From the wheel speeds and the measured body motion of a run, at common sample ti
   track / c``.  Defined by the yaw rate, it holds the wheels' slip on the turn as well
   as their scrubbing: the inverse kinematics' yaw rate times ``B_eff / track`` turns
   the rover at the commanded rate, and the speed compensator (M3) holds the speed
-  independently (``keep_curvature`` stays off on a rover without steering: see
-  docs/rovers.md, "Skid-steer turning");
+  independently (``velocity_compensator.keep_curvature`` stays off on a rover without
+  steering: docs/rovers.md, "Skid-steer turning"); calibrate from a run of the
+  controller itself at the driving speed, so that the wheels' speeds of each point are
+  the ones the table will ask for again;
 * the forward speed factor ``eta = sum(v_w v) / sum(v_w^2)`` [-] over the same
   samples: the share of the wheels' speed the body keeps on the turn (1 - the mean
   slip), for the report;
