@@ -51,6 +51,9 @@ def param_specs() -> list[ParamSpec]:
         ParamSpec.from_field(RateLimits, "omega_max", default=wheel_speed_limit(rover)),
         ParamSpec.from_field(RateLimits, "alpha_max", default=DEFAULT_WHEEL_ACCELERATION),
         steering_limit_spec(min(steering_limits(rover))),
+        ParamSpec("keep_curvature", False, "at omega_max and alpha_max scale every wheel's "
+                  "speed alike (a skid-steer's turn keeps its curvature, slower); false: "
+                  "each wheel clipped on its own"),
         ParamSpec.from_field(SlipLimits, "s_min", "slip_min"),
         ParamSpec.from_field(SlipLimits, "s_max", "slip_max"),
         input_timeout_spec(what="wheel targets (and, for SLIP_FF, slip estimates)"),
@@ -75,12 +78,11 @@ class WheelCommandMuxNode(ManagedNode):
                                             lambda: self._rover))
         self._log, self._stops = ProblemLog(self), StopLog(self)
         self._facts = StopFacts(self, float(self._params["clock_lease_max"]))
-        self._yaw_d = 0.0                          # the latest /cmd_vel yaw rate [rad/s]
+        self._cmd = (0.0, 0.0)                     # the latest /cmd_vel (v [m/s], yaw rate)
         self._pub_wheels, self._pub_steer = (self.create_publisher(Float64MultiArray, t, 10)
                                              for t in (topics.WHEEL_COMMANDS,
                                                        topics.STEERING_COMMANDS))
-        # refilled per command (publish serializes at once); raw: arrays read off the bytes
-        self._msg_wheels, self._msg_steer = Float64MultiArray(), Float64MultiArray()
+        self._msg_wheels, self._msg_steer = Float64MultiArray(), Float64MultiArray()  # reused
         for topic, take in ((topics.WHEEL_TARGETS, self._on_targets), (topics.SLIP, self._on_slip)):
             self.create_subscription(Float64MultiArray, topic, take, 10, raw=True)
         # a stop is obeyed on arrival, not a control period (and a clock) later
@@ -94,12 +96,9 @@ class WheelCommandMuxNode(ManagedNode):
     def _configure(self, rover: DrivenRover) -> None:
         """Command ``rover``: its counts, r_s and joint limits, every per-wheel state zeroed."""
         self._rover, p = rover, self._params
-        self._n_wheels, self._n_steering, self._r_s = rover.n_wheels, rover.n_steering, rover.r_s
-        self._slip = np.zeros(self._n_wheels)
-        self._path = CommandPath(self._n_wheels, self._n_steering,
-                                 RateLimits(p["omega_max"], p["alpha_max"]), 0.0,
-                                 float(p["restart_gap"]), rover.omega_max, rover.steering_limits)
-        self._path.set_limits(p["omega_max"], p["alpha_max"], p["steering_limit"])
+        self._n_wheels, self._n_steering = rover.n_wheels, rover.n_steering
+        self._r_s, self._slip = rover.r_s, np.zeros(self._n_wheels)
+        self._path = CommandPath.for_rover(rover, p)
 
     def _on_description(self, rover: DrivenRover) -> None:
         self._configure(rover)
@@ -109,7 +108,8 @@ class WheelCommandMuxNode(ManagedNode):
         new = {**self._params, **changed}
         mode = Mode.parse(new["method"])                 # raise before changing anything
         slip_limits = SlipLimits(new["slip_min"], new["slip_max"])
-        self._path.set_limits(new["omega_max"], new["alpha_max"], new["steering_limit"])
+        self._path.set_limits(new["omega_max"], new["alpha_max"], new["steering_limit"],
+                              new["keep_curvature"])
         self._params, self._slip_limits = new, slip_limits
         self._path.restart_gap = float(new["restart_gap"])
         if mode is not self._mode:
@@ -132,7 +132,7 @@ class WheelCommandMuxNode(ManagedNode):
         except DomainError:
             return                    # refused and logged by the nodes that steer by it
         self._facts.standstill = asks_standstill(v_d, yaw_rate)
-        self._yaw_d = yaw_rate                     # a skid-steer's M1 steers by it
+        self._cmd = (v_d, yaw_rate)                # a skid-steer's M1 steers by it
         self._facts.fresh["cmd_vel"].mark()
         if self._facts.standstill:
             self._watchdog()
@@ -176,8 +176,8 @@ class WheelCommandMuxNode(ManagedNode):
         if self._stop_if(self._faults(no_targets), tag=tm.stamp_ns) or tm.targets is None:
             return                                   # an answer: the driver steps on
         rover = self._rover
-        lateral = rover.side_lateral
-        yaw = (self._yaw_d if lateral is not None and not self._facts.fresh["cmd_vel"].stale(
+        lateral = rover.side_lateral_at(*self._cmd)
+        yaw = (self._cmd[1] if lateral is not None and not self._facts.fresh["cmd_vel"].stale(
             float(self._params["input_timeout"])) else 0.0)
         try:
             target, delta = modes.command(self._mode, tm.targets, r_s=self._r_s, slips=self._slip,
