@@ -3,7 +3,8 @@
 Each package may import only from its own layer or the layers below it (imports
 inside functions count too), and some layers may not import rclpy or pybullet at
 all.  No two modules, and no two sub-packages of the core, import each other, directly
-or round a circle.  Size is ruff's concern (branches, arguments, statements per
+or round a circle.  docs/architecture.md's module list names every module of slipctl/
+and sim_bridge/, and nothing else.  Size is ruff's concern (branches, arguments, statements per
 function: pyproject.toml), not a line cap on a file.
 """
 
@@ -334,3 +335,64 @@ def test_every_module_the_layer_table_names_exists() -> None:
             if not any(c in MODULES for c in cands):
                 gone.append(f"{pkg}: {name}")
     assert not gone, f"docs/architecture.md names modules that do not exist: {gone}"
+
+
+def module_name(path: Path, root: Path = ROOT) -> str:
+    """The dotted name of the module of file ``path``; a package by its own name."""
+    return ".".join(path.relative_to(root).with_suffix("").parts).removesuffix(".__init__")
+
+
+def listed_modules(doc: str) -> list[str]:
+    """The modules docs/architecture.md's ``## Modules`` section names, one a line
+    (``- `slipctl.core.stamps` - what it holds``), in order."""
+    import re
+
+    section = doc[doc.index("\n## Modules\n"):]
+    following = section.find("\n## ", 1)
+    section = section if following < 0 else section[:following]
+    return re.findall(r"^- `([A-Za-z_][A-Za-z0-9_.]*)` ", section, flags=re.MULTILINE)
+
+
+def module_list_problems(doc: str, on_disk: dict[str, Path]) -> list[str]:
+    """What is wrong with the module list of ``doc`` against the modules ``on_disk``
+    (dotted name -> file): modules without a line, lines naming no module, and names
+    listed twice. Empty when the list is right."""
+    listed = listed_modules(doc)
+    def shown(path: Path) -> Path:
+        return path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
+
+    problems = [f"no line in docs/architecture.md's module list: {name} ({shown(on_disk[name])})"
+                for name in sorted(set(on_disk) - set(listed))]
+    problems += [f"named in docs/architecture.md's module list, not on disk: {name}"
+                 for name in sorted(set(listed) - set(on_disk))]
+    problems += [f"listed twice in docs/architecture.md's module list: {name}"
+                 for name in sorted({n for n in listed if listed.count(n) > 1})]
+    return problems
+
+
+def test_the_module_list_names_every_module_and_only_those() -> None:
+    on_disk = {module_name(path): path for pkg in ("slipctl", "sim_bridge")
+               for path in sorted((ROOT / pkg).rglob("*.py"))}
+    problems = module_list_problems((ROOT / "docs" / "architecture.md").read_text(), on_disk)
+    assert not problems, "\n".join(["", *problems])
+
+
+def test_the_module_list_check_sees_a_missing_and_a_ghost_module(tmp_path: Path) -> None:
+    # two modules on disk, a list naming one of them and one that is not there, one twice
+    for rel in ("pkg/__init__.py", "pkg/kept.py", "pkg/unlisted.py"):
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text("\n")
+    on_disk = {module_name(p, tmp_path): p for p in sorted(tmp_path.rglob("*.py"))}
+    assert sorted(on_disk) == ["pkg", "pkg.kept", "pkg.unlisted"]
+    doc = ("# A\n\n## Modules\n\n- `pkg` - the package.\n- `pkg.kept` - kept.\n"
+           "- `pkg.ghost` - gone.\n- `pkg.kept` - again.\n\n## After\n\n- `pkg.unlisted` - "
+           "outside the section, so it does not count.\n")
+    problems = module_list_problems(doc, on_disk)
+    assert problems == [
+        f"no line in docs/architecture.md's module list: pkg.unlisted "
+        f"({tmp_path / 'pkg' / 'unlisted.py'})",
+        "named in docs/architecture.md's module list, not on disk: pkg.ghost",
+        "listed twice in docs/architecture.md's module list: pkg.kept"]
+    fixed = doc.replace("- `pkg.ghost` - gone.\n- `pkg.kept` - again.\n",
+                        "- `pkg.unlisted` - listed.\n")
+    assert module_list_problems(fixed, on_disk) == []
