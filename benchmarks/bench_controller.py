@@ -12,11 +12,16 @@ Run: ``python -m benchmarks.bench_controller [--write] [--seconds 10]``.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import signal
+import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -27,7 +32,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from benchmarks.common import machine, write_section
-from slipctl.core.rover.preset import load_rover
 from slipctl.domains import claim_domain
 from slipctl.ros.entry import make_executor
 
@@ -69,12 +73,97 @@ def echo_node(seconds: float) -> None:
         rclpy.shutdown(context=ctx)
 
 
+def probe_node(out: Path) -> None:
+    """The controller process with every subscription and timer callback timed: runs
+    :func:`slipctl.nodes.controller.main` with ``Node.create_subscription`` and
+    ``Node.create_timer`` wrapped (about 1 us a callback), and writes the callbacks as
+    ``[label, start_ns, end_ns]`` rows (``time.perf_counter_ns``: CLOCK_MONOTONIC, the
+    clock of the driver's stamps too) to the JSON file ``out`` when it stops."""
+    from rclpy.node import Node as RosNode
+
+    from slipctl.nodes.controller import main as controller_main
+
+    events: list[tuple[str, int, int]] = []
+    clock = time.perf_counter_ns
+
+    def timed(label: str, callback: Callable[..., Any]) -> Callable[..., Any]:
+        def run(*args: Any) -> Any:
+            start = clock()
+            try:
+                return callback(*args)
+            finally:
+                events.append((label, start, clock()))
+        return run
+
+    create_subscription, create_timer = RosNode.create_subscription, RosNode.create_timer
+
+    def subscription(self: RosNode, msg_type: Any, topic: str, callback: Any,
+                     *args: Any, **kwargs: Any) -> Any:
+        return create_subscription(self, msg_type, topic,
+                                   timed(f"{self.get_name()} {topic}", callback),
+                                   *args, **kwargs)
+
+    def timer(self: RosNode, period: float, callback: Any, *args: Any, **kwargs: Any) -> Any:
+        return create_timer(self, period, timed(f"{self.get_name()} timer", callback),
+                            *args, **kwargs)
+
+    RosNode.create_subscription = subscription              # type: ignore[method-assign]
+    RosNode.create_timer = timer                            # type: ignore[method-assign]
+    profile_to = os.environ.get("BENCH_CONTROLLER_CPROFILE")     # a pstats file
+    profiler = None
+    if profile_to:
+        import cProfile
+
+        profiler = cProfile.Profile()
+        profiler.enable()
+    try:
+        controller_main([])
+    finally:
+        if profiler is not None:
+            profiler.disable()
+            profiler.dump_stats(profile_to)
+        out.write_text(json.dumps(events))
+
+
+def period_breakdown(events: list[tuple[str, int, int]], sent: dict[int, float],
+                     answered: dict[int, float]) -> dict[str, np.ndarray]:
+    """Per period, what the controller did between the driver's /odom publication
+    (``sent``: odometry stamp -> perf_counter [s]) and the wheel command's arrival
+    (``answered``): the time [s] inside each callback label (0 in a period it did not
+    run), ``busy`` (every callback of the window), ``waiting`` (the rest: deliveries,
+    the executor's wake-ups, another process on the core) and ``callbacks`` (how many
+    ran).  A callback is counted for the part of it inside the window."""
+    rows = sorted(events, key=lambda e: e[1])
+    starts = np.array([e[1] for e in rows], dtype=np.int64)
+    labels = sorted({e[0] for e in rows})
+    out: dict[str, list[float]] = {k: [] for k in (*labels, "busy", "waiting", "callbacks")}
+    for stamp in sorted(set(sent) & set(answered)):
+        t0, t1 = int(sent[stamp] * 1e9), int(answered[stamp] * 1e9)
+        first = max(int(np.searchsorted(starts, t0)) - 1, 0)
+        last = int(np.searchsorted(starts, t1))
+        inside = dict.fromkeys(labels, 0.0)
+        count = 0
+        for label, start, end in rows[first:last]:
+            part = min(end, t1) - max(start, t0)
+            if part > 0:
+                inside[label] += part * 1e-9
+                count += 1
+        busy = sum(inside.values())
+        for label in labels:
+            out[label].append(inside[label])
+        out["busy"].append(busy)
+        out["waiting"].append((t1 - t0) * 1e-9 - busy)
+        out["callbacks"].append(float(count))
+    return {k: np.array(v) for k, v in out.items()}
+
+
 #: Seconds between the controller's first answer and the start of the measurement.
 WARM_UP = 2.0
 
 
 def measure(executor_kind: str, seconds: float, domain: int,  # noqa: PLR0915 (one script)
-            stages: bool = True) -> dict[str, np.ndarray]:
+            stages: bool = True, tree: Path | None = None,
+            probe: bool = False) -> dict[str, np.ndarray]:
     """Per-stamp latencies [s]: ``total`` (odom published to wheel command received) and,
     with ``stages``, the receive time of each intermediate topic, with the controller on
     ``executor_kind``.  Subscribing to the intermediate topics makes the controller
@@ -84,19 +173,33 @@ def measure(executor_kind: str, seconds: float, domain: int,  # noqa: PLR0915 (o
     Every message is matched by the odometry stamp it carries (TwistStamped header,
     the targets' stamp, the command's tag), so no latency is paired with the wrong
     period.
+
+    ``tree``: the source tree whose controller runs (None: this one); this script, the
+    driver, is always this tree's.  ``probe``: the controller's callbacks are timed
+    (:func:`probe_node`) and the result also holds :func:`period_breakdown`'s rows,
+    keyed ``"probe " + label``.
     """
+    from slipctl.core.rover.driven import DrivenRover
+    from slipctl.core.rover.rover_file import default_rover
     from slipctl.ros.convert import WATCHDOG, command_tag, decode_targets, stamp_ns
 
+    here = Path(__file__).resolve()
+    tree = here.parent.parent if tree is None else tree
     env = {**os.environ, "SLIPCTL_EXECUTOR": executor_kind, "ROS_DOMAIN_ID": str(domain),
-           "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    target = (["-m", "benchmarks.bench_controller", "--echo-node", str(seconds + 30.0)]
-              if executor_kind == "echo" else ["-m", "slipctl.nodes.controller"])
-    proc = subprocess.Popen([sys.executable, *target], env=env,
+           "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "PYTHONPATH": str(tree)}
+    probe_file = Path(os.environ.get("TMPDIR", "/tmp")) / f"bench_controller_{os.getpid()}.json"
+    if executor_kind == "echo":
+        target = [str(here), "--echo-node", str(seconds + 30.0)]
+    elif probe:
+        target = [str(here), "--probe-node", str(probe_file)]
+    else:
+        target = ["-m", "slipctl.nodes.controller"]
+    proc = subprocess.Popen([sys.executable, *target], env=env, cwd=tree,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
-    rover = load_rover()
+    rover = DrivenRover.from_model(default_rover())
     node = Node("bench_driver", context=ctx)
     pubs = {"odom": node.create_publisher(Odometry, "/odom", 10),
             "joints": node.create_publisher(JointState, "/joint_states", 10),
@@ -125,8 +228,10 @@ def measure(executor_kind: str, seconds: float, domain: int,  # noqa: PLR0915 (o
     ex = make_executor("events", context=ctx)
     ex.add_node(node)
     js = JointState()
-    js.name = [*rover.wheel_joints, *rover.steering_joints, *rover.rocker_joints]
-    js.position, js.velocity, js.effort = [0.0] * 10, [1.0] * 4 + [0.0] * 6, [0.0] * 10
+    js.name = list(dict.fromkeys([*rover.wheel_joints, *rover.steering_joints,
+                                  *rover.chain_joints, *rover.other_joints]))
+    js.position, js.effort = [0.0] * len(js.name), [0.0] * len(js.name)
+    js.velocity = [1.0] * rover.n_wheels + [0.0] * (len(js.name) - rover.n_wheels)
     odom = Odometry()
     odom.pose.pose.orientation.w = 1.0
     odom.twist.twist.linear.x = 0.08
@@ -165,17 +270,118 @@ def measure(executor_kind: str, seconds: float, domain: int,  # noqa: PLR0915 (o
     if stages:
         for name, a, b in STAGES:
             out[name] = np.array([seen[b][s] - seen[a][s] for s in stamps])
+    if probe:
+        events = json.loads(probe_file.read_text())
+        probe_file.unlink()
+        kept = set(stamps)
+        rows = period_breakdown(events, {s: t for s, t in seen["odom"].items() if s in kept},
+                                seen["command"])
+        out.update({f"probe {k}": v for k, v in rows.items()})
     return out
+
+
+def _outlier(rows: dict[str, np.ndarray], i: int) -> str:
+    """Period ``i`` of a probe pass in a few words: its total, the waiting and the
+    largest callbacks [ms]."""
+    parts = sorted(((float(v[i]), k.removeprefix("probe ")) for k, v in rows.items()
+                    if k.startswith("probe ") and k not in ("probe busy", "probe waiting",
+                                                            "probe callbacks")),
+                   reverse=True)
+    inside = ", ".join(f"{label} {v * 1e3:.2f}" for v, label in parts[:3] if v > 0)
+    return (f"{rows['total'][i] * 1e3:.2f} ms: waiting {rows['probe waiting'][i] * 1e3:.2f}, "
+            f"{int(rows['probe callbacks'][i])} callbacks ({inside})")
+
+
+def compare(trees: dict[str, Path], rounds: int, seconds: float) -> str:
+    """``rounds`` rounds, each an echo-floor pass and one probed pass (EventsExecutor)
+    of each tree's controller, the trees taking turns (and starting the round in turn);
+    medians over the rounds, and the per-callback breakdown of :func:`period_breakdown`
+    as the mean time per period [us]."""
+    got: dict[str, list[dict[str, np.ndarray]]] = {k: [] for k in ("echo", *trees)}
+    load0 = os.getloadavg()[0]
+    for r in range(rounds):
+        order = list(trees) if r % 2 == 0 else list(trees)[::-1]
+        for name in ["echo", *order]:
+            with claim_domain() as claim:
+                got[name].append(measure(
+                    "echo" if name == "echo" else "events", seconds, domain=claim.domain,
+                    stages=False, tree=trees.get(name), probe=name != "echo"))
+    load1 = os.getloadavg()[0]
+
+    def med(name: str, fn: Callable[[np.ndarray], float]) -> str:
+        return f"{statistics.median(fn(g['total']) * 1e3 for g in got[name]):.2f} ms"
+
+    lines = [
+        f"Machine: {machine()}; 1-minute load average {load0:.1f} at the start, "
+        f"{load1:.1f} at the end (the machine was shared with other work).",
+        f"{rounds} rounds of {seconds:g} s at 100 Hz; each round the echo floor, then each "
+        "tree's `controller` (EventsExecutor) with its callbacks timed, the trees taking "
+        "turns. Medians over the rounds of each pass's p50, p99 and max; this script, the "
+        "driver, is the same for both.",
+        "",
+        "| controller | samples (median) | p50 | p99 | max |",
+        "|---|---|---|---|---|",
+    ]
+    for name in got:
+        label = "none: the echo (the floor)" if name == "echo" else name
+        lines.append(f"| {label} | {statistics.median(g['total'].size for g in got[name]):.0f}"
+                     f" | {med(name, lambda v: float(np.percentile(v, 50)))} | "
+                     f"{med(name, lambda v: float(np.percentile(v, 99)))} | "
+                     f"{med(name, lambda v: float(v.max()))} |")
+    labels = sorted({k for name in trees for g in got[name] for k in g
+                     if k.startswith("probe ") and k != "probe callbacks"},
+                    key=lambda k: (k in ("probe busy", "probe waiting"), k))
+    lines += ["", "Where a period's time goes, from /odom sent to the wheel command received: "
+              "the mean time per period inside each callback of the controller (its node and "
+              "topic), `busy` their sum, `waiting` the rest (deliveries, executor wake-ups, "
+              "other processes on the core); median over the rounds [us].", "",
+              "| callback | " + " | ".join(trees) + " |",
+              "|---|" + "---|" * len(trees)]
+    for k in labels:
+        cells = [f"{statistics.median(float(g[k].mean()) * 1e6 if k in g else 0.0 for g in got[n]):.0f}"
+                 for n in trees]
+        lines.append(f"| {k.removeprefix('probe ')} | " + " | ".join(cells) + " |")
+    lines.append("| callbacks per period (mean) | " + " | ".join(
+        f"{statistics.median(float(g['probe callbacks'].mean()) for g in got[n]):.1f}"
+        for n in trees) + " |")
+    lines += ["", "The slowest periods of each tree (all rounds):", ""]
+    for name in trees:
+        worst = sorted(((float(g["total"][i]), r, i) for r, g in enumerate(got[name])
+                        for i in range(g["total"].size)), reverse=True)[:5]
+        lines.append(f"- {name}: " + "; ".join(_outlier(got[name][r], i) for _, r, i in worst))
+    return "\n".join(lines)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--write", action="store_true", help="update docs/BENCHMARKS.md")
     parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--base", type=Path, help="source tree to compare with, "
+                        "side by side (a worktree of an older commit)")
+    parser.add_argument("--probe", action="store_true",
+                        help="only the per-callback breakdown of this tree")
+    parser.add_argument("--rounds", type=int, default=5, help="rounds of --base / --probe")
     parser.add_argument("--echo-node", type=float, metavar="S", help=argparse.SUPPRESS)
+    parser.add_argument("--probe-node", type=Path, metavar="FILE", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.echo_node is not None:
         echo_node(args.echo_node)
+        return
+    if args.probe_node is not None:
+        probe_node(args.probe_node)
+        return
+    if args.base is not None or args.probe:
+        trees = {"this tree": Path(__file__).resolve().parent.parent}
+        if args.base is not None:
+            base = args.base.resolve()
+            rev = subprocess.run(["git", "-C", str(base), "rev-parse", "--short", "HEAD"],
+                                 capture_output=True, text=True, check=False).stdout.strip()
+            trees[f"base ({rev or base.name})"] = base
+        text = compare(trees, args.rounds, args.seconds)
+        print(text)
+        if args.write:
+            write_section("controller-ab", "## Controller latency against its base\n\n"
+                          + text)
         return
     rows, stages = [], []
     for kind in ("events", "single"):

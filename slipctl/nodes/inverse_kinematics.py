@@ -203,8 +203,8 @@ class InverseKinematicsNode(Node):
                 float(p["steering_limit"]), rover.steering_limits))
         k = rover.yaw_gain                        # a skid-steer's effective track
         try:
-            nominal = rover.kinematics.command(odom.R, state.q, v_d, k * yaw_d, **kw)
-            compensated = rover.kinematics.command(odom.R, state.q, v_c, k * yaw_c, **kw)
+            nominal, compensated = rover.kinematics.commands(
+                odom.R, state.q, ((v_d, k * yaw_d), (v_c, k * yaw_c)), **kw)
         except DomainError as exc:            # KinematicsError: e.g. the rover on its side
             return None, f"kinematics: {exc}"
         self._last_delta = compensated.delta

@@ -30,7 +30,7 @@ from slipctl.core.rover.driven import DrivenRover, steering_limits, wheel_speed_
 from slipctl.core.rover.limits import DEFAULT_WHEEL_ACCELERATION
 from slipctl.core.rover.rover_file import default_rover
 from slipctl.ros import topics
-from slipctl.ros.convert import WATCHDOG, decode_targets, encode_command, twist_values, vector
+from slipctl.ros.convert import WATCHDOG, command_bytes, decode_targets, twist_values, vector
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import StopFacts
 from slipctl.ros.logs import ProblemLog, StopLog
@@ -77,8 +77,7 @@ class WheelCommandMuxNode(Node):
         self._pub_wheels, self._pub_steer = (self.create_publisher(Float64MultiArray, t, 10)
                                              for t in (topics.WHEEL_COMMANDS,
                                                        topics.STEERING_COMMANDS))
-        # refilled per command (publish serializes at once); raw: arrays read off the bytes
-        self._msg_wheels, self._msg_steer = Float64MultiArray(), Float64MultiArray()
+        # commands published as their bytes (slipctl.ros.cdr); raw: arrays read off the bytes
         for topic, take in ((topics.WHEEL_TARGETS, self._on_targets), (topics.SLIP, self._on_slip)):
             self.create_subscription(Float64MultiArray, topic, take, 10, raw=True)
         # a stop is obeyed on arrival, not a control period (and a clock) later
@@ -151,7 +150,7 @@ class WheelCommandMuxNode(Node):
         return self._facts.faults(float(self._p["input_timeout"]), needs, no_targets)
 
     def _stop(self, why: str, tag: int, commanded: bool = False) -> None:
-        self._pub_wheels.publish(encode_command(self._path.stop(), tag, out=self._msg_wheels))
+        self._pub_wheels.publish(command_bytes(self._path.stop(), tag))
         self._stops.stop(why, commanded)
 
     def _watchdog(self) -> None:
@@ -189,8 +188,8 @@ class WheelCommandMuxNode(Node):
             self._log.report(problem)
         self._stops.stopped = False
         if self._s:                                     # a skid-steer has no steering
-            self._pub_steer.publish(encode_command(out.steer, tm.stamp_ns, out=self._msg_steer))
-        self._pub_wheels.publish(encode_command(out.omega, tm.stamp_ns, out=self._msg_wheels))
+            self._pub_steer.publish(command_bytes(out.steer, tm.stamp_ns))
+        self._pub_wheels.publish(command_bytes(out.omega, tm.stamp_ns))
 
 
 def main(args: list[str] | None = None) -> int:

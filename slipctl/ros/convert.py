@@ -37,6 +37,7 @@ from slipctl.core.kinematics.rotations import (
     quat_matrix_into,
     unit_quaternion,
 )
+from slipctl.core.validation import all_finite
 from slipctl.ros import cdr
 from slipctl.ros.cdr import MessageError
 
@@ -130,7 +131,7 @@ def _odometry_unpacked(msg: Odometry | bytes) -> _Unpacked:
         got = (stamp_ns(msg.header.stamp),
                (p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z, w.x, w.y, w.z))
     ns, vals = got
-    if not all(math.isfinite(c) for c in vals):
+    if not all(map(math.isfinite, vals)):
         raise MessageError(f"odometry is not finite: position {vals[0:3]}, orientation "
                            f"{vals[3:7]}, twist {vals[7:10]} {vals[10:13]}")
     try:
@@ -295,7 +296,7 @@ def vector(msg: Float64MultiArray | bytes, n: int, what: str) -> FloatArray:
         raise MessageError(f"{what}: expected {n} values, got {len(data)}: "
                            f"{[float(v) for v in list(data)[:8]]!r}")
     arr = np.asarray(data, dtype=float)
-    if not np.isfinite(arr).all():
+    if not all_finite(arr):
         raise MessageError(f"{what}: non-finite values {arr.tolist()!r}")
     return arr
 
@@ -372,7 +373,7 @@ def _target_fields(targets: TargetSet | None, stamp_ns_: int, n_wheels: int,
         if any(len(r) != k for r, k in zip(parts, sizes, strict=True)):
             raise MessageError(f"wheel targets: rows of {[len(r) for r in parts]} values "
                                f"for {w} wheels and {s} steered")
-        rows = [float(v) for r in parts for v in r]
+        rows = np.concatenate(parts, dtype=float).tolist()
         tail = [float(targets.v_d), 1.0]
     sec, nanosec = stamps.from_ns(stamp_ns_)
     layout = ((",".join(TARGET_ROWS), 4, 2 * w + 2 * s), ("wheel", w, w), ("steering", s, s))

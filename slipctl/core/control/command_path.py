@@ -63,7 +63,7 @@ def saturate_steering(delta: ArrayLike, limit: float | ArrayLike) -> tuple[Float
     any angle was beyond it: the one steering rule (module docstring)."""
     d = np.asarray(delta, dtype=float)
     lim = np.asarray(limit, dtype=float)
-    over = bool(np.any(np.abs(d) > lim))
+    over = bool((np.abs(d) > lim).any())
     return (np.minimum(np.maximum(d, -lim), lim) if over else d), over
 
 

@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from slipctl.core.errors import DomainError
 from slipctl.core.terramechanics.slip import wheel_speed_for
-from slipctl.core.validation import Bound, ParameterError, bounded, check_bounds
+from slipctl.core.validation import Bound, ParameterError, all_finite, bounded, check_bounds
 
 FloatArray = NDArray[np.float64]
 
@@ -244,7 +244,7 @@ def command_vector(values: ArrayLike, n: int, what: str,
         raise CommandError(f"{what}: expected {n} values, got {a.size}: "
                            f"{[float(v) for v in a[:8]]!r}")
     # ndarray methods and ufuncs: np.all / np.clip cost microseconds of wrapping each
-    if not np.isfinite(a).all():
+    if not all_finite(a):
         raise CommandError(f"{what}: non-finite values {[float(v) for v in a]!r}")
     if limit is not None:
         a = np.minimum(np.maximum(a, -limit), limit)
@@ -305,7 +305,8 @@ class RateLimiter:
             return self.output
         lim = self.limits
         t = np.asarray(target, dtype=float).reshape(self.n)
-        t = np.where(np.isfinite(t), t, self._out)
+        if not all_finite(t):
+            t = np.where(np.isfinite(t), t, self._out)
         t = np.minimum(np.maximum(t, -lim.omega_max), lim.omega_max)
         step = lim.alpha_max * dt
         self._out = self._out + np.minimum(np.maximum(t - self._out, -step), step)
@@ -343,7 +344,7 @@ class NonFiniteGuard:
             c = np.asarray(command, dtype=float).reshape(self.n)
         except (TypeError, ValueError):
             c = None
-        if c is not None and bool(np.isfinite(c).all()):
+        if c is not None and all_finite(c):
             self._last = c.copy()
             return GuardResult(c.copy(), True)
         safe = self._last.copy() if self.fallback == "hold" else np.zeros(self.n)

@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from slipctl.core.kinematics.general import ChainKinematics
 from slipctl.core.kinematics.rotations import KinematicsError
 from slipctl.core.terramechanics.slip import STANDSTILL_SPEED, slip_ratio_scalar
-from slipctl.core.validation import bounded, check_bounds, check_range
+from slipctl.core.validation import all_finite, bounded, check_bounds, check_range
 
 FloatArray = NDArray[np.float64]
 
@@ -163,7 +163,7 @@ class ChainSlipEstimator(_SlipFilter):
             om = np.asarray(omega_wheels, dtype=float).reshape(w)
         except (TypeError, ValueError):
             return self._stale()
-        if not np.isfinite(om).all():
+        if not all_finite(om):
             return self._stale()
         if self._x is not None and not (math.isfinite(dt) and dt > 0.0):
             return self._stale()

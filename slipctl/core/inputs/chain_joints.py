@@ -32,6 +32,7 @@ import math
 from collections import deque
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property, lru_cache
 from typing import Protocol
 
 import numpy as np
@@ -121,7 +122,7 @@ class ChainJointReader:
         if not (math.isfinite(self.tolerance) and self.tolerance >= 0.0):
             raise DomainError(f"sync tolerance {self.tolerance!r} s must be finite and >= 0")
 
-    @property
+    @cached_property
     def required(self) -> tuple[str, ...]:
         """Every joint the driver must send: the wheels and the chain joints."""
         return self.wheel_joints + tuple(j for j in self.chain_joints
@@ -130,7 +131,7 @@ class ChainJointReader:
     def mismatch(self, joints: JointHistory) -> str:
         """What is wrong with the joint names received for this rover, or ``""``
         (:func:`slipctl.core.inputs.joints.joint_mismatch`)."""
-        return joint_mismatch(self.required, joints.names, self.other_joints)
+        return _mismatch(tuple(self.required), joints.names, tuple(self.other_joints))
 
     def _unavailable(self, what: str, pick: JointPick, names: Sequence[str], at: float
                      ) -> Problem:
@@ -145,14 +146,14 @@ class ChainJointReader:
             return Problem("mismatch", f"joint states do not fit rover {self.rover}: "
                            f"{mismatch}", "error")
         names, tol = self.chain_joints, self.tolerance
-        pos = joints.pick(names, "position", at=at, tolerance=tol)
+        pos, vel = joints.picks(names, ("position", "velocity"), at=at, tolerance=tol)
         if not pos.complete:
             return self._unavailable("joint angles", pos, names, at)
         try:
             check_components("joint angles", pos.values, self.limits.max_joint_angle, "rad")
         except DomainError as exc:
             return Problem("implausible-joints", f"implausible joint state: {exc}")
-        rates = joints.pick(names, "velocity", at=at, tolerance=tol).values
+        rates = vel.values
         q, q_dot = np.zeros(self.n_joints), np.zeros(self.n_joints)
         idx = list(self.chain_index)
         q[idx] = pos.values
@@ -180,6 +181,13 @@ class ChainJointReader:
         except DomainError as exc:
             return Problem("implausible-joints", f"implausible joint state: {exc}")
         return speeds
+
+
+@lru_cache(maxsize=32)
+def _mismatch(required: tuple[str, ...], received: frozenset[str],
+              known: tuple[str, ...]) -> str:
+    """:func:`joint_mismatch`, remembered: a driver keeps sending the same names."""
+    return joint_mismatch(required, received, known)
 
 
 class OdometryWait:

@@ -46,7 +46,7 @@ class JointPick:
     @property
     def complete(self) -> bool:
         """Every joint has a finite value."""
-        return not self.missing and all(math.isfinite(v) for v in self.values)
+        return not self.missing and all(map(math.isfinite, self.values))
 
     def unavailable(self, names: Sequence[str]) -> tuple[str, ...]:
         """Names (of ``names``, the asked order) whose value is missing or not finite."""
@@ -72,11 +72,13 @@ class JointHistory:
         self._h: dict[str, deque[tuple[float, float, float, float]]] = {}
         self._key: tuple[str, ...] | None = None
         self._slots: list[deque[tuple[float, float, float, float]]] | None = None
+        self._names: frozenset[str] | None = None      # frozenset(self._h), kept
 
     def clear(self) -> None:
         """Forget every sample."""
         self._h.clear()
         self._slots = None
+        self._names = None
 
     @staticmethod
     def _check_names(names: Sequence[str]) -> tuple[str, ...]:
@@ -111,6 +113,7 @@ class JointHistory:
         if slots is None:               # the histories of these names, in their order
             slots = self._slots = [self._h.setdefault(name, deque(maxlen=self.max_samples))
                                    for name in key]
+            self._names = None
         cut = stamp - self.horizon
         for h, p, v, e in zip(slots, *arrays, strict=False):
             if h:
@@ -126,7 +129,9 @@ class JointHistory:
     @property
     def names(self) -> frozenset[str]:
         """Every joint name a sample was received for."""
-        return frozenset(self._h)
+        if self._names is None:
+            self._names = frozenset(self._h)
+        return self._names
 
     def newest(self, names: Sequence[str]) -> float | None:
         """The oldest of the newest stamps [s] of ``names`` (None if one has no sample)."""
@@ -142,8 +147,14 @@ class JointHistory:
              tolerance: float = math.inf) -> JointPick:
         """``field`` of ``names`` from the latest samples (``at`` None) or from the sample
         nearest ``at`` [s] within ``tolerance`` [s]."""
-        k = FIELDS.index(field) + 1
-        values: list[float] = []
+        return self.picks(names, (field,), at, tolerance)[0]
+
+    def picks(self, names: Sequence[str], fields: Sequence[str], at: float | None = None,
+              tolerance: float = math.inf) -> tuple[JointPick, ...]:
+        """:meth:`pick` of each of ``fields``, from the same samples (each looked up
+        once)."""
+        ks = [FIELDS.index(f) + 1 for f in fields]
+        samples = []
         stamps: list[float] = []
         missing: list[str] = []
         for n in names:
@@ -153,12 +164,13 @@ class JointHistory:
                 s = h[-1] if at is None else _nearest(h, at, tolerance)
             if s is None:
                 missing.append(n)
-                values.append(_NAN)
                 stamps.append(_NAN)
             else:
-                values.append(s[k])
                 stamps.append(s[0])
-        return JointPick(tuple(values), tuple(stamps), tuple(missing))
+            samples.append(s)
+        got_stamps, got_missing = tuple(stamps), tuple(missing)
+        return tuple(JointPick(tuple(_NAN if s is None else s[k] for s in samples),
+                               got_stamps, got_missing) for k in ks)
 
 
     def slope(self, names: Sequence[str], at: float, half_window: float) -> JointPick:

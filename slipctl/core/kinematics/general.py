@@ -51,6 +51,7 @@ joints ignored).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,6 +61,7 @@ from slipctl.core.kinematics import _chain_kernels as kernels
 from slipctl.core.kinematics.chain import FIXED, JointTable
 from slipctl.core.kinematics.normals import mates_from_table, plane_normals
 from slipctl.core.kinematics.rotations import KinematicsError
+from slipctl.core.validation import all_finite
 
 FloatArray = NDArray[np.float64]
 NORMAL_METHODS = ("triangle", "body", "plane")
@@ -240,7 +242,7 @@ class ChainKinematics:
             out[idx] = a
         else:
             raise KinematicsError(f"{what}: {a.size} values, expected {idx.size}")
-        if not np.isfinite(out).all():
+        if not all_finite(out):
             raise KinematicsError(f"{what}: non-finite value in {a.tolist()}")
         return out
 
@@ -369,30 +371,48 @@ class ChainKinematics:
         steering_limit : array_like (s,) or scalar, optional
             Clip each steered wheel's ``|delta|`` to this [rad].
         """
+        return self.commands(R, q, ((v, yaw_rate),), w_body=w_body, q_dot=q_dot,
+                             normals=normals, beta=beta, delta_fallback=delta_fallback,
+                             steering_limit=steering_limit)[0]
+
+    def commands(self, R: ArrayLike, q: ArrayLike, body: Sequence[tuple[float, float]], *,
+                 w_body: ArrayLike | None = None, q_dot: ArrayLike | None = None,
+                 normals: ArrayLike | str = "triangle", beta: ArrayLike | None = None,
+                 delta_fallback: ArrayLike | None = None,
+                 steering_limit: ArrayLike | None = None) -> tuple[ChainTargets, ...]:
+        """:meth:`command` for each body command ``(v [m/s], yaw_rate [rad/s])`` of
+        ``body`` at the same measured state and options, in order: the inputs are
+        checked and prepared once (the inverse kinematics' v_d and v_c of a period).
+        Equal to one :meth:`command` call per command; the first one that fails raises.
+        """
         self._load(R, q, q_dot, fk=False)
         try:
             self._w3[...] = 0.0 if w_body is None else w_body
-            vc, yr = float(v), float(yaw_rate)
+            wanted = [(float(v), float(yaw_rate)) for v, yaw_rate in body]
         except (TypeError, ValueError) as exc:
             raise KinematicsError(f"body command: numbers and a (3,) rate expected: {exc}"
                                   ) from None
         w = self.table.n_wheels
-        nrm, own = self._normals(normals)
+        first = self._normals(normals)          # checked before the per-wheel options
         b = self._zero_w if beta is None else self._per_wheel(beta, 0.0, "beta", False)
         fb = self._zero_w if delta_fallback is None else self._per_wheel(
             delta_fallback, 0.0, "delta_fallback", True)
         lim = self._no_limit if steering_limit is None else self._per_wheel(
             steering_limit, -1.0, "steering_limit", True)
-        vo, do, dp = np.empty(w), np.empty(w), np.empty(w)
-        vt, mv = np.empty((w, 3)), np.empty(w, dtype=np.bool_)
-        status = kernels.command(self._parent, self._origin, self._axis, self._kind, self._wheels,
-                            self._steering, self._fwd, self._mates, self._R, self._q,
-                            self._qd, vc, yr, self._w3, nrm, own, b, fb,
-                            lim, self.standstill_speed, vo, do, dp, vt, mv)
-        if status & 4:
-            raise KinematicsError(f"non-finite body command v = {v}, yaw_rate = {yaw_rate}, "
-                                  f"or {self._nonfinite()}")
-        if status & 1:
-            raise KinematicsError(f"degenerate contact normals {nrm.tolist()}")
-        return ChainTargets(v=vo, delta=do[self.steered], delta_plane=dp, v_contact=vt,
-                            normals=nrm, moving=mv)
+        out: list[ChainTargets] = []
+        for (v, yaw_rate), (vc, yr) in zip(body, wanted, strict=True):
+            nrm, own = first if not out else self._normals(normals)   # one array each
+            vo, do, dp = np.empty(w), np.empty(w), np.empty(w)
+            vt, mv = np.empty((w, 3)), np.empty(w, dtype=np.bool_)
+            status = kernels.command(self._parent, self._origin, self._axis, self._kind,
+                                     self._wheels, self._steering, self._fwd, self._mates,
+                                     self._R, self._q, self._qd, vc, yr, self._w3, nrm, own,
+                                     b, fb, lim, self.standstill_speed, vo, do, dp, vt, mv)
+            if status & 4:
+                raise KinematicsError(f"non-finite body command v = {v}, yaw_rate = "
+                                      f"{yaw_rate}, or {self._nonfinite()}")
+            if status & 1:
+                raise KinematicsError(f"degenerate contact normals {nrm.tolist()}")
+            out.append(ChainTargets(v=vo, delta=do[self.steered], delta_plane=dp,
+                                    v_contact=vt, normals=nrm, moving=mv))
+        return tuple(out)
