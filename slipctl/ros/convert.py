@@ -83,11 +83,14 @@ def odometry(msg: Odometry | bytes) -> OdomSample:
     quaternion, a truncated message.
     """
     if isinstance(msg, bytes):
-        ns, vals, unit, R = _odometry_checked(msg)      # one decode for all the nodes
-    else:
-        if isinstance(msg, memoryview):
-            msg = bytes(msg)
-        ns, vals, unit, R = _odometry_unpacked(msg)
+        return _odometry_sample(msg)                    # one decode for all the nodes
+    if isinstance(msg, memoryview):
+        msg = bytes(msg)
+    return _sample(*_odometry_unpacked(msg))
+
+
+def _sample(ns: int, vals: tuple[float, ...], unit: tuple[float, float, float, float],
+            R: FloatArray) -> OdomSample:
     return OdomSample(position=vals[0:3], quaternion=unit, R=R,  # type: ignore[arg-type]
                       v_body=vals[7:10], w_body=vals[10:13],  # type: ignore[arg-type]
                       stamp=ns * 1e-9, stamp_ns=ns)
@@ -110,11 +113,11 @@ _Unpacked = tuple[int, tuple[float, ...], tuple[float, float, float, float], Flo
 
 
 @lru_cache(maxsize=8)
-def _odometry_checked(data: bytes) -> _Unpacked:
-    """:func:`_odometry_unpacked` of serialized bytes, remembered: every node of a
-    process gets its own copy of each /odom message, equal bytes decode once.  The
-    rotation matrix is shared, so it is read-only."""
-    return _odometry_unpacked(data)
+def _odometry_sample(data: bytes) -> OdomSample:
+    """The :class:`OdomSample` of serialized bytes, remembered: every node of a process
+    gets its own copy of each /odom message, equal bytes decode once and share one
+    sample (frozen; its rotation matrix is read-only)."""
+    return _sample(*_odometry_unpacked(data))
 
 
 def _odometry_unpacked(msg: Odometry | bytes) -> _Unpacked:

@@ -29,6 +29,7 @@ from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from slipctl.core.validation import ParameterError
 from slipctl.ros.paramspec import NodeParameterError
@@ -93,15 +94,23 @@ def local_graph(domain_id: int | None = None) -> Iterator[tuple[Context, Executo
 
 
 def spin_until_shutdown(executor: Executor, context: Any = None, period: float = 0.1,
-                        stop: Callable[[], bool] | None = None) -> None:
+                        stop: Callable[[], bool] | None = None,
+                        each_callback: bool = True) -> None:
     """Spin until the context shuts down or ``stop()`` is true.
 
     ``EventsExecutor.spin()`` in these wheels never returns to Python, so a signal
-    would go unnoticed; bounded ``spin_once`` calls end the loop within ``period``
-    [s] of a stop request, always between two callbacks.
+    would go unnoticed; bounded spins end the loop within ``period`` [s] of a stop
+    request, always between two callbacks.  ``each_callback``: ``stop()`` is asked
+    after every callback (``spin_once``); else after ``period`` [s] of callbacks run
+    without a return to this loop (``spin_until_future_complete`` on a future that
+    never completes), which saves the loop's ~10 us per callback: for a ``stop`` that
+    only a signal sets.
     """
     while rclpy.ok(context=context) and not (stop is not None and stop()):
-        executor.spin_once(timeout_sec=period)
+        if each_callback:
+            executor.spin_once(timeout_sec=period)
+        else:
+            executor.spin_until_future_complete(Future(), timeout_sec=period)
 
 
 class StopRequest:
@@ -226,7 +235,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         with settled_heap():
             if spin is None:
                 spin_until_shutdown(executor, stop=lambda: stop.requested.is_set()
-                                    or (until is not None and until(nodes)))
+                                    or (until is not None and until(nodes)),
+                                    each_callback=until is not None)
             elif not stop.requested.is_set():
                 if nodes:
                     stop.attach(nodes[0])
