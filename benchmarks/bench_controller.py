@@ -77,22 +77,24 @@ def probe_node(out: Path) -> None:
     """The controller process with every subscription and timer callback timed: runs
     :func:`slipctl.nodes.controller.main` with ``Node.create_subscription`` and
     ``Node.create_timer`` wrapped (about 1 us a callback), and writes the callbacks as
-    ``[label, start_ns, end_ns]`` rows (``time.perf_counter_ns``: CLOCK_MONOTONIC, the
-    clock of the driver's stamps too) to the JSON file ``out`` when it stops."""
+    ``[label, start_ns, end_ns, cpu_ns]`` rows (``time.perf_counter_ns``: CLOCK_MONOTONIC,
+    the clock of the driver's stamps too; ``cpu_ns`` the thread's CPU time in the
+    callback: a callback whose wall time is far above it waited for the core) to the
+    JSON file ``out`` when it stops."""
     from rclpy.node import Node as RosNode
 
     from slipctl.nodes.controller import main as controller_main
 
-    events: list[tuple[str, int, int]] = []
-    clock = time.perf_counter_ns
+    events: list[tuple[str, int, int, int]] = []
+    clock, cpu = time.perf_counter_ns, time.thread_time_ns
 
     def timed(label: str, callback: Callable[..., Any]) -> Callable[..., Any]:
         def run(*args: Any) -> Any:
-            start = clock()
+            start, cpu_start = clock(), cpu()
             try:
                 return callback(*args)
             finally:
-                events.append((label, start, clock()))
+                events.append((label, start, clock(), cpu() - cpu_start))
         return run
 
     create_subscription, create_timer = RosNode.create_subscription, RosNode.create_timer
@@ -125,28 +127,32 @@ def probe_node(out: Path) -> None:
         out.write_text(json.dumps(events))
 
 
-def period_breakdown(events: list[tuple[str, int, int]], sent: dict[int, float],
+def period_breakdown(events: list[tuple[str, int, int, int]], sent: dict[int, float],
                      answered: dict[int, float]) -> dict[str, np.ndarray]:
     """Per period, what the controller did between the driver's /odom publication
     (``sent``: odometry stamp -> perf_counter [s]) and the wheel command's arrival
     (``answered``): the time [s] inside each callback label (0 in a period it did not
     run), ``busy`` (every callback of the window), ``waiting`` (the rest: deliveries,
     the executor's wake-ups, another process on the core) and ``callbacks`` (how many
-    ran).  A callback is counted for the part of it inside the window."""
+    ran), ``cpu`` (the controller's CPU time in those callbacks: ``busy`` far above it
+    means the callbacks waited for the core, another process had it).  A callback is
+    counted for the part of it inside the window (its CPU time in proportion)."""
     rows = sorted(events, key=lambda e: e[1])
     starts = np.array([e[1] for e in rows], dtype=np.int64)
     labels = sorted({e[0] for e in rows})
-    out: dict[str, list[float]] = {k: [] for k in (*labels, "busy", "waiting", "callbacks")}
+    out: dict[str, list[float]] = {k: [] for k in (*labels, "busy", "waiting", "callbacks",
+                                                   "cpu")}
     for stamp in sorted(set(sent) & set(answered)):
         t0, t1 = int(sent[stamp] * 1e9), int(answered[stamp] * 1e9)
         first = max(int(np.searchsorted(starts, t0)) - 1, 0)
         last = int(np.searchsorted(starts, t1))
         inside = dict.fromkeys(labels, 0.0)
-        count = 0
-        for label, start, end in rows[first:last]:
+        count, used = 0, 0.0
+        for label, start, end, cpu_ns in rows[first:last]:
             part = min(end, t1) - max(start, t0)
             if part > 0:
                 inside[label] += part * 1e-9
+                used += cpu_ns * 1e-9 * part / max(end - start, 1)
                 count += 1
         busy = sum(inside.values())
         for label in labels:
@@ -154,6 +160,7 @@ def period_breakdown(events: list[tuple[str, int, int]], sent: dict[int, float],
         out["busy"].append(busy)
         out["waiting"].append((t1 - t0) * 1e-9 - busy)
         out["callbacks"].append(float(count))
+        out["cpu"].append(used)
     return {k: np.array(v) for k, v in out.items()}
 
 
@@ -280,16 +287,21 @@ def measure(executor_kind: str, seconds: float, domain: int,  # noqa: PLR0915 (o
     return out
 
 
+#: The rows of :func:`period_breakdown` that are sums, not callbacks.
+_SUMS = ("probe busy", "probe waiting", "probe callbacks", "probe cpu")
+
+
 def _outlier(rows: dict[str, np.ndarray], i: int) -> str:
     """Period ``i`` of a probe pass in a few words: its total, the waiting and the
     largest callbacks [ms]."""
     parts = sorted(((float(v[i]), k.removeprefix("probe ")) for k, v in rows.items()
-                    if k.startswith("probe ") and k not in ("probe busy", "probe waiting",
-                                                            "probe callbacks")),
+                    if k.startswith("probe ") and k not in _SUMS),
                    reverse=True)
     inside = ", ".join(f"{label} {v * 1e3:.2f}" for v, label in parts[:3] if v > 0)
     return (f"{rows['total'][i] * 1e3:.2f} ms: waiting {rows['probe waiting'][i] * 1e3:.2f}, "
-            f"{int(rows['probe callbacks'][i])} callbacks ({inside})")
+            f"{int(rows['probe callbacks'][i])} callbacks taking "
+            f"{rows['probe busy'][i] * 1e3:.2f} of which CPU {rows['probe cpu'][i] * 1e3:.2f}"
+            f" ({inside})")
 
 
 def compare(trees: dict[str, Path], rounds: int, seconds: float) -> str:
@@ -322,28 +334,40 @@ def compare(trees: dict[str, Path], rounds: int, seconds: float) -> str:
         "| controller | samples (median) | p50 | p99 | max |",
         "|---|---|---|---|---|",
     ]
-    for name in got:
+    for name, passes in got.items():
         label = "none: the echo (the floor)" if name == "echo" else name
-        lines.append(f"| {label} | {statistics.median(g['total'].size for g in got[name]):.0f}"
+        lines.append(f"| {label} | {statistics.median(g['total'].size for g in passes):.0f}"
                      f" | {med(name, lambda v: float(np.percentile(v, 50)))} | "
                      f"{med(name, lambda v: float(np.percentile(v, 99)))} | "
                      f"{med(name, lambda v: float(v.max()))} |")
     labels = sorted({k for name in trees for g in got[name] for k in g
-                     if k.startswith("probe ") and k != "probe callbacks"},
-                    key=lambda k: (k in ("probe busy", "probe waiting"), k))
+                     if k.startswith("probe ") and k not in _SUMS})
     lines += ["", "Where a period's time goes, from /odom sent to the wheel command received: "
-              "the mean time per period inside each callback of the controller (its node and "
-              "topic), `busy` their sum, `waiting` the rest (deliveries, executor wake-ups, "
-              "other processes on the core); median over the rounds [us].", "",
+              "per callback of the controller (its node and topic) the median over the "
+              "periods of its time inside the window, then the window's `busy` (every "
+              "callback), the controller's `CPU` in them (busy far above it: the callbacks "
+              "waited for a core another process had) and `waiting` (the rest: the "
+              "deliveries between the nodes and the processes, the executor's "
+              "wake-ups); median over the rounds [us].", "",
               "| callback | " + " | ".join(trees) + " |",
               "|---|" + "---|" * len(trees)]
+
+    def cell(k: str, fn: Callable[[np.ndarray], float], n: str, scale: float = 1e6,
+             fmt: str = ".0f") -> str:
+        return format(statistics.median(fn(g[k]) * scale if k in g else 0.0
+                                        for g in got[n]), fmt)
+
+    def p50(v: np.ndarray) -> float:
+        return float(np.median(v))
+
     for k in labels:
-        cells = [f"{statistics.median(float(g[k].mean()) * 1e6 if k in g else 0.0 for g in got[n]):.0f}"
-                 for n in trees]
-        lines.append(f"| {k.removeprefix('probe ')} | " + " | ".join(cells) + " |")
-    lines.append("| callbacks per period (mean) | " + " | ".join(
-        f"{statistics.median(float(g['probe callbacks'].mean()) for g in got[n]):.1f}"
-        for n in trees) + " |")
+        lines.append(f"| {k.removeprefix('probe ')} | "
+                     + " | ".join(cell(k, p50, n) for n in trees) + " |")
+    for k, title in (("probe busy", "busy"), ("probe cpu", "CPU in the callbacks"),
+                     ("probe waiting", "waiting")):
+        lines.append(f"| **{title}** | " + " | ".join(cell(k, p50, n) for n in trees) + " |")
+    lines.append("| callbacks per period | " + " | ".join(
+        cell("probe callbacks", p50, n, 1.0, ".0f") for n in trees) + " |")
     lines += ["", "The slowest periods of each tree (all rounds):", ""]
     for name in trees:
         worst = sorted(((float(g["total"][i]), r, i) for r, g in enumerate(got[name])
