@@ -27,7 +27,10 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
+from rclpy.callback_groups import CallbackGroup
+from rclpy.clock import Clock
 from rclpy.node import Node
+from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -105,13 +108,15 @@ def probe_node(out: Path) -> None:
                                    timed(f"{self.get_name()} {topic}", callback),
                                    *args, **kwargs)
 
-    def timer(self: RosNode, period: float, callback: Any, *args: Any, **kwargs: Any) -> Any:
-        return create_timer(self, period, timed(f"{self.get_name()} timer", callback),
-                            *args, **kwargs)
+    def timer(self: RosNode, timer_period_sec: float, callback: Callable[..., Any],
+              callback_group: CallbackGroup | None = None, clock: Clock | None = None,
+              autostart: bool = True) -> Timer:
+        return create_timer(self, timer_period_sec, timed(f"{self.get_name()} timer", callback),
+                            callback_group, clock, autostart)
 
     RosNode.create_subscription = subscription              # type: ignore[method-assign]
     RosNode.create_timer = timer                            # type: ignore[method-assign]
-    profile_to = os.environ.get("BENCH_CONTROLLER_CPROFILE")     # a pstats file
+    profile_to = os.environ.get("BENCH_CONTROLLER_CPROFILE", "")     # a pstats file
     profiler = None
     if profile_to:
         import cProfile
