@@ -121,7 +121,7 @@ def probe_node(out: Path) -> None:
     if profile_to:
         import cProfile
 
-        profiler = cProfile.Profile()
+        profiler = cProfile.Profile(time.thread_time)    # CPU time: a loaded machine
         profiler.enable()
     try:
         controller_main([])
@@ -132,6 +132,10 @@ def probe_node(out: Path) -> None:
         out.write_text(json.dumps(events))
 
 
+#: The key prefix of a callback's CPU time in :func:`period_breakdown`'s rows.
+CPU_OF = "cpu of "
+
+
 def period_breakdown(events: list[tuple[str, int, int, int]], sent: dict[int, float],
                      answered: dict[int, float]) -> dict[str, np.ndarray]:
     """Per period, what the controller did between the driver's /odom publication
@@ -140,28 +144,31 @@ def period_breakdown(events: list[tuple[str, int, int, int]], sent: dict[int, fl
     run), ``busy`` (every callback of the window), ``waiting`` (the rest: deliveries,
     the executor's wake-ups, another process on the core) and ``callbacks`` (how many
     ran), ``cpu`` (the controller's CPU time in those callbacks: ``busy`` far above it
-    means the callbacks waited for the core, another process had it).  A callback is
+    means the callbacks waited for the core, another process had it), and per label
+    its CPU time (key ``CPU_OF + label``).  A callback is
     counted for the part of it inside the window (its CPU time in proportion)."""
     rows = sorted(events, key=lambda e: e[1])
     starts = np.array([e[1] for e in rows], dtype=np.int64)
     labels = sorted({e[0] for e in rows})
-    out: dict[str, list[float]] = {k: [] for k in (*labels, "busy", "waiting", "callbacks",
-                                                   "cpu")}
+    out: dict[str, list[float]] = {k: [] for k in (*labels, *(CPU_OF + k for k in labels),
+                                                   "busy", "waiting", "callbacks", "cpu")}
     for stamp in sorted(set(sent) & set(answered)):
         t0, t1 = int(sent[stamp] * 1e9), int(answered[stamp] * 1e9)
         first = max(int(np.searchsorted(starts, t0)) - 1, 0)
         last = int(np.searchsorted(starts, t1))
         inside = dict.fromkeys(labels, 0.0)
-        count, used = 0, 0.0
+        inside_cpu = dict.fromkeys(labels, 0.0)
+        count = 0
         for label, start, end, cpu_ns in rows[first:last]:
             part = min(end, t1) - max(start, t0)
             if part > 0:
                 inside[label] += part * 1e-9
-                used += cpu_ns * 1e-9 * part / max(end - start, 1)
+                inside_cpu[label] += cpu_ns * 1e-9 * part / max(end - start, 1)
                 count += 1
-        busy = sum(inside.values())
+        busy, used = sum(inside.values()), sum(inside_cpu.values())
         for label in labels:
             out[label].append(inside[label])
+            out[CPU_OF + label].append(inside_cpu[label])
         out["busy"].append(busy)
         out["waiting"].append((t1 - t0) * 1e-9 - busy)
         out["callbacks"].append(float(count))
@@ -275,7 +282,9 @@ def measure(executor_kind: str, seconds: float, domain: int,  # noqa: PLR0915 (o
         node.destroy_node()
         rclpy.shutdown(context=ctx)
         proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=20)
+        _, log = proc.communicate(timeout=20)       # read: a full pipe would block it
+        if log.strip():
+            print(f"the controller's log ({tree.name}):\n{log.rstrip()}", file=sys.stderr)
     kinds = list(seen) if stages else ["odom", "command"]
     stamps = [s for s in seen["odom"] if all(s in seen[k] for k in kinds)]
     out = {"total": np.array([seen["command"][s] - seen["odom"][s] for s in stamps])}
@@ -300,8 +309,8 @@ def _outlier(rows: dict[str, np.ndarray], i: int) -> str:
     """Period ``i`` of a probe pass in a few words: its total, the waiting and the
     largest callbacks [ms]."""
     parts = sorted(((float(v[i]), k.removeprefix("probe ")) for k, v in rows.items()
-                    if k.startswith("probe ") and k not in _SUMS),
-                   reverse=True)
+                    if k.startswith("probe ") and k not in _SUMS
+                    and not k.startswith("probe " + CPU_OF)), reverse=True)
     inside = ", ".join(f"{label} {v * 1e3:.2f}" for v, label in parts[:3] if v > 0)
     return (f"{rows['total'][i] * 1e3:.2f} ms: waiting {rows['probe waiting'][i] * 1e3:.2f}, "
             f"{int(rows['probe callbacks'][i])} callbacks taking "
@@ -346,14 +355,15 @@ def compare(trees: dict[str, Path], rounds: int, seconds: float) -> str:
                      f"{med(name, lambda v: float(np.percentile(v, 99)))} | "
                      f"{med(name, lambda v: float(v.max()))} |")
     labels = sorted({k for name in trees for g in got[name] for k in g
-                     if k.startswith("probe ") and k not in _SUMS})
+                     if k.startswith("probe ") and k not in _SUMS
+                     and not k.startswith("probe " + CPU_OF)})
     lines += ["", "Where a period's time goes, from /odom sent to the wheel command received: "
               "per callback of the controller (its node and topic) the median over the "
-              "periods of its time inside the window, then the window's `busy` (every "
-              "callback), the controller's `CPU` in them (busy far above it: the callbacks "
-              "waited for a core another process had) and `waiting` (the rest: the "
-              "deliveries between the nodes and the processes, the executor's "
-              "wake-ups); median over the rounds [us].", "",
+              "periods of its time inside the window / of its CPU time there, then the "
+              "window's `busy` (every callback), the controller's `CPU` in them (busy far "
+              "above it: the callbacks waited for a core another process had) and "
+              "`waiting` (the rest: the deliveries between the nodes and the processes, "
+              "the executor's wake-ups); median over the rounds [us].", "",
               "| callback | " + " | ".join(trees) + " |",
               "|---|" + "---|" * len(trees)]
 
@@ -366,8 +376,10 @@ def compare(trees: dict[str, Path], rounds: int, seconds: float) -> str:
         return float(np.median(v))
 
     for k in labels:
-        lines.append(f"| {k.removeprefix('probe ')} | "
-                     + " | ".join(cell(k, p50, n) for n in trees) + " |")
+        label = k.removeprefix("probe ")
+        lines.append(f"| {label} | " + " | ".join(
+            f"{cell(k, p50, n)} / {cell('probe ' + CPU_OF + label, p50, n)}"
+            for n in trees) + " |")
     for k, title in (("probe busy", "busy"), ("probe cpu", "CPU in the callbacks"),
                      ("probe waiting", "waiting")):
         lines.append(f"| **{title}** | " + " | ".join(cell(k, p50, n) for n in trees) + " |")
