@@ -5,7 +5,7 @@ ROS in it: the command is stamped with the odometry sample the compensator stepp
 at that sample (not older than ``max_odom_lag`` [s] behind the command's stamp) and the
 chain joints' angles and rates of its stamp
 (:class:`slipctl.core.inputs.chain_joints.ChainJointReader`), Eq. 14-18
-(:meth:`slipctl.core.kinematics.general.ChainKinematics.command`) for the nominal
+(:meth:`slipctl.core.kinematics.general.ChainKinematics.commands`) for the nominal
 command v_d and for the compensated one v_c give each wheel's speed [m/s] and each
 steered wheel's angle [rad], within the one steering rule
 (:func:`slipctl.core.control.command_path.steering_limits`).  A skid-steer's yaw rate is
@@ -112,10 +112,10 @@ class WheelTargetSolver:
         gain = rover.yaw_gain_at(*nominal)
         beta = self.slip_angles if self.rules.compensate_slip_angle else None
         try:
-            rows = [rover.kinematics.command(
-                odom.R, state.q, v, gain * yaw, w_body=odom.w_body, q_dot=state.q_dot,
-                beta=beta, delta_fallback=self._last_delta, steering_limit=limit)
-                for v, yaw in (nominal, compensated)]
+            rows = rover.kinematics.commands(          # one input check for both
+                odom.R, state.q, [(v, gain * yaw) for v, yaw in (nominal, compensated)],
+                w_body=odom.w_body, q_dot=state.q_dot, beta=beta,
+                delta_fallback=self._last_delta, steering_limit=limit)
         except DomainError as exc:            # KinematicsError: e.g. the rover on its side
             return f"kinematics: {exc}"
         self._last_delta = rows[1].delta
