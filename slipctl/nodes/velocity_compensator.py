@@ -21,7 +21,6 @@ from typing import Any
 
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 
 from slipctl.core.control.pid import PidParams, VelocityCompensator, curvature_yaw_rate
 from slipctl.core.errors import DomainError
@@ -32,6 +31,7 @@ from slipctl.ros.convert import odometry, twist_stamped_bytes, twist_values
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import Freshness
 from slipctl.ros.logs import ProblemLog, ros_seconds
+from slipctl.ros.managed import ManagedNode
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from
 from slipctl.ros.timeouts import input_timeout_spec, restart_gap_spec
@@ -39,7 +39,8 @@ from slipctl.ros.timeouts import input_timeout_spec, restart_gap_spec
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_stamp_lead")
 #: ROS parameter -> PidParams field.
 PID_FIELDS = {"kp": "kp", "ki": "ki", "kd": "kd", "derivative_filter": "tau_d",
-              "measurement_filter": "tau_m", "v_min": "v_min", "v_max": "v_max"}
+              "measurement_filter": "tau_m", "v_min": "v_min", "v_max": "v_max",
+              "ramp_rate": "ramp_rate"}
 
 
 def param_specs() -> list[ParamSpec]:
@@ -47,6 +48,9 @@ def param_specs() -> list[ParamSpec]:
     return [
         ParamSpec("enabled", True, "false: passthrough v_c = v_d (method M2)"),
         *(ParamSpec.from_field(PidParams, f, name) for name, f in PID_FIELDS.items()),
+        ParamSpec("filter_reference", True, "true: the P and I terms compare v_d through "
+                  "the measurement filter with the filtered speed (a start without a "
+                  "lurch); false: the raw v_d, the law before issue 28"),
         ParamSpec("keep_curvature", False, "scale the yaw rate by v_c / v_d, so a turn "
                   "keeps its commanded radius under slip (false: the yaw rate passes "
                   "through, as in the paper's straight runs)"),
@@ -57,11 +61,13 @@ def param_specs() -> list[ParamSpec]:
     ]
 
 
-class VelocityCompensatorNode(Node):
-    """Thin shell over :class:`VelocityCompensator`."""
+class VelocityCompensatorNode(ManagedNode):
+    """Thin shell over :class:`VelocityCompensator` (managed: :mod:`slipctl.ros.managed`)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("velocity_compensator", **kwargs)
+
+    def configure(self) -> None:
         self._params = declare_parameters(self, param_specs(), on_change=self._on_change)
         self._pid = VelocityCompensator(self._pid_params())
         self._limits = limits_from(self._params)
@@ -76,12 +82,20 @@ class VelocityCompensatorNode(Node):
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd, 10, raw=True)
         self.create_subscription(Odometry, topics.ODOM, self._on_odom, 10, raw=True)
 
+    def activate(self) -> None:                  # from rest: no integral carried over
+        self._pid.reset()
+
+    def deactivate(self) -> None:                # v_c = 0 at the last odometry sample
+        if self._odom is not None:
+            self._pub.publish(twist_stamped_bytes(0.0, 0.0, self._odom.stamp_ns))
+
     def _pid_params(self, p: dict[str, Any] | None = None) -> PidParams:
         p = self._params if p is None else p
         return PidParams(kp=float(p["kp"]), ki=float(p["ki"]), kd=float(p["kd"]),
                          tau_d=float(p["derivative_filter"]),
                          tau_m=float(p["measurement_filter"]), v_min=float(p["v_min"]),
-                         v_max=float(p["v_max"]))
+                         v_max=float(p["v_max"]), ramp_rate=float(p["ramp_rate"]),
+                         filter_reference=bool(p["filter_reference"]))
 
     def _on_change(self, changed: dict[str, Any]) -> None:
         new = {**self._params, **changed}
@@ -126,7 +140,7 @@ class VelocityCompensatorNode(Node):
             v_c = self._pid.update(v_d, odom.v_body[0], step.dt,
                                    enabled=bool(self._params["enabled"])).v_c
         else:
-            v_c = self._pid.feedforward(v_d)
+            v_c = self._pid.feedforward(v_d, odom.v_body[0])
         if self._params["keep_curvature"]:
             yaw_rate = curvature_yaw_rate(yaw_rate, v_d, v_c)
         self._pub.publish(twist_stamped_bytes(v_c, yaw_rate, odom.stamp_ns))
