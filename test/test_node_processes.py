@@ -20,7 +20,7 @@ pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parent.parent
 #: The ROS nodes an executable starts.
 NODES = {"controller": ["slip_estimator", "inverse_kinematics", "velocity_compensator",
-                        "wheel_command_mux"]}
+                        "wheel_command_mux", "soil_estimator"]}
 
 
 @pytest.fixture(autouse=True)
@@ -41,7 +41,7 @@ def start(*args: str) -> subprocess.Popen[str]:
 
 @pytest.mark.parametrize("exe", ["controller", "slip_estimator", "inverse_kinematics",
                                  "velocity_compensator", "wheel_command_mux", "path_follower",
-                                 "sim_bridge"])
+                                 "sim_bridge", "soil_estimator"])
 def test_starts_with_params_file_and_stops_on_sigint(exe: str) -> None:
     proc = start(exe, "--ros-args", "--params-file", str(ROOT / "config" / "controller.yaml"))
     nodes = NODES.get(exe, [exe])
