@@ -118,3 +118,27 @@ def test_end_to_end_on_a_short_simulated_climb(tmp_path: Path,
     live = rows[-1]["phi"]
     assert live["identified"], rows[-1]["message"]
     assert abs(live["value"] - phi["value"]) < 2.0 * np.hypot(live["std"], phi["std"])
+
+
+def test_motor_currents_enter_through_the_torque_constant_and_gear_ratio(
+        steady_bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from slipctl.bag.analysis.signals import Run, Series
+    from slipctl.bag.analysis.soil_id import effort_factor, scaled_efforts
+
+    # wheel torque = current x K_t x gear ratio: 2 A at 0.05 N*m/A through 20:1 is 2 N*m
+    assert effort_factor("A", 0.05, 20.0) * 2.0 == pytest.approx(2.0)
+    assert effort_factor("N*m", None, 20.0) == 1.0
+    run = Run(path="x", time_source="header", wheel_joints=("a", "b", "c", "d"),
+              effort=Series(np.zeros(2), np.ones((2, 4))))
+    assert scaled_efforts(run, 3.0).effort.v.tolist() == [[3.0] * 4] * 2
+    # a current without its constant: one line, exit 2, no soil printed
+    assert main(["bag", "soil", str(steady_bag), "--effort-unit", "A"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.strip().splitlines()) == 1 and "--torque-constant" in err
+    # 1 N*m/A at 1:1: the same report as the torques themselves
+    assert main(["bag", "soil", str(steady_bag), "--json"]) == 0
+    as_torque = json.loads(capsys.readouterr().out)
+    assert main(["bag", "soil", str(steady_bag), "--json", "--effort-unit", "A",
+                 "--torque-constant", "1.0"]) == 0
+    as_current = json.loads(capsys.readouterr().out)
+    assert as_current["parameters"] == as_torque["parameters"]

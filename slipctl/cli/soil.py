@@ -37,6 +37,12 @@ def bag_soil_parser(bs: Any) -> argparse.ArgumentParser:
     so.add_argument("--write-soil", nargs=2, default=None, metavar=("FILE", "NAME"),
                     help="write the fitted soil as entry NAME of a soils.yaml-shaped FILE "
                          "(added to it if it exists; never the shipped config/soils.yaml)")
+    so.add_argument("--effort-unit", choices=("N*m", "A"), default="N*m",
+                    help="unit of the wheel joints' effort: the wheel torque (default) or "
+                         "the motor current [A], then times --torque-constant and "
+                         "--gear-ratio")
+    so.add_argument("--torque-constant", type=float, default=None, metavar="KT",
+                    help="the motor's torque constant [N*m/A] (with --effort-unit A)")
     input_arguments(so)
     slip_arguments(so)
     damage_argument(so)
@@ -94,9 +100,11 @@ def run_bag_soil(args: argparse.Namespace, inputs: Callable[..., Any],
     the bag command's helpers for the input options and the damage report)."""
     from slipctl.bag.analysis.signals import load_run
     from slipctl.bag.analysis.soil_id import (
+        effort_factor,
         fit_inputs,
         format_soil,
         motion_attitude,
+        scaled_efforts,
         soil_entry,
         soil_inputs,
         soil_report,
@@ -109,13 +117,14 @@ def run_bag_soil(args: argparse.Namespace, inputs: Callable[..., Any],
     if args.write_soil:
         _refuse_shipped(args.write_soil[0])
     rover = _rover(args.description)
+    factor = effort_factor(args.effort_unit, args.torque_constant, args.gear_ratio)
     settings = SlipSettings(window=args.window, v_min=args.v_min,
                             min_turn_radius=args.min_turn_radius, max_gap=args.max_gap,
                             max_offset=args.max_offset, clock_offset=args.clock_offset)
     with BagReader(args.bag) as r:
         try:
             progress("reading the bag")
-            run = load_run(r, inputs(args, r))
+            run = scaled_efforts(load_run(r, inputs(args, r)), factor)
             progress("slips and loads")
             data = soil_inputs(run, rover, settings, motion_attitude(r, run))
         except DomainError:

@@ -12,7 +12,7 @@ comes from the rover file's planar quasi-static model at the measured pitch and 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +50,35 @@ class SoilInputs:
     notes: tuple[str, ...]
     drive: DriveSamples
     loads: AxleLoads
+
+
+#: The units ``bag soil --effort-unit`` takes: the wheel torque, or the motor current.
+EFFORT_UNITS = ("N*m", "A")
+
+
+def effort_factor(unit: str, torque_constant: float | None, gear_ratio: float) -> float:
+    """Wheel torque [N*m] per unit of a recorded effort: 1 for ``N*m``; for a motor
+    current ``A``, the motor's torque constant [N*m/A] times the gear ratio (motor
+    revolutions per wheel revolution; the gearbox's losses are not modelled).
+    SignalError (one line) for a missing or non-positive constant or ratio."""
+    if unit not in EFFORT_UNITS:
+        raise SignalError(f"--effort-unit {unit!r}: one of {', '.join(EFFORT_UNITS)}")
+    if not (math.isfinite(gear_ratio) and gear_ratio > 0.0):
+        raise SignalError(f"--gear-ratio {gear_ratio}: must be a positive number")
+    if unit == "N*m":
+        return 1.0
+    if torque_constant is None or not (math.isfinite(torque_constant)
+                                       and torque_constant > 0.0):
+        raise SignalError(f"--effort-unit A needs --torque-constant [N*m/A] > 0, got "
+                          f"{torque_constant}")
+    return float(torque_constant) * float(gear_ratio)
+
+
+def scaled_efforts(run: Run, factor: float) -> Run:
+    """``run`` with its efforts times ``factor`` (:func:`effort_factor`)."""
+    if run.effort is None or factor == 1.0:
+        return run
+    return replace(run, effort=replace(run.effort, v=run.effort.v * factor))
 
 
 def has_efforts(run: Run) -> bool:
