@@ -67,6 +67,9 @@ from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limits_from
 from slipctl.ros.rover_source import load_rover_param, rover_spec
 
+#: The live estimate's parameters (:class:`LiveSettings`' bounded fields).
+LIVE_PARAMS = ("window", "window_distance", "min_instants", "warn_reserve", "change_distance",
+               "change_misfit")
 #: The slip estimator's parameters this node shares (its own slip estimate).
 SLIP_PARAMS = ("filter_time_constant", "min_speed", "sync_tolerance", "rate_window",
                "restart_gap", "joint_history", *slip_estimator.LIMITS)
@@ -78,10 +81,7 @@ def param_specs(enabled: bool = True) -> list[ParamSpec]:
         ParamSpec("soil_estimation", enabled, "estimate the soil (false: the node idles; "
                   "the controller's default)", read_only=True),
         rover_spec(),
-        ParamSpec.from_field(LiveSettings, "window", read_only=True),
-        ParamSpec.from_field(LiveSettings, "window_distance", read_only=True),
-        ParamSpec.from_field(LiveSettings, "min_instants", read_only=True),
-        ParamSpec.from_field(LiveSettings, "warn_reserve", read_only=True),
+        *(ParamSpec.from_field(LiveSettings, n, read_only=True) for n in LIVE_PARAMS),
         ParamSpec.from_field(TrackingSettings, "sample_period", read_only=True),
         *(s for s in slip_estimator.param_specs() if s.name in SLIP_PARAMS),
     ]
@@ -103,8 +103,7 @@ class SoilEstimatorNode(Node):
             tau=float(p["filter_time_constant"]), v_min=float(p["min_speed"]),
             sync_tolerance=float(p["sync_tolerance"]), rate_window=float(p["rate_window"]),
             restart_gap=float(p["restart_gap"])), limits, float(p["joint_history"]))
-        settings = LiveSettings(float(p["window"]), float(p["window_distance"]),
-                                int(p["min_instants"]), float(p["warn_reserve"]))
+        settings = LiveSettings(**{n: p[n] for n in LIVE_PARAMS})
         settings = replace(settings, fit=replace(
             settings.fit, saturation_torque=wheel_torque_limit(model)))
         loads = rover_loads(model, LIVE_SLIP_CELL)
