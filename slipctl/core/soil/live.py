@@ -1,0 +1,254 @@
+"""The live soil estimate and each wheel's traction reserve (issue 30 item 2's logic).
+
+:class:`LiveSoilEstimator` holds the instants of the last ``window`` seconds (one body
+slope, and per wheel a slip, a torque and whether the slip rules kept it) and, when
+asked, identifies the soil of the window by :func:`slipctl.core.soil.identify.identify`
+(the same fit as ``bag soil``): the estimate is "identified" with the fitted soil, or
+"not identifiable yet" with the prior's and the reason, never a value the data cannot
+fix.  :func:`traction_reserve` is each wheel's drawbar-pull margin at its slip and
+load on a soil: ``1 - F_DP(s, W) / max_s F_DP(s, W)`` [-] (0: the wheel pulls all the
+soil gives; slipping more gains nothing: how close it is to immobilisation), 0 past the
+peak and where the soil gives no positive pull.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from slipctl.core.quasistatic.from_rover import planar_from_rover
+from slipctl.core.quasistatic.model import QuasiStaticModel
+from slipctl.core.rover.params import SoilParams, WheelParams
+from slipctl.core.rover.rover_file import RoverModel
+from slipctl.core.soil.fit import FitSettings, SoilFit
+from slipctl.core.soil.identify import DriveSamples, identify
+from slipctl.core.soil.loads import AxleLoads
+from slipctl.core.terramechanics.wheel import WheelSoilModel
+from slipctl.core.validation import bounded, check_bounds
+
+FloatArray = NDArray[np.float64]
+
+#: The live estimate's load cell in axle slip [-] (:class:`AxleLoads`): a 0.002 slip
+#: moves a wheel's load by well under 0.1 %.
+LIVE_SLIP_CELL = 0.002
+
+#: The live fit's misfit gate [-]: twice the assumed 3 % effort noise (offline: 10 %).  A
+#: window across a soil change holds two soils; on El-Dorado II's slope -> slope_b drive
+#: one fit at 0.6 m after the change misfit by 7.4 % and put phi 34 % off.
+LIVE_MAX_TORQUE_RMS = 0.06
+
+#: Slips [-] at which the drawbar-pull peak is searched.
+SLIP_GRID = np.linspace(0.0, 0.95, 96)
+
+
+def rover_loads(rover: RoverModel, slip_cell: float = 0.0) -> AxleLoads:
+    """The planar load model of ``rover`` (its rover file's quasi-static model; axle
+    slips within ``slip_cell`` [-] sharing one equilibrium: :class:`AxleLoads`)."""
+    p = planar_from_rover(rover)
+    return AxleLoads(QuasiStaticModel(p.planar), p.axles, p.planar.wheels_per_axle,
+                     slip_cell)
+
+
+def wheel_torque_limit(rover: RoverModel) -> float | None:
+    """The smallest effort limit of the rover's wheel joints [N*m], or None."""
+    vals = [rover.limits.get(w.joint, {}).get("effort") for w in rover.roles.wheels]
+    got = [float(v) for v in vals if v is not None]
+    return min(got) if got else None
+
+
+@dataclass(frozen=True)
+class LiveSettings:
+    """Settings of the live estimate (each field's description: ``bounded``)."""
+
+    window: float = bounded(120.0, "seconds of samples the soil fit holds [s]",
+                            lo=0.0, hi=3600.0, lo_open=True)
+    window_distance: float = bounded(3.0, "metres driven of samples the soil fit holds [m] "
+                                     "(after a soil change the old soil is gone within "
+                                     "this)", lo=0.0, hi=1e4, lo_open=True)
+    min_instants: int = bounded(100, "instants held before a soil fit is tried [-]",
+                                lo=1, hi=10 ** 7)
+    warn_reserve: float = bounded(0.2, "a wheel's traction reserve under this warns on "
+                                  "/diagnostics [-]", lo=0.0, hi=1.0)
+    change_distance: float = bounded(0.3, "a soil change is judged on the last this many "
+                                     "metres driven [m]", lo=0.0, hi=100.0, lo_open=True)
+    change_misfit: float = bounded(0.15, "an identified soil misfitting the torques of the "
+                                   "last change_distance by more than this (relative RMS) "
+                                   "is a soil change: the older instants are forgotten [-]",
+                                   lo=0.0, hi=10.0, lo_open=True)
+    fit: FitSettings = field(
+        default_factory=lambda: FitSettings(max_torque_rms=LIVE_MAX_TORQUE_RMS))
+
+    def __post_init__(self) -> None:
+        check_bounds(self, "soil_estimator")
+
+
+@dataclass(frozen=True)
+class LiveEstimate:
+    """One live estimate.
+
+    Attributes
+    ----------
+    identified : whether any parameter is identified ("not identifiable yet" if not)
+    soil : the fitted soil, or the prior when nothing is identified
+    fit : the fit, or None when too few instants were held
+    message : one line on the outcome
+    instants : instants held [-]; ignored : instants refused (non-finite) since the start
+    """
+
+    identified: bool
+    soil: SoilParams
+    fit: SoilFit | None
+    message: str
+    instants: int
+    ignored: int
+
+    @property
+    def status(self) -> str:
+        """'identified' or 'not identifiable yet'."""
+        return "identified" if self.identified else "not identifiable yet"
+
+
+class LiveSoilEstimator:
+    """The soil of the last ``settings.window`` seconds (module docstring).
+
+    Parameters
+    ----------
+    wheel, prior : the rover's wheel and soil; loads : its planar load model;
+    joints : the wheel joints, in the order of every sample.
+    """
+
+    def __init__(self, wheel: WheelParams, prior: SoilParams, loads: AxleLoads,
+                 joints: tuple[str, ...], settings: LiveSettings | None = None) -> None:
+        self.wheel, self.prior, self.loads, self.joints = wheel, prior, loads, joints
+        self.settings = settings or LiveSettings()
+        self._held: deque[tuple[float, float, FloatArray, FloatArray, NDArray[np.bool_],
+                               float]] = deque()
+        self.ignored = 0
+
+    def add(self, t: float, slope: float, slip: ArrayLike, torque: ArrayLike,
+            kept: ArrayLike | None = None, distance: float | None = None) -> bool:
+        """Hold one instant: time [s], body slope [rad], per wheel slip [-] and torque
+        [N*m], the distance driven [m] (None: time only); False (counted) when it is not
+        usable (non-finite time or slope, wrong length).  Wheels with a non-finite slip
+        or torque are left out of the fit."""
+        s = np.asarray(slip, float).ravel()
+        tq = np.asarray(torque, float).ravel()
+        k = len(self.joints)
+        d = math.nan if distance is None else float(distance)
+        if not (math.isfinite(t) and math.isfinite(slope)) or s.size != k or tq.size != k:
+            self.ignored += 1
+            return False
+        ok = np.isfinite(s) & np.isfinite(tq)
+        if kept is not None:
+            ok &= np.asarray(kept, bool).ravel()
+        self._held.append((t, slope, s, tq, ok, d))
+        cfg = self.settings
+        while self._held and (self._held[0][0] < t - cfg.window
+                              or self._held[0][5] < d - cfg.window_distance):
+            self._held.popleft()
+        return True
+
+    @property
+    def instants(self) -> int:
+        """Instants held [-]."""
+        return len(self._held)
+
+    def reset(self) -> None:
+        """Forget every instant (a soil change)."""
+        self._held.clear()
+
+    def recent(self, distance: float) -> DriveSamples | None:
+        """The instants within ``distance`` [m] of the newest (None: none, or no
+        distances held)."""
+        if not self._held or not math.isfinite(self._held[-1][5]):
+            return None
+        cut = self._held[-1][5] - distance
+        held = [h for h in self._held if h[5] >= cut]
+        kept = np.stack([h[4] for h in held])
+        return DriveSamples(self.joints, np.array([h[1] for h in held]),
+                            np.where(kept, np.stack([h[2] for h in held]), np.nan),
+                            np.stack([h[3] for h in held]), kept)
+
+    def keep_recent(self, distance: float) -> None:
+        """Forget the instants more than ``distance`` [m] behind the newest."""
+        if self._held and math.isfinite(self._held[-1][5]):
+            cut = self._held[-1][5] - distance
+            while self._held and self._held[0][5] < cut:
+                self._held.popleft()
+
+    def misfit(self, drive: DriveSamples, soil: SoilParams) -> float:
+        """RMS of the torques ``soil`` predicts minus those of ``drive``'s kept samples,
+        over their RMS [-] (NaN: none kept)."""
+        W = self.loads.with_soil(soil).wheel_loads(drive.joints, drive.slope, drive.slip)
+        r, c = np.nonzero(drive.kept & np.isfinite(W))
+        if r.size == 0:
+            return math.nan
+        pred = np.asarray(WheelSoilModel(self.wheel, soil).solve_load(
+            W[r, c], drive.slip[r, c]).M_R, float)
+        t = drive.torque[r, c]
+        return float(np.sqrt(np.mean((pred - t) ** 2)) / max(np.sqrt(np.mean(t ** 2)), 1e-12))
+
+    def window_samples(self) -> DriveSamples | None:
+        """A copy of the instants held (None under ``min_instants``): what
+        :meth:`estimate_of` fits, taken where instants are added (a fit may then run
+        elsewhere, e.g. in a worker thread, while more arrive)."""
+        if len(self._held) < self.settings.min_instants:
+            return None
+        held = list(self._held)
+        kept = np.stack([h[4] for h in held])
+        dist = np.array([h[5] for h in held])
+        return DriveSamples(self.joints, np.array([h[1] for h in held]),
+                            np.where(kept, np.stack([h[2] for h in held]), np.nan),
+                            np.stack([h[3] for h in held]), kept,
+                            dist if np.all(np.isfinite(dist)) else None)
+
+    def estimate_of(self, drive: DriveSamples | None) -> LiveEstimate:
+        """The soil of ``drive`` (:meth:`window_samples`; None: too few instants)."""
+        if drive is None:
+            n = self.instants
+            return LiveEstimate(False, self.prior, None,
+                                f"{n} instants held, {self.settings.min_instants} needed",
+                                n, self.ignored)
+        res = identify(self.wheel, self.prior, self.loads, drive, self.settings.fit)
+        fit = res.fit
+        ok = bool(fit.converged and fit.identified())
+        return LiveEstimate(ok, fit.soil if ok else self.prior, fit, fit.message,
+                            len(drive.slope), self.ignored)
+
+    def estimate(self) -> LiveEstimate:
+        """The soil of the instants held."""
+        return self.estimate_of(self.window_samples())
+
+    def wheel_loads(self, slope: float, slip: ArrayLike, soil: SoilParams) -> FloatArray:
+        """Each wheel's load [N] at one instant on ``soil``."""
+        s = np.asarray(slip, float).reshape(1, -1)
+        return np.asarray(self.loads.with_soil(soil).wheel_loads(
+            self.joints, np.array([slope]), s)[0], float)
+
+
+def traction_reserve(wheel: WheelParams, soil: SoilParams, slip: ArrayLike,
+                     load: ArrayLike) -> FloatArray:
+    """Per wheel ``1 - F_DP(s, W)/max F_DP(., W)`` [-] in [0, 1] (module docstring);
+    NaN where the slip or the load [N] is not finite or the load is not positive."""
+    s = np.asarray(slip, float).ravel()
+    w = np.asarray(load, float).ravel()
+    out = np.full(s.shape, np.nan)
+    ok = np.isfinite(s) & np.isfinite(w) & (w > 0.0)
+    if not np.any(ok):
+        return out
+    model = WheelSoilModel(wheel, soil)
+    ws, ss = w[ok], np.clip(s[ok], -1.0, 1.0)
+    grid = np.broadcast_to(SLIP_GRID, (ws.size, SLIP_GRID.size))
+    curve = np.asarray(model.solve_load(np.repeat(ws[:, None], SLIP_GRID.size, axis=1),
+                                        grid).F_DP, float)
+    peak = np.max(curve, axis=1)
+    dp = np.asarray(model.solve_load(ws, ss).F_DP, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(peak > 0.0, 1.0 - dp / np.where(peak > 0.0, peak, 1.0), 0.0)
+    past_peak = ss >= SLIP_GRID[np.argmax(curve, axis=1)]
+    out[ok] = np.where(past_peak, 0.0, np.clip(r, 0.0, 1.0))
+    return out
