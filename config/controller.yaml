@@ -52,6 +52,14 @@ wheel_command_mux:
     slip_max: 0.6
     input_timeout: 0.25         # s: the watchdog stops the wheels after this (docs/safety.md)
     restart_gap: 0.25           # s, a longer pause between the targets' stamps restarts the ramps
+soil_estimator:
+  ros__parameters:
+    # idle in the controller unless -p soil_estimation:=true (docs/soil.md); its slip filter as the slip estimator's
+    filter_time_constant: 0.1   # s
+    min_speed: 0.01             # m/s
+    sync_tolerance: 0.02        # s
+    rate_window: 0.1            # s
+    restart_gap: 0.25           # s
 path_follower:
   ros__parameters:
     speed: 0.1                  # m/s
