@@ -67,8 +67,16 @@ def test_bag_slip_recovers_the_constructed_slips(
                                                                       abs=2e-3)
     # 3 single outliers, a burst of 4, one persistent jump (test/foreign.py)
     assert (d["glitches"]["rejected_samples"], d["glitches"]["jumps"]) == (7, 1)
-    # at rest 2 s at both ends (plus the first and last moments of the ramps)
-    assert {e["reason"] for e in d["excluded"]} == {"standstill"}
+    # at rest 2 s at both ends (plus the first and last moments of the ramps); and an
+    # encoder sample that falls between the two pose samples of the split (a 5.9 ms
+    # interval against 20 ms between encoder samples: a matter of the offset's last
+    # tenth of a millisecond) is a motion gap of that one sample, at the jump
+    assert {e["reason"] for e in d["excluded"]} <= {"standstill", "motion gap"}
+    assert d["excluded_seconds"].get("motion gap", 0.0) < 0.03
+    for e in d["excluded"]:
+        if e["reason"] == "motion gap":
+            assert e["t_from_s"] == pytest.approx(d["glitches"]["jump_times_s"][0] - c["value_s"],
+                                                  abs=0.03)
     assert 4.0 < d["excluded_seconds"]["standstill"] < 5.5
     assert Path(d["plot"]).name == "scout_run_slip.png"
     # the plot: each wheel's kept slip at its constructed value, blank (NaN) where a

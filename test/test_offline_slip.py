@@ -126,8 +126,15 @@ def test_closed_loop_slips_offset_and_path_are_recovered() -> None:
     for st, s in zip(res.stats, foreign.SLIPS, strict=True):
         assert st.median == pytest.approx(s, abs=0.01), st
         assert st.p05 < s < st.p95
-    # rest at both ends (2 s each plus the ramps' first and last ~0.3 s under v_min)
-    assert [e.reason for e in res.excluded] == ["standstill", "standstill"]
+    # rest at both ends (2 s each plus the ramps' first and last ~0.3 s under v_min);
+    # besides, at most the encoder sample that falls between the two pose samples of
+    # the split (5.9 ms against 20 ms between encoder samples) is a motion gap
+    reasons = [e.reason for e in res.excluded]
+    assert [r for r in reasons if r != "motion gap"] == ["standstill", "standstill"]
+    for e in res.excluded:
+        if e.reason == "motion gap":
+            assert e.t_to - e.t_from < 0.03
+            assert e.t_from + res.clock_offset == pytest.approx(stamp + jump, abs=0.03)
     loop = path_length(m, m.t[0], m.t[-1])
     assert loop == pytest.approx(foreign.ellipse_perimeter(), rel=0.01)
     # a wrong given offset (0.137 s off) biases the slips where the speed changes

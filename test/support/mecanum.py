@@ -45,20 +45,21 @@ def _envelope(t: np.ndarray, duration: float, rest: float = 2.0, ramp: float = 1
     return 0.5 - 0.5 * np.cos(math.pi * x)
 
 
-def twist(t: np.ndarray, duration: float = DURATION
+def twist(t: np.ndarray, duration: float = DURATION, scale: float = 1.0
           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Body-frame (v_x, v_y [m/s], omega_z [rad/s]) at times ``t`` [s] since the start."""
-    e = _envelope(t, duration)
+    """Body-frame (v_x, v_y [m/s], omega_z [rad/s]) at times ``t`` [s] since the start,
+    every speed times ``scale``."""
+    e = scale * _envelope(t, duration)
     vx = e * (0.25 + 0.08 * np.sin(2 * math.pi * t / 9.0))
     vy = e * 0.12 * np.sin(2 * math.pi * t / 23.0)
     wz = e * 0.35 * np.sin(2 * math.pi * t / 15.0)
     return vx, vy, wz
 
 
-def _integrate(t: np.ndarray, duration: float
+def _integrate(t: np.ndarray, duration: float, scale: float = 1.0
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """World pose (x, y, yaw) on the dense grid ``t`` from the body twist."""
-    vx, vy, wz = twist(t, duration)
+    vx, vy, wz = twist(t, duration, scale)
     dt = np.diff(t, prepend=t[0])
     yaw = np.cumsum(wz * dt)
     x = np.cumsum((vx * np.cos(yaw) - vy * np.sin(yaw)) * dt)
@@ -66,12 +67,13 @@ def _integrate(t: np.ndarray, duration: float
     return x, y, yaw
 
 
-def encoders(rng: np.random.Generator, duration: float = DURATION
+def encoders(rng: np.random.Generator, duration: float = DURATION, scale: float = 1.0
              ) -> tuple[np.ndarray, np.ndarray]:
-    """(stamps [s] on the encoder clock, recorded values (n, 4) in motor rad/min)."""
+    """(stamps [s] on the encoder clock, recorded values (n, 4) in motor rad/min);
+    ``scale``: of the speeds (:func:`twist`)."""
     t = np.arange(0.0, duration, 1 / 49.0)
     t = np.sort(np.clip(t + rng.uniform(-0.002, 0.002, t.size), 0.0, duration))
-    vx, vy, wz = twist(t, duration)
+    vx, vy, wz = twist(t, duration, scale)
     vix = vx[:, None] - wz[:, None] * POSITIONS[None, :, 1]
     viy = vy[:, None] + wz[:, None] * POSITIONS[None, :, 0]
     v_drive = vix + viy / np.tan(GAMMA)[None, :]
@@ -80,12 +82,13 @@ def encoders(rng: np.random.Generator, duration: float = DURATION
 
 
 def poses(rng: np.random.Generator, noise: float = 3e-4, duration: float = DURATION,
-          **timing: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+          scale: float = 1.0, **timing: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(stamps on the mocap clock in recorded order, positions (n, 3), quaternions (n, 4));
-    ``timing``: the arguments of :func:`test.support.jitter.recorded_times`."""
+    ``scale``: of the speeds (:func:`twist`); ``timing``: the arguments of
+    :func:`test.support.jitter.recorded_times`."""
     true, stamp = recorded_times(duration, rng, **timing)
     grid = np.linspace(0.0, duration, int(duration * 2000) + 1)
-    x, y, yaw = _integrate(grid, duration)
+    x, y, yaw = _integrate(grid, duration, scale)
     px, py, pyaw = (np.interp(true, grid, a) for a in (x, y, yaw))
     p = np.stack([px, py, np.full(true.size, 0.05)], axis=1) + rng.normal(0.0, noise,
                                                                           (true.size, 3))

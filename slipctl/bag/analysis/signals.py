@@ -41,6 +41,7 @@ from slipctl.bag.analysis.gnss import NAVSATFIX, gnss_motion
 from slipctl.bag.container.reader import BagReader
 from slipctl.bag.decoding.decode import Decoded, DecodeError, stamp_seconds
 from slipctl.core import stamps
+from slipctl.core.inputs.holds import HoldError
 from slipctl.core.inputs.wheel_speed import WheelSpeedScale
 from slipctl.core.offline.description import RoverDescription
 from slipctl.core.offline.gnss import GnssTrack
@@ -437,22 +438,23 @@ def _motion(run: Run, t: np.ndarray, msgs: list[Decoded], inp: BagInputs) -> Non
                 if not np.any(v) and not np.any(w) and moved > 0.05:
                     run.notes.append(f"{run.motion_topic}: the twist is all zero: the body "
                                      "velocity is differentiated from the pose")
+                    # an odometry pose integrates: it repeats at rest, never holds
                     run.motion = motion_from_poses(t, p, q, inp.window, None,
-                                                   run.motion_topic or "")
+                                                   run.motion_topic or "", None)
                 else:
                     run.motion = motion_from_twists(t, v, w, p, None, run.motion_topic or "")
             else:
                 run.motion = motion_from_poses(t, p, q, inp.window, inp.glitch,
                                                run.motion_topic or "")
-    except TrajectoryError as exc:
+    except (TrajectoryError, HoldError) as exc:
         run.notes.append(f"{run.motion_topic}: no usable motion ({exc})")
         return
     m = run.motion
     if m.position is not None:
         run.x = Series(m.t, m.position[:, 0])
     run.v_body = Series(m.t, m.v_body[:, 0])
-    if m.glitches is not None and m.glitches.count:
-        run.notes.append(f"{run.motion_topic}: {m.glitches.describe()}")
+    run.notes += [f"{run.motion_topic}: {found.describe()}"
+                  for found in (m.holds, m.glitches) if found is not None and found.count]
 
 
 def _tf_samples(run: Run, t: np.ndarray, msgs: list[Decoded], frame: str | None

@@ -110,6 +110,8 @@ def slip_report(reader: BagReader, inputs: BagInputs, settings: SlipSettings
                      "rejected_times_s": list(g.rejected_times) if g else [],
                      "jump_times_s": list(g.jump_times) if g else [],
                      "text": g.describe() if g else "not checked (twist or odometry input)"},
+        "holds": {**run.motion.holds.to_dict(), "text": run.motion.holds.describe()}
+        if run.motion.holds is not None else None,
         "t0_s": t0, "duration_s": float(res.t[-1] - t0),
         "wheels": {s.joint: {"median": s.median, "q25": s.q25, "q75": s.q75, "iqr": s.iqr,
                              "p05": s.p05, "p95": s.p95, "mean": s.mean,

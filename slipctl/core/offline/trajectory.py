@@ -20,6 +20,8 @@ For the bag tools: a whole recording is at hand, so the filters are centred
   ``jump_window`` [s] of samples before and after it, both evaluated at the step,
   are farther apart than that floor.  So a 0.1 mm step over 6 us (two samples
   delivered together) is not a jump, nor is one noisy sample.
+* held poses (motion capture repeating its last pose with fresh stamps,
+  :mod:`slipctl.core.inputs.holds`) are dropped before the glitch filter.
 * :func:`motion_from_poses`: velocity = slope of the local line through the kept
   positions, attitude = the local line's value of the rotation matrix entries
   made orthonormal again, body angular velocity = vee(R^T dR/dt).
@@ -40,6 +42,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
 from slipctl.core.errors import DomainError
+from slipctl.core.inputs.holds import HoldRule, Holds, find_holds
 from slipctl.core.offline.series import integrate
 from slipctl.core.offline.stamps import StampStats, in_time_order, stamp_stats
 
@@ -119,15 +122,22 @@ def _fit(t: FloatArray, y: FloatArray, window: float) -> tuple[FloatArray, Float
         b = np.where(ok[:, None], cov / np.where(ok, var, 1.0)[:, None], np.nan)
     value = np.where(ok[:, None], my + b * (tc - mt)[:, None], y)
     # the line's slope is the derivative at the window's mean time, not at the sample
-    # where the window is lopsided (edges, jitter): move it there with the slope's own
-    # rate of change (second order: exact for parabolas)
+    # where the window is lopsided by a sample or two (rounding, jitter): move it there
+    # with the slope's own rate of change (second order: exact for parabolas), measured
+    # between the windows a quarter window before and after.  Not where a window is
+    # lopsided by more than window / 20 (a hole in the track: held poses dropped, lost
+    # frames; the track's ends): there two nearby windows differ by a few samples and
+    # the ratio of their slopes' and mean times' differences is noise (0.3 m/s seen
+    # beside a 0.13 s hold); the slope stays that at the mean time, off by at most
+    # acceleration x window / 2
     if n >= 3:
-        db = np.zeros_like(b)
-        dm = mt[2:] - mt[:-2]
-        good = dm > 1e-12
-        db[1:-1] = np.where(good[:, None], (b[2:] - b[:-2]) / np.where(good, dm, 1.0)[:, None],
-                            0.0)
-        b = b + np.nan_to_num(db) * (tc - mt)[:, None]
+        a2 = np.searchsorted(tc, tc - window / 4, side="left")
+        b2 = np.minimum(np.searchsorted(tc, tc + window / 4, side="right") - 1, n - 1)
+        dm = mt[b2] - mt[a2]
+        good = dm > 1e-3 * window
+        db = np.where(good[:, None], (b[b2] - b[a2]) / np.where(good, dm, 1.0)[:, None], 0.0)
+        lop = tc - mt
+        b = b + np.nan_to_num(db) * np.where(np.abs(lop) < window / 20, lop, 0.0)[:, None]
     return value, b
 
 
@@ -275,6 +285,7 @@ class Motion:
     source: str = ""
     timing: StampStats | None = None
     speed: FloatArray | None = None       # (n,) noise-corrected path speed [m/s] (GNSS)
+    holds: Holds | None = None            # held poses dropped (of the time-ordered samples)
 
     def segments(self) -> NDArray[np.int64]:
         """Segment id per sample (zeros if the track was never split)."""
@@ -329,13 +340,17 @@ def _check_velocity(t: FloatArray, p: FloatArray, vel: FloatArray, window: float
 
 
 def motion_from_poses(t: FloatArray, p: FloatArray, q: FloatArray, window: float = 0.2,
-                      glitch: GlitchFilter | None = GlitchFilter(), source: str = "") -> Motion:
+                      glitch: GlitchFilter | None = GlitchFilter(), source: str = "",
+                      holds: HoldRule | None = HoldRule()) -> Motion:
     """Differentiate a pose track (motion capture, PoseStamped, TransformStamped).
 
     ``t`` (n,) [s] as recorded: out of order and repeated stamps are allowed (sorted,
-    repeats merged; counted in ``Motion.timing``).  ``window`` [s] is the local-line
-    width; ``glitch`` None keeps every sample.  Raises TrajectoryError for fewer than
-    3 distinct stamps.
+    repeats merged; counted in ``Motion.timing``).  Held poses (the same pose repeated
+    with fresh stamps, :mod:`slipctl.core.inputs.holds`) are dropped before the
+    glitch filter, so the catch-up after a hold is continuous motion; ``holds`` None
+    keeps them.  ``window`` [s] is the local-line width; ``glitch`` None keeps every
+    sample.  Raises TrajectoryError for fewer than 3 distinct stamps, HoldError
+    (a DomainError) when holds cover more than ``holds.max_fraction`` of the track.
     """
     timing = stamp_stats(np.asarray(t, float))
     order = np.argsort(np.asarray(t, float), kind="stable")
@@ -343,6 +358,12 @@ def motion_from_poses(t: FloatArray, p: FloatArray, q: FloatArray, window: float
     t, (p, q) = in_time_order(np.asarray(t, float)[order], np.asarray(p, float)[order], qs)
     q = q / np.linalg.norm(q, axis=1, keepdims=True)
     check_times(t, source or "poses")
+    held = None
+    if holds is not None:
+        held = find_holds(t, p, q, holds)
+        holds.check(held, source or "poses")
+        fresh = ~held.held
+        t, p, q = t[fresh], p[fresh], q[fresh]
     if glitch is not None:
         g, seg = find_glitches(t, p, q, glitch)
         keep = ~g.rejected
@@ -360,7 +381,7 @@ def motion_from_poses(t: FloatArray, p: FloatArray, q: FloatArray, window: float
     w_body = 0.5 * np.stack([W[:, 2, 1] - W[:, 1, 2], W[:, 0, 2] - W[:, 2, 0],
                              W[:, 1, 0] - W[:, 0, 1]], axis=1)
     v_body = np.einsum("nji,nj->ni", R, vel)
-    return Motion(t, v_body, w_body, pos, R, seg, g, source, timing)
+    return Motion(t, v_body, w_body, pos, R, seg, g, source, timing, holds=held)
 
 
 def motion_from_twists(t: FloatArray, v_body: FloatArray, w_body: FloatArray,

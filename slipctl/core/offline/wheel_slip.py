@@ -172,15 +172,21 @@ def _motion_gap(m: Motion, at: FloatArray, max_gap: float) -> BoolArray:
 
 def estimate_clock_offset(t_enc: FloatArray, surface: FloatArray, m: Motion,
                           positions: FloatArray, steering: FloatArray | None,
-                          max_offset: float, cot: FloatArray | None = None) -> OffsetFit:
+                          max_offset: float, cot: FloatArray | None = None,
+                          max_gap: float | None = None) -> OffsetFit:
     """The clock offset (motion clock minus encoder clock) and its fit, by
     :func:`slipctl.core.offline.clock_offset.find_offset` on the pooled correlation
-    of ``|v_drive,i|`` with ``|r_s omega_i|`` (``surface`` (n, k) [m/s])."""
+    of ``|v_drive,i|`` with ``|r_s omega_i|`` (``surface`` (n, k) [m/s]).  With
+    ``max_gap`` [s], the encoder samples that fall in a motion gap (held poses
+    dropped, frames lost) are left out of the score: the motion there is
+    interpolated, not measured."""
     mag = np.abs(surface)
 
     def score(lag: float) -> float:
         at = t_enc + lag
         inside = (at >= m.t[0]) & (at <= m.t[-1])
+        if max_gap is not None:
+            inside &= ~_motion_gap(m, at, max_gap)
         v, w = _interp_motion(m, at)
         v_lon = np.abs(wheel_travel(v, w, positions, steering, cot))
         v_lon[~inside] = np.nan
@@ -283,7 +289,7 @@ def estimate_slip(desc: RoverDescription, t_enc: FloatArray, omega: FloatArray,
         if why:
             raise OfflineSlipError(f"no slip: {why}; give --clock-offset SEC")
         fit = estimate_clock_offset(t_enc, surface, motion, pos, steering,
-                                    settings.max_offset, cot)
+                                    settings.max_offset, cot, settings.max_gap)
         if not fit.found:
             return _offset_unobservable(desc, t_enc, omega, motion, steering, settings, fit)
         offset, src = fit.offset, "estimated"
