@@ -17,6 +17,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import time
 from collections import Counter
 from pathlib import Path
 
@@ -27,7 +28,7 @@ from rclpy.executors import Executor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from slipctl.core.rover.preset import load_rover
+from slipctl.core.rover.rover_file import default_rover
 from slipctl.ros import topics
 from slipctl.ros.convert import time_from_ns
 from test.rosutil import make_executor, ros_context, spin_for, spin_until
@@ -54,11 +55,11 @@ class Traffic:
     """Odometry, joint states and /cmd_vel at 200 Hz, stamped with the steady clock."""
 
     def __init__(self, node: Node) -> None:
-        rover = load_rover()
+        rover = default_rover()
         self._odom = node.create_publisher(Odometry, topics.ODOM, 10)
         self._joints = node.create_publisher(JointState, topics.JOINT_STATES, 10)
         self._cmd = node.create_publisher(Twist, topics.CMD_VEL, 10)
-        self._names = [*rover.wheel_joints, *rover.steering_joints, *rover.rocker_joints]
+        self._names = [*rover.wheel_joints, *rover.steering_joints, *rover.roles.passive_joints]
         self._clock = node.get_clock()
         node.create_timer(0.005, self._tick)
 
@@ -78,6 +79,16 @@ class Traffic:
         self._odom.publish(o)
         self._joints.publish(j)
         self._cmd.publish(cmd)
+
+
+def stacks_of_the_stuck(procs: dict[str, subprocess.Popen[str]]) -> None:
+    """Ask each process still running for its threads' stacks (SIGUSR1: run_nodes'
+    faulthandler writes them to its stderr, which the failure message shows)."""
+    stuck = [p for p in procs.values() if p.poll() is None]
+    for p in stuck:
+        p.send_signal(signal.SIGUSR1)
+    if stuck:
+        time.sleep(2.0)
 
 
 def one_round(ex: Executor, node: Node, sig: signal.Signals, r: int) -> list[str]:
@@ -102,6 +113,7 @@ def one_round(ex: Executor, node: Node, sig: signal.Signals, r: int) -> list[str
         # the traffic goes on while they stop
         spin_until(ex, lambda: all(p.poll() is not None for p in procs.values()),
                    timeout=120.0, step=0.05)
+        stacks_of_the_stuck(procs)
     finally:
         for p in procs.values():
             if p.poll() is None:
@@ -112,12 +124,15 @@ def one_round(ex: Executor, node: Node, sig: signal.Signals, r: int) -> list[str
         bad = [b for b in BAD if b in err]
         if p.returncode != 0 or bad:
             failures.append(f"round {r} {name} ({sig.name}): exit {p.returncode}, {bad}:\n"
-                            f"{err[-2000:]}")
+                            f"{err[-6000:]}")
     spin_until(ex, lambda: not running(), timeout=5.0, step=0.05)
     return failures
 
 
-def test_twenty_shutdowns_under_traffic_are_clean() -> None:
+def test_twenty_shutdowns_under_traffic_are_clean(own_domain: int) -> None:
+    # its own domain: a node of an earlier test's process still in the graph (its lease
+    # not run out) counted as one of these and let the signals go out before the last
+    # process was up (CI, session 20: a path_follower that never stopped, exit -9)
     failures: list[str] = []
     with ros_context() as ctx:
         node = Node("traffic", context=ctx)
