@@ -171,3 +171,24 @@ def test_a_refused_pose_and_a_gap_come_back_as_reasons() -> None:
 def test_a_pose_stamped_ahead_of_the_clock_is_refused() -> None:
     got = pose_intake().take((round(5e9), (0.0, 0.0, 0.0), (0, 0, 0, 1.0)), 1.0)
     assert got.problem is not None and "ahead of the clock" in got.problem.text
+
+
+def test_wheel_odometry_is_said_once_live() -> None:
+    # the odometry a fixed 0.8 of the wheels' r_s * omega at every sample: slip-blind
+    # (issue 29 item 7); said once when 50 moving samples are in, not again
+    t = tracker()
+    said: list[Problem] = []
+    for k in range(120):
+        stamp = 1.0 + 0.02 * k
+        list(t.add_joints(*joints(stamp)))
+        said += [r for r in t.add_odometry(odom(stamp)) if isinstance(r, Problem)]
+    assert [p.key for p in said] == ["slip-blind"]
+    assert "cannot see slip" in said[0].text and "\n" not in said[0].text
+    assert t.blind.blind and t.blind.residual < 1e-6
+    # a body speed that changes while the wheels do not: not slip-blind
+    u = tracker()
+    for k in range(120):
+        stamp = 1.0 + 0.02 * k
+        list(u.add_joints(*joints(stamp)))
+        list(u.add_odometry(odom(stamp, V * (1 + 0.2 * math.sin(k / 5)))))
+    assert not u.blind.blind and u.blind.residual > 0.05

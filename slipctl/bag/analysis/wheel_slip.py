@@ -174,6 +174,8 @@ def format_slip(d: dict[str, Any]) -> str:
                      f"track splits {tr['track_splits_per_minute']:.1f}/min")
     if d.get("warning"):
         lines.append(d["warning"])
+    if tr and tr.get("slip_blind"):
+        lines.append("warning: " + tr["slip_blind"])
     lines.extend(f"note:           {n}" for n in d["notes"])
     lines.extend(f"problem:        {p}" for p in d["problems"])
     return "\n".join(lines)

@@ -15,7 +15,11 @@ one object with no ROS in it (the node converts the messages and publishes what
    a repeated stamp is skipped, a stamp that went back or a pause over
    ``restart_gap`` [s] restarts the slip filter (with a warning);
 4. the filter and Eq. 3
-   (:class:`slipctl.core.control.slip_estimation.ChainSlipEstimator`).
+   (:class:`slipctl.core.control.slip_estimation.ChainSlipEstimator`);
+5. whether the odometry sees slip at all
+   (:class:`slipctl.core.inputs.slip_blind.SlipBlindCheck` on the filtered travel and
+   surface speeds, ``blind_window`` [s]): wheel odometry is said once, as a problem
+   keyed ``slip-blind``, and :attr:`SlipTracker.blind` holds the figures.
 
 Every reason there is no estimate comes back as a
 :class:`~slipctl.core.errors.Problem`, in order with the estimates.
@@ -36,6 +40,7 @@ from slipctl.core.inputs.chain_joints import ChainJointReader, OdometryWait
 from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.inputs.odometry import OdomSample
 from slipctl.core.inputs.plausibility import InputLimits
+from slipctl.core.inputs.slip_blind import SlipBlindCheck, SlipBlindStatus, describe
 from slipctl.core.inputs.timing import SampleClock, StepKind
 from slipctl.core.rover.driven import DrivenRover
 
@@ -102,12 +107,22 @@ class SlipTracker:
         self.settings, self.limits, self._estimator = settings, limits, estimator
         self._reader = ChainJointReader.of(self.rover, settings.sync_tolerance, limits)
         self._stamps = SampleClock(settings.restart_gap)
+        self._blind = SlipBlindCheck(self.rover.kinematics.table.n_wheels)
+        self._blind_said = False
+
+    @property
+    def blind(self) -> SlipBlindStatus:
+        """Whether the odometry follows the wheel speeds with no residual (module
+        docstring, step 5)."""
+        return self._blind.status
 
     def use_rover(self, rover: DrivenRover) -> None:
         """Estimate for ``rover`` from now on: a fresh filter, the samples forgotten."""
         self.rover = rover
         self._estimator = self.settings.estimator(rover)
         self._reader = ChainJointReader.of(rover, self.settings.sync_tolerance, self.limits)
+        self._blind = SlipBlindCheck(rover.kinematics.table.n_wheels)
+        self._blind_said = False
         self.joints.clear()
         self._pending.clear()
 
@@ -166,6 +181,10 @@ class SlipTracker:
             yield Problem("kinematics", f"no slip estimate: {exc}")
             return
         if estimate.updated:
+            status = self._blind.update(estimate.v_lon, estimate.surface_speed, step.dt)
+            if status.blind and not self._blind_said:
+                self._blind_said = True
+                yield Problem("slip-blind", describe(status.residual, "the odometry"))
             yield estimate
 
 

@@ -11,21 +11,26 @@ whether it means anything:
 * the **residual**: the RMS of ``v_drive,i - (1 - s_i) r_s omega_i`` over the kept
   samples, ``s_i`` the wheel's median slip [m/s], and relative to the RMS of
   ``v_drive``: what a constant slip per wheel leaves unexplained;
-* the **track splits** per minute (persistent jumps of the pose track).
+* the **track splits** per minute (persistent jumps of the pose track);
+* **slip-blind** motion (:mod:`slipctl.core.inputs.slip_blind`): travel velocities
+  that follow ``r_s omega`` with no residual are wheel odometry, which cannot see slip.
 
 It warns (``Trust.warnings``, one clause each) when the correlation is under
 0.8, most of the run is excluded, a wheel keeps under 50 samples, the relative
-residual is over 0.3, or the track was split more than 5 times a minute.
+residual is over 0.3, the track was split more than 5 times a minute, or the
+motion is slip-blind (``Trust.slip_blind``: the one line that says so).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
+
+from slipctl.core.inputs.slip_blind import describe, is_slip_blind, relative_residual
 
 FloatArray = NDArray[np.float64]
 
@@ -50,6 +55,8 @@ class Trust:
     relative_residual : residual over the RMS driven speed [-].
     splits_per_minute : persistent jumps of the pose track per minute [1/min].
     warnings : why not to believe it (empty: no reason found).
+    blind_residual : residual of the best constant ratio per wheel, relative [-].
+    slip_blind : the line saying the motion is wheel odometry (empty: it is not).
     """
 
     correlation: float
@@ -60,11 +67,19 @@ class Trust:
     relative_residual: float
     splits_per_minute: float
     warnings: tuple[str, ...]
+    blind_residual: float = float("nan")
+    slip_blind: str = ""
 
     @property
     def believable(self) -> bool:
         """No warning."""
         return not self.warnings
+
+    def named(self, source: str) -> Trust:
+        """The same, the slip-blind line naming the motion ``source`` (a topic)."""
+        if not (self.slip_blind and source):
+            return self
+        return replace(self, slip_blind=describe(self.blind_residual, source))
 
     def warning_line(self) -> str:
         """``warning: ...`` (empty when believable)."""
@@ -79,7 +94,8 @@ class Trust:
                 "kept_samples_per_wheel": list(self.kept_per_wheel),
                 "residual_mps": self.residual, "relative_residual": self.relative_residual,
                 "track_splits_per_minute": self.splits_per_minute,
-                "believable": self.believable, "warnings": list(self.warnings)}
+                "believable": self.believable, "warnings": list(self.warnings),
+                "blind_residual": self.blind_residual, "slip_blind": self.slip_blind}
 
 
 def assess(correlation: float, row_excluded: Mapping[str, NDArray[np.bool_]],
@@ -118,4 +134,9 @@ def assess(correlation: float, row_excluded: Mapping[str, NDArray[np.bool_]],
     if per_min > MAX_SPLITS_PER_MINUTE:
         w.append(f"the pose track was split {per_min:.1f} times a minute (jumps): its "
                  "velocity is not reliable")
-    return Trust(correlation, excluded, by_reason, counts, residual, rel, per_min, tuple(w))
+    blind_rel, moving = relative_residual(np.where(kept, v_drive, np.nan), surface)
+    blind = describe(blind_rel, "the motion") if is_slip_blind(blind_rel, moving) else ""
+    if blind:
+        w.append("the motion is slip-blind: wheel odometry (see the line below)")
+    return Trust(correlation, excluded, by_reason, counts, residual, rel, per_min, tuple(w),
+                 blind_rel, blind)

@@ -37,7 +37,7 @@ Steps (:func:`estimate_slip`):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -225,7 +225,6 @@ def _offset_unobservable(desc: RoverDescription, t_enc: FloatArray, omega: Float
     """The offset was not found: if the slip medians at the ends and the middle of the
     search range agree within OFFSET_INSENSITIVE (speeds too steady for the offset to
     show, or to matter), the estimate at 0 with that said; else OfflineSlipError."""
-    from dataclasses import replace
 
     runs = {lag: estimate_slip(desc, t_enc, omega, motion, steering,
                                replace(settings, clock_offset=lag))
@@ -328,6 +327,6 @@ def estimate_slip(desc: RoverDescription, t_enc: FloatArray, omega: FloatArray,
     g = motion.glitches
     trust = assess(corr, by_reason, kept, v_lon, surface,
                    np.array([st.median for st in stats]), len(g.jump_times) if g else 0,
-                   float(motion.t[-1] - motion.t[0]) / 60.0)
+                   float(motion.t[-1] - motion.t[0]) / 60.0).named(motion.source)
     return OfflineSlip(t_enc, s, kept, v_lon, surface, tuple(excluded), stats, offset, src,
                        corr, tuple(notes), trust)
