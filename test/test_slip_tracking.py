@@ -163,9 +163,29 @@ def test_a_refused_pose_and_a_gap_come_back_as_reasons() -> None:
     assert bad.sample is None and bad.problem is not None
     assert bad.problem.key == "pose" and "pose dropped: pose is not finite" in bad.problem.text
     intake.take((round(1e9), (0.0, 0.0, 0.0), (0, 0, 0, 1.0)), 1.0)
-    gap = intake.take((round(2e9), (0.0, 0.0, 0.0), (0, 0, 0, 1.0)), 2.0)  # 1 s > 0.25
+    # the same pose again 1 s later: a held repeat (slipctl.core.inputs.holds), dropped
+    # without a line (a hold is said only when it covers most of the time)
+    held = intake.take((round(2e9), (0.0, 0.0, 0.0), (0, 0, 0, 1.0)), 2.0)
+    assert held.sample is None and held.problem is None
+    gap = intake.take((round(3e9), (1e-3, 0.0, 0.0), (0, 0, 0, 1.0)), 3.0)  # 1 s > 0.25
     assert gap.problem is not None and gap.problem.key == "pose-gap"
-    assert "so far: samples 2, gaps 1" in gap.problem.text
+    assert "so far: samples 3, held 1, gaps 1" in gap.problem.text
+
+
+def test_a_pose_stream_held_most_of_its_time_is_said() -> None:
+    intake = pose_intake()
+    said = []
+    for k in range(400):                 # 100 Hz, 4 s; solved one sample in five
+        t = 1.0 + 0.01 * k
+        x = 0.3 * (1.0 + 0.01 * (k - k % 5))
+        got = intake.take((round(t * 1e9), (x, 0.0, 0.0), (0, 0, 0, 1.0)), t)
+        if got.problem is not None:
+            said.append((t, got.problem))
+    # held 4 intervals in 5 (80 %, over 50 %): said from 2 s on (HELD_SAY_AFTER), with
+    # every held sample after that (ProblemLog throttles the line by its key)
+    assert said and said[0][0] == pytest.approx(3.01, abs=0.011)
+    assert {p.key for _, p in said} == {"pose-held"}
+    assert "held (the same pose repeated with fresh stamps) for 80 %" in said[-1][1].text
 
 
 def test_a_pose_stamped_ahead_of_the_clock_is_refused() -> None:

@@ -19,7 +19,12 @@ one object with no ROS in it (the node converts the messages and publishes what
 5. whether the odometry sees slip at all
    (:class:`slipctl.core.inputs.slip_blind.SlipBlindCheck` on the filtered travel and
    surface speeds, ``blind_window`` [s]): wheel odometry is said once, as a problem
-   keyed ``slip-blind``, and :attr:`SlipTracker.blind` holds the figures.
+   keyed ``slip-blind``, and :attr:`SlipTracker.blind` holds the figures;
+6. the offline estimator's exclusions (:class:`slipctl.core.control.slip_rules.SlipRules`:
+   standstill, turning in place, motion gaps): an excluded wheel is not ``valid``
+   (:func:`trusted`: its slip NaN); :attr:`SlipTracker.status` is the trust record for
+   /diagnostics.  A mecanum or omni wheel's slip is that of its driven speed
+   ``v_lon + cot(gamma) v_lat``, as offline.
 
 Every reason there is no estimate comes back as a
 :class:`~slipctl.core.errors.Problem`, in order with the estimates.
@@ -28,13 +33,16 @@ Every reason there is no estimate comes back as a
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+
+import numpy as np
 
 from slipctl.core.control.slip_estimation import (
     ChainSlipEstimator,
     SlipEstimate,
     SlipEstimatorParams,
 )
+from slipctl.core.control.slip_rules import SlipRules, SlipStatus
 from slipctl.core.errors import DomainError, Problem
 from slipctl.core.inputs.chain_joints import ChainJointReader, OdometryWait
 from slipctl.core.inputs.joints import JointHistory
@@ -43,6 +51,7 @@ from slipctl.core.inputs.plausibility import InputLimits
 from slipctl.core.inputs.slip_blind import SlipBlindCheck, SlipBlindStatus, describe
 from slipctl.core.inputs.timing import SampleClock, StepKind
 from slipctl.core.rover.driven import DrivenRover
+from slipctl.core.terramechanics.slip import slip_ratio
 
 #: Odometry samples waiting for their joint samples, at most.
 MAX_PENDING = 64
@@ -60,6 +69,9 @@ class SlipTracking:
     rate_window : position-only encoders: their speed is the slope over this [s].
     restart_gap : a longer pause between odometry stamps restarts the filter [s].
     speed_factor : the encoders' velocity unit in rad/s [rad/s per unit].
+    clock_offset : the motion's clock minus the encoders' [s] (as ``bag slip``'s
+        ``--clock-offset``): an odometry stamp ``t`` is paired with the joint samples
+        at ``t - clock_offset``.
     """
 
     tau: float
@@ -68,6 +80,7 @@ class SlipTracking:
     rate_window: float
     restart_gap: float
     speed_factor: float = 1.0
+    clock_offset: float = 0.0
 
     def estimator(self, rover: DrivenRover) -> ChainSlipEstimator:
         """A fresh slip filter for ``rover`` (raises a DomainError for bad settings)."""
@@ -109,6 +122,12 @@ class SlipTracker:
         self._stamps = SampleClock(settings.restart_gap)
         self._blind = SlipBlindCheck(self.rover.kinematics.table.n_wheels)
         self._blind_said = False
+        self._rules = _rules(self.rover, settings)
+
+    @property
+    def status(self) -> SlipStatus:
+        """The trust of the estimates so far (module docstring, step 6)."""
+        return self._rules.status
 
     @property
     def blind(self) -> SlipBlindStatus:
@@ -123,11 +142,16 @@ class SlipTracker:
         self._reader = ChainJointReader.of(rover, self.settings.sync_tolerance, self.limits)
         self._blind = SlipBlindCheck(rover.kinematics.table.n_wheels)
         self._blind_said = False
+        self._rules = _rules(rover, self.settings)
         self.joints.clear()
         self._pending.clear()
 
     def add_odometry(self, sample: OdomSample) -> Iterator[SlipEstimate | Problem]:
         """Queue ``sample`` for its joint samples; what is estimated now (:meth:`ready`)."""
+        off = self.settings.clock_offset
+        if off:
+            sample = replace(sample, stamp=sample.stamp - off,
+                             stamp_ns=sample.stamp_ns - round(off * 1e9))
         self._pending.add(sample)
         return self.ready()
 
@@ -173,6 +197,7 @@ class SlipTracker:
                           + f" (now {odom.stamp:.6f} s): slip filter restarted")
         if step.restart:
             self._estimator.reset()
+            self._rules.reset()
         try:
             estimate = self._estimator.update(
                 R=odom.R, v_body=odom.v_body, omega_body=odom.w_body, q=state.q,
@@ -181,11 +206,43 @@ class SlipTracker:
             yield Problem("kinematics", f"no slip estimate: {exc}")
             return
         if estimate.updated:
+            estimate = _rollers(estimate, self.rover, self.settings.v_min)
             status = self._blind.update(estimate.v_lon, estimate.surface_speed, step.dt)
             if status.blind and not self._blind_said:
                 self._blind_said = True
                 yield Problem("slip-blind", describe(status.residual, "the odometry"))
-            yield estimate
+            verdict = self._rules.judge(odom.stamp, odom.v_body, odom.w_body, estimate.slip,
+                                        estimate.v_lon, estimate.surface_speed, status.blind)
+            yield replace(estimate, valid=verdict.kept)
+
+
+def trusted(estimate: SlipEstimate) -> np.ndarray:
+    """``estimate``'s slip [-] where the offline rules keep it (``valid``), NaN where
+    they exclude it: what ``~/slip_trusted`` publishes (the controller's ``~/slip`` stays
+    finite: the mux needs a value at standstill too)."""
+    return np.where(estimate.valid, estimate.slip, np.nan)
+
+
+def _rollers(estimate: SlipEstimate, rover: DrivenRover, v_min: float) -> SlipEstimate:
+    """``estimate`` of a rover with mecanum or omni wheels: each such wheel driven by
+    ``v_lon + cot(gamma) v_lat`` (the offline rule, :func:`~slipctl.core.offline.wheel_slip.
+    wheel_travel`), its slip Eq. 3 of that, where that speed or ``r_s omega`` reaches
+    ``v_min`` [m/s] (else the filter's standstill answer); standard wheels as they are."""
+    cot = np.asarray(rover.roller_cot, float)
+    if not cot.size or not np.any(cot):
+        return estimate
+    v = estimate.v_lon + cot * estimate.v_lat
+    u = estimate.surface_speed
+    s = slip_ratio(v, u / rover.r_s, rover.r_s, v_min)
+    moving = (np.maximum(np.abs(v), np.abs(u)) >= v_min) & (cot != 0.0)
+    return replace(estimate, v_lon=np.where(cot != 0.0, v, estimate.v_lon),
+                   slip=np.where(moving, s, estimate.slip))
+
+
+def _rules(rover: DrivenRover, settings: SlipTracking) -> SlipRules:
+    """The exclusions of ``rover``'s estimates: the half track from the wheels' y."""
+    half = max((abs(y) for y in rover.lateral), default=0.0)
+    return SlipRules(rover.kinematics.table.n_wheels, half, max(settings.v_min, 0.02))
 
 
 def _no_estimate(problem: Problem) -> Problem:

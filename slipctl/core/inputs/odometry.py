@@ -38,6 +38,10 @@ from slipctl.core.inputs.pose_rate import BodyMotion, PoseDifferentiator, PoseRa
 #: What :meth:`PoseDifferentiator.update` says of a pose it drops that is worth a line
 #: (a merged, late or filling sample is normal).
 POSE_EVENTS = ("outlier", "jump", "dropped late", "gap")
+#: A pose stream held over this fraction of its time is said (as ``bag slip`` refuses).
+MAX_HELD = 0.5
+#: ... once it has run this long [s].
+HELD_SAY_AFTER = 2.0
 
 
 @dataclass(frozen=True)
@@ -176,6 +180,16 @@ class PoseIntake:
         return ", ".join(f"{kind} {count}" for kind, count in self.poses.counts.items()
                          if count)
 
+    def _held_problem(self) -> Problem | None:
+        """The one (throttled) line of a stream held most of its time, else None."""
+        h = self.poses.holds
+        if h.duration < HELD_SAY_AFTER or h.fraction <= MAX_HELD:
+            return None
+        return Problem("pose-held", f"the pose is held (the same pose repeated with fresh "
+                       f"stamps) for {100 * h.fraction:.0f} % of the time, over "
+                       f"{100 * MAX_HELD:.0f} %: the tracker lost the body; few or no "
+                       "slip estimates (check the markers and the tracker's rate)")
+
     def take(self, msg: Any, now: float) -> Intake:
         """Convert, check and differentiate ``msg`` at the node's clock ``now`` [s]: the
         sample, or None (with the reason when it is one of :data:`POSE_EVENTS` or a
@@ -186,6 +200,8 @@ class PoseIntake:
             check_stamp("pose", stamp, now, self.limits)
             motion, what = self.poses.update(stamp, np.asarray(position),
                                              np.asarray(quaternion))
+            if motion is None and what == "held":
+                return Intake(None, self._held_problem())
             if motion is None:
                 return Intake(None, Problem(
                     f"pose-{what}", f"pose at {stamp:.6f} s: {what} (so far: "

@@ -25,7 +25,10 @@ than ``max(n_sigma * scale, min_jump)`` (``scale`` = 1.4826 x the median of the
 recent accepted residuals), or turned farther from the newest accepted attitude
 than ``min_angle + max_rate * dt``, is rejected; rejections that persist over
 ``jump_window`` [s] are a jump (the tracker re-initialised): the window restarts
-on the new track.  Every such event is counted in :attr:`PoseDifferentiator.counts`.
+on the new track.  Held poses (motion capture repeating its last pose with fresh
+stamps) are dropped by the offline rule (:class:`slipctl.core.inputs.holds.HoldTracker`)
+before anything else, so that the catch-up is continuous motion.  Every such event
+is counted in :attr:`PoseDifferentiator.counts`.
 
 Units: times [s], positions [m], velocities [m/s], angular velocities [rad/s];
 rotations R = base -> world.
@@ -41,6 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from slipctl.core.inputs.holds import HoldTracker
 from slipctl.core.kinematics.rotations import quat_matrix_into, quaternion_from_rotation
 from slipctl.core.validation import bounded, check_bounds
 
@@ -144,7 +148,10 @@ class PoseDifferentiator:
     def __init__(self, params: PoseRateParams = PoseRateParams()) -> None:
         self.params = params
         self.counts: dict[str, int] = dict.fromkeys(
-            ("samples", "merged", "late", "dropped_late", "outliers", "jumps", "gaps"), 0)
+            ("samples", "merged", "held", "late", "dropped_late", "outliers", "jumps",
+             "gaps"), 0)
+        #: The held poses (the same pose repeated with fresh stamps), dropped.
+        self.holds = HoldTracker()
         self.reset()
 
     def reset(self) -> None:
@@ -164,13 +171,18 @@ class PoseDifferentiator:
         window is too short yet), ``"merged"`` (same stamp as the previous sample),
         ``"late"`` (out of order, put in its place), ``"dropped late"`` (out of order
         and older than the window), ``"outlier"``, ``"jump"`` (track restarted),
-        ``"gap"`` (window restarted after a pause).  The caller checks finiteness.
+        ``"gap"`` (window restarted after a pause), ``"held"`` (the last pose repeated
+        with a fresh stamp: dropped, :mod:`slipctl.core.inputs.holds`).  The caller
+        checks finiteness.
         """
         f = self.params
         self.counts["samples"] += 1
         p = np.asarray(position, float).reshape(3)
         q = np.asarray(quaternion, float).reshape(4)
         q = q / float(np.linalg.norm(q))
+        if self.holds.held(t, p, q):
+            self.counts["held"] += 1
+            return None, "held"
         w = self._win
         if w:
             if float(q @ w[-1].q) < 0.0:

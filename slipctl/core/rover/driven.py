@@ -58,6 +58,11 @@ def steering_limits(model: RoverModel) -> tuple[float, ...]:
     return tuple(out)
 
 
+def _cot(gamma: float | None) -> float:
+    """``1 / tan(gamma)`` of a roller angle [rad], 0 for none (a standard wheel)."""
+    return 0.0 if gamma is None else 1.0 / math.tan(gamma)
+
+
 @dataclass(frozen=True)
 class DrivenRover:
     """The controller's view of a rover (module docstring).
@@ -82,6 +87,8 @@ class DrivenRover:
         inverse kinematics' speeds carry it already).
     effort_limits : each wheel joint's effort limit [N m] (inf: none), for the torque
         saturation on /diagnostics.
+    roller_cot : each wheel's ``1 / tan(roller_angle)`` [-] (0: a standard wheel): a
+        mecanum or omni wheel is driven by ``v_lon + roller_cot * v_lat`` (docs/bags.md).
     """
 
     name: str
@@ -98,6 +105,7 @@ class DrivenRover:
     lateral: tuple[float, ...] = ()
     spin: tuple[int, ...] = ()
     effort_limits: tuple[float, ...] = ()
+    roller_cot: tuple[float, ...] = ()
 
     @classmethod
     def from_model(cls, model: RoverModel) -> DrivenRover:
@@ -122,7 +130,9 @@ class DrivenRover:
                     tuple(spin_sign(model.urdf, model.base_link, w.joint)
                           for w in model.roles.wheels),
                     tuple(float(model.limits.get(w, {}).get("effort") or math.inf)
-                          for w in model.wheel_joints))
+                          for w in model.wheel_joints),
+                    tuple(_cot(model.wheel_kinds.get(j, ("standard", None))[1])
+                          for j in model.wheel_joints))
         rover.warm_up()
         return rover
 

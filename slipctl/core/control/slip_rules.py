@@ -1,0 +1,135 @@
+"""The offline estimator's exclusions applied live, and the trust of each estimate (no ROS).
+
+``bag slip`` (:mod:`slipctl.core.offline.wheel_slip`) leaves samples out before it
+takes a median; the live estimator must not publish them as if they were good.
+:class:`SlipRules` takes each live estimate with the odometry sample it was computed
+on and says, per wheel, whether the slip is kept; an excluded wheel's slip is NaN.
+The rules are the offline ones, with the same defaults:
+
+* ``standstill``: body speed, the wheel speed the yaw rate gives at the half track, and
+  every ``|r_s omega|`` under ``v_min`` [m/s];
+* ``turning in place``: the turn radius ``|v| / |omega_z|`` under ``min_turn_radius``
+  [m] (default the half track);
+* ``motion gap``: more than ``max_gap`` [s] since the previous odometry sample (held
+  poses dropped, rejected glitches, a split track, lost messages);
+* ``slip-blind`` (the odometry follows the wheel speeds with no residual,
+  :mod:`slipctl.core.inputs.slip_blind`) is recorded in the status, not excluded: a
+  steady run on uniform ground looks the same for a while;
+* a single wheel whose ``|v_lon|`` and ``|r_s omega|`` are both under ``v_min``.
+
+:class:`SlipStatus` (``SlipRules.status``) is the trust record for /diagnostics: the
+estimates seen, the fraction excluded by reason, the kept samples and the running
+median per wheel (over the last ``MEDIAN_SAMPLES``), as text values.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from slipctl.core.validation import check_range
+
+FloatArray = NDArray[np.float64]
+
+#: Kept slips per wheel behind the running median.
+MEDIAN_SAMPLES = 5000
+REASONS = ("standstill", "turning in place", "motion gap")
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """One estimate judged: ``slip`` [-] with NaN where excluded, ``kept`` per wheel,
+    ``reason`` of a whole-sample exclusion ('' when none)."""
+
+    slip: FloatArray
+    kept: NDArray[np.bool_]
+    reason: str
+
+
+@dataclass(frozen=True)
+class SlipStatus:
+    """The trust of the live estimate so far (:class:`SlipRules`)."""
+
+    estimates: int
+    excluded: tuple[tuple[str, float], ...]
+    kept_per_wheel: tuple[int, ...]
+    medians: tuple[float, ...]
+    slip_blind: bool
+
+    def to_dict(self) -> dict[str, str]:
+        """Key-value text for /diagnostics (never a non-finite number)."""
+        out = {"estimates": str(self.estimates),
+               "slip_blind": "yes" if self.slip_blind else "no"}
+        out.update({f"excluded {r}": f"{100 * f:.1f} %" for r, f in self.excluded})
+        for i, (n, m) in enumerate(zip(self.kept_per_wheel, self.medians, strict=True)):
+            out[f"wheel {i} kept"] = str(n)
+            out[f"wheel {i} median"] = f"{m:.4f}" if math.isfinite(m) else "n/a"
+        return out
+
+
+class SlipRules:
+    """The exclusions of one rover's live estimates (module docstring).
+
+    ``half_track`` [m]: the turning-in-place radius unless ``min_turn_radius`` [m] is
+    given; ``v_min`` [m/s] the standstill speed; ``max_gap`` [s] the motion gap.
+    """
+
+    def __init__(self, n_wheels: int, half_track: float, v_min: float = 0.02,
+                 max_gap: float = 0.1, min_turn_radius: float | None = None) -> None:
+        check_range("slip_rules.v_min", v_min, 0.0, None)
+        check_range("slip_rules.max_gap", max_gap, 0.0, None, lo_open=True)
+        self.n, self.v_min, self.max_gap = n_wheels, v_min, max_gap
+        self.r_min = half_track if min_turn_radius is None else min_turn_radius
+        self._last: float | None = None
+        self._kept: list[deque[float]] = [deque(maxlen=MEDIAN_SAMPLES)
+                                          for _ in range(n_wheels)]
+        self._counts = dict.fromkeys(REASONS, 0)
+        self._kept_n = [0] * n_wheels
+        self._seen = 0
+        self._blind = False
+
+    def reset(self) -> None:
+        """The next sample starts afresh (a filter restart); the statistics stay."""
+        self._last = None
+
+    def judge(self, stamp: float, v_body: ArrayLike, w_body: ArrayLike, slip: ArrayLike,
+              v_lon: ArrayLike, surface: ArrayLike, slip_blind: bool = False) -> Verdict:
+        """The verdict on the estimate ``slip`` (k,) [-] at odometry ``stamp`` [s], body
+        twist ``v_body`` [m/s], ``w_body`` [rad/s], wheel travel ``v_lon`` and
+        ``surface`` = r_s omega (k,) [m/s]."""
+        v, w = np.asarray(v_body, float), np.asarray(w_body, float)
+        s, vl, u = (np.asarray(a, float) for a in (slip, v_lon, surface))
+        speed = math.hypot(float(v[0]), float(v[1]))
+        turn = abs(float(w[2])) * self.r_min
+        gap = self._last is not None and stamp - self._last > self.max_gap
+        self._last = stamp
+        self._seen += 1
+        self._blind = slip_blind
+        reason = ""
+        if gap:
+            reason = "motion gap"
+        elif speed < self.v_min and turn < self.v_min and bool(np.all(np.abs(u) < self.v_min)):
+            reason = "standstill"
+        elif speed < turn:
+            reason = "turning in place"
+        kept = np.isfinite(s) & (np.maximum(np.abs(vl), np.abs(u)) >= self.v_min)
+        if reason:
+            self._counts[reason] += 1
+            kept[:] = False
+        for i in np.flatnonzero(kept):
+            self._kept[i].append(float(s[i]))
+            self._kept_n[i] += 1
+        return Verdict(np.where(kept, s, np.nan), kept, reason)
+
+    @property
+    def status(self) -> SlipStatus:
+        """The trust record now."""
+        n = max(self._seen, 1)
+        return SlipStatus(self._seen, tuple((r, c / n) for r, c in self._counts.items() if c),
+                          tuple(self._kept_n),
+                          tuple(float(np.median(k)) if k else math.nan for k in self._kept),
+                          self._blind)
