@@ -92,6 +92,7 @@ def _offline(run: dict[str, object]) -> np.ndarray:
     return np.array([st.median for st in res.stats])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("seed", "fraction"), [(1, 0.01), (4, 0.05)])
 def test_live_on_the_hold_recording_agrees_with_the_truth_and_offline(
         seed: int, fraction: float) -> None:
@@ -114,6 +115,7 @@ def test_live_on_the_hold_recording_agrees_with_the_truth_and_offline(
     assert dict(live.tracker.status.excluded)["standstill"] == pytest.approx(0.14, abs=0.03)
 
 
+@pytest.mark.slow
 def test_two_plays_give_the_same_medians() -> None:
     run = mocap_holds.run(4, 0.05, duration=30.0)
     a = live_feed.feed(run)

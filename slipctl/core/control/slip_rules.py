@@ -10,6 +10,8 @@ The rules are the offline ones, with the same defaults:
   every ``|r_s omega|`` under ``v_min`` [m/s];
 * ``turning in place``: the turn radius ``|v| / |omega_z|`` under ``min_turn_radius``
   [m] (default the half track);
+* ``clock offset unknown``: the clock offset between the motion and the encoders is
+  being estimated and not found yet (:mod:`slipctl.core.control.live_offset`);
 * ``motion gap``: more than ``max_gap`` [s] since the previous odometry sample (held
   poses dropped, rejected glitches, a split track, lost messages);
 * ``slip-blind`` (the odometry follows the wheel speeds with no residual,
@@ -31,13 +33,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from slipctl.core.control.live_offset import GIVEN, OffsetState
+from slipctl.core.health import Level
 from slipctl.core.validation import check_range
 
 FloatArray = NDArray[np.float64]
 
 #: Kept slips per wheel behind the running median.
 MEDIAN_SAMPLES = 5000
-REASONS = ("standstill", "turning in place", "motion gap")
+REASONS = ("clock offset unknown", "standstill", "turning in place", "motion gap")
 
 
 @dataclass(frozen=True)
@@ -59,16 +63,39 @@ class SlipStatus:
     kept_per_wheel: tuple[int, ...]
     medians: tuple[float, ...]
     slip_blind: bool
+    clock: OffsetState = GIVEN
 
     def to_dict(self) -> dict[str, str]:
         """Key-value text for /diagnostics (never a non-finite number)."""
+        c = self.clock
         out = {"estimates": str(self.estimates),
-               "slip_blind": "yes" if self.slip_blind else "no"}
+               "slip_blind": "yes" if self.slip_blind else "no",
+               "clock_offset_s": f"{c.offset:+.4f}", "clock_offset_source": c.source}
+        if math.isfinite(c.correlation):
+            out["clock_offset_correlation"] = f"{c.correlation:.3f}"
         out.update({f"excluded {r}": f"{100 * f:.1f} %" for r, f in self.excluded})
         for i, (n, m) in enumerate(zip(self.kept_per_wheel, self.medians, strict=True)):
             out[f"wheel {i} kept"] = str(n)
             out[f"wheel {i} median"] = f"{m:.4f}" if math.isfinite(m) else "n/a"
         return out
+
+    def level(self) -> tuple[Level, str]:
+        """The /diagnostics level and message of this trust record."""
+        c = self.clock
+        if self.slip_blind:
+            return Level.WARN, ("the odometry follows the wheel speeds with no residual "
+                                "(slip-blind): the slip it gives is 1 - r/r_s, not the ground's")
+        if c.source == "not found":
+            return Level.WARN, f"clock offset not found: {c.why}; no estimate trusted"
+        if not c.known:
+            return Level.OK, "estimating the clock offset: no estimate trusted yet"
+        if not self.estimates:
+            return Level.OK, "no estimate yet"
+        kept = sum(self.kept_per_wheel) / (len(self.kept_per_wheel) * self.estimates)
+        out = ", ".join(f"{r} {100 * f:.0f} %" for r, f in self.excluded)
+        return Level.OK, (f"{100 * kept:.0f} % of the wheel estimates trusted"
+                          + (f" (excluded: {out})" if out else "")
+                          + f"; clock offset {c.offset:+.4f} s ({c.source})")
 
 
 class SlipRules:
@@ -97,10 +124,12 @@ class SlipRules:
         self._last = None
 
     def judge(self, stamp: float, v_body: ArrayLike, w_body: ArrayLike, slip: ArrayLike,
-              v_lon: ArrayLike, surface: ArrayLike, slip_blind: bool = False) -> Verdict:
+              v_lon: ArrayLike, surface: ArrayLike, slip_blind: bool = False,
+              offset_known: bool = True) -> Verdict:
         """The verdict on the estimate ``slip`` (k,) [-] at odometry ``stamp`` [s], body
         twist ``v_body`` [m/s], ``w_body`` [rad/s], wheel travel ``v_lon`` and
-        ``surface`` = r_s omega (k,) [m/s]."""
+        ``surface`` = r_s omega (k,) [m/s]; ``offset_known`` False: the clock offset
+        between the two is not known yet (:mod:`slipctl.core.control.live_offset`)."""
         v, w = np.asarray(v_body, float), np.asarray(w_body, float)
         s, vl, u = (np.asarray(a, float) for a in (slip, v_lon, surface))
         speed = math.hypot(float(v[0]), float(v[1]))
@@ -110,7 +139,9 @@ class SlipRules:
         self._seen += 1
         self._blind = slip_blind
         reason = ""
-        if gap:
+        if not offset_known:
+            reason = "clock offset unknown"
+        elif gap:
             reason = "motion gap"
         elif speed < self.v_min and turn < self.v_min and bool(np.all(np.abs(u) < self.v_min)):
             reason = "standstill"
@@ -127,7 +158,7 @@ class SlipRules:
 
     @property
     def status(self) -> SlipStatus:
-        """The trust record now."""
+        """The trust record now (the clock offset given: see SlipTracker.status)."""
         n = max(self._seen, 1)
         return SlipStatus(self._seen, tuple((r, c / n) for r, c in self._counts.items() if c),
                           tuple(self._kept_n),

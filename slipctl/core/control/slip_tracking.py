@@ -24,7 +24,12 @@ one object with no ROS in it (the node converts the messages and publishes what
    standstill, turning in place, motion gaps): an excluded wheel is not ``valid``
    (:func:`trusted`: its slip NaN); :attr:`SlipTracker.status` is the trust record for
    /diagnostics.  A mecanum or omni wheel's slip is that of its driven speed
-   ``v_lon + cot(gamma) v_lat``, as offline.
+   ``v_lon + cot(gamma) v_lat``, as offline;
+7. the clock offset between the motion and the encoders, given or estimated over a
+   sliding window by the offline method
+   (:class:`slipctl.core.control.live_offset.LiveClockOffset`): a changed offset
+   restarts the filter and is said (information); until it is known no estimate is
+   ``valid``; a fit that fails while it matters is said (a warning).
 
 Every reason there is no estimate comes back as a
 :class:`~slipctl.core.errors.Problem`, in order with the estimates.
@@ -37,6 +42,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from slipctl.core.control.live_offset import LiveClockOffset, OffsetState
 from slipctl.core.control.slip_estimation import (
     ChainSlipEstimator,
     SlipEstimate,
@@ -71,7 +77,11 @@ class SlipTracking:
     speed_factor : the encoders' velocity unit in rad/s [rad/s per unit].
     clock_offset : the motion's clock minus the encoders' [s] (as ``bag slip``'s
         ``--clock-offset``): an odometry stamp ``t`` is paired with the joint samples
-        at ``t - clock_offset``.
+        at ``t - clock_offset``; the start of the estimate with ``offset_window``.
+    offset_window : > 0: the offset is estimated over a sliding window this long [s]
+        (:class:`slipctl.core.control.live_offset.LiveClockOffset`, the offline method;
+        the estimates are trusted once it is known); 0: ``clock_offset`` is given.
+    max_offset : the estimated offset's search range +- [s].
     """
 
     tau: float
@@ -81,6 +91,8 @@ class SlipTracking:
     restart_gap: float
     speed_factor: float = 1.0
     clock_offset: float = 0.0
+    offset_window: float = 0.0
+    max_offset: float = 1.0
 
     def estimator(self, rover: DrivenRover) -> ChainSlipEstimator:
         """A fresh slip filter for ``rover`` (raises a DomainError for bad settings)."""
@@ -123,11 +135,18 @@ class SlipTracker:
         self._blind = SlipBlindCheck(self.rover.kinematics.table.n_wheels)
         self._blind_said = False
         self._rules = _rules(self.rover, settings)
+        self._offset = LiveClockOffset(settings.clock_offset, settings.offset_window,
+                                       settings.max_offset)
 
     @property
     def status(self) -> SlipStatus:
-        """The trust of the estimates so far (module docstring, step 6)."""
-        return self._rules.status
+        """The trust of the estimates so far (module docstring, steps 6-7)."""
+        return replace(self._rules.status, clock=self._offset.state)
+
+    @property
+    def clock_offset(self) -> OffsetState:
+        """The clock offset in force and its source (module docstring, step 7)."""
+        return self._offset.state
 
     @property
     def blind(self) -> SlipBlindStatus:
@@ -148,7 +167,7 @@ class SlipTracker:
 
     def add_odometry(self, sample: OdomSample) -> Iterator[SlipEstimate | Problem]:
         """Queue ``sample`` for its joint samples; what is estimated now (:meth:`ready`)."""
-        off = self.settings.clock_offset
+        off = self._offset.offset
         if off:
             sample = replace(sample, stamp=sample.stamp - off,
                              stamp_ns=sample.stamp_ns - round(off * 1e9))
@@ -188,6 +207,7 @@ class SlipTracker:
         if isinstance(state, Problem):
             yield _no_estimate(state)
             return
+        off_before = self._offset.offset
         step = self._stamps.advance(odom.stamp)
         if step.kind is StepKind.REPEAT:
             return
@@ -212,8 +232,30 @@ class SlipTracker:
                 self._blind_said = True
                 yield Problem("slip-blind", describe(status.residual, "the odometry"))
             verdict = self._rules.judge(odom.stamp, odom.v_body, odom.w_body, estimate.slip,
-                                        estimate.v_lon, estimate.surface_speed, status.blind)
+                                        estimate.v_lon, estimate.surface_speed, status.blind,
+                                        self._offset.state.known)
+            fit = self._offset.add(odom.stamp, estimate.v_lon, estimate.surface_speed,
+                                   self.rover.r_s, self.settings.v_min)
             yield replace(estimate, valid=verdict.kept)
+            if fit is not None:
+                yield from self._offset_fitted(fit, off_before)
+
+    def _offset_fitted(self, fit: OffsetState, before: float) -> Iterator[Problem]:
+        """After a fit of the clock offset: a changed offset restarts the filter (its
+        samples were paired at the old one) and is said; a failure that matters too."""
+        if fit.offset != before:
+            self._estimator.reset()
+            self._rules.reset()
+            self._stamps = SampleClock(self.settings.restart_gap)
+            yield Problem("clock-offset", f"clock offset {fit.offset:+.4f} s (motion minus "
+                          f"encoders; was {before:+.4f} s), estimated over the last "
+                          f"{self.settings.offset_window:g} s, correlation "
+                          f"{fit.correlation:.3f}: slip filter restarted", "info")
+        elif not fit.known:
+            yield Problem("clock-offset", f"clock offset not found over the last "
+                          f"{self.settings.offset_window:g} s: {fit.why}; the slip is not "
+                          "trusted until it is (give clock_offset with "
+                          "clock_offset_window 0 if it is known)")
 
 
 def trusted(estimate: SlipEstimate) -> np.ndarray:
