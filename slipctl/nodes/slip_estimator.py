@@ -12,10 +12,13 @@ odometry sample it takes the joint samples nearest that stamp (within
 encoders) and runs :class:`slipctl.core.control.slip_estimation.ChainSlipEstimator`
 over the rover's joint table (El-Dorado II by default, :mod:`slipctl.ros.rover_source`),
 publishing
-``~/slip`` and ``~/slip_angle`` (std_msgs/Float64MultiArray, wheel-joint order).
+``~/slip`` and ``~/slip_angle`` (std_msgs/Float64MultiArray, wheel-joint order; the
+mux's input) and ``~/slip_trusted``: the slip where ``bag slip``'s rules keep it, NaN
+where they exclude it (standstill, turning in place, motion gaps, the clock offset
+``clock_offset`` not known yet; the verdict on /diagnostics as "slip trust").
 Pairing by stamp, never by arrival, makes the estimate independent of the order in
-which the streams arrive (live or replayed from a bag).  Fail-safe rules:
-docs/safety.md.  The pairing, the joint picks, the restarts and the filter are
+which the streams arrive (live or replayed from a bag).  Fail-safe: docs/safety.md.
+The pairing, the joint picks, the restarts, the filter, the rules and the offset are
 :class:`slipctl.core.control.slip_tracking.SlipTracker`, the intake of the motion
 :class:`slipctl.core.inputs.odometry.OdometryIntake` (a pose stream:
 :class:`~slipctl.core.inputs.odometry.PoseIntake`).
@@ -32,7 +35,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from slipctl.core.control.slip_estimation import SlipEstimate, SlipEstimatorParams
-from slipctl.core.control.slip_tracking import SlipTracker, SlipTracking
+from slipctl.core.control.slip_tracking import SlipTracker, SlipTracking, trusted
 from slipctl.core.errors import DomainError, Problem
 from slipctl.core.inputs.odometry import OdometryIntake, PoseIntake
 from slipctl.core.inputs.pose_rate import PoseRateParams
@@ -47,7 +50,12 @@ from slipctl.ros.motion import MOTION_TYPES, motion_sample, pose_values, twist_s
 from slipctl.ros.node_health import Report, estimator_statuses
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from
-from slipctl.ros.timeouts import joint_history_spec, restart_gap_spec, sync_tolerance_spec
+from slipctl.ros.timeouts import (
+    clock_offset_specs,
+    joint_history_spec,
+    restart_gap_spec,
+    sync_tolerance_spec,
+)
 from slipctl.ros.warmup import ready_kernels
 
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_wheel_speed",
@@ -86,6 +94,7 @@ def param_specs() -> list[ParamSpec]:
                   "or NaN) are the slope of their positions over +- half this [s]",
                   lo=0.001, hi=2.0),
         restart_gap_spec("the slip filter (between odometry stamps)"),
+        *clock_offset_specs(),
         joint_history_spec(),
         *limit_specs(*LIMITS),
     ]
@@ -116,6 +125,7 @@ class SlipEstimatorNode(ManagedNode):
         ready_kernels(self)                 # not at the first message
         self._pub_slip = self.create_publisher(Float64MultiArray, "~/slip", 10)
         self._pub_beta = self.create_publisher(Float64MultiArray, "~/slip_angle", 10)
+        self._pub_trusted = self.create_publisher(Float64MultiArray, "~/slip_trusted", 10)
         # deep queues: a burst from the driver (or a bag replay) must not be dropped
         motion_class = MOTION_CLASSES[str(params["motion_type"])]
         self.create_subscription(motion_class, topics.ODOM, self._on_motion,
@@ -131,7 +141,9 @@ class SlipEstimatorNode(ManagedNode):
                             sync_tolerance=float(params["sync_tolerance"]),
                             rate_window=float(params["rate_window"]),
                             restart_gap=float(params["restart_gap"]),
-                            speed_factor=self._speed_factor)
+                            speed_factor=self._speed_factor,
+                            clock_offset=float(params["clock_offset"]),
+                            offset_window=float(params["clock_offset_window"]))
 
     def _motion_intake(self, motion_type: str, pose_window: float
                        ) -> OdometryIntake | PoseIntake:
@@ -170,7 +182,7 @@ class SlipEstimatorNode(ManagedNode):
     def health_statuses(self) -> list[Report]:
         """The estimate's trust and the wheels' torque on /diagnostics, once a period."""
         return estimator_statuses(self.health, self._tracker.rover, self._tracker.joints,
-                                  topics.SLIP)
+                                  topics.SLIP, self._tracker.status)
 
     def _publish(self, results: Iterable[SlipEstimate | Problem]) -> None:
         """Publish each new estimate, log each reason there is none."""
@@ -180,6 +192,7 @@ class SlipEstimatorNode(ManagedNode):
             else:
                 self._pub_slip.publish(float_array_bytes(got.slip))
                 self._pub_beta.publish(float_array_bytes(got.slip_angle))
+                self._pub_trusted.publish(float_array_bytes(trusted(got)))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 from rclpy.node import Node
 
+from slipctl.core.control.slip_rules import SlipStatus
 from slipctl.core.health import HealthBoard, Level, freshness
 from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.rover.driven import DrivenRover
@@ -230,11 +231,13 @@ class NodeHealth:
 
 
 def estimator_statuses(health: NodeHealth, rover: DrivenRover, joints: JointHistory,
-                       slip_topic: str) -> list[Report]:
+                       slip_topic: str, rules: SlipStatus | None = None) -> list[Report]:
     """The slip estimator's own concerns, once a period: the estimate's trust (the share
     of the period's estimates among estimates and samples that gave none, with the
-    latest reason) and the wheels' torque against their effort limits (the driver's
-    joint efforts, the newest sample)."""
+    latest reason), the wheels' torque against their effort limits (the driver's
+    joint efforts, the newest sample) and, with ``rules``, the offline rules' verdict
+    on the estimates and the clock offset
+    (:class:`slipctl.core.control.slip_rules.SlipStatus`)."""
     made = health.sent.get(slip_topic, 0)
     excluded = health.problems_in_period()
     latest = next((log.latest for log in reversed(health.problem_logs)
@@ -259,5 +262,9 @@ def estimator_statuses(health: NodeHealth, rover: DrivenRover, joints: JointHist
         torque = ((Level.WARN, f"wheel torque at {100.0 * use:.0f} % of its effort limit: "
                    "the wheels may stall; command less or lighten the load", use)
                   if use >= 0.99 else (Level.OK, "wheel torque within its limit", use))
-    return [("slip estimate", *trust, values),
-            ("saturation torque", torque[0], torque[1], {"share_of_limit": torque[2]})]
+    out: list[Report] = [("slip estimate", *trust, values),
+                         ("saturation torque", torque[0], torque[1],
+                          {"share_of_limit": torque[2]})]
+    if rules is not None:
+        out.append(("slip trust", *rules.level(), rules.to_dict()))
+    return out

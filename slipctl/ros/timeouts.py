@@ -44,6 +44,18 @@ def restart_gap_spec(what: str, default: float = RESTART_GAP) -> ParamSpec:
                      lo=0.001, hi=60.0)
 
 
+def clock_offset_specs() -> list[ParamSpec]:
+    """``clock_offset`` [s] and ``clock_offset_window`` [s]: the motion's clock minus the
+    encoders', given or estimated (:mod:`slipctl.core.control.live_offset`)."""
+    return [ParamSpec("clock_offset", 0.0, "the motion's clock minus the encoders' [s] "
+                      "(bag slip's --clock-offset): given with clock_offset_window 0, else "
+                      "where the estimate starts", lo=-1e6, hi=1e6),
+            ParamSpec("clock_offset_window", 20.0, "> 0: the clock offset is estimated over "
+                      "a sliding window this long [s] by bag slip's method (the slip is "
+                      "trusted once it is found, or shown not to matter); 0: clock_offset "
+                      "is given", lo=0.0, hi=3600.0)]
+
+
 def max_odom_lag_spec(default: float = INPUT_TIMEOUT) -> ParamSpec:
     """``max_odom_lag`` [s]: how far a command's stamp may run past its odometry sample."""
     return ParamSpec("max_odom_lag", default,

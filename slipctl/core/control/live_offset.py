@@ -18,8 +18,9 @@ judged as offline:
 
 * **found** (correlation at least 0.8, inside ``+- max_offset``): a lag over
   ``RESOLUTION`` changes the offset in force (the caller restarts its filter; the
-  window starts afresh, its samples paired at the old offset); a smaller one
-  confirms it;
+  window starts afresh, its samples paired at the old offset): at once while the
+  offset is not known, else only when the next fit finds the same offset (one
+  window of lost messages can mislead a fit); a smaller lag confirms it;
 * **not found, and it does not matter**: no wheel's speed varies, or the best lag
   is at the end of the range, and the window's median slips at the lags
   ``-max_offset``, 0 and ``+max_offset`` agree within 0.01 (steady speeds: the
@@ -99,6 +100,7 @@ class LiveClockOffset:
         self._v: deque[FloatArray] = deque()
         self._u: deque[FloatArray] = deque()
         self._next = -math.inf
+        self._candidate = math.nan
         self.state = (OffsetState(offset, "given", True) if window <= 0.0
                       else OffsetState(offset, "estimating", False))
 
@@ -158,13 +160,17 @@ class LiveClockOffset:
         old = self.state
         n = old.fits + 1
         if fit.found:
-            self.state = OffsetState(old.offset + fit.offset, "estimated", True,
+            new = old.offset + fit.offset
+            # a known offset moves only when two fits in a row say so (a clock does
+            # not jump often; one window of lost messages may mislead a fit)
+            moves = abs(fit.offset) > RESOLUTION and (
+                not old.known or abs(new - self._candidate) <= RESOLUTION)
+            self._candidate = new if abs(fit.offset) > RESOLUTION else math.nan
+            self.state = OffsetState(new if moves else old.offset, "estimated", True,
                                      fit.correlation, "", n)
-            if abs(fit.offset) > RESOLUTION:
+            if moves:
                 self.clear()
-            else:
-                self.state = OffsetState(old.offset, "estimated", True, fit.correlation,
-                                         "", n)
+                self._candidate = math.nan
             return self.state
         unmatched = math.isfinite(fit.correlation) and fit.correlation < MIN_CORRELATION
         if not unmatched and self._insensitive(r_s, v_min):

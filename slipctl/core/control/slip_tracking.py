@@ -113,6 +113,8 @@ class SlipTracker:
         joint samples at most this far ahead of them.
     """
 
+    _offset: LiveClockOffset
+
     def __init__(self, rover: DrivenRover, settings: SlipTracking, limits: InputLimits,
                  joint_history: float) -> None:
         self.joints = JointHistory(horizon=joint_history)
@@ -126,17 +128,22 @@ class SlipTracker:
         return len(self._pending)
 
     def configure(self, settings: SlipTracking, limits: InputLimits) -> None:
-        """New settings and bounds: a fresh filter, the next stamp a start; raises a
-        DomainError, before anything changes, for settings the filter refuses."""
+        """New settings and bounds: a fresh filter, the next stamp a start (the clock
+        offset found so far kept unless its settings changed); raises a DomainError,
+        before anything changes, for settings the filter or the offset refuse."""
         estimator = settings.estimator(self.rover)
+        old = getattr(self, "settings", None)
+        offset = LiveClockOffset(settings.clock_offset, settings.offset_window,
+                                 settings.max_offset)
+        if old is not None and _offset_settings(old) == _offset_settings(settings):
+            offset = self._offset
         self.settings, self.limits, self._estimator = settings, limits, estimator
         self._reader = ChainJointReader.of(self.rover, settings.sync_tolerance, limits)
         self._stamps = SampleClock(settings.restart_gap)
         self._blind = SlipBlindCheck(self.rover.kinematics.table.n_wheels)
         self._blind_said = False
         self._rules = _rules(self.rover, settings)
-        self._offset = LiveClockOffset(settings.clock_offset, settings.offset_window,
-                                       settings.max_offset)
+        self._offset = offset
 
     @property
     def status(self) -> SlipStatus:
@@ -285,6 +292,11 @@ def _rules(rover: DrivenRover, settings: SlipTracking) -> SlipRules:
     """The exclusions of ``rover``'s estimates: the half track from the wheels' y."""
     half = max((abs(y) for y in rover.lateral), default=0.0)
     return SlipRules(rover.kinematics.table.n_wheels, half, max(settings.v_min, 0.02))
+
+
+def _offset_settings(s: SlipTracking) -> tuple[float, float, float]:
+    """The settings of the clock offset in ``s``."""
+    return s.clock_offset, s.offset_window, s.max_offset
 
 
 def _no_estimate(problem: Problem) -> Problem:
