@@ -16,7 +16,6 @@ from __future__ import annotations
 from typing import Any
 
 from geometry_msgs.msg import Twist, TwistStamped
-from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -24,7 +23,7 @@ from slipctl.core.control.modes import TargetSet
 from slipctl.core.control.wheel_targets import TargetRules, WheelTargetSolver
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.joints import JointHistory
-from slipctl.core.inputs.odometry import OdometryHistory, OdometryIntake
+from slipctl.core.inputs.odometry import OdometryHistory
 from slipctl.core.rover.driven import steering_limits
 from slipctl.core.rover.rover_file import default_rover
 from slipctl.ros import topics
@@ -32,7 +31,6 @@ from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import (
     decode_twist_stamped,
     joint_arrays,
-    odometry,
     targets_bytes,
     twist_values,
     vector,
@@ -41,6 +39,7 @@ from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import Freshness
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.managed import ManagedNode
+from slipctl.ros.motion import motion_intake, motion_specs, subscribe_motion
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from, steering_limit_spec
 from slipctl.ros.rover_source import rover_spec
@@ -65,6 +64,7 @@ def param_specs() -> list[ParamSpec]:
         # joints move slowly and a command is answered at once: the last joint sample
         # of a quarter second serves (the estimator pairs samples: 0.02 s)
         sync_tolerance_spec(0.25),
+        *motion_specs(),
         *limit_specs(*LIMITS),
     ]
 
@@ -79,7 +79,8 @@ class InverseKinematicsNode(ManagedNode):
         self._params = declare_parameters(self, param_specs(), on_change=self._on_change)
         self._limits = limits_from(self._params)
         self._log = ProblemLog(self)
-        self._intake = OdometryIntake(odometry, self._limits)
+        self._intake = motion_intake(str(self._params["motion_type"]),
+                                     float(self._params["pose_window"]), self._limits)
         ready_kernels(self)                 # not at the first message
         self._joints = JointHistory()
         self._odom = OdometryHistory(ODOM_HISTORY)
@@ -90,7 +91,7 @@ class InverseKinematicsNode(ManagedNode):
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd, 10, raw=True)
         self.create_subscription(TwistStamped, topics.CMD_VEL_COMPENSATED,
                                  self._on_compensated, 10, raw=True)
-        self.create_subscription(Odometry, topics.ODOM, self._on_odom, 10, raw=True)
+        subscribe_motion(self, str(self._params["motion_type"]), self._on_odom)
         self._joint_reader = JointStateReader()
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 10,
                                  raw=True)

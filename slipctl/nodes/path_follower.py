@@ -7,7 +7,9 @@ odometry pose along its heading, at ``speed`` with heading correction; publishes
 (std_msgs/Bool, latched) when the end is reached.  Odometry poses are checked
 against the plausibility bounds and a position that jumps further than the rover
 can move is refused until it persists (:class:`slipctl.core.inputs.odometry.OdometryIntake`),
-so one bad sample cannot end or divert the mission.  Fail-safe rules: docs/safety.md.
+so one bad sample cannot end or divert the mission; ``motion_type:=pose`` takes motion
+capture instead (:mod:`slipctl.ros.motion`; a twist has no position: not offered).
+Fail-safe rules: docs/safety.md.
 
 With ``rover:=FILE`` (a rover file or a shipped rover's name, as the controller nodes
 take it) a ``speed`` above that rover's top speed (wheel velocity limit x r_s:
@@ -22,19 +24,18 @@ from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import Twist
-from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import Bool
 
 from slipctl.core.control.path_follow import PathFollower, PathFollowerParams, straight_line
-from slipctl.core.inputs.odometry import OdometryIntake
 from slipctl.core.kinematics.rotations import rpy_from_rotation
 from slipctl.core.rover.top_speed import SpeedError, unreachable
 from slipctl.ros import topics
-from slipctl.ros.convert import odometry, twist_bytes
+from slipctl.ros.convert import twist_bytes
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
+from slipctl.ros.motion import motion_intake, motion_specs, subscribe_motion
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from
 from slipctl.ros.rover_source import load_rover_param, rover_spec
@@ -52,6 +53,7 @@ def param_specs() -> list[ParamSpec]:
                   "straight line from the start pose", read_only=True),
         ParamSpec("path_length", 5.0, "length of the default straight line [m]", lo=0.01,
                   hi=1e4, read_only=True),
+        *motion_specs(("odometry", "pose")),
         *limit_specs(*LIMITS),
         rover_spec(),
     ]
@@ -76,7 +78,8 @@ class PathFollowerNode(Node):
                 "x0, y0, x1, y1, ... (an even count of at least 4)")
         self._waypoints = np.reshape(wp, (-1, 2)) if len(wp) >= 4 else None
         self._limits = limits_from(self._params)
-        self._intake = OdometryIntake(odometry, self._limits, gate=True)
+        self._intake = motion_intake(str(self._params["motion_type"]),
+                                     float(self._params["pose_window"]), self._limits, gate=True)
         self._log = ProblemLog(self)
         self._follower: PathFollower | None = None
         self._done = False
@@ -84,7 +87,7 @@ class PathFollowerNode(Node):
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._pub_done = self.create_publisher(Bool, "~/done", latched)
         self._pub_done.publish(Bool(data=False))
-        self.create_subscription(Odometry, topics.ODOM, self._on_odom, 10, raw=True)
+        subscribe_motion(self, str(self._params["motion_type"]), self._on_odom)
 
     def _follower_params(self, p: dict[str, Any] | None = None) -> PathFollowerParams:
         p = self._params if p is None else p

@@ -29,24 +29,20 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-from geometry_msgs.msg import PoseStamped, TwistStamped
-from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from slipctl.core.control.slip_estimation import SlipEstimate, SlipEstimatorParams
 from slipctl.core.control.slip_tracking import SlipTracker, SlipTracking, trusted
 from slipctl.core.errors import DomainError, Problem
-from slipctl.core.inputs.odometry import OdometryIntake, PoseIntake
-from slipctl.core.inputs.pose_rate import PoseRateParams
 from slipctl.core.inputs.wheel_speed import UNITS, WheelSpeedScale
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
-from slipctl.ros.convert import float_array_bytes, joint_arrays, odometry
+from slipctl.ros.convert import float_array_bytes, joint_arrays
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.managed import ManagedNode
-from slipctl.ros.motion import MOTION_TYPES, motion_sample, pose_values, twist_sample
+from slipctl.ros.motion import motion_intake, motion_specs, subscribe_motion
 from slipctl.ros.node_health import Report, estimator_statuses
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from
@@ -60,8 +56,6 @@ from slipctl.ros.warmup import ready_kernels
 
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_wheel_speed",
           "max_joint_angle", "max_joint_rate", "max_stamp_lead")
-#: The message class of each ``motion_type`` on /odom.
-MOTION_CLASSES = {"odometry": Odometry, "pose": PoseStamped, "twist": TwistStamped}
 
 
 def param_specs() -> list[ParamSpec]:
@@ -75,13 +69,7 @@ def param_specs() -> list[ParamSpec]:
         ParamSpec.from_field(SlipEstimatorParams, "tau", "filter_time_constant"),
         ParamSpec.from_field(SlipEstimatorParams, "v_min", "min_speed"),
         sync_tolerance_spec(),
-        ParamSpec("motion_type", "odometry",
-                  "message on the motion topic (/odom): odometry (nav_msgs/Odometry), pose "
-                  "(geometry_msgs/PoseStamped, motion capture: differentiated over "
-                  "pose_window) or twist (geometry_msgs/TwistStamped in the body frame, "
-                  "visual odometry; the rover is taken level)", choices=MOTION_TYPES,
-                  read_only=True),
-        ParamSpec.from_field(PoseRateParams, "window", "pose_window", read_only=True),
+        *motion_specs(),
         ParamSpec("wheel_speed_unit", "rad/s",
                   "unit of the wheel joints' velocity (and position): rad/s, motor rpm or "
                   "encoder ticks (see gear_ratio, ticks_per_rev), as the bag tools' "
@@ -120,16 +108,14 @@ class SlipEstimatorNode(ManagedNode):
             lambda: self._tracker.rover),
             self._tracking(params), self._limits, float(params["joint_history"]))
         self._log = ProblemLog(self)
-        self._intake = self._motion_intake(str(params["motion_type"]),
-                                           float(params["pose_window"]))
+        self._intake = motion_intake(str(params["motion_type"]),
+                                     float(params["pose_window"]), self._limits)
         ready_kernels(self)                 # not at the first message
         self._pub_slip = self.create_publisher(Float64MultiArray, "~/slip", 10)
         self._pub_beta = self.create_publisher(Float64MultiArray, "~/slip_angle", 10)
         self._pub_trusted = self.create_publisher(Float64MultiArray, "~/slip_trusted", 10)
         # deep queues: a burst from the driver (or a bag replay) must not be dropped
-        motion_class = MOTION_CLASSES[str(params["motion_type"])]
-        self.create_subscription(motion_class, topics.ODOM, self._on_motion,
-                                 200 if motion_class is PoseStamped else 100, raw=True)
+        subscribe_motion(self, str(params["motion_type"]), self._on_motion)
         self._joint_reader = JointStateReader()
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 100,
                                  raw=True)
@@ -144,17 +130,6 @@ class SlipEstimatorNode(ManagedNode):
                             speed_factor=self._speed_factor,
                             clock_offset=float(params["clock_offset"]),
                             offset_window=float(params["clock_offset_window"]))
-
-    def _motion_intake(self, motion_type: str, pose_window: float
-                       ) -> OdometryIntake | PoseIntake:
-        """The intake of ``motion_type``'s messages on /odom (:mod:`slipctl.ros.motion`)."""
-        if motion_type == "pose":
-            return PoseIntake(pose_values, motion_sample, self._limits,
-                              PoseRateParams(window=pose_window))
-        if motion_type == "twist":
-            return OdometryIntake(lambda m: twist_sample(m, self._limits), self._limits,
-                                  what="twist", key="twist")
-        return OdometryIntake(odometry, self._limits)
 
     def _on_change(self, changed: dict[str, Any]) -> None:
         new = {**self._params, **changed}

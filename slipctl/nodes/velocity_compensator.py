@@ -10,9 +10,9 @@ yaw rate by ``v_c / v_d`` (:func:`slipctl.core.control.pid.curvature_yaw_rate`),
 turn keeps its commanded radius under slip.  The PID advances by the time
 between odometry stamps (:class:`slipctl.core.inputs.timing.SampleClock`): a stamp that
 goes back or a pause longer than ``restart_gap`` restarts it; a ``/cmd_vel`` older than
-``input_timeout`` (the stop rule's age) counts as v_d = 0.  Odometry is taken through
-:class:`slipctl.core.inputs.odometry.OdometryIntake`.  Fail-safe rules:
-docs/safety.md.
+``input_timeout`` (the stop rule's age) counts as v_d = 0.  The motion on /odom is
+``motion_type``'s (Odometry, a motion-capture PoseStamped, a visual-odometry
+TwistStamped: :mod:`slipctl.ros.motion`).  Fail-safe rules: docs/safety.md.
 """
 
 from __future__ import annotations
@@ -20,18 +20,18 @@ from __future__ import annotations
 from typing import Any
 
 from geometry_msgs.msg import Twist, TwistStamped
-from nav_msgs.msg import Odometry
 
 from slipctl.core.control.pid import PidParams, VelocityCompensator, curvature_yaw_rate
 from slipctl.core.errors import DomainError
-from slipctl.core.inputs.odometry import OdometryIntake, OdomSample
+from slipctl.core.inputs.odometry import OdomSample
 from slipctl.core.inputs.timing import SampleClock, StepKind
 from slipctl.ros import topics
-from slipctl.ros.convert import odometry, twist_stamped_bytes, twist_values
+from slipctl.ros.convert import twist_stamped_bytes, twist_values
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import Freshness
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.managed import ManagedNode
+from slipctl.ros.motion import motion_intake, motion_specs, subscribe_motion
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from
 from slipctl.ros.timeouts import input_timeout_spec, restart_gap_spec
@@ -53,6 +53,7 @@ def param_specs() -> list[ParamSpec]:
         ParamSpec("trigger", "odom", "what runs one PID step", choices=("odom", "cmd_vel")),
         input_timeout_spec(what="/cmd_vel (then v_d = 0)"),
         restart_gap_spec("the PID (between odometry stamps)"),
+        *motion_specs(),
         *limit_specs(*LIMITS),
     ]
 
@@ -68,7 +69,8 @@ class VelocityCompensatorNode(ManagedNode):
         self._pid = VelocityCompensator(self._pid_params())
         self._limits = limits_from(self._params)
         self._stamps = SampleClock(float(self._params["restart_gap"]))
-        self._intake = OdometryIntake(odometry, self._limits)
+        self._intake = motion_intake(str(self._params["motion_type"]),
+                                     float(self._params["pose_window"]), self._limits)
         self._log = ProblemLog(self)
         self._v_d = 0.0
         self._yaw_rate = 0.0
@@ -76,7 +78,7 @@ class VelocityCompensatorNode(ManagedNode):
         self._odom: OdomSample | None = None
         self._pub = self.create_publisher(TwistStamped, topics.CMD_VEL_COMPENSATED, 10)
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd, 10, raw=True)
-        self.create_subscription(Odometry, topics.ODOM, self._on_odom, 10, raw=True)
+        subscribe_motion(self, str(self._params["motion_type"]), self._on_odom)
 
     def activate(self) -> None:                  # from rest: no integral carried over
         self._pid.reset()

@@ -1,7 +1,9 @@
-"""Body motion from what a real rover sends, as the slip estimator's OdomSample.
+"""Body motion from what a real rover sends, as the controller's OdomSample.
 
-``motion_type`` of the slip estimator (docs/bags.md, "The live estimator on a
-recording"): ``odometry`` (nav_msgs/Odometry, :func:`slipctl.ros.convert.odom_sample`),
+``motion_type`` of the slip estimator, the inverse kinematics, the velocity
+compensator and the path follower (:func:`motion_specs`, :func:`motion_intake`,
+:func:`subscribe_motion`; docs/bags.md, "The live estimator on a recording"):
+``odometry`` (nav_msgs/Odometry, :func:`slipctl.ros.convert.odom_sample`),
 ``pose`` (geometry_msgs/PoseStamped, motion capture: differentiated by
 :class:`slipctl.core.inputs.pose_rate.PoseDifferentiator`, stamped at its window's
 mean time) or ``twist`` (geometry_msgs/TwistStamped, visual odometry: the twist in
@@ -14,23 +16,32 @@ Every reader checks finiteness and plausibility and raises a DomainError, as
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from slipctl.core.errors import DomainError
+from slipctl.core.inputs.odometry import OdometryIntake, PoseIntake
 from slipctl.core.inputs.plausibility import InputLimits, check_components
-from slipctl.core.inputs.pose_rate import BodyMotion
+from slipctl.core.inputs.pose_rate import BodyMotion, PoseRateParams
 from slipctl.core.kinematics.rotations import (
     QUATERNION_NORM_TOLERANCE,
     quaternion_from_rotation,
     unit_quaternion,
 )
+from slipctl.ros import topics
 from slipctl.ros.cdr import MessageError
-from slipctl.ros.convert import OdomSample, stamp_ns
+from slipctl.ros.convert import OdomSample, odometry, stamp_ns
+from slipctl.ros.paramspec import ParamSpec
 
 MOTION_TYPES = ("odometry", "pose", "twist")
+#: The message class of each ``motion_type`` on /odom.
+MOTION_CLASSES = {"odometry": Odometry, "pose": PoseStamped, "twist": TwistStamped}
 _LEVEL = np.eye(3)
 _LEVEL.setflags(write=False)
 
@@ -85,3 +96,41 @@ def twist_sample(msg: TwistStamped | bytes, limits: InputLimits) -> OdomSample:
     w = (float(t.angular.x), float(t.angular.y), float(t.angular.z))
     return _checked(stamp_ns(msg.header.stamp), (0.0, 0.0, 0.0), _LEVEL, v, w, limits,
                     "twist")
+
+
+def motion_specs(choices: tuple[str, ...] = MOTION_TYPES) -> list[ParamSpec]:
+    """``motion_type`` and ``pose_window``: the message on /odom, read-only (every
+    controller node that takes the body motion, as the slip estimator does)."""
+    kinds = {"odometry": "odometry (nav_msgs/Odometry)",
+             "pose": "pose (geometry_msgs/PoseStamped, motion capture: differentiated over "
+                     "pose_window, stamped at the window's mean time)",
+             "twist": "twist (geometry_msgs/TwistStamped in the body frame, visual "
+                      "odometry; the rover is taken level)"}
+    return [ParamSpec("motion_type", "odometry", "message on the motion topic (/odom): "
+                      + ", ".join(kinds[c] for c in choices), choices=choices,
+                      read_only=True),
+            ParamSpec.from_field(PoseRateParams, "window", "pose_window", read_only=True)]
+
+
+def motion_intake(motion_type: str, pose_window: float, limits: InputLimits,
+                  gate: bool = False) -> OdometryIntake | PoseIntake:
+    """The intake of ``motion_type``'s messages on /odom (``gate``: an odometry
+    position jump refused until it persists, :class:`OdometryIntake`)."""
+    if motion_type == "pose":
+        return PoseIntake(pose_values, motion_sample, limits,
+                          PoseRateParams(window=pose_window))
+    if motion_type == "twist":
+        holder: list[OdometryIntake] = []
+        intake = OdometryIntake(lambda m: twist_sample(m, holder[0].limits), limits,
+                                what="twist", key="twist")
+        holder.append(intake)
+        return intake
+    return OdometryIntake(odometry, limits, gate=gate)
+
+
+def subscribe_motion(node: Node, motion_type: str, callback: Callable[[Any], None]) -> Any:
+    """``node``'s subscription to /odom in ``motion_type``'s message class (raw bytes;
+    a deep queue for a pose stream: a burst from a tracker or a replay kept)."""
+    cls = MOTION_CLASSES[motion_type]
+    return node.create_subscription(cls, topics.ODOM, callback,
+                                    200 if cls is PoseStamped else 100, raw=True)
