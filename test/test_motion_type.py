@@ -36,8 +36,11 @@ def ctx() -> Iterator[Context]:
 
 
 def test_the_compensator_on_motion_capture(ctx: Context) -> None:
+    # the law without its reference filter and ramp (issue 28): the paper's Fig. 8 sum,
+    # as test_controller_nodes checks it on odometry
     comp = VelocityCompensatorNode(context=ctx, parameter_overrides=[
-        Parameter("motion_type", value="pose")])
+        Parameter("motion_type", value="pose"), Parameter("filter_reference", value=False),
+        Parameter("ramp_rate", value=0.0)])
     assert isinstance(comp._intake, PoseIntake)
     probe = Node("probe", context=ctx)
     out = Collector(probe, TwistStamped, "/cmd_vel_compensated")

@@ -19,7 +19,9 @@ them, computed once:
   turns, so its speed difference turns it less than the rigid-body Eq. 14 says; on flat
   ground Eq. 14 gives ``v_i = v - yaw_rate * y_i``, and scaling the yaw rate by the gain
   is the wheels at ``y_i * effective_track / track``: the same model the bag tools use
-  (docs/bags.md, "Skid-steer").
+  (docs/bags.md, "Skid-steer").  With ``effective_track_by_curvature`` (the
+  effective track by path curvature, :mod:`slipctl.core.kinematics.skid_turning`) the
+  gain is that of the command's curvature: :meth:`DrivenRover.yaw_gain_at`.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from numpy.typing import NDArray
 
 from slipctl.core.kinematics.chain import FIXED
 from slipctl.core.kinematics.general import ChainKinematics
+from slipctl.core.kinematics.skid_turning import TurningTracks
 from slipctl.core.rover.roles import spin_sign
 from slipctl.core.rover.rover_file import RoverModel
 
@@ -87,6 +90,9 @@ class DrivenRover:
         inverse kinematics' speeds carry it already).
     effort_limits : each wheel joint's effort limit [N m] (inf: none), for the torque
         saturation on /diagnostics.
+    turning : a skid-steer's effective track by curvature (None: ``yaw_gain`` at every
+        curvature).
+    track : the geometric track ``max y - min y`` [m].
     roller_cot : each wheel's ``1 / tan(roller_angle)`` [-] (0: a standard wheel): a
         mecanum or omni wheel is driven by ``v_lon + roller_cot * v_lat`` (docs/bags.md).
     """
@@ -105,6 +111,8 @@ class DrivenRover:
     lateral: tuple[float, ...] = ()
     spin: tuple[int, ...] = ()
     effort_limits: tuple[float, ...] = ()
+    turning: TurningTracks | None = None
+    track: float = 0.0
     roller_cot: tuple[float, ...] = ()
 
     @classmethod
@@ -131,6 +139,8 @@ class DrivenRover:
                           for w in model.roles.wheels),
                     tuple(float(model.limits.get(w, {}).get("effort") or math.inf)
                           for w in model.wheel_joints),
+                    None if model.steering_joints or track <= 0.0
+                    else model.effective_track_by_curvature, track,
                     tuple(_cot(model.wheel_kinds.get(j, ("standard", None))[1])
                           for j in model.wheel_joints))
         rover.warm_up()
@@ -146,6 +156,14 @@ class DrivenRover:
         """Number of steered wheels."""
         return len(self.steering_joints)
 
+    def yaw_gain_at(self, v: float, yaw_rate: float) -> float:
+        """The factor [-] on the commanded yaw rate for the command ``(v [m/s],
+        yaw_rate [rad/s])``: ``B_eff(|yaw_rate / v|) / track`` with a table of effective
+        tracks, else :attr:`yaw_gain`."""
+        if self.turning is None:
+            return self.yaw_gain
+        return self.turning.track_for(v, yaw_rate) / self.track
+
     @property
     def side_lateral(self) -> tuple[float, ...] | None:
         """For a rover without steering joints (it steers by its wheel speeds alone):
@@ -154,6 +172,14 @@ class DrivenRover:
         if self.n_steering:
             return None
         return tuple(self.yaw_gain * y for y in self.lateral)
+
+    def side_lateral_at(self, v: float, yaw_rate: float) -> tuple[float, ...] | None:
+        """:attr:`side_lateral` for the command ``(v [m/s], yaw_rate [rad/s])``: each
+        wheel's y [m] times :meth:`yaw_gain_at`; None for a steered rover."""
+        if self.n_steering:
+            return None
+        gain = self.yaw_gain_at(v, yaw_rate)
+        return tuple(gain * y for y in self.lateral)
 
     @property
     def required_joints(self) -> tuple[str, ...]:
@@ -185,10 +211,12 @@ class DrivenRover:
                 and all(np.array_equal(getattr(a, k), getattr(b, k)) for k in arrays)
                 and (self.wheel_joints, self.steering_joints, self.chain_joints,
                      self.chain_index, self.other_joints, self.r_s, self.omega_max,
-                     self.steering_limits, self.yaw_gain, self.lateral, self.spin)
+                     self.steering_limits, self.yaw_gain, self.lateral, self.spin,
+                     self.turning)
                 == (other.wheel_joints, other.steering_joints, other.chain_joints,
                     other.chain_index, other.other_joints, other.r_s, other.omega_max,
-                    other.steering_limits, other.yaw_gain, other.lateral, other.spin))
+                    other.steering_limits, other.yaw_gain, other.lateral, other.spin,
+                    other.turning))
 
     def warm_up(self) -> None:
         """Run both kernels once (compiled, or loaded from the cache, now and not at the
