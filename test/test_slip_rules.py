@@ -126,3 +126,29 @@ def test_two_plays_give_the_same_medians() -> None:
     # of ~3700 samples by about 0.01 * its spread (~0.004): 4e-5; the issue asks 0.005
     np.testing.assert_allclose(a.medians(), b.medians(), atol=0.005)
     np.testing.assert_allclose(a.medians(), b.medians(), atol=5e-4)
+
+
+def test_a_veto_excludes_the_sample_and_must_be_a_reason() -> None:
+    rules = SlipRules(4, HALF)
+    got = rules.judge(1.0, (0.3, 0.0, 0.0), STILL, [0.03] * 4, [0.3] * 4, [0.31] * 4,
+                      veto="pose held")
+    assert got.reason == "pose held" and not got.kept.any()
+    assert dict(rules.status.excluded) == {"pose held": 1.0}
+    with pytest.raises(ParameterError, match="veto"):
+        rules.judge(1.01, (0.3, 0.0, 0.0), STILL, [0.03] * 4, [0.3] * 4, [0.31] * 4,
+                    veto="bored")
+
+
+@pytest.mark.slow
+def test_a_stream_held_most_of_its_time_is_not_trusted() -> None:
+    # the tracker solves one pose in four and repeats it: held 3 intervals in 4 (75 %)
+    run = mocap_holds.run(5, 0.0, duration=20.0, solved_every=4)
+    live = live_feed.feed(run)
+    # the recent held share (time constant 2 s) passes 0.5 after 2 ln(0.75 / 0.25) =
+    # 2.2 s of stream; from then on nothing is trusted, though estimates go on from
+    # the one pose in four (~42 Hz) with /slip as before (the mux's input)
+    assert live.problems.get("pose-held", 0) > 0
+    assert len(live.slip) > 300
+    trusted_after = np.isfinite(live.trusted[len(live.trusted) // 4:])
+    assert not trusted_after.any()
+    assert dict(live.tracker.status.excluded)["pose held"] > 0.7

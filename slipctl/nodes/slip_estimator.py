@@ -144,7 +144,7 @@ class SlipEstimatorNode(ManagedNode):
         if got.sample is None:
             self._log.report(got.problem)
             return
-        self._publish(self._tracker.add_odometry(got.sample))
+        self._publish(self._tracker.add_odometry(got.sample, got.held))
 
     def _on_joints(self, msg: JointState | bytes) -> None:
         try:

@@ -87,7 +87,7 @@ def feed(run: dict[str, object], settings: SlipTracking = SETTINGS, joint_delay:
                 if got.problem is not None:
                     count(got.problem)
                 continue
-            results = tracker.add_odometry(got.sample)
+            results = tracker.add_odometry(got.sample, got.held)
         for r in results:
             if isinstance(r, SlipEstimate):
                 slips.append(r.slip.copy())

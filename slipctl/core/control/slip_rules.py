@@ -12,6 +12,9 @@ The rules are the offline ones, with the same defaults:
   [m] (default the half track);
 * ``clock offset unknown``: the clock offset between the motion and the encoders is
   being estimated and not found yet (:mod:`slipctl.core.control.live_offset`);
+* ``pose held``: the motion-capture stream held its pose over half of its recent
+  time (:attr:`slipctl.core.inputs.odometry.PoseIntake.held_recently`; offline, a
+  track held most of its time is refused);
 * ``motion gap``: more than ``max_gap`` [s] since the previous odometry sample (held
   poses dropped, rejected glitches, a split track, lost messages);
 * ``slip-blind`` (the odometry follows the wheel speeds with no residual,
@@ -35,13 +38,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from slipctl.core.control.live_offset import GIVEN, OffsetState
 from slipctl.core.health import Level
-from slipctl.core.validation import check_range
+from slipctl.core.validation import ParameterError, check_range
 
 FloatArray = NDArray[np.float64]
 
 #: Kept slips per wheel behind the running median.
 MEDIAN_SAMPLES = 5000
-REASONS = ("clock offset unknown", "standstill", "turning in place", "motion gap")
+REASONS = ("clock offset unknown", "pose held", "standstill", "turning in place",
+           "motion gap")
 
 
 @dataclass(frozen=True)
@@ -125,11 +129,12 @@ class SlipRules:
 
     def judge(self, stamp: float, v_body: ArrayLike, w_body: ArrayLike, slip: ArrayLike,
               v_lon: ArrayLike, surface: ArrayLike, slip_blind: bool = False,
-              offset_known: bool = True) -> Verdict:
+              veto: str = "") -> Verdict:
         """The verdict on the estimate ``slip`` (k,) [-] at odometry ``stamp`` [s], body
         twist ``v_body`` [m/s], ``w_body`` [rad/s], wheel travel ``v_lon`` and
-        ``surface`` = r_s omega (k,) [m/s]; ``offset_known`` False: the clock offset
-        between the two is not known yet (:mod:`slipctl.core.control.live_offset`)."""
+        ``surface`` = r_s omega (k,) [m/s]; ``veto``: the caller's reason to exclude
+        the whole sample ('' none; ``clock offset unknown`` or ``pose held``, which
+        the estimate's inputs say: :mod:`slipctl.core.control.slip_tracking`)."""
         v, w = np.asarray(v_body, float), np.asarray(w_body, float)
         s, vl, u = (np.asarray(a, float) for a in (slip, v_lon, surface))
         speed = math.hypot(float(v[0]), float(v[1]))
@@ -139,8 +144,10 @@ class SlipRules:
         self._seen += 1
         self._blind = slip_blind
         reason = ""
-        if not offset_known:
-            reason = "clock offset unknown"
+        if veto:
+            if veto not in REASONS:
+                raise ParameterError(f"slip_rules.veto = {veto!r} is not one of {REASONS}")
+            reason = veto
         elif gap:
             reason = "motion gap"
         elif speed < self.v_min and turn < self.v_min and bool(np.all(np.abs(u) < self.v_min)):

@@ -114,6 +114,7 @@ class SlipTracker:
     """
 
     _offset: LiveClockOffset
+    _held = False
 
     def __init__(self, rover: DrivenRover, settings: SlipTracking, limits: InputLimits,
                  joint_history: float) -> None:
@@ -172,8 +173,13 @@ class SlipTracker:
         self.joints.clear()
         self._pending.clear()
 
-    def add_odometry(self, sample: OdomSample) -> Iterator[SlipEstimate | Problem]:
-        """Queue ``sample`` for its joint samples; what is estimated now (:meth:`ready`)."""
+    def add_odometry(self, sample: OdomSample, held: bool = False
+                     ) -> Iterator[SlipEstimate | Problem]:
+        """Queue ``sample`` for its joint samples; what is estimated now (:meth:`ready`).
+        ``held``: the pose stream it came from is mostly held lately
+        (:attr:`slipctl.core.inputs.odometry.Intake.held`): the estimates judged from
+        now until a sample that is not are not trusted (reason ``pose held``)."""
+        self._held = held
         off = self._offset.offset
         if off:
             sample = replace(sample, stamp=sample.stamp - off,
@@ -240,7 +246,8 @@ class SlipTracker:
                 yield Problem("slip-blind", describe(status.residual, "the odometry"))
             verdict = self._rules.judge(odom.stamp, odom.v_body, odom.w_body, estimate.slip,
                                         estimate.v_lon, estimate.surface_speed, status.blind,
-                                        self._offset.state.known)
+                                        "clock offset unknown" if not self._offset.state.known
+                                        else "pose held" if self._held else "")
             fit = self._offset.add(odom.stamp, estimate.v_lon, estimate.surface_speed,
                                    self.rover.r_s, self.settings.v_min)
             yield replace(estimate, valid=verdict.kept)

@@ -18,6 +18,7 @@ pairs a stamped command with its own odometry sample (the inverse kinematics).
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -42,6 +43,8 @@ POSE_EVENTS = ("outlier", "jump", "dropped late", "gap")
 MAX_HELD = 0.5
 #: ... once it has run this long [s].
 HELD_SAY_AFTER = 2.0
+#: The time constant of the recent held share of a pose stream [s].
+HELD_TAU = 2.0
 
 
 @dataclass(frozen=True)
@@ -82,11 +85,14 @@ def check_motion(sample: OdomSample, limits: InputLimits, what: str = "odometry"
 class Intake:
     """One :meth:`OdometryIntake.take`: the accepted ``sample`` (None: refused, and
     ``problem`` says why), and ``went_back``: its stamp is behind the last accepted
-    one (the source restarted)."""
+    one (the source restarted); ``held``: the pose stream has been held over
+    :data:`MAX_HELD` of its recent time (:attr:`PoseIntake.held_recently`), the sample
+    is not to be trusted."""
 
     sample: OdomSample | None
     problem: Problem | None = None
     went_back: bool = False
+    held: bool = False
 
 
 class OdometryIntake:
@@ -174,6 +180,22 @@ class PoseIntake:
         self._convert, self._to_sample = convert, to_sample
         self.limits = limits
         self.poses = PoseDifferentiator(params)
+        self._recent, self._last_t = 0.0, math.nan
+
+    @property
+    def held_recently(self) -> float:
+        """The share of the recent time (exponentially over :data:`HELD_TAU`) the
+        stream was held [-]."""
+        return self._recent
+
+    def _note(self, t: float, held: bool) -> None:
+        """Fold the interval up to the sample at ``t`` [s] (held or not) in."""
+        dt = t - self._last_t
+        if math.isfinite(dt) and dt > 0.0:
+            a = 1.0 - math.exp(-dt / HELD_TAU)
+            self._recent += a * ((1.0 if held else 0.0) - self._recent)
+        if not self._last_t >= t:
+            self._last_t = t
 
     def counts_text(self) -> str:
         """The differentiator's non-zero counts, as ``"samples 12, merged 1"``."""
@@ -200,13 +222,15 @@ class PoseIntake:
             check_stamp("pose", stamp, now, self.limits)
             motion, what = self.poses.update(stamp, np.asarray(position),
                                              np.asarray(quaternion))
+            self._note(stamp, what == "held")
             if motion is None and what == "held":
                 return Intake(None, self._held_problem())
             if motion is None:
                 return Intake(None, Problem(
                     f"pose-{what}", f"pose at {stamp:.6f} s: {what} (so far: "
                     f"{self.counts_text()})") if what in POSE_EVENTS else None)
-            return Intake(self._to_sample(motion, self.limits))
+            return Intake(self._to_sample(motion, self.limits),
+                          held=self._recent > MAX_HELD)
         except DomainError as exc:
             return Intake(None, Problem("pose", f"pose dropped: {exc}"))
 
