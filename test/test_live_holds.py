@@ -4,8 +4,9 @@ on /optitrack/pose, motor rad/min through 5:1 on /wheel_states, the clock offset
 given as -p clock_offset; found live: test_live_offset), its ``~/slip_trusted``
 against the true slips, against ``bag slip`` on the same bag, and two plays against
 each other.  At the issue's rate 4 (and at rate 1) on this machine (load ~8 on two
-cores) the one executor thread fell behind: a third of the poses lost, medians off
-by up to 0.011, two plays apart by up to 0.01; the core fed the same samples
+cores) the one executor thread fell behind (rate 1: a third of the estimates lost,
+medians off by up to 0.010, two plays apart by up to 0.010; rate 4: four poses in
+five lost); the core fed the same samples
 (test_slip_rules) meets the bounds, so the loss is the machine's, not the rules'."""
 
 from __future__ import annotations
