@@ -152,3 +152,25 @@ def test_the_node_publishes_the_trusted_slip_and_its_trust() -> None:
     assert "slip trust" in names and status.clock.source == "given"
     assert dict(status.excluded)["standstill"] == pytest.approx(0.5, abs=0.06)
     assert "motion's clock minus the encoders'" in described
+
+
+def test_the_clock_offset_parameters() -> None:
+    """Given by default (0 s, one clock); ``clock_offset_window`` > 0 estimates it from
+    ``clock_offset`` on, nothing trusted until found; a window out of range refused."""
+    from slipctl.ros.paramspec import NodeParameterError
+
+    with ros_context() as ctx:
+        est = SlipEstimatorNode(context=ctx)
+        assert est._tracker.clock_offset.source == "given"
+        assert est._tracker.clock_offset.offset == 0.0
+        est.destroy_node()
+        est = SlipEstimatorNode(context=ctx, parameter_overrides=[
+            Parameter("clock_offset", value=-0.05),
+            Parameter("clock_offset_window", value=20.0)])
+        c = est._tracker.clock_offset
+        assert (c.offset, c.source, c.known) == (-0.05, "estimating", False)
+        assert est._tracker.settings.offset_window == 20.0
+        est.destroy_node()
+        with pytest.raises(NodeParameterError, match="clock_offset_window"):
+            SlipEstimatorNode(context=ctx, parameter_overrides=[
+                Parameter("clock_offset_window", value=-1.0)])

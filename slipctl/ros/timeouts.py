@@ -50,10 +50,11 @@ def clock_offset_specs() -> list[ParamSpec]:
     return [ParamSpec("clock_offset", 0.0, "the motion's clock minus the encoders' [s] "
                       "(bag slip's --clock-offset): given with clock_offset_window 0, else "
                       "where the estimate starts", lo=-1e6, hi=1e6),
-            ParamSpec("clock_offset_window", 20.0, "> 0: the clock offset is estimated over "
+            ParamSpec("clock_offset_window", 0.0, "> 0: the clock offset is estimated over "
                       "a sliding window this long [s] by bag slip's method (the slip is "
-                      "trusted once it is found, or shown not to matter); 0: clock_offset "
-                      "is given", lo=0.0, hi=3600.0)]
+                      "trusted once it is found, or shown not to matter; 20 s for motion "
+                      "capture on its own clock); 0: clock_offset is given (one clock: the "
+                      "estimates as before)", lo=0.0, hi=3600.0)]
 
 
 def max_odom_lag_spec(default: float = INPUT_TIMEOUT) -> ParamSpec:
