@@ -21,15 +21,16 @@ one object with no ROS in it (the node converts the messages and publishes what
    surface speeds, ``blind_window`` [s]): wheel odometry is said once, as a problem
    keyed ``slip-blind``, and :attr:`SlipTracker.blind` holds the figures;
 6. the offline estimator's exclusions (:class:`slipctl.core.control.slip_rules.SlipRules`:
-   standstill, turning in place, motion gaps): an excluded wheel is not ``valid``
-   (:func:`trusted`: its slip NaN); :attr:`SlipTracker.status` is the trust record for
-   /diagnostics.  A mecanum or omni wheel's slip is that of its driven speed
-   ``v_lon + cot(gamma) v_lat``, as offline;
+   standstill, turning in place, motion gaps): an excluded wheel is not ``kept``
+   (:func:`trusted`: its slip NaN; ``valid`` stays the filter's standstill rule);
+   :attr:`SlipTracker.status` is the trust record for /diagnostics.  A mecanum or
+   omni wheel's slip is that of its driven speed ``v_lon + cot(gamma) v_lat``, as
+   offline;
 7. the clock offset between the motion and the encoders, given or estimated over a
    sliding window by the offline method
    (:class:`slipctl.core.control.live_offset.LiveClockOffset`): a changed offset
    restarts the filter and is said (information); until it is known no estimate is
-   ``valid``; a fit that fails while it matters is said (a warning).
+   ``kept``; a fit that fails while it matters is said (a warning).
 
 Every reason there is no estimate comes back as a
 :class:`~slipctl.core.errors.Problem`, in order with the estimates.
@@ -121,6 +122,8 @@ class SlipTracker:
         self.joints = JointHistory(horizon=joint_history)
         self._pending = OdometryWait(MAX_PENDING)
         self.rover = rover
+        #: the odometry sample of the estimate just handed back (its stamp and attitude)
+        self.last_odometry: OdomSample | None = None
         self.configure(settings, limits)
 
     @property
@@ -250,7 +253,8 @@ class SlipTracker:
                                         else "pose held" if self._held else "")
             fit = self._offset.add(odom.stamp, estimate.v_lon, estimate.surface_speed,
                                    self.rover.r_s, self.settings.v_min)
-            yield replace(estimate, valid=verdict.kept)
+            self.last_odometry = odom
+            yield replace(estimate, kept=verdict.kept)
             if fit is not None:
                 yield from self._offset_fitted(fit, off_before)
 
@@ -273,10 +277,11 @@ class SlipTracker:
 
 
 def trusted(estimate: SlipEstimate) -> np.ndarray:
-    """``estimate``'s slip [-] where the offline rules keep it (``valid``), NaN where
-    they exclude it: what ``~/slip_trusted`` publishes (the controller's ``~/slip`` stays
-    finite: the mux needs a value at standstill too)."""
-    return np.where(estimate.valid, estimate.slip, np.nan)
+    """``estimate``'s slip [-] where the offline rules keep it (``kept``; not judged:
+    ``valid``), NaN where they exclude it: what ``~/slip_trusted`` publishes (the
+    controller's ``~/slip`` stays finite: the mux needs a value at standstill too)."""
+    kept = estimate.valid if estimate.kept is None else estimate.kept
+    return np.where(kept, estimate.slip, np.nan)
 
 
 def _rollers(estimate: SlipEstimate, rover: DrivenRover, v_min: float) -> SlipEstimate:
