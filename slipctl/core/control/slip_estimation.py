@@ -82,6 +82,10 @@ class SlipEstimate:
         False at standstill (slip not computed this update).
     updated : bool
         False when the inputs were rejected (non-finite, bad dt): previous output.
+    kept : ndarray (n,) of bool or None
+        The offline rules' verdict (:class:`slipctl.core.control.slip_rules.SlipRules`,
+        set by :class:`~slipctl.core.control.slip_tracking.SlipTracker`): the wheel's
+        slip is to be trusted; None: not judged.
     """
 
     slip: FloatArray
@@ -91,6 +95,7 @@ class SlipEstimate:
     surface_speed: FloatArray
     valid: NDArray[np.bool_]
     updated: bool
+    kept: NDArray[np.bool_] | None = None
 
 
 class _SlipFilter:
