@@ -86,7 +86,8 @@ def test_a_pause_restarts_and_old_late_samples_are_dropped() -> None:
         d.update(k * 0.01, np.array([0.01 * k, 0.0, 0.0]), _yaw_q(0.0))
     assert d.update(0.05, np.zeros(3), _yaw_q(0.0))[1] == "dropped late"   # 0.24 s old
     assert d.update(1.0, np.zeros(3), _yaw_q(0.0))[1] == "gap"
-    assert d.update(1.01, np.zeros(3), _yaw_q(0.0))[1] == "filling"
+    # a new pose (an exact repeat of the last one would be a held pose, 'held')
+    assert d.update(1.01, np.array([0.001, 0.0, 0.0]), _yaw_q(0.0))[1] == "filling"
     assert (d.counts["gaps"], d.counts["dropped_late"]) == (1, 1)
 
 
