@@ -228,11 +228,15 @@ def test_the_view_publishes_a_transform_for_every_joint(session: dict[str, Any])
     tree = session["bridge"].derived.frames
     assert len(msgs) > 0.5 * PERIODS and len(tree.wheel_links) == 6
     worst, checked = 0.0, 0
-    for _, data in msgs:
-        tfs = decode_tf(data)
+    full = {"base_link", *(tree.model.urdf.joint(j).child for j in tree.joints)}
+    decoded = [decode_tf(data) for _, data in msgs]
+    # odom -> base_link from the first odometry; the joints once the first joint states
+    # reached the view (on a loaded machine a period or two later), then in every message
+    first = next(i for i, tfs in enumerate(decoded) if {t.child for t in tfs} == full)
+    assert first <= 5, first
+    for tfs in decoded[first:]:
         # odom -> base_link and the 14 joints: 2 rockers, 2 bogies, 4 steering, 6 wheels
-        assert {t.child for t in tfs} == {"base_link", *(
-            tree.model.urdf.joint(j).child for j in tree.joints)}
+        assert {t.child for t in tfs} == full
         assert len(tfs) == 15
         base = next(t for t in tfs if t.child == "base_link")
         wheels = session["truth"].get(base.stamp_ns)
