@@ -40,8 +40,11 @@ def node_specs(node: str) -> list[ParamSpec]:
     specs: Callable[[], list[ParamSpec]] = module.param_specs
     if node in MANAGED_NODES:
         from slipctl.ros.managed import MANAGED
+        from slipctl.ros.rover_source import FOLLOW
 
-        return [*specs(), MANAGED]
+        # a node with a rover parameter watches /robot_description (ros.rover_source)
+        follow = [FOLLOW] if any(s.name == "rover" for s in specs()) else []
+        return [*specs(), *follow, MANAGED]
     return specs()
 
 

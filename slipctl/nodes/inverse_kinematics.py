@@ -99,7 +99,8 @@ class InverseKinematicsNode(ManagedNode):
         self._solver = WheelTargetSolver(self.rover_in_force(
             str(self._params["rover"]),
             lambda r: self._solver.use_rover(r),          # noqa: PLW0108 (made here)
-            lambda: self._solver.rover), self._rules(self._params), self._limits)
+            lambda: self._solver.rover, lambda: self._joints), self._rules(self._params),
+            self._limits)
         self._subscribe_beta(bool(self._params["compensate_slip_angle"]))
 
     def deactivate(self) -> None:                # managed: "no targets", the mux stops

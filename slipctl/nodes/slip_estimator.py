@@ -108,7 +108,7 @@ class SlipEstimatorNode(ManagedNode):
         self._tracker = SlipTracker(self.rover_in_force(
             str(params["rover"]),
             lambda r: self._tracker.use_rover(r),          # noqa: PLW0108 (made here)
-            lambda: self._tracker.rover),
+            lambda: self._tracker.rover, lambda: self._tracker.joints),
             self._tracking(params), self._limits, float(params["joint_history"]))
         self._log = ProblemLog(self)
         self._intake = self._motion_intake(str(params["motion_type"]),

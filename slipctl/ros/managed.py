@@ -52,11 +52,12 @@ from rclpy.parameter import Parameter
 
 from slipctl.core.errors import DomainError
 from slipctl.core.health import Level
+from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.rover.driven import DrivenRover
 from slipctl.ros.diagnostics import DiagnosticsPublisher
 from slipctl.ros.node_health import NodeHealth
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
-from slipctl.ros.rover_source import DescriptionWatch, driven_rover_param
+from slipctl.ros.rover_source import FOLLOW, DescriptionWatch, at_rest, driven_rover_param
 
 SUCCESS, FAILURE, ERROR = (TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE,
                            TransitionCallbackReturn.ERROR)
@@ -111,19 +112,32 @@ class ManagedNode(LifecycleNode):
         """Drop the core objects (the ROS entities configure made are destroyed after)."""
 
     def rover_in_force(self, spec: str, on_rover: Callable[[DrivenRover], None],
-                       current: Callable[[], DrivenRover]) -> DrivenRover:
+                       current: Callable[[], DrivenRover],
+                       joints: Callable[[], JointHistory] | None = None) -> DrivenRover:
         """The rover of parameter ``rover`` = ``spec``
         (:func:`~slipctl.ros.rover_source.driven_rover_param`: a bad file refuses
         configure); without one the default rover, and from here the driver's
-        ``/robot_description`` followed (:class:`~slipctl.ros.rover_source.DescriptionWatch`,
-        taken also while inactive: ``on_rover(rover)`` for a new rover, ``current()``
-        the rover driven now)."""
+        ``/robot_description`` watched (:class:`~slipctl.ros.rover_source.DescriptionWatch`,
+        also while inactive; ``follow_robot_description``): ``on_rover(rover)`` for a
+        new rover, ``current()`` the rover driven now, ``joints()`` the node's joint
+        samples (the joint-state check, and whether the rover is at rest; the mux: its
+        wheels at zero)."""
+        follow = bool(declare_parameters(self, [FOLLOW])[FOLLOW.name])
+
+        def stopped() -> bool:
+            stops = self.health.stop_log
+            if not self._active or (stops is not None and stops.stopped):
+                return True
+            return stops is None and at_rest(joints() if joints is not None else None)
+
         rover = driven_rover_param(self.get_name(), spec)
         self.health.rover = (rover.name, f"rover:={spec}" if spec else
                              "the default rover until /robot_description describes another")
         self.description: DescriptionWatch | None = None
         if not spec:
-            self.description = DescriptionWatch(self, on_rover, current, always=True)
+            self.description = DescriptionWatch(
+                self, on_rover, current, always=True, follow=follow, stopped=stopped,
+                joint_names=None if joints is None else lambda: joints().names)
         return rover
 
     # ---------------------------------------------------------------- the state
@@ -154,6 +168,9 @@ class ManagedNode(LifecycleNode):
         self.diagnostics.board.set("lifecycle", level, text, state=state,
                                    managed=self.managed)
         if state in ("inactive", "active"):
+            watch = getattr(self, "description", None)
+            if watch is not None:
+                watch.poll()                          # a description waiting for a stop
             self.health.refresh(self._health_sources())
 
     def _health_sources(self) -> list[Any]:

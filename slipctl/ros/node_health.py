@@ -70,6 +70,7 @@ class NodeHealth:
         self.sent: dict[str, int] = {}              # publications per topic, this period
         self.rover: tuple[str, str] | None = None   # (name, source)
         self._rover_changed: tuple[float, str] | None = None
+        self.rover_pending: str | None = None         # a description waiting for a stop
         self._levels: dict[str, Level] = {}
         self._last_full = -float("inf")
         self._problems_seen = 0
@@ -107,7 +108,7 @@ class NodeHealth:
         self.problem_logs.clear()
         self.stop_log = None
         self.sent.clear()
-        self.rover = None
+        self.rover = self.rover_pending = None
         keep = f"{self.board.node}: lifecycle"
         self.board.retain(lambda name: name == keep)
         self._levels = {k: v for k, v in self._levels.items() if k == "lifecycle"}
@@ -200,7 +201,12 @@ class NodeHealth:
             return
         name, source = self.rover
         changed = self._rover_changed
-        if changed is not None and now - changed[0] < CHANGE_WARN:
+        if self.rover_pending is not None:
+            self._put("rover", Level.WARN, f"{name} ({source}); a new /robot_description "
+                      f"({self.rover_pending}) waits until the rover is stopped: stop it "
+                      "to take it", full, rover=name, source=source,
+                      pending=self.rover_pending)
+        elif changed is not None and now - changed[0] < CHANGE_WARN:
             self._put("rover", Level.WARN, f"rover changed from {changed[1]} to {name} "
                       f"({source}) {now - changed[0]:.0f} s ago: check that it is this "
                       "robot's", full, rover=name, source=source, previous=changed[1])
