@@ -1,11 +1,18 @@
-"""The rover in force does not change under a moving rover (issue 28 item 5,
-slipctl.ros.rover_source.DescriptionWatch): a new /robot_description is taken only
-while the rover is stopped, only the first one unless follow_robot_description:=true,
-never one that contradicts the joint states or the joints of the rover in force; every
-change is a WARN of the node's rover status on /diagnostics."""
+"""The rover in force does not change under a moving rover (issue 28 item 5): the rule
+(slipctl.core.control.rover_change) and the three nodes that watch /robot_description
+(inverse kinematics, slip estimator, wheel command mux) through its one glue,
+slipctl.ros.rover_source.DescriptionWatch.
+
+The issue's case, in-process: a rocker_bogie6 driving (its joint states at 50 Hz, the
+wheels at 1.3 rad/s, 0.098 m/s on r = 0.075 m), and a second publisher on
+/robot_description (a second robot's robot_state_publisher in the same domain) offering
+the same rover with 1.5x wheel radii.  Not taken while moving; at standstill taken only
+with follow_robot_description:=true; every change and every refusal a WARN of the
+node's rover status on /diagnostics and one log line."""
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 from typing import Any
 
@@ -18,17 +25,50 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import SetBool
 
+from slipctl.core.control.rover_change import (
+    RoverFacts,
+    Verdict,
+    at_rest,
+    joints_at_rest,
+    judge_description,
+)
 from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.rover.driven import DrivenRover
 from slipctl.core.rover.rover_file import default_rover, rover_from_urdf_text
+from slipctl.core.validation import ParameterError
 from slipctl.nodes.inverse_kinematics import InverseKinematicsNode
+from slipctl.nodes.slip_estimator import SlipEstimatorNode
+from slipctl.nodes.wheel_command_mux import WheelCommandMuxNode
 from slipctl.ros.rover_source import description_qos, load_rover_param
 from test.rosutil import make_executor, ros_context, spin_for, spin_until
 from test.test_controller_nodes import TARGETS, MuxRig
-from test.test_description_geometry import _longer_eldorado
 from test.test_node_health import Diagnostics
 
-ELDORADO = default_rover()
+NODES = [InverseKinematicsNode, SlipEstimatorNode, WheelCommandMuxNode]
+OMEGA = 1.3                      # [rad/s] 0.098 m/s on rocker_bogie6's r = 0.075 m
+
+
+def _urdf(name: str) -> str:
+    text = load_rover_param("test", name).urdf_text if name else default_rover().urdf_text
+    assert text is not None
+    return text
+
+
+def _wheels_scaled(text: str, factor: float = 1.5) -> str:
+    """``text`` with every wheel cylinder's radius times ``factor`` (the same joints)."""
+    out, n = re.subn(r'<cylinder radius="([0-9.]+)"',
+                     lambda m: f'<cylinder radius="{float(m.group(1)) * factor:g}"', text)
+    assert n >= 4, "no wheel cylinders found"
+    return out
+
+
+BOGIE = _urdf("rocker_bogie6")
+BOGIE_BIG = _wheels_scaled(BOGIE)
+ELDORADO = _urdf("")
+
+
+def _driven(text: str) -> DrivenRover:
+    return DrivenRover.from_model(rover_from_urdf_text(text))
 
 
 @pytest.fixture
@@ -38,12 +78,10 @@ def ctx() -> Iterator[Context]:
 
 
 class Graph:
-    """An inverse kinematics node (no rover parameter), the driver's joint states
-    (wheels at ``omega`` rad/s) and two /robot_description publishers, as two robots'
-    robot_state_publishers in one domain."""
+    """One controller node (no rover parameter), the driver (its joint states and its
+    /robot_description) and a second robot's /robot_description publisher."""
 
-    def __init__(self, ctx: Context, node_class: Any = InverseKinematicsNode,
-                 **params: Any) -> None:
+    def __init__(self, ctx: Context, node_class: Any, **params: Any) -> None:
         self.node = node_class(context=ctx, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()])
         self.probe = Node("driver", context=ctx)
@@ -56,115 +94,179 @@ class Graph:
                                                   description_qos())
         self.ex = make_executor(ctx, self.node, self.probe, self.second)
         self.omega = 0.0
+        self.driver_rover = _driven(BOGIE)
 
     def rover(self) -> DrivenRover:
         node = self.node
-        return node._solver.rover if hasattr(node, "_solver") else node._rover
+        for core in ("_solver", "_tracker"):
+            if hasattr(node, core):
+                return getattr(node, core).rover
+        return node._rover
 
     def drive(self, seconds: float) -> None:
-        """Publish El-Dorado II's joint states every 20 ms for ``seconds``."""
+        """The driver's joint states every 20 ms for ``seconds``, wheels at ``omega``."""
+        r = self.driver_rover
+        names = [*r.required_joints, *r.other_joints]
+        wheels = set(r.wheel_joints)
         for _ in range(max(1, round(seconds / 0.02))):
             j = JointState()
             j.header.stamp = self.probe.get_clock().now().to_msg()
-            j.name = [*ELDORADO.wheel_joints, *ELDORADO.steering_joints,
-                      *ELDORADO.roles.passive_joints]
-            j.position = [0.0] * len(j.name)
-            j.velocity = [self.omega] * 4 + [0.0] * (len(j.name) - 4)
-            j.effort = [0.0] * len(j.name)
+            j.name = names
+            j.position = [0.0] * len(names)
+            j.velocity = [self.omega if n in wheels else 0.0 for n in names]
+            j.effort = [0.0] * len(names)
             self.joints.publish(j)
             spin_for(self.ex, 0.02, step=0.005)
 
-    def said(self, concern: str, text: str, level: bytes | None = None) -> bool:
-        """Whether a status ``concern`` of the node had ``text`` (at ``level``)."""
-        name = f"{self.node.get_name()}: {concern}"
-        return any(s.name == name and text in s.message and level in (None, s.level)
-                   for a in self.diag.arrays for s in a.status)
+    def rover_status(self) -> DiagnosticStatus:
+        return self.diag.latest(f"{self.node.get_name()}: rover") or DiagnosticStatus()
 
-    def rover_status(self) -> DiagnosticStatus | None:
-        return self.diag.latest(f"{self.node.get_name()}: rover")
+    def says(self, text: str) -> bool:
+        """Spin until the node's rover status says ``text`` at WARN (5 s at most)."""
+        return spin_until(self.ex, lambda: text in self.rover_status().message and
+                          self.rover_status().level == DiagnosticStatus.WARN, timeout=5.0)
+
+    def own_description_taken(self) -> DrivenRover:
+        """The driver's rocker_bogie6, at rest: the first description, taken."""
+        self.drive(0.3)
+        self.desc.publish(String(data=BOGIE))
+        assert spin_until(self.ex, lambda: self.rover().name == "rocker_bogie6", 10.0)
+        assert self.says("rover changed from ElDoradoII to rocker_bogie6")
+        return self.rover()
 
 
-def test_a_second_robot_s_description_is_refused_while_driving(ctx: Context) -> None:
-    # the issue's case: the rover drives, a second robot_state_publisher offers the same
-    # joints with another geometry; without follow_robot_description it is refused
-    g = Graph(ctx)
-    g.omega = 0.5                                     # the wheels turn: moving
-    g.drive(0.3)
-    g.desc.publish(String(data=str(ELDORADO.urdf_text)))     # this robot's: no change
-    g.drive(0.3)
-    before = g.rover()
-    g.desc2.publish(String(data=_longer_eldorado()))
-    g.drive(0.6)
-    assert g.rover() is before                        # refused
-    g.omega = 0.0                                      # stopped: still refused (once)
-    g.drive(0.6)
+def _lines(text: str, node: str, out: str) -> int:
+    return sum(1 for line in out.splitlines() if f"[{node}]" in line and text in line)
+
+
+# ------------------------------------------------------------------ the rule, pure
+def _facts(**kw: Any) -> RoverFacts:
+    base: dict[str, Any] = {"taken": 1, "follow": False, "active": True,
+                            "commanding": False, "joints_at_rest": True}
+    return RoverFacts(**{**base, **kw})
+
+
+def test_the_rule() -> None:
+    bogie, big, eldorado = _driven(BOGIE), _driven(BOGIE_BIG), _driven(ELDORADO)
+    assert big.r_s != pytest.approx(bogie.r_s)              # another geometry
+    assert judge_description(_driven(BOGIE), bogie, _facts())[0] is Verdict.SAME
+    # the first description: taken at rest, waits while moving, and waits while the
+    # mux commands even with the joints at rest
+    assert judge_description(big, bogie, _facts(taken=0))[0] is Verdict.TAKE
+    assert judge_description(big, bogie, _facts(taken=0, joints_at_rest=False))[0] \
+        is Verdict.WAIT
+    assert judge_description(big, bogie, _facts(taken=0, commanding=True))[0] is Verdict.WAIT
+    assert judge_description(big, bogie, _facts(taken=0, active=False,
+                                                joints_at_rest=False))[0] is Verdict.TAKE
+    # a second one: refused unless followed, saying what to set
+    verdict, why = judge_description(big, bogie, _facts())
+    assert verdict is Verdict.REFUSE and "follow_robot_description:=true" in why
+    assert judge_description(big, bogie, _facts(follow=True))[0] is Verdict.TAKE
+    # following, another rover's joints are refused, even at rest
+    verdict, why = judge_description(eldorado, bogie, _facts(follow=True))
+    assert verdict is Verdict.REFUSE and "not those of the rover in force" in why
+    # the joint states contradict it (El-Dorado's joints sent, rocker_bogie6 offered)
+    verdict, why = judge_description(bogie, eldorado, _facts(
+        taken=0, joint_names=frozenset(eldorado.required_joints)))
+    assert verdict is Verdict.REFUSE and "contradicts the driver's /joint_states" in why
+    with pytest.raises(ParameterError, match="taken"):
+        _facts(taken=-1)
+
+
+def test_at_rest() -> None:
+    assert at_rest([])                               # nothing known to move
+    assert at_rest([0.005, -0.0099, float("nan")])   # below 0.01; NaN: no velocity sent
+    assert not at_rest([0.0, 0.02])
+    joints = JointHistory()
+    assert joints_at_rest(joints)
+    joints.update(["a", "b"], [0.0, 0.0], [0.005, 0.0], [0.0, 0.0], 1.0)
+    assert joints_at_rest(joints)
+    joints.update(["a", "b"], [0.0, 0.0], [0.0, -OMEGA], [0.0, 0.0], 1.1)
+    assert not joints_at_rest(joints)                # the newest sample counts
+
+
+# ------------------------------------------------------------- the three nodes, alike
+@pytest.mark.parametrize("node_class", NODES, ids=lambda c: c.__name__)
+def test_a_second_robot_s_description_is_refused_while_driving(
+        ctx: Context, node_class: Any, capfd: pytest.CaptureFixture[str]) -> None:
+    # the issue's case without follow_robot_description: refused, moving or not
+    g = Graph(ctx, node_class)
+    before = g.own_description_taken()
+    g.omega = OMEGA                                   # the wheels turn: moving
+    g.drive(0.4)
+    g.desc2.publish(String(data=BOGIE_BIG))
+    g.drive(0.8)
+    assert g.rover() is before                        # the model stays
+    assert g.says("refused")
+    assert "follow_robot_description:=true" in g.rover_status().message   # what to set
+    g.omega = 0.0                                     # at standstill: still refused
+    g.drive(0.8)
     assert g.rover() is before
-    # the refusal is a WARN of the node's problems, saying what to set
-    assert spin_until(g.ex, lambda: g.said("problems", "follow_robot_description",
-                                           DiagnosticStatus.WARN), timeout=5.0)
+    name = g.node.get_name()
+    out = capfd.readouterr().err
+    # one line for the change, one for the refusal
+    assert _lines("rover from /robot_description: rocker_bogie6", name, out) == 1
+    assert _lines("refused: a description was taken already", name, out) == 1
 
 
-def test_following_takes_a_new_description_only_once_stopped(ctx: Context) -> None:
-    g = Graph(ctx, follow_robot_description=True)
-    g.omega = 0.5
-    g.drive(0.3)
-    g.desc.publish(String(data=str(ELDORADO.urdf_text)))
-    g.drive(0.3)
-    before = g.rover()
-    g.desc2.publish(String(data=_longer_eldorado()))
-    g.drive(1.2)                                     # moving: it waits
+@pytest.mark.parametrize("node_class", NODES, ids=lambda c: c.__name__)
+def test_following_takes_it_only_at_standstill(
+        ctx: Context, node_class: Any, capfd: pytest.CaptureFixture[str]) -> None:
+    g = Graph(ctx, node_class, follow_robot_description=True)
+    before = g.own_description_taken()
+    g.omega = OMEGA
+    g.drive(0.4)
+    g.desc2.publish(String(data=BOGIE_BIG))
+    g.drive(1.5)                                      # 1.5 s of driving: it waits
     assert g.rover() is before
-    assert spin_until(g.ex, lambda: "waits until the rover is stopped" in (
-        (g.rover_status() or DiagnosticStatus()).message), timeout=5.0)
-    assert (g.rover_status() or DiagnosticStatus()).level == DiagnosticStatus.WARN
-    g.omega = 0.0                                    # stopped: taken at the next poll
-    g.drive(0.5)
+    assert g.says("waits until the rover is stopped")
+    g.omega = 0.0                                     # stopped: taken at the next poll
+    g.drive(0.6)
     assert g.rover() is not before
-    assert g.rover().drives_like(DrivenRover.from_model(
-        rover_from_urdf_text(_longer_eldorado())))
-    # the change is a WARN that says from what to what
-    assert spin_until(g.ex, lambda: "rover changed from" in (
-        (g.rover_status() or DiagnosticStatus()).message), timeout=5.0)
-    status = g.rover_status()
-    assert status is not None and status.level == DiagnosticStatus.WARN
+    assert g.rover().drives_like(_driven(BOGIE_BIG))
+    # r_s grew with the wheels: 1.5 x 0.075 m plus the same lug height
+    assert g.rover().r_s - before.r_s == pytest.approx(0.5 * 0.075, abs=1e-9)
+    assert g.says("rover changed from rocker_bogie6 to rocker_bogie6")
+    name = g.node.get_name()
+    out = capfd.readouterr().err
+    assert _lines("rover from /robot_description: rocker_bogie6", name, out) == 2
+    assert _lines("waits", name, out) == 1            # one line for the wait, not one a poll
 
 
-def test_a_description_that_contradicts_the_joint_states_is_refused(ctx: Context) -> None:
-    g = Graph(ctx)
-    g.drive(0.3)                                     # El-Dorado II's joints, at rest
+@pytest.mark.parametrize("node_class", NODES, ids=lambda c: c.__name__)
+def test_a_description_that_contradicts_the_joint_states_is_refused(
+        ctx: Context, node_class: Any) -> None:
+    g = Graph(ctx, node_class)
+    g.driver_rover = _driven(ELDORADO)               # El-Dorado II's joints, at rest
+    g.drive(0.4)
     before = g.rover()
-    other = load_rover_param("test", "rocker_bogie6").urdf_text
-    assert other is not None
-    g.desc2.publish(String(data=other))
-    g.drive(0.6)
+    g.desc2.publish(String(data=BOGIE))
+    g.drive(0.8)
     assert g.rover() is before
-    assert spin_until(g.ex, lambda: g.said("problems", "contradicts the driver's "
-                                           "/joint_states"), timeout=5.0)
+    assert g.says("contradicts the driver's /joint_states")
 
 
-def test_following_refuses_other_joints_than_the_rover_in_force(ctx: Context) -> None:
-    g = Graph(ctx, follow_robot_description=True)     # no joint states: no such check
-    g.desc.publish(String(data=_longer_eldorado()))   # the first: taken (at rest)
-    assert spin_until(g.ex, lambda: g.rover().drives_like(DrivenRover.from_model(
-        rover_from_urdf_text(_longer_eldorado()))), timeout=10.0)
-    taken = g.rover()
-    other = load_rover_param("test", "rocker_bogie6").urdf_text
-    g.desc2.publish(String(data=str(other)))
+@pytest.mark.parametrize("node_class", NODES, ids=lambda c: c.__name__)
+def test_following_refuses_other_joints_than_the_rover_in_force(
+        ctx: Context, node_class: Any) -> None:
+    g = Graph(ctx, node_class, follow_robot_description=True)
+    taken = g.own_description_taken()
+    g.desc2.publish(String(data=ELDORADO))            # no joint states since: the rule
     spin_for(g.ex, 0.6)
     assert g.rover() is taken
-    assert spin_until(g.ex, lambda: g.said("problems", "not those of the rover in force"),
-                      timeout=5.0)
+    assert g.says("not those of the rover in force")
 
 
 def test_the_mux_takes_it_only_with_its_wheels_at_zero(ctx: Context) -> None:
-    # a 2 s timeout: a loaded machine must not let the watchdog's stop in
+    # the mux commands (no joint states: its commands say it moves); a 2 s timeout:
+    # a loaded machine must not let the watchdog's stop in
     rig = MuxRig(ctx, "M2", alpha_max=10000.0, input_timeout=2.0,
                  follow_robot_description=True)
     desc = rig.probe.create_publisher(String, "/robot_description", description_qos())
     rig.step(TARGETS, n=5)
     assert max(rig.wheels.msgs[-1].data) > 0.0          # commanding
     before = rig.mux._rover
-    desc.publish(String(data=_longer_eldorado()))
+    desc.publish(String(data=_wheels_scaled(ELDORADO)))
     rig.step(TARGETS, n=30)                             # 30 periods of commanding
     assert rig.mux._rover is before                     # waits: the wheels are driven
     client = rig.probe.create_client(SetBool, "/wheel_command_mux/estop")
@@ -172,14 +274,4 @@ def test_the_mux_takes_it_only_with_its_wheels_at_zero(ctx: Context) -> None:
     fut = client.call_async(SetBool.Request(data=True))  # a stop: taken at the next poll
     assert spin_until(rig.ex, fut.done)
     assert spin_until(rig.ex, lambda: rig.mux._rover is not before, timeout=5.0)
-
-
-def test_at_rest() -> None:
-    from slipctl.ros.rover_source import at_rest
-
-    joints = JointHistory()
-    assert at_rest(joints)                           # nothing known to move
-    joints.update(["a", "b"], [0.0, 0.0], [0.005, float("nan")], [0.0, 0.0], 1.0)
-    assert at_rest(joints)                           # below 0.01; NaN: no velocity sent
-    joints.update(["a", "b"], [0.0, 0.0], [0.0, 0.02], [0.0, 0.0], 1.1)
-    assert not at_rest(joints)
+    assert rig.mux._rover.n_wheels == 4

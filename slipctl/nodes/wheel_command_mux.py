@@ -71,7 +71,9 @@ class WheelCommandMuxNode(ManagedNode):
         self._params = declare_parameters(self, param_specs(), on_change=self._on_change)
         self._mode = Mode.parse(self._params["method"])
         self._slip_limits = SlipLimits(self._params["slip_min"], self._params["slip_max"])
-        self._configure(self.rover_in_force(str(self._params["rover"]), self._on_description,
+        # a new rover only with the wheels at zero (ros.rover_source): the next output
+        # is the watchdog's stop or the new rover's path, ramping from zero
+        self._configure(self.rover_in_force(str(self._params["rover"]), self._configure,
                                             lambda: self._rover))
         self._log, self._stops = ProblemLog(self), StopLog(self)
         self._facts = StopFacts(self, float(self._params["clock_lease_max"]))
@@ -100,10 +102,6 @@ class WheelCommandMuxNode(ManagedNode):
                                  RateLimits(p["omega_max"], p["alpha_max"]), 0.0,
                                  float(p["restart_gap"]), rover.omega_max, rover.steering_limits)
         self._path.set_limits(p["omega_max"], p["alpha_max"], p["steering_limit"])
-
-    def _on_description(self, rover: DrivenRover) -> None:
-        self._configure(rover)
-        self._stop(f"rover from /robot_description: {rover.name}", WATCHDOG, commanded=True)
 
     def _on_change(self, changed: dict[str, Any]) -> None:
         new = {**self._params, **changed}

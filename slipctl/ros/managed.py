@@ -57,7 +57,7 @@ from slipctl.core.rover.driven import DrivenRover
 from slipctl.ros.diagnostics import DiagnosticsPublisher
 from slipctl.ros.node_health import NodeHealth
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
-from slipctl.ros.rover_source import FOLLOW, DescriptionWatch, at_rest, driven_rover_param
+from slipctl.ros.rover_source import FOLLOW, DescriptionWatch, driven_rover_param
 
 SUCCESS, FAILURE, ERROR = (TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE,
                            TransitionCallbackReturn.ERROR)
@@ -120,15 +120,13 @@ class ManagedNode(LifecycleNode):
         ``/robot_description`` watched (:class:`~slipctl.ros.rover_source.DescriptionWatch`,
         also while inactive; ``follow_robot_description``): ``on_rover(rover)`` for a
         new rover, ``current()`` the rover driven now, ``joints()`` the node's joint
-        samples (the joint-state check, and whether the rover is at rest; the mux: its
-        wheels at zero)."""
+        samples (whether the rover is at rest, and the joint-state check; without: the
+        watch's own); the mux's StopLog (``health.stop_log``) says whether it commands."""
         follow = bool(declare_parameters(self, [FOLLOW])[FOLLOW.name])
 
-        def stopped() -> bool:
+        def commanding() -> bool:                 # the mux's wheels not at zero
             stops = self.health.stop_log
-            if not self._active or (stops is not None and stops.stopped):
-                return True
-            return stops is None and at_rest(joints() if joints is not None else None)
+            return stops is not None and not stops.stopped
 
         rover = driven_rover_param(self.get_name(), spec)
         self.health.rover = (rover.name, f"rover:={spec}" if spec else
@@ -136,8 +134,8 @@ class ManagedNode(LifecycleNode):
         self.description: DescriptionWatch | None = None
         if not spec:
             self.description = DescriptionWatch(
-                self, on_rover, current, always=True, follow=follow, stopped=stopped,
-                joint_names=None if joints is None else lambda: joints().names)
+                self, on_rover, current, always=True, follow=follow,
+                active=self._is_active, commanding=commanding, joints=joints)
         return rover
 
     # ---------------------------------------------------------------- the state

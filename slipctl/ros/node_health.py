@@ -13,8 +13,9 @@ reports nothing by hand.  Every status is ``"NODE: concern"``:
   the node's :class:`~slipctl.ros.logs.ProblemLog` (counted there, logged throttled).
 * ``stop reasons`` (the mux): the stop in force, from its
   :class:`~slipctl.ros.logs.StopLog`.
-* ``rover``: the rover in force and where it came from; a change a WARN for
-  :data:`CHANGE_WARN` seconds (:mod:`slipctl.ros.rover_source`).
+* ``rover``: the rover in force and where it came from; a change or a refused
+  description a WARN for :data:`CHANGE_WARN` seconds, a description waiting for the
+  rover to stop a WARN while it waits (:mod:`slipctl.ros.rover_source`).
 * ``clock``: the clock source (system, or simulated ``/clock`` and whether it moves).
 * any core object the node holds with a ``health_statuses()`` method (the mux's
   command path: saturation) and the node's own ``health_statuses()`` (the slip
@@ -71,6 +72,7 @@ class NodeHealth:
         self.rover: tuple[str, str] | None = None   # (name, source)
         self._rover_changed: tuple[float, str] | None = None
         self.rover_pending: str | None = None         # a description waiting for a stop
+        self._rover_refused: tuple[float, str, str] | None = None   # (steady, name, why)
         self._levels: dict[str, Level] = {}
         self._last_full = -float("inf")
         self._problems_seen = 0
@@ -108,7 +110,7 @@ class NodeHealth:
         self.problem_logs.clear()
         self.stop_log = None
         self.sent.clear()
-        self.rover = self.rover_pending = None
+        self.rover = self.rover_pending = self._rover_refused = None
         keep = f"{self.board.node}: lifecycle"
         self.board.retain(lambda name: name == keep)
         self._levels = {k: v for k, v in self._levels.items() if k == "lifecycle"}
@@ -118,6 +120,11 @@ class NodeHealth:
         self.rover = (new, source)
         self._rover_changed = (time.monotonic(), old)
         self._levels.pop("rover", None)                   # set at the next refresh
+
+    def rover_refused(self, name: str, why: str) -> None:
+        """A description of rover ``name`` was refused for ``why`` (a WARN for a while)."""
+        self._rover_refused = (time.monotonic(), name, why)
+        self._levels.pop("rover", None)
 
     # ------------------------------------------------------------------ the refresh
     def _put(self, concern: str, level: Level, message: str, full: bool,
@@ -200,19 +207,24 @@ class NodeHealth:
         if self.rover is None:
             return
         name, source = self.rover
-        changed = self._rover_changed
+        changed, refused = self._rover_changed, self._rover_refused
+        values = {"rover": name, "source": source}
         if self.rover_pending is not None:
             self._put("rover", Level.WARN, f"{name} ({source}); a new /robot_description "
                       f"({self.rover_pending}) waits until the rover is stopped: stop it "
-                      "to take it", full, rover=name, source=source,
-                      pending=self.rover_pending)
+                      "to take it", full, pending=self.rover_pending, **values)
+        elif refused is not None and now - refused[0] < CHANGE_WARN and (
+                changed is None or refused[0] >= changed[0]):
+            self._put("rover", Level.WARN, f"{name} ({source}) kept: a /robot_description "
+                      f"({refused[1]}) refused {now - refused[0]:.0f} s ago, {refused[2]}; "
+                      "is a second robot in this ROS domain?", full, refused=refused[1],
+                      **values)
         elif changed is not None and now - changed[0] < CHANGE_WARN:
             self._put("rover", Level.WARN, f"rover changed from {changed[1]} to {name} "
                       f"({source}) {now - changed[0]:.0f} s ago: check that it is this "
-                      "robot's", full, rover=name, source=source, previous=changed[1])
+                      "robot's", full, previous=changed[1], **values)
         else:
-            self._put("rover", Level.OK, f"{name} ({source})", full, rover=name,
-                      source=source)
+            self._put("rover", Level.OK, f"{name} ({source})", full, **values)
 
     def _clock(self, now: float, full: bool) -> None:
         if not self.sim_time:

@@ -12,11 +12,12 @@
   the rover the node has (:meth:`~slipctl.core.rover.driven.DrivenRover.drives_like`:
   the same joints and the same geometry; joint names alone are not enough).  A
   description that cannot be read is refused and logged; the node keeps what it had.
-  The rover in force never changes under a moving rover (:class:`DescriptionWatch`):
-  a description is taken only while the rover is stopped, only the first one unless
+  The rover in force never changes under a moving rover (:class:`DescriptionWatch`,
+  the rule :mod:`slipctl.core.control.rover_change`): a description is taken only
+  while the rover is stopped, only the first one unless
   ``follow_robot_description:=true``, and never one that contradicts the joint states
-  or (following) the joints of the rover in force; every change is a WARN on
-  /diagnostics.
+  or (following) the joints of the rover in force; every change and every refusal is
+  a WARN on /diagnostics and one log line.
 
 Whichever it is, the joints the driver sends are checked against it
 (:func:`slipctl.core.inputs.joints.joint_mismatch`): a controller never drives a rover
@@ -25,16 +26,23 @@ it does not know on a guess.
 
 from __future__ import annotations
 
-import math
+import contextlib
 from collections.abc import Callable
 from typing import Any
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from slipctl.core.control.rover_change import (
+    RoverFacts,
+    Verdict,
+    joints_at_rest,
+    judge_description,
+)
 from slipctl.core.errors import DomainError
-from slipctl.core.inputs.joints import JointHistory, joint_mismatch
+from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.offline.description_rover import load_controller_rover
 from slipctl.core.rover.driven import DrivenRover
 from slipctl.core.rover.locate import rover_file_path
@@ -44,7 +52,8 @@ from slipctl.core.rover.rover_file import (
     default_rover,
     rover_from_urdf_text,
 )
-from slipctl.ros.logs import ProblemLog
+from slipctl.ros import topics
+from slipctl.ros.convert import joint_arrays
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec
 
 #: The driver's URDF (std_msgs/String, transient local).
@@ -94,63 +103,78 @@ def driven_rover_param(node: str, spec: str) -> DrivenRover:
 #: The parameter that lets a node follow every new /robot_description (while stopped).
 FOLLOW = ParamSpec("follow_robot_description", False,
                    "without a rover parameter: false, the first /robot_description is "
-                   "taken (while the rover is stopped) and later ones refused; true, every "
-                   "new one is taken while the rover is stopped, if it has the joints of "
-                   "the rover in force", read_only=True)
-
-#: [rad/s, m/s] the joint velocities below which the rover counts as stopped.
-AT_REST = 0.01
-
-
-def at_rest(joints: JointHistory | None) -> bool:
-    """Whether the newest joint samples say nothing moves: every finite joint velocity
-    below :data:`AT_REST` (no samples: nothing known to move)."""
-    if joints is None or not joints.names:
-        return True
-    names = sorted(joints.names)
-    velocity = joints.pick(names, "velocity").values
-    return all(abs(v) < AT_REST for v in velocity if math.isfinite(v))
+                   "taken (once the rover is stopped) and later ones refused; true, every "
+                   "new one is taken once the rover is stopped (joint velocities below "
+                   "0.01, the mux's wheels at zero), if it has the joints of the rover in "
+                   "force", read_only=True)
 
 
 class DescriptionWatch:
-    """Follows ``/robot_description`` for a node started without a ``rover`` (the rover
-    in force never changes under a moving rover, issue 28 item 5):
+    """Follows ``/robot_description`` for a node started without a ``rover``, by the
+    one rule of :func:`slipctl.core.control.rover_change.judge_description` (the rover
+    in force never changes under a moving rover, issue 28 item 5): a description is
+    taken only while the rover is stopped (the node inactive, or ``commanding()``
+    false and the driver's joints at rest); one that comes while the rover moves waits
+    (the latest one) and is judged again at each :meth:`poll`; the first one is taken,
+    later ones only with ``follow`` and the joints of the rover in force; one that
+    contradicts the driver's joint states is refused.
 
-    * a description is taken only while ``stopped()`` (the node inactive, the mux's
-      wheels at zero, the joint states at rest: :func:`at_rest`); one that comes while
-      the rover moves waits (the latest one) and is taken at the first :meth:`poll`
-      that finds it stopped;
-    * the first description is taken, later ones only with ``follow`` (the
-      ``follow_robot_description`` parameter), and only with the joints of the rover
-      in force (a second robot's description in the same domain is refused);
-    * a description whose joints contradict the driver's joint states
-      (``joint_names()``, :func:`slipctl.core.inputs.joints.joint_mismatch`) is
-      refused;
-    * a description that reads as the rover driven now
-      (:meth:`~slipctl.core.rover.driven.DrivenRover.drives_like`) changes nothing.
-
-    A change calls ``on_rover(rover)``, is logged as a warning and is a WARN of the
-    node's ``rover`` status on /diagnostics (``node.health``, a managed node's); a
-    refusal is logged (throttled) and counted in its ``problems``.  ``current()``: the
-    rover driven now.
+    ``joints()``: the node's joint samples; a node without them (the mux) gets the
+    newest ``/joint_states`` from a subscription of its own (the bytes kept, read only
+    when a description is judged).  ``current()``: the rover driven now;
+    ``on_rover(rover)`` makes a new one the rover in force.  Every change and every
+    refusal is one log line (a warning; a wait one information line) and a WARN of the
+    node's ``rover`` status on /diagnostics (``node.health``, a managed node's).
     """
 
     def __init__(self, node: Node, on_rover: Callable[[DrivenRover], None],
                  current: Callable[[], DrivenRover], always: bool = False,
-                 follow: bool = False, stopped: Callable[[], bool] | None = None,
-                 joint_names: Callable[[], frozenset[str]] | None = None) -> None:
-        self._current = current
-        self._on_rover = on_rover
-        self._follow, self._stopped, self._joint_names = follow, stopped, joint_names
+                 follow: bool = False, active: Callable[[], bool] = lambda: True,
+                 commanding: Callable[[], bool] = lambda: False,
+                 joints: Callable[[], JointHistory] | None = None) -> None:
+        self._current, self._on_rover = current, on_rover
+        self._follow, self._active, self._commanding = follow, active, commanding
         self._text: str | None = None
         self._pending: DrivenRover | None = None
-        self.taken = 0                           # descriptions taken
-        self._log = ProblemLog(node)
+        self.taken = 0                           # descriptions taken (or found in force)
         self._node = node
+        self._logger = node.get_logger()
         # always: a managed node takes it also while inactive (slipctl.ros.managed)
         extra: dict[str, Any] = {"when_inactive": True} if always else {}
         self.sub = node.create_subscription(String, ROBOT_DESCRIPTION, self._on_description,
                                             description_qos(), **extra)
+        self._joints = joints
+        self._joint_bytes: bytes | None = None
+        if joints is None:                       # the newest sample's bytes, nothing more
+            node.create_subscription(JointState, topics.JOINT_STATES, self._keep_joints, 1,
+                                     raw=True, **extra)
+
+    def _keep_joints(self, data: bytes) -> None:
+        self._joint_bytes = data
+
+    def _joint_history(self) -> JointHistory:
+        if self._joints is not None:
+            return self._joints()
+        history = JointHistory()
+        if self._joint_bytes is not None:          # a bad sample: as none (others log it)
+            with contextlib.suppress(DomainError):
+                history.update(*joint_arrays(self._joint_bytes))
+        return history
+
+    def facts(self) -> RoverFacts:
+        """What the node knows now (:class:`~slipctl.core.control.rover_change.RoverFacts`)."""
+        joints = self._joint_history()
+        return RoverFacts(taken=self.taken, follow=self._follow, active=self._active(),
+                          commanding=self._commanding(),
+                          joints_at_rest=joints_at_rest(joints), joint_names=joints.names)
+
+    @property
+    def pending(self) -> DrivenRover | None:
+        """The description waiting for the rover to stop (None: none)."""
+        return self._pending
+
+    def _health(self) -> Any:
+        return getattr(self._node, "health", None)        # a managed node's
 
     def _on_description(self, msg: String) -> None:
         text = str(msg.data)
@@ -160,58 +184,51 @@ class DescriptionWatch:
         try:
             rover = DrivenRover.from_model(rover_from_urdf_text(text, source=ROBOT_DESCRIPTION))
         except DomainError as exc:
-            self._log.error("robot_description", f"{ROBOT_DESCRIPTION} refused: {exc}")
+            self._logger.error(f"{ROBOT_DESCRIPTION} refused: {exc}")
+            self._refused("?", f"it does not read as a rover: {exc}")
             return
-        if rover.drives_like(self._current()):
-            self._pending = None
-            self.taken = max(self.taken, 1)    # the rover driven now is described
-            return                             # the rover the node drives already
-        why = self._refusal(rover)
-        if why:
-            self._log.warn("robot_description", f"{ROBOT_DESCRIPTION} ({rover.name}) "
-                           f"refused: {why}; the node keeps {self._current().name}")
-            return
-        self._pending = rover
-        self.poll()
-
-    def _refusal(self, rover: DrivenRover) -> str:
-        """Why ``rover`` may not replace the rover in force (empty: it may)."""
-        if self.taken and not self._follow:
-            return ("a description was taken already (a second robot in this ROS "
-                    "domain?); set follow_robot_description:=true to follow a new one")
-        current = self._current()
-        if self.taken and set(rover.required_joints) != set(current.required_joints):
-            return (f"its joints are not those of the rover in force ({current.name}): "
-                    f"{joint_mismatch(current.required_joints, rover.required_joints)}")
-        seen = self._joint_names() if self._joint_names is not None else frozenset()
-        mismatch = joint_mismatch(rover.required_joints, seen, rover.other_joints) if seen else ""
-        if mismatch:
-            return f"it contradicts the driver's /joint_states: {mismatch}"
-        return ""
-
-    def _tell(self, key: str, value: Any) -> None:
-        health = getattr(self._node, "health", None)        # a managed node's
-        if health is not None:
-            setattr(health, key, value)
+        self._judge(rover, fresh=True)
 
     def poll(self) -> None:
-        """Take the waiting description if the rover is stopped now."""
-        rover = self._pending
-        if rover is None:
-            return
-        if self._stopped is not None and not self._stopped():
-            self._log.info("robot_description-wait", f"{ROBOT_DESCRIPTION} ({rover.name}) "
-                           "waits until the rover is stopped")
-            self._tell("rover_pending", rover.name)
-            return
-        self._pending = None
-        self._tell("rover_pending", None)
+        """Judge the waiting description again (taken if the rover is stopped now)."""
+        if self._pending is not None:
+            self._judge(self._pending, fresh=False)
+
+    def _judge(self, rover: DrivenRover, fresh: bool) -> None:
+        verdict, why = judge_description(rover, self._current(), self.facts())
+        if verdict is not Verdict.WAIT:
+            self._set_pending(None)
+        if verdict is Verdict.SAME:
+            self.taken = max(self.taken, 1)
+        elif verdict is Verdict.REFUSE:
+            self._logger.warning(f"{ROBOT_DESCRIPTION} ({rover.name}) refused: {why}; "
+                                 f"the node keeps {self._current().name}")
+            self._refused(rover.name, why)
+        elif verdict is Verdict.WAIT:
+            if fresh or self._pending is None:
+                self._logger.info(f"{ROBOT_DESCRIPTION} ({rover.name}) waits: {why}")
+            self._set_pending(rover)
+        else:
+            self._take(rover)
+
+    def _set_pending(self, rover: DrivenRover | None) -> None:
+        self._pending = rover
+        health = self._health()
+        if health is not None:
+            health.rover_pending = None if rover is None else rover.name
+
+    def _refused(self, name: str, why: str) -> None:
+        health = self._health()
+        if health is not None:
+            health.rover_refused(name, why)
+
+    def _take(self, rover: DrivenRover) -> None:
         old = self._current().name
         self._on_rover(rover)
         self.taken += 1
-        health = getattr(self._node, "health", None)
+        health = self._health()
         if health is not None:
             health.rover_changed(old, rover.name, ROBOT_DESCRIPTION)
-        self._node.get_logger().warning(
+        self._logger.warning(
             f"rover from {ROBOT_DESCRIPTION}: {rover.name} (was {old}), {rover.n_wheels} "
-            f"wheels, {rover.n_steering} steered")
+            f"wheels, {rover.n_steering} steered; taken with the rover stopped")
