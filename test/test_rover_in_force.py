@@ -233,6 +233,22 @@ def test_following_takes_it_only_at_standstill(
     assert _lines("waits", name, out) == 1            # one line for the wait, not one a poll
 
 
+def test_a_refused_newcomer_leaves_the_waiting_description(ctx: Context) -> None:
+    g = Graph(ctx, InverseKinematicsNode, follow_robot_description=True)
+    before = g.own_description_taken()
+    g.omega = OMEGA
+    g.drive(0.4)
+    g.desc2.publish(String(data=BOGIE_BIG))            # waits: moving
+    g.drive(0.6)
+    g.desc.publish(String(data=ELDORADO))              # refused: not the joints in force
+    g.drive(0.6)
+    assert g.rover() is before
+    assert g.node.description is not None and g.node.description.pending is not None
+    g.omega = 0.0
+    g.drive(0.6)
+    assert g.rover().drives_like(_driven(BOGIE_BIG))   # the waiting one, taken
+
+
 @pytest.mark.parametrize("node_class", NODES, ids=lambda c: c.__name__)
 def test_a_description_that_contradicts_the_joint_states_is_refused(
         ctx: Context, node_class: Any) -> None:
@@ -267,8 +283,15 @@ def test_the_mux_takes_it_only_with_its_wheels_at_zero(ctx: Context) -> None:
     assert max(rig.wheels.msgs[-1].data) > 0.0          # commanding
     before = rig.mux._rover
     desc.publish(String(data=_wheels_scaled(ELDORADO)))
-    rig.step(TARGETS, n=30)                             # 30 periods of commanding
-    assert rig.mux._rover is before                     # waits: the wheels are driven
+    watch = rig.mux.description
+    assert watch is not None
+    for _ in range(400):                                # heard (discovery: up to 10 s)
+        rig.step(TARGETS)
+        if watch.pending is not None:
+            break
+    assert watch.pending is not None                    # it waits: the wheels are driven
+    rig.step(TARGETS, n=30)                             # 30 periods more of commanding
+    assert rig.mux._rover is before and watch.pending is not None
     client = rig.probe.create_client(SetBool, "/wheel_command_mux/estop")
     assert client.wait_for_service(timeout_sec=5.0)
     fut = client.call_async(SetBool.Request(data=True))  # a stop: taken at the next poll

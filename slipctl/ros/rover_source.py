@@ -196,8 +196,8 @@ class DescriptionWatch:
 
     def _judge(self, rover: DrivenRover, fresh: bool) -> None:
         verdict, why = judge_description(rover, self._current(), self.facts())
-        if verdict is not Verdict.WAIT:
-            self._set_pending(None)
+        if verdict is not Verdict.WAIT and not (fresh and verdict is Verdict.REFUSE):
+            self._set_pending(None)           # a refused newcomer leaves the waiting one
         if verdict is Verdict.SAME:
             self.taken = max(self.taken, 1)
         elif verdict is Verdict.REFUSE:
