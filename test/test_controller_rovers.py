@@ -58,14 +58,16 @@ class Graph:
 
 @contextmanager
 def graph(rover: str, *, by_description: bool, v: float, yaw_rate: float,
-          ik: tuple[Parameter, ...] = (), comp: tuple[Parameter, ...] = ()
-          ) -> Iterator[Graph]:
+          ik: tuple[Parameter, ...] = (), comp: tuple[Parameter, ...] = (),
+          rover_nodes: tuple[Parameter, ...] = ()) -> Iterator[Graph]:
+    """``rover_nodes``: more parameters of the three nodes with ``rover``."""
     with local_graph() as (c, ex, nodes):
         bridge = SimBridgeNode(context=c, parameter_overrides=[
             Parameter("rover", value=rover), Parameter("mode", value="lockstep"),
             Parameter("lockstep_timeout", value=10.0)])
         nodes.append(bridge)
-        mine = [] if by_description else [Parameter("rover", value=rover)]
+        mine = [*([] if by_description else [Parameter("rover", value=rover)]),
+                *rover_nodes]
         for cls in CONTROLLER_NODES:
             extra = [Parameter("trigger", value="cmd_vel"), *comp] if cls.__name__.startswith(
                 "Velocity") else []

@@ -16,6 +16,7 @@ import re
 from collections.abc import Iterator
 from typing import Any
 
+import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.context import Context
@@ -177,12 +178,15 @@ def test_at_rest() -> None:
     assert at_rest([])                               # nothing known to move
     assert at_rest([0.005, -0.0099, float("nan")])   # below 0.01; NaN: no velocity sent
     assert not at_rest([0.0, 0.02])
+    bogie = _driven(BOGIE)
     joints = JointHistory()
-    assert joints_at_rest(joints)
-    joints.update(["a", "b"], [0.0, 0.0], [0.005, 0.0], [0.0, 0.0], 1.0)
-    assert joints_at_rest(joints)
-    joints.update(["a", "b"], [0.0, 0.0], [0.0, -OMEGA], [0.0, 0.0], 1.1)
-    assert not joints_at_rest(joints)                # the newest sample counts
+    assert joints_at_rest(joints, bogie)             # no sample: nothing known to move
+    names = [*bogie.wheel_joints, *bogie.steering_joints, "bogie_l_joint"]
+    n = len(names)
+    joints.update(names, [0.0] * n, [0.005] * (n - 1) + [0.12], [0.0] * n, 1.0)
+    assert joints_at_rest(joints, bogie)             # the bogie settling: not asked
+    joints.update(names, [0.0] * n, [OMEGA] + [0.0] * (n - 1), [0.0] * n, 1.1)
+    assert not joints_at_rest(joints, bogie)         # a wheel turns (the newest sample)
 
 
 # ------------------------------------------------------------- the three nodes, alike
@@ -298,3 +302,63 @@ def test_the_mux_takes_it_only_with_its_wheels_at_zero(ctx: Context) -> None:
     assert spin_until(rig.ex, fut.done)
     assert spin_until(rig.ex, lambda: rig.mux._rover is not before, timeout=5.0)
     assert rig.mux._rover.n_wheels == 4
+
+
+# ------------------------------------------------------- the case, closed loop
+def _controllers(g: Any) -> list[Any]:
+    return [n for n in g.ex.get_nodes() if n.get_name() in (
+        "inverse_kinematics", "slip_estimator", "wheel_command_mux")]
+
+
+def _rover_of(node: Any) -> DrivenRover:
+    for core in ("_solver", "_tracker"):
+        if hasattr(node, core):
+            return getattr(node, core).rover
+    return node._rover
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("follow", [False, True])
+def test_the_driving_rocker_bogie6_keeps_its_model(follow: bool) -> None:
+    # the measurement: rocker_bogie6 simulated, the controller on its
+    # /robot_description, M3 at v_d = 0.1 m/s; a second robot_state_publisher offers
+    # it with 1.5x wheel radii mid-drive.  Before: all three nodes switched and the
+    # rover drove on at 0.093 m/s on the wrong model.  Now: the model stays and M3
+    # holds 0.1 m/s within 5 % (0.0976 m/s here); with follow, it is taken once the e-stop stopped it.
+    from test.test_controller_rovers import graph, run
+
+    params = (Parameter("follow_robot_description", value=follow),)
+    with graph("rocker_bogie6", by_description=True, v=0.1, yaw_rate=0.0,
+               rover_nodes=params) as g:
+        nodes = _controllers(g)
+        assert spin_until(g.ex, lambda: all(_rover_of(n).name == "rocker_bogie6"
+                                            for n in nodes), timeout=20.0)
+        run(g, 2.0)
+        before = {n.get_name(): _rover_of(n) for n in nodes}
+        second = Node("second_robot", context=g.bridge.context)
+        pub = second.create_publisher(String, "/robot_description", description_qos())
+        g.ex.add_node(second)
+        pub.publish(String(data=BOGIE_BIG))
+        g.speeds.clear()
+        run(g, 4.0)
+        for n in nodes:
+            assert _rover_of(n) is before[n.get_name()], n.get_name()
+        ik = next(n for n in nodes if n.get_name() == "inverse_kinematics")
+        watch = ik.description
+        assert watch is not None
+        if follow:
+            assert watch.pending is not None        # heard, waiting: the rover moves
+        else:
+            assert ik.health._rover_refused is not None   # heard, refused
+        # M3 on the rover's own model: the last 2 s within 5 % of v_d (20 ms periods)
+        speed = float(np.mean(g.speeds[-100:]))
+        assert speed == pytest.approx(0.1, rel=0.05)
+        mux = next(n for n in nodes if n.get_name() == "wheel_command_mux")
+        mux._on_estop(SetBool.Request(data=True), SetBool.Response())
+        run(g, 3.0)                                   # stopped: joints at rest
+        for n in nodes:
+            changed = _rover_of(n) is not before[n.get_name()]
+            assert changed is follow, n.get_name()
+            if follow:
+                assert _rover_of(n).drives_like(_driven(BOGIE_BIG))
+        second.destroy_node()

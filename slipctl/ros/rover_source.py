@@ -104,9 +104,9 @@ def driven_rover_param(node: str, spec: str) -> DrivenRover:
 FOLLOW = ParamSpec("follow_robot_description", False,
                    "without a rover parameter: false, the first /robot_description is "
                    "taken (once the rover is stopped) and later ones refused; true, every "
-                   "new one is taken once the rover is stopped (joint velocities below "
-                   "0.01, the mux's wheels at zero), if it has the joints of the rover in "
-                   "force", read_only=True)
+                   "new one is taken once the rover is stopped (wheel and steering joint "
+                   "velocities below 0.01, the mux's wheels at zero), if it has the joints "
+                   "of the rover in force", read_only=True)
 
 
 class DescriptionWatch:
@@ -114,10 +114,10 @@ class DescriptionWatch:
     one rule of :func:`slipctl.core.control.rover_change.judge_description` (the rover
     in force never changes under a moving rover, issue 28 item 5): a description is
     taken only while the rover is stopped (the node inactive, or ``commanding()``
-    false and the driver's joints at rest); one that comes while the rover moves waits
-    (the latest one) and is judged again at each :meth:`poll`; the first one is taken,
-    later ones only with ``follow`` and the joints of the rover in force; one that
-    contradicts the driver's joint states is refused.
+    false and the driver's wheel and steering joints at rest); one that comes while
+    the rover moves waits (the latest one) and is judged again at each :meth:`poll`;
+    the first one is taken, later ones only with ``follow`` and the joints of the
+    rover in force; one that contradicts the driver's joint states is refused.
 
     ``joints()``: the node's joint samples; a node without them (the mux) gets the
     newest ``/joint_states`` from a subscription of its own (the bytes kept, read only
@@ -166,7 +166,8 @@ class DescriptionWatch:
         joints = self._joint_history()
         return RoverFacts(taken=self.taken, follow=self._follow, active=self._active(),
                           commanding=self._commanding(),
-                          joints_at_rest=joints_at_rest(joints), joint_names=joints.names)
+                          joints_at_rest=joints_at_rest(joints, self._current()),
+                          joint_names=joints.names)
 
     @property
     def pending(self) -> DrivenRover | None:

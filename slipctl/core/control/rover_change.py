@@ -48,10 +48,13 @@ def at_rest(velocities: Iterable[float], tolerance: float = AT_REST) -> bool:
     return all(abs(v) < tolerance for v in velocities if math.isfinite(v))
 
 
-def joints_at_rest(joints: JointHistory) -> bool:
-    """:func:`at_rest` of the newest sample of every joint in ``joints``."""
-    names = sorted(joints.names)
-    return at_rest(joints.pick(names, "velocity").values) if names else True
+def joints_at_rest(joints: JointHistory, rover: DrivenRover) -> bool:
+    """:func:`at_rest` of the newest sample of ``rover``'s driven joints (its wheels and
+    steering joints) in ``joints``.  The passive suspension is not asked: a rocker or a
+    bogie settles and jitters while the rover stands (0.12 rad/s 3 s after an e-stop
+    in the simulator)."""
+    return at_rest(joints.pick([*rover.wheel_joints, *rover.steering_joints],
+                               "velocity").values)
 
 
 @dataclass(frozen=True)
@@ -62,7 +65,8 @@ class RoverFacts:
     follow : the node follows every new description (``follow_robot_description``).
     active : the node commands (a managed node's state is active).
     commanding : the node sends non-zero wheel commands (the mux; the others: false).
-    joints_at_rest : the driver's joint states say nothing moves (:func:`joints_at_rest`).
+    joints_at_rest : the driver's joint states say the rover's wheels and steering
+        stand (:func:`joints_at_rest`).
     joint_names : the joints of the driver's joint states (empty: none seen).
     """
 
