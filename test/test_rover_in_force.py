@@ -324,7 +324,8 @@ def test_the_driving_rocker_bogie6_keeps_its_model(follow: bool) -> None:
     # /robot_description, M3 at v_d = 0.1 m/s; a second robot_state_publisher offers
     # it with 1.5x wheel radii mid-drive.  Before: all three nodes switched and the
     # rover drove on at 0.093 m/s on the wrong model.  Now: the model stays and M3
-    # holds 0.1 m/s within 5 % (0.0976 m/s here); with follow, it is taken once the e-stop stopped it.
+    # holds 0.1 m/s within 5 % (0.0976 m/s here); with follow, it is taken once the
+    # e-stop stopped it.
     from test.test_controller_rovers import graph, run
 
     params = (Parameter("follow_robot_description", value=follow),)
