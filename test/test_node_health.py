@@ -191,7 +191,8 @@ def test_a_subscriber_that_stops_reading_does_not_hold_up_the_mux(ctx: Context) 
         stalled = Node("stalled", context=other)
         stalled.create_subscription(DiagnosticArray, DIAGNOSTICS, lambda _m: None,
                                     QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
-        assert spin_until(rig.ex, lambda: rig.mux.count_subscribers(DIAGNOSTICS) >= 2,
+        # matched: the stalled reader is the one subscriber (the rig has none)
+        assert spin_until(rig.ex, lambda: rig.mux.count_subscribers(DIAGNOSTICS) >= 1,
                           timeout=10.0)
         # the diagnostics publisher keeps the last few only: it never waits for a reader
         pub = rig.mux.diagnostics._pub
