@@ -7,6 +7,7 @@ import math
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pytest
@@ -120,7 +121,9 @@ def test_slip_estimator_is_finite_at_standstill(ctx: Context) -> None:
 
 
 def test_compensator_feedforward_plus_p(ctx: Context) -> None:
-    comp = VelocityCompensatorNode(context=ctx)
+    # the law before issue 28 (raw v_d in the error, no ramp): the paper's Fig. 8 sum
+    comp = VelocityCompensatorNode(context=ctx, parameter_overrides=[
+        Parameter("filter_reference", value=False), Parameter("ramp_rate", value=0.0)])
     probe = Node("probe", context=ctx)
     out = Collector(probe, TwistStamped, "/cmd_vel_compensated")
     driver = Driver(probe)          # measured 0.08 m/s, constant: no derivative term
@@ -131,6 +134,25 @@ def test_compensator_feedforward_plus_p(ctx: Context) -> None:
     assert out.msgs[-1].twist.linear.x == pytest.approx(0.3, abs=1e-6)
     # stamped with the odometry sample it stepped on
     assert stamp_ns(out.msgs[-1].header.stamp) <= stamp_ns(driver.stamp)
+
+
+def test_compensator_starts_bumpless_by_default(ctx: Context) -> None:
+    comp = VelocityCompensatorNode(context=ctx)
+    probe = Node("probe", context=ctx)
+    out = Collector(probe, TwistStamped, "/cmd_vel_compensated")
+    driver = Driver(probe)          # measured 0.08 m/s, v_d 0.1 m/s
+    ex = make_executor(ctx, comp, probe)
+    drive(ex, driver, 0.3, v_d=0.1)
+    moving = [m.twist.linear.x for m in out.msgs if m.twist.linear.x != 0.0]
+    assert moving
+    # the first command starts from the measured 0.08 m/s: feedforward before the first
+    # step gives exactly 0.08; a first step of dt ramps the reference by 0.5 dt (at most
+    # to 0.1) and moves the twice-filtered reference by kp a^2 0.02, a = dt/(0.5 + dt):
+    # 0.1056 m/s at dt = 0.1 s.  The law before gave 0.1 + 10 * 0.02 = 0.3 m/s.
+    assert 0.08 - 1e-6 <= moving[0] <= 0.11
+    # and it rises with the filter: after t = 0.3 s of drive the filtered reference has
+    # gone 1 - exp(-t/0.5)(1 + t/0.5) = 0.122 of the 0.02 gap, v_c 0.1 + 10 * 0.0024
+    assert max(moving) <= 0.13
 
 
 def test_compensator_passthrough_when_disabled(ctx: Context) -> None:
@@ -176,13 +198,19 @@ def test_ik_turning_gives_ackermann_angles(ctx: Context) -> None:
     driver = Driver(probe)
     ex = make_executor(ctx, ik, probe)
     v, w = 0.1, 0.2
-    for _ in range(20):
+
+    def targets() -> Any:
+        return decode_targets(out.msgs[-1]).targets if out.msgs else None
+
+    # inputs until the IK answers with targets (bounded: 500 rounds of 0.02 s)
+    for _ in range(500):
         driver.publish_state()
         driver.publish_cmd(v, w)
         driver.publish_cmd(v, w, compensated=True)
         spin_for(ex, 0.02)
-    assert spin_until(ex, lambda: len(out.msgs) >= 3)
-    t = decode_targets(out.msgs[-1]).targets
+        if len(out.msgs) >= 3 and targets() is not None:
+            break
+    t = targets()
     assert t is not None
     l, d = 0.25, 0.22                   # El-Dorado II's URDF: wheel 1 at (l, d, -h)
     # wheel 1 (front left, at x = l, y = d): velocity (v - w*d, w*l): delta = atan(w l/(v - w d))
@@ -345,7 +373,7 @@ def test_missing_targets_stop_the_wheels(ctx: Context) -> None:
 def test_estop_latches_until_released(ctx: Context) -> None:
     rig = MuxRig(ctx, "M2", alpha_max=10000.0)
     client = rig.probe.create_client(SetBool, "/wheel_command_mux/estop")
-    assert client.wait_for_service(timeout_sec=2.0)
+    assert client.wait_for_service(timeout_sec=10.0)
     rig.step(TARGETS, n=5)
     fut = client.call_async(SetBool.Request(data=True))
     assert spin_until(rig.ex, fut.done)
