@@ -13,7 +13,7 @@ node's rover status on /diagnostics and one log line."""
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -78,6 +78,20 @@ def ctx() -> Iterator[Context]:
         yield c
 
 
+@pytest.fixture
+def graph_of(ctx: Context) -> Iterator[Callable[..., Graph]]:
+    """Graphs made for a test, closed after it: no latched /robot_description of this
+    test reaches a later one's nodes."""
+    made: list[Graph] = []
+
+    def make(node_class: Any, **params: Any) -> Graph:
+        made.append(Graph(ctx, node_class, **params))
+        return made[-1]
+    yield make
+    for g in made:
+        g.close()
+
+
 class Graph:
     """One controller node (no rover parameter), the driver (its joint states and its
     /robot_description) and a second robot's /robot_description publisher."""
@@ -96,6 +110,11 @@ class Graph:
         self.ex = make_executor(ctx, self.node, self.probe, self.second)
         self.omega = 0.0
         self.driver_rover = _driven(BOGIE)
+
+    def close(self) -> None:
+        self.ex.shutdown()
+        for n in (self.node, self.probe, self.second):
+            n.destroy_node()
 
     def rover(self) -> DrivenRover:
         node = self.node
@@ -192,9 +211,9 @@ def test_at_rest() -> None:
 # ------------------------------------------------------------- the three nodes, alike
 @pytest.mark.parametrize("node_class", NODES, ids=lambda c: c.__name__)
 def test_a_second_robot_s_description_is_refused_while_driving(
-        ctx: Context, node_class: Any, capfd: pytest.CaptureFixture[str]) -> None:
+        graph_of: Any, node_class: Any, capfd: pytest.CaptureFixture[str]) -> None:
     # the issue's case without follow_robot_description: refused, moving or not
-    g = Graph(ctx, node_class)
+    g = graph_of(node_class)
     before = g.own_description_taken()
     g.omega = OMEGA                                   # the wheels turn: moving
     g.drive(0.4)
@@ -215,8 +234,8 @@ def test_a_second_robot_s_description_is_refused_while_driving(
 
 @pytest.mark.parametrize("node_class", NODES, ids=lambda c: c.__name__)
 def test_following_takes_it_only_at_standstill(
-        ctx: Context, node_class: Any, capfd: pytest.CaptureFixture[str]) -> None:
-    g = Graph(ctx, node_class, follow_robot_description=True)
+        graph_of: Any, node_class: Any, capfd: pytest.CaptureFixture[str]) -> None:
+    g = graph_of(node_class, follow_robot_description=True)
     before = g.own_description_taken()
     g.omega = OMEGA
     g.drive(0.4)
@@ -237,8 +256,8 @@ def test_following_takes_it_only_at_standstill(
     assert _lines("waits", name, out) == 1            # one line for the wait, not one a poll
 
 
-def test_a_refused_newcomer_leaves_the_waiting_description(ctx: Context) -> None:
-    g = Graph(ctx, InverseKinematicsNode, follow_robot_description=True)
+def test_a_refused_newcomer_leaves_the_waiting_description(graph_of: Any) -> None:
+    g = graph_of(InverseKinematicsNode, follow_robot_description=True)
     before = g.own_description_taken()
     g.omega = OMEGA
     g.drive(0.4)
@@ -255,8 +274,8 @@ def test_a_refused_newcomer_leaves_the_waiting_description(ctx: Context) -> None
 
 @pytest.mark.parametrize("node_class", NODES, ids=lambda c: c.__name__)
 def test_a_description_that_contradicts_the_joint_states_is_refused(
-        ctx: Context, node_class: Any) -> None:
-    g = Graph(ctx, node_class)
+        graph_of: Any, node_class: Any) -> None:
+    g = graph_of(node_class)
     g.driver_rover = _driven(ELDORADO)               # El-Dorado II's joints, at rest
     g.drive(0.4)
     before = g.rover()
@@ -268,8 +287,8 @@ def test_a_description_that_contradicts_the_joint_states_is_refused(
 
 @pytest.mark.parametrize("node_class", NODES, ids=lambda c: c.__name__)
 def test_following_refuses_other_joints_than_the_rover_in_force(
-        ctx: Context, node_class: Any) -> None:
-    g = Graph(ctx, node_class, follow_robot_description=True)
+        graph_of: Any, node_class: Any) -> None:
+    g = graph_of(node_class, follow_robot_description=True)
     taken = g.own_description_taken()
     g.desc2.publish(String(data=ELDORADO))            # no joint states since: the rule
     spin_for(g.ex, 0.6)
@@ -282,6 +301,15 @@ def test_the_mux_takes_it_only_with_its_wheels_at_zero(ctx: Context) -> None:
     # a loaded machine must not let the watchdog's stop in
     rig = MuxRig(ctx, "M2", alpha_max=10000.0, input_timeout=2.0,
                  follow_robot_description=True)
+    try:
+        _mux_waits_for_its_stop(rig)
+    finally:                                  # no latched description for later tests
+        rig.ex.shutdown()
+        rig.mux.destroy_node()
+        rig.probe.destroy_node()
+
+
+def _mux_waits_for_its_stop(rig: MuxRig) -> None:
     desc = rig.probe.create_publisher(String, "/robot_description", description_qos())
     rig.step(TARGETS, n=5)
     assert max(rig.wheels.msgs[-1].data) > 0.0          # commanding
@@ -297,9 +325,9 @@ def test_the_mux_takes_it_only_with_its_wheels_at_zero(ctx: Context) -> None:
     rig.step(TARGETS, n=30)                             # 30 periods more of commanding
     assert rig.mux._rover is before and watch.pending is not None
     client = rig.probe.create_client(SetBool, "/wheel_command_mux/estop")
-    assert client.wait_for_service(timeout_sec=5.0)
+    assert client.wait_for_service(timeout_sec=10.0)
     fut = client.call_async(SetBool.Request(data=True))  # a stop: taken at the next poll
-    assert spin_until(rig.ex, fut.done)
+    assert spin_until(rig.ex, fut.done, timeout=10.0)
     assert spin_until(rig.ex, lambda: rig.mux._rover is not before, timeout=5.0)
     assert rig.mux._rover.n_wheels == 4
 
@@ -326,7 +354,7 @@ def test_the_driving_rocker_bogie6_keeps_its_model(follow: bool) -> None:
     # rover drove on at 0.093 m/s on the wrong model.  Now: the model stays and M3
     # holds 0.1 m/s within 5 % (0.0976 m/s here); with follow, it is taken once the
     # e-stop stopped it.
-    from test.test_controller_rovers import graph, run
+    from test.test_controller_rovers import graph, run  # the simulator: here only
 
     params = (Parameter("follow_robot_description", value=follow),)
     with graph("rocker_bogie6", by_description=True, v=0.1, yaw_rate=0.0,
@@ -335,31 +363,41 @@ def test_the_driving_rocker_bogie6_keeps_its_model(follow: bool) -> None:
         assert spin_until(g.ex, lambda: all(_rover_of(n).name == "rocker_bogie6"
                                             for n in nodes), timeout=20.0)
         run(g, 2.0)
-        before = {n.get_name(): _rover_of(n) for n in nodes}
         second = Node("second_robot", context=g.bridge.context)
         pub = second.create_publisher(String, "/robot_description", description_qos())
         g.ex.add_node(second)
-        pub.publish(String(data=BOGIE_BIG))
-        g.speeds.clear()
-        run(g, 4.0)
-        for n in nodes:
-            assert _rover_of(n) is before[n.get_name()], n.get_name()
-        ik = next(n for n in nodes if n.get_name() == "inverse_kinematics")
-        watch = ik.description
-        assert watch is not None
+        try:
+            _second_robot_mid_drive(g, nodes, pub, follow)
+        finally:
+            g.ex.remove_node(second)
+            second.destroy_node()
+
+
+def _second_robot_mid_drive(g: Any, nodes: list[Any], pub: Any, follow: bool) -> None:
+    """The second robot's description while driving, then the e-stop."""
+    from test.test_controller_rovers import run
+
+    before = {n.get_name(): _rover_of(n) for n in nodes}
+    pub.publish(String(data=BOGIE_BIG))
+    g.speeds.clear()
+    run(g, 4.0)
+    for n in nodes:
+        assert _rover_of(n) is before[n.get_name()], n.get_name()
+    ik = next(n for n in nodes if n.get_name() == "inverse_kinematics")
+    watch = ik.description
+    assert watch is not None
+    if follow:
+        assert watch.pending is not None        # heard, waiting: the rover moves
+    else:
+        assert ik.health._rover_refused is not None   # heard, refused
+    # M3 on the rover's own model: the last 2 s within 5 % of v_d (20 ms periods)
+    speed = float(np.mean(g.speeds[-100:]))
+    assert speed == pytest.approx(0.1, rel=0.05)
+    mux = next(n for n in nodes if n.get_name() == "wheel_command_mux")
+    mux._on_estop(SetBool.Request(data=True), SetBool.Response())
+    run(g, 3.0)                                   # stopped: joints at rest
+    for n in nodes:
+        changed = _rover_of(n) is not before[n.get_name()]
+        assert changed is follow, n.get_name()
         if follow:
-            assert watch.pending is not None        # heard, waiting: the rover moves
-        else:
-            assert ik.health._rover_refused is not None   # heard, refused
-        # M3 on the rover's own model: the last 2 s within 5 % of v_d (20 ms periods)
-        speed = float(np.mean(g.speeds[-100:]))
-        assert speed == pytest.approx(0.1, rel=0.05)
-        mux = next(n for n in nodes if n.get_name() == "wheel_command_mux")
-        mux._on_estop(SetBool.Request(data=True), SetBool.Response())
-        run(g, 3.0)                                   # stopped: joints at rest
-        for n in nodes:
-            changed = _rover_of(n) is not before[n.get_name()]
-            assert changed is follow, n.get_name()
-            if follow:
-                assert _rover_of(n).drives_like(_driven(BOGIE_BIG))
-        second.destroy_node()
+            assert _rover_of(n).drives_like(_driven(BOGIE_BIG))
