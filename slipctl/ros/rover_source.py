@@ -105,8 +105,8 @@ FOLLOW = ParamSpec("follow_robot_description", False,
                    "without a rover parameter: false, the first /robot_description is "
                    "taken (once the rover is stopped) and later ones refused; true, every "
                    "new one is taken once the rover is stopped (wheel and steering joint "
-                   "velocities below 0.01, the mux's wheels at zero), if it has the joints "
-                   "of the rover in force", read_only=True)
+                   "velocities below 0.01 rad/s, the mux's wheels at zero), if it has the "
+                   "joints of the rover in force", read_only=True)
 
 
 class DescriptionWatch:
