@@ -1,0 +1,277 @@
+"""``bag soil``: the soil parameters a recorded drive determines (docs/soil.md).
+
+Inputs from the bag: the wheel efforts (JointState effort [N*m], the motor torque), the
+wheel speeds and the motion; the slips are ``bag slip``'s
+(:func:`slipctl.bag.analysis.wheel_slip.estimate_run`: its kept samples only, so its
+exclusions - standstill, turning in place, gaps - hold here too).  Each wheel's load
+comes from the rover file's planar quasi-static model at the measured pitch and slips
+(:class:`slipctl.core.soil.loads.AxleLoads`).  The fit is
+:func:`slipctl.core.soil.fit.fit_soil`, the rover file's soil its prior.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from slipctl.bag.analysis.signals import Run, SignalError
+from slipctl.bag.analysis.wheel_slip import estimate_run
+from slipctl.bag.container.reader import BagReader
+from slipctl.bag.decoding.decode import stamp_seconds
+from slipctl.core.offline.trajectory import rotations
+from slipctl.core.offline.wheel_slip import OfflineSlip, SlipSettings
+from slipctl.core.rover.rover_file import RoverModel
+from slipctl.core.soil.fit import FitSettings, SoilFit
+from slipctl.core.soil.identify import DriveSamples, Identification, identify
+from slipctl.core.soil.live import rover_loads, wheel_torque_limit
+from slipctl.core.soil.loads import AxleLoads, slope_of
+from slipctl.core.soil.samples import TorqueSamples
+from slipctl.core.soil.tracking import MAX_PITCH_RATE
+
+#: The soils.yaml keys an entry written by ``--write-soil`` carries, in file order.
+SOIL_KEYS = ("k_c", "k_phi", "n0", "n1", "c", "phi", "K", "c1", "c2", "c3")
+
+
+@dataclass(frozen=True)
+class SoilInputs:
+    """The fit's samples of one bag and how they were made (``samples``: with the prior
+    soil's loads; ``drive``: before the loads, which :func:`fit_inputs` solves in turn
+    with the fit)."""
+
+    samples: TorqueSamples
+    slip: OfflineSlip
+    rover: RoverModel
+    t_max: float | None          # wheel torque limit [N*m]
+    notes: tuple[str, ...]
+    drive: DriveSamples
+    loads: AxleLoads
+
+
+#: The units ``bag soil --effort-unit`` takes: the wheel torque, or the motor current.
+EFFORT_UNITS = ("N*m", "A")
+
+
+def effort_factor(unit: str, torque_constant: float | None, gear_ratio: float) -> float:
+    """Wheel torque [N*m] per unit of a recorded effort: 1 for ``N*m``; for a motor
+    current ``A``, the motor's torque constant [N*m/A] times the gear ratio (motor
+    revolutions per wheel revolution; the gearbox's losses are not modelled).
+    SignalError (one line) for a missing or non-positive constant or ratio."""
+    if unit not in EFFORT_UNITS:
+        raise SignalError(f"--effort-unit {unit!r}: one of {', '.join(EFFORT_UNITS)}")
+    if not (math.isfinite(gear_ratio) and gear_ratio > 0.0):
+        raise SignalError(f"--gear-ratio {gear_ratio}: must be a positive number")
+    if unit == "N*m":
+        return 1.0
+    if torque_constant is None or not (math.isfinite(torque_constant)
+                                       and torque_constant > 0.0):
+        raise SignalError(f"--effort-unit A needs --torque-constant [N*m/A] > 0, got "
+                          f"{torque_constant}")
+    return float(torque_constant) * float(gear_ratio)
+
+
+def scaled_efforts(run: Run, factor: float) -> Run:
+    """``run`` with its efforts times ``factor`` (:func:`effort_factor`)."""
+    if run.effort is None or factor == 1.0:
+        return run
+    return replace(run, effort=replace(run.effort, v=run.effort.v * factor))
+
+
+def has_efforts(run: Run) -> bool:
+    """Whether the run recorded wheel efforts (finite and not all zero)."""
+    e = run.effort
+    if e is None or e.v.size == 0:
+        return False
+    finite = np.isfinite(e.v)
+    return bool(np.any(finite) and np.any(e.v[finite] != 0.0))
+
+
+def motion_attitude(reader: BagReader, run: Run) -> tuple[np.ndarray, np.ndarray] | None:
+    """(times [s], (n, 3, 3) rotations) of the motion topic's orientations, or None.
+
+    The bag tools' motion keeps an Odometry's twist, not its orientation; the loads need
+    the pitch, read here from the same messages (header stamps; None when unstamped).
+    """
+    topic, ty = run.motion_topic, run.motion_type or ""
+    if topic is None or ty not in ("nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseStamped",
+                                   "geometry_msgs/msg/PoseWithCovarianceStamped"):
+        return None
+    t: list[float] = []
+    q: list[list[float]] = []
+    for _, msg in reader.decoded([topic]):
+        stamp = stamp_seconds(msg)
+        pose = msg["pose"]["pose"] if ty != "geometry_msgs/msg/PoseStamped" else msg["pose"]
+        o = pose["orientation"]
+        if stamp:
+            t.append(stamp)
+            q.append([o["x"], o["y"], o["z"], o["w"]])
+    if len(t) < 2:
+        return None
+    ta, qa = np.asarray(t, float), np.asarray(q, float)
+    order = np.argsort(ta, kind="stable")
+    ta, qa = ta[order], qa[order]
+    good = np.concatenate([[True], np.diff(ta) > 0.0]) & (np.linalg.norm(qa, axis=1) > 0.5)
+    return ta[good], rotations(qa[good])
+
+
+def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
+                attitude: tuple[np.ndarray, np.ndarray] | None = None,
+                max_pitch_rate: float = MAX_PITCH_RATE) -> SoilInputs:
+    """The fit's samples of a loaded run; SignalError (one line) when it has no efforts,
+    no slip or wheels the rover file does not know.  ``attitude``: (times, rotations)
+    when the run's motion has none (:func:`motion_attitude`); instants pitching faster
+    than ``max_pitch_rate`` [rad/s] are left out (not steady), and counted in the notes."""
+    if not has_efforts(run):
+        raise SignalError(f"{run.path}: no wheel efforts (JointState effort of the wheel "
+                          f"joints {list(run.wheel_joints)} is absent or all zero): the soil "
+                          "cannot be identified without the wheel torques")
+    res = estimate_run(run, settings)
+    desc, effort, motion = run.description, run.effort, run.motion
+    assert desc is not None and effort is not None and motion is not None
+    notes: list[str] = []
+    k = len(desc.wheel_joints)
+    torque = np.stack([np.interp(res.t, effort.t, effort.v[:, i]) for i in range(k)], axis=1)
+    raw_bad = ~np.isfinite(effort.v)
+    if np.any(raw_bad):     # interp spreads a NaN over its neighbours: keep it one sample
+        near = np.searchsorted(effort.t, res.t).clip(0, len(effort.t) - 1)
+        torque[raw_bad[near]] = np.nan
+    direction = np.sign(res.surface_speed)
+    torque = torque * desc.spin_signs[None, :] * direction
+    at = res.t + res.clock_offset
+    att = (motion.t, motion.R) if motion.R is not None else attitude
+    if att is not None:
+        t_att, R_att = att
+        rot = np.stack([np.stack([np.interp(at, t_att, R_att[:, a, b])
+                                  for b in range(3)], axis=1) for a in range(3)], axis=1)
+        slope = slope_of(rot)
+    else:
+        slope = np.zeros(len(at))
+        notes.append(f"{run.motion_topic} has no attitude: the loads assume level ground")
+    speed = np.hypot(motion.v_body[:, 0], motion.v_body[:, 1])
+    dist_m = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1])
+                                              * np.diff(motion.t))])
+    distance = np.interp(at, motion.t, dist_m)
+    loads = rover_loads(rover)
+    kept = np.asarray(res.kept, bool)
+    if len(at) > 1:
+        unsteady = np.abs(np.gradient(slope, at)) > max_pitch_rate
+        dropped = int(np.count_nonzero(kept & unsteady[:, None]))
+        if dropped:
+            kept = kept & ~unsteady[:, None]
+            notes.append(f"{dropped} wheel samples left out while the body pitched faster "
+                         f"than {math.degrees(max_pitch_rate):g} deg/s (not quasi-static)")
+    drive = DriveSamples(tuple(desc.wheel_joints), slope, res.slip, torque, kept, distance)
+    samples = drive.samples(loads.wheel_loads(drive.joints, slope, res.slip))
+    return SoilInputs(samples, res, rover, wheel_torque_limit(rover), tuple(notes), drive,
+                      loads)
+
+
+def soil_report(inputs: SoilInputs, fit: SoilFit) -> dict[str, Any]:
+    """The JSON report of a fit (``parameters``: {name: {value, std, identified, ...}})."""
+    def num(v: float) -> float | None:
+        return float(v) if math.isfinite(v) else None
+
+    s = inputs.samples
+    return {
+        "parameters": {n: {"value": num(p.value), "std": num(p.std),
+                           "identified": p.identified, "unit": p.unit, "reason": p.reason}
+                       for n, p in fit.parameters.items()},
+        "torque_rms_relative": num(fit.torque_rms_relative),
+        "converged": fit.converged,
+        "message": fit.message,
+        "prior_soil": inputs.rover.soil.name,
+        "samples": len(s),
+        "ignored": fit.ignored,
+        "cells": fit.cells,
+        "excitation": {"distinct_slips": fit.excitation.distinct_slips,
+                       "slip_spread": fit.excitation.slip_spread,
+                       "load_spread": fit.excitation.load_spread},
+        "distance_m": num(float(np.nanmax(s.distance))) if s.distance is not None and len(s)
+        else None,
+        "loads": "planar quasi-static model at the measured pitch (docs/soil.md)",
+        "notes": list(inputs.notes),
+    }
+
+
+def format_soil(d: dict[str, Any]) -> str:
+    """The report as a table."""
+    lines = [f"prior soil:     {d['prior_soil']}",
+             f"samples:        {d['samples']} kept wheel samples in {d['cells']} cells over "
+             f"{d['distance_m'] or 0.0:.2f} m" + (
+                 "; ignored: " + ", ".join(f"{v} {k}" for k, v in d["ignored"].items())
+                 if d["ignored"] else ""),
+             f"excitation:     {d['excitation']['distinct_slips']} distinct slips, slip "
+             f"spread {d['excitation']['slip_spread']:.3f}, load spread "
+             f"{100 * d['excitation']['load_spread']:.0f} %",
+             f"fit:            {'converged' if d['converged'] else 'NOT CONVERGED'}: "
+             f"{d['message']}",
+             f"torque RMS:     {_pct(d['torque_rms_relative'])} of the measured RMS",
+             f"{'parameter':<8} {'value':>12} {'std':>11} {'unit':<10} identified"]
+    for name, p in d["parameters"].items():
+        v = "n/a" if p["value"] is None else f"{p['value']:.5g}"
+        sd = "n/a" if p["std"] is None else f"{p['std']:.3g}"
+        lines.append(f"{name:<8} {v:>12} {sd:>11} {p['unit']:<10} "
+                     + ("yes" if p["identified"] else "no: " + p["reason"]))
+    lines += [f"note:           {n}" for n in d["notes"]]
+    return "\n".join(lines)
+
+
+def _pct(v: float | None) -> str:
+    return "n/a" if v is None else f"{100 * v:.1f} %"
+
+
+def soil_entry(fit: SoilFit, label: str) -> dict[str, Any]:
+    """A config/soils.yaml entry of the fitted soil (``phi_deg`` beside ``phi``)."""
+    entry: dict[str, Any] = {"label": label}
+    for key in SOIL_KEYS:
+        entry[key] = float(getattr(fit.soil, key))
+        if key == "phi":
+            entry["phi_deg"] = round(math.degrees(fit.soil.phi), 4)
+    ident = fit.identified()
+    entry["source"] = f"slipctl bag soil: {label}"
+    entry["status"] = ("calibrated: " + ", ".join(ident) + " fitted to a recorded drive"
+                       if ident else "assumption: nothing identified, the prior soil")
+    entry["notes"] = "; ".join(f"{n}: {p.reason}" for n, p in fit.parameters.items()
+                               if not p.identified)
+    return entry
+
+
+def write_soil(path: str | Path, name: str, entry: dict[str, Any]) -> Path:
+    """Add (or replace) soil ``name`` in the soils file ``path`` (created if absent)."""
+    p = Path(path)
+    data: dict[str, Any] = {"soils": {}}
+    if p.exists():
+        try:
+            loaded = yaml.safe_load(p.read_text())
+        except (OSError, yaml.YAMLError) as exc:
+            raise SignalError(f"--write-soil {p}: cannot read it ({exc})") from None
+        if loaded is not None:
+            if not isinstance(loaded, dict) or not isinstance(loaded.get("soils", {}), dict):
+                raise SignalError(f"--write-soil {p}: not a soils file (needs a 'soils:' "
+                                  "mapping); name a new file")
+            data = loaded
+            data.setdefault("soils", {})
+    if not name or not name.replace("_", "").isalnum():
+        raise SignalError(f"--write-soil NAME {name!r}: use letters, digits and '_'")
+    data["soils"][name] = entry
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text("# soils written by 'slipctl bag soil' (config/soils.yaml's format)\n"
+                 + yaml.safe_dump(data, sort_keys=False))
+    return p
+
+
+def identify_inputs(inputs: SoilInputs, settings: FitSettings | None = None
+                    ) -> Identification:
+    """:func:`~slipctl.core.soil.identify.identify` of a bag's drive with the rover file's
+    wheel, soil, load model and torque limit."""
+    fs = settings or FitSettings(saturation_torque=inputs.t_max)
+    return identify(inputs.rover.wheel, inputs.rover.soil, inputs.loads, inputs.drive, fs)
+
+
+def fit_inputs(inputs: SoilInputs, settings: FitSettings | None = None) -> SoilFit:
+    """The fit of :func:`identify_inputs`."""
+    return identify_inputs(inputs, settings).fit
