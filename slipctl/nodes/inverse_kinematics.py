@@ -98,9 +98,9 @@ class InverseKinematicsNode(ManagedNode):
         # the slip angles only while they are used (one delivery a period less)
         self._beta_sub: Any = None
         self._solver = WheelTargetSolver(self.rover_in_force(
-            str(self._params["rover"]),
-            lambda r: self._solver.use_rover(r),          # noqa: PLW0108 (made here)
-            lambda: self._solver.rover), self._rules(self._params), self._limits)
+            str(self._params["rover"]), lambda r: self._solver.use_rover(r),  # noqa: PLW0108
+            lambda: self._solver.rover, lambda: self._joints), self._rules(self._params),
+            self._limits)                                 # (PLW0108: the solver is made here)
         self._subscribe_beta(bool(self._params["compensate_slip_angle"]))
 
     def deactivate(self) -> None:                # managed: "no targets", the mux stops
