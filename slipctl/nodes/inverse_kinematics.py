@@ -40,6 +40,7 @@ from slipctl.ros.convert import (
 )
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import Freshness
+from slipctl.ros.intake import LatestIntake, drop_copies
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from, steering_limit_spec
@@ -85,13 +86,14 @@ class InverseKinematicsNode(Node):
         self._nominal_rx = Freshness(self, bool(self.get_parameter("use_sim_time").value))
         self._pub = self.create_publisher(Float64MultiArray, "~/wheel_targets", 10)
         # raw: the few fields used are read off the bytes (slipctl.ros.cdr)
-        self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd, 10, raw=True)
+        self._cmd = LatestIntake(self, Twist, topics.CMD_VEL)   # the newest, per command
         self.create_subscription(TwistStamped, topics.CMD_VEL_COMPENSATED,
                                  self._on_compensated, 10, raw=True)
-        self.create_subscription(Odometry, topics.ODOM, self._on_odom, 10, raw=True)
-        self._joint_reader = JointStateReader()
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 10,
+        self.create_subscription(Odometry, topics.ODOM, drop_copies(self._on_odom), 10,
                                  raw=True)
+        self._joint_reader = JointStateReader()
+        self.create_subscription(JointState, topics.JOINT_STATES,
+                                 drop_copies(self._on_joints), 10, raw=True)
         # the slip angles only while they are used (one delivery a period less)
         self._beta_sub: Any = None
         self._solver = WheelTargetSolver(
@@ -182,6 +184,7 @@ class InverseKinematicsNode(Node):
     def _targets(self, stamp: int, v_c: float, yaw_c: float) -> tuple[TargetSet | None, str]:
         """The solver's targets for v_c and v_d (zero once /cmd_vel is stale) at the
         command's odometry sample (None: no targets, and why)."""
+        self._cmd.poll(self._on_cmd, float(self._params["input_timeout"]))
         nominal = ((0.0, 0.0) if self._nominal_rx.stale(float(self._params["input_timeout"]))
                    else self._nominal)
         got = self._solver.solve(stamp, (v_c, yaw_c), nominal, self._odom.at(stamp),

@@ -42,6 +42,7 @@ from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import float_array_bytes, joint_arrays, odometry
 from slipctl.ros.entry import run_nodes
+from slipctl.ros.intake import drop_copies
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.motion import MOTION_TYPES, motion_sample, pose_values, twist_sample
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
@@ -113,11 +114,11 @@ class SlipEstimatorNode(Node):
         self._pub_beta = self.create_publisher(Float64MultiArray, "~/slip_angle", 10)
         # deep queues: a burst from the driver (or a bag replay) must not be dropped
         motion_class = MOTION_CLASSES[str(params["motion_type"])]
-        self.create_subscription(motion_class, topics.ODOM, self._on_motion,
+        self.create_subscription(motion_class, topics.ODOM, drop_copies(self._on_motion),
                                  200 if motion_class is PoseStamped else 100, raw=True)
         self._joint_reader = JointStateReader()
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 100,
-                                 raw=True)
+        self.create_subscription(JointState, topics.JOINT_STATES,
+                                 drop_copies(self._on_joints), 100, raw=True)
         if not params["rover"]:
             self._description = DescriptionWatch(self, self._tracker.use_rover,
                                                  lambda: self._tracker.rover)

@@ -31,6 +31,7 @@ from slipctl.ros import topics
 from slipctl.ros.convert import odometry, twist_stamped_bytes, twist_values
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import Freshness
+from slipctl.ros.intake import LatestIntake, drop_copies
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from
@@ -73,8 +74,20 @@ class VelocityCompensatorNode(Node):
         self._cmd_rx = Freshness(self, bool(self.get_parameter("use_sim_time").value))
         self._odom: OdomSample | None = None
         self._pub = self.create_publisher(TwistStamped, topics.CMD_VEL_COMPENSATED, 10)
-        self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd, 10, raw=True)
-        self.create_subscription(Odometry, topics.ODOM, self._on_odom, 10, raw=True)
+        # trigger odom: the newest /cmd_vel taken per step; cmd_vel: a step per message
+        self._cmd = LatestIntake(self, Twist, topics.CMD_VEL)
+        self._cmd_sub: Any = None
+        self._follow_trigger(str(self._params["trigger"]))
+        self.create_subscription(Odometry, topics.ODOM, drop_copies(self._on_odom), 10,
+                                 raw=True)
+
+    def _follow_trigger(self, trigger: str) -> None:
+        if trigger == "cmd_vel" and self._cmd_sub is None:
+            self._cmd_sub = self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd,
+                                                     10, raw=True)
+        elif trigger != "cmd_vel" and self._cmd_sub is not None:
+            self.destroy_subscription(self._cmd_sub)
+            self._cmd_sub = None
 
     def _pid_params(self, p: dict[str, Any] | None = None) -> PidParams:
         p = self._params if p is None else p
@@ -90,6 +103,7 @@ class VelocityCompensatorNode(Node):
         self._params, self._pid, self._limits = new, pid, limits
         self._intake.limits = limits
         self._stamps = SampleClock(float(new["restart_gap"]))
+        self._follow_trigger(str(new["trigger"]))
 
     def _on_cmd(self, msg: Twist | bytes) -> None:
         try:
@@ -112,6 +126,8 @@ class VelocityCompensatorNode(Node):
 
     def _step(self, odom: OdomSample) -> None:
         """One PID step on odometry sample ``odom``; feedforward only without a new one."""
+        if self._cmd_sub is None:
+            self._cmd.poll(self._on_cmd, float(self._params["input_timeout"]))
         stale = self._cmd_rx.stale(float(self._params["input_timeout"]))
         v_d, yaw_rate = (0.0, 0.0) if stale else (self._v_d, self._yaw_rate)
         step = self._stamps.advance(odom.stamp)

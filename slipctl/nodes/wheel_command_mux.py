@@ -33,6 +33,7 @@ from slipctl.ros import topics
 from slipctl.ros.convert import WATCHDOG, decode_targets, encode_command, twist_values, vector
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import StopFacts
+from slipctl.ros.intake import LatestIntake
 from slipctl.ros.logs import ProblemLog, StopLog
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import steering_limit_spec
@@ -81,8 +82,7 @@ class WheelCommandMuxNode(Node):
         self._msg_wheels, self._msg_steer = Float64MultiArray(), Float64MultiArray()
         for topic, take in ((topics.WHEEL_TARGETS, self._on_targets), (topics.SLIP, self._on_slip)):
             self.create_subscription(Float64MultiArray, topic, take, 10, raw=True)
-        # a stop is obeyed on arrival, not a control period (and a clock) later
-        self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, 10, raw=True)
+        self._cmd = LatestIntake(self, Twist, topics.CMD_VEL)   # per targets and tick
         self.create_service(SetBool, "~/estop", self._on_estop)
         self.create_timer(self._params["watchdog_period"], self._watchdog,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -134,8 +134,6 @@ class WheelCommandMuxNode(Node):
         self._facts.standstill = asks_standstill(v_d, yaw_rate)
         self._yaw_d = yaw_rate                     # a skid-steer's M1 steers by it
         self._facts.fresh["cmd_vel"].mark()
-        if self._facts.standstill:
-            self._watchdog()
 
     def _on_estop(self, request: SetBool.Request, response: SetBool.Response
                   ) -> SetBool.Response:
@@ -157,6 +155,7 @@ class WheelCommandMuxNode(Node):
         self._stops.stop(why, commanded)
 
     def _watchdog(self) -> None:
+        self._cmd.poll(self._on_cmd_vel, float(self._params["input_timeout"]))
         self._stop_if(self._faults(), tag=WATCHDOG)
 
     def _stop_if(self, faults: tuple[str, ...], tag: int) -> bool:   # whether it stopped
@@ -171,6 +170,7 @@ class WheelCommandMuxNode(Node):
             self._log.warn("targets", f"wheel targets dropped: {exc}")
             return
         self._facts.fresh["targets"].mark()
+        self._cmd.poll(self._on_cmd_vel, float(self._params["input_timeout"]))
         self._facts.targets_stamp = tm.stamp_ns * 1e-9
         no_targets = "the inverse kinematics has no targets" if tm.targets is None else ""
         if self._stop_if(self._faults(no_targets), tag=tm.stamp_ns) or tm.targets is None:

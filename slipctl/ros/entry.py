@@ -32,6 +32,7 @@ from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from slipctl.core.validation import ParameterError
 from slipctl.ros.paramspec import NodeParameterError
@@ -96,15 +97,24 @@ def local_graph(domain_id: int | None = None) -> Iterator[tuple[Context, Executo
 
 
 def spin_until_shutdown(executor: Executor, context: Any = None, period: float = 0.1,
-                        stop: Callable[[], bool] | None = None) -> None:
+                        stop: Callable[[], bool] | None = None,
+                        wake: Callable[[], Future] | None = None) -> None:
     """Spin until the context shuts down or ``stop()`` is true.
 
     ``EventsExecutor.spin()`` in these wheels never returns to Python, so a signal
-    would go unnoticed; bounded ``spin_once`` calls end the loop within ``period``
-    [s] of a stop request, always between two callbacks.
+    would go unnoticed; each spin waits on a future, ``wake()`` (a new one per spin:
+    :meth:`StopRequest.spin_future`, done once a stop is asked), and at most ``period``
+    [s] once the executor is idle.  Not ``spin_once``: it returns after one event, and
+    the loop around it cost a Python iteration and an ``rclpy.ok`` per message.  Not
+    the timeout alone: the EventsExecutor heeds it only when its queue runs empty, so
+    a process that falls behind its inputs (a loaded machine, a flood) never returned
+    and a signal went unnoticed (test/faults/test_shutdown.py: a controller killed
+    after 120 s).  A stop request completes the future from another thread and the
+    spin returns after the callback it is in.
     """
     while rclpy.ok(context=context) and not (stop is not None and stop()):
-        executor.spin_once(timeout_sec=period)
+        executor.spin_until_future_complete(Future() if wake is None else wake(),
+                                            timeout_sec=period)
 
 
 class StopRequest:
@@ -122,6 +132,8 @@ class StopRequest:
     def __init__(self) -> None:
         self.requested = threading.Event()
         self._timer: Any = None
+        self._future: Future | None = None
+        self._lock = threading.RLock()        # request() may run inside spin_future()
         self._previous: dict[int, Any] = {}
 
     def install(self) -> bool:
@@ -146,8 +158,25 @@ class StopRequest:
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def request(self) -> None:
-        """Ask for the stop (from any thread)."""
+        """Ask for the stop (from any thread, a signal handler included).
+
+        The spin's future is completed from a thread of its own: the signal handler
+        may run inside that future's own methods (holding its lock) in this thread."""
         self.requested.set()
+        with self._lock:
+            future = self._future
+        if future is not None and not future.done():
+            threading.Thread(target=future.set_result, args=(None,), daemon=True).start()
+
+    def spin_future(self) -> Future:
+        """A new future for the next spin (:func:`spin_until_shutdown`); done at once if
+        a stop was asked, else by :meth:`request`."""
+        future = Future()
+        with self._lock:
+            self._future = future
+        if self.requested.is_set():
+            future.set_result(None)
+        return future
 
     def _poll(self) -> None:
         if self.requested.is_set():
@@ -231,7 +260,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         with settled_heap():
             if spin is None:
                 spin_until_shutdown(executor, stop=lambda: stop.requested.is_set()
-                                    or (until is not None and until(nodes)))
+                                    or (until is not None and until(nodes)),
+                                    wake=stop.spin_future)
             elif not stop.requested.is_set():
                 if nodes:
                     stop.attach(nodes[0])
