@@ -20,8 +20,10 @@ from slipctl.nodes.inverse_kinematics import InverseKinematicsNode
 from slipctl.nodes.velocity_compensator import VelocityCompensatorNode
 from slipctl.nodes.wheel_command_mux import WheelCommandMuxNode
 from slipctl.ros import cdr
+from slipctl.ros.convert import WATCHDOG, decode_command
 from slipctl.ros.intake import CopyFilter, LatestIntake, drop_copies
 from test.rosutil import Collector, make_executor, ros_context, spin_until
+from test.test_controller_nodes import TARGETS, MuxRig
 
 STALE, LATEST = 0.1, 0.3          # /cmd_vel [m/s] of the flood and of the last message
 FLOOD = 2000
@@ -123,6 +125,50 @@ def test_compensator_triggered_by_cmd_vel_subscribes_to_it(ctx: Context) -> None
                                    parameter_overrides=[Parameter("trigger", value="cmd_vel")])
     assert "/cmd_vel" in [s.topic_name for s in comp.subscriptions]
     comp.set_parameters([Parameter("trigger", value="odom")])
+    assert "/cmd_vel" not in [s.topic_name for s in comp.subscriptions]
+
+
+def test_the_mux_stops_on_a_zero_cmd_vel_after_a_flood_without_waiting_for_targets(
+        ctx: Context) -> None:
+    # a 2 s targets timeout: the stop below cannot be the watchdog's "no targets"
+    rig = MuxRig(ctx, "M2", alpha_max=10000.0, input_timeout=2.0)
+    rig.step(TARGETS, n=5)
+    # M2 drives: the nominal IK's v_i / r_s, not zero
+    assert any(x != 0.0 for x in rig.wheels.msgs[-1].data)
+    pub = rig.probe.create_publisher(Twist, "/cmd_vel", 10)
+    go = serialize_message(twist(STALE))
+    for _ in range(FLOOD):                 # a runaway teleop, then its stop
+        pub.publish(go)
+    n = len(rig.wheels.msgs)
+    pub.publish(twist(0.0))
+    # the zero taken by the mux's poll (no targets sent meanwhile): a zero command
+    # tagged by the watchdog, long before the targets are 2 s old
+    assert spin_until(rig.ex, lambda: any(
+        decode_command(m)[0] == WATCHDOG and not any(m.data)
+        for m in rig.wheels.msgs[n:]), timeout=1.0)
+    # and the standstill holds: fresh targets are answered with zero wheel speeds
+    rig.step(TARGETS, n=3)
+    assert not any(rig.wheels.msgs[-1].data)
+
+
+def test_a_managed_node_destroys_its_intake_at_cleanup(ctx: Context) -> None:
+    comp = VelocityCompensatorNode(context=ctx)
+    intake = comp._cmd
+    assert comp.trigger_deactivate() is not None and comp.trigger_cleanup() is not None
+    # cleanup destroyed what configure made, the intake among them: nothing taken
+    assert intake._sub is None and intake.take() is None
+    assert comp._made == []
+
+
+def test_the_compensator_switching_trigger_leaves_configure_owning_what_exists(
+        ctx: Context) -> None:
+    comp = VelocityCompensatorNode(context=ctx)
+    for trigger in ("cmd_vel", "odom", "cmd_vel", "odom"):
+        assert comp.set_parameters([Parameter("trigger", value=trigger)])[0].successful
+    made = [e for _, e in comp._made]
+    # every entity configure (or a trigger change since) made still exists, once
+    assert all(s in comp.subscriptions for k, s in comp._made if k == "subscription")
+    assert len(made) == len({id(e) for e in made})
     assert "/cmd_vel" not in [s.topic_name for s in comp.subscriptions]
 
 

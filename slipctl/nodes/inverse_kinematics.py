@@ -17,7 +17,6 @@ from typing import Any
 
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -40,11 +39,11 @@ from slipctl.ros.convert import (
 )
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import Freshness
-from slipctl.ros.intake import LatestIntake, drop_copies
 from slipctl.ros.logs import ProblemLog, ros_seconds
+from slipctl.ros.managed import ManagedNode
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from, steering_limit_spec
-from slipctl.ros.rover_source import DescriptionWatch, driven_rover_param, rover_spec
+from slipctl.ros.rover_source import rover_spec
 from slipctl.ros.timeouts import input_timeout_spec, max_odom_lag_spec, sync_tolerance_spec
 from slipctl.ros.warmup import ready_kernels
 
@@ -70,11 +69,13 @@ def param_specs() -> list[ParamSpec]:
     ]
 
 
-class InverseKinematicsNode(Node):
+class InverseKinematicsNode(ManagedNode):
     """Thin shell over :class:`slipctl.core.control.wheel_targets.WheelTargetSolver`."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("inverse_kinematics", **kwargs)
+
+    def configure(self) -> None:
         self._params = declare_parameters(self, param_specs(), on_change=self._on_change)
         self._limits = limits_from(self._params)
         self._log = ProblemLog(self)
@@ -86,23 +87,24 @@ class InverseKinematicsNode(Node):
         self._nominal_rx = Freshness(self, bool(self.get_parameter("use_sim_time").value))
         self._pub = self.create_publisher(Float64MultiArray, "~/wheel_targets", 10)
         # raw: the few fields used are read off the bytes (slipctl.ros.cdr)
-        self._cmd = LatestIntake(self, Twist, topics.CMD_VEL)   # the newest, per command
+        self._cmd = self.create_intake(Twist, topics.CMD_VEL, self._on_cmd)   # per command
         self.create_subscription(TwistStamped, topics.CMD_VEL_COMPENSATED,
                                  self._on_compensated, 10, raw=True)
-        self.create_subscription(Odometry, topics.ODOM, drop_copies(self._on_odom), 10,
-                                 raw=True)
+        self.create_sensor_subscription(Odometry, topics.ODOM, self._on_odom, 10)
         self._joint_reader = JointStateReader()
-        self.create_subscription(JointState, topics.JOINT_STATES,
-                                 drop_copies(self._on_joints), 10, raw=True)
+        self.create_sensor_subscription(JointState, topics.JOINT_STATES, self._on_joints, 10)
         # the slip angles only while they are used (one delivery a period less)
         self._beta_sub: Any = None
-        self._solver = WheelTargetSolver(
-            driven_rover_param("inverse_kinematics", str(self._params["rover"])),
-            self._rules(self._params), self._limits)
-        if not self._params["rover"]:
-            self._description = DescriptionWatch(self, self._solver.use_rover,
-                                                 lambda: self._solver.rover)
+        self._solver = WheelTargetSolver(self.rover_in_force(
+            str(self._params["rover"]),
+            lambda r: self._solver.use_rover(r),          # noqa: PLW0108 (made here)
+            lambda: self._solver.rover), self._rules(self._params), self._limits)
         self._subscribe_beta(bool(self._params["compensate_slip_angle"]))
+
+    def deactivate(self) -> None:                # managed: "no targets", the mux stops
+        rover = self._solver.rover
+        self._pub.publish(targets_bytes(None, 0, n_wheels=rover.n_wheels,
+                                        n_steering=rover.n_steering))
 
     # ----------------------------------------------------------------- parameters
     @staticmethod
@@ -184,7 +186,7 @@ class InverseKinematicsNode(Node):
     def _targets(self, stamp: int, v_c: float, yaw_c: float) -> tuple[TargetSet | None, str]:
         """The solver's targets for v_c and v_d (zero once /cmd_vel is stale) at the
         command's odometry sample (None: no targets, and why)."""
-        self._cmd.poll(self._on_cmd, float(self._params["input_timeout"]))
+        self._cmd.poll(float(self._params["input_timeout"]))
         nominal = ((0.0, 0.0) if self._nominal_rx.stale(float(self._params["input_timeout"]))
                    else self._nominal)
         got = self._solver.solve(stamp, (v_c, yaw_c), nominal, self._odom.at(stamp),

@@ -3,10 +3,10 @@
 Per ``/inverse_kinematics/wheel_targets``: the law of ``method`` (switchable at run
 time; :func:`slipctl.core.control.modes.command`) and the command path
 (:class:`slipctl.core.control.command_path.CommandPath`), published tagged with the
-targets' odometry stamp; or a stop when the one stop rule says so
-(:func:`slipctl.core.control.stop.stop_reasons`, facts from
-:class:`slipctl.ros.freshness.StopFacts`), asked again by a steady-clock watchdog.  Any
-rover (docs/rovers.md): its wheels, r_s and joint limits.  Safety: docs/safety.md.
+targets' odometry stamp; or a stop when the one stop rule says so (``stop_reasons`` of
+:mod:`slipctl.core.control.stop`, facts from :class:`slipctl.ros.freshness.StopFacts`),
+asked again by a steady-clock watchdog and on a zero /cmd_vel (the newest, taken every
+10 ms).  Any rover (docs/rovers.md): its wheels, r_s and joint limits.  See docs/safety.md.
 """
 
 from __future__ import annotations
@@ -15,8 +15,6 @@ from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import Twist
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
@@ -33,11 +31,11 @@ from slipctl.ros import topics
 from slipctl.ros.convert import WATCHDOG, decode_targets, encode_command, twist_values, vector
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import StopFacts
-from slipctl.ros.intake import LatestIntake
 from slipctl.ros.logs import ProblemLog, StopLog
+from slipctl.ros.managed import ManagedNode
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import steering_limit_spec
-from slipctl.ros.rover_source import DescriptionWatch, driven_rover_param, rover_spec
+from slipctl.ros.rover_source import rover_spec
 from slipctl.ros.timeouts import clock_lease_spec, input_timeout_spec, restart_gap_spec
 
 #: /cmd_vel is read for a stop only: any finite command within the largest bounds.
@@ -63,15 +61,18 @@ def param_specs() -> list[ParamSpec]:
     ]
 
 
-class WheelCommandMuxNode(Node):
-    """Thin shell over :mod:`slipctl.core.control.modes` and its command path."""
+class WheelCommandMuxNode(ManagedNode):
+    """Thin shell over :mod:`slipctl.core.control.modes` and its command path (managed)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("wheel_command_mux", **kwargs)
+
+    def configure(self) -> None:
         self._params = declare_parameters(self, param_specs(), on_change=self._on_change)
         self._mode = Mode.parse(self._params["method"])
         self._slip_limits = SlipLimits(self._params["slip_min"], self._params["slip_max"])
-        self._configure(driven_rover_param("wheel_command_mux", str(self._params["rover"])))
+        self._configure(self.rover_in_force(str(self._params["rover"]), self._on_description,
+                                            lambda: self._rover))
         self._log, self._stops = ProblemLog(self), StopLog(self)
         self._facts = StopFacts(self, float(self._params["clock_lease_max"]))
         self._yaw_d = 0.0                          # the latest /cmd_vel yaw rate [rad/s]
@@ -82,19 +83,18 @@ class WheelCommandMuxNode(Node):
         self._msg_wheels, self._msg_steer = Float64MultiArray(), Float64MultiArray()
         for topic, take in ((topics.WHEEL_TARGETS, self._on_targets), (topics.SLIP, self._on_slip)):
             self.create_subscription(Float64MultiArray, topic, take, 10, raw=True)
-        self._cmd = LatestIntake(self, Twist, topics.CMD_VEL)   # per targets and tick
+        self._cmd = self.create_intake(Twist, topics.CMD_VEL, self._on_cmd_vel, every=0.01,
+                                       max_age=lambda: self._params["input_timeout"])
         self.create_service(SetBool, "~/estop", self._on_estop)
-        self.create_timer(self._params["watchdog_period"], self._watchdog,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
-        if not self._params["rover"]:
-            self._description = DescriptionWatch(self, self._on_description,
-                                                 lambda: self._rover)
+        self.create_steady_timer(self._params["watchdog_period"], self._watchdog)
+
+    def deactivate(self) -> None:                 # zero wheel speeds, then silence
+        self._stop("deactivated", WATCHDOG, commanded=True)
 
     def _configure(self, rover: DrivenRover) -> None:
         """Command ``rover``: its counts, r_s and joint limits, every per-wheel state zeroed."""
         self._rover, p = rover, self._params
-        self._n_wheels, self._n_steering = rover.n_wheels, rover.n_steering
-        self._r_s = rover.r_s
+        self._n_wheels, self._n_steering, self._r_s = rover.n_wheels, rover.n_steering, rover.r_s
         self._slip = np.zeros(self._n_wheels)
         self._path = CommandPath(self._n_wheels, self._n_steering,
                                  RateLimits(p["omega_max"], p["alpha_max"]), 0.0,
@@ -134,6 +134,8 @@ class WheelCommandMuxNode(Node):
         self._facts.standstill = asks_standstill(v_d, yaw_rate)
         self._yaw_d = yaw_rate                     # a skid-steer's M1 steers by it
         self._facts.fresh["cmd_vel"].mark()
+        if self._facts.standstill:
+            self._watchdog()
 
     def _on_estop(self, request: SetBool.Request, response: SetBool.Response
                   ) -> SetBool.Response:
@@ -155,7 +157,6 @@ class WheelCommandMuxNode(Node):
         self._stops.stop(why, commanded)
 
     def _watchdog(self) -> None:
-        self._cmd.poll(self._on_cmd_vel, float(self._params["input_timeout"]))
         self._stop_if(self._faults(), tag=WATCHDOG)
 
     def _stop_if(self, faults: tuple[str, ...], tag: int) -> bool:   # whether it stopped
@@ -170,7 +171,6 @@ class WheelCommandMuxNode(Node):
             self._log.warn("targets", f"wheel targets dropped: {exc}")
             return
         self._facts.fresh["targets"].mark()
-        self._cmd.poll(self._on_cmd_vel, float(self._params["input_timeout"]))
         self._facts.targets_stamp = tm.stamp_ns * 1e-9
         no_targets = "the inverse kinematics has no targets" if tm.targets is None else ""
         if self._stop_if(self._faults(no_targets), tag=tm.stamp_ns) or tm.targets is None:

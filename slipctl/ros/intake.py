@@ -41,16 +41,18 @@ class LatestIntake:
 
     A KEEP_LAST subscription of ``depth`` (1: the middleware keeps the newest message
     only) made on ``node`` but not registered with it, so no executor dispatches it:
-    nothing runs per message.  ``reliable``: the QoS of the node's other subscriptions
-    (it matches reliable publishers only; best effort would match both).
+    nothing runs per message.  ``callback(message)`` is what :meth:`poll` runs.
+    ``reliable``: the QoS of the node's other subscriptions (it matches reliable
+    publishers only; best effort would match both).
     """
 
-    def __init__(self, node: Node, msg_type: Any, topic: str, depth: int = 1,
+    def __init__(self, node: Node, msg_type: Any, topic: str,
+                 callback: Callable[[bytes], object] | None = None, depth: int = 1,
                  reliable: bool = True) -> None:
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                          reliability=ReliabilityPolicy.RELIABLE if reliable
                          else ReliabilityPolicy.BEST_EFFORT)
-        self._type, self.topic = msg_type, topic
+        self._type, self.topic, self._callback = msg_type, topic, callback
         check_is_valid_msg_type(msg_type)          # loads the type support
         with node.handle:
             self._sub: Any = _rclpy.Subscription(node.handle, msg_type, topic,
@@ -84,12 +86,12 @@ class LatestIntake:
             return None
         return bytes(raw)
 
-    def poll(self, handle: Callable[[bytes], object], max_age: float | None = None) -> bool:
-        """``handle(message)`` for the newest message :meth:`take` gives; whether there
-        was one."""
+    def poll(self, max_age: float | None = None) -> bool:
+        """The callback for the newest message :meth:`take` gives (``max_age`` [s]);
+        whether there was one."""
         raw = self.take(max_age)
-        if raw is not None:
-            handle(raw)
+        if raw is not None and self._callback is not None:
+            self._callback(raw)
         return raw is not None
 
     def destroy(self) -> None:
