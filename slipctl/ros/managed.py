@@ -280,9 +280,11 @@ class ManagedNode(LifecycleNode):
                                    callback: Callable[[Any], None], depth: int) -> Any:
         """A raw subscription to a sensor stream whose exact copies of recent messages
         are dropped before ``callback`` (:func:`~slipctl.ros.intake.drop_copies`: a stuck
-        relay repeating one cannot make the node work per copy)."""
-        return self.create_subscription(msg_type, topic, drop_copies(callback), depth,
-                                        raw=True)
+        relay repeating one cannot make the node work per copy: a copy is dropped
+        before its arrival is marked, a clock read less each)."""
+        tracked = self.health.track(topic, callback, self._is_active)
+        return self.create_subscription(msg_type, topic, drop_copies(tracked), depth,
+                                        raw=True, when_inactive=True)   # tracked here
 
     def create_intake(self, msg_type: Any, topic: str, callback: Callable[[bytes], None],
                       every: float | None = None,
