@@ -103,8 +103,10 @@ def test_controller_nodes_take_cmd_vel_per_period(ctx: Context, cls: type[Node])
 
 
 def test_compensator_steps_on_the_newest_command_after_a_flood(ctx: Context) -> None:
-    comp = VelocityCompensatorNode(context=ctx,
-                                   parameter_overrides=[Parameter("enabled", value=False)])
+    # the law before issue 28's ramp: the first step passes v_d through at once
+    comp = VelocityCompensatorNode(context=ctx, parameter_overrides=[
+        Parameter("enabled", value=False), Parameter("ramp_rate", value=0.0),
+        Parameter("filter_reference", value=False)])
     probe = Node("probe", context=ctx)
     out = Collector(probe, TwistStamped, "/cmd_vel_compensated")
     odom = probe.create_publisher(Odometry, "/odom", 10)

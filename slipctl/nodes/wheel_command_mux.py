@@ -28,7 +28,7 @@ from slipctl.core.rover.driven import DrivenRover, steering_limits, wheel_speed_
 from slipctl.core.rover.limits import DEFAULT_WHEEL_ACCELERATION
 from slipctl.core.rover.rover_file import default_rover
 from slipctl.ros import topics
-from slipctl.ros.convert import WATCHDOG, decode_targets, encode_command, twist_values, vector
+from slipctl.ros.convert import WATCHDOG, command_bytes, decode_targets, twist_values, vector
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import StopFacts
 from slipctl.ros.logs import ProblemLog, StopLog
@@ -51,6 +51,9 @@ def param_specs() -> list[ParamSpec]:
         ParamSpec.from_field(RateLimits, "omega_max", default=wheel_speed_limit(rover)),
         ParamSpec.from_field(RateLimits, "alpha_max", default=DEFAULT_WHEEL_ACCELERATION),
         steering_limit_spec(min(steering_limits(rover))),
+        ParamSpec("keep_curvature", False, "at omega_max and alpha_max scale every wheel's "
+                  "speed alike (a skid-steer's turn keeps its curvature, slower); false: "
+                  "each wheel clipped on its own"),
         ParamSpec.from_field(SlipLimits, "s_min", "slip_min"),
         ParamSpec.from_field(SlipLimits, "s_max", "slip_max"),
         input_timeout_spec(what="wheel targets (and, for SLIP_FF, slip estimates)"),
@@ -75,16 +78,15 @@ class WheelCommandMuxNode(ManagedNode):
                                             lambda: self._rover))
         self._log, self._stops = ProblemLog(self), StopLog(self)
         self._facts = StopFacts(self, float(self._params["clock_lease_max"]))
-        self._yaw_d = 0.0                          # the latest /cmd_vel yaw rate [rad/s]
+        self._cmd = (0.0, 0.0)                     # the latest /cmd_vel (v [m/s], yaw rate)
         self._pub_wheels, self._pub_steer = (self.create_publisher(Float64MultiArray, t, 10)
                                              for t in (topics.WHEEL_COMMANDS,
                                                        topics.STEERING_COMMANDS))
-        # refilled per command (publish serializes at once); raw: arrays read off the bytes
-        self._msg_wheels, self._msg_steer = Float64MultiArray(), Float64MultiArray()
+        # commands published as their bytes (slipctl.ros.cdr); raw: arrays read off the bytes
         for topic, take in ((topics.WHEEL_TARGETS, self._on_targets), (topics.SLIP, self._on_slip)):
             self.create_subscription(Float64MultiArray, topic, take, 10, raw=True)
-        self._cmd = self.create_intake(Twist, topics.CMD_VEL, self._on_cmd_vel, every=0.01,
-                                       max_age=lambda: self._params["input_timeout"])
+        self.create_intake(Twist, topics.CMD_VEL, self._on_cmd_vel, every=0.01,  # kept by its timer
+                           max_age=lambda: self._params["input_timeout"])
         self.create_service(SetBool, "~/estop", self._on_estop)
         self.create_steady_timer(self._params["watchdog_period"], self._watchdog)
 
@@ -94,12 +96,9 @@ class WheelCommandMuxNode(ManagedNode):
     def _configure(self, rover: DrivenRover) -> None:
         """Command ``rover``: its counts, r_s and joint limits, every per-wheel state zeroed."""
         self._rover, p = rover, self._params
-        self._n_wheels, self._n_steering, self._r_s = rover.n_wheels, rover.n_steering, rover.r_s
-        self._slip = np.zeros(self._n_wheels)
-        self._path = CommandPath(self._n_wheels, self._n_steering,
-                                 RateLimits(p["omega_max"], p["alpha_max"]), 0.0,
-                                 float(p["restart_gap"]), rover.omega_max, rover.steering_limits)
-        self._path.set_limits(p["omega_max"], p["alpha_max"], p["steering_limit"])
+        self._n_wheels, self._n_steering = rover.n_wheels, rover.n_steering
+        self._r_s, self._slip = rover.r_s, np.zeros(self._n_wheels)
+        self._path = CommandPath.for_rover(rover, p)
 
     def _on_description(self, rover: DrivenRover) -> None:
         self._configure(rover)
@@ -109,7 +108,8 @@ class WheelCommandMuxNode(ManagedNode):
         new = {**self._params, **changed}
         mode = Mode.parse(new["method"])                 # raise before changing anything
         slip_limits = SlipLimits(new["slip_min"], new["slip_max"])
-        self._path.set_limits(new["omega_max"], new["alpha_max"], new["steering_limit"])
+        self._path.set_limits(new["omega_max"], new["alpha_max"], new["steering_limit"],
+                              new["keep_curvature"])
         self._params, self._slip_limits = new, slip_limits
         self._path.restart_gap = float(new["restart_gap"])
         if mode is not self._mode:
@@ -132,7 +132,7 @@ class WheelCommandMuxNode(ManagedNode):
         except DomainError:
             return                    # refused and logged by the nodes that steer by it
         self._facts.standstill = asks_standstill(v_d, yaw_rate)
-        self._yaw_d = yaw_rate                     # a skid-steer's M1 steers by it
+        self._cmd = (v_d, yaw_rate)                # a skid-steer's M1 steers by it
         self._facts.fresh["cmd_vel"].mark()
         if self._facts.standstill:
             self._watchdog()
@@ -153,7 +153,7 @@ class WheelCommandMuxNode(ManagedNode):
         return self._facts.faults(float(self._params["input_timeout"]), needs, no_targets)
 
     def _stop(self, why: str, tag: int, commanded: bool = False) -> None:
-        self._pub_wheels.publish(encode_command(self._path.stop(), tag, out=self._msg_wheels))
+        self._pub_wheels.publish(command_bytes(self._path.stop(), tag))
         self._stops.stop(why, commanded)
 
     def _watchdog(self) -> None:
@@ -176,8 +176,8 @@ class WheelCommandMuxNode(ManagedNode):
         if self._stop_if(self._faults(no_targets), tag=tm.stamp_ns) or tm.targets is None:
             return                                   # an answer: the driver steps on
         rover = self._rover
-        lateral = rover.side_lateral
-        yaw = (self._yaw_d if lateral is not None and not self._facts.fresh["cmd_vel"].stale(
+        lateral = rover.side_lateral_at(*self._cmd)
+        yaw = (self._cmd[1] if lateral is not None and not self._facts.fresh["cmd_vel"].stale(
             float(self._params["input_timeout"])) else 0.0)
         try:
             target, delta = modes.command(self._mode, tm.targets, r_s=self._r_s, slips=self._slip,
@@ -190,9 +190,9 @@ class WheelCommandMuxNode(ManagedNode):
         for problem in out.problems:
             self._log.report(problem)
         self._stops.stopped = False
-        if self._n_steering:                                     # a skid-steer has no steering
-            self._pub_steer.publish(encode_command(out.steer, tm.stamp_ns, out=self._msg_steer))
-        self._pub_wheels.publish(encode_command(out.omega, tm.stamp_ns, out=self._msg_wheels))
+        if self._n_steering:                            # a skid-steer has no steering
+            self._pub_steer.publish(command_bytes(out.steer, tm.stamp_ns))
+        self._pub_wheels.publish(command_bytes(out.omega, tm.stamp_ns))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -98,23 +98,29 @@ def local_graph(domain_id: int | None = None) -> Iterator[tuple[Context, Executo
 
 def spin_until_shutdown(executor: Executor, context: Any = None, period: float = 0.1,
                         stop: Callable[[], bool] | None = None,
+                        each_callback: bool = True,
                         wake: Callable[[], Future] | None = None) -> None:
     """Spin until the context shuts down or ``stop()`` is true.
 
     ``EventsExecutor.spin()`` in these wheels never returns to Python, so a signal
-    would go unnoticed; each spin waits on a future, ``wake()`` (a new one per spin:
-    :meth:`StopRequest.spin_future`, done once a stop is asked), and at most ``period``
-    [s] once the executor is idle.  Not ``spin_once``: it returns after one event, and
-    the loop around it cost a Python iteration and an ``rclpy.ok`` per message.  Not
-    the timeout alone: the EventsExecutor heeds it only when its queue runs empty, so
-    a process that falls behind its inputs (a loaded machine, a flood) never returned
-    and a signal went unnoticed (test/faults/test_shutdown.py: a controller killed
-    after 120 s).  A stop request completes the future from another thread and the
-    spin returns after the callback it is in.
+    would go unnoticed; bounded spins end the loop between two callbacks.
+    ``each_callback``: ``stop()`` is asked after every callback (``spin_once``);
+    else the executor runs callbacks without a return to this loop (which saves the
+    loop's ~10 us per callback: for a ``stop`` that only a signal sets) until the
+    future ``wake()`` (a new one per spin: :meth:`StopRequest.spin_future`, done once
+    a stop is asked) completes, or for ``period`` [s] once it is idle.  The
+    EventsExecutor heeds the timeout only when its queue runs empty: a process behind
+    its inputs (a loaded machine, a flood) never returned on the timeout alone, and a
+    signal went unnoticed (test/faults/test_shutdown.py: a controller killed after
+    120 s); a stop request completes the future from another thread, and the spin
+    returns after the callback it is in.
     """
     while rclpy.ok(context=context) and not (stop is not None and stop()):
-        executor.spin_until_future_complete(Future() if wake is None else wake(),
-                                            timeout_sec=period)
+        if each_callback:
+            executor.spin_once(timeout_sec=period)
+        else:
+            executor.spin_until_future_complete(Future() if wake is None else wake(),
+                                                timeout_sec=period)
 
 
 class StopRequest:
@@ -261,6 +267,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
             if spin is None:
                 spin_until_shutdown(executor, stop=lambda: stop.requested.is_set()
                                     or (until is not None and until(nodes)),
+                                    each_callback=until is not None,
                                     wake=stop.spin_future)
             elif not stop.requested.is_set():
                 if nodes:

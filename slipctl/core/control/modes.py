@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from slipctl.core.errors import DomainError
 from slipctl.core.terramechanics.slip import wheel_speed_for
-from slipctl.core.validation import Bound, ParameterError, bounded, check_bounds
+from slipctl.core.validation import Bound, ParameterError, all_finite, bounded, check_bounds
 
 FloatArray = NDArray[np.float64]
 
@@ -258,7 +258,7 @@ def command_vector(values: ArrayLike, n: int, what: str,
         raise CommandError(f"{what}: expected {n} values, got {a.size}: "
                            f"{[float(v) for v in a[:8]]!r}")
     # ndarray methods and ufuncs: np.all / np.clip cost microseconds of wrapping each
-    if not np.isfinite(a).all():
+    if not all_finite(a):
         raise CommandError(f"{what}: non-finite values {[float(v) for v in a]!r}")
     if limit is not None:
         a = np.minimum(np.maximum(a, -limit), limit)
@@ -294,11 +294,21 @@ class RateLimiter:
     :meth:`update` moves the output towards the (speed-clipped) target by at most
     ``alpha_max * dt`` per wheel.  Starts from zeros (soft start); an e-stop that must
     not ramp calls :meth:`reset` with zeros.
+
+    With ``keep_ratio`` (the mux's ``keep_curvature``) both limits scale the whole
+    vector instead of clipping each wheel: a target beyond ``omega_max`` is scaled by
+    ``omega_max / max|target|`` and a change beyond ``alpha_max * dt`` by ``alpha_max *
+    dt / max|change|``, so every wheel keeps its ratio to the others (from standstill,
+    all along the ramp too).  A rover that turns by its wheel speeds (a skid-steer: ``v_i
+    = v - yaw_rate * y_i``) then keeps the commanded curvature ``yaw_rate / v`` at the
+    limit, only slower; clipped per wheel, the saturated outer wheels lose speed the
+    inner ones do not, and the turn widens.
     """
 
-    def __init__(self, limits: RateLimits, n: int = 4) -> None:
+    def __init__(self, limits: RateLimits, n: int = 4, keep_ratio: bool = False) -> None:
         self.limits = limits
         self.n_wheels = n
+        self.keep_ratio = keep_ratio
         self.reset()
 
     def reset(self, value: ArrayLike | None = None) -> None:
@@ -322,9 +332,18 @@ class RateLimiter:
             return self.output
         lim = self.limits
         t = np.asarray(target, dtype=float).reshape(self.n_wheels)
-        t = np.where(np.isfinite(t), t, self._out)
-        t = np.minimum(np.maximum(t, -lim.omega_max), lim.omega_max)
+        if not all_finite(t):
+            t = np.where(np.isfinite(t), t, self._out)
         step = lim.alpha_max * dt
+        if self.keep_ratio:
+            peak = float(np.max(np.abs(t), initial=0.0))
+            if peak > lim.omega_max:
+                t = t * (lim.omega_max / peak)
+            change = t - self._out
+            largest = float(np.max(np.abs(change), initial=0.0))
+            self._out = self._out + (change * (step / largest) if largest > step else change)
+            return self.output
+        t = np.minimum(np.maximum(t, -lim.omega_max), lim.omega_max)
         self._out = self._out + np.minimum(np.maximum(t - self._out, -step), step)
         return self.output
 
@@ -360,7 +379,7 @@ class NonFiniteGuard:
             c = np.asarray(command, dtype=float).reshape(self.n_wheels)
         except (TypeError, ValueError):
             c = None
-        if c is not None and bool(np.isfinite(c).all()):
+        if c is not None and all_finite(c):
             self._last = c.copy()
             return GuardResult(c.copy(), True)
         safe = self._last.copy() if self.fallback == "hold" else np.zeros(self.n_wheels)

@@ -5,11 +5,13 @@ ROS in it: the command is stamped with the odometry sample the compensator stepp
 at that sample (not older than ``max_odom_lag`` [s] behind the command's stamp) and the
 chain joints' angles and rates of its stamp
 (:class:`slipctl.core.inputs.chain_joints.ChainJointReader`), Eq. 14-18
-(:meth:`slipctl.core.kinematics.general.ChainKinematics.command`) for the nominal
+(:meth:`slipctl.core.kinematics.general.ChainKinematics.commands`) for the nominal
 command v_d and for the compensated one v_c give each wheel's speed [m/s] and each
 steered wheel's angle [rad], within the one steering rule
 (:func:`slipctl.core.control.command_path.steering_limits`).  A skid-steer's yaw rate is
-scaled by its yaw gain (:class:`slipctl.core.rover.driven.DrivenRover`).  Where a
+scaled by its yaw gain at the nominal command's path curvature
+(:meth:`slipctl.core.rover.driven.DrivenRover.yaw_gain_at`: ``effective_track /
+track``, or the rover file's ``effective_track_by_curvature`` at ``|yaw_d / v_d|``).  Where a
 steering angle is undefined (a wheel at rest) the last compensated angle holds.  With
 ``compensate_slip_angle`` the last estimated slip angles beta_i [rad] are subtracted
 from the steering (Eq. 18).
@@ -105,13 +107,15 @@ class WheelTargetSolver:
         rover = self.rover
         limit = command_path.steering_limits(self.rules.steering_limit,
                                              rover.steering_limits)
-        gain = rover.yaw_gain                     # a skid-steer's effective track
+        # a skid-steer's effective track, at the path the rover is to drive: the
+        # nominal command's curvature, for both rows (M3's v_c is not the path's speed)
+        gain = rover.yaw_gain_at(*nominal)
         beta = self.slip_angles if self.rules.compensate_slip_angle else None
         try:
-            rows = [rover.kinematics.command(
-                odom.R, state.q, v, gain * yaw, w_body=odom.w_body, q_dot=state.q_dot,
-                beta=beta, delta_fallback=self._last_delta, steering_limit=limit)
-                for v, yaw in (nominal, compensated)]
+            rows = rover.kinematics.commands(          # one input check for both
+                odom.R, state.q, [(v, gain * yaw) for v, yaw in (nominal, compensated)],
+                w_body=odom.w_body, q_dot=state.q_dot, beta=beta,
+                delta_fallback=self._last_delta, steering_limit=limit)
         except DomainError as exc:            # KinematicsError: e.g. the rover on its side
             return f"kinematics: {exc}"
         self._last_delta = rows[1].delta
