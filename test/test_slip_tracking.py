@@ -163,11 +163,52 @@ def test_a_refused_pose_and_a_gap_come_back_as_reasons() -> None:
     assert bad.sample is None and bad.problem is not None
     assert bad.problem.key == "pose" and "pose dropped: pose is not finite" in bad.problem.text
     intake.take((round(1e9), (0.0, 0.0, 0.0), (0, 0, 0, 1.0)), 1.0)
-    gap = intake.take((round(2e9), (0.0, 0.0, 0.0), (0, 0, 0, 1.0)), 2.0)  # 1 s > 0.25
+    # the same pose again 1 s later: a held repeat (slipctl.core.inputs.holds), dropped
+    # without a line (a hold is said only when it covers most of the time)
+    held = intake.take((round(2e9), (0.0, 0.0, 0.0), (0, 0, 0, 1.0)), 2.0)
+    assert held.sample is None and held.problem is None
+    gap = intake.take((round(3e9), (1e-3, 0.0, 0.0), (0, 0, 0, 1.0)), 3.0)  # 1 s > 0.25
     assert gap.problem is not None and gap.problem.key == "pose-gap"
-    assert "so far: samples 2, gaps 1" in gap.problem.text
+    assert "so far: samples 3, held 1, gaps 1" in gap.problem.text
+
+
+def test_a_pose_stream_held_most_of_its_time_is_said() -> None:
+    intake = pose_intake()
+    said = []
+    for k in range(400):                 # 100 Hz, 4 s; solved one sample in five
+        t = 1.0 + 0.01 * k
+        x = 0.3 * (1.0 + 0.01 * (k - k % 5))
+        got = intake.take((round(t * 1e9), (x, 0.0, 0.0), (0, 0, 0, 1.0)), t)
+        if got.problem is not None:
+            said.append((t, got.problem))
+    # held 4 intervals in 5 (80 %, over 50 %): said from 2 s on (HELD_SAY_AFTER), with
+    # every held sample after that (ProblemLog throttles the line by its key)
+    assert said and said[0][0] == pytest.approx(3.01, abs=0.011)
+    assert {p.key for _, p in said} == {"pose-held"}
+    assert "held (the same pose repeated with fresh stamps) for 80 %" in said[-1][1].text
 
 
 def test_a_pose_stamped_ahead_of_the_clock_is_refused() -> None:
     got = pose_intake().take((round(5e9), (0.0, 0.0, 0.0), (0, 0, 0, 1.0)), 1.0)
     assert got.problem is not None and "ahead of the clock" in got.problem.text
+
+
+def test_wheel_odometry_is_said_once_live() -> None:
+    # the odometry a fixed 0.8 of the wheels' r_s * omega at every sample: slip-blind
+    # (issue 29 item 7); said once when 50 moving samples are in, not again
+    t = tracker()
+    said: list[Problem] = []
+    for k in range(120):
+        stamp = 1.0 + 0.02 * k
+        list(t.add_joints(*joints(stamp)))
+        said += [r for r in t.add_odometry(odom(stamp)) if isinstance(r, Problem)]
+    assert [p.key for p in said] == ["slip-blind"]
+    assert "cannot see slip" in said[0].text and "\n" not in said[0].text
+    assert t.blind.blind and t.blind.residual < 1e-6
+    # a body speed that changes while the wheels do not: not slip-blind
+    u = tracker()
+    for k in range(120):
+        stamp = 1.0 + 0.02 * k
+        list(u.add_joints(*joints(stamp)))
+        list(u.add_odometry(odom(stamp, V * (1 + 0.2 * math.sin(k / 5)))))
+    assert not u.blind.blind and u.blind.residual > 0.05

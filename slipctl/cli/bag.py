@@ -26,6 +26,7 @@ from slipctl.bag.cliargs import (
 )
 from slipctl.bag.container.reader import BagReader
 from slipctl.cli.common import command_group, print_json
+from slipctl.cli.soil import bag_soil_parser
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -94,6 +95,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     slip_arguments(sl)
     damage_argument(sl)
     sl.set_defaults(func=_slip)
+
+    bag_soil_parser(bs).set_defaults(func=_soil)
 
     pl = bs.add_parser("plot", help="Fig. 12 panels of one run (PNG)")
     pl.add_argument("bag")
@@ -274,6 +277,12 @@ def _slip(args: argparse.Namespace) -> int:
                     print(f"written: {d['plot']}")
 
         return _finish([r], args, emit)
+
+
+def _soil(args: argparse.Namespace) -> int:
+    from slipctl.cli.soil import run_bag_soil
+
+    return run_bag_soil(args, _inputs, _finish, _issues)
 
 
 def _plot(args: argparse.Namespace) -> int:

@@ -12,10 +12,13 @@ odometry sample it takes the joint samples nearest that stamp (within
 encoders) and runs :class:`slipctl.core.control.slip_estimation.ChainSlipEstimator`
 over the rover's joint table (El-Dorado II by default, :mod:`slipctl.ros.rover_source`),
 publishing
-``~/slip`` and ``~/slip_angle`` (std_msgs/Float64MultiArray, wheel-joint order).
+``~/slip`` and ``~/slip_angle`` (std_msgs/Float64MultiArray, wheel-joint order; the
+mux's input) and ``~/slip_trusted``: the slip where ``bag slip``'s rules keep it, NaN
+where they exclude it (standstill, turning in place, motion gaps, the clock offset
+``clock_offset`` not known yet; the verdict on /diagnostics as "slip trust").
 Pairing by stamp, never by arrival, makes the estimate independent of the order in
-which the streams arrive (live or replayed from a bag).  Fail-safe rules:
-docs/safety.md.  The pairing, the joint picks, the restarts and the filter are
+which the streams arrive (live or replayed from a bag).  Fail-safe: docs/safety.md.
+The pairing, the joint picks, the restarts, the filter, the rules and the offset are
 :class:`slipctl.core.control.slip_tracking.SlipTracker`, the intake of the motion
 :class:`slipctl.core.inputs.odometry.OdometryIntake` (a pose stream:
 :class:`~slipctl.core.inputs.odometry.PoseIntake`).
@@ -26,34 +29,33 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-from geometry_msgs.msg import PoseStamped, TwistStamped
-from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from slipctl.core.control.slip_estimation import SlipEstimate, SlipEstimatorParams
-from slipctl.core.control.slip_tracking import SlipTracker, SlipTracking
+from slipctl.core.control.slip_tracking import SlipTracker, SlipTracking, trusted
 from slipctl.core.errors import DomainError, Problem
-from slipctl.core.inputs.odometry import OdometryIntake, PoseIntake
-from slipctl.core.inputs.pose_rate import PoseRateParams
 from slipctl.core.inputs.wheel_speed import UNITS, WheelSpeedScale
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
-from slipctl.ros.convert import float_array_bytes, joint_arrays, odometry
+from slipctl.ros.convert import float_array_bytes, joint_arrays
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.logs import ProblemLog, ros_seconds
 from slipctl.ros.managed import ManagedNode
-from slipctl.ros.motion import MOTION_TYPES, motion_sample, pose_values, twist_sample
+from slipctl.ros.motion import motion_intake, motion_specs, subscribe_motion
 from slipctl.ros.node_health import Report, estimator_statuses
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_params import limit_specs, limits_from
-from slipctl.ros.timeouts import joint_history_spec, restart_gap_spec, sync_tolerance_spec
+from slipctl.ros.timeouts import (
+    clock_offset_specs,
+    joint_history_spec,
+    restart_gap_spec,
+    sync_tolerance_spec,
+)
 from slipctl.ros.warmup import ready_kernels
 
 LIMITS = ("max_body_speed", "max_body_rate", "max_position", "max_wheel_speed",
           "max_joint_angle", "max_joint_rate", "max_stamp_lead")
-#: The message class of each ``motion_type`` on /odom.
-MOTION_CLASSES = {"odometry": Odometry, "pose": PoseStamped, "twist": TwistStamped}
 
 
 def param_specs() -> list[ParamSpec]:
@@ -67,13 +69,7 @@ def param_specs() -> list[ParamSpec]:
         ParamSpec.from_field(SlipEstimatorParams, "tau", "filter_time_constant"),
         ParamSpec.from_field(SlipEstimatorParams, "v_min", "min_speed"),
         sync_tolerance_spec(),
-        ParamSpec("motion_type", "odometry",
-                  "message on the motion topic (/odom): odometry (nav_msgs/Odometry), pose "
-                  "(geometry_msgs/PoseStamped, motion capture: differentiated over "
-                  "pose_window) or twist (geometry_msgs/TwistStamped in the body frame, "
-                  "visual odometry; the rover is taken level)", choices=MOTION_TYPES,
-                  read_only=True),
-        ParamSpec.from_field(PoseRateParams, "window", "pose_window", read_only=True),
+        *motion_specs(),
         ParamSpec("wheel_speed_unit", "rad/s",
                   "unit of the wheel joints' velocity (and position): rad/s, motor rpm or "
                   "encoder ticks (see gear_ratio, ticks_per_rev), as the bag tools' "
@@ -86,6 +82,7 @@ def param_specs() -> list[ParamSpec]:
                   "or NaN) are the slope of their positions over +- half this [s]",
                   lo=0.001, hi=2.0),
         restart_gap_spec("the slip filter (between odometry stamps)"),
+        *clock_offset_specs(),
         joint_history_spec(),
         *limit_specs(*LIMITS),
     ]
@@ -111,15 +108,14 @@ class SlipEstimatorNode(ManagedNode):
             lambda: self._tracker.rover),
             self._tracking(params), self._limits, float(params["joint_history"]))
         self._log = ProblemLog(self)
-        self._intake = self._motion_intake(str(params["motion_type"]),
-                                           float(params["pose_window"]))
+        self._intake = motion_intake(str(params["motion_type"]),
+                                     float(params["pose_window"]), self._limits)
         ready_kernels(self)                 # not at the first message
         self._pub_slip = self.create_publisher(Float64MultiArray, "~/slip", 10)
         self._pub_beta = self.create_publisher(Float64MultiArray, "~/slip_angle", 10)
+        self._pub_trusted = self.create_publisher(Float64MultiArray, "~/slip_trusted", 10)
         # deep queues: a burst from the driver (or a bag replay) must not be dropped
-        motion_class = MOTION_CLASSES[str(params["motion_type"])]
-        self.create_sensor_subscription(motion_class, topics.ODOM, self._on_motion,
-                                        200 if motion_class is PoseStamped else 100)
+        subscribe_motion(self, str(params["motion_type"]), self._on_motion)
         self._joint_reader = JointStateReader()
         self.create_sensor_subscription(JointState, topics.JOINT_STATES, self._on_joints, 100)
 
@@ -130,18 +126,9 @@ class SlipEstimatorNode(ManagedNode):
                             sync_tolerance=float(params["sync_tolerance"]),
                             rate_window=float(params["rate_window"]),
                             restart_gap=float(params["restart_gap"]),
-                            speed_factor=self._speed_factor)
-
-    def _motion_intake(self, motion_type: str, pose_window: float
-                       ) -> OdometryIntake | PoseIntake:
-        """The intake of ``motion_type``'s messages on /odom (:mod:`slipctl.ros.motion`)."""
-        if motion_type == "pose":
-            return PoseIntake(pose_values, motion_sample, self._limits,
-                              PoseRateParams(window=pose_window))
-        if motion_type == "twist":
-            return OdometryIntake(lambda m: twist_sample(m, self._limits), self._limits,
-                                  what="twist", key="twist")
-        return OdometryIntake(odometry, self._limits)
+                            speed_factor=self._speed_factor,
+                            clock_offset=float(params["clock_offset"]),
+                            offset_window=float(params["clock_offset_window"]))
 
     def _on_change(self, changed: dict[str, Any]) -> None:
         new = {**self._params, **changed}
@@ -156,7 +143,7 @@ class SlipEstimatorNode(ManagedNode):
         if got.sample is None:
             self._log.report(got.problem)
             return
-        self._publish(self._tracker.add_odometry(got.sample))
+        self._publish(self._tracker.add_odometry(got.sample, got.held))
 
     def _on_joints(self, msg: JointState | bytes) -> None:
         try:
@@ -169,7 +156,7 @@ class SlipEstimatorNode(ManagedNode):
     def health_statuses(self) -> list[Report]:
         """The estimate's trust and the wheels' torque on /diagnostics, once a period."""
         return estimator_statuses(self.health, self._tracker.rover, self._tracker.joints,
-                                  topics.SLIP)
+                                  topics.SLIP, self._tracker.status)
 
     def _publish(self, results: Iterable[SlipEstimate | Problem]) -> None:
         """Publish each new estimate, log each reason there is none."""
@@ -179,6 +166,7 @@ class SlipEstimatorNode(ManagedNode):
             else:
                 self._pub_slip.publish(float_array_bytes(got.slip))
                 self._pub_beta.publish(float_array_bytes(got.slip_angle))
+                self._pub_trusted.publish(float_array_bytes(trusted(got)))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -15,7 +15,22 @@ one object with no ROS in it (the node converts the messages and publishes what
    a repeated stamp is skipped, a stamp that went back or a pause over
    ``restart_gap`` [s] restarts the slip filter (with a warning);
 4. the filter and Eq. 3
-   (:class:`slipctl.core.control.slip_estimation.ChainSlipEstimator`).
+   (:class:`slipctl.core.control.slip_estimation.ChainSlipEstimator`);
+5. whether the odometry sees slip at all
+   (:class:`slipctl.core.inputs.slip_blind.SlipBlindCheck` on the filtered travel and
+   surface speeds, ``blind_window`` [s]): wheel odometry is said once, as a problem
+   keyed ``slip-blind``, and :attr:`SlipTracker.blind` holds the figures;
+6. the offline estimator's exclusions (:class:`slipctl.core.control.slip_rules.SlipRules`:
+   standstill, turning in place, motion gaps): an excluded wheel is not ``kept``
+   (:func:`trusted`: its slip NaN; ``valid`` stays the filter's standstill rule);
+   :attr:`SlipTracker.status` is the trust record for /diagnostics.  A mecanum or
+   omni wheel's slip is that of its driven speed ``v_lon + cot(gamma) v_lat``, as
+   offline;
+7. the clock offset between the motion and the encoders, given or estimated over a
+   sliding window by the offline method
+   (:class:`slipctl.core.control.live_offset.LiveClockOffset`): a changed offset
+   restarts the filter and is said (information); until it is known no estimate is
+   ``kept``; a fit that fails while it matters is said (a warning).
 
 Every reason there is no estimate comes back as a
 :class:`~slipctl.core.errors.Problem`, in order with the estimates.
@@ -24,20 +39,26 @@ Every reason there is no estimate comes back as a
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
+import numpy as np
+
+from slipctl.core.control.live_offset import LiveClockOffset, OffsetState
 from slipctl.core.control.slip_estimation import (
     ChainSlipEstimator,
     SlipEstimate,
     SlipEstimatorParams,
 )
+from slipctl.core.control.slip_rules import SlipRules, SlipStatus
 from slipctl.core.errors import DomainError, Problem
 from slipctl.core.inputs.chain_joints import ChainJointReader, OdometryWait
 from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.inputs.odometry import OdomSample
 from slipctl.core.inputs.plausibility import InputLimits
+from slipctl.core.inputs.slip_blind import SlipBlindCheck, SlipBlindStatus, describe
 from slipctl.core.inputs.timing import SampleClock, StepKind
 from slipctl.core.rover.driven import DrivenRover
+from slipctl.core.terramechanics.slip import slip_ratio
 
 #: Odometry samples waiting for their joint samples, at most.
 MAX_PENDING = 64
@@ -55,6 +76,13 @@ class SlipTracking:
     rate_window : position-only encoders: their speed is the slope over this [s].
     restart_gap : a longer pause between odometry stamps restarts the filter [s].
     speed_factor : the encoders' velocity unit in rad/s [rad/s per unit].
+    clock_offset : the motion's clock minus the encoders' [s] (as ``bag slip``'s
+        ``--clock-offset``): an odometry stamp ``t`` is paired with the joint samples
+        at ``t - clock_offset``; the start of the estimate with ``offset_window``.
+    offset_window : > 0: the offset is estimated over a sliding window this long [s]
+        (:class:`slipctl.core.control.live_offset.LiveClockOffset`, the offline method;
+        the estimates are trusted once it is known); 0: ``clock_offset`` is given.
+    max_offset : the estimated offset's search range +- [s].
     """
 
     tau: float
@@ -63,6 +91,9 @@ class SlipTracking:
     rate_window: float
     restart_gap: float
     speed_factor: float = 1.0
+    clock_offset: float = 0.0
+    offset_window: float = 0.0
+    max_offset: float = 1.0
 
     def estimator(self, rover: DrivenRover) -> ChainSlipEstimator:
         """A fresh slip filter for ``rover`` (raises a DomainError for bad settings)."""
@@ -83,11 +114,16 @@ class SlipTracker:
         joint samples at most this far ahead of them.
     """
 
+    _offset: LiveClockOffset
+    _held = False
+
     def __init__(self, rover: DrivenRover, settings: SlipTracking, limits: InputLimits,
                  joint_history: float) -> None:
         self.joints = JointHistory(horizon=joint_history)
         self._pending = OdometryWait(MAX_PENDING)
         self.rover = rover
+        #: the odometry sample of the estimate just handed back (its stamp and attitude)
+        self.last_odometry: OdomSample | None = None
         self.configure(settings, limits)
 
     @property
@@ -96,23 +132,61 @@ class SlipTracker:
         return len(self._pending)
 
     def configure(self, settings: SlipTracking, limits: InputLimits) -> None:
-        """New settings and bounds: a fresh filter, the next stamp a start; raises a
-        DomainError, before anything changes, for settings the filter refuses."""
+        """New settings and bounds: a fresh filter, the next stamp a start (the clock
+        offset found so far kept unless its settings changed); raises a DomainError,
+        before anything changes, for settings the filter or the offset refuse."""
         estimator = settings.estimator(self.rover)
+        old = getattr(self, "settings", None)
+        offset = LiveClockOffset(settings.clock_offset, settings.offset_window,
+                                 settings.max_offset)
+        if old is not None and _offset_settings(old) == _offset_settings(settings):
+            offset = self._offset
         self.settings, self.limits, self._estimator = settings, limits, estimator
         self._reader = ChainJointReader.of(self.rover, settings.sync_tolerance, limits)
         self._stamps = SampleClock(settings.restart_gap)
+        self._blind = SlipBlindCheck(self.rover.kinematics.table.n_wheels)
+        self._blind_said = False
+        self._rules = _rules(self.rover, settings)
+        self._offset = offset
+
+    @property
+    def status(self) -> SlipStatus:
+        """The trust of the estimates so far (module docstring, steps 6-7)."""
+        return replace(self._rules.status, clock=self._offset.state)
+
+    @property
+    def clock_offset(self) -> OffsetState:
+        """The clock offset in force and its source (module docstring, step 7)."""
+        return self._offset.state
+
+    @property
+    def blind(self) -> SlipBlindStatus:
+        """Whether the odometry follows the wheel speeds with no residual (module
+        docstring, step 5)."""
+        return self._blind.status
 
     def use_rover(self, rover: DrivenRover) -> None:
         """Estimate for ``rover`` from now on: a fresh filter, the samples forgotten."""
         self.rover = rover
         self._estimator = self.settings.estimator(rover)
         self._reader = ChainJointReader.of(rover, self.settings.sync_tolerance, self.limits)
+        self._blind = SlipBlindCheck(rover.kinematics.table.n_wheels)
+        self._blind_said = False
+        self._rules = _rules(rover, self.settings)
         self.joints.clear()
         self._pending.clear()
 
-    def add_odometry(self, sample: OdomSample) -> Iterator[SlipEstimate | Problem]:
-        """Queue ``sample`` for its joint samples; what is estimated now (:meth:`ready`)."""
+    def add_odometry(self, sample: OdomSample, held: bool = False
+                     ) -> Iterator[SlipEstimate | Problem]:
+        """Queue ``sample`` for its joint samples; what is estimated now (:meth:`ready`).
+        ``held``: the pose stream it came from is mostly held lately
+        (:attr:`slipctl.core.inputs.odometry.Intake.held`): the estimates judged from
+        now until a sample that is not are not trusted (reason ``pose held``)."""
+        self._held = held
+        off = self._offset.offset
+        if off:
+            sample = replace(sample, stamp=sample.stamp - off,
+                             stamp_ns=sample.stamp_ns - round(off * 1e9))
         self._pending.add(sample)
         return self.ready()
 
@@ -149,6 +223,7 @@ class SlipTracker:
         if isinstance(state, Problem):
             yield _no_estimate(state)
             return
+        off_before = self._offset.offset
         step = self._stamps.advance(odom.stamp)
         if step.kind is StepKind.REPEAT:
             return
@@ -158,6 +233,7 @@ class SlipTracker:
                           + f" (now {odom.stamp:.6f} s): slip filter restarted")
         if step.restart:
             self._estimator.reset()
+            self._rules.reset()
         try:
             estimate = self._estimator.update(
                 R=odom.R, v_body=odom.v_body, omega_body=odom.w_body, q=state.q,
@@ -166,7 +242,73 @@ class SlipTracker:
             yield Problem("kinematics", f"no slip estimate: {exc}")
             return
         if estimate.updated:
-            yield estimate
+            estimate = _rollers(estimate, self.rover, self.settings.v_min)
+            status = self._blind.update(estimate.v_lon, estimate.surface_speed, step.dt)
+            if status.blind and not self._blind_said:
+                self._blind_said = True
+                yield Problem("slip-blind", describe(status.residual, "the odometry"))
+            verdict = self._rules.judge(odom.stamp, odom.v_body, odom.w_body, estimate.slip,
+                                        estimate.v_lon, estimate.surface_speed, status.blind,
+                                        "clock offset unknown" if not self._offset.state.known
+                                        else "pose held" if self._held else "")
+            fit = self._offset.add(odom.stamp, estimate.v_lon, estimate.surface_speed,
+                                   self.rover.r_s, self.settings.v_min)
+            self.last_odometry = odom
+            yield replace(estimate, kept=verdict.kept)
+            if fit is not None:
+                yield from self._offset_fitted(fit, off_before)
+
+    def _offset_fitted(self, fit: OffsetState, before: float) -> Iterator[Problem]:
+        """After a fit of the clock offset: a changed offset restarts the filter (its
+        samples were paired at the old one) and is said; a failure that matters too."""
+        if fit.offset != before:
+            self._estimator.reset()
+            self._rules.reset()
+            self._stamps = SampleClock(self.settings.restart_gap)
+            yield Problem("clock-offset", f"clock offset {fit.offset:+.4f} s (motion minus "
+                          f"encoders; was {before:+.4f} s), estimated over the last "
+                          f"{self.settings.offset_window:g} s, correlation "
+                          f"{fit.correlation:.3f}: slip filter restarted", "info")
+        elif not fit.known:
+            yield Problem("clock-offset", f"clock offset not found over the last "
+                          f"{self.settings.offset_window:g} s: {fit.why}; the slip is not "
+                          "trusted until it is (give clock_offset with "
+                          "clock_offset_window 0 if it is known)")
+
+
+def trusted(estimate: SlipEstimate) -> np.ndarray:
+    """``estimate``'s slip [-] where the offline rules keep it (``kept``; not judged:
+    ``valid``), NaN where they exclude it: what ``~/slip_trusted`` publishes (the
+    controller's ``~/slip`` stays finite: the mux needs a value at standstill too)."""
+    kept = estimate.valid if estimate.kept is None else estimate.kept
+    return np.where(kept, estimate.slip, np.nan)
+
+
+def _rollers(estimate: SlipEstimate, rover: DrivenRover, v_min: float) -> SlipEstimate:
+    """``estimate`` of a rover with mecanum or omni wheels: each such wheel driven by
+    ``v_lon + cot(gamma) v_lat`` (the offline rule, :func:`~slipctl.core.offline.wheel_slip.
+    wheel_travel`), its slip Eq. 3 of that, where that speed or ``r_s omega`` reaches
+    ``v_min`` [m/s] (else the filter's standstill answer); standard wheels as they are."""
+    cot = np.asarray(rover.roller_cot, float)
+    if not cot.size or not np.any(cot):
+        return estimate
+    v = estimate.v_lon + cot * estimate.v_lat
+    u = estimate.surface_speed
+    s = slip_ratio(v, u / rover.r_s, rover.r_s, v_min)
+    moving = (np.maximum(np.abs(v), np.abs(u)) >= v_min) & (cot != 0.0)
+    return replace(estimate, v_lon=np.where(cot != 0.0, v, estimate.v_lon),
+                   slip=np.where(moving, s, estimate.slip))
+
+
+def _rules(rover: DrivenRover, settings: SlipTracking) -> SlipRules:
+    """The exclusions of ``rover``'s estimates: the half track from the wheels' y."""
+    half = max((abs(y) for y in rover.lateral), default=0.0)
+    return SlipRules(rover.kinematics.table.n_wheels, half, max(settings.v_min, 0.02))
+
+
+def _offset_settings(s: SlipTracking) -> tuple[float, float, float]:
+    """The settings of the clock offset in ``s``."""
+    return s.clock_offset, s.offset_window, s.max_offset
 
 
 def _no_estimate(problem: Problem) -> Problem:

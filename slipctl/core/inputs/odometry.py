@@ -18,6 +18,7 @@ pairs a stamped command with its own odometry sample (the inverse kinematics).
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -38,6 +39,12 @@ from slipctl.core.inputs.pose_rate import BodyMotion, PoseDifferentiator, PoseRa
 #: What :meth:`PoseDifferentiator.update` says of a pose it drops that is worth a line
 #: (a merged, late or filling sample is normal).
 POSE_EVENTS = ("outlier", "jump", "dropped late", "gap")
+#: A pose stream held over this fraction of its time is said (as ``bag slip`` refuses).
+MAX_HELD = 0.5
+#: ... once it has run this long [s].
+HELD_SAY_AFTER = 2.0
+#: The time constant of the recent held share of a pose stream [s].
+HELD_TAU = 2.0
 
 
 @dataclass(frozen=True)
@@ -78,11 +85,14 @@ def check_motion(sample: OdomSample, limits: InputLimits, what: str = "odometry"
 class Intake:
     """One :meth:`OdometryIntake.take`: the accepted ``sample`` (None: refused, and
     ``problem`` says why), and ``went_back``: its stamp is behind the last accepted
-    one (the source restarted)."""
+    one (the source restarted); ``held``: the pose stream has been held over
+    :data:`MAX_HELD` of its recent time (:attr:`PoseIntake.held_recently`), the sample
+    is not to be trusted."""
 
     sample: OdomSample | None
     problem: Problem | None = None
     went_back: bool = False
+    held: bool = False
 
 
 class OdometryIntake:
@@ -170,11 +180,37 @@ class PoseIntake:
         self._convert, self._to_sample = convert, to_sample
         self.limits = limits
         self.poses = PoseDifferentiator(params)
+        self._recent, self._last_t = 0.0, math.nan
+
+    @property
+    def held_recently(self) -> float:
+        """The share of the recent time (exponentially over :data:`HELD_TAU`) the
+        stream was held [-]."""
+        return self._recent
+
+    def _note(self, t: float, held: bool) -> None:
+        """Fold the interval up to the sample at ``t`` [s] (held or not) in."""
+        dt = t - self._last_t
+        if math.isfinite(dt) and dt > 0.0:
+            a = 1.0 - math.exp(-dt / HELD_TAU)
+            self._recent += a * ((1.0 if held else 0.0) - self._recent)
+        if not self._last_t >= t:
+            self._last_t = t
 
     def counts_text(self) -> str:
         """The differentiator's non-zero counts, as ``"samples 12, merged 1"``."""
         return ", ".join(f"{kind} {count}" for kind, count in self.poses.counts.items()
                          if count)
+
+    def _held_problem(self) -> Problem | None:
+        """The one (throttled) line of a stream held most of its time, else None."""
+        h = self.poses.holds
+        if h.duration < HELD_SAY_AFTER or h.fraction <= MAX_HELD:
+            return None
+        return Problem("pose-held", f"the pose is held (the same pose repeated with fresh "
+                       f"stamps) for {100 * h.fraction:.0f} % of the time, over "
+                       f"{100 * MAX_HELD:.0f} %: the tracker lost the body; few or no "
+                       "slip estimates (check the markers and the tracker's rate)")
 
     def take(self, msg: Any, now: float) -> Intake:
         """Convert, check and differentiate ``msg`` at the node's clock ``now`` [s]: the
@@ -186,11 +222,15 @@ class PoseIntake:
             check_stamp("pose", stamp, now, self.limits)
             motion, what = self.poses.update(stamp, np.asarray(position),
                                              np.asarray(quaternion))
+            self._note(stamp, what == "held")
+            if motion is None and what == "held":
+                return Intake(None, self._held_problem())
             if motion is None:
                 return Intake(None, Problem(
                     f"pose-{what}", f"pose at {stamp:.6f} s: {what} (so far: "
                     f"{self.counts_text()})") if what in POSE_EVENTS else None)
-            return Intake(self._to_sample(motion, self.limits))
+            return Intake(self._to_sample(motion, self.limits),
+                          held=self._recent > MAX_HELD)
         except DomainError as exc:
             return Intake(None, Problem("pose", f"pose dropped: {exc}"))
 
