@@ -88,13 +88,12 @@ class InverseKinematicsNode(ManagedNode):
         self._nominal_rx = Freshness(self, bool(self.get_parameter("use_sim_time").value))
         self._pub = self.create_publisher(Float64MultiArray, "~/wheel_targets", 10)
         # raw: the few fields used are read off the bytes (slipctl.ros.cdr)
-        self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd, 10, raw=True)
+        self._cmd = self.create_intake(Twist, topics.CMD_VEL, self._on_cmd)   # per command
         self.create_subscription(TwistStamped, topics.CMD_VEL_COMPENSATED,
                                  self._on_compensated, 10, raw=True)
         subscribe_motion(self, str(self._params["motion_type"]), self._on_odom)
         self._joint_reader = JointStateReader()
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 10,
-                                 raw=True)
+        self.create_sensor_subscription(JointState, topics.JOINT_STATES, self._on_joints, 10)
         # the slip angles only while they are used (one delivery a period less)
         self._beta_sub: Any = None
         self._solver = WheelTargetSolver(self.rover_in_force(
@@ -188,6 +187,7 @@ class InverseKinematicsNode(ManagedNode):
     def _targets(self, stamp: int, v_c: float, yaw_c: float) -> tuple[TargetSet | None, str]:
         """The solver's targets for v_c and v_d (zero once /cmd_vel is stale) at the
         command's odometry sample (None: no targets, and why)."""
+        self._cmd.poll(float(self._params["input_timeout"]))
         nominal = ((0.0, 0.0) if self._nominal_rx.stale(float(self._params["input_timeout"]))
                    else self._nominal)
         got = self._solver.solve(stamp, (v_c, yaw_c), nominal, self._odom.at(stamp),

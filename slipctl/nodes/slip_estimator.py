@@ -117,8 +117,7 @@ class SlipEstimatorNode(ManagedNode):
         # deep queues: a burst from the driver (or a bag replay) must not be dropped
         subscribe_motion(self, str(params["motion_type"]), self._on_motion)
         self._joint_reader = JointStateReader()
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 100,
-                                 raw=True)
+        self.create_sensor_subscription(JointState, topics.JOINT_STATES, self._on_joints, 100)
 
     def _tracking(self, params: dict[str, Any]) -> SlipTracking:
         """The tracker's settings of the parameters ``params``."""

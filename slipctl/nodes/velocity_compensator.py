@@ -81,8 +81,19 @@ class VelocityCompensatorNode(ManagedNode):
         self._cmd_rx = Freshness(self, bool(self.get_parameter("use_sim_time").value))
         self._odom: OdomSample | None = None
         self._pub = self.create_publisher(TwistStamped, topics.CMD_VEL_COMPENSATED, 10)
-        self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd, 10, raw=True)
+        # trigger odom: the newest /cmd_vel taken per step; cmd_vel: a step per message
+        self._cmd = self.create_intake(Twist, topics.CMD_VEL, self._on_cmd)
+        self._cmd_sub: Any = None
+        self._follow_trigger(str(self._params["trigger"]))
         subscribe_motion(self, str(self._params["motion_type"]), self._on_odom)
+
+    def _follow_trigger(self, trigger: str) -> None:
+        if trigger == "cmd_vel" and self._cmd_sub is None:
+            self._cmd_sub = self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd,
+                                                     10, raw=True)
+        elif trigger != "cmd_vel" and self._cmd_sub is not None:
+            self.destroy_subscription(self._cmd_sub)
+            self._cmd_sub = None
 
     def activate(self) -> None:                  # from rest: no integral carried over
         self._pid.reset()
@@ -106,6 +117,7 @@ class VelocityCompensatorNode(ManagedNode):
         self._params, self._pid, self._limits = new, pid, limits
         self._intake.limits = limits
         self._stamps = SampleClock(float(new["restart_gap"]))
+        self._follow_trigger(str(new["trigger"]))
 
     def _on_cmd(self, msg: Twist | bytes) -> None:
         try:
@@ -128,6 +140,8 @@ class VelocityCompensatorNode(ManagedNode):
 
     def _step(self, odom: OdomSample) -> None:
         """One PID step on odometry sample ``odom``; feedforward only without a new one."""
+        if self._cmd_sub is None:
+            self._cmd.poll(float(self._params["input_timeout"]))
         stale = self._cmd_rx.stale(float(self._params["input_timeout"]))
         v_d, yaw_rate = (0.0, 0.0) if stale else (self._v_d, self._yaw_rate)
         step = self._stamps.advance(odom.stamp)

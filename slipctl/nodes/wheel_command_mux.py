@@ -3,10 +3,10 @@
 Per ``/inverse_kinematics/wheel_targets``: the law of ``method`` (switchable at run
 time; :func:`slipctl.core.control.modes.command`) and the command path
 (:class:`slipctl.core.control.command_path.CommandPath`), published tagged with the
-targets' odometry stamp; or a stop when the one stop rule says so
-(:func:`slipctl.core.control.stop.stop_reasons`, facts from
-:class:`slipctl.ros.freshness.StopFacts`), asked again by a steady-clock watchdog.  Any
-rover (docs/rovers.md): its wheels, r_s and joint limits.  Safety: docs/safety.md.
+targets' odometry stamp; or a stop when the one stop rule says so (``stop_reasons`` of
+:mod:`slipctl.core.control.stop`, facts from :class:`slipctl.ros.freshness.StopFacts`),
+asked again by a steady-clock watchdog and on a zero /cmd_vel (the newest, taken every
+10 ms).  Any rover (docs/rovers.md): its wheels, r_s and joint limits.  See docs/safety.md.
 """
 
 from __future__ import annotations
@@ -87,8 +87,8 @@ class WheelCommandMuxNode(ManagedNode):
         # commands published as their bytes (slipctl.ros.cdr); raw: arrays read off the bytes
         for topic, take in ((topics.WHEEL_TARGETS, self._on_targets), (topics.SLIP, self._on_slip)):
             self.create_subscription(Float64MultiArray, topic, take, 10, raw=True)
-        # a stop is obeyed on arrival, not a control period (and a clock) later
-        self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, 10, raw=True)
+        self.create_intake(Twist, topics.CMD_VEL, self._on_cmd_vel, every=0.01,  # kept by its timer
+                           max_age=lambda: self._params["input_timeout"])
         self.create_service(SetBool, "~/estop", self._on_estop)
         self.create_steady_timer(self._params["watchdog_period"], self._watchdog)
 

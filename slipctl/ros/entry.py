@@ -98,22 +98,29 @@ def local_graph(domain_id: int | None = None) -> Iterator[tuple[Context, Executo
 
 def spin_until_shutdown(executor: Executor, context: Any = None, period: float = 0.1,
                         stop: Callable[[], bool] | None = None,
-                        each_callback: bool = True) -> None:
+                        each_callback: bool = True,
+                        wake: Callable[[], Future] | None = None) -> None:
     """Spin until the context shuts down or ``stop()`` is true.
 
     ``EventsExecutor.spin()`` in these wheels never returns to Python, so a signal
-    would go unnoticed; bounded spins end the loop within ``period`` [s] of a stop
-    request, always between two callbacks.  ``each_callback``: ``stop()`` is asked
-    after every callback (``spin_once``); else after ``period`` [s] of callbacks run
-    without a return to this loop (``spin_until_future_complete`` on a future that
-    never completes), which saves the loop's ~10 us per callback: for a ``stop`` that
-    only a signal sets.
+    would go unnoticed; bounded spins end the loop between two callbacks.
+    ``each_callback``: ``stop()`` is asked after every callback (``spin_once``);
+    else the executor runs callbacks without a return to this loop (which saves the
+    loop's ~10 us per callback: for a ``stop`` that only a signal sets) until the
+    future ``wake()`` (a new one per spin: :meth:`StopRequest.spin_future`, done once
+    a stop is asked) completes, or for ``period`` [s] once it is idle.  The
+    EventsExecutor heeds the timeout only when its queue runs empty: a process behind
+    its inputs (a loaded machine, a flood) never returned on the timeout alone, and a
+    signal went unnoticed (test/faults/test_shutdown.py: a controller killed after
+    120 s); a stop request completes the future from another thread, and the spin
+    returns after the callback it is in.
     """
     while rclpy.ok(context=context) and not (stop is not None and stop()):
         if each_callback:
             executor.spin_once(timeout_sec=period)
         else:
-            executor.spin_until_future_complete(Future(), timeout_sec=period)
+            executor.spin_until_future_complete(Future() if wake is None else wake(),
+                                                timeout_sec=period)
 
 
 class StopRequest:
@@ -131,6 +138,8 @@ class StopRequest:
     def __init__(self) -> None:
         self.requested = threading.Event()
         self._timer: Any = None
+        self._future: Future | None = None
+        self._lock = threading.RLock()        # request() may run inside spin_future()
         self._previous: dict[int, Any] = {}
 
     def install(self) -> bool:
@@ -155,8 +164,25 @@ class StopRequest:
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def request(self) -> None:
-        """Ask for the stop (from any thread)."""
+        """Ask for the stop (from any thread, a signal handler included).
+
+        The spin's future is completed from a thread of its own: the signal handler
+        may run inside that future's own methods (holding its lock) in this thread."""
         self.requested.set()
+        with self._lock:
+            future = self._future
+        if future is not None and not future.done():
+            threading.Thread(target=future.set_result, args=(None,), daemon=True).start()
+
+    def spin_future(self) -> Future:
+        """A new future for the next spin (:func:`spin_until_shutdown`); done at once if
+        a stop was asked, else by :meth:`request`."""
+        future = Future()
+        with self._lock:
+            self._future = future
+        if self.requested.is_set():
+            future.set_result(None)
+        return future
 
     def _poll(self) -> None:
         if self.requested.is_set():
@@ -241,7 +267,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
             if spin is None:
                 spin_until_shutdown(executor, stop=lambda: stop.requested.is_set()
                                     or (until is not None and until(nodes)),
-                                    each_callback=until is not None)
+                                    each_callback=until is not None,
+                                    wake=stop.spin_future)
             elif not stop.requested.is_set():
                 if nodes:
                     stop.attach(nodes[0])

@@ -55,6 +55,7 @@ from slipctl.core.health import Level
 from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.rover.driven import DrivenRover
 from slipctl.ros.diagnostics import DiagnosticsPublisher
+from slipctl.ros.intake import LatestIntake, drop_copies
 from slipctl.ros.node_health import NodeHealth
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_source import FOLLOW, DescriptionWatch, driven_rover_param
@@ -68,7 +69,8 @@ MANAGED = ParamSpec("managed", False, "true: wait for the lifecycle services (co
 
 #: What each entity kind made in configure is destroyed with.
 _DESTROY = {"publisher": "destroy_lifecycle_publisher", "subscription": "destroy_subscription",
-            "timer": "destroy_timer", "service": "destroy_service", "client": "destroy_client"}
+            "timer": "destroy_timer", "service": "destroy_service", "client": "destroy_client",
+            "intake": "destroy_intake"}
 
 
 class ManagedNode(LifecycleNode):
@@ -251,9 +253,9 @@ class ManagedNode(LifecycleNode):
         """Destroy what configure made, last made first; remove its parameter callbacks."""
         self._building = False
         self.health.forget()
-        for kind, entity in reversed(self._made):
+        made, self._made = self._made, []
+        for kind, entity in reversed(made):
             getattr(self, _DESTROY[kind])(entity)
-        self._made.clear()
         for callback in self._param_callbacks:
             self.remove_on_set_parameters_callback(callback)
         self._param_callbacks.clear()
@@ -288,6 +290,39 @@ class ManagedNode(LifecycleNode):
                 kwargs["callback"] = self.health.track(topic, kwargs["callback"],
                                                        self._is_active)
         return self._own("subscription", super().create_subscription(*args, **kwargs))
+
+    def create_sensor_subscription(self, msg_type: Any, topic: str,
+                                   callback: Callable[[Any], None], depth: int) -> Any:
+        """A raw subscription to a sensor stream whose exact copies of recent messages
+        are dropped before ``callback`` (:func:`~slipctl.ros.intake.drop_copies`: a stuck
+        relay repeating one cannot make the node work per copy: a copy is dropped
+        before its arrival is marked, a clock read less each)."""
+        tracked = self.health.track(topic, callback, self._is_active)
+        return self.create_subscription(msg_type, topic, drop_copies(tracked), depth,
+                                        raw=True, when_inactive=True)   # tracked here
+
+    def create_intake(self, msg_type: Any, topic: str, callback: Callable[[bytes], None],
+                      every: float | None = None,
+                      max_age: Callable[[], float] | None = None) -> LatestIntake:
+        """The newest message of ``topic`` taken per period, not per message
+        (:class:`~slipctl.ros.intake.LatestIntake`: ``poll(max_age)`` runs ``callback``
+        on it, only while active; its arrival counts for /diagnostics).  ``every`` [s]:
+        also polled by a steady timer that often (a message older than ``max_age()``
+        [s] when taken is not news)."""
+        take = self.health.track(topic, callback, self._is_active)
+        intake = self._own("intake", LatestIntake(self, msg_type, topic, take))
+        if every is not None:
+            self.create_steady_timer(every, lambda: intake.poll(
+                None if max_age is None else float(max_age())))
+        return intake
+
+    def destroy_intake(self, intake: LatestIntake) -> None:
+        intake.destroy()
+
+    def destroy_subscription(self, subscription: Any) -> bool:
+        """As rclpy's; one made in configure is no longer configure's to destroy."""
+        self._made = [(k, e) for k, e in self._made if e is not subscription]
+        return bool(super().destroy_subscription(subscription))
 
     def create_steady_timer(self, period: float, callback: Callable[[], None]) -> Any:
         """A timer every ``period`` [s] of the steady clock (a watchdog's)."""

@@ -37,6 +37,7 @@ from slipctl.core.kinematics.rotations import (
 from slipctl.ros import topics
 from slipctl.ros.cdr import MessageError
 from slipctl.ros.convert import OdomSample, odometry, stamp_ns
+from slipctl.ros.intake import drop_copies
 from slipctl.ros.paramspec import ParamSpec
 
 MOTION_TYPES = ("odometry", "pose", "twist")
@@ -130,7 +131,12 @@ def motion_intake(motion_type: str, pose_window: float, limits: InputLimits,
 
 def subscribe_motion(node: Node, motion_type: str, callback: Callable[[Any], None]) -> Any:
     """``node``'s subscription to /odom in ``motion_type``'s message class (raw bytes;
-    a deep queue for a pose stream: a burst from a tracker or a replay kept)."""
+    a deep queue for a pose stream: a burst from a tracker or a replay kept; a stuck
+    relay's copies dropped: :func:`slipctl.ros.intake.drop_copies`)."""
     cls = MOTION_CLASSES[motion_type]
-    return node.create_subscription(cls, topics.ODOM, callback,
-                                    200 if cls is PoseStamped else 100, raw=True)
+    depth = 200 if cls is PoseStamped else 100
+    make = getattr(node, "create_sensor_subscription", None)
+    if make is not None:        # a managed node: a copy dropped before its arrival is marked
+        return make(cls, topics.ODOM, callback, depth)
+    # exact copies of recent messages dropped undecoded (slipctl.ros.intake)
+    return node.create_subscription(cls, topics.ODOM, drop_copies(callback), depth, raw=True)
