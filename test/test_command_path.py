@@ -43,6 +43,80 @@ def test_a_stop_zeros_at_once_and_the_next_command_ramps_from_standstill() -> No
     assert p.run(np.full(4, 1.0), np.zeros(4), 0.32).omega == pytest.approx(np.full(4, 0.1))
 
 
+def _moving(p: CommandPath, omega: list[float], t_end: float = 0.30) -> None:
+    """Run ``p`` at 100 Hz up to ``t_end`` [s] until its output is ``omega`` (within
+    alpha_max 10 rad/s^2: 0.3 s reach 3 rad/s)."""
+    for k in range(round(t_end / 0.01) + 1):
+        out = p.run(omega, np.zeros(4), 0.01 * k)
+    assert out.omega == pytest.approx(omega)
+
+
+def test_a_commanded_standstill_winds_down_by_the_stamps_then_holds_zeros() -> None:
+    p = path()
+    p.stop_deceleration = 5.0
+    _moving(p, [2.0, 1.0, -1.0, 2.0])
+    # the fastest wheel (2 rad/s) down at 5 rad/s^2: zeros after 2 / 5 = 0.4 s, every
+    # wheel in proportion (1 - t / 0.4); the first call (no stamp) only begins
+    assert p.wind_down(100.0, None) == pytest.approx([2.0, 1.0, -1.0, 2.0])
+    seen = []
+    for k in range(1, 60):
+        out = p.wind_down(100.0, None, 0.30 + 0.01 * k)   # the steady clock stands
+        if out is None:
+            break
+        seen.append(out)
+        assert out == pytest.approx(np.array([2.0, 1.0, -1.0, 2.0]) * (1 - 0.01 * k / 0.4))
+    # 39 periods on the way (0.01 ... 0.39 s), zeros at the 40th: 0.4 s
+    assert len(seen) == 39
+    # at most 5 rad/s^2 x 0.01 s = 0.05 rad/s less a period, never against the travel
+    steps = np.abs(np.diff(np.array([[2.0, 1.0, -1.0, 2.0], *seen]), axis=0))
+    assert steps.max() <= 0.05 + 1e-12
+    # held: the next wind-down starts from zeros and is there at once
+    assert p.wind_down(100.0, None, 0.71) is None
+    # and the next command ramps from standstill (alpha_max 10: 0.1 rad/s a period)
+    assert p.run(np.full(4, 1.0), np.zeros(4), 0.72).omega == pytest.approx(np.zeros(4))
+    assert p.run(np.full(4, 1.0), np.zeros(4), 0.73).omega == pytest.approx(np.full(4, 0.1))
+
+
+def test_the_watchdog_winds_down_on_the_steady_clock_without_targets() -> None:
+    p = path()
+    p.stop_deceleration = 10.0
+    _moving(p, [1.0] * 4)
+    # no targets (the inverse kinematics stopped), a real rover (no simulated clock):
+    # the watchdog's steady ticks every 0.05 s count; 1 rad/s at 10 rad/s^2 is 0.1 s
+    assert p.wind_down(50.0, None) == pytest.approx(np.ones(4))
+    assert p.wind_down(50.05, None) == pytest.approx(np.full(4, 0.5))
+    assert p.wind_down(50.10, None) is None
+
+
+def test_under_sim_time_the_ticks_count_the_simulated_clock_unless_it_stands() -> None:
+    p = path()
+    p.stop_deceleration = 10.0
+    _moving(p, [1.0] * 4)
+    assert p.wind_down(50.0, 0.30) == pytest.approx(np.ones(4))
+    # a slow simulator: 0.5 s of steady time, 0.02 s of simulated time: 0.02 s count
+    assert p.wind_down(50.5, 0.32) == pytest.approx(np.full(4, 0.8))
+    # the simulated clock stands (a paused simulator that still publishes): the
+    # steady clock's 0.05 s count, 0.5 rad/s less
+    assert p.wind_down(50.55, 0.32) == pytest.approx(np.full(4, 0.3))
+    # targets stamped with the standing time add nothing; the further count rules
+    assert p.wind_down(50.56, 0.32, 0.32) == pytest.approx(np.full(4, 0.3))
+    assert p.wind_down(50.60, 0.32) is None
+
+
+def test_a_wind_down_gives_way_to_the_law_and_to_a_stamp_back() -> None:
+    p = path()
+    p.stop_deceleration = 10.0
+    _moving(p, [1.0] * 4)
+    p.wind_down(0.0, None)
+    assert p.wind_down(0.0, None, 0.35) == pytest.approx(np.full(4, 0.5))
+    # the standstill ends: the law ramps on from 0.5 rad/s (alpha_max 10: +0.1 a period)
+    assert p.run(np.full(4, 1.0), np.zeros(4), 0.36).omega == pytest.approx(np.full(4, 0.6))
+    # a new wind-down from there; a stamp that goes back ends it: zeros
+    p.wind_down(0.0, None)
+    assert p.wind_down(0.0, None, 0.10) is None
+    assert p.run(np.full(4, 1.0), np.zeros(4), 0.11).omega == pytest.approx(np.zeros(4))
+
+
 def test_a_non_finite_wheel_command_is_refused_with_zeros_and_an_error() -> None:
     p = path()
     p.run(np.ones(4), np.zeros(4), 0.0)

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from geometry_msgs.msg import Twist, TwistStamped
+from geometry_msgs.msg import Twist, TwistStamped, Vector3
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -368,6 +368,48 @@ def test_missing_targets_stop_the_wheels(ctx: Context) -> None:
     assert zero_at - t_stop < timeout + period + 0.1
     assert all(max(abs(x) for x in m.data) == 0.0
                for m, t in zip(rig.wheels.msgs, rig.wheels.times, strict=True) if t > zero_at)
+
+
+def test_a_standstill_winds_the_wheels_down_and_an_estop_stops_them_at_once(
+        ctx: Context) -> None:
+    decel, period = 10.0, 0.05
+    # a 2 s input timeout: a loaded machine must not let the watchdog's stale stop in
+    rig = MuxRig(ctx, "M2", alpha_max=10000.0, stop_deceleration=decel,
+                 watchdog_period=period, input_timeout=2.0)
+    cmd = rig.probe.create_publisher(Twist, "/cmd_vel", 10)
+    rig.step(TARGETS, n=5)
+    start = np.array(rig.wheels.msgs[-1].data)
+    np.testing.assert_allclose(start, [v / R_S for v in TARGETS[0:4]])     # M2
+    before, t_ask = len(rig.wheels.msgs), time.monotonic()
+    cmd.publish(Twist())                                     # zero: asks for a standstill
+    rig.step(TARGETS, n=30)                                  # the targets keep coming
+    vals = np.array([m.data for m in rig.wheels.msgs[before:]])
+    times = np.array(rig.wheels.times[before:])
+    stopped = np.flatnonzero(np.all(vals == 0.0, axis=1))
+    assert stopped.size, "the wheels never reached zero"
+    # the fastest wheel (0.12 / r_s = 1.30 rad/s) at 10 rad/s^2 takes 0.13 s; zeros
+    # within that plus one watchdog period (0.1 s slack for delivery on a loaded machine)
+    duration = float(np.max(start)) / decel
+    assert times[stopped[0]] - t_ask < duration + period + 0.1
+    way = vals[:stopped[0]]
+    # not zeros at once: on the way down, every wheel in proportion to where it was,
+    # never up and never against the travel; then zeros held while the standstill stands
+    assert np.any((way.max(axis=1) > 0.0) & (way.max(axis=1) < 0.9 * start.max()))
+    assert np.all(np.diff(vals, axis=0) <= 1e-12) and np.all(vals >= 0.0)
+    np.testing.assert_allclose(way / start, np.repeat(way[:, :1] / start[0], 4, axis=1),
+                               rtol=1e-9)
+    assert np.all(vals[stopped[0]:] == 0.0)
+    # a command again: the law runs (alpha_max 10^4: back at once); an e-stop is zeros
+    # at once, the first command after the call, no wind-down
+    cmd.publish(Twist(linear=Vector3(x=0.1)))
+    rig.step(TARGETS, n=5)
+    np.testing.assert_allclose(rig.wheels.msgs[-1].data, start)
+    client = rig.probe.create_client(SetBool, "/wheel_command_mux/estop")
+    assert client.wait_for_service(timeout_sec=10.0)
+    before = len(rig.wheels.msgs)
+    fut = client.call_async(SetBool.Request(data=True))
+    assert spin_until(rig.ex, fut.done)
+    assert rig.wheels.msgs[before:] and list(rig.wheels.msgs[before].data) == [0.0] * 4
 
 
 def test_estop_latches_until_released(ctx: Context) -> None:

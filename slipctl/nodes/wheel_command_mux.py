@@ -5,8 +5,8 @@ time; :func:`slipctl.core.control.modes.command`) and the command path
 (:class:`slipctl.core.control.command_path.CommandPath`), published tagged with the
 targets' odometry stamp; or a stop when the one stop rule says so
 (:func:`slipctl.core.control.stop.stop_reasons`, facts from
-:class:`slipctl.ros.freshness.StopFacts`), asked again by a steady-clock watchdog.  Any
-rover (docs/rovers.md): its wheels, r_s and joint limits.  Safety: docs/safety.md.
+:class:`slipctl.ros.freshness.StopFacts`; a standstill winds down), asked again by a
+steady-clock watchdog.  Any rover: its wheels, r_s and joint limits.  docs/safety.md.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from std_srvs.srv import SetBool
 from slipctl.core.control import modes
 from slipctl.core.control.command_path import CommandPath
 from slipctl.core.control.modes import Mode, RateLimits, SlipLimits
-from slipctl.core.control.stop import COMMANDED, asks_standstill
+from slipctl.core.control.stop import COMMANDED, asks_standstill, decelerates
 from slipctl.core.errors import DomainError
 from slipctl.core.inputs.plausibility import InputLimits
 from slipctl.core.rover.driven import DrivenRover, steering_limits, wheel_speed_limit
@@ -34,7 +34,7 @@ from slipctl.ros.freshness import StopFacts
 from slipctl.ros.logs import ProblemLog, StopLog
 from slipctl.ros.managed import ManagedNode
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
-from slipctl.ros.rover_params import steering_limit_spec
+from slipctl.ros.rover_params import steering_limit_spec, wheel_ramp_specs
 from slipctl.ros.rover_source import rover_spec
 from slipctl.ros.timeouts import clock_lease_spec, input_timeout_spec, restart_gap_spec
 
@@ -51,9 +51,7 @@ def param_specs() -> list[ParamSpec]:
         ParamSpec.from_field(RateLimits, "omega_max", default=wheel_speed_limit(rover)),
         ParamSpec.from_field(RateLimits, "alpha_max", default=DEFAULT_WHEEL_ACCELERATION),
         steering_limit_spec(min(steering_limits(rover))),
-        ParamSpec("keep_curvature", False, "at omega_max and alpha_max scale every wheel's "
-                  "speed alike (a skid-steer's turn keeps its curvature, slower); false: "
-                  "each wheel clipped on its own"),
+        *wheel_ramp_specs(),
         ParamSpec.from_field(SlipLimits, "s_min", "slip_min"),
         ParamSpec.from_field(SlipLimits, "s_max", "slip_max"),
         input_timeout_spec(what="wheel targets (and, for SLIP_FF, slip estimates)"),
@@ -79,9 +77,8 @@ class WheelCommandMuxNode(ManagedNode):
         self._log, self._stops = ProblemLog(self), StopLog(self)
         self._facts = StopFacts(self, float(self._params["clock_lease_max"]))
         self._cmd = (0.0, 0.0)                     # the latest /cmd_vel (v [m/s], yaw rate)
-        self._pub_wheels, self._pub_steer = (self.create_publisher(Float64MultiArray, t, 10)
-                                             for t in (topics.WHEEL_COMMANDS,
-                                                       topics.STEERING_COMMANDS))
+        self._pub_wheels, self._pub_steer = (self.create_publisher(Float64MultiArray, t, 10) for t
+                                             in (topics.WHEEL_COMMANDS, topics.STEERING_COMMANDS))
         # commands published as their bytes (slipctl.ros.cdr); raw: arrays read off the bytes
         for topic, take in ((topics.WHEEL_TARGETS, self._on_targets), (topics.SLIP, self._on_slip)):
             self.create_subscription(Float64MultiArray, topic, take, 10, raw=True)
@@ -109,7 +106,7 @@ class WheelCommandMuxNode(ManagedNode):
         mode = Mode.parse(new["method"])                 # raise before changing anything
         slip_limits = SlipLimits(new["slip_min"], new["slip_max"])
         self._path.set_limits(new["omega_max"], new["alpha_max"], new["steering_limit"],
-                              new["keep_curvature"])
+                              new["keep_curvature"], new["stop_deceleration"])
         self._params, self._slip_limits = new, slip_limits
         self._path.restart_gap = float(new["restart_gap"])
         if mode is not self._mode:
@@ -160,7 +157,11 @@ class WheelCommandMuxNode(ManagedNode):
         self._stop_if(self._faults(), tag=WATCHDOG)
 
     def _stop_if(self, faults: tuple[str, ...], tag: int) -> bool:   # whether it stopped
-        if faults:
+        stamp = None if tag == WATCHDOG else tag * 1e-9   # a commanded standstill winds down
+        omega = self._path.wind_down(*self._facts.clocks(), stamp) if decelerates(faults) else None
+        if omega is not None:
+            self._pub_wheels.publish(command_bytes(omega, tag))
+        elif faults:
             self._stop("; ".join(faults), tag, commanded=set(faults) <= set(COMMANDED))
         return bool(faults)
 
@@ -175,14 +176,13 @@ class WheelCommandMuxNode(ManagedNode):
         no_targets = "the inverse kinematics has no targets" if tm.targets is None else ""
         if self._stop_if(self._faults(no_targets), tag=tm.stamp_ns) or tm.targets is None:
             return                                   # an answer: the driver steps on
-        rover = self._rover
-        lateral = rover.side_lateral_at(*self._cmd)
+        lateral = self._rover.side_lateral_at(*self._cmd)
         yaw = (self._cmd[1] if lateral is not None and not self._facts.fresh["cmd_vel"].stale(
             float(self._params["input_timeout"])) else 0.0)
         try:
             target, delta = modes.command(self._mode, tm.targets, r_s=self._r_s, slips=self._slip,
                                           limits=self._slip_limits,
-                                          turn=modes.M1Turn(yaw, lateral, rover.spin))
+                                          turn=modes.M1Turn(yaw, lateral, self._rover.spin))
         except DomainError as exc:
             self._stop(f"no command: {exc}", tag=tm.stamp_ns)
             return

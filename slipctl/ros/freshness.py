@@ -154,6 +154,12 @@ class StopFacts:
         self.standstill = False                   # the latest /cmd_vel asks to stand
         self.targets_stamp = 0.0                  # stamp [s] of the latest targets
 
+    def clocks(self) -> tuple[float, float | None]:
+        """The steady clock [s] and, under ``use_sim_time``, the simulated one [s] (None
+        on a real rover): what a commanded standstill's wind-down counts on
+        (:class:`slipctl.core.control.stop.Deceleration`)."""
+        return time.monotonic(), (ros_seconds(self._node) if self.sim_time else None)
+
     def faults(self, timeout: float, needs: tuple[str, ...], no_targets: str = ""
                ) -> tuple[str, ...]:
         """Why the law must not run now (empty: it may), with ``needs`` the inputs the

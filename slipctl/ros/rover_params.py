@@ -13,6 +13,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from slipctl.core.inputs.plausibility import InputLimits
+from slipctl.core.rover.limits import DEFAULT_STOP_DECELERATION
 from slipctl.ros.paramspec import ParamSpec
 
 
@@ -21,6 +22,20 @@ def steering_limit_spec(default: float) -> ParamSpec:
     default rover's steering travel); each steered wheel is also held to its own."""
     return ParamSpec("steering_limit", float(default),
                      "steering angle limit |delta| [rad]", lo=0.0, hi=3.2)
+
+
+def wheel_ramp_specs() -> list[ParamSpec]:
+    """The wheel command mux's ramp parameters beside ``omega_max`` and ``alpha_max``:
+    ``keep_curvature`` and ``stop_deceleration`` [rad/s^2] (docs/safety.md)."""
+    return [
+        ParamSpec("keep_curvature", False, "at omega_max and alpha_max scale every wheel's "
+                  "speed alike (a skid-steer's turn keeps its curvature, slower); false: "
+                  "each wheel clipped on its own"),
+        ParamSpec("stop_deceleration", DEFAULT_STOP_DECELERATION, "a standstill /cmd_vel "
+                  "winds the wheels down to zero at this [rad/s^2] (the fastest wheel, the "
+                  "others in proportion); any other stop: zeros at once", lo=0.0,
+                  hi=1.0e4, lo_open=True),
+    ]
 
 
 def limit_specs(*names: str) -> list[ParamSpec]:

@@ -17,7 +17,9 @@
    limit); without, each wheel is clipped on its own.
 
 :meth:`CommandPath.stop` is the stop of the stop rule (zeros at once, no ramp; the
-next command ramps from standstill).  The reasons for the node's throttled log come
+next command ramps from standstill); :meth:`CommandPath.wind_down` is a commanded
+standstill's instead (:class:`~slipctl.core.control.stop.Deceleration`: down to zeros
+at ``stop_deceleration``, then the same stop).  The reasons for the node's throttled log come
 back as :class:`~slipctl.core.errors.Problem` records; nothing here logs.
 
 The steering limit, one rule for the controller and the driver: a steering angle
@@ -46,10 +48,13 @@ from slipctl.core.control.modes import (
     RateLimits,
     command_vector,
 )
+from slipctl.core.control.stop import Deceleration
 from slipctl.core.errors import DomainError, Problem
 from slipctl.core.health import Level, saturation
-from slipctl.core.inputs.timing import SampleClock
+from slipctl.core.inputs.timing import SampleClock, StepKind
 from slipctl.core.rover.driven import DrivenRover
+from slipctl.core.rover.limits import DEFAULT_STOP_DECELERATION
+from slipctl.core.validation import check_range
 
 FloatArray = NDArray[np.float64]
 
@@ -105,6 +110,10 @@ class CommandPath:
     keep_curvature : bool
         Scale the wheel vector at the limits instead of clipping each wheel
         (:class:`~slipctl.core.control.modes.RateLimiter`'s ``keep_ratio``).
+
+    A commanded standstill's deceleration [rad/s^2] (:meth:`wind_down`) is
+    ``stop_deceleration`` (:data:`~slipctl.core.rover.limits.DEFAULT_STOP_DECELERATION`,
+    or :meth:`set_limits`).
     """
 
     def __init__(self, n: int, s: int, limits: RateLimits,
@@ -120,6 +129,8 @@ class CommandPath:
         self._limiter = RateLimiter(limits, n, keep_curvature)
         self._stamps = SampleClock(restart_gap)
         self._steer = np.zeros(s)
+        self._ramp: Deceleration | None = None       # a commanded standstill's wind-down
+        self.stop_deceleration = DEFAULT_STOP_DECELERATION
         #: runs, and runs whose command sat at the speed / steering limit, since the
         #: last :meth:`health_statuses` (the saturation on /diagnostics)
         self.runs = self.speed_limited = self.steering_limited = 0
@@ -128,21 +139,27 @@ class CommandPath:
     def for_rover(cls, rover: DrivenRover, params: Mapping[str, Any]) -> CommandPath:
         """The path of ``rover`` (its wheel counts and joint limits) with the mux's
         parameters ``params`` by name: ``omega_max`` [rad/s], ``alpha_max`` [rad/s^2],
-        ``steering_limit`` [rad], ``restart_gap`` [s], ``keep_curvature``."""
+        ``steering_limit`` [rad], ``restart_gap`` [s], ``keep_curvature``,
+        ``stop_deceleration`` [rad/s^2] (optional)."""
         path = cls(rover.n_wheels, rover.n_steering,
                    RateLimits(params["omega_max"], params["alpha_max"]), 0.0,
                    float(params["restart_gap"]), rover.omega_max, rover.steering_limits)
         path.set_limits(params["omega_max"], params["alpha_max"], params["steering_limit"],
-                        bool(params["keep_curvature"]))
+                        bool(params["keep_curvature"]), params.get("stop_deceleration"))
         return path
 
     def set_limits(self, omega_max: float, alpha_max: float, steering_limit: float,
-                   keep_curvature: bool | None = None) -> None:
-        """The parameters' limits [rad/s, rad/s^2, rad], capped by the joints' own, and
-        ``keep_curvature`` (None: as it is); the ramp goes on from the last output.
-        Raises a ParameterError (nothing changes) for a limit out of range."""
+                   keep_curvature: bool | None = None,
+                   stop_deceleration: float | None = None) -> None:
+        """The parameters' limits [rad/s, rad/s^2, rad], capped by the joints' own,
+        ``keep_curvature`` and ``stop_deceleration`` [rad/s^2] (None: as it is); the ramp
+        goes on from the last output.  Raises a ParameterError (nothing changes) for a
+        limit out of range."""
         limits = RateLimits(omega_max=min(float(omega_max), self.joint_omega_max),
                             alpha_max=float(alpha_max))
+        if stop_deceleration is not None:
+            check_range("stop_deceleration", stop_deceleration, 0.0, None, lo_open=True)
+            self.stop_deceleration = float(stop_deceleration)
         if keep_curvature is not None:
             self._limiter.keep_ratio = bool(keep_curvature)
         self.limits = limits
@@ -190,7 +207,35 @@ class CommandPath:
         returns the zeros [rad/s]."""
         self._limiter.reset(self.zeros)
         self._stamps.reset()
+        self._ramp = None
         return self.zeros
+
+    def wind_down(self, steady: float, clock: float | None,
+                  stamp: float | None = None) -> FloatArray | None:
+        """A commanded standstill: the wheel command [rad/s] on the way down to zeros
+        (:class:`~slipctl.core.control.stop.Deceleration` at ``stop_deceleration``, from
+        the last output), or None once it is there (then :meth:`stop` was done).
+
+        Called with the targets' ``stamp`` [s] (the answer of a period: time counts by
+        the stamps) or without (a watchdog tick at ``steady`` [s] of the steady clock
+        and ``clock`` [s] of the simulated one, None on a real rover).  The first call
+        begins the wind-down; a stamp that goes back or a pause beyond ``restart_gap``
+        ends it (zeros).  A :meth:`run` in between takes over from where it is."""
+        if self._ramp is None:
+            self._ramp = Deceleration(self._limiter.output, self.stop_deceleration)
+            self._ramp.tick(steady, clock)
+        ramp = self._ramp
+        if stamp is None:
+            ramp.tick(steady, clock)
+        else:
+            step = self._stamps.advance(stamp)
+            ramp.step(step.dt)
+        if ramp.done or (stamp is not None and step.kind in (StepKind.BACK, StepKind.GAP)):
+            self.stop()
+            return None
+        omega = ramp.command()
+        self._limiter.reset(omega)
+        return omega
 
     def run(self, omega: ArrayLike, delta: ArrayLike, stamp: float) -> PathOutput:
         """The driver's command for the law's wheel speeds ``omega`` [rad/s] and steering
@@ -213,6 +258,7 @@ class CommandPath:
                     "steering-limit", f"steering targets {np.asarray(delta).tolist()!r} "
                     f"rad clipped to +-{np.max(self.steering_limit):g} rad"))
             self._steer = steer
+        self._ramp = None                              # the law runs: no wind-down
         step = self._stamps.advance(stamp)
         if step.restart:
             self._limiter.reset(self.zeros)            # (re)start ramps from standstill

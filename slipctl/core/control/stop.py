@@ -6,8 +6,11 @@ that stepped back (:class:`ClockStepWatch`), an input the law needs gone stale
 (:func:`staleness`, the clock rules), or a simulated clock fallen behind the
 driver's stamps.  The wheel command mux gathers these facts from its clocks and
 topics and calls it at every targets message, every ``/cmd_vel`` and every
-watchdog tick; it stops the wheels (zeros at once, no ramp) when the answer is not
-empty.  Nothing here reads a clock: ages and times come in as seconds.
+watchdog tick; it stops the wheels when the answer is not empty: zeros at once, no
+ramp, except for a commanded standstill alone (:func:`decelerates`), which winds the
+wheels down within a deceleration limit (:class:`Deceleration`), as ros2_control's
+diff_drive_controller limits a zero command too.  Nothing here reads a clock: ages
+and times come in as seconds.
 """
 
 from __future__ import annotations
@@ -15,6 +18,9 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from slipctl.core.validation import check_range
 
@@ -124,7 +130,7 @@ def stop_reasons(s: StopInputs) -> tuple[str, ...]:
     if s.estop:
         out.append("e-stop")
     if s.standstill:
-        out.append("/cmd_vel asks for a standstill")
+        out.append(STANDSTILL)
     if s.clock_fault:
         out.append(s.clock_fault)
     for name, why in s.stale.items():
@@ -138,5 +144,75 @@ def stop_reasons(s: StopInputs) -> tuple[str, ...]:
     return tuple(out)
 
 
+#: The stop reason of a standstill ``/cmd_vel`` (:func:`asks_standstill`).
+STANDSTILL = "/cmd_vel asks for a standstill"
 #: The reasons that are commands, not faults (logged as information, not warnings).
-COMMANDED = ("e-stop", "/cmd_vel asks for a standstill")
+COMMANDED = ("e-stop", STANDSTILL)
+
+
+def decelerates(reasons: tuple[str, ...]) -> bool:
+    """Whether the stop for ``reasons`` (:func:`stop_reasons`) winds the wheels down
+    (:class:`Deceleration`) instead of zeros at once: only a commanded standstill
+    alone.  An e-stop, a stale input, a clock fault, no targets, a deactivation or any
+    of them beside the standstill: zeros at once."""
+    return reasons == (STANDSTILL,)
+
+
+class Deceleration:
+    """A commanded standstill's wind-down of the wheel command ``omega0`` [rad/s].
+
+    The command is scaled down linearly, its fastest wheel at ``rate`` [rad/s^2]
+    (every wheel keeps its ratio to the others, so the rover stops along the path it
+    was on), to zeros after :attr:`duration` = ``max|omega0| / rate`` [s] of elapsed
+    time.  Elapsed time is counted twice, and the further count rules:
+
+    * by the targets' stamps (:meth:`step`, the lockstep answer of each period);
+    * by the watchdog's ticks (:meth:`tick`): the simulated clock's advance since the
+      last tick under ``use_sim_time``, the steady clock's when the simulated clock
+      stood still between two ticks (a paused simulator that still publishes) or on a
+      real rover.  So the wheels reach zero within ``duration`` plus one watchdog
+      period of steady time when no targets come or their stamps stand still, and a
+      healthy lockstep run (a period faster than a watchdog period of wall time)
+      ramps by the simulated clock alone, the same on a loaded machine.
+    """
+
+    def __init__(self, omega0: ArrayLike, rate: float) -> None:
+        check_range("stop_deceleration", rate, 0.0, None, lo_open=True)
+        self._omega0: NDArray[np.float64] = np.array(omega0, dtype=float)
+        peak = float(np.max(np.abs(self._omega0), initial=0.0))
+        #: time [s] from ``omega0`` to zeros
+        self.duration = peak / float(rate)
+        self._by_stamps = self._by_ticks = 0.0
+        self._last_tick: tuple[float, float | None] | None = None
+
+    def step(self, dt: float) -> None:
+        """``dt`` [s] more by the targets' stamps (a non-positive one counts nothing)."""
+        if math.isfinite(dt) and dt > 0.0:
+            self._by_stamps += dt
+
+    def tick(self, steady: float, clock: float | None) -> None:
+        """A watchdog tick at ``steady`` [s] of the steady clock and ``clock`` [s] of the
+        simulated clock (None: a real rover); the first only sets the origin."""
+        if self._last_tick is not None:
+            steady0, clock0 = self._last_tick
+            if clock is not None and clock0 is not None and clock > clock0:
+                self._by_ticks += clock - clock0
+            elif steady > steady0:
+                self._by_ticks += steady - steady0
+        self._last_tick = (float(steady), clock)
+
+    @property
+    def elapsed(self) -> float:
+        """Time [s] since the wind-down began: the further of the two counts."""
+        return max(self._by_stamps, self._by_ticks)
+
+    @property
+    def done(self) -> bool:
+        """The command is zeros (within 1 ns: sums of stamp steps round)."""
+        return self.elapsed >= self.duration - 1e-9
+
+    def command(self) -> NDArray[np.float64]:
+        """The wheel command [rad/s] now."""
+        if self.done:
+            return np.zeros_like(self._omega0)
+        return self._omega0 * (1.0 - self.elapsed / self.duration)
