@@ -90,17 +90,23 @@ def test_the_watchdog_winds_down_on_the_steady_clock_without_targets() -> None:
 
 def test_under_sim_time_the_ticks_count_the_simulated_clock_unless_it_stands() -> None:
     p = path()
-    p.stop_deceleration = 10.0
+    p.stop_deceleration = 1.0
     _moving(p, [1.0] * 4)
+    # 1 rad/s at 1 rad/s^2: 1 s to zero, omega = 1 - elapsed
     assert p.wind_down(50.0, 0.30) == pytest.approx(np.ones(4))
     # a slow simulator: 0.5 s of steady time, 0.02 s of simulated time: 0.02 s count
-    assert p.wind_down(50.5, 0.32) == pytest.approx(np.full(4, 0.8))
-    # the simulated clock stands (a paused simulator that still publishes): the
-    # steady clock's 0.05 s count, 0.5 rad/s less
-    assert p.wind_down(50.55, 0.32) == pytest.approx(np.full(4, 0.3))
+    assert p.wind_down(50.5, 0.32) == pytest.approx(np.full(4, 0.98))
+    # its clock still for 0.05 s: a slow period, not (yet) a standing clock (0.25 s)
+    assert p.wind_down(50.55, 0.32) == pytest.approx(np.full(4, 0.98))
+    # still for 0.30 s >= CLOCK_STANDS: it stands, the whole 0.30 s count, then more
+    assert p.wind_down(50.80, 0.32) == pytest.approx(np.full(4, 0.68))
+    assert p.wind_down(50.90, 0.32) == pytest.approx(np.full(4, 0.58))
     # targets stamped with the standing time add nothing; the further count rules
-    assert p.wind_down(50.56, 0.32, 0.32) == pytest.approx(np.full(4, 0.3))
-    assert p.wind_down(50.60, 0.32) is None
+    assert p.wind_down(50.91, 0.32, 0.32) == pytest.approx(np.full(4, 0.58))
+    # the clock moves again (0.01 s), then stands for good: zero 0.57 s of steady later
+    assert p.wind_down(50.95, 0.33) == pytest.approx(np.full(4, 0.57))
+    assert p.wind_down(51.50, 0.33) == pytest.approx(np.full(4, 0.02))
+    assert p.wind_down(51.55, 0.33) is None
 
 
 def test_a_wind_down_gives_way_to_the_law_and_to_a_stamp_back() -> None:

@@ -8,7 +8,8 @@ standing simulated clock moves again.  Under ``use_sim_time`` a simulator that
 stands still but keeps publishing (its /clock repeats one time, its sensors come
 stamped with it) is neither dead nor behind, so no fault fires and a ramp that
 advanced by the data stamps alone would hold the last command for as long as the
-clock stands: the wind-down counts the watchdog's steady clock then.
+clock stands: the wind-down counts the watchdog's steady clock once the simulated one
+has stood for ``CLOCK_STANDS`` (then the whole time it stood).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import pytest
 from rclpy.context import Context
 from std_srvs.srv import SetBool
 
+from slipctl.core.control.stop import CLOCK_STANDS
 from slipctl.core.rover.limits import DEFAULT_STOP_DECELERATION
 from test.faults.rig import Controller, Received, controller
 from test.rosutil import ros_context
@@ -87,7 +89,9 @@ def test_a_stop_gives_zero_wheel_commands_in_time(ctx: Context, clock: str, how:
         latency = zero.t - t_ask
         print(f"{how} under a {clock} clock: zero wheel command after {latency * 1e3:.1f} ms "
               f"(from {omega0:.2f} rad/s; wind-down {duration * 1e3:.0f} ms)")
-        assert latency < duration + WATCHDOG_PERIOD + STOP_BOUND
+        # under a standing clock the steady clock counts once it has stood CLOCK_STANDS
+        bound = max(duration, CLOCK_STANDS) if duration and clock == "still" else duration
+        assert latency < bound + WATCHDOG_PERIOD + STOP_BOUND
         if duration:
             # decelerated, not zeros at once: half way down after half the time (a
             # period of slack each way), and never up again on the way

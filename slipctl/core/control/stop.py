@@ -26,6 +26,11 @@ from slipctl.core.validation import check_range
 
 #: A step back of the ROS clock up to this [s] is jitter, not a jump.
 CLOCK_JITTER = 1e-3
+#: A simulated clock that has not moved for this long [s] of steady time stands (a
+#: paused simulator that still publishes): a commanded standstill's wind-down then
+#: counts the steady clock (:class:`Deceleration`).  A lockstep simulator slower than
+#: this a period (under 0.04 of real time at 100 Hz) is taken for a standing one.
+CLOCK_STANDS = 0.25
 
 
 def asks_standstill(v_d: float, yaw_rate: float) -> bool:
@@ -167,13 +172,16 @@ class Deceleration:
     time.  Elapsed time is counted twice, and the further count rules:
 
     * by the targets' stamps (:meth:`step`, the lockstep answer of each period);
-    * by the watchdog's ticks (:meth:`tick`): the simulated clock's advance since the
-      last tick under ``use_sim_time``, the steady clock's when the simulated clock
-      stood still between two ticks (a paused simulator that still publishes) or on a
-      real rover.  So the wheels reach zero within ``duration`` plus one watchdog
-      period of steady time when no targets come or their stamps stand still, and a
-      healthy lockstep run (a period faster than a watchdog period of wall time)
-      ramps by the simulated clock alone, the same on a loaded machine.
+    * by the watchdog's ticks (:meth:`tick`): on a real rover the steady clock's
+      advance; under ``use_sim_time`` the simulated clock's advance, and once that has
+      stood still for :data:`CLOCK_STANDS` of steady time (a paused simulator that
+      still publishes), the whole steady time it has stood.
+
+    So the wheels reach zero within ``max(duration, CLOCK_STANDS)`` plus one watchdog
+    period of steady time when no targets come or their stamps stand still (on a real
+    rover within ``duration`` plus one period), and a lockstep run whose periods take
+    less than :data:`CLOCK_STANDS` of wall time ramps by the simulated clock alone:
+    the same on a loaded machine.
     """
 
     def __init__(self, omega0: ArrayLike, rate: float) -> None:
@@ -184,6 +192,8 @@ class Deceleration:
         self.duration = peak / float(rate)
         self._by_stamps = self._by_ticks = 0.0
         self._last_tick: tuple[float, float | None] | None = None
+        self._stands_since = 0.0         # steady time [s] the simulated clock last moved
+        self._stood = 0.0                # steady time [s] of its standing counted
 
     def step(self, dt: float) -> None:
         """``dt`` [s] more by the targets' stamps (a non-positive one counts nothing)."""
@@ -193,12 +203,19 @@ class Deceleration:
     def tick(self, steady: float, clock: float | None) -> None:
         """A watchdog tick at ``steady`` [s] of the steady clock and ``clock`` [s] of the
         simulated clock (None: a real rover); the first only sets the origin."""
-        if self._last_tick is not None:
+        if self._last_tick is None:
+            self._stands_since = float(steady)
+        else:
             steady0, clock0 = self._last_tick
-            if clock is not None and clock0 is not None and clock > clock0:
+            if clock is None or clock0 is None:
+                self._by_ticks += max(steady - steady0, 0.0)
+            elif clock > clock0:
                 self._by_ticks += clock - clock0
-            elif steady > steady0:
-                self._by_ticks += steady - steady0
+                self._stands_since, self._stood = float(steady), 0.0
+            elif steady - self._stands_since >= CLOCK_STANDS:
+                stood = steady - self._stands_since
+                self._by_ticks += stood - self._stood
+                self._stood = stood
         self._last_tick = (float(steady), clock)
 
     @property
