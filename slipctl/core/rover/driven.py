@@ -61,6 +61,11 @@ def steering_limits(model: RoverModel) -> tuple[float, ...]:
     return tuple(out)
 
 
+def _cot(gamma: float | None) -> float:
+    """``1 / tan(gamma)`` of a roller angle [rad], 0 for none (a standard wheel)."""
+    return 0.0 if gamma is None else 1.0 / math.tan(gamma)
+
+
 @dataclass(frozen=True)
 class DrivenRover:
     """The controller's view of a rover (module docstring).
@@ -88,6 +93,8 @@ class DrivenRover:
     turning : a skid-steer's effective track by curvature (None: ``yaw_gain`` at every
         curvature).
     track : the geometric track ``max y - min y`` [m].
+    roller_cot : each wheel's ``1 / tan(roller_angle)`` [-] (0: a standard wheel): a
+        mecanum or omni wheel is driven by ``v_lon + roller_cot * v_lat`` (docs/bags.md).
     """
 
     name: str
@@ -106,6 +113,7 @@ class DrivenRover:
     effort_limits: tuple[float, ...] = ()
     turning: TurningTracks | None = None
     track: float = 0.0
+    roller_cot: tuple[float, ...] = ()
 
     @classmethod
     def from_model(cls, model: RoverModel) -> DrivenRover:
@@ -132,7 +140,9 @@ class DrivenRover:
                     tuple(float(model.limits.get(w, {}).get("effort") or math.inf)
                           for w in model.wheel_joints),
                     None if model.steering_joints or track <= 0.0
-                    else model.effective_track_by_curvature, track)
+                    else model.effective_track_by_curvature, track,
+                    tuple(_cot(model.wheel_kinds.get(j, ("standard", None))[1])
+                          for j in model.wheel_joints))
         rover.warm_up()
         return rover
 

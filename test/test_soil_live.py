@@ -1,0 +1,153 @@
+"""The live soil estimate and the traction reserve (slipctl.core.soil.live)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from slipctl.core.quasistatic.from_rover import planar_from_rover
+from slipctl.core.quasistatic.model import QuasiStaticModel
+from slipctl.core.rover.params import SoilParams
+from slipctl.core.rover.rover_file import default_rover
+from slipctl.core.soil.live import (
+    SLIP_GRID,
+    LiveSettings,
+    LiveSoilEstimator,
+    traction_reserve,
+)
+from slipctl.core.soil.loads import AxleLoads
+from slipctl.core.terramechanics.wheel import WheelSoilModel
+from slipctl.core.validation import ParameterError
+
+ROVER = default_rover()
+WHEEL, PRIOR = ROVER.wheel, ROVER.soil
+TRUTH = replace(PRIOR, phi=PRIOR.phi * 0.9, K=PRIOR.K * 1.4, name="truth")
+P = planar_from_rover(ROVER)
+LOADS = AxleLoads(QuasiStaticModel(P.planar), P.axles, P.planar.wheels_per_axle)
+JOINTS = tuple(w.joint for w in ROVER.roles.wheels)
+FRONT = [JOINTS.index(j) for j in P.axles[0]]
+
+
+def _feed(est: LiveSoilEstimator, slips: np.ndarray, slope: float, seed: int = 2,
+          soil: SoilParams = TRUTH, t0: float = 0.0) -> None:
+    """One instant per row of ``slips`` (front wheels at 1.6 x), at 10 Hz and 0.05 m/s
+    from ``t0`` [s], the first half on flat ground, the second at ``slope`` [rad], with
+    ``soil``'s torques at its loads and 3 % noise."""
+    rng = np.random.default_rng(seed)
+    for i, s0 in enumerate(slips):
+        at = slope if i >= len(slips) // 2 else 0.0
+        s = np.array([s0 * (1.6 if j in FRONT else 1.0) for j in range(4)])
+        W = LOADS.with_soil(soil).wheel_loads(JOINTS, np.array([at]), s[None, :])[0]
+        t = np.asarray(WheelSoilModel(WHEEL, soil).solve_load(W, s).M_R, float)
+        ti = t0 + 0.1 * i
+        est.add(ti, at, s, t * (1.0 + 0.03 * rng.standard_normal(4)), distance=0.05 * ti)
+
+
+def test_spread_slips_identify_constant_slip_is_not_identifiable_yet() -> None:
+    est = LiveSoilEstimator(WHEEL, PRIOR, LOADS, JOINTS, LiveSettings(window=60.0))
+    assert est.estimate().status == "not identifiable yet"     # nothing held
+    rng = np.random.default_rng(4)
+    _feed(est, rng.choice([0.04, 0.1, 0.2, 0.3], 300), np.radians(9.0))
+    e = est.estimate()
+    assert e.status == "identified", e.message
+    phi = e.fit.parameters["phi"] if e.fit else None
+    assert phi is not None and phi.identified
+    assert abs(e.soil.phi - TRUTH.phi) / TRUTH.phi < 0.05
+    est.reset()
+    _feed(est, np.full(300, 0.12), np.radians(9.0))
+    e2 = est.estimate()
+    # one slip (front and rear: two, under 3 distinct): the prior, not a value
+    assert e2.status == "not identifiable yet"
+    assert e2.soil == PRIOR and "low confidence" in e2.message
+
+
+def test_the_window_drops_old_instants_and_bad_ones_are_counted() -> None:
+    est = LiveSoilEstimator(WHEEL, PRIOR, LOADS, JOINTS, LiveSettings(window=5.0))
+    for i in range(100):                                       # 10 s at 10 Hz
+        est.add(0.1 * i, 0.0, [0.1] * 4, [1.0] * 4)
+    # instants within 5 s of the last (9.9 s): 4.9 .. 9.9 s, 51 of them
+    assert est.instants == 51
+    assert not est.add(10.0, float("nan"), [0.1] * 4, [1.0] * 4)
+    assert not est.add(10.0, 0.0, [0.1] * 3, [1.0] * 3)
+    assert est.estimate().ignored == 2
+    with pytest.raises(ParameterError, match="window"):
+        LiveSettings(window=0.0)
+
+
+def test_traction_reserve_falls_to_zero_at_the_drawbar_pull_peak() -> None:
+    W = np.full(SLIP_GRID.size, 60.0)
+    dp = np.asarray(WheelSoilModel(WHEEL, PRIOR).solve_load(W, SLIP_GRID).F_DP, float)
+    s_peak = float(SLIP_GRID[np.argmax(dp)])
+    r = traction_reserve(WHEEL, PRIOR, [0.05, 0.2, s_peak, min(s_peak + 0.05, 0.95)],
+                         [60.0] * 4)
+    # at a slip the pull is F_DP(s); the reserve is 1 - F_DP(s)/F_DP(peak): falling with
+    # slip, 0 at and past the peak
+    assert r[0] > r[1] > 0.0
+    expected = 1.0 - dp[np.searchsorted(SLIP_GRID, 0.2)] / dp.max()
+    assert r[1] == pytest.approx(expected, abs=0.02)
+    assert r[2] == 0.0 and r[3] == 0.0
+    assert np.isnan(traction_reserve(WHEEL, PRIOR, [np.nan, 0.1], [60.0, 0.0])).all()
+
+
+def test_the_tracker_signs_torques_thins_instants_and_skips_pitching() -> None:
+    from slipctl.core.health import Level
+    from slipctl.core.soil.tracking import SoilTracker, TrackingSettings, traction_status
+
+    est = LiveSoilEstimator(WHEEL, PRIOR, LOADS, JOINTS, LiveSettings(min_instants=1))
+    tr = SoilTracker(est, TrackingSettings(sample_period=0.1))
+    level = np.eye(3)
+    ok = [True] * 4
+    # 0.05 s apart at 0.2 m/s: every second one is held (sample_period 0.1 s)
+    for i in range(10):
+        tr.add(0.05 * i, level, (0.2, 0.0, 0.0), [0.1] * 4, [-0.1, 0.1, 0.1, 0.1], ok,
+               [2.0] * 4)
+    assert est.instants == 5
+    assert tr.distance == pytest.approx(0.2 * 0.45)           # 9 steps of 0.05 s
+    drive = est.window_samples()
+    assert drive is not None
+    # a wheel turning backwards drives with the effort's opposite sign
+    assert drive.torque[0].tolist() == [-2.0, 2.0, 2.0, 2.0]
+    # pitching 5 deg in 0.1 s (50 deg/s, over 1 deg/s): not held, counted
+    c, s = np.cos(np.radians(5.0)), np.sin(np.radians(5.0))
+    pitched = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])   # nose up
+    assert not tr.add(0.55, pitched, (0.2, 0.0, 0.0), [0.1] * 4, [0.1] * 4, ok, [2.0] * 4)
+    assert tr.unsteady == 1 and est.instants == 5
+    assert np.isfinite(tr.reserve(PRIOR)).all()
+    assert traction_status(JOINTS, [0.5, 0.1, np.nan, 0.6], 0.2, False)[0] is Level.WARN
+    assert traction_status(JOINTS, [np.nan] * 4, 0.2, True)[0] is Level.OK
+
+
+def test_loads_shared_within_a_slip_cell_stay_within_a_tenth_of_a_percent() -> None:
+    from dataclasses import replace as dc_replace
+
+    rng = np.random.default_rng(3)
+    slope = np.radians(rng.uniform(0.0, 12.0, 200))
+    slip = np.repeat(rng.uniform(0.05, 0.8, (200, 1)), 4, axis=1)
+    exact = LOADS.wheel_loads(JOINTS, slope, slip)
+    shared = dc_replace(LOADS, slip_cell=0.002).wheel_loads(JOINTS, slope, slip)
+    # a slip moved by at most 0.001 (half the cell) shifts the drawbar pulls and so the
+    # load transfer between the axles by a small fraction of a wheel's ~60-120 N
+    assert np.allclose(shared, exact, rtol=1e-3)
+
+
+def test_a_soil_change_forgets_the_older_instants() -> None:
+    from slipctl.core.soil.tracking import SoilTracker
+
+    other = replace(PRIOR, phi=PRIOR.phi * 1.12, K=PRIOR.K * 0.7, name="other")
+    est = LiveSoilEstimator(WHEEL, PRIOR, LOADS, JOINTS, LiveSettings(window=1e3))
+    tr = SoilTracker(est)
+    rng = np.random.default_rng(4)
+    _feed(est, rng.choice([0.04, 0.1, 0.2, 0.3], 300), np.radians(9.0))   # 1.5 m
+    e = est.estimate()
+    assert e.identified, e.message
+    assert tr.after_change(e) is e                     # the same soil: no change
+    _feed(est, rng.choice([0.04, 0.1, 0.2, 0.3], 80), np.radians(9.0), soil=other,
+          t0=30.0)                                     # 8 s, 0.4 m on the other soil
+    # phi +12 % and K -30 % against the identified soil: its torques misfit the last
+    # 0.3 m by over 15 %: a change, the older instants forgotten
+    e2 = tr.after_change(e)
+    assert not e2.identified and "soil change" in e2.message
+    assert tr.changes == 1
+    assert est.instants <= 61                          # 0.3 m at 0.005 m per instant
