@@ -18,6 +18,8 @@ slip_estimator:
     rate_window: 0.1            # s, position-only encoders: slope of the positions over this
     restart_gap: 0.25           # s, a longer pause between odometry stamps restarts the filter
     joint_history: 1.0          # s, joint samples kept; odometry this far ahead stops waiting for them
+    clock_offset: 0.0           # s, the motion's clock minus the encoders' (bag slip's --clock-offset)
+    clock_offset_window: 0.0    # s, > 0: the clock offset estimated over this sliding window; 0: clock_offset given
 velocity_compensator:
   ros__parameters:
     enabled: true               # false = method M2 passthrough
