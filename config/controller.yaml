@@ -50,7 +50,7 @@ wheel_command_mux:
     alpha_max: 10.0             # rad/s^2
     steering_limit: 1.2         # rad
     keep_curvature: false       # true: at omega_max/alpha_max every wheel scaled alike (a skid-steer keeps its turn)
-    stop_deceleration: 3.0      # rad/s^2: a standstill /cmd_vel winds the wheels down (faults: zeros at once)
+    stop_deceleration: 5.0      # rad/s^2: a standstill /cmd_vel winds the wheels down (faults: zeros at once)
     slip_min: -0.5              # Eq. 12 law
     slip_max: 0.6
     input_timeout: 0.25         # s: the watchdog stops the wheels after this (docs/safety.md)

@@ -38,11 +38,11 @@ DEFAULT_STEERING_ANGLE = 1.2
 DEFAULT_WHEEL_ACCELERATION = 10.0
 #: Deceleration of a commanded standstill [rad/s^2] (the mux's ``stop_deceleration``;
 #: docs/safety.md), chosen by the start-step benchmark (docs/controller-core.md): at
-#: El-Dorado II's 0.2 m/s its body swung back by 14.3 % of v_d after zeros at once,
-#: 5.9 % at 10 (alpha_max), 4.1 % at 5, 1.6 % at 3, 0.9 % at 2 rad/s^2 (flat).  3
-#: leaves margin for bumped ground: 0.28 m/s^2 of El-Dorado II's body, 0.73 s from
-#: 0.2 m/s.
-DEFAULT_STOP_DECELERATION = 3.0
+#: 0.2 m/s El-Dorado II's body swung back by 14.3 % of v_d after zeros at once; wound
+#: down, 5.9 % (flat) and 5.8 % (bumped) at 10 (alpha_max), 1.2 % flat at 7, 0.5 % and
+#: 1.3 % at 5, 0.6 % and 1.9 % at 3.  5: the figures' best with a margin to the 5 %, and
+#: a short stop (0.43 s from 0.2 m/s, 0.46 m/s^2 of El-Dorado II's body).
+DEFAULT_STOP_DECELERATION = 5.0
 LIMIT_KEYS = ("lower", "upper", "velocity", "effort")
 Limits = dict[str, dict[str, float | None]]
 
