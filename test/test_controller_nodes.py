@@ -377,6 +377,8 @@ def test_a_standstill_winds_the_wheels_down_and_an_estop_stops_them_at_once(
     rig = MuxRig(ctx, "M2", alpha_max=10000.0, stop_deceleration=decel,
                  watchdog_period=period, input_timeout=2.0)
     cmd = rig.probe.create_publisher(Twist, "/cmd_vel", 10)
+    client = rig.probe.create_client(SetBool, "/wheel_command_mux/estop")
+    assert client.wait_for_service(timeout_sec=10.0)
     rig.step(TARGETS, n=5)
     start = np.array(rig.wheels.msgs[-1].data)
     np.testing.assert_allclose(start, [v / R_S for v in TARGETS[0:4]])     # M2
@@ -405,8 +407,6 @@ def test_a_standstill_winds_the_wheels_down_and_an_estop_stops_them_at_once(
     cmd.publish(Twist(linear=Vector3(x=0.1)))
     rig.step(TARGETS, n=5)
     np.testing.assert_allclose(rig.wheels.msgs[-1].data, start)
-    client = rig.probe.create_client(SetBool, "/wheel_command_mux/estop")
-    assert client.wait_for_service(timeout_sec=10.0)
     before = len(rig.wheels.msgs)
     fut = client.call_async(SetBool.Request(data=True))
     assert spin_until(rig.ex, fut.done)

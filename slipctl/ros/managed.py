@@ -319,6 +319,21 @@ class ManagedNode(LifecycleNode):
     def destroy_intake(self, intake: LatestIntake) -> None:
         intake.destroy()
 
+    def destroy_node(self) -> None:
+        """As rclpy's, and what rclpy's LifecycleNode leaves: the intakes (their
+        subscriptions are not rclpy's to destroy) and the lifecycle state machine.  Both
+        hold the node's handle: undestroyed, the node and its DDS participant outlived
+        ``destroy_node`` and the context's shutdown (measured: a destroyed node still in
+        a later context's graph), and a process that made many (the tests) met their
+        stale services and topics in discovery."""
+        for kind, entity in self._made:
+            if kind == "intake":
+                entity.destroy()
+        machine = getattr(self, "_state_machine", None)
+        super().destroy_node()
+        if machine is not None:
+            machine.destroy_when_not_in_use()
+
     def destroy_subscription(self, subscription: Any) -> bool:
         """As rclpy's; one made in configure is no longer configure's to destroy."""
         self._made = [(k, e) for k, e in self._made if e is not subscription]
