@@ -205,6 +205,19 @@ def twist_stamped(data: Buffer) -> tuple[int, tuple[float, ...]] | None:
         raise _guard("twist", data, exc) from None
 
 
+def pose_stamped(data: Buffer) -> tuple[int, tuple[float, ...]] | None:
+    """geometry_msgs/PoseStamped: ``(stamp [ns], position x, y, z [m], orientation x, y,
+    z, w [-])``."""
+    if not little_endian_cdr(data):
+        return None
+    try:
+        ns = _stamp(data)
+        off = (_string_end(data, 8) + 7) & ~7
+        return ns, _POSE(data, 4 + off)
+    except struct.error as exc:
+        raise _guard("pose", data, exc) from None
+
+
 # ----------------------------------------------------------------------- writers
 #
 # The other direction, for the topics published every control period: a publisher

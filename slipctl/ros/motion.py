@@ -34,7 +34,7 @@ from slipctl.core.kinematics.rotations import (
     quaternion_from_rotation,
     unit_quaternion,
 )
-from slipctl.ros import topics
+from slipctl.ros import cdr, topics
 from slipctl.ros.cdr import MessageError
 from slipctl.ros.convert import OdomSample, odometry, stamp_ns
 from slipctl.ros.intake import drop_copies
@@ -52,11 +52,17 @@ def pose_values(msg: PoseStamped | bytes, limits: InputLimits
     """``(stamp [ns], position [m], unit quaternion x, y, z, w)`` of a PoseStamped (or its
     serialized bytes); MessageError when not finite or not a unit quaternion,
     ImplausibleInputError beyond ``max_position``."""
-    if isinstance(msg, bytes | memoryview):
-        msg = deserialize_message(bytes(msg), PoseStamped)
-    p, q = msg.pose.position, msg.pose.orientation
-    pos = (float(p.x), float(p.y), float(p.z))
-    quat = (float(q.x), float(q.y), float(q.z), float(q.w))
+    raw = cdr.pose_stamped(msg) if isinstance(msg, bytes | memoryview) else None
+    if raw is not None:            # the fields off the bytes (slipctl.ros.cdr), ~20x faster
+        ns, v = raw
+        pos, quat = (v[0], v[1], v[2]), (v[3], v[4], v[5], v[6])
+    else:
+        if isinstance(msg, bytes | memoryview):
+            msg = deserialize_message(bytes(msg), PoseStamped)
+        p, q = msg.pose.position, msg.pose.orientation
+        pos = (float(p.x), float(p.y), float(p.z))
+        quat = (float(q.x), float(q.y), float(q.z), float(q.w))
+        ns = stamp_ns(msg.header.stamp)
     if not all(math.isfinite(c) for c in (*pos, *quat)):
         raise MessageError(f"pose is not finite: position {pos}, orientation {quat}")
     try:
@@ -64,7 +70,7 @@ def pose_values(msg: PoseStamped | bytes, limits: InputLimits
     except DomainError as exc:
         raise MessageError(f"pose orientation: {exc}") from None
     check_components("pose position", pos, limits.max_position, "m")
-    return stamp_ns(msg.header.stamp), pos, unit
+    return ns, pos, unit
 
 
 def _checked(ns: int, position: tuple[float, ...], R: np.ndarray, v: tuple[float, ...],

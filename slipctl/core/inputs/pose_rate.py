@@ -133,6 +133,14 @@ def _rotation(q: FloatArray) -> FloatArray:
     return R.reshape(9)
 
 
+def _median(values: deque[float]) -> float:
+    """The median of ``values`` (non-empty), as ``np.median`` gives it (the mean of the
+    two middle values of an even count), without its ~60 us of overhead."""
+    v = sorted(values)
+    n = len(v)
+    return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2.0
+
+
 def _orthonormal(M: FloatArray) -> FloatArray:
     """The rotation nearest a mean of rotation matrices (through its quaternion:
     Shepperd's method, then normalised; second order in the spread, as the polar
@@ -240,7 +248,7 @@ class PoseDifferentiator:
             return True
         self._res.append(r)
         if len(self._res) >= 10 and len(self._res) % 10 == 0:
-            self._scale = 1.4826 * float(np.median(self._res))
+            self._scale = 1.4826 * _median(self._res)
         return False
 
     def _fit(self) -> tuple[BodyMotion | None, str]:
