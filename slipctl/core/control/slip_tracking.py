@@ -147,6 +147,7 @@ class SlipTracker:
         self._blind = SlipBlindCheck(self.rover.kinematics.table.n_wheels)
         self._blind_said = False
         self._rules = _rules(self.rover, settings)
+        self._roller_cot = _Rollers(self.rover)
         self._offset = offset
 
     @property
@@ -173,6 +174,7 @@ class SlipTracker:
         self._blind = SlipBlindCheck(rover.kinematics.table.n_wheels)
         self._blind_said = False
         self._rules = _rules(rover, self.settings)
+        self._roller_cot = _Rollers(rover)
         self.joints.clear()
         self._pending.clear()
 
@@ -242,7 +244,8 @@ class SlipTracker:
             yield Problem("kinematics", f"no slip estimate: {exc}")
             return
         if estimate.updated:
-            estimate = _rollers(estimate, self.rover, self.settings.v_min)
+            estimate = _rollers(estimate, self._roller_cot, self.rover.r_s,
+                                self.settings.v_min)
             status = self._blind.update(estimate.v_lon, estimate.surface_speed, step.dt)
             if status.blind and not self._blind_said:
                 self._blind_said = True
@@ -284,19 +287,30 @@ def trusted(estimate: SlipEstimate) -> np.ndarray:
     return np.where(kept, estimate.slip, np.nan)
 
 
-def _rollers(estimate: SlipEstimate, rover: DrivenRover, v_min: float) -> SlipEstimate:
-    """``estimate`` of a rover with mecanum or omni wheels: each such wheel driven by
-    ``v_lon + cot(gamma) v_lat`` (the offline rule, :func:`~slipctl.core.offline.wheel_slip.
-    wheel_travel`), its slip Eq. 3 of that, where that speed or ``r_s omega`` reaches
-    ``v_min`` [m/s] (else the filter's standstill answer); standard wheels as they are."""
-    cot = np.asarray(rover.roller_cot, float)
-    if not cot.size or not np.any(cot):
+class _Rollers:
+    """Each wheel's ``cot(gamma)`` of ``rover`` (:attr:`DrivenRover.roller_cot`), made
+    into arrays once per rover, not once per estimate."""
+
+    def __init__(self, rover: DrivenRover) -> None:
+        self.cot = np.asarray(rover.roller_cot, float)
+        self.any = bool(self.cot.size) and bool(np.any(self.cot))
+        self.on = self.cot != 0.0
+
+
+def _rollers(estimate: SlipEstimate, rollers: _Rollers, r_s: float, v_min: float
+             ) -> SlipEstimate:
+    """``estimate`` of a rover with mecanum or omni wheels (``rollers``): each such wheel
+    driven by ``v_lon + cot(gamma) v_lat`` (the offline rule,
+    :func:`~slipctl.core.offline.wheel_slip.wheel_travel`), its slip Eq. 3 of that, where
+    that speed or ``r_s omega`` reaches ``v_min`` [m/s] (else the filter's standstill
+    answer); standard wheels as they are.  ``r_s`` [m]: the shearing radius."""
+    if not rollers.any:
         return estimate
-    v = estimate.v_lon + cot * estimate.v_lat
+    v = estimate.v_lon + rollers.cot * estimate.v_lat
     u = estimate.surface_speed
-    s = slip_ratio(v, u / rover.r_s, rover.r_s, v_min)
-    moving = (np.maximum(np.abs(v), np.abs(u)) >= v_min) & (cot != 0.0)
-    return replace(estimate, v_lon=np.where(cot != 0.0, v, estimate.v_lon),
+    s = slip_ratio(v, u / r_s, r_s, v_min)
+    moving = (np.maximum(np.abs(v), np.abs(u)) >= v_min) & rollers.on
+    return replace(estimate, v_lon=np.where(rollers.on, v, estimate.v_lon),
                    slip=np.where(moving, s, estimate.slip))
 
 
