@@ -7,8 +7,9 @@ another (the parameters of test_live_holds, the production EventsExecutor), ``--
 times.  Per play: the share of the poses and joint states the node took, the per-wheel
 median of ``~/slip_trusted`` against the true slips, ``bag slip`` on the same bag and
 the first play; and the node's CPU time per pose.  Both processes pinned to ``--cpu``
-(one core: the machine is shared).  Run: ``python -m benchmarks.bench_live_slip
-[--rate 4] [--plays 2] [--cpu 1]``.
+(one core: the machine is shared); ``--burn N``: N busy loops pinned there too, a
+loaded machine made on purpose (each takes its share of the core).  Run:
+``python -m benchmarks.bench_live_slip [--rate 4] [--plays 2] [--cpu 1] [--burn 0]``.
 """
 
 from __future__ import annotations
@@ -57,6 +58,16 @@ def _node(out: Path, desc: Path, idle: float) -> None:
         return add(*a)  # type: ignore[arg-type]
 
     est._tracker.add_joints = counted  # type: ignore[method-assign]
+    problems: dict[str, int] = {}
+    report = est._log.report
+
+    def said(p: object) -> None:
+        key = getattr(p, "key", None)
+        if key is not None:
+            problems[key] = problems.get(key, 0) + 1
+        report(p)  # type: ignore[arg-type]
+
+    est._log.report = said  # type: ignore[method-assign]
     ex = make_executor("events")
     ex.add_node(est)
     print("ready", flush=True)
@@ -74,7 +85,8 @@ def _node(out: Path, desc: Path, idle: float) -> None:
     cpu = time.thread_time() - cpu0
     trusted = [list(array_message(b)[1]) for b in sent]
     out.write_text(json.dumps({"poses": counts["samples"], "joints": joints[0],
-                               "cpu": cpu, "trusted": trusted}))
+                               "cpu": cpu, "trusted": trusted,
+                               "problems": problems}))
     est.destroy_node()
     ex.shutdown()
     rclpy.shutdown()
@@ -114,6 +126,7 @@ def main() -> None:
     ap.add_argument("--rate", type=float, default=4.0)
     ap.add_argument("--plays", type=int, default=2)
     ap.add_argument("--cpu", default="1", help="taskset core list ('' for none)")
+    ap.add_argument("--burn", type=int, default=0, help="busy loops on --cpu")
     ap.add_argument("--node", type=Path, help=argparse.SUPPRESS)
     ap.add_argument("--desc", type=Path, help=argparse.SUPPRESS)
     ns = ap.parse_args()
@@ -131,7 +144,22 @@ def main() -> None:
     n_pose, n_joint = len(np.asarray(r["t_pose"])), len(np.asarray(r["t_enc"]))
     offline = _offline(bag, desc)
     print(f"load {os.getloadavg()[0]:.1f}; truth {mecanum.SLIPS}; bag slip {offline}")
-    meds = []
+    pin = ["taskset", "-c", ns.cpu] if ns.cpu else []
+    burn = [subprocess.Popen([*pin, sys.executable, "-c", "while True: pass"])
+            for _ in range(ns.burn)]
+    try:
+        _report(bag, desc, ns, work, offline, n_pose, n_joint)
+    finally:
+        for b in burn:
+            b.kill()
+            b.wait()
+
+
+def _report(bag: Path, desc: Path, ns: argparse.Namespace, work: Path,
+            offline: np.ndarray, n_pose: int, n_joint: int) -> None:
+    from test.support import mecanum
+
+    meds: list[np.ndarray] = []
     for k in range(ns.plays):
         got = _play(bag, desc, ns.rate, ns.cpu, work, k)
         tr = np.array(got["trusted"], float)
@@ -143,7 +171,8 @@ def main() -> None:
               f"cpu {1e6 * got['cpu'] / max(got['poses'], 1):.0f} us/pose; median {med}; "
               f"-truth max {np.max(np.abs(med - mecanum.SLIPS)):.4f}, -bag slip max "
               f"{np.max(np.abs(med - offline)):.4f}, -play 1 max "
-              f"{np.max(np.abs(med - meds[0])):.4f}; load {os.getloadavg()[0]:.1f}",
+              f"{np.max(np.abs(med - meds[0])):.4f}; problems {got['problems']}; "
+              f"load {os.getloadavg()[0]:.1f}",
               flush=True)
 
 
