@@ -58,6 +58,14 @@ def _node(out: Path, desc: Path, idle: float) -> None:
         return add(*a)  # type: ignore[arg-type]
 
     est._tracker.add_joints = counted  # type: ignore[method-assign]
+    pending = [0]
+    add_odom = est._tracker.add_odometry
+
+    def waiting(*a: object) -> object:
+        pending[0] = max(pending[0], est._tracker.pending + 1)
+        return add_odom(*a)  # type: ignore[arg-type]
+
+    est._tracker.add_odometry = waiting  # type: ignore[method-assign]
     problems: dict[str, int] = {}
     report = est._log.report
 
@@ -86,7 +94,8 @@ def _node(out: Path, desc: Path, idle: float) -> None:
     trusted = [list(array_message(b)[1]) for b in sent]
     out.write_text(json.dumps({"poses": counts["samples"], "joints": joints[0],
                                "cpu": cpu, "trusted": trusted,
-                               "problems": problems}))
+                               "problems": problems,
+                               "max_pending": pending[0]}))
     est.destroy_node()
     ex.shutdown()
     rclpy.shutdown()
@@ -171,7 +180,8 @@ def _report(bag: Path, desc: Path, ns: argparse.Namespace, work: Path,
               f"cpu {1e6 * got['cpu'] / max(got['poses'], 1):.0f} us/pose; median {med}; "
               f"-truth max {np.max(np.abs(med - mecanum.SLIPS)):.4f}, -bag slip max "
               f"{np.max(np.abs(med - offline)):.4f}, -play 1 max "
-              f"{np.max(np.abs(med - meds[0])):.4f}; problems {got['problems']}; "
+              f"{np.max(np.abs(med - meds[0])):.4f}; problems {got['problems']}, "
+              f"most odometry waiting {got['max_pending']}; "
               f"load {os.getloadavg()[0]:.1f}",
               flush=True)
 
