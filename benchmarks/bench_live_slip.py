@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import io
 import json
 import os
@@ -24,10 +25,18 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+
+
+def _support() -> tuple[Any, Any]:
+    """test.support's mecanum and mocap_holds modules (the constructed recording), as
+    modules mypy does not follow into (the tests' own typing is not this script's)."""
+    return (importlib.import_module("test.support.mecanum"),
+            importlib.import_module("test.support.mocap_holds"))
 
 
 def _node(out: Path, desc: Path, idle: float) -> None:
@@ -38,7 +47,7 @@ def _node(out: Path, desc: Path, idle: float) -> None:
     from slipctl.nodes.slip_estimator import SlipEstimatorNode
     from slipctl.ros.convert import array_message
     from slipctl.ros.entry import make_executor
-    from test.support import mecanum, mocap_holds
+    mecanum, mocap_holds = _support()
 
     rclpy.init()
     est = SlipEstimatorNode(cli_args=[
@@ -49,7 +58,7 @@ def _node(out: Path, desc: Path, idle: float) -> None:
         Parameter("clock_offset", value=mecanum.OFFSET),
         Parameter("clock_offset_window", value=0.0)])
     sent: list[bytes] = []
-    est._pub_trusted.publish = sent.append  # type: ignore[method-assign]
+    est._pub_trusted.publish = sent.append
     joints = [0]
     add = est._tracker.add_joints
 
@@ -57,7 +66,7 @@ def _node(out: Path, desc: Path, idle: float) -> None:
         joints[0] += 1
         return add(*a)  # type: ignore[arg-type]
 
-    est._tracker.add_joints = counted  # type: ignore[method-assign]
+    est._tracker.add_joints = counted  # type: ignore[method-assign,assignment]
     pending = [0]
     add_odom = est._tracker.add_odometry
 
@@ -65,7 +74,7 @@ def _node(out: Path, desc: Path, idle: float) -> None:
         pending[0] = max(pending[0], est._tracker.pending + 1)
         return add_odom(*a)  # type: ignore[arg-type]
 
-    est._tracker.add_odometry = waiting  # type: ignore[method-assign]
+    est._tracker.add_odometry = waiting  # type: ignore[method-assign,assignment]
     problems: dict[str, int] = {}
     report = est._log.report
 
@@ -75,7 +84,7 @@ def _node(out: Path, desc: Path, idle: float) -> None:
             problems[key] = problems.get(key, 0) + 1
         report(p)  # type: ignore[arg-type]
 
-    est._log.report = said  # type: ignore[method-assign]
+    est._log.report = said  # type: ignore[method-assign,assignment]
     ex = make_executor("events")
     ex.add_node(est)
     print("ready", flush=True)
@@ -103,7 +112,7 @@ def _node(out: Path, desc: Path, idle: float) -> None:
 
 def _offline(bag: Path, desc: Path) -> np.ndarray:
     from slipctl.cli.main import main
-    from test.support import mecanum
+    mecanum, _ = _support()
 
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
@@ -144,7 +153,7 @@ def main() -> None:
         return
     import yaml
 
-    from test.support import mecanum, mocap_holds
+    mecanum, mocap_holds = _support()
 
     work = Path(tempfile.mkdtemp(prefix="bench_live_slip_"))
     bag, desc = work / "holds.mcap", work / "mecanum4.yaml"
@@ -166,7 +175,7 @@ def main() -> None:
 
 def _report(bag: Path, desc: Path, ns: argparse.Namespace, work: Path,
             offline: np.ndarray, n_pose: int, n_joint: int) -> None:
-    from test.support import mecanum
+    mecanum, _ = _support()
 
     meds: list[np.ndarray] = []
     for k in range(ns.plays):
