@@ -46,6 +46,19 @@ def test_converged_at_is_the_first_distance_from_which_every_later_fit_meets_the
     assert converged_at([_row(0.5, 0.0, ok=False)]) is None
 
 
+def test_converged_since_reads_one_segment_by_its_distance_since_the_change() -> None:
+    from slipctl.experiments.studies.soil_live import converged_since
+
+    rows = [dict(_row(d, e), segment=seg, since_change=s)
+            for d, e, seg, s in ((1.0, 0.0, 0, 1.0), (2.0, 0.2, 1, 0.5),
+                                 (2.5, 0.01, 1, 1.0), (3.0, 0.02, 1, 1.5))]
+    # segment 1: 0.5 m misses the 5 % goal, from 1.0 m since the change every row meets it
+    assert converged_since(rows, 1, {"phi": 0.05, "K": 0.05}) == 1.0
+    # segment 0 alone: its one row meets it; a tighter goal than 0 %: never
+    assert converged_since(rows, 0, {"phi": 0.05, "K": 0.05}) == 1.0
+    assert converged_since(rows, 1, {"phi": 0.0, "K": 0.05}) is None
+
+
 def test_table_names_unidentified_parameters() -> None:
     p = {"value": 0.6, "std": 0.15, "identified": False, "true": 0.7,
          "error_relative": -0.1, "reason": "r"}

@@ -135,15 +135,20 @@ def over_distance(data: Any, truth: dict[str, float], step: float) -> list[dict[
     return rows
 
 
-def converged_at(rows: list[dict[str, Any]]) -> float | None:
-    """The first distance [m] from which phi and K are identified within the goals."""
+def converged_at(rows: list[dict[str, Any]], goals: dict[str, float] | None = None,
+                 distance: str = "distance") -> float | None:
+    """The first distance [m] (the rows' field ``distance``) from which phi and K are
+    identified within ``goals`` (default :data:`GOALS`, relative) in every later row
+    (None: never)."""
+    limits = GOALS if goals is None else goals
+
     def good(r: dict[str, Any]) -> bool:
-        return all(r[n]["identified"] and abs(r[n]["error_relative"]) < GOALS[n]
+        return all(r[n]["identified"] and abs(r[n]["error_relative"]) < limits[n]
                    for n in ("phi", "K"))
 
     for i, r in enumerate(rows):
         if all(good(q) for q in rows[i:]):
-            return float(r["distance"])
+            return float(r[distance])
     return None
 
 

@@ -156,16 +156,9 @@ def converged_since(rows: list[dict[str, Any]], segment: int, goals: dict[str, f
                     ) -> float | None:
     """The distance [m] into ``segment`` from which phi and K are identified within the
     goals in every later row of it (None: never)."""
-    mine = [r for r in rows if r["segment"] == segment]
+    from slipctl.experiments.studies.soil_id import converged_at
 
-    def good(r: dict[str, Any]) -> bool:
-        return all(r[n]["identified"] and abs(r[n]["error_relative"]) < goals[n]
-                   for n in ("phi", "K"))
-
-    for i, r in enumerate(mine):
-        if all(good(q) for q in mine[i:]):
-            return float(r["since_change"])
-    return None
+    return converged_at([r for r in rows if r["segment"] == segment], goals, "since_change")
 
 
 def live_settings(window_distance: float) -> LiveSettings:
