@@ -18,6 +18,7 @@ import pytest
 from slipctl.cli.main import main
 from slipctl.core.offline.gnss import enu, motion_from_fixes
 from slipctl.core.offline.trajectory import TrajectoryError, path_length
+from test.support.gnss_tracks import header_msg, odometry_cdr
 
 RATE, T, LENGTH, SIGMA = 2.5, 390.0, 350.0, 0.8
 LAT0, LON0 = 45.0, 7.0
@@ -107,11 +108,6 @@ def _bag(folder: Path, fix: bool = True) -> None:
     t, lat, lon, _ = _fixes("wander", 3)
     tg, x, y = _path()
 
-    def header(stamp: float, frame: str) -> object:
-        sec = math.floor(stamp)
-        return Ty["std_msgs/msg/Header"](stamp=Ty["builtin_interfaces/msg/Time"](
-            sec=sec, nanosec=min(round((stamp - sec) * 1e9), 999_999_999)), frame_id=frame)
-
     t0 = 1_700_000_000.0
     with Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP) as w:
         msgs = []
@@ -121,7 +117,7 @@ def _bag(folder: Path, fix: bool = True) -> None:
             cov[0] = cov[4] = SIGMA**2
             cov[8] = 4.0
             m = Ty["sensor_msgs/msg/NavSatFix"](
-                header=header(t0 + t[k], "gps"),
+                header=header_msg(ts, t0 + t[k], "gps"),
                 status=Ty["sensor_msgs/msg/NavSatStatus"](status=0 if fix else -1, service=1),
                 latitude=lat[k], longitude=lon[k], altitude=200.0, position_covariance=cov,
                 position_covariance_type=2)
@@ -130,20 +126,8 @@ def _bag(folder: Path, fix: bool = True) -> None:
                               typestore=ts)
         to = np.arange(0.0, T, 0.05)
         ox, oy = (np.interp(to, tg, a) / (1.0 - ODOM_SLIP) for a in (x, y))
-        for k in range(to.size):
-            m = Ty["nav_msgs/msg/Odometry"](
-                header=header(t0 + to[k], "odom"), child_frame_id="base_link",
-                pose=Ty["geometry_msgs/msg/PoseWithCovariance"](
-                    pose=Ty["geometry_msgs/msg/Pose"](
-                        position=Ty["geometry_msgs/msg/Point"](x=ox[k], y=oy[k], z=0.0),
-                        orientation=Ty["geometry_msgs/msg/Quaternion"](x=0, y=0, z=0, w=1)),
-                    covariance=np.zeros(36)),
-                twist=Ty["geometry_msgs/msg/TwistWithCovariance"](
-                    twist=Ty["geometry_msgs/msg/Twist"](
-                        linear=Ty["geometry_msgs/msg/Vector3"](x=0.9, y=0, z=0),
-                        angular=Ty["geometry_msgs/msg/Vector3"](x=0, y=0, z=0)),
-                    covariance=np.zeros(36)))
-            msgs.append((t0 + to[k], co, ts.serialize_cdr(m, "nav_msgs/msg/Odometry")))
+        for k in range(to.size):      # wheel odometry: a constant 0.9 m/s on its own path
+            msgs.append((t0 + to[k], co, odometry_cdr(ts, t0 + to[k], ox[k], oy[k], 0.9)))
         msgs.sort(key=lambda e: e[0])
         for stamp, c, data in msgs:
             w.write(c, round(stamp * 1e9), data)

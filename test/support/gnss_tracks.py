@@ -24,6 +24,7 @@ import math
 from collections.abc import Callable
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -179,6 +180,33 @@ def fixes(name: str, seed: int = 1, wander: bool = True
     return t, lat, lon, length, float(tg[-1])
 
 
+def header_msg(ts: Any, stamp: float, frame: str) -> object:
+    """A std_msgs Header of ``ts`` (a rosbags typestore) at ``stamp`` [s] in ``frame``."""
+    Ty = ts.types
+    sec = math.floor(stamp)
+    return Ty["std_msgs/msg/Header"](stamp=Ty["builtin_interfaces/msg/Time"](
+        sec=sec, nanosec=min(round((stamp - sec) * 1e9), 999_999_999)), frame_id=frame)
+
+
+def odometry_cdr(ts: Any, stamp: float, x: float, y: float, speed: float) -> bytes:
+    """A planar nav_msgs/Odometry at ``stamp`` [s], heading +x: position (``x``, ``y``)
+    [m], forward speed ``speed`` [m/s], as CDR bytes of ``ts``."""
+    Ty = ts.types
+    V3 = Ty["geometry_msgs/msg/Vector3"]
+    m = Ty["nav_msgs/msg/Odometry"](
+        header=header_msg(ts, stamp, "odom"), child_frame_id="base_link",
+        pose=Ty["geometry_msgs/msg/PoseWithCovariance"](
+            pose=Ty["geometry_msgs/msg/Pose"](
+                position=Ty["geometry_msgs/msg/Point"](x=x, y=y, z=0.0),
+                orientation=Ty["geometry_msgs/msg/Quaternion"](x=0, y=0, z=0, w=1)),
+            covariance=np.zeros(36)),
+        twist=Ty["geometry_msgs/msg/TwistWithCovariance"](
+            twist=Ty["geometry_msgs/msg/Twist"](linear=V3(x=speed, y=0, z=0),
+                                                angular=V3(x=0, y=0, z=0)),
+            covariance=np.zeros(36)))
+    return bytes(ts.serialize_cdr(m, "nav_msgs/msg/Odometry"))
+
+
 def write_bag(path: Path, name: str, seed: int = 1) -> float:
     """The track as ``path`` (an .mcap file, the project's writer): ``/fix``
     (NavSatFix, covariance unknown: the noise is measured) and the wheel odometry
@@ -193,15 +221,10 @@ def write_bag(path: Path, name: str, seed: int = 1) -> float:
     tg, xy, _ = drive(name)
     t0 = 1_700_000_000.0
 
-    def header(stamp: float, frame: str) -> object:
-        sec = math.floor(stamp)
-        return Ty["std_msgs/msg/Header"](stamp=Ty["builtin_interfaces/msg/Time"](
-            sec=sec, nanosec=min(round((stamp - sec) * 1e9), 999_999_999)), frame_id=frame)
-
     msgs: list[tuple[float, str, bytes]] = []
     for k in range(t.size):
         m = Ty["sensor_msgs/msg/NavSatFix"](
-            header=header(t0 + t[k], "gps"),
+            header=header_msg(ts, t0 + t[k], "gps"),
             status=Ty["sensor_msgs/msg/NavSatStatus"](status=1, service=1),
             latitude=lat[k], longitude=lon[k], altitude=200.0,
             position_covariance=np.zeros(9), position_covariance_type=0)
@@ -209,20 +232,8 @@ def write_bag(path: Path, name: str, seed: int = 1) -> float:
     to = np.arange(0.0, float(tg[-1]), 0.05)
     ox, oy = np.interp(to, tg, xy[:, 0]), np.interp(to, tg, xy[:, 1])
     speed = np.hypot(np.gradient(ox, to), np.gradient(oy, to))
-    V3 = Ty["geometry_msgs/msg/Vector3"]
     for k in range(to.size):
-        m = Ty["nav_msgs/msg/Odometry"](
-            header=header(t0 + to[k], "odom"), child_frame_id="base_link",
-            pose=Ty["geometry_msgs/msg/PoseWithCovariance"](
-                pose=Ty["geometry_msgs/msg/Pose"](
-                    position=Ty["geometry_msgs/msg/Point"](x=ox[k], y=oy[k], z=0.0),
-                    orientation=Ty["geometry_msgs/msg/Quaternion"](x=0, y=0, z=0, w=1)),
-                covariance=np.zeros(36)),
-            twist=Ty["geometry_msgs/msg/TwistWithCovariance"](
-                twist=Ty["geometry_msgs/msg/Twist"](linear=V3(x=speed[k], y=0, z=0),
-                                                    angular=V3(x=0, y=0, z=0)),
-                covariance=np.zeros(36)))
-        msgs.append((t0 + to[k], "/odom", bytes(ts.serialize_cdr(m, "nav_msgs/msg/Odometry"))))
+        msgs.append((t0 + to[k], "/odom", odometry_cdr(ts, t0 + to[k], ox[k], oy[k], speed[k])))
     msgs.sort(key=lambda e: e[0])
     with BagWriter(path) as w:
         w.add_topic("/fix", "sensor_msgs/msg/NavSatFix")
