@@ -25,6 +25,7 @@ from test.rosutil import Collector, make_executor, ros_context, spin_for
 ROVER = default_rover()
 V, SLIP = 0.05, 0.9             # body speed [m/s], every wheel's slip [-]
 OMEGA = V / (ROVER.wheel.r_s * (1.0 - SLIP))     # Eq. 3: s = 1 - v / (r_s omega)
+KT, GEAR = 0.02, 25.0           # motor torque constant [N*m/A], motor revs per wheel rev
 
 
 @pytest.mark.slow
@@ -39,8 +40,12 @@ def test_a_wheel_near_its_pull_peak_warns_and_one_slip_is_not_identifiable() -> 
         W, np.full(4, SLIP)).M_R, float)
     expected = traction_reserve(ROVER.wheel, ROVER.soil, [SLIP] * 4, W)
     with ros_context() as ctx:
+        # the driver sends motor currents and motor speeds: current = torque / (KT GEAR)
+        # (0.5 N*m per A), motor speed = GEAR x wheel speed
         node = SoilEstimatorNode(context=ctx, parameter_overrides=[
-            Parameter("min_instants", value=5), Parameter("sample_period", value=0.0)])
+            Parameter("min_instants", value=5), Parameter("sample_period", value=0.0),
+            Parameter("effort_unit", value="A"), Parameter("torque_constant", value=KT),
+            Parameter("gear_ratio", value=GEAR)])
         idle = OptionalSoilEstimator(context=ctx)
         drv = Node("driver", context=ctx)
         odom = drv.create_publisher(Odometry, "/odom", 10)
@@ -62,8 +67,8 @@ def test_a_wheel_near_its_pull_peak_warns_and_one_slip_is_not_identifiable() -> 
                 j.header.stamp = stamp
                 j.name = names
                 j.position = [0.0] * len(names)
-                j.velocity = [OMEGA] * 4 + [0.0] * (len(names) - 4)
-                j.effort = [*torque.tolist(), *[0.0] * (len(names) - 4)]
+                j.velocity = [OMEGA * GEAR] * 4 + [0.0] * (len(names) - 4)
+                j.effort = [*(torque / (KT * GEAR)).tolist(), *[0.0] * (len(names) - 4)]
                 js.publish(j)
                 spin_for(ex, 0.02, step=0.005)
             assert soil.msgs and reserve.msgs
@@ -71,6 +76,10 @@ def test_a_wheel_near_its_pull_peak_warns_and_one_slip_is_not_identifiable() -> 
             # one slip (every wheel at 0.9): under the 3 distinct slips: no value
             assert last["status"] == "not identifiable yet"
             assert all(p["value"] is None for p in last["parameters"].values())
+            # the currents scaled back are the prior soil's own torques: the prior fits
+            # them (measured 1e-16); read as N*m they would be twice the torque, a
+            # misfit of 100 %
+            assert last["torque_rms_relative"] < 0.01
             assert last["distance_m"] == pytest.approx(V * 4.5, rel=0.25)
             # the filtered slip has reached 0.9 (tau 0.1 s): the reserve the core gives
             # there, 1 - F_DP(0.9)/F_DP(0.95) ~ 0.03, under warn_reserve 0.2

@@ -1,25 +1,24 @@
 """``soil_estimator``: the soil identified while driving, and each wheel's traction reserve.
 
-Subscribes ``/odom`` (nav_msgs/Odometry) and ``/joint_states`` (the wheel encoders and
-their efforts [N*m]) and runs the slip estimator's own
-:class:`~slipctl.core.control.slip_tracking.SlipTracker` over them; at each slip estimate
-:class:`slipctl.core.soil.tracking.SoilTracker` holds an instant (slope, slips, torques)
-for :class:`slipctl.core.soil.live.LiveSoilEstimator`, the ``bag soil`` fit over the last
-``window`` seconds and ``window_distance`` metres.  Once a second (steady clock) it
-publishes
+Subscribes ``/odom`` and ``/joint_states`` (wheel encoders; efforts: wheel torques [N*m],
+or motor currents [A] with ``effort_unit`` A, times ``torque_constant`` [N*m/A] and
+``gear_ratio``, as ``bag soil``) and runs the slip estimator's own
+:class:`~slipctl.core.control.slip_tracking.SlipTracker`; at each slip estimate
+:class:`slipctl.core.soil.tracking.SoilTracker` holds an instant for
+:class:`slipctl.core.soil.live.LiveSoilEstimator`, the ``bag soil`` fit over the last
+``window`` seconds and ``window_distance`` metres.  Once a second (steady clock):
 
 * ``~/soil`` (std_msgs/String, JSON): ``status`` ("identified" or "not identifiable
   yet"), ``parameters`` {name: {value, std, identified, unit, reason}} (a value only
   when identified), ``torque_rms_relative``, ``instants``, ``distance_m``;
-* ``~/traction_reserve`` (std_msgs/Float64MultiArray, wheel order): each wheel's
-  drawbar-pull margin ``1 - F_DP(s)/max F_DP`` [-] at its current slip on the
-  identified soil (the rover file's until then), NaN at standstill;
+* ``~/traction_reserve`` (Float64MultiArray, wheel order): each wheel's drawbar-pull
+  margin ``1 - F_DP(s)/max F_DP`` [-] on the identified soil (the rover file's until
+  then), NaN at standstill;
 * ``/diagnostics``: ``soil_estimator: soil`` and ``soil_estimator: traction`` (WARN
   when a wheel's reserve is under ``warn_reserve``).
 
-The fit (about 3 s for the 5400 instants of a 60 s climb at 100 Hz) runs in a worker
-thread, one at a time, and is published at the first tick after it ends.  In ``ros2 run
-slipctl controller`` the node is there but idle unless ``-p soil_estimation:=true``.
+The fit (about 3 s for 5400 instants) runs in a worker thread, one at a time.  In
+``ros2 run slipctl controller`` the node idles unless ``-p soil_estimation:=true``.
 docs/soil.md.
 """
 
@@ -30,6 +29,7 @@ import threading
 from dataclasses import replace
 from typing import Any
 
+import numpy as np
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -39,23 +39,11 @@ from std_msgs.msg import Float64MultiArray, String
 from slipctl.core.control.slip_tracking import SlipTracker, SlipTracking
 from slipctl.core.errors import DomainError, Problem
 from slipctl.core.inputs.odometry import OdometryIntake
+from slipctl.core.inputs.wheel_speed import WheelSpeedScale
 from slipctl.core.rover.driven import DrivenRover
+from slipctl.core.soil import live, tracking
 from slipctl.core.soil.identify import DriveSamples
-from slipctl.core.soil.live import (
-    LIVE_SLIP_CELL,
-    LiveEstimate,
-    LiveSettings,
-    LiveSoilEstimator,
-    rover_loads,
-    wheel_torque_limit,
-)
-from slipctl.core.soil.tracking import (
-    SoilTracker,
-    TrackingSettings,
-    estimate_record,
-    soil_status,
-    traction_status,
-)
+from slipctl.core.soil.live import LiveEstimate, LiveSettings
 from slipctl.nodes import slip_estimator
 from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
@@ -72,7 +60,8 @@ LIVE_PARAMS = ("window", "window_distance", "min_instants", "warn_reserve", "cha
                "change_misfit")
 #: The slip estimator's parameters this node shares (its own slip estimate).
 SLIP_PARAMS = ("filter_time_constant", "min_speed", "sync_tolerance", "rate_window",
-               "restart_gap", "joint_history", *slip_estimator.LIMITS)
+               "restart_gap", "joint_history", "wheel_speed_unit", "gear_ratio",
+               "ticks_per_rev", *slip_estimator.LIMITS)
 
 
 def param_specs(enabled: bool = True) -> list[ParamSpec]:
@@ -82,7 +71,12 @@ def param_specs(enabled: bool = True) -> list[ParamSpec]:
                   "the controller's default)", read_only=True),
         rover_spec(),
         *(ParamSpec.from_field(LiveSettings, n, read_only=True) for n in LIVE_PARAMS),
-        ParamSpec.from_field(TrackingSettings, "sample_period", read_only=True),
+        ParamSpec.from_field(tracking.TrackingSettings, "sample_period", read_only=True),
+        ParamSpec("effort_unit", "N*m", "unit of the wheel joints' effort: the wheel torque "
+                  "(N*m) or the motor current (A: times torque_constant and gear_ratio), as "
+                  "bag soil's --effort-unit", choices=live.EFFORT_UNITS, read_only=True),
+        ParamSpec("torque_constant", 1.0, "the motors' torque constant [N*m/A] (with "
+                  "effort_unit A)", lo=1e-9, hi=1e6, read_only=True),
         *(s for s in slip_estimator.param_specs() if s.name in SLIP_PARAMS),
     ]
 
@@ -99,17 +93,22 @@ class SoilEstimatorNode(Node):
         rover = DrivenRover.from_model(model)
         self._joints = rover.wheel_joints
         limits = limits_from(p)
+        gear = float(p["gear_ratio"])
+        self._effort_factor = live.effort_factor(str(p["effort_unit"]),
+                                            float(p["torque_constant"]), gear)
         self._slips = SlipTracker(rover, SlipTracking(
             tau=float(p["filter_time_constant"]), v_min=float(p["min_speed"]),
             sync_tolerance=float(p["sync_tolerance"]), rate_window=float(p["rate_window"]),
-            restart_gap=float(p["restart_gap"])), limits, float(p["joint_history"]))
+            restart_gap=float(p["restart_gap"]), speed_factor=WheelSpeedScale(
+                str(p["wheel_speed_unit"]), gear, float(p["ticks_per_rev"])).factor),
+            limits, float(p["joint_history"]))
         settings = LiveSettings(**{n: p[n] for n in LIVE_PARAMS})
         settings = replace(settings, fit=replace(
-            settings.fit, saturation_torque=wheel_torque_limit(model)))
-        loads = rover_loads(model, LIVE_SLIP_CELL)
-        self._soil = SoilTracker(
-            LiveSoilEstimator(model.wheel, model.soil, loads, self._joints, settings),
-            TrackingSettings(float(p["sample_period"])))
+            settings.fit, saturation_torque=live.wheel_torque_limit(model)))
+        loads = live.rover_loads(model, live.LIVE_SLIP_CELL)
+        self._soil = tracking.SoilTracker(
+            live.LiveSoilEstimator(model.wheel, model.soil, loads, self._joints, settings),
+            tracking.TrackingSettings(float(p["sample_period"])))
         self._estimate = self._soil.estimator.estimate_of(None)
         self._fit: threading.Thread | None = None
         self._result: LiveEstimate | str | None = None      # the fit's outcome, or why not
@@ -146,7 +145,7 @@ class SoilEstimatorNode(Node):
             effort = self._slips.joints.pick(self._joints, "effort", odom.stamp,
                                              self._slips.settings.sync_tolerance).values
             self._soil.add(odom.stamp, odom.R, odom.v_body, got.slip, got.surface_speed,
-                           got.valid, effort)
+                           got.valid, np.asarray(effort) * self._effort_factor)
 
     def _on_tick(self) -> None:
         """Once a second: the finished fit in, the next one started, everything out."""
@@ -162,13 +161,13 @@ class SoilEstimatorNode(Node):
                                          args=(self._soil.estimator.window_samples(),))
             self._fit.start()
         e, board = self._estimate, self._diag.board
-        record = estimate_record(e, self._soil.distance)
+        record = tracking.estimate_record(e, self._soil.distance)
         self._pub_soil.publish(String(data=json.dumps(record)))
-        board.set("soil", *soil_status(e), status=e.status, instants=e.instants,
+        board.set("soil", *tracking.soil_status(e), status=e.status, instants=e.instants,
                   distance_m=self._soil.distance, unsteady=self._soil.unsteady)
         reserve = self._soil.reserve(e.soil)
         self._pub_reserve.publish(float_array_bytes(reserve))
-        level, text = traction_status(self._joints, reserve,
+        level, text = tracking.traction_status(self._joints, reserve,
                                       self._soil.estimator.settings.warn_reserve, e.identified)
         board.set("traction", level, text,
                   **{j: float(r) for j, r in zip(self._joints, reserve, strict=True)})

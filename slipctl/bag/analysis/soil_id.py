@@ -28,7 +28,9 @@ from slipctl.core.offline.wheel_slip import OfflineSlip, SlipSettings
 from slipctl.core.rover.rover_file import RoverModel
 from slipctl.core.soil.fit import FitSettings, SoilFit
 from slipctl.core.soil.identify import DriveSamples, Identification, identify
-from slipctl.core.soil.live import rover_loads, wheel_torque_limit
+from slipctl.core.soil.live import EFFORT_UNITS as LIVE_EFFORT_UNITS
+from slipctl.core.soil.live import EffortUnitError, rover_loads, wheel_torque_limit
+from slipctl.core.soil.live import effort_factor as live_effort_factor
 from slipctl.core.soil.loads import AxleLoads, slope_of
 from slipctl.core.soil.samples import TorqueSamples
 from slipctl.core.soil.tracking import MAX_PITCH_RATE
@@ -53,25 +55,18 @@ class SoilInputs:
 
 
 #: The units ``bag soil --effort-unit`` takes: the wheel torque, or the motor current.
-EFFORT_UNITS = ("N*m", "A")
+EFFORT_UNITS = LIVE_EFFORT_UNITS
 
 
 def effort_factor(unit: str, torque_constant: float | None, gear_ratio: float) -> float:
-    """Wheel torque [N*m] per unit of a recorded effort: 1 for ``N*m``; for a motor
-    current ``A``, the motor's torque constant [N*m/A] times the gear ratio (motor
-    revolutions per wheel revolution; the gearbox's losses are not modelled).
-    SignalError (one line) for a missing or non-positive constant or ratio."""
-    if unit not in EFFORT_UNITS:
-        raise SignalError(f"--effort-unit {unit!r}: one of {', '.join(EFFORT_UNITS)}")
-    if not (math.isfinite(gear_ratio) and gear_ratio > 0.0):
-        raise SignalError(f"--gear-ratio {gear_ratio}: must be a positive number")
-    if unit == "N*m":
-        return 1.0
-    if torque_constant is None or not (math.isfinite(torque_constant)
-                                       and torque_constant > 0.0):
-        raise SignalError(f"--effort-unit A needs --torque-constant [N*m/A] > 0, got "
-                          f"{torque_constant}")
-    return float(torque_constant) * float(gear_ratio)
+    """Wheel torque [N*m] per unit of a recorded effort
+    (:func:`slipctl.core.soil.live.effort_factor`, the node's too), SignalError (one
+    line, naming the option) for a bad unit, constant or ratio."""
+    try:
+        return live_effort_factor(unit, torque_constant, gear_ratio)
+    except EffortUnitError as exc:
+        raise SignalError(f"--effort-unit, --torque-constant, --gear-ratio: {exc}"
+                          ) from None
 
 
 def scaled_efforts(run: Run, factor: float) -> Run:

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from slipctl.core.errors import DomainError
 from slipctl.core.quasistatic.from_rover import planar_from_rover
 from slipctl.core.quasistatic.model import QuasiStaticModel
 from slipctl.core.rover.params import SoilParams, WheelParams
@@ -40,6 +41,33 @@ LIVE_SLIP_CELL = 0.002
 #: window across a soil change holds two soils; on El-Dorado II's slope -> slope_b drive
 #: one fit at 0.6 m after the change misfit by 7.4 % and put phi 34 % off.
 LIVE_MAX_TORQUE_RMS = 0.06
+
+#: The units of a wheel joint's effort: the wheel torque, or the motor current.
+EFFORT_UNITS = ("N*m", "A")
+
+
+class EffortUnitError(DomainError):
+    """An effort unit, torque constant or gear ratio that gives no wheel torque."""
+
+
+def effort_factor(unit: str, torque_constant: float | None, gear_ratio: float) -> float:
+    """Wheel torque [N*m] per unit of a recorded effort: 1 for ``N*m``; for a motor
+    current ``A``, the motor's torque constant [N*m/A] times the gear ratio (motor
+    revolutions per wheel revolution; the gearbox's losses are not modelled).
+    EffortUnitError (naming the value) for another unit or a missing or non-positive
+    constant or ratio."""
+    if unit not in EFFORT_UNITS:
+        raise EffortUnitError(f"effort unit {unit!r}: one of {', '.join(EFFORT_UNITS)}")
+    if not (math.isfinite(gear_ratio) and gear_ratio > 0.0):
+        raise EffortUnitError(f"gear ratio {gear_ratio}: must be a positive number")
+    if unit == "N*m":
+        return 1.0
+    if torque_constant is None or not (math.isfinite(torque_constant)
+                                       and torque_constant > 0.0):
+        raise EffortUnitError(f"effort unit A needs a torque constant [N*m/A] > 0, got "
+                              f"{torque_constant}")
+    return float(torque_constant) * float(gear_ratio)
+
 
 #: Slips [-] at which the drawbar-pull peak is searched.
 SLIP_GRID = np.linspace(0.0, 0.95, 96)
