@@ -142,3 +142,34 @@ def test_motor_currents_enter_through_the_torque_constant_and_gear_ratio(
                  "--torque-constant", "1.0"]) == 0
     as_current = json.loads(capsys.readouterr().out)
     assert as_current["parameters"] == as_torque["parameters"]
+
+
+def test_instants_with_the_suspension_turning_are_left_out_and_counted(
+        steady_bag: Path) -> None:
+    from slipctl.bag.analysis.signals import BagInputs, load_run
+    from slipctl.bag.analysis.soil_id import motion_attitude, soil_inputs, suspension_motion
+    from slipctl.bag.container.reader import BagReader
+    from slipctl.core.offline.wheel_slip import SlipSettings
+    from slipctl.core.rover.rover_file import default_rover
+    from slipctl.core.soil.tracking import MAX_SUSPENSION_RATE
+
+    rover = default_rover()
+    with BagReader(steady_bag) as r:
+        run = load_run(r, BagInputs())
+        att = motion_attitude(r, run)
+        motion = suspension_motion(r, run, rover)
+    base = soil_inputs(run, rover, SlipSettings(), att)
+    t = base.slip.t + base.slip.clock_offset
+    # the synthetic rockers stand still: nothing is left out for them
+    assert motion is not None and float(max(motion[1])) < 1e-9
+    same = soil_inputs(run, rover, SlipSettings(), att, suspension=motion)
+    assert same.drive.kept.sum() == base.drive.kept.sum()
+    # a rocker turning at twice the limit over the second half of the run: its instants
+    # go, every wheel's, and the notes count them
+    mid = 0.5 * (t[0] + t[-1])
+    fast = (t, (t > mid) * 2.0 * MAX_SUSPENSION_RATE)
+    cut = soil_inputs(run, rover, SlipSettings(), att, suspension=fast)
+    gone = int(base.drive.kept.sum() - cut.drive.kept.sum())
+    assert gone == int((base.drive.kept & (t > mid)[:, None]).sum()) and gone > 0
+    assert any(f"{gone} wheel samples left out while a suspension joint" in n
+               for n in cut.notes)

@@ -108,6 +108,7 @@ def run_bag_soil(args: argparse.Namespace, inputs: Callable[..., Any],
         soil_entry,
         soil_inputs,
         soil_report,
+        suspension_motion,
         write_soil,
     )
     from slipctl.core.errors import DomainError
@@ -126,7 +127,8 @@ def run_bag_soil(args: argparse.Namespace, inputs: Callable[..., Any],
             progress("reading the bag")
             run = scaled_efforts(load_run(r, inputs(args, r)), factor)
             progress("slips and loads")
-            data = soil_inputs(run, rover, settings, motion_attitude(r, run))
+            data = soil_inputs(run, rover, settings, motion_attitude(r, run),
+                               suspension=suspension_motion(r, run, rover))
         except DomainError:
             if issues(r) and not args.allow_damaged:
                 return finish([r], args)

@@ -23,7 +23,7 @@ from slipctl.bag.analysis.signals import Run, SignalError
 from slipctl.bag.analysis.wheel_slip import estimate_run
 from slipctl.bag.container.reader import BagReader
 from slipctl.bag.decoding.decode import stamp_seconds
-from slipctl.core.offline.trajectory import rotations
+from slipctl.core.offline.trajectory import local_linear, rotations
 from slipctl.core.offline.wheel_slip import OfflineSlip, SlipSettings
 from slipctl.core.rover.rover_file import RoverModel
 from slipctl.core.soil.fit import FitSettings, SoilFit
@@ -33,7 +33,7 @@ from slipctl.core.soil.live import EffortUnitError, rover_loads, wheel_torque_li
 from slipctl.core.soil.live import effort_factor as live_effort_factor
 from slipctl.core.soil.loads import AxleLoads, slope_of
 from slipctl.core.soil.samples import TorqueSamples
-from slipctl.core.soil.tracking import MAX_PITCH_RATE
+from slipctl.core.soil.tracking import MAX_PITCH_RATE, MAX_SUSPENSION_RATE
 
 #: The soils.yaml keys an entry written by ``--write-soil`` carries, in file order.
 SOIL_KEYS = ("k_c", "k_phi", "n0", "n1", "c", "phi", "K", "c1", "c2", "c3")
@@ -113,13 +113,42 @@ def motion_attitude(reader: BagReader, run: Run) -> tuple[np.ndarray, np.ndarray
     return ta[good], rotations(qa[good])
 
 
+def suspension_motion(reader: BagReader, run: Run, rover: RoverModel
+                      ) -> tuple[np.ndarray, np.ndarray] | None:
+    """(times [s], largest |rate| [rad/s] of the rover's passive joints) from the joint
+    states' header stamps and positions (the local line of 0.2 s, as the slips'), or None
+    (no passive joint, no stamps, none recorded)."""
+    passive = tuple(rover.roles.passive_joints)
+    if not passive or run.joint_topic is None:
+        return None
+    t: list[float] = []
+    q: list[list[float]] = []
+    for _, msg in reader.decoded([run.joint_topic]):
+        names, pos, stamp = list(msg["name"]), list(msg["position"]), stamp_seconds(msg)
+        if stamp and len(pos) == len(names) and all(j in names for j in passive):
+            t.append(stamp)
+            q.append([float(pos[names.index(j)]) for j in passive])
+    if len(t) < 3:
+        return None
+    ta, qa = np.asarray(t, float), np.asarray(q, float)
+    order = np.argsort(ta, kind="stable")
+    ta, qa = ta[order], qa[order]
+    good = np.concatenate([[True], np.diff(ta) > 0.0])
+    _, rate = local_linear(ta[good], qa[good], 0.2)
+    return ta[good], np.max(np.abs(rate), axis=1)
+
+
 def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
                 attitude: tuple[np.ndarray, np.ndarray] | None = None,
-                max_pitch_rate: float = MAX_PITCH_RATE) -> SoilInputs:
+                max_pitch_rate: float = MAX_PITCH_RATE,
+                suspension: tuple[np.ndarray, np.ndarray] | None = None,
+                max_suspension_rate: float = MAX_SUSPENSION_RATE) -> SoilInputs:
     """The fit's samples of a loaded run; SignalError (one line) when it has no efforts,
     no slip or wheels the rover file does not know.  ``attitude``: (times, rotations)
     when the run's motion has none (:func:`motion_attitude`); instants pitching faster
-    than ``max_pitch_rate`` [rad/s] are left out (not steady), and counted in the notes."""
+    than ``max_pitch_rate`` [rad/s] are left out (not steady), and counted in the notes;
+    so are those with a passive joint turning faster than ``max_suspension_rate``
+    [rad/s] (``suspension``: :func:`suspension_motion`; the slips do not see it)."""
     if not has_efforts(run):
         raise SignalError(f"{run.path}: no wheel efforts (JointState effort of the wheel "
                           f"joints {list(run.wheel_joints)} is absent or all zero): the soil "
@@ -159,6 +188,15 @@ def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
             kept = kept & ~unsteady[:, None]
             notes.append(f"{dropped} wheel samples left out while the body pitched faster "
                          f"than {math.degrees(max_pitch_rate):g} deg/s (not quasi-static)")
+    if suspension is not None and len(at) > 1:
+        rate = np.interp(at, suspension[0], np.nan_to_num(suspension[1], nan=np.inf))
+        moving = ~(rate <= max_suspension_rate)
+        dropped = int(np.count_nonzero(kept & moving[:, None]))
+        if dropped:
+            kept = kept & ~moving[:, None]
+            notes.append(f"{dropped} wheel samples left out while a suspension joint turned "
+                         f"faster than {max_suspension_rate:g} rad/s (the slips miss the "
+                         "wheels' motion with it)")
     drive = DriveSamples(tuple(desc.wheel_joints), slope, res.slip, torque, kept, distance)
     samples = drive.samples(loads.wheel_loads(drive.joints, slope, res.slip))
     return SoilInputs(samples, res, rover, wheel_torque_limit(rover), tuple(notes), drive,

@@ -44,6 +44,15 @@ FloatArray = NDArray[np.float64]
 #: Largest body pitch rate of an instant the fit uses [rad/s] (``bag soil``'s rule too):
 #: the loads are quasi-static, and the slip lags where the pitch changes (a slope's foot).
 MAX_PITCH_RATE = math.radians(1.0)
+#: Largest rate of a suspension joint (El-Dorado II's rockers) of an instant the fit uses
+#: [rad/s] (``bag soil``'s rule; the live node does not apply it yet).  A rocker turning
+#: turns its wheels with it: the encoders see the wheel's spin relative to the rocker and
+#: the slip rules the body's motion, so both miss the wheels' own motion over the bumps.
+#: On ``random_rough`` the slips' error against the simulator's true slips is 0.032 RMS
+#: over every kept sample, 0.009 with the rockers slower than this, and the true soil's
+#: torque misfit (no noise, the planar loads) 11.7 % against 5.4 % (5664 of 10580 wheel
+#: samples kept).
+MAX_SUSPENSION_RATE = 0.01
 
 
 @dataclass(frozen=True)

@@ -96,7 +96,12 @@ def identify_bag(bag: Path, noise: float, seed: int = 1) -> tuple[Any, Any]:
     """(inputs with noisy efforts, Identification) of ``bag`` by ``bag soil``'s pipeline
     with the shipped rover file."""
     from slipctl.bag.analysis.signals import BagInputs, load_run
-    from slipctl.bag.analysis.soil_id import identify_inputs, motion_attitude, soil_inputs
+    from slipctl.bag.analysis.soil_id import (
+        identify_inputs,
+        motion_attitude,
+        soil_inputs,
+        suspension_motion,
+    )
     from slipctl.bag.container.reader import BagReader
     from slipctl.core.offline.wheel_slip import SlipSettings
     from slipctl.core.rover.rover_file import default_rover
@@ -104,7 +109,8 @@ def identify_bag(bag: Path, noise: float, seed: int = 1) -> tuple[Any, Any]:
     rover = default_rover()
     with BagReader(bag) as r:
         run = load_run(r, BagInputs())
-        data = soil_inputs(run, rover, SlipSettings(), motion_attitude(r, run))
+        data = soil_inputs(run, rover, SlipSettings(), motion_attitude(r, run),
+                           suspension=suspension_motion(r, run, rover))
     rng = np.random.default_rng(seed)
     t = data.drive.torque
     data = replace(data, drive=data.drive.with_torque(
