@@ -161,13 +161,13 @@ def test_instants_with_the_suspension_turning_are_left_out_and_counted(
     base = soil_inputs(run, rover, SlipSettings(), att)
     t = base.slip.t + base.slip.clock_offset
     # the synthetic rockers stand still: nothing is left out for them
-    assert motion is not None and float(max(motion[1])) < 1e-9
+    assert motion is not None and float(max(motion[2])) < 1e-9
     same = soil_inputs(run, rover, SlipSettings(), att, suspension=motion)
     assert same.drive.kept.sum() == base.drive.kept.sum()
     # a rocker turning at twice the limit over the second half of the run: its instants
     # go, every wheel's, and the notes count them
     mid = 0.5 * (t[0] + t[-1])
-    fast = (t, (t > mid) * 2.0 * MAX_SUSPENSION_RATE)
+    fast = (motion[0], motion[1], (motion[0] > mid) * 2.0 * MAX_SUSPENSION_RATE)
     cut = soil_inputs(run, rover, SlipSettings(), att, suspension=fast)
     gone = int(base.drive.kept.sum() - cut.drive.kept.sum())
     assert gone == int((base.drive.kept & (t > mid)[:, None]).sum()) and gone > 0

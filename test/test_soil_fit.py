@@ -179,6 +179,44 @@ def test_quasi_static_loads_sum_to_the_weights_normal_component() -> None:
     assert W[1, front[0]] == pytest.approx(W[1, front[1]])
 
 
+def test_each_side_on_its_own_slope_and_the_roll_moves_load_across() -> None:
+    from slipctl.core.soil.live import rover_loads
+    from slipctl.core.soil.loads import side_slopes, suspension_pitch
+
+    loads = rover_loads(ROVER)
+    joints = tuple(w.joint for w in ROVER.roles.wheels)
+    p = planar_from_rover(ROVER)
+    left = [joints.index(a[0]) for a in p.axles]
+    right = [joints.index(a[1]) for a in p.axles]
+    # El-Dorado II: each rocker turns about +y, so a rocker angle q lowers its side's
+    # front: the side's slope is the body's minus q (coefficient -1 on its own wheels)
+    names, C = suspension_pitch(ROVER, joints)
+    assert set(names) == set(ROVER.roles.passive_joints)
+    assert sorted(np.abs(C).sum(axis=1).tolist()) == [1.0] * 4 and C.min() == -1.0
+    slope, slip = np.radians([3.0]), np.full((1, 4), 0.2)
+    q = np.zeros((1, len(names)))
+    q[0, names.index(ROVER.roles.wheels[left[0]].chain[0])] = math.radians(-6.0)
+    side = side_slopes(slope, q, C)
+    assert side[0, left] == pytest.approx([math.radians(9.0)] * len(left))
+    assert side[0, right] == pytest.approx([math.radians(3.0)] * len(right))
+    W = loads.wheel_loads(joints, slope, slip, side)
+    # the left side's loads are those of the whole rover on a 9 deg slope, the right's
+    # of 3 deg
+    W9 = loads.wheel_loads(joints, np.radians([9.0]), slip)
+    W3 = loads.wheel_loads(joints, slope, slip)
+    assert W[0, left] == pytest.approx(W9[0, left]) and W[0, right] == pytest.approx(
+        W3[0, right])
+    # roll 0.05 rad, left side up: the gain is 2 h / track = 2 (0.18 + 0.092) / 0.44 =
+    # 1.236 (centre of mass 0.18 m above the wheel centres, radius 0.092 m, track 0.44
+    # m); the left wheels lose 1.236 sin(0.05) = 6.2 %, the right gain as much
+    assert loads.roll_gain == pytest.approx(2.0 * 0.272 / 0.44, rel=1e-3)
+    Wr = loads.wheel_loads(joints, slope, slip, roll=np.array([0.05]))
+    shift = loads.roll_gain * math.sin(0.05)
+    assert Wr[0, left] == pytest.approx(W3[0, left] * (1.0 - shift))
+    assert Wr[0, right] == pytest.approx(W3[0, right] * (1.0 + shift))
+    assert Wr.sum() == pytest.approx(W3.sum())
+
+
 def test_slope_of_a_pitched_body() -> None:
     # nose up by 0.2 rad is a ROS pitch of -0.2 (rotation about +y tilts x down)
     a = -0.2

@@ -31,7 +31,7 @@ from slipctl.core.soil.identify import DriveSamples, Identification, identify
 from slipctl.core.soil.live import EFFORT_UNITS as LIVE_EFFORT_UNITS
 from slipctl.core.soil.live import EffortUnitError, rover_loads, wheel_torque_limit
 from slipctl.core.soil.live import effort_factor as live_effort_factor
-from slipctl.core.soil.loads import AxleLoads, slope_of
+from slipctl.core.soil.loads import AxleLoads, side_slopes, slope_of, suspension_pitch
 from slipctl.core.soil.samples import TorqueSamples
 from slipctl.core.soil.tracking import MAX_PITCH_RATE, MAX_SUSPENSION_RATE
 
@@ -114,10 +114,10 @@ def motion_attitude(reader: BagReader, run: Run) -> tuple[np.ndarray, np.ndarray
 
 
 def suspension_motion(reader: BagReader, run: Run, rover: RoverModel
-                      ) -> tuple[np.ndarray, np.ndarray] | None:
-    """(times [s], largest |rate| [rad/s] of the rover's passive joints) from the joint
-    states' header stamps and positions (the local line of 0.2 s, as the slips'), or None
-    (no passive joint, no stamps, none recorded)."""
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(times [s], (n, m) angles [rad] of the rover's m passive joints, largest |rate|
+    [rad/s] among them) from the joint states' header stamps and positions (the local
+    line of 0.2 s, as the slips'), or None (no passive joint, no stamps, none recorded)."""
     passive = tuple(rover.roles.passive_joints)
     if not passive or run.joint_topic is None:
         return None
@@ -135,20 +135,22 @@ def suspension_motion(reader: BagReader, run: Run, rover: RoverModel
     ta, qa = ta[order], qa[order]
     good = np.concatenate([[True], np.diff(ta) > 0.0])
     _, rate = local_linear(ta[good], qa[good], 0.2)
-    return ta[good], np.max(np.abs(rate), axis=1)
+    return ta[good], qa[good], np.max(np.abs(rate), axis=1)
 
 
 def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
                 attitude: tuple[np.ndarray, np.ndarray] | None = None,
                 max_pitch_rate: float = MAX_PITCH_RATE,
-                suspension: tuple[np.ndarray, np.ndarray] | None = None,
+                suspension: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
                 max_suspension_rate: float = MAX_SUSPENSION_RATE) -> SoilInputs:
     """The fit's samples of a loaded run; SignalError (one line) when it has no efforts,
     no slip or wheels the rover file does not know.  ``attitude``: (times, rotations)
     when the run's motion has none (:func:`motion_attitude`); instants pitching faster
     than ``max_pitch_rate`` [rad/s] are left out (not steady), and counted in the notes;
     so are those with a passive joint turning faster than ``max_suspension_rate``
-    [rad/s] (``suspension``: :func:`suspension_motion`; the slips do not see it)."""
+    [rad/s] (``suspension``: :func:`suspension_motion`; the slips do not see it).  With
+    ``suspension`` and an attitude, the loads take each side's slope and the roll
+    (:mod:`slipctl.core.soil.loads`)."""
     if not has_efforts(run):
         raise SignalError(f"{run.path}: no wheel efforts (JointState effort of the wheel "
                           f"joints {list(run.wheel_joints)} is absent or all zero): the soil "
@@ -172,8 +174,9 @@ def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
         rot = np.stack([np.stack([np.interp(at, t_att, R_att[:, a, b])
                                   for b in range(3)], axis=1) for a in range(3)], axis=1)
         slope = slope_of(rot)
+        roll: np.ndarray | None = np.arctan2(rot[:, 2, 1], rot[:, 2, 2])
     else:
-        slope = np.zeros(len(at))
+        slope, roll = np.zeros(len(at)), None
         notes.append(f"{run.motion_topic} has no attitude: the loads assume level ground")
     speed = np.hypot(motion.v_body[:, 0], motion.v_body[:, 1])
     dist_m = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1])
@@ -188,8 +191,13 @@ def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
             kept = kept & ~unsteady[:, None]
             notes.append(f"{dropped} wheel samples left out while the body pitched faster "
                          f"than {math.degrees(max_pitch_rate):g} deg/s (not quasi-static)")
+    side: np.ndarray | None = None
     if suspension is not None and len(at) > 1:
-        rate = np.interp(at, suspension[0], np.nan_to_num(suspension[1], nan=np.inf))
+        t_q, q, q_rate = suspension
+        rate = np.interp(at, t_q, np.nan_to_num(q_rate, nan=np.inf))
+        names, coef = suspension_pitch(rover, tuple(desc.wheel_joints))
+        q_at = np.stack([np.interp(at, t_q, q[:, m]) for m in range(len(names))], axis=1)
+        side = side_slopes(slope, q_at, coef) if att is not None else None
         moving = ~(rate <= max_suspension_rate)
         dropped = int(np.count_nonzero(kept & moving[:, None]))
         if dropped:
@@ -197,8 +205,9 @@ def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
             notes.append(f"{dropped} wheel samples left out while a suspension joint turned "
                          f"faster than {max_suspension_rate:g} rad/s (the slips miss the "
                          "wheels' motion with it)")
-    drive = DriveSamples(tuple(desc.wheel_joints), slope, res.slip, torque, kept, distance)
-    samples = drive.samples(loads.wheel_loads(drive.joints, slope, res.slip))
+    drive = DriveSamples(tuple(desc.wheel_joints), slope, res.slip, torque, kept, distance,
+                         side, roll if side is not None else None)
+    samples = drive.samples(drive.loads(loads))
     return SoilInputs(samples, res, rover, wheel_torque_limit(rover), tuple(notes), drive,
                       loads)
 
@@ -225,7 +234,9 @@ def soil_report(inputs: SoilInputs, fit: SoilFit) -> dict[str, Any]:
                        "load_spread": fit.excitation.load_spread},
         "distance_m": num(float(np.nanmax(s.distance))) if s.distance is not None and len(s)
         else None,
-        "loads": "planar quasi-static model at the measured pitch (docs/soil.md)",
+        "loads": "planar quasi-static model at the measured pitch" + (
+            ", each side at its suspension's slope, the roll's transfer across"
+            if inputs.drive.side_slope is not None else "") + " (docs/soil.md)",
         "notes": list(inputs.notes),
     }
 

@@ -12,7 +12,7 @@ until the loads move by less than ``load_tolerance`` (relative) or after
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -42,6 +42,9 @@ class DriveSamples:
     torque : (n, k) driving torques [N*m]
     kept : (n, k) whether the sample enters the fit (the slip rules' exclusions)
     distance : (n,) distance driven [m], or None
+    side_slope : (n, k) the slope of each wheel's side [rad]
+        (:func:`~slipctl.core.soil.loads.side_slopes`), or None (the body's)
+    roll : (n,) body roll [rad] (left side up positive), or None (level across)
     """
 
     joints: tuple[str, ...]
@@ -50,6 +53,8 @@ class DriveSamples:
     torque: FloatArray
     kept: NDArray[np.bool_]
     distance: FloatArray | None = None
+    side_slope: FloatArray | None = None
+    roll: FloatArray | None = None
 
     def __post_init__(self) -> None:
         n, k = len(self.slope), len(self.joints)
@@ -57,19 +62,33 @@ class DriveSamples:
             if np.shape(getattr(self, name)) != (n, k):
                 raise DriveSampleError(f"{name} has shape {np.shape(getattr(self, name))}, "
                                        f"needs ({n}, {k}): {n} instants x {k} wheels")
-        if self.distance is not None and len(self.distance) != n:
-            raise DriveSampleError(f"distance has {len(self.distance)} instants, needs {n}")
+        for name in ("distance", "roll"):
+            v = getattr(self, name)
+            if v is not None and len(v) != n:
+                raise DriveSampleError(f"{name} has {len(v)} instants, needs {n}")
+        if self.side_slope is not None and np.shape(self.side_slope) != (n, k):
+            raise DriveSampleError(f"side_slope has shape {np.shape(self.side_slope)}, "
+                                   f"needs ({n}, {k})")
 
     def rows(self, mask: ArrayLike) -> DriveSamples:
         """The instants ``mask`` selects."""
         m = np.asarray(mask)
+
+        def pick(v: FloatArray | None) -> FloatArray | None:
+            return None if v is None else v[m]
+
         return DriveSamples(self.joints, self.slope[m], self.slip[m], self.torque[m],
-                            self.kept[m], None if self.distance is None else self.distance[m])
+                            self.kept[m], pick(self.distance), pick(self.side_slope),
+                            pick(self.roll))
 
     def with_torque(self, torque: FloatArray) -> DriveSamples:
         """The same drive with other torques [N*m] (n, k)."""
-        return DriveSamples(self.joints, self.slope, self.slip, torque, self.kept,
-                            self.distance)
+        return replace(self, torque=torque)
+
+    def loads(self, loads: AxleLoads) -> FloatArray:
+        """(n, k) wheel loads [N] of ``loads`` at this drive's slopes, slips and roll."""
+        return loads.wheel_loads(self.joints, self.slope, self.slip, self.side_slope,
+                                 self.roll)
 
     def samples(self, loads: FloatArray) -> TorqueSamples:
         """The kept samples with the (n, k) loads [N]."""
@@ -112,7 +131,7 @@ def identify(wheel: WheelParams, prior: SoilParams, loads: AxleLoads, drive: Dri
     """
     settings = settings or FitSettings()
     soil = prior
-    W = loads.with_soil(soil).wheel_loads(drive.joints, drive.slope, drive.slip)
+    W = drive.loads(loads.with_soil(soil))
     change, rounds = float("inf"), 0
     while True:
         samples = drive.samples(W)
@@ -120,7 +139,7 @@ def identify(wheel: WheelParams, prior: SoilParams, loads: AxleLoads, drive: Dri
         rounds += 1
         if not fit.converged or not fit.identified() or rounds >= max_rounds:
             break
-        W_new = loads.with_soil(fit.soil).wheel_loads(drive.joints, drive.slope, drive.slip)
+        W_new = drive.loads(loads.with_soil(fit.soil))
         change = _change(W, W_new, drive.kept)
         W = W_new
         if change < load_tolerance:

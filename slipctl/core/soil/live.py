@@ -77,8 +77,12 @@ def rover_loads(rover: RoverModel, slip_cell: float = 0.0) -> AxleLoads:
     """The planar load model of ``rover`` (its rover file's quasi-static model; axle
     slips within ``slip_cell`` [-] sharing one equilibrium: :class:`AxleLoads`)."""
     p = planar_from_rover(rover)
+    # the roll's load transfer: 2 h / track, h the centre of mass above the contact line
+    # (the planar centre of mass above the wheel centres plus the wheel radius)
+    track = 2.0 * float(np.mean(np.abs(rover.positions[:, 1])))
+    gain = 2.0 * (float(p.planar.com[1]) + rover.wheel.r) / track
     return AxleLoads(QuasiStaticModel(p.planar), p.axles, p.planar.wheels_per_axle,
-                     slip_cell)
+                     slip_cell, gain)
 
 
 def wheel_torque_limit(rover: RoverModel) -> float | None:
