@@ -6,11 +6,17 @@ One scheduled run per rover, terrain and law through the whole ROS graph
 terrain of the peak over v_d, the floor after 0.95 v_d, each step's overshoot, a
 reversal, the command step RMS, and a plot under ``--out``.
 
+Each run of a law in ``--reference-laws`` (default: ``after``) gets its reference runs
+(:func:`slipctl.experiments.studies.start_step.with_references`: the same rover, ground
+and law at each step's new v_d from the start) for each step's own overshoot, shown
+next to its largest excess over v_d.
+
 Run: ``python -m benchmarks.start_step [--rovers eldorado2,skid4] [--terrains flat]
-[--laws after,before] [--write-docs]`` (``--write-docs`` rewrites the section
-``start-step`` of docs/controller-core.md and copies the plot to docs/start_step.png;
-without it the plot stays under ``--out``, out/ by default).  About 16.5 s of
-simulated time a run: 12 runs for the defaults, about 4 min of wall time at load 10.
+[--laws after,before] [--reference-laws after] [--write-docs]`` (``--write-docs``
+rewrites the section ``start-step`` of docs/controller-core.md and copies the plot to
+docs/start_step.png; without it the plot stays under ``--out``, out/ by default).
+About 16.5 s of simulated time a run and 14-22 s a reference run: 12 runs and 12
+reference runs for the defaults, about 8 min of wall time at load 6.
 """
 
 from __future__ import annotations
@@ -34,12 +40,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--terrains", default=",".join(study.TERRAINS))
     ap.add_argument("--laws", default="after,before",
                     help=f"of {', '.join(study.LAWS)} (default after,before)")
+    ap.add_argument("--reference-laws", default="after",
+                    help="laws whose runs get reference runs for each step's own overshoot "
+                         "(default after; empty: none)")
     ap.add_argument("--out", type=Path, default=Path("out"))
     ap.add_argument("--write-docs", action="store_true",
                     help="rewrite the start-step section of docs/controller-core.md")
     ns = ap.parse_args(argv)
     laws = [s for s in ns.laws.split(",") if s]
-    bad = [s for s in laws if s not in study.LAWS]
+    referenced = {s for s in ns.reference_laws.split(",") if s}
+    bad = [s for s in [*laws, *sorted(referenced)] if s not in study.LAWS]
     if bad:
         print(f"start_step: unknown law(s) {', '.join(bad)}; known: "
               f"{', '.join(study.LAWS)}", file=sys.stderr)
@@ -52,6 +62,8 @@ def main(argv: list[str] | None = None) -> int:
             for law in laws:
                 name = f"{Path(rover).stem}_{terrain}_{law}"
                 row = study.run_one(rover, terrain, law, bags / f"{name}.mcap")
+                if law in referenced:
+                    row = study.with_references(row, bags)
                 rows.append(row)
                 print(f"[{time.monotonic() - t0:6.0f} s] {name}: peak {row.figures.peak:.3f}",
                       file=sys.stderr, flush=True)

@@ -10,7 +10,14 @@ import numpy as np
 import pytest
 
 from slipctl.experiments.engine.schedule import ScheduleError, SpeedSchedule
-from slipctl.experiments.studies.start_step import SCHEDULE, Trace, figures
+from slipctl.experiments.studies.start_step import (
+    REFERENCE_MARGIN,
+    SCHEDULE,
+    START_X,
+    Trace,
+    figures,
+    reference_duration,
+)
 
 
 def _trace(v_m: np.ndarray, dt: float = 0.01, commands: np.ndarray | None = None) -> Trace:
@@ -69,6 +76,73 @@ def test_a_start_that_never_reaches_095_has_no_floor() -> None:
     assert f.peak == pytest.approx(0.9)
     assert f.floor is None and f.rise is None
     assert not f.passes(flat=True) and f.passes(flat=False) is False
+
+
+def _bump(x: np.ndarray, at: float) -> np.ndarray:
+    """A push of the ground locked to the position: +6 mm/s at x = ``at`` [m], 5 cm wide."""
+    return 0.006 * np.exp(-(((x - at) / 0.05) ** 2))
+
+
+def _reference(v_d: float, bump_at: float, dt: float = 0.01) -> Trace:
+    # a run at v_d from standstill over the same ground: a 0.5 m/s^2 rise, then v_d plus
+    # the same push at the same x
+    t = dt * np.arange(3000)
+    v = np.minimum(0.5 * t, v_d)
+    x = START_X + np.concatenate([[0.0], np.cumsum(v[:-1] * dt)])
+    v = v + _bump(x, bump_at)
+    return Trace(t=t, v_d=np.full(t.shape, v_d), v_c=v, v_m=v, x=x, t_cmd=t,
+                 commands=np.column_stack([v / 0.1] * 2))
+
+
+def test_a_steps_own_overshoot_leaves_out_what_the_ground_does_at_that_speed() -> None:
+    # The schedule's body speed without overshoot: 0.2, 0.1 from 6 s, 0.2 from 10 s, 0
+    # from 14 s; the step up overshoots by 3 mm/s for 0.5 s (3 % of its 0.1 m/s), and
+    # 2.5 s after it the ground pushes the body 6 mm/s faster at x_b for a while (6 %).
+    dt = 0.01
+    t = dt * np.arange(1650)
+    v = np.select([t < 6.0, t < 10.0, t < 10.5, t < 14.0], [0.2, 0.1, 0.203, 0.2], 0.0)
+    base = _trace(v)
+    x = START_X + base.x
+    x_b = float(np.interp(12.5, t, x))
+    v_m = v + np.where((t >= 10.0) & (t < 14.0), _bump(x, x_b), 0.0)
+    tr = Trace(t=base.t, v_d=base.v_d, v_c=base.v_c, v_m=v_m, x=x, t_cmd=base.t_cmd,
+               commands=base.commands)
+    refs = {0.1: _reference(0.1, x_b), 0.2: _reference(0.2, x_b)}
+    f = figures(tr, references=refs)
+    # over v_d: the push, 6 mm/s (the 3 mm/s overshoot is over before it): 6 %
+    assert f.step_up == pytest.approx(0.06, abs=1e-4)
+    # own: the reference has the same push at the same x (x_b = 2.8 + 0.1015 + 0.4 =
+    # 3.30 m), so only the 3 mm/s remain (at the overshoot, x <= 2.9 m, the push is 8
+    # widths away in both runs: exp(-64) ~ 0)
+    assert f.step_up_own == pytest.approx(0.03, abs=1e-6)
+    # the step down has neither: 0 both ways (it ends at x = 2.8 m, 10 widths before x_b)
+    assert f.step_down == pytest.approx(0.0) and f.step_down_own == pytest.approx(0.0)
+    assert f.passes(flat=False)
+    # without the references the 6 % decides, and it is over the 5 % target
+    g = figures(tr)
+    assert g.step_up_own is None and not g.passes(flat=False)
+    # a reference too short for the phase's ground measures nothing: the 6 % decides
+    short = {v_d: Trace(t=r.t[:700], v_d=r.v_d[:700], v_c=r.v_c[:700], v_m=r.v_m[:700],
+                        x=r.x[:700], t_cmd=r.t_cmd[:700], commands=r.commands[:700])
+             for v_d, r in refs.items()}
+    h = figures(tr, references=short)
+    # 7 s at 0.2 m/s reach x = 1.2 + 0.04 + 0.2 * 6.6 = 2.56 m; the step up runs from
+    # x = 2.8 m to 3.6 m
+    assert h.step_up_own is None and not h.passes(flat=False)
+
+
+def test_a_reference_runs_past_the_farthest_x_at_its_speed() -> None:
+    # the schedule at exactly v_d: x = 1.2 + 0.2 * 6 = 2.4 m at 6 s, 2.8 m at 10 s,
+    # 3.6 m at 14 s; the farthest x at 0.1 m/s is 2.8 m (the end of the step down),
+    # 1.6 m from the start: 16 s at 0.1 m/s; at 0.2 m/s 3.6 m: 12 s; plus the margin
+    dt = 0.01
+    t = dt * np.arange(1650)
+    v = np.select([t < 6.0, t < 10.0, t < 14.0], [0.2, 0.1, 0.2], 0.0)
+    base = _trace(v)
+    tr = Trace(t=base.t, v_d=base.v_d, v_c=base.v_c, v_m=v, x=START_X + base.x,
+               t_cmd=base.t_cmd, commands=base.commands)
+    assert reference_duration(tr, 0.1) == pytest.approx(16.0 + REFERENCE_MARGIN, abs=0.02)
+    assert reference_duration(tr, 0.2) == pytest.approx(12.0 + REFERENCE_MARGIN, abs=0.02)
 
 
 @pytest.mark.slow
