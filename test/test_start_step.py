@@ -143,6 +143,10 @@ def test_a_reference_runs_past_the_farthest_x_at_its_speed() -> None:
                t_cmd=base.t_cmd, commands=base.commands)
     assert reference_duration(tr, 0.1) == pytest.approx(16.0 + REFERENCE_MARGIN, abs=0.02)
     assert reference_duration(tr, 0.2) == pytest.approx(12.0 + REFERENCE_MARGIN, abs=0.02)
+    # a standstill needs no reference run: refused, with the value
+    for bad in (0.0, float("nan")):
+        with pytest.raises(ScheduleError, match="v_d"):
+            reference_duration(tr, bad)
 
 
 @pytest.mark.slow

@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from slipctl.experiments.engine.schedule import SpeedSchedule
+from slipctl.experiments.engine.schedule import ScheduleError, SpeedSchedule
 
 #: v_d steps [s, m/s]: a start, a step down and back up, a stop.
 SCHEDULE = SpeedSchedule(((0.0, 0.2), (6.0, 0.1), (10.0, 0.2), (14.0, 0.0)))
@@ -126,7 +126,10 @@ def reference_schedule(v_d: float) -> SpeedSchedule:
 def reference_duration(tr: Trace, v_d: float, schedule: SpeedSchedule = SCHEDULE) -> float:
     """How long [s] a reference run at ``v_d`` [m/s] must run to pass, from
     :data:`START_X`, the farthest x of ``tr``'s phases at that v_d, plus
-    :data:`REFERENCE_MARGIN`."""
+    :data:`REFERENCE_MARGIN`.  Raises ScheduleError for a ``v_d`` of 0 or not finite (a
+    standstill needs no reference run)."""
+    if not (math.isfinite(v_d) and v_d != 0.0):
+        raise ScheduleError(f"reference run: v_d {v_d!r} m/s; it must be finite and not 0")
     t = tr.t - tr.t[0]
     x_far = START_X
     for a, b, v in schedule.phases(float(t[-1]) + 1e-9):
