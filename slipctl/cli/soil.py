@@ -100,6 +100,7 @@ def run_bag_soil(args: argparse.Namespace, inputs: Callable[..., Any],
     the bag command's helpers for the input options and the damage report)."""
     from slipctl.bag.analysis.signals import load_run
     from slipctl.bag.analysis.soil_id import (
+        chain_motion,
         effort_factor,
         fit_inputs,
         format_soil,
@@ -128,7 +129,8 @@ def run_bag_soil(args: argparse.Namespace, inputs: Callable[..., Any],
             run = scaled_efforts(load_run(r, inputs(args, r)), factor)
             progress("slips and loads")
             data = soil_inputs(run, rover, settings, motion_attitude(r, run),
-                               suspension=suspension_motion(r, run, rover))
+                               suspension=suspension_motion(r, run, rover),
+                               chain=chain_motion(r, run, rover))
         except DomainError:
             if issues(r) and not args.allow_damaged:
                 return finish([r], args)

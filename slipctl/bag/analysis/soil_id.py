@@ -23,9 +23,18 @@ from slipctl.bag.analysis.signals import Run, SignalError
 from slipctl.bag.analysis.wheel_slip import estimate_run
 from slipctl.bag.container.reader import BagReader
 from slipctl.bag.decoding.decode import stamp_seconds
+from slipctl.core.kinematics.general import ChainKinematics
+from slipctl.core.offline.chain_slip import ChainTravel, chain_travel
 from slipctl.core.offline.trajectory import local_linear, rotations
 from slipctl.core.offline.wheel_slip import OfflineSlip, SlipSettings
 from slipctl.core.rover.rover_file import RoverModel
+from slipctl.core.soil.chain_loads import (
+    ROUGH_SPREAD,
+    ChainLoads,
+    ContactGeometry,
+    contact_geometry,
+    contact_spread,
+)
 from slipctl.core.soil.fit import FitSettings, SoilFit
 from slipctl.core.soil.identify import DriveSamples, Identification, identify
 from slipctl.core.soil.live import EFFORT_UNITS as LIVE_EFFORT_UNITS
@@ -34,6 +43,7 @@ from slipctl.core.soil.live import effort_factor as live_effort_factor
 from slipctl.core.soil.loads import AxleLoads, side_slopes, slope_of, suspension_pitch
 from slipctl.core.soil.samples import TorqueSamples
 from slipctl.core.soil.tracking import MAX_PITCH_RATE, MAX_SUSPENSION_RATE
+from slipctl.core.terramechanics.slip import slip_ratio
 
 #: The soils.yaml keys an entry written by ``--write-soil`` carries, in file order.
 SOIL_KEYS = ("k_c", "k_phi", "n0", "n1", "c", "phi", "K", "c1", "c2", "c3")
@@ -51,7 +61,7 @@ class SoilInputs:
     t_max: float | None          # wheel torque limit [N*m]
     notes: tuple[str, ...]
     drive: DriveSamples
-    loads: AxleLoads
+    loads: AxleLoads | ChainLoads
 
 
 #: The units ``bag soil --effort-unit`` takes: the wheel torque, or the motor current.
@@ -138,19 +148,117 @@ def suspension_motion(reader: BagReader, run: Run, rover: RoverModel
     return ta[good], qa[good], np.max(np.abs(rate), axis=1)
 
 
+def chain_motion(reader: BagReader, run: Run, rover: RoverModel
+                 ) -> tuple[np.ndarray, np.ndarray] | None:
+    """(times [s], (n, J) values [rad or m]) of the rover's joint table's J joints from
+    the joint states' header stamps and positions (a joint not recorded: 0, as a steering
+    joint of a rover that never steers), or None (no stamps, no passive joint recorded)."""
+    table = rover.joint_table()
+    if run.joint_topic is None:
+        return None
+    t: list[float] = []
+    q: list[list[float]] = []
+    seen: set[str] = set()
+    for _, msg in reader.decoded([run.joint_topic]):
+        names, pos, stamp = list(msg["name"]), list(msg["position"]), stamp_seconds(msg)
+        if not stamp or len(pos) != len(names):
+            continue
+        seen.update(names)
+        t.append(stamp)
+        q.append([float(pos[names.index(j)]) if j in names else 0.0 for j in table.names])
+    passive = set(rover.roles.passive_joints)
+    if len(t) < 3 or not passive <= seen:
+        return None
+    ta, qa = np.asarray(t, float), np.asarray(q, float)
+    order = np.argsort(ta, kind="stable")
+    ta, qa = ta[order], qa[order]
+    good = np.concatenate([[True], np.diff(ta) > 0.0])
+    return ta[good], qa[good]
+
+
+def chain_slips(res: OfflineSlip, run: Run, rover: RoverModel, rot: np.ndarray,
+                chain: tuple[np.ndarray, np.ndarray], window: float
+                ) -> tuple[np.ndarray, ChainTravel]:
+    """(n, k) slips of ``res``'s samples through the joint chain
+    (:mod:`slipctl.core.offline.chain_slip`: the travel speed across the axle from the
+    body twist and the joint rates, the spin the encoder's plus the parent link's), NaN
+    where ``bag slip`` computed none; ``rot`` (n, 3, 3) the attitude at the samples,
+    ``chain`` :func:`chain_motion`'s, smoothed by the local line of ``window`` [s]."""
+    desc, motion = run.description, run.motion
+    assert desc is not None and motion is not None
+    table = rover.joint_table()
+    wheel_names = [table.names[int(j)] for j in table.wheels]
+    if list(wheel_names) != list(desc.wheel_joints):
+        raise SignalError(f"{run.path}: the joint table's wheels {wheel_names} are not the "
+                          f"bag's {list(desc.wheel_joints)}")
+    at = res.t + res.clock_offset
+    v = np.stack([np.interp(at, motion.t, motion.v_body[:, k]) for k in range(3)], axis=1)
+    w = np.stack([np.interp(at, motion.t, motion.w_body[:, k]) for k in range(3)], axis=1)
+    t_q, q = chain
+    _, q_dot = local_linear(t_q, q, window)
+    qi = np.stack([np.interp(res.t, t_q, q[:, j]) for j in range(q.shape[1])], axis=1)
+    qdi = np.stack([np.interp(res.t, t_q, q_dot[:, j]) for j in range(q.shape[1])], axis=1)
+    travel = chain_travel(ChainKinematics(table), _orthonormal(rot), v, w, qi, qdi)
+    rs = desc.shearing_radius
+    spin = res.surface_speed / rs + desc.spin_signs[None, :] * travel.link_spin
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slip = slip_ratio(travel.v_travel, spin, rs)
+    return np.where(np.isfinite(res.slip), slip, np.nan), travel
+
+
+def _rough_ground(res: OfflineSlip, run: Run, rover: RoverModel, rot: np.ndarray,
+                  chain: tuple[np.ndarray, np.ndarray], window: float
+                  ) -> tuple[np.ndarray, ContactGeometry | None, str]:
+    """(slips, 3D geometry, note) where the wheels' contact angles spread by more than
+    ROUGH_SPREAD (the chain's slips, :func:`chain_slips`), else (``res``'s slips, None,
+    "")."""
+    desc = run.description
+    assert desc is not None
+    chain_slip, travel = chain_slips(res, run, rover, rot, chain, window)
+    spread = contact_spread(travel.travel_dir)
+    moving = np.any(res.kept, axis=1) & np.isfinite(spread)
+    median = float(np.median(spread[moving])) if np.any(moving) else 0.0
+    if not median > ROUGH_SPREAD:
+        return res.slip, None, ""
+    t_q, q_all = chain
+    q_at = np.stack([np.interp(res.t, t_q, q_all[:, j]) for j in range(q_all.shape[1])],
+                    axis=1)
+    geometry = contact_geometry(rover, rot, q_at, travel.travel_dir, desc.spin_signs)
+    return chain_slip, geometry, (
+        f"rough ground (the wheels' contact angles spread by {math.degrees(median):.1f} "
+        "deg, median): slips through the joint chain (the travel speed across each axle "
+        "from the body twist and the joint rates, the spin with the suspension's), loads "
+        "from the 3D quasi-static balance at the measured attitude and joint angles")
+
+
+def _orthonormal(R: np.ndarray) -> np.ndarray:
+    """The nearest rotations to (n, 3, 3) matrices (interpolated ones drift off)."""
+    u, _, vt = np.linalg.svd(R)
+    return np.asarray(u @ vt, float)
+
+
 def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
                 attitude: tuple[np.ndarray, np.ndarray] | None = None,
                 max_pitch_rate: float = MAX_PITCH_RATE,
                 suspension: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
-                max_suspension_rate: float = MAX_SUSPENSION_RATE) -> SoilInputs:
+                max_suspension_rate: float = MAX_SUSPENSION_RATE,
+                chain: tuple[np.ndarray, np.ndarray] | None = None) -> SoilInputs:
     """The fit's samples of a loaded run; SignalError (one line) when it has no efforts,
     no slip or wheels the rover file does not know.  ``attitude``: (times, rotations)
     when the run's motion has none (:func:`motion_attitude`); instants pitching faster
     than ``max_pitch_rate`` [rad/s] are left out (not steady), and counted in the notes;
     so are those with a passive joint turning faster than ``max_suspension_rate``
-    [rad/s] (``suspension``: :func:`suspension_motion`; the slips do not see it).  With
+    [rad/s] (``suspension``: :func:`suspension_motion`; the slips do not see it),
+    unless the slips are the chain's.  With
     ``suspension`` and an attitude, the loads take each side's slope and the roll
-    (:mod:`slipctl.core.soil.loads`)."""
+    (:mod:`slipctl.core.soil.loads`).  With ``chain`` (:func:`chain_motion`) and an
+    attitude, where the wheels' contact angles spread by more than
+    :data:`~slipctl.core.soil.chain_loads.ROUGH_SPREAD` (median over the moving
+    instants: rough ground), the slips are :func:`chain_slips`'s (the wheels' own
+    motion), the loads the 3D balance's (:mod:`slipctl.core.soil.chain_loads`), and
+    the suspension's rule is not applied (the chain's slips see the suspension turn);
+    on one plane (a slope, flat ground) ``bag slip``'s slips and the planar loads stay
+    (docs/soil.md says why)."""
     if not has_efforts(run):
         raise SignalError(f"{run.path}: no wheel efforts (JointState effort of the wheel "
                           f"joints {list(run.wheel_joints)} is absent or all zero): the soil "
@@ -178,12 +286,19 @@ def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
     else:
         slope, roll = np.zeros(len(at)), None
         notes.append(f"{run.motion_topic} has no attitude: the loads assume level ground")
+    slip = res.slip
+    geometry: ContactGeometry | None = None
+    if chain is not None and att is not None:
+        slip, geometry, note = _rough_ground(res, run, rover, _orthonormal(rot), chain,
+                                             settings.window)
+        notes += [note] if note else []
     speed = np.hypot(motion.v_body[:, 0], motion.v_body[:, 1])
     dist_m = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1])
                                               * np.diff(motion.t))])
     distance = np.interp(at, motion.t, dist_m)
-    loads = rover_loads(rover)
-    kept = np.asarray(res.kept, bool)
+    loads: AxleLoads | ChainLoads = (rover_loads(rover) if geometry is None
+                                     else ChainLoads(rover.wheel, rover.soil))
+    kept = np.asarray(res.kept, bool) & np.isfinite(slip)
     if len(at) > 1:
         unsteady = np.abs(np.gradient(slope, at)) > max_pitch_rate
         dropped = int(np.count_nonzero(kept & unsteady[:, None]))
@@ -192,7 +307,7 @@ def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
             notes.append(f"{dropped} wheel samples left out while the body pitched faster "
                          f"than {math.degrees(max_pitch_rate):g} deg/s (not quasi-static)")
     side: np.ndarray | None = None
-    if suspension is not None and len(at) > 1:
+    if suspension is not None and geometry is None and len(at) > 1:
         t_q, q, q_rate = suspension
         rate = np.interp(at, t_q, np.nan_to_num(q_rate, nan=np.inf))
         names, coef = suspension_pitch(rover, tuple(desc.wheel_joints))
@@ -205,8 +320,8 @@ def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
             notes.append(f"{dropped} wheel samples left out while a suspension joint turned "
                          f"faster than {max_suspension_rate:g} rad/s (the slips miss the "
                          "wheels' motion with it)")
-    drive = DriveSamples(tuple(desc.wheel_joints), slope, res.slip, torque, kept, distance,
-                         side, roll if side is not None else None)
+    drive = DriveSamples(tuple(desc.wheel_joints), slope, slip, torque, kept, distance,
+                         side, roll if side is not None else None, geometry)
     samples = drive.samples(drive.loads(loads))
     return SoilInputs(samples, res, rover, wheel_torque_limit(rover), tuple(notes), drive,
                       loads)
@@ -234,7 +349,10 @@ def soil_report(inputs: SoilInputs, fit: SoilFit) -> dict[str, Any]:
                        "load_spread": fit.excitation.load_spread},
         "distance_m": num(float(np.nanmax(s.distance))) if s.distance is not None and len(s)
         else None,
-        "loads": "planar quasi-static model at the measured pitch" + (
+        "loads": ("3D quasi-static balance at the measured attitude and joint angles, the "
+                  "contact angles from the wheels' travel (docs/soil.md)")
+        if inputs.drive.geometry is not None else
+        "planar quasi-static model at the measured pitch" + (
             ", each side at its suspension's slope, the roll's transfer across"
             if inputs.drive.side_slope is not None else "") + " (docs/soil.md)",
         "notes": list(inputs.notes),
@@ -313,7 +431,14 @@ def identify_inputs(inputs: SoilInputs, settings: FitSettings | None = None
     """:func:`~slipctl.core.soil.identify.identify` of a bag's drive with the rover file's
     wheel, soil, load model and torque limit."""
     fs = settings or FitSettings(saturation_torque=inputs.t_max)
-    return identify(inputs.rover.wheel, inputs.rover.soil, inputs.loads, inputs.drive, fs)
+    start = None
+    if isinstance(inputs.loads, ChainLoads):
+        planar = identify(inputs.rover.wheel, inputs.rover.soil, rover_loads(inputs.rover),
+                          replace(inputs.drive, geometry=None), fs)
+        if planar.fit.converged and planar.fit.identified():
+            start = planar.fit.soil
+    return identify(inputs.rover.wheel, inputs.rover.soil, inputs.loads, inputs.drive, fs,
+                    start=start)
 
 
 def fit_inputs(inputs: SoilInputs, settings: FitSettings | None = None) -> SoilFit:

@@ -384,6 +384,27 @@ def fit_soil(wheel: WheelParams, prior: SoilParams, samples: TorqueSamples,
                    (reasons, converged, message), (nuisance, x_nuisance))
 
 
+def map_soil(wheel: WheelParams, prior: SoilParams, samples: TorqueSamples,
+             settings: FitSettings = FitSettings()) -> SoilParams | None:
+    """The first stage's soil (maximum a posteriori, every parameter the excitation
+    allows free within its broad prior), identified or not; None when nothing can be
+    fitted or the stage does not converge.  A starting point for loads that depend on
+    the soil (:func:`slipctl.core.soil.identify.identify`), not an estimate."""
+    kept, _ = screen(samples, settings.saturation_torque)
+    if len(kept) == 0:
+        return None
+    ex = excitation(kept, settings.slip_bin)
+    load_width = settings.load_bin_relative * float(np.median(kept.load))
+    cells = bin_samples(kept, settings.slip_bin, max(load_width, 1e-9))
+    prob = _Problem(wheel, prior, cells, settings)
+    free = tuple(c.name for c in _CANDIDATES
+                 if not _gate(c.name, ex, settings, kept.sinkage is not None))
+    if not free:
+        return None
+    r1 = _map_fit(prob, free)
+    return prob.soil(free, r1.x) if r1.success else None
+
+
 def _map_fit(prob: _Problem, names: tuple[str, ...]) -> Any:
     """Stage 1: data plus broad priors on ``names``, the rest at the prior."""
     cand = {c.name: c for c in _CANDIDATES}

@@ -19,11 +19,16 @@ from numpy.typing import ArrayLike, NDArray
 
 from slipctl.core.errors import DomainError
 from slipctl.core.rover.params import SoilParams, WheelParams
-from slipctl.core.soil.fit import FitSettings, SoilFit, fit_soil
+from slipctl.core.soil.chain_loads import ChainLoads, ContactGeometry
+from slipctl.core.soil.fit import FitSettings, SoilFit, fit_soil, map_soil
 from slipctl.core.soil.loads import AxleLoads
 from slipctl.core.soil.samples import TorqueSamples
 
 FloatArray = NDArray[np.float64]
+
+
+#: First-stage rounds before the fits with the 3D loads (:func:`identify`).
+MAP_ROUNDS = 3
 
 
 class DriveSampleError(DomainError):
@@ -45,6 +50,9 @@ class DriveSamples:
     side_slope : (n, k) the slope of each wheel's side [rad]
         (:func:`~slipctl.core.soil.loads.side_slopes`), or None (the body's)
     roll : (n,) body roll [rad] (left side up positive), or None (level across)
+    geometry : the 3D balance's geometry at the n instants
+        (:func:`~slipctl.core.soil.chain_loads.contact_geometry`), or None; needed by
+        :class:`~slipctl.core.soil.chain_loads.ChainLoads`
     """
 
     joints: tuple[str, ...]
@@ -55,6 +63,7 @@ class DriveSamples:
     distance: FloatArray | None = None
     side_slope: FloatArray | None = None
     roll: FloatArray | None = None
+    geometry: ContactGeometry | None = None
 
     def __post_init__(self) -> None:
         n, k = len(self.slope), len(self.joints)
@@ -69,6 +78,8 @@ class DriveSamples:
         if self.side_slope is not None and np.shape(self.side_slope) != (n, k):
             raise DriveSampleError(f"side_slope has shape {np.shape(self.side_slope)}, "
                                    f"needs ({n}, {k})")
+        if self.geometry is not None and len(self.geometry) != n:
+            raise DriveSampleError(f"geometry has {len(self.geometry)} instants, needs {n}")
 
     def rows(self, mask: ArrayLike) -> DriveSamples:
         """The instants ``mask`` selects."""
@@ -79,14 +90,22 @@ class DriveSamples:
 
         return DriveSamples(self.joints, self.slope[m], self.slip[m], self.torque[m],
                             self.kept[m], pick(self.distance), pick(self.side_slope),
-                            pick(self.roll))
+                            pick(self.roll),
+                            None if self.geometry is None else self.geometry.rows(m))
 
     def with_torque(self, torque: FloatArray) -> DriveSamples:
         """The same drive with other torques [N*m] (n, k)."""
         return replace(self, torque=torque)
 
-    def loads(self, loads: AxleLoads) -> FloatArray:
-        """(n, k) wheel loads [N] of ``loads`` at this drive's slopes, slips and roll."""
+    def loads(self, loads: AxleLoads | ChainLoads) -> FloatArray:
+        """(n, k) wheel loads [N] of ``loads`` at this drive's slopes, slips and roll
+        (planar), or at its geometry and slips (3D)."""
+        if isinstance(loads, ChainLoads):
+            if self.geometry is None:
+                raise DriveSampleError("the 3D loads need the drive's contact geometry "
+                                       "(the joint angles and the attitude)")
+            return loads.wheel_loads(self.geometry, self.slip,
+                                     self.torque if loads.measured_moments else None)
         return loads.wheel_loads(self.joints, self.slope, self.slip, self.side_slope,
                                  self.roll)
 
@@ -116,22 +135,38 @@ class Identification:
     load_change: float
 
 
-def identify(wheel: WheelParams, prior: SoilParams, loads: AxleLoads, drive: DriveSamples,
+def identify(wheel: WheelParams, prior: SoilParams, loads: AxleLoads | ChainLoads,
+             drive: DriveSamples,
              settings: FitSettings | None = None, max_rounds: int = 4,
-             load_tolerance: float = 0.002) -> Identification:
+             load_tolerance: float = 0.002, start: SoilParams | None = None
+             ) -> Identification:
     """Fit the soil of ``drive`` with the loads of the fitted soil (module docstring).
 
     Parameters
     ----------
     wheel, prior : the rover's wheel and soil (the fit's prior and first loads).
-    loads : the rover's planar load model.
+    loads : the rover's load model: planar, or the 3D balance (the drive's geometry).
     drive : slopes [rad], slips [-] and torques [N*m] of the drive.
     settings : the fit's settings (None: the defaults).
     max_rounds : fits at most [-]; load_tolerance : relative load change that ends [-].
+    start : the soil of the first loads (None: the prior); the fit's prior stays
+        ``prior``.
+
+    With the 3D loads and no ``start``, :data:`MAP_ROUNDS` rounds of the first stage's
+    soil (:func:`~slipctl.core.soil.fit.map_soil`, identified or not) and its loads come
+    before the fits: their load transfer depends on the soil's drawbar pulls more than a
+    fit with the prior's loads can bear (on ``random_rough`` the prior soil's loads are
+    9.7 % RMS off the simulator's, the true soil's 0.9 %, and the first fit misfits).
     """
     settings = settings or FitSettings()
-    soil = prior
+    soil = prior if start is None else start
     W = drive.loads(loads.with_soil(soil))
+    rounds_map = MAP_ROUNDS if isinstance(loads, ChainLoads) and start is None else 0
+    for _ in range(rounds_map):
+        guess = map_soil(wheel, prior, drive.samples(W), settings)
+        if guess is None:
+            break
+        W = drive.loads(loads.with_soil(guess))
     change, rounds = float("inf"), 0
     while True:
         samples = drive.samples(W)

@@ -97,6 +97,7 @@ def identify_bag(bag: Path, noise: float, seed: int = 1) -> tuple[Any, Any]:
     with the shipped rover file."""
     from slipctl.bag.analysis.signals import BagInputs, load_run
     from slipctl.bag.analysis.soil_id import (
+        chain_motion,
         identify_inputs,
         motion_attitude,
         soil_inputs,
@@ -110,7 +111,8 @@ def identify_bag(bag: Path, noise: float, seed: int = 1) -> tuple[Any, Any]:
     with BagReader(bag) as r:
         run = load_run(r, BagInputs())
         data = soil_inputs(run, rover, SlipSettings(), motion_attitude(r, run),
-                           suspension=suspension_motion(r, run, rover))
+                           suspension=suspension_motion(r, run, rover),
+                           chain=chain_motion(r, run, rover))
     rng = np.random.default_rng(seed)
     t = data.drive.torque
     data = replace(data, drive=data.drive.with_torque(
