@@ -13,6 +13,7 @@ that does not stop, ``kill -USR1 PID`` shows where it is.
 
 from __future__ import annotations
 
+import contextlib
 import faulthandler
 import gc
 import os
@@ -35,6 +36,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from slipctl.core.validation import ParameterError
+from slipctl.ros.inprocess import InProcessBus
 from slipctl.ros.paramspec import NodeParameterError
 from slipctl.ros.sim_clock import share_sim_clock
 
@@ -224,13 +226,16 @@ def check_ros_arguments(args: Sequence[str]) -> str | None:
 def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | None = None,
               executor_kind: str | None = None,
               spin: Callable[[Executor, list[Node]], object] | None = None,
-              until: Callable[[list[Node]], bool] | None = None) -> int:
+              until: Callable[[list[Node]], bool] | None = None,
+              bus: InProcessBus | None = None) -> int:
     """Entry-point body: init rclpy, build the nodes, spin them on one executor.
 
     ``spin(executor, nodes)`` replaces the default spin-until-shutdown loop (the sim
     bridge drives its own loop, which ends when the context shuts down);
     ``until(nodes)`` ends the default loop when true (the player at the end of its
-    bag).  SIGINT and SIGTERM stop the process cleanly (:class:`StopRequest`).
+    bag).  ``bus``: the nodes are built on this in-process shortcut
+    (:mod:`slipctl.ros.inprocess`), its later deliveries queued on the executor.
+    SIGINT and SIGTERM stop the process cleanly (:class:`StopRequest`).
     Returns the process exit code: 0 on a signal / shutdown or when ``spin``
     returns, 2 on bad arguments, a bad params file or a refused parameter (printed
     as one line naming the problem, no traceback).
@@ -255,11 +260,14 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         return 2
     nodes: list[Node] = []
     executor = make_executor(executor_kind or os.environ.get("SLIPCTL_EXECUTOR", "events"))
+    if bus is not None:
+        bus.executor = executor
     try:
-        for factory in factories:
-            if stop.requested.is_set():
-                return 0                    # stopped while starting: nothing to spin
-            nodes.append(factory())
+        with bus.joining() if bus is not None else contextlib.nullcontext():
+            for factory in factories:
+                if stop.requested.is_set():
+                    return 0                # stopped while starting: nothing to spin
+                nodes.append(factory())
         share_sim_clock(nodes)
         for node in nodes:
             executor.add_node(node)

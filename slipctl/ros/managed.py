@@ -55,6 +55,7 @@ from slipctl.core.health import Level
 from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.rover.driven import DrivenRover
 from slipctl.ros.diagnostics import DiagnosticsPublisher
+from slipctl.ros.inprocess import InProcessBus, Reader, joined, shared_qos
 from slipctl.ros.intake import LatestIntake, drop_copies
 from slipctl.ros.node_health import NodeHealth
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
@@ -83,6 +84,9 @@ class ManagedNode(LifecycleNode):
         self._made: list[tuple[str, Any]] = []
         self._param_callbacks: list[Callable[..., Any]] = []
         self._active = False                        # the subscriptions' gate
+        #: the in-process shortcut this node is on (slipctl.ros.inprocess), or None
+        self.bus: InProcessBus | None = joined()
+        self._readers: dict[Any, Reader] = {}
         super().__init__(node_name, **kwargs)
         #: the reason of the last refused configure (None: none refused)
         self.refusal: BaseException | None = None
@@ -273,23 +277,29 @@ class ManagedNode(LifecycleNode):
 
     def create_publisher(self, *args: Any, **kwargs: Any) -> Any:
         if getattr(self, "_building", False):
-            return self._own("publisher", self.health.count(
-                self.create_lifecycle_publisher(*args, **kwargs)))
+            publisher = self.health.count(self.create_lifecycle_publisher(*args, **kwargs))
+            return self._own("publisher", publisher if self.bus is None
+                             else self.bus.share(publisher))
         return super().create_publisher(*args, **kwargs)
 
-    def create_subscription(self, *args: Any, when_inactive: bool = False,
-                            **kwargs: Any) -> Any:
+    def create_subscription(self, msg_type: Any, topic: str,
+                            callback: Callable[[Any], None], qos_profile: Any, *,
+                            when_inactive: bool = False, **kwargs: Any) -> Any:
         """As rclpy's; made in configure, its callback runs only while active unless
-        ``when_inactive``."""
+        ``when_inactive``.  A raw, reliable one of a node on a bus joins it
+        (:mod:`slipctl.ros.inprocess`)."""
         if getattr(self, "_building", False) and not when_inactive:
-            topic = args[1] if len(args) > 1 else kwargs["topic"]
-            if len(args) > 2:
-                args = (*args[:2], self.health.track(topic, args[2], self._is_active),
-                        *args[3:])
-            else:
-                kwargs["callback"] = self.health.track(topic, kwargs["callback"],
-                                                       self._is_active)
-        return self._own("subscription", super().create_subscription(*args, **kwargs))
+            callback = self.health.track(topic, callback, self._is_active)
+        bus = getattr(self, "bus", None)
+        if bus is None or not kwargs.get("raw", False) or not shared_qos(qos_profile):
+            return self._own("subscription", super().create_subscription(
+                msg_type, topic, callback, qos_profile, **kwargs))
+        reader = bus.reader(self.get_name(), msg_type, callback)
+        subscription = super().create_subscription(msg_type, topic, reader.on_dds,
+                                                   qos_profile, **kwargs)
+        bus.attach(reader, subscription.topic_name)
+        self._readers[subscription] = reader
+        return self._own("subscription", subscription)
 
     def create_sensor_subscription(self, msg_type: Any, topic: str,
                                    callback: Callable[[Any], None], depth: int) -> Any:
@@ -329,6 +339,10 @@ class ManagedNode(LifecycleNode):
         for kind, entity in self._made:
             if kind == "intake":
                 entity.destroy()
+        for reader in self._readers.values():
+            if self.bus is not None:
+                self.bus.detach(reader)
+        self._readers.clear()
         machine = getattr(self, "_state_machine", None)
         super().destroy_node()
         if machine is not None:
@@ -337,6 +351,9 @@ class ManagedNode(LifecycleNode):
     def destroy_subscription(self, subscription: Any) -> bool:
         """As rclpy's; one made in configure is no longer configure's to destroy."""
         self._made = [(k, e) for k, e in self._made if e is not subscription]
+        reader = self._readers.pop(subscription, None)
+        if reader is not None and self.bus is not None:
+            self.bus.detach(reader)
         return bool(super().destroy_subscription(subscription))
 
     def create_steady_timer(self, period: float, callback: Callable[[], None]) -> Any:

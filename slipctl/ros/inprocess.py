@@ -1,0 +1,217 @@
+"""The in-process shortcut between the nodes of one process (as rclcpp's intra-process
+communication, for the raw messages these nodes publish and read).
+
+The ``controller`` runs its nodes in one process, on one executor.  Through DDS alone
+each hop of the command path (/odom -> compensator -> /cmd_vel_compensated -> IK ->
+wheel_targets -> mux -> wheel command) is a delivery and a turn in the executor's
+queue, behind whatever else arrived in the period (the estimator's work most of all:
+docs/BENCHMARKS.md, "Controller graph latency").  With an :class:`InProcessBus`:
+
+* A message a node publishes as bytes is handed to the raw subscriptions of the other
+  nodes on the bus at once, inside the publishing callback, and then published on the
+  standard topic, for outside observers, recorders and a split deployment.
+* Each such reader's own DDS copy of a message handed to it is recognised (the same
+  bytes, counted per reader) and skipped: every reader takes every message once.
+* The readers of the ``later`` nodes (the estimators) have each of their deliveries
+  queued behind what the executor holds (``create_task``; their own order kept): the
+  wheel command of the period leaves first, their work follows.
+
+Only when a node sees a message changes: the same messages, once each, in the same
+order.  A node alone in its process, or built outside :meth:`InProcessBus.joining`,
+has no bus and works as before.  The bus is for nodes spun by one executor in one
+thread (the deliveries are plain calls).  A reader joins only with a raw, reliable
+subscription (a best-effort one may miss the copies it would expect: it stays with
+DDS); a publisher hands over only bytes, and only while it publishes (a lifecycle
+publisher of an inactive node hands nothing over); an inactive reader's callback drops
+a message as it drops its DDS copy (:mod:`slipctl.ros.managed`).  Messages from
+outside the process (/odom, /joint_states) still come through DDS, one copy per reader:
+a copy taken on another reader's behalf could reach a reader out of order when their
+histories differ in depth and one overflowed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections import OrderedDict
+from collections.abc import Callable, Collection, Iterator
+from typing import Any
+
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+#: Messages handed to one reader whose DDS copies it still expects.  A reliable
+#: reader's copy is lost only when its history (KEEP_LAST, 10 deep for the topics
+#: handed over here) overflows, so an expectation older than this many is one whose
+#: copy was lost.
+EXPECTED = 128
+
+#: The environment variable that turns the controller's bus off (``off``).
+SWITCH = "SLIPCTL_INPROCESS"
+
+_joining: list[InProcessBus] = []
+
+
+def joined() -> InProcessBus | None:
+    """The bus of the nodes being built now (:meth:`InProcessBus.joining`), or None."""
+    return _joining[-1] if _joining else None
+
+
+def shared_qos(qos: Any) -> bool:
+    """Whether a subscription of ``qos`` (a depth or a QoSProfile) may join a bus:
+    reliable (a best-effort reader may miss the DDS copies it would be expecting)."""
+    return not isinstance(qos, QoSProfile) or qos.reliability == ReliabilityPolicy.RELIABLE
+
+
+class Reader:
+    """One raw subscription on the bus: ``callback`` (the node's, gate included) and
+    the copies it expects."""
+
+    __slots__ = ("_bus", "callback", "expected", "later", "msg_type", "node", "topic")
+
+    def __init__(self, bus: InProcessBus, node: str, msg_type: Any,
+                 callback: Callable[[Any], object], later: bool) -> None:
+        self._bus, self.node, self.msg_type = bus, node, msg_type
+        self.callback, self.later = callback, later
+        self.topic = ""
+        self.expected: OrderedDict[bytes, int] = OrderedDict()
+
+    def expect(self, msg: bytes) -> None:
+        """``msg`` was handed over: its DDS copy is to be skipped."""
+        self.expected[msg] = self.expected.get(msg, 0) + 1
+        self.expected.move_to_end(msg)
+        if len(self.expected) > EXPECTED:
+            self.expected.popitem(last=False)
+
+    def on_dds(self, msg: Any) -> None:
+        """The subscription's callback for rclpy: a DDS delivery."""
+        self._bus.arrived(self, msg)
+
+
+class InProcessBus:
+    """The shortcut between the nodes built in :meth:`joining` (module docstring).
+
+    ``later``: names of the nodes whose inputs wait for the command path.
+    :attr:`executor` (set by :func:`slipctl.ros.entry.run_nodes`): where their
+    deliveries are queued (None: they run after the others, at once).
+    """
+
+    def __init__(self, later: Collection[str] = ()) -> None:
+        self.later = frozenset(later)
+        self.executor: Any = None
+        self._topics: dict[str, list[Reader]] = {}
+        self._failure: BaseException | None = None
+        #: Deliveries handed over in process, and DDS copies skipped as already taken.
+        self.handed = 0
+        self.skipped = 0
+
+    @classmethod
+    def for_controller(cls, later: Collection[str]) -> InProcessBus | None:
+        """A bus for the controller's nodes, or None when :data:`SWITCH` says ``off``."""
+        return None if os.environ.get(SWITCH, "").lower() == "off" else cls(later)
+
+    @contextlib.contextmanager
+    def joining(self) -> Iterator[InProcessBus]:
+        """The managed nodes built in the body join this bus."""
+        _joining.append(self)
+        try:
+            yield self
+        finally:
+            _joining.remove(self)
+
+    # ------------------------------------------------------------- readers
+    def reader(self, node: str, msg_type: Any, callback: Callable[[Any], object]) -> Reader:
+        """A reader for ``node``'s raw subscription of ``msg_type`` running ``callback``:
+        give rclpy its :meth:`Reader.on_dds`, then :meth:`attach` it."""
+        return Reader(self, node, msg_type, callback, node in self.later)
+
+    def attach(self, reader: Reader, topic: str) -> None:
+        """``reader`` reads ``topic`` (the subscription's resolved name)."""
+        reader.topic = topic
+        self._topics.setdefault(topic, []).append(reader)
+
+    def detach(self, reader: Reader) -> None:
+        """``reader``'s subscription is gone."""
+        readers = self._topics.get(reader.topic, [])
+        if reader in readers:
+            readers.remove(reader)
+
+    def readers(self, topic: str) -> list[Reader]:
+        """The readers of ``topic`` on the bus (in the order they joined)."""
+        return list(self._topics.get(topic, ()))
+
+    # ------------------------------------------------------------- publishers
+    def share(self, publisher: Any) -> Any:
+        """``publisher`` with what it publishes as bytes handed to the readers of its
+        topic first, then published (the readers of later nodes queued after)."""
+        topic, msg_type, publish = publisher.topic_name, publisher.msg_type, publisher.publish
+
+        def shared(msg: Any) -> None:
+            readers = self._topics.get(topic)
+            if (not readers or not isinstance(msg, bytes)
+                    or not getattr(publisher, "is_activated", True)):
+                publish(msg)                   # an inactive one warns and drops it
+                return
+            later: list[Reader] = []
+            try:
+                later = self._hand(readers, msg_type, msg)
+            finally:
+                publish(msg)
+            self._queue(later, msg)
+
+        publisher.publish = shared
+        return publisher
+
+    # ------------------------------------------------------------- deliveries
+    def arrived(self, reader: Reader, msg: Any) -> None:
+        """A DDS copy for ``reader``: skipped if it was handed over already, queued for
+        a later node, else taken now."""
+        self.raise_failure()
+        count = reader.expected.get(msg) if isinstance(msg, bytes) else None
+        if count is not None:
+            if count > 1:
+                reader.expected[msg] = count - 1
+            else:
+                del reader.expected[msg]
+            self.skipped += 1
+        elif reader.later and self.executor is not None:
+            self.executor.create_task(self._run_later, reader.callback, msg)
+        else:
+            reader.callback(msg)
+
+    def _hand(self, readers: list[Reader], msg_type: Any, msg: bytes) -> list[Reader]:
+        """``msg`` to the readers of ``msg_type``: each expects its DDS copy; the later
+        ones are returned, the others run now, in the order they joined."""
+        takers = [r for r in readers if r.msg_type is msg_type]
+        for r in takers:
+            r.expect(msg)
+        later = []
+        for r in takers:
+            if r.later:
+                later.append(r)
+            else:
+                self.handed += 1
+                r.callback(msg)
+        return later
+
+    def _queue(self, later: list[Reader], msg: bytes) -> None:
+        for r in later:
+            self.handed += 1
+            if self.executor is None:
+                r.callback(msg)
+            else:
+                self.executor.create_task(self._run_later, r.callback, msg)
+
+    def _run_later(self, callback: Callable[[Any], object], msg: bytes) -> None:
+        # an exception out of an executor's task is not a callback's (the EventsExecutor
+        # of these wheels crashes on it): kept, raised by the next delivery
+        try:
+            callback(msg)
+        except BaseException as exc:            # re-raised: raise_failure
+            if self._failure is None:
+                self._failure = exc
+
+    def raise_failure(self) -> None:
+        """Raise what a queued delivery raised (once)."""
+        failure, self._failure = self._failure, None
+        if failure is not None:
+            raise failure
