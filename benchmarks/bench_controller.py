@@ -79,7 +79,10 @@ def echo_node(seconds: float) -> None:
 def probe_node(out: Path) -> None:
     """The controller process with every subscription and timer callback timed: runs
     :func:`slipctl.nodes.controller.main` with ``Node.create_subscription`` and
-    ``Node.create_timer`` wrapped (about 1 us a callback), and writes the callbacks as
+    ``Node.create_timer`` wrapped (about 1 us a callback; with the in-process bus,
+    :mod:`slipctl.ros.inprocess`, a subscription's callback is its DDS deliveries, a
+    handover runs inside the publishing callback, and the estimators' queued deliveries
+    are timed as ``NODE TOPIC (queued)``), and writes the callbacks as
     ``[label, start_ns, end_ns, cpu_ns]`` rows (``time.perf_counter_ns``: CLOCK_MONOTONIC,
     the clock of the driver's stamps too; ``cpu_ns`` the thread's CPU time in the
     callback: a callback whose wall time is far above it waited for the core) to the
@@ -116,6 +119,17 @@ def probe_node(out: Path) -> None:
 
     RosNode.create_subscription = subscription              # type: ignore[method-assign]
     RosNode.create_timer = timer                            # type: ignore[method-assign]
+    try:           # a tree with the in-process bus: its queued deliveries timed too
+        from slipctl.ros.inprocess import InProcessBus
+    except ImportError:
+        pass
+    else:
+        run_later = InProcessBus.run_later
+
+        def queued(self: InProcessBus, reader: Any, msg: bytes) -> None:
+            timed(f"{reader.node} {reader.topic} (queued)",
+                  lambda: run_later(self, reader, msg))()
+        InProcessBus.run_later = queued                     # type: ignore[method-assign]
     profile_to = os.environ.get("BENCH_CONTROLLER_CPROFILE", "")     # a pstats file
     profiler = None
     if profile_to:

@@ -270,6 +270,7 @@ def test_queued_failure_raised_by_next_delivery() -> None:
     bus.attach(reader, "/t")
     reader.on_dds(b"x")
     fn, args = bus.executor.tasks.pop()
+    assert fn == bus.run_later
     fn(*args)                                   # kept, not raised in the task
     with pytest.raises(ValueError, match="x"):
         reader.on_dds(b"y")

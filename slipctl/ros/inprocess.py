@@ -174,7 +174,7 @@ class InProcessBus:
                 del reader.expected[msg]
             self.skipped += 1
         elif reader.later and self.executor is not None:
-            self.executor.create_task(self._run_later, reader.callback, msg)
+            self.executor.create_task(self.run_later, reader, msg)
         else:
             reader.callback(msg)
 
@@ -199,13 +199,14 @@ class InProcessBus:
             if self.executor is None:
                 r.callback(msg)
             else:
-                self.executor.create_task(self._run_later, r.callback, msg)
+                self.executor.create_task(self.run_later, r, msg)
 
-    def _run_later(self, callback: Callable[[Any], object], msg: bytes) -> None:
-        # an exception out of an executor's task is not a callback's (the EventsExecutor
-        # of these wheels crashes on it): kept, raised by the next delivery
+    def run_later(self, reader: Reader, msg: bytes) -> None:
+        """A later node's delivery, as the executor's task.  An exception out of a task
+        is not a callback's (the EventsExecutor of these wheels crashes on it): it is
+        kept, and raised by the next delivery."""
         try:
-            callback(msg)
+            reader.callback(msg)
         except BaseException as exc:            # re-raised: raise_failure
             if self._failure is None:
                 self._failure = exc
