@@ -258,25 +258,28 @@ def test_expectations_counted_and_bounded() -> None:
 
 
 def test_queued_failure_raised_by_next_delivery() -> None:
-    """A later node's exception (in an executor task, which would crash the
-    EventsExecutor of these wheels) is raised by the bus's next delivery."""
+    """A later node's exception (its delivery may run in an executor task, which would
+    crash the EventsExecutor of these wheels) is kept and raised by the bus's next
+    delivery, once."""
     bus = InProcessBus(later=("est",))
     bus.executor = _Task()
+    seen: list[bytes] = []
 
     def boom(msg: bytes) -> None:
-        raise ValueError(msg)
+        seen.append(msg)
+        if msg == b"x":
+            raise ValueError(msg)
 
     reader = bus.reader("est", bytes, boom)
     bus.attach(reader, "/t")
-    reader.on_dds(b"x")
-    fn, args = bus.executor.tasks.pop()
-    assert fn == bus.run_later
-    fn(*args)                                   # kept, not raised in the task
+    reader.on_dds(b"x")                         # no other reader: runs now; kept
+    assert seen == [b"x"]
     with pytest.raises(ValueError, match="x"):
         reader.on_dds(b"y")
-    reader.on_dds(b"z")                         # raised once: z is queued
-    # y raised instead of being queued (the process stops on it, as on a callback's)
-    assert [args[1] for _, args in bus.executor.tasks] == [b"z"]
+    reader.on_dds(b"z")                         # raised once
+    # y raised instead of being taken (the process stops on it, as on a callback's)
+    assert seen == [b"x", b"z"]
+    assert bus.run_later.__name__ == "run_later"      # the probe's hook (bench_controller)
 
 
 def test_best_effort_stays_with_dds() -> None:
@@ -344,3 +347,50 @@ def test_controller_graph_on_the_bus_answers_each_odometry_once() -> None:
                 ex.remove_node(n)
                 n.destroy_node()
             ex.shutdown()
+
+
+def test_later_delivery_waits_for_the_other_readers() -> None:
+    """Without ROS: a later node's DDS copy of a message waits until the other reader of
+    the topic has taken the same message, then runs at once; one that came after it runs
+    at once; the order of the later node's messages is kept."""
+    bus = InProcessBus(later=("est",))
+    bus.executor = _Task()
+    order: list[str] = []
+    est = bus.reader("est", bytes, lambda m: order.append(f"est {m.decode()}"))
+    ik = bus.reader("ik", bytes, lambda m: order.append(f"ik {m.decode()}"))
+    for r in (est, ik):
+        bus.attach(r, "/odom")
+    est.on_dds(b"1")                       # before the IK's copy: held
+    est.on_dds(b"2")
+    assert order == []
+    ik.on_dds(b"1")                        # the IK took 1: est 1 goes on, 2 still waits
+    assert order == ["ik 1", "est 1"]
+    ik.on_dds(b"2")
+    ik.on_dds(b"3")
+    est.on_dds(b"3")                       # after the IK's copy: at once
+    assert order == ["ik 1", "est 1", "ik 2", "est 2", "ik 3", "est 3"]
+
+
+def test_later_delivery_goes_on_after_hold_without_the_copy() -> None:
+    """A later delivery whose other reader never takes the message (its copy lost) goes
+    on after HOLD [s], from the executor's turns."""
+    import time
+
+    from slipctl.ros.inprocess import HOLD
+
+    bus = InProcessBus(later=("est",))
+    bus.executor = _Task()
+    got: list[bytes] = []
+    est = bus.reader("est", bytes, got.append)
+    ik = bus.reader("ik", bytes, lambda m: None)
+    for r in (est, ik):
+        bus.attach(r, "/odom")
+    est.on_dds(b"lost")
+    t0 = time.monotonic()
+    while not got and time.monotonic() - t0 < 1.0:
+        fn, args = bus.executor.tasks.pop(0)
+        fn(*args)
+        time.sleep(HOLD / 10)
+    assert got == [b"lost"]
+    # held at least HOLD, and not much longer (the turns come every HOLD / 10 here)
+    assert HOLD <= time.monotonic() - t0 < HOLD + 0.2

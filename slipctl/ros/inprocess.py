@@ -12,9 +12,13 @@ docs/BENCHMARKS.md, "Controller graph latency").  With an :class:`InProcessBus`:
   standard topic, for outside observers, recorders and a split deployment.
 * Each such reader's own DDS copy of a message handed to it is recognised (the same
   bytes, counted per reader) and skipped: every reader takes every message once.
-* The readers of the ``later`` nodes (the estimators) have each of their deliveries
-  queued behind what the executor holds (``create_task``; their own order kept): the
-  wheel command of the period leaves first, their work follows.
+* The deliveries of the ``later`` nodes (the estimators) wait, in their order, until
+  every other reader of the topic on the bus has taken the same message (for /odom:
+  the compensator, whose callback runs the command path to the wheel command, and the
+  IK), then run at once; at most :data:`HOLD` (a reader whose copy was lost), checked
+  by tasks on the executor (``create_task``).  The wheel command of the period leaves
+  first, the estimate follows (whichever of a message's copies the executor takes
+  first).
 
 Only when a node sees a message changes: the same messages, once each, in the same
 order.  A node alone in its process, or built outside :meth:`InProcessBus.joining`,
@@ -33,7 +37,8 @@ from __future__ import annotations
 
 import contextlib
 import os
-from collections import OrderedDict
+import time
+from collections import OrderedDict, deque
 from collections.abc import Callable, Collection, Iterator
 from typing import Any
 
@@ -44,6 +49,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 #: handed over here) overflows, so an expectation older than this many is one whose
 #: copy was lost.
 EXPECTED = 128
+
+#: The longest [s] a later node's delivery waits for the other readers of its topic.
+HOLD = 0.005
+#: Messages each reader remembers having taken (for the deliveries that wait on it).
+TOOK = 8
 
 #: The environment variable that turns the controller's bus off (``off``).
 SWITCH = "SLIPCTL_INPROCESS"
@@ -66,7 +76,8 @@ class Reader:
     """One raw subscription on the bus: ``callback`` (the node's, gate included) and
     the copies it expects."""
 
-    __slots__ = ("_bus", "callback", "expected", "later", "msg_type", "node", "topic")
+    __slots__ = ("_bus", "callback", "expected", "later", "msg_type", "node", "took",
+                 "topic")
 
     def __init__(self, bus: InProcessBus, node: str, msg_type: Any,
                  callback: Callable[[Any], object], later: bool) -> None:
@@ -74,6 +85,7 @@ class Reader:
         self.callback, self.later = callback, later
         self.topic = ""
         self.expected: OrderedDict[bytes, int] = OrderedDict()
+        self.took: deque[bytes] = deque(maxlen=TOOK)
 
     def expect(self, msg: bytes) -> None:
         """``msg`` was handed over: its DDS copy is to be skipped."""
@@ -85,6 +97,16 @@ class Reader:
     def on_dds(self, msg: Any) -> None:
         """The subscription's callback for rclpy: a DDS delivery."""
         self._bus.arrived(self, msg)
+
+
+class _Held:
+    """A later node's delivery waiting for the other readers of its topic."""
+
+    __slots__ = ("done", "msg", "reader", "since", "turns", "waiting")
+
+    def __init__(self, reader: Reader, msg: bytes, waiting: list[Reader]) -> None:
+        self.reader, self.msg, self.waiting = reader, msg, waiting
+        self.since, self.turns, self.done = time.monotonic(), 0, False
 
 
 class InProcessBus:
@@ -100,6 +122,7 @@ class InProcessBus:
         self.executor: Any = None
         self._topics: dict[str, list[Reader]] = {}
         self._failure: BaseException | None = None
+        self._held: deque[_Held] = deque()
         #: Deliveries handed over in process, and DDS copies skipped as already taken.
         self.handed = 0
         self.skipped = 0
@@ -134,6 +157,10 @@ class InProcessBus:
         readers = self._topics.get(reader.topic, [])
         if reader in readers:
             readers.remove(reader)
+        self._held = deque(item for item in self._held if item.reader is not reader)
+        for item in self._held:                # released by the next delivery or turn
+            if reader in item.waiting:
+                item.waiting.remove(reader)
 
     def readers(self, topic: str) -> list[Reader]:
         """The readers of ``topic`` on the bus (in the order they joined)."""
@@ -173,10 +200,56 @@ class InProcessBus:
             else:
                 del reader.expected[msg]
             self.skipped += 1
-        elif reader.later and self.executor is not None:
-            self.executor.create_task(self.run_later, reader, msg)
+        elif reader.later and self.executor is not None and isinstance(msg, bytes):
+            self._hold(reader, msg)
         else:
             reader.callback(msg)
+            if isinstance(msg, bytes) and not reader.later:
+                self._took(reader, msg)
+
+    def _hold(self, reader: Reader, msg: bytes) -> None:
+        """A later node's delivery: held until the other readers of the topic took it."""
+        waiting = [r for r in self._topics.get(reader.topic, ()) if not r.later
+                   and r.msg_type is reader.msg_type and msg not in r.took]
+        item = _Held(reader, msg, waiting)
+        self._held.append(item)
+        while len(self._held) > EXPECTED:              # copies lost: the oldest goes on
+            self._held[0].waiting.clear()
+            self._release()
+        self._release()
+        if not item.done:
+            self.executor.create_task(self._expire, item)
+
+    def _took(self, reader: Reader, msg: bytes) -> None:
+        """``reader`` (not later) took ``msg``: the held deliveries waiting for it go on."""
+        reader.took.append(msg)
+        if self._held:
+            for item in self._held:
+                if reader in item.waiting and item.msg == msg:
+                    item.waiting.remove(reader)
+            self._release()
+
+    def _release(self) -> None:
+        """Run the held deliveries, oldest first, up to the first that still waits."""
+        while self._held and not self._held[0].waiting:
+            item = self._held.popleft()
+            item.done = True
+            self.run_later(item.reader, item.msg)
+
+    def _expire(self, item: _Held) -> None:
+        """The executor's turn for a held delivery: after :data:`HOLD` (or 100 turns)
+        it and those before it go on without the readers still awaited."""
+        if item.done:
+            return
+        item.turns += 1
+        if time.monotonic() - item.since < HOLD and item.turns < 100:
+            self.executor.create_task(self._expire, item)
+            return
+        for held in self._held:
+            held.waiting.clear()
+            if held is item:
+                break
+        self._release()
 
     def _hand(self, readers: list[Reader], msg_type: Any, msg: bytes) -> list[Reader]:
         """``msg`` to the readers of ``msg_type``: each expects its DDS copy; the later
@@ -184,6 +257,8 @@ class InProcessBus:
         takers = [r for r in readers if r.msg_type is msg_type]
         for r in takers:
             r.expect(msg)
+            if not r.later:
+                r.took.append(msg)
         later = []
         for r in takers:
             if r.later:
@@ -202,9 +277,9 @@ class InProcessBus:
                 self.executor.create_task(self.run_later, r, msg)
 
     def run_later(self, reader: Reader, msg: bytes) -> None:
-        """A later node's delivery, as the executor's task.  An exception out of a task
-        is not a callback's (the EventsExecutor of these wheels crashes on it): it is
-        kept, and raised by the next delivery."""
+        """A later node's delivery (released, or the executor's task).  An exception
+        out of a task is not a callback's (the EventsExecutor of these wheels crashes
+        on it): it is kept, and raised by the next delivery."""
         try:
             reader.callback(msg)
         except BaseException as exc:            # re-raised: raise_failure
