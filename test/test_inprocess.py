@@ -371,12 +371,10 @@ def test_later_delivery_waits_for_the_other_readers() -> None:
     assert order == ["ik 1", "est 1", "ik 2", "est 2", "ik 3", "est 3"]
 
 
-def test_later_delivery_goes_on_after_hold_without_the_copy() -> None:
+def test_later_delivery_goes_on_after_its_turns_without_the_copy() -> None:
     """A later delivery whose other reader never takes the message (its copy lost) goes
-    on after HOLD [s], from the executor's turns."""
-    import time
-
-    from slipctl.ros.inprocess import HOLD
+    on after TURNS turns through the executor's queue."""
+    from slipctl.ros.inprocess import TURNS
 
     bus = InProcessBus(later=("est",))
     bus.executor = _Task()
@@ -386,11 +384,9 @@ def test_later_delivery_goes_on_after_hold_without_the_copy() -> None:
     for r in (est, ik):
         bus.attach(r, "/odom")
     est.on_dds(b"lost")
-    t0 = time.monotonic()
-    while not got and time.monotonic() - t0 < 1.0:
+    turns = 0
+    while not got:
         fn, args = bus.executor.tasks.pop(0)
         fn(*args)
-        time.sleep(HOLD / 10)
-    assert got == [b"lost"]
-    # held at least HOLD, and not much longer (the turns come every HOLD / 10 here)
-    assert HOLD <= time.monotonic() - t0 < HOLD + 0.2
+        turns += 1
+    assert got == [b"lost"] and turns == TURNS and not bus.executor.tasks

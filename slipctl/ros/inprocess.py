@@ -15,10 +15,11 @@ docs/BENCHMARKS.md, "Controller graph latency").  With an :class:`InProcessBus`:
 * The deliveries of the ``later`` nodes (the estimators) wait, in their order, until
   every other reader of the topic on the bus has taken the same message (for /odom:
   the compensator, whose callback runs the command path to the wheel command, and the
-  IK), then run at once; at most :data:`HOLD` (a reader whose copy was lost), checked
-  by tasks on the executor (``create_task``).  The wheel command of the period leaves
-  first, the estimate follows (whichever of a message's copies the executor takes
-  first).
+  IK), then run at once; or after :data:`TURNS` turns through the executor's queue
+  (``create_task``: a reader whose copy was lost; a turn is behind the events queued
+  then in the EventsExecutor, at once in the SingleThreadedExecutor, which runs its
+  tasks first).  The wheel command of the period leaves first, the estimate follows
+  (whichever of a message's copies the executor takes first).
 
 Only when a node sees a message changes: the same messages, once each, in the same
 order.  A node alone in its process, or built outside :meth:`InProcessBus.joining`,
@@ -37,7 +38,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import time
 from collections import OrderedDict, deque
 from collections.abc import Callable, Collection, Iterator
 from typing import Any
@@ -50,8 +50,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 #: copy was lost.
 EXPECTED = 128
 
-#: The longest [s] a later node's delivery waits for the other readers of its topic.
-HOLD = 0.005
+#: The turns through the executor's queue a later node's delivery waits at most for the
+#: other readers of its topic (a turn, not a time: a task waiting for a time would run
+#: again and again, ahead of the events it waits for, in an executor that runs its
+#: tasks first).
+TURNS = 3
 #: Messages each reader remembers having taken (for the deliveries that wait on it).
 TOOK = 8
 
@@ -102,11 +105,11 @@ class Reader:
 class _Held:
     """A later node's delivery waiting for the other readers of its topic."""
 
-    __slots__ = ("done", "msg", "reader", "since", "turns", "waiting")
+    __slots__ = ("done", "msg", "reader", "turns", "waiting")
 
     def __init__(self, reader: Reader, msg: bytes, waiting: list[Reader]) -> None:
         self.reader, self.msg, self.waiting = reader, msg, waiting
-        self.since, self.turns, self.done = time.monotonic(), 0, False
+        self.turns, self.done = 0, False
 
 
 class InProcessBus:
@@ -237,12 +240,12 @@ class InProcessBus:
             self.run_later(item.reader, item.msg)
 
     def _expire(self, item: _Held) -> None:
-        """The executor's turn for a held delivery: after :data:`HOLD` (or 100 turns)
-        it and those before it go on without the readers still awaited."""
+        """The executor's turn for a held delivery: after :data:`TURNS` it and those
+        before it go on without the readers still awaited."""
         if item.done:
             return
         item.turns += 1
-        if time.monotonic() - item.since < HOLD and item.turns < 100:
+        if item.turns < TURNS:
             self.executor.create_task(self._expire, item)
             return
         for held in self._held:
