@@ -234,7 +234,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
     bridge drives its own loop, which ends when the context shuts down);
     ``until(nodes)`` ends the default loop when true (the player at the end of its
     bag).  ``bus``: the nodes are built on this in-process shortcut
-    (:mod:`slipctl.ros.inprocess`), its later deliveries queued on the executor.
+    (:mod:`slipctl.ros.inprocess`), its later deliveries held on the EventsExecutor.
     SIGINT and SIGTERM stop the process cleanly (:class:`StopRequest`).
     Returns the process exit code: 0 on a signal / shutdown or when ``spin``
     returns, 2 on bad arguments, a bad params file or a refused parameter (printed
@@ -260,7 +260,11 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         return 2
     nodes: list[Node] = []
     executor = make_executor(executor_kind or os.environ.get("SLIPCTL_EXECUTOR", "events"))
-    if bus is not None:
+    if bus is not None and not isinstance(executor, SingleThreadedExecutor):
+        # the EventsExecutor runs its tasks in turn with the events: the later nodes'
+        # held deliveries take turns there; the SingleThreadedExecutor runs tasks
+        # first, and a wait set each (measured: 7 ms p50, backlogs), so there they run
+        # as they come
         bus.executor = executor
     try:
         with bus.joining() if bus is not None else contextlib.nullcontext():
