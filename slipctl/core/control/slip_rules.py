@@ -58,6 +58,11 @@ class Verdict:
     reason: str
 
 
+#: The window [s] of odometry stamps over which dropped odometry samples make the trust
+#: a warning (:attr:`SlipStatus.dropped_recent`).
+DROP_WINDOW = 10.0
+
+
 @dataclass(frozen=True)
 class SlipStatus:
     """The trust of the live estimate so far (:class:`SlipRules`)."""
@@ -68,6 +73,11 @@ class SlipStatus:
     medians: tuple[float, ...]
     slip_blind: bool
     clock: OffsetState = GIVEN
+    #: odometry samples dropped from the wait for their joint samples, by reason
+    #: (:data:`slipctl.core.inputs.chain_joints.DROP_REASONS`), and how many of them in
+    #: the last :data:`DROP_WINDOW` seconds of odometry
+    dropped: tuple[tuple[str, int], ...] = ()
+    dropped_recent: int = 0
 
     def to_dict(self) -> dict[str, str]:
         """Key-value text for /diagnostics (never a non-finite number)."""
@@ -78,6 +88,9 @@ class SlipStatus:
         if math.isfinite(c.correlation):
             out["clock_offset_correlation"] = f"{c.correlation:.3f}"
         out.update({f"excluded {r}": f"{100 * f:.1f} %" for r, f in self.excluded})
+        out.update({f"odometry dropped {r}": str(n) for r, n in self.dropped})
+        if self.dropped:
+            out[f"odometry dropped in the last {DROP_WINDOW:g} s"] = str(self.dropped_recent)
         for i, (n, m) in enumerate(zip(self.kept_per_wheel, self.medians, strict=True)):
             out[f"wheel {i} kept"] = str(n)
             out[f"wheel {i} median"] = f"{m:.4f}" if math.isfinite(m) else "n/a"
@@ -91,6 +104,12 @@ class SlipStatus:
                                 "(slip-blind): the slip it gives is 1 - r/r_s, not the ground's")
         if c.source == "not found":
             return Level.WARN, f"clock offset not found: {c.why}; no estimate trusted"
+        if self.dropped_recent:
+            so_far = ", ".join(f"{r} {n}" for r, n in self.dropped if n)
+            return Level.WARN, (f"{self.dropped_recent} odometry samples dropped in the last "
+                                f"{DROP_WINDOW:g} s waiting for their joint states (so far: "
+                                f"{so_far}): the estimates are thinned; check the joint "
+                                "states' rate and stamps, and the machine's load")
         if not c.known:
             return Level.OK, "estimating the clock offset: no estimate trusted yet"
         if not self.estimates:

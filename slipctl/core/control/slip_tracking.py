@@ -5,8 +5,12 @@ one object with no ROS in it (the node converts the messages and publishes what
 :class:`SlipTracker` hands back):
 
 1. every odometry sample waits until each joint the rover needs has a sample at or
-   after its stamp (:class:`slipctl.core.inputs.chain_joints.OdometryWait`), or is
-   given up with the reason;
+   after its stamp (:class:`slipctl.core.inputs.chain_joints.OdometryWait`; position-only
+   encoders: its stamp plus half ``rate_window``), or is given up with the reason once
+   the odometry runs the joint history's horizon [s] ahead of it (a bound in time; the
+   memory bound :data:`~slipctl.core.inputs.chain_joints.MAX_WAITING` samples): every
+   sample dropped is said and counted (:attr:`SlipTracker.status`, a warning while
+   any was dropped in the last :data:`~slipctl.core.control.slip_rules.DROP_WINDOW` s);
 2. at a sample whose joint samples are in: the wheel speeds and the chain state at its
    stamp (:class:`~slipctl.core.inputs.chain_joints.ChainJointReader`: within the sync
    tolerance [s], position-only encoders differentiated over ``rate_window`` [s], scaled
@@ -38,6 +42,8 @@ Every reason there is no estimate comes back as a
 
 from __future__ import annotations
 
+import itertools
+import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 
@@ -49,9 +55,9 @@ from slipctl.core.control.slip_estimation import (
     SlipEstimate,
     SlipEstimatorParams,
 )
-from slipctl.core.control.slip_rules import SlipRules, SlipStatus
+from slipctl.core.control.slip_rules import DROP_WINDOW, SlipRules, SlipStatus
 from slipctl.core.errors import DomainError, Problem
-from slipctl.core.inputs.chain_joints import ChainJointReader, OdometryWait
+from slipctl.core.inputs.chain_joints import MAX_WAITING, ChainJointReader, OdometryWait
 from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.inputs.odometry import OdomSample
 from slipctl.core.inputs.plausibility import InputLimits
@@ -60,8 +66,9 @@ from slipctl.core.inputs.timing import SampleClock, StepKind
 from slipctl.core.rover.driven import DrivenRover
 from slipctl.core.terramechanics.slip import slip_ratio
 
-#: Odometry samples waiting for their joint samples, at most.
-MAX_PENDING = 64
+#: Joint samples kept per joint, at most (a memory bound: the joint history's horizon
+#: is the bound in time; 4096 are 4 s of a 1 kHz driver, 80 s at 49 Hz).
+MAX_JOINT_SAMPLES = 4096
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -112,15 +119,18 @@ class SlipTracker:
     limits : the plausibility bounds of the joint samples.
     joint_history : joint samples are kept this long [s]; the odometry waits for its
         joint samples at most this far ahead of them.
+    max_waiting : odometry samples that may wait at once (a memory bound, module
+        docstring step 1).
     """
 
     _offset: LiveClockOffset
     _held = False
 
     def __init__(self, rover: DrivenRover, settings: SlipTracking, limits: InputLimits,
-                 joint_history: float) -> None:
-        self.joints = JointHistory(horizon=joint_history)
-        self._pending = OdometryWait(MAX_PENDING)
+                 joint_history: float, max_waiting: int = MAX_WAITING) -> None:
+        self.joints = JointHistory(horizon=joint_history, max_samples=MAX_JOINT_SAMPLES)
+        self._pending = OdometryWait(max_waiting)
+        self._newest = -math.inf          # the newest odometry stamp queued [s]
         self.rover = rover
         #: the odometry sample of the estimate just handed back (its stamp and attitude)
         self.last_odometry: OdomSample | None = None
@@ -153,7 +163,10 @@ class SlipTracker:
     @property
     def status(self) -> SlipStatus:
         """The trust of the estimates so far (module docstring, steps 6-7)."""
-        return replace(self._rules.status, clock=self._offset.state)
+        wait = self._pending
+        return replace(self._rules.status, clock=self._offset.state,
+                       dropped=tuple(wait.dropped.items()),
+                       dropped_recent=wait.recent(self._newest, DROP_WINDOW))
 
     @property
     def clock_offset(self) -> OffsetState:
@@ -189,8 +202,11 @@ class SlipTracker:
         if off:
             sample = replace(sample, stamp=sample.stamp - off,
                              stamp_ns=sample.stamp_ns - round(off * 1e9))
-        self._pending.add(sample)
-        return self.ready()
+        self._newest = sample.stamp
+        dropped = self._pending.add(sample)
+        if dropped is None:
+            return self.ready()
+        return itertools.chain((_no_estimate(dropped),), self.ready())
 
     def add_joints(self, names: Sequence[str], position: Sequence[float],
                    velocity: Sequence[float], effort: Sequence[float], stamp: float
@@ -205,8 +221,10 @@ class SlipTracker:
         """The estimates of every waiting odometry sample whose joint samples are all
         in, oldest first, and the reasons for those that give none."""
         reader = self._reader
-        for got in self._pending.ready(self.joints, reader.required, self.rover.name,
-                                       self.rover.other_joints, reader.tolerance):
+        joints = self.joints
+        lead = 0.5 * self.settings.rate_window if reader.differentiated(joints) else 0.0
+        for got in self._pending.ready(joints, reader.required, self.rover.name,
+                                       self.rover.other_joints, reader.tolerance, lead):
             if isinstance(got, Problem):
                 yield _no_estimate(got)
             else:

@@ -18,12 +18,19 @@ wheel speeds too.  :class:`ChainJointReader` answers both from a
   rate sensor must not cost the others theirs or stop the rover;
 * **waiting** (the estimator, :class:`OdometryWait`): an odometry sample is taken once
   every joint has a sample at or after its stamp (the encoders may be stamped later
-  than the odometry), or given up, with the reason, once the odometry runs more than
-  the joint history ahead of it;
+  than the odometry; with position-only encoders at or after its stamp plus half the
+  rate window, so that the window is complete, as offline), or given up, with the
+  reason, once the odometry runs more than the joint history's horizon ahead of it:
+  the wait is bounded in time, not by a count (a memory bound of
+  :data:`MAX_WAITING` samples only), and every sample dropped is counted and said;
 * **wheel speeds** (the estimator): the encoders' velocity nearest the stamp within
-  the tolerance; a wheel that sends no velocity (empty or NaN: position-only
-  encoders) gets the least-squares slope of its positions over ``rate_window``;
-  scaled to rad/s and within ``max_wheel_speed``.
+  the tolerance; a wheel that sends no velocity (empty or NaN in every sample kept:
+  position-only encoders) gets the least-squares slope of its positions over
+  ``rate_window`` (samples on both sides of the stamp); scaled to rad/s and within
+  ``max_wheel_speed``.  A wheel that sends velocity but has no sample within the
+  tolerance (a late or thinned stream) has no speed: its positions are not
+  differentiated instead (a driver may send zeros there: a slip of -1 would be
+  published as good).
 """
 
 from __future__ import annotations
@@ -161,6 +168,12 @@ class ChainJointReader:
         q_dot[idx] = [v if math.isfinite(v) and abs(v) <= top else 0.0 for v in rates]
         return ChainState(q, q_dot)
 
+    def differentiated(self, joints: JointHistory) -> bool:
+        """Whether a wheel's speed is the slope of its positions: it has samples, none
+        with a finite velocity (position-only encoders)."""
+        return any(joints.has(w) and not joints.sends(w, "velocity")
+                   for w in self.wheel_joints)
+
     def wheel_speeds(self, joints: JointHistory, at: float, rate_window: float,
                      factor: float = 1.0) -> tuple[float, ...] | Problem:
         """The wheels' encoder speeds [rad/s] at ``at`` [s]: the driver's velocity
@@ -170,8 +183,12 @@ class ChainJointReader:
         omega = joints.pick(wheels, "velocity", at=at, tolerance=self.tolerance)
         if not omega.complete:          # position-only encoders: differentiate
             rate = joints.slope(wheels, at, 0.5 * rate_window)
-            omega = JointPick(tuple(v if math.isfinite(v) else r for v, r in
-                                    zip(omega.values, rate.values, strict=True)),
+            # only a wheel whose samples carry no velocity at all: one that sends velocity
+            # but has no sample within the tolerance (a late or thinned stream) has no
+            # speed here (its positions may be anything, e.g. zeros)
+            omega = JointPick(tuple(v if math.isfinite(v) or joints.sends(n, "velocity")
+                                    else r for n, v, r in
+                                    zip(wheels, omega.values, rate.values, strict=True)),
                               omega.stamps, ())
         if not omega.complete:
             return self._unavailable("wheel speeds", omega, wheels, at)
@@ -190,36 +207,79 @@ def _mismatch(required: tuple[str, ...], received: frozenset[str],
     return joint_mismatch(required, received, known)
 
 
+#: Odometry samples that may wait for their joint samples at once: a memory bound only
+#: (the wait is bounded in time, by the joint history's horizon); 20,000 is two minutes
+#: of 169 Hz motion capture, so a sample dropped for it is a stuck encoder stream.
+MAX_WAITING = 20_000
+
+#: Why a waiting odometry sample was dropped (the keys of :attr:`OdometryWait.dropped`).
+DROP_REASONS = ("overflow", "no joints", "mismatch")
+
+
 class OdometryWait:
-    """Odometry samples waiting for their joint samples (at most ``maxlen``), by the
-    waiting rule of the module docstring."""
+    """Odometry samples waiting for their joint samples, by the waiting rule of the
+    module docstring: at most ``maxlen`` at once (a memory bound; beyond it the oldest is
+    dropped and said); each given up once the odometry runs more than the joint
+    history's horizon [s] ahead of it.  Every sample dropped is counted by reason
+    (:attr:`dropped`, :data:`DROP_REASONS`) and comes back as a Problem."""
 
-    def __init__(self, maxlen: int = 64) -> None:
-        self._waiting: deque[OdomSample] = deque(maxlen=maxlen)
+    def __init__(self, maxlen: int = MAX_WAITING) -> None:
+        if maxlen < 1:
+            raise DomainError(f"odometry wait of {maxlen!r} samples: at least 1")
+        self.maxlen = int(maxlen)
+        self._waiting: deque[OdomSample] = deque()
+        #: samples dropped so far, by reason (:data:`DROP_REASONS`)
+        self.dropped: dict[str, int] = dict.fromkeys(DROP_REASONS, 0)
+        #: the stamps [s] of the latest drops (:meth:`recent`)
+        self._drops: deque[float] = deque(maxlen=4096)
 
-    def add(self, sample: OdomSample) -> None:
-        """Queue ``sample`` for its joint samples."""
-        self._waiting.append(sample)
+    def add(self, sample: OdomSample) -> Problem | None:
+        """Queue ``sample`` for its joint samples; the oldest waiting one dropped and
+        said if ``maxlen`` were waiting."""
+        q = self._waiting
+        q.append(sample)
+        if len(q) <= self.maxlen:
+            return None
+        old = q.popleft()
+        self._count("overflow", old.stamp)
+        return Problem("wait-overflow", f"odometry sample at {old.stamp:.3f} s dropped: "
+                       f"{self.maxlen} samples waited for their joint states "
+                       f"({self._said()})")
 
     def clear(self) -> None:
-        """Forget every waiting sample."""
+        """Forget every waiting sample (the counts stay)."""
         self._waiting.clear()
 
     def __len__(self) -> int:
         """How many samples are waiting."""
         return len(self._waiting)
 
+    def recent(self, now: float, window: float) -> int:
+        """How many samples were dropped with a stamp within ``window`` [s] before
+        ``now`` [s] (odometry stamps)."""
+        return sum(1 for t in self._drops if now - window <= t <= now)
+
+    def _count(self, reason: str, stamp: float) -> None:
+        self.dropped[reason] += 1
+        self._drops.append(stamp)
+
+    def _said(self) -> str:
+        return "dropped so far: " + ", ".join(f"{r} {n}" for r, n in self.dropped.items()
+                                              if n)
+
     def ready(self, joints: JointHistory, required: Sequence[str], rover: str,
-              known: Sequence[str] = (), tolerance: float = 0.02
+              known: Sequence[str] = (), tolerance: float = 0.02, lead: float = 0.0
               ) -> Iterator[OdomSample | Problem]:
-        """The waiting samples, oldest first, whose joint samples are all in, or a
-        Problem for each one given up; stops at the first that must wait on.  ``required``
-        the joints the driver must send, ``known`` the rover's others (in the reasons)."""
+        """The waiting samples, oldest first, whose joint samples are all in (every
+        joint of ``required`` has one at or after the stamp plus ``lead`` [s]: the
+        half window of encoders differentiated), or a Problem for each one given up;
+        stops at the first that must wait on.  ``required`` the joints the driver must
+        send, ``known`` the rover's others (in the reasons)."""
         newest = joints.newest(required)
         q = self._waiting
         while q:
             odom = q[0]
-            if newest is None or newest < odom.stamp:
+            if newest is None or newest < odom.stamp + lead:
                 # the joint samples at or after this stamp are still to come, unless the
                 # odometry is already far ahead of the encoders
                 if q[-1].stamp - odom.stamp <= joints.horizon:
@@ -227,14 +287,17 @@ class OdometryWait:
                 q.popleft()
                 mismatch = joint_mismatch(required, joints.names, known)
                 if mismatch:
+                    self._count("mismatch", odom.stamp)
                     yield Problem("mismatch", f"the joint states do not fit {rover}: "
                                   f"{mismatch}", "error")
                 else:
+                    self._count("no joints", odom.stamp)
                     missing = joints.pick(required, "position", at=odom.stamp,
                                           tolerance=tolerance).missing
                     yield Problem("no-joints", "no joint states for "
                                   f"{', '.join(missing) or 'some joints'} near odometry "
-                                  f"stamp {odom.stamp:.3f} s")
+                                  f"stamp {odom.stamp:.3f} s: given up after "
+                                  f"{joints.horizon:g} s of odometry ({self._said()})")
                 continue
             q.popleft()
             yield odom

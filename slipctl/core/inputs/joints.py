@@ -143,6 +143,16 @@ class JointHistory:
             out = min(out, h[-1][0])
         return out
 
+    def has(self, name: str) -> bool:
+        """Whether joint ``name`` has a sample kept."""
+        return bool(self._histories.get(name))
+
+    def sends(self, name: str, field: str) -> bool:
+        """Whether any kept sample of joint ``name`` has a finite ``field`` (a driver
+        that sends it; the offline tools' rule: a field NaN throughout is not sent)."""
+        k = FIELDS.index(field) + 1
+        return any(math.isfinite(e[k]) for e in reversed(self._histories.get(name, ())))
+
     def pick(self, names: Sequence[str], field: str, at: float | None = None,
              tolerance: float = math.inf) -> JointPick:
         """``field`` of ``names`` from the latest samples (``at`` None) or from the sample
@@ -178,15 +188,19 @@ class JointHistory:
         least-squares line through its finite positions within ``+- half_window`` [s]
         (for encoders that give positions only: an empty or NaN velocity, as a
         ros2_control joint without a velocity interface gives).  NaN (and missing)
-        where fewer than two samples with a time spread are in the window."""
+        unless the window holds samples on both sides of ``at`` (a one-sided slope
+        lags the speed)."""
         values: list[float] = []
         stamps: list[float] = []
         missing: list[str] = []
         for n in names:
-            h = self._histories.get(n)
-            pts = [(e[0], e[1]) for e in (h or ()) if abs(e[0] - at) <= half_window
-                   and math.isfinite(e[1])]
-            rate = _slope(pts)
+            pts: list[tuple[float, float]] = []
+            for e in reversed(self._histories.get(n) or ()):
+                if e[0] < at - half_window:
+                    break                       # older samples are further away
+                if e[0] <= at + half_window and math.isfinite(e[1]):
+                    pts.append((e[0], e[1]))
+            rate = _slope(pts) if pts and pts[0][0] > at > pts[-1][0] else None
             if rate is None:
                 missing.append(n)
                 values.append(_NAN)
