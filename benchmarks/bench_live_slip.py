@@ -8,8 +8,9 @@ times.  Per play: the share of the poses and joint states the node took, the per
 median of ``~/slip_trusted`` against the true slips, ``bag slip`` on the same bag and
 the first play; and the node's CPU time per pose.  Both processes pinned to ``--cpu``
 (one core: the machine is shared); ``--burn N``: N busy loops pinned there too, a
-loaded machine made on purpose (each takes its share of the core).  Run:
-``python -m benchmarks.bench_live_slip [--rate 4] [--plays 2] [--cpu 1] [--burn 0]``.
+loaded machine made on purpose (each takes its share of the core); ``--max-rate HZ``
+the node's ``max_estimate_rate``.  Run: ``python -m benchmarks.bench_live_slip
+[--rate 4] [--plays 2] [--cpu 1] [--burn 0] [--max-rate 0]``.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ def _support() -> tuple[Any, Any]:
             importlib.import_module("test.support.mocap_holds"))
 
 
-def _node(out: Path, desc: Path, idle: float) -> None:
+def _node(out: Path, desc: Path, idle: float, max_rate: float = 0.0) -> None:
     """The estimator process: spin until ``idle`` [s] without a pose after the first."""
     import rclpy
     from rclpy.parameter import Parameter
@@ -56,7 +57,8 @@ def _node(out: Path, desc: Path, idle: float) -> None:
         Parameter("rover", value=str(desc)), Parameter("motion_type", value="pose"),
         Parameter("gear_ratio", value=mecanum.GEAR),
         Parameter("clock_offset", value=mecanum.OFFSET),
-        Parameter("clock_offset_window", value=0.0)])
+        Parameter("clock_offset_window", value=0.0),
+        Parameter("max_estimate_rate", value=max_rate)])
     sent: list[bytes] = []
     est._pub_trusted.publish = sent.append
     joints = [0]
@@ -75,7 +77,7 @@ def _node(out: Path, desc: Path, idle: float) -> None:
         return add_odom(*a)  # type: ignore[arg-type]
 
     est._tracker.add_odometry = waiting  # type: ignore[method-assign,assignment]
-    problems: dict[str, int] = {}
+    problems: dict[str, int] = {}      # by key, the drops of the wait among them
     report = est._log.report
 
     def said(p: object) -> None:
@@ -104,6 +106,8 @@ def _node(out: Path, desc: Path, idle: float) -> None:
     out.write_text(json.dumps({"poses": counts["samples"], "joints": joints[0],
                                "cpu": cpu, "trusted": trusted,
                                "problems": problems,
+                               "dropped": est._tracker.status.dropped,
+                               "skipped": est._tracker.skipped,
                                "max_pending": pending[0]}))
     est.destroy_node()
     ex.shutdown()
@@ -121,12 +125,14 @@ def _offline(bag: Path, desc: Path) -> np.ndarray:
     return np.array([w["median"] for w in json.loads(buf.getvalue())["wheels"].values()])
 
 
-def _play(bag: Path, desc: Path, rate: float, cpu: str, work: Path, k: int) -> dict:
+def _play(bag: Path, desc: Path, rate: float, cpu: str, work: Path, k: int,
+          max_rate: float) -> dict:
     out = work / f"play{k}.json"
     pin = ["taskset", "-c", cpu] if cpu else []
     env = {**os.environ, "PYTHONPATH": f"{ROOT}:{os.environ.get('PYTHONPATH', '')}"}
     node = subprocess.Popen([*pin, sys.executable, "-m", "benchmarks.bench_live_slip",
-                             "--node", str(out), "--desc", str(desc)], cwd=ROOT, env=env,
+                             "--node", str(out), "--desc", str(desc), "--max-rate",
+                             str(max_rate)], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     assert node.stdout is not None
     while "ready" not in node.stdout.readline():
@@ -145,11 +151,13 @@ def main() -> None:
     ap.add_argument("--plays", type=int, default=2)
     ap.add_argument("--cpu", default="1", help="taskset core list ('' for none)")
     ap.add_argument("--burn", type=int, default=0, help="busy loops on --cpu")
+    ap.add_argument("--max-rate", type=float, default=0.0,
+                    help="the node's max_estimate_rate [Hz] (0: every sample)")
     ap.add_argument("--node", type=Path, help=argparse.SUPPRESS)
     ap.add_argument("--desc", type=Path, help=argparse.SUPPRESS)
     ns = ap.parse_args()
     if ns.node is not None:
-        _node(ns.node, ns.desc, idle=3.0)
+        _node(ns.node, ns.desc, idle=3.0, max_rate=ns.max_rate)
         return
     import yaml
 
@@ -179,7 +187,7 @@ def _report(bag: Path, desc: Path, ns: argparse.Namespace, work: Path,
 
     meds: list[np.ndarray] = []
     for k in range(ns.plays):
-        got = _play(bag, desc, ns.rate, ns.cpu, work, k)
+        got = _play(bag, desc, ns.rate, ns.cpu, work, k, ns.max_rate)
         tr = np.array(got["trusted"], float)
         med = np.nanmedian(tr, axis=0)
         meds.append(med)
@@ -190,7 +198,8 @@ def _report(bag: Path, desc: Path, ns: argparse.Namespace, work: Path,
               f"-truth max {np.max(np.abs(med - mecanum.SLIPS)):.4f}, -bag slip max "
               f"{np.max(np.abs(med - offline)):.4f}, -play 1 max "
               f"{np.max(np.abs(med - meds[0])):.4f}; problems {got['problems']}, "
-              f"most odometry waiting {got['max_pending']}; "
+              f"most odometry waiting {got['max_pending']}, dropped {got.get('dropped')}, "
+              f"skipped (max rate) {got.get('skipped')}; "
               f"load {os.getloadavg()[0]:.1f}",
               flush=True)
 

@@ -155,3 +155,21 @@ def test_position_only_encoders_wait_for_their_whole_rate_window() -> None:
                                           velocity=False)))[0]
     assert len(got) == 1
     np.testing.assert_allclose(got[0].slip, [0.2] * 4, atol=1e-9)
+
+
+def test_max_rate_estimates_by_the_stamps() -> None:
+    # odometry every 0.006 s (~169 Hz), max_rate 100 Hz: one taken, those less than
+    # 0.01 s after it skipped, so every other one (0.012 s apart): 50 of 100
+    t = SlipTracker(ROVER, SlipTracking(tau=0.0, v_min=0.01, sync_tolerance=0.02,
+                                        rate_window=0.1, restart_gap=0.5, max_rate=100.0),
+                    LIMITS, joint_history=0.5)
+    got: list[SlipEstimate] = []
+    for k in range(100):
+        s = 1.0 + 0.006 * k
+        got += split(t.add_joints(*joints(s)))[0]
+        got += split(t.add_odometry(odom(s)))[0]
+    assert len(got) == 50 and t.skipped == 50
+    assert dict(t.status.dropped)["overflow"] == 0       # skipped is not dropped
+    with pytest.raises(ValueError, match="max_rate"):
+        SlipTracking(tau=0.0, v_min=0.01, sync_tolerance=0.02, rate_window=0.1,
+                     restart_gap=0.5, max_rate=-1.0)

@@ -90,6 +90,12 @@ class SlipTracking:
         (:class:`slipctl.core.control.live_offset.LiveClockOffset`, the offline method;
         the estimates are trusted once it is known); 0: ``clock_offset`` is given.
     max_offset : the estimated offset's search range +- [s].
+    max_rate : > 0: odometry samples are estimated at most this often [Hz] of their
+        stamps (one taken, those within ``1 / max_rate`` [s] of it skipped before they
+        wait; the motion intake still sees every pose): a fast motion-capture stream
+        (169 Hz at 100 Hz: half the estimates) costs the node about a fifth less, by
+        the stamps, not by the load;
+        0: every sample.
     """
 
     tau: float
@@ -101,6 +107,11 @@ class SlipTracking:
     clock_offset: float = 0.0
     offset_window: float = 0.0
     max_offset: float = 1.0
+    max_rate: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.max_rate) and self.max_rate >= 0.0):
+            raise DomainError(f"max_rate {self.max_rate!r} Hz must be finite and >= 0")
 
     def estimator(self, rover: DrivenRover) -> ChainSlipEstimator:
         """A fresh slip filter for ``rover`` (raises a DomainError for bad settings)."""
@@ -125,6 +136,8 @@ class SlipTracker:
 
     _offset: LiveClockOffset
     _held = False
+    #: odometry samples not estimated for ``max_rate`` (SlipTracking)
+    skipped = 0
 
     def __init__(self, rover: DrivenRover, settings: SlipTracking, limits: InputLimits,
                  joint_history: float, max_waiting: int = MAX_WAITING) -> None:
@@ -159,6 +172,8 @@ class SlipTracker:
         self._rules = _rules(self.rover, settings)
         self._roller_cot = _Rollers(self.rover)
         self._offset = offset
+        self._min_step = 1.0 / settings.max_rate if settings.max_rate > 0.0 else 0.0
+        self._taken: float | None = None          # the last odometry stamp queued [s]
 
     @property
     def status(self) -> SlipStatus:
@@ -198,6 +213,11 @@ class SlipTracker:
         (:attr:`slipctl.core.inputs.odometry.Intake.held`): the estimates judged from
         now until a sample that is not are not trusted (reason ``pose held``)."""
         self._held = held
+        step, last = self._min_step, self._taken
+        if step and last is not None and 0.0 <= sample.stamp - last < step:
+            self.skipped += 1                     # max_rate: not estimated, not a drop
+            return iter(())
+        self._taken = sample.stamp
         off = self._offset.offset
         if off:
             sample = replace(sample, stamp=sample.stamp - off,
