@@ -136,7 +136,12 @@ def test_the_node_publishes_the_trusted_slip_and_its_trust() -> None:
             o.pose.pose.orientation.w = 1.0
             o.twist.twist.linear.x = 0.08 if moving else 0.0
             est._on_motion(serialize_message(o))
-        names = [r[0] for r in est.health_statuses()]
+        reports = {r[0]: r for r in est.health_statuses()}
+        names = list(reports)
+        # the wait's drops on "slip trust", by reason: none here (every sample paired)
+        trust_values = reports["slip trust"][3]
+        assert {trust_values[f"odometry dropped {r}"]
+                for r in ("overflow", "no joints", "mismatch")} == {"0"}
         status = est._tracker.status
         described = est.describe_parameter("clock_offset").description
         est.destroy_node()
