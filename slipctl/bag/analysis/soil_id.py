@@ -23,15 +23,17 @@ from slipctl.bag.analysis.signals import Run, SignalError
 from slipctl.bag.analysis.wheel_slip import estimate_run
 from slipctl.bag.container.reader import BagReader
 from slipctl.bag.decoding.decode import stamp_seconds
-from slipctl.core.offline.trajectory import rotations
+from slipctl.core.offline.trajectory import local_linear, rotations
 from slipctl.core.offline.wheel_slip import OfflineSlip, SlipSettings
 from slipctl.core.rover.rover_file import RoverModel
 from slipctl.core.soil.fit import FitSettings, SoilFit
 from slipctl.core.soil.identify import DriveSamples, Identification, identify
-from slipctl.core.soil.live import rover_loads, wheel_torque_limit
-from slipctl.core.soil.loads import AxleLoads, slope_of
+from slipctl.core.soil.live import EFFORT_UNITS as LIVE_EFFORT_UNITS
+from slipctl.core.soil.live import EffortUnitError, rover_loads, wheel_torque_limit
+from slipctl.core.soil.live import effort_factor as live_effort_factor
+from slipctl.core.soil.loads import AxleLoads, side_slopes, slope_of, suspension_pitch
 from slipctl.core.soil.samples import TorqueSamples
-from slipctl.core.soil.tracking import MAX_PITCH_RATE
+from slipctl.core.soil.tracking import MAX_PITCH_RATE, MAX_SUSPENSION_RATE
 
 #: The soils.yaml keys an entry written by ``--write-soil`` carries, in file order.
 SOIL_KEYS = ("k_c", "k_phi", "n0", "n1", "c", "phi", "K", "c1", "c2", "c3")
@@ -53,25 +55,18 @@ class SoilInputs:
 
 
 #: The units ``bag soil --effort-unit`` takes: the wheel torque, or the motor current.
-EFFORT_UNITS = ("N*m", "A")
+EFFORT_UNITS = LIVE_EFFORT_UNITS
 
 
 def effort_factor(unit: str, torque_constant: float | None, gear_ratio: float) -> float:
-    """Wheel torque [N*m] per unit of a recorded effort: 1 for ``N*m``; for a motor
-    current ``A``, the motor's torque constant [N*m/A] times the gear ratio (motor
-    revolutions per wheel revolution; the gearbox's losses are not modelled).
-    SignalError (one line) for a missing or non-positive constant or ratio."""
-    if unit not in EFFORT_UNITS:
-        raise SignalError(f"--effort-unit {unit!r}: one of {', '.join(EFFORT_UNITS)}")
-    if not (math.isfinite(gear_ratio) and gear_ratio > 0.0):
-        raise SignalError(f"--gear-ratio {gear_ratio}: must be a positive number")
-    if unit == "N*m":
-        return 1.0
-    if torque_constant is None or not (math.isfinite(torque_constant)
-                                       and torque_constant > 0.0):
-        raise SignalError(f"--effort-unit A needs --torque-constant [N*m/A] > 0, got "
-                          f"{torque_constant}")
-    return float(torque_constant) * float(gear_ratio)
+    """Wheel torque [N*m] per unit of a recorded effort
+    (:func:`slipctl.core.soil.live.effort_factor`, the node's too), SignalError (one
+    line, naming the option) for a bad unit, constant or ratio."""
+    try:
+        return live_effort_factor(unit, torque_constant, gear_ratio)
+    except EffortUnitError as exc:
+        raise SignalError(f"--effort-unit, --torque-constant, --gear-ratio: {exc}"
+                          ) from None
 
 
 def scaled_efforts(run: Run, factor: float) -> Run:
@@ -118,13 +113,44 @@ def motion_attitude(reader: BagReader, run: Run) -> tuple[np.ndarray, np.ndarray
     return ta[good], rotations(qa[good])
 
 
+def suspension_motion(reader: BagReader, run: Run, rover: RoverModel
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(times [s], (n, m) angles [rad] of the rover's m passive joints, largest |rate|
+    [rad/s] among them) from the joint states' header stamps and positions (the local
+    line of 0.2 s, as the slips'), or None (no passive joint, no stamps, none recorded)."""
+    passive = tuple(rover.roles.passive_joints)
+    if not passive or run.joint_topic is None:
+        return None
+    t: list[float] = []
+    q: list[list[float]] = []
+    for _, msg in reader.decoded([run.joint_topic]):
+        names, pos, stamp = list(msg["name"]), list(msg["position"]), stamp_seconds(msg)
+        if stamp and len(pos) == len(names) and all(j in names for j in passive):
+            t.append(stamp)
+            q.append([float(pos[names.index(j)]) for j in passive])
+    if len(t) < 3:
+        return None
+    ta, qa = np.asarray(t, float), np.asarray(q, float)
+    order = np.argsort(ta, kind="stable")
+    ta, qa = ta[order], qa[order]
+    good = np.concatenate([[True], np.diff(ta) > 0.0])
+    _, rate = local_linear(ta[good], qa[good], 0.2)
+    return ta[good], qa[good], np.max(np.abs(rate), axis=1)
+
+
 def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
                 attitude: tuple[np.ndarray, np.ndarray] | None = None,
-                max_pitch_rate: float = MAX_PITCH_RATE) -> SoilInputs:
+                max_pitch_rate: float = MAX_PITCH_RATE,
+                suspension: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+                max_suspension_rate: float = MAX_SUSPENSION_RATE) -> SoilInputs:
     """The fit's samples of a loaded run; SignalError (one line) when it has no efforts,
     no slip or wheels the rover file does not know.  ``attitude``: (times, rotations)
     when the run's motion has none (:func:`motion_attitude`); instants pitching faster
-    than ``max_pitch_rate`` [rad/s] are left out (not steady), and counted in the notes."""
+    than ``max_pitch_rate`` [rad/s] are left out (not steady), and counted in the notes;
+    so are those with a passive joint turning faster than ``max_suspension_rate``
+    [rad/s] (``suspension``: :func:`suspension_motion`; the slips do not see it).  With
+    ``suspension`` and an attitude, the loads take each side's slope and the roll
+    (:mod:`slipctl.core.soil.loads`)."""
     if not has_efforts(run):
         raise SignalError(f"{run.path}: no wheel efforts (JointState effort of the wheel "
                           f"joints {list(run.wheel_joints)} is absent or all zero): the soil "
@@ -148,8 +174,9 @@ def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
         rot = np.stack([np.stack([np.interp(at, t_att, R_att[:, a, b])
                                   for b in range(3)], axis=1) for a in range(3)], axis=1)
         slope = slope_of(rot)
+        roll: np.ndarray | None = np.arctan2(rot[:, 2, 1], rot[:, 2, 2])
     else:
-        slope = np.zeros(len(at))
+        slope, roll = np.zeros(len(at)), None
         notes.append(f"{run.motion_topic} has no attitude: the loads assume level ground")
     speed = np.hypot(motion.v_body[:, 0], motion.v_body[:, 1])
     dist_m = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1])
@@ -164,8 +191,23 @@ def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
             kept = kept & ~unsteady[:, None]
             notes.append(f"{dropped} wheel samples left out while the body pitched faster "
                          f"than {math.degrees(max_pitch_rate):g} deg/s (not quasi-static)")
-    drive = DriveSamples(tuple(desc.wheel_joints), slope, res.slip, torque, kept, distance)
-    samples = drive.samples(loads.wheel_loads(drive.joints, slope, res.slip))
+    side: np.ndarray | None = None
+    if suspension is not None and len(at) > 1:
+        t_q, q, q_rate = suspension
+        rate = np.interp(at, t_q, np.nan_to_num(q_rate, nan=np.inf))
+        names, coef = suspension_pitch(rover, tuple(desc.wheel_joints))
+        q_at = np.stack([np.interp(at, t_q, q[:, m]) for m in range(len(names))], axis=1)
+        side = side_slopes(slope, q_at, coef) if att is not None else None
+        moving = ~(rate <= max_suspension_rate)
+        dropped = int(np.count_nonzero(kept & moving[:, None]))
+        if dropped:
+            kept = kept & ~moving[:, None]
+            notes.append(f"{dropped} wheel samples left out while a suspension joint turned "
+                         f"faster than {max_suspension_rate:g} rad/s (the slips miss the "
+                         "wheels' motion with it)")
+    drive = DriveSamples(tuple(desc.wheel_joints), slope, res.slip, torque, kept, distance,
+                         side, roll if side is not None else None)
+    samples = drive.samples(drive.loads(loads))
     return SoilInputs(samples, res, rover, wheel_torque_limit(rover), tuple(notes), drive,
                       loads)
 
@@ -192,7 +234,9 @@ def soil_report(inputs: SoilInputs, fit: SoilFit) -> dict[str, Any]:
                        "load_spread": fit.excitation.load_spread},
         "distance_m": num(float(np.nanmax(s.distance))) if s.distance is not None and len(s)
         else None,
-        "loads": "planar quasi-static model at the measured pitch (docs/soil.md)",
+        "loads": "planar quasi-static model at the measured pitch" + (
+            ", each side at its suspension's slope, the roll's transfer across"
+            if inputs.drive.side_slope is not None else "") + " (docs/soil.md)",
         "notes": list(inputs.notes),
     }
 
