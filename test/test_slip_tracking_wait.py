@@ -173,3 +173,20 @@ def test_max_rate_estimates_by_the_stamps() -> None:
     with pytest.raises(ValueError, match="max_rate"):
         SlipTracking(tau=0.0, v_min=0.01, sync_tolerance=0.02, rate_window=0.1,
                      restart_gap=0.5, max_rate=-1.0)
+
+
+def test_a_joint_sends_velocity_while_a_kept_sample_has_one() -> None:
+    from slipctl.core.inputs.joints import JointHistory
+
+    h = JointHistory(horizon=0.5)
+    assert not h.sends("w", "velocity")                   # no sample
+    h.update(("w",), [0.0], [NAN], [], 1.0)
+    assert not h.sends("w", "velocity") and h.sends("w", "position")
+    h.update(("w",), [0.0], [2.0], [], 1.1)
+    h.update(("w",), [0.0], [NAN], [], 1.5)
+    assert h.sends("w", "velocity")                       # 1.1 s is kept (horizon 0.5 s)
+    h.update(("w",), [0.0], [NAN], [], 1.7)               # 1.1 s pruned (< 1.7 - 0.5)
+    assert not h.sends("w", "velocity")
+    h.update(("w",), [0.0], [3.0], [], 1.8)
+    h.update(("w",), [0.0], [NAN], [], 0.2)               # went back: the source restarted
+    assert not h.sends("w", "velocity")

@@ -73,10 +73,12 @@ class JointHistory:
         self._key: tuple[str, ...] | None = None
         self._slots: list[deque[tuple[float, float, float, float]]] | None = None
         self._names: frozenset[str] | None = None      # frozenset(self._histories), kept
+        self._velocity_at: dict[str, float] = {}    # the newest stamp with a finite velocity
 
     def clear(self) -> None:
         """Forget every sample."""
         self._histories.clear()
+        self._velocity_at.clear()
         self._slots = None
         self._names = None
 
@@ -115,14 +117,19 @@ class JointHistory:
                                    for name in key]
             self._names = None
         cut = stamp - self.horizon
-        for h, p, v, e in zip(slots, *arrays, strict=False):
+        vel_at = self._velocity_at
+        for name, h, p, v, e in zip(key, slots, *arrays, strict=False):
             if h:
                 last = h[-1][0]
                 if stamp < last:
                     h.clear()                   # the source restarted: old samples are void
+                    vel_at.pop(name, None)
                 elif stamp == last:
                     h.pop()                     # a repeat replaces the sample
-            h.append((stamp, float(p), float(v), float(e)))
+            fv = float(v)
+            if fv - fv == 0.0:                  # finite (NaN and inf give NaN)
+                vel_at[name] = stamp
+            h.append((stamp, float(p), fv, float(e)))
             while h[0][0] < cut:
                 h.popleft()
 
@@ -150,8 +157,14 @@ class JointHistory:
     def sends(self, name: str, field: str) -> bool:
         """Whether any kept sample of joint ``name`` has a finite ``field`` (a driver
         that sends it; the offline tools' rule: a field NaN throughout is not sent)."""
+        h = self._histories.get(name)
+        if not h:
+            return False
+        if field == "velocity":                 # kept by update: no scan per estimate
+            at = self._velocity_at.get(name)
+            return at is not None and at >= h[0][0]
         k = FIELDS.index(field) + 1
-        return any(math.isfinite(e[k]) for e in reversed(self._histories.get(name, ())))
+        return any(math.isfinite(e[k]) for e in reversed(h))
 
     def pick(self, names: Sequence[str], field: str, at: float | None = None,
              tolerance: float = math.inf) -> JointPick:
