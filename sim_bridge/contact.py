@@ -66,7 +66,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from slipctl.core.kinematics.rotations import quat_matrix_into, rotation_from_quaternion
+from slipctl.core.kinematics._rotation_kernels import quat_matrix_into
+from slipctl.core.kinematics.rotations import rotation_from_quaternion
 from slipctl.core.terrain.heightfield import Heightfield, height_and_slope
 from slipctl.core.terramechanics.wheel import BETA_MAX, SLIP_LIMIT, THETA1_MAX, WheelSoilModel
 from slipctl.core.validation import ParameterError, check_range

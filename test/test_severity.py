@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from slipctl.core.rover.rover_file import default_rover
-from slipctl.core.terramechanics.slip import wheel_speed_for
+from slipctl.core.terramechanics.travel import wheel_speed_for
 from slipctl.experiments.engine.result import RunMetrics, RunResult
 from slipctl.experiments.engine.spec import RunSpec
 from slipctl.experiments.engine.sweep import Sweep

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from slipctl.core.terramechanics.slip import (
+from slipctl.core.terramechanics.slip import slip_ratio
+from slipctl.core.terramechanics.travel import (
     driving_power,
-    slip_ratio,
     tractive_efficiency,
     travel_ratio,
     wheel_speed_for,

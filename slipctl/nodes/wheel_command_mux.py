@@ -76,7 +76,7 @@ class WheelCommandMuxNode(ManagedNode):
         # a new rover only with the wheels at zero (ros.rover_source): the next output
         # is the watchdog's stop or the new rover's path, ramping from zero
         self._configure(self.rover_in_force(str(self._params["rover"]), self._configure,
-                                            lambda: self._rover))
+                                            lambda: self._rover, warm_up=False))
         self._log, self._stops = ProblemLog(self), StopLog(self)
         self._facts = StopFacts(self, float(self._params["clock_lease_max"]))
         self._cmd = (0.0, 0.0)                     # the latest /cmd_vel (v [m/s], yaw rate)

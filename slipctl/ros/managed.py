@@ -115,7 +115,8 @@ class ManagedNode(LifecycleNode):
 
     def rover_in_force(self, spec: str, on_rover: Callable[[DrivenRover], None],
                        current: Callable[[], DrivenRover],
-                       joints: Callable[[], JointHistory] | None = None) -> DrivenRover:
+                       joints: Callable[[], JointHistory] | None = None,
+                       warm_up: bool = True) -> DrivenRover:
         """The rover of parameter ``rover`` = ``spec``
         (:func:`~slipctl.ros.rover_source.driven_rover_param`: a bad file refuses
         configure); without one the default rover, and from here the driver's
@@ -123,14 +124,15 @@ class ManagedNode(LifecycleNode):
         also while inactive; ``follow_robot_description``): ``on_rover(rover)`` for a
         new rover, ``current()`` the rover driven now, ``joints()`` the node's joint
         samples (whether the rover is at rest, and the joint-state check; without: the
-        watch's own); the mux's StopLog (``health.stop_log``) says whether it commands."""
+        watch's own); the mux's StopLog (``health.stop_log``) says whether it commands;
+        ``warm_up``: the rovers' kernels loaded at once (the mux: never, it calls none)."""
         follow = bool(declare_parameters(self, [FOLLOW])[FOLLOW.name])
 
         def commanding() -> bool:                 # the mux's wheels not at zero
             stops = self.health.stop_log
             return stops is not None and not stops.stopped
 
-        rover = driven_rover_param(self.get_name(), spec)
+        rover = driven_rover_param(self.get_name(), spec, warm_up)
         self.health.rover = (rover.name, f"rover:={spec}" if spec else
                              "the default rover until /robot_description describes another")
         self.description: DescriptionWatch | None = None
@@ -138,6 +140,7 @@ class ManagedNode(LifecycleNode):
             self.description = DescriptionWatch(
                 self, on_rover, current, always=True, follow=follow,
                 active=self._is_active, commanding=commanding, joints=joints)
+            self.description.warm_up = warm_up
         return rover
 
     # ---------------------------------------------------------------- the state

@@ -95,9 +95,10 @@ def load_rover_param(node: str, spec: str) -> RoverModel:
         raise NodeParameterError(f"{node}: parameter 'rover' = {spec!r}: {exc}") from exc
 
 
-def driven_rover_param(node: str, spec: str) -> DrivenRover:
-    """:func:`load_rover_param` as the controller drives it."""
-    return DrivenRover.from_model(load_rover_param(node, spec))
+def driven_rover_param(node: str, spec: str, warm_up: bool = True) -> DrivenRover:
+    """:func:`load_rover_param` as the controller drives it (``warm_up``:
+    :meth:`DrivenRover.from_model`'s)."""
+    return DrivenRover.from_model(load_rover_param(node, spec), warm_up)
 
 
 #: The parameter that lets a node follow every new /robot_description (while stopped).
@@ -122,7 +123,9 @@ class DescriptionWatch:
     ``joints()``: the node's joint samples; a node without them (the mux) gets the
     newest ``/joint_states`` from a subscription of its own (the bytes kept, read only
     when a description is judged).  ``current()``: the rover driven now;
-    ``on_rover(rover)`` makes a new one the rover in force.  Every change and every
+    ``on_rover(rover)`` makes a new one the rover in force; :attr:`warm_up`: the
+    descriptions' rovers with their kernels loaded (set false for the mux, which calls
+    none).  Every change and every
     refusal is one log line (a warning; a wait one information line) and a WARN of the
     node's ``rover`` status on /diagnostics (``node.health``, a managed node's).
     """
@@ -133,6 +136,7 @@ class DescriptionWatch:
                  commanding: Callable[[], bool] = lambda: False,
                  joints: Callable[[], JointHistory] | None = None) -> None:
         self._current, self._on_rover = current, on_rover
+        self.warm_up = True                # false: the mux's rovers, no kernels (no numba)
         self._follow, self._active, self._commanding = follow, active, commanding
         self._text: str | None = None
         self._pending: DrivenRover | None = None
@@ -183,7 +187,8 @@ class DescriptionWatch:
             return
         self._text = text
         try:
-            rover = DrivenRover.from_model(rover_from_urdf_text(text, source=ROBOT_DESCRIPTION))
+            rover = DrivenRover.from_model(rover_from_urdf_text(text, source=ROBOT_DESCRIPTION),
+                                           self.warm_up)
         except DomainError as exc:
             self._logger.error(f"{ROBOT_DESCRIPTION} refused: {exc}")
             self._refused("?", f"it does not read as a rover: {exc}")

@@ -37,18 +37,24 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from slipctl.core.lazy import LazyModule
 from slipctl.core.offline.clock_offset import (
     MIN_CORRELATION,
     OffsetFit,
     find_offset,
     pooled_correlation,
 )
-from slipctl.core.terramechanics.slip import slip_ratio
 from slipctl.core.validation import check_range
+
+if TYPE_CHECKING:
+    from slipctl.core.terramechanics import slip
+else:   # numba at the first estimate, not at import (the mux imports this module)
+    slip = LazyModule("slipctl.core.terramechanics.slip", globals(), "slip")
 
 FloatArray = NDArray[np.float64]
 
@@ -191,7 +197,7 @@ class LiveClockOffset:
             v = self._shifted(lag)
             moving = np.isfinite(v) & (np.maximum(v, u) >= max(v_min, 0.02))
             with np.errstate(invalid="ignore"):
-                s = slip_ratio(np.where(moving, v, 0.0), u / r_s, r_s, v_min)
+                s = slip.slip_ratio(np.where(moving, v, 0.0), u / r_s, r_s, v_min)
             s = np.where(moving, s, np.nan)
             if not np.isfinite(s).any(axis=0).all():
                 return False

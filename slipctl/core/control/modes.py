@@ -7,7 +7,7 @@
 * SLIP_FF: Eq. 12, ``omega_i = v_i / [r_s (1 - s_i)]`` with the estimated slips
   clipped to a safe range (for skid, s < 0, the consistent inverse of Eq. 3,
   ``omega_i = v_i (1 + s_i) / r_s``, is used; see
-  :func:`slipctl.core.terramechanics.slip.travel_ratio`).
+  :func:`slipctl.core.terramechanics.travel.travel_ratio`).
 
 :func:`command` is the one place that turns a mode, the inverse kinematics' targets
 and the estimated slips into wheel speeds *and* steering angles.  Then
@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from slipctl.core.errors import DomainError
-from slipctl.core.terramechanics.slip import wheel_speed_for
+from slipctl.core.terramechanics.travel import wheel_speed_for
 from slipctl.core.validation import Bound, ParameterError, all_finite, bounded, check_bounds
 
 FloatArray = NDArray[np.float64]

@@ -53,15 +53,21 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from slipctl.core.kinematics import _chain_kernels as kernels
-from slipctl.core.kinematics.chain import FIXED, JointTable
+from slipctl.core.kinematics.chain import FIXED, REVOLUTE, JointTable
 from slipctl.core.kinematics.normals import mates_from_table, plane_normals
 from slipctl.core.kinematics.rotations import KinematicsError
+from slipctl.core.lazy import LazyModule
 from slipctl.core.validation import all_finite
+
+if TYPE_CHECKING:
+    from slipctl.core.kinematics import _chain_kernels as kernels
+else:   # numba at the first call, not at construction (slipctl.core.lazy)
+    kernels = LazyModule("slipctl.core.kinematics._chain_kernels", globals(), "kernels")
 
 FloatArray = NDArray[np.float64]
 NORMAL_METHODS = ("triangle", "body", "plane")
@@ -138,6 +144,21 @@ def _forward_directions(table: JointTable, rotations: FloatArray) -> FloatArray:
     return out
 
 
+def _zero_forward(parent: NDArray[np.int64], origin: FloatArray, jp: FloatArray,
+                  jr: FloatArray, lp: FloatArray, lr: FloatArray) -> None:
+    """The compiled forward kinematics (``_chain_kernels.forward``) at the zero
+    configuration and the identity attitude, in numpy: joint frame ``j`` is its
+    parent link's frame times the URDF ``<origin>``, and at zero joint values each
+    child link's frame is its joint's frame (no rotation, no slide).  Parents come
+    before their children in a joint table."""
+    for j in range(parent.shape[0]):
+        p = int(parent[j])
+        rot, base = (np.eye(3), np.zeros(3)) if p < 0 else (lr[p], lp[p])
+        jp[j] = base + rot @ origin[j, :3, 3]
+        jr[j] = rot @ origin[j, :3, :3]
+        lp[j], lr[j] = jp[j], jr[j]
+
+
 class ChainKinematics:
     """Eq. 14-18 of one rover; build once per joint table, call every control period.
 
@@ -149,7 +170,9 @@ class ChainKinematics:
         In-plane wheel speed [m/s] under which :meth:`command` keeps the fallback
         steering angle.
 
-    Not thread-safe: one instance per thread (it reuses work arrays).
+    Not thread-safe: one instance per thread (it reuses work arrays).  Construction
+    (the table's checks, the zero configuration) is numpy only; the compiled kernels
+    (numba) are imported at the first call.
     """
 
     def __init__(self, table: JointTable, standstill_speed: float = 1e-4) -> None:
@@ -168,7 +191,7 @@ class ChainKinematics:
             if sj >= 0 and int(sj) not in table.chain(int(wj)):
                 raise KinematicsError(f"wheel {table.names[wj]}: steering joint "
                                       f"{table.names[sj]} is not between it and the base")
-            if sj >= 0 and int(self._kind[sj]) != kernels.REVOLUTE:
+            if sj >= 0 and int(self._kind[sj]) != REVOLUTE:
                 raise KinematicsError(f"wheel {i} ({table.names[wj]}): steering joint "
                                       f"{table.names[sj]} is not revolute")
         #: Indices of the wheels that have a steering joint (s,).
@@ -182,8 +205,8 @@ class ChainKinematics:
         self._w3 = np.zeros(3)
         self._joint_pos, self._link_pos = np.empty((n, 3)), np.empty((n, 3))
         self._joint_rot, self._link_rot = np.empty((n, 3, 3)), np.empty((n, 3, 3))
-        kernels.forward(self._parent, self._origin, self._axis, self._kind, self._R, self._q,
-                        self._joint_pos, self._joint_rot, self._link_pos, self._link_rot)
+        _zero_forward(self._parent, self._origin, self._joint_pos, self._joint_rot,
+                      self._link_pos, self._link_rot)
         self._forward_directions = _forward_directions(table, self._joint_rot)
         self._mates = mates_from_table(self._link_pos[self._wheels])
         self._zero_w = np.zeros(w)

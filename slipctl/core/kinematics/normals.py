@@ -5,11 +5,18 @@ the wheel-terrain frame of a normal and a heading (Eq. 16-17).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from slipctl.core.kinematics._chain_kernels import terrain_frames
 from slipctl.core.kinematics.rotations import KinematicsError
+from slipctl.core.lazy import LazyModule
+
+if TYPE_CHECKING:
+    from slipctl.core.kinematics import _chain_kernels as kernels
+else:   # numba at the first call, not at import (slipctl.core.lazy)
+    kernels = LazyModule("slipctl.core.kinematics._chain_kernels", globals(), "kernels")
 
 FloatArray = NDArray[np.float64]
 
@@ -92,7 +99,7 @@ def wheel_terrain_frame(normal: ArrayLike, phi: ArrayLike) -> FloatArray:
     nb = np.ascontiguousarray(np.broadcast_to(n, (*shape, 3))).reshape(-1, 3)
     pb = np.ascontiguousarray(np.broadcast_to(ph, shape)).reshape(-1)
     A = np.empty((nb.shape[0], 3, 3))
-    if terrain_frames(nb, pb, A):
+    if kernels.terrain_frames(nb, pb, A):
         raise KinematicsError(f"degenerate contact normal {n.tolist()} for heading "
                               f"{ph.tolist()} rad")
     return A.reshape((*shape, 3, 3))

@@ -3,19 +3,26 @@
 Conventions (REP 103): ``R`` is the rotation matrix body (base_link) -> world
 (odom), columns = body axes in the world; roll-pitch-yaw is ROS's fixed-axis
 ``R = Rz(yaw) Ry(pitch) Rx(roll)``; quaternions are in ROS order (x, y, z, w).
-The one quaternion -> matrix formula is :func:`quat_matrix_into`, compiled, also
-called from the simulator's contact kernel.
+The one quaternion -> matrix formula is :func:`quat_matrix_into`, compiled
+(:mod:`~slipctl.core.kinematics._rotation_kernels`, imported at its first call: this
+module imports no numba), also called from the simulator's contact kernel.
 """
 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from slipctl.core.errors import DomainError
+from slipctl.core.lazy import LazyModule
+
+if TYPE_CHECKING:
+    from slipctl.core.kinematics import _rotation_kernels as _kernels
+else:   # numba at the first call, not at import (slipctl.core.lazy)
+    _kernels = LazyModule("slipctl.core.kinematics._rotation_kernels", globals(), "_kernels")
 
 FloatArray = NDArray[np.float64]
 
@@ -51,22 +58,15 @@ def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> FloatArray:
     return rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)
 
 
-@njit(cache=True, nogil=True)
 def quat_matrix_into(x: float, y: float, z: float, w: float, R: np.ndarray) -> None:
     """Write the rotation matrix of the *unit* quaternion (x, y, z, w) [-] into ``R`` (3, 3).
 
-    The one quaternion -> matrix formula of the project (compiled; callable from
-    other compiled kernels).  The caller guarantees unit length.
+    The one quaternion -> matrix formula of the project, compiled
+    (:func:`slipctl.core.kinematics._rotation_kernels.quat_matrix_into`, which other
+    compiled kernels call directly); imported at the first call.  The caller
+    guarantees unit length.
     """
-    R[0, 0] = 1.0 - 2.0 * (y * y + z * z)
-    R[0, 1] = 2.0 * (x * y - z * w)
-    R[0, 2] = 2.0 * (x * z + y * w)
-    R[1, 0] = 2.0 * (x * y + z * w)
-    R[1, 1] = 1.0 - 2.0 * (x * x + z * z)
-    R[1, 2] = 2.0 * (y * z - x * w)
-    R[2, 0] = 2.0 * (x * z - y * w)
-    R[2, 1] = 2.0 * (y * z + x * w)
-    R[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+    _kernels.quat_matrix_into(x, y, z, w, R)
 
 
 #: A quaternion whose length differs from 1 by more than this [-] is not taken as

@@ -41,7 +41,8 @@ from scipy.optimize import brentq
 from slipctl.core.quasistatic._load_newton import newton_loads
 from slipctl.core.quasistatic.planar import PlanarPose, PlanarRover
 from slipctl.core.quasistatic.records import EquilibriumState, QuasiStaticResult
-from slipctl.core.terramechanics.slip import slip_ratio, travel_ratio, wheel_speed_for
+from slipctl.core.terramechanics.slip import slip_ratio
+from slipctl.core.terramechanics.travel import travel_ratio, wheel_speed_for
 from slipctl.core.terramechanics.wheel import WheelSoilModel
 from slipctl.core.validation import ParameterError
 

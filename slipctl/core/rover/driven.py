@@ -116,8 +116,10 @@ class DrivenRover:
     roller_cot: tuple[float, ...] = ()
 
     @classmethod
-    def from_model(cls, model: RoverModel) -> DrivenRover:
-        """The driven rover of ``model`` (its kernels compiled, or loaded, here)."""
+    def from_model(cls, model: RoverModel, warm_up: bool = True) -> DrivenRover:
+        """The driven rover of ``model``; with ``warm_up`` its kernels compiled, or
+        loaded, here (:meth:`warm_up`), else at their first call (the mux, which calls
+        none: no numba in its process until the rest of the controller loads it)."""
         table = model.joint_table()
         kin = ChainKinematics(table)
         wheels = {int(w) for w in table.wheels}
@@ -143,7 +145,8 @@ class DrivenRover:
                     else model.effective_track_by_curvature, track,
                     tuple(_cot(model.wheel_kinds.get(j, ("standard", None))[1])
                           for j in model.wheel_joints))
-        rover.warm_up()
+        if warm_up:
+            rover.warm_up()
         return rover
 
     @property

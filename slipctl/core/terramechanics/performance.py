@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from slipctl.core.terramechanics.slip import driving_power, tractive_efficiency
+from slipctl.core.terramechanics.travel import driving_power, tractive_efficiency
 from slipctl.core.terramechanics.wheel import WheelSoilModel, simplified_resistance_torque
 from slipctl.core.validation import ParameterError
 

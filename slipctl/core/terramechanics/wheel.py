@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 from slipctl.core.errors import DomainError
 from slipctl.core.rover.params import SoilParams, WheelParams
 from slipctl.core.terramechanics import _kernels as _k
-from slipctl.core.terramechanics.slip import travel_ratio
+from slipctl.core.terramechanics.travel import travel_ratio
 from slipctl.core.validation import ParameterError
 
 FloatArray = NDArray[np.float64]

@@ -299,7 +299,7 @@ def marginal_costs(rover: PlanarRover, st: EquilibriumState, h: float = 1e-5) ->
     slip at fixed load, for each planar wheel's physical wheels (central differences in
     slip, step h).
     """
-    from slipctl.core.terramechanics.slip import travel_ratio
+    from slipctl.core.terramechanics.travel import travel_ratio
     from slipctl.core.terramechanics.wheel import WheelSoilModel
 
     m = WheelSoilModel(rover.wheel, rover.soil)
