@@ -22,6 +22,16 @@ if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$VENV/.slipctl-stamp" 2>/dev/null)" 
 fi
 # shellcheck disable=SC1091
 source "$VENV/bin/activate" || return 1
+# The ROS wheels' bootstrap (ros_wheels_bootstrapper.pth) re-executes every Python
+# start once to put its libraries on LD_LIBRARY_PATH (about 0.1 s a start): exported
+# here, as that re-executed interpreter has them, each process starts once.
+case ":${LD_LIBRARY_PATH:-}:" in
+  *":$VENV/lib:"*) ;;
+  *) if ld="$(env -u _ROS_WHEELS_BOOTSTRAP_COMPLETE "$VENV/bin/python" -c \
+          'import os; print(os.environ.get("LD_LIBRARY_PATH", ""))')"; then
+       export LD_LIBRARY_PATH="$ld" _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
+     fi ;;
+esac
 export MPLBACKEND="${MPLBACKEND:-Agg}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 cd "$SLIPCTL_ROOT" || return 1

@@ -37,6 +37,27 @@ def _exit_now(status: int, program: str) -> Callable[[int, FrameType | None], No
     return handler
 
 
+def skip_idl_generator() -> None:
+    """Import ``rosidl_generator_py`` without its code generator.
+
+    rclpy imports that package for the first message type's support (every node's
+    parameter events), and its ``__init__`` also imports ``generate_py`` (lark,
+    rosidl_parser, empy: 0.1-0.2 s here) for building message packages, which a
+    running program never does; the package skips it quietly on an ImportError, so the
+    generator's module is marked missing for that one import.  Nothing else changes:
+    ``import_type_support`` is the same function."""
+    generator = "rosidl_generator_py.generate_py_impl"
+    if "rosidl_generator_py" in sys.modules or generator in sys.modules:
+        return
+    sys.modules[generator] = None  # type: ignore[assignment]
+    try:
+        importlib.import_module("rosidl_generator_py")
+    except ImportError:
+        pass                        # no ROS wheels: nothing to skip
+    finally:
+        del sys.modules[generator]
+
+
 def start(module: str, program: str, stop_status: int = 0, restore: bool = False) -> int:
     """Import ``module`` with SIGINT/SIGTERM ending the process at once (status
     ``stop_status``, one line on stderr naming ``program`` and the signal), then return
@@ -49,6 +70,7 @@ def start(module: str, program: str, stop_status: int = 0, restore: bool = False
     """
     handler = _exit_now(stop_status, program)
     previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
+    skip_idl_generator()
     main = importlib.import_module(module).main
     if restore:
         for sig, old in previous.items():

@@ -6,24 +6,47 @@ soil_estimator, idle unless ``-p soil_estimation:=true``: docs/soil.md), spun by
 of SingleThreadedExecutor here; docs/BENCHMARKS.md).  ``SLIPCTL_EXECUTOR=single``
 selects SingleThreadedExecutor.  Parameters come as usual:
 ``ros2 run slipctl controller --ros-args --params-file config/controller.yaml``.
+
+The mux starts first and alone: its module imports no numba, and it commands (the
+stop of its watchdog: no fresh targets yet, so zero wheel speeds) while the other
+nodes' modules are imported and the nodes built in a thread of their own
+(:func:`slipctl.ros.entry.run_nodes`, ``later``); they join the executor once all are
+built.  Launch to the first wheel command: docs/BENCHMARKS.md, "The controller's start".
 """
 
 from __future__ import annotations
 
-from slipctl.nodes.inverse_kinematics import InverseKinematicsNode
-from slipctl.nodes.slip_estimator import SlipEstimatorNode
-from slipctl.nodes.soil_estimator import OptionalSoilEstimator
-from slipctl.nodes.velocity_compensator import VelocityCompensatorNode
+from collections.abc import Callable
+from typing import Any
+
 from slipctl.nodes.wheel_command_mux import WheelCommandMuxNode
 from slipctl.ros.entry import run_nodes
 
-CONTROLLER_NODES = (SlipEstimatorNode, InverseKinematicsNode, VelocityCompensatorNode,
-                    WheelCommandMuxNode)
+
+def later_nodes() -> tuple[Callable[..., Any], ...]:
+    """The controller's nodes after the mux (their modules imported here: numba, the
+    kernels): the slip estimator, the inverse kinematics, the compensator and the
+    optional soil estimator."""
+    from slipctl.nodes.inverse_kinematics import InverseKinematicsNode
+    from slipctl.nodes.slip_estimator import SlipEstimatorNode
+    from slipctl.nodes.soil_estimator import OptionalSoilEstimator
+    from slipctl.nodes.velocity_compensator import VelocityCompensatorNode
+
+    return (SlipEstimatorNode, InverseKinematicsNode, VelocityCompensatorNode,
+            OptionalSoilEstimator)
+
+
+def __getattr__(name: str) -> Any:
+    """``CONTROLLER_NODES``: the four controller nodes' classes, the mux last (their
+    modules imported at the first read, not with this module's)."""
+    if name == "CONTROLLER_NODES":
+        return (*later_nodes()[:3], WheelCommandMuxNode)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def main(args: list[str] | None = None) -> int:
-    """``ros2 run slipctl controller``."""
-    return run_nodes((*CONTROLLER_NODES, OptionalSoilEstimator), args)
+    """``ros2 run slipctl controller``: the mux first, the others built while it spins."""
+    return run_nodes([WheelCommandMuxNode], args, later=later_nodes)
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ that does not stop, ``kill -USR1 PID`` shows where it is.
 
 from __future__ import annotations
 
+import contextlib
 import faulthandler
 import gc
 import os
@@ -169,6 +170,11 @@ class StopRequest:
         The spin's future is completed from a thread of its own: the signal handler
         may run inside that future's own methods (holding its lock) in this thread."""
         self.requested.set()
+        self.wake()
+
+    def wake(self) -> None:
+        """End the spin in progress (:meth:`spin_future`'s future) without asking for
+        the stop: from any thread, e.g. when nodes wait to be added."""
         with self._lock:
             future = self._future
         if future is not None and not future.done():
@@ -192,6 +198,83 @@ class StopRequest:
         if self.requested.is_set():
             raise KeyboardInterrupt
         self.request()
+
+
+class LaterNodes:
+    """Nodes built in a thread of their own while the first ones already spin.
+
+    ``load()`` (the imports of their modules: the controller's numba and kernels, 1-3
+    s) returns the node factories; each node is then built here, in order, until
+    :meth:`abandon`.  :attr:`finished` is set (and ``stop.wake()`` ends the spin in
+    progress) once all are built, the load or a factory raised (:attr:`error`), or it
+    gave up.  The spinning thread adds the nodes to its executor
+    (:func:`run_nodes`): no node is added from this thread.
+    """
+
+    def __init__(self, load: Callable[[], Sequence[Callable[[], Node]]],
+                 stop: StopRequest) -> None:
+        self.nodes: list[Node] = []
+        self.error: BaseException | None = None
+        self.finished = threading.Event()
+        self._abandoned = threading.Event()
+        self._load, self._stop = load, stop
+        self._thread = threading.Thread(target=self._run, name="later-nodes", daemon=True)
+
+    def start(self) -> None:
+        """Begin loading and building (returns at once)."""
+        self._thread.start()
+
+    def abandon(self, wait: float = 30.0) -> None:
+        """Build no more nodes; wait up to ``wait`` [s] for the step in progress (an
+        import, a node's construction) to end.  A second signal ends the wait."""
+        self._abandoned.set()
+        with contextlib.suppress(KeyboardInterrupt):
+            self._thread.join(wait)
+
+    def _run(self) -> None:
+        try:
+            factories = () if self._abandoned.is_set() else self._load()
+            for factory in factories:
+                if self._abandoned.is_set() or self._stop.requested.is_set():
+                    break
+                self.nodes.append(factory())
+        except BaseException as exc:
+            self.error = exc
+        finally:
+            self.finished.set()
+            self._stop.wake()
+
+
+def _spin_while_starting(executor: Executor, nodes: list[Node], later: LaterNodes,
+                         stop: StopRequest) -> bool:
+    """Spin ``nodes`` while ``later`` loads and builds the rest, then add those to
+    ``executor`` (raise ``later``'s error if it failed), their clocks shared with the
+    spinning ones', the heap frozen again (:func:`settled_heap`); false if stopped
+    first."""
+    later.start()
+    spin_until_shutdown(executor, stop=lambda: stop.requested.is_set()
+                        or later.finished.is_set(), each_callback=False,
+                        wake=stop.spin_future)
+    if stop.requested.is_set() or not rclpy.ok():
+        return False
+    if later.error is not None:
+        raise later.error
+    share_sim_clock([*nodes, *later.nodes])
+    for node in later.nodes:
+        executor.add_node(node)
+    gc.freeze()
+    return True
+
+
+def _wind_down(executor: Executor, nodes: list[Node], later: LaterNodes | None) -> None:
+    """Shut ``executor`` down, destroy every node (``later``'s, once the one it is
+    building is built, then ``nodes``), shut the context down."""
+    if later is not None:
+        later.abandon()
+    executor.shutdown()
+    for node in [*(later.nodes if later is not None else ()), *nodes]:
+        node.destroy_node()
+    rclpy.try_shutdown()
 
 
 def _program(args: Sequence[str]) -> str:
@@ -224,13 +307,19 @@ def check_ros_arguments(args: Sequence[str]) -> str | None:
 def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | None = None,
               executor_kind: str | None = None,
               spin: Callable[[Executor, list[Node]], object] | None = None,
-              until: Callable[[list[Node]], bool] | None = None) -> int:
+              until: Callable[[list[Node]], bool] | None = None,
+              later: Callable[[], Sequence[Callable[[], Node]]] | None = None) -> int:
     """Entry-point body: init rclpy, build the nodes, spin them on one executor.
 
     ``spin(executor, nodes)`` replaces the default spin-until-shutdown loop (the sim
     bridge drives its own loop, which ends when the context shuts down);
     ``until(nodes)`` ends the default loop when true (the player at the end of its
-    bag).  SIGINT and SIGTERM stop the process cleanly (:class:`StopRequest`).
+    bag).  ``later()`` (default loop only) gives more node factories, imported and
+    built in a thread of their own (:class:`LaterNodes`) while the nodes of
+    ``factories`` already spin, and added to the executor once all are built (the
+    controller: its mux commands before the slip estimator's numba is imported).
+    SIGINT and SIGTERM stop the process cleanly (:class:`StopRequest`), during the
+    later nodes' start too.
     Returns the process exit code: 0 on a signal / shutdown or when ``spin``
     returns, 2 on bad arguments, a bad params file or a refused parameter (printed
     as one line naming the problem, no traceback).
@@ -254,6 +343,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         print(f"{prog}: error: {text}", file=sys.stderr)
         return 2
     nodes: list[Node] = []
+    rest = LaterNodes(later, stop) if later is not None else None
     executor = make_executor(executor_kind or os.environ.get("SLIPCTL_EXECUTOR", "events"))
     try:
         for factory in factories:
@@ -265,6 +355,9 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
             executor.add_node(node)
         with settled_heap():
             if spin is None:
+                if rest is not None and not _spin_while_starting(executor, nodes, rest,
+                                                                 stop):
+                    return 0
                 spin_until_shutdown(executor, stop=lambda: stop.requested.is_set()
                                     or (until is not None and until(nodes)),
                                     each_callback=until is not None,
@@ -279,9 +372,6 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        _wind_down(executor, nodes, rest)
         stop.restore()
     return 0
