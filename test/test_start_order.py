@@ -101,6 +101,24 @@ def test_a_stop_while_the_later_nodes_load_exits_0(gated: subprocess.Popen[str],
     assert "Traceback" not in err
 
 
+@pytest.mark.parametrize(("param", "says"), [
+    ("wheel_command_mux:method:=M7", "'method' = 'M7'"),              # the first node
+    ("slip_estimator:sync_tolerance:=-1.0", "'sync_tolerance' refused"),  # a later one
+])
+def test_a_refused_parameter_of_either_stage_is_one_line_and_exit_2(own_domain: int,
+                                                                   param: str,
+                                                                   says: str) -> None:
+    code = ("import sys; from slipctl.start import controller; "
+            f"sys.argv = ['controller', '--ros-args', '-p', {param!r}]; "
+            "sys.exit(controller())")
+    got = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=False, env=os.environ.copy())
+    errors = [line for line in got.stderr.splitlines() if line.startswith("error:")]
+    assert got.returncode == 2, got.stderr
+    assert len(errors) == 1 and says in errors[0], got.stderr
+    assert "Traceback" not in got.stderr
+
+
 @pytest.mark.parametrize("rover", ["eldorado2", "rocker_bogie6", "skid4"])
 def test_the_numpy_zero_configuration_is_the_kernels(rover: str) -> None:
     # ChainKinematics builds its zero configuration without the kernels (no numba at

@@ -228,6 +228,8 @@ class LaterNodes:
         """Build no more nodes; wait up to ``wait`` [s] for the step in progress (an
         import, a node's construction) to end.  A second signal ends the wait."""
         self._abandoned.set()
+        if self._thread.ident is None:        # never started: the first nodes refused
+            return
         with contextlib.suppress(KeyboardInterrupt):
             self._thread.join(wait)
 
