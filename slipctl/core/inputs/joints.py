@@ -73,10 +73,12 @@ class JointHistory:
         self._key: tuple[str, ...] | None = None
         self._slots: list[deque[tuple[float, float, float, float]]] | None = None
         self._names: frozenset[str] | None = None      # frozenset(self._histories), kept
+        self._velocity_at: dict[str, float] = {}    # the newest stamp with a finite velocity
 
     def clear(self) -> None:
         """Forget every sample."""
         self._histories.clear()
+        self._velocity_at.clear()
         self._slots = None
         self._names = None
 
@@ -115,14 +117,19 @@ class JointHistory:
                                    for name in key]
             self._names = None
         cut = stamp - self.horizon
-        for h, p, v, e in zip(slots, *arrays, strict=False):
+        vel_at = self._velocity_at
+        for name, h, p, v, e in zip(key, slots, *arrays, strict=False):
             if h:
                 last = h[-1][0]
                 if stamp < last:
                     h.clear()                   # the source restarted: old samples are void
+                    vel_at.pop(name, None)
                 elif stamp == last:
                     h.pop()                     # a repeat replaces the sample
-            h.append((stamp, float(p), float(v), float(e)))
+            fv = float(v)
+            if fv - fv == 0.0:                  # finite (NaN and inf give NaN)
+                vel_at[name] = stamp
+            h.append((stamp, float(p), fv, float(e)))
             while h[0][0] < cut:
                 h.popleft()
 
@@ -142,6 +149,22 @@ class JointHistory:
                 return None
             out = min(out, h[-1][0])
         return out
+
+    def has(self, name: str) -> bool:
+        """Whether joint ``name`` has a sample kept."""
+        return bool(self._histories.get(name))
+
+    def sends(self, name: str, field: str) -> bool:
+        """Whether any kept sample of joint ``name`` has a finite ``field`` (a driver
+        that sends it; the offline tools' rule: a field NaN throughout is not sent)."""
+        h = self._histories.get(name)
+        if not h:
+            return False
+        if field == "velocity":                 # kept by update: no scan per estimate
+            at = self._velocity_at.get(name)
+            return at is not None and at >= h[0][0]
+        k = FIELDS.index(field) + 1
+        return any(math.isfinite(e[k]) for e in reversed(h))
 
     def pick(self, names: Sequence[str], field: str, at: float | None = None,
              tolerance: float = math.inf) -> JointPick:
@@ -178,15 +201,19 @@ class JointHistory:
         least-squares line through its finite positions within ``+- half_window`` [s]
         (for encoders that give positions only: an empty or NaN velocity, as a
         ros2_control joint without a velocity interface gives).  NaN (and missing)
-        where fewer than two samples with a time spread are in the window."""
+        unless the window holds samples on both sides of ``at`` (a one-sided slope
+        lags the speed)."""
         values: list[float] = []
         stamps: list[float] = []
         missing: list[str] = []
         for n in names:
-            h = self._histories.get(n)
-            pts = [(e[0], e[1]) for e in (h or ()) if abs(e[0] - at) <= half_window
-                   and math.isfinite(e[1])]
-            rate = _slope(pts)
+            pts: list[tuple[float, float]] = []
+            for e in reversed(self._histories.get(n) or ()):
+                if e[0] < at - half_window:
+                    break                       # older samples are further away
+                if e[0] <= at + half_window and math.isfinite(e[1]):
+                    pts.append((e[0], e[1]))
+            rate = _slope(pts) if pts and pts[0][0] > at > pts[-1][0] else None
             if rate is None:
                 missing.append(n)
                 values.append(_NAN)
