@@ -107,7 +107,8 @@ class SoilEstimatorNode(Node):
             settings.fit, saturation_torque=live.wheel_torque_limit(model)))
         loads = live.rover_loads(model, live.LIVE_SLIP_CELL)
         self._soil = tracking.SoilTracker(
-            live.LiveSoilEstimator(model.wheel, model.soil, loads, self._joints, settings),
+            live.LiveSoilEstimator(model.wheel, model.soil, loads, self._joints, settings,
+                                   model),
             tracking.TrackingSettings(float(p["sample_period"])))
         self._estimate = self._soil.estimator.estimate_of(None)
         self._fit: threading.Thread | None = None
@@ -139,13 +140,14 @@ class SoilEstimatorNode(Node):
     def _take(self, results: Any) -> None:
         """Each new slip estimate with its odometry and efforts to the soil tracker."""
         for got in results:
-            odom = self._slips.last_odometry
-            if isinstance(got, Problem) or odom is None:
+            odom, state = self._slips.last_odometry, self._slips.last_state
+            if isinstance(got, Problem) or odom is None or state is None:
                 continue            # the slip estimator logs these; here they only wait
             effort = self._slips.joints.pick(self._joints, "effort", odom.stamp,
                                              self._slips.settings.sync_tolerance).values
             self._soil.add(odom.stamp, odom.R, odom.v_body, got.slip, got.surface_speed,
-                           got.valid, np.asarray(effort) * self._effort_factor)
+                           got.valid, np.asarray(effort) * self._effort_factor,
+                           (odom.w_body, state.q, state.q_dot))
 
     def _on_tick(self) -> None:
         """Once a second: the finished fit in, the next one started, everything out."""

@@ -25,6 +25,7 @@ from slipctl.bag.container.reader import BagReader
 from slipctl.bag.decoding.decode import stamp_seconds
 from slipctl.core.kinematics.general import ChainKinematics
 from slipctl.core.offline.chain_slip import ChainTravel, chain_travel
+from slipctl.core.offline.chain_slip import chain_slips as core_chain_slips
 from slipctl.core.offline.trajectory import local_linear, rotations
 from slipctl.core.offline.wheel_slip import OfflineSlip, SlipSettings
 from slipctl.core.rover.rover_file import RoverModel
@@ -33,17 +34,16 @@ from slipctl.core.soil.chain_loads import (
     ChainLoads,
     ContactGeometry,
     contact_geometry,
-    contact_spread,
+    rough_spread,
 )
 from slipctl.core.soil.fit import FitSettings, SoilFit
-from slipctl.core.soil.identify import DriveSamples, Identification, identify
+from slipctl.core.soil.identify import DriveSamples, Identification, identify_drive
 from slipctl.core.soil.live import EFFORT_UNITS as LIVE_EFFORT_UNITS
 from slipctl.core.soil.live import EffortUnitError, rover_loads, wheel_torque_limit
 from slipctl.core.soil.live import effort_factor as live_effort_factor
 from slipctl.core.soil.loads import AxleLoads, side_slopes, slope_of, suspension_pitch
 from slipctl.core.soil.samples import TorqueSamples
 from slipctl.core.soil.tracking import MAX_PITCH_RATE, MAX_SUSPENSION_RATE
-from slipctl.core.terramechanics.slip import slip_ratio
 
 #: The soils.yaml keys an entry written by ``--write-soil`` carries, in file order.
 SOIL_KEYS = ("k_c", "k_phi", "n0", "n1", "c", "phi", "K", "c1", "c2", "c3")
@@ -199,10 +199,7 @@ def chain_slips(res: OfflineSlip, run: Run, rover: RoverModel, rot: np.ndarray,
     qi = np.stack([np.interp(res.t, t_q, q[:, j]) for j in range(q.shape[1])], axis=1)
     qdi = np.stack([np.interp(res.t, t_q, q_dot[:, j]) for j in range(q.shape[1])], axis=1)
     travel = chain_travel(ChainKinematics(table), _orthonormal(rot), v, w, qi, qdi)
-    rs = desc.shearing_radius
-    spin = res.surface_speed / rs + desc.spin_signs[None, :] * travel.link_spin
-    with np.errstate(invalid="ignore", divide="ignore"):
-        slip = slip_ratio(travel.v_travel, spin, rs)
+    slip = core_chain_slips(travel, res.surface_speed, desc.spin_signs, desc.shearing_radius)
     return np.where(np.isfinite(res.slip), slip, np.nan), travel
 
 
@@ -215,9 +212,7 @@ def _rough_ground(res: OfflineSlip, run: Run, rover: RoverModel, rot: np.ndarray
     desc = run.description
     assert desc is not None
     chain_slip, travel = chain_slips(res, run, rover, rot, chain, window)
-    spread = contact_spread(travel.travel_dir)
-    moving = np.any(res.kept, axis=1) & np.isfinite(spread)
-    median = float(np.median(spread[moving])) if np.any(moving) else 0.0
+    median = rough_spread(travel.travel_dir, np.any(res.kept, axis=1))
     if not median > ROUGH_SPREAD:
         return res.slip, None, ""
     t_q, q_all = chain
@@ -431,14 +426,8 @@ def identify_inputs(inputs: SoilInputs, settings: FitSettings | None = None
     """:func:`~slipctl.core.soil.identify.identify` of a bag's drive with the rover file's
     wheel, soil, load model and torque limit."""
     fs = settings or FitSettings(saturation_torque=inputs.t_max)
-    start = None
-    if isinstance(inputs.loads, ChainLoads):
-        planar = identify(inputs.rover.wheel, inputs.rover.soil, rover_loads(inputs.rover),
-                          replace(inputs.drive, geometry=None), fs)
-        if planar.fit.converged and planar.fit.identified():
-            start = planar.fit.soil
-    return identify(inputs.rover.wheel, inputs.rover.soil, inputs.loads, inputs.drive, fs,
-                    start=start)
+    return identify_drive(inputs.rover.wheel, inputs.rover.soil, rover_loads(inputs.rover),
+                          inputs.loads, inputs.drive, fs)
 
 
 def fit_inputs(inputs: SoilInputs, settings: FitSettings | None = None) -> SoilFit:

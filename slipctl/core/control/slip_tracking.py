@@ -57,7 +57,12 @@ from slipctl.core.control.slip_estimation import (
 )
 from slipctl.core.control.slip_rules import DROP_WINDOW, SlipRules, SlipStatus
 from slipctl.core.errors import DomainError, Problem
-from slipctl.core.inputs.chain_joints import MAX_WAITING, ChainJointReader, OdometryWait
+from slipctl.core.inputs.chain_joints import (
+    MAX_WAITING,
+    ChainJointReader,
+    ChainState,
+    OdometryWait,
+)
 from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.inputs.odometry import OdomSample
 from slipctl.core.inputs.plausibility import InputLimits
@@ -147,6 +152,8 @@ class SlipTracker:
         self.rover = rover
         #: the odometry sample of the estimate just handed back (its stamp and attitude)
         self.last_odometry: OdomSample | None = None
+        #: the joint values and rates of that estimate (the kinematics' full vectors)
+        self.last_state: ChainState | None = None
         self.configure(settings, limits)
 
     @property
@@ -294,7 +301,7 @@ class SlipTracker:
                                         else "pose held" if self._held else "")
             fit = self._offset.add(odom.stamp, estimate.v_lon, estimate.surface_speed,
                                    self.rover.r_s, self.settings.v_min)
-            self.last_odometry = odom
+            self.last_odometry, self.last_state = odom, state
             yield replace(estimate, kept=verdict.kept)
             if fit is not None:
                 yield from self._offset_fitted(fit, off_before)

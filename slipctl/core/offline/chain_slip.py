@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 from slipctl.core.errors import DomainError
 from slipctl.core.kinematics.general import ChainKinematics
 from slipctl.core.kinematics.rotations import KinematicsError
+from slipctl.core.terramechanics.slip import slip_ratio
 
 FloatArray = NDArray[np.float64]
 
@@ -125,3 +126,16 @@ def chain_travel(kin: ChainKinematics, R: FloatArray, v_body: FloatArray,
             link = w0 + axes[chains[k]].T @ qd[chains[k]]
             spin[i, k] = float(axes[int(wj)] @ link)
     return ChainTravel(v_lon, spin, v_travel, travel_dir, axle)
+
+
+def chain_slips(travel: ChainTravel, surface_speed: FloatArray, spin_signs: FloatArray,
+                r_s: float) -> FloatArray:
+    """(n, w) slips [-] through the joint chain (``bag soil`` and the live
+    ``soil_estimator`` alike): :func:`chain_travel`'s travel speed across each axle
+    (:attr:`ChainTravel.v_travel`) against the spin, the encoder's ``surface_speed``
+    (n, w) [m/s] over the shearing radius ``r_s`` [m] plus ``spin_signs`` (w,) times the
+    parent link's (:attr:`ChainTravel.link_spin`)."""
+    spin = (np.asarray(surface_speed, float) / r_s
+            + np.asarray(spin_signs, float)[None, :] * travel.link_spin)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.asarray(slip_ratio(travel.v_travel, spin, r_s), float)

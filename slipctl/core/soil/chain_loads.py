@@ -344,3 +344,12 @@ def contact_spread(travel_dir: FloatArray) -> FloatArray:
     t = np.asarray(travel_dir, float)
     elevation = np.arcsin(np.clip(t[:, :, 2], -1.0, 1.0))
     return np.asarray(np.max(elevation, axis=1) - np.min(elevation, axis=1), float)
+
+
+def rough_spread(travel_dir: FloatArray, moving: ArrayLike) -> float:
+    """Median :func:`contact_spread` [rad] over the ``moving`` (n,) instants with every
+    wheel known (0 when none): the ground is rough over :data:`ROUGH_SPREAD` (``bag
+    soil`` and the live ``soil_estimator`` alike)."""
+    spread = contact_spread(travel_dir)
+    m = np.asarray(moving, bool) & np.isfinite(spread)
+    return float(np.median(spread[m])) if np.any(m) else 0.0

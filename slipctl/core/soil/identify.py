@@ -185,6 +185,20 @@ def identify(wheel: WheelParams, prior: SoilParams, loads: AxleLoads | ChainLoad
     return Identification(fit, samples, rounds, change)
 
 
+def identify_drive(wheel: WheelParams, prior: SoilParams, planar: AxleLoads,
+                   loads: AxleLoads | ChainLoads, drive: DriveSamples,
+                   settings: FitSettings | None = None) -> Identification:
+    """:func:`identify` of ``drive`` with ``loads`` (``bag soil`` and the live
+    ``soil_estimator`` alike); with the 3D loads, started from the soil the ``planar``
+    loads identify (when they identify one; the prior's otherwise)."""
+    start = None
+    if isinstance(loads, ChainLoads):
+        first = identify(wheel, prior, planar, replace(drive, geometry=None), settings)
+        if first.fit.converged and first.fit.identified():
+            start = first.fit.soil
+    return identify(wheel, prior, loads, drive, settings, start=start)
+
+
 def _change(old: FloatArray, new: FloatArray, kept: NDArray[np.bool_]) -> float:
     """Largest relative change of a wheel's mean load over the kept samples."""
     worst = 0.0

@@ -15,18 +15,30 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from slipctl.core.errors import DomainError
+from slipctl.core.kinematics.general import ChainKinematics
+from slipctl.core.offline.chain_slip import chain_slips, chain_travel
+from slipctl.core.offline.trajectory import local_linear
+from slipctl.core.offline.wheel_slip import SlipSettings
 from slipctl.core.quasistatic.from_rover import planar_from_rover
 from slipctl.core.quasistatic.model import QuasiStaticModel
 from slipctl.core.rover.params import SoilParams, WheelParams
 from slipctl.core.rover.rover_file import RoverModel
+from slipctl.core.soil.chain_loads import (
+    ROUGH_SPREAD,
+    ChainLoads,
+    ContactGeometry,
+    contact_geometry,
+    rough_spread,
+)
 from slipctl.core.soil.fit import FitSettings, SoilFit
-from slipctl.core.soil.identify import DriveSamples, identify
+from slipctl.core.soil.identify import DriveSamples, identify_drive
 from slipctl.core.soil.loads import AxleLoads
 from slipctl.core.terramechanics.wheel import WheelSoilModel
 from slipctl.core.validation import bounded, check_bounds
@@ -144,6 +156,36 @@ class LiveEstimate:
         return "identified" if self.identified else "not identifiable yet"
 
 
+@dataclass(frozen=True)
+class ChainMotion:
+    """The joint chain's inputs of n instants (w wheels, J joints of the joint table).
+
+    Attributes
+    ----------
+    seq : (n,) the instants' numbers (the worker's cache key); t : (n,) their times [s]
+    R : (n, 3, 3) attitude base_link -> odom [-]; v_body, w_body : (n, 3) body twist
+        [m/s], [rad/s]; q, q_dot : (n, J) joint values [rad or m] and rates [rad/s or
+        m/s]; surface_speed : (n, w) the encoders' wheel surface speeds [m/s]
+    """
+
+    seq: NDArray[np.int64]
+    t: FloatArray
+    R: FloatArray
+    v_body: FloatArray
+    w_body: FloatArray
+    q: FloatArray
+    q_dot: FloatArray
+    surface_speed: FloatArray
+
+
+@dataclass(frozen=True)
+class LiveWindow(DriveSamples):
+    """:meth:`LiveSoilEstimator.window_samples`: the drive and, where the joint
+    states were held, its chain's inputs (None: not held at every instant)."""
+
+    motion: ChainMotion | None = None
+
+
 class LiveSoilEstimator:
     """The soil of the last ``settings.window`` seconds (module docstring).
 
@@ -151,22 +193,37 @@ class LiveSoilEstimator:
     ----------
     wheel, prior : the rover's wheel and soil; loads : its planar load model;
     joints : the wheel joints, in the order of every sample.
+    rover : the rover (its joint chain and masses): with it and the instants' joint
+        states, a window on rough ground (``bag soil``'s rule,
+        :data:`~slipctl.core.soil.chain_loads.ROUGH_SPREAD`) is fitted with the chain's
+        slips and the 3D loads, as ``bag soil`` does (None: never).
     """
 
     def __init__(self, wheel: WheelParams, prior: SoilParams, loads: AxleLoads,
-                 joints: tuple[str, ...], settings: LiveSettings | None = None) -> None:
+                 joints: tuple[str, ...], settings: LiveSettings | None = None,
+                 rover: RoverModel | None = None) -> None:
         self.wheel, self.prior, self.loads, self.joints = wheel, prior, loads, joints
         self.settings = settings or LiveSettings()
-        self._held: deque[tuple[float, float, FloatArray, FloatArray, NDArray[np.bool_],
-                               float]] = deque()
+        self._held: deque[tuple[Any, ...]] = deque()
         self.ignored = 0
+        self.rover = rover
+        self._seq = 0
+        # the worker's: per instant number, (chain slips, travel directions, geometry)
+        self._cache: dict[int, tuple[FloatArray, FloatArray, ContactGeometry | None]] = {}
+        if rover is not None:
+            table = rover.joint_table()
+            self._kin = ChainKinematics(table)
+            self._spin = np.sign(table.axis[list(table.wheels), 1])
+            self.rough = 0.0          # the last window's contact-angle spread [rad]
 
     def add(self, t: float, slope: float, slip: ArrayLike, torque: ArrayLike,
-            kept: ArrayLike | None = None, distance: float | None = None) -> bool:
+            kept: ArrayLike | None = None, distance: float | None = None,
+            chain: tuple[ArrayLike, ...] | None = None) -> bool:
         """Hold one instant: time [s], body slope [rad], per wheel slip [-] and torque
-        [N*m], the distance driven [m] (None: time only); False (counted) when it is not
-        usable (non-finite time or slope, wrong length).  Wheels with a non-finite slip
-        or torque are left out of the fit."""
+        [N*m], the distance driven [m] (None: time only), ``chain``: (R, v_body,
+        w_body, q, q_dot, surface_speed) as :class:`ChainMotion`'s rows (None: none);
+        False (counted) when it is not usable (non-finite time or slope, wrong length).
+        Wheels with a non-finite slip or torque are left out of the fit."""
         s = np.asarray(slip, float).ravel()
         tq = np.asarray(torque, float).ravel()
         k = len(self.joints)
@@ -177,7 +234,8 @@ class LiveSoilEstimator:
         ok = np.isfinite(s) & np.isfinite(tq)
         if kept is not None:
             ok &= np.asarray(kept, bool).ravel()
-        self._held.append((t, slope, s, tq, ok, d))
+        self._seq += 1
+        self._held.append((t, slope, s, tq, ok, d, chain, self._seq))
         cfg = self.settings
         while self._held and (self._held[0][0] < t - cfg.window
                               or self._held[0][5] < d - cfg.window_distance):
@@ -233,10 +291,64 @@ class LiveSoilEstimator:
         held = list(self._held)
         kept = np.stack([h[4] for h in held])
         dist = np.array([h[5] for h in held])
-        return DriveSamples(self.joints, np.array([h[1] for h in held]),
-                            np.where(kept, np.stack([h[2] for h in held]), np.nan),
-                            np.stack([h[3] for h in held]), kept,
-                            dist if np.all(np.isfinite(dist)) else None)
+        motion = None
+        if self.rover is not None and all(h[6] is not None for h in held):
+            cols = [np.array([np.asarray(h[6][i], float) for h in held]) for i in range(6)]
+            motion = ChainMotion(np.array([h[7] for h in held], np.int64),
+                                 np.array([h[0] for h in held]), *cols)
+        return LiveWindow(self.joints, np.array([h[1] for h in held]),
+                          np.where(kept, np.stack([h[2] for h in held]), np.nan),
+                          np.stack([h[3] for h in held]), kept,
+                          dist if np.all(np.isfinite(dist)) else None, motion=motion)
+
+    def rough_drive(self, drive: DriveSamples) -> DriveSamples | None:
+        """``drive`` with the chain's slips and the 3D balance's geometry when its
+        wheels' contact angles spread by more than ROUGH_SPREAD (``bag soil``'s rule and
+        functions; None: not rough, or no chain inputs).  Computed per instant once
+        (cached: call it from one thread, the fit's)."""
+        m = drive.motion if isinstance(drive, LiveWindow) else None
+        if m is None or self.rover is None:
+            return None
+        cache, rover = self._cache, self.rover
+        # bag soil's smoothing: the centred local line of SMOOTHING s over the twist, the
+        # encoders and the joint angles (their slope the rates); an instant within half
+        # of it of the newest is computed again at the next fit (its line not complete)
+        line = SlipSettings().window
+        final = m.t <= m.t[-1] - 0.5 * line
+        new = np.array([i for i, n in enumerate(m.seq) if int(n) not in cache], np.int64)
+        if new.size:
+            smooth = [local_linear(m.t, y, line)[0] for y in (m.v_body, m.w_body,
+                                                              m.surface_speed)]
+            q_dot = local_linear(m.t, m.q, line)[1]
+            travel = chain_travel(self._kin, m.R[new], smooth[0][new], smooth[1][new],
+                                  m.q[new], q_dot[new])
+            slip = chain_slips(travel, smooth[2][new], self._spin, rover.wheel.r_s)
+            for j, i in enumerate(new):
+                cache[int(m.seq[i])] = (slip[j], travel.travel_dir[j], None)
+        for n in [n for n in cache if n < int(m.seq[0])]:
+            del cache[n]
+        rows = [cache[int(n)] for n in m.seq]
+        directions = np.stack([r[1] for r in rows])
+        self.rough = rough_spread(directions, np.any(drive.kept, axis=1))
+        if not self.rough > ROUGH_SPREAD:
+            return None
+        todo = np.array([i for i, r in enumerate(rows) if r[2] is None], np.int64)
+        if todo.size:
+            geo = contact_geometry(rover, m.R[todo], m.q[todo], directions[todo],
+                                   self._spin)
+            for j, i in enumerate(todo):
+                key = int(m.seq[i])
+                cache[key] = (cache[key][0], cache[key][1], geo.rows([j]))
+                rows[i] = cache[key]
+        parts = [r[2] for r in rows if r[2] is not None]
+        geometry = ContactGeometry(*(np.concatenate([getattr(p, f) for p in parts])
+                                     for f in ("A", "b", "A_T", "A_M")))
+        slip = np.where(np.isfinite(drive.slip), np.stack([r[0] for r in rows]), np.nan)
+        for n in m.seq[~final]:           # their local line not complete yet
+            del cache[int(n)]
+        return DriveSamples(drive.joints, drive.slope, slip, drive.torque,
+                            drive.kept & np.isfinite(slip), drive.distance,
+                            geometry=geometry)
 
     def estimate_of(self, drive: DriveSamples | None) -> LiveEstimate:
         """The soil of ``drive`` (:meth:`window_samples`; None: too few instants)."""
@@ -245,7 +357,13 @@ class LiveSoilEstimator:
             return LiveEstimate(False, self.prior, None,
                                 f"{n} instants held, {self.settings.min_instants} needed",
                                 n, self.ignored)
-        res = identify(self.wheel, self.prior, self.loads, drive, self.settings.fit)
+        rough = self.rough_drive(drive)
+        loads: AxleLoads | ChainLoads = self.loads
+        if rough is not None:
+            drive, loads = rough, ChainLoads(self.wheel, self.prior)
+        res = identify_drive(self.wheel, self.prior, self.loads, loads,
+                             replace(drive, motion=None) if isinstance(drive, LiveWindow)
+                             else drive, self.settings.fit)
         fit = res.fit
         ok = bool(fit.converged and fit.identified())
         return LiveEstimate(ok, fit.soil if ok else self.prior, fit, fit.message,

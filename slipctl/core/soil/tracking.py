@@ -10,8 +10,10 @@ stamp, and holds an instant in a :class:`~slipctl.core.soil.live.LiveSoilEstimat
   the wheel in its direction of travel; the live slip's wheel speeds are already in the
   wheel-heading sense);
 * the slope is the body's uphill pitch (:func:`slipctl.core.soil.loads.slope_of`);
-  instants pitching faster than ``max_pitch_rate`` are not held (not quasi-static,
-  counted in ``unsteady``), nor wheels at standstill (the slip rule's ``valid``);
+  instants pitching faster than ``max_pitch_rate`` are not used (not quasi-static,
+  counted in ``unsteady``; with the joint states they are held with no wheel kept, for
+  the chain's smoothing on rough ground), nor wheels at standstill (the slip rule's
+  ``valid``);
 * the distance driven is the integral of the body's planar speed (the distance
   window);
 * at most one instant per ``sample_period`` [s] (default 0: every estimate; the fit's
@@ -84,10 +86,13 @@ class SoilTracker:
         self.latest: tuple[float, FloatArray, NDArray[np.bool_]] | None = None
 
     def add(self, stamp: float, R: ArrayLike, v_body: Sequence[float], slip: ArrayLike,
-            surface_speed: ArrayLike, valid: ArrayLike, effort: ArrayLike) -> bool:
+            surface_speed: ArrayLike, valid: ArrayLike, effort: ArrayLike,
+            chain: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None) -> bool:
         """One slip estimate at odometry ``stamp`` [s] with attitude ``R`` (3, 3)
         base_link -> odom, body velocity [m/s], per wheel slip [-], surface speed [m/s],
-        validity and effort [N*m]; whether an instant was held."""
+        validity and effort [N*m]; ``chain``: the body's angular velocity [rad/s] and
+        the joint table's values [rad or m] and rates [rad/s or m/s] at the stamp (the
+        rough-ground rule's inputs; None: not held); whether an instant was held."""
         slope = float(slope_of(np.asarray(R, float).reshape(1, 3, 3))[0])
         s = np.asarray(slip, float).ravel()
         ok = np.asarray(valid, bool).ravel()
@@ -101,12 +106,16 @@ class SoilTracker:
         self.latest = (slope, s, ok)
         if stamp - self._held_at < self.settings.sample_period:
             return False
-        if not abs(rate) <= self.settings.max_pitch_rate:
-            self.unsteady += 1
-            return False
         torque = np.asarray(effort, float).ravel() * np.sign(np.asarray(surface_speed,
                                                                         float).ravel())
-        held = self.estimator.add(stamp, slope, s, torque, ok, self.distance)
+        motion = None if chain is None else (R, v_body, *chain, surface_speed)
+        if not abs(rate) <= self.settings.max_pitch_rate:
+            self.unsteady += 1
+            if motion is not None:  # held unused: the chain's smoothing needs no gaps
+                self.estimator.add(stamp, slope, s, torque, np.zeros_like(ok), self.distance,
+                                   motion)
+            return False
+        held = self.estimator.add(stamp, slope, s, torque, ok, self.distance, motion)
         if held:
             self._held_at = stamp
         return held

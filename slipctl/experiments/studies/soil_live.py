@@ -97,7 +97,7 @@ def replay(segments: Sequence[Segment], rover: RoverModel, settings: LiveSetting
         rate_window=0.1, restart_gap=RESTART_GAP), InputLimits(), 1.0)
     fs = replace(settings.fit, saturation_torque=wheel_torque_limit(rover))
     est = LiveSoilEstimator(rover.wheel, rover.soil, rover_loads(rover, LIVE_SLIP_CELL), joints,
-                            replace(settings, fit=fs))
+                            replace(settings, fit=fs), rover)
     tracker = SoilTracker(est, tracking)
     rng = np.random.default_rng(seed)
     rows: list[dict[str, Any]] = []
@@ -114,12 +114,12 @@ def replay(segments: Sequence[Segment], rover: RoverModel, settings: LiveSetting
             else:
                 got = slips.add_joints(*item)
             for e in got:
-                odom = slips.last_odometry
-                if isinstance(e, Problem) or odom is None:
+                odom, state = slips.last_odometry, slips.last_state
+                if isinstance(e, Problem) or odom is None or state is None:
                     continue
                 effort = slips.joints.pick(joints, "effort", odom.stamp, 0.02).values
                 tracker.add(odom.stamp, odom.R, odom.v_body, e.slip, e.surface_speed,
-                            e.valid, effort)
+                            e.valid, effort, (odom.w_body, state.q, state.q_dot))
                 if odom.stamp >= next_fit:
                     next_fit = odom.stamp + period
                     if tracker.after_change(last_est) is not last_est:
