@@ -151,3 +151,25 @@ def test_a_soil_change_forgets_the_older_instants() -> None:
     assert not e2.identified and "soil change" in e2.message
     assert tr.changes == 1
     assert est.instants <= 61                          # 0.3 m at 0.005 m per instant
+
+
+def test_level_ground_is_not_rough_and_keeps_the_planar_path():
+    """With the joint states held (``rover`` given) a drive on one plane is not rough:
+    every wheel's travel is along the ground (elevation 0 on level ground), the spread
+    over the wheels 0 < ROUGH_SPREAD (2 deg), so the window keeps the live slips and the
+    planar loads (bag soil's rule)."""
+    from slipctl.core.soil.live import LiveWindow, rover_loads
+
+    table = ROVER.joint_table()
+    est = LiveSoilEstimator(ROVER.wheel, ROVER.soil, rover_loads(ROVER), JOINTS,
+                            LiveSettings(min_instants=10), ROVER)
+    q = np.zeros(table.n_joints)
+    for i in range(40):
+        # 0.2 m/s straight on level ground, the wheels' surface at 0.25 m/s: slip 0.2
+        est.add(0.01 * i, 0.0, [0.2] * 4, [1.0] * 4, [True] * 4, 0.002 * i,
+                (np.eye(3), (0.2, 0.0, 0.0), (0.0, 0.0, 0.0), q, q, [0.25] * 4))
+    win = est.window_samples()
+    assert isinstance(win, LiveWindow) and win.motion is not None
+    assert win.motion.q.shape == (40, table.n_joints)
+    assert est.rough_drive(win) is None
+    assert est.rough == pytest.approx(0.0, abs=1e-9)
