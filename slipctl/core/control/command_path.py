@@ -74,7 +74,10 @@ def saturate_steering(delta: ArrayLike, limit: float | ArrayLike) -> tuple[Float
     any angle was beyond it: the one steering rule (module docstring)."""
     d = np.asarray(delta, dtype=float)
     lim = np.asarray(limit, dtype=float)
-    over = bool((np.abs(d) > lim).any())
+    if lim.shape == d.shape == (d.size,):      # per wheel: scalar maths on a few angles
+        over = any(abs(x) > m for x, m in zip(d.tolist(), lim.tolist(), strict=True))
+    else:
+        over = bool((np.abs(d) > lim).any())
     return (np.minimum(np.maximum(d, -lim), lim) if over else d), over
 
 
@@ -263,6 +266,7 @@ class CommandPath:
         if step.restart:
             self._limiter.reset(self.zeros)            # (re)start ramps from standstill
         self.runs += 1
-        self.speed_limited += bool(np.any(np.abs(guarded.command) > self.limits.omega_max))
+        top = self.limits.omega_max                     # scalar maths on a few wheels
+        self.speed_limited += any(abs(w) > top for w in guarded.command.tolist())
         return PathOutput(self._limiter.update(guarded.command, step.dt), self._steer,
                           tuple(problems))

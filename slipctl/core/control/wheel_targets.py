@@ -72,6 +72,8 @@ class WheelTargetSolver:
         """Drive ``rover`` from now on (the last steering and slip angles at 0)."""
         self.rover = rover
         self._reader = ChainJointReader.of(rover, self.rules.sync_tolerance, self.limits)
+        self._steering_limit = command_path.steering_limits(self.rules.steering_limit,
+                                                            rover.steering_limits)
         self._last_delta = np.zeros(rover.n_steering)
         self.slip_angles = np.zeros(rover.n_wheels)
 
@@ -82,6 +84,9 @@ class WheelTargetSolver:
             self.slip_angles = np.zeros(self.rover.n_wheels)
         self.rules, self.limits = rules, limits
         self._reader = ChainJointReader.of(self.rover, rules.sync_tolerance, limits)
+        # per configuration, not per command: the parameter capped by the joints' limits
+        self._steering_limit = command_path.steering_limits(rules.steering_limit,
+                                                            self.rover.steering_limits)
 
     def set_slip_angles(self, beta: FloatArray) -> None:
         """The latest slip angles beta_i [rad] (w,); a DomainError (nothing kept) for a
@@ -105,8 +110,6 @@ class WheelTargetSolver:
         if not isinstance(state, ChainState):
             return state.text
         rover = self.rover
-        limit = command_path.steering_limits(self.rules.steering_limit,
-                                             rover.steering_limits)
         # a skid-steer's effective track, at the path the rover is to drive: the
         # nominal command's curvature, for both rows (M3's v_c is not the path's speed)
         gain = rover.yaw_gain_at(*nominal)
@@ -115,7 +118,7 @@ class WheelTargetSolver:
             rows = rover.kinematics.commands(          # one input check for both
                 odom.R, state.q, [(v, gain * yaw) for v, yaw in (nominal, compensated)],
                 w_body=odom.w_body, q_dot=state.q_dot, beta=beta,
-                delta_fallback=self._last_delta, steering_limit=limit)
+                delta_fallback=self._last_delta, steering_limit=self._steering_limit)
         except DomainError as exc:            # KinematicsError: e.g. the rover on its side
             return f"kinematics: {exc}"
         self._last_delta = rows[1].delta
