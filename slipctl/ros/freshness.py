@@ -122,17 +122,19 @@ class Freshness:
         self._ros = ros_seconds(self._node)
         self._steady = time.monotonic()
 
-    def arrival(self) -> Arrival:
-        """How long ago the input last arrived, on the steady and the ROS clock [s]."""
+    def arrival(self, now: float | None = None) -> Arrival:
+        """How long ago the input last arrived, on the steady and the ROS clock [s]
+        (``now``: the ROS clock's time [s] already read, None: read it)."""
         if self._steady is None or self._ros is None:
             return Arrival(None, None)
-        return Arrival(time.monotonic() - self._steady, ros_seconds(self._node) - self._ros)
+        ros_now = ros_seconds(self._node) if now is None else now
+        return Arrival(time.monotonic() - self._steady, ros_now - self._ros)
 
-    def stale(self, timeout: float) -> str:
+    def stale(self, timeout: float, now: float | None = None) -> str:
         """Why the input is stale after ``timeout`` [s] (empty string: it is fresh), by
-        :func:`slipctl.core.control.stop.staleness`."""
+        :func:`slipctl.core.control.stop.staleness` (``now``: as :meth:`arrival`)."""
         live = self._liveliness
-        return staleness(self.arrival(), timeout, sim_time=self.sim_time,
+        return staleness(self.arrival(now), timeout, sim_time=self.sim_time,
                          clock_gone=None if live is None else live.gone)
 
 
@@ -169,5 +171,5 @@ class StopFacts:
         return stop_reasons(StopInputs(
             timeout=timeout, estop=self.estop, standstill=self.standstill,
             clock_fault=self._clock_watch.update(now),
-            stale={name: self.fresh[name].stale(timeout) for name in needs},
+            stale={name: self.fresh[name].stale(timeout, now) for name in needs},
             no_targets=no_targets, lead=self.targets_stamp - now if driver else None))
