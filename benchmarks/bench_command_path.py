@@ -8,11 +8,12 @@ and odometry serialized, a slow sine on every value) and fed in order: per perio
 /cmd_vel to the three nodes, the IK's /joint_states and /odom, then the compensator's
 /odom, which runs the whole chain to the wheel command.  Printed: the median time [us]
 of each callback after the first 200 periods (the compensator's /odom includes the IK's
-/cmd_vel_compensated, which includes the mux's targets); ``--out FILE`` writes every
-command's bytes (hex, one a line), so two trees' outputs compare with ``cmp``.  The
-nodes read a ROS clock set to each odometry stamp plus 1 ms.  Run (this tree or, with
+/cmd_vel_compensated, which includes the mux's targets); ``--pace 0.01`` feeds a
+period every 10 ms, as the driver does (the process asleep in between, its code and data
+gone cold: the live controller's case); ``--out FILE`` writes every command's bytes
+(hex, one a line), so two trees' outputs compare with ``cmp``.  The nodes read a ROS clock set to each odometry stamp plus 1 ms.  Run (this tree or, with
 ``PYTHONPATH=TREE``, another): ``python -m benchmarks.bench_command_path [--periods 2000]
-[--out FILE]``.
+[--pace 0.01] [--out FILE]``.
 """
 
 from __future__ import annotations
@@ -62,8 +63,9 @@ def _messages(n: int, names: list[str], n_wheels: int) -> list[tuple[bytes, byte
     return out
 
 
-def run(periods: int) -> tuple[dict[str, float], list[bytes]]:
-    """Median callback times [us] and the mux's commands, in order."""
+def run(periods: int, pace: float = 0.0) -> tuple[dict[str, float], list[bytes]]:
+    """Median callback times [us] and the mux's commands, in order (``pace`` [s]: each
+    period starts that long after the one before, as the driver's do; 0: at once)."""
     import rclpy
 
     import slipctl.nodes.inverse_kinematics as ik_mod
@@ -105,7 +107,10 @@ def run(periods: int) -> tuple[dict[str, float], list[bytes]]:
         ("mux /cmd_vel", mux, "_on_cmd_vel"), ("IK /joint_states", ik, "_on_joints"),
         ("IK /odom", ik, "_on_odom"),
         ("compensator /odom (the whole path)", comp, "_on_odom"))]
+    start = time.perf_counter()
     for k, (joints, odom, cmd) in enumerate(_messages(periods, names, rover.n_wheels)):
+        if pace > 0.0:
+            time.sleep(max(0.0, start + k * pace - time.perf_counter()))
         now[0] = (T0 + k * PERIOD) * 1e-9 + 0.001
         for step, msg in zip(steps, (cmd, cmd, cmd, joints, odom, odom), strict=True):
             step(msg)
@@ -119,8 +124,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n", maxsplit=1)[0])
     ap.add_argument("--periods", type=int, default=2000)
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--pace", type=float, default=0.0, help="[s] between periods")
     a = ap.parse_args()
-    medians, sent = run(a.periods)
+    medians, sent = run(a.periods, a.pace)
     print(json.dumps({k: round(v, 1) for k, v in medians.items()}, indent=1))
     print(f"{len(sent)} commands")
     if a.out is not None:
