@@ -11,9 +11,10 @@ of each callback after the first 200 periods (the compensator's /odom includes t
 /cmd_vel_compensated, which includes the mux's targets); ``--pace 0.01`` feeds a
 period every 10 ms, as the driver does (the process asleep in between, its code and data
 gone cold: the live controller's case); ``--out FILE`` writes every command's bytes
-(hex, one a line), so two trees' outputs compare with ``cmp``.  The nodes read a ROS clock set to each odometry stamp plus 1 ms.  Run (this tree or, with
-``PYTHONPATH=TREE``, another): ``python -m benchmarks.bench_command_path [--periods 2000]
-[--pace 0.01] [--out FILE]``.
+(hex, one a line), so two trees' outputs compare with ``cmp``.  The nodes read a ROS
+clock set to each odometry stamp plus 1 ms.  Run (this tree or, with ``PYTHONPATH=TREE``,
+another): ``python -m benchmarks.bench_command_path [--periods 2000] [--pace 0.01]
+[--out FILE]``.
 """
 
 from __future__ import annotations
