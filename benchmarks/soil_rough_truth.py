@@ -82,27 +82,13 @@ def analyse(bag: Path, case: str = "rough", noise: float = 0.03, chain: bool = T
             max_suspension_rate: float | None = None, measured: bool = False,
             seed: int = 1) -> dict[str, Any]:
     """The slip and load errors against the truth and the identifications."""
-    from slipctl.bag.analysis.signals import BagInputs, load_run
-    from slipctl.bag.analysis.soil_id import (
-        chain_motion,
-        identify_inputs,
-        motion_attitude,
-        soil_inputs,
-        suspension_motion,
-    )
-    from slipctl.bag.container.reader import BagReader
-    from slipctl.core.offline.wheel_slip import SlipSettings
-    from slipctl.core.rover.rover_file import default_rover
+    from slipctl.bag.analysis.soil_id import identify_inputs
+    from slipctl.experiments.studies.soil_id import read_bag
 
-    rover = default_rover()
-    with BagReader(bag) as r:
-        run = load_run(r, BagInputs())
-        extra: dict[str, Any] = {}
-        if max_suspension_rate is not None:
-            extra["max_suspension_rate"] = max_suspension_rate
-        data = soil_inputs(run, rover, SlipSettings(), motion_attitude(r, run),
-                           suspension=suspension_motion(r, run, rover),
-                           chain=chain_motion(r, run, rover) if chain else None, **extra)
+    extra: dict[str, Any] = {}
+    if max_suspension_rate is not None:
+        extra["max_suspension_rate"] = max_suspension_rate
+    run, data, rover = read_bag(bag, chain=chain, **extra)
     from slipctl.core.soil.chain_loads import ChainLoads
 
     if measured and isinstance(data.loads, ChainLoads):

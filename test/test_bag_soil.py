@@ -107,6 +107,11 @@ def test_end_to_end_on_a_short_simulated_climb(tmp_path: Path,
     assert d["torque_rms_relative"] < 0.05
     assert phi["identified"], phi["reason"]
     assert abs(phi["value"] - truth.phi) / truth.phi < 0.05
+    # the studies read a bag by bag soil's own pipeline (read_bag): the same phi, noise 0
+    from slipctl.experiments.studies.soil_id import identify_bag
+
+    _, ident = identify_bag(bag, noise=0.0)
+    assert ident.fit.parameters["phi"].value == pytest.approx(phi["value"], rel=1e-9)
     # live agrees with offline on the same bag: the soil_estimator's logic over the
     # bag's messages (its own slip filter, every instant, the loads of axle slips within
     # 0.002 shared) ends within 2 combined std of bag soil's phi (no effort noise here)

@@ -92,13 +92,13 @@ def record(case: Case, truth: SoilParams, bag: Path, quiet: bool = True) -> Any:
         return run_closed_loop(spec, progress=None if quiet else stderr_progress)
 
 
-def identify_bag(bag: Path, noise: float, seed: int = 1) -> tuple[Any, Any]:
-    """(inputs with noisy efforts, Identification) of ``bag`` by ``bag soil``'s pipeline
-    with the shipped rover file."""
+def read_bag(bag: Path, chain: bool = True, **options: Any) -> tuple[Any, Any, Any]:
+    """(the bag's run, its soil inputs, the rover) of ``bag`` by ``bag soil``'s pipeline
+    with the shipped rover file; ``chain``: the joint chain's slips and loads where the
+    ground is rough; ``options``: more of ``soil_inputs``'s keywords."""
     from slipctl.bag.analysis.signals import BagInputs, load_run
     from slipctl.bag.analysis.soil_id import (
         chain_motion,
-        identify_inputs,
         motion_attitude,
         soil_inputs,
         suspension_motion,
@@ -112,7 +112,17 @@ def identify_bag(bag: Path, noise: float, seed: int = 1) -> tuple[Any, Any]:
         run = load_run(r, BagInputs())
         data = soil_inputs(run, rover, SlipSettings(), motion_attitude(r, run),
                            suspension=suspension_motion(r, run, rover),
-                           chain=chain_motion(r, run, rover))
+                           chain=chain_motion(r, run, rover) if chain else None,
+                           **options)
+    return run, data, rover
+
+
+def identify_bag(bag: Path, noise: float, seed: int = 1) -> tuple[Any, Any]:
+    """(inputs with noisy efforts, Identification) of ``bag`` by ``bag soil``'s pipeline
+    with the shipped rover file."""
+    from slipctl.bag.analysis.soil_id import identify_inputs
+
+    _, data, _ = read_bag(bag)
     rng = np.random.default_rng(seed)
     t = data.drive.torque
     data = replace(data, drive=data.drive.with_torque(
