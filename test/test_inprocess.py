@@ -79,6 +79,14 @@ def _matched(ex: Any, source: Source, sink: Sink, outside: Outside) -> None:
     assert spin_until(ex, lambda: source.pub.get_subscription_count() >= 2, timeout=10.0)
 
 
+
+def _close(ex: Any, *nodes: Any) -> None:
+    """Take ``nodes`` off ``ex``, destroy them, shut ``ex`` down."""
+    for node in nodes:
+        ex.remove_node(node)
+        node.destroy_node()
+    ex.shutdown()
+
 def test_each_message_once_and_outside_sees_all() -> None:
     n = 50
     with ros_context() as ctx:
@@ -105,10 +113,7 @@ def test_each_message_once_and_outside_sees_all() -> None:
             # the outside subscriber saw every message on the standard topic
             assert outside.got == [float(i) for i in range(n)]
         finally:
-            for node in (source, sink, outside):
-                ex.remove_node(node)
-                node.destroy_node()
-            ex.shutdown()
+            _close(ex, source, sink, outside)
 
 
 def test_burst_once_even_when_copies_are_lost() -> None:
@@ -131,10 +136,7 @@ def test_burst_once_even_when_copies_are_lost() -> None:
             left = len(bus.readers(TOPIC)[0].expected)
             assert bus.skipped + left == n and bus.skipped <= 10
         finally:
-            for node in (source, sink, outside):
-                ex.remove_node(node)
-                node.destroy_node()
-            ex.shutdown()
+            _close(ex, source, sink, outside)
 
 
 def test_without_bus_as_before() -> None:
@@ -156,10 +158,7 @@ def test_without_bus_as_before() -> None:
             assert sink.got == [0.0, 1.0, 2.0, 3.0, 4.0]
             assert not any(sink.inside_send)        # taken later, from DDS
         finally:
-            for node in (source, sink):
-                ex.remove_node(node)
-                node.destroy_node()
-            ex.shutdown()
+            _close(ex, source, sink)
 
 
 def test_later_node_after_the_publication_once() -> None:
@@ -181,10 +180,7 @@ def test_later_node_after_the_publication_once() -> None:
             assert not any(sink.inside_send)
             assert bus.skipped == 10
         finally:
-            for node in (source, sink, outside):
-                ex.remove_node(node)
-                node.destroy_node()
-            ex.shutdown()
+            _close(ex, source, sink, outside)
 
 
 def test_inactive_nodes_take_and_hand_nothing() -> None:
@@ -204,10 +200,7 @@ def test_inactive_nodes_take_and_hand_nothing() -> None:
             assert spin_until(ex, lambda: bus.skipped >= 1, timeout=10.0)
             assert spin_until(ex, lambda: outside.got == [2.0], timeout=10.0)
         finally:
-            for node in (source, sink, outside):
-                ex.remove_node(node)
-                node.destroy_node()
-            ex.shutdown()
+            _close(ex, source, sink, outside)
 
 
 def test_destroyed_reader_leaves_the_bus() -> None:
@@ -221,10 +214,7 @@ def test_destroyed_reader_leaves_the_bus() -> None:
             source.send(3.0)
             assert bus.handed == 0
         finally:
-            for node in (source, sink, outside):
-                ex.remove_node(node)
-                node.destroy_node()
-            ex.shutdown()
+            _close(ex, source, sink, outside)
 
 
 class _Task:
@@ -343,10 +333,7 @@ def test_controller_graph_on_the_bus_answers_each_odometry_once() -> None:
             # 60 odometry samples give at most 60 estimates, the first few none
             assert 45 <= len(seen["slip"].msgs) <= 60
         finally:
-            for n in (*nodes, outside, driver.node):
-                ex.remove_node(n)
-                n.destroy_node()
-            ex.shutdown()
+            _close(ex, *nodes, outside, driver.node)
 
 
 def test_later_delivery_waits_for_the_other_readers() -> None:
