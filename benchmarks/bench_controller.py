@@ -472,7 +472,9 @@ def main() -> None:
         "",
         "Per stage, from a second pass in which the driver also subscribes to the "
         "intermediate topics (each stage as this process receives them, so each includes "
-        "one delivery here):",
+        "one delivery here; with the controller's in-process bus the command path runs "
+        "inside one callback and the intermediate topics are published after the wheel "
+        "command, so the later stages can read negative: the analysis below):",
         "",
         "| controller executor | stage | p50 | p99 |",
         "|---|---|---|---|",
