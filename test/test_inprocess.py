@@ -87,6 +87,7 @@ def _close(ex: Any, *nodes: Any) -> None:
         node.destroy_node()
     ex.shutdown()
 
+
 def test_each_message_once_and_outside_sees_all() -> None:
     n = 50
     with ros_context() as ctx:
