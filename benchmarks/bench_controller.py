@@ -12,6 +12,7 @@ Run: ``python -m benchmarks.bench_controller [--write] [--seconds 10]``.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import signal
@@ -95,10 +96,10 @@ def probe_node(out: Path) -> None:
     clock, cpu = time.perf_counter_ns, time.thread_time_ns
 
     def timed(label: str, callback: Callable[..., Any]) -> Callable[..., Any]:
-        def run(*args: Any) -> Any:
+        def run(*args: Any, **kwargs: Any) -> Any:
             start, cpu_start = clock(), cpu()
             try:
-                return callback(*args)
+                return callback(*args, **kwargs)
             finally:
                 events.append((label, start, clock(), cpu() - cpu_start))
         return run
@@ -119,6 +120,23 @@ def probe_node(out: Path) -> None:
 
     RosNode.create_subscription = subscription              # type: ignore[method-assign]
     RosNode.create_timer = timer                            # type: ignore[method-assign]
+    # BENCH_CONTROLLER_PUBLISH=1: each publication timed too; BENCH_CONTROLLER_TIME:
+    # functions timed too (MODULE:ATTR or MODULE:CLASS.METHOD, comma-separated)
+    if os.environ.get("BENCH_CONTROLLER_PUBLISH"):
+        from rclpy.publisher import Publisher
+
+        publish = Publisher.publish
+
+        def published(self: Publisher, msg: Any) -> None:
+            timed(f"publish {self.topic_name}", lambda: publish(self, msg))()
+        Publisher.publish = published                       # type: ignore[method-assign]
+    for name in filter(None, os.environ.get("BENCH_CONTROLLER_TIME", "").split(",")):
+        module, _, attr = name.partition(":")
+        owner: Any = importlib.import_module(module)
+        *path, last = attr.split(".")
+        for part in path:
+            owner = getattr(owner, part)
+        setattr(owner, last, timed(attr, getattr(owner, last)))
     try:           # a tree with the in-process bus: its queued deliveries timed too
         from slipctl.ros.inprocess import InProcessBus
     except ImportError:

@@ -14,7 +14,7 @@ from std_msgs.msg import Float64MultiArray
 
 from slipctl.ros.convert import float_array_bytes, vector
 from slipctl.ros.entry import make_executor
-from slipctl.ros.inprocess import EXPECTED, InProcessBus, shared_qos
+from slipctl.ros.inprocess import EXPECTED, InProcessBus, handed, shared_qos
 from slipctl.ros.managed import ManagedNode
 from test.rosutil import ros_context, spin_until
 
@@ -246,6 +246,43 @@ def test_expectations_counted_and_bounded() -> None:
         reader.expect(str(i).encode())
     assert len(reader.expected) == EXPECTED
     assert b"0" not in reader.expected and str(EXPECTED + 4).encode() in reader.expected
+
+
+class _Publisher:
+    """A stand-in for a (lifecycle) publisher: what it publishes, in order."""
+
+    topic_name, msg_type, is_activated = "/t", bytes, True
+
+    def __init__(self) -> None:
+        self.sent: list[Any] = []
+
+    def publish(self, msg: Any) -> None:
+        self.sent.append(msg)
+
+
+def test_values_handed_first_then_bytes() -> None:
+    """Without ROS: a message handed as values reaches a values reader as the values,
+    before its bytes are made; a bytes reader gets the bytes, and the topic the bytes
+    after both; each reader skips its DDS copy; a node alone (no bus) publishes bytes."""
+    bus = InProcessBus()
+    order: list[Any] = []
+    takes_values = bus.reader("mux", bytes, lambda m: order.append(("mux", m)), values=True)
+    takes_bytes = bus.reader("obs", bytes, lambda m: order.append(("obs", m)))
+    for reader in (takes_values, takes_bytes):
+        bus.attach(reader, "/t")
+    pub = bus.share(_Publisher())
+
+    def encode() -> bytes:
+        order.append("encoded")
+        return b"v=1"
+
+    pub.publish(handed(pub, {"v": 1.0}, encode))
+    assert order == [("mux", {"v": 1.0}), "encoded", ("obs", b"v=1")]
+    assert pub.sent == [b"v=1"]                            # the topic: the bytes, once
+    for reader in (takes_values, takes_bytes):
+        reader.on_dds(b"v=1")                              # the DDS copies: skipped
+    assert len(order) == 3 and bus.skipped == 2 and bus.handed == 2
+    assert handed(_Publisher(), {"v": 1.0}, lambda: b"v=1") == b"v=1"   # no bus: bytes
 
 
 def test_queued_failure_raised_by_next_delivery() -> None:

@@ -24,12 +24,14 @@ from slipctl.ros.convert import (
     encode_targets,
     float_array,
     float_array_bytes,
+    handed_targets,
     make_twist,
     make_twist_stamped,
     odom_sample,
     stamp_ns,
     stamp_seconds,
     targets_bytes,
+    targets_message,
     time_from_ns,
     twist_bytes,
     twist_stamped_bytes,
@@ -117,6 +119,36 @@ def test_targets_round_trip() -> None:
     assert not none.ok and none.targets is None and none.stamp_ns == 5
     with pytest.raises(DomainError, match="expected 20 values"):
         decode_targets(Float64MultiArray(data=list(rows)))
+
+
+class _OnBus:
+    hands_values = True                      # a publisher on the controller's bus
+
+
+def test_handed_targets_checked_as_their_bytes() -> None:
+    """The IK's targets handed as values read as their bytes decode (the same values,
+    the same stamp), and are refused for the same faults: another rover's length, a
+    non-finite value; a node alone publishes the bytes."""
+    rows = np.arange(16, dtype=float) / 10.0
+    t = TargetSet(v_nominal=rows[0:4], v_compensated=rows[4:8], delta_nominal=rows[8:12],
+                  delta_compensated=rows[12:16], v_d=0.2)
+    stamp = 1_700_000_000_123_456_789
+    out = handed_targets(_OnBus(), t, stamp)
+    assert handed_targets(object(), t, stamp) == targets_bytes(t, stamp) == out.encode()
+    got, want = targets_message(out.values), decode_targets(targets_bytes(t, stamp))
+    assert got.ok and got.stamp_ns == want.stamp_ns == stamp and got.targets is not None
+    assert want.targets is not None and got.targets.v_d == want.targets.v_d
+    for row in ("v_nominal", "v_compensated", "delta_nominal", "delta_compensated"):
+        np.testing.assert_array_equal(getattr(got.targets, row), getattr(want.targets, row))
+    none = targets_message(handed_targets(_OnBus(), None, 5).values)
+    assert not none.ok and none.targets is None and none.stamp_ns == 5
+    # 2 * 6 + 2 * 4 + 4 = 24 values expected by a mux of a 6-wheel rover, 20 handed
+    with pytest.raises(MessageError, match="expected 24 values, got 20"):
+        targets_message(out.values, n_wheels=6, n_steering=4)
+    bad = TargetSet(v_nominal=rows[0:4], v_compensated=rows[4:8], delta_nominal=rows[8:12],
+                    delta_compensated=rows[12:16], v_d=math.nan)
+    with pytest.raises(MessageError, match="non-finite"):
+        targets_message(handed_targets(_OnBus(), bad, stamp).values)
 
 
 @pytest.mark.parametrize(("w", "s"), [(6, 4), (4, 0), (6, 6)])

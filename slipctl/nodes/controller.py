@@ -32,14 +32,18 @@ LATER = ("slip_estimator", "soil_estimator")
 
 def later_nodes() -> tuple[Callable[..., Any], ...]:
     """The controller's nodes after the mux (their modules imported here: numba, the
-    kernels): the slip estimator, the inverse kinematics, the compensator and the
-    optional soil estimator."""
+    kernels): the compensator, the slip estimator, the inverse kinematics and the
+    optional soil estimator.  Built in this order, the nodes' /odom readers get each
+    message IK first, compensator next, estimator last (measured: the middleware
+    delivers to the newest reader first, then in the order they were made): the IK has
+    the sample when the compensator's callback runs the command path, and the
+    estimator's delivery, taken after the command, holds nothing back."""
     from slipctl.nodes.inverse_kinematics import InverseKinematicsNode
     from slipctl.nodes.slip_estimator import SlipEstimatorNode
     from slipctl.nodes.soil_estimator import OptionalSoilEstimator
     from slipctl.nodes.velocity_compensator import VelocityCompensatorNode
 
-    return (SlipEstimatorNode, InverseKinematicsNode, VelocityCompensatorNode,
+    return (VelocityCompensatorNode, SlipEstimatorNode, InverseKinematicsNode,
             OptionalSoilEstimator)
 
 

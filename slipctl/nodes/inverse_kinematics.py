@@ -30,8 +30,8 @@ from slipctl.ros import topics
 from slipctl.ros.cdr import JointStateReader
 from slipctl.ros.convert import (
     decode_twist_stamped,
+    handed_targets,
     joint_arrays,
-    targets_bytes,
     twist_values,
     vector,
 )
@@ -104,8 +104,7 @@ class InverseKinematicsNode(ManagedNode):
 
     def deactivate(self) -> None:                # managed: "no targets", the mux stops
         rover = self._solver.rover
-        self._pub.publish(targets_bytes(None, 0, n_wheels=rover.n_wheels,
-                                        n_steering=rover.n_steering))
+        self._pub.publish(handed_targets(self._pub, None, 0, rover.n_wheels, rover.n_steering))
 
     # ----------------------------------------------------------------- parameters
     @staticmethod
@@ -180,9 +179,9 @@ class InverseKinematicsNode(ManagedNode):
         targets, why = self._targets(stamp, v_c, yaw_c)
         if targets is None:
             self._log.warn(f"no-targets:{why.split(':')[0]}", f"no wheel targets: {why}")
-        rover = self._solver.rover
-        self._pub.publish(targets_bytes(targets, stamp, n_wheels=rover.n_wheels,
-                                        n_steering=rover.n_steering))
+        rover = self._solver.rover              # in process: the values to the mux first
+        self._pub.publish(handed_targets(self._pub, targets, stamp, rover.n_wheels,
+                                         rover.n_steering))
 
     def _targets(self, stamp: int, v_c: float, yaw_c: float) -> tuple[TargetSet | None, str]:
         """The solver's targets for v_c and v_d (zero once /cmd_vel is stale) at the

@@ -29,7 +29,7 @@ from slipctl.core.rover.driven import DrivenRover, steering_limits, wheel_speed_
 from slipctl.core.rover.limits import DEFAULT_WHEEL_ACCELERATION
 from slipctl.core.rover.rover_file import default_rover
 from slipctl.ros import topics
-from slipctl.ros.convert import WATCHDOG, command_bytes, decode_targets, twist_values, vector
+from slipctl.ros.convert import WATCHDOG, command_bytes, targets_message, twist_values, vector
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import StopFacts
 from slipctl.ros.logs import ProblemLog, StopLog
@@ -84,7 +84,8 @@ class WheelCommandMuxNode(ManagedNode):
                                              in (topics.WHEEL_COMMANDS, topics.STEERING_COMMANDS))
         # commands published as their bytes (slipctl.ros.cdr); raw: arrays read off the bytes
         for topic, take in ((topics.WHEEL_TARGETS, self._on_targets), (topics.SLIP, self._on_slip)):
-            self.create_subscription(Float64MultiArray, topic, take, 10, raw=True)
+            self.create_subscription(Float64MultiArray, topic, take, 10, raw=True,   # the IK's
+                                     values=take == self._on_targets)   # values in process
         self.create_intake(Twist, topics.CMD_VEL, self._on_cmd_vel, every=0.01,  # kept by its timer
                            max_age=lambda: self._params["input_timeout"])
         self.create_service(SetBool, "~/estop", self._on_estop)
@@ -164,9 +165,9 @@ class WheelCommandMuxNode(ManagedNode):
             self._stop("; ".join(faults), tag, commanded=set(faults) <= set(COMMANDED))
         return bool(faults)
 
-    def _on_targets(self, msg: Float64MultiArray | bytes) -> None:
+    def _on_targets(self, msg: Float64MultiArray | bytes | tuple[Any, int]) -> None:
         try:
-            tm = decode_targets(msg, self._n_wheels, self._n_steering)
+            tm = targets_message(msg, self._n_wheels, self._n_steering)
         except DomainError as exc:
             self._log.warn("targets", f"wheel targets dropped: {exc}")
             return

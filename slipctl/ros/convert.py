@@ -17,6 +17,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -40,6 +41,7 @@ from slipctl.core.kinematics.rotations import (
 from slipctl.core.validation import all_finite
 from slipctl.ros import cdr
 from slipctl.ros.cdr import MessageError
+from slipctl.ros.inprocess import handed
 
 FloatArray = NDArray[np.float64]
 
@@ -381,6 +383,39 @@ def _target_fields(targets: TargetSet | None, stamp_ns_: int, n_wheels: int,
     sec, nanosec = stamps.from_ns(stamp_ns_)
     layout = ((",".join(TARGET_ROWS), 4, 2 * w + 2 * s), ("wheel", w, w), ("steering", s, s))
     return layout, rows + tail + [float(sec), float(nanosec)]
+
+
+def handed_targets(publisher: Any, targets: TargetSet | None, stamp_ns_: int,
+                   n_wheels: int = 4, n_steering: int = 4) -> Any:
+    """What the IK gives ``publisher.publish``: :func:`targets_bytes`, or on the
+    controller's in-process bus the values (``(TargetsMessage, message length)``, the
+    bytes made after the mux took them: :func:`slipctl.ros.inprocess.handed`)."""
+    return handed(publisher, (TargetsMessage(targets, targets is not None, stamp_ns_),
+                              targets_length(n_wheels, n_steering)),
+                  lambda: targets_bytes(targets, stamp_ns_, n_wheels, n_steering))
+
+
+def targets_message(msg: Float64MultiArray | bytes | tuple[TargetsMessage, int],
+                    n_wheels: int = 4, n_steering: int = 4) -> TargetsMessage:
+    """:func:`decode_targets`, or the values :func:`handed_targets` handed over, checked
+    as that checks the bytes: the length for ``n_wheels`` and ``n_steering``, each row's
+    and finite content (MessageError else)."""
+    if not isinstance(msg, tuple):
+        return decode_targets(msg, n_wheels, n_steering)
+    tm, length = msg
+    w, s = int(n_wheels), int(n_steering)
+    if length != targets_length(w, s):
+        raise MessageError(f"wheel targets: expected {targets_length(w, s)} values, got "
+                           f"{length}")
+    t = tm.targets
+    if t is not None:
+        rows = (t.v_nominal, t.v_compensated, t.delta_nominal, t.delta_compensated)
+        if tuple(len(r) for r in rows) != (w, w, s, s):
+            raise MessageError(f"wheel targets: rows of {[len(r) for r in rows]} values "
+                               f"for {w} wheels and {s} steered")
+        if not (all(map(all_finite, rows)) and math.isfinite(t.v_d)):
+            raise MessageError(f"wheel targets: non-finite values {rows!r}, v_d {t.v_d!r}")
+    return tm
 
 
 def decode_targets(msg: Float64MultiArray | bytes, n_wheels: int = 4,

@@ -12,6 +12,10 @@ docs/BENCHMARKS.md, "Controller graph latency").  With an :class:`InProcessBus`:
   standard topic, for outside observers, recorders and a split deployment.
 * Each such reader's own DDS copy of a message handed to it is recognised (the same
   bytes, counted per reader) and skipped: every reader takes every message once.
+* A publisher may hand its message as values (:class:`Handed`, :func:`handed`): the
+  readers that take values (``values=True``: the mux's wheel targets) get them first,
+  with nothing encoded or decoded in between; then the bytes are made, handed to the
+  other readers and published (the values' readers expect their copies too).
 * The deliveries of the ``later`` nodes (the estimators) wait, in their order, until
   every other reader of the topic on the bus has taken the same message (for /odom:
   the compensator, whose callback runs the command path to the wheel command, and the
@@ -80,12 +84,13 @@ class Reader:
     the copies it expects."""
 
     __slots__ = ("_bus", "callback", "expected", "later", "msg_type", "node", "took",
-                 "topic")
+                 "topic", "values")
 
     def __init__(self, bus: InProcessBus, node: str, msg_type: Any,
-                 callback: Callable[[Any], object], later: bool) -> None:
+                 callback: Callable[[Any], object], later: bool,
+                 values: bool = False) -> None:
         self._bus, self.node, self.msg_type = bus, node, msg_type
-        self.callback, self.later = callback, later
+        self.callback, self.later, self.values = callback, later, values
         self.topic = ""
         self.expected: OrderedDict[bytes, int] = OrderedDict()
         self.took: deque[bytes] = deque(maxlen=TOOK)
@@ -100,6 +105,23 @@ class Reader:
     def on_dds(self, msg: Any) -> None:
         """The subscription's callback for rclpy: a DDS delivery."""
         self._bus.arrived(self, msg)
+
+
+class Handed:
+    """A message handed over as ``values`` (what the readers that take values get: the
+    decoded form of its bytes), with ``encode()`` its bytes (made after those readers
+    ran: for the other readers and the topic)."""
+
+    __slots__ = ("encode", "values")
+
+    def __init__(self, values: Any, encode: Callable[[], bytes]) -> None:
+        self.values, self.encode = values, encode
+
+
+def handed(publisher: Any, values: Any, encode: Callable[[], bytes]) -> Any:
+    """What to give ``publisher.publish``: a :class:`Handed` when the publisher is on a
+    bus (:meth:`InProcessBus.share`), else the bytes ``encode()`` (a node alone)."""
+    return Handed(values, encode) if getattr(publisher, "hands_values", False) else encode()
 
 
 class _Held:
@@ -145,10 +167,13 @@ class InProcessBus:
             _joining.remove(self)
 
     # ------------------------------------------------------------- readers
-    def reader(self, node: str, msg_type: Any, callback: Callable[[Any], object]) -> Reader:
-        """A reader for ``node``'s raw subscription of ``msg_type`` running ``callback``:
-        give rclpy its :meth:`Reader.on_dds`, then :meth:`attach` it."""
-        return Reader(self, node, msg_type, callback, node in self.later)
+    def reader(self, node: str, msg_type: Any, callback: Callable[[Any], object],
+               values: bool = False) -> Reader:
+        """A reader for ``node``'s raw subscription of ``msg_type`` running ``callback``
+        (``values``: on a :class:`Handed` message's values, not its bytes; a later node
+        gets bytes): give rclpy its :meth:`Reader.on_dds`, then :meth:`attach` it."""
+        return Reader(self, node, msg_type, callback, node in self.later,
+                      values and node not in self.later)
 
     def attach(self, reader: Reader, topic: str) -> None:
         """``reader`` reads ``topic`` (the subscription's resolved name)."""
@@ -177,18 +202,31 @@ class InProcessBus:
 
         def shared(msg: Any) -> None:
             readers = self._topics.get(topic)
-            if (not readers or not isinstance(msg, bytes)
+            if (not readers or not isinstance(msg, bytes | Handed)
                     or not getattr(publisher, "is_activated", True)):
-                publish(msg)                   # an inactive one warns and drops it
-                return
+                publish(msg.encode() if isinstance(msg, Handed) else msg)   # an inactive
+                return                                      # one warns and drops it
+            first: list[Reader] = []
+            if isinstance(msg, Handed):
+                first = [r for r in readers if r.values and r.msg_type is msg_type]
+                try:
+                    for r in first:
+                        self.handed += 1
+                        r.callback(msg.values)
+                finally:
+                    msg = msg.encode()
+                    for r in first:
+                        r.expect(msg)
+                        r.took.append(msg)
             later: list[Reader] = []
             try:
-                later = self._hand(readers, msg_type, msg)
+                later = self._hand([r for r in readers if r not in first], msg_type, msg)
             finally:
                 publish(msg)
             self._queue(later, msg)
 
         publisher.publish = shared
+        publisher.hands_values = True
         return publisher
 
     # ------------------------------------------------------------- deliveries

@@ -290,14 +290,16 @@ class ManagedNode(LifecycleNode):
                             when_inactive: bool = False, **kwargs: Any) -> Any:
         """As rclpy's; made in configure, its callback runs only while active unless
         ``when_inactive``.  A raw, reliable one of a node on a bus joins it
-        (:mod:`slipctl.ros.inprocess`)."""
+        (:mod:`slipctl.ros.inprocess`; ``values``: the callback takes a handed message's
+        values too)."""
+        values = bool(kwargs.pop("values", False))
         if getattr(self, "_building", False) and not when_inactive:
             callback = self.health.track(topic, callback, self._is_active)
         bus = getattr(self, "bus", None)
         if bus is None or not kwargs.get("raw", False) or not shared_qos(qos_profile):
             return self._own("subscription", super().create_subscription(
                 msg_type, topic, callback, qos_profile, **kwargs))
-        reader = bus.reader(self.get_name(), msg_type, callback)
+        reader = bus.reader(self.get_name(), msg_type, callback, values)
         subscription = super().create_subscription(msg_type, topic, reader.on_dds,
                                                    qos_profile, **kwargs)
         bus.attach(reader, subscription.topic_name)
