@@ -2,8 +2,9 @@
 
 velocity_compensator, inverse_kinematics and wheel_command_mux (the default rover,
 default parameters) are built without an executor; each publisher of the command chain
-is replaced by the next node's callback (as the in-process bus hands them on: the IK's
-targets as values, their bytes made after the mux ran), the mux's commands are kept.
+is replaced by the next node's callback (as the in-process bus hands them on: the
+compensator's command and the IK's targets as values, their bytes made after the next
+node ran), the mux's commands are kept.
 ``--periods`` periods of 10 ms are made once (joint states, /cmd_vel
 and odometry serialized, a slow sine on every value) and fed in order: per period
 /cmd_vel to the three nodes, the IK's /joint_states and /odom, then the compensator's
@@ -97,16 +98,17 @@ def run(periods: int, pace: float = 0.0) -> tuple[dict[str, float], list[bytes]]
     to_mux = timed("mux /wheel_targets", getattr(mux, "_on_targets"))  # noqa: B009
     to_ik = timed("IK /cmd_vel_compensated (with the mux)",
                   getattr(ik, "_on_compensated"))  # noqa: B009
-    # a tree whose IK hands the mux its targets as values (slipctl.ros.inprocess.Handed)
-    def ik_publish(msg: Any) -> None:
-        if hasattr(msg, "values") and hasattr(msg, "encode"):
-            to_mux(msg.values)        # as the bus: the values first, the bytes made after
-            msg.encode()
-        else:
-            to_mux(bytes(msg))
-    ik_pub = getattr(ik, "_pub")  # noqa: B009
-    ik_pub.publish, ik_pub.hands_values = ik_publish, True
-    getattr(comp, "_pub").publish = lambda b: to_ik(bytes(b))  # noqa: B009
+    def handing(to: Callable[[Any], None]) -> Callable[[Any], None]:
+        def publish(msg: Any) -> None:   # a tree whose nodes hand values on the bus
+            if hasattr(msg, "values") and hasattr(msg, "encode"):   # inprocess.Handed
+                to(msg.values)        # as the bus: the values first, the bytes made after
+                msg.encode()
+            else:
+                to(bytes(msg))
+        return publish
+    for sender, to in ((ik, to_mux), (comp, to_ik)):
+        pub = getattr(sender, "_pub")  # noqa: B009
+        pub.publish, pub.hands_values = handing(to), True
     for pub in ("_pub_wheels", "_pub_steer"):
         getattr(mux, pub).publish = lambda b: sent.append(bytes(b))
     rover = DrivenRover.from_model(default_rover())

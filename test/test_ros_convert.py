@@ -20,11 +20,13 @@ from slipctl.ros.convert import (
     command_tag,
     decode_command,
     decode_targets,
+    decode_twist_stamped,
     encode_command,
     encode_targets,
     float_array,
     float_array_bytes,
     handed_targets,
+    handed_twist_stamped,
     make_twist,
     make_twist_stamped,
     odom_sample,
@@ -149,6 +151,20 @@ def test_handed_targets_checked_as_their_bytes() -> None:
                     delta_compensated=rows[12:16], v_d=math.nan)
     with pytest.raises(MessageError, match="non-finite"):
         targets_message(handed_targets(_OnBus(), bad, stamp).values)
+
+
+def test_handed_compensated_command_checked_as_its_bytes() -> None:
+    """The compensator's command handed as values reads as its bytes decode, and a
+    speed beyond the IK's limit is refused either way (2 m/s: the default limit)."""
+    limits, stamp = InputLimits(), 1_700_000_000_123_456_789
+    out = handed_twist_stamped(_OnBus(), 0.1234, -0.05, stamp)
+    assert handed_twist_stamped(object(), 0.1234, -0.05, stamp) == out.encode()
+    assert (decode_twist_stamped(out.values, limits, "c")
+            == decode_twist_stamped(out.encode(), limits, "c") == (stamp, 0.1234, -0.05))
+    fast = handed_twist_stamped(_OnBus(), 50.0, 0.0, stamp)
+    for msg in (fast.values, fast.encode()):
+        with pytest.raises(ImplausibleInputError, match=r"linear\.x"):
+            decode_twist_stamped(msg, limits, "c")
 
 
 @pytest.mark.parametrize(("w", "s"), [(6, 4), (4, 0), (6, 6)])

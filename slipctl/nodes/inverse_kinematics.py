@@ -89,8 +89,8 @@ class InverseKinematicsNode(ManagedNode):
         self._pub = self.create_publisher(Float64MultiArray, "~/wheel_targets", 10)
         # raw: the few fields used are read off the bytes (slipctl.ros.cdr)
         self._cmd = self.create_intake(Twist, topics.CMD_VEL, self._on_cmd)   # per command
-        self.create_subscription(TwistStamped, topics.CMD_VEL_COMPENSATED,
-                                 self._on_compensated, 10, raw=True)
+        self.create_subscription(TwistStamped, topics.CMD_VEL_COMPENSATED,    # in process:
+                                 self._on_compensated, 10, raw=True, values=True)  # values
         subscribe_motion(self, str(self._params["motion_type"]), self._on_odom)
         self._joint_reader = JointStateReader()
         self.create_sensor_subscription(JointState, topics.JOINT_STATES, self._on_joints, 10)
@@ -162,7 +162,7 @@ class InverseKinematicsNode(ManagedNode):
         except DomainError as exc:
             self._log.warn("beta", f"slip angles dropped: {exc}")
 
-    def _on_compensated(self, msg: TwistStamped | bytes) -> None:
+    def _on_compensated(self, msg: TwistStamped | bytes | tuple[int, float, float]) -> None:
         try:
             stamp, v_c, yaw_c = decode_twist_stamped(msg, self._limits,
                                                      topics.CMD_VEL_COMPENSATED)

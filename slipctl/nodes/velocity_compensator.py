@@ -26,7 +26,7 @@ from slipctl.core.errors import DomainError
 from slipctl.core.inputs.odometry import OdomSample
 from slipctl.core.inputs.timing import SampleClock, StepKind
 from slipctl.ros import topics
-from slipctl.ros.convert import twist_stamped_bytes, twist_values
+from slipctl.ros.convert import handed_twist_stamped, twist_stamped_bytes, twist_values
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.freshness import Freshness
 from slipctl.ros.logs import ProblemLog, ros_seconds
@@ -159,7 +159,8 @@ class VelocityCompensatorNode(ManagedNode):
             v_c = self._pid.feedforward(v_d, odom.v_body[0])
         if self._params["keep_curvature"]:
             yaw_rate = curvature_yaw_rate(yaw_rate, v_d, v_c)
-        self._pub.publish(twist_stamped_bytes(v_c, yaw_rate, odom.stamp_ns))
+        # in process: the values to the IK, whose callback runs the command path, first
+        self._pub.publish(handed_twist_stamped(self._pub, v_c, yaw_rate, odom.stamp_ns))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -202,6 +202,15 @@ def twist_stamped_bytes(v: float, yaw_rate: float, stamp_ns_: int,
                                    (0.0, 0.0, float(yaw_rate)))
 
 
+def handed_twist_stamped(publisher: Any, v: float, yaw_rate: float, stamp_ns_: int) -> Any:
+    """What the compensator gives ``publisher.publish``: :func:`twist_stamped_bytes`, or
+    on the controller's in-process bus the values ``(stamp [ns], v [m/s], yaw rate
+    [rad/s])`` that :func:`decode_twist_stamped` reads (the bytes made after the IK
+    took them: :func:`slipctl.ros.inprocess.handed`)."""
+    return handed(publisher, (stamp_ns_, float(v), float(yaw_rate)),
+                  lambda: twist_stamped_bytes(v, yaw_rate, stamp_ns_))
+
+
 def make_twist_stamped(v: float, yaw_rate: float, stamp_ns_: int,
                        frame_id: str = "base_link",
                        out: TwistStamped | None = None) -> TwistStamped:
@@ -217,10 +226,13 @@ def make_twist_stamped(v: float, yaw_rate: float, stamp_ns_: int,
     return msg
 
 
-def decode_twist_stamped(msg: TwistStamped | bytes, limits: InputLimits, what: str
-                         ) -> tuple[int, float, float]:
+def decode_twist_stamped(msg: TwistStamped | bytes | tuple[int, float, float],
+                         limits: InputLimits, what: str) -> tuple[int, float, float]:
     """``(stamp [ns], linear.x [m/s], angular.z [rad/s])`` of a TwistStamped (or its
-    serialized bytes), checked as :func:`twist_values` does."""
+    serialized bytes, or the values :func:`handed_twist_stamped` handed over), checked
+    as :func:`twist_values` does."""
+    if isinstance(msg, tuple):
+        return msg[0], *_twist_checked(msg[1], msg[2], limits, what)
     if isinstance(msg, bytes | memoryview):
         raw = cdr.twist_stamped(msg)
         if raw is None:
