@@ -12,6 +12,7 @@ Run: ``python -m benchmarks.bench_controller [--write] [--seconds 10]``.
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import json
 import os
@@ -130,6 +131,15 @@ def probe_node(out: Path) -> None:
         def published(self: Publisher, msg: Any) -> None:
             timed(f"publish {self.topic_name}", lambda: publish(self, msg))()
         Publisher.publish = published                       # type: ignore[method-assign]
+    collecting: list[int] = []              # the garbage collector's passes, as `gc N`
+
+    def on_gc(phase: str, info: dict[str, int]) -> None:
+        if phase == "start":
+            collecting[:] = [clock(), cpu()]
+        elif collecting:
+            events.append((f"gc {info['generation']}", collecting[0], clock(),
+                           cpu() - collecting[1]))
+    gc.callbacks.append(on_gc)
     for name in filter(None, os.environ.get("BENCH_CONTROLLER_TIME", "").split(",")):
         module, _, attr = name.partition(":")
         owner: Any = importlib.import_module(module)

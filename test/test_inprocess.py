@@ -14,7 +14,7 @@ from std_msgs.msg import Float64MultiArray
 
 from slipctl.ros.convert import float_array_bytes, vector
 from slipctl.ros.entry import make_executor
-from slipctl.ros.inprocess import EXPECTED, InProcessBus, handed, shared_qos
+from slipctl.ros.inprocess import EXPECTED, InProcessBus, collect_young, handed, shared_qos
 from slipctl.ros.managed import ManagedNode
 from test.rosutil import ros_context, spin_until
 
@@ -283,6 +283,32 @@ def test_values_handed_first_then_bytes() -> None:
         reader.on_dds(b"v=1")                              # the DDS copies: skipped
     assert len(order) == 3 and bus.skipped == 2 and bus.handed == 2
     assert handed(_Publisher(), {"v": 1.0}, lambda: b"v=1") == b"v=1"   # no bus: bytes
+
+
+def test_young_collection_after_the_command() -> None:
+    """The collector's pass runs after a publication on a ``collect_after`` topic once
+    generation 0 holds half its threshold, and not before: the command path is not
+    where it falls."""
+    import gc
+
+    old = gc.get_threshold()
+    gc.set_threshold(1000, 10, 10)
+    try:
+        bus = InProcessBus(collect_after=("/t",))
+        pub = bus.share(_Publisher())
+        gc.collect()
+        keep = [[] for _ in range(200)]          # 200 young lists: under half of 1000
+        assert collect_young() is None and gc.get_count()[0] >= 200
+        pub.publish(b"command")
+        assert gc.get_count()[0] >= 200           # not due: nothing collected
+        keep += [[] for _ in range(400)]          # 600 > 500: due
+        pub.publish(b"command")
+        # collected right after the publication: generation 0 emptied (a few objects
+        # made since, by the call itself, may count)
+        assert pub.sent == [b"command", b"command"] and gc.get_count()[0] < 50
+        assert len(keep) == 600
+    finally:
+        gc.set_threshold(*old)
 
 
 def test_queued_failure_raised_by_next_delivery() -> None:

@@ -14,7 +14,8 @@ nodes' modules are imported and the nodes built in a thread of their own
 built.  Launch to the first wheel command: docs/BENCHMARKS.md, "The controller's start".
 The nodes share their messages in process (:mod:`slipctl.ros.inprocess`; the topics
 are published as well), the estimators' inputs taken after the period's wheel command
-has left (``SLIPCTL_INPROCESS=off``: DDS only, as a split deployment).
+has left, and the garbage collector's young passes too (``SLIPCTL_INPROCESS=off``: DDS
+only, as a split deployment).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from collections.abc import Callable
 from typing import Any
 
 from slipctl.nodes.wheel_command_mux import WheelCommandMuxNode
+from slipctl.ros import topics
 from slipctl.ros.entry import run_nodes
 from slipctl.ros.inprocess import InProcessBus
 
@@ -58,7 +60,7 @@ def __getattr__(name: str) -> Any:
 def main(args: list[str] | None = None) -> int:
     """``ros2 run slipctl controller``: the mux first, the others built while it spins."""
     return run_nodes([WheelCommandMuxNode], args, later=later_nodes,
-                     bus=InProcessBus.for_controller(LATER))
+                     bus=InProcessBus.for_controller(LATER, (topics.WHEEL_COMMANDS,)))
 
 
 if __name__ == "__main__":

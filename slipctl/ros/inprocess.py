@@ -25,6 +25,10 @@ docs/BENCHMARKS.md, "Controller graph latency").  With an :class:`InProcessBus`:
   tasks first).  The wheel command of the period leaves first, the estimate follows
   (whichever of a message's copies the executor takes first).
 
+The garbage collector's young passes run right after the wheel command leaves, not
+inside a command path (``collect_after``, :func:`collect_young`: a pass over the young
+objects took 0.1-0.2 ms here and fell into the command path of one period in ten).
+
 Only when a node sees a message changes: the same messages, once each, in the same
 order.  A node alone in its process, or built outside :meth:`InProcessBus.joining`,
 has no bus and works as before.  The bus is for nodes spun by one executor in one
@@ -41,6 +45,7 @@ histories differ in depth and one overflowed.
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 from collections import OrderedDict, deque
 from collections.abc import Callable, Collection, Iterator
@@ -66,6 +71,21 @@ TOOK = 8
 SWITCH = "SLIPCTL_INPROCESS"
 
 _joining: list[InProcessBus] = []
+
+
+def collect_young(early: float = 0.5) -> int | None:
+    """The collector's pass that would come next, run now when it is due or near
+    (``early``: the share of generation 0's threshold counted: at half, no automatic
+    pass falls inside the next command path, whose allocations are far fewer): the
+    oldest generation whose count passed its threshold, as CPython picks, else
+    generation 0.  Returns the generation collected (None: none).  The automatic
+    collector stays on (a long burst still collects on its own)."""
+    counts, limits = gc.get_count(), gc.get_threshold()
+    if not gc.isenabled() or limits[0] == 0 or counts[0] < early * limits[0]:
+        return None
+    generation = max((g for g in (1, 2) if counts[g] >= limits[g]), default=0)
+    gc.collect(generation)
+    return generation
 
 
 def joined() -> InProcessBus | None:
@@ -137,14 +157,18 @@ class _Held:
 class InProcessBus:
     """The shortcut between the nodes built in :meth:`joining` (module docstring).
 
-    ``later``: names of the nodes whose inputs wait for the command path.
+    ``later``: names of the nodes whose inputs wait for the command path;
+    ``collect_after``: the topics (the wheel command) after whose publication the
+    collector's young pass runs when due (:func:`collect_young`).
     :attr:`executor` (set by :func:`slipctl.ros.entry.run_nodes`): where their
     deliveries are queued (None: they run after the others, at once).
     """
 
-    def __init__(self, later: Collection[str] = ()) -> None:
+    def __init__(self, later: Collection[str] = (), collect_after: Collection[str] = ()
+                 ) -> None:
         self.later = frozenset(later)
         self.executor: Any = None
+        self.collect_after = frozenset(collect_after)
         self._topics: dict[str, list[Reader]] = {}
         self._failure: BaseException | None = None
         self._held: deque[_Held] = deque()
@@ -153,9 +177,11 @@ class InProcessBus:
         self.skipped = 0
 
     @classmethod
-    def for_controller(cls, later: Collection[str]) -> InProcessBus | None:
+    def for_controller(cls, later: Collection[str], collect_after: Collection[str] = ()
+                       ) -> InProcessBus | None:
         """A bus for the controller's nodes, or None when :data:`SWITCH` says ``off``."""
-        return None if os.environ.get(SWITCH, "").lower() == "off" else cls(later)
+        return (None if os.environ.get(SWITCH, "").lower() == "off"
+                else cls(later, collect_after))
 
     @contextlib.contextmanager
     def joining(self) -> Iterator[InProcessBus]:
@@ -227,6 +253,12 @@ class InProcessBus:
 
         publisher.publish = shared
         publisher.hands_values = True
+        if topic in self.collect_after:
+
+            def then_collect(msg: Any) -> None:
+                shared(msg)
+                collect_young()
+            publisher.publish = then_collect
         return publisher
 
     # ------------------------------------------------------------- deliveries
