@@ -150,7 +150,13 @@ def test_a_soil_change_forgets_the_older_instants() -> None:
     e2 = tr.after_change(e)
     assert not e2.identified and "soil change" in e2.message
     assert tr.changes == 1
-    assert est.instants <= 61                          # 0.3 m at 0.005 m per instant
+    # the instants since the change are all kept (80, 0.4 m: more than the last 0.3 m
+    # that showed it), the older ones up to the search's resolution: stretches of
+    # change_distance / 3 = 0.1 m walked back, 20 instants at 0.005 m each
+    assert 80 <= est.instants <= 80 + 20
+    window = est.recent(1e3)
+    assert window is not None and window.distance is not None
+    assert window.distance[-1] - window.distance[0] == pytest.approx(0.4, abs=0.1)
 
 
 def test_level_ground_is_not_rough_and_keeps_the_planar_path():

@@ -252,8 +252,8 @@ class LiveSoilEstimator:
         self._held.clear()
 
     def recent(self, distance: float) -> DriveSamples | None:
-        """The instants within ``distance`` [m] of the newest (None: none, or no
-        distances held)."""
+        """The instants within ``distance`` [m] of the newest, with their distances
+        driven (None: none, or no distances held)."""
         if not self._held or not math.isfinite(self._held[-1][5]):
             return None
         cut = self._held[-1][5] - distance
@@ -261,7 +261,8 @@ class LiveSoilEstimator:
         kept = np.stack([h[4] for h in held])
         return DriveSamples(self.joints, np.array([h[1] for h in held]),
                             np.where(kept, np.stack([h[2] for h in held]), np.nan),
-                            np.stack([h[3] for h in held]), kept)
+                            np.stack([h[3] for h in held]), kept,
+                            np.array([h[5] for h in held]))
 
     def keep_recent(self, distance: float) -> None:
         """Forget the instants more than ``distance`` [m] behind the newest."""

@@ -133,9 +133,33 @@ class SoilTracker:
         misfit = self.estimator.misfit(recent, est.soil)
         if not misfit > cfg.change_misfit:
             return None
-        self.estimator.keep_recent(cfg.change_distance)
+        self.estimator.keep_recent(self.since_change(est.soil))
         self.changes += 1
         return misfit
+
+    def since_change(self, soil: SoilParams) -> float:
+        """How far back [m] from the newest instant ``soil`` (the soil identified before
+        a change) misfits the torques: the window's stretches of ``change_distance / 3``
+        walked back from the newest while each misfits by more than ``change_misfit``
+        (stretches with no kept wheel pass); at least ``change_distance``.  The instants
+        on the new soil that came before the last ``change_distance`` (a slope's run-up,
+        other loads and slips) are kept: they are what separates cohesion from friction
+        on a climb at one slip pair."""
+        cfg = self.estimator.settings
+        drive = self.estimator.recent(math.inf)
+        if drive is None or drive.distance is None:
+            return cfg.change_distance
+        d = drive.distance
+        step = cfg.change_distance / 3.0
+        back = 0.0
+        while back < float(d[-1] - d[0]):
+            rows = (d <= d[-1] - back) & (d > d[-1] - back - step)
+            if np.any(drive.kept[rows]):
+                part = drive.rows(rows)
+                if not self.estimator.misfit(part, soil) > cfg.change_misfit:
+                    break
+            back += step
+        return max(back, cfg.change_distance)
 
     def after_change(self, est: LiveEstimate) -> LiveEstimate:
         """``est``, or "not identifiable yet" with the prior when :meth:`soil_changed`
