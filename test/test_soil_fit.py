@@ -100,6 +100,27 @@ def test_cohesion_needs_varying_normal_stress_and_k_needs_spread_slips() -> None
     assert "do not spread" in fit2.parameters["K"].reason
 
 
+def test_an_unidentified_cohesion_reports_how_the_identified_values_depend_on_it() -> None:
+    import re
+
+    rng = np.random.default_rng(7)
+    n = 1500
+    data = synthetic(rng.uniform(0.03, 0.5, n), np.full(n, 55.0))    # one load: c gated
+    fit = fit_soil(WHEEL, PRIOR, data)
+    assert fit.parameters["phi"].identified and not fit.parameters["c"].identified
+    reason = fit.parameters["c"].reason
+    got = {m[0]: float(m[1]) / 100.0 for m in
+           re.findall(r"(phi|K|k) ([-+][0-9.]+) %", reason.split("per 100 Pa")[1])}
+    # the same fit with the prior's cohesion 100 Pa higher: the identified values shift
+    # by what the linearisation says (more cohesion, less friction for the same torque:
+    # phi falls); the linearisation holds to a few tenths of a percent over 100 Pa
+    moved = fit_soil(WHEEL, replace(PRIOR, c=PRIOR.c + 100.0), data)
+    for name in ("phi", "K"):
+        refit = moved.parameters[name].value / fit.parameters[name].value - 1.0
+        assert got[name] == pytest.approx(refit, abs=0.003), (name, reason)
+    assert got["phi"] < 0.0
+
+
 def test_non_finite_and_saturated_efforts_are_ignored_and_counted() -> None:
     data = spread_data(600)
     torque = data.torque.copy()

@@ -506,6 +506,13 @@ def _result(prob: _Problem, kept: TorqueSamples, ignored: dict[str, int], ex: Ex
         why = reasons[c.name] or ("" if c.name in identified else
                                   message or "not fitted")
         params[c.name] = ParameterEstimate(c.name, v, float(s), c.name in identified, why)
+    if identified and converged and "c" not in identified:
+        c_est = params["c"]
+        per = _cohesion_sensitivity(prob, identified, x_final)
+        shown = ", ".join(f"{n} {100 * v:+.1f} %" for n, v in per.items())
+        params["c"] = replace(c_est, reason=(
+            f"{c_est.reason}; the identified values hold at c = {c_est.value:.0f} Pa: per "
+            f"{COHESION_STEP:.0f} Pa more cohesion {shown}"))
     k_est = params["k"]
     for n in ("k_c", "k_phi"):
         v = getattr(soil, n)
@@ -522,6 +529,28 @@ def _result(prob: _Problem, kept: TorqueSamples, ignored: dict[str, int], ex: Ex
                    else "no parameter identified (low confidence): see the reasons")
     return SoilFit(params, soil, rms_rel, converged, message, ignored, ex,
                    len(prob.cells.count))
+
+
+#: The cohesion step [Pa] of the sensitivity reported when c is not identified.
+COHESION_STEP = 100.0
+
+
+def _cohesion_sensitivity(prob: _Problem, identified: tuple[str, ...],
+                          x_final: dict[str, float]) -> dict[str, float]:
+    """Relative change [-] of each identified parameter per :data:`COHESION_STEP` more
+    cohesion, the fit's linearisation at ``x_final`` (the least-squares refit's shift
+    ``-(J'J)^-1 J' j_c``, J the identified parameters' columns, j_c cohesion's): how far
+    the values identified with c at the prior depend on it (phi and c trade where the
+    normal stress varies little)."""
+    names = (*identified, "c")
+    jac = prob.jacobian(names, np.array([x_final[n] for n in names]))
+    shift = -np.linalg.lstsq(jac[:, :-1], jac[:, -1], rcond=None)[0] * COHESION_STEP
+    out: dict[str, float] = {}
+    for j, n in enumerate(identified):
+        value = _value(prob, n, x_final[n])
+        out[n] = (math.expm1(shift[j]) if n in ("K", "k")
+                  else shift[j] / value if value else math.nan)
+    return out
 
 
 def _rms_relative(prob: _Problem, soil: SoilParams, kept: TorqueSamples) -> float:
