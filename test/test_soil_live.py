@@ -154,10 +154,10 @@ def test_a_soil_change_forgets_the_older_instants() -> None:
 
 
 def test_level_ground_is_not_rough_and_keeps_the_planar_path():
-    """With the joint states held (``rover`` given) a drive on one plane is not rough:
-    every wheel's travel is along the ground (elevation 0 on level ground), the spread
-    over the wheels 0 < ROUGH_SPREAD (2 deg), so the window keeps the live slips and the
-    planar loads (bag soil's rule)."""
+    """With the odometry and the joint samples held (``rover`` given) a drive on one
+    plane is not rough: every wheel's travel is along the ground (elevation 0 on level
+    ground), the spread over the wheels 0 < ROUGH_SPREAD (2 deg), so the window keeps
+    the live slips and the planar loads (bag soil's rule)."""
     from slipctl.core.soil.live import LiveWindow, rover_loads
 
     table = ROVER.joint_table()
@@ -166,10 +166,65 @@ def test_level_ground_is_not_rough_and_keeps_the_planar_path():
     q = np.zeros(table.n_joints)
     for i in range(40):
         # 0.2 m/s straight on level ground, the wheels' surface at 0.25 m/s: slip 0.2
+        est.add_joints(table.names, q, [0.25 / ROVER.wheel.r_s] * table.n_joints, 0.01 * i)
         est.add(0.01 * i, 0.0, [0.2] * 4, [1.0] * 4, [True] * 4, 0.002 * i,
-                (np.eye(3), (0.2, 0.0, 0.0), (0.0, 0.0, 0.0), q, q, [0.25] * 4))
+                (np.eye(3), (0.2, 0.0, 0.0), (0.0, 0.0, 0.0)))
     win = est.window_samples()
     assert isinstance(win, LiveWindow) and win.motion is not None
-    assert win.motion.q.shape == (40, table.n_joints)
+    assert len(win.joint_rows) == 40
     assert est.rough_drive(win) is None
     assert est.rough == pytest.approx(0.0, abs=1e-9)
+
+
+def test_chain_inputs_are_bag_soils_local_line_over_every_joint_sample() -> None:
+    """The chain's inputs at the instants come from every joint sample, as ``bag soil``
+    takes them: joints turning at constant rates give those rates exactly (a local line
+    through points on a line), a wheel sending speeds its speed, one sending none its
+    angle's slope; r_s * spin * omega the surface speed; NaN outside the samples and in
+    a gap wider than max_gap."""
+    from slipctl.core.soil.live import JointSeries, chain_inputs
+
+    t = np.arange(0.0, 2.0, 0.01)
+    t = np.concatenate([t[t < 1.0], t[t >= 1.3]])           # a 0.31 s gap at 1.0 s
+    rates = np.array([0.1, -0.2, 2.0, 3.0])                 # joints 2, 3: the wheels
+    q = 0.05 + t[:, None] * rates[None, :]
+    speed = np.column_stack([np.full(len(t), 2.0), np.full(len(t), np.nan)])
+    wheels = np.array([2, 3])
+    spin = np.array([1.0, -1.0])
+    at = np.array([-0.5, 0.5, 1.1, 1.6])
+    qi, qdi, surf = chain_inputs(JointSeries(t, q, speed), at, wheels, 0.1, spin, 0.2, 0.1)
+    assert np.all(np.isnan(qi[[0, 2]])) and np.all(np.isnan(surf[[0, 2]]))
+    assert qdi[1] == pytest.approx(rates, abs=1e-9)
+    assert qi[3] == pytest.approx(0.05 + 1.6 * rates, abs=1e-9)
+    # wheel 0 sends 2 rad/s: 0.1 m * 2 rad/s = 0.2 m/s; wheel 1 none: its angle's
+    # slope 3 rad/s, spin -1: -0.3 m/s
+    assert surf[1] == pytest.approx([0.2, -0.3], abs=1e-9)
+
+
+def test_joint_samples_merge_by_name_and_stay_bounded() -> None:
+    """``add_joints`` maps a message's names onto the joint table (a joint it leaves
+    out keeps its last value), refuses a stamp that does not increase, and holds the
+    joint samples only as far back as the oldest instant's local line (0.2 s)."""
+    from slipctl.core.soil.live import rover_loads
+
+    table = ROVER.joint_table()
+    est = LiveSoilEstimator(ROVER.wheel, ROVER.soil, rover_loads(ROVER), JOINTS,
+                            LiveSettings(window=1.0, min_instants=1), ROVER, 2.0)
+    names = list(table.names)
+    assert est.add_joints(names, np.arange(len(names), dtype=float), [1.0] * len(names), 0.0)
+    wheel = names[int(table.wheels[0])]
+    assert est.add_joints([names[0], wheel], [9.0, 7.0], [0.0, 0.5], 0.01)
+    assert not est.add_joints(names, [0.0] * len(names), [0.0] * len(names), 0.01)
+    assert not est.add_joints(names, [0.0], [0.0], 0.02)              # one position short
+    _, q, speed = est._rows[-1]
+    expect = np.arange(len(names), dtype=float)
+    expect[[0, int(table.wheels[0])]] = [9.0, 7.0]
+    assert q == pytest.approx(expect)
+    # speed factor 2: the first wheel's 0.5 is 1 rad/s, the others' last 1 is 2 rad/s
+    assert speed == pytest.approx([1.0, 2.0, 2.0, 2.0])
+    for i in range(2, 400):                                 # 4 s of 100 Hz samples
+        est.add_joints(names, [0.0] * len(names), [1.0] * len(names), 0.01 * i)
+        est.add(0.01 * i, 0.0, [0.1] * 4, [1.0] * 4)
+    # the window is 1 s: instants from 2.99 s, joint samples from 2.79 s (the line)
+    assert est.instants == 101
+    assert est.joint_samples == 121

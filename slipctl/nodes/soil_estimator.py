@@ -96,11 +96,12 @@ class SoilEstimatorNode(Node):
         gear = float(p["gear_ratio"])
         self._effort_factor = live.effort_factor(str(p["effort_unit"]),
                                             float(p["torque_constant"]), gear)
+        speed = WheelSpeedScale(str(p["wheel_speed_unit"]), gear,
+                                float(p["ticks_per_rev"])).factor
         self._slips = SlipTracker(rover, SlipTracking(
             tau=float(p["filter_time_constant"]), v_min=float(p["min_speed"]),
             sync_tolerance=float(p["sync_tolerance"]), rate_window=float(p["rate_window"]),
-            restart_gap=float(p["restart_gap"]), speed_factor=WheelSpeedScale(
-                str(p["wheel_speed_unit"]), gear, float(p["ticks_per_rev"])).factor),
+            restart_gap=float(p["restart_gap"]), speed_factor=speed),
             limits, float(p["joint_history"]))
         settings = LiveSettings(**{n: p[n] for n in LIVE_PARAMS})
         settings = replace(settings, fit=replace(
@@ -108,7 +109,7 @@ class SoilEstimatorNode(Node):
         loads = live.rover_loads(model, live.LIVE_SLIP_CELL)
         self._soil = tracking.SoilTracker(
             live.LiveSoilEstimator(model.wheel, model.soil, loads, self._joints, settings,
-                                   model),
+                                   model, speed),
             tracking.TrackingSettings(float(p["sample_period"])))
         self._estimate = self._soil.estimator.estimate_of(None)
         self._fit: threading.Thread | None = None
@@ -133,21 +134,22 @@ class SoilEstimatorNode(Node):
 
     def _on_joints(self, msg: bytes) -> None:
         try:
-            self._take(self._slips.add_joints(*joint_arrays(msg, self._joint_reader)))
+            names, pos, vel, effort, stamp = joint_arrays(msg, self._joint_reader)
+            self._soil.estimator.add_joints(names, pos, vel, stamp)    # the chain's rates
+            self._take(self._slips.add_joints(names, pos, vel, effort, stamp))
         except DomainError as exc:
             self._log.warn("joints", f"joint state dropped: {exc}")
 
     def _take(self, results: Any) -> None:
         """Each new slip estimate with its odometry and efforts to the soil tracker."""
         for got in results:
-            odom, state = self._slips.last_odometry, self._slips.last_state
-            if isinstance(got, Problem) or odom is None or state is None:
+            odom = self._slips.last_odometry
+            if isinstance(got, Problem) or odom is None:
                 continue            # the slip estimator logs these; here they only wait
             effort = self._slips.joints.pick(self._joints, "effort", odom.stamp,
                                              self._slips.settings.sync_tolerance).values
             self._soil.add(odom.stamp, odom.R, odom.v_body, got.slip, got.surface_speed,
-                           got.valid, np.asarray(effort) * self._effort_factor,
-                           (odom.w_body, state.q, state.q_dot))
+                           got.valid, np.asarray(effort) * self._effort_factor, odom.w_body)
 
     def _on_tick(self) -> None:
         """Once a second: the finished fit in, the next one started, everything out."""

@@ -158,14 +158,13 @@ class LiveEstimate:
 
 @dataclass(frozen=True)
 class ChainMotion:
-    """The joint chain's inputs of n instants (w wheels, J joints of the joint table).
+    """The odometry of n instants, the joint chain's inputs with :class:`JointSeries`.
 
     Attributes
     ----------
     seq : (n,) the instants' numbers (the worker's cache key); t : (n,) their times [s]
     R : (n, 3, 3) attitude base_link -> odom [-]; v_body, w_body : (n, 3) body twist
-        [m/s], [rad/s]; q, q_dot : (n, J) joint values [rad or m] and rates [rad/s or
-        m/s]; surface_speed : (n, w) the encoders' wheel surface speeds [m/s]
+        [m/s], [rad/s], as received (``bag soil`` takes the odometry's twist unsmoothed)
     """
 
     seq: NDArray[np.int64]
@@ -173,17 +172,71 @@ class ChainMotion:
     R: FloatArray
     v_body: FloatArray
     w_body: FloatArray
+
+
+@dataclass(frozen=True)
+class JointSeries:
+    """Every joint sample of a window, as received (m samples, J joints of the joint
+    table, w wheels).
+
+    Attributes
+    ----------
+    t : (m,) stamps [s]; q : (m, J) joint values [rad or m] (a joint a message left out:
+    its last value, 0 before any); speed : (m, w) the wheel joints' encoder speeds
+    [rad/s] (NaN: none sent, the wheel's angle is differentiated)
+    """
+
+    t: FloatArray
     q: FloatArray
-    q_dot: FloatArray
-    surface_speed: FloatArray
+    speed: FloatArray
+
+    @staticmethod
+    def of(rows: tuple[tuple[float, FloatArray, FloatArray], ...]) -> JointSeries:
+        """The series of :meth:`LiveSoilEstimator.add_joints`' rows."""
+        return JointSeries(np.array([r[0] for r in rows], float),
+                           np.stack([r[1] for r in rows]), np.stack([r[2] for r in rows]))
+
+
+#: Joint samples the live window holds at most [-] (a memory bound: 120 s, the default
+#: ``window``, of joint states at 250 Hz; about 3 MB for El-Dorado II's 14 joints).
+MAX_JOINT_SAMPLES = 30_000
+
+
+def chain_inputs(joints: JointSeries, at: FloatArray, wheels: NDArray[np.int64],
+                 r_s: float, spin: FloatArray, line: float, max_gap: float
+                 ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(q, q_dot, surface speed) at the instants ``at`` (n,) [s] by ``bag soil``'s rule
+    over every joint sample: the joint rates the slope of the centred local line of
+    ``line`` [s] over the joint values, the encoder speeds that line's value over the
+    encoder samples (its slope of the wheel's angle where no speed is sent; the line not
+    across a gap over ``max_gap`` [s]), the surface speed ``r_s`` [m] times ``spin`` (w,)
+    times it, each interpolated at ``at``; NaN at an instant outside the samples or in a
+    gap (rows (n, J), (n, J), (n, w))."""
+    t, q = joints.t, joints.q
+    seg = np.concatenate([[0], np.cumsum(np.diff(t) > max_gap)]).astype(np.int64)
+    _, q_dot = local_linear(t, q, line)
+    speed, _ = local_linear(t, joints.speed, line, seg)
+    _, turn = local_linear(t, q[:, wheels], line, seg)
+    speed = np.where(np.isfinite(joints.speed), speed, turn)
+    surface = r_s * spin[None, :] * speed
+    k = np.clip(np.searchsorted(t, at, side="right"), 1, max(len(t) - 1, 1))
+    bad = (at < t[0]) | (at > t[-1]) | ((t[k] - t[k - 1] > max_gap) & (t[k - 1] != at))
+
+    def at_(y: FloatArray) -> FloatArray:
+        out = np.stack([np.interp(at, t, y[:, c]) for c in range(y.shape[1])], axis=1)
+        out[bad] = np.nan
+        return out
+
+    return at_(q), at_(q_dot), at_(surface)
 
 
 @dataclass(frozen=True)
 class LiveWindow(DriveSamples):
-    """:meth:`LiveSoilEstimator.window_samples`: the drive and, where the joint
-    states were held, its chain's inputs (None: not held at every instant)."""
+    """:meth:`LiveSoilEstimator.window_samples`: the drive and, where the odometry and
+    the joint samples were held, its chain's inputs (None: not held at every instant)."""
 
     motion: ChainMotion | None = None
+    joint_rows: tuple[tuple[float, FloatArray, FloatArray], ...] = ()
 
 
 class LiveSoilEstimator:
@@ -193,36 +246,49 @@ class LiveSoilEstimator:
     ----------
     wheel, prior : the rover's wheel and soil; loads : its planar load model;
     joints : the wheel joints, in the order of every sample.
-    rover : the rover (its joint chain and masses): with it and the instants' joint
-        states, a window on rough ground (``bag soil``'s rule,
-        :data:`~slipctl.core.soil.chain_loads.ROUGH_SPREAD`) is fitted with the chain's
-        slips and the 3D loads, as ``bag soil`` does (None: never).
+    rover : the rover (its joint chain and masses): with it, the instants' odometry and
+        every joint sample (:meth:`add_joints`), a window on rough ground (``bag
+        soil``'s rule, :data:`~slipctl.core.soil.chain_loads.ROUGH_SPREAD`) is fitted
+        with the chain's slips and the 3D loads, as ``bag soil`` does (None: never).
+    speed_factor : the joint states' wheel speed unit in rad/s [-]
+        (:attr:`~slipctl.core.inputs.wheel_speed.WheelSpeedScale.factor`).
     """
 
     def __init__(self, wheel: WheelParams, prior: SoilParams, loads: AxleLoads,
                  joints: tuple[str, ...], settings: LiveSettings | None = None,
-                 rover: RoverModel | None = None) -> None:
+                 rover: RoverModel | None = None, speed_factor: float = 1.0) -> None:
         self.wheel, self.prior, self.loads, self.joints = wheel, prior, loads, joints
         self.settings = settings or LiveSettings()
         self._held: deque[tuple[Any, ...]] = deque()
         self.ignored = 0
         self.rover = rover
         self._seq = 0
-        # the worker's: per instant number, (chain slips, travel directions, geometry)
-        self._cache: dict[int, tuple[FloatArray, FloatArray, ContactGeometry | None]] = {}
+        # the worker's: per instant number, (chain slips, travel directions, joint
+        # values, geometry)
+        self._cache: dict[int, tuple[FloatArray, FloatArray, FloatArray,
+                                     ContactGeometry | None]] = {}
+        self._rows: deque[tuple[float, FloatArray, FloatArray]] = deque(
+            maxlen=MAX_JOINT_SAMPLES)
+        self._factor = float(speed_factor)
+        self._line = SlipSettings().window          # bag slip's local line [s]
         if rover is not None:
             table = rover.joint_table()
             self._kin = ChainKinematics(table)
-            self._spin = np.sign(table.axis[list(table.wheels), 1])
+            self._wheels = np.asarray(table.wheels, np.int64)
+            self._spin = np.sign(table.axis[self._wheels, 1])
+            self._names = table.names
+            self._q = np.zeros(table.n_joints)
+            self._speed = np.full(len(self._wheels), np.nan)
+            self._maps: dict[tuple[str, ...], tuple[NDArray[np.int64], ...]] = {}
             self.rough = 0.0          # the last window's contact-angle spread [rad]
 
     def add(self, t: float, slope: float, slip: ArrayLike, torque: ArrayLike,
             kept: ArrayLike | None = None, distance: float | None = None,
             chain: tuple[ArrayLike, ...] | None = None) -> bool:
         """Hold one instant: time [s], body slope [rad], per wheel slip [-] and torque
-        [N*m], the distance driven [m] (None: time only), ``chain``: (R, v_body,
-        w_body, q, q_dot, surface_speed) as :class:`ChainMotion`'s rows (None: none);
-        False (counted) when it is not usable (non-finite time or slope, wrong length).
+        [N*m], the distance driven [m] (None: time only), ``chain``: the odometry's
+        (R, v_body, w_body) as :class:`ChainMotion`'s rows (None: none); False
+        (counted) when it is not usable (non-finite time or slope, wrong length).
         Wheels with a non-finite slip or torque are left out of the fit."""
         s = np.asarray(slip, float).ravel()
         tq = np.asarray(torque, float).ravel()
@@ -240,12 +306,47 @@ class LiveSoilEstimator:
         while self._held and (self._held[0][0] < t - cfg.window
                               or self._held[0][5] < d - cfg.window_distance):
             self._held.popleft()
+        self._forget_joints()
         return True
+
+    def add_joints(self, names: tuple[str, ...] | list[str], position: ArrayLike,
+                   velocity: ArrayLike, stamp: float) -> bool:
+        """Hold one joint sample (a JointState's names, positions [rad or m], velocities
+        in the encoders' unit, stamp [s]) for the chain's rates on rough ground
+        (``bag soil``'s local line over every sample); False when not held (no rover,
+        a non-finite or non-increasing stamp, positions not one per name)."""
+        if self.rover is None or not math.isfinite(stamp) or (
+                self._rows and stamp <= self._rows[-1][0]):
+            return False
+        key = tuple(names)
+        pos = np.asarray(position, float).ravel()
+        if pos.size != len(key):
+            return False
+        if key not in self._maps:
+            self._maps[key] = _name_map(self._names, [self._names[int(w)]
+                                                      for w in self._wheels], key)
+        src, dst, wsrc, wdst = self._maps[key]
+        self._q[dst] = pos[src]
+        vel = np.asarray(velocity, float).ravel()
+        self._speed[wdst] = vel[wsrc] * self._factor if vel.size == len(key) else np.nan
+        self._rows.append((float(stamp), self._q.copy(), self._speed.copy()))
+        return True
+
+    def _forget_joints(self) -> None:
+        """Drop the joint samples older than the oldest instant's local line."""
+        cut = self._held[0][0] - self._line if self._held else math.inf
+        while self._rows and self._rows[0][0] < cut:
+            self._rows.popleft()
 
     @property
     def instants(self) -> int:
         """Instants held [-]."""
         return len(self._held)
+
+    @property
+    def joint_samples(self) -> int:
+        """Joint samples held [-]."""
+        return len(self._rows)
 
     def reset(self) -> None:
         """Forget every instant (a soil change)."""
@@ -269,6 +370,7 @@ class LiveSoilEstimator:
             cut = self._held[-1][5] - distance
             while self._held and self._held[0][5] < cut:
                 self._held.popleft()
+            self._forget_joints()
 
     def misfit(self, drive: DriveSamples, soil: SoilParams) -> float:
         """RMS of the torques ``soil`` predicts minus those of ``drive``'s kept samples,
@@ -285,62 +387,69 @@ class LiveSoilEstimator:
     def window_samples(self) -> DriveSamples | None:
         """A copy of the instants held (None under ``min_instants``): what
         :meth:`estimate_of` fits, taken where instants are added (a fit may then run
-        elsewhere, e.g. in a worker thread, while more arrive)."""
+        elsewhere, e.g. in a worker thread, while more arrive; the joint samples are
+        taken as a tuple, stacked by the fit)."""
         if len(self._held) < self.settings.min_instants:
             return None
         held = list(self._held)
         kept = np.stack([h[4] for h in held])
         dist = np.array([h[5] for h in held])
         motion = None
-        if self.rover is not None and all(h[6] is not None for h in held):
-            cols = [np.array([np.asarray(h[6][i], float) for h in held]) for i in range(6)]
+        if self.rover is not None and self._rows and all(h[6] is not None for h in held):
+            cols = [np.array([np.asarray(h[6][i], float) for h in held]) for i in range(3)]
             motion = ChainMotion(np.array([h[7] for h in held], np.int64),
                                  np.array([h[0] for h in held]), *cols)
         return LiveWindow(self.joints, np.array([h[1] for h in held]),
                           np.where(kept, np.stack([h[2] for h in held]), np.nan),
                           np.stack([h[3] for h in held]), kept,
-                          dist if np.all(np.isfinite(dist)) else None, motion=motion)
+                          dist if np.all(np.isfinite(dist)) else None, motion=motion,
+                          joint_rows=tuple(self._rows) if motion is not None else ())
 
     def rough_drive(self, drive: DriveSamples) -> DriveSamples | None:
         """``drive`` with the chain's slips and the 3D balance's geometry when its
         wheels' contact angles spread by more than ROUGH_SPREAD (``bag soil``'s rule and
         functions; None: not rough, or no chain inputs).  Computed per instant once
         (cached: call it from one thread, the fit's)."""
-        m = drive.motion if isinstance(drive, LiveWindow) else None
-        if m is None or self.rover is None:
+        if not isinstance(drive, LiveWindow) or drive.motion is None or self.rover is None \
+                or not drive.joint_rows:
             return None
-        cache, rover = self._cache, self.rover
-        # bag soil's smoothing: the centred local line of SMOOTHING s over the twist, the
-        # encoders and the joint angles (their slope the rates); an instant within half
-        # of it of the newest is computed again at the next fit (its line not complete)
-        line = SlipSettings().window
-        final = m.t <= m.t[-1] - 0.5 * line
+        m = drive.motion
+        cache, rover, line = self._cache, self.rover, self._line
+        joints = JointSeries.of(drive.joint_rows)
+        # bag soil's smoothing (chain_inputs: every joint sample, the odometry's twist as
+        # received); an instant within half the line of the newest joint sample is
+        # computed again at the next fit (its line not complete yet)
+        final = m.t <= joints.t[-1] - 0.5 * line
         new = np.array([i for i, n in enumerate(m.seq) if int(n) not in cache], np.int64)
         if new.size:
-            smooth = [local_linear(m.t, y, line)[0] for y in (m.v_body, m.w_body,
-                                                              m.surface_speed)]
-            q_dot = local_linear(m.t, m.q, line)[1]
-            travel = chain_travel(self._kin, m.R[new], smooth[0][new], smooth[1][new],
-                                  m.q[new], q_dot[new])
-            slip = chain_slips(travel, smooth[2][new], self._spin, rover.wheel.r_s)
+            near = ((joints.t >= m.t[new[0]] - line) & (joints.t <= m.t[new[-1]] + line))
+            part = JointSeries(joints.t[near], joints.q[near], joints.speed[near])
+            q, q_dot, surface = chain_inputs(part, m.t[new], self._wheels, rover.wheel.r_s,
+                                             self._spin, line, SlipSettings().max_gap)
+            travel = chain_travel(self._kin, m.R[new], m.v_body[new], m.w_body[new], q,
+                                  np.nan_to_num(q_dot))
+            slip = chain_slips(travel, surface, self._spin, rover.wheel.r_s)
+            slip[~np.all(np.isfinite(q_dot), axis=1)] = np.nan
             for j, i in enumerate(new):
-                cache[int(m.seq[i])] = (slip[j], travel.travel_dir[j], None)
+                cache[int(m.seq[i])] = (slip[j], travel.travel_dir[j], q[j], None)
         for n in [n for n in cache if n < int(m.seq[0])]:
             del cache[n]
         rows = [cache[int(n)] for n in m.seq]
         directions = np.stack([r[1] for r in rows])
         self.rough = rough_spread(directions, np.any(drive.kept, axis=1))
         if not self.rough > ROUGH_SPREAD:
+            for n in m.seq[~final]:
+                del cache[int(n)]
             return None
-        todo = np.array([i for i, r in enumerate(rows) if r[2] is None], np.int64)
+        todo = np.array([i for i, r in enumerate(rows) if r[3] is None], np.int64)
         if todo.size:
-            geo = contact_geometry(rover, m.R[todo], m.q[todo], directions[todo],
-                                   self._spin)
+            geo = contact_geometry(rover, m.R[todo], np.stack([rows[i][2] for i in todo]),
+                                   directions[todo], self._spin)
             for j, i in enumerate(todo):
                 key = int(m.seq[i])
-                cache[key] = (cache[key][0], cache[key][1], geo.rows([j]))
+                cache[key] = (*cache[key][:3], geo.rows([j]))
                 rows[i] = cache[key]
-        parts = [r[2] for r in rows if r[2] is not None]
+        parts = [r[3] for r in rows if r[3] is not None]
         geometry = ContactGeometry(*(np.concatenate([getattr(p, f) for p in parts])
                                      for f in ("A", "b", "A_T", "A_M")))
         slip = np.where(np.isfinite(drive.slip), np.stack([r[0] for r in rows]), np.nan)
@@ -362,8 +471,8 @@ class LiveSoilEstimator:
         if rough is not None:
             drive, loads = rough, ChainLoads(self.wheel, self.prior)
         res = identify_drive(self.wheel, self.prior, self.loads, loads,
-                             replace(drive, motion=None) if isinstance(drive, LiveWindow)
-                             else drive, self.settings.fit)
+                             replace(drive, motion=None, joint_rows=())
+                             if isinstance(drive, LiveWindow) else drive, self.settings.fit)
         fit = res.fit
         ok = bool(fit.converged and fit.identified())
         return LiveEstimate(ok, fit.soil if ok else self.prior, fit, fit.message,
@@ -378,6 +487,18 @@ class LiveSoilEstimator:
         s = np.asarray(slip, float).reshape(1, -1)
         return np.asarray(self.loads.with_soil(soil).wheel_loads(
             self.joints, np.array([slope]), s)[0], float)
+
+
+def _name_map(table: tuple[str, ...], wheels: list[str], names: tuple[str, ...]
+              ) -> tuple[NDArray[np.int64], ...]:
+    """(message index, table index) of the table's joints in ``names``, and (message
+    index, wheel index) of the wheels."""
+    at = {n: i for i, n in enumerate(names)}
+    pairs = [(at[n], j) for j, n in enumerate(table) if n in at]
+    wpairs = [(at[n], k) for k, n in enumerate(wheels) if n in at]
+    return tuple(np.array(c, np.int64) for c in ([p[0] for p in pairs], [p[1] for p in pairs],
+                                                 [p[0] for p in wpairs],
+                                                 [p[1] for p in wpairs]))
 
 
 def traction_reserve(wheel: WheelParams, soil: SoilParams, slip: ArrayLike,

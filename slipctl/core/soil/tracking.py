@@ -11,9 +11,9 @@ stamp, and holds an instant in a :class:`~slipctl.core.soil.live.LiveSoilEstimat
   wheel-heading sense);
 * the slope is the body's uphill pitch (:func:`slipctl.core.soil.loads.slope_of`);
   instants pitching faster than ``max_pitch_rate`` are not used (not quasi-static,
-  counted in ``unsteady``; with the joint states they are held with no wheel kept, for
-  the chain's smoothing on rough ground), nor wheels at standstill (the slip rule's
-  ``valid``);
+  counted in ``unsteady``; the chain's rates on rough ground come from every joint
+  sample, :meth:`~slipctl.core.soil.live.LiveSoilEstimator.add_joints`, so the gaps they
+  leave do not matter), nor wheels at standstill (the slip rule's ``valid``);
 * the distance driven is the integral of the body's planar speed (the distance
   window);
 * at most one instant per ``sample_period`` [s] (default 0: every estimate; the fit's
@@ -87,12 +87,13 @@ class SoilTracker:
 
     def add(self, stamp: float, R: ArrayLike, v_body: Sequence[float], slip: ArrayLike,
             surface_speed: ArrayLike, valid: ArrayLike, effort: ArrayLike,
-            chain: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None) -> bool:
+            w_body: ArrayLike | None = None) -> bool:
         """One slip estimate at odometry ``stamp`` [s] with attitude ``R`` (3, 3)
         base_link -> odom, body velocity [m/s], per wheel slip [-], surface speed [m/s],
-        validity and effort [N*m]; ``chain``: the body's angular velocity [rad/s] and
-        the joint table's values [rad or m] and rates [rad/s or m/s] at the stamp (the
-        rough-ground rule's inputs; None: not held); whether an instant was held."""
+        validity and effort [N*m]; ``w_body``: the body's angular velocity [rad/s] (with
+        ``R`` and the velocity the rough-ground rule's odometry, the joint samples
+        :meth:`LiveSoilEstimator.add_joints`'; None: not held); whether an instant was
+        held."""
         slope = float(slope_of(np.asarray(R, float).reshape(1, 3, 3))[0])
         s = np.asarray(slip, float).ravel()
         ok = np.asarray(valid, bool).ravel()
@@ -108,12 +109,9 @@ class SoilTracker:
             return False
         torque = np.asarray(effort, float).ravel() * np.sign(np.asarray(surface_speed,
                                                                         float).ravel())
-        motion = None if chain is None else (R, v_body, *chain, surface_speed)
+        motion = None if w_body is None else (R, v_body, w_body)
         if not abs(rate) <= self.settings.max_pitch_rate:
             self.unsteady += 1
-            if motion is not None:  # held unused: the chain's smoothing needs no gaps
-                self.estimator.add(stamp, slope, s, torque, np.zeros_like(ok), self.distance,
-                                   motion)
             return False
         held = self.estimator.add(stamp, slope, s, torque, ok, self.distance, motion)
         if held:

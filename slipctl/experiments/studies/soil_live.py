@@ -112,14 +112,15 @@ def replay(segments: Sequence[Segment], rover: RoverModel, settings: LiveSetting
                 got = slips.add_odometry(item)
                 last = max(last, item.stamp)
             else:
+                est.add_joints(item[0], item[1], item[2], item[4])
                 got = slips.add_joints(*item)
             for e in got:
-                odom, state = slips.last_odometry, slips.last_state
-                if isinstance(e, Problem) or odom is None or state is None:
+                odom = slips.last_odometry
+                if isinstance(e, Problem) or odom is None:
                     continue
                 effort = slips.joints.pick(joints, "effort", odom.stamp, 0.02).values
                 tracker.add(odom.stamp, odom.R, odom.v_body, e.slip, e.surface_speed,
-                            e.valid, effort, (odom.w_body, state.q, state.q_dot))
+                            e.valid, effort, odom.w_body)
                 if odom.stamp >= next_fit:
                     next_fit = odom.stamp + period
                     if tracker.after_change(last_est) is not last_est:
