@@ -109,11 +109,18 @@ def test_the_tracker_signs_torques_thins_instants_and_skips_pitching() -> None:
     assert drive is not None
     # a wheel turning backwards drives with the effort's opposite sign
     assert drive.torque[0].tolist() == [-2.0, 2.0, 2.0, 2.0]
-    # pitching 5 deg in 0.1 s (50 deg/s, over 1 deg/s): not held, counted
+    # pitching 5 deg in 0.15 s after the instant at 0.4 s: held, but bag soil's rule
+    # (the central difference of the slopes) leaves it and the one before it unfitted:
+    # at 0.55 s the one-sided 5 deg / 0.15 s = 33 deg/s, at 0.4 s (neighbours 0.1 s
+    # before and 0.15 s after) 0.1^2 * 5 deg / (0.1 * 0.15 * 0.25 s^2) = 13 deg/s, both
+    # over 1 deg/s; at 0.3 s the neighbours are level: 0
     c, s = np.cos(np.radians(5.0)), np.sin(np.radians(5.0))
     pitched = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])   # nose up
-    assert not tr.add(0.55, pitched, (0.2, 0.0, 0.0), [0.1] * 4, [0.1] * 4, ok, [2.0] * 4)
-    assert tr.unsteady == 1 and est.instants == 5
+    assert tr.add(0.55, pitched, (0.2, 0.0, 0.0), [0.1] * 4, [0.1] * 4, ok, [2.0] * 4)
+    drive = est.window_samples()
+    assert drive is not None and est.instants == 6
+    assert drive.kept.all(axis=1).tolist() == [True] * 4 + [False] * 2
+    assert tr.unsteady == 2
     assert np.isfinite(tr.reserve(PRIOR)).all()
     assert traction_status(JOINTS, [0.5, 0.1, np.nan, 0.6], 0.2, False)[0] is Level.WARN
     assert traction_status(JOINTS, [np.nan] * 4, 0.2, True)[0] is Level.OK

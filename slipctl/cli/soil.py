@@ -178,9 +178,9 @@ def register_soil_study(esub: Any) -> None:
     so.add_argument("--reuse", action="store_true",
                     help="identify the bags of an earlier run in --out instead of recording")
     so.add_argument("--live", action="store_true",
-                    help="instead: the soil_estimator's live estimate on the slope bag "
-                         "against bag soil, and across a soil change (slope then slope_b "
-                         "as one drive); writes soil_live.md, .png, .json")
+                    help="instead: the soil_estimator's live estimate on the slope and the "
+                         "rough bags against bag soil, and across a soil change (slope then "
+                         "slope_b as one drive); writes soil_live.md, .png, .json")
     so.add_argument("--window-distance", type=float, default=3.0,
                     help="--live: the estimate's window [m] (default 3.0, the node's)")
     so.add_argument("--json", action="store_true", help="print JSON")

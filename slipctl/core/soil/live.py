@@ -270,6 +270,10 @@ class LiveSoilEstimator:
         self._rows: deque[tuple[float, FloatArray, FloatArray]] = deque(
             maxlen=MAX_JOINT_SAMPLES)
         self._factor = float(speed_factor)
+        #: instants pitching faster than this [rad/s] are not fitted (``bag soil``'s rule
+        #: at fit time: the central difference of the held slopes; SoilTracker sets it)
+        self.max_pitch_rate = math.inf
+        self.unsteady = 0             # instants of the last window not fitted for it
         self._line = SlipSettings().window          # bag slip's local line [s]
         if rover is not None:
             table = rover.joint_table()
@@ -359,7 +363,7 @@ class LiveSoilEstimator:
             return None
         cut = self._held[-1][5] - distance
         held = [h for h in self._held if h[5] >= cut]
-        kept = np.stack([h[4] for h in held])
+        kept = self._steady(held)[0]
         return DriveSamples(self.joints, np.array([h[1] for h in held]),
                             np.where(kept, np.stack([h[2] for h in held]), np.nan),
                             np.stack([h[3] for h in held]), kept)
@@ -384,6 +388,18 @@ class LiveSoilEstimator:
         t = drive.torque[r, c]
         return float(np.sqrt(np.mean((pred - t) ** 2)) / max(np.sqrt(np.mean(t ** 2)), 1e-12))
 
+    def _steady(self, held: list[tuple[Any, ...]]) -> tuple[NDArray[np.bool_], int]:
+        """The kept wheels of ``held`` with the instants pitching faster than
+        ``max_pitch_rate`` left out (``bag soil``'s rule: the central difference of
+        the slopes over the instants, one-sided at the ends), and how many were."""
+        kept = np.stack([h[4] for h in held])
+        if len(held) < 2 or not math.isfinite(self.max_pitch_rate):
+            return kept, 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rate = np.gradient(np.array([h[1] for h in held]), np.array([h[0] for h in held]))
+        fast = ~(np.abs(rate) <= self.max_pitch_rate)
+        return kept & ~fast[:, None], int(np.count_nonzero(fast))
+
     def window_samples(self) -> DriveSamples | None:
         """A copy of the instants held (None under ``min_instants``): what
         :meth:`estimate_of` fits, taken where instants are added (a fit may then run
@@ -392,7 +408,7 @@ class LiveSoilEstimator:
         if len(self._held) < self.settings.min_instants:
             return None
         held = list(self._held)
-        kept = np.stack([h[4] for h in held])
+        kept, self.unsteady = self._steady(held)
         dist = np.array([h[5] for h in held])
         motion = None
         if self.rover is not None and self._rows and all(h[6] is not None for h in held):

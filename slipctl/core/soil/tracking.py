@@ -10,10 +10,10 @@ stamp, and holds an instant in a :class:`~slipctl.core.soil.live.LiveSoilEstimat
   the wheel in its direction of travel; the live slip's wheel speeds are already in the
   wheel-heading sense);
 * the slope is the body's uphill pitch (:func:`slipctl.core.soil.loads.slope_of`);
-  instants pitching faster than ``max_pitch_rate`` are not used (not quasi-static,
-  counted in ``unsteady``; the chain's rates on rough ground come from every joint
-  sample, :meth:`~slipctl.core.soil.live.LiveSoilEstimator.add_joints`, so the gaps they
-  leave do not matter), nor wheels at standstill (the slip rule's ``valid``);
+  instants pitching faster than ``max_pitch_rate`` are held but not fitted (not
+  quasi-static; ``bag soil``'s rule, applied when a window is taken: the central
+  difference of the held slopes, so an instant is judged with its successor; counted
+  in ``unsteady``), nor wheels at standstill (the slip rule's ``valid``);
 * the distance driven is the integral of the body's planar speed (the distance
   window);
 * at most one instant per ``sample_period`` [s] (default 0: every estimate; the fit's
@@ -78,8 +78,8 @@ class SoilTracker:
                  settings: TrackingSettings | None = None) -> None:
         self.estimator = estimator
         self.settings = settings or TrackingSettings()
+        estimator.max_pitch_rate = self.settings.max_pitch_rate
         self.distance = 0.0                       # [m]
-        self.unsteady = 0
         self.changes = 0                          # soil changes seen
         self._last: tuple[float, float] | None = None       # (stamp, slope)
         self._held_at = -math.inf
@@ -97,10 +97,8 @@ class SoilTracker:
         slope = float(slope_of(np.asarray(R, float).reshape(1, 3, 3))[0])
         s = np.asarray(slip, float).ravel()
         ok = np.asarray(valid, bool).ravel()
-        rate = 0.0
         if self._last is not None and stamp > self._last[0]:
             dt = stamp - self._last[0]
-            rate = (slope - self._last[1]) / dt
             if dt < 1.0 and math.isfinite(v_body[0]) and math.isfinite(v_body[1]):
                 self.distance += math.hypot(v_body[0], v_body[1]) * dt
         self._last = (stamp, slope)
@@ -110,13 +108,16 @@ class SoilTracker:
         torque = np.asarray(effort, float).ravel() * np.sign(np.asarray(surface_speed,
                                                                         float).ravel())
         motion = None if w_body is None else (R, v_body, w_body)
-        if not abs(rate) <= self.settings.max_pitch_rate:
-            self.unsteady += 1
-            return False
         held = self.estimator.add(stamp, slope, s, torque, ok, self.distance, motion)
         if held:
             self._held_at = stamp
         return held
+
+    @property
+    def unsteady(self) -> int:
+        """Instants of the last window taken not fitted for pitching faster than
+        ``max_pitch_rate`` [-]."""
+        return self.estimator.unsteady
 
     def soil_changed(self, est: LiveEstimate) -> float | None:
         """Whether the soil of ``est`` (identified) misfits the last ``change_distance``

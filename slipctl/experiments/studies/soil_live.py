@@ -83,10 +83,11 @@ def bag_inputs(bag: Path, noise: float, rng: np.random.Generator, wheels: Sequen
 
 def replay(segments: Sequence[Segment], rover: RoverModel, settings: LiveSettings,
            noise: float = 0.03, period: float = 2.0, seed: int = 1,
-           tracking: TrackingSettings | None = None) -> list[dict[str, Any]]:
+           tracking: TrackingSettings | None = None,
+           out: dict[str, Any] | None = None) -> list[dict[str, Any]]:
     """The live estimates of the drive of ``segments`` (one after the other), one row
     every ``period`` s of stamps and one at the end: time, distance, segment, status and
-    phi, K against the segment's truth."""
+    phi, K against the segment's truth; ``out`` (given) receives the ``estimator``."""
     driven = DrivenRover.from_model(rover)
     joints = driven.wheel_joints
     from slipctl.ros.timeouts import RESTART_GAP
@@ -99,6 +100,8 @@ def replay(segments: Sequence[Segment], rover: RoverModel, settings: LiveSetting
     est = LiveSoilEstimator(rover.wheel, rover.soil, rover_loads(rover, LIVE_SLIP_CELL), joints,
                             replace(settings, fit=fs), rover)
     tracker = SoilTracker(est, tracking)
+    if out is not None:
+        out["estimator"] = est
     rng = np.random.default_rng(seed)
     rows: list[dict[str, Any]] = []
     changes: list[float] = []                # distances [m] at which a change was seen
@@ -162,6 +165,59 @@ def converged_since(rows: list[dict[str, Any]], segment: int, goals: dict[str, f
     return converged_at([r for r in rows if r["segment"] == segment], goals, "since_change")
 
 
+def _fit_row(fit: Any, truth: dict[str, float]) -> dict[str, Any]:
+    """phi, K (value, std, error against ``truth``), torque RMS and what was identified
+    of a SoilFit."""
+    row: dict[str, Any] = {"torque_rms_relative": fit.torque_rms_relative,
+                           "identified": list(fit.identified()), "message": fit.message}
+    for n in ("phi", "K"):
+        p = fit.parameters[n]
+        row[n] = {"value": p.value, "std": p.std, "identified": p.identified,
+                  "true": truth[n], "error_relative": (p.value - truth[n]) / truth[n]}
+    return row
+
+
+def rough_agreement(bag: Path, rover: RoverModel, truth: dict[str, float], noise: float,
+                    window_distance: float, period: float = 5.0) -> dict[str, Any]:
+    """Live against ``bag soil`` on a rough-ground bag: the live estimates with the
+    node's ``window_distance`` [m] over the drive; the live estimate of the whole run
+    (its window the whole drive, as ``bag soil``'s) and ``bag soil``'s, and their chain
+    slips at the same instants (the live instants' odometry stamps matched to ``bag
+    soil``'s joint stamps within 3 ms; RMS of the difference over the wheel samples
+    both keep)."""
+    from slipctl.experiments.studies.soil_id import identify_bag
+
+    seg = [Segment(bag, truth)]
+    rows = replay(seg, rover, live_settings(window_distance), noise, period)
+    held: dict[str, Any] = {}
+    whole = replay(seg, rover, live_settings(1e4), noise, 1e9, out=held)
+    est: LiveSoilEstimator = held["estimator"]
+    window = est.window_samples()
+    rough = None if window is None else est.rough_drive(window)
+    data, ident = identify_bag(bag, noise)
+    apart, matched = math.nan, 0
+    if rough is not None and getattr(window, "motion", None) is not None:
+        t_live = window.motion.t                         # type: ignore[union-attr]
+        t_off = data.slip.t
+        j = np.clip(np.searchsorted(t_off, t_live), 1, len(t_off) - 1)
+        j = np.where(np.abs(t_off[j - 1] - t_live) < np.abs(t_off[j] - t_live), j - 1, j)
+        both = rough.kept & data.drive.kept[j] & (np.abs(t_off[j] - t_live) < 3e-3)[:, None]
+        matched = int(np.count_nonzero(both))
+        if matched:
+            d = rough.slip[both] - data.drive.slip[j][both]
+            apart = float(np.sqrt(np.mean(d ** 2)))
+    fit = est.estimate_of(window).fit
+    first = next((r for r in rows if r["status"] == "identified"), None)
+    return {"bag": str(bag), "window_distance": window_distance, "live": rows,
+            "identified_from_m": None if first is None else first["distance"],
+            "whole": None if fit is None else _fit_row(fit, truth),
+            "whole_distance_m": whole[-1]["distance"], "whole_instants": whole[-1]["instants"],
+            "offline": _fit_row(ident.fit, truth), "slips_rms_apart": apart,
+            "matched_wheel_samples": matched,
+            "live_kept": 0 if rough is None else int(np.count_nonzero(rough.kept)),
+            "offline_kept": int(np.count_nonzero(data.drive.kept))}
+
+
 def live_settings(window_distance: float) -> LiveSettings:
     """The node's defaults with ``window_distance`` [m]."""
     return LiveSettings(window_distance=window_distance)
@@ -196,7 +252,14 @@ def study_live(out: Path, noise: float, window_distance: float, reuse: bool,
                    "std": ident.fit.parameters[n].std,
                    "identified": ident.fit.parameters[n].identified} for n in ("phi", "K")}
     change = replay(segs, rover, settings, noise, period)
-    return {"noise": noise, "window_distance": window_distance, "truth": [s.truth for s in segs],
+    rough_truth = truth_soil(rover.soil, CASES["rough"])
+    rough_bag = out / "soil_id_rough.mcap"
+    if not (reuse and rough_bag.exists()):
+        record(CASES["rough"], rough_truth, rough_bag)
+    rough = rough_agreement(rough_bag, rover, {"phi": rough_truth.phi, "K": rough_truth.K},
+                            noise, window_distance, period)
+    return {"noise": noise, "rough": rough, "window_distance": window_distance,
+            "truth": [s.truth for s in segs],
             "offline": offline, "offline_torque_rms": ident.fit.torque_rms_relative,
             "live": same, "live_converged_at_m": converged_since(same, 0, GOALS),
             "change": change, "change_converged_after_m": converged_since(change, 1, GOALS),
@@ -232,7 +295,38 @@ def live_table(d: dict[str, Any]) -> str:
         lines.append(f"- identified again {first['since_change']:.2f} m after the change: "
                      f"phi {100 * first['phi']['error_relative']:+.1f} %, "
                      f"K {100 * first['K']['error_relative']:+.1f} %")
+    lines += _rough_lines(d["rough"]) if d.get("rough") else []
     return "\n".join(lines)
+
+
+def _rough_lines(r: dict[str, Any]) -> list[str]:
+    """The rough-ground comparison's table (:func:`rough_agreement`)."""
+    def cell(p: dict[str, Any]) -> str:
+        return (f"{p['value']:.4g} +- {p['std']:.2g} ({100 * p['error_relative']:+.1f} %)"
+                if p["identified"] else "not identified")
+
+    last = r["live"][-1]
+    out = ["", f"Rough ground ({Path(r['bag']).name}): live against bag soil", "",
+           "| estimate | phi | K | torque RMS | identified |", "|---|---|---|---|---|"]
+    for name, f in ((f"live, whole run ({r['whole_distance_m']:.1f} m, "
+                     f"{r['whole_instants']} instants)", r["whole"]),
+                    ("bag soil (same bag, same noise)", r["offline"])):
+        if f is not None:
+            out.append(f"| {name} | {cell(f['phi'])} | {cell(f['K'])} | "
+                       f"{100 * f['torque_rms_relative']:.1f} % | {', '.join(f['identified'])} |")
+    shown = {n: (f"{last[n]['value']:.4g} ({100 * last[n]['error_relative']:+.1f} %)"
+                 if last[n]["identified"] else "not identified") for n in ("phi", "K")}
+    tq = last["torque_rms_relative"]
+    out.append(f"| live, {r['window_distance']:g} m window, end ({last['distance']:.1f} m) | "
+               f"{shown['phi']} | {shown['K']} | "
+               + ("-" if tq is None else f"{100 * tq:.1f} %") + f" | {last['status']} |")
+    frm = r["identified_from_m"]
+    out += ["", f"- {r['window_distance']:g} m window: identified from "
+            + (f"{frm:.2f} m" if frm is not None else "- (never)"),
+            f"- chain slips, live against bag soil: {r['slips_rms_apart']:.4f} RMS apart over "
+            f"{r['matched_wheel_samples']} wheel samples both keep (kept: live "
+            f"{r['live_kept']}, bag soil {r['offline_kept']})"]
+    return out
 
 
 def live_plot(d: dict[str, Any], png: Path) -> Path:
