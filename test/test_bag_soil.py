@@ -178,3 +178,37 @@ def test_instants_with_the_suspension_turning_are_left_out_and_counted(
     assert gone == int((base.drive.kept & (t > mid)[:, None]).sum()) and gone > 0
     assert any(f"{gone} wheel samples left out while a suspension joint" in n
                for n in cut.notes)
+
+
+@pytest.mark.slow
+def test_live_agrees_with_bag_soil_on_rough_ground(tmp_path: Path,
+                                                  capfd: pytest.CaptureFixture[str]) -> None:
+    """The soil_estimator's logic over a rough-ground bag's messages takes bag soil's
+    inputs: the chain's slips from the local line over every joint sample and the
+    odometry's twist as received, the pitch-rate rule by the central difference.  On
+    the same bag with no effort noise both fit the same samples, so the live whole-run
+    estimate is bag soil's: the same wheel samples kept, the slips equal but for the
+    stamps (the live ones at the odometry's, bag soil's at the joint states', within
+    about 1 us of each other in the simulator: 1e-4 of a 10 ms step, whose slip changes
+    by under 0.01, so under 1e-6; bound 1e-5), phi and K equal to the fit's tolerance
+    (1e-4 relative)."""
+    from dataclasses import replace
+
+    from slipctl.core.rover.rover_file import default_rover
+    from slipctl.experiments.studies.soil_id import CASES, record, truth_soil
+    from slipctl.experiments.studies.soil_live import rough_agreement
+
+    case = replace(CASES["rough"], x_end=3.0)
+    truth = truth_soil(default_rover().soil, case)
+    bag = tmp_path / "rough.mcap"
+    record(case, truth, bag)         # capfd: pybullet needs a real fd
+    capfd.readouterr()
+    r = rough_agreement(bag, default_rover(), {"phi": truth.phi, "K": truth.K}, 0.0, 3.0,
+                        period=1e9)
+    assert r["matched_wheel_samples"] > 1000
+    assert r["live_kept"] == r["offline_kept"] == r["matched_wheel_samples"]
+    assert r["slips_rms_apart"] < 1e-5
+    live, off = r["whole"], r["offline"]
+    for n in ("phi", "K"):
+        assert live[n]["identified"] == off[n]["identified"]
+        assert live[n]["value"] == pytest.approx(off[n]["value"], rel=1e-4)
