@@ -5,8 +5,9 @@ or motor currents [A] with ``effort_unit`` A, times ``torque_constant`` [N*m/A] 
 ``gear_ratio``, as ``bag soil``) and runs the slip estimator's own
 :class:`~slipctl.core.control.slip_tracking.SlipTracker`; at each slip estimate
 :class:`slipctl.core.soil.tracking.SoilTracker` holds an instant for
-:class:`slipctl.core.soil.live.LiveSoilEstimator`, the ``bag soil`` fit over the last
-``window`` seconds and ``window_distance`` metres.  Once a second (steady clock):
+:class:`slipctl.core.soil.live.LiveSoilEstimator` (which also keeps every joint sample:
+the chain's rates on rough ground), the ``bag soil`` fit over the last ``window``
+seconds and ``window_distance`` metres.  Once a second (steady clock):
 
 * ``~/soil`` (std_msgs/String, JSON): ``status`` ("identified" or "not identifiable
   yet"), ``parameters`` {name: {value, std, identified, unit, reason}} (a value only
