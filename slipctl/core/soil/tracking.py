@@ -10,10 +10,10 @@ stamp, and holds an instant in a :class:`~slipctl.core.soil.live.LiveSoilEstimat
   the wheel in its direction of travel; the live slip's wheel speeds are already in the
   wheel-heading sense);
 * the slope is the body's uphill pitch (:func:`slipctl.core.soil.loads.slope_of`);
-  instants pitching faster than ``max_pitch_rate`` are not used (not quasi-static,
-  counted in ``unsteady``; with the joint states they are held with no wheel kept, for
-  the chain's smoothing on rough ground), nor wheels at standstill (the slip rule's
-  ``valid``);
+  instants pitching faster than ``max_pitch_rate`` are held but not fitted (not
+  quasi-static; ``bag soil``'s rule, applied when a window is taken: the central
+  difference of the held slopes, so an instant is judged with its successor; counted
+  in ``unsteady``), nor wheels at standstill (the slip rule's ``valid``);
 * the distance driven is the integral of the body's planar speed (the distance
   window);
 * at most one instant per ``sample_period`` [s] (default 0: every estimate; the fit's
@@ -78,8 +78,8 @@ class SoilTracker:
                  settings: TrackingSettings | None = None) -> None:
         self.estimator = estimator
         self.settings = settings or TrackingSettings()
+        estimator.max_pitch_rate = self.settings.max_pitch_rate
         self.distance = 0.0                       # [m]
-        self.unsteady = 0
         self.changes = 0                          # soil changes seen
         self._last: tuple[float, float] | None = None       # (stamp, slope)
         self._held_at = -math.inf
@@ -87,19 +87,18 @@ class SoilTracker:
 
     def add(self, stamp: float, R: ArrayLike, v_body: Sequence[float], slip: ArrayLike,
             surface_speed: ArrayLike, valid: ArrayLike, effort: ArrayLike,
-            chain: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None) -> bool:
+            w_body: ArrayLike | None = None) -> bool:
         """One slip estimate at odometry ``stamp`` [s] with attitude ``R`` (3, 3)
         base_link -> odom, body velocity [m/s], per wheel slip [-], surface speed [m/s],
-        validity and effort [N*m]; ``chain``: the body's angular velocity [rad/s] and
-        the joint table's values [rad or m] and rates [rad/s or m/s] at the stamp (the
-        rough-ground rule's inputs; None: not held); whether an instant was held."""
+        validity and effort [N*m]; ``w_body``: the body's angular velocity [rad/s] (with
+        ``R`` and the velocity the rough-ground rule's odometry, the joint samples
+        :meth:`LiveSoilEstimator.add_joints`'; None: not held); whether an instant was
+        held."""
         slope = float(slope_of(np.asarray(R, float).reshape(1, 3, 3))[0])
         s = np.asarray(slip, float).ravel()
         ok = np.asarray(valid, bool).ravel()
-        rate = 0.0
         if self._last is not None and stamp > self._last[0]:
             dt = stamp - self._last[0]
-            rate = (slope - self._last[1]) / dt
             if dt < 1.0 and math.isfinite(v_body[0]) and math.isfinite(v_body[1]):
                 self.distance += math.hypot(v_body[0], v_body[1]) * dt
         self._last = (stamp, slope)
@@ -108,17 +107,17 @@ class SoilTracker:
             return False
         torque = np.asarray(effort, float).ravel() * np.sign(np.asarray(surface_speed,
                                                                         float).ravel())
-        motion = None if chain is None else (R, v_body, *chain, surface_speed)
-        if not abs(rate) <= self.settings.max_pitch_rate:
-            self.unsteady += 1
-            if motion is not None:  # held unused: the chain's smoothing needs no gaps
-                self.estimator.add(stamp, slope, s, torque, np.zeros_like(ok), self.distance,
-                                   motion)
-            return False
+        motion = None if w_body is None else (R, v_body, w_body)
         held = self.estimator.add(stamp, slope, s, torque, ok, self.distance, motion)
         if held:
             self._held_at = stamp
         return held
+
+    @property
+    def unsteady(self) -> int:
+        """Instants of the last window taken not fitted for pitching faster than
+        ``max_pitch_rate`` [-]."""
+        return self.estimator.unsteady
 
     def soil_changed(self, est: LiveEstimate) -> float | None:
         """Whether the soil of ``est`` (identified) misfits the last ``change_distance``
@@ -133,9 +132,33 @@ class SoilTracker:
         misfit = self.estimator.misfit(recent, est.soil)
         if not misfit > cfg.change_misfit:
             return None
-        self.estimator.keep_recent(cfg.change_distance)
+        self.estimator.keep_recent(self.since_change(est.soil))
         self.changes += 1
         return misfit
+
+    def since_change(self, soil: SoilParams) -> float:
+        """How far back [m] from the newest instant ``soil`` (the soil identified before
+        a change) misfits the torques: the window's stretches of ``change_distance / 3``
+        walked back from the newest while each misfits by more than ``change_misfit``
+        (stretches with no kept wheel pass); at least ``change_distance``.  The instants
+        on the new soil that came before the last ``change_distance`` (a slope's run-up,
+        other loads and slips) are kept: they are what separates cohesion from friction
+        on a climb at one slip pair."""
+        cfg = self.estimator.settings
+        drive = self.estimator.recent(math.inf)
+        if drive is None or drive.distance is None:
+            return cfg.change_distance
+        d = drive.distance
+        step = cfg.change_distance / 3.0
+        back = 0.0
+        while back < float(d[-1] - d[0]):
+            rows = (d <= d[-1] - back) & (d > d[-1] - back - step)
+            if np.any(drive.kept[rows]):
+                part = drive.rows(rows)
+                if not self.estimator.misfit(part, soil) > cfg.change_misfit:
+                    break
+            back += step
+        return max(back, cfg.change_distance)
 
     def after_change(self, est: LiveEstimate) -> LiveEstimate:
         """``est``, or "not identifiable yet" with the prior when :meth:`soil_changed`
