@@ -37,3 +37,35 @@ def test_statuses_arrive_as_the_standard_message() -> None:
             ex.shutdown()
             node.destroy_node()
             probe.destroy_node()
+
+
+def test_on_the_bus_a_tick_waits_for_the_command() -> None:
+    """On the controller's bus a tick runs right after the next wheel command (none in
+    between), and at the timer's next turn when no command came (the ticks go on)."""
+    from slipctl.ros.inprocess import InProcessBus
+
+    class _Command:                          # a publisher of the wheel command, shared
+        topic_name, msg_type = "/cmd", bytes
+
+        def publish(self, msg: bytes) -> None:
+            pass
+
+    with ros_context() as ctx:
+        node = Node("health_node", context=ctx)
+        bus = InProcessBus(collect_after=("/cmd",))
+        node.bus = bus                            # type: ignore[attr-defined]
+        command = bus.share(_Command())
+        diag = DiagnosticsPublisher(node, tick=0.05)
+        ticks: list[str] = []
+        diag.board.tick = lambda dt: ticks.append("tick")   # type: ignore[method-assign]
+        ex = make_executor(ctx, node)
+        try:
+            assert spin_until(ex, lambda: diag._due, timeout=10.0)
+            assert ticks == []                    # waiting for a command
+            command.publish(b"wheels")
+            assert ticks == ["tick"]              # right after it
+            # no command since: ticks at the timer's turn (every other turn: 0.1 s)
+            assert spin_until(ex, lambda: len(ticks) >= 3, timeout=10.0)
+        finally:
+            ex.shutdown()
+            node.destroy_node()

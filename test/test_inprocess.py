@@ -311,6 +311,20 @@ def test_young_collection_after_the_command() -> None:
         gc.set_threshold(*old)
 
 
+def test_work_after_the_command() -> None:
+    """Work queued with ``after_command`` runs once, right after the next publication on
+    a ``collect_after`` topic (the publication first); a bus without one queues none."""
+    bus = InProcessBus(collect_after=("/t",))
+    pub = bus.share(_Publisher())
+    ran: list[list[Any]] = []
+    assert bus.after_command(lambda: ran.append(list(pub.sent)))
+    assert ran == []
+    pub.publish(b"command")
+    pub.publish(b"command")
+    assert ran == [[b"command"]]                  # after the first publication, once
+    assert not InProcessBus().after_command(lambda: None)
+
+
 def test_queued_failure_raised_by_next_delivery() -> None:
     """A later node's exception (its delivery may run in an executor task, which would
     crash the EventsExecutor of these wheels) is kept and raised by the bus's next

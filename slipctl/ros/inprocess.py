@@ -27,7 +27,8 @@ docs/BENCHMARKS.md, "Controller graph latency").  With an :class:`InProcessBus`:
 
 The garbage collector's young passes run right after the wheel command leaves, not
 inside a command path (``collect_after``, :func:`collect_young`: a pass over the young
-objects took 0.1-0.2 ms here and fell into the command path of one period in ten).
+objects took 0.1-0.2 ms here and fell into the command path of one period in ten), and
+so do the nodes' diagnostics ticks (:meth:`InProcessBus.after_command`).
 
 Only when a node sees a message changes: the same messages, once each, in the same
 order.  A node alone in its process, or built outside :meth:`InProcessBus.joining`,
@@ -169,6 +170,7 @@ class InProcessBus:
         self.later = frozenset(later)
         self.executor: Any = None
         self.collect_after = frozenset(collect_after)
+        self._after: list[Callable[[], object]] = []
         self._topics: dict[str, list[Reader]] = {}
         self._failure: BaseException | None = None
         self._held: deque[_Held] = deque()
@@ -257,9 +259,21 @@ class InProcessBus:
 
             def then_collect(msg: Any) -> None:
                 shared(msg)
+                after, self._after = self._after, []
+                for work in after:
+                    work()
                 collect_young()
             publisher.publish = then_collect
         return publisher
+
+    def after_command(self, work: Callable[[], object]) -> bool:
+        """Run ``work`` once, right after the next publication on a ``collect_after``
+        topic (the wheel command: housekeeping out of the command path); False (nothing
+        queued) when the bus has no such topic."""
+        if not self.collect_after:
+            return False
+        self._after.append(work)
+        return True
 
     # ------------------------------------------------------------- deliveries
     def arrived(self, reader: Reader, msg: Any) -> None:
