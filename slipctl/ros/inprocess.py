@@ -75,16 +75,18 @@ _joining: list[InProcessBus] = []
 
 
 def collect_young(early: float = 0.5) -> int | None:
-    """The collector's pass that would come next, run now when it is due or near
+    """The collector's young pass that would come next, run now when it is due or near
     (``early``: the share of generation 0's threshold counted: at half, no automatic
-    pass falls inside the next command path, whose allocations are far fewer): the
-    oldest generation whose count passed its threshold, as CPython picks, else
-    generation 0.  Returns the generation collected (None: none).  The automatic
-    collector stays on (a long burst still collects on its own)."""
+    pass falls inside the next command path, whose allocations are far fewer):
+    generation 1 when its count passed its threshold, else generation 0.  Returns the
+    generation collected (None: none).  A full pass (generation 2) is never run here:
+    it stays the automatic collector's, which weighs it against the long-lived objects
+    (one run here, while the controller's later nodes were still being imported, took
+    74 ms).  The automatic collector stays on."""
     counts, limits = gc.get_count(), gc.get_threshold()
     if not gc.isenabled() or limits[0] == 0 or counts[0] < early * limits[0]:
         return None
-    generation = max((g for g in (1, 2) if counts[g] >= limits[g]), default=0)
+    generation = 1 if counts[1] >= limits[1] else 0
     gc.collect(generation)
     return generation
 
