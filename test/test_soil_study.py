@@ -69,3 +69,32 @@ def test_table_names_unidentified_parameters() -> None:
     text = table(res, 0.03)
     assert text.count("not identified") == 4
     assert "3 % effort noise" in text
+
+
+def test_the_rough_soil_change_is_the_rough_terrain_on_the_flat_case_soil() -> None:
+    rough, after, flat = CASES["rough"], CASES["rough_b"], CASES["flat"]
+    # the same drive as rough (terrain, ratio, end), the soil of flat (and of slope_b)
+    assert (after.terrain, after.ratio, after.x_end) == (rough.terrain, rough.ratio,
+                                                         rough.x_end)
+    assert (after.phi, after.K, after.k, after.c) == (flat.phi, flat.K, flat.k, flat.c)
+
+
+def test_rough_change_table_reports_each_seed_with_the_errors_of_the_new_soil() -> None:
+    from slipctl.experiments.studies.soil_live import rough_change_table
+
+    def row(since: float, err: float | None, status: str) -> dict[str, object]:
+        p = {"identified": err is not None, "error_relative": err}
+        return {"since_change": since, "status": status, "torque_rms_relative": 0.034,
+                **{n: p for n in ("phi", "K", "c")}}
+
+    d = {"noise": 0.03, "window_distance": 3.0, "at_m": 3.0, "runs": [
+        {"seed": 1, "change_at_m": 5.01, "seen_after_m": [0.17], "false_changes": [],
+         "converged_after_m": None, "first_identified": row(4.23, -0.071, "identified"),
+         "at": row(3.41, None, "not identifiable yet")}]}
+    text = rough_change_table(d)
+    line = text.splitlines()[-1]
+    # seed 1: change at 5.01 m, seen 0.17 m after, never converged, identified again
+    # 4.23 m after with phi -7.1 %, then at 3.41 m after the change nothing identified
+    assert line.startswith("| 1 | 5.01 m | 0.17 m | - | never | 4.23 m | -7.1 % |")
+    assert "3.41 m (not identifiable yet) | not identified" in line
+    assert "3.4 %" in line

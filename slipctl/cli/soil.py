@@ -181,6 +181,12 @@ def register_soil_study(esub: Any) -> None:
                     help="instead: the soil_estimator's live estimate on the slope and the "
                          "rough bags against bag soil, and across a soil change (slope then "
                          "slope_b as one drive); writes soil_live.md, .png, .json")
+    so.add_argument("--rough-change", action="store_true",
+                    help="with --live, instead: the soil change on rough ground (rough then "
+                         "rough_b as one drive) over --seeds; writes soil_rough_change.md, "
+                         ".json")
+    so.add_argument("--seeds", default="1,2,3",
+                    help="--rough-change: comma list of effort-noise seeds (default 1,2,3)")
     so.add_argument("--window-distance", type=float, default=3.0,
                     help="--live: the estimate's window [m] (default 3.0, the node's)")
     so.add_argument("--json", action="store_true", help="print JSON")
@@ -231,6 +237,8 @@ def _live_study(args: argparse.Namespace, out: Path) -> int:
 
     if not args.window_distance > 0.0:
         raise UsageError(f"--window-distance {args.window_distance} must be > 0")
+    if args.rough_change:
+        return _rough_change(args, out)
     d = study_live(out, args.noise, args.window_distance, args.reuse)
     text = live_table(d)
     png = live_plot(d, out / "soil_live.png")
@@ -241,4 +249,29 @@ def _live_study(args: argparse.Namespace, out: Path) -> int:
     else:
         print(text)
         print(f"written: {out / 'soil_live.md'}, {png}, {out / 'soil_live.json'}")
+    return 0
+
+
+def _rough_change(args: argparse.Namespace, out: Path) -> int:
+    """``experiment soil --live --rough-change``."""
+    import json
+
+    from slipctl.cli.common import UsageError
+    from slipctl.experiments.studies.soil_live import rough_change, rough_change_table
+
+    try:
+        seeds = [int(x) for x in args.seeds.split(",") if x.strip()]
+    except ValueError as exc:
+        raise UsageError(f"--seeds {args.seeds!r}: {exc}") from exc
+    if not seeds:
+        raise UsageError(f"--seeds {args.seeds!r}: no seed")
+    d = rough_change(out, args.noise, args.window_distance, args.reuse, seeds)
+    text = rough_change_table(d)
+    (out / "soil_rough_change.md").write_text(text + "\n")
+    (out / "soil_rough_change.json").write_text(json.dumps(d, indent=2, default=float))
+    if args.json:
+        print_json(d)
+    else:
+        print(text)
+        print(f"written: {out / 'soil_rough_change.md'}, {out / 'soil_rough_change.json'}")
     return 0

@@ -53,6 +53,9 @@ CASES = {
                  "flat ground at one constant slip: no excitation"),
     "slope_b": Case("slope_12", 1.5, 4.5, 1.12, 0.7, 1.0, 500.0,
                     "the slope on the flat case's soil: the live study's soil after a change"),
+    "rough_b": Case("random_rough", 1.4, 5.0, 1.12, 0.7, 1.0, 500.0,
+                    "rough ground on the flat case's soil: the live study's rough soil "
+                    "change (rough then rough_b)"),
 }
 #: The cases ``experiment soil`` runs unless told.
 DEFAULT_CASES = ("slope", "rough", "flat")

@@ -131,6 +131,7 @@ def replay(segments: Sequence[Segment], rover: RoverModel, settings: LiveSetting
                     last_est = est.estimate()
                     rows.append(_row(last_est, odom.stamp, tracker.distance,
                                      tracker.distance - change_at, k, seg.truth))
+                    rows[-1]["rough_spread"] = getattr(est, "rough", None)
         shift = last + 1.0
     if rows and rows[-1]["t"] < last:
         rows.append(_row(est.estimate(), last, tracker.distance,
@@ -147,7 +148,7 @@ def _row(e: LiveEstimate, t: float, distance: float, since: float, segment: int,
                            "instants": e.instants,
                            "torque_rms_relative": None if e.fit is None
                            else e.fit.torque_rms_relative}
-    for n in ("phi", "K"):
+    for n in [q for q in ("phi", "K", "c") if q in truth]:
         p = None if e.fit is None else e.fit.parameters[n]
         ok = bool(e.identified and p is not None and p.identified)
         row[n] = {"value": p.value if ok and p else None, "std": p.std if ok and p else None,
@@ -216,6 +217,76 @@ def rough_agreement(bag: Path, rover: RoverModel, truth: dict[str, float], noise
             "matched_wheel_samples": matched,
             "live_kept": 0 if rough is None else int(np.count_nonzero(rough.kept)),
             "offline_kept": int(np.count_nonzero(data.drive.kept))}
+
+
+def rough_change(out: Path, noise: float, window_distance: float, reuse: bool,
+                 seeds: Sequence[int] = (1, 2, 3), period: float = 5.0,
+                 at: float = 3.0) -> dict[str, Any]:
+    """A soil change on rough ground: the ``rough`` then ``rough_b`` bags (recorded unless
+    ``reuse`` finds them in ``out``) as one drive, replayed once per noise seed: where the
+    change was seen, the distance after it [m] from which phi and K are within the goals,
+    the first estimate identified again and the first at least ``at`` m after the change
+    (phi, K, c against the new soil, torque RMS)."""
+    from slipctl.core.rover.rover_file import default_rover
+    from slipctl.experiments.studies.soil_id import CASES, GOALS, record, truth_soil
+
+    rover = default_rover()
+    segs = []
+    for name in ("rough", "rough_b"):
+        truth = truth_soil(rover.soil, CASES[name])
+        bag = out / f"soil_id_{name}.mcap"
+        if not (reuse and bag.exists()):
+            record(CASES[name], truth, bag)
+        segs.append(Segment(bag, {"phi": truth.phi, "K": truth.K, "c": truth.c}))
+    runs = []
+    for seed in seeds:
+        rows = replay(segs, rover, live_settings(window_distance), noise, period, seed)
+        new = [r for r in rows if r["segment"] == 1]
+        start = new[0]["distance"] - new[0]["since_change"] if new else math.nan
+        first = next((r for r in new if r["status"] == "identified"
+                      and r["phi"]["identified"] and r["K"]["identified"]), None)
+        near = next((r for r in new if r["since_change"] >= at), new[-1] if new else None)
+        runs.append({"seed": seed, "rows": rows, "change_at_m": start,
+                     "seen_after_m": [c - start for c in rows[-1]["changes_seen"]
+                                      if c > start - 1e-9] if rows else [],
+                     "false_changes": [c for c in rows[-1]["changes_seen"]
+                                       if c < start - 1e-9] if rows else [],
+                     "converged_after_m": converged_since(rows, 1, GOALS),
+                     "first_identified": first, "at": near})
+    return {"noise": noise, "window_distance": window_distance, "at_m": at,
+            "truth": [s.truth for s in segs], "runs": runs}
+
+
+def rough_change_table(d: dict[str, Any]) -> str:
+    """The Markdown table of :func:`rough_change`."""
+    def cell(r: dict[str, Any] | None, n: str) -> str:
+        if r is None:
+            return "-"
+        p = r[n]
+        return f"{100 * p['error_relative']:+.1f} %" if p["identified"] else "not identified"
+
+    def tq(r: dict[str, Any] | None) -> str:
+        v = None if r is None else r["torque_rms_relative"]
+        return "-" if v is None else f"{100 * v:.1f} %"
+
+    lines = [f"Soil change on rough ground (rough -> rough_b), live, "
+             f"{100 * d['noise']:g} % effort noise, window {d['window_distance']:g} m", "",
+             "| seed | change at | seen after | false changes | converged after | "
+             "identified again after | phi | K | c | torque RMS | at (m after) | phi | K "
+             "| c | torque RMS |", "|" + "---|" * 15]
+    for r in d["runs"]:
+        f, a = r["first_identified"], r["at"]
+        conv = r["converged_after_m"]
+        lines.append(
+            f"| {r['seed']} | {r['change_at_m']:.2f} m | "
+            + (", ".join(f"{x:.2f} m" for x in r["seen_after_m"]) or "-") + " | "
+            + (", ".join(f"{x:.2f} m" for x in r["false_changes"]) or "-") + " | "
+            + ("never" if conv is None else f"{conv:.2f} m") + " | "
+            + ("never" if f is None else f"{f['since_change']:.2f} m") + " | "
+            + " | ".join(cell(f, n) for n in ("phi", "K", "c")) + f" | {tq(f)} | "
+            + ("-" if a is None else f"{a['since_change']:.2f} m ({a['status']})") + " | "
+            + " | ".join(cell(a, n) for n in ("phi", "K", "c")) + f" | {tq(a)} |")
+    return "\n".join(lines)
 
 
 def live_settings(window_distance: float) -> LiveSettings:
