@@ -17,7 +17,8 @@ publishes fewer), the mean commanded wheel speed, the body speed over the window
 flooder's messages a second and the controller's resident memory at its start and end.
 
 Run: ``python -m benchmarks.bench_flood [--topics cmd_vel,odom,joint_states]
-[--quiet 6] [--flood 20] [--base DIR] [--write]``.  ``--base DIR``: also run the
+[--quiet 6] [--flood 20] [--rate 0] [--base DIR] [--write]`` (``--rate``: the
+flood's messages a second, 0 as fast as the flooder can).  ``--base DIR``: also run the
 scenarios against the source tree DIR (e.g. ``git archive main | tar -x -C DIR``),
 the two trees taking turns, so both see the same machine load ("flood" section of
 docs/BENCHMARKS.md with ``--write``).
@@ -46,8 +47,9 @@ PERIOD = 0.01             # the simulator's control period [s] (control_rate 100
 
 
 # ----------------------------------------------------------------- the flooding process
-def _flood(topic: str, seconds: float) -> None:
-    """Publish on ``topic`` as fast as possible for ``seconds``; print messages/s."""
+def _flood(topic: str, seconds: float, rate: float = 0.0) -> None:
+    """Publish on ``topic`` for ``seconds``, ``rate`` messages a second (0: as fast as
+    possible); print messages/s."""
     import rclpy
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
@@ -80,8 +82,11 @@ def _flood(topic: str, seconds: float) -> None:
         for _ in range(200):
             publish(raw)
         n += 200
-        if time.monotonic() >= end:
+        now = time.monotonic()
+        if now >= end:
             break
+        if rate > 0.0 and (ahead := t0 + n / rate - now) > 0.0:
+            time.sleep(ahead)
     print(f"{n / (time.monotonic() - t0):.0f}", flush=True)
     node.destroy_node()
     rclpy.shutdown()
@@ -112,6 +117,7 @@ class Watch:
 
         from slipctl.ros.convert import decode_command
         from slipctl.ros.entry import make_executor
+        from slipctl.ros.shared_intake import tap_sensor
 
         self._rclpy, self._decode = rclpy, decode_command
         self.ctx = Context()
@@ -127,8 +133,10 @@ class Watch:
         self.odom: list[tuple[float, bytes]] = []
         self.node.create_subscription(Float64MultiArray, WHEELS, lambda m: self.wheels.append(
             (time.monotonic(), cast(bytes, m))), 50, raw=True)
-        self.node.create_subscription(Odometry, "/odom", lambda m: self.odom.append(
-            (time.monotonic(), cast(bytes, m))), 50, raw=True)
+        # the odometry through the process's one reader (slipctl.ros.shared_intake): a
+        # flood of copies on /odom starves the watcher less (it shares the 2 cores)
+        self._odom_tap = tap_sensor(self.node, Odometry, "/odom", lambda m: self.odom.append(
+            (time.monotonic(), m)), 50)
 
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -180,6 +188,7 @@ class Watch:
         self.odom = [o for o in self.odom if o[0] >= t]
 
     def close(self) -> None:
+        self._odom_tap.destroy()
         self.ex.shutdown()
         self.node.destroy_node()
         self._rclpy.shutdown(context=self.ctx)
@@ -220,7 +229,8 @@ class Scenario:
     rss: tuple[float, float]   # the controller's resident memory at the flood's start, end [MB]
 
 
-def scenario(topic: str, tree: Path | None, quiet: float, flood: float) -> Scenario:
+def scenario(topic: str, tree: Path | None, quiet: float, flood: float,
+             rate: float = 0.0) -> Scenario:
     """Bring the graph up, a quiet window, a flood window on ``topic``, take it down."""
     run = "import sys; from slipctl.start import {0}; sys.argv[0] = '{0}'; sys.exit({0}())"
     sim = _child(run.format("sim_bridge"), tree, "--ros-args", "-p", "mode:=realtime")
@@ -234,7 +244,7 @@ def scenario(topic: str, tree: Path | None, quiet: float, flood: float) -> Scena
         calm = watch.window(quiet)
         calm.cpu = (_cpu(ctl.pid) - c0) / quiet
         flooder = _child(f"from benchmarks.bench_flood import _flood; "
-                         f"_flood({TOPICS[topic]!r}, {flood + 1.0})", None, out=True)
+                         f"_flood({TOPICS[topic]!r}, {flood + 1.0}, {rate})", None, out=True)
         watch.spin(1.0)                     # the flooder's discovery and first messages
         rss0 = _rss_mb(ctl.pid)
         watch.drop_before(time.monotonic())
@@ -284,6 +294,8 @@ def main() -> None:
     ap.add_argument("--topics", default=",".join(TOPICS))
     ap.add_argument("--quiet", type=float, default=6.0, help="quiet window [s]")
     ap.add_argument("--flood", type=float, default=20.0, help="flood window [s]")
+    ap.add_argument("--rate", type=float, default=0.0,
+                    help="the flood's messages a second (0: as fast as possible)")
     ap.add_argument("--base", type=Path, help="also run against this source tree")
     ap.add_argument("--write", action="store_true", help="update docs/BENCHMARKS.md")
     ns = ap.parse_args()
@@ -294,7 +306,7 @@ def main() -> None:
     rows = []
     for topic in ns.topics.split(","):
         for name, tree in trees:
-            s = scenario(topic, tree, ns.quiet, ns.flood)
+            s = scenario(topic, tree, ns.quiet, ns.flood, ns.rate)
             rows.append(_row(name, s))
             print(rows[-1], flush=True)
     load1 = os.getloadavg()[0]

@@ -54,6 +54,7 @@ from slipctl.core.errors import DomainError
 from slipctl.core.health import Level
 from slipctl.core.inputs.joints import JointHistory
 from slipctl.core.rover.driven import DrivenRover
+from slipctl.ros import shared_intake
 from slipctl.ros.diagnostics import DiagnosticsPublisher
 from slipctl.ros.inprocess import InProcessBus, Reader, joined, shared_qos
 from slipctl.ros.intake import LatestIntake, drop_copies
@@ -87,6 +88,8 @@ class ManagedNode(LifecycleNode):
         #: the in-process shortcut this node is on (slipctl.ros.inprocess), or None
         self.bus: InProcessBus | None = joined()
         self._readers: dict[Any, Reader] = {}
+        #: the node's shares of the process's sensor readers (/diagnostics: their drops)
+        self.sensor_intake = shared_intake.SensorTaps()
         super().__init__(node_name, **kwargs)
         #: the reason of the last refused configure (None: none refused)
         self.refusal: BaseException | None = None
@@ -293,6 +296,8 @@ class ManagedNode(LifecycleNode):
         (:mod:`slipctl.ros.inprocess`)."""
         if getattr(self, "_building", False) and not when_inactive:
             callback = self.health.track(topic, callback, self._is_active)
+        if shared_intake.enabled():                   # the sensor news that came first
+            callback = shared_intake.after_news(self, callback)
         bus = getattr(self, "bus", None)
         if bus is None or not kwargs.get("raw", False) or not shared_qos(qos_profile):
             return self._own("subscription", super().create_subscription(
@@ -306,11 +311,21 @@ class ManagedNode(LifecycleNode):
 
     def create_sensor_subscription(self, msg_type: Any, topic: str,
                                    callback: Callable[[Any], None], depth: int) -> Any:
-        """A raw subscription to a sensor stream whose exact copies of recent messages
-        are dropped before ``callback`` (:func:`~slipctl.ros.intake.drop_copies`: a stuck
-        relay repeating one cannot make the node work per copy: a copy is dropped
-        before its arrival is marked, a clock read less each)."""
+        """``callback`` (raw bytes) for each message of a sensor stream that is news
+        (exact copies of recent messages dropped before any decoding: a stuck relay), its
+        arrival marked for /diagnostics, ``callback`` run only while active: the node's
+        share of the process's one reader of ``topic``
+        (:func:`~slipctl.ros.shared_intake.tap_sensor`: drained off the executor, no
+        executor event per copy, the news handed to the node in its executor's thread;
+        on a bus, the ``later`` nodes after the others), or with
+        ``SLIPCTL_SHARED_INTAKE=0`` a subscription of its own
+        (:func:`~slipctl.ros.intake.drop_copies`)."""
         tracked = self.health.track(topic, callback, self._is_active)
+        if shared_intake.enabled():
+            later = self.bus is not None and self.get_name() in self.bus.later
+            tap = shared_intake.tap_sensor(self, msg_type, topic, tracked, depth, later)
+            self.sensor_intake.taps.append(tap)
+            return self._own("intake", tap)
         return self.create_subscription(msg_type, topic, drop_copies(tracked), depth,
                                         raw=True, when_inactive=True)   # tracked here
 
@@ -329,8 +344,10 @@ class ManagedNode(LifecycleNode):
                 None if max_age is None else float(max_age())))
         return intake
 
-    def destroy_intake(self, intake: LatestIntake) -> None:
+    def destroy_intake(self, intake: LatestIntake | shared_intake.SensorTap) -> None:
         intake.destroy()
+        if intake in self.sensor_intake.taps:
+            self.sensor_intake.taps.remove(intake)
 
     def destroy_node(self) -> None:
         """As rclpy's, and what rclpy's LifecycleNode leaves: the intakes (their

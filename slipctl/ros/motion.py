@@ -138,11 +138,12 @@ def motion_intake(motion_type: str, pose_window: float, limits: InputLimits,
 def subscribe_motion(node: Node, motion_type: str, callback: Callable[[Any], None]) -> Any:
     """``node``'s subscription to /odom in ``motion_type``'s message class (raw bytes;
     a deep queue for a pose stream: a burst from a tracker or a replay kept; a stuck
-    relay's copies dropped: :func:`slipctl.ros.intake.drop_copies`)."""
+    relay's copies dropped: :func:`slipctl.ros.intake.drop_copies`; a managed node's is
+    its share of the process's one reader, :func:`slipctl.ros.shared_intake.tap_sensor`)."""
     cls = MOTION_CLASSES[motion_type]
     depth = 200 if cls is PoseStamped else 100
     make = getattr(node, "create_sensor_subscription", None)
-    if make is not None:        # a managed node: a copy dropped before its arrival is marked
+    if make is not None:        # a managed node: the process's one reader, off the executor
         return make(cls, topics.ODOM, callback, depth)
     # exact copies of recent messages dropped undecoded (slipctl.ros.intake)
     return node.create_subscription(cls, topics.ODOM, drop_copies(callback), depth, raw=True)
