@@ -310,23 +310,25 @@ class ManagedNode(LifecycleNode):
         return self._own("subscription", subscription)
 
     def create_sensor_subscription(self, msg_type: Any, topic: str,
-                                   callback: Callable[[Any], None], depth: int) -> Any:
+                                   callback: Callable[[Any], None], depth: int,
+                                   tracked: bool = True) -> Any:
         """``callback`` (raw bytes) for each message of a sensor stream that is news
         (exact copies of recent messages dropped before any decoding: a stuck relay), its
-        arrival marked for /diagnostics, ``callback`` run only while active: the node's
+        arrival marked for /diagnostics, ``callback`` run only while active (``tracked``
+        false: neither, the callback always runs): the node's
         share of the process's one reader of ``topic``
         (:func:`~slipctl.ros.shared_intake.tap_sensor`: drained off the executor, no
         executor event per copy, the news handed to the node in its executor's thread;
         on a bus, the ``later`` nodes after the others), or with
         ``SLIPCTL_SHARED_INTAKE=0`` a subscription of its own
         (:func:`~slipctl.ros.intake.drop_copies`)."""
-        tracked = self.health.track(topic, callback, self._is_active)
+        take = self.health.track(topic, callback, self._is_active) if tracked else callback
         if shared_intake.enabled():
             later = self.bus is not None and self.get_name() in self.bus.later
-            tap = shared_intake.tap_sensor(self, msg_type, topic, tracked, depth, later)
+            tap = shared_intake.tap_sensor(self, msg_type, topic, take, depth, later)
             self.sensor_intake.taps.append(tap)
             return self._own("intake", tap)
-        return self.create_subscription(msg_type, topic, drop_copies(tracked), depth,
+        return self.create_subscription(msg_type, topic, drop_copies(take), depth,
                                         raw=True, when_inactive=True)   # tracked here
 
     def create_intake(self, msg_type: Any, topic: str, callback: Callable[[bytes], None],

@@ -150,8 +150,12 @@ class DescriptionWatch:
         self._joints = joints
         self._joint_bytes: bytes | None = None
         if joints is None:                       # the newest sample's bytes, nothing more
-            node.create_subscription(JointState, topics.JOINT_STATES, self._keep_joints, 1,
-                                     raw=True, **extra)
+            make = getattr(node, "create_sensor_subscription", None)
+            if make is not None:         # a managed node: no executor event per copy
+                make(JointState, topics.JOINT_STATES, self._keep_joints, 1, tracked=False)
+            else:
+                node.create_subscription(JointState, topics.JOINT_STATES, self._keep_joints,
+                                         1, raw=True, **extra)
 
     def _keep_joints(self, data: bytes) -> None:
         self._joint_bytes = data
