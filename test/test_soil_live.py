@@ -109,11 +109,18 @@ def test_the_tracker_signs_torques_thins_instants_and_skips_pitching() -> None:
     assert drive is not None
     # a wheel turning backwards drives with the effort's opposite sign
     assert drive.torque[0].tolist() == [-2.0, 2.0, 2.0, 2.0]
-    # pitching 5 deg in 0.1 s (50 deg/s, over 1 deg/s): not held, counted
+    # pitching 5 deg in 0.15 s after the instant at 0.4 s: held, but bag soil's rule
+    # (the central difference of the slopes) leaves it and the one before it unfitted:
+    # at 0.55 s the one-sided 5 deg / 0.15 s = 33 deg/s, at 0.4 s (neighbours 0.1 s
+    # before and 0.15 s after) 0.1^2 * 5 deg / (0.1 * 0.15 * 0.25 s^2) = 13 deg/s, both
+    # over 1 deg/s; at 0.3 s the neighbours are level: 0
     c, s = np.cos(np.radians(5.0)), np.sin(np.radians(5.0))
     pitched = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])   # nose up
-    assert not tr.add(0.55, pitched, (0.2, 0.0, 0.0), [0.1] * 4, [0.1] * 4, ok, [2.0] * 4)
-    assert tr.unsteady == 1 and est.instants == 5
+    assert tr.add(0.55, pitched, (0.2, 0.0, 0.0), [0.1] * 4, [0.1] * 4, ok, [2.0] * 4)
+    drive = est.window_samples()
+    assert drive is not None and est.instants == 6
+    assert drive.kept.all(axis=1).tolist() == [True] * 4 + [False] * 2
+    assert tr.unsteady == 2
     assert np.isfinite(tr.reserve(PRIOR)).all()
     assert traction_status(JOINTS, [0.5, 0.1, np.nan, 0.6], 0.2, False)[0] is Level.WARN
     assert traction_status(JOINTS, [np.nan] * 4, 0.2, True)[0] is Level.OK
@@ -150,14 +157,20 @@ def test_a_soil_change_forgets_the_older_instants() -> None:
     e2 = tr.after_change(e)
     assert not e2.identified and "soil change" in e2.message
     assert tr.changes == 1
-    assert est.instants <= 61                          # 0.3 m at 0.005 m per instant
+    # the instants since the change are all kept (80, 0.4 m: more than the last 0.3 m
+    # that showed it), the older ones up to the search's resolution: stretches of
+    # change_distance / 3 = 0.1 m walked back, 20 instants at 0.005 m each
+    assert 80 <= est.instants <= 80 + 20
+    window = est.recent(1e3)
+    assert window is not None and window.distance is not None
+    assert window.distance[-1] - window.distance[0] == pytest.approx(0.4, abs=0.1)
 
 
 def test_level_ground_is_not_rough_and_keeps_the_planar_path():
-    """With the joint states held (``rover`` given) a drive on one plane is not rough:
-    every wheel's travel is along the ground (elevation 0 on level ground), the spread
-    over the wheels 0 < ROUGH_SPREAD (2 deg), so the window keeps the live slips and the
-    planar loads (bag soil's rule)."""
+    """With the odometry and the joint samples held (``rover`` given) a drive on one
+    plane is not rough: every wheel's travel is along the ground (elevation 0 on level
+    ground), the spread over the wheels 0 < ROUGH_SPREAD (2 deg), so the window keeps
+    the live slips and the planar loads (bag soil's rule)."""
     from slipctl.core.soil.live import LiveWindow, rover_loads
 
     table = ROVER.joint_table()
@@ -166,10 +179,65 @@ def test_level_ground_is_not_rough_and_keeps_the_planar_path():
     q = np.zeros(table.n_joints)
     for i in range(40):
         # 0.2 m/s straight on level ground, the wheels' surface at 0.25 m/s: slip 0.2
+        est.add_joints(table.names, q, [0.25 / ROVER.wheel.r_s] * table.n_joints, 0.01 * i)
         est.add(0.01 * i, 0.0, [0.2] * 4, [1.0] * 4, [True] * 4, 0.002 * i,
-                (np.eye(3), (0.2, 0.0, 0.0), (0.0, 0.0, 0.0), q, q, [0.25] * 4))
+                (np.eye(3), (0.2, 0.0, 0.0), (0.0, 0.0, 0.0)))
     win = est.window_samples()
     assert isinstance(win, LiveWindow) and win.motion is not None
-    assert win.motion.q.shape == (40, table.n_joints)
+    assert len(win.joint_rows) == 40
     assert est.rough_drive(win) is None
     assert est.rough == pytest.approx(0.0, abs=1e-9)
+
+
+def test_chain_inputs_are_bag_soils_local_line_over_every_joint_sample() -> None:
+    """The chain's inputs at the instants come from every joint sample, as ``bag soil``
+    takes them: joints turning at constant rates give those rates exactly (a local line
+    through points on a line), a wheel sending speeds its speed, one sending none its
+    angle's slope; r_s * spin * omega the surface speed; NaN outside the samples and in
+    a gap wider than max_gap."""
+    from slipctl.core.soil.live import JointSeries, chain_inputs
+
+    t = np.arange(0.0, 2.0, 0.01)
+    t = np.concatenate([t[t < 1.0], t[t >= 1.3]])           # a 0.31 s gap at 1.0 s
+    rates = np.array([0.1, -0.2, 2.0, 3.0])                 # joints 2, 3: the wheels
+    q = 0.05 + t[:, None] * rates[None, :]
+    speed = np.column_stack([np.full(len(t), 2.0), np.full(len(t), np.nan)])
+    wheels = np.array([2, 3])
+    spin = np.array([1.0, -1.0])
+    at = np.array([-0.5, 0.5, 1.1, 1.6])
+    qi, qdi, surf = chain_inputs(JointSeries(t, q, speed), at, wheels, 0.1, spin, 0.2, 0.1)
+    assert np.all(np.isnan(qi[[0, 2]])) and np.all(np.isnan(surf[[0, 2]]))
+    assert qdi[1] == pytest.approx(rates, abs=1e-9)
+    assert qi[3] == pytest.approx(0.05 + 1.6 * rates, abs=1e-9)
+    # wheel 0 sends 2 rad/s: 0.1 m * 2 rad/s = 0.2 m/s; wheel 1 none: its angle's
+    # slope 3 rad/s, spin -1: -0.3 m/s
+    assert surf[1] == pytest.approx([0.2, -0.3], abs=1e-9)
+
+
+def test_joint_samples_merge_by_name_and_stay_bounded() -> None:
+    """``add_joints`` maps a message's names onto the joint table (a joint it leaves
+    out keeps its last value), refuses a stamp that does not increase, and holds the
+    joint samples only as far back as the oldest instant's local line (0.2 s)."""
+    from slipctl.core.soil.live import rover_loads
+
+    table = ROVER.joint_table()
+    est = LiveSoilEstimator(ROVER.wheel, ROVER.soil, rover_loads(ROVER), JOINTS,
+                            LiveSettings(window=1.0, min_instants=1), ROVER, 2.0)
+    names = list(table.names)
+    assert est.add_joints(names, np.arange(len(names), dtype=float), [1.0] * len(names), 0.0)
+    wheel = names[int(table.wheels[0])]
+    assert est.add_joints([names[0], wheel], [9.0, 7.0], [0.0, 0.5], 0.01)
+    assert not est.add_joints(names, [0.0] * len(names), [0.0] * len(names), 0.01)
+    assert not est.add_joints(names, [0.0], [0.0], 0.02)              # one position short
+    _, q, speed = est._rows[-1]
+    expect = np.arange(len(names), dtype=float)
+    expect[[0, int(table.wheels[0])]] = [9.0, 7.0]
+    assert q == pytest.approx(expect)
+    # speed factor 2: the first wheel's 0.5 is 1 rad/s, the others' last 1 is 2 rad/s
+    assert speed == pytest.approx([1.0, 2.0, 2.0, 2.0])
+    for i in range(2, 400):                                 # 4 s of 100 Hz samples
+        est.add_joints(names, [0.0] * len(names), [1.0] * len(names), 0.01 * i)
+        est.add(0.01 * i, 0.0, [0.1] * 4, [1.0] * 4)
+    # the window is 1 s: instants from 2.99 s, joint samples from 2.79 s (the line)
+    assert est.instants == 101
+    assert est.joint_samples == 121
