@@ -311,6 +311,33 @@ def test_young_collection_after_the_command() -> None:
         gc.set_threshold(*old)
 
 
+def test_full_collection_only_when_allowed() -> None:
+    """The full pass (generation 2) runs only when the caller allows it and generation
+    2's count passed its threshold; otherwise the same due state gives generation 1.
+    Thresholds (10, 1, 1): after one generation-1 pass the counts are (0, 0, 1), so
+    generation 2 is due at the next pass that finds generation 1 due."""
+    import gc
+
+    old = gc.get_threshold()
+    gc.set_threshold(10, 1, 1)
+    try:
+        gc.collect()                              # counts (0, 0, 0)
+        gc.collect(1)                             # counts (0, 0, 1): generation 2 due
+        keep = [[] for _ in range(5)]             # 5 of 10: due at half
+        gc.collect(0)                             # generation 1's count 1: due
+        keep += [[] for _ in range(6)]
+        assert collect_young(full=False) == 1     # not allowed: generation 1
+        gc.collect(1)                             # generation 2's count past 1 again
+        keep += [[] for _ in range(6)]
+        gc.collect(0)
+        keep += [[] for _ in range(6)]
+        assert collect_young(full=True) == 2
+        assert gc.get_count()[2] == 0             # the full pass reset its count
+        assert len(keep) == 23
+    finally:
+        gc.set_threshold(*old)
+
+
 def test_work_after_the_command() -> None:
     """Work queued with ``after_command`` runs once, right after the next publication on
     a ``collect_after`` topic (the publication first); a bus without one queues none."""

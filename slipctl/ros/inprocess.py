@@ -48,6 +48,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import os
+import time
 from collections import OrderedDict, deque
 from collections.abc import Callable, Collection, Iterator
 from typing import Any
@@ -74,19 +75,30 @@ SWITCH = "SLIPCTL_INPROCESS"
 _joining: list[InProcessBus] = []
 
 
-def collect_young(early: float = 0.5) -> int | None:
+#: The least time between two full collector passes run after a command [s]
+#: (:func:`collect_young`).
+FULL_EVERY = 30.0
+
+
+def collect_young(early: float = 0.5, full: bool = False) -> int | None:
     """The collector's young pass that would come next, run now when it is due or near
     (``early``: the share of generation 0's threshold counted: at half, no automatic
     pass falls inside the next command path, whose allocations are far fewer):
-    generation 1 when its count passed its threshold, else generation 0.  Returns the
-    generation collected (None: none).  A full pass (generation 2) is never run here:
-    it stays the automatic collector's, which weighs it against the long-lived objects
-    (one run here, while the controller's later nodes were still being imported, took
+    generation 1 when its count passed its threshold, else generation 0; generation 2
+    (the full pass) only with ``full`` and its own count past its threshold.  Returns
+    the generation collected (None: none).  These passes keep the automatic collector
+    from ever running, so the full pass, which frees the cycles that reached the old
+    generation, is the caller's to allow (:class:`InProcessBus`: at most once every
+    :data:`FULL_EVERY` seconds; the heap built at start-up is frozen,
+    :func:`slipctl.ros.entry.settled_heap`, so it walks only what was made since; one
+    run before the freeze, while the later nodes were still being imported, took
     74 ms).  The automatic collector stays on."""
     counts, limits = gc.get_count(), gc.get_threshold()
     if not gc.isenabled() or limits[0] == 0 or counts[0] < early * limits[0]:
         return None
     generation = 1 if counts[1] >= limits[1] else 0
+    if generation == 1 and full and counts[2] >= limits[2]:
+        generation = 2
     gc.collect(generation)
     return generation
 
@@ -173,6 +185,7 @@ class InProcessBus:
         self.executor: Any = None
         self.collect_after = frozenset(collect_after)
         self._after: list[Callable[[], object]] = []
+        self._full_at = time.monotonic()       # the last full pass [s, steady]
         self._topics: dict[str, list[Reader]] = {}
         self._failure: BaseException | None = None
         self._held: deque[_Held] = deque()
@@ -264,7 +277,9 @@ class InProcessBus:
                 after, self._after = self._after, []
                 for work in after:
                     work()
-                collect_young()
+                now = time.monotonic()
+                if collect_young(full=now - self._full_at >= FULL_EVERY) == 2:
+                    self._full_at = now
             publisher.publish = then_collect
         return publisher
 
