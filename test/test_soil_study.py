@@ -98,3 +98,26 @@ def test_rough_change_table_reports_each_seed_with_the_errors_of_the_new_soil() 
     assert line.startswith("| 1 | 5.01 m | 0.17 m | - | never | 4.23 m | -7.1 % |")
     assert "3.41 m (not identifiable yet) | not identified" in line
     assert "3.4 %" in line
+
+
+def test_a_study_report_is_written_as_table_and_json(tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]
+                                                     ) -> None:
+    """`experiment soil --live`'s report: STEM.md holds the table then the tail, STEM.json
+    the figures; the table and the files written are printed, or only the JSON with
+    --json."""
+    import argparse
+    import json
+
+    from slipctl.cli.soil import _written
+
+    stem = tmp_path / "soil_live"
+    png = tmp_path / "soil_live.png"
+    assert _written(argparse.Namespace(json=False), stem, {"phi": 0.5}, "| t |",
+                    "\n\n![p](soil_live.png)", png) == 0
+    assert (tmp_path / "soil_live.md").read_text() == "| t |\n\n![p](soil_live.png)\n"
+    assert json.loads((tmp_path / "soil_live.json").read_text()) == {"phi": 0.5}
+    out = capsys.readouterr().out
+    assert out.splitlines() == ["| t |", f"written: {stem}.md, {png}, {stem}.json"]
+    assert _written(argparse.Namespace(json=True), stem, {"phi": 0.5}, "| t |") == 0
+    assert json.loads(capsys.readouterr().out) == {"phi": 0.5}

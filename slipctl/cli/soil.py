@@ -230,7 +230,6 @@ def run_soil_study(args: argparse.Namespace) -> int:
 
 def _live_study(args: argparse.Namespace, out: Path) -> int:
     """``experiment soil --live``."""
-    import json
 
     from slipctl.cli.common import UsageError
     from slipctl.experiments.studies.soil_live import live_plot, live_table, study_live
@@ -242,19 +241,12 @@ def _live_study(args: argparse.Namespace, out: Path) -> int:
     d = study_live(out, args.noise, args.window_distance, args.reuse)
     text = live_table(d)
     png = live_plot(d, out / "soil_live.png")
-    (out / "soil_live.md").write_text(text + "\n\n![live against true](soil_live.png)\n")
-    (out / "soil_live.json").write_text(json.dumps(d, indent=2, default=float))
-    if args.json:
-        print_json(d)
-    else:
-        print(text)
-        print(f"written: {out / 'soil_live.md'}, {png}, {out / 'soil_live.json'}")
-    return 0
+    return _written(args, out / "soil_live", d, text,
+                    "\n\n![live against true](soil_live.png)", png)
 
 
 def _rough_change(args: argparse.Namespace, out: Path) -> int:
     """``experiment soil --live --rough-change``."""
-    import json
 
     from slipctl.cli.common import UsageError
     from slipctl.experiments.studies.soil_live import rough_change, rough_change_table
@@ -267,11 +259,21 @@ def _rough_change(args: argparse.Namespace, out: Path) -> int:
         raise UsageError(f"--seeds {args.seeds!r}: no seed")
     d = rough_change(out, args.noise, args.window_distance, args.reuse, seeds)
     text = rough_change_table(d)
-    (out / "soil_rough_change.md").write_text(text + "\n")
-    (out / "soil_rough_change.json").write_text(json.dumps(d, indent=2, default=float))
+    return _written(args, out / "soil_rough_change", d, text)
+
+
+def _written(args: argparse.Namespace, stem: Path, d: Any, text: str, md_tail: str = "",
+             *also: Path) -> int:
+    """``stem``.md (the table ``text``, then ``md_tail``) and ``stem``.json written; the
+    JSON printed with ``--json``, else the table and the files written (``also`` too)."""
+    import json
+
+    md, js = stem.with_suffix(".md"), stem.with_suffix(".json")
+    md.write_text(text + md_tail + "\n")
+    js.write_text(json.dumps(d, indent=2, default=float))
     if args.json:
         print_json(d)
     else:
         print(text)
-        print(f"written: {out / 'soil_rough_change.md'}, {out / 'soil_rough_change.json'}")
+        print("written: " + ", ".join(str(f) for f in (md, *also, js)))
     return 0

@@ -55,6 +55,28 @@ class Segment:
     truth: dict[str, float]
 
 
+def recorded_segments(out: Path, names: Sequence[str], reuse: bool,
+                      with_c: bool = False) -> list[Segment]:
+    """The study cases ``names`` as the segments of one drive: each case's bag in
+    ``out`` (recorded unless ``reuse`` finds it) and its true soil (phi [rad], K [m];
+    with ``with_c`` also c [Pa])."""
+    from slipctl.core.rover.rover_file import default_rover
+    from slipctl.experiments.studies.soil_id import CASES, record, truth_soil
+
+    soil = default_rover().soil
+    segs = []
+    for name in names:
+        truth = truth_soil(soil, CASES[name])
+        bag = out / f"soil_id_{name}.mcap"
+        if not (reuse and bag.exists()):
+            record(CASES[name], truth, bag)
+        values = {"phi": truth.phi, "K": truth.K}
+        if with_c:
+            values["c"] = truth.c
+        segs.append(Segment(bag, values))
+    return segs
+
+
 def bag_inputs(bag: Path, noise: float, rng: np.random.Generator, wheels: Sequence[str],
                shift: float = 0.0) -> Iterator[OdomSample | Joints]:
     """The odometry samples and joint states of ``bag`` in log order, stamps moved by
@@ -228,16 +250,10 @@ def rough_change(out: Path, noise: float, window_distance: float, reuse: bool,
     the first estimate identified again and the first at least ``at`` m after the change
     (phi, K, c against the new soil, torque RMS)."""
     from slipctl.core.rover.rover_file import default_rover
-    from slipctl.experiments.studies.soil_id import CASES, GOALS, record, truth_soil
+    from slipctl.experiments.studies.soil_id import GOALS
 
     rover = default_rover()
-    segs = []
-    for name in ("rough", "rough_b"):
-        truth = truth_soil(rover.soil, CASES[name])
-        bag = out / f"soil_id_{name}.mcap"
-        if not (reuse and bag.exists()):
-            record(CASES[name], truth, bag)
-        segs.append(Segment(bag, {"phi": truth.phi, "K": truth.K, "c": truth.c}))
+    segs = recorded_segments(out, ("rough", "rough_b"), reuse, with_c=True)
     runs = []
     for seed in seeds:
         rows = replay(segs, rover, live_settings(window_distance), noise, period, seed)
@@ -309,13 +325,7 @@ def study_live(out: Path, noise: float, window_distance: float, reuse: bool,
     )
 
     rover = default_rover()
-    segs = []
-    for name in ("slope", "slope_b"):
-        truth = truth_soil(rover.soil, CASES[name])
-        bag = out / f"soil_id_{name}.mcap"
-        if not (reuse and bag.exists()):
-            record(CASES[name], truth, bag)
-        segs.append(Segment(bag, {"phi": truth.phi, "K": truth.K}))
+    segs = recorded_segments(out, ("slope", "slope_b"), reuse)
     settings = live_settings(window_distance)
     same = replay(segs[:1], rover, settings, noise, period)
     _, ident = identify_bag(segs[0].bag, noise)
