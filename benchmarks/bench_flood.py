@@ -16,8 +16,18 @@ publishes fewer), the mean commanded wheel speed, the body speed over the window
 (odometry positions, copies ignored), the controller's CPU time; per flood: the
 flooder's messages a second and the controller's resident memory at its start and end.
 
+Each gap over :data:`GAP_SHOWN` is printed with its attribution (:class:`Gap`): the
+messages' DDS source timestamps tell a gap of the controller's publications from one
+of the watcher's delivery, and one with no odometry published from a late answer;
+the processes' CPU time, run-queue wait and main-thread state over it
+(:class:`_Sampler`) tell a starved process from a blocked one; ``--trace DIR`` adds
+each process's collector passes and slow publications (:func:`gc_trace`).  The flood
+window starts 1 s after the flooder publishes: its set-up (a subscription of the
+driver's topic, to capture the message it repeats) once blocked the simulator's
+publication for 330 ms inside the window (docs/BENCHMARKS.md).
+
 Run: ``python -m benchmarks.bench_flood [--topics cmd_vel,odom,joint_states]
-[--quiet 6] [--flood 20] [--rate 0] [--base DIR] [--write]`` (``--rate``: the
+[--quiet 6] [--flood 20] [--rate 0] [--base DIR] [--write] [--trace DIR]`` (``--rate``: the
 flood's messages a second, 0 as fast as the flooder can).  ``--base DIR``: also run the
 scenarios against the source tree DIR (e.g. ``git archive main | tar -x -C DIR``),
 the two trees taking turns, so both see the same machine load ("flood" section of
@@ -32,8 +42,10 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
-from dataclasses import dataclass
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import cast
 
@@ -56,8 +68,12 @@ def _flood(topic: str, seconds: float, rate: float = 0.0) -> None:
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
+    def phase(name: str) -> None:          # when each step was done (system clock [s])
+        print(f"phase {name} {time.time():.4f}", flush=True)
+
     rclpy.init()
     node = rclpy.create_node("flooder")
+    phase("node")
     kind = {"/cmd_vel": Twist, "/odom": Odometry, "/joint_states": JointState}[topic]
     if kind is Twist:
         cmd = Twist()
@@ -66,15 +82,19 @@ def _flood(topic: str, seconds: float, rate: float = 0.0) -> None:
     else:                                     # one genuine message of the driver's
         got: list[bytes] = []
         sub = node.create_subscription(kind, topic, got.append, 1, raw=True)
+        phase("subscription")
         deadline = time.monotonic() + 30.0
         while not got and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.1)
+        phase("captured")
         node.destroy_subscription(sub)
+        phase("unsubscribed")
         if not got:
             print("flooder: nothing on", topic, file=sys.stderr)
             return
         raw = got[-1]
     pub = node.create_publisher(kind, topic, 10)
+    phase("publisher")
     publish = pub.publish
     n, t0 = 0, time.monotonic()
     end = t0 + seconds
@@ -93,6 +113,218 @@ def _flood(topic: str, seconds: float, rate: float = 0.0) -> None:
 
 
 # ----------------------------------------------------------------- the watching node
+#: Gaps between two wheel commands longer than this are shown and attributed [s].
+GAP_SHOWN = 0.025
+
+
+@dataclass
+class Gap:
+    """One gap between two wheel commands (answers), and where it came from.
+
+    ``arrived``: as the watcher received them (the figure the bound is on); ``sent``:
+    between their publications by the controller (DDS source timestamps: a gap of the
+    watcher's own delivery is the difference); ``no_input``: the longest time in it
+    with no odometry published by the simulator (a gap the controller could not fill);
+    ``late``: the odometry the closing command answers, published this long before it
+    (a late controller); ``sched``: per process sampled, its CPU time and its threads'
+    time waiting for a core (runnable, not running) over the gap [s]."""
+
+    at: float              # start, from the window's start [s]
+    arrived: float
+    sent: float
+    no_input: float
+    late: float
+    sched: dict[str, tuple[float, float]]
+    wall: float = 0.0      # its start, system clock [s]
+    stops: int = 0         # the watchdog's stops received in it (an input went stale)
+    phases: list[tuple[str, float]] = field(default_factory=list)   # the flooder's steps
+    states: dict[str, str] = field(default_factory=dict)   # main threads (_Sampler.states)
+    collector: list[str] = field(default_factory=list)   # passes over 1 ms in it (--trace)
+
+    def cause(self) -> str:
+        """The attribution: ``watcher`` (the gap is not in the publications),
+        ``no input`` (the simulator published nothing for most of it), else
+        ``controller late``."""
+        if self.arrived - self.sent > 0.5 * self.arrived:
+            return "watcher"
+        if self.no_input >= self.sent - PERIOD:
+            return "no input"
+        return "controller late"
+
+    def text(self) -> str:
+        stops = f", {self.stops} watchdog stops" if self.stops else ""
+        if self.phases:
+            name, t = min(self.phases, key=lambda p: abs(p[1] - self.wall))
+            stops += f", starts {self.wall - t:+.3f} s from the flooder's {name}"
+        sched = ", ".join(f"{k} cpu {c * 1e3:.0f} wait {w * 1e3:.0f}"
+                          for k, (c, w) in self.sched.items())
+        return (f"t+{self.at:.2f} s: {self.arrived * 1e3:.0f} ms arrived, "
+                f"{self.sent * 1e3:.0f} sent, no odometry {self.no_input * 1e3:.0f}, "
+                f"answer {self.late * 1e3:.0f} after its odometry{stops}: {self.cause()} "
+                f"[{sched} ms]"
+                + (" main threads: " + "; ".join(f"{k} {v}" for k, v in self.states.items())
+                   if self.arrived > 0.1 else "")
+                + (f" gc: {', '.join(self.collector)}" if self.collector
+                                   else ""))
+
+    def passes(self, trace: Path) -> None:
+        """Note the collector passes of ``trace/*.gc`` (:func:`gc_trace`) overlapping
+        the gap."""
+        end = self.wall + self.arrived
+        for f in sorted(trace.glob("*.gc")):
+            for line in f.read_text().splitlines():
+                fields = line.split()
+                if len(fields) != 3:           # a line being written
+                    continue
+                t, gen, ms = fields
+                if float(ms) < 1.0:
+                    continue
+                t1 = float(t)
+                if t1 - float(ms) * 1e-3 <= end and t1 >= self.wall - 0.005:
+                    self.collector.append(f"{f.stem} {gen} {float(ms):.0f} ms")
+
+
+class _Sampler:
+    """Every 5 ms, each process's CPU time and run-queue wait (all its threads:
+    /proc/PID/task/*/schedstat), in a thread."""
+
+    def __init__(self, pids: dict[str, int]) -> None:
+        self.pids = pids
+        self.rows: list[tuple[float, dict[str, tuple[int, int]]]] = []
+        #: per sample, each process's main thread: its state and where it sleeps
+        self.where: list[tuple[float, dict[str, str]]] = []
+        #: per sample, the controller's threads: name -> (CPU, wait) [ns] (summed by name)
+        self.threads: list[tuple[float, dict[str, tuple[int, int]]]] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        if pids:
+            self._thread.start()
+
+    @staticmethod
+    def _read(pid: int) -> tuple[int, int]:
+        cpu = wait = 0
+        try:
+            for task in os.listdir(f"/proc/{pid}/task"):
+                with open(f"/proc/{pid}/task/{task}/schedstat") as f:
+                    c, w, _ = f.read().split()
+                cpu, wait = cpu + int(c), wait + int(w)
+        except (OSError, ValueError):
+            pass
+        return cpu, wait
+
+    @staticmethod
+    def _main_thread(pid: int) -> str:
+        """``state:wchan`` of ``pid``'s main thread (R: running or runnable)."""
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                state = f.read().rsplit(")", 1)[1].split()[0]
+            with open(f"/proc/{pid}/wchan") as f:
+                return f"{state}:{f.read().strip() or '-'}"
+        except (OSError, IndexError):
+            return "?"
+
+    def _run(self) -> None:
+        while not self._stop.wait(0.005):
+            now = time.monotonic()
+            self.rows.append((now, {k: self._read(p) for k, p in self.pids.items()}))
+            self.where.append((now, {k: self._main_thread(p) for k, p in self.pids.items()}))
+            if "controller" in self.pids:
+                self.threads.append((now, self._by_thread(self.pids["controller"])))
+
+    @staticmethod
+    def _by_thread(pid: int) -> dict[str, tuple[int, int]]:
+        out: dict[str, tuple[int, int]] = {}
+        try:
+            for task in os.listdir(f"/proc/{pid}/task"):
+                with open(f"/proc/{pid}/task/{task}/comm") as f:
+                    name = "main" if task == str(pid) else f.read().strip()
+                with open(f"/proc/{pid}/task/{task}/schedstat") as f:
+                    c, w, _ = f.read().split()
+                a, b = out.get(name, (0, 0))
+                out[name] = (a + int(c), b + int(w))
+        except (OSError, ValueError):
+            pass
+        return out
+
+    def busiest(self, ta: float, tb: float) -> str:
+        """The controller's threads by CPU + wait over ``ta``..``tb`` (top 4) [ms]."""
+        before = [r for r in self.threads if r[0] <= ta]
+        after = [r for r in self.threads if r[0] >= tb]
+        if not before or not after:
+            return ""
+        a, b = before[-1][1], after[0][1]
+        d = {k: ((b[k][0] - a.get(k, (0, 0))[0]) * 1e-6, (b[k][1] - a.get(k, (0, 0))[1]) * 1e-6)
+             for k in b}
+        top = sorted(d.items(), key=lambda x: -(x[1][0] + x[1][1]))[:4]
+        return ", ".join(f"{k} {c:.0f}/{w:.0f}" for k, (c, w) in top)
+
+    def states(self, ta: float, tb: float) -> dict[str, str]:
+        """Per process, its main thread's states over ``ta``..``tb``, most seen first
+        (``state:wchan xN``)."""
+        out: dict[str, str] = {}
+        for k in self.pids:
+            seen: dict[str, int] = {}
+            for t, w in self.where:
+                if ta <= t <= tb:
+                    seen[w[k]] = seen.get(w[k], 0) + 1
+            out[k] = " ".join(f"{s} x{n}" for s, n in sorted(seen.items(),
+                                                              key=lambda x: -x[1])[:3])
+        return out
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join()
+
+    def over(self, ta: float, tb: float) -> dict[str, tuple[float, float]]:
+        """Per process: CPU time and wait [s] between the samples around ``ta``, ``tb``."""
+        before = [r for r in self.rows if r[0] <= ta]
+        after = [r for r in self.rows if r[0] >= tb]
+        if not before or not after:
+            return {}
+        a, b = before[-1][1], after[0][1]
+        return {k: ((b[k][0] - a[k][0]) * 1e-9, (b[k][1] - a[k][1]) * 1e-9) for k in a}
+
+
+class _Reader:
+    """The news of a topic (``every``: each message) with its arrival and publication
+    time, in a thread of its own (a subscription no executor sees: no executor event
+    per message; rclpy's EventsExecutor fails on a callback taking the message info)."""
+
+    def __init__(self, node: object, msg_type: object, topic: str,
+                 into: list[tuple[float, int, bytes]], every: bool = False) -> None:
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        from slipctl.ros.intake import CopyFilter, LatestIntake
+
+        self._rclpy, self._into, self._type = _rclpy, into, msg_type
+        self._intake = LatestIntake(node, msg_type, topic, depth=200)   # type: ignore
+        self._filter = CopyFilter()
+        self._every = every                  # copies kept too
+        self._ctx = node.context                                         # type: ignore
+        self._stop = False
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        sub = self._intake._sub
+        ws = self._rclpy.WaitSet(1, 0, 0, 0, 0, 0, self._ctx.handle)
+        while not self._stop:
+            ws.clear_entities()
+            ws.add_subscription(sub)
+            ws.wait(50_000_000)
+            while (got := sub.take_message(self._type, True)) is not None:
+                raw, info = got
+                if self._every or self._filter.news(raw):
+                    self._into.append((time.monotonic(), int(info["source_timestamp"]),
+                                       bytes(raw)))
+
+    def destroy(self) -> None:
+        self._stop = True
+        self._thread.join(timeout=2.0)
+        self._intake.destroy()
+
+
 @dataclass
 class Window:
     """What one window measured."""
@@ -103,6 +335,9 @@ class Window:
     speed: float           # body speed, odometry [m/s]
     odom: float            # the driver's odometry messages a second (copies not counted)
     cpu: float = 0.0       # the controller's CPU time over the window [s/s]
+    gaps: list[Gap] = field(default_factory=list)   # the gaps over GAP_SHOWN
+    late: tuple[float, float] = (0.0, 0.0)   # odometry published -> answered: p50, max [s]
+    gap_sent: float = 0.0  # largest gap between the answers' publications (DDS stamps) [s]
 
 
 class Watch:
@@ -117,7 +352,6 @@ class Watch:
 
         from slipctl.ros.convert import decode_command
         from slipctl.ros.entry import make_executor
-        from slipctl.ros.shared_intake import tap_sensor
 
         self._rclpy, self._decode = rclpy, decode_command
         self.ctx = Context()
@@ -129,14 +363,14 @@ class Watch:
         self._cmd.linear.x = V_D
         self._pub = self.node.create_publisher(Twist, "/cmd_vel", 10)
         self.node.create_timer(0.1, lambda: self._pub.publish(self._cmd))
-        self.wheels: list[tuple[float, bytes]] = []
-        self.odom: list[tuple[float, bytes]] = []
-        self.node.create_subscription(Float64MultiArray, WHEELS, lambda m: self.wheels.append(
-            (time.monotonic(), cast(bytes, m))), 50, raw=True)
-        # the odometry through the process's one reader (slipctl.ros.shared_intake): a
-        # flood of copies on /odom starves the watcher less (it shares the 2 cores)
-        self._odom_tap = tap_sensor(self.node, Odometry, "/odom", lambda m: self.odom.append(
-            (time.monotonic(), m)), 50)
+        #: (arrival [s, steady], publication [ns, system clock: the DDS source
+        #: timestamp], bytes) of each wheel command and each odometry message (news)
+        self.wheels: list[tuple[float, int, bytes]] = []
+        self.odom: list[tuple[float, int, bytes]] = []
+        self._wheels_tap = _Reader(self.node, Float64MultiArray, WHEELS, self.wheels, True)
+        # the odometry in a thread of its own, no executor event per message (a flood of
+        # copies on /odom starves the watcher less: it shares the 2 cores), copies dropped
+        self._odom_tap = _Reader(self.node, Odometry, "/odom", self.odom)
 
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -150,19 +384,76 @@ class Watch:
             self.ex.spin_once(timeout_sec=0.05)
         return bool(self.wheels and self.odom)
 
-    def window(self, seconds: float) -> Window:
+    def window(self, seconds: float, pids: dict[str, int] | None = None) -> Window:
+        """One window of ``seconds``; ``pids``: the processes whose scheduling is
+        sampled (name: pid) for the gaps' attribution."""
+        sampler = _Sampler(pids or {})
         t0 = time.monotonic()
         self.spin(seconds)
         t1 = time.monotonic()
+        sampler.stop()
         # the answers to odometry (the watchdog's stops are not the driving's)
-        answers = [(t, v) for t, (tag, v) in ((t, self._decode(m)) for t, m in self.wheels
-                                              if t0 <= t < t1) if tag is not None and tag >= 0]
-        times = [t0] + [t for t, _ in answers] + [t1]
-        omegas = [sum(v) / len(v) for _, v in answers if len(v)]
+        answers = [(t, src, tag, v) for t, src, (tag, v) in
+                   ((t, src, self._decode(m)) for t, src, m in self.wheels if t0 <= t < t1)
+                   if tag is not None and tag >= 0]
+        times = [t0] + [a[0] for a in answers] + [t1]
+        omegas = [sum(a[3]) / len(a[3]) for a in answers if len(a[3])]
         gap = max(b - a for a, b in itertools.pairwise(times))
         speed, n_odom = self._speed(t0, t1)
-        return Window(len(answers) / (t1 - t0), gap, sum(omegas) / max(len(omegas), 1),
-                      speed, n_odom / (t1 - t0))
+        w = Window(len(answers) / (t1 - t0), gap, sum(omegas) / max(len(omegas), 1),
+                   speed, n_odom / (t1 - t0))
+        w.gaps = self._gaps(answers, t0, t1, sampler)
+        sent = sorted(a[1] * 1e-9 for a in answers)
+        w.gap_sent = max((b - a for a, b in itertools.pairwise(sent)), default=float("nan"))
+        w.late = self._lateness(answers)
+        return w
+
+    def _lateness(self, answers: Sequence[tuple[float, int, int, object]]) -> tuple[float, float]:
+        """The median and largest time [s] from an odometry message's publication to
+        the publication of the wheel command answering it."""
+        sent = self._odom_sent()
+        late = sorted((src - sent[tag]) * 1e-9 for _, src, tag, _ in answers if tag in sent)
+        return (late[len(late) // 2], late[-1]) if late else (float("nan"), float("nan"))
+
+    def _odom_sent(self) -> dict[int, int]:
+        """Odometry stamp [ns] -> its publication [ns, system clock] (the first copy)."""
+        from slipctl.ros.cdr import odometry
+
+        sent: dict[int, int] = {}
+        for _, src, m in self.odom:
+            got = odometry(m)
+            if got is not None:
+                sent.setdefault(got[0], src)
+        return sent
+
+    def _gaps(self, answers: Sequence[tuple[float, int, int, object]], t0: float, t1: float,
+              sampler: _Sampler) -> list[Gap]:
+        """Every gap of the window over :data:`GAP_SHOWN` between two answers as the
+        watcher received them, and its attribution (:class:`Gap`)."""
+        sent = self._odom_sent()
+        inputs = sorted(sent.values())
+        stops = [t for t, _, m in list(self.wheels) if t0 <= t < t1
+                 and (self._decode(m)[0] or 0) < 0]
+        out: list[Gap] = []
+        wall = time.time() - time.monotonic()          # steady -> system clock [s]
+        for a, b in itertools.pairwise([None, *answers, None]):
+            ta = a[0] if a else t0
+            tb = b[0] if b else t1
+            if tb - ta <= GAP_SHOWN:
+                continue
+            # the controller's own publications (a missing end: the arrival's time)
+            sa = a[1] * 1e-9 if a else ta + wall
+            sb = b[1] * 1e-9 if b else tb + wall
+            inside = [x * 1e-9 for x in inputs if sa * 1e9 - 5e6 <= x <= sb * 1e9]
+            no_input = max((q - p for p, q in itertools.pairwise([sa, *inside, sb])),
+                           default=sb - sa)
+            late = (sb - sent[b[2]] * 1e-9) if b and b[2] in sent else float("nan")
+            out.append(Gap(ta - t0, tb - ta, sb - sa, no_input, late,
+                           sampler.over(ta, tb), ta + wall,
+                           sum(1 for t in stops if ta < t < tb)))
+            out[-1].states = sampler.states(ta, tb)
+            out[-1].states["controller threads cpu/wait ms"] = sampler.busiest(ta, tb)
+        return out
 
     def _speed(self, t0: float, t1: float) -> tuple[float, int]:
         """Body speed over the window: distance in the plane between its first and last
@@ -172,7 +463,7 @@ class Watch:
         from slipctl.ros.cdr import odometry
 
         seen: dict[int, tuple[float, float]] = {}
-        for t, m in self.odom:
+        for t, _, m in self.odom:
             got = odometry(m) if t0 <= t < t1 else None
             if got is not None:
                 seen.setdefault(got[0], (got[1][0], got[1][1]))
@@ -184,11 +475,12 @@ class Watch:
         return float(dist / ((len(stamps) - 1) * PERIOD)), len(seen)
 
     def drop_before(self, t: float) -> None:
-        self.wheels = [w for w in self.wheels if w[0] >= t]
-        self.odom = [o for o in self.odom if o[0] >= t]
+        for got in (self.wheels, self.odom):       # in place: the readers append to them
+            del got[:sum(1 for x in list(got) if x[0] < t)]
 
     def close(self) -> None:
         self._odom_tap.destroy()
+        self._wheels_tap.destroy()
         self.ex.shutdown()
         self.node.destroy_node()
         self._rclpy.shutdown(context=self.ctx)
@@ -206,6 +498,36 @@ def _cpu(pid: int) -> float:
     """CPU time [s] of process ``pid`` so far (user + system)."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def gc_trace(path: str) -> None:
+    """Append to ``path`` each collector pass of this process over 1 ms: the system
+    clock at its end [s], its generation and its duration [ms] (``--trace``); and so
+    each publication over 5 ms (``publish/topic``)."""
+    import gc
+
+    log = open(path, "a", buffering=1)  # noqa: SIM115 (open for the process's life)
+    started = [0.0]
+
+    def timed(phase: str, info: dict[str, int]) -> None:
+        if phase == "start":
+            started[0] = time.perf_counter()
+        elif (took := time.perf_counter() - started[0]) > 1e-3:
+            log.write(f"{time.time():.4f} gc{info['generation']} {took * 1e3:.1f}\n")
+
+    gc.callbacks.append(timed)
+
+    from rclpy.publisher import Publisher  # and each publication over 5 ms
+
+    publish = Publisher.publish
+
+    def published(self: Publisher, msg: object) -> None:
+        t = time.perf_counter()
+        publish(self, msg)
+        if (took := time.perf_counter() - t) > 5e-3:
+            log.write(f"{time.time():.4f} publish{self.topic_name} {took * 1e3:.1f}\n")
+
+    Publisher.publish = published             # type: ignore[method-assign]
 
 
 def _child(code: str, tree: Path | None, *args: str, out: bool = False
@@ -230,9 +552,14 @@ class Scenario:
 
 
 def scenario(topic: str, tree: Path | None, quiet: float, flood: float,
-             rate: float = 0.0) -> Scenario:
-    """Bring the graph up, a quiet window, a flood window on ``topic``, take it down."""
+             rate: float = 0.0, trace: Path | None = None) -> Scenario:
+    """Bring the graph up, a quiet window, a flood window on ``topic``, take it down
+    (``trace``: each process's collector passes over 1 ms into ``trace/NAME.gc``)."""
     run = "import sys; from slipctl.start import {0}; sys.argv[0] = '{0}'; sys.exit({0}())"
+    if trace is not None:
+        trace.mkdir(parents=True, exist_ok=True)
+        run = (f"from benchmarks.bench_flood import gc_trace; gc_trace('{trace}/{{0}}.gc'); "
+               + run)
     sim = _child(run.format("sim_bridge"), tree, "--ros-args", "-p", "mode:=realtime")
     ctl = _child(run.format("controller"), tree)
     watch = Watch()
@@ -241,19 +568,44 @@ def scenario(topic: str, tree: Path | None, quiet: float, flood: float,
             raise RuntimeError("no odometry and wheel commands within 120 s")
         watch.spin(3.0)                                         # settle on v_d
         c0 = _cpu(ctl.pid)
-        calm = watch.window(quiet)
+        pids = {"controller": ctl.pid, "simulator": sim.pid}
+        calm = watch.window(quiet, pids)
         calm.cpu = (_cpu(ctl.pid) - c0) / quiet
         flooder = _child(f"from benchmarks.bench_flood import _flood; "
-                         f"_flood({TOPICS[topic]!r}, {flood + 1.0}, {rate})", None, out=True)
-        watch.spin(1.0)                     # the flooder's discovery and first messages
+                         f"_flood({TOPICS[topic]!r}, {flood + 2.0}, {rate})", None, out=True)
+        lines: list[str] = []
+
+        def read() -> None:
+            for ln in cast(Iterable[str], flooder.stdout):
+                lines.append(ln.strip())
+
+        reading = threading.Thread(target=read, daemon=True)
+        reading.start()
+        # the window starts 1 s after the flooder publishes: its set-up (a reliable
+        # subscription of the driver's topic to capture a message) is not the flood's,
+        # and it blocked the simulator's publication for 330 ms once it fell inside
+        # the window (docs/BENCHMARKS.md, "Where the gaps come from")
+        t_wait = time.monotonic()
+        while (not any(ln.startswith("phase publisher") for ln in lines)
+               and flooder.poll() is None and time.monotonic() - t_wait < 60.0):
+            watch.spin(0.05)
+        watch.spin(1.0)                     # the flood's first messages
         rss0 = _rss_mb(ctl.pid)
         watch.drop_before(time.monotonic())
         c0 = _cpu(ctl.pid)
-        flooded = watch.window(flood)
+        flooded = watch.window(flood, {**pids, "flooder": flooder.pid})
         flooded.cpu = (_cpu(ctl.pid) - c0) / flood
         rss1 = _rss_mb(ctl.pid)
-        out, _ = flooder.communicate(timeout=60)
-        rate = float(out.strip().splitlines()[-1]) if out.strip() else float("nan")
+        flooder.wait(timeout=60)
+        reading.join(timeout=5.0)
+        if trace is not None:
+            for g in (*calm.gaps, *flooded.gaps):
+                g.passes(trace)
+        lines = [ln for ln in lines if ln]
+        rate = float(lines[-1]) if lines and not lines[-1].startswith("phase") else float("nan")
+        phases = [(ln.split()[1], float(ln.split()[2])) for ln in lines if ln.startswith("phase")]
+        for g in (*calm.gaps, *flooded.gaps):
+            g.phases = phases
         return Scenario(topic, calm, flooded, rate, (rss0, rss1))
     finally:
         watch.close()
@@ -275,7 +627,8 @@ def _row(tree: str, s: Scenario) -> str:
     q, f = s.quiet, s.flood
     return (f"| {tree} | /{s.topic} | {s.flood_rate:,.0f} | {q.rate:.1f} | {f.rate:.1f} "
             f"({_pct(f.rate, q.rate)}) | {_pct(q.rate, q.odom)} / {_pct(f.rate, f.odom)} | "
-            f"{q.gap * 1e3:.0f} | {f.gap * 1e3:.0f} | "
+            f"{q.gap * 1e3:.0f} | {f.gap * 1e3:.0f} | {f.gap_sent * 1e3:.0f} | "
+            f"{q.late[0] * 1e3:.1f} / {f.late[0] * 1e3:.1f} | "
             f"{q.speed:.3f} | {f.speed:.3f} | {q.omega:.2f} / {f.omega:.2f} | "
             f"{q.odom:.0f} / {f.odom:.0f} | {q.cpu:.2f} / {f.cpu:.2f} | "
             f"{s.rss[1] - s.rss[0]:+.1f} ({s.rss[0]:.0f}) |")
@@ -283,10 +636,11 @@ def _row(tree: str, s: Scenario) -> str:
 
 HEADER = ("| tree | flooded | flood msg/s | wheel cmd/s quiet | flooded | wheel cmd per 100 "
           "odometry quiet / flooded | largest gap quiet "
-          "[ms] | flooded [ms] | body speed quiet [m/s] | flooded | mean wheel cmd quiet / "
+          "[ms] | flooded [ms] | flooded, as published [ms] | odometry to its answer p50 quiet / "
+          "flooded [ms] | body speed quiet [m/s] | flooded | mean wheel cmd quiet / "
           "flooded [rad/s] | odometry/s quiet / flooded | controller CPU quiet / flooded "
           "[s/s] | controller RSS growth [MB] (at start) |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main() -> None:
@@ -298,7 +652,12 @@ def main() -> None:
                     help="the flood's messages a second (0: as fast as possible)")
     ap.add_argument("--base", type=Path, help="also run against this source tree")
     ap.add_argument("--write", action="store_true", help="update docs/BENCHMARKS.md")
+    ap.add_argument("--trace", type=Path, help="the collector passes over 1 ms of the "
+                    "controller and the simulator into DIR/controller.gc, sim_bridge.gc")
     ns = ap.parse_args()
+    if ns.trace is not None:
+        ns.trace.mkdir(parents=True, exist_ok=True)
+        gc_trace(str(ns.trace / "bench.gc"))
     load0 = os.getloadavg()[0]
     trees: list[tuple[str, Path | None]] = [("this", None)]
     if ns.base is not None:
@@ -306,9 +665,15 @@ def main() -> None:
     rows = []
     for topic in ns.topics.split(","):
         for name, tree in trees:
-            s = scenario(topic, tree, ns.quiet, ns.flood, ns.rate)
+            s = scenario(topic, tree, ns.quiet, ns.flood, ns.rate, ns.trace)
             rows.append(_row(name, s))
             print(rows[-1], flush=True)
+            for kind, w in (("quiet", s.quiet), ("flooded", s.flood)):
+                print(f"  {kind}: answered {w.late[0] * 1e3:.1f} ms after the odometry "
+                      f"(p50), {w.late[1] * 1e3:.0f} ms at most; os.getloadavg "
+                      f"{os.getloadavg()[0]:.2f}", flush=True)
+                for g in w.gaps:
+                    print(f"    gap {g.text()}", flush=True)
     load1 = os.getloadavg()[0]
     text = "\n".join([
         f"Machine: {machine()}; load average {load0:.1f} at the start, {load1:.1f} at the "
