@@ -60,3 +60,18 @@ terrains:
     seed: 7
     x_flat: 0.6
     ramp: 0.5
+
+  # random_rough's ground on a grid to x = 12 m: one drive long enough for a soil change
+  # in the middle of rough ground (slipctl experiment soil --live --rough-change: the
+  # simulator's soil_patches change the soil at x = 5 m; the heightfield is the same on
+  # both sides). Its own grid (x_max) wins over the shared one; the field differs from
+  # random_rough's (the same seed on a larger grid). Values are assumptions.
+  random_rough_long:
+    kind: random
+    rms: 0.015
+    corr_length: 0.25
+    seed: 7
+    x_flat: 0.6
+    ramp: 0.5
+    grid:
+      x_max: 12.0

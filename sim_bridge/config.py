@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from typing import Any
 
-from sim_bridge.contact import ContactParams
+import yaml
+
+from sim_bridge.contact import ContactParams, SoilPatch
 from sim_bridge.rover import SimRover
+from slipctl.core.rover.params import soil_from_mapping, soil_preset
 from slipctl.core.terrain.heightfield import Heightfield
 from slipctl.core.validation import ParameterError, check_range
 
@@ -38,6 +43,8 @@ class SimConfig:
     rigid_friction : wheel and body friction coefficient of rigid contact [-].
     differential_erp : position-error reduction of the rocker gear constraint [-].
     held_torque : torque limit [N*m] of the motors holding the held joints at zero.
+    soil_patches : regions of the ground on other soils than the rover's
+        (:class:`sim_bridge.contact.SoilPatch`; :func:`soil_patches` reads them).
     """
 
     terrain: str = "flat"
@@ -58,6 +65,7 @@ class SimConfig:
     rigid_friction: float = 0.8
     differential_erp: float = 0.1
     held_torque: float = 1000.0
+    soil_patches: tuple[SoilPatch, ...] = ()
 
     def __post_init__(self) -> None:
         check_range("sim.dt", self.dt, 1e-5, 0.02)
@@ -73,3 +81,43 @@ class SimConfig:
         check_range("sim.rigid_friction", self.rigid_friction, 0.0, 10.0)
         check_range("sim.differential_erp", self.differential_erp, 0.0, 1.0)
         check_range("sim.held_torque", self.held_torque, 0.0, None, lo_open=True)
+        if not all(isinstance(p, SoilPatch) for p in self.soil_patches):
+            raise ParameterError(f"sim.soil_patches = {self.soil_patches!r} must be "
+                                 "SoilPatch records")
+
+
+def soil_patches(text: str) -> tuple[SoilPatch, ...]:
+    """The soil patches of ``text``, a YAML (or JSON) list of mappings ``{x_from: X0
+    [m], x_to: X1 [m] (optional, default: no end), soil: NAME of config/soils.yaml or a
+    soil mapping as a rover file's soil}``; empty text: none.
+
+    Raises ParameterError naming the bad entry.
+    """
+    if not text.strip():
+        return ()
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"soil patches: not YAML: {exc}") from None
+    if not isinstance(doc, list):
+        raise ParameterError(f"soil patches: {text!r} is not a list of patches")
+    return tuple(_patch(i, e) for i, e in enumerate(doc))
+
+
+def _patch(i: int, e: Any) -> SoilPatch:
+    if not isinstance(e, dict) or "x_from" not in e or "soil" not in e:
+        raise ParameterError(f"soil patch {i}: {e!r} must be a mapping with x_from and soil")
+    extra = set(e) - {"x_from", "x_to", "soil"}
+    if extra:
+        raise ParameterError(f"soil patch {i}: unknown keys {sorted(extra)}")
+    v = e["soil"]
+    try:
+        soil = (soil_preset(v) if isinstance(v, str)
+                else soil_from_mapping(str(v.get("name", f"patch_{i}")), v)
+                if isinstance(v, dict) else None)
+        if soil is None:
+            raise ParameterError(f"soil = {v!r} must be a preset name or a mapping")
+        x_to = e.get("x_to")
+        return SoilPatch(float(e["x_from"]), math.inf if x_to is None else float(x_to), soil)
+    except (ParameterError, TypeError, ValueError) as exc:
+        raise ParameterError(f"soil patch {i}: {exc}") from None

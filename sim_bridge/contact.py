@@ -38,6 +38,11 @@ Per wheel (all vectors in the world / odom frame):
    ``F_n = max(F_N - c_n*v_n, 0)`` (normal damping, only in contact),
    ``F_x = sig*k*F_DP - (1 - k)*c_t*v_x``, ``F_y = k*F_L - (1 - k)*c_t*v_y``.
 
+Soil regions (:class:`SoilPatch`): the ground may hold patches of other soils, ranges
+of x along the track (a boundary: a patch to ``x = inf``).  A wheel whose contact
+point ``c - r*n`` lies on a patch gets step 4 on that patch's soil (the same wheel);
+:attr:`WheelContact.region` says which soil each wheel stood on.
+
 Damping and the standstill blend (documented choices, not terramechanics):
 
 * ``c_n`` (normal damping [N*s/m]): the soil model is a nonlinear spring of
@@ -68,6 +73,7 @@ from numpy.typing import NDArray
 
 from slipctl.core.kinematics._rotation_kernels import quat_matrix_into
 from slipctl.core.kinematics.rotations import rotation_from_quaternion
+from slipctl.core.rover.params import SoilParams
 from slipctl.core.terrain.heightfield import Heightfield, height_and_slope
 from slipctl.core.terramechanics.wheel import BETA_MAX, SLIP_LIMIT, THETA1_MAX, WheelSoilModel
 from slipctl.core.validation import ParameterError, check_range
@@ -105,6 +111,38 @@ class ContactParams:
         check_range("contact.v_eps_lat", self.v_eps_lat, 0.0, 1.0, lo_open=True)
         check_range("contact.c_n", self.c_n, 0.0, 1e5)
         check_range("contact.c_t", self.c_t, 0.0, 1e5)
+
+
+@dataclass(frozen=True)
+class SoilPatch:
+    """A region of the ground on another soil: the contact points with ``x_from <= x <
+    x_to`` [m] (odom frame, x along the test track) are on ``soil``.
+
+    Soil regions, not terrain shape: the heightfield is the same on both sides.  Where
+    patches overlap, the later one in :attr:`WheelContact.patches` wins.  ``x_to``
+    may be ``inf`` (a boundary: the soil changes at ``x_from`` for good).
+    """
+
+    x_from: float
+    x_to: float
+    soil: SoilParams
+
+    def __post_init__(self) -> None:
+        check_range("soil_patch.x_from", self.x_from)
+        if not (isinstance(self.x_to, int | float) and self.x_to > self.x_from):
+            raise ParameterError(f"soil_patch.x_to = {self.x_to!r} must be above x_from = "
+                                 f"{self.x_from!r}")
+        if not isinstance(self.soil, SoilParams):
+            raise ParameterError(f"soil_patch.soil = {self.soil!r} must be a SoilParams")
+
+
+def soil_regions(x: FloatArray, patches: tuple[SoilPatch, ...]) -> NDArray[np.int64]:
+    """Each contact point's soil region: 0 for the rover's own soil, ``i + 1`` for the
+    ``i``-th of ``patches`` (the last that holds it), from the points' x [m]."""
+    region = np.zeros(np.shape(x), dtype=np.int64)
+    for i, p in enumerate(patches):
+        region[(x >= p.x_from) & (x < p.x_to)] = i + 1
+    return region
 
 
 # the numba nopython kernels below take flat arrays and scalars (no dataclass in nopython
@@ -282,6 +320,12 @@ class WheelContact:
     force, torque : (n, 3) world-frame force [N] and torque [N*m] at the wheel centres
     centre : (n, 3) the wheel centres [m] (the wheel link origins, world)
     wrench : (n, 6) applied force [N] and torque [N*m] in the wheel frame (f, l, n)
+    region : (n,) the soil region at each wheel's contact point (:func:`soil_regions`:
+        0 the model's soil, ``i + 1`` the soil of ``patches[i]``)
+
+    ``patches``: regions on other soils (:class:`SoilPatch`); a wheel whose contact
+    point (the wheel centre less ``r`` along the ground's normal) lies in one gets the
+    forces of the model's wheel on that patch's soil.
 
     ``axles`` (n, 3): each wheel's axle in its link frame (the wheel joint's
     ``<axis>``), normalised here; None: ``(0, 1, 0)`` for every wheel.
@@ -292,9 +336,14 @@ class WheelContact:
     params: ContactParams = field(default_factory=ContactParams)
     n_wheels: int = N_WHEELS
     axles: FloatArray | None = None
+    patches: tuple[SoilPatch, ...] = ()
 
     def __post_init__(self) -> None:
         n = self.n_wheels
+        self.patches = tuple(self.patches)
+        self._patch_models = [WheelSoilModel(self.model.wheel, p.soil, self.model.n_quad)
+                              for p in self.patches]
+        self.region = np.zeros(n, dtype=np.int64)
         self._link_axles, self._link_perps = axle_frames(self.axles, n)
         self._axles, self._perps = self._link_axles, self._link_perps
         self._offsets = np.zeros((n, 3))
@@ -351,5 +400,18 @@ class WheelContact:
                   idy, H, r, r_s, v_eps, v_eps_lat, tb_max, t1_max, s_lim, self.theta1,
                   self.slip, self.tan_beta, self.frame, self.kin)
         self.raw = self.model.forces_raw(self.theta1, self.slip, self.tan_beta)
+        if self.patches:
+            self._patch_forces(r)
         _wrench(self.raw, self.theta1, self.frame, self.kin, self.params.c_n,
                 self.params.c_t, self.force, self.torque, self.wrench, self.terra)
+
+    def _patch_forces(self, r: float) -> None:
+        """The wheels on a patch: their soil's forces in place of the model's."""
+        foot_x = self.centre[:, 0] - r * self.frame[:, NRM, 0]
+        self.region = soil_regions(foot_x, self.patches)
+        for i in np.unique(self.region):
+            if i == 0:
+                continue
+            on = self.region == i
+            self.raw[on] = self._patch_models[int(i) - 1].forces_raw(
+                self.theta1[on], self.slip[on], self.tan_beta[on])

@@ -12,7 +12,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from sim_bridge.config import CONTACT_MODES, SimConfig
+from sim_bridge.config import CONTACT_MODES, SimConfig, soil_patches
 from sim_bridge.rover import SimRover, sim_rover
 from slipctl.core.validation import ParameterError
 from slipctl.ros.paramspec import NodeParameterError, ParamSpec, declare_parameters
@@ -46,6 +46,11 @@ def param_specs(rover: SimRover | None = None) -> list[ParamSpec]:
         ParamSpec("terrain", "flat", "terrain preset of config/terrains.yaml, optionally "
                   "with family parameters: bumped_unsymmetrical?h_scale=2&grade_deg=5 "
                   "(slipctl/core/terrain/family.py)", read_only=True),
+        ParamSpec("soil_patches", "", "regions of the ground on other soils: a YAML list "
+                  "of {x_from [m], x_to [m] (optional: no end), soil (a preset of "
+                  "config/soils.yaml or a soil mapping)}, x along the track; the wheels "
+                  "whose contact point is on one use its soil, /sim/soil_region says "
+                  "which; empty: the rover's soil everywhere", read_only=True),
         ParamSpec("seed", -1, "random seed: random terrains and the odometry noise; "
                   "-1: the terrain preset's seed, noise seed 0", lo=-1, hi=2 ** 31 - 1,
                   read_only=True),
@@ -109,7 +114,12 @@ def bridge_config(p: Mapping[str, Any]) -> tuple[SimConfig, SimRover, int]:
                 f"sim_bridge: parameter '{key}' = {list(p[key])!r} is not allowed: must "
                 f"be the simulated rover's joints {list(names)!r} (in that order)")
     seed = int(p["seed"])
+    try:
+        patches = soil_patches(str(p.get("soil_patches", "")))
+    except ParameterError as exc:
+        raise NodeParameterError(f"sim_bridge: parameter 'soil_patches': {exc}") from exc
     return SimConfig(terrain=p["terrain"], seed=None if seed < 0 else seed, rover=rover,
+                     soil_patches=patches,
                      dt=1.0 / p["physics_rate"], contact=p["contact"],
                      start_x=p["start_x"], start_y=p["start_y"],
                      start_yaw=p["start_yaw"]), rover, round(ratio)

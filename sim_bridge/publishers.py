@@ -20,7 +20,7 @@ from sim_bridge.state import SimState
 from slipctl.ros import topics
 from slipctl.ros.freshness import clock_qos
 
-TRUTH_ARRAYS = ("slip", "slip_angle", "sinkage")
+TRUTH_ARRAYS = ("slip", "slip_angle", "sinkage", "soil_region")
 TRUTH_RECHECK = 10      # periods between look-ups of who subscribes to the truth topics
 
 
@@ -79,17 +79,18 @@ class StatePublishers:
             self._listeners = [p.get_subscription_count() > 0 for p in self._truth_all]
         wanted = self._listeners
         w = state.wheels
-        for i, (name, values) in enumerate((("slip", w.slip), ("slip_angle", w.slip_angle),
-                                            ("sinkage", w.sinkage))):
+        arrays = (w.slip, w.slip_angle, w.sinkage, w.soil_region)
+        for i, (name, values) in enumerate(zip(TRUTH_ARRAYS, arrays, strict=True)):
             if wanted[i]:
                 self._truth[name].publish(conv.wheel_array(values))
-        if wanted[3]:
+        m = len(TRUTH_ARRAYS)
+        if wanted[m]:
             self._normals.publish(conv.contact_normals(state))
         n = len(self._wrench)
-        stamp = conv.sim_stamp(state.time) if any(wanted[4:4 + n]) else None
+        stamp = conv.sim_stamp(state.time) if any(wanted[m + 1:m + 1 + n]) else None
         for k in range(n):
-            if wanted[4 + k]:
+            if wanted[m + 1 + k]:
                 self._wrench[k].publish(conv.wheel_wrench(
                     state, k, self._wheel_links[k], self._msg_wrench[k], stamp))
-        if wanted[4 + n]:
+        if wanted[m + 1 + n]:
             self._work.publish(conv.effective_work(state, self._msg_work))

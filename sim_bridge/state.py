@@ -6,7 +6,7 @@ The records :class:`sim_bridge.world.SimWorld` returns and the message builders 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,6 +33,8 @@ class WheelTruth:
     wrench : (n, 6) applied force [N] and torque [N*m] at the wheel centre in the wheel
         frame (forward, lateral, normal): the terramechanics forces plus the
         documented damping (:mod:`sim_bridge.contact`).
+    soil_region : (n,) the soil region under each wheel [-]: 0 the rover's soil, i the
+        i-th soil patch (:class:`sim_bridge.contact.SoilPatch`); all 0 without patches.
     """
 
     slip: FloatArray
@@ -44,6 +46,7 @@ class WheelTruth:
     wheel_frame: FloatArray
     terramechanics: FloatArray
     wrench: FloatArray
+    soil_region: FloatArray = field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass(frozen=True)

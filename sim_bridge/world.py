@@ -96,7 +96,8 @@ class SimWorld:
         self.terrain = cfg.heightfield or load_terrain(cfg.terrain, cfg.seed)
         self.model = WheelSoilModel(rv.wheel, rv.soil)
         self.contact = WheelContact(self.model, self.terrain, cfg.contact_params,
-                                    n_wheels=rv.n_wheels, axles=rv.wheel_axes)
+                                    n_wheels=rv.n_wheels, axles=rv.wheel_axes,
+                                    patches=cfg.soil_patches)
         self._terra = cfg.contact == "terramechanics"
         self.dt = cfg.dt
         self._steps = 0
@@ -342,7 +343,7 @@ class SimWorld:
             sinkage=_frozen(k.kin[:, SINK]), theta1=_frozen(k.theta1),
             omega=_frozen(k.kin[:, OMEGA]), contact_normal=_frozen(k.frame[:, 2, :]),
             wheel_frame=_frozen(k.frame[:, :3, :]), terramechanics=_frozen(k.terra),
-            wrench=_frozen(k.wrench))
+            wrench=_frozen(k.wrench), soil_region=_frozen(k.region))
         return SimState(
             time=self.time, step=self._steps, position=_frozen(pos), orientation=_frozen(q),
             linear_velocity=_frozen(vel), angular_velocity=_frozen(w_a),

@@ -241,3 +241,28 @@ def test_joint_samples_merge_by_name_and_stay_bounded() -> None:
     # the window is 1 s: instants from 2.99 s, joint samples from 2.79 s (the line)
     assert est.instants == 101
     assert est.joint_samples == 121
+
+
+def test_after_a_change_each_wheel_counts_from_where_it_reached_it() -> None:
+    from slipctl.core.soil.live import wheel_lags
+
+    # El-Dorado II: front wheels (1, 4) lead, the rear ones (2, 3) are one wheelbase
+    # (0.5 m in its URDF) behind them along the body's x
+    lag = wheel_lags(ROVER, JOINTS)
+    rear = [i for i in range(4) if i not in FRONT]
+    np.testing.assert_allclose(lag[FRONT], 0.0, atol=1e-12)
+    np.testing.assert_allclose(lag[rear], 0.5, atol=0.01)
+    est = LiveSoilEstimator(WHEEL, PRIOR, LOADS, JOINTS, LiveSettings(min_instants=1),
+                            ROVER)
+    _feed(est, np.full(400, 0.2), 0.0)           # 40 s at 0.05 m/s: 0 to 2.0 m driven
+    est.keep_recent(1.0)                         # a change 1.0 m back: at 1.0 m driven
+    drive = est.recent(10.0)
+    assert drive is not None and drive.distance is not None
+    d = drive.distance
+    # every wheel's samples before the change are gone; the front wheels count from it,
+    # the rear ones from 0.5 m further on, where they reach the same ground
+    assert d.min() >= 1.0 - 1e-9
+    assert np.all(drive.kept[:, FRONT])
+    np.testing.assert_array_equal(drive.kept[:, rear[0]], d >= 1.0 + lag[rear[0]])
+    est.reset()
+    assert est.change_at == -np.inf

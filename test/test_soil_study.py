@@ -93,9 +93,10 @@ def test_rough_change_table_reports_each_seed_with_the_errors_of_the_new_soil() 
          "at": row(3.41, None, "not identifiable yet")}]}
     text = rough_change_table(d)
     line = text.splitlines()[-1]
-    # seed 1: change at 5.01 m, seen 0.17 m after, never converged, identified again
+    # seed 1: change at 5.01 m, seen 0.17 m after, never converged (phi, K; no
+    # all_goals_after_m given: never with the torque either), identified again
     # 4.23 m after with phi -7.1 %, then at 3.41 m after the change nothing identified
-    assert line.startswith("| 1 | 5.01 m | 0.17 m | - | never | 4.23 m | -7.1 % |")
+    assert line.startswith("| 1 | 5.01 m | 0.17 m | - | never | never | 4.23 m | -7.1 % |")
     assert "3.41 m (not identifiable yet) | not identified" in line
     assert "3.4 %" in line
 
@@ -121,3 +122,29 @@ def test_a_study_report_is_written_as_table_and_json(tmp_path: Path,
     assert out.splitlines() == ["| t |", f"written: {stem}.md, {png}, {stem}.json"]
     assert _written(argparse.Namespace(json=True), stem, {"phi": 0.5}, "| t |") == 0
     assert json.loads(capsys.readouterr().out) == {"phi": 0.5}
+
+
+def test_patch_rows_count_the_change_from_the_first_wheel_on_the_new_soil() -> None:
+    from slipctl.experiments.studies.soil_live import converged_all, patch_rows
+
+    def row(d: float, phi: float | None, tq: float) -> dict[str, object]:
+        p = {"identified": phi is not None, "value": phi, "true": 1.0,
+             "error_relative": None if phi is None else phi - 1.0}
+        return {"distance": d, "since_change": d, "segment": 0, "torque_rms_relative": tq,
+                "status": "identified" if phi is not None else "not identifiable yet",
+                "phi": dict(p), "K": dict(p)}
+
+    # stamps 0..10 s at 1 m/s: the first wheel on the new soil at 4.5 s -> 4.5 m driven
+    trace = [(float(t), float(t)) for t in range(11)]
+    rows = [row(4.0, 1.0, 0.03), row(5.0, None, 0.3), row(6.0, 2.1, 0.03),
+            row(7.0, 2.0, 0.06), row(8.0, 2.0, 0.03), row(9.0, 2.05, 0.03)]
+    rows, d1, d2 = patch_rows(rows, trace, (4.5, 5.0), {"phi": 2.0, "K": 2.0})
+    assert (d1, d2) == (4.5, 5.0)
+    assert [r["segment"] for r in rows] == [0, 1, 1, 1, 1, 1]
+    assert rows[2]["since_change"] == 1.5
+    # errors against the new soil (true 2.0): 2.1 -> +5 %, just outside phi's 5 % goal
+    assert rows[2]["phi"]["error_relative"] == pytest.approx(0.05)
+    # phi, K and the torque (under 5 %) within the goals from 8.0 m: 3.5 m after; the
+    # 7.0 m row misses only the torque goal (6 %)
+    goals = {"phi": 0.05, "K": 0.15, "torque": 0.05}
+    assert converged_all(rows, goals) == pytest.approx(3.5)

@@ -182,9 +182,19 @@ def register_soil_study(esub: Any) -> None:
                          "rough bags against bag soil, and across a soil change (slope then "
                          "slope_b as one drive); writes soil_live.md, .png, .json")
     so.add_argument("--rough-change", action="store_true",
-                    help="with --live, instead: the soil change on rough ground (rough then "
-                         "rough_b as one drive) over --seeds; writes soil_rough_change.md, "
-                         ".json")
+                    help="with --live, instead: the soil change on rough ground (one drive, "
+                         "rough_patch: the soil changing at x = 5 m) over --seeds; writes "
+                         "soil_rough_change.md, .png, .json")
+    so.add_argument("--joined", action="store_true",
+                    help="--rough-change: the rough and rough_b bags joined instead of "
+                         "the one rough_patch drive (its soil changing at x = 5 m)")
+    so.add_argument("--change-case", default="rough_patch",
+                    choices=("rough_patch", "slope_patch"),
+                    help="--rough-change: the one drive whose soil changes (default "
+                         "rough_patch; slope_patch: the climb, the soil changing at x = 2 m)")
+    so.add_argument("--period", type=float, default=5.0,
+                    help="--rough-change: bag seconds between the replay's fits "
+                         "(default 5.0)")
     so.add_argument("--seeds", default="1,2,3",
                     help="--rough-change: comma list of effort-noise seeds (default 1,2,3)")
     so.add_argument("--window-distance", type=float, default=3.0,
@@ -249,7 +259,11 @@ def _rough_change(args: argparse.Namespace, out: Path) -> int:
     """``experiment soil --live --rough-change``."""
 
     from slipctl.cli.common import UsageError
-    from slipctl.experiments.studies.soil_live import rough_change, rough_change_table
+    from slipctl.experiments.studies.soil_live import (
+        rough_change,
+        rough_change_plot,
+        rough_change_table,
+    )
 
     try:
         seeds = [int(x) for x in args.seeds.split(",") if x.strip()]
@@ -257,9 +271,16 @@ def _rough_change(args: argparse.Namespace, out: Path) -> int:
         raise UsageError(f"--seeds {args.seeds!r}: {exc}") from exc
     if not seeds:
         raise UsageError(f"--seeds {args.seeds!r}: no seed")
-    d = rough_change(out, args.noise, args.window_distance, args.reuse, seeds)
+    if not args.period > 0.0:
+        raise UsageError(f"--period {args.period} must be > 0")
+    d = rough_change(out, args.noise, args.window_distance, args.reuse, seeds, args.period,
+                     joined=args.joined, case=args.change_case)
     text = rough_change_table(d)
-    return _written(args, out / "soil_rough_change", d, text)
+    stem = ("soil_rough_change" if args.joined or args.change_case == "rough_patch"
+            else "soil_slope_change")
+    png = rough_change_plot(d, out / f"{stem}.png")
+    return _written(args, out / stem, d, text,
+                    f"\n\n![live against true over distance]({stem}.png)", png)
 
 
 def _written(args: argparse.Namespace, stem: Path, d: Any, text: str, md_tail: str = "",

@@ -239,6 +239,24 @@ class LiveWindow(DriveSamples):
     joint_rows: tuple[tuple[float, FloatArray, FloatArray], ...] = ()
 
 
+def wheel_lags(rover: RoverModel | None, joints: tuple[str, ...]) -> FloatArray:
+    """Each wheel's distance [m] behind the leading wheel along the body's x at the zero
+    pose (``joints`` order; zeros without a rover or for a wheel it does not name): how
+    much later it reaches a change of the ground the leading wheel reached."""
+    lag = np.zeros(len(joints))
+    if rover is None:
+        return lag
+    table = rover.joint_table()
+    wheels = np.asarray(table.wheels, np.int64)
+    x = ChainKinematics(table).forward(np.zeros(3), np.eye(3),
+                                       np.zeros(table.n_joints)).wheel_centres[:, 0]
+    ahead = {table.names[int(j)]: float(np.max(x) - xi) for j, xi in zip(wheels, x,
+                                                                         strict=True)}
+    for i, n in enumerate(joints):
+        lag[i] = ahead.get(n, 0.0)
+    return lag
+
+
 class LiveSoilEstimator:
     """The soil of the last ``settings.window`` seconds (module docstring).
 
@@ -285,6 +303,11 @@ class LiveSoilEstimator:
             self._speed = np.full(len(self._wheels), np.nan)
             self._maps: dict[tuple[str, ...], tuple[NDArray[np.int64], ...]] = {}
             self.rough = 0.0          # the last window's contact-angle spread [rad]
+        #: after a soil change, wheel k's samples count only from ``change_at + lag[k]``
+        #: [m] driven: the soil is the ground's, and a wheel behind the leading one
+        #: reaches the change that much later (its distance behind it along the body)
+        self.change_at = -math.inf
+        self.lag = wheel_lags(rover, joints)
 
     def add(self, t: float, slope: float, slip: ArrayLike, torque: ArrayLike,
             kept: ArrayLike | None = None, distance: float | None = None,
@@ -355,6 +378,7 @@ class LiveSoilEstimator:
     def reset(self) -> None:
         """Forget every instant (a soil change)."""
         self._held.clear()
+        self.change_at = -math.inf
 
     def recent(self, distance: float) -> DriveSamples | None:
         """The instants within ``distance`` [m] of the newest, with their distances
@@ -370,9 +394,12 @@ class LiveSoilEstimator:
                             np.array([h[5] for h in held]))
 
     def keep_recent(self, distance: float) -> None:
-        """Forget the instants more than ``distance`` [m] behind the newest."""
+        """Forget the instants more than ``distance`` [m] behind the newest (a soil
+        change there: each wheel's samples count from where it reached it,
+        :attr:`change_at` and :attr:`lag`)."""
         if self._held and math.isfinite(self._held[-1][5]):
             cut = self._held[-1][5] - distance
+            self.change_at = cut
             while self._held and self._held[0][5] < cut:
                 self._held.popleft()
             self._forget_joints()
@@ -394,6 +421,10 @@ class LiveSoilEstimator:
         ``max_pitch_rate`` left out (``bag soil``'s rule: the central difference of
         the slopes over the instants, one-sided at the ends), and how many were."""
         kept = np.stack([h[4] for h in held])
+        if math.isfinite(self.change_at):
+            d = np.array([h[5] for h in held], float)
+            behind = d[:, None] < self.change_at + self.lag[None, :]    # NaN: kept
+            kept = kept & ~behind
         if len(held) < 2 or not math.isfinite(self.max_pitch_rate):
             return kept, 0
         with np.errstate(divide="ignore", invalid="ignore"):

@@ -388,6 +388,9 @@ def load_terrain(name: str, seed: int | None = None, path: Path | None = None) -
         raise ParameterError(f"terrain {request.preset!r}: the preset is not a mapping")
     if request.params:
         entry = apply_params(name, entry, dict(request.params))
-    g = data.get("grid", {})
-    grid = Grid(**{k: float(v) for k, v in g.items()}) if g else Grid()
+    g = {**(data.get("grid") or {}), **(entry.get("grid") or {})}   # a preset's own wins
+    try:
+        grid = Grid(**{k: float(v) for k, v in g.items()}) if g else Grid()
+    except TypeError as exc:
+        raise ParameterError(f"terrain {request.preset!r}: bad grid {g!r}: {exc}") from None
     return terrain_from_dict(request.text, entry, grid, seed)

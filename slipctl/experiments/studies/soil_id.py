@@ -42,7 +42,15 @@ class Case:
     k: float
     c: float
     what: str
+    #: past this x [m] (the contact points', along the track) the ground is on the soil
+    #: of the case ``patch`` (the simulator's ``soil_patches``); None: one soil
+    patch_x: float | None = None
+    patch: str | None = None
+    t_limit: float = 60.0
 
+
+#: The truth topic of the soil under each wheel, recorded with the patch cases.
+SOIL_REGION_TOPIC = "/sim/soil_region"
 
 CASES = {
     "slope": Case("slope_12", 1.5, 4.5, 0.9, 1.4, 1.3, 1200.0,
@@ -56,6 +64,14 @@ CASES = {
     "rough_b": Case("random_rough", 1.4, 5.0, 1.12, 0.7, 1.0, 500.0,
                     "rough ground on the flat case's soil: the live study's rough soil "
                     "change (rough then rough_b)"),
+    "rough_patch": Case("random_rough_long", 1.4, 10.0, 0.9, 1.4, 1.3, 1200.0,
+                        "one drive over rough ground, the soil changing at x = 5 m from "
+                        "rough's to rough_b's: the live study's rough soil change",
+                        patch_x=5.0, patch="rough_b", t_limit=100.0),
+    "slope_patch": Case("slope_12", 1.5, 6.5, 0.9, 1.4, 1.3, 1200.0,
+                        "one climb of the 12 deg slope, the soil changing at x = 2 m from "
+                        "slope's to slope_b's: the live study's slope soil change",
+                        patch_x=2.0, patch="slope_b", t_limit=150.0),
 }
 #: The cases ``experiment soil`` runs unless told.
 DEFAULT_CASES = ("slope", "rough", "flat")
@@ -82,17 +98,62 @@ def truth_rover_file(folder: Path, soil: SoilParams) -> Path:
     return out
 
 
+def patch_overrides(case: Case, prior: SoilParams) -> tuple[tuple[str, Any], ...]:
+    """The run's overrides for a case with a soil patch: the simulator's
+    ``soil_patches`` (the ``patch`` case's true soil from ``patch_x`` on) and the
+    recorder's topics with :data:`SOIL_REGION_TOPIC`; none for one soil."""
+    if case.patch is None or case.patch_x is None:
+        return ()
+    from slipctl.paths import config_dir
+
+    soil = truth_soil(prior, CASES[case.patch])
+    patches = [{"x_from": case.patch_x,
+                "soil": {k: v for k, v in asdict(soil).items() if v is not None}}]
+    doc = yaml.safe_load((config_dir() / "experiment.yaml").read_text())
+    topics = list(doc["recorder"]["ros__parameters"]["topics"])
+    return (("recorder.topics", (*topics, SOIL_REGION_TOPIC)),
+            ("sim_bridge.soil_patches", yaml.safe_dump(patches, default_flow_style=True,
+                                                       width=10000).strip()))
+
+
 def record(case: Case, truth: SoilParams, bag: Path, quiet: bool = True) -> Any:
     """Record the case's run into ``bag``; the RunResult."""
+    from slipctl.core.rover.rover_file import default_rover
     from slipctl.experiments.engine.runner import run_closed_loop, stderr_progress
     from slipctl.experiments.engine.spec import RunSpec
 
     with tempfile.TemporaryDirectory(prefix="slipctl-soil-id-") as tmp:
         rover = truth_rover_file(Path(tmp), truth)
         spec = RunSpec(terrain=case.terrain, method="RATIO", ratio=case.ratio,
-                       x_end=case.x_end, t_limit=60.0, rover=str(rover), bag=str(bag),
+                       x_end=case.x_end, t_limit=case.t_limit, rover=str(rover),
+                       bag=str(bag), overrides=patch_overrides(case, default_rover().soil),
                        domain_id=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0))
         return run_closed_loop(spec, progress=None if quiet else stderr_progress)
+
+
+def soil_crossings(bag: Path) -> tuple[float | None, float | None]:
+    """From a patch case's bag (:data:`SOIL_REGION_TOPIC`): the stamps [s] at which the
+    first wheel and the last wheel stood on another soil than at the start (None: never)."""
+    from slipctl.bag.container.reader import BagReader
+
+    first = last = None
+    start = None
+    with BagReader(bag) as r:
+        clock = 0.0                   # the period's stamp: /clock precedes its truth
+        for m, msg in r.decoded(["/clock", SOIL_REGION_TOPIC]):
+            if m.channel.topic == "/clock":
+                clock = float(msg["clock"]["sec"]) + 1e-9 * float(msg["clock"]["nanosec"])
+                continue
+            region = np.asarray(msg["data"], float)
+            if start is None:
+                start = region.copy()
+            moved = region != start
+            if first is None and moved.any():
+                first = clock
+            if last is None and moved.all():
+                last = clock
+                break
+    return first, last
 
 
 def read_bag(bag: Path, chain: bool = True, **options: Any) -> tuple[Any, Any, Any]:

@@ -125,6 +125,7 @@ def replay(segments: Sequence[Segment], rover: RoverModel, settings: LiveSetting
     if out is not None:
         out["estimator"] = est
     rng = np.random.default_rng(seed)
+    trace: list[tuple[float, float]] = [] if out is None else out.setdefault("trace", [])
     rows: list[dict[str, Any]] = []
     changes: list[float] = []                # distances [m] at which a change was seen
     last_est = est.estimate()
@@ -146,6 +147,8 @@ def replay(segments: Sequence[Segment], rover: RoverModel, settings: LiveSetting
                 effort = slips.joints.pick(joints, "effort", odom.stamp, 0.02).values
                 tracker.add(odom.stamp, odom.R, odom.v_body, e.slip, e.surface_speed,
                             e.valid, effort, odom.w_body)
+                if out is not None:
+                    trace.append((odom.stamp, tracker.distance))
                 if odom.stamp >= next_fit:
                     next_fit = odom.stamp + period
                     if tracker.after_change(last_est) is not last_est:
@@ -241,22 +244,101 @@ def rough_agreement(bag: Path, rover: RoverModel, truth: dict[str, float], noise
             "offline_kept": int(np.count_nonzero(data.drive.kept))}
 
 
-def rough_change(out: Path, noise: float, window_distance: float, reuse: bool,
-                 seeds: Sequence[int] = (1, 2, 3), period: float = 5.0,
-                 at: float = 3.0) -> dict[str, Any]:
-    """A soil change on rough ground: the ``rough`` then ``rough_b`` bags (recorded unless
-    ``reuse`` finds them in ``out``) as one drive, replayed once per noise seed: where the
-    change was seen, the distance after it [m] from which phi and K are within the goals,
-    the first estimate identified again and the first at least ``at`` m after the change
-    (phi, K, c against the new soil, torque RMS)."""
+def patch_rows(rows: list[dict[str, Any]], trace: Sequence[tuple[float, float]],
+               crossings: tuple[float | None, float | None], truth: dict[str, float]
+               ) -> tuple[list[dict[str, Any]], float, float]:
+    """The rows of a one-bag drive whose soil changes (a patch case): from the distance
+    at which the first wheel stood on the new soil (``crossings``' first stamp [s], its
+    distance from ``trace``'s (stamp, distance) pairs) the rows are segment 1, their
+    ``since_change`` counted from there and their errors against ``truth``, the new
+    soil; also (that distance, the last wheel's) [m]."""
+    t, dist = np.array(trace, float).T
+    first, last = crossings
+    if first is None:
+        return rows, math.nan, math.nan
+    d1 = float(np.interp(first, t, dist))
+    d2 = float(np.interp(last, t, dist)) if last is not None else math.nan
+    for r in rows:
+        if r["distance"] < d1:
+            continue
+        r["segment"], r["since_change"] = 1, r["distance"] - d1
+        for n, v in truth.items():
+            p = r[n]
+            p["true"] = v
+            if p["value"] is not None:
+                p["error_relative"] = (p["value"] - v) / v
+    return rows, d1, d2
+
+
+def converged_all(rows: list[dict[str, Any]], goals: dict[str, float]) -> float | None:
+    """The distance after the change [m] from which phi and K are identified within the
+    goals and the torque RMS within its goal in every later row of segment 1 (None:
+    never)."""
+    new = [r for r in rows if r["segment"] == 1]
+
+    def good(r: dict[str, Any]) -> bool:
+        tq = r["torque_rms_relative"]
+        return (tq is not None and tq < goals["torque"] and r["status"] == "identified"
+                and all(r[n]["identified"] and abs(r[n]["error_relative"]) < goals[n]
+                        for n in ("phi", "K")))
+
+    for i, r in enumerate(new):
+        if all(good(q) for q in new[i:]):
+            return float(r["since_change"])
+    return None
+
+
+def _change_drive(out: Path, noise: float, window_distance: float, reuse: bool, seed: int,
+                  period: float, joined: bool, case: str = "rough_patch"
+                  ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """The live rows of a soil change for one noise seed and what the drive is:
+    ``joined`` the ``rough`` and ``rough_b`` bags one after the other, else the one
+    drive of the patch ``case`` (``rough_patch``: its soil changing at x = 5 m in the
+    simulator; ``slope_patch``: at x = 2 m on the climb)."""
     from slipctl.core.rover.rover_file import default_rover
-    from slipctl.experiments.studies.soil_id import GOALS
+    from slipctl.experiments.studies.soil_id import CASES, soil_crossings, truth_soil
 
     rover = default_rover()
-    segs = recorded_segments(out, ("rough", "rough_b"), reuse, with_c=True)
+    settings = live_settings(window_distance)
+    if joined:
+        segs = recorded_segments(out, ("rough", "rough_b"), reuse, with_c=True)
+        rows = replay(segs, rover, settings, noise, period, seed)
+        return rows, {"drive": "rough, rough_b (two bags joined)",
+                      "truth": [s.truth for s in segs]}
+    seg = recorded_segments(out, (case,), reuse, with_c=True)[0]
+    b = truth_soil(rover.soil, CASES[str(CASES[case].patch)])
+    new = {"phi": b.phi, "K": b.K, "c": b.c}
+    held: dict[str, Any] = {}
+    rows = replay([seg], rover, settings, noise, period, seed, out=held)
+    crossings = soil_crossings(seg.bag)
+    rows, d1, d2 = patch_rows(rows, held["trace"], crossings, new)
+    for r in rows:
+        r["changes_seen"] = list(r["changes_seen"])
+    return rows, {"drive": f"{case} (one drive on {CASES[case].terrain}, the soil "
+                           f"changing at x = {CASES[case].patch_x:g} m)",
+                  "truth": [seg.truth, new], "first_wheel_at_m": d1, "last_wheel_at_m": d2,
+                  "crossing_stamps": crossings}
+
+
+def rough_change(out: Path, noise: float, window_distance: float, reuse: bool,  # noqa: PLR0913
+                 seeds: Sequence[int] = (1, 2, 3), period: float = 5.0,
+                 at: float = 3.0, joined: bool = False, case: str = "rough_patch"
+                 ) -> dict[str, Any]:
+    """A soil change, replayed once per noise seed: the drive of the patch ``case``
+    (``rough_patch``: one run on rough ground whose soil changes at x = 5 m;
+    ``slope_patch``: the climb, at x = 2 m; ``joined``: the ``rough`` then ``rough_b``
+    bags as one drive), recorded unless ``reuse`` finds its bags in ``out``:
+    where the change was seen, the distance after it [m] from which phi and K (and
+    the torque) are within the goals, the first estimate identified again and the first
+    at least ``at`` m after the change (phi, K, c against the new soil, torque RMS).
+    The change is at the first wheel's crossing of the boundary (the one drive)."""
+    from slipctl.experiments.studies.soil_id import GOALS
+
     runs = []
+    what: dict[str, Any] = {}
     for seed in seeds:
-        rows = replay(segs, rover, live_settings(window_distance), noise, period, seed)
+        rows, what = _change_drive(out, noise, window_distance, reuse, seed, period, joined,
+                                   case)
         new = [r for r in rows if r["segment"] == 1]
         start = new[0]["distance"] - new[0]["since_change"] if new else math.nan
         first = next((r for r in new if r["status"] == "identified"
@@ -268,9 +350,10 @@ def rough_change(out: Path, noise: float, window_distance: float, reuse: bool,
                      "false_changes": [c for c in rows[-1]["changes_seen"]
                                        if c < start - 1e-9] if rows else [],
                      "converged_after_m": converged_since(rows, 1, GOALS),
+                     "all_goals_after_m": converged_all(rows, GOALS),
                      "first_identified": first, "at": near})
     return {"noise": noise, "window_distance": window_distance, "at_m": at,
-            "truth": [s.truth for s in segs], "runs": runs}
+            "period_s": period, **what, "runs": runs}
 
 
 def rough_change_table(d: dict[str, Any]) -> str:
@@ -285,19 +368,27 @@ def rough_change_table(d: dict[str, Any]) -> str:
         v = None if r is None else r["torque_rms_relative"]
         return "-" if v is None else f"{100 * v:.1f} %"
 
-    lines = [f"Soil change on rough ground (rough -> rough_b), live, "
-             f"{100 * d['noise']:g} % effort noise, window {d['window_distance']:g} m", "",
-             "| seed | change at | seen after | false changes | converged after | "
-             "identified again after | phi | K | c | torque RMS | at (m after) | phi | K "
-             "| c | torque RMS |", "|" + "---|" * 15]
+    drive = d.get("drive", "rough, rough_b (two bags joined)")
+    lines = [f"Soil change: {drive}, live, "
+             f"{100 * d['noise']:g} % effort noise, window {d['window_distance']:g} m, "
+             f"a fit every {d.get('period_s', 5.0):g} s", ""]
+    if "first_wheel_at_m" in d:
+        lines += [f"The first wheel on the new soil at {d['first_wheel_at_m']:.2f} m driven, "
+                  f"the last at {d['last_wheel_at_m']:.2f} m (the simulator's "
+                  "/sim/soil_region); distances after the change from the first.", ""]
+    lines += ["| seed | change at | seen after | false changes | phi, K within goals "
+              "after | phi, K, torque within goals after | "
+              "identified again after | phi | K | c | torque RMS | at (m after) | phi | K "
+              "| c | torque RMS |", "|" + "---|" * 16]
     for r in d["runs"]:
         f, a = r["first_identified"], r["at"]
-        conv = r["converged_after_m"]
+        conv, every = r["converged_after_m"], r.get("all_goals_after_m")
         lines.append(
             f"| {r['seed']} | {r['change_at_m']:.2f} m | "
             + (", ".join(f"{x:.2f} m" for x in r["seen_after_m"]) or "-") + " | "
             + (", ".join(f"{x:.2f} m" for x in r["false_changes"]) or "-") + " | "
             + ("never" if conv is None else f"{conv:.2f} m") + " | "
+            + ("never" if every is None else f"{every:.2f} m") + " | "
             + ("never" if f is None else f"{f['since_change']:.2f} m") + " | "
             + " | ".join(cell(f, n) for n in ("phi", "K", "c")) + f" | {tq(f)} | "
             + ("-" if a is None else f"{a['since_change']:.2f} m ({a['status']})") + " | "
@@ -435,6 +526,52 @@ def live_plot(d: dict[str, Any], png: Path) -> Path:
         ax.set_xlabel("distance driven [m]")
         ax.set_ylabel(f"{n} [{unit}]")
         ax.legend(fontsize=8)
+    fig.tight_layout()
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+    return png
+
+
+def rough_change_plot(d: dict[str, Any], png: Path) -> Path:
+    """phi, K and the torque RMS live against true over distance, one line per seed,
+    across the rough-ground soil change (:func:`rough_change`)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
+    for run in d["runs"]:
+        rows = run["rows"]
+        dist = np.array([r["distance"] for r in rows])
+        for ax, n, scale in ((axes[0], "phi", math.degrees(1.0)), (axes[1], "K", 1e3)):
+            v = np.array([r[n]["value"] if r[n]["identified"] else np.nan
+                          for r in rows], float) * scale
+            ax.plot(dist, v, "o-", ms=3, label=f"live, seed {run['seed']}")
+        tq = np.array([np.nan if r["torque_rms_relative"] is None
+                       or r["status"] != "identified" else 100 * r["torque_rms_relative"]
+                       for r in rows], float)
+        axes[2].plot(dist, tq, "o-", ms=3, label=f"seed {run['seed']}")
+    rows = d["runs"][0]["rows"] if d["runs"] else []
+    dist = np.array([r["distance"] for r in rows])
+    for ax, n, unit, scale in ((axes[0], "phi", "deg", math.degrees(1.0)),
+                               (axes[1], "K", "mm", 1e3)):
+        true = np.array([r[n]["true"] for r in rows]) * scale
+        goal = 0.05 if n == "phi" else 0.15
+        ax.step(dist, true, "k--", where="pre", label="true")
+        ax.fill_between(dist, true * (1 - goal), true * (1 + goal), step="pre",
+                        color="k", alpha=0.1, label="goal")
+        ax.set_ylabel(f"{n} [{unit}] (identified only)")
+    axes[2].axhline(5.0, color="k", ls="--", label="goal")
+    axes[2].set_ylabel("torque RMS [%] (identified only)")
+    start = d["runs"][0]["change_at_m"] if d["runs"] else math.nan
+    for ax in axes:
+        if math.isfinite(start):
+            ax.axvline(start, color="r", lw=0.8, label="soil change")
+            ax.axvline(start + 3.0, color="r", lw=0.8, ls=":", label="3 m after")
+        ax.set_xlabel("distance driven [m]")
+        ax.legend(fontsize=7)
     fig.tight_layout()
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png, dpi=100)
