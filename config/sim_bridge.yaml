@@ -7,7 +7,8 @@ sim_bridge:
 
     # --- world (read-only)
     rover: ""                     # rover file (docs/rovers.md, config/rovers/); empty: El-Dorado II (config/rovers/eldorado2.yaml). Its joint names and command order are the rover file's
-    terrain: flat                 # flat | slope_9 | slope_12 | bumped_unsymmetrical | random_rough (config/terrains.yaml), optionally NAME?key=value&... (family parameters)
+    terrain: flat                 # flat | slope_9 | slope_12 | bumped_unsymmetrical | random_rough | random_rough_long (config/terrains.yaml), optionally NAME?key=value&... (family parameters)
+    soil_patches: ""              # regions on other soils: YAML list of {x_from [m], x_to [m] (optional), soil (config/soils.yaml preset or mapping)}; empty: the rover file's soil everywhere (docs/sim_bridge.md "Soil regions")
     seed: -1                      # random terrain + odometry-noise seed; -1: the terrain preset's seed, noise seed 0
     contact: terramechanics       # terramechanics | rigid (bare pybullet contact, for comparisons)
     physics_rate: 1000.0          # Hz, physics steps; a whole multiple of control_rate

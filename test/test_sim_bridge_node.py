@@ -368,7 +368,8 @@ def test_t_max_and_start_pose_reach_the_world(ctx: Context) -> None:
 
 @pytest.mark.parametrize(("params", "message"), [
     ({"terrain": "moon"}, "'terrain' = 'moon' is not allowed: must be one of "
-                          "bumped_unsymmetrical, flat, random_rough, slope_12, slope_9"),
+                          "bumped_unsymmetrical, flat, random_rough, random_rough_long, slope_12, "
+                          "slope_9"),
     ({"mode": "fast"}, "'mode' = 'fast' is not allowed: must be one of lockstep, realtime"),
     ({"control_rate": 300.0}, "physics_rate = 1000.0 Hz is not a whole multiple of "
                               "control_rate = 300.0 Hz"),

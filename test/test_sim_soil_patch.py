@@ -86,3 +86,18 @@ def test_soil_patches_text() -> None:
                 "[{x_from: 1.0, soil: {}, extra: 2}]", "[: bad"):
         with pytest.raises(ParameterError):
             soil_patches(bad)
+
+
+def test_the_simulated_world_reports_the_soil_under_each_wheel() -> None:
+    from sim_bridge.world import SimWorld
+
+    # a patch over the whole start area (x in [-10, 10) m): every wheel stands on it
+    # from the first step, and the model's forces are those of OTHER
+    patch = SoilPatch(-10.0, 10.0, OTHER)
+    with SimWorld(SimConfig(soil_patches=(patch,))) as w:
+        w.step(20)
+        st = w.state()
+    np.testing.assert_array_equal(st.wheels.soil_region, [1, 1, 1, 1])
+    with SimWorld(SimConfig()) as w:
+        w.step(20)
+        np.testing.assert_array_equal(w.state().wheels.soil_region, [0, 0, 0, 0])
