@@ -41,12 +41,14 @@ def _derivative(t: np.ndarray, v: np.ndarray, window: float = 0.2) -> np.ndarray
     return out
 
 
-def analyse(bag: Path, case: str) -> dict[str, Any]:
+def analyse(bag: Path, case: str, terrain: str = "") -> dict[str, Any]:
     from benchmarks.soil_rough_truth import true_loads
     from slipctl.core.soil.chain_loads import ContactGeometry
+    from slipctl.core.terrain.heightfield import load_terrain
     from slipctl.experiments.studies.soil_id import CASES, read_bag, truth_soil
 
-    run, data, rover = read_bag(bag)
+    options: dict[str, Any] = {"terrain": load_terrain(terrain)} if terrain else {}
+    run, data, rover = read_bag(bag, **options)
     res, dr = data.slip, data.drive
     at = res.t + res.clock_offset
     W_true = np.stack([np.interp(at, t, f) for t, f in true_loads(bag)], 1)
@@ -80,7 +82,8 @@ def analyse(bag: Path, case: str) -> dict[str, Any]:
                 "couples x 2": ContactGeometry(g.A, g.b, g.A_T, 2.0 * g.A_M),
                 "couples M_R - r F_DP": ContactGeometry(g.A, g.b, g.A_T - r * g.A_M, g.A_M),
                 "couples M_R + r F_DP": ContactGeometry(g.A, g.b, g.A_T + r * g.A_M, g.A_M)}
-    out: dict[str, Any] = {"bag": str(bag), "case": case, "instants_every_wheel_kept":
+    out: dict[str, Any] = {"bag": str(bag), "case": case, "terrain_map": terrain or None,
+                           "instants_every_wheel_kept":
                            int(every.sum()), "wheel_samples_kept": int(dr.kept.sum())}
     W0 = dr.loads(loads)
     out["variants"] = {k: stats(W0 if v is g else replace(dr, geometry=v).loads(loads))
@@ -116,8 +119,10 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("bag")
     p.add_argument("--case", default="rough", help="the soil study's case of the bag")
+    p.add_argument("--terrain", default="", help="a terrain map (config/terrains.yaml) whose "
+                   "normals under the wheels the balance takes")
     a = p.parse_args()
-    print(json.dumps(analyse(Path(a.bag), a.case), indent=1), file=sys.stdout)
+    print(json.dumps(analyse(Path(a.bag), a.case, a.terrain), indent=1), file=sys.stdout)
 
 
 if __name__ == "__main__":

@@ -80,14 +80,19 @@ def rms(x: np.ndarray) -> float:
 
 def analyse(bag: Path, case: str = "rough", noise: float = 0.03, chain: bool = True,
             max_suspension_rate: float | None = None, measured: bool = False,
-            seed: int = 1) -> dict[str, Any]:
-    """The slip and load errors against the truth and the identifications."""
+            seed: int = 1, terrain: str = "") -> dict[str, Any]:
+    """The slip and load errors against the truth and the identifications; ``terrain``
+    a terrain map (config/terrains.yaml) whose normals the 3D balance takes."""
     from slipctl.bag.analysis.soil_id import identify_inputs
     from slipctl.experiments.studies.soil_id import read_bag
 
     extra: dict[str, Any] = {}
     if max_suspension_rate is not None:
         extra["max_suspension_rate"] = max_suspension_rate
+    if terrain:
+        from slipctl.core.terrain.heightfield import load_terrain
+
+        extra["terrain"] = load_terrain(terrain)
     run, data, rover = read_bag(bag, chain=chain, **extra)
     from slipctl.core.soil.chain_loads import ChainLoads
 
@@ -151,6 +156,8 @@ def main() -> None:
     p.add_argument("--measured-moments", action="store_true")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--case", default="rough", help="the soil study's case")
+    p.add_argument("--terrain", default="", help="a terrain map (config/terrains.yaml) whose "
+                   "normals under the wheels the 3D balance takes")
     a = p.parse_args()
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -159,7 +166,8 @@ def main() -> None:
         print("run:", record(bag, a.case), file=sys.stderr)
     print(json.dumps(analyse(bag, a.case, chain=not a.no_chain,
                                   max_suspension_rate=a.max_suspension_rate,
-                                  measured=a.measured_moments, seed=a.seed), indent=1, default=str))
+                                  measured=a.measured_moments, seed=a.seed,
+                                  terrain=a.terrain), indent=1, default=str))
 
 
 if __name__ == "__main__":

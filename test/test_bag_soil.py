@@ -85,6 +85,27 @@ def test_a_urdf_is_not_enough(steady_bag: Path, capsys: pytest.CaptureFixture[st
     assert len(err) == 1 and "needs a rover file" in err[0]
 
 
+def test_an_unknown_terrain_map_is_one_line_and_exit_2(
+        steady_bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bag", "soil", str(steady_bag), "--terrain", "no_such_terrain"]) == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "no_such_terrain" in lines[0] and "random_rough" in lines[0]
+
+
+def test_a_terrain_map_leaves_a_drive_on_one_plane_as_it_was(
+        steady_bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # the map enters only the 3D balance of rough ground: on the steady synthetic drive
+    # (one plane) the report is the same with and without it
+    assert main(["bag", "soil", str(steady_bag), "--json"]) == 0
+    plain = json.loads(capsys.readouterr().out)
+    assert main(["bag", "soil", str(steady_bag), "--json", "--terrain", "flat"]) == 0
+    mapped = json.loads(capsys.readouterr().out)
+    assert mapped["parameters"] == plain["parameters"]
+    assert mapped["torque_rms_relative"] == plain["torque_rms_relative"]
+
+
 @pytest.mark.slow
 def test_end_to_end_on_a_short_simulated_climb(tmp_path: Path,
                                                capfd: pytest.CaptureFixture[str]) -> None:

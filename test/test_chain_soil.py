@@ -16,7 +16,9 @@ from slipctl.core.soil.chain_loads import (
     ChainLoads,
     contact_geometry,
     contact_spread,
+    ground_normals,
 )
+from slipctl.core.terrain.heightfield import Heightfield
 
 G = 9.81
 
@@ -107,3 +109,49 @@ def test_contact_geometry_refuses_mismatched_shapes(rover) -> None:  # type: ign
     with pytest.raises(ChainLoadError, match="travel_dir"):
         contact_geometry(rover, R, np.zeros((2, rover.joint_table().n_joints)),
                          np.zeros((2, 3, 3)))
+
+
+def _side_plane(a: float) -> Heightfield:
+    """A plane rising along +y at angle ``a`` [rad] (z = y tan a), 2 cm grid."""
+    x, y = np.arange(-1.0, 1.0001, 0.02), np.arange(-1.0, 1.0001, 0.02)
+    H = np.tile(y[:, None] * math.tan(a), (1, len(x)))
+    return Heightfield(H, x0=-1.0, y0=-1.0, dx=0.02, dy=0.02, name="side")
+
+
+def test_ground_normals_are_the_map_s_under_each_wheel(rover) -> None:  # type: ignore[no-untyped-def]
+    table = rover.joint_table()
+    a = math.radians(15.0)
+    R, pos, q = _level(2, table.n_joints)
+    pos[1, 0] = 0.3
+    n = ground_normals(rover, _side_plane(a), pos, R, q)
+    # a plane's normal everywhere: (0, -sin a, cos a), the gradient's (0, tan a) turned up
+    assert n.shape == (2, 4, 3)
+    assert n.reshape(-1, 3) == pytest.approx(
+        np.tile([0.0, -math.sin(a), math.cos(a)], (8, 1)), abs=1e-12)
+    pos[1, 0] = np.nan                       # an unknown pose: no normals
+    assert np.all(np.isnan(ground_normals(rover, _side_plane(a), pos, R, q)[1]))
+    with pytest.raises(ChainLoadError, match="position"):
+        ground_normals(rover, _side_plane(a), pos[:, :2], R, q)
+
+
+def test_a_ground_tilted_across_the_axles_carries_the_weight_s_normal_component(
+        rover) -> None:  # type: ignore[no-untyped-def]
+    table = rover.joint_table()
+    a = math.radians(15.0)
+    R, pos, q = _level(1, table.n_joints)
+    travel = np.tile([1.0, 0.0, 0.0], (1, 4, 1))
+    normals = ground_normals(rover, _side_plane(a), pos, R, q)
+    loads = ChainLoads(rover.wheel, rover.soil)
+    unknown = np.full((1, 4), np.nan)                 # no soil forces
+    # the travel's rule: the normal in the wheels' plane, vertical under a level body:
+    # the wheels carry the whole weight, 392.4 N
+    W0 = loads.wheel_loads(contact_geometry(rover, R, q, travel), unknown)
+    assert float(W0.sum()) == pytest.approx(40.0 * G, rel=1e-9)
+    # on the map's normals (the ground tilted 15 deg across the axles under the level
+    # body): the normal forces along (0, -sin a, cos a) and the lateral ones along
+    # (0, cos a, sin a) balance the weight; along the normal: sum N = m g cos a = 379.0 N
+    W = loads.wheel_loads(contact_geometry(rover, R, q, travel, ground_normals=normals),
+                          unknown)
+    assert float(W.sum()) == pytest.approx(40.0 * G * math.cos(a), rel=1e-9)
+    with pytest.raises(ChainLoadError, match="ground_normals"):
+        contact_geometry(rover, R, q, travel, ground_normals=normals[:, :3])

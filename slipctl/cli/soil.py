@@ -43,6 +43,13 @@ def bag_soil_parser(bs: Any) -> argparse.ArgumentParser:
                          "--gear-ratio")
     so.add_argument("--torque-constant", type=float, default=None, metavar="KT",
                     help="the motor's torque constant [N*m/A] (with --effort-unit A)")
+    so.add_argument("--terrain", default=None, metavar="NAME",
+                    help="a terrain map of config/terrains.yaml under the drive, in the "
+                         "odometry's frame (a simulated drive's terrain): on rough ground "
+                         "the 3D balance stands each wheel on the map's normal under it, "
+                         "tilted across the axle as the ground is (docs/soil.md)")
+    so.add_argument("--terrain-seed", type=int, default=None, metavar="N",
+                    help="the random terrain's seed (default: the preset's)")
     input_arguments(so)
     slip_arguments(so)
     damage_argument(so)
@@ -114,11 +121,14 @@ def run_bag_soil(args: argparse.Namespace, inputs: Callable[..., Any],
     )
     from slipctl.core.errors import DomainError
     from slipctl.core.offline.wheel_slip import SlipSettings
+    from slipctl.core.terrain.heightfield import load_terrain
 
     progress = _Progress(time.monotonic())
     if args.write_soil:
         _refuse_shipped(args.write_soil[0])
     rover = _rover(args.description)
+    terrain = (load_terrain(args.terrain, args.terrain_seed) if args.terrain is not None
+               else None)
     factor = effort_factor(args.effort_unit, args.torque_constant, args.gear_ratio)
     settings = SlipSettings(window=args.window, v_min=args.v_min,
                             min_turn_radius=args.min_turn_radius, max_gap=args.max_gap,
@@ -130,7 +140,7 @@ def run_bag_soil(args: argparse.Namespace, inputs: Callable[..., Any],
             progress("slips and loads")
             data = soil_inputs(run, rover, settings, motion_attitude(r, run),
                                suspension=suspension_motion(r, run, rover),
-                               chain=chain_motion(r, run, rover))
+                               chain=chain_motion(r, run, rover), terrain=terrain)
         except DomainError:
             if issues(r) and not args.allow_damaged:
                 return finish([r], args)
@@ -189,6 +199,10 @@ def register_soil_study(esub: Any) -> None:
                     help="--rough-change: comma list of effort-noise seeds (default 1,2,3)")
     so.add_argument("--window-distance", type=float, default=3.0,
                     help="--live: the estimate's window [m] (default 3.0, the node's)")
+    so.add_argument("--terrain-map", action="store_true",
+                    help="identify with each case's terrain as the map of 'bag soil "
+                         "--terrain' (the ground's normals under the wheels on rough "
+                         "ground)")
     so.add_argument("--json", action="store_true", help="print JSON")
     so.set_defaults(func=run_soil_study)
 
@@ -214,7 +228,8 @@ def run_soil_study(args: argparse.Namespace) -> int:
     results = []
     for n in names:
         print(f"slipctl experiment soil: case {n}", file=sys.stderr, flush=True)
-        results.append(study_case(n, out, args.noise, args.reuse, args.step))
+        results.append(study_case(n, out, args.noise, args.reuse, args.step,
+                                  args.terrain_map))
     text = table(results, args.noise)
     png = plot(results, out / "soil_id.png")
     (out / "soil_id.md").write_text(text + "\n\n![identified against true](soil_id.png)\n")

@@ -34,6 +34,7 @@ from slipctl.core.soil.chain_loads import (
     ChainLoads,
     ContactGeometry,
     contact_geometry,
+    ground_normals,
     rough_spread,
 )
 from slipctl.core.soil.fit import FitSettings, SoilFit
@@ -44,6 +45,7 @@ from slipctl.core.soil.live import effort_factor as live_effort_factor
 from slipctl.core.soil.loads import AxleLoads, side_slopes, slope_of, suspension_pitch
 from slipctl.core.soil.samples import TorqueSamples
 from slipctl.core.soil.tracking import MAX_PITCH_RATE, MAX_SUSPENSION_RATE
+from slipctl.core.terrain.heightfield import Heightfield
 
 #: The soils.yaml keys an entry written by ``--write-soil`` carries, in file order.
 SOIL_KEYS = ("k_c", "k_phi", "n0", "n1", "c", "phi", "K", "c1", "c2", "c3")
@@ -204,11 +206,13 @@ def chain_slips(res: OfflineSlip, run: Run, rover: RoverModel, rot: np.ndarray,
 
 
 def _rough_ground(res: OfflineSlip, run: Run, rover: RoverModel, rot: np.ndarray,
-                  chain: tuple[np.ndarray, np.ndarray], window: float
+                  chain: tuple[np.ndarray, np.ndarray], window: float,
+                  terrain: Heightfield | None = None
                   ) -> tuple[np.ndarray, ContactGeometry | None, str]:
     """(slips, 3D geometry, note) where the wheels' contact angles spread by more than
     ROUGH_SPREAD (the chain's slips, :func:`chain_slips`), else (``res``'s slips, None,
-    "")."""
+    ""); ``terrain``: a map in the odometry's frame whose normals under the wheels the
+    balance takes (:func:`~slipctl.core.soil.chain_loads.ground_normals`)."""
     desc = run.description
     assert desc is not None
     chain_slip, travel = chain_slips(res, run, rover, rot, chain, window)
@@ -218,12 +222,23 @@ def _rough_ground(res: OfflineSlip, run: Run, rover: RoverModel, rot: np.ndarray
     t_q, q_all = chain
     q_at = np.stack([np.interp(res.t, t_q, q_all[:, j]) for j in range(q_all.shape[1])],
                     axis=1)
-    geometry = contact_geometry(rover, rot, q_at, travel.travel_dir, desc.spin_signs)
+    normals, on_map = None, ""
+    motion = run.motion
+    if terrain is not None and motion is not None and motion.position is not None:
+        at = res.t + res.clock_offset
+        pos = np.stack([np.interp(at, motion.t, motion.position[:, k]) for k in range(3)],
+                       axis=1)
+        normals = ground_normals(rover, terrain, pos, rot, q_at)
+        on_map = (f", the ground's normals under the wheels from the terrain map "
+                  f"{terrain.name or '(unnamed)'} at the odometry's pose")
+    geometry = contact_geometry(rover, rot, q_at, travel.travel_dir, desc.spin_signs,
+                                ground_normals=normals)
     return chain_slip, geometry, (
         f"rough ground (the wheels' contact angles spread by {math.degrees(median):.1f} "
         "deg, median): slips through the joint chain (the travel speed across each axle "
         "from the body twist and the joint rates, the spin with the suspension's), loads "
-        "from the 3D quasi-static balance at the measured attitude and joint angles")
+        "from the 3D quasi-static balance at the measured attitude and joint angles"
+        + on_map)
 
 
 def _orthonormal(R: np.ndarray) -> np.ndarray:
@@ -232,12 +247,15 @@ def _orthonormal(R: np.ndarray) -> np.ndarray:
     return np.asarray(u @ vt, float)
 
 
-def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
+# the drive's optional measurements (attitude, suspension, chain, terrain map) are each a
+# keyword of their own, by design: callers pass the ones the bag has
+def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,  # noqa: PLR0913
                 attitude: tuple[np.ndarray, np.ndarray] | None = None,
                 max_pitch_rate: float = MAX_PITCH_RATE,
                 suspension: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
                 max_suspension_rate: float = MAX_SUSPENSION_RATE,
-                chain: tuple[np.ndarray, np.ndarray] | None = None) -> SoilInputs:
+                chain: tuple[np.ndarray, np.ndarray] | None = None,
+                terrain: Heightfield | None = None) -> SoilInputs:
     """The fit's samples of a loaded run; SignalError (one line) when it has no efforts,
     no slip or wheels the rover file does not know.  ``attitude``: (times, rotations)
     when the run's motion has none (:func:`motion_attitude`); instants pitching faster
@@ -253,7 +271,9 @@ def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
     motion), the loads the 3D balance's (:mod:`slipctl.core.soil.chain_loads`), and
     the suspension's rule is not applied (the chain's slips see the suspension turn);
     on one plane (a slope, flat ground) ``bag slip``'s slips and the planar loads stay
-    (docs/soil.md says why)."""
+    (docs/soil.md says why).  ``terrain``: a terrain map in the odometry's frame; on
+    rough ground the balance then stands each wheel on the map's normal under it (tilted
+    across the axle too), not on the normal of its travel in its own plane."""
     if not has_efforts(run):
         raise SignalError(f"{run.path}: no wheel efforts (JointState effort of the wheel "
                           f"joints {list(run.wheel_joints)} is absent or all zero): the soil "
@@ -285,7 +305,7 @@ def soil_inputs(run: Run, rover: RoverModel, settings: SlipSettings,
     geometry: ContactGeometry | None = None
     if chain is not None and att is not None:
         slip, geometry, note = _rough_ground(res, run, rover, _orthonormal(rot), chain,
-                                             settings.window)
+                                             settings.window, terrain)
         notes += [note] if note else []
     speed = np.hypot(motion.v_body[:, 0], motion.v_body[:, 1])
     dist_m = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1])

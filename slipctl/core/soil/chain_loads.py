@@ -48,6 +48,7 @@ from slipctl.core.kinematics.general import ChainKinematics, ChainPose
 from slipctl.core.kinematics.rotations import KinematicsError
 from slipctl.core.rover.params import SoilParams, WheelParams
 from slipctl.core.rover.rover_file import RoverModel
+from slipctl.core.terrain.heightfield import Heightfield
 from slipctl.core.terramechanics.wheel import WheelSoilModel
 
 FloatArray = NDArray[np.float64]
@@ -157,16 +158,21 @@ def _links_com(r: _Rover, R: FloatArray, pose: ChainPose
     return com
 
 
-def _frames(r: _Rover, R: FloatArray, pose: ChainPose, travel: FloatArray
+def _frames(r: _Rover, R: FloatArray, pose: ChainPose, travel: FloatArray,
+            ground: FloatArray | None = None
             ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """(axles, normals, heads, laterals) (w, 3) of the wheels at the pose."""
+    """(axles, normals, heads, laterals) (w, 3) of the wheels at the pose; ``ground``
+    (w, 3) the ground's normals where known (NaN rows: the travel's rule)."""
     table = r.kin.table
     axles = np.stack([pose.joint_rotations[int(j)] @ table.axis[int(j)]
                       for j in table.wheels]) * r.signs[:, None]
     normals = np.empty_like(axles)
     for k in range(len(axles)):
         t = travel[k]
-        nk = np.cross(t, axles[k]) if np.all(np.isfinite(t)) else R[:, 2]
+        if ground is not None and np.all(np.isfinite(ground[k])):
+            nk = np.asarray(ground[k], float)       # tilted across the axle too
+        else:
+            nk = np.cross(t, axles[k]) if np.all(np.isfinite(t)) else R[:, 2]
         norm = float(np.linalg.norm(nk))
         nk = nk / norm if norm > 1e-9 else R[:, 2]
         normals[k] = nk if nk[2] >= 0.0 else -nk
@@ -176,7 +182,8 @@ def _frames(r: _Rover, R: FloatArray, pose: ChainPose, travel: FloatArray
 
 
 def _instant(r: _Rover, R: FloatArray, q: FloatArray, travel: FloatArray,
-             out: tuple[FloatArray, FloatArray, FloatArray, FloatArray]) -> None:
+             out: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+             ground: FloatArray | None = None) -> None:
     """One instant's rows of the balance into ``out`` = (A, b, A_T, A_M)."""
     A, b, A_T, A_M = out
     table = r.kin.table
@@ -185,7 +192,7 @@ def _instant(r: _Rover, R: FloatArray, q: FloatArray, travel: FloatArray,
     com = _links_com(r, R, pose)
     G = sum((mass * c for mass, c in com.values()), np.zeros(3)) / r.total
     centres = pose.wheel_centres
-    axles, normals, heads, lats = _frames(r, R, pose, travel)
+    axles, normals, heads, lats = _frames(r, R, pose, travel, ground)
     ez = np.array([0.0, 0.0, 1.0])
     for row, d in enumerate((R[:, 0], R[:, 1], R[:, 2])):     # force along the body axes
         A[row, :w] = normals @ d
@@ -221,7 +228,8 @@ def _instant(r: _Rover, R: FloatArray, q: FloatArray, travel: FloatArray,
 
 def contact_geometry(rover: RoverModel, R: FloatArray, q: FloatArray,
                      travel_dir: FloatArray, spin_signs: ArrayLike | None = None,
-                     g: float = GRAVITY) -> ContactGeometry:
+                     g: float = GRAVITY, ground_normals: FloatArray | None = None
+                     ) -> ContactGeometry:
     """The balance's geometry (module docstring) at n instants.
 
     Parameters
@@ -234,12 +242,22 @@ def contact_geometry(rover: RoverModel, R: FloatArray, q: FloatArray,
     spin_signs : (w,) +1 where a positive wheel joint speed rolls the wheel forward, -1
         where backward (a mirrored axle; None: +1 for all).
     g : gravity [m/s^2].
+    ground_normals : (n, w, 3) unit upward normals of the ground under the wheels in the
+        world (:func:`ground_normals` from a terrain map), NaN or None where unknown.
+        Where known the wheel's normal force is along it, tilted across the axle as the
+        ground is, the drawbar pull along ``a x n``; elsewhere the normal is
+        ``travel_dir x a``, in the wheel's plane (docs/soil.md: on ``random_rough`` the
+        ground under a wheel tilts 6.4 deg RMS across its axle, and that normal
+        under-predicts the front-rear load transfer by 10 %).
     """
     table = rover.joint_table()
     n, w = len(R), table.n_wheels
     if np.shape(q) != (n, table.n_joints) or np.shape(travel_dir) != (n, w, 3):
         raise ChainLoadError(f"q {np.shape(q)} and travel_dir {np.shape(travel_dir)} need "
                              f"({n}, {table.n_joints}) and ({n}, {w}, 3)")
+    if ground_normals is not None and np.shape(ground_normals) != (n, w, 3):
+        raise ChainLoadError(f"ground_normals has shape {np.shape(ground_normals)}, needs "
+                             f"({n}, {w}, 3)")
     index = {nm: i for i, nm in enumerate(table.names)}
     r = _Rover(rover, ChainKinematics(table), index,
                {rover.urdf.joint(nm).child: i for i, nm in enumerate(table.names)},
@@ -253,10 +271,41 @@ def contact_geometry(rover: RoverModel, R: FloatArray, q: FloatArray,
     A_T, A_M = np.zeros((n, e, w)), np.zeros((n, e, w))
     for i in range(n):
         try:
-            _instant(r, R[i], q[i], travel_dir[i], (A[i], b[i], A_T[i], A_M[i]))
+            _instant(r, R[i], q[i], travel_dir[i], (A[i], b[i], A_T[i], A_M[i]),
+                     None if ground_normals is None else ground_normals[i])
         except KinematicsError:
             A[i] = np.nan
     return ContactGeometry(A, b, A_T, A_M)
+
+
+def ground_normals(rover: RoverModel, terrain: Heightfield, position: FloatArray,
+                   R: FloatArray, q: FloatArray) -> FloatArray:
+    """(n, w, 3) unit upward normals [-] of a terrain map under the wheels, world frame,
+    at n instants: the wheel centres ``c`` from the chain's forward kinematics at the
+    base_link positions ``position`` (n, 3) [m] (the map's frame: odom), attitudes ``R``
+    (n, 3, 3) and joint values ``q`` (n, J) [rad or m]; the ground's plane at the foot
+    point ``c - r n0`` (``n0`` the normal below ``c``, r the wheel radius), the
+    simulator's rule (``sim_bridge.contact``).  NaN where the pose is unknown."""
+    table = rover.joint_table()
+    n, w = len(R), table.n_wheels
+    if np.shape(position) != (n, 3) or np.shape(q) != (n, table.n_joints):
+        raise ChainLoadError(f"position {np.shape(position)} and q {np.shape(q)} need "
+                             f"({n}, 3) and ({n}, {table.n_joints})")
+    kin, r = ChainKinematics(table), float(rover.wheel.r)
+    centres = np.full((n, w, 3), np.nan)
+    for i in range(n):
+        if not (np.all(np.isfinite(position[i])) and np.all(np.isfinite(R[i]))
+                and np.all(np.isfinite(q[i]))):
+            continue
+        try:
+            centres[i] = kin.forward(position[i], R[i], q[i]).wheel_centres
+        except KinematicsError:
+            continue
+    ok = np.all(np.isfinite(centres), axis=2)
+    c = np.where(ok[:, :, None], centres, 0.0)
+    _, n0 = terrain.height_normal(c[:, :, 0], c[:, :, 1])
+    _, nrm = terrain.height_normal(c[:, :, 0] - r * n0[:, :, 0], c[:, :, 1] - r * n0[:, :, 1])
+    return np.where(ok[:, :, None], nrm, np.nan)
 
 
 @dataclass(frozen=True)

@@ -120,12 +120,16 @@ def read_bag(bag: Path, chain: bool = True, **options: Any) -> tuple[Any, Any, A
     return run, data, rover
 
 
-def identify_bag(bag: Path, noise: float, seed: int = 1) -> tuple[Any, Any]:
+def identify_bag(bag: Path, noise: float, seed: int = 1, terrain: str | None = None
+                 ) -> tuple[Any, Any]:
     """(inputs with noisy efforts, Identification) of ``bag`` by ``bag soil``'s pipeline
-    with the shipped rover file."""
+    with the shipped rover file; ``terrain``: the terrain map ``bag soil --terrain``
+    takes (None: none)."""
     from slipctl.bag.analysis.soil_id import identify_inputs
+    from slipctl.core.terrain.heightfield import load_terrain
 
-    _, data, _ = read_bag(bag)
+    options: dict[str, Any] = {} if terrain is None else {"terrain": load_terrain(terrain)}
+    _, data, _ = read_bag(bag, **options)
     rng = np.random.default_rng(seed)
     t = data.drive.torque
     data = replace(data, drive=data.drive.with_torque(
@@ -173,9 +177,10 @@ def converged_at(rows: list[dict[str, Any]], goals: dict[str, float] | None = No
     return None
 
 
-def study_case(name: str, out: Path, noise: float, reuse: bool, step: float
-               ) -> dict[str, Any]:
-    """Record (or reuse) and identify one case."""
+def study_case(name: str, out: Path, noise: float, reuse: bool, step: float,
+               terrain_map: bool = False) -> dict[str, Any]:
+    """Record (or reuse) and identify one case; ``terrain_map``: with the case's terrain
+    as ``bag soil --terrain``'s map."""
     from slipctl.core.rover.rover_file import default_rover
 
     case = CASES[name]
@@ -188,11 +193,11 @@ def study_case(name: str, out: Path, noise: float, reuse: bool, step: float
     status = "reused"
     if not (reuse and bag.exists()):
         status = record(case, truth, bag).status
-    data, ident = identify_bag(bag, noise)
+    data, ident = identify_bag(bag, noise, terrain=case.terrain if terrain_map else None)
     fit = ident.fit
     rows = over_distance(data, t, step) if name != "flat" else []
     return {"case": name, "terrain": case.terrain, "ratio": case.ratio, "what": case.what,
-            "run": status, "bag": str(bag),
+            "run": status, "bag": str(bag), "terrain_map": terrain_map,
             "distance_m": float(np.nanmax(data.drive.distance)),
             "distinct_slips": fit.excitation.distinct_slips,
             "slip_spread": fit.excitation.slip_spread,
