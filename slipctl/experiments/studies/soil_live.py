@@ -554,18 +554,22 @@ def rough_change_plot(d: dict[str, Any], png: Path) -> Path:
                        for r in rows], float)
         axes[2].plot(dist, tq, "o-", ms=3, label=f"seed {run['seed']}")
     rows = d["runs"][0]["rows"] if d["runs"] else []
-    dist = np.array([r["distance"] for r in rows])
+    start = d["runs"][0]["change_at_m"] if d["runs"] else math.nan
+    end = max((r["distance"] for r in rows), default=0.0)
     for ax, n, unit, scale in ((axes[0], "phi", "deg", math.degrees(1.0)),
                                (axes[1], "K", "mm", 1e3)):
-        true = np.array([r[n]["true"] for r in rows]) * scale
         goal = 0.05 if n == "phi" else 0.15
-        ax.step(dist, true, "k--", where="pre", label="true")
-        ax.fill_between(dist, true * (1 - goal), true * (1 + goal), step="pre",
-                        color="k", alpha=0.1, label="goal")
+        # the truth by segment, the change at the first wheel's crossing
+        for seg, lo, hi in ((0, 0.0, start), (1, start, end)):
+            true = next((r[n]["true"] * scale for r in rows if r["segment"] == seg), None)
+            if true is None or not hi > lo:
+                continue
+            ax.plot([lo, hi], [true, true], "k--", label="true" if seg == 0 else None)
+            ax.fill_between([lo, hi], true * (1 - goal), true * (1 + goal), color="k",
+                            alpha=0.1, label="goal" if seg == 0 else None)
         ax.set_ylabel(f"{n} [{unit}] (identified only)")
     axes[2].axhline(5.0, color="k", ls="--", label="goal")
     axes[2].set_ylabel("torque RMS [%] (identified only)")
-    start = d["runs"][0]["change_at_m"] if d["runs"] else math.nan
     for ax in axes:
         if math.isfinite(start):
             ax.axvline(start, color="r", lw=0.8, label="soil change")
