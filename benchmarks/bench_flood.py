@@ -24,7 +24,8 @@ the processes' CPU time, run-queue wait and main-thread state over it
 each process's collector passes and slow publications (:func:`gc_trace`).  The flood
 window starts 1 s after the flooder publishes: its set-up (a subscription of the
 driver's topic, to capture the message it repeats) once blocked the simulator's
-publication for 330 ms inside the window (docs/BENCHMARKS.md).
+publication for 330 ms inside the window, and the discovery of its publisher the
+controller's (docs/BENCHMARKS.md); the flooder floods once its publisher is matched.
 
 Run: ``python -m benchmarks.bench_flood [--topics cmd_vel,odom,joint_states]
 [--quiet 6] [--flood 20] [--rate 0] [--base DIR] [--write] [--trace DIR]`` (``--rate``: the
@@ -94,6 +95,12 @@ def _flood(topic: str, seconds: float, rate: float = 0.0) -> None:
             return
         raw = got[-1]
     pub = node.create_publisher(kind, topic, 10)
+    # matched before the flood: the discovery of a new publisher once blocked the
+    # controller's own publication for 330 ms (docs/BENCHMARKS.md), a joining's
+    # cost, not a flood's (benchmarks.bench_publish_block measures it alone)
+    deadline = time.monotonic() + 10.0
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)
     phase("publisher")
     publish = pub.publish
     n, t0 = 0, time.monotonic()
