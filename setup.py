@@ -33,7 +33,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
-        ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml"))),
+        ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml") + glob("config/*.xml"))),
         ("share/" + PACKAGE + "/config/sweeps", sorted(glob("config/sweeps/*.yaml"))),
         ("share/" + PACKAGE + "/config/rovers",
          sorted(glob("config/rovers/*.yaml") + glob("config/rovers/*.urdf"))),

@@ -36,6 +36,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from slipctl.core.validation import ParameterError
+from slipctl.ros.dds_profile import apply_profile
 from slipctl.ros.inprocess import InProcessBus
 from slipctl.ros.paramspec import NodeParameterError
 from slipctl.ros.sim_clock import share_sim_clock
@@ -353,6 +354,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
     own_signals = stop.install()
     if own_signals:
         faulthandler.register(signal.SIGUSR1, all_threads=True)
+    apply_profile()                               # before the participant exists
     try:
         rclpy.init(args=argv, signal_handler_options=(
             SignalHandlerOptions.NO if own_signals else SignalHandlerOptions.ALL))
