@@ -74,6 +74,14 @@ def test_joints_of_another_rover_are_named() -> None:
     assert "unexpected joints ['fl']" in p.text       # cam is the rover's: not unexpected
 
 
+def test_before_any_joint_state_it_waits_and_says_so_not_a_mismatch() -> None:
+    # an /odom before the driver's first /joint_states: nothing received is no rover
+    # of the wrong joints (it used to read "missing joints [all of them]", an error)
+    p = READER.state(JointHistory(), 1.0)
+    assert isinstance(p, Problem) and p.key == "no-joints" and p.level == "warn"
+    assert "waiting for /joint_states" in p.text and "test4" in p.text
+
+
 def test_wheel_speeds_from_velocity_or_from_the_slope_of_positions() -> None:
     # w1 sends a velocity (times the factor 0.5); w2 only positions, 1 rad per 0.1 s
     msgs = [(1.0 + 0.01 * k, {"w1": (0.0, 4.0), "w2": (0.1 * k, NAN)}) for k in range(11)]

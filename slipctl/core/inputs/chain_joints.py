@@ -148,6 +148,9 @@ class ChainJointReader:
 
     def state(self, joints: JointHistory, at: float) -> ChainState | Problem:
         """The chain state at the odometry stamp ``at`` [s], or why there is none."""
+        if not joints.names:
+            return Problem("no-joints", f"no joint states yet for rover {self.rover}: "
+                           "waiting for /joint_states (the driver's)")
         mismatch = self.mismatch(joints)
         if mismatch:
             return Problem("mismatch", f"joint states do not fit rover {self.rover}: "
