@@ -148,3 +148,47 @@ def test_patch_rows_count_the_change_from_the_first_wheel_on_the_new_soil() -> N
     # 7.0 m row misses only the torque goal (6 %)
     goals = {"phi": 0.05, "K": 0.15, "torque": 0.05}
     assert converged_all(rows, goals) == pytest.approx(3.5)
+
+
+def test_the_reversed_rough_change_swaps_the_two_soils_on_the_same_drive() -> None:
+    from slipctl.experiments.studies.soil_id import patch_overrides
+
+    fwd, rev = CASES["rough_patch"], CASES["rough_patch_rev"]
+    rough, after = CASES["rough"], CASES["rough_b"]
+    # the same drive (terrain, ratio, end, boundary), rough_b's soil first, rough's after
+    assert (rev.terrain, rev.ratio, rev.x_end, rev.patch_x) == (fwd.terrain, fwd.ratio,
+                                                                fwd.x_end, fwd.patch_x)
+    assert (rev.phi, rev.K, rev.k, rev.c) == (after.phi, after.K, after.k, after.c)
+    assert rev.patch == "rough"
+    prior = default_rover().soil
+    over = dict(patch_overrides(rev, prior))
+    patches = __import__("yaml").safe_load(over["sim_bridge.soil_patches"])
+    # one region from x = 5 m with rough's true soil: phi x 0.9 of the prior, c 1200 Pa
+    assert patches[0]["x_from"] == 5.0
+    assert patches[0]["soil"]["phi"] == pytest.approx(prior.phi * rough.phi)
+    assert patches[0]["soil"]["c"] == rough.c
+
+
+def test_the_third_soil_change_starts_on_rough_and_its_fresh_case_is_the_same_ground(
+        ) -> None:
+    c, patch = CASES["rough_c"], CASES["rough_patch_c"]
+    rough = CASES["rough"]
+    # the fresh check drives the first 5 m of the change's ground on the third soil
+    assert (c.terrain, c.ratio) == (patch.terrain, patch.ratio)
+    assert c.x_end == patch.patch_x == 5.0
+    assert (patch.phi, patch.K, patch.k, patch.c) == (rough.phi, rough.K, rough.k, rough.c)
+    assert patch.patch == "rough_c"
+
+
+def test_the_fresh_drive_converges_from_its_start_as_a_change_from_the_change() -> None:
+    from slipctl.experiments.studies.soil_live import converged_all
+
+    def row(d: float, err: float, tq: float) -> dict[str, object]:
+        p = {"identified": True, "error_relative": err}
+        return {"segment": 0, "since_change": d, "status": "identified",
+                "torque_rms_relative": tq, "phi": p, "K": dict(p, error_relative=0.0)}
+
+    rows = [row(1.0, 0.08, 0.03), row(1.5, 0.02, 0.06), row(2.0, 0.02, 0.03)]
+    # 1.0 m misses phi's 5 %, 1.5 m the torque's 5 %: from 2.0 m every goal is met
+    assert converged_all(rows, {"phi": 0.05, "K": 0.15, "torque": 0.05}, 0) == 2.0
+    assert converged_all(rows, {"phi": 0.05, "K": 0.15, "torque": 0.05}) is None

@@ -199,9 +199,14 @@ def register_soil_study(esub: Any) -> None:
                     help="--rough-change: the rough and rough_b bags joined instead of "
                          "the one rough_patch drive (its soil changing at x = 5 m)")
     so.add_argument("--change-case", default="rough_patch",
-                    choices=("rough_patch", "slope_patch"),
+                    choices=("rough_patch", "rough_patch_rev", "rough_patch_c", "slope_patch"),
                     help="--rough-change: the one drive whose soil changes (default "
-                         "rough_patch; slope_patch: the climb, the soil changing at x = 2 m)")
+                         "rough_patch; rough_patch_rev: the same drive, rough_b's soil first, then "
+                         "rough's; slope_patch: the climb, the soil changing at x = 2 m)")
+    so.add_argument("--fresh", metavar="CASE", choices=tuple(CASES),
+                    help="with --live, instead: the live estimate from the start of the "
+                         "one-soil CASE's drive over --seeds (whether a soil is identifiable "
+                         "before it is a change's new soil); writes soil_fresh_CASE.md, .json")
     so.add_argument("--period", type=float, default=5.0,
                     help="--rough-change: bag seconds between the replay's fits "
                          "(default 5.0)")
@@ -261,6 +266,8 @@ def _live_study(args: argparse.Namespace, out: Path) -> int:
 
     if not args.window_distance > 0.0:
         raise UsageError(f"--window-distance {args.window_distance} must be > 0")
+    if args.fresh:
+        return _fresh(args, out)
     if args.rough_change:
         return _rough_change(args, out)
     d = study_live(out, args.noise, args.window_distance, args.reuse)
@@ -268,6 +275,31 @@ def _live_study(args: argparse.Namespace, out: Path) -> int:
     png = live_plot(d, out / "soil_live.png")
     return _written(args, out / "soil_live", d, text,
                     "\n\n![live against true](soil_live.png)", png)
+
+
+def _seeds(args: argparse.Namespace) -> list[int]:
+    """--seeds as integers (a UsageError when none or not integers)."""
+    from slipctl.cli.common import UsageError
+
+    try:
+        seeds = [int(x) for x in args.seeds.split(",") if x.strip()]
+    except ValueError as exc:
+        raise UsageError(f"--seeds {args.seeds!r}: {exc}") from exc
+    if not seeds:
+        raise UsageError(f"--seeds {args.seeds!r}: no seed")
+    return seeds
+
+
+def _fresh(args: argparse.Namespace, out: Path) -> int:
+    """``experiment soil --live --fresh CASE``."""
+    from slipctl.cli.common import UsageError
+    from slipctl.experiments.studies.soil_live import fresh_drive, fresh_table
+
+    if not args.period > 0.0:
+        raise UsageError(f"--period {args.period} must be > 0")
+    d = fresh_drive(out, args.fresh, args.noise, args.window_distance, args.reuse,
+                    _seeds(args), args.period)
+    return _written(args, out / f"soil_fresh_{args.fresh}", d, fresh_table(d))
 
 
 def _rough_change(args: argparse.Namespace, out: Path) -> int:
@@ -280,19 +312,16 @@ def _rough_change(args: argparse.Namespace, out: Path) -> int:
         rough_change_table,
     )
 
-    try:
-        seeds = [int(x) for x in args.seeds.split(",") if x.strip()]
-    except ValueError as exc:
-        raise UsageError(f"--seeds {args.seeds!r}: {exc}") from exc
-    if not seeds:
-        raise UsageError(f"--seeds {args.seeds!r}: no seed")
+    seeds = _seeds(args)
     if not args.period > 0.0:
         raise UsageError(f"--period {args.period} must be > 0")
     d = rough_change(out, args.noise, args.window_distance, args.reuse, seeds, args.period,
                      joined=args.joined, case=args.change_case)
     text = rough_change_table(d)
     stem = ("soil_rough_change" if args.joined or args.change_case == "rough_patch"
-            else "soil_slope_change")
+            else {"rough_patch_rev": "soil_rough_change_rev",
+                  "rough_patch_c": "soil_rough_change_c"}.get(args.change_case,
+                                                                  "soil_slope_change"))
     png = rough_change_plot(d, out / f"{stem}.png")
     return _written(args, out / stem, d, text,
                     f"\n\n![live against true over distance]({stem}.png)", png)

@@ -68,6 +68,17 @@ CASES = {
                         "one drive over rough ground, the soil changing at x = 5 m from "
                         "rough's to rough_b's: the live study's rough soil change",
                         patch_x=5.0, patch="rough_b", t_limit=100.0),
+    "rough_patch_rev": Case("random_rough_long", 1.4, 10.0, 1.12, 0.7, 1.0, 500.0,
+                            "rough_patch reversed: rough_b's soil up to x = 5 m, then "
+                            "rough's (the soil a fresh rough drive identifies in 1.5 m)",
+                            patch_x=5.0, patch="rough", t_limit=100.0),
+    "rough_c": Case("random_rough_long", 1.4, 5.0, 0.8, 2.0, 1.3, 1600.0,
+                    "the long rough ground's first 5 m on a third soil (lower friction, "
+                    "larger K, more cohesion than rough's): its fresh identification"),
+    "rough_patch_c": Case("random_rough_long", 1.4, 10.0, 0.9, 1.4, 1.3, 1200.0,
+                          "one drive over rough ground, the soil changing at x = 5 m from "
+                          "rough's to rough_c's", patch_x=5.0, patch="rough_c",
+                          t_limit=100.0),
     "slope_patch": Case("slope_12", 1.5, 6.5, 0.9, 1.4, 1.3, 1200.0,
                         "one climb of the 12 deg slope, the soil changing at x = 2 m from "
                         "slope's to slope_b's: the live study's slope soil change",

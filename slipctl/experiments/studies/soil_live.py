@@ -270,11 +270,12 @@ def patch_rows(rows: list[dict[str, Any]], trace: Sequence[tuple[float, float]],
     return rows, d1, d2
 
 
-def converged_all(rows: list[dict[str, Any]], goals: dict[str, float]) -> float | None:
+def converged_all(rows: list[dict[str, Any]], goals: dict[str, float], segment: int = 1
+                  ) -> float | None:
     """The distance after the change [m] from which phi and K are identified within the
-    goals and the torque RMS within its goal in every later row of segment 1 (None:
-    never)."""
-    new = [r for r in rows if r["segment"] == 1]
+    goals and the torque RMS within its goal in every later row of ``segment`` (1: the
+    new soil; 0 of a one-soil drive: from its start) (None: never)."""
+    new = [r for r in rows if r["segment"] == segment]
 
     def good(r: dict[str, Any]) -> bool:
         tq = r["torque_rms_relative"]
@@ -354,6 +355,54 @@ def rough_change(out: Path, noise: float, window_distance: float, reuse: bool,  
                      "first_identified": first, "at": near})
     return {"noise": noise, "window_distance": window_distance, "at_m": at,
             "period_s": period, **what, "runs": runs}
+
+
+def fresh_drive(out: Path, case: str, noise: float, window_distance: float, reuse: bool,
+                seeds: Sequence[int] = (1, 2, 3), period: float = 2.5) -> dict[str, Any]:
+    """The live estimate from the start of the one-soil ``case``'s drive (recorded unless
+    ``reuse`` finds its bag in ``out``), once per noise seed: the distance [m] from which
+    phi and K (and the torque) are within the goals at every later estimate, and the
+    estimates (the check that a soil is identifiable before it is a change's new soil)."""
+    from slipctl.core.rover.rover_file import default_rover
+    from slipctl.experiments.studies.soil_id import GOALS
+
+    seg = recorded_segments(out, (case,), reuse, with_c=True)[0]
+    runs = []
+    for seed in seeds:
+        rows = replay([seg], default_rover(), live_settings(window_distance), noise, period,
+                      seed)
+        first = next((r for r in rows if r["status"] == "identified"
+                      and r["phi"]["identified"] and r["K"]["identified"]), None)
+        runs.append({"seed": seed, "rows": rows,
+                     "identified_from_m": None if first is None else first["distance"],
+                     "converged_at_m": converged_since(rows, 0, GOALS),
+                     "all_goals_at_m": converged_all(rows, GOALS, 0)})
+    return {"case": case, "noise": noise, "window_distance": window_distance,
+            "period_s": period, "truth": seg.truth, "runs": runs}
+
+
+def fresh_table(d: dict[str, Any]) -> str:
+    """The Markdown table of :func:`fresh_drive`: per seed and estimate, phi, K, torque."""
+    def pct(p: dict[str, Any]) -> str:
+        return f"{100 * p['error_relative']:+.1f} %" if p["identified"] else "-"
+
+    def at(v: float | None) -> str:
+        return "never" if v is None else f"{v:.2f} m"
+
+    lines = [f"Fresh drive, case {d['case']}, live, {100 * d['noise']:g} % effort noise, "
+             f"window {d['window_distance']:g} m, a fit every {d['period_s']:g} s", ""]
+    for r in d["runs"]:
+        lines += [f"- seed {r['seed']}: identified from {at(r['identified_from_m'])}; phi, K "
+                  f"within the goals from {at(r['converged_at_m'])}; phi, K and torque from "
+                  f"{at(r['all_goals_at_m'])}"]
+    lines += ["", "| seed | m | status | phi | K | torque RMS |", "|---|---|---|---|---|---|"]
+    for r in d["runs"]:
+        for q in r["rows"]:
+            tq = q["torque_rms_relative"]
+            lines.append(f"| {r['seed']} | {q['distance']:.2f} | {q['status']} | "
+                         f"{pct(q['phi'])} | {pct(q['K'])} | "
+                         + ("-" if tq is None else f"{100 * tq:.1f} %") + " |")
+    return "\n".join(lines)
 
 
 def rough_change_table(d: dict[str, Any]) -> str:
