@@ -192,3 +192,18 @@ def test_the_fresh_drive_converges_from_its_start_as_a_change_from_the_change() 
     # 1.0 m misses phi's 5 %, 1.5 m the torque's 5 %: from 2.0 m every goal is met
     assert converged_all(rows, {"phi": 0.05, "K": 0.15, "torque": 0.05}, 0) == 2.0
     assert converged_all(rows, {"phi": 0.05, "K": 0.15, "torque": 0.05}) is None
+
+
+def test_fresh_table_lists_each_seed_and_estimate() -> None:
+    from slipctl.experiments.studies.soil_live import fresh_table
+
+    p = {"identified": True, "error_relative": -0.011}
+    rows = [{"distance": 1.92, "status": "identified", "torque_rms_relative": 0.031,
+             "phi": p, "K": dict(p, error_relative=0.008)}]
+    d = {"case": "rough_c", "noise": 0.03, "window_distance": 3.0, "period_s": 2.5,
+         "runs": [{"seed": 1, "rows": rows, "identified_from_m": 1.92,
+                   "converged_at_m": 1.92, "all_goals_at_m": None}]}
+    text = fresh_table(d)
+    # phi -1.1 %, K +0.8 %, torque 3.1 % at 1.92 m; with the torque never (None given)
+    assert "| 1 | 1.92 | identified | -1.1 % | +0.8 % | 3.1 % |" in text
+    assert "within the goals from 1.92 m; phi, K and torque from never" in text
