@@ -26,7 +26,7 @@ import numpy as np
 def main(argv: list[str] | None = None) -> int:
     from slipctl.core.rover.rover_file import default_rover
     from slipctl.core.soil.chain_loads import ChainLoads
-    from slipctl.core.soil.identify import identify_drive
+    from slipctl.core.soil.identify import identify, identify_drive
     from slipctl.experiments.studies.soil_id import CASES, truth_soil
     from slipctl.experiments.studies.soil_live import Segment, live_settings, replay
 
@@ -40,6 +40,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--noise", type=float, default=0.03)
     ap.add_argument("--crossing", type=float, default=4.75,
                     help="distance [m] at which the first wheel reached the new soil")
+    ap.add_argument("--planar", action="store_true",
+                    help="also print the planar loads' fit (the 3D fit's start)")
     a = ap.parse_args(argv)
     rover = default_rover()
     b = truth_soil(rover.soil, CASES[a.case])
@@ -62,6 +64,13 @@ def main(argv: list[str] | None = None) -> int:
                            slip=np.where(behind, np.nan, part.slip))
         fit = identify_drive(est.wheel, est.prior, est.loads,
                              ChainLoads(est.wheel, est.prior), part, est.settings.fit).fit
+        if a.planar:      # identify_drive's start: the planar loads' fit
+            first = identify(est.wheel, est.prior, est.loads, replace(part, geometry=None),
+                             est.settings.fit).fit
+            print(f"    planar start: converged {first.converged}, identified "
+                  f"{list(first.identified())}, phi "
+                  f"{100 * (first.parameters['phi'].value - b.phi) / b.phi:+.1f} % | "
+                  f"{first.message[:120]}")
         ids = fit.identified()
         cells = " ".join(
             f"{n} {100 * (fit.parameters[n].value - v) / v:+.1f} %"
