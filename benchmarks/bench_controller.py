@@ -68,14 +68,14 @@ def echo_node(seconds: float) -> None:
     ex.add_node(node)
     end = time.monotonic() + seconds
     try:
-        while time.monotonic() < end:
+        while time.monotonic() < end and ctx.ok():     # SIGINT shuts the context down
             ex.spin_once(timeout_sec=0.1)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:
         ex.shutdown()
         node.destroy_node()
-        rclpy.shutdown(context=ctx)
+        rclpy.try_shutdown(context=ctx)
 
 
 def probe_node(out: Path) -> None:
@@ -84,11 +84,11 @@ def probe_node(out: Path) -> None:
     ``Node.create_timer`` wrapped (about 1 us a callback; with the in-process bus,
     :mod:`slipctl.ros.inprocess`, a subscription's callback is its DDS deliveries, a
     handover runs inside the publishing callback, and the estimators' queued deliveries
-    are timed as ``NODE TOPIC (queued)``), and writes the callbacks as
-    ``[label, start_ns, end_ns, cpu_ns]`` rows (``time.perf_counter_ns``: CLOCK_MONOTONIC,
-    the clock of the driver's stamps too; ``cpu_ns`` the thread's CPU time in the
-    callback: a callback whose wall time is far above it waited for the core) to the
-    JSON file ``out`` when it stops."""
+    and the shared readers' taps are timed too: :func:`_time_handovers`), and writes
+    the callbacks as ``[label, start_ns, end_ns, cpu_ns]`` rows
+    (``time.perf_counter_ns``: CLOCK_MONOTONIC, the clock of the driver's stamps too;
+    ``cpu_ns`` the thread's CPU time in the callback: a callback whose wall time is far
+    above it waited for the core) to the JSON file ``out`` when it stops."""
     from rclpy.node import Node as RosNode
 
     from slipctl.nodes.controller import main as controller_main
@@ -147,17 +147,7 @@ def probe_node(out: Path) -> None:
         for part in path:
             owner = getattr(owner, part)
         setattr(owner, last, timed(attr, getattr(owner, last)))
-    try:           # a tree with the in-process bus: its queued deliveries timed too
-        from slipctl.ros.inprocess import InProcessBus
-    except ImportError:
-        pass
-    else:
-        run_later = InProcessBus.run_later
-
-        def queued(self: InProcessBus, reader: Any, msg: bytes) -> None:
-            timed(f"{reader.node} {reader.topic} (queued)",
-                  lambda: run_later(self, reader, msg))()
-        InProcessBus.run_later = queued                     # type: ignore[method-assign]
+    _time_handovers(timed)
     profile_to = os.environ.get("BENCH_CONTROLLER_CPROFILE", "")     # a pstats file
     profiler = None
     if profile_to:
@@ -172,6 +162,39 @@ def probe_node(out: Path) -> None:
             profiler.disable()
             profiler.dump_stats(profile_to)
         out.write_text(json.dumps(events))
+
+
+def _time_handovers(timed: Callable[[str, Callable[..., Any]], Callable[..., Any]]
+                    ) -> None:
+    """The deliveries :func:`probe_node`'s wrapped subscriptions do not see, timed by
+    ``timed(label, callback)``: the in-process bus's queued ones (``NODE TOPIC
+    (queued)``) and the shared sensor readers' taps (``NODE TOPIC (tap)``), in a tree
+    that has them."""
+    from rclpy.node import Node as RosNode
+
+    try:           # a tree with the in-process bus: its queued deliveries timed too
+        from slipctl.ros.inprocess import InProcessBus
+    except ImportError:
+        pass
+    else:
+        run_later = InProcessBus.run_later
+
+        def queued(self: InProcessBus, reader: Any, msg: bytes) -> None:
+            timed(f"{reader.node} {reader.topic} (queued)",
+                  lambda: run_later(self, reader, msg))()
+        InProcessBus.run_later = queued                     # type: ignore[method-assign]
+    try:           # a tree with the shared sensor readers: each tap's callback timed
+        from slipctl.ros.shared_intake import SensorHub
+    except ImportError:
+        pass
+    else:
+        tap = SensorHub.tap
+
+        def tapped(self: SensorHub, node: RosNode, msg_type: Any, topic: str,
+                   callback: Callable[[bytes], None], *args: Any, **kwargs: Any) -> Any:
+            return tap(self, node, msg_type, topic,
+                       timed(f"{node.get_name()} {topic} (tap)", callback), *args, **kwargs)
+        SensorHub.tap = tapped                              # type: ignore[method-assign]
 
 
 #: The key prefix of a callback's CPU time in :func:`period_breakdown`'s rows.
@@ -224,7 +247,8 @@ WARM_UP = 2.0
 
 def measure(executor_kind: str, seconds: float, domain: int,  # noqa: PLR0915 (one script)
             stages: bool = True, tree: Path | None = None,
-            probe: bool = False) -> dict[str, np.ndarray]:
+            probe: bool = False, env: dict[str, str] | None = None
+            ) -> dict[str, np.ndarray]:
     """Per-stamp latencies [s]: ``total`` (odom published to wheel command received) and,
     with ``stages``, the receive time of each intermediate topic, with the controller on
     ``executor_kind``.  Subscribing to the intermediate topics makes the controller
@@ -238,7 +262,8 @@ def measure(executor_kind: str, seconds: float, domain: int,  # noqa: PLR0915 (o
     ``tree``: the source tree whose controller runs (None: this one); this script, the
     driver, is always this tree's.  ``probe``: the controller's callbacks are timed
     (:func:`probe_node`) and the result also holds :func:`period_breakdown`'s rows,
-    keyed ``"probe " + label``.
+    keyed ``"probe " + label``.  ``env``: more environment for the controller's process
+    (``SLIPCTL_SHARED_INTAKE=0``).
     """
     from slipctl.core.rover.driven import DrivenRover
     from slipctl.core.rover.rover_file import default_rover
@@ -246,8 +271,9 @@ def measure(executor_kind: str, seconds: float, domain: int,  # noqa: PLR0915 (o
 
     here = Path(__file__).resolve()
     tree = here.parent.parent if tree is None else tree
-    env = {**os.environ, "SLIPCTL_EXECUTOR": executor_kind, "ROS_DOMAIN_ID": str(domain),
-           "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "PYTHONPATH": str(tree)}
+    env = {**os.environ, **(env or {}), "SLIPCTL_EXECUTOR": executor_kind,
+           "ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+           "PYTHONPATH": str(tree)}
     probe_file = Path(os.environ.get("TMPDIR", "/tmp")) / f"bench_controller_{os.getpid()}.json"
     if executor_kind == "echo":
         target = [str(here), "--echo-node", str(seconds + 30.0)]
@@ -324,7 +350,14 @@ def measure(executor_kind: str, seconds: float, domain: int,  # noqa: PLR0915 (o
         node.destroy_node()
         rclpy.shutdown(context=ctx)
         proc.send_signal(signal.SIGINT)
-        _, log = proc.communicate(timeout=20)       # read: a full pipe would block it
+        wait = 5 if executor_kind == "echo" else 20     # the echo has nothing to keep
+        try:
+            _, log = proc.communicate(timeout=wait)  # read: a full pipe would block it
+        except subprocess.TimeoutExpired:           # stuck in its wind-down: killed
+            proc.kill()
+            _, log = proc.communicate()
+            if executor_kind != "echo":
+                log += f"\n(did not stop within {wait} s of SIGINT: killed)"
         if log.strip():
             print(f"the controller's log ({tree.name}):\n{log.rstrip()}", file=sys.stderr)
     kinds = list(seen) if stages else ["odom", "command"]
@@ -360,42 +393,77 @@ def _outlier(rows: dict[str, np.ndarray], i: int) -> str:
             f" ({inside})")
 
 
-def compare(trees: dict[str, Path], rounds: int, seconds: float) -> str:
-    """``rounds`` rounds, each an echo-floor pass and one probed pass (EventsExecutor)
-    of each tree's controller, the trees taking turns (and starting the round in turn);
-    medians over the rounds, and the per-callback breakdown of :func:`period_breakdown`
-    as the mean time per period [us]."""
+def compare(trees: dict[str, tuple[Path, dict[str, str]]], rounds: int, seconds: float,
+            probe: bool = True) -> str:
+    """``rounds`` rounds, each an echo-floor pass and one pass (EventsExecutor, probed:
+    ``probe``) of each tree's controller (a tree: its source and more environment for
+    its process), the trees taking turns (and starting the round in turn); medians over
+    the rounds, each tree's p50 and p99 over the round's floor too, and the per-callback
+    breakdown of :func:`period_breakdown` as the mean time per period [us].  A pass that
+    measured nothing (a controller that did not start) is left out, and said."""
     got: dict[str, list[dict[str, np.ndarray]]] = {k: [] for k in ("echo", *trees)}
+    over: dict[str, list[tuple[float, float]]] = {k: [] for k in trees}
+    empty: list[str] = []
     load0 = os.getloadavg()[0]
+    loads = [load0]
     for r in range(rounds):
         order = list(trees) if r % 2 == 0 else list(trees)[::-1]
+        floor: dict[str, np.ndarray] | None = None
         for name in ["echo", *order]:
+            tree, env = trees.get(name, (None, {}))
             with claim_domain() as claim:
-                got[name].append(measure(
-                    "echo" if name == "echo" else "events", seconds, domain=claim.domain,
-                    stages=False, tree=trees.get(name), probe=name != "echo"))
+                one = measure("echo" if name == "echo" else "events", seconds,
+                              domain=claim.domain, stages=False, tree=tree,
+                              probe=probe and name != "echo", env=env)
+            if one["total"].size == 0:
+                empty.append(f"{name} in round {r + 1}")
+                continue
+            got[name].append(one)
+            if name == "echo":
+                floor = one
+            elif floor is not None:
+                over[name].append(tuple(float(np.percentile(one["total"], q)
+                                              - np.percentile(floor["total"], q))
+                                        for q in (50, 99)))  # type: ignore[arg-type]
+        loads.append(os.getloadavg()[0])
     load1 = os.getloadavg()[0]
+    got = {k: v for k, v in got.items() if v}
 
     def med(name: str, fn: Callable[[np.ndarray], float]) -> str:
         return f"{statistics.median(fn(g['total']) * 1e3 for g in got[name]):.2f} ms"
 
+    def above(name: str, i: int) -> str:
+        if not over.get(name):
+            return "-"
+        return (f"{statistics.median(o[i] for o in over[name]) * 1e3:+.2f} ms ("
+                + ", ".join(f"{o[i] * 1e3:+.2f}" for o in over[name]) + ")")
+
     lines = [
         f"Machine: {machine()}; 1-minute load average {load0:.1f} at the start, "
-        f"{load1:.1f} at the end (the machine was shared with other work).",
+        f"{load1:.1f} at the end (the machine was shared with other work; after each "
+        f"round: {', '.join(f'{x:.1f}' for x in loads[1:])}).",
         f"{rounds} rounds of {seconds:g} s at 100 Hz; each round the echo floor, then each "
-        "tree's `controller` (EventsExecutor) with its callbacks timed, the trees taking "
-        "turns. Medians over the rounds of each pass's p50, p99 and max; this script, the "
-        "driver, is the same for both.",
+        "tree's `controller` (EventsExecutor)"
+        + (" with its callbacks timed" if probe else "") + ", the trees taking "
+        "turns. Medians over the rounds of each pass's p50, p99 and max, and of each "
+        "pass's p50 and p99 less the round's floor (each round's in brackets); this "
+        "script, the driver, is the same for all."
+        + (f" Left out, nothing measured: {', '.join(empty)}." if empty else ""),
         "",
-        "| controller | samples (median) | p50 | p99 | max |",
-        "|---|---|---|---|---|",
+        "| controller | samples (median) | p50 | p99 | max | p50 over the floor | "
+        "p99 over the floor |",
+        "|---|---|---|---|---|---|---|",
     ]
     for name, passes in got.items():
         label = "none: the echo (the floor)" if name == "echo" else name
         lines.append(f"| {label} | {statistics.median(g['total'].size for g in passes):.0f}"
                      f" | {med(name, lambda v: float(np.percentile(v, 50)))} | "
                      f"{med(name, lambda v: float(np.percentile(v, 99)))} | "
-                     f"{med(name, lambda v: float(v.max()))} |")
+                     f"{med(name, lambda v: float(v.max()))} | {above(name, 0)} | "
+                     f"{above(name, 1)} |")
+    trees = {k: v for k, v in trees.items() if k in got}
+    if not probe:
+        return "\n".join(lines)
     labels = sorted({k for name in trees for g in got[name] for k in g
                      if k.startswith("probe ") and k not in _SUMS
                      and not k.startswith("probe " + CPU_OF)})
@@ -443,7 +511,12 @@ def main() -> None:
                         "side by side (a worktree of an older commit)")
     parser.add_argument("--probe", action="store_true",
                         help="only the per-callback breakdown of this tree")
-    parser.add_argument("--rounds", type=int, default=5, help="rounds of --base / --probe")
+    parser.add_argument("--off", action="store_true", help="this tree with the shared "
+                        "sensor reader off (SLIPCTL_SHARED_INTAKE=0) as well, side by side")
+    parser.add_argument("--no-probe", action="store_true", help="--base / --off without "
+                        "the callbacks timed")
+    parser.add_argument("--rounds", type=int, default=5,
+                        help="rounds of --base / --probe / --off")
     parser.add_argument("--echo-node", type=float, metavar="S", help=argparse.SUPPRESS)
     parser.add_argument("--probe-node", type=Path, metavar="FILE", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -453,14 +526,18 @@ def main() -> None:
     if args.probe_node is not None:
         probe_node(args.probe_node)
         return
-    if args.base is not None or args.probe:
-        trees = {"this tree": Path(__file__).resolve().parent.parent}
+    if args.base is not None or args.probe or args.off:
+        here = Path(__file__).resolve().parent.parent
+        trees: dict[str, tuple[Path, dict[str, str]]] = {"this tree": (here, {})}
+        if args.off:
+            trees["this tree, SLIPCTL_SHARED_INTAKE=0"] = (here,
+                                                           {"SLIPCTL_SHARED_INTAKE": "0"})
         if args.base is not None:
             base = args.base.resolve()
             rev = subprocess.run(["git", "-C", str(base), "rev-parse", "--short", "HEAD"],
                                  capture_output=True, text=True, check=False).stdout.strip()
-            trees[f"base ({rev or base.name})"] = base
-        text = compare(trees, args.rounds, args.seconds)
+            trees[f"base ({rev or base.name})"] = (base, {})
+        text = compare(trees, args.rounds, args.seconds, probe=not args.no_probe)
         print(text)
         if args.write:
             write_section("controller-ab", "## Controller latency against its base\n\n"
