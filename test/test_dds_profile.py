@@ -1,4 +1,5 @@
-"""slipctl's Fast DDS profile: applied when the user chose none, left alone otherwise."""
+"""slipctl's Fast DDS profile: applied when asked (SLIPCTL_DDS_PROFILE=udp) and the user
+chose none, left alone otherwise."""
 
 from __future__ import annotations
 
@@ -14,10 +15,23 @@ PROFILE = Path("/some/where/fastdds_udp_localhost.xml")
 NS = {"p": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 
 
-def test_applied_when_localhost_and_no_profile() -> None:
+ASKED = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "SLIPCTL_DDS_PROFILE": "udp"}
+
+
+@pytest.mark.parametrize("value", ["", "off", "0", "shm"])
+def test_not_applied_unless_asked(value: str) -> None:
+    # the default keeps Fast DDS's shared memory: over UDP a flood costs the
+    # controller 117-157 ms gaps instead of 25-28 ms (docs/BENCHMARKS.md, flood)
+    env = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    if value:
+        env["SLIPCTL_DDS_PROFILE"] = value
+    assert dds_profile.profile_environment(env, PROFILE) == {}
+
+
+def test_applied_when_asked_localhost_and_no_profile() -> None:
     # scripts/env.sh's setting (LOCALHOST) and no profile of the user's: the profile,
     # with the range handed to it (LOCALHOST would make rmw add its own SHM transport)
-    env = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    env = dict(ASKED)
     assert dds_profile.profile_environment(env, PROFILE) == {
         "FASTRTPS_DEFAULT_PROFILES_FILE": str(PROFILE),
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"}
@@ -26,12 +40,11 @@ def test_applied_when_localhost_and_no_profile() -> None:
 @pytest.mark.parametrize("user", [
     {"FASTRTPS_DEFAULT_PROFILES_FILE": "/mine.xml"},     # the user's own profile
     {"FASTDDS_DEFAULT_PROFILES_FILE": "/mine.xml"},      # ... under Fast DDS's newer name
-    {"SLIPCTL_DDS_PROFILE": "off"},                      # the opt-out
     {"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"},        # another middleware
     {"ROS_STATIC_PEERS": "192.168.0.2"},                 # peers the profile would drop
 ])
 def test_respected_when_the_user_chose(user: dict[str, str]) -> None:
-    env = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", **user}
+    env = {**ASKED, **user}
     assert dds_profile.profile_environment(env, PROFILE) == {}
 
 
@@ -39,17 +52,17 @@ def test_respected_when_the_user_chose(user: dict[str, str]) -> None:
 def test_other_discovery_ranges_left_alone(scope: str) -> None:
     # unset means SUBNET in Jazzy: a multi-host graph must not become localhost-only
     env = {"ROS_AUTOMATIC_DISCOVERY_RANGE": scope} if scope else {}
+    env["SLIPCTL_DDS_PROFILE"] = "udp"
     assert dds_profile.profile_environment(env, PROFILE) == {}
 
 
 def test_apply_sets_the_shipped_file_and_keeps_a_user_file() -> None:
-    env = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    env = dict(ASKED)
     changes = dds_profile.apply_profile(env)
     assert Path(env["FASTRTPS_DEFAULT_PROFILES_FILE"]) == dds_profile.profile_path()
     assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
     assert changes == {k: env[k] for k in changes}
-    mine = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-            "FASTRTPS_DEFAULT_PROFILES_FILE": "/mine.xml"}
+    mine = {**ASKED, "FASTRTPS_DEFAULT_PROFILES_FILE": "/mine.xml"}
     assert dds_profile.apply_profile(mine) == {}
     assert mine["FASTRTPS_DEFAULT_PROFILES_FILE"] == "/mine.xml"
     assert mine["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
@@ -72,7 +85,7 @@ def test_run_nodes_applies_it_before_rclpy_init(monkeypatch: pytest.MonkeyPatch)
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     monkeypatch.delenv("FASTRTPS_DEFAULT_PROFILES_FILE", raising=False)
     monkeypatch.delenv("FASTDDS_DEFAULT_PROFILES_FILE", raising=False)
-    monkeypatch.delenv("SLIPCTL_DDS_PROFILE", raising=False)
+    monkeypatch.setenv("SLIPCTL_DDS_PROFILE", "udp")
     seen: dict[str, str] = {}
 
     def fake_init(**_: object) -> None:

@@ -1,4 +1,4 @@
-"""The Fast DDS profile slipctl's processes use unless the user chose their own.
+"""The Fast DDS profile slipctl's processes use when asked (``SLIPCTL_DDS_PROFILE=udp``).
 
 Fast DDS 2.14's shared-memory transport checks a peer's port the first time it
 sends to it: when the peer's listener has not woken since the last watchdog pass,
@@ -9,11 +9,17 @@ the controller's 0.25 s input timeouts (docs/safety.md, "DDS stalls").  The prof
 ``config/fastdds_udp_localhost.xml`` keeps this host's traffic on UDP loopback and
 has no shared-memory transport, so the participant never opens a peer's port.
 
+It is not the default: over UDP each message costs the receiving process far more
+than over shared memory, and under a runaway publisher (20,000 copies a second,
+``benchmarks.bench_flood``, quiet machine) the largest gap between wheel commands
+grew from 25-28 ms to 117-157 ms, the rate from 98-100 % to 83-98 % (docs/BENCHMARKS.md,
+flood).  The stall it removes came in 3 of 148 join trials.
+
 With ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (scripts/env.sh) rmw_fastrtps adds
 its own shared-memory transport to any profile, so the profile goes with
 ``SYSTEM_DEFAULT`` (the profile's own localhost-only discovery).  Applied only when
-the range is ``LOCALHOST``, Fast DDS is the middleware, and no profile file, static
-peers or ``SLIPCTL_DDS_PROFILE=off`` say otherwise.
+the range is ``LOCALHOST``, Fast DDS is the middleware, ``SLIPCTL_DDS_PROFILE=udp``
+asks for it, and no profile file or static peers say otherwise.
 """
 
 from __future__ import annotations
@@ -25,7 +31,8 @@ from pathlib import Path
 from slipctl.paths import config_dir
 
 PROFILE_NAME = "fastdds_udp_localhost.xml"
-OPT_OUT = "SLIPCTL_DDS_PROFILE"            # "off": Fast DDS's (and rmw's) own transports
+OPT_IN = "SLIPCTL_DDS_PROFILE"             # "udp": the profile; else Fast DDS's own transports
+ON = ("udp", "on", "1", "true")
 PROFILE_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 FAST_DDS_RMWS = ("", "rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
 
@@ -38,12 +45,13 @@ def profile_path() -> Path:
 def profile_environment(environ: Mapping[str, str], profile: Path) -> dict[str, str]:
     """The variables to set so a process uses ``profile``; empty if the user chose.
 
-    Nothing when: ``SLIPCTL_DDS_PROFILE=off``; a profile file is already named
-    (either variable); the middleware is not Fast DDS; the discovery range is not
-    ``LOCALHOST`` (unset means SUBNET in Jazzy: a multi-host setup is left alone);
+    Nothing unless ``SLIPCTL_DDS_PROFILE=udp`` (or on/1/true); nothing when a profile
+    file is already named (either variable); the middleware is not Fast DDS; the
+    discovery range is not ``LOCALHOST`` (unset means SUBNET in Jazzy: a multi-host
+    setup is left alone);
     or ``ROS_STATIC_PEERS`` is set (the profile would drop them).
     """
-    if environ.get(OPT_OUT, "").strip().lower() == "off":
+    if environ.get(OPT_IN, "").strip().lower() not in ON:
         return {}
     if any(environ.get(name, "") for name in PROFILE_VARS):
         return {}
