@@ -207,3 +207,26 @@ def test_fresh_table_lists_each_seed_and_estimate() -> None:
     # phi -1.1 %, K +0.8 %, torque 3.1 % at 1.92 m; with the torque never (None given)
     assert "| 1 | 1.92 | identified | -1.1 % | +0.8 % | 3.1 % |" in text
     assert "within the goals from 1.92 m; phi, K and torque from never" in text
+
+
+def test_the_rough_change_plot_is_written(tmp_path: Path) -> None:
+    # two estimates a side of a change at 1.0 m: the figure is laid out, written and
+    # closed by the studies' one ending (soil_id.saved_figure)
+    import matplotlib.pyplot as plt
+
+    from slipctl.experiments.studies.soil_live import rough_change_plot
+
+    def row(dist: float, seg: int, ok: bool) -> dict[str, object]:
+        true_phi, true_k = (0.5, 0.02) if seg == 0 else (0.6, 0.03)
+        return {"distance": dist, "segment": seg, "status": "identified" if ok else "low",
+                "torque_rms_relative": 0.03 if ok else None,
+                "phi": {"value": true_phi * 1.02, "identified": ok, "true": true_phi},
+                "K": {"value": true_k, "identified": ok, "true": true_k}}
+
+    d = {"runs": [{"seed": 1, "change_at_m": 1.0,
+                   "rows": [row(0.5, 0, True), row(0.9, 0, True), row(1.5, 1, False),
+                            row(2.0, 1, True)]}]}
+    png = rough_change_plot(d, tmp_path / "sub" / "change.png")
+    assert png == tmp_path / "sub" / "change.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert plt.get_fignums() == []                     # closed, none left open

@@ -330,6 +330,14 @@ def plot(results: list[dict[str, Any]], png: Path) -> Path:
             ax.set_ylabel(f"{n} [{unit}]")
             ax.set_title(f"{r['case']}: {r['terrain']}, RATIO {r['ratio']:g}")
             ax.legend(fontsize=8)
+    return saved_figure(fig, png)
+
+
+def saved_figure(fig: Any, png: Path) -> Path:
+    """Lay ``fig`` out, write it to ``png`` (100 dpi, its folder made), close it;
+    ``png``.  The studies' plots end here."""
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png, dpi=100)

@@ -575,11 +575,9 @@ def live_plot(d: dict[str, Any], png: Path) -> Path:
         ax.set_xlabel("distance driven [m]")
         ax.set_ylabel(f"{n} [{unit}]")
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=100)
-    plt.close(fig)
-    return png
+    from slipctl.experiments.studies.soil_id import saved_figure
+
+    return saved_figure(fig, png)
 
 
 def rough_change_plot(d: dict[str, Any], png: Path) -> Path:
@@ -625,8 +623,6 @@ def rough_change_plot(d: dict[str, Any], png: Path) -> Path:
             ax.axvline(start + 3.0, color="r", lw=0.8, ls=":", label="3 m after")
         ax.set_xlabel("distance driven [m]")
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=100)
-    plt.close(fig)
-    return png
+    from slipctl.experiments.studies.soil_id import saved_figure
+
+    return saved_figure(fig, png)
