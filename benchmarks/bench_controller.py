@@ -517,6 +517,9 @@ def main() -> None:
                         "the callbacks timed")
     parser.add_argument("--rounds", type=int, default=5,
                         help="rounds of --base / --probe / --off")
+    parser.add_argument("--env", action="append", default=[], metavar="NAME=VALUE[,...]",
+                        help="this tree with these environment variables as well, side by "
+                        "side (repeatable: one row each)")
     parser.add_argument("--echo-node", type=float, metavar="S", help=argparse.SUPPRESS)
     parser.add_argument("--probe-node", type=Path, metavar="FILE", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -526,12 +529,17 @@ def main() -> None:
     if args.probe_node is not None:
         probe_node(args.probe_node)
         return
-    if args.base is not None or args.probe or args.off:
+    if args.base is not None or args.probe or args.off or args.env:
         here = Path(__file__).resolve().parent.parent
         trees: dict[str, tuple[Path, dict[str, str]]] = {"this tree": (here, {})}
         if args.off:
             trees["this tree, SLIPCTL_SHARED_INTAKE=0"] = (here,
                                                            {"SLIPCTL_SHARED_INTAKE": "0"})
+        for spec in args.env:
+            env = dict(kv.split("=", 1) for kv in spec.split(",") if "=" in kv)
+            if not env:
+                parser.error(f"--env {spec!r}: expected NAME=VALUE[,NAME=VALUE...]")
+            trees[f"this tree, {spec}"] = (here, env)
         if args.base is not None:
             base = args.base.resolve()
             rev = subprocess.run(["git", "-C", str(base), "rev-parse", "--short", "HEAD"],
