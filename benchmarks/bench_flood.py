@@ -3,7 +3,11 @@
 El-Dorado II simulated in real time (``sim_bridge`` with ``mode:=realtime``), the
 controller (``slipctl.start.controller``, the process ``ros2 run slipctl controller``
 starts), a 10 Hz teleop at v_d 0.2 m/s and this process watching
-``/wheel_velocity_controller/commands`` and ``/odom``.  Per scenario, after the wheel
+``/wheel_velocity_controller/commands``.  This process does not read ``/odom``: the
+simulator's process logs each odometry publication (its system time, stamp and
+position: :func:`odom_log`), so a flood of ``/odom`` is read by the controller alone,
+as on a rover (a fourth reader of the 20,000 copies a second, this watcher, cost the
+controller its bound: docs/BENCHMARKS.md).  Per scenario, after the wheel
 commands flow and a settling time: a quiet window (the reference rate), then a flood
 window with one more process publishing one topic in a tight loop: ``/cmd_vel`` (the
 teleop's command, as a runaway teleop repeats it), ``/odom`` or ``/joint_states`` (one
@@ -40,9 +44,11 @@ from __future__ import annotations
 import argparse
 import itertools
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Iterable, Sequence
@@ -348,12 +354,12 @@ class Window:
 
 
 class Watch:
-    """Teleop at 10 Hz, and the arrival times of wheel commands and odometry."""
+    """Teleop at 10 Hz, the arrival times of wheel commands, and the simulator's
+    odometry publications from its log (``odom_log``: :func:`odom_log`'s file)."""
 
-    def __init__(self) -> None:
+    def __init__(self, odom_log: Path) -> None:
         import rclpy
         from geometry_msgs.msg import Twist
-        from nav_msgs.msg import Odometry
         from rclpy.context import Context
         from std_msgs.msg import Float64MultiArray
 
@@ -371,13 +377,29 @@ class Watch:
         self._pub = self.node.create_publisher(Twist, "/cmd_vel", 10)
         self.node.create_timer(0.1, lambda: self._pub.publish(self._cmd))
         #: (arrival [s, steady], publication [ns, system clock: the DDS source
-        #: timestamp], bytes) of each wheel command and each odometry message (news)
+        #: timestamp], bytes) of each wheel command
         self.wheels: list[tuple[float, int, bytes]] = []
-        self.odom: list[tuple[float, int, bytes]] = []
+        #: (publication [s, steady], publication [ns, system clock], stamp [ns], x [m],
+        #: y [m]) of each odometry message the simulator published, from its log
+        self.odom: list[tuple[float, int, int, float, float]] = []
         self._wheels_tap = _Reader(self.node, Float64MultiArray, WHEELS, self.wheels, True)
-        # the odometry in a thread of its own, no executor event per message (a flood of
-        # copies on /odom starves the watcher less: it shares the 2 cores), copies dropped
-        self._odom_tap = _Reader(self.node, Odometry, "/odom", self.odom)
+        self._odom_log, self._odom_read = odom_log, 0
+        self._wall = time.time() - time.monotonic()        # system clock - steady [s]
+
+    def read_odom(self) -> None:
+        """The simulator's odometry publications logged since the last call."""
+        try:
+            with self._odom_log.open("rb") as f:
+                f.seek(self._odom_read)
+                chunk = f.read()
+        except FileNotFoundError:
+            return
+        lines = chunk.split(b"\n")
+        self._odom_read += len(chunk) - len(lines[-1])      # a partial last line later
+        for line in lines[:-1]:
+            src, stamp, x, y = line.split()
+            self.odom.append((int(src) * 1e-9 - self._wall, int(src), int(stamp),
+                              float(x), float(y)))
 
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -389,6 +411,7 @@ class Watch:
         t0 = time.monotonic()
         while not (self.wheels and self.odom) and time.monotonic() - t0 < limit:
             self.ex.spin_once(timeout_sec=0.05)
+            self.read_odom()
         return bool(self.wheels and self.odom)
 
     def window(self, seconds: float, pids: dict[str, int] | None = None) -> Window:
@@ -399,6 +422,7 @@ class Watch:
         self.spin(seconds)
         t1 = time.monotonic()
         sampler.stop()
+        self.read_odom()
         # the answers to odometry (the watchdog's stops are not the driving's)
         answers = [(t, src, tag, v) for t, src, (tag, v) in
                    ((t, src, self._decode(m)) for t, src, m in self.wheels if t0 <= t < t1)
@@ -423,14 +447,10 @@ class Watch:
         return (late[len(late) // 2], late[-1]) if late else (float("nan"), float("nan"))
 
     def _odom_sent(self) -> dict[int, int]:
-        """Odometry stamp [ns] -> its publication [ns, system clock] (the first copy)."""
-        from slipctl.ros.cdr import odometry
-
+        """Odometry stamp [ns] -> its publication [ns, system clock] (the first)."""
         sent: dict[int, int] = {}
-        for _, src, m in self.odom:
-            got = odometry(m)
-            if got is not None:
-                sent.setdefault(got[0], src)
+        for _, src, stamp, _, _ in self.odom:
+            sent.setdefault(stamp, src)
         return sent
 
     def _gaps(self, answers: Sequence[tuple[float, int, int, object]], t0: float, t1: float,
@@ -466,14 +486,11 @@ class Watch:
         """Body speed over the window: distance in the plane between its first and last
         odometry sample over the simulated time stepped (one control period per sample:
         a realtime simulator that falls behind the wall clock moves its stamps on
-        without stepping); repeated stamps are copies."""
-        from slipctl.ros.cdr import odometry
-
+        without stepping); a repeated stamp counted once."""
         seen: dict[int, tuple[float, float]] = {}
-        for t, _, m in self.odom:
-            got = odometry(m) if t0 <= t < t1 else None
-            if got is not None:
-                seen.setdefault(got[0], (got[1][0], got[1][1]))
+        for t, _, stamp, x, y in self.odom:
+            if t0 <= t < t1:
+                seen.setdefault(stamp, (x, y))
         if len(seen) < 2:
             return float("nan"), len(seen)
         stamps = sorted(seen)
@@ -482,11 +499,12 @@ class Watch:
         return float(dist / ((len(stamps) - 1) * PERIOD)), len(seen)
 
     def drop_before(self, t: float) -> None:
-        for got in (self.wheels, self.odom):       # in place: the readers append to them
-            del got[:sum(1 for x in list(got) if x[0] < t)]
+        self.read_odom()
+        # in place: the wheel commands' reader appends to its list from its thread
+        del self.wheels[:sum(1 for x in list(self.wheels) if x[0] < t)]
+        del self.odom[:sum(1 for x in self.odom if x[0] < t)]
 
     def close(self) -> None:
-        self._odom_tap.destroy()
         self._wheels_tap.destroy()
         self.ex.shutdown()
         self.node.destroy_node()
@@ -537,6 +555,31 @@ def gc_trace(path: str) -> None:
     Publisher.publish = published             # type: ignore[method-assign]
 
 
+def odom_log(path: str) -> None:
+    """Append to ``path`` each /odom publication of this process (the simulator's):
+    ``system time [ns] stamp [ns] x [m] y [m]``, the time taken just before the
+    publication (as the middleware's source timestamp is)."""
+    from rclpy.publisher import Publisher
+
+    from slipctl.ros.cdr import odometry
+
+    log = open(path, "a", buffering=1)  # noqa: SIM115 (open for the process's life)
+    publish = Publisher.publish
+
+    def logged(self: Publisher, msg: object) -> None:
+        if self.topic_name == "/odom":
+            got = (odometry(bytes(msg)) if isinstance(msg, bytes | bytearray | memoryview)
+                   else None)
+            if got is None and hasattr(msg, "header") and hasattr(msg, "pose"):
+                stamp, pos = msg.header.stamp, msg.pose.pose.position
+                got = (stamp.sec * 1_000_000_000 + stamp.nanosec, (pos.x, pos.y))
+            if got is not None:
+                log.write(f"{time.time_ns()} {got[0]} {got[1][0]!r} {got[1][1]!r}\n")
+        publish(self, msg)
+
+    Publisher.publish = logged                # type: ignore[method-assign]
+
+
 def _child(code: str, tree: Path | None, *args: str, out: bool = False
            ) -> subprocess.Popen[str]:
     env = dict(os.environ)
@@ -567,9 +610,17 @@ def scenario(topic: str, tree: Path | None, quiet: float, flood: float,
         trace.mkdir(parents=True, exist_ok=True)
         run = (f"from benchmarks.bench_flood import gc_trace; gc_trace('{trace}/{{0}}.gc'); "
                + run)
-    sim = _child(run.format("sim_bridge"), tree, "--ros-args", "-p", "mode:=realtime")
+    logs = Path(tempfile.mkdtemp(prefix="bench_flood_"))
+    odom = logs / "odom.log"
+    # (the simulator's process loads this file for the log, the rest from ``tree``)
+    sim = _child("import importlib.util as u, sys; "
+                 f"s = u.spec_from_file_location('_flood_log', {__file__!r}); "
+                 "m = sys.modules['_flood_log'] = u.module_from_spec(s); "
+                 "s.loader.exec_module(m); "
+                 f"m.odom_log({str(odom)!r}); " + run.format("sim_bridge"),
+                 tree, "--ros-args", "-p", "mode:=realtime")
     ctl = _child(run.format("controller"), tree)
-    watch = Watch()
+    watch = Watch(odom)
     try:
         if not watch.wait_driving(120.0):
             raise RuntimeError("no odometry and wheel commands within 120 s")
@@ -616,6 +667,7 @@ def scenario(topic: str, tree: Path | None, quiet: float, flood: float,
         return Scenario(topic, calm, flooded, rate, (rss0, rss1))
     finally:
         watch.close()
+        shutil.rmtree(logs, ignore_errors=True)
         for proc in (ctl, sim):
             proc.send_signal(signal.SIGINT)
         for proc in (ctl, sim):
