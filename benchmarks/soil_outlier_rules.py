@@ -26,17 +26,17 @@ It first prints the measured features of the instants of ``--island`` (default
 
 from __future__ import annotations
 
-import argparse
 import math
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager, nullcontext
 from dataclasses import replace
 from functools import partial
-from pathlib import Path
 from typing import Any
 from unittest import mock
 
 import numpy as np
+
+from benchmarks.soil_window_refit import drive_arguments, replayed
 
 #: A rule: (name, extra instants to drop (n,) or None, the context the fit runs in).
 Rule = tuple[str, Any, Callable[[], AbstractContextManager[Any]]]
@@ -119,32 +119,15 @@ def _features(t: np.ndarray, slope: np.ndarray, kept: np.ndarray, slip: np.ndarr
 
 
 def main(argv: list[str] | None = None) -> int:
-    from slipctl.core.rover.rover_file import default_rover
     from slipctl.core.soil.chain_loads import ChainLoads
     from slipctl.core.soil.identify import identify_drive
     from slipctl.core.soil.tracking import MAX_PITCH_RATE
-    from slipctl.experiments.studies.soil_id import CASES, truth_soil
-    from slipctl.experiments.studies.soil_live import Segment, live_settings, replay
 
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("bag", type=Path)
-    ap.add_argument("windows", nargs="+", help="LO:HI [m] driven")
-    ap.add_argument("--case", required=True, choices=tuple(CASES),
-                    help="the case whose true soil the errors are against")
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--noise", type=float, default=0.03)
-    ap.add_argument("--crossing", type=float, default=4.75,
-                    help="distance [m] at which the first wheel reached the new soil")
+    ap = drive_arguments(__doc__.splitlines()[0], "LO:HI [m] driven")
     ap.add_argument("--island", default="5.18:5.30", help="LO:HI [m] of the instants "
                                                             "whose features are printed")
     a = ap.parse_args(argv)
-    rover = default_rover()
-    b = truth_soil(rover.soil, CASES[a.case])
-    truth = {"phi": b.phi, "K": b.K, "c": b.c}
-    held: dict[str, Any] = {}
-    replay([Segment(a.bag, truth)], rover, live_settings(1e4), a.noise, 1e9, a.seed,
-           out=held)
-    est = held["estimator"]
+    truth, est = replayed(a)
     window = est.window_samples()
     rough = est.rough_drive(window)
     if rough is None or rough.distance is None or window.motion is None:

@@ -23,33 +23,49 @@ from typing import Any
 import numpy as np
 
 
-def main(argv: list[str] | None = None) -> int:
-    from slipctl.core.rover.rover_file import default_rover
-    from slipctl.core.soil.chain_loads import ChainLoads
-    from slipctl.core.soil.identify import identify, identify_drive
-    from slipctl.experiments.studies.soil_id import CASES, truth_soil
-    from slipctl.experiments.studies.soil_live import Segment, live_settings, replay
+def drive_arguments(description: str, windows_help: str) -> argparse.ArgumentParser:
+    """The arguments of a refit of a bag's stretches: the bag, its windows, the case
+    whose true soil the errors are against, the noise's seed and level, the crossing."""
+    from slipctl.experiments.studies.soil_id import CASES
 
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=description)
     ap.add_argument("bag", type=Path)
-    ap.add_argument("windows", nargs="+", help="LO:HI [m] driven (suffix t: per wheel "
-                                               "from the boundary)")
+    ap.add_argument("windows", nargs="+", help=windows_help)
     ap.add_argument("--case", required=True, choices=tuple(CASES),
                     help="the case whose true soil the errors are against")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--noise", type=float, default=0.03)
     ap.add_argument("--crossing", type=float, default=4.75,
                     help="distance [m] at which the first wheel reached the new soil")
-    ap.add_argument("--planar", action="store_true",
-                    help="also print the planar loads' fit (the 3D fit's start)")
-    a = ap.parse_args(argv)
+    return ap
+
+
+def replayed(a: argparse.Namespace) -> tuple[dict[str, float], Any]:
+    """The true soil of ``a.case`` (phi [rad], K [m], c [Pa]) and the live estimator
+    after the whole of ``a.bag`` replayed into one window (``a.noise``, ``a.seed``)."""
+    from slipctl.core.rover.rover_file import default_rover
+    from slipctl.experiments.studies.soil_id import CASES, truth_soil
+    from slipctl.experiments.studies.soil_live import Segment, live_settings, replay
+
     rover = default_rover()
     b = truth_soil(rover.soil, CASES[a.case])
     truth = {"phi": b.phi, "K": b.K, "c": b.c}
     held: dict[str, Any] = {}
     replay([Segment(a.bag, truth)], rover, live_settings(1e4), a.noise, 1e9, a.seed,
            out=held)
-    est = held["estimator"]
+    return truth, held["estimator"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    from slipctl.core.soil.chain_loads import ChainLoads
+    from slipctl.core.soil.identify import identify, identify_drive
+
+    ap = drive_arguments(__doc__.splitlines()[0], "LO:HI [m] driven (suffix t: per "
+                         "wheel from the boundary)")
+    ap.add_argument("--planar", action="store_true",
+                    help="also print the planar loads' fit (the 3D fit's start)")
+    a = ap.parse_args(argv)
+    truth, est = replayed(a)
     rough = est.rough_drive(est.window_samples())
     if rough is None or rough.distance is None:
         print("the drive is not rough ground (planar path): nothing to refit")
@@ -69,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
                              est.settings.fit).fit
             print(f"    planar start: converged {first.converged}, identified "
                   f"{list(first.identified())}, phi "
-                  f"{100 * (first.parameters['phi'].value - b.phi) / b.phi:+.1f} % | "
+                  f"{100 * (first.parameters['phi'].value - truth['phi']) / truth['phi']:+.1f} % | "
                   f"{first.message[:120]}")
         ids = fit.identified()
         cells = " ".join(
