@@ -66,9 +66,10 @@ PERIOD = 0.01             # the simulator's control period [s] (control_rate 100
 
 
 # ----------------------------------------------------------------- the flooding process
-def _flood(topic: str, seconds: float, rate: float = 0.0) -> None:
+def _flood(topic: str, seconds: float, rate: float = 0.0, capture: bool = True) -> None:
     """Publish on ``topic`` for ``seconds``, ``rate`` messages a second (0: as fast as
-    possible); print messages/s."""
+    possible), copies of one genuine message of the driver's (``capture``; else of a
+    default message: no driver needed); print messages/s."""
     import rclpy
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
@@ -86,6 +87,8 @@ def _flood(topic: str, seconds: float, rate: float = 0.0) -> None:
         cmd = Twist()
         cmd.linear.x = V_D
         raw = serialize_message(cmd)
+    elif not capture:
+        raw = serialize_message(kind())
     else:                                     # one genuine message of the driver's
         got: list[bytes] = []
         sub = node.create_subscription(kind, topic, got.append, 1, raw=True)

@@ -1,8 +1,9 @@
 """What a flood of copies costs the process that reads the topic, by way of reading.
 
-One process publishes copies of one Odometry message on /odom at ``--rate`` messages a
-second (20,000: the flood benchmark's runaway relay); another reads /odom one of these
-ways and measures its own CPU time [s/s] over ``--seconds`` once the flood runs:
+One process (``bench_flood``'s flooder) publishes copies of one default Odometry
+message on /odom at ``--rate`` messages a second (20,000: the flood benchmark's runaway
+relay); another reads /odom one of these ways and measures its own CPU time [s/s] over
+``--seconds`` once the flood runs:
 
 * ``middleware``: a subscription (reliable, KEEP_LAST 200) that nothing ever takes:
   the middleware's delivery alone (Fast DDS's threads receive and keep each copy);
@@ -32,33 +33,6 @@ from dataclasses import dataclass
 MODES = ("middleware", "shared", "executor")
 DEPTH = 200                    # the readers' KEEP_LAST depth [messages]
 SETTLE = 2.5                   # from the flooder's start to the measurement [s]
-
-
-def flood(rate: float, seconds: float) -> None:
-    """Publish copies of one Odometry message on /odom, ``rate`` a second, once a
-    subscription is matched, for ``seconds``."""
-    import rclpy
-    from nav_msgs.msg import Odometry
-    from rclpy.serialization import serialize_message
-
-    rclpy.init()
-    node = rclpy.create_node("intake_cost_flooder")
-    msg = Odometry()
-    msg.header.frame_id, msg.child_frame_id = "odom", "base_link"
-    raw = serialize_message(msg)
-    pub = node.create_publisher(Odometry, "/odom", 10)
-    deadline = time.monotonic() + 10.0
-    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-        time.sleep(0.05)
-    n, t0 = 0, time.monotonic()
-    while (now := time.monotonic()) < t0 + seconds:
-        for _ in range(200):
-            pub.publish(raw)
-        n += 200
-        if (ahead := t0 + n / rate - now) > 0.0:
-            time.sleep(ahead)
-    node.destroy_node()
-    rclpy.shutdown()
 
 
 @dataclass(frozen=True)
@@ -103,8 +77,10 @@ def read(mode: str, rate: float, seconds: float) -> Reading:
                                  QoSProfile(depth=DEPTH), raw=True)
         executor = make_executor("events", context=ctx)
         executor.add_node(node)
-    flooder = subprocess.Popen([sys.executable, "-m", "benchmarks.bench_intake_cost",
-                                "--flood", str(rate), str(seconds + SETTLE + 1.0)])
+    flooder = subprocess.Popen(                 # its progress lines not ours
+        [sys.executable, "-c", "from benchmarks.bench_flood import _flood; "
+         f"_flood('/odom', {seconds + SETTLE + 1.0}, {rate}, capture=False)"],
+        stdout=subprocess.DEVNULL)
 
     def wait(span: float) -> None:
         end = time.monotonic() + span
@@ -138,13 +114,8 @@ def main() -> None:
     ap.add_argument("--rate", type=float, default=20000.0, help="copies a second")
     ap.add_argument("--modes", default=",".join(MODES),
                     help=f"comma-separated, of {', '.join(MODES)}")
-    ap.add_argument("--flood", nargs=2, type=float, metavar=("RATE", "SECONDS"),
-                    help=argparse.SUPPRESS)
     ap.add_argument("--read", metavar="MODE", help=argparse.SUPPRESS)
     ns = ap.parse_args()
-    if ns.flood is not None:
-        flood(*ns.flood)
-        return
     if ns.read is not None:
         r = read(ns.read, ns.rate, ns.seconds)
         print(f"{r.cpu} {r.rss_growth} {r.detail}", flush=True)

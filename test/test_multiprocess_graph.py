@@ -88,8 +88,8 @@ def test_controller_processes_drive_the_sim(graph: list[Path]) -> None:
         ex.add_node(bridge)
         speeds: list[float] = []
         moving = None                       # the period the rover first moved
-        while len(speeds) < START_PERIODS and (moving is None
-                                               or len(speeds) < moving + DRIVEN):
+        while (len(speeds) < START_PERIODS if moving is None
+               else len(speeds) < moving + DRIVEN):
             st = bridge.step_period(ex)
             speeds.append(float(st.linear_velocity_body[0]))
             if moving is None and speeds[-1] > 0.02:
@@ -103,7 +103,6 @@ def test_controller_processes_drive_the_sim(graph: list[Path]) -> None:
                   late_speed=sum(late) / len(late),
                   speeds_every_50=[round(v, 3) for v in speeds[::50]])
     assert moving is not None, why
-    assert len(speeds) == moving + DRIVEN, why
     # M3 (the params file's method) holds v_d = 0.2 m/s once up to speed: the last 4 s,
     # 2 s after the rover first moved
     assert sum(late) / len(late) == pytest.approx(0.2, rel=0.05), why
