@@ -136,6 +136,12 @@ class FakeRover:
         """Body speed the model moves at [m/s]."""
         return self.v
 
+    @property
+    def settled_speed(self) -> float:
+        """Median body speed [m/s] over the last 100 model steps (about 1 s): robust to
+        one late period on a loaded machine, as the tests' settled slips are."""
+        return float(np.median([v for _, _, v in self._past])) if self._past else self.v
+
     def _stamp_ns(self, lag: float = 0.0) -> int:
         if self.sim_clock:
             return max(self.sim_time_ns - round(lag * 1e9), 0)

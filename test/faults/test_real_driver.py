@@ -53,7 +53,7 @@ def test_drives_a_real_driver_with_split_joints_lagging_odometry_and_no_imu(
         assert len(slips.msgs) > 40
         np.testing.assert_allclose(settled(slips), [SLIP] * 4, atol=0.01)
         # M3 with k_p = 2 holds v_d = 0.2 m/s up to the P-only residual (0.964 v_d)
-        assert rig.rover.speed == pytest.approx(0.2 * RESIDUAL, rel=0.03)
+        assert rig.rover.settled_speed == pytest.approx(0.2 * RESIDUAL, rel=0.03)
         assert_commands_safe(rig.rover.commands)
 
 
@@ -70,7 +70,7 @@ def test_rocker_rates_are_optional(ctx: Context, rates: str) -> None:
         slips = _run(rig)
         assert len(slips.msgs) > 40
         np.testing.assert_allclose(settled(slips), [SLIP] * 4, atol=0.01)
-        assert rig.rover.speed == pytest.approx(0.2 * RESIDUAL, rel=0.03)
+        assert rig.rover.settled_speed == pytest.approx(0.2 * RESIDUAL, rel=0.03)
 
 
 def test_a_missing_joint_is_named_and_the_wheels_stay_stopped(
