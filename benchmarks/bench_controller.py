@@ -243,6 +243,8 @@ def period_breakdown(events: list[tuple[str, int, int, int]], sent: dict[int, fl
 
 #: Seconds between the controller's first answer and the start of the measurement.
 WARM_UP = 2.0
+#: The slowest periods a probe pass lists (``BENCH_CONTROLLER_SLOWEST``).
+SLOWEST = int(os.environ.get("BENCH_CONTROLLER_SLOWEST", "5"))
 
 
 def measure(executor_kind: str, seconds: float, domain: int,  # noqa: PLR0915 (one script)
@@ -498,8 +500,9 @@ def compare(trees: dict[str, tuple[Path, dict[str, str]]], rounds: int, seconds:
     lines += ["", "The slowest periods of each tree (all rounds):", ""]
     for name in trees:
         worst = sorted(((float(g["total"][i]), r, i) for r, g in enumerate(got[name])
-                        for i in range(g["total"].size)), reverse=True)[:5]
-        lines.append(f"- {name}: " + "; ".join(_outlier(got[name][r], i) for _, r, i in worst))
+                        for i in range(g["total"].size)), reverse=True)[:SLOWEST]
+        lines.append(f"- {name}: " + "; ".join(
+            f"period {i} of round {r + 1}, {_outlier(got[name][r], i)}" for _, r, i in worst))
     return "\n".join(lines)
 
 

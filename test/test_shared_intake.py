@@ -36,7 +36,7 @@ COPIES = 150         # copies of the first sample after each (below the reader's
 
 @pytest.fixture
 def ctx(monkeypatch: pytest.MonkeyPatch) -> Iterator[Context]:
-    monkeypatch.delenv("SLIPCTL_SHARED_INTAKE", raising=False)
+    monkeypatch.setenv("SLIPCTL_SHARED_INTAKE", "always")     # the hub from the start
     with ros_context() as c:
         yield c
 

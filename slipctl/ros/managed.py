@@ -48,6 +48,7 @@ from lifecycle_msgs.msg import State
 from lifecycle_msgs.srv import ChangeState
 from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from slipctl.core.errors import DomainError
@@ -61,6 +62,7 @@ from slipctl.ros.intake import LatestIntake, drop_copies
 from slipctl.ros.node_health import NodeHealth
 from slipctl.ros.paramspec import ParamSpec, declare_parameters
 from slipctl.ros.rover_source import FOLLOW, DescriptionWatch, driven_rover_param
+from slipctl.ros.sensor_guard import GuardedSensor
 
 SUCCESS, FAILURE, ERROR = (TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE,
                            TransitionCallbackReturn.ERROR)
@@ -319,19 +321,27 @@ class ManagedNode(LifecycleNode):
         arrival marked for /diagnostics, ``callback`` run only while active (``tracked``
         false: neither, the callback always runs): the node's
         share of the process's one reader of ``topic``
-        (:func:`~slipctl.ros.shared_intake.tap_sensor`: drained off the executor, no
-        executor event per copy, the news handed to the node in its executor's thread;
-        on a bus, the ``later`` nodes after the others), or with
-        ``SLIPCTL_SHARED_INTAKE=0`` a subscription of its own
-        (:func:`~slipctl.ros.intake.drop_copies`)."""
+        (:func:`~slipctl.ros.shared_intake.tap_sensor`: no executor event per copy, the
+        news handed to the node in its executor's thread; on a bus, the ``later`` nodes
+        after the others), woken by a doorbell of the node's own while the topic is
+        quiet and by the hub's thread while copies flood it
+        (:class:`~slipctl.ros.sensor_guard.GuardedSensor`); ``SLIPCTL_SHARED_INTAKE``
+        (:func:`~slipctl.ros.shared_intake.mode`): ``always`` the hub's thread only,
+        ``0`` a subscription of its own (:func:`~slipctl.ros.intake.drop_copies`)."""
         take = self.health.track(topic, callback, self._is_active) if tracked else callback
-        if shared_intake.enabled():
-            later = self.bus is not None and self.get_name() in self.bus.later
-            tap = shared_intake.tap_sensor(self, msg_type, topic, take, depth, later)
-            self.sensor_intake.taps.append(tap)
-            return self._own("intake", tap)
-        return self.create_subscription(msg_type, topic, drop_copies(take), depth,
-                                        raw=True, when_inactive=True)   # tracked here
+        how = shared_intake.mode()
+        if how == "off":
+            return self.create_subscription(msg_type, topic, drop_copies(take), depth,
+                                            raw=True, when_inactive=True)  # tracked here
+        later = self.bus is not None and self.get_name() in self.bus.later
+        if how == "always":
+            tap: Any = shared_intake.tap_sensor(self, msg_type, topic, take, depth, later)
+        else:
+            tap = GuardedSensor(self, msg_type, topic, take, depth, later, lambda ring: (
+                Node.create_subscription(self, msg_type, topic, ring, 1, raw=True)),
+                self.destroy_subscription)    # a doorbell: no bus, no wrapper, depth 1
+        self.sensor_intake.taps.append(tap)
+        return self._own("intake", tap)
 
     def create_intake(self, msg_type: Any, topic: str, callback: Callable[[bytes], None],
                       every: float | None = None,
@@ -348,7 +358,8 @@ class ManagedNode(LifecycleNode):
                 None if max_age is None else float(max_age())))
         return intake
 
-    def destroy_intake(self, intake: LatestIntake | shared_intake.SensorTap) -> None:
+    def destroy_intake(self, intake: LatestIntake | shared_intake.SensorTap | GuardedSensor
+                       ) -> None:
         intake.destroy()
         if intake in self.sensor_intake.taps:
             self.sensor_intake.taps.remove(intake)

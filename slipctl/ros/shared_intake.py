@@ -41,6 +41,7 @@ import contextlib
 import itertools
 import os
 import threading
+import time
 from collections import deque
 from collections.abc import Callable
 from typing import Any
@@ -57,6 +58,12 @@ from slipctl.ros.intake import CopyFilter, LatestIntake
 DEPTH = 200
 #: Messages taken from one reader before the hub waits again (the GIL let go).
 BATCH = 64
+#: Copies [messages] within :data:`FLOOD_WINDOW` that make a reader's topic flooded.
+FLOOD_COPIES = 50
+#: The window [s] of the steady clock in which :data:`FLOOD_COPIES` copies flood it.
+FLOOD_WINDOW = 0.5
+#: Time [s] without a copy after which a flooded topic is quiet again.
+QUIET = 2.0
 
 #: Whether a managed node's sensor subscriptions are taps (:func:`enabled`):
 #: ``SLIPCTL_SHARED_INTAKE=0`` turns them off (a subscription per node, copies dropped
@@ -86,6 +93,20 @@ class SensorTap:
         self.dropped = 0
         self.live = True
 
+    @property
+    def topic(self) -> str:
+        return self.reader.topic
+
+    @property
+    def copies(self) -> int:
+        """Copies the reader dropped."""
+        return self.reader.copies
+
+    @property
+    def lost(self) -> int:
+        """News lost unread: the queue's overflow and the reader's overruns."""
+        return self.dropped + self.reader.overruns
+
     def put(self, seq: int, raw: bytes) -> None:
         """Queue ``raw`` (the hub's thread, under the lock)."""
         if len(self.queue) >= self.depth:
@@ -113,6 +134,39 @@ class SharedReader:
         self.news = 0
         self.overruns = 0
         self._unbroken = 0
+        #: doorbells (:mod:`slipctl.ros.sensor_guard`) alive, and whether one has rung
+        #: since the topic was last flooded: then they wake the executors, and the hub's
+        #: thread does not wait on this reader
+        self.bells = 0
+        self.rung = False
+        #: whether copies flood the topic (:data:`FLOOD_COPIES`), and times it did
+        self.flooding = False
+        self.floods = 0
+        self._window = (0.0, 0)
+        self._last_copy = 0.0
+
+    @property
+    def woken_by_bells(self) -> bool:
+        """Whether doorbells wake the executors for this reader (the hub's thread
+        does not wait on it)."""
+        return self.bells > 0 and self.rung and not self.flooding
+
+    def _judge(self, copies: int, now: float) -> bool:
+        """Whether this take changed :attr:`flooding` (``copies`` dropped in it)."""
+        if copies:
+            self._last_copy = now
+            start, n = self._window
+            if now - start > FLOOD_WINDOW:
+                start, n = now, 0
+            self._window = (start, n + copies)
+            if not self.flooding and n + copies >= FLOOD_COPIES:
+                self.flooding, self.rung = True, False
+                self.floods += 1
+                return True
+        elif self.flooding and now - self._last_copy >= QUIET:
+            self.flooding = False
+            return True
+        return False
 
     @property
     def copies(self) -> int:
@@ -123,6 +177,7 @@ class SharedReader:
         """Take up to :data:`BATCH` messages, the news into ``into`` (received [ns],
         reader, bytes); whether more may be waiting."""
         take, kind, n = self.sub.take_message, self.msg_type, 0
+        copies = self.filter.copies
         while n < BATCH:
             got = take(kind, True)
             if got is None:
@@ -137,6 +192,9 @@ class SharedReader:
             if self.filter.news(raw):
                 into.append((int(info.get("received_timestamp", 0)), self, bytes(raw)))
         self.taken += n
+        if (n or self.flooding) and self._judge(self.filter.copies - copies,
+                                                time.monotonic()):
+            self.hub.wake()                    # its wait set changes
         return n >= BATCH
 
     def destroy(self) -> None:
@@ -185,10 +243,11 @@ class SensorHub:
                 self._readers[(name, msg_type)] = reader
             tap = SensorTap(reader, node, callback, depth, later)
             reader.taps = tuple(sorted((*reader.taps, tap), key=lambda t: t.rank))
-        self._wake()
+        self.wake()
         return tap
 
     def readers(self) -> list[SharedReader]:
+        """The readers with taps."""
         with _lock:
             return list(self._readers.values())
 
@@ -203,7 +262,7 @@ class SensorHub:
         if last:
             self.stop()
         else:
-            self._wake()          # the thread lets go of the reader before it is destroyed
+            self.wake()          # the thread lets go of the reader before it is destroyed
 
     def stop(self) -> None:
         """End the thread, destroy the readers and the hidden node (idempotent)."""
@@ -213,7 +272,7 @@ class SensorHub:
             self._stop = True
             if _hubs.get(id(self.context)) is self:
                 del _hubs[id(self.context)]
-        self._wake()
+        self.wake()
         if threading.current_thread() is not self._thread:
             self._thread.join(timeout=2.0)
         if self._thread.is_alive():
@@ -225,7 +284,8 @@ class SensorHub:
         with contextlib.suppress(Exception):      # the context gone first
             self._node.destroy_node()
 
-    def _wake(self) -> None:
+    def wake(self) -> None:
+        """The thread to rebuild its wait set (the readers or their state changed)."""
         with contextlib.suppress(Exception):   # a context shut down: nothing waits
             self._changed.trigger_guard_condition()
 
@@ -233,8 +293,8 @@ class SensorHub:
     def _run(self) -> None:
         try:
             self._loop()
-        except Exception:  # the context went away under the wait
-            if not self._stop:
+        except Exception:  # the context went away under the wait (or its rebuilding)
+            if not self._stop and self.context.ok():
                 raise
 
     def _loop(self) -> None:
@@ -243,11 +303,12 @@ class SensorHub:
         retired: list[SharedReader] = []
         while not self._stop:
             with _lock:
-                readers = list(self._readers.values())
+                current = list(self._readers.values())
+            readers = [r for r in current if not r.woken_by_bells]
             for r in retired:
-                if r not in readers:
+                if r not in current:
                     r.destroy()
-            retired = readers
+            retired = current
             if len(readers) != size:
                 size = len(readers)
                 waitset = _rclpy.WaitSet(size, 1, 0, 0, 0, 0, self.context.handle)
@@ -299,7 +360,9 @@ class SensorHub:
         the period went unanswered).  Not inside a callback (:attr:`depth`)."""
         if self.depth or ex is None or self._stop:
             return
-        self._take(self.readers(), here=ex)
+        readers = self.readers()
+        if readers:
+            self._take(readers, here=ex)
         self._hand(ex, None)
 
     def _deliver(self, ex: Any) -> None:
@@ -356,18 +419,24 @@ class SensorTaps:
     """A node's taps, their counts on /diagnostics (``sensor intake``)."""
 
     def __init__(self) -> None:
-        self.taps: list[SensorTap] = []
+        #: the node's taps or guarded sensors (``topic``, ``copies``, ``lost``,
+        #: ``delivered``, ``depth``)
+        self.taps: list[Any] = []
         self._seen: dict[str, tuple[int, int]] = {}
 
     def health_statuses(self) -> list[tuple[str, Level, str, dict[str, Any]]]:
         """One status per topic: WARN while copies were dropped or the queue overflowed
-        since the last call (a period of the board), else OK."""
+        since the last call (a period of the board), else OK; the flood guard's state
+        (:mod:`slipctl.ros.sensor_guard`) said."""
         out = []
         for tap in self.taps:
-            topic, r = tap.reader.topic, tap.reader
-            copies, dropped = r.copies, tap.dropped + r.overruns
+            topic = tap.topic
+            copies, dropped = tap.copies, tap.lost
             c0, d0 = self._seen.get(topic, (0, 0))
             self._seen[topic] = (copies, dropped)
+            guarded = bool(getattr(tap, "guarded", True))
+            how = ("the flood guard engaged: the shared reader drained off the executor"
+                   if guarded else "woken by a doorbell")
             if dropped > d0:
                 level, text = Level.WARN, (
                     f"{topic}: {dropped - d0} messages dropped unread (the node fell "
@@ -375,12 +444,13 @@ class SensorTaps:
             elif copies > c0:
                 level, text = Level.WARN, (
                     f"{topic}: {copies - c0} exact copies of recent messages dropped (a "
-                    "stuck relay or a runaway publisher repeats them); find it")
+                    f"stuck relay or a runaway publisher repeats them; {how}); find it")
             else:
-                level, text = Level.OK, f"{topic}: every message taken"
+                level, text = Level.OK, f"{topic}: every message taken ({how})"
             out.append((f"sensor intake {topic}", level, text,
                         {"copies_dropped": copies, "queue_dropped": dropped,
-                         "delivered": tap.delivered}))
+                         "delivered": tap.delivered, "guarded": guarded,
+                         "guard_engaged": int(getattr(tap, "engaged", 0))}))
         return out
 
 
@@ -413,11 +483,25 @@ def after_news(node: Node, callback: Callable[[Any], object]) -> Callable[[Any],
     return news_first
 
 
-def enabled() -> bool:
-    """Whether sensor subscriptions are taps here (:data:`ENABLED`, or the environment's
-    ``SLIPCTL_SHARED_INTAKE``)."""
+def mode() -> str:
+    """How a managed node reads a sensor topic here: ``"guard"`` (the default: a tap
+    woken by a doorbell while the topic is quiet, by the hub's thread during a flood:
+    :mod:`slipctl.ros.sensor_guard`), ``"always"`` (a tap woken by the hub's thread
+    only) or ``"off"`` (a subscription of its own, copies dropped in its callback).  The
+    environment's ``SLIPCTL_SHARED_INTAKE`` chooses (``always``; ``0``/``off``/``false``;
+    anything else the default); unset, :data:`ENABLED` false means ``"off"``."""
     env = os.environ.get("SLIPCTL_SHARED_INTAKE")
-    return ENABLED if env is None else env.strip().lower() not in ("", "0", "false", "off")
+    if env is None:
+        return "guard" if ENABLED else "off"
+    value = env.strip().lower()
+    if value in ("", "0", "false", "off"):
+        return "off"
+    return "always" if value == "always" else "guard"
+
+
+def enabled() -> bool:
+    """Whether the process's shared readers are used here at all (:func:`mode`)."""
+    return mode() != "off"
 
 
 def hubs() -> list[SensorHub]:
