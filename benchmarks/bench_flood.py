@@ -605,9 +605,10 @@ class Scenario:
 
 
 def scenario(topic: str, tree: Path | None, quiet: float, flood: float,
-             rate: float = 0.0, trace: Path | None = None) -> Scenario:
+             rate: float = 0.0, trace: Path | None = None, nice: int = 0) -> Scenario:
     """Bring the graph up, a quiet window, a flood window on ``topic``, take it down
-    (``trace``: each process's collector passes over 1 ms into ``trace/NAME.gc``)."""
+    (``trace``: each process's collector passes over 1 ms into ``trace/NAME.gc``;
+    ``nice``: the flooder's niceness, 0 the graph's own)."""
     run = "import sys; from slipctl.start import {0}; sys.argv[0] = '{0}'; sys.exit({0}())"
     if trace is not None:
         trace.mkdir(parents=True, exist_ok=True)
@@ -632,7 +633,8 @@ def scenario(topic: str, tree: Path | None, quiet: float, flood: float,
         pids = {"controller": ctl.pid, "simulator": sim.pid}
         calm = watch.window(quiet, pids)
         calm.cpu = (_cpu(ctl.pid) - c0) / quiet
-        flooder = _child(f"from benchmarks.bench_flood import _flood; "
+        flooder = _child(f"import os; os.nice({int(nice)}); "
+                         f"from benchmarks.bench_flood import _flood; "
                          f"_flood({TOPICS[topic]!r}, {flood + 2.0}, {rate})", None, out=True)
         lines: list[str] = []
 
@@ -716,6 +718,9 @@ def main() -> None:
     ap.add_argument("--write", action="store_true", help="update docs/BENCHMARKS.md")
     ap.add_argument("--trace", type=Path, help="the collector passes over 1 ms of the "
                     "controller and the simulator into DIR/controller.gc, sim_bridge.gc")
+    ap.add_argument("--flooder-nice", type=int, default=0, metavar="N",
+                    help="run the flooder at niceness N (19: it gets a core only when "
+                    "the graph leaves one: what the flood costs the graph beyond CPU)")
     ns = ap.parse_args()
     if ns.trace is not None:
         ns.trace.mkdir(parents=True, exist_ok=True)
@@ -727,7 +732,8 @@ def main() -> None:
     rows = []
     for topic in ns.topics.split(","):
         for name, tree in trees:
-            s = scenario(topic, tree, ns.quiet, ns.flood, ns.rate, ns.trace)
+            s = scenario(topic, tree, ns.quiet, ns.flood, ns.rate, ns.trace,
+                         ns.flooder_nice)
             rows.append(_row(name, s))
             print(rows[-1], flush=True)
             for kind, w in (("quiet", s.quiet), ("flooded", s.flood)):

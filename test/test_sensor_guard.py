@@ -7,6 +7,7 @@ docs/BENCHMARKS.md)."""
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 
 import pytest
@@ -25,7 +26,7 @@ from slipctl.ros import shared_intake
 from slipctl.ros.sensor_guard import GuardedSensor
 from slipctl.ros.shared_intake import FLOOD_COPIES, SensorHub, SensorTaps
 from test.rosutil import Collector, make_executor, ros_context, spin_for, spin_until
-from test.test_shared_intake import matched, sample
+from test.test_shared_intake import sample
 
 
 @pytest.fixture
@@ -43,6 +44,19 @@ def hub_of(ctx: Context) -> SensorHub | None:
 def guards(node: object, topic: str = "/odom") -> list[GuardedSensor]:
     return [t for t in node.sensor_intake.taps  # type: ignore[attr-defined]
             if isinstance(t, GuardedSensor) and t.topic == topic]
+
+
+def wait_readers(probe: Node, topic: str, nodes: list[Node], timeout: float = 5.0) -> bool:
+    """Whether ``topic``'s subscriptions of these nodes' names come to be one per node
+    (counted by name: another test's participant may linger in the domain)."""
+    want = sorted(n.get_name() for n in nodes)
+    deadline = time.monotonic() + timeout
+    while True:
+        got = sorted(i.node_name for i in probe.get_subscriptions_info_by_topic(topic)
+                     if i.node_name in want)
+        if got == want or time.monotonic() > deadline:
+            return got == want
+        time.sleep(0.02)
 
 
 def own_topics(node: Node) -> set[str]:
@@ -63,8 +77,8 @@ def test_quiet_topics_wake_the_nodes_by_doorbells(ctx: Context) -> None:
         assert all(not g.guarded for g in guards(n))
     probe = Node("probe", context=ctx)
     odom = probe.create_publisher(Odometry, "/odom", 10)
-    # the graph: the three doorbells and the shared reader
-    assert matched(odom, 4)
+    # the graph: the three doorbells and the shared reader (its hidden node)
+    assert wait_readers(probe, "/odom", [*nodes, hub._node])
     # until a doorbell rang the hub's thread waits on the reader; after, it does not
     assert not got["/odom"].woken_by_bells
     ex = make_executor(ctx, *nodes, probe)
@@ -86,7 +100,10 @@ def test_a_flood_engages_the_guard_and_its_end_lets_go_with_every_sample_once(
     odom = probe.create_publisher(Odometry, "/odom", 10)
     joints = probe.create_publisher(JointState, "/joint_states", 10)
     ex = make_executor(ctx, *nodes, probe)
-    assert matched(odom, 4) and matched(joints, 3)
+    hub = hub_of(ctx)
+    assert hub is not None
+    assert wait_readers(probe, "/odom", [*nodes, hub._node])
+    assert wait_readers(probe, "/joint_states", [*nodes[:2], hub._node])
     stale = serialize_message(sample(probe, 0)[0])
     k = 0
 

@@ -246,10 +246,17 @@ def test_each_message_reaches_the_command_path_before_the_later_nodes(
         time.sleep(0.005)            # arrival order: odometry, then the joints
         joints.publish(j)
         time.sleep(0.005)
-        sent += [("a", o), ("late", o), ("j", j)]
+        sent += [("a", o), ("j", j)]
+    # all six arrived before the executor spins: one burst
+    hub = hub_of(ctx)
+    assert hub is not None
+    deadline = time.monotonic() + 5.0
+    while sum(r.news for r in hub.readers()) < 6 and time.monotonic() < deadline:
+        time.sleep(0.01)
     assert spin_until(ex, lambda: len(order) == 9)
-    # per message the command path's tap, then the later one, in arrival order
-    assert order == sent
+    # the command path's taps first, every message in arrival order, then the later
+    # tap's messages in arrival order
+    assert order == sent + [("late", m) for name, m in sent if name == "a"]
     for t in taps:
         t.destroy()
     ex.shutdown()

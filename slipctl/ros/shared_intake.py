@@ -20,8 +20,9 @@ the EventsExecutor and the SingleThreadedExecutor take from any thread; the
 EventsExecutor takes no guard condition) runs the queued messages of all the taps on
 that executor in the order they arrived, each message first to the nodes of the
 command path, then to a bus's ``later`` nodes (the estimators:
-:mod:`slipctl.ros.inprocess`), so the period's wheel command leaves before the estimate
-is computed.  A task runs what was queued when it started, then yields to the events
+:mod:`slipctl.ros.inprocess`; within a burst, every message to the command path before
+any to a later node), so the period's wheel command leaves before the estimate is
+computed.  A task runs what was queued when it started, then yields to the events
 queued meanwhile (a new task for the rest).  A node not added to an executor yet keeps
 its news (up to its depth) until it is.  An exception out of a node's callback is
 raised again from a timer of that node (out of a task it would crash the EventsExecutor
@@ -375,9 +376,11 @@ class SensorHub:
             ex.create_task(self._deliver, ex)
 
     def _hand(self, ex: Any, last: int | None) -> bool:
-        """Hand the queued news of the taps on ``ex`` to their callbacks in arrival order
-        (a message to the command path's nodes first), up to sequence ``last`` (None:
-        all); whether a task is to run the rest."""
+        """Hand the queued news of the taps on ``ex`` to their callbacks, up to sequence
+        ``last`` (None: all): the command path's taps first, each message in arrival
+        order, then the later taps' in arrival order (a burst of joint states and
+        odometry taken together: the wheel command leaves before an estimator reads
+        either); whether a task is to run the rest."""
         with _lock:
             taps = [t for r in self._readers.values() for t in r.taps
                     if t.node.executor is ex]
@@ -392,7 +395,7 @@ class SensorHub:
                         if not again:
                             self._scheduled.discard(id(ex))
                         return again
-                    tap = min(ready, key=lambda t: (t.queue[0][0], t.rank))
+                    tap = min(ready, key=lambda t: (t.rank[0], t.queue[0][0], t.rank[1]))
                     _, raw = tap.queue.popleft()
                 tap.delivered += 1
                 try:
