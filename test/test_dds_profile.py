@@ -97,3 +97,19 @@ def test_run_nodes_applies_it_before_rclpy_init(monkeypatch: pytest.MonkeyPatch)
     assert entry.run_nodes([], ["prog"]) == 2          # rclpy.init's error: exit code 2
     assert seen["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(dds_profile.profile_path())
     assert seen["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
+
+
+def test_publication_mode_set_unless_the_user_chose_or_another_middleware() -> None:
+    from slipctl.ros.dds_profile import PUBLICATION_MODE, apply_publication_mode
+
+    env: dict[str, str] = {}
+    assert apply_publication_mode("ASYNCHRONOUS", env)
+    assert env == {PUBLICATION_MODE: "ASYNCHRONOUS"}
+    # the user's own mode wins
+    mine = {PUBLICATION_MODE: "SYNCHRONOUS"}
+    assert not apply_publication_mode("ASYNCHRONOUS", mine)
+    assert mine == {PUBLICATION_MODE: "SYNCHRONOUS"}
+    # another middleware: nothing of Fast DDS's set
+    other = {"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"}
+    assert not apply_publication_mode("ASYNCHRONOUS", other)
+    assert PUBLICATION_MODE not in other

@@ -60,7 +60,8 @@ def __getattr__(name: str) -> Any:
 def main(args: list[str] | None = None) -> int:
     """``ros2 run slipctl controller``: the mux first, the others built while it spins."""
     return run_nodes([WheelCommandMuxNode], args, later=later_nodes,
-                     bus=InProcessBus.for_controller(LATER, (topics.WHEEL_COMMANDS,)))
+                     bus=InProcessBus.for_controller(LATER, (topics.WHEEL_COMMANDS,)),
+                     publication="ASYNCHRONOUS")   # the command sent while estimators run
 
 
 if __name__ == "__main__":

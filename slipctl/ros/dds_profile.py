@@ -80,3 +80,27 @@ def apply_profile(environ: MutableMapping[str, str] | None = None) -> dict[str, 
     changes = profile_environment(env, profile)
     env.update(changes)
     return changes
+
+
+#: Fast DDS's publication mode variable (rmw_fastrtps reads it when the context starts).
+PUBLICATION_MODE = "RMW_FASTRTPS_PUBLICATION_MODE"
+
+
+def apply_publication_mode(mode: str, environ: MutableMapping[str, str] | None = None
+                           ) -> bool:
+    """``mode`` (``ASYNCHRONOUS``: a publish hands the message to the middleware's own
+    thread and returns) for this process's Fast DDS writers, unless the user set
+    :data:`PUBLICATION_MODE` or another middleware is chosen; before ``rclpy.init``.
+    Whether it was set.
+
+    The controller's: with its writers asynchronous, a wheel command is sent by the
+    middleware's thread while the estimators run on (docs/BENCHMARKS.md, "The
+    middleware's publication mode"): p99 from /odom to the wheel command 1.4 ms above
+    the echo floor against 2.1 ms synchronous (the default of these wheels).
+    """
+    env = os.environ if environ is None else environ
+    if env.get(PUBLICATION_MODE, "") or env.get("RMW_IMPLEMENTATION", "") not in FAST_DDS_RMWS:
+        return False
+    env[PUBLICATION_MODE] = mode
+    return True
+

@@ -36,7 +36,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from slipctl.core.validation import ParameterError
-from slipctl.ros.dds_profile import apply_profile
+from slipctl.ros.dds_profile import apply_profile, apply_publication_mode
 from slipctl.ros.inprocess import InProcessBus
 from slipctl.ros.paramspec import NodeParameterError
 from slipctl.ros.sim_clock import share_sim_clock
@@ -326,7 +326,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
               spin: Callable[[Executor, list[Node]], object] | None = None,
               until: Callable[[list[Node]], bool] | None = None,
               later: Callable[[], Sequence[Callable[[], Node]]] | None = None,
-              bus: InProcessBus | None = None) -> int:
+              bus: InProcessBus | None = None, publication: str | None = None) -> int:
     """Entry-point body: init rclpy, build the nodes, spin them on one executor.
 
     ``spin(executor, nodes)`` replaces the default spin-until-shutdown loop (the sim
@@ -338,7 +338,9 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
     controller: its mux commands before the slip estimator's numba is imported).
     ``bus``: every node built during the run (``later``'s too) is on this in-process
     shortcut (:mod:`slipctl.ros.inprocess`), its later deliveries held on the
-    EventsExecutor.  SIGINT and SIGTERM stop the process cleanly (:class:`StopRequest`),
+    EventsExecutor.  ``publication``: Fast DDS's publication mode for the process
+    (:func:`~slipctl.ros.dds_profile.apply_publication_mode`; the user's own setting
+    wins).  SIGINT and SIGTERM stop the process cleanly (:class:`StopRequest`),
     during the later nodes' start too.
     Returns the process exit code: 0 on a signal / shutdown or when ``spin``
     returns, 2 on bad arguments, a bad params file or a refused parameter (printed
@@ -355,6 +357,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
     if own_signals:
         faulthandler.register(signal.SIGUSR1, all_threads=True)
     apply_profile()                               # before the participant exists
+    if publication is not None:
+        apply_publication_mode(publication)
     try:
         rclpy.init(args=argv, signal_handler_options=(
             SignalHandlerOptions.NO if own_signals else SignalHandlerOptions.ALL))
