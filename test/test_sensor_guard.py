@@ -11,12 +11,10 @@ import time
 from collections.abc import Iterator
 
 import pytest
-from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
-from sensor_msgs.msg import JointState
 
 from slipctl.core.health import Level
 from slipctl.nodes.inverse_kinematics import InverseKinematicsNode
@@ -25,8 +23,8 @@ from slipctl.nodes.velocity_compensator import VelocityCompensatorNode
 from slipctl.ros import shared_intake
 from slipctl.ros.sensor_guard import GuardedSensor
 from slipctl.ros.shared_intake import FLOOD_COPIES, SensorHub, SensorTaps
-from test.rosutil import Collector, make_executor, ros_context, spin_for, spin_until
-from test.test_shared_intake import sample
+from test.rosutil import make_executor, ros_context, spin_for, spin_until
+from test.test_shared_intake import controller_graph, sample
 
 
 @pytest.fixture
@@ -43,7 +41,7 @@ def hub_of(ctx: Context) -> SensorHub | None:
 
 def guards(node: object, topic: str = "/odom") -> list[GuardedSensor]:
     return [t for t in node.sensor_intake.taps  # type: ignore[attr-defined]
-            if isinstance(t, GuardedSensor) and t.topic == topic]
+            if isinstance(t, GuardedSensor) and t.reader.topic == topic]
 
 
 def wait_readers(probe: Node, topic: str, nodes: list[Node], timeout: float = 5.0) -> bool:
@@ -92,14 +90,8 @@ def test_quiet_topics_wake_the_nodes_by_doorbells(ctx: Context) -> None:
 
 def test_a_flood_engages_the_guard_and_its_end_lets_go_with_every_sample_once(
         ctx: Context) -> None:
-    nodes = [SlipEstimatorNode(context=ctx), InverseKinematicsNode(context=ctx),
-             VelocityCompensatorNode(context=ctx)]
+    nodes, probe, out, odom, joints, ex = controller_graph(ctx)
     comp = nodes[2]
-    probe = Node("probe", context=ctx)
-    out = Collector(probe, TwistStamped, "/cmd_vel_compensated")
-    odom = probe.create_publisher(Odometry, "/odom", 10)
-    joints = probe.create_publisher(JointState, "/joint_states", 10)
-    ex = make_executor(ctx, *nodes, probe)
     hub = hub_of(ctx)
     assert hub is not None
     assert wait_readers(probe, "/odom", [*nodes, hub._node])
@@ -160,7 +152,7 @@ def test_a_flood_engages_the_guard_and_its_end_lets_go_with_every_sample_once(
     assert [m.header.stamp.nanosec for m in out.msgs] == [
         i * 10_000_000 for i in range(k)]
     # the slip estimator (a later node) took each sample once as well
-    assert guards(nodes[0])[0].delivered == k == odom_reader.news
+    assert guards(nodes[0])[0].tap.delivered == k == odom_reader.news
     for n in nodes:
         n.destroy_node()
     assert hub_of(ctx) is None

@@ -73,6 +73,19 @@ def matched(pub: object, n: int, timeout: float = 5.0) -> bool:
     return pub.get_subscription_count() == n  # type: ignore[attr-defined]
 
 
+def controller_graph(ctx: Context) -> tuple[list[Any], Node, Collector, Any, Any, Any]:
+    """The slip estimator, the IK and the compensator, a probe with the compensator's
+    output collected and publishers of /odom and /joint_states, and an executor of all
+    four."""
+    nodes = [SlipEstimatorNode(context=ctx), InverseKinematicsNode(context=ctx),
+             VelocityCompensatorNode(context=ctx)]
+    probe = Node("probe", context=ctx)
+    out = Collector(probe, TwistStamped, "/cmd_vel_compensated")
+    odom = probe.create_publisher(Odometry, "/odom", 10)
+    joints = probe.create_publisher(JointState, "/joint_states", 10)
+    return nodes, probe, out, odom, joints, make_executor(ctx, *nodes, probe)
+
+
 def test_the_controllers_nodes_share_one_reader_per_sensor_topic(ctx: Context) -> None:
     nodes = [SlipEstimatorNode(context=ctx), InverseKinematicsNode(context=ctx),
              VelocityCompensatorNode(context=ctx)]
@@ -94,13 +107,7 @@ def test_the_controllers_nodes_share_one_reader_per_sensor_topic(ctx: Context) -
 
 def test_a_copy_flood_on_odom_and_joint_states_does_not_starve_the_periods(
         ctx: Context) -> None:
-    nodes = [SlipEstimatorNode(context=ctx), InverseKinematicsNode(context=ctx),
-             VelocityCompensatorNode(context=ctx)]
-    probe = Node("probe", context=ctx)
-    out = Collector(probe, TwistStamped, "/cmd_vel_compensated")
-    odom = probe.create_publisher(Odometry, "/odom", 10)
-    joints = probe.create_publisher(JointState, "/joint_states", 10)
-    ex = make_executor(ctx, *nodes, probe)
+    nodes, probe, out, odom, joints, ex = controller_graph(ctx)
     got = readers(ctx)
     assert matched(odom, 1) and matched(joints, 1)
     # the bytes a relay repeats (a message object serialized again may differ in its

@@ -54,31 +54,10 @@ class GuardedSensor:
         self.bell: Any = None
         self._ring_bell()
 
-    # ------------------------------------------------------------- what health reads
-    @property
-    def topic(self) -> str:
-        return self.reader.topic
-
     @property
     def guarded(self) -> bool:
         """Whether the guard is engaged (the hub's thread wakes the node)."""
         return self.bell is None
-
-    @property
-    def copies(self) -> int:
-        return self.tap.copies
-
-    @property
-    def lost(self) -> int:
-        return self.tap.lost
-
-    @property
-    def delivered(self) -> int:
-        return self.tap.delivered
-
-    @property
-    def depth(self) -> int:
-        return self.tap.depth
 
     # ------------------------------------------------------------------- the paths
     def _ring_bell(self) -> None:

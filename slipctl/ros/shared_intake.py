@@ -94,20 +94,6 @@ class SensorTap:
         self.dropped = 0
         self.live = True
 
-    @property
-    def topic(self) -> str:
-        return self.reader.topic
-
-    @property
-    def copies(self) -> int:
-        """Copies the reader dropped."""
-        return self.reader.copies
-
-    @property
-    def lost(self) -> int:
-        """News lost unread: the queue's overflow and the reader's overruns."""
-        return self.dropped + self.reader.overruns
-
     def put(self, seq: int, raw: bytes) -> None:
         """Queue ``raw`` (the hub's thread, under the lock)."""
         if len(self.queue) >= self.depth:
@@ -422,8 +408,7 @@ class SensorTaps:
     """A node's taps, their counts on /diagnostics (``sensor intake``)."""
 
     def __init__(self) -> None:
-        #: the node's taps or guarded sensors (``topic``, ``copies``, ``lost``,
-        #: ``delivered``, ``depth``)
+        #: the node's taps, or guarded sensors (each with its ``tap``)
         self.taps: list[Any] = []
         self._seen: dict[str, tuple[int, int]] = {}
 
@@ -432,12 +417,13 @@ class SensorTaps:
         since the last call (a period of the board), else OK; the flood guard's state
         (:mod:`slipctl.ros.sensor_guard`) said."""
         out = []
-        for tap in self.taps:
-            topic = tap.topic
-            copies, dropped = tap.copies, tap.lost
+        for entry in self.taps:
+            tap: SensorTap = getattr(entry, "tap", entry)     # a guarded sensor's tap
+            r = tap.reader
+            topic, copies, dropped = r.topic, r.copies, tap.dropped + r.overruns
             c0, d0 = self._seen.get(topic, (0, 0))
             self._seen[topic] = (copies, dropped)
-            guarded = bool(getattr(tap, "guarded", True))
+            guarded = bool(getattr(entry, "guarded", True))
             how = ("the flood guard engaged: the shared reader drained off the executor"
                    if guarded else "woken by a doorbell")
             if dropped > d0:
@@ -453,7 +439,7 @@ class SensorTaps:
             out.append((f"sensor intake {topic}", level, text,
                         {"copies_dropped": copies, "queue_dropped": dropped,
                          "delivered": tap.delivered, "guarded": guarded,
-                         "guard_engaged": int(getattr(tap, "engaged", 0))}))
+                         "guard_engaged": int(getattr(entry, "engaged", 0))}))
         return out
 
 
