@@ -73,7 +73,7 @@ class GuardedSensor:
             reader.rung = True
             self.hub.wake()                    # its thread lets go of the reader
         self.hub.catch_up(self.node.executor)
-        if reader.flooding and self.bell is not None:
+        if reader.flooding and self.bell is not None:   # (a callback may have ended it)
             self.engaged += 1
             self._drop_bell()
 

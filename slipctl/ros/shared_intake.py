@@ -10,8 +10,10 @@ memory grew by 11-28 MB in 10 s) and one Python callback.
 Here a process has one reader per context, topic and type (:class:`SharedReader`, a
 KEEP_LAST subscription of :data:`DEPTH` that no executor sees), whatever the number of
 nodes that read the topic (:class:`SensorTap`, one per node and topic).  One thread per
-context (:class:`SensorHub`) waits on the readers (the GIL released while it waits),
-takes every message as it comes, drops the copies before any decoding
+context (:class:`SensorHub`) waits on the readers that no doorbell wakes
+(:mod:`slipctl.ros.sensor_guard`: a flooded topic's, or one read by plain taps; the GIL
+released while it waits), or a node's doorbell takes them (:meth:`SensorHub.catch_up`);
+either takes every message as it comes, drops the copies before any decoding
 (:class:`~slipctl.ros.intake.CopyFilter`, one per reader: the copies counted) and puts
 each message that is news in each tap's queue (bounded: ``depth`` messages; an overflow
 drops the oldest, counted).  The nodes' callbacks then run in their executor's thread,
