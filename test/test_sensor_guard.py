@@ -44,16 +44,16 @@ def guards(node: object, topic: str = "/odom") -> list[GuardedSensor]:
             if isinstance(t, GuardedSensor) and t.reader.topic == topic]
 
 
-def wait_readers(probe: Node, topic: str, nodes: list[Node], timeout: float = 5.0) -> bool:
-    """Whether ``topic``'s subscriptions of these nodes' names come to be one per node
-    (counted by name: another test's participant may linger in the domain)."""
-    want = sorted(n.get_name() for n in nodes)
+def wait_readers(probe: Node, topic: str, nodes: list[Node], timeout: float = 10.0) -> bool:
+    """Whether ``topic`` comes to have a subscription of each of these nodes, by name
+    (a lingering participant of another test in the domain may hold the same names
+    too: more than one of a name is no failure)."""
+    want = {n.get_name() for n in nodes}
     deadline = time.monotonic() + timeout
     while True:
-        got = sorted(i.node_name for i in probe.get_subscriptions_info_by_topic(topic)
-                     if i.node_name in want)
-        if got == want or time.monotonic() > deadline:
-            return got == want
+        got = {i.node_name for i in probe.get_subscriptions_info_by_topic(topic)}
+        if want <= got or time.monotonic() > deadline:
+            return want <= got
         time.sleep(0.02)
 
 
