@@ -555,6 +555,7 @@ def main() -> None:
                           + text)
         return
     rows, stages = [], []
+    events = np.zeros(0)
     for kind in ("events", "single"):
         with claim_domain() as claim:
             lat = {k: v * 1e3 for k, v in measure(kind, args.seconds, domain=claim.domain,
@@ -564,6 +565,8 @@ def main() -> None:
                         if k != "total"})
         name = "EventsExecutor" if kind == "events" else "SingleThreadedExecutor"
         t = lat["total"]
+        if kind == "events":
+            events = t
         rows.append(f"| {name} | {t.size} | {np.percentile(t, 50):.2f} ms | "
                     f"{np.percentile(t, 99):.2f} ms | {t.max():.2f} ms |")
         for stage, _, _ in STAGES:
@@ -598,12 +601,22 @@ def main() -> None:
         "",
         f"The floor row replaces the controller process by an echo that answers each /odom "
         f"with a wheel command at once: the two cross-process deliveries alone take "
-        f"{floor:.2f} ms at p50 here, so a 1 ms p50 leaves {1.0 - floor:.2f} ms for the "
-        "three in-process hops and the four nodes' callbacks.",
+        f"{floor:.2f} ms at p50 here. The goal (p50 within 1 ms of the floor, p99 under "
+        f"3 ms): the EventsExecutor's p50 {_over(events, 50, floor)} over the floor, its "
+        f"p99 {_over(events, 99, 0.0)}.",
     ])
     print(text)
     if args.write:
         write_section("controller", "## Controller graph latency\n\n" + text)
+
+
+def _over(t: np.ndarray, q: float, floor: float) -> str:
+    """Percentile ``q`` of ``t`` [ms] less ``floor`` [ms] (signed; 0: the percentile
+    itself), as text ("n/a": no samples)."""
+    if t.size == 0:
+        return "n/a"
+    v = float(np.percentile(t, q)) - floor
+    return f"{v:+.2f} ms" if floor else f"{v:.2f} ms"
 
 
 if __name__ == "__main__":
