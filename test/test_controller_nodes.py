@@ -27,7 +27,14 @@ from slipctl.nodes.inverse_kinematics import InverseKinematicsNode
 from slipctl.nodes.slip_estimator import SlipEstimatorNode
 from slipctl.nodes.velocity_compensator import VelocityCompensatorNode
 from slipctl.nodes.wheel_command_mux import WheelCommandMuxNode
-from slipctl.ros.convert import decode_targets, encode_targets, make_twist_stamped, stamp_ns
+from slipctl.ros.convert import (
+    WATCHDOG,
+    command_tag,
+    decode_targets,
+    encode_targets,
+    make_twist_stamped,
+    stamp_ns,
+)
 from slipctl.ros.topics import STEERING_COMMANDS as STEER_TOPIC
 from slipctl.ros.topics import WHEEL_COMMANDS as WHEEL_TOPIC
 from test.rosutil import Collector, make_executor, ros_context, spin_for, spin_until
@@ -289,13 +296,21 @@ def test_mux_limits_speed_and_acceleration(ctx: Context) -> None:
     rig = MuxRig(ctx, "M1", omega_max=1.5, alpha_max=5.0)
     rig.step(TARGETS, v_d=1.0, n=30)            # v_d/r_s = 10.3 rad/s, far above 1.5
     cmds = np.array([m.data for m in rig.wheels.msgs])
-    times = np.array(rig.wheels.times)
     assert np.all(np.abs(cmds) <= 1.5 + 1e-12)
     assert np.max(cmds) == pytest.approx(1.5)   # reached the speed limit in ~0.75 s
-    # from 0 at the first command, at most 5 rad/s^2 x the time since (receive times
-    # stand in for the mux's publish times: 20 ms slack for delivery jitter)
-    rising = cmds[:, 0] < 1.5
-    assert np.all(cmds[rising, 0] <= 5.0 * (times[rising] - times[0] + 0.02))
+    # from 0 at the first answer, at most 5 rad/s^2 x the time since, counted as the
+    # limiter counts it: by the stamps of the targets each command answers (its tag).
+    # Not by the receive times: a stall of this process between two of the rig's steps
+    # (a 90 ms gap of the stamps, in a serial fast tier) is a larger step of the limiter
+    # while the receive times bunch
+    tags = [command_tag(m) for m in rig.wheels.msgs]
+    answers = np.array([t not in (None, WATCHDOG) for t in tags])
+    stamps = np.array([t if a else 0 for t, a in zip(tags, answers, strict=True)]) * 1e-9
+    assert answers.sum() >= 20
+    first = int(np.argmax(answers))
+    assert np.all(cmds[:first] == 0.0)          # the watchdog's zeros before any targets
+    rising = answers & (cmds[:, 0] < 1.5)
+    assert np.all(cmds[rising, 0] <= 5.0 * (stamps[rising] - stamps[first]) + 1e-9)
 
 
 @pytest.mark.parametrize("bad", [
@@ -372,7 +387,10 @@ def test_missing_targets_stop_the_wheels(ctx: Context) -> None:
 
 def test_a_standstill_winds_the_wheels_down_and_an_estop_stops_them_at_once(
         ctx: Context) -> None:
-    decel, period = 10.0, 0.05
+    # 4 rad/s^2: the way down (0.31 s) longer than a stall of a loaded test process (a
+    # serial fast tier once took 1.18 rad/s to zero in one step at 10 rad/s^2: the ramp
+    # counts the steady time that passed, as it must)
+    decel, period = 4.0, 0.05
     # a 2 s input timeout: a loaded machine must not let the watchdog's stale stop in
     rig = MuxRig(ctx, "M2", alpha_max=10000.0, stop_deceleration=decel,
                  watchdog_period=period, input_timeout=2.0)
@@ -384,12 +402,12 @@ def test_a_standstill_winds_the_wheels_down_and_an_estop_stops_them_at_once(
     np.testing.assert_allclose(start, [v / R_S for v in TARGETS[0:4]])     # M2
     before, t_ask = len(rig.wheels.msgs), time.monotonic()
     cmd.publish(Twist())                                     # zero: asks for a standstill
-    rig.step(TARGETS, n=30)                                  # the targets keep coming
+    rig.step(TARGETS, n=40)                                  # the targets keep coming
     vals = np.array([m.data for m in rig.wheels.msgs[before:]])
     times = np.array(rig.wheels.times[before:])
     stopped = np.flatnonzero(np.all(vals == 0.0, axis=1))
     assert stopped.size, "the wheels never reached zero"
-    # the fastest wheel (0.12 / r_s = 1.30 rad/s) at 10 rad/s^2 takes 0.13 s; zeros
+    # the fastest wheel (0.12 / r_s = 1.24 rad/s) at 4 rad/s^2 takes 0.31 s; zeros
     # within that plus one watchdog period after the wind-down's first step (0.2 s
     # slack for delivery and the rig's steps on a loaded machine).  Timed from the first
     # slower command, not from the request: the zero Twist is read at the mux's next
