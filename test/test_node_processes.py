@@ -50,12 +50,31 @@ def test_starts_with_params_file_and_stops_on_sigint(exe: str) -> None:
         assert wait_for_nodes(nodes), proc.poll()
         assert proc.poll() is None, proc.communicate()[1]
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=20)
+        err = stopped_within(proc, 20.0)
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 0, err
     assert "Traceback" not in err
+
+
+def stopped_within(proc: subprocess.Popen[str], seconds: float) -> str:
+    """``proc``'s stderr once it exits within ``seconds`` [s]; else the test fails with
+    the stacks of its threads (SIGUSR1: faulthandler, registered by slipctl.ros.entry)
+    and its log's end.  (The sim bridge outlived a SIGINT once in a full serial run, in
+    lockstep with no controller; not reproduced in 40 trials, 15 of them beside two
+    busy loops.)"""
+    try:
+        return proc.communicate(timeout=seconds)[1]
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGUSR1)
+        try:
+            err = proc.communicate(timeout=3.0)[1]
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            err = proc.communicate()[1]
+        pytest.fail(f"still running {seconds:g} s after SIGINT; its threads and log:\n"
+                    f"{err[-6000:]}")
 
 
 def test_bad_parameter_is_one_clear_line() -> None:
