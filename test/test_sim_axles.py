@@ -205,6 +205,7 @@ def test_the_shipped_rovers_take_the_unchanged_path(name: str) -> None:
         assert np.all(w.contact._offsets == 0.0)
 
 
+@pytest.mark.slow             # a closed loop through the controller graph
 def test_mirrored_axles_drive_forward_through_the_controller(tmp_path: Path) -> None:
     # the whole chain: the general kinematics (heading s x z from each spin axis), the
     # slip estimator and the mux give the right-side wheels (axis -y) negative joint

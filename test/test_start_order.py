@@ -56,6 +56,7 @@ def gated(own_domain: int) -> Iterator[subprocess.Popen[str]]:
         proc.wait()
 
 
+@pytest.mark.slow             # a controller process
 def test_the_mux_commands_zero_before_the_other_nodes_exist(gated: subprocess.Popen[str]
                                                              ) -> None:
     assert gated.stdout is not None and gated.stdin is not None
@@ -89,6 +90,7 @@ def test_the_mux_commands_zero_before_the_other_nodes_exist(gated: subprocess.Po
     assert "Traceback" not in err
 
 
+@pytest.mark.slow             # a controller process
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_stop_while_the_later_nodes_load_exits_0(gated: subprocess.Popen[str],
                                                    sig: signal.Signals) -> None:
@@ -101,6 +103,7 @@ def test_a_stop_while_the_later_nodes_load_exits_0(gated: subprocess.Popen[str],
     assert "Traceback" not in err
 
 
+@pytest.mark.slow             # a controller process
 @pytest.mark.parametrize(("param", "says"), [
     ("wheel_command_mux:method:=M7", "'method' = 'M7'"),              # the first node
     ("slip_estimator:sync_tolerance:=-1.0", "'sync_tolerance' refused"),  # a later one
