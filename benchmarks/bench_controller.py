@@ -555,7 +555,7 @@ def main() -> None:
                           + text)
         return
     rows, stages = [], []
-    events = np.zeros(0)
+    events = np.zeros(0)                  # the EventsExecutor's latencies [ms]
     for kind in ("events", "single"):
         with claim_domain() as claim:
             lat = {k: v * 1e3 for k, v in measure(kind, args.seconds, domain=claim.domain,
@@ -602,21 +602,12 @@ def main() -> None:
         f"The floor row replaces the controller process by an echo that answers each /odom "
         f"with a wheel command at once: the two cross-process deliveries alone take "
         f"{floor:.2f} ms at p50 here. The goal (p50 within 1 ms of the floor, p99 under "
-        f"3 ms): the EventsExecutor's p50 {_over(events, 50, floor)} over the floor, its "
-        f"p99 {_over(events, 99, 0.0)}.",
+        f"3 ms): the EventsExecutor's p50 {np.percentile(events, 50) - floor:+.2f} ms over "
+        f"the floor, its p99 {np.percentile(events, 99):.2f} ms.",
     ])
     print(text)
     if args.write:
         write_section("controller", "## Controller graph latency\n\n" + text)
-
-
-def _over(t: np.ndarray, q: float, floor: float) -> str:
-    """Percentile ``q`` of ``t`` [ms] less ``floor`` [ms] (signed; 0: the percentile
-    itself), as text ("n/a": no samples)."""
-    if t.size == 0:
-        return "n/a"
-    v = float(np.percentile(t, q)) - floor
-    return f"{v:+.2f} ms" if floor else f"{v:.2f} ms"
 
 
 if __name__ == "__main__":
