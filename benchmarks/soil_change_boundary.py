@@ -77,16 +77,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--at", type=float, default=6.0, help="the boundary's x [m]")
     ap.add_argument("--seeds", default="1", help="noise seeds, comma-separated")
     ap.add_argument("--period", type=float, default=2.5, help="bag time between fits [s]")
-    ap.add_argument("--out", type=Path, default=Path("out/soil_boundary"))
-    ap.add_argument("--reuse", action="store_true")
-    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--out", type=Path, default=Path("out/soil_boundary"),
+                    help="folder of the bags and the JSON (default out/soil_boundary)")
+    ap.add_argument("--reuse", action="store_true",
+                    help="replay a drive's bag found in --out instead of recording it")
+    ap.add_argument("--json", action="store_true", help="also print the rows as JSON")
     a = ap.parse_args(argv)
+    try:
+        seeds = [int(s) for s in a.seeds.split(",")]
+    except ValueError:
+        ap.error(f"--seeds {a.seeds!r} must be integers separated by commas")
+    if not a.period > 0.0:
+        ap.error(f"--period {a.period} must be > 0 s")
     if not 1.0 < a.at < 9.0:
         ap.error(f"--at {a.at} must be within (1, 9) m: the drive ends at x = 10 m")
     a.out.mkdir(parents=True, exist_ok=True)
     name = register(a.first, a.new, a.at)
-    d = rough_change(a.out, 0.03, 3.0, a.reuse, [int(s) for s in a.seeds.split(",")],
-                     a.period, case=name)
+    d = rough_change(a.out, 0.03, 3.0, a.reuse, seeds, a.period, case=name)
     print(f"{name}: first wheel on the new soil at {d['first_wheel_at_m']:.2f} m, "
           f"the last at {d['last_wheel_at_m']:.2f} m")
     for run in d["runs"]:
