@@ -146,6 +146,32 @@ def test_end_to_end_on_a_short_simulated_climb(tmp_path: Path,
     assert abs(live["value"] - phi["value"]) < 2.0 * np.hypot(live["std"], phi["std"])
 
 
+def test_the_live_replay_calls_back_at_each_slip_estimate(steady_bag: Path) -> None:
+    from slipctl.core.rover.driven import DrivenRover
+    from slipctl.core.rover.rover_file import default_rover
+    from slipctl.core.soil.live import LiveSettings
+    from slipctl.experiments.studies.soil_live import Segment, replay
+
+    seen: list[tuple[float, float, np.ndarray]] = []
+
+    def each(odom: Any, est: Any, tracker: Any) -> None:
+        seen.append((odom.stamp, tracker.distance, np.asarray(est.slip, float).copy()))
+
+    rover = default_rover()
+    rows = replay([Segment(steady_bag, {"phi": rover.soil.phi, "K": rover.soil.K})], rover,
+                  LiveSettings(), noise=0.0, period=1e3, each=each)
+    # one call per slip estimate the tracker took: at least one per instant it held
+    assert len(seen) >= rows[-1]["instants"] > 0
+    stamps = np.array([t for t, _, _ in seen])
+    distance = np.array([d for _, d, _ in seen])
+    assert np.all(np.diff(stamps) > 0.0) and np.all(np.diff(distance) >= 0.0)
+    # 0.05 m/s over the 3 s bag, less the slip filter's start: at most 0.15 m
+    assert 0.05 < distance[-1] <= 0.15 + 1e-6
+    # every wheel at 0.6 rad/s under 0.05 m/s: slip 1 - 0.05 / (0.6 r_s)
+    expected = 1.0 - 0.05 / (0.6 * DrivenRover.from_model(rover).r_s)
+    assert np.allclose(seen[-1][2], expected, atol=0.01)
+
+
 def test_motor_currents_enter_through_the_torque_constant_and_gear_ratio(
         steady_bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from slipctl.bag.analysis.signals import Run, Series

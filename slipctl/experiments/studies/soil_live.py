@@ -18,7 +18,7 @@ the first's, as one drive; the simulator's soil is one per run.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -103,13 +103,17 @@ def bag_inputs(bag: Path, noise: float, rng: np.random.Generator, wheels: Sequen
             yield names, pos, vel, e.tolist(), stamp + shift
 
 
-def replay(segments: Sequence[Segment], rover: RoverModel, settings: LiveSettings,
+def replay(segments: Sequence[Segment], rover: RoverModel, settings: LiveSettings,  # noqa: PLR0913
            noise: float = 0.03, period: float = 2.0, seed: int = 1,
            tracking: TrackingSettings | None = None,
-           out: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+           out: dict[str, Any] | None = None,
+           each: Callable[[OdomSample, Any, SoilTracker], None] | None = None
+           ) -> list[dict[str, Any]]:
     """The live estimates of the drive of ``segments`` (one after the other), one row
     every ``period`` s of stamps and one at the end: time, distance, segment, status and
-    phi, K against the segment's truth; ``out`` (given) receives the ``estimator``."""
+    phi, K against the segment's truth; ``out`` (given) receives the ``estimator``;
+    ``each(odometry, slip estimate, tracker)`` is called after every slip estimate the
+    tracker took."""
     driven = DrivenRover.from_model(rover)
     joints = driven.wheel_joints
     from slipctl.ros.timeouts import RESTART_GAP
@@ -149,6 +153,8 @@ def replay(segments: Sequence[Segment], rover: RoverModel, settings: LiveSetting
                             e.valid, effort, odom.w_body)
                 if out is not None:
                     trace.append((odom.stamp, tracker.distance))
+                if each is not None:
+                    each(odom, e, tracker)
                 if odom.stamp >= next_fit:
                     next_fit = odom.stamp + period
                     if tracker.after_change(last_est) is not last_est:
