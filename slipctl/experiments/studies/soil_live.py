@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from slipctl.core.control.slip_estimation import SlipEstimatorParams
+from slipctl.core.control.slip_estimation import SlipEstimate, SlipEstimatorParams
 from slipctl.core.control.slip_tracking import SlipTracker, SlipTracking
 from slipctl.core.errors import Problem
 from slipctl.core.inputs.odometry import OdomSample
@@ -107,7 +107,7 @@ def replay(segments: Sequence[Segment], rover: RoverModel, settings: LiveSetting
            noise: float = 0.03, period: float = 2.0, seed: int = 1,
            tracking: TrackingSettings | None = None,
            out: dict[str, Any] | None = None,
-           each: Callable[[OdomSample, Any, SoilTracker], None] | None = None
+           each: Callable[[OdomSample, SlipEstimate, SoilTracker], None] | None = None
            ) -> list[dict[str, Any]]:
     """The live estimates of the drive of ``segments`` (one after the other), one row
     every ``period`` s of stamps and one at the end: time, distance, segment, status and
