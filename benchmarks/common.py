@@ -61,3 +61,23 @@ def graph_main(doc: str, run: Callable[[int, int], str], section: str, title: st
     print(text)
     if ns.write:
         write_section(section, f"## {title}\n\n" + text)
+
+
+def study_outputs(ap: argparse.ArgumentParser, default: Path, what: str) -> None:
+    """``--out`` (the folder of the bags and the JSON, ``default``), ``--reuse`` (replay
+    a ``what``'s bag found there instead of recording it) and ``--json``."""
+    ap.add_argument("--out", type=Path, default=default,
+                    help=f"folder of the bags and the JSON (default {default})")
+    ap.add_argument("--reuse", action="store_true",
+                    help=f"replay a {what}'s bag found in --out instead of recording it")
+    ap.add_argument("--json", action="store_true", help="also print the results as JSON")
+
+
+def number_list(ap: argparse.ArgumentParser, option: str, text: str,
+                kind: Callable[[str], float], what: str = "numbers") -> list[float]:
+    """The comma-separated ``what`` ``text`` of ``option``, each read by ``kind``; a bad
+    one ends the command with ``ap.error`` naming the option and the text."""
+    try:
+        return [kind(s) for s in text.split(",")]
+    except ValueError:
+        ap.error(f"{option} {text!r} must be {what} separated by commas")

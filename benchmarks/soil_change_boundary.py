@@ -20,6 +20,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from benchmarks.common import number_list, study_outputs
+
 
 def register(first: str, new: str, at: float) -> str:
     """The name of a patch case like ``rough_patch`` (``first``'s soil first) with its
@@ -77,16 +79,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--at", type=float, default=6.0, help="the boundary's x [m]")
     ap.add_argument("--seeds", default="1", help="noise seeds, comma-separated")
     ap.add_argument("--period", type=float, default=2.5, help="bag time between fits [s]")
-    ap.add_argument("--out", type=Path, default=Path("out/soil_boundary"),
-                    help="folder of the bags and the JSON (default out/soil_boundary)")
-    ap.add_argument("--reuse", action="store_true",
-                    help="replay a drive's bag found in --out instead of recording it")
-    ap.add_argument("--json", action="store_true", help="also print the rows as JSON")
+    study_outputs(ap, Path("out/soil_boundary"), "drive")
     a = ap.parse_args(argv)
-    try:
-        seeds = [int(s) for s in a.seeds.split(",")]
-    except ValueError:
-        ap.error(f"--seeds {a.seeds!r} must be integers separated by commas")
+    seeds = [int(s) for s in number_list(ap, "--seeds", a.seeds, int, "integers")]
     if not a.period > 0.0:
         ap.error(f"--period {a.period} must be > 0 s")
     if not 1.0 < a.at < 9.0:

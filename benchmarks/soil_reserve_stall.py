@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from benchmarks.common import number_list, study_outputs
+
 
 def register(factor: float) -> str:
     """The name of the soil study's ``slope`` case with its phi times ``factor``, added
@@ -110,16 +112,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--climb-deg", type=float, default=9.0,
                     help="the body's uphill pitch [deg] over which it is on the climb "
                          "(the slope 12 deg)")
-    ap.add_argument("--out", type=Path, default=Path("out/soil_reserve"),
-                    help="folder of the bags and the JSON (default out/soil_reserve)")
-    ap.add_argument("--reuse", action="store_true",
-                    help="replay a run's bag found in --out instead of recording it")
-    ap.add_argument("--json", action="store_true", help="print the summaries as JSON")
+    study_outputs(ap, Path("out/soil_reserve"), "run")
     a = ap.parse_args(argv)
-    try:
-        factors = [float(f) for f in a.phi.split(",")]
-    except ValueError:
-        ap.error(f"--phi {a.phi!r} must be numbers separated by commas")
+    factors = number_list(ap, "--phi", a.phi, float)
     if not all(0.3 <= f <= 1.5 for f in factors):
         ap.error(f"--phi {a.phi}: each factor must be within [0.3, 1.5]")
     if not a.every > 0.0:
