@@ -36,9 +36,9 @@ def register(first: str, new: str, at: float) -> str:
     return name
 
 
-def summary(run: dict[str, Any], at: float) -> str:
-    """One line: where the change was seen, identified again, within the goals from,
-    and the estimate at least ``at`` m after the change."""
+def summary(run: dict[str, Any]) -> str:
+    """One line of a seed's run of ``rough_change``: where the change was seen,
+    identified again, within the goals from, and the estimate its ``at`` m after."""
     def m(v: float | None) -> str:
         return "never" if v is None else f"{v:.2f} m"
 
@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{name}: first wheel on the new soil at {d['first_wheel_at_m']:.2f} m, "
           f"the last at {d['last_wheel_at_m']:.2f} m")
     for run in d["runs"]:
-        print(summary(run, 3.0))
+        print(summary(run))
     (a.out / f"{name}.json").write_text(json.dumps(d, indent=2, default=float))
     if a.json:
         json.dump(d, sys.stdout, indent=2, default=float)

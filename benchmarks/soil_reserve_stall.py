@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from benchmarks.common import number_list, study_outputs
+from slipctl.core.rover.params import SoilParams
 
 
 def register(factor: float) -> str:
@@ -41,7 +42,7 @@ def register(factor: float) -> str:
     return name
 
 
-def reserve_trace(bag: Path, truth: Any, every: float) -> dict[str, np.ndarray]:
+def reserve_trace(bag: Path, truth: SoilParams, every: float) -> dict[str, np.ndarray]:
     """Replay ``bag``: per sample (every ``every`` s of stamps) the stamp [s], the
     distance driven [m], the body's uphill pitch [rad] and forward speed [m/s], the
     wheels' slips [-] and their traction reserves [-] on the soil ``truth``."""
@@ -65,38 +66,38 @@ def reserve_trace(bag: Path, truth: Any, every: float) -> dict[str, np.ndarray]:
            live_settings(3.0), 0.0, 1e9, 1, each=each)
     t, d, a, v, s, r = zip(*rows, strict=True)
     return {"t": np.array(t), "distance": np.array(d), "slope": np.array(a),
-            "speed": np.array(v),
-            "slip": np.array(s), "reserve": np.array(r)}
+            "speed": np.array(v), "slip": np.array(s), "reserve": np.array(r)}
 
 
-def summary(tr: dict[str, np.ndarray], climb: float, wheel_speed: float
-            ) -> dict[str, Any]:
+def summary(tr: dict[str, np.ndarray], climb: float, wheel_speed: float,
+            front: np.ndarray) -> dict[str, Any]:
     """The medians over the climb (pitched over ``climb`` [rad]: speed [m/s], its ratio
-    to ``wheel_speed`` [m/s], front and rear slips and reserves [-]), the smallest
-    reserve, and whether the rover stalled (under 2 mm/s over its last 5 s)."""
-    on = tr["slope"] > climb
+    to ``wheel_speed`` [m/s], the ``front`` (mask, wheel order) and the other wheels'
+    slips and reserves [-]), the smallest reserve, and whether the rover stalled (under
+    2 mm/s over its last 5 s)."""
     t = tr["t"]
     last5 = t > t[-1] - 5.0
     moved = float(tr["distance"][last5][-1] - tr["distance"][last5][0])
     span = float(t[last5][-1] - t[last5][0])
-    stalled = bool(span > 0.0 and moved / span < 0.002)
-    front, rear = [0, 3], [1, 2]             # El-Dorado II: wheel_1 and wheel_4 lead
-
-    def med(a: np.ndarray, cols: list[int]) -> float:
-        return float(np.nanmedian(a[on][:, cols])) if np.any(on) else math.nan
-
-    return {"climb_s": float(np.count_nonzero(on) * np.median(np.diff(t))) if np.any(on)
-            else 0.0,
-            "speed": float(np.median(tr["speed"][on])) if np.any(on) else math.nan,
-            "speed_ratio": (float(np.median(tr["speed"][on])) / wheel_speed
-                            if np.any(on) else math.nan),
-            "slip_front": med(tr["slip"], front), "slip_rear": med(tr["slip"], rear),
-            "reserve_front": med(tr["reserve"], front), "reserve_rear": med(tr["reserve"], rear),
-            "reserve_min": float(np.nanmin(tr["reserve"][on])) if np.any(on) else math.nan,
-            "under_0.2": float(np.mean(np.nanmin(tr["reserve"][on], axis=1) < 0.2))
-            if np.any(on) else math.nan,
-            "distance_m": float(tr["distance"][-1]), "stalled": stalled,
-            "end_speed": moved / span if span > 0.0 else math.nan}
+    end_speed = moved / span if span > 0.0 else math.nan
+    out: dict[str, Any] = {"distance_m": float(tr["distance"][-1]), "end_speed": end_speed,
+                           "stalled": bool(end_speed < 0.002)}
+    on = tr["slope"] > climb
+    if not np.any(on):
+        return out | dict.fromkeys(("climb_s", "speed", "speed_ratio", "slip_front",
+                                    "slip_rear", "reserve_front", "reserve_rear",
+                                    "reserve_min", "under_0.2"), math.nan)
+    slip, reserve = tr["slip"][on], tr["reserve"][on]
+    speed = float(np.median(tr["speed"][on]))
+    return out | {
+        "climb_s": float(np.count_nonzero(on) * np.median(np.diff(t))),
+        "speed": speed, "speed_ratio": speed / wheel_speed,
+        "slip_front": float(np.nanmedian(slip[:, front])),
+        "slip_rear": float(np.nanmedian(slip[:, ~front])),
+        "reserve_front": float(np.nanmedian(reserve[:, front])),
+        "reserve_rear": float(np.nanmedian(reserve[:, ~front])),
+        "reserve_min": float(np.nanmin(reserve)),
+        "under_0.2": float(np.mean(np.nanmin(reserve, axis=1) < 0.2))}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -123,6 +124,8 @@ def main(argv: list[str] | None = None) -> int:
     rover = default_rover()
     spec = RunSpec(terrain="slope_12", method="RATIO")
     rear_speed = spec.omega_base * rover.wheel.r
+    x = np.asarray(rover.positions, float)[:, 0]
+    front = x > x.mean()                  # the RATIO runs' rule: ahead of the mean x
     out: dict[str, Any] = {}
     for f in factors:
         name = register(f)
@@ -130,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
         truth = truth_soil(rover.soil, case)
         seg = recorded_segments(a.out, (name,), a.reuse)[0]
         s = summary(reserve_trace(seg.bag, truth, a.every), math.radians(a.climb_deg),
-                    rear_speed)
+                    rear_speed, front)
         out[name] = {"phi_deg": math.degrees(truth.phi), **s}
         print(f"{name} (phi {math.degrees(truth.phi):.1f} deg): "
               f"{'STALLED' if s['stalled'] else 'climbing'} at {s['distance_m']:.2f} m "
